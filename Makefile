@@ -1,0 +1,43 @@
+# One-command set-up: every target creates the virtual environment from environment.lock if missing.
+PYTHON ?= python3
+VENV   ?= .venv
+BIN     = $(VENV)/bin
+STAMP   = $(VENV)/.installed
+CORES  ?= 2
+CONFIG ?= config/config.yaml
+
+.PHONY: all venv demo test bench lint lock clean-venv
+
+all: demo
+
+$(STAMP): environment.lock pyproject.toml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --no-input --require-hashes --no-deps -r environment.lock
+	$(BIN)/python -m pip install --quiet --no-input --no-deps --no-build-isolation -e .
+	touch $(STAMP)
+
+venv: $(STAMP)
+
+## demo: run the whole DAG on the embedded synthetic world and print the metrics.
+demo: $(STAMP)
+	$(BIN)/snakemake --cores $(CORES) --configfile $(CONFIG) --workflow-profile workflow/profiles/default
+
+## test: run the test suite.
+test: $(STAMP)
+	$(BIN)/python -m pytest -q
+
+## bench: print timings against peers measured in the same run.
+bench: $(STAMP)
+	for b in benchmarks/bench_*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done
+
+lint: $(STAMP)
+	$(BIN)/snakemake --lint
+
+## lock: recompile environment.lock from requirements.in (needs network access to the package index).
+lock:
+	$(PYTHON) -m venv /tmp/hoi-lock-env && /tmp/hoi-lock-env/bin/pip install --quiet pip-tools
+	/tmp/hoi-lock-env/bin/pip-compile --generate-hashes --allow-unsafe --strip-extras \
+	    --no-emit-index-url --no-emit-find-links -o environment.lock requirements.in
+
+clean-venv:
+	rm -rf $(VENV)

@@ -1,0 +1,177 @@
+"""The embedded default body: Anny (Apache-2.0, MakeHuman data) with its Mixamo rig, in SMPL conventions.
+
+Anny's Mixamo rig has bones named like SMPL's 22 body joints. This module maps SMPL-style axis-angle poses
+onto those bones so that the same pose parameters mean the same thing here and on SMPL:
+
+* axes: Anny is z-up with the body facing -y; SMPL is y-up facing +z. Rotations are conjugated by the fixed
+  change of axes ``C`` (``x_smpl = C @ x_anny``) and outputs are returned in the SMPL axes.
+* rest pose: Anny rests in an A-pose, SMPL in a T-pose. A constant correction ``Q`` (the rotation taking the
+  rest arm direction to horizontal) is applied at each shoulder, ``D_shoulder = R_shoulder Q``, and conjugated
+  into the arm's descendants, ``D = Q^T R Q``, so that zero pose is a T-pose and posed arm segments point where
+  SMPL's would.
+* shape: ``betas (B, 6)`` are Anny's phenotypes (gender, age, muscle, weight, height, proportions) through a
+  sigmoid, so ``betas = 0`` is Anny's average adult and the map is smooth and bounded.
+
+Anny's "local-ref" pose parameterisation composes world-aligned local rotations, ``G_c = G_parent D_c``, which is
+exactly SMPL's kinematic chain for world-aligned rest frames.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+from pathlib import Path
+
+import torch
+
+from hoi.body.base import NUM_JOINTS, SMPL_JOINT_NAMES, BodyModel, parts_from_weights
+from hoi.geometry import axis_angle_to_matrix
+
+#: Mixamo bone for each SMPL joint, in SMPL order.
+MIXAMO_BONES: tuple[str, ...] = (
+    "Hips", "LeftUpLeg", "RightUpLeg", "Spine", "LeftLeg", "RightLeg", "Spine1", "LeftFoot", "RightFoot",
+    "Spine2", "LeftToeBase", "RightToeBase", "Neck", "LeftShoulder", "RightShoulder", "Head", "LeftArm",
+    "RightArm", "LeftForeArm", "RightForeArm", "LeftHand", "RightHand",
+)
+#: ``x_smpl = AXES @ x_anny``: Anny (x left, y back, z up) -> SMPL (x left, y up, z forward).
+AXES = torch.tensor([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
+#: (limb root joint, limb end joint, SMPL rest direction of root -> end): Anny's A-pose limbs -> SMPL's T-pose.
+REST_CORRECTIONS: tuple[tuple[int, int, tuple[float, float, float]], ...] = (
+    (16, 20, (1.0, 0.0, 0.0)),  # left arm horizontal
+    (17, 21, (-1.0, 0.0, 0.0)),  # right arm horizontal
+    (1, 7, (0.0, -1.0, 0.0)),  # left leg vertical
+    (2, 8, (0.0, -1.0, 0.0)),  # right leg vertical
+)
+
+_LOCK = threading.Lock()
+_ANNY_CORE: dict[tuple[str, str], torch.nn.Module] = {}
+
+
+def default_cache_dir() -> Path:
+    """``$ANNY_CACHE_DIR``, else ``$XDG_CACHE_HOME/hoi/anny`` (``~/.cache/hoi/anny``)."""
+    if os.environ.get("ANNY_CACHE_DIR"):
+        return Path(os.environ["ANNY_CACHE_DIR"])
+    return Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "hoi" / "anny"
+
+
+def _anny_core(cache_dir: Path, rig: str = "mixamo") -> torch.nn.Module:
+    """Build Anny once per process and cache dir (the first build ever takes ~45 s and fills the cache)."""
+    key = (str(cache_dir), rig)
+    with _LOCK:
+        if key not in _ANNY_CORE:
+            cache_dir.mkdir(parents=True, exist_ok=True)
+            import warp
+
+            # Anny's skinning imports warp, which otherwise prints a banner on stdout and caches in ~/.cache.
+            warp.config.log_level = getattr(warp, "LOG_WARNING", 30)
+            warp.config.kernel_cache_dir = str(cache_dir / "warp")
+            import anny
+            import anny.paths
+
+            anny.paths.set_anny_cache_path(cache_dir)
+            model = anny.Anny(rig=rig).to(dtype=torch.float32)
+            model.eval()
+            for p in model.parameters():
+                p.requires_grad_(False)
+            _ANNY_CORE[key] = model
+        return _ANNY_CORE[key]
+
+
+def _rotation_between(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """Smallest rotation taking unit vector ``a (3,)`` to unit vector ``b (3,)``: ``(3, 3)``."""
+    a, b = torch.nn.functional.normalize(a, dim=0), torch.nn.functional.normalize(b, dim=0)
+    axis = torch.linalg.cross(a, b, dim=0)
+    s, c = torch.linalg.norm(axis), torch.dot(a, b)
+    if s < 1e-9:
+        return torch.eye(3, dtype=a.dtype)
+    return axis_angle_to_matrix(axis / s * torch.atan2(s, c))
+
+
+class AnnyBody(BodyModel):
+    """Anny in SMPL conventions (see module docstring). ``betas (B, 6)``; 13,718 vertices."""
+
+    kind = "anny"
+    BETA_NAMES = ("gender", "age", "muscle", "weight", "height", "proportions")
+    num_betas = len(BETA_NAMES)
+
+    def __init__(self, cache_dir: str | os.PathLike | None = None):
+        super().__init__()
+        self.cache_dir = Path(cache_dir) if cache_dir else default_cache_dir()
+        core = _anny_core(self.cache_dir)
+        object.__setattr__(self, "_core", core)  # shared, not a registered submodule (not saved, not moved twice)
+        labels = list(core.bone_labels)
+        missing = [b for b in MIXAMO_BONES if f"mixamorig:{b}" not in labels]
+        if missing:
+            raise RuntimeError(f"the installed anny's mixamo rig lacks bones {missing}")
+        bone_of_joint = torch.tensor([labels.index(f"mixamorig:{b}") for b in MIXAMO_BONES])
+        self.register_buffer("bone_of_joint", bone_of_joint, persistent=False)
+        self.register_buffer("axes", AXES.clone(), persistent=False)
+        self.register_buffer("faces", core.faces.long().clone(), persistent=False)
+
+        # Rest pose at average shape, SMPL axes.
+        with torch.no_grad():
+            eye = torch.eye(4).expand(1, core.bone_count, 4, 4)
+            out = core(pose_parameters=eye, phenotype_kwargs=torch.full((1, 6), 0.5))
+            rest_v = out["vertices"][0] @ AXES.T
+            rest_j = out["bone_poses"][0, bone_of_joint, :3, 3] @ AXES.T
+        # A-pose -> T-pose correction per limb (arms horizontal, legs vertical), and the bones it is conjugated into.
+        parents = list(core.bone_parents)
+        corr = torch.eye(3).repeat(core.bone_count, 1, 1)
+        chain = torch.zeros(core.bone_count, dtype=torch.long)  # 1 + index of the limb a bone descends from
+        for side, (root, end, target) in enumerate(REST_CORRECTIONS):
+            Q = _rotation_between(rest_j[end] - rest_j[root], torch.tensor(target))
+            root_bone = int(bone_of_joint[root])
+            corr[root_bone] = AXES.T @ Q @ AXES  # in Anny axes
+            for b in range(core.bone_count):
+                a = b
+                while a >= 0 and a != root_bone:
+                    a = parents[a] if a > 0 else -1
+                if a >= 0:
+                    chain[b] = side + 1
+        self.register_buffer("rest_correction", corr, persistent=False)
+        self.register_buffer("chain_of_bone", chain, persistent=False)
+        self.register_buffer("chain_roots", bone_of_joint[[r for r, _, _ in REST_CORRECTIONS]].clone(), persistent=False)
+        # Corrected rest (T-pose) vertices and joints.
+        self.register_buffer("v_template_rest", torch.zeros_like(rest_v), persistent=False)
+        with torch.no_grad():
+            v, j = self._forward_local(torch.zeros(1, 6), torch.zeros(1, 21, 3))
+        self.v_template_rest.copy_(v[0])
+        self.register_buffer("j_template_rest", j[0].clone(), persistent=False)
+
+        # Parts: the SMPL joint whose bones dominate each vertex's skinning weights.
+        joint_of_bone = torch.full((core.bone_count,), -1, dtype=torch.long)
+        joint_of_bone[bone_of_joint] = torch.arange(NUM_JOINTS)
+        for b in range(core.bone_count):
+            a = b
+            while joint_of_bone[a] < 0:
+                a = parents[a]
+            joint_of_bone[b] = joint_of_bone[a]
+        idx, w = core.vertex_bone_indices.long(), core.vertex_bone_weights
+        score = torch.zeros(idx.shape[0], NUM_JOINTS).scatter_add_(1, joint_of_bone[idx], w.float())
+        self.parts = parts_from_weights(score.argmax(1), self.v_template_rest, self.faces, self.j_template_rest[0])
+
+    def _forward_local(self, betas: torch.Tensor, body_pose: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        core = self._core
+        B = betas.shape[0]
+        C = self.axes.to(body_pose.dtype)
+        R = axis_angle_to_matrix(body_pose)  # (B, 21, 3, 3), SMPL axes
+        R = C.T @ R @ C  # Anny axes
+        nb = core.bone_count
+        D = torch.eye(3, dtype=R.dtype, device=R.device).repeat(B, nb, 1, 1)
+        D = D.index_copy(1, self.bone_of_joint[1:], R)
+        # Limb roots: D Q; their descendants: Q^T D Q, with Q the correction stored on the limb's root bone.
+        Q = self.rest_correction.to(R.dtype)
+        in_chain = self.chain_of_bone > 0
+        limb_root = torch.cat([torch.arange(nb, device=R.device)[:, None], self.chain_roots[None].expand(nb, -1)], 1)
+        Qc = Q[limb_root.gather(1, self.chain_of_bone[:, None])[:, 0]][None]  # (1, nb, 3, 3)
+        is_root = torch.zeros(nb, dtype=torch.bool, device=R.device)
+        is_root[self.chain_roots] = True
+        D = torch.where(is_root[None, :, None, None], D @ Qc,
+                        torch.where(in_chain[None, :, None, None], Qc.transpose(-1, -2) @ D @ Qc, D))
+        pose = torch.zeros(B, nb, 4, 4, dtype=R.dtype, device=R.device)
+        pose[:, :, :3, :3] = D
+        pose[:, :, 3, 3] = 1.0
+        out = core(pose_parameters=pose, phenotype_kwargs=torch.sigmoid(betas).to(torch.float32))
+        verts = out["vertices"] @ C.T  # row vectors: x_smpl^T = x_anny^T C^T
+        joints = out["bone_poses"][:, self.bone_of_joint, :3, 3] @ C.T
+        return verts, joints

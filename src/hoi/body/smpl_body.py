@@ -1,0 +1,120 @@
+"""SMPL and SMPL-X bodies through the ``smplx`` package, for users who own the licensed model files.
+
+Model files are read without running arbitrary pickle code: ``.pkl`` files go through
+:func:`hoi.data.safe_load_pickle` (numpy, scipy sparse and chumpy arrays only), ``.npz`` files through
+``numpy.load(allow_pickle=False)``.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from hoi.body.base import NUM_BODY_POSE, NUM_JOINTS, BodyModel, parts_from_weights
+from hoi.data import safe_load_pickle
+
+REQUIRED_KEYS = ("v_template", "shapedirs", "posedirs", "J_regressor", "kintree_table", "weights", "f")
+
+
+def load_model_arrays(path: str | os.PathLike) -> dict[str, np.ndarray]:
+    """Read an SMPL/SMPL-X model file (``.pkl`` or ``.npz``) into numpy arrays, safely.
+
+    Raises:
+        FileNotFoundError: no such file (the message says where to put the licensed file).
+        ValueError: a required array is missing or the format is unknown.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"SMPL/SMPL-X model file not found: {path} (download it from the SMPL or "
+                                "SMPL-X website after accepting its licence, and set body.model_path)")
+    if path.suffix == ".pkl":
+        data = safe_load_pickle(path)
+        if not isinstance(data, dict):
+            raise ValueError(f"{path}: expected a dict of arrays, got {type(data).__name__}")
+    elif path.suffix == ".npz":
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                data = {k: z[k] for k in z.files}
+        except ValueError as e:
+            raise ValueError(f"{path}: holds pickled objects, refusing to load them ({e})") from None
+    else:
+        raise ValueError(f"{path}: unknown model format {path.suffix!r} (expected .pkl or .npz)")
+    missing = [k for k in REQUIRED_KEYS if k not in data]
+    if missing:
+        raise ValueError(f"{path}: not an SMPL-family model file, missing {missing}")
+    out = {}
+    for k, v in data.items():
+        if hasattr(v, "toarray"):  # scipy sparse J_regressor
+            v = v.toarray()
+        out[k] = np.asarray(v) if not isinstance(v, str) else v
+    return out
+
+
+class SMPLBody(BodyModel):
+    """SMPL (``kind="smpl"``) or SMPL-X (``kind="smplx"``) body through ``smplx``, in the body frame.
+
+    Args:
+        model_path: the ``.pkl``/``.npz`` model file.
+        kind: ``"smpl"`` or ``"smplx"``.
+        num_betas: shape parameters used (10 by default).
+    """
+
+    def __init__(self, model_path: str | os.PathLike, kind: str = "smpl", num_betas: int = 10):
+        super().__init__()
+        import smplx
+
+        if kind not in ("smpl", "smplx"):
+            raise ValueError(f"unknown SMPL-family kind {kind!r}; expected 'smpl' or 'smplx'")
+        self.kind, self.num_betas, self.model_path = kind, int(num_betas), Path(model_path)
+        arrays = load_model_arrays(model_path)
+        n_shape = arrays["shapedirs"].shape[-1]
+        if kind == "smplx":
+            n_shape = min(n_shape, 300)
+        if self.num_betas > n_shape:
+            raise ValueError(f"{model_path}: num_betas={num_betas} but the model has {n_shape} shape components")
+        common = dict(num_betas=self.num_betas, create_betas=False, create_global_orient=False,
+                      create_body_pose=False, create_transl=False)
+        if kind == "smpl":
+            self.smpl = smplx.SMPL(model_path=str(Path(model_path).parent), data_struct=smplx.utils.Struct(**arrays),
+                                   **common)
+        else:
+            with tempfile.TemporaryDirectory() as tmp:  # hand smplx a pickle-free npz of the safe arrays
+                npz = Path(tmp) / "SMPLX_NEUTRAL.npz"
+                np.savez(npz, **{k: v for k, v in arrays.items() if isinstance(v, np.ndarray) and v.dtype != object})
+                self.smpl = smplx.SMPLX(model_path=str(npz), use_pca=False, create_left_hand_pose=False,
+                                        create_right_hand_pose=False, create_expression=False,
+                                        create_jaw_pose=False, create_leye_pose=False, create_reye_pose=False,
+                                        num_expression_coeffs=10, **common)
+        self.register_buffer("faces", torch.as_tensor(np.asarray(arrays["f"], dtype=np.int64)), persistent=False)
+        with torch.no_grad():
+            self.register_buffer("v_template_rest", torch.zeros(self.smpl.v_template.shape), persistent=False)
+            v, j = self._forward_local(torch.zeros(1, self.num_betas), torch.zeros(1, NUM_BODY_POSE, 3))
+            self.v_template_rest.copy_(v[0])
+            self.register_buffer("j_template_rest", j[0].clone(), persistent=False)
+        parents = np.asarray(arrays["kintree_table"][0]).astype(np.int64)
+        parents[0] = -1
+        dominant = np.asarray(arrays["weights"]).argmax(1)
+        for _ in range(len(parents)):  # hands/face joints -> their first ancestor among the 22 body joints
+            dominant = np.where(dominant >= NUM_JOINTS, parents[dominant], dominant)
+        self.parts = parts_from_weights(torch.as_tensor(dominant), self.v_template_rest, self.faces,
+                                        self.j_template_rest[0])
+
+    def _forward_local(self, betas: torch.Tensor, body_pose: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        B = betas.shape[0]
+        pose = body_pose.reshape(B, -1)
+        if self.kind == "smpl":  # SMPL has 23 body joints: the two hand joints stay at rest
+            pose = torch.cat([pose, pose.new_zeros(B, 6)], 1)
+        extra = {}
+        if self.kind == "smplx":
+            z = pose.new_zeros(B, 3)
+            extra = dict(jaw_pose=z, leye_pose=z, reye_pose=z, left_hand_pose=pose.new_zeros(B, 45),
+                         right_hand_pose=pose.new_zeros(B, 45), expression=pose.new_zeros(B, 10))
+        out = self.smpl(betas=betas, body_pose=pose, global_orient=pose.new_zeros(B, 3),
+                        transl=pose.new_zeros(B, 3), **extra)
+        joints = out.joints[:, :NUM_JOINTS]
+        pelvis = joints[:, :1]
+        return out.vertices - pelvis, joints - pelvis
