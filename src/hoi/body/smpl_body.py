@@ -54,6 +54,11 @@ def load_model_arrays(path: str | os.PathLike) -> dict[str, np.ndarray]:
     return out
 
 
+class _KinematicJointsOnly(torch.nn.Module):
+    def forward(self, vertices: torch.Tensor, joints: torch.Tensor) -> torch.Tensor:
+        return joints
+
+
 class SMPLBody(BodyModel):
     """SMPL (``kind="smpl"``) or SMPL-X (``kind="smplx"``) body through ``smplx``, in the body frame.
 
@@ -89,6 +94,8 @@ class SMPLBody(BodyModel):
                                         create_right_hand_pose=False, create_expression=False,
                                         create_jaw_pose=False, create_leye_pose=False, create_reye_pose=False,
                                         num_expression_coeffs=10, **common)
+        # Only the 22 kinematic body joints are used: skip smplx's extra vertex-picked keypoints (nose, toes...).
+        self.smpl.vertex_joint_selector = _KinematicJointsOnly()
         self.register_buffer("faces", torch.as_tensor(np.asarray(arrays["f"], dtype=np.int64)), persistent=False)
         with torch.no_grad():
             self.register_buffer("v_template_rest", torch.zeros(self.smpl.v_template.shape), persistent=False)

@@ -7,6 +7,7 @@ so a hostile file cannot run code.
 
 from __future__ import annotations
 
+import codecs
 import io
 import os
 import pickle
@@ -47,6 +48,11 @@ def _allowed() -> dict[tuple[str, str], Any]:
     for mod in ("numpy.core.multiarray", "numpy._core.multiarray"):
         allowed[(mod, "_reconstruct")] = _ma._reconstruct
         allowed[(mod, "scalar")] = _ma.scalar
+    from numpy._core import numeric as _num
+
+    for mod in ("numpy.core.numeric", "numpy._core.numeric"):
+        allowed[(mod, "_frombuffer")] = _num._frombuffer  # protocol-5 numpy arrays
+    allowed[("_codecs", "encode")] = codecs.encode  # bytes in protocol-2 pickles written by Python 3
     allowed[("numpy", "ndarray")] = np.ndarray
     allowed[("numpy", "dtype")] = np.dtype
     for name in ("float64", "float32", "float16", "int64", "int32", "int16", "uint8", "uint32", "bool_"):

@@ -1,0 +1,211 @@
+import pickle
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+import torch
+import trimesh
+from scipy.spatial.transform import Rotation
+
+from hoi.body import SMPL_JOINT_NAMES, SMPL_PARENTS, build_body_model
+from hoi.data import UnsafePickleError
+
+J = {n: i for i, n in enumerate(SMPL_JOINT_NAMES)}
+
+
+# ---------------------------------------------------------------- Anny (embedded default)
+def test_anny_rest_pose_is_a_t_pose_with_pelvis_at_origin(anny_body):
+    out = anny_body(torch.zeros(1, 6), torch.zeros(1, 21, 3))
+    j = out.joints[0]
+    assert out.vertices.shape == (1, anny_body.num_vertices, 3) and out.joints.shape == (1, 22, 3)
+    assert torch.allclose(j[0], torch.zeros(3), atol=1e-6)
+    # SMPL axes: y up, x to the body's left, T-pose arms horizontal, legs vertical, mirror symmetric.
+    assert j[J["head"], 1] > j[J["neck"], 1] > j[J["spine3"], 1] > 0 > j[J["l_knee"], 1] > j[J["l_ankle"], 1]
+    assert j[J["l_wrist"], 0] > 0.45 and j[J["r_wrist"], 0] < -0.45
+    assert abs(j[J["l_wrist"], 1] - j[J["l_shoulder"], 1]) < 0.02
+    assert abs(j[J["l_ankle"], 0] - j[J["l_hip"], 0]) < 0.03
+    mirrored = j[[J["r_wrist"], J["r_ankle"], J["r_shoulder"]]] * torch.tensor([-1.0, 1, 1])
+    assert torch.allclose(j[[J["l_wrist"], J["l_ankle"], J["l_shoulder"]]], mirrored, atol=0.02)
+    height = out.vertices[0, :, 1].max() - out.vertices[0, :, 1].min()
+    assert 1.5 < height < 1.9
+
+
+def _rotate_about(p, centre, rotvec):
+    R = torch.as_tensor(Rotation.from_rotvec(rotvec).as_matrix(), dtype=torch.float32)
+    return (p - centre) @ R.T + centre
+
+
+def test_anny_pose_follows_smpl_kinematic_chain(anny_body):
+    """A local rotation at a joint rotates its descendants rigidly about it, in world-aligned SMPL axes."""
+    rest = anny_body(None, torch.zeros(1, 21, 3)).joints[0]
+    for joint, child, rotvec in (("l_shoulder", "l_wrist", [0.0, 0.0, 1.2]), ("r_elbow", "r_wrist", [0.0, -1.0, 0.3]),
+                                 ("l_knee", "l_ankle", [1.3, 0.0, 0.0]), ("spine1", "head", [0.4, 0.2, 0.0])):
+        pose = torch.zeros(1, 21, 3)
+        pose[0, J[joint] - 1] = torch.tensor(rotvec)
+        posed = anny_body(None, pose).joints[0]
+        expected = _rotate_about(rest[J[child]], rest[J[joint]], rotvec)
+        assert torch.allclose(posed[J[child]], expected, atol=2e-3), (joint, posed[J[child]], expected)
+        assert torch.allclose(posed[J[joint]], rest[J[joint]], atol=1e-4)
+
+
+def test_anny_global_orient_and_transl_closed_form(anny_body):
+    g = torch.manual_seed(1)
+    betas, pose = 0.5 * torch.randn(2, 6, generator=g), 0.2 * torch.randn(2, 21, 3, generator=g)
+    orient, transl = torch.randn(2, 3, generator=g), torch.randn(2, 3, generator=g)
+    local = anny_body(betas, pose)
+    moved = anny_body(betas, pose, orient, transl)
+    for b in range(2):
+        R = torch.as_tensor(Rotation.from_rotvec(orient[b].numpy()).as_matrix(), dtype=torch.float32)
+        assert torch.allclose(moved.vertices[b], local.vertices[b] @ R.T + transl[b], atol=1e-5)
+        assert torch.allclose(moved.joints[b, 0], transl[b], atol=1e-5)
+
+
+def test_anny_shape_changes_height(anny_body):
+    tall = anny_body(torch.tensor([[0, 0, 0, 0, 3.0, 0]])).vertices[0, :, 1]
+    short = anny_body(torch.tensor([[0, 0, 0, 0, -3.0, 0]])).vertices[0, :, 1]
+    assert (tall.max() - tall.min()) > (short.max() - short.min()) + 0.1
+
+
+def test_anny_finite_difference_gradients(anny_body):
+    """Autograd against central differences on a few shape and pose parameters (float32, so loose)."""
+    g = torch.Generator().manual_seed(2)
+    w = torch.randn(anny_body.num_vertices, 3, generator=g)
+    betas0, pose0 = 0.3 * torch.randn(1, 6, generator=g), 0.3 * torch.randn(1, 21, 3, generator=g)
+
+    def f(betas, pose):
+        out = anny_body(betas, pose)
+        return (out.vertices[0] * w).sum() / 1000 + out.joints.sum()
+
+    betas, pose = betas0.clone().requires_grad_(True), pose0.clone().requires_grad_(True)
+    f(betas, pose).backward()
+    eps = 1e-2
+    for kind, idx in (("betas", (0, 4)), ("betas", (0, 0)), ("pose", (0, 15, 2)), ("pose", (0, 3, 0)), ("pose", (0, 17, 1))):
+        base = betas0 if kind == "betas" else pose0
+        plus, minus = base.clone(), base.clone()
+        plus[idx] += eps
+        minus[idx] -= eps
+        args_p = (plus, pose0) if kind == "betas" else (betas0, plus)
+        args_m = (minus, pose0) if kind == "betas" else (betas0, minus)
+        with torch.no_grad():
+            fd = (f(*args_p) - f(*args_m)) / (2 * eps)
+        ad = (betas.grad if kind == "betas" else pose.grad)[idx]
+        assert abs(ad - fd) <= 0.03 * abs(fd) + 1e-2, (kind, idx, float(ad), float(fd))
+
+
+def test_anny_parts_are_where_they_belong(anny_body):
+    out = anny_body(None, None)
+    v, j = out.vertices[0], out.joints[0]
+    for part, joint in (("left_hand", "l_wrist"), ("right_hand", "r_wrist"), ("left_foot", "l_ankle"), ("head", "head")):
+        ids = anny_body.part_vertices(part)
+        assert len(ids) > 50
+        assert torch.linalg.norm(v[ids].mean(0) - j[J[joint]]) < 0.15, part
+    back, front = v[anny_body.part_vertices("back")], v[anny_body.part_vertices("front")]
+    assert back[:, 2].mean() < front[:, 2].mean()  # back is behind (-z), front ahead
+    butt = v[anny_body.part_vertices("butt")]
+    assert butt[:, 2].mean() < 0 and -0.3 < butt[:, 1].mean() < 0.1
+    with pytest.raises(ValueError, match="unknown body part"):
+        anny_body.part_vertices("tail")
+
+
+def test_anny_bad_inputs(anny_body):
+    with pytest.raises(ValueError, match="body_pose"):
+        anny_body(None, torch.zeros(1, 20, 3))
+    with pytest.raises(ValueError, match="NaN"):
+        anny_body(torch.full((1, 6), float("nan")))
+    with pytest.raises(ValueError, match="batch"):
+        anny_body(torch.zeros(2, 6), torch.zeros(3, 21, 3))
+    with pytest.raises(ValueError, match="unknown body model"):
+        build_body_model("star")
+
+
+# ---------------------------------------------------------------- SMPL through smplx, on a model file written here
+SMPL_PARENTS_24 = list(SMPL_PARENTS) + [20, 21]
+
+
+def _write_tiny_smpl(path, seed=0):
+    """A small model in the official SMPL .pkl layout (24 joints, chumpy-free arrays, sparse J_regressor)."""
+    rng = np.random.default_rng(seed)
+    mesh = trimesh.creation.icosphere(subdivisions=2)
+    v = np.array(mesh.vertices, dtype=np.float64) * np.array([0.3, 0.9, 0.2])
+    V = len(v)
+    joints = np.array([[0, 0, 0]] + [[0.1 * np.sign(i % 2 - 0.5), -0.05 * i + 0.5, 0] for i in range(1, 24)])
+    # J_regressor: each joint = weighted mean of its 4 nearest vertices
+    rows, cols, vals = [], [], []
+    for j, p in enumerate(joints):
+        near = np.argsort(np.linalg.norm(v - p, axis=1))[:4]
+        w = rng.random(4) + 0.5
+        rows += [j] * 4
+        cols += near.tolist()
+        vals += (w / w.sum()).tolist()
+    weights = rng.random((V, 24)) ** 8
+    weights /= weights.sum(1, keepdims=True)
+    model = {
+        "v_template": v,
+        "shapedirs": 0.01 * rng.standard_normal((V, 3, 10)),
+        "posedirs": 0.005 * rng.standard_normal((V, 3, 207)),
+        "J_regressor": sp.csc_matrix((vals, (rows, cols)), shape=(24, V)),
+        "kintree_table": np.array([[4294967295] + SMPL_PARENTS_24[1:], list(range(24))], dtype=np.int64),
+        "weights": weights,
+        "f": np.array(mesh.faces, dtype=np.uint32),
+    }
+    with open(path, "wb") as f:
+        pickle.dump(model, f, protocol=2)
+    return model
+
+
+def _naive_smpl(model, betas, body_pose):
+    """Plain numpy SMPL (shape blend, joint regression, pose blend, kinematic chain, LBS), body frame."""
+    v_shaped = model["v_template"] + model["shapedirs"] @ betas
+    Jr = model["J_regressor"].toarray() @ v_shaped
+    pose = np.concatenate([np.zeros(3), body_pose.reshape(-1), np.zeros(6)]).reshape(24, 3)
+    R = Rotation.from_rotvec(pose).as_matrix()
+    v_posed = v_shaped + model["posedirs"] @ (R[1:] - np.eye(3)).reshape(-1)
+    G = np.zeros((24, 4, 4))
+    for j in range(24):
+        local = np.eye(4)
+        local[:3, :3] = R[j]
+        local[:3, 3] = Jr[j] - (Jr[SMPL_PARENTS_24[j]] if j else 0)
+        G[j] = local if j == 0 else G[SMPL_PARENTS_24[j]] @ local
+    A = G.copy()
+    for j in range(24):
+        A[j, :3, 3] -= G[j, :3, :3] @ Jr[j]
+    T = np.einsum("vj,jab->vab", model["weights"], A)
+    verts = np.einsum("vab,vb->va", T[:, :3, :3], v_posed) + T[:, :3, 3]
+    joints = G[:22, :3, 3]
+    return verts - joints[0], joints - joints[0]
+
+
+def test_smpl_model_file_matches_naive_reference(tmp_path):
+    path = tmp_path / "SMPL_NEUTRAL.pkl"
+    model = _write_tiny_smpl(path)
+    body = build_body_model("smpl", model_path=path)
+    body = body.double()
+    rng = np.random.default_rng(3)
+    betas, pose = rng.standard_normal(10), 0.4 * rng.standard_normal((21, 3))
+    out = body(torch.as_tensor(betas)[None], torch.as_tensor(pose)[None])
+    v_ref, j_ref = _naive_smpl(model, betas, pose)
+    np.testing.assert_allclose(out.vertices[0].numpy(), v_ref, atol=1e-6)
+    np.testing.assert_allclose(out.joints[0].numpy(), j_ref, atol=1e-6)
+    assert body.faces.shape == (len(model["f"]), 3) and body.num_betas == 10
+    assert set(body.parts) >= {"left_hand", "right_hand", "back", "butt"}
+
+
+def test_smpl_loader_refuses_code_and_reports_problems(tmp_path):
+    class Evil:
+        def __reduce__(self):
+            import os
+
+            return (os.system, ("echo pwned",))
+
+    evil = tmp_path / "evil.pkl"
+    evil.write_bytes(pickle.dumps({"v_template": Evil()}))
+    with pytest.raises(UnsafePickleError, match="os.system|posix.system"):
+        build_body_model("smpl", model_path=evil)
+    with pytest.raises(FileNotFoundError, match="SMPL"):
+        build_body_model("smpl", model_path=tmp_path / "missing.pkl")
+    partial = tmp_path / "partial.npz"
+    np.savez(partial, v_template=np.zeros((3, 3)))
+    with pytest.raises(ValueError, match="missing"):
+        build_body_model("smpl", model_path=partial)
+    with pytest.raises(ValueError, match="model_path"):
+        build_body_model("smplx")
