@@ -56,7 +56,7 @@ def load_model_arrays(path: str | os.PathLike) -> dict[str, np.ndarray]:
 
 class _KinematicJointsOnly(torch.nn.Module):
     def forward(self, vertices: torch.Tensor, joints: torch.Tensor) -> torch.Tensor:
-        return joints
+        return joints.clone()  # a copy: smplx adds transl to it in place, which must not touch its autograd inputs
 
 
 class SMPLBody(BodyModel):
