@@ -1,0 +1,61 @@
+import json
+
+import numpy as np
+import pytest
+
+from hoi import tracking
+from hoi.io import SchemaError, read_table, write_json, write_table
+
+
+def test_table_round_trip_with_array_columns(tmp_path):
+    p = tmp_path / "t.parquet"
+    arr = np.random.default_rng(0).random((5, 23, 3)).astype(np.float32)
+    write_table(p, {"frame": np.arange(5), "x": arr, "blob": [b"a", b"", b"ccc", b"d", b"e"]}, "demo", 2, {"fps": 3})
+    cols, meta = read_table(p, "demo", 2)
+    np.testing.assert_array_equal(cols["x"], arr)
+    assert cols["blob"][2] == b"ccc" and meta["fps"] == 3 and list(cols["frame"]) == list(range(5))
+    with pytest.raises(SchemaError, match="version 2"):
+        read_table(p, "demo", 3)
+    with pytest.raises(SchemaError, match="expected 'frames'"):
+        read_table(p, "frames")
+    with pytest.raises(SchemaError, match="missing columns"):
+        read_table(p, "demo", columns=["nope"])
+    with pytest.raises(ValueError, match="rows"):
+        write_table(tmp_path / "bad.parquet", {"a": np.arange(3), "b": np.arange(4)}, "demo", 1)
+    assert not (tmp_path / "bad.parquet").exists()
+    assert [f.name for f in tmp_path.iterdir()] == ["t.parquet"]  # no temporary files left behind
+
+
+def test_write_json_refuses_nan_and_is_atomic(tmp_path):
+    write_json(tmp_path / "a.json", {"x": np.float32(1.5), "y": np.arange(2)})
+    assert json.loads((tmp_path / "a.json").read_text()) == {"x": 1.5, "y": [0, 1]}
+    with pytest.raises(ValueError):
+        write_json(tmp_path / "b.json", {"x": float("nan")})
+    assert not (tmp_path / "b.json").exists()
+
+
+def test_mlflow_job_runs_are_tagged_and_failures_marked(tmp_path, monkeypatch):
+    import mlflow
+
+    monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
+    uri = tracking.resolve_tracking_uri(tmp_path)
+    assert uri.startswith("sqlite:///") and uri.endswith("mlflow.db")
+    tracking.init_tracking(uri, "hoi", tmp_path / "art")
+    params = {"world": {"videos": 4, "fps": 6}, "seed": 1}
+    with tracking.job_run(uri, "hoi", tmp_path / "art", "world", params, category="bicycle") as run:
+        run.log_metrics({"frames": 12, "nan_is_dropped": float("nan")})
+        (tmp_path / "plot.txt").write_text("x")
+        run.log_artifact(tmp_path / "plot.txt")
+    with pytest.raises(RuntimeError):
+        with tracking.job_run(uri, "hoi", tmp_path / "art", "world", params, category="cello"):
+            raise RuntimeError("boom")
+    client = mlflow.MlflowClient(uri)
+    exp = client.get_experiment_by_name("hoi")
+    runs = {r.data.tags["category"]: r for r in client.search_runs([exp.experiment_id])}
+    ok, failed = runs["bicycle"], runs["cello"]
+    assert ok.info.status == "FINISHED" and failed.info.status == "FAILED"
+    assert ok.data.tags["rule"] == "world" and ok.data.tags["config_hash"] == tracking.config_hash(params)
+    assert ok.data.params["world.videos"] == "4" and ok.data.metrics == {"frames": 12.0}
+    assert [a.path for a in client.list_artifacts(ok.info.run_id)] == ["plot.txt"]
+    monkeypatch.setenv("MLFLOW_TRACKING_URI", "http://example.invalid:5000")
+    assert tracking.resolve_tracking_uri(tmp_path) == "http://example.invalid:5000"
