@@ -74,24 +74,27 @@ def object_mesh() -> trimesh.Trimesh:
     return _capsule([0.45, 0.0, 0.35], [0.1, 0.6, 0.55], 0.04, (50, 50))
 
 
-def scene(size: int):
+def scene(size: int, distance: float = 3.0):
     body = body_mesh()
     obj = object_mesh()
-    # camera 3 m in front of the body, looking at it; body frame y up -> camera y down
+    # camera `distance` m in front of the body, looking at it; body y up -> camera y down
     R = np.diag([1.0, -1.0, -1.0])
-    T = np.array([0.0, 0.0, 3.0])
+    T = np.array([0.0, 0.0, distance])
     meshes = [(body.vertices @ R.T + T, body.faces), (obj.vertices @ R.T + T, obj.faces)]
     f = 1.2 * size
     return meshes, (f, f, size / 2, size / 2, size, size)
 
 
-def time_it(fn, frames: int, warmup: int = 2) -> float:
+def time_it(fn, frames: int, warmup: int = 2) -> tuple[float, float]:
+    """(mean, median) ms per call over `frames` timed calls."""
     for _ in range(warmup):
         fn()
-    t0 = time.perf_counter()
+    ts = []
     for _ in range(frames):
+        t0 = time.perf_counter()
         fn()
-    return (time.perf_counter() - t0) / frames * 1e3
+        ts.append(time.perf_counter() - t0)
+    return float(np.mean(ts) * 1e3), float(np.median(ts) * 1e3)
 
 
 def trimesh_peer(meshes, cam):
@@ -105,21 +108,31 @@ def trimesh_peer(meshes, cam):
     tri, ray, loc = inter.intersects_id(o, d, multiple_hits=False, return_locations=True)
     depth = np.full(w * h, np.inf)
     depth[ray] = loc[:, 2]
-    return tri, depth
+    return tri, ray, depth
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--frames", type=int, default=30)
     ap.add_argument("--size", type=int, default=512)
+    ap.add_argument("--distance", type=float, default=3.0, help="camera distance in m (smaller: close-up)")
     args = ap.parse_args()
-    meshes, cam = scene(args.size)
+    meshes, cam = scene(args.size, args.distance)
     nv = [len(v) for v, _ in meshes]
     nf = [len(f) for _, f in meshes]
     print(f"scene: body {nv[0]} vertices / {nf[0]} faces, object {nv[1]} vertices / {nf[1]} faces, "
-          f"{args.size}x{args.size}, {args.frames} frames")
+          f"{args.size}x{args.size}, camera at {args.distance} m, {args.frames} frames")
     fr = rasterize(meshes, *cam)
     print(f"coverage: {fr.covered.mean() * 100:.1f}% of the pixels")
+
+    # sanity: the peer sees the same faces
+    tri_p, ray_p, _ = trimesh_peer(meshes, cam)
+    offset = np.where(fr.instance_id == 1, len(meshes[0][1]), 0)
+    ours = np.where(fr.covered, fr.face_id + offset, -1).ravel()
+    peer = np.full(ours.shape, -1)
+    peer[ray_p] = tri_p
+    either = (ours >= 0) | (peer >= 0)
+    print(f"face-id agreement with the peer: {(ours == peer)[either].mean() * 100:.2f}% of covered pixels")
 
     res = {}
     res["hoi zbuffer (default)"] = time_it(lambda: rasterize(meshes, *cam, backend="zbuffer"), args.frames)
@@ -136,14 +149,14 @@ def main() -> None:
         TriangleMesh(s, tri.reshape(-1, 3), np.arange(len(tri) * 3, dtype=np.int32).reshape(-1, 3))
         s.run(np.zeros((1, 3), np.float32), np.array([[0, 0, 1]], np.float32))  # forces the commit
 
-    build_ms = time_it(build, args.frames)
-    shade_ms = time_it(lambda: shade(fr, meshes, [(0.8, 0.6, 0.5), (0.3, 0.5, 0.9)]), args.frames)
+    build_ms = time_it(build, args.frames)[0]
+    shade_ms = time_it(lambda: shade(fr, meshes, [(0.8, 0.6, 0.5), (0.3, 0.5, 0.9)]), args.frames)[0]
 
-    base = res["hoi zbuffer (default)"]
-    print(f"{'method':32s} {'ms/frame':>9s} {'vs default':>11s}")
-    for k, v in res.items():
-        print(f"{k:32s} {v:9.1f} {v / base:10.2f}x")
-    print(f"(embree scene build + commit alone: {build_ms:.1f} ms; shade() of one frame: {shade_ms:.1f} ms)")
+    base = res["hoi zbuffer (default)"][0]
+    print(f"{'rasterize':32s} {'mean ms':>8s} {'median':>8s} {'mean vs default':>16s}")
+    for k, (mean, med) in res.items():
+        print(f"{k:32s} {mean:8.1f} {med:8.1f} {mean / base:15.2f}x")
+    print(f"(embree scene build + commit alone: {build_ms:.1f} ms/frame; shade() of one frame: {shade_ms:.1f} ms)")
 
 
 if __name__ == "__main__":

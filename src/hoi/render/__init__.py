@@ -14,8 +14,10 @@ Camera and pixel convention (OpenCV pinhole)
   A projected point ``(u, v)`` lies in pixel ``(int(floor(v)), int(floor(u)))``.
   Arrays are indexed ``[i, j]`` = ``[row, col]`` = ``[v, u]``.
 * A pixel is covered by a triangle when its centre lies in the closed projected
-  triangle (a small tolerance keeps shared edges watertight; the depth test picks
-  one of the two triangles). Both sides of a triangle are rendered.
+  triangle. The z-buffer computes the crossing of an edge shared by two triangles
+  bit-identically for both, so meshes have no cracks; a centre exactly on a
+  shared edge is covered by both and the depth test (then the lower face index)
+  picks one. Both sides of a triangle are rendered (no back-face culling).
 * The pixel ray of ``(i, j)`` is ``t * ((j + 0.5 - cx)/fx, (i + 0.5 - cy)/fy, 1)``;
   ``depth`` is the camera-frame ``z`` of the hit (not the distance along the ray).
 * Near plane: geometry with ``z < near`` (default 1e-3 m) is clipped away;
@@ -34,13 +36,16 @@ API
 ``render(meshes, colors, fx, fy, cx, cy, width, height, *, supersample=1, ...)``
     -> rasterise + shade (optionally anti-aliased by supersampling).
 
-Backends: ``"zbuffer"`` (default, vectorised torch CPU z-buffer) and ``"embree"``
-(one Embree primary ray per pixel). Both agree on visibility up to ties; the depth
-and barycentrics of the winning face are recomputed the same way (float64 ray /
-triangle intersection) for both.
+Backends: ``"zbuffer"`` (default; a vectorised numpy scanline z-buffer, ~19 ms for
+a 512x512 frame of a 14k-vertex body and a 2.5k-vertex object on 2 CPU cores) and
+``"embree"`` (one Embree primary ray per pixel, ~3.5x slower mostly because the
+scene is rebuilt per call; see benchmarks/bench_render.py). They agree on
+visibility up to ties on edges; the depth and barycentrics of the winning face are
+recomputed the same way (float64 ray / triangle intersection) for both, so
+``depth`` is exact to float32 and ``bary`` reproduces the hit point.
 """
 
-from .raster import BACKENDS, DEFAULT_NEAR, Fragments, clip_near, interpolate, rasterize
+from .raster import BACKENDS, DEFAULT_NEAR, Fragments, interpolate, rasterize
 from .shading import DEFAULT_AMBIENT, DEFAULT_LIGHT_DIR, render, shade, vertex_normals
 
 __all__ = [
@@ -49,7 +54,6 @@ __all__ = [
     "DEFAULT_LIGHT_DIR",
     "DEFAULT_NEAR",
     "Fragments",
-    "clip_near",
     "interpolate",
     "rasterize",
     "render",

@@ -22,39 +22,40 @@ def available() -> bool:
     return True
 
 
-def raycast(tri: np.ndarray, p: np.ndarray, fx, fy, cx, cy, width: int, height: int) -> np.ndarray:
+def raycast(x, y, z, u, v, fx, fy, cx, cy, width: int, height: int):
     """Nearest triangle per pixel, same contract as ``_zbuffer.zbuffer``.
 
-    tri: (M, 3, 3) camera-frame triangles (already near-clipped);
-    p: (M, 3, 2) their screen coordinates (for the ray bounding box).
+    x, y, z: (3, M) camera-frame vertex coordinates of the (near-clipped)
+    triangles; u, v: (3, M) their screen coordinates (for the ray bounding box).
     """
     from embreex import rtcore_scene
     from embreex.mesh_construction import TriangleMesh
 
-    out = np.full((height, width), -1, dtype=np.int64)
-    if len(tri) == 0:
-        return out
-    u = p[..., 0]
-    v = p[..., 1]
-    with np.errstate(invalid="ignore"):
-        j0 = int(max(0, np.floor(np.nanmin(u) - 0.5)))
-        j1 = int(min(width - 1, np.ceil(np.nanmax(u) - 0.5)))
-        i0 = int(max(0, np.floor(np.nanmin(v) - 0.5)))
-        i1 = int(min(height - 1, np.ceil(np.nanmax(v) - 0.5)))
+    empty = (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64))
+    m = x.shape[1]
+    if m == 0:
+        return empty
+    j0 = int(max(0, np.floor(u.min() - 0.5)))
+    j1 = int(min(width - 1, np.ceil(u.max() - 0.5)))
+    i0 = int(max(0, np.floor(v.min() - 0.5)))
+    i1 = int(min(height - 1, np.ceil(v.max() - 0.5)))
     if j1 < j0 or i1 < i0:
-        return out
+        return empty
+    verts = np.empty((m, 3, 3), dtype=np.float32)  # triangle soup
+    for k in range(3):
+        verts[:, k, 0] = x[k]
+        verts[:, k, 1] = y[k]
+        verts[:, k, 2] = z[k]
     scene = rtcore_scene.EmbreeScene()
-    verts = np.ascontiguousarray(tri.reshape(-1, 3), dtype=np.float32)
-    faces = np.arange(len(verts), dtype=np.int32).reshape(-1, 3)
-    TriangleMesh(scene, verts, faces)
+    TriangleMesh(scene, verts.reshape(-1, 3), np.arange(3 * m, dtype=np.int32).reshape(-1, 3))
     jj = (np.arange(j0, j1 + 1, dtype=np.float64) + 0.5 - cx) / fx
     ii = (np.arange(i0, i1 + 1, dtype=np.float64) + 0.5 - cy) / fy
     d = np.empty((len(ii), len(jj), 3), dtype=np.float32)
     d[..., 0] = jj[None, :]
     d[..., 1] = ii[:, None]
     d[..., 2] = 1.0
-    d = d.reshape(-1, 3)
-    o = np.zeros_like(d)
-    prim = scene.run(o, d)
-    out[i0 : i1 + 1, j0 : j1 + 1] = prim.reshape(len(ii), len(jj))
-    return out
+    prim = scene.run(np.zeros((d.shape[0] * d.shape[1], 3), np.float32), d.reshape(-1, 3))
+    prim = prim.reshape(len(ii), len(jj))
+    r, c = np.nonzero(prim >= 0)
+    pix = (r + i0) * width + (c + j0)
+    return pix.astype(np.int64), prim[r, c].astype(np.int64)

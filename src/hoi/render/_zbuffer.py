@@ -1,232 +1,213 @@
-"""Vectorised torch z-buffer (the default backend of :func:`hoi.render.rasterize`).
+"""Vectorised scanline z-buffer in numpy (the default backend).
 
-Input: triangles already clipped against the near plane, in camera coordinates.
-Output: for every pixel, the index of the nearest covering triangle (or -1).
+Input: triangles already clipped against the near plane, as screen coordinates
+and camera-frame depths. Output: for every pixel the index of the nearest
+triangle covering its centre. There is no Python loop over pixels or triangles;
+the only loops are over blocks of ``_TRI_BLOCK`` triangles and chunks of at most
+``_CHUNK`` rows / samples, which keep the temporaries small and cache-resident.
 
-How it works (no per-pixel or per-face Python loop):
+1. Per triangle (float64): sort the vertices by ``(v, u)`` into A, B, C (top to
+   bottom), keep the rows ``i`` whose centre line ``v = i + 0.5`` lies in
+   ``[v_A, v_C]``, and write the inverse depth ``1/z`` (affine in screen space)
+   as ``q(u, v) = q_A + a (u - u_A) + b (v - v_A)``.
+2. Per (triangle, row): the covered pixel centres form the closed interval
+   between the crossing of the long edge A-C and that of A-B (above ``v_B``) or
+   B-C (below). An edge's crossing is always computed from its endpoints in
+   ``(v, u)`` order, so two triangles sharing an edge compute bit-identical
+   crossings: closed spans leave no gap along shared edges, and a centre exactly
+   on a shared edge is covered by both (the depth test decides).
+3. Per sample (pixel of a span): pack ``(depth rank, triangle index)`` into one
+   int64 key, the rank being derived from the float32 bits of ``q`` (larger
+   ``q`` = nearer = smaller key), and keep the minimum per pixel with
+   ``np.minimum.at``. Exact ties go to the lower triangle index, so the result
+   is deterministic.
 
-1. Project the vertices; for each triangle compute its pixel bounding box and the
-   affine screen-space functions ``l0(p), l1(p)`` (screen barycentrics) and
-   ``q(p) = 1/z`` (inverse depth is affine in screen space), expressed relative to
-   the bounding-box corner so that they are well conditioned in float32.
-2. Bin the triangles by bounding-box size (1, 2, 4, ... ``_DENSE_MAX`` pixels).
-   For each bin evaluate the three affine functions on a dense ``S x S`` grid
-   per triangle by broadcasting, and keep the samples inside the triangle.
-   Triangles with larger boxes are enumerated exactly (``repeat_interleave``),
-   cut into row bands and chunks so that memory stays bounded.
-3. Pack ``(inverse-depth rank, triangle index)`` into one int64 key per sample
-   and keep the minimum per pixel with ``scatter_reduce_(..., "amin")``: the
-   nearest triangle wins; exact ties go to the lower triangle index, so the
-   result is deterministic.
+The cost is proportional to the number of triangles, rows and covered samples,
+not to bounding-box areas, so long thin triangles (CAD meshes, capsules) and
+huge ones (close-ups) cost no more than their rows and pixels.
 
-Coverage rule: a pixel is covered when its centre lies inside the closed
-triangle, with a tolerance of ``_EPS`` in barycentric units, so that centres on
-an edge shared by two triangles are never lost (the depth test picks one).
+numpy rather than torch: numpy runs single-threaded, and torch's intra-op thread
+pool was measured to slow down by up to 10x when the cores are shared (parallel
+Snakemake jobs), for no gain at these array sizes.
 """
 
 from __future__ import annotations
 
 import numpy as np
-import torch
 
-_EPS = 1e-6  # barycentric tolerance of the inside test
-_DENSE_MAX = 4  # largest bounding-box side handled by the dense bins (measured best)
-_CHUNK = 1 << 21  # samples per chunk in the exact (large-triangle) path
-_EMPTY = torch.iinfo(torch.int64).max
+_CHUNK = 1 << 18  # rows / samples per chunk (bounds the temporaries)
+_TRI_BLOCK = 4096  # triangles per block
+_EMPTY = np.iinfo(np.int64).max
 _INF_BITS = 0x7F800000  # float32 +inf bit pattern
 
+# columns of the per-triangle table
+_VA, _UA, _SAC, _VB, _UB, _SAB, _SBC, _QA, _DQU, _DQV, _I0, _TRI = range(12)
+_NCOL = 12
 
-def _coefficients(p: np.ndarray, z: np.ndarray, width: int, height: int):
-    """Per-triangle bounding boxes and affine coefficients.
 
-    p: (M, 3, 2) float64 screen coordinates (u, v); z: (M, 3) float64 depths.
-    Returns (keep, j0, i0, nx, ny, coef) for the triangles that can cover a pixel
-    centre; coef is (M', 9) float32: [A0, B0, C0, A1, B1, C1, Aq, Bq, Cq] with
-    f(j0 + dx, i0 + dy) = A * dx + B * dy + C for f in (l0, l1, 1/z).
+def _sort_vertices(u: np.ndarray, v: np.ndarray):
+    """Sort the 3 vertices of each triangle by (v, u): a 3-element sorting network."""
+    cols = [(u[0], v[0]), (u[1], v[1]), (u[2], v[2])]
+
+    def cswap(i, j):
+        (ui, vi), (uj, vj) = cols[i], cols[j]
+        s = (vi > vj) | ((vi == vj) & (ui > uj))
+        cols[i] = (np.where(s, uj, ui), np.where(s, vj, vi))
+        cols[j] = (np.where(s, ui, uj), np.where(s, vi, vj))
+
+    cswap(0, 1)
+    cswap(1, 2)
+    cswap(0, 1)
+    return cols
+
+
+def _slope(u0, v0, u1, v1):
+    dv = v1 - v0
+    ok = dv > 0
+    return np.where(ok, (u1 - u0) / np.where(ok, dv, 1.0), 0.0)
+
+
+def _triangle_table(u: np.ndarray, v: np.ndarray, z: np.ndarray, width: int, height: int):
+    """Per-triangle table for the rows pass.
+
+    u, v, z: (3, M) float64 screen coordinates and depths of the vertices.
+    Returns the (_NCOL, n) float64 table of the triangles that may cover a pixel
+    centre, the total number of rows and the rows per triangle (n,) int64.
     """
-    u = p[..., 0]
-    v = p[..., 1]
-    # pixel (i, j) has its centre at (u, v) = (j + 0.5, i + 0.5)
-    # (explicit 3-way min/max: numpy's axis=1 reductions over 3 items are slow)
-    j0 = np.ceil(np.minimum(np.minimum(u[:, 0], u[:, 1]), u[:, 2]) - 0.5)
-    j1 = np.floor(np.maximum(np.maximum(u[:, 0], u[:, 1]), u[:, 2]) - 0.5)
-    i0 = np.ceil(np.minimum(np.minimum(v[:, 0], v[:, 1]), v[:, 2]) - 0.5)
-    i1 = np.floor(np.maximum(np.maximum(v[:, 0], v[:, 1]), v[:, 2]) - 0.5)
-    j0 = np.maximum(j0, 0.0)
-    i0 = np.maximum(i0, 0.0)
-    j1 = np.minimum(j1, width - 1.0)
-    i1 = np.minimum(i1, height - 1.0)
-    x0, y0 = u[:, 0], v[:, 0]
-    x1, y1 = u[:, 1], v[:, 1]
-    x2, y2 = u[:, 2], v[:, 2]
-    area2 = (x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0)
-    scale = np.abs(x1 - x0) + np.abs(x2 - x0) + np.abs(y1 - y0) + np.abs(y2 - y0)
-    with np.errstate(invalid="ignore", over="ignore"):
-        keep = (j1 >= j0) & (i1 >= i0) & (np.abs(area2) > 1e-12 * scale * scale)
-    idx = np.nonzero(keep)[0]
-    x0, y0, x1, y1, x2, y2 = (a[idx] for a in (x0, y0, x1, y1, x2, y2))
-    inv = 1.0 / area2[idx]
-    j0, i0, j1, i1 = j0[idx], i0[idx], j1[idx], i1[idx]
-    ou = j0 + 0.5
-    ov = i0 + 0.5
-    # l0(p) = edge(p1, p2, p) / area2 ; l1(p) = edge(p2, p0, p) / area2
-    a0 = -(y2 - y1) * inv
-    b0 = (x2 - x1) * inv
-    c0 = ((x2 - x1) * (ov - y1) - (y2 - y1) * (ou - x1)) * inv
-    a1 = -(y0 - y2) * inv
-    b1 = (x0 - x2) * inv
-    c1 = ((x0 - x2) * (ov - y2) - (y0 - y2) * (ou - x2)) * inv
-    iz = 1.0 / z[idx]
-    d0 = iz[:, 0] - iz[:, 2]
-    d1 = iz[:, 1] - iz[:, 2]
-    aq = a0 * d0 + a1 * d1
-    bq = b0 * d0 + b1 * d1
-    cq = iz[:, 2] + c0 * d0 + c1 * d1
-    coef = np.stack([a0, b0, c0, a1, b1, c1, aq, bq, cq], axis=1).astype(np.float32)
-    nx = (j1 - j0 + 1).astype(np.int64)
-    ny = (i1 - i0 + 1).astype(np.int64)
-    return idx, j0.astype(np.int64), i0.astype(np.int64), nx, ny, coef
+    q = 1.0 / z
+    # gradient of the affine q(u, v) through the three vertices
+    e1u, e1v, e1q = u[1] - u[0], v[1] - v[0], q[1] - q[0]
+    e2u, e2v, e2q = u[2] - u[0], v[2] - v[0], q[2] - q[0]
+    area2 = e1u * e2v - e1v * e2u
+    umin = np.minimum(np.minimum(u[0], u[1]), u[2])
+    umax = np.maximum(np.maximum(u[0], u[1]), u[2])
+    vmin = np.minimum(np.minimum(v[0], v[1]), v[2])
+    vmax = np.maximum(np.maximum(v[0], v[1]), v[2])
+    i0 = np.maximum(np.ceil(vmin - 0.5), 0.0)
+    i1 = np.minimum(np.floor(vmax - 0.5), height - 1.0)
+    scale = np.abs(e1u) + np.abs(e1v) + np.abs(e2u) + np.abs(e2v)
+    keep = (
+        (i1 >= i0)
+        & (umax >= 0.5)
+        & (umin <= width - 0.5)
+        & (np.abs(area2) > 1e-12 * scale * scale)
+    )
+    idx = np.flatnonzero(keep)
+    n = len(idx)
+    tab = np.empty((_NCOL, n), dtype=np.float64)  # column-major: contiguous gathers
+    if n == 0:
+        return tab, 0, np.zeros(0, dtype=np.int64)
+    if n < len(keep):
+        u, v, q = u[:, idx], v[:, idx], q[:, idx]
+        e1u, e1v, e1q, e2u, e2v, e2q, area2, i0, i1 = (
+            a[idx] for a in (e1u, e1v, e1q, e2u, e2v, e2q, area2, i0, i1)
+        )
+    (ua, va), (ub, vb), (uc, vc) = _sort_vertices(u, v)
+    tab[_VA] = va
+    tab[_UA] = ua
+    tab[_SAC] = _slope(ua, va, uc, vc)
+    tab[_VB] = vb
+    tab[_UB] = ub
+    tab[_SAB] = _slope(ua, va, ub, vb)
+    tab[_SBC] = _slope(ub, vb, uc, vc)
+    inv = 1.0 / area2
+    dqu = (e1q * e2v - e1v * e2q) * inv
+    dqv = (e1u * e2q - e1q * e2u) * inv
+    # q at the sorted vertex A (q is affine: q(A) = q0 + dqu (uA - u0) + dqv (vA - v0))
+    tab[_QA] = q[0] + dqu * (ua - u[0]) + dqv * (va - v[0])
+    tab[_DQU] = dqu
+    tab[_DQV] = dqv
+    tab[_I0] = i0
+    tab[_TRI] = idx
+    ny = (i1 - i0 + 1.0).astype(np.int64)
+    return tab, int(ny.sum()), ny
 
 
-def _keys(q: torch.Tensor, tri: torch.Tensor) -> torch.Tensor:
+def _rows(tab: np.ndarray, ny: np.ndarray, width: int):
+    """Per (triangle, row): span start pixel and count, inverse depth there and
+    its step per pixel, and the triangle index."""
+    n = tab.shape[1]
+    t = np.repeat(np.arange(n), ny)
+
+    def col(c):
+        return tab[c].take(t)
+
+    first = (np.cumsum(ny) - ny).astype(np.float64)
+    dy = np.arange(len(t), dtype=np.float64) - first.take(t)
+    vc = col(_I0) + dy + 0.5
+    va = col(_VA)
+    ua = col(_UA)
+    dva = vc - va
+    xl = ua + dva * col(_SAC)
+    vb = col(_VB)
+    xs = np.where(vc < vb, ua + dva * col(_SAB), col(_UB) + (vc - vb) * col(_SBC))
+    xmin = np.minimum(xl, xs)
+    xmax = np.maximum(xl, xs)
+    jl = np.maximum(np.ceil(xmin - 0.5), 0.0)
+    jr = np.minimum(np.floor(xmax - 0.5), width - 1.0)
+    cnt = np.clip(jr - jl + 1.0, 0.0, float(width))
+    cnt = np.nan_to_num(cnt, nan=0.0, copy=False).astype(np.int64)
+    jl = np.minimum(jl, width - 1.0)
+    dqu = col(_DQU)
+    q0 = col(_QA) + dqu * (jl + 0.5 - ua) + col(_DQV) * dva
+    base = ((vc - 0.5) * width + jl).astype(np.int64)
+    return cnt, q0, dqu, base, col(_TRI).astype(np.int64)
+
+
+def _keys(q: np.ndarray, tri: np.ndarray) -> np.ndarray:
     """int64 key ordered by depth (ascending), then triangle index."""
-    qbits = q.view(torch.int32).to(torch.int64)  # monotone in q for q > 0
+    q = np.maximum(q.astype(np.float32), np.float32(1e-30))
+    qbits = q.view(np.int32).astype(np.int64)  # monotone in q for q > 0
     return ((_INF_BITS - qbits) << 32) | tri
 
 
-def _inside(l0, l1, q):
-    return (l0 >= -_EPS) & (l1 >= -_EPS) & ((l0 + l1) <= 1.0 + _EPS) & (q > 0)
-
-
-def _dense_bin(buf, width, S, tri, j0, i0, nx, ny, coef):
-    """Triangles whose bounding box fits in S x S pixels: dense broadcast."""
-    d = torch.arange(S, dtype=torch.float32)
-    di = torch.arange(S, dtype=torch.int64)
-    c = coef
-    # shapes: (n, S, S) = (triangle, dy, dx)
-    ax = c[:, 0, None] * d  # (n, S)  over dx
-    byc = c[:, 1, None] * d + c[:, 2, None]  # (n, S) over dy
-    l0 = byc[:, :, None] + ax[:, None, :]
-    ax = c[:, 3, None] * d
-    byc = c[:, 4, None] * d + c[:, 5, None]
-    l1 = byc[:, :, None] + ax[:, None, :]
-    ax = c[:, 6, None] * d
-    byc = c[:, 7, None] * d + c[:, 8, None]
-    q = byc[:, :, None] + ax[:, None, :]
-    m = _inside(l0, l1, q)
-    if S > 1:
-        m &= (di[None, None, :] < nx[:, None, None]) & (di[None, :, None] < ny[:, None, None])
-    base = i0 * width + j0  # (n,)
-    off = di[:, None] * width + di[None, :]  # (S, S)
-    pix = (base[:, None, None] + off[None]).masked_select(m)
-    key = _keys(q.masked_select(m), tri[:, None, None].expand(-1, S, S).masked_select(m))
-    buf.scatter_reduce_(0, pix, key, "amin")
-
-
-def _scanline(buf, width, height, tri, p, j0, i0, ny, coef):
-    """Larger triangles: exact per-row spans (cost ~ covered area + rows).
-
-    For every (triangle, row) the span of covered pixel centres is the interval
-    between the crossings of the row's centre line with the triangle's edges. The
-    crossing of an edge is computed from its endpoints ordered by (v, u), so two
-    triangles sharing an edge compute bit-identical crossings: closed spans then
-    leave no gap along shared edges.
-    """
-    n = len(tri)
-    item = torch.repeat_interleave(torch.arange(n), ny)
-    first = torch.cumsum(ny, 0) - ny
-    dy = torch.arange(len(item)) - first[item]
-    row = i0[item] + dy
-    vc = row.to(torch.float64) + 0.5
-    pt = p[item]  # (R, 3, 2) float64
-    xmin = torch.full((len(item),), float("inf"), dtype=torch.float64)
-    xmax = torch.full((len(item),), -float("inf"), dtype=torch.float64)
-    for a, b in ((0, 1), (1, 2), (2, 0)):
-        ua, va = pt[:, a, 0], pt[:, a, 1]
-        ub, vb = pt[:, b, 0], pt[:, b, 1]
-        swap = (va > vb) | ((va == vb) & (ua > ub))
-        u0 = torch.where(swap, ub, ua)
-        v0 = torch.where(swap, vb, va)
-        u1 = torch.where(swap, ua, ub)
-        v1 = torch.where(swap, va, vb)
-        dv = v1 - v0
-        ok = (v0 <= vc) & (vc <= v1) & (dv > 0)
-        x = u0 + (vc - v0) * ((u1 - u0) / torch.where(dv > 0, dv, 1.0))
-        xmin = torch.where(ok, torch.minimum(xmin, x), xmin)
-        xmax = torch.where(ok, torch.maximum(xmax, x), xmax)
-    jl = torch.clamp(torch.ceil(xmin - 0.5), min=0.0)
-    jr = torch.clamp(torch.floor(xmax - 0.5), max=width - 1.0)
-    cnt = torch.clamp(jr - jl + 1.0, min=0.0)
-    cnt = torch.nan_to_num(cnt, nan=0.0, posinf=0.0, neginf=0.0).to(torch.int64)
-    keep = cnt > 0
-    item, row, dy, jl, cnt = item[keep], row[keep], dy[keep], jl[keep], cnt[keep]
-    if len(item) == 0:
+def _samples(buf, cnt, q0, dq, base, tri):
+    """Scatter the samples of a set of rows into the key buffer, in chunks."""
+    csum = np.cumsum(cnt)
+    total = int(csum[-1]) if len(csum) else 0
+    if total == 0:
         return
-    c = coef[item].to(torch.float64)
-    jli = jl.to(torch.int64)
-    # inverse depth at the first pixel of the span, and its step per pixel
-    q0 = c[:, 8] + c[:, 7] * dy.to(torch.float64) + c[:, 6] * (jli - j0[item]).to(torch.float64)
-    q0 = q0.to(torch.float32)
-    dq = c[:, 6].to(torch.float32)
-    base = row * width + jli
-    rtri = tri[item]
-    csum = torch.cumsum(cnt, 0)
-    total = int(csum[-1])
-    # chunks of whole rows (each row has at most `width` samples)
-    starts = [0]
-    edge = _CHUNK
-    while edge < total:
-        s = int(torch.searchsorted(csum, torch.tensor(edge), right=False))
-        s = max(s, starts[-1] + 1)
-        if s >= len(item):
-            break
-        starts.append(s)
-        edge = int(csum[s - 1]) + _CHUNK
-    starts.append(len(item))
-    for a, b in zip(starts[:-1], starts[1:]):
+    if total <= _CHUNK:
+        bounds = [0, len(cnt)]
+    else:  # chunks of whole rows (a row has at most `width` samples)
+        cuts = np.searchsorted(csum, np.arange(_CHUNK, total, _CHUNK)).tolist()
+        bounds = sorted(set([0] + [c for c in cuts if 0 < c < len(cnt)] + [len(cnt)]))
+    for a, b in zip(bounds[:-1], bounds[1:]):
         cc = cnt[a:b]
-        r = torch.repeat_interleave(torch.arange(a, b), cc)
-        k = torch.arange(len(r)) - (csum[a:b] - cc)[r - a] if a == 0 else \
-            torch.arange(len(r)) - (csum[a:b] - cc - (csum[a - 1]))[r - a]
-        q = q0[r] + dq[r] * k.to(torch.float32)
-        q = torch.clamp(q, min=1e-30)
-        key = _keys(q, rtri[r])
-        buf.scatter_reduce_(0, base[r] + k, key, "amin")
+        r = np.repeat(np.arange(b - a), cc)
+        start = np.cumsum(cc) - cc
+        k = np.arange(len(r)) - start.take(r)
+        q = q0[a:b].take(r) + dq[a:b].take(r) * k
+        key = _keys(q, tri[a:b].take(r))
+        pix = base[a:b].take(r) + k
+        np.minimum.at(buf, pix, key)
 
 
-def zbuffer(p: np.ndarray, z: np.ndarray, width: int, height: int, dense_max: int = _DENSE_MAX) -> np.ndarray:
+def zbuffer(u: np.ndarray, v: np.ndarray, z: np.ndarray, width: int, height: int):
     """Nearest triangle per pixel.
 
-    p: (M, 3, 2) float64 screen coordinates; z: (M, 3) float64 depths (> 0).
-    Returns (height, width) int64 triangle indices into the M triangles, -1 empty.
-    Triangles whose bounding box side is at most ``dense_max`` pixels use the
-    dense bins, the others the scanline path.
+    u, v, z: (3, M) float64 screen coordinates and depths (> 0) of the vertices of
+    M triangles. Returns (pixels, triangles): the flat indices ``i * width + j`` of
+    the covered pixels (ascending) and the index of the nearest triangle of each.
     """
-    buf = torch.full((height * width,), _EMPTY, dtype=torch.int64)
-    if len(p):
-        idx, j0, i0, nx, ny, coef = _coefficients(p, z, width, height)
-        if len(idx):
-            side = np.maximum(nx, ny)
-            cls = np.ceil(np.log2(side)).astype(np.int64)
-            nclass = int(np.log2(dense_max)) + 1 if dense_max >= 1 else 0
-            cls = np.minimum(cls, nclass)
-            order = np.argsort(cls, kind="stable")
-            bounds = np.searchsorted(cls[order], np.arange(nclass + 2)).tolist()
-            t = lambda a: torch.from_numpy(np.ascontiguousarray(a))  # noqa: E731
-            for k in range(nclass + 1):
-                a, b = bounds[k], bounds[k + 1]
-                if b <= a:
-                    continue
-                sel = order[a:b]
-                tri = t(idx[sel].astype(np.int64))
-                if k < nclass:
-                    _dense_bin(buf, width, 1 << k, tri, t(j0[sel]), t(i0[sel]),
-                               t(nx[sel]), t(ny[sel]), t(coef[sel]))
-                else:
-                    _scanline(buf, width, height, tri, t(p[idx[sel]]), t(j0[sel]), t(i0[sel]),
-                              t(ny[sel]), t(coef[sel]))
-    out = buf.numpy()
-    res = np.full(height * width, -1, dtype=np.int64)
-    hit = out != _EMPTY
-    res[hit] = out[hit] & 0xFFFFFFFF
-    return res.reshape(height, width)
+    buf = np.full(height * width, _EMPTY, dtype=np.int64)
+    m = u.shape[1]
+    # blocks of triangles keep the temporaries small (cache-resident, and below
+    # the sizes at which malloc hands memory back to the OS between calls)
+    for a0 in range(0, m, _TRI_BLOCK):
+        a1 = min(m, a0 + _TRI_BLOCK)
+        tab, nrows, ny = _triangle_table(u[:, a0:a1], v[:, a0:a1], z[:, a0:a1], width, height)
+        if nrows == 0:
+            continue
+        tab[_TRI] += a0
+        # groups of whole triangles with at most ~_CHUNK rows (a triangle has
+        # at most `height` rows); one group in the common case
+        if nrows <= _CHUNK:
+            bounds = [0, len(ny)]
+        else:
+            cuts = np.searchsorted(np.cumsum(ny), np.arange(_CHUNK, nrows, _CHUNK)).tolist()
+            bounds = sorted(set([0] + [c for c in cuts if 0 < c < len(ny)] + [len(ny)]))
+        for b0, b1 in zip(bounds[:-1], bounds[1:]):
+            _samples(buf, *_rows(tab[:, b0:b1], ny[b0:b1], width))
+    pix = np.flatnonzero(buf != _EMPTY)
+    return pix, buf[pix] & 0xFFFFFFFF

@@ -12,6 +12,7 @@ from . import _embree, _zbuffer
 
 DEFAULT_NEAR = 1e-3
 BACKENDS = ("auto", "zbuffer", "embree")
+_PIX_BLOCK = 8192
 
 
 @dataclass(frozen=True, eq=False)
@@ -152,29 +153,30 @@ def _gather(meshes: Sequence) -> tuple[list, list]:
     return [p[0] for p in pairs], [p[1] for p in pairs]
 
 
-def clip_near(tri: np.ndarray, near: float) -> tuple[np.ndarray, np.ndarray]:
-    """Clip triangles (M, 3, 3) against the plane ``z = near``; keep ``z >= near``.
+def _clip_near(tri: np.ndarray, near: float) -> tuple[np.ndarray, np.ndarray]:
+    """Clip triangles against the plane ``z = near``; keep the part with ``z >= near``.
 
-    Triangles fully in front are kept unchanged, triangles fully behind are
-    dropped, a triangle with one vertex behind becomes two triangles (a quad) and
-    one with two vertices behind becomes one smaller triangle.
-    Returns (clipped (M', 3, 3), source index (M',) into the input).
+    ``tri`` is (3, 3, M): ``tri[k, c]`` is coordinate c (x, y, z) of vertex k of
+    every triangle. Triangles fully in front are kept unchanged, triangles fully
+    behind are dropped, a triangle with one vertex behind becomes two triangles
+    (a quad) and one with two vertices behind becomes one smaller triangle.
+    Returns (clipped (3, 3, M'), source index (M',) into the input).
     """
-    z = tri[..., 2]
-    behind = z < near
-    nb = behind[:, 0].astype(np.int8) + behind[:, 1] + behind[:, 2]
-    keep = np.nonzero(nb == 0)[0]
-    out = [tri[keep]]
+    behind = tri[:, 2] < near  # (3, M)
+    nb = behind[0].astype(np.int8) + behind[1] + behind[2]
+    if not nb.any():
+        return tri, np.arange(tri.shape[2])
+    keep = np.flatnonzero(nb == 0)
+    out = [tri[:, :, keep]]
     src = [keep]
     for count in (1, 2):
-        sel = np.nonzero(nb == count)[0]
+        sel = np.flatnonzero(nb == count)
         if len(sel) == 0:
             continue
-        t = tri[sel]
-        b = behind[sel]
+        t = tri[:, :, sel].transpose(2, 0, 1)  # (n, 3 vertices, 3 coords)
+        b = behind[:, sel].T
         # rotate each triangle so that the odd vertex (the lone behind one for
-        # count 1, the lone front one for count 2) comes first; rotation keeps
-        # the winding.
+        # count 1, the lone front one for count 2) comes first; keeps the winding
         odd = np.argmax(b if count == 1 else ~b, axis=1)
         roll = (odd[:, None] + np.arange(3)[None, :]) % 3
         t = np.take_along_axis(t, roll[..., None], axis=1)
@@ -189,31 +191,23 @@ def clip_near(tri: np.ndarray, near: float) -> tuple[np.ndarray, np.ndarray]:
         ab = cut(a, bb)
         ac = cut(a, c)
         if count == 1:  # a behind: polygon ab, b, c, ac
-            out.append(np.stack([ab, bb, c], axis=1))
-            out.append(np.stack([ab, c, ac], axis=1))
+            new = [np.stack([ab, bb, c], axis=1), np.stack([ab, c, ac], axis=1)]
             src += [sel, sel]
         else:  # only a in front
-            out.append(np.stack([a, ab, ac], axis=1))
+            new = [np.stack([a, ab, ac], axis=1)]
             src.append(sel)
-    return np.concatenate(out, axis=0), np.concatenate(src)
+        out += [t_.transpose(1, 2, 0) for t_ in new]
+    return np.ascontiguousarray(np.concatenate(out, axis=2)), np.concatenate(src)
 
 
-def _project(tri: np.ndarray, fx, fy, cx, cy) -> np.ndarray:
-    z = tri[..., 2]
-    p = np.empty(tri.shape[:-1] + (2,), dtype=np.float64)
-    p[..., 0] = fx * tri[..., 0] / z + cx
-    p[..., 1] = fy * tri[..., 1] / z + cy
-    return p
-
-
-def _hit_barycentrics(t: np.ndarray, dx: np.ndarray, dy: np.ndarray):
-    """Barycentrics and depth of the hits of rays ``(dx, dy, 1)`` from the origin
-    with the triangles ``t`` (N, 3, 3), in float64 (Moeller-Trumbore, written out
-    per component; the pixel was already found to be covered).
+def _hit_barycentrics(x, y, z, dx, dy):
+    """Barycentrics and depth of the hits of the rays ``(dx, dy, 1)`` from the
+    origin with triangles given as (3, N) vertex coordinates, in float64
+    (Moeller-Trumbore written out per component; the pixel is known to be covered).
     """
-    ax, ay, az = t[:, 0, 0], t[:, 0, 1], t[:, 0, 2]
-    e1x, e1y, e1z = t[:, 1, 0] - ax, t[:, 1, 1] - ay, t[:, 1, 2] - az
-    e2x, e2y, e2z = t[:, 2, 0] - ax, t[:, 2, 1] - ay, t[:, 2, 2] - az
+    ax, ay, az = x[0], y[0], z[0]
+    e1x, e1y, e1z = x[1] - ax, y[1] - ay, z[1] - az
+    e2x, e2y, e2z = x[2] - ax, y[2] - ay, z[2] - az
     # pv = d x e2 with d = (dx, dy, 1)
     pvx = dy * e2z - e2y
     pvy = e2x - dx * e2z
@@ -222,14 +216,13 @@ def _hit_barycentrics(t: np.ndarray, dx: np.ndarray, dy: np.ndarray):
     det[det == 0] = np.finfo(np.float64).tiny
     inv = 1.0 / det
     # s = origin - a = -a ; qv = s x e1
-    sx, sy, sz = -ax, -ay, -az
-    b1 = (sx * pvx + sy * pvy + sz * pvz) * inv
-    qvx = sy * e1z - sz * e1y
-    qvy = sz * e1x - sx * e1z
-    qvz = sx * e1y - sy * e1x
+    b1 = -(ax * pvx + ay * pvy + az * pvz) * inv
+    qvx = az * e1y - ay * e1z
+    qvy = ax * e1z - az * e1x
+    qvz = ay * e1x - ax * e1y
     b2 = (dx * qvx + dy * qvy + qvz) * inv
     b0 = 1.0 - b1 - b2
-    # centres within the coverage tolerance of an edge: clamp and renormalise
+    # centres within rounding of an edge: clamp and renormalise
     np.maximum(b0, 0.0, out=b0)
     np.maximum(b1, 0.0, out=b1)
     np.maximum(b2, 0.0, out=b2)
@@ -237,8 +230,8 @@ def _hit_barycentrics(t: np.ndarray, dx: np.ndarray, dy: np.ndarray):
     b0 /= ssum
     b1 /= ssum
     b2 /= ssum
-    z = b0 * t[:, 0, 2] + b1 * t[:, 1, 2] + b2 * t[:, 2, 2]
-    return np.stack([b0, b1, b2], axis=1), z
+    depth = b0 * z[0] + b1 * z[1] + b2 * z[2]
+    return b0, b1, b2, depth
 
 
 def _choose_backend(backend: str) -> str:
@@ -275,7 +268,7 @@ def rasterize(
     width, height : image size in pixels.
     near : near plane; geometry with ``z < near`` is clipped away (triangles that
         cross the plane are cut, not dropped).
-    backend : ``"auto"`` (= ``"zbuffer"``), ``"zbuffer"`` (vectorised torch) or
+    backend : ``"auto"`` (= ``"zbuffer"``), ``"zbuffer"`` (vectorised numpy) or
         ``"embree"`` (Embree primary rays). Both give the same visibility up to
         ties on shared edges; depth and barycentrics are recomputed identically.
 
@@ -292,39 +285,53 @@ def rasterize(
     verts, faces = _gather(meshes)
 
     nface = np.array([len(f) for f in faces], dtype=np.int64)
-    if nface.sum():
-        tri = np.concatenate([v[f] for v, f in zip(verts, faces) if len(f)], axis=0)
-    else:
-        tri = np.zeros((0, 3, 3))
+    m = int(nface.sum())
+    # structure of arrays: tri[k, c] = coordinate c of vertex k of every face
+    tri = np.empty((3, 3, m), dtype=np.float64)
+    o = 0
+    for v, f in zip(verts, faces):  # loop over meshes, not faces
+        if len(f):
+            vt = np.ascontiguousarray(v.T)
+            for k in range(3):
+                fk = np.ascontiguousarray(f[:, k])
+                for c in range(3):
+                    tri[k, c, o : o + len(f)] = vt[c].take(fk)
+            o += len(f)
     inst_of = np.repeat(np.arange(len(faces), dtype=np.int64), nface)
-    local_of = np.arange(len(inst_of), dtype=np.int64) - np.repeat(np.cumsum(nface) - nface, nface)
+    local_of = np.arange(m, dtype=np.int64) - np.repeat(np.cumsum(nface) - nface, nface)
 
-    ctri, src = clip_near(tri, near)
-    p = _project(ctri, fx, fy, cx, cy)
+    ctri, src = _clip_near(tri, near)
+    x, y, z = ctri[:, 0], ctri[:, 1], ctri[:, 2]
+    u = fx * x / z + cx
+    v = fy * y / z + cy
     if backend == "zbuffer":
-        hit = _zbuffer.zbuffer(p, ctri[..., 2], width, height)
+        pix, hit = _zbuffer.zbuffer(u, v, z, width, height)
     else:
-        hit = _embree.raycast(ctri, p, fx, fy, cx, cy, width, height)
+        pix, hit = _embree.raycast(x, y, z, u, v, fx, fy, cx, cy, width, height)
 
-    depth = np.full((height, width), np.inf, dtype=np.float32)
-    face_id = np.full((height, width), -1, dtype=np.int64)
-    instance_id = np.full((height, width), -1, dtype=np.int64)
-    bary = np.zeros((height, width, 3), dtype=np.float32)
-    flat = np.flatnonzero(hit >= 0)
-    if len(flat):
-        ii, jj = np.divmod(flat, width)
-        g = src[hit.ravel()[flat]]  # global (unclipped) face index
-        t = tri[g]
-        bc, z = _hit_barycentrics(t, (jj + 0.5 - cx) / fx, (ii + 0.5 - cy) / fy)
-        depth.ravel()[flat] = z
-        face_id.ravel()[flat] = local_of[g]
-        instance_id.ravel()[flat] = inst_of[g]
-        bary.reshape(-1, 3)[flat] = bc
+    depth = np.full(height * width, np.inf, dtype=np.float32)
+    face_id = np.full(height * width, -1, dtype=np.int64)
+    instance_id = np.full(height * width, -1, dtype=np.int64)
+    bary = np.zeros((height * width, 3), dtype=np.float32)
+    # exact hit of each covered pixel's ray with its (unclipped) face, in blocks
+    # of pixels to keep the temporaries small
+    for a in range(0, len(pix), _PIX_BLOCK):
+        p = pix[a : a + _PIX_BLOCK]
+        ii, jj = np.divmod(p, width)
+        g = src.take(hit[a : a + _PIX_BLOCK])  # global (unclipped) face index
+        gx, gy, gz = (tri[:, c].take(g, axis=1) for c in range(3))
+        b0, b1, b2, zh = _hit_barycentrics(gx, gy, gz, (jj + 0.5 - cx) / fx, (ii + 0.5 - cy) / fy)
+        depth[p] = zh
+        face_id[p] = local_of.take(g)
+        instance_id[p] = inst_of.take(g)
+        bary[p, 0] = b0
+        bary[p, 1] = b1
+        bary[p, 2] = b2
     return Fragments(
-        depth=depth,
-        face_id=face_id,
-        instance_id=instance_id,
-        bary=bary,
+        depth=depth.reshape(height, width),
+        face_id=face_id.reshape(height, width),
+        instance_id=instance_id.reshape(height, width),
+        bary=bary.reshape(height, width, 3),
         faces=tuple(faces),
         num_vertices=tuple(len(v) for v in verts),
     )

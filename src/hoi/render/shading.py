@@ -25,8 +25,9 @@ def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     n = np.zeros_like(v)
     if len(f):
         fn = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])  # length = 2 area
+        idx = f.ravel()
         for c in range(3):
-            np.add.at(n, f[:, c], fn)
+            n[:, c] = np.bincount(idx, weights=np.repeat(fn[:, c], 3), minlength=len(v))
     ln = np.linalg.norm(n, axis=1, keepdims=True)
     return np.divide(n, ln, out=np.zeros_like(n), where=ln > 0)
 
@@ -100,8 +101,9 @@ def shade(
     normals : optional per-mesh (V_k, 3) vertex normals; default: smooth
         area-weighted vertex normals of each mesh.
 
-    Shading is two-sided: an interpolated normal pointing away from the camera is
-    flipped, so open meshes (and their insides) are lit like their outsides.
+    Shading is two-sided: where a face is seen from its back (its geometric normal
+    points away from the camera), its interpolated normal is flipped, so open
+    meshes (and their insides) are lit like their outsides.
     """
     if not isinstance(fragments, Fragments):
         raise ValueError(f"fragments must be a Fragments, got {type(fragments).__name__}")
@@ -114,6 +116,7 @@ def shade(
     colors = list(colors) if not isinstance(colors, np.ndarray) or colors.ndim > 1 else [colors]
     if len(colors) != len(verts):
         raise ValueError(f"need one colour per mesh: {len(verts)} meshes, {len(colors)} colours")
+    cols = [_colour_array(c, len(v), k) for k, (c, v) in enumerate(zip(colors, verts))]
     if normals is not None:
         normals = list(normals)
         if len(normals) != len(verts):
@@ -128,39 +131,44 @@ def shade(
 
     h, w = fragments.height, fragments.width
     image = _background(background, h, w)
+    inst = fragments.instance_id.ravel()
     for k, (v, f) in enumerate(zip(verts, faces)):
-        m = fragments.instance_id == k
-        if not m.any():
+        flat = np.flatnonzero(inst == k)
+        if len(flat) == 0:
             continue
-        col = _colour_array(colors[k], len(v), k)
+        col = cols[k]
         if normals is None:
             vn = vertex_normals(v, f)
         else:
             vn = np.asarray(normals[k], dtype=np.float64)
             if vn.shape != (len(v), 3) or not np.isfinite(vn).all():
                 raise ValueError(f"normals of mesh {k} must be finite with shape ({len(v)}, 3)")
-        fid = fragments.face_id[m]
-        b = fragments.bary[m].astype(np.float64)
+        fid = fragments.face_id.ravel()[flat]
+        b = fragments.bary.reshape(-1, 3)[flat].astype(np.float64)
         tri = f[fid]
-        n = sum(vn[tri[:, c]] * b[:, c : c + 1] for c in range(3))
-        # fall back to the face normal where the vertex normals cancel out
-        fn = np.cross(v[tri[:, 1]] - v[tri[:, 0]], v[tri[:, 2]] - v[tri[:, 0]])
+        p0, p1, p2 = v[tri[:, 0]], v[tri[:, 1]], v[tri[:, 2]]
+        n = vn[tri[:, 0]] * b[:, 0:1] + vn[tri[:, 1]] * b[:, 1:2] + vn[tri[:, 2]] * b[:, 2:3]
+        fn = np.cross(p1 - p0, p2 - p0)
+        # two-sided: where the face is seen from its back (its normal points away
+        # from the camera at the origin), shade with the flipped normal
+        back = np.einsum("ij,ij->i", fn, p0) > 0
+        n[back] = -n[back]
+        # fall back to the (camera-facing) face normal where vertex normals cancel
         ln = np.linalg.norm(n, axis=1)
         bad = ln < 1e-8
-        n[bad] = fn[bad]
-        n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
-        # view vector: from the camera centre to the pixel's point (its ray)
-        ii, jj = np.nonzero(m)
-        pos = sum(v[tri[:, c]] * b[:, c : c + 1] for c in range(3))
-        flip = np.einsum("ij,ij->i", n, pos) > 0
-        n[flip] = -n[flip]
-        lam = np.clip(n @ light, 0.0, None)
+        if bad.any():
+            fb = fn[bad]
+            fb[np.einsum("ij,ij->i", fb, p0[bad]) > 0] *= -1
+            n[bad] = fb
+            ln[bad] = np.linalg.norm(fb, axis=1)
+        lam = np.clip((n @ light) / np.maximum(ln, 1e-300), 0.0, None)
         inten = ambient + (1.0 - ambient) * lam
         if col.ndim == 1:
             rgb = inten[:, None] * col[None, :]
         else:
-            rgb = inten[:, None] * sum(col[tri[:, c]] * b[:, c : c + 1] for c in range(3))
-        image[ii, jj] = np.clip(np.round(rgb * 255.0), 0, 255).astype(np.uint8)
+            vc = col[tri[:, 0]] * b[:, 0:1] + col[tri[:, 1]] * b[:, 1:2] + col[tri[:, 2]] * b[:, 2:3]
+            rgb = inten[:, None] * vc
+        image.reshape(-1, 3)[flat] = np.clip(np.round(rgb * 255.0), 0, 255).astype(np.uint8)
     return image
 
 
@@ -194,7 +202,9 @@ def render(
     if s == 1:
         frags = rasterize(meshes, fx, fy, cx, cy, width, height, near=near, backend=backend)
         return shade(frags, meshes, colors, light_dir=light_dir, ambient=ambient, background=background)
-    frags = rasterize(meshes, fx * s, fy * s, cx * s, cy * s, width * s, height * s, near=near, backend=backend)
+    frags = rasterize(
+        meshes, fx * s, fy * s, cx * s, cy * s, width * s, height * s, near=near, backend=backend
+    )
     bg = _background(background, height, width)
     big_bg = np.repeat(np.repeat(bg, s, axis=0), s, axis=1)
     big = shade(frags, meshes, colors, light_dir=light_dir, ambient=ambient, background=big_bg)
