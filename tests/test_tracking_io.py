@@ -59,3 +59,26 @@ def test_mlflow_job_runs_are_tagged_and_failures_marked(tmp_path, monkeypatch):
     assert [a.path for a in client.list_artifacts(ok.info.run_id)] == ["plot.txt"]
     monkeypatch.setenv("MLFLOW_TRACKING_URI", "http://example.invalid:5000")
     assert tracking.resolve_tracking_uri(tmp_path) == "http://example.invalid:5000"
+
+
+def test_recorded_runs_are_imported_once(tmp_path, monkeypatch):
+    import mlflow
+
+    monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
+    uri = tracking.resolve_tracking_uri(tmp_path)
+    rec = tmp_path / "records" / "frames" / "v000.json"
+    with tracking.job_run(uri, "hoi", tmp_path / "art", "frames", {"fps": 3}, category="cello",
+                          extra_tags={"video": "v000"}, record_to=rec) as run:
+        run.log_metrics({"n_frames": 9})
+    assert not (tmp_path / "mlflow.db").exists()  # nothing touched MLflow yet
+    with pytest.raises(ValueError):
+        with tracking.job_run(uri, "hoi", tmp_path / "art", "frames", {"fps": 3}, category="cello",
+                              extra_tags={"video": "v001"}, record_to=tmp_path / "records" / "frames" / "v001.json"):
+            raise ValueError("corrupt video")
+    assert tracking.import_records(uri, tmp_path / "art", tmp_path / "records") == 2
+    assert tracking.import_records(uri, tmp_path / "art", tmp_path / "records") == 0
+    client = mlflow.MlflowClient(uri)
+    runs = client.search_runs([client.get_experiment_by_name("hoi").experiment_id])
+    by_video = {r.data.tags["video"]: r for r in runs}
+    assert by_video["v000"].info.status == "FINISHED" and by_video["v000"].data.metrics == {"n_frames": 9.0}
+    assert by_video["v001"].info.status == "FAILED" and by_video["v000"].data.params == {"fps": "3"}

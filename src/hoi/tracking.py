@@ -104,20 +104,17 @@ class JobRun:
         self.client, self.run_id = client, run_id
 
     def log_metrics(self, metrics: Mapping[str, float], step: int | None = None) -> None:
-        import math
-
         from mlflow.entities import Metric
 
         now = int(time.time() * 1000)
-        items = [Metric(k, float(v), now, step or 0) for k, v in metrics.items() if v is not None and math.isfinite(float(v))]
+        items = [Metric(k, v, now, step or 0) for k, v in _finite(metrics).items()]
         if items:
             _retry(lambda: self.client.log_batch(self.run_id, metrics=items), "log metrics")
 
     def log_params(self, params: Mapping[str, Any]) -> None:
         from mlflow.entities import Param
 
-        flat = flatten(params)
-        items = [Param(k, v[:6000]) for k, v in flat.items()]
+        items = [Param(k, v[:6000]) for k, v in flatten(params).items()]
         for i in range(0, len(items), 90):
             _retry(lambda chunk=items[i:i + 90]: self.client.log_batch(self.run_id, params=chunk), "log params")
 
@@ -125,22 +122,80 @@ class JobRun:
         _retry(lambda: self.client.log_artifact(self.run_id, str(path), artifact_path), "log artifact")
 
 
-@contextlib.contextmanager
-def job_run(uri: str, experiment: str, artifact_root: str | os.PathLike, rule: str, params: Mapping[str, Any],
-            category: str | None = None, method: str | None = None, extra_tags: Mapping[str, str] | None = None,
-            ) -> Iterator[JobRun]:
-    """Open one MLflow run for a pipeline job; it ends FINISHED, or FAILED if the job raises."""
-    import mlflow
+class RecordedRun:
+    """The same interface as :class:`JobRun`, recorded to a JSON file that :func:`import_records` turns into an
+    MLflow run later. Small per-video jobs use it: importing MLflow costs ~3 s a process, more than the job."""
 
-    exp_id = init_tracking(uri, experiment, artifact_root)
-    client = mlflow.MlflowClient(uri)
+    def __init__(self, record: dict):
+        self.record = record
+
+    def log_metrics(self, metrics: Mapping[str, float], step: int | None = None) -> None:
+        now = int(time.time() * 1000)
+        self.record["metrics"] += [[k, v, now, step or 0] for k, v in _finite(metrics).items()]
+
+    def log_params(self, params: Mapping[str, Any]) -> None:
+        self.record["params"].update(flatten(params))
+
+    def log_artifact(self, path: str | os.PathLike, artifact_path: str | None = None) -> None:
+        self.record["artifacts"].append([str(Path(path).resolve()), artifact_path])
+
+
+def _finite(metrics: Mapping[str, float]) -> dict[str, float]:
+    import math
+
+    out = {}
+    for k, v in metrics.items():
+        if v is not None and not isinstance(v, (str, bytes)) and math.isfinite(float(v)):
+            out[k] = float(v)
+    return out
+
+
+def _tags(rule: str, params: Mapping[str, Any], category: str | None, method: str | None,
+          extra_tags: Mapping[str, str] | None) -> dict[str, str]:
     tags = {"rule": rule, "config_hash": config_hash(params), "code_version": code_version()}
     if category:
         tags["category"] = category
     if method:
         tags["method"] = method
     tags.update(extra_tags or {})
-    name = "/".join(x for x in (rule, method, category) if x)
+    return tags
+
+
+@contextlib.contextmanager
+def job_run(uri: str, experiment: str, artifact_root: str | os.PathLike, rule: str, params: Mapping[str, Any],
+            category: str | None = None, method: str | None = None, extra_tags: Mapping[str, str] | None = None,
+            record_to: str | os.PathLike | None = None) -> Iterator[JobRun | RecordedRun]:
+    """One MLflow run for a pipeline job; it ends FINISHED, or FAILED if the job raises.
+
+    With ``record_to`` (a ``.json`` path), the run is recorded there instead and created in MLflow by
+    :func:`import_records` (the Snakefile does that when the workflow ends).
+    """
+    tags = _tags(rule, params, category, method, extra_tags)
+    name = "/".join(x for x in (rule, method, category, (extra_tags or {}).get("video")) if x)
+    if record_to is not None:
+        record = {"experiment": experiment, "name": name, "tags": tags, "params": {}, "metrics": [],
+                  "artifacts": [], "start": int(time.time() * 1000), "status": "RUNNING"}
+        handle = RecordedRun(record)
+        handle.log_params(params)
+
+        def finish(status: str) -> None:
+            from hoi.io import write_json
+
+            record.update(status=status, end=int(time.time() * 1000))
+            write_json(record_to, record)
+
+        try:
+            yield handle
+        except BaseException:
+            finish("FAILED")
+            raise
+        finish("FINISHED")
+        return
+
+    import mlflow
+
+    exp_id = init_tracking(uri, experiment, artifact_root)
+    client = mlflow.MlflowClient(uri)
     run = _retry(lambda: client.create_run(exp_id, run_name=name, tags=tags), "create run")
     handle = JobRun(client, run.info.run_id)
     try:
@@ -150,3 +205,40 @@ def job_run(uri: str, experiment: str, artifact_root: str | os.PathLike, rule: s
         _retry(lambda: client.set_terminated(run.info.run_id, "FAILED"), "end run")
         raise
     _retry(lambda: client.set_terminated(run.info.run_id, "FINISHED"), "end run")
+
+
+def import_records(uri: str, artifact_root: str | os.PathLike, records_dir: str | os.PathLike) -> int:
+    """Create the MLflow runs of the JSON records under ``records_dir`` (see :func:`job_run`), once each.
+
+    Imported records are renamed ``*.imported``; returns how many were imported.
+    """
+    import mlflow
+    from mlflow.entities import Metric, Param
+
+    paths = sorted(Path(records_dir).rglob("*.json")) if Path(records_dir).exists() else []
+    if not paths:
+        return 0
+    client = mlflow.MlflowClient(uri)
+    n = 0
+    for path in paths:
+        try:
+            rec = json.loads(path.read_text())
+        except (OSError, ValueError) as e:
+            log.warning("skipping unreadable tracking record %s: %s", path, e)
+            continue
+        exp_id = init_tracking(uri, rec["experiment"], artifact_root)
+        run = _retry(lambda: client.create_run(exp_id, run_name=rec["name"], tags=rec["tags"],
+                                               start_time=rec["start"]), "create run")
+        params = [Param(k, v[:6000]) for k, v in rec["params"].items()]
+        metrics = [Metric(k, v, ts, step) for k, v, ts, step in rec["metrics"]]
+        for i in range(0, max(len(params), len(metrics)), 90):
+            _retry(lambda: client.log_batch(run.info.run_id, metrics=metrics[i:i + 90], params=params[i:i + 90]),
+                   "log batch")
+        for art, sub in rec["artifacts"]:
+            if Path(art).exists():
+                _retry(lambda: client.log_artifact(run.info.run_id, art, sub), "log artifact")
+        status = rec["status"] if rec["status"] in ("FINISHED", "FAILED") else "KILLED"
+        _retry(lambda: client.set_terminated(run.info.run_id, status, end_time=rec.get("end")), "end run")
+        os.replace(path, path.with_suffix(".imported"))
+        n += 1
+    return n

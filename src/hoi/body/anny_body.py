@@ -150,6 +150,13 @@ class AnnyBody(BodyModel):
         score = torch.zeros(idx.shape[0], NUM_JOINTS).scatter_add_(1, joint_of_bone[idx], w.float())
         self.parts = parts_from_weights(score.argmax(1), self.v_template_rest, self.faces, self.j_template_rest[0])
 
+    def sample_betas(self, rng, n: int, scale: float):
+        """Adults only: Anny's age phenotype spans newborns to elders, so its beta is kept in [-0.2, 1.2]."""
+        b = rng.normal(0.0, scale, (n, self.num_betas))
+        b[:, 0] = rng.normal(0.0, 2.0, n)  # gender: both ends well represented
+        b[:, 1] = rng.uniform(-0.2, 1.2, n)  # age
+        return b
+
     def _forward_local(self, betas: torch.Tensor, body_pose: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         core = self._core
         B = betas.shape[0]

@@ -115,6 +115,10 @@ class BodyModel(torch.nn.Module):
     def num_vertices(self) -> int:
         return int(self.v_template_rest.shape[0])
 
+    def sample_betas(self, rng, n: int, scale: float):
+        """``(n, num_betas)`` random plausible adult shapes: numpy ``N(0, scale)`` by default."""
+        return rng.normal(0.0, scale, (n, self.num_betas))
+
     def part_vertices(self, name: str) -> torch.Tensor:
         """Vertex indices of a named part; unknown names raise ValueError listing the valid ones."""
         if name not in self.parts:

@@ -1,0 +1,29 @@
+# hoi: monocular human-object reconstruction with a 2D-learned prior (WildHOI, ACM MM 2024).
+# Usage: snakemake --cores 2 [target]; targets are listed in the README.
+from snakemake.utils import min_version
+
+min_version("8.0")
+
+
+configfile: "config/config.yaml"
+
+
+include: "workflow/rules/common.smk"
+include: "workflow/rules/world.smk"
+include: "workflow/rules/frames.smk"
+
+
+rule all:
+    default_target: True
+    input:
+        all_frames(),
+        contact_sheets(),
+
+
+rule category_target:
+    input:
+        category_outputs,
+    output:
+        touch(R("done/{category}.done")),
+    log:
+        R("logs/category_target/{category}.log"),

@@ -1,0 +1,54 @@
+# The embedded default: a synthetic WildHOI-like world that the pipeline renders itself (no downloads).
+# Every value is checked against workflow/schemas/config.schema.yaml before any job runs.
+results: results            # results root; every output lives under it
+seed: 0                     # one seed; each job derives its own stream from (seed, stage, category, video)
+
+categories: [barbell, baseball_bat, basketball, bicycle, cello, skateboard, tennis_racket, violin]
+
+body:
+  kind: anny                # anny (embedded, Apache-2.0) | smpl | smplx (licensed: set model_path)
+  model_path: null
+  cache_dir: null           # Anny's asset cache; null = $ANNY_CACHE_DIR or ~/.cache/hoi/anny
+
+data:
+  source: synthetic         # synthetic (render the world) | manifest (your own videos, see README)
+  manifest: null            # CSV with columns category,video,path,split when source = manifest
+
+world:                      # the synthetic world; per_category entries override these defaults
+  defaults:
+    videos: {train: 16, test: 4}   # the 4:1 split by video
+    fps: 6
+    duration_s: 3.0
+    width: 256
+    height: 256
+    away_fraction: 0.25     # share of videos whose first frames show the object put aside (no interaction)
+    actor: {beta_std: 0.8}
+    archetype_jitter: {pose_rad: 0.08, object_rot_rad: 0.08, object_transl_m: 0.03, scale: 0.15}
+    camera:
+      azimuth_deg: [0, 360]
+      elevation_deg: [-5, 35]
+      distance_scale: [1.0, 1.6]   # times the distance that frames person and object
+      fov_deg: [35, 65]
+    detector:
+      box_jitter: 0.03              # fraction of box size
+      mask_boundary_px: 2
+      keypoint_px: 2.5
+      keypoint_occluded_px: 8.0
+      keypoint_dropout: 0.05
+      body_pose_rad: 0.12
+      body_beta: 0.3
+      body_rot_deg: 3.0
+      body_depth_log_std: 0.15      # monocular depth error (wrong focal length) of the body estimate
+      body_focal_px: 5000.0         # the focal length the body estimator assumes
+      object_rot_deg: 12.0
+      object_depth_log_std: 0.35    # the object estimate's large depth error
+      object_pixel_px: 4.0
+  per_category: {}
+
+frames:
+  sample_fps: 3             # the paper's authors train on 3 fps
+  jpeg_quality: 90
+
+tracking:
+  uri: null                 # null = $MLFLOW_TRACKING_URI or sqlite:///<results>/mlflow.db
+  experiment: hoi

@@ -1,0 +1,16 @@
+# A tiny world for tests: two categories, a handful of short, small videos.
+results: results-test
+seed: 1
+categories: [basketball, skateboard]
+body: {kind: anny, model_path: null, cache_dir: null}
+data: {source: synthetic, manifest: null}
+world:
+  defaults:
+    videos: {train: 4, test: 1}
+    fps: 4
+    duration_s: 1.5
+    width: 128
+    height: 128
+  per_category: {}
+frames: {sample_fps: 2, jpeg_quality: 85}
+tracking: {uri: null, experiment: hoi-test}

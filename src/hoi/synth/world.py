@@ -1,0 +1,310 @@
+"""The synthetic WildHOI-like world: many people doing similar interactions with one object category, each
+video filmed from another viewpoint (the paper's "Internet as a multi-view capture system").
+
+:func:`render_category` writes, for one category: ``videos/{video}.mp4`` (MPEG-4), ``gt.parquet`` (ground truth
+per source frame), ``detections.parquet`` (simulated detector outputs per source frame) and ``split.json``.
+Everything is drawn from ``rng(seed, "world", category, video)``, so a category is reproducible from one seed.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+import torch
+from scipy.spatial.transform import Rotation
+
+from hoi.body import BodyModel
+from hoi.geometry import look_at
+from hoi.io import atomic_path, pack_mask, write_json, write_table
+from hoi.objects import ObjectTemplate
+from hoi.render import interpolate, rasterize, shade
+from hoi.seeding import rng as make_rng
+from hoi.synth import detectors
+from hoi.synth.archetypes import Archetype, load_archetypes
+from hoi.synth.split import synthetic_videos
+
+log = logging.getLogger(__name__)
+
+GT_SCHEMA, GT_VERSION = "world_gt", 1
+DET_SCHEMA, DET_VERSION = "detections", 1
+#: Arms down, standing: the pose of frames where the object has been put aside.
+STANDING_POSE = {"l_shoulder": [0.0, 0.0, -1.3], "r_shoulder": [0.0, 0.0, 1.3]}
+
+
+@dataclass
+class VideoPlan:
+    """Everything random about one video, drawn up front."""
+
+    video: str
+    split: str
+    archetype: Archetype
+    betas: np.ndarray  # (num_betas,)
+    pose_jitter: np.ndarray  # (21, 3)
+    rot_jitter: np.ndarray  # (3,)
+    transl_jitter: np.ndarray  # (3,)
+    scale: float
+    phase: float
+    n_frames: int
+    n_away: int  # first frames with the object put aside
+    away_side: float
+    azimuth: float
+    elevation: float
+    distance_scale: float
+    fov_deg: float
+    colors: dict
+
+
+def _standing_pose() -> np.ndarray:
+    from hoi.body import SMPL_JOINT_NAMES
+
+    pose = np.zeros((21, 3))
+    for name, v in STANDING_POSE.items():
+        pose[SMPL_JOINT_NAMES.index(name) - 1] = v
+    return pose
+
+
+def plan_video(category: str, video: str, split: str, settings: dict, seed: int, body: BodyModel,
+               archetypes: tuple[Archetype, ...]) -> VideoPlan:
+    """Draw the actor, archetype, jitter, camera and colours of one video."""
+    r = make_rng(seed, "world", category, video)
+    w = np.array([a.weight for a in archetypes])
+    arch = archetypes[int(r.choice(len(archetypes), p=w / w.sum()))]
+    jit, cam = settings["archetype_jitter"], settings["camera"]
+    n_frames = max(1, int(round(settings["duration_s"] * settings["fps"])))
+    away = r.random() < settings["away_fraction"]
+    return VideoPlan(
+        video=video, split=split, archetype=arch,
+        betas=body.sample_betas(r, 1, settings["actor"]["beta_std"])[0],
+        pose_jitter=r.normal(0, jit["pose_rad"], (21, 3)),
+        rot_jitter=r.normal(0, jit["object_rot_rad"], 3),
+        transl_jitter=r.normal(0, jit["object_transl_m"], 3),
+        scale=float(r.uniform(1 - jit["scale"], 1 + jit["scale"])),
+        phase=float(r.uniform(0, 2 * math.pi)),
+        n_frames=n_frames,
+        n_away=int(round(n_frames * r.uniform(0.25, 0.5))) if away and n_frames > 2 else 0,
+        away_side=float(r.choice([-1.0, 1.0])),
+        azimuth=math.radians(r.uniform(*cam["azimuth_deg"])),
+        elevation=math.radians(r.uniform(*cam["elevation_deg"])),
+        distance_scale=float(r.uniform(*cam["distance_scale"])),
+        fov_deg=float(r.uniform(*cam["fov_deg"])),
+        colors={
+            "skin": r.uniform([0.45, 0.3, 0.2], [0.95, 0.8, 0.7]),
+            "shirt": r.uniform(0.05, 0.95, 3),
+            "trousers": r.uniform(0.05, 0.6, 3),
+            "shoes": r.uniform(0.0, 0.3, 3),
+            "sky": r.uniform([0.4, 0.5, 0.6], [0.8, 0.9, 1.0]),
+            "ground": r.uniform([0.2, 0.2, 0.1], [0.6, 0.55, 0.45]),
+            "horizon": float(r.uniform(0.35, 0.6)),
+            "object_tint": r.uniform(0.8, 1.2, 3),
+            "noise_seed": int(r.integers(2**31)),
+        },
+    )
+
+
+def body_vertex_colors(body: BodyModel, plan: VideoPlan) -> np.ndarray:
+    """``(V, 3)`` clothing colours from rest-pose height and the body's parts."""
+    rest = body.v_template_rest.detach().cpu().numpy()
+    c = np.empty((len(rest), 3))
+    c[:] = plan.colors["shirt"]
+    c[rest[:, 1] < -0.06] = plan.colors["trousers"]
+    for part in ("left_foot", "right_foot"):
+        c[body.part_vertices(part).numpy()] = plan.colors["shoes"]
+    for part in ("head", "left_hand", "right_hand", "left_forearm", "right_forearm"):
+        c[body.part_vertices(part).numpy()] = plan.colors["skin"]
+    return c
+
+
+def object_vertex_colors(template: ObjectTemplate, plan: VideoPlan, seed: int) -> np.ndarray:
+    """``(V, 3)`` one colour per part (stable per category and part name), tinted per video."""
+    palette = np.array([make_rng(seed, "part-colour", template.name, p).uniform(0.1, 0.9, 3) for p in template.part_names])
+    return np.clip(palette[template.vertex_part] * plan.colors["object_tint"], 0, 1)
+
+
+def background(plan: VideoPlan, height: int, width: int) -> np.ndarray:
+    """``(H, W, 3)`` uint8: sky gradient above a textured ground."""
+    r = np.random.default_rng(plan.colors["noise_seed"])
+    rows = np.linspace(0, 1, height)[:, None, None]
+    hz = plan.colors["horizon"]
+    sky = plan.colors["sky"] * (1.0 - 0.35 * rows / max(hz, 1e-3))
+    ground = plan.colors["ground"] * (0.8 + 0.3 * (rows - hz) / max(1 - hz, 1e-3))
+    img = np.where(rows < hz, sky, ground) * np.ones((1, width, 1))
+    noise = cv2.resize(r.normal(0, 0.035, (height // 24 + 2, width // 24 + 2, 3)), (width, height),
+                       interpolation=cv2.INTER_CUBIC)
+    return (np.clip(img + noise, 0, 1) * 255).astype(np.uint8)
+
+
+def _object_away_pose(vertices: np.ndarray, arch_rot: np.ndarray, side: float, floor_y: float):
+    """The object put aside: on the floor beside the person, ``(R (3, 3), t (3,))``."""
+    R = Rotation.from_rotvec(arch_rot).as_matrix()
+    v = vertices @ R.T
+    t = np.array([side * (0.9 + 0.5 * float(np.ptp(v[:, 0]))), floor_y - v[:, 1].min(), 0.3])
+    return R, t
+
+
+def simulate_video(plan: VideoPlan, settings: dict, body: BodyModel, template: ObjectTemplate, seed: int,
+                   category: str) -> tuple[list[np.ndarray], dict, dict]:
+    """Pose, render and detect one video. Returns ``(frames RGB, gt columns, detection columns)``."""
+    T, fps = plan.n_frames, settings["fps"]
+    W, H = int(settings["width"]), int(settings["height"])
+    times = np.arange(T) / fps
+    arch = plan.archetype
+    with torch.no_grad():  # the actor's T-pose joints, for the IK
+        rest_joints = body(torch.as_tensor(plan.betas[None], dtype=body.dtype)).joints[0].double().numpy()
+        rest_floor = float(body(torch.as_tensor(plan.betas[None], dtype=body.dtype)).vertices[0, :, 1].min())
+    art = dict(arch.articulation)
+    obj_v_rest = template.vertices_at(**art)
+    obj_kp_rest = template.keypoints_at(**art)
+    R_rel, t_rel, poses = np.empty((T, 3, 3)), np.empty((T, 3)), np.empty((T, 21, 3))
+    standing = _standing_pose()
+    for i, t in enumerate(times):
+        if i < plan.n_away:
+            R_rel[i], t_rel[i] = _object_away_pose(obj_v_rest * plan.scale, arch.rotation, plan.away_side, rest_floor)
+            poses[i] = standing + plan.pose_jitter
+        else:
+            R_rel[i], t_rel[i] = arch.object_pose_at(t, plan.phase, template, plan.scale, plan.rot_jitter,
+                                                     plan.transl_jitter)
+            poses[i] = arch.body_pose_at(t, plan.phase, rest_joints, R_rel[i], t_rel[i], plan.scale, template,
+                                         plan.pose_jitter)
+    with torch.no_grad():
+        out = body(torch.as_tensor(np.repeat(plan.betas[None], T, 0), dtype=body.dtype),
+                   torch.as_tensor(poses, dtype=body.dtype))
+    verts = out.vertices.double().numpy()
+    joints = out.joints.double().numpy()
+    obj_v = plan.scale * obj_v_rest[None] @ R_rel.transpose(0, 2, 1) + t_rel[:, None]
+    obj_kp = plan.scale * obj_kp_rest[None] @ R_rel.transpose(0, 2, 1) + t_rel[:, None]
+
+    # Camera: frames everything the video shows, from the planned direction.
+    pts = np.concatenate([joints.reshape(-1, 3), obj_v[:, ::7].reshape(-1, 3), verts[:, ::50].reshape(-1, 3)])
+    centre = 0.5 * (pts.min(0) + pts.max(0))
+    radius = float(np.linalg.norm(pts - centre, axis=1).max())
+    half_fov = math.radians(plan.fov_deg) / 2
+    dist = radius / math.sin(half_fov) * plan.distance_scale
+    d = np.array([math.sin(plan.azimuth) * math.cos(plan.elevation), math.sin(plan.elevation),
+                  math.cos(plan.azimuth) * math.cos(plan.elevation)])
+    eye = centre + dist * d
+    cam_R = look_at(torch.as_tensor(eye), torch.as_tensor(centre)).numpy()
+    cam_T = -cam_R @ eye
+    f = 0.5 * W / math.tan(half_fov)
+    K = np.array([f, f, W / 2, H / 2])
+
+    body_colors = body_vertex_colors(body, plan)
+    obj_colors = object_vertex_colors(template, plan, seed)
+    bg = background(plan, H, W)
+    faces_b, faces_o = body.faces.numpy(), template.faces
+    r = make_rng(seed, "detect", category, plan.video)
+    det_s = settings["detector"]
+    frames, gt, det = [], _columns(), _columns()
+    to_cam = lambda X: X @ cam_R.T + cam_T  # noqa: E731
+    for i in range(T):
+        vb, vo = to_cam(verts[i]), to_cam(obj_v[i])
+        frag = rasterize([(vb, faces_b), (vo, faces_o)], *K, W, H)
+        frames.append(shade(frag, [(vb, faces_b), (vo, faces_o)], [body_colors, obj_colors], background=bg))
+        kp3 = np.concatenate([joints[i], obj_kp[i]])
+        kp_cam = to_cam(kp3)
+        uv = kp_cam[:, :2] / kp_cam[:, 2:] * K[:2] + K[2:]
+        person, obj = frag.mask(0), frag.mask(1)
+        interacting = i >= plan.n_away
+        gt["video"].append(plan.video)
+        gt["frame_id"].append(i)
+        gt["timestamp"].append(float(times[i]))
+        gt["split"].append(plan.split)
+        gt["archetype"].append(arch.name)
+        gt["contact"].append(bool(arch.contact and interacting))
+        gt["interacting"].append(bool(interacting))
+        for k, v in (("betas", plan.betas), ("body_pose", poses[i]), ("cam_R", cam_R), ("cam_T", cam_T), ("K", K),
+                     ("obj_R", R_rel[i]), ("obj_t", t_rel[i]), ("joints_3d", joints[i]), ("obj_kps_3d", obj_kp[i]),
+                     ("kps_2d", uv)):
+            gt[k].append(np.asarray(v, dtype=np.float64))
+        gt["obj_scale"].append(plan.scale)
+        gt["obj_articulation"].append(np.array([art.get(a, 0.0) for a in sorted(template.articulation)] or [0.0]))
+        gt["width"].append(W)
+        gt["height"].append(H)
+        gt["visible_object_px"].append(int(obj.sum()))
+
+        pm = detectors.noisy_mask(person, r, det_s["mask_boundary_px"])
+        om = detectors.noisy_mask(obj, r, det_s["mask_boundary_px"])
+        kp, conf = detectors.simulate_keypoints(uv[:22], kp_cam[:22, 2], frag.depth, r, det_s)
+        est = detectors.simulate_body_estimate(plan.betas, poses[i], cam_R, cam_T, uv[0], K, r, det_s)
+        oR, ot = detectors.simulate_object_estimate(cam_R @ R_rel[i], cam_R @ t_rel[i] + cam_T, K, r, det_s)
+        det["video"].append(plan.video)
+        det["frame_id"].append(i)
+        det["person_box"].append(detectors.box_from_mask(pm, r, det_s["box_jitter"]))
+        det["object_box"].append(detectors.box_from_mask(om, r, det_s["box_jitter"]))
+        det["person_mask"].append(pack_mask(pm))
+        det["object_mask"].append(pack_mask(om))
+        det["keypoints"].append(kp)
+        det["keypoint_conf"].append(conf)
+        for k in ("betas", "body_pose", "cam_R", "cam_T", "focal", "princpt"):
+            det[f"est_{k}"].append(est[k])
+        det["est_obj_R"].append(oR)
+        det["est_obj_t"].append(ot)
+        if plan.split == "test":
+            coords = interpolate(frag, 1, obj_v_rest)
+            det["correspondence"].append(detectors.encode_correspondence(obj, coords))
+        else:
+            det["correspondence"].append(b"")
+    return frames, _stack(gt), _stack(det)
+
+
+def _columns():
+    from collections import defaultdict
+
+    return defaultdict(list)
+
+
+def _stack(cols: dict) -> dict:
+    return {k: (np.stack(v) if isinstance(v[0], np.ndarray) else v) for k, v in cols.items()}
+
+
+def write_video(path: str | Path, frames: list[np.ndarray], fps: float) -> None:
+    """Write RGB frames as an MPEG-4 (mp4v) ``.mp4`` with OpenCV, atomically."""
+    H, W = frames[0].shape[:2]
+    with atomic_path(path) as tmp:
+        writer = cv2.VideoWriter(str(tmp), cv2.VideoWriter_fourcc(*"mp4v"), float(fps), (W, H))
+        if not writer.isOpened():
+            raise RuntimeError(f"{path}: OpenCV cannot open an mp4v video writer")
+        for f in frames:
+            writer.write(cv2.cvtColor(f, cv2.COLOR_RGB2BGR))
+        writer.release()
+
+
+def render_category(category: str, settings: dict, seed: int, body: BodyModel, out_videos: str | Path,
+                    out_gt: str | Path, out_detections: str | Path, out_split: str | Path) -> dict:
+    """Render every video of a category and write the world's tables. Returns summary figures."""
+    from hoi.objects import load_template
+
+    t0 = time.perf_counter()
+    template = load_template(category)
+    archetypes = load_archetypes(category)
+    split = synthetic_videos(settings["videos"], seed, category)
+    Path(out_videos).mkdir(parents=True, exist_ok=True)
+    gts, dets = [], []
+    for n, (video, sp) in enumerate(split.items(), start=1):
+        plan = plan_video(category, video, sp, settings, seed, body, archetypes)
+        frames, gt, det = simulate_video(plan, settings, body, template, seed, category)
+        write_video(Path(out_videos) / f"{video}.mp4", frames, settings["fps"])
+        gts.append(gt)
+        dets.append(det)
+        log.info("%s: video %d/%d (%s, %s, %s, %d frames, %d away)", category, n, len(split), video, sp,
+                 plan.archetype.name, plan.n_frames, plan.n_away)
+    gt_all = {k: (np.concatenate([g[k] for g in gts]) if isinstance(gts[0][k], np.ndarray) else sum((g[k] for g in gts), []))
+              for k in gts[0]}
+    det_all = {k: (np.concatenate([d[k] for d in dets]) if isinstance(dets[0][k], np.ndarray) else sum((d[k] for d in dets), []))
+               for k in dets[0]}
+    meta = {"category": category, "seed": seed, "fps": settings["fps"], "keypoint_names":
+            list(template.keypoint_names), "body": body.kind}
+    write_table(out_gt, gt_all, GT_SCHEMA, GT_VERSION, meta)
+    write_table(out_detections, det_all, DET_SCHEMA, DET_VERSION, meta)
+    write_json(out_split, split)
+    n_frames = len(gt_all["frame_id"])
+    summary = {"videos": len(split), "frames": n_frames, "seconds": time.perf_counter() - t0,
+               "interacting_fraction": float(np.mean(gt_all["interacting"])),
+               "test_videos": sum(s == "test" for s in split.values())}
+    summary["frames_per_second"] = n_frames / summary["seconds"]
+    return summary

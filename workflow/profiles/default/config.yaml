@@ -1,0 +1,5 @@
+# Local execution (make demo uses it): two cores, show why jobs run, keep going past a broken video.
+cores: 2
+printshellcmds: true
+rerun-triggers: [mtime, params, input, software-env]
+show-failed-logs: true

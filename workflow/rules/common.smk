@@ -1,0 +1,107 @@
+# Helpers shared by the rules: config validation, paths under the results root, video lists, params.
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(workflow.basedir) / "src"))  # the library, also when not pip-installed
+
+import hoi.config
+import hoi.tracking
+from hoi.synth.split import synthetic_videos, read_manifest
+
+# Validate before any job runs: a bad config fails here with the schema's message.
+_validated = hoi.config.validate_config(config, Path(workflow.basedir) / "workflow/schemas/config.schema.yaml")
+config.clear()
+config.update(_validated)
+
+RESULTS = Path(config["results"])
+CATEGORIES = list(config["categories"])
+TRACKING_URI = hoi.tracking.resolve_tracking_uri(RESULTS, config["tracking"]["uri"])
+TRACKING = {
+    "uri": TRACKING_URI,
+    "experiment": config["tracking"]["experiment"],
+    "artifacts": str((RESULTS / "mlartifacts").resolve()),
+}
+
+
+wildcard_constraints:
+    category="|".join(CATEGORIES),
+    video=r"[A-Za-z0-9_\-\.]+",
+
+
+def R(path):
+    """A path under the results root."""
+    return str(RESULTS / path)
+
+
+def world_settings(category):
+    return hoi.config.world_settings(config, category)
+
+
+if config["data"]["source"] == "manifest":
+    if not config["data"]["manifest"]:
+        raise ValueError("config: data.source is 'manifest' but data.manifest is not set")
+    _MANIFEST = read_manifest(config["data"]["manifest"], CATEGORIES)
+else:
+    _MANIFEST = None
+
+
+def videos(category, split=None):
+    """Video ids of a category (optionally one split), from the synthetic settings or the manifest."""
+    if _MANIFEST is None:
+        items = synthetic_videos(world_settings(category)["videos"], config["seed"], category)
+    else:
+        items = _MANIFEST[category]
+    return [v for v, s in items.items() if split is None or s == split]
+
+
+def video_source(wildcards):
+    """Input of the frames job: the world job's video folder (synthetic) or the user's video file."""
+    if _MANIFEST is None:
+        return R(f"world/{wildcards.category}/videos")
+    return _MANIFEST.path(wildcards.category, wildcards.video)
+
+
+def video_path(wildcards):
+    if _MANIFEST is None:
+        return R(f"world/{wildcards.category}/videos/{wildcards.video}.mp4")
+    return _MANIFEST.path(wildcards.category, wildcards.video)
+
+
+def all_frames():
+    return [R(f"frames/{c}/{v}.parquet") for c in CATEGORIES for v in videos(c)]
+
+
+def contact_sheets():
+    return [R(f"world/{c}/contact_sheet.png") for c in CATEGORIES] if _MANIFEST is None else []
+
+
+def category_outputs(wildcards):
+    c = wildcards.category
+    out = [R(f"frames/{c}/{v}.parquet") for v in videos(c)]
+    if _MANIFEST is None:
+        out.append(R(f"world/{c}/contact_sheet.png"))
+    return out
+
+
+def record_path(rule_name):
+    """Where a small per-video job records its MLflow run (imported when the workflow ends)."""
+    return lambda wc: R(f"tracking/records/{rule_name}/{wc.category}/{wc.video}.json")
+
+
+def import_tracking_records():
+    n = hoi.tracking.import_records(TRACKING["uri"], TRACKING["artifacts"], R("tracking/records"))
+    if n:
+        print(f"MLflow: imported {n} job runs into {TRACKING['uri']}")
+
+
+onstart:
+    hoi.tracking.init_tracking(TRACKING["uri"], TRACKING["experiment"], TRACKING["artifacts"])
+
+
+onsuccess:
+    import_tracking_records()
+    print(f"Results under {RESULTS.resolve()}; browse runs with: mlflow ui --backend-store-uri {TRACKING['uri']}")
+
+
+onerror:
+    import_tracking_records()

@@ -1,0 +1,22 @@
+# Frames: decode each video at the configured sampling rate into frames/{category}/{video}.parquet.
+
+
+rule extract_frames:
+    input:
+        video_source,
+    output:
+        R("frames/{category}/{video}.parquet"),
+    params:
+        video=video_path,
+        settings=config["frames"],
+        tracking=TRACKING,
+        record=record_path("frames"),
+    log:
+        R("logs/frames/{category}/{video}.log"),
+    script:
+        "../scripts/frames.py"
+
+
+rule frames:
+    input:
+        all_frames(),

@@ -1,0 +1,39 @@
+# The synthetic WildHOI-like world (the embedded default): videos, ground truth, simulated detectors, split.
+
+
+rule world:
+    output:
+        videos=directory(R("world/{category}/videos")),
+        gt=R("world/{category}/gt.parquet"),
+        detections=R("world/{category}/detections.parquet"),
+        split=R("world/{category}/split.json"),
+    params:
+        settings=lambda wc: world_settings(wc.category),
+        body=config["body"],
+        seed=config["seed"],
+        tracking=TRACKING,
+    log:
+        R("logs/world/{category}.log"),
+    threads: 1
+    script:
+        "../scripts/world.py"
+
+
+rule contact_sheet:
+    input:
+        videos=R("world/{category}/videos"),
+        gt=R("world/{category}/gt.parquet"),
+    output:
+        R("world/{category}/contact_sheet.png"),
+    params:
+        columns=6,
+        rows=4,
+    log:
+        R("logs/contact_sheet/{category}.log"),
+    script:
+        "../scripts/contact_sheet.py"
+
+
+rule worlds:
+    input:
+        [R(f"world/{c}/gt.parquet") for c in CATEGORIES] if _MANIFEST is None else [],

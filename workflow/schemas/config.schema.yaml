@@ -1,0 +1,119 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+title: hoi pipeline configuration
+type: object
+additionalProperties: false
+required: [results, seed, categories]
+$defs:
+  range:
+    type: array
+    items: {type: number}
+    minItems: 2
+    maxItems: 2
+  world_settings:
+    type: object
+    additionalProperties: false
+    properties:
+      videos:
+        type: object
+        additionalProperties: false
+        properties:
+          train: {type: integer, minimum: 1, default: 16}
+          test: {type: integer, minimum: 1, default: 4}
+        default: {}
+      fps: {type: number, exclusiveMinimum: 0, maximum: 60, default: 6}
+      duration_s: {type: number, exclusiveMinimum: 0, maximum: 60, default: 3.0}
+      width: {type: integer, minimum: 32, maximum: 2048, default: 256}
+      height: {type: integer, minimum: 32, maximum: 2048, default: 256}
+      away_fraction: {type: number, minimum: 0, maximum: 1, default: 0.25}
+      actor:
+        type: object
+        additionalProperties: false
+        properties:
+          beta_std: {type: number, minimum: 0, default: 0.8}
+        default: {}
+      archetype_jitter:
+        type: object
+        additionalProperties: false
+        properties:
+          pose_rad: {type: number, minimum: 0, default: 0.08}
+          object_rot_rad: {type: number, minimum: 0, default: 0.08}
+          object_transl_m: {type: number, minimum: 0, default: 0.03}
+          scale: {type: number, minimum: 0, maximum: 0.5, default: 0.15}
+        default: {}
+      camera:
+        type: object
+        additionalProperties: false
+        properties:
+          azimuth_deg: {$ref: "#/$defs/range", default: [0, 360]}
+          elevation_deg: {$ref: "#/$defs/range", default: [-5, 35]}
+          distance_scale: {$ref: "#/$defs/range", default: [1.0, 1.6]}
+          fov_deg: {$ref: "#/$defs/range", default: [35, 65]}
+        default: {}
+      detector:
+        type: object
+        additionalProperties: false
+        properties:
+          box_jitter: {type: number, minimum: 0, default: 0.03}
+          mask_boundary_px: {type: integer, minimum: 0, default: 2}
+          keypoint_px: {type: number, minimum: 0, default: 2.5}
+          keypoint_occluded_px: {type: number, minimum: 0, default: 8.0}
+          keypoint_dropout: {type: number, minimum: 0, maximum: 1, default: 0.05}
+          body_pose_rad: {type: number, minimum: 0, default: 0.12}
+          body_beta: {type: number, minimum: 0, default: 0.3}
+          body_rot_deg: {type: number, minimum: 0, default: 3.0}
+          body_depth_log_std: {type: number, minimum: 0, default: 0.15}
+          body_focal_px: {type: number, exclusiveMinimum: 0, default: 5000.0}
+          object_rot_deg: {type: number, minimum: 0, default: 12.0}
+          object_depth_log_std: {type: number, minimum: 0, default: 0.35}
+          object_pixel_px: {type: number, minimum: 0, default: 4.0}
+        default: {}
+properties:
+  results: {type: string, description: "results root"}
+  seed: {type: integer, minimum: 0}
+  categories:
+    type: array
+    minItems: 1
+    uniqueItems: true
+    items:
+      enum: [barbell, baseball_bat, basketball, bicycle, cello, skateboard, tennis_racket, violin]
+  body:
+    type: object
+    additionalProperties: false
+    properties:
+      kind: {enum: [anny, smpl, smplx], default: anny}
+      model_path: {type: ["string", "null"], default: null}
+      cache_dir: {type: ["string", "null"], default: null}
+    default: {}
+  data:
+    type: object
+    additionalProperties: false
+    properties:
+      source: {enum: [synthetic, manifest], default: synthetic}
+      manifest: {type: ["string", "null"], default: null}
+    default: {}
+  world:
+    type: object
+    additionalProperties: false
+    properties:
+      defaults: {$ref: "#/$defs/world_settings", default: {}}
+      per_category:
+        type: object
+        propertyNames:
+          enum: [barbell, baseball_bat, basketball, bicycle, cello, skateboard, tennis_racket, violin]
+        additionalProperties: {$ref: "#/$defs/world_settings"}
+        default: {}
+    default: {}
+  frames:
+    type: object
+    additionalProperties: false
+    properties:
+      sample_fps: {type: number, exclusiveMinimum: 0, default: 3}
+      jpeg_quality: {type: integer, minimum: 10, maximum: 100, default: 90}
+    default: {}
+  tracking:
+    type: object
+    additionalProperties: false
+    properties:
+      uri: {type: ["string", "null"], default: null}
+      experiment: {type: string, default: hoi}
+    default: {}
