@@ -5,6 +5,7 @@ BIN     = $(VENV)/bin
 STAMP   = $(VENV)/.installed
 CORES  ?= 2
 CONFIG ?= config/config.yaml
+GPU    ?= 0
 
 .PHONY: all venv demo test bench lint lock clean-venv
 
@@ -12,7 +13,14 @@ all: demo
 
 $(STAMP): environment.lock pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+ifeq ($(GPU),1)
+	# GPU machine: everything from the lock except its CPU torch, then PyPI's CUDA build of the same release.
+	awk '/^torch==/{skip=1; next} skip && /^[^ ]/{skip=0} !skip' environment.lock > $(VENV)/lock-no-torch.txt
+	$(BIN)/python -m pip install --quiet --no-input --require-hashes --no-deps -r $(VENV)/lock-no-torch.txt
+	$(BIN)/python -m pip install --quiet --no-input "torch==2.13.0"
+else
 	$(BIN)/python -m pip install --quiet --no-input --require-hashes --no-deps -r environment.lock
+endif
 	$(BIN)/python -m pip install --quiet --no-input --no-deps --no-build-isolation -e .
 	touch $(STAMP)
 

@@ -13,6 +13,8 @@ rule extract_frames:
         record=record_path("frames"),
     log:
         R("logs/frames/{category}/{video}.log"),
+    conda:
+        "../envs/hoi.yaml"
     script:
         "../scripts/frames.py"
 

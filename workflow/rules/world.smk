@@ -15,6 +15,8 @@ rule world:
     log:
         R("logs/world/{category}.log"),
     threads: 1
+    conda:
+        "../envs/hoi.yaml"
     script:
         "../scripts/world.py"
 
@@ -30,6 +32,8 @@ rule contact_sheet:
         rows=4,
     log:
         R("logs/contact_sheet/{category}.log"),
+    conda:
+        "../envs/hoi.yaml"
     script:
         "../scripts/contact_sheet.py"
 

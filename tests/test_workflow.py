@@ -1,0 +1,140 @@
+"""The DAG as a user drives it: dry runs, a tiny full run, reruns, targeted invalidation, bad configs and videos."""
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+SNAKEMAKE = [str(Path(sys.executable).with_name("snakemake"))]
+
+
+def snakemake(*args, config_file=None, results=None, check=True):
+    cmd = SNAKEMAKE + ["--cores", "2", "--nolock", "--snakefile", str(ROOT / "Snakefile")]
+    if config_file:
+        cmd += ["--configfile", str(config_file)]
+    if results:
+        cmd += ["--config", f"results={results}"]
+    proc = subprocess.run(cmd + list(args), cwd=ROOT, capture_output=True, text=True, timeout=600)
+    if check and proc.returncode != 0:
+        raise AssertionError(f"snakemake {' '.join(args)} failed:\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}")
+    return proc
+
+
+def planned_jobs(proc) -> dict[str, int]:
+    """Job counts per rule from a dry run's summary table."""
+    counts, in_table = {}, False
+    for line in (proc.stdout + proc.stderr).splitlines():
+        parts = line.split()
+        if parts[:2] == ["job", "count"]:
+            in_table = True
+            continue
+        if in_table:
+            if len(parts) == 2 and parts[1].isdigit():
+                if parts[0] != "total":
+                    counts[parts[0]] = int(parts[1])
+            elif parts and not set(parts[0]) <= {"-"}:
+                break
+    return counts
+
+
+def write_config(path, results, **overrides):
+    cfg = yaml.safe_load((ROOT / "config/test.yaml").read_text())
+    cfg["results"] = str(results)
+    for key, value in overrides.items():
+        node = cfg
+        *head, last = key.split(".")
+        for h in head:
+            node = node.setdefault(h, {})
+        node[last] = value
+    path.write_text(yaml.safe_dump(cfg))
+    return path
+
+
+def test_bad_config_fails_before_any_job_with_the_schema_message(tmp_path):
+    cfg = write_config(tmp_path / "bad.yaml", tmp_path / "r", **{"world.defaults.fps": -1, "categories": ["sofa"]})
+    proc = snakemake("-n", config_file=cfg, check=False)
+    assert proc.returncode != 0
+    out = proc.stdout + proc.stderr
+    assert "world.defaults.fps: -1 is less than or equal to the minimum of 0" in out
+    assert "'sofa' is not one of" in out
+    assert not (tmp_path / "r").exists()
+
+
+def test_default_dag_lists_every_stage():
+    jobs = planned_jobs(snakemake("-n", results="/tmp/hoi-never-written"))
+    assert jobs["world"] == 8 and jobs["contact_sheet"] == 8
+    assert jobs["extract_frames"] == 8 * 20
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("dag")
+    cfg = write_config(tmp / "config.yaml", tmp / "results")
+    snakemake(config_file=cfg)
+    return tmp, cfg
+
+
+def test_tiny_run_outputs_tracking_and_nothing_to_redo(tiny_run):
+    import mlflow
+
+    tmp, cfg = tiny_run
+    res = tmp / "results"
+    for c in ("basketball", "skateboard"):
+        assert (res / f"world/{c}/contact_sheet.png").stat().st_size > 1000
+        assert len(list((res / f"frames/{c}").glob("*.parquet"))) == 5
+    assert planned_jobs(snakemake("-n", config_file=cfg)) == {}
+    client = mlflow.MlflowClient(f"sqlite:///{res / 'mlflow.db'}")
+    runs = client.search_runs([client.get_experiment_by_name("hoi-test").experiment_id])
+    rules = sorted(r.data.tags["rule"] for r in runs)
+    assert rules.count("world") == 2 and rules.count("frames") == 10
+    assert all(r.info.status == "FINISHED" for r in runs)
+
+
+def test_deleting_one_video_reruns_that_job_only(tiny_run):
+    tmp, cfg = tiny_run
+    (tmp / "results/frames/skateboard/v002.parquet").unlink()
+    assert planned_jobs(snakemake("-n", config_file=cfg)) == {"extract_frames": 1, "all": 1}
+
+
+def test_changing_one_category_reruns_that_category_only(tiny_run):
+    tmp, _ = tiny_run
+    cfg = write_config(tmp / "changed.yaml", tmp / "results", **{"world.per_category": {"skateboard": {"fps": 5}}})
+    proc = snakemake("-n", config_file=cfg)
+    jobs = planned_jobs(proc)
+    assert jobs.get("world") == 1 and jobs.get("contact_sheet") == 1
+    assert "category=skateboard" in proc.stdout and "category=basketball" not in proc.stdout
+
+
+def _write_video(path, n=12, fps=6.0):
+    w = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), fps, (64, 48))
+    for i in range(n):
+        w.write(np.full((48, 64, 3), 20 * i % 255, np.uint8))
+    w.release()
+
+
+def test_manifest_mode_keeps_going_past_a_broken_video(tmp_path):
+    vids = tmp_path / "videos"
+    vids.mkdir()
+    _write_video(vids / "good1.mp4")
+    _write_video(vids / "good2.mp4")
+    (vids / "broken.mp4").write_bytes(b"\x00\x01 not a video at all" * 50)
+    (tmp_path / "manifest.csv").write_text("category,video,path,split\n"
+                                           "cello,good1,videos/good1.mp4,train\n"
+                                           "cello,broken,videos/broken.mp4,train\n"
+                                           "cello,good2,videos/good2.mp4,test\n")
+    cfg = write_config(tmp_path / "config.yaml", tmp_path / "results", categories=["cello"],
+                       data={"source": "manifest", "manifest": str(tmp_path / "manifest.csv")})
+    proc = snakemake("--keep-going", config_file=cfg, check=False)
+    assert proc.returncode != 0
+    res = tmp_path / "results"
+    assert (res / "frames/cello/good1.parquet").exists() and (res / "frames/cello/good2.parquet").exists()
+    assert not (res / "frames/cello/broken.parquet").exists()
+    log = (res / "logs/frames/cello/broken.log").read_text()
+    assert "broken.mp4" in log and "not a" in log.lower()
+    shutil.rmtree(res)
