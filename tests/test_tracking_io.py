@@ -41,6 +41,9 @@ def test_mlflow_job_runs_are_tagged_and_failures_marked(tmp_path, monkeypatch):
     uri = tracking.resolve_tracking_uri(tmp_path)
     assert uri.startswith("sqlite:///") and uri.endswith("mlflow.db")
     tracking.init_tracking(uri, "hoi", tmp_path / "art")
+    import os
+
+    assert "MLFLOW_TRACKING_URI" not in os.environ  # never leaks into the environment of later subprocesses
     params = {"world": {"videos": 4, "fps": 6}, "seed": 1}
     with tracking.job_run(uri, "hoi", tmp_path / "art", "world", params, category="bicycle") as run:
         run.log_metrics({"frames": 12, "nan_is_dropped": float("nan")})

@@ -81,7 +81,6 @@ def init_tracking(uri: str, experiment: str, artifact_root: str | os.PathLike) -
 
     if uri.startswith("sqlite:///"):
         Path(uri[len("sqlite:///"):]).parent.mkdir(parents=True, exist_ok=True)
-    mlflow.set_tracking_uri(uri)
     client = mlflow.MlflowClient(uri)
     exp = _retry(lambda: client.get_experiment_by_name(experiment), "get experiment")
     if exp is not None:
