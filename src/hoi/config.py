@@ -74,10 +74,15 @@ def deep_merge(base: Mapping[str, Any], override: Mapping[str, Any]) -> dict:
     return out
 
 
+def stage_settings(config: Mapping[str, Any], stage: str, category: str) -> dict:
+    """One stage's settings for one category: ``<stage>.defaults`` with its ``per_category`` entry on top."""
+    section = config[stage]
+    return deep_merge(section["defaults"], section.get("per_category", {}).get(category, {}))
+
+
 def world_settings(config: Mapping[str, Any], category: str) -> dict:
-    """The synthetic-world settings of one category: ``world.defaults`` with its ``per_category`` entry on top."""
-    world = config["world"]
-    return deep_merge(world["defaults"], world.get("per_category", {}).get(category, {}))
+    """The synthetic-world settings of one category (see :func:`stage_settings`)."""
+    return stage_settings(config, "world", category)
 
 
 def load_config_file(path: str | os.PathLike, schema_path: str | os.PathLike) -> dict:

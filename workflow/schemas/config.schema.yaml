@@ -67,6 +67,31 @@ $defs:
           object_depth_log_std: {type: number, minimum: 0, default: 0.35}
           object_pixel_px: {type: number, minimum: 0, default: 4.0}
         default: {}
+  annotate_settings:
+    type: object
+    additionalProperties: false
+    properties:
+      iou_threshold: {type: number, minimum: 0, maximum: 1, default: 0.0}
+      fov_deg: {type: number, exclusiveMinimum: 5, exclusiveMaximum: 170, default: 55.0}
+      body:
+        type: object
+        additionalProperties: false
+        properties:
+          steps: {type: integer, minimum: 0, default: 80}
+          lr: {type: number, exclusiveMinimum: 0, default: 0.03}
+          sigma_px: {type: number, exclusiveMinimum: 0, default: 30.0}
+          pose_prior: {type: number, minimum: 0, default: 2.0}
+          shape_prior: {type: number, minimum: 0, default: 0.5}
+          smooth: {type: number, minimum: 0, default: 5.0}
+        default: {}
+      object:
+        type: object
+        additionalProperties: false
+        properties:
+          iters: {type: integer, minimum: 0, default: 100}
+          smooth_weight: {type: number, minimum: 0, default: 1.0}
+          min_clicks: {type: integer, minimum: 3, default: 4}
+        default: {}
 properties:
   results: {type: string, description: "results root"}
   seed: {type: integer, minimum: 0}
@@ -101,6 +126,18 @@ properties:
         propertyNames:
           enum: [barbell, baseball_bat, basketball, bicycle, cello, skateboard, tennis_racket, violin]
         additionalProperties: {$ref: "#/$defs/world_settings"}
+        default: {}
+    default: {}
+  annotate:
+    type: object
+    additionalProperties: false
+    properties:
+      defaults: {$ref: "#/$defs/annotate_settings", default: {}}
+      per_category:
+        type: object
+        propertyNames:
+          enum: [barbell, baseball_bat, basketball, bicycle, cello, skateboard, tennis_racket, violin]
+        additionalProperties: {$ref: "#/$defs/annotate_settings"}
         default: {}
     default: {}
   frames:

@@ -157,7 +157,8 @@ class AnnyBody(BodyModel):
         b[:, 1] = rng.uniform(-0.2, 1.2, n)  # age
         return b
 
-    def _forward_local(self, betas: torch.Tensor, body_pose: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    def _forward_local(self, betas: torch.Tensor, body_pose: torch.Tensor, with_vertices: bool = True,
+                       ) -> tuple[torch.Tensor | None, torch.Tensor]:
         core = self._core
         B = betas.shape[0]
         C = self.axes.to(body_pose.dtype)
@@ -178,7 +179,14 @@ class AnnyBody(BodyModel):
         pose = torch.zeros(B, nb, 4, 4, dtype=R.dtype, device=R.device)
         pose[:, :, :3, :3] = D
         pose[:, :, 3, 3] = 1.0
-        out = core(pose_parameters=pose, phenotype_kwargs=torch.sigmoid(betas).to(torch.float32))
-        verts = out["vertices"] @ C.T  # row vectors: x_smpl^T = x_anny^T C^T
-        joints = out["bone_poses"][:, self.bone_of_joint, :3, 3] @ C.T
-        return verts, joints
+        phen = torch.sigmoid(betas).to(torch.float32)
+        if with_vertices:
+            out = core(pose_parameters=pose, phenotype_kwargs=phen)
+            bone_poses, verts = out["bone_poses"], out["vertices"] @ C.T  # rows: x_smpl^T = x_anny^T C^T
+        else:  # forward kinematics only: the rest skeleton from the blend shapes, no skinning
+            none = phen.new_zeros(phen.shape[0], 0)
+            coeffs = core._get_phenotype_blendshape_coefficients(phen, none, none)
+            rest = core.get_rest_model(coeffs)
+            _, bone_poses = core.get_bone_transforms(pose, rest["rest_bone_poses"])
+            verts = None
+        return verts, bone_poses[:, self.bone_of_joint, :3, 3] @ C.T

@@ -55,7 +55,7 @@ class BodyOutput:
         joints: ``(B, 22, 3)`` SMPL-order joints.
     """
 
-    vertices: torch.Tensor
+    vertices: torch.Tensor | None
     joints: torch.Tensor
 
 
@@ -125,7 +125,8 @@ class BodyModel(torch.nn.Module):
             raise ValueError(f"unknown body part {name!r}; valid parts: {sorted(self.parts)}")
         return self.parts[name]
 
-    def forward(self, betas=None, body_pose=None, global_orient=None, transl=None) -> BodyOutput:
+    def forward(self, betas=None, body_pose=None, global_orient=None, transl=None,
+                with_vertices: bool = True) -> BodyOutput:
         """Pose the body.
 
         Args:
@@ -133,6 +134,7 @@ class BodyModel(torch.nn.Module):
             body_pose: ``(B, 21, 3)`` or ``(B, 63)`` axis-angle, or None (zeros = rest pose).
             global_orient: ``(B, 3)`` axis-angle about the pelvis, or None.
             transl: ``(B, 3)`` or None.
+            with_vertices: False skips skinning when only joints are needed (``vertices`` is then None).
         Returns:
             :class:`BodyOutput` with ``vertices (B, V, 3)`` and ``joints (B, 22, 3)``.
         """
@@ -144,10 +146,11 @@ class BodyModel(torch.nn.Module):
         body_pose = self._checked(body_pose, (batch, NUM_BODY_POSE, 3), "body_pose")
         global_orient = self._checked(global_orient, (batch, 3), "global_orient")
         transl = self._checked(transl, (batch, 3), "transl")
-        verts, joints = self._forward_local(betas.to(dtype), body_pose.to(dtype))
+        verts, joints = self._forward_local(betas.to(dtype), body_pose.to(dtype), with_vertices)
         R = axis_angle_to_matrix(global_orient.to(dtype))
         shift = transl.to(dtype)[:, None, :]
-        return BodyOutput(vertices=verts @ R.transpose(1, 2) + shift, joints=joints @ R.transpose(1, 2) + shift)
+        return BodyOutput(vertices=None if verts is None else verts @ R.transpose(1, 2) + shift,
+                          joints=joints @ R.transpose(1, 2) + shift)
 
     def _checked(self, x, shape: tuple[int, ...], name: str) -> torch.Tensor:
         if x is None:
@@ -168,7 +171,8 @@ class BodyModel(torch.nn.Module):
     def device(self) -> torch.device:
         return self.v_template_rest.device
 
-    def _forward_local(self, betas: torch.Tensor, body_pose: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    def _forward_local(self, betas: torch.Tensor, body_pose: torch.Tensor, with_vertices: bool = True,
+                       ) -> tuple[torch.Tensor | None, torch.Tensor]:
         raise NotImplementedError
 
 

@@ -110,7 +110,8 @@ class SMPLBody(BodyModel):
         self.parts = parts_from_weights(torch.as_tensor(dominant), self.v_template_rest, self.faces,
                                         self.j_template_rest[0])
 
-    def _forward_local(self, betas: torch.Tensor, body_pose: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    def _forward_local(self, betas: torch.Tensor, body_pose: torch.Tensor, with_vertices: bool = True,
+                       ) -> tuple[torch.Tensor | None, torch.Tensor]:
         B = betas.shape[0]
         pose = body_pose.reshape(B, -1)
         if self.kind == "smpl":  # SMPL has 23 body joints: the two hand joints stay at rest

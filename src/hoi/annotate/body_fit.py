@@ -1,0 +1,112 @@
+"""Step 2 of the annotation: refit the body estimate to the 2D keypoints (paper: "We further tune the SMPL
+parameters predicted by SMPLer-X using reprojection loss").
+
+Per video, batched over its frames: one shape shared by the video, per-frame pose and camera (the camera pose
+is the body's global pose, DESIGN.md: ``X_cam = cam_R @ X + cam_T``). The loss is the confidence-weighted
+Geman-McClure reprojection error of the 22 joints, a pose prior pulling towards the estimate, a shape prior,
+and temporal smoothness of pose and camera between consecutive frames.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from hoi.body import BodyModel
+from hoi.geometry import matrix_to_rot6d, project, rot6d_to_matrix
+
+
+@dataclass
+class BodyFit:
+    """A refit video. Shapes: ``T`` frames, ``nb`` shape parameters."""
+
+    betas: np.ndarray  # (nb,)
+    body_pose: np.ndarray  # (T, 21, 3)
+    cam_R: np.ndarray  # (T, 3, 3)
+    cam_T: np.ndarray  # (T, 3)
+    joints: np.ndarray  # (T, 22, 3) body frame
+    residual_px: np.ndarray  # (T,) confidence-weighted mean joint error after
+    residual_px_init: np.ndarray  # (T,) ... and before
+
+
+def gmof(r2: torch.Tensor, sigma: float) -> torch.Tensor:
+    """Geman-McClure robust penalty of squared residuals: ``sigma^2 r^2 / (sigma^2 + r^2)``."""
+    return sigma ** 2 * r2 / (sigma ** 2 + r2)
+
+
+def weighted_joint_error(joints_cam: torch.Tensor, K: torch.Tensor, keypoints: torch.Tensor,
+                         conf: torch.Tensor) -> torch.Tensor:
+    """Confidence-weighted mean pixel error per frame: ``(T, 22, 3), (4,), (T, 22, 2), (T, 22) -> (T,)``."""
+    err = torch.linalg.norm(project(joints_cam, K) - keypoints, dim=-1)
+    return (conf * err).sum(-1) / conf.sum(-1).clamp_min(1e-6)
+
+
+def refit_body(body: BodyModel, keypoints: np.ndarray, conf: np.ndarray, K: np.ndarray, init_betas: np.ndarray,
+               init_pose: np.ndarray, init_cam_R: np.ndarray, init_cam_T: np.ndarray, steps: int = 80,
+               lr: float = 0.03, sigma_px: float = 30.0, pose_prior: float = 2.0, shape_prior: float = 0.5,
+               smooth: float = 5.0) -> BodyFit:
+    """Refit a video's body to its 2D keypoints.
+
+    Args:
+        keypoints: ``(T, 22, 2)`` pixels; conf: ``(T, 22)`` in [0, 1]; K: ``(4,)`` intrinsics of the annotation.
+        init_betas: ``(T, nb)`` or ``(nb,)``: per-frame estimates are averaged into one shape.
+        init_pose: ``(T, 21, 3)``; init_cam_R: ``(T, 3, 3)``; init_cam_T: ``(T, 3)``.
+        steps, lr: Adam iterations and step size; sigma_px: robust scale; the other weights scale the priors.
+    Returns:
+        :class:`BodyFit`.
+    """
+    T = keypoints.shape[0]
+    for name, arr, shape in (("keypoints", keypoints, (T, 22, 2)), ("keypoint_conf", conf, (T, 22)),
+                             ("init_pose", init_pose, (T, 21, 3)), ("init_cam_R", init_cam_R, (T, 3, 3)),
+                             ("init_cam_T", init_cam_T, (T, 3))):
+        if np.shape(arr) != shape:
+            raise ValueError(f"{name} must have shape {shape}, got {np.shape(arr)}")
+        if not np.isfinite(arr).all():
+            raise ValueError(f"{name} holds NaN or infinite values")
+    dt = body.dtype
+    kp = torch.as_tensor(np.asarray(keypoints), dtype=dt)
+    w = torch.as_tensor(np.asarray(conf), dtype=dt)
+    Kt = torch.as_tensor(np.asarray(K), dtype=dt)
+    b0 = torch.as_tensor(np.atleast_2d(init_betas).mean(0), dtype=dt)
+    p0 = torch.as_tensor(np.asarray(init_pose), dtype=dt)
+    betas = b0.clone().requires_grad_(True)
+    pose = p0.clone().requires_grad_(True)
+    r6 = matrix_to_rot6d(torch.as_tensor(np.asarray(init_cam_R), dtype=dt)).clone().requires_grad_(True)
+    T0 = torch.as_tensor(np.asarray(init_cam_T), dtype=dt)
+    # Depth is poorly conditioned: optimise log-depth and the image-plane offset separately.
+    xy = (T0[:, :2] / T0[:, 2:]).clone().requires_grad_(True)
+    logz = torch.log(T0[:, 2]).clone().requires_grad_(True)
+    opt = torch.optim.Adam([betas, pose, r6, xy, logz], lr=lr)
+
+    def camera():
+        z = torch.exp(logz)[:, None]
+        return rot6d_to_matrix(r6), torch.cat([xy * z, z], 1)
+
+    def joints_cam():
+        out = body(betas[None].expand(T, -1), pose, with_vertices=False)
+        R, t = camera()
+        return out.joints, out.joints @ R.transpose(1, 2) + t[:, None]
+
+    with torch.no_grad():
+        init_err = weighted_joint_error(joints_cam()[1], Kt, kp, w)
+    for _ in range(steps):
+        opt.zero_grad()
+        _, jc = joints_cam()
+        r2 = ((project(jc, Kt) - kp) ** 2).sum(-1)
+        data = (w * gmof(r2, sigma_px)).sum() / w.sum().clamp_min(1e-6) / sigma_px ** 2
+        loss = data + pose_prior * ((pose - p0) ** 2).mean() + shape_prior * ((betas - b0) ** 2).mean()
+        if T > 1:
+            R, t = camera()
+            loss = loss + smooth * (((pose[1:] - pose[:-1]) ** 2).mean() + ((R[1:] - R[:-1]) ** 2).mean()
+                                    + ((torch.log(t[1:, 2]) - torch.log(t[:-1, 2])) ** 2).mean())
+        loss.backward()
+        opt.step()
+    with torch.no_grad():
+        j, jc = joints_cam()
+        R, t = camera()
+        err = weighted_joint_error(jc, Kt, kp, w)
+    return BodyFit(betas=betas.detach().double().numpy(), body_pose=pose.detach().double().numpy(),
+                   cam_R=R.double().numpy(), cam_T=t.double().numpy(), joints=j.double().numpy(),
+                   residual_px=err.double().numpy(), residual_px_init=init_err.double().numpy())

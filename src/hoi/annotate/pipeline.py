@@ -1,0 +1,192 @@
+"""The annotation of one video, in the paper's order: interaction filter, body refit, object 6D pose from
+part-labelled clicks, then the 2D human-object keypoints and their 2.5D items (``table`` documents the output).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+
+import numpy as np
+import torch
+
+from hoi.annotate.body_fit import refit_body
+from hoi.annotate.interaction import interaction_filter
+from hoi.annotate.table import REQUIRED_COLUMNS
+from hoi.body import SMPL_JOINT_NAMES, BodyModel
+from hoi.geometry import pixels_to_25d
+from hoi.objects import ObjectTemplate
+
+log = logging.getLogger(__name__)
+
+#: Detection columns the annotation needs (the synthetic world writes them; real data must supply them).
+DETECTION_FIELDS = ("person_box", "object_box", "person_mask", "object_mask", "keypoints", "keypoint_conf",
+                    "est_betas", "est_body_pose", "est_cam_R", "est_cam_T", "est_focal", "est_princpt",
+                    "est_obj_R", "est_obj_t", "object_clicks")
+
+
+def annotation_intrinsics(width: int, height: int, fov_deg: float) -> np.ndarray:
+    """``(4,)`` the annotation camera: square pixels, horizontal field of view ``fov_deg``, centred."""
+    f = 0.5 * width / math.tan(math.radians(fov_deg) / 2)
+    return np.array([f, f, width / 2, height / 2])
+
+
+def rescale_camera(cam_T: np.ndarray, focal_from: np.ndarray, princpt: np.ndarray, K_to: np.ndarray) -> np.ndarray:
+    """Move ``(T, 3)`` camera translations from an estimator's focal length to ``K_to`` keeping where the body
+    origin projects (the estimator's depth is in units of its assumed focal length)."""
+    f0 = focal_from[:, :1]
+    z = cam_T[:, 2:] * K_to[0] / f0
+    uv = cam_T[:, :2] / cam_T[:, 2:] * f0 + princpt
+    return np.concatenate([(uv - K_to[2:]) / K_to[:2] * z, z], 1)
+
+
+def check_detections(det: dict, video: str) -> None:
+    """Every needed field present and finite where it must be; the message names the video and the field."""
+    for f in DETECTION_FIELDS:
+        if f not in det:
+            raise ValueError(f"{video}: detections lack the field {f!r}")
+    for f in ("keypoints", "keypoint_conf", "est_betas", "est_body_pose", "est_cam_R", "est_cam_T", "est_focal",
+              "est_princpt", "est_obj_R", "est_obj_t"):
+        a = np.asarray(det[f], dtype=np.float64)
+        if not np.isfinite(a).all():
+            bad = np.unique(np.nonzero(~np.isfinite(a.reshape(len(a), -1)))[0])
+            raise ValueError(f"{video}: detection field {f!r} holds NaN or infinite values (rows {bad[:5].tolist()})")
+
+
+def annotate_video(video: str, split: str, frames: dict, det: dict, template: ObjectTemplate, body: BodyModel,
+                   settings: dict) -> tuple[dict, dict]:
+    """Annotate the sampled frames of one video.
+
+    Args:
+        frames: the frames table columns (``frame_id``, ``timestamp``, ``width``, ``height``).
+        det: detection columns for the same frames, in the same order (see :data:`DETECTION_FIELDS`).
+        settings: ``iou_threshold``, ``fov_deg``, ``body`` (refit options), ``object`` (solver options).
+    Returns:
+        ``(columns, summary)``: the annotation table columns (one row per frame) and figures for the log.
+    """
+    from hoi.annotate.object_pose import solve_object_poses
+
+    t0 = time.perf_counter()
+    check_detections(det, video)
+    n = len(frames["frame_id"])
+    W, H = int(frames["width"][0]), int(frames["height"][0])
+    K = annotation_intrinsics(W, H, settings["fov_deg"])
+    kept, reasons, iou = interaction_filter(det["person_box"], det["object_box"], settings["iou_threshold"])
+    clicks = np.asarray(det["object_clicks"], dtype=np.float64)
+    n_clicks = np.isfinite(clicks[:, :, 0]).sum(1)
+    for i in range(n):
+        if kept[i] and n_clicks[i] < settings["object"]["min_clicks"]:
+            kept[i], reasons[i] = False, f"{n_clicks[i]} object clicks < {settings['object']['min_clicks']}"
+    nb = np.asarray(det["est_betas"]).shape[1]
+    nk = 22 + template.num_keypoints
+    cols = {
+        "video": [video] * n, "frame_id": np.asarray(frames["frame_id"], np.int64),
+        "timestamp": np.asarray(frames["timestamp"], np.float64), "split": [split] * n,
+        "width": np.full(n, W), "height": np.full(n, H),
+        "person_box": np.asarray(det["person_box"], np.float64), "object_box": np.asarray(det["object_box"], np.float64),
+        "box_iou": iou, "person_mask": list(det["person_mask"]), "object_mask": list(det["object_mask"]),
+        "keypoints": np.asarray(det["keypoints"], np.float64), "keypoint_conf": np.asarray(det["keypoint_conf"], np.float64),
+        "betas": np.full((n, nb), np.nan), "body_pose": np.full((n, 21, 3), np.nan),
+        "cam_R": np.full((n, 3, 3), np.nan), "cam_T": np.full((n, 3), np.nan), "K": np.tile(K, (n, 1)),
+        "obj_R": np.full((n, 3, 3), np.nan), "obj_t": np.full((n, 3), np.nan), "obj_scale": np.ones(n),
+        "obj_articulation": np.zeros((n, max(1, len(template.articulation)))),
+        "hoi_kps_2d": np.full((n, nk, 2), np.nan), "x25d": np.full((n, nk + 1, 3), np.nan),
+        "body_residual_px": np.full(n, np.nan), "body_residual_px_init": np.full(n, np.nan),
+        "object_residual_px": np.full(n, np.nan),
+    }
+    idx = np.flatnonzero(kept)
+    summary = {"frames": n, "kept": int(len(idx))}
+    if len(idx):
+        cam_T0 = rescale_camera(np.asarray(det["est_cam_T"])[idx], np.asarray(det["est_focal"])[idx],
+                                np.asarray(det["est_princpt"])[idx], K)
+        b = settings["body"]
+        fit = refit_body(body, cols["keypoints"][idx], cols["keypoint_conf"][idx], K, np.asarray(det["est_betas"])[idx],
+                         np.asarray(det["est_body_pose"])[idx], np.asarray(det["est_cam_R"])[idx], cam_T0,
+                         steps=b["steps"], lr=b["lr"], sigma_px=b["sigma_px"], pose_prior=b["pose_prior"],
+                         shape_prior=b["shape_prior"], smooth=b["smooth"])
+        o = settings["object"]
+        obj = solve_object_poses(clicks[idx], template, np.tile(K, (len(idx), 1)), np.asarray(det["est_obj_R"])[idx],
+                                 np.asarray(det["est_obj_t"])[idx], np.ones(len(idx)), smooth_weight=o["smooth_weight"],
+                                 iters=o["iters"])
+        R_cam, t_cam = np.asarray(obj.R), np.asarray(obj.t)
+        R_rel = fit.cam_R.transpose(0, 2, 1) @ R_cam
+        t_rel = np.einsum("tji,tj->ti", fit.cam_R, t_cam - fit.cam_T)
+        obj_kps = template.keypoints[None] @ R_rel.transpose(0, 2, 1) + t_rel[:, None]
+        pts = np.concatenate([fit.joints, obj_kps], 1)  # (T, nk, 3) body frame
+        cam_pts = pts @ fit.cam_R.transpose(0, 2, 1) + fit.cam_T[:, None]
+        uv = cam_pts[..., :2] / cam_pts[..., 2:] * K[:2] + K[2:]
+        x25d = pixels_to_25d(torch.as_tensor(uv), torch.as_tensor(K), torch.as_tensor(fit.cam_R),
+                             torch.as_tensor(fit.cam_T)).numpy()
+        cols["betas"][:] = fit.betas
+        for k, v in (("body_pose", fit.body_pose), ("cam_R", fit.cam_R), ("cam_T", fit.cam_T), ("obj_R", R_rel),
+                     ("obj_t", t_rel), ("hoi_kps_2d", uv), ("x25d", x25d), ("body_residual_px", fit.residual_px),
+                     ("body_residual_px_init", fit.residual_px_init),
+                     ("object_residual_px", np.asarray(obj.residual_px))):
+            cols[k][idx] = v
+        behind = cam_pts[..., 2].min(1) <= 0
+        for j in idx[behind]:
+            kept[j], reasons[j] = False, "a keypoint is behind the camera after the fit"
+        summary.update(body_residual_px=float(np.mean(fit.residual_px)),
+                       body_residual_px_init=float(np.mean(fit.residual_px_init)),
+                       object_residual_px=float(np.nanmean(np.asarray(obj.residual_px))))
+    cols["kept"] = kept
+    cols["drop_reason"] = reasons
+    missing = set(REQUIRED_COLUMNS) - set(cols)
+    assert not missing, missing
+    summary["seconds"] = time.perf_counter() - t0
+    summary["kept"] = int(kept.sum())
+    return cols, summary
+
+
+def select_rows(table: dict, video: str, frame_ids: np.ndarray, where: str) -> dict:
+    """Rows of a per-category table for one video's frames, in ``frame_ids`` order (ValueError if any is missing)."""
+    vids = np.asarray(table["video"])
+    fids = np.asarray(table["frame_id"])
+    pos = {int(f): i for i, (v, f) in enumerate(zip(vids, fids)) if v == video}
+    missing = [int(f) for f in frame_ids if int(f) not in pos]
+    if missing:
+        raise ValueError(f"{where}: no rows for video {video!r} frames {missing[:5]}")
+    rows = [pos[int(f)] for f in frame_ids]
+    return {k: (v[rows] if isinstance(v, np.ndarray) else [v[i] for i in rows]) for k, v in table.items()}
+
+
+def truth_errors(body: BodyModel, cols: dict, det: dict, truth: dict) -> dict:
+    """Synthetic world only: 3D joint error (cm, body frame) of the estimate and of the refit against the truth."""
+    kept = cols["kept"]
+    if not kept.any():
+        return {}
+    with torch.no_grad():
+        est = body(torch.as_tensor(np.asarray(det["est_betas"])[kept], dtype=body.dtype),
+                   torch.as_tensor(np.asarray(det["est_body_pose"])[kept], dtype=body.dtype), with_vertices=False)
+        fit = body(torch.as_tensor(cols["betas"][kept], dtype=body.dtype),
+                   torch.as_tensor(cols["body_pose"][kept], dtype=body.dtype), with_vertices=False)
+    gt = np.asarray(truth["joints_3d"])[kept]
+    err = lambda j: float(100 * np.linalg.norm(j.double().numpy() - gt, axis=-1).mean())  # noqa: E731
+    return {"joint_error_3d_cm_init": err(est.joints), "joint_error_3d_cm": err(fit.joints)}
+
+
+def annotate_video_files(category: str, video: str, frames_path, detections_path, split: str, out_path,
+                         settings: dict, body: BodyModel, truth_path=None) -> dict:
+    """Read a video's frames and detections, annotate it, write ``out_path``; returns the summary figures."""
+    from hoi.frames import read_frames
+    from hoi.io import read_table, write_table
+    from hoi.objects import load_template
+    from hoi.synth.world import DET_SCHEMA, GT_SCHEMA
+    from hoi.annotate.table import SCHEMA, VERSION
+
+    fr = read_frames(frames_path)
+    frames = {"frame_id": fr.frame_id, "timestamp": fr.timestamp, "width": fr.width, "height": fr.height}
+    det_all, _ = read_table(detections_path, DET_SCHEMA)
+    det = select_rows(det_all, video, fr.frame_id, str(detections_path))
+    template = load_template(category)
+    cols, summary = annotate_video(video, split, frames, det, template, body, settings)
+    if truth_path is not None:
+        gt_all, _ = read_table(truth_path, GT_SCHEMA, columns=["video", "frame_id", "joints_3d"])
+        summary.update(truth_errors(body, cols, det, select_rows(gt_all, video, fr.frame_id, str(truth_path))))
+    meta = {"category": category, "video": video, "split": split, "body": body.kind,
+            "keypoint_names": [f"joint:{j}" for j in SMPL_JOINT_NAMES] + list(template.keypoint_names),
+            "settings": settings}
+    write_table(out_path, cols, SCHEMA, VERSION, meta)
+    log.info("%s/%s: %s", category, video, summary)
+    return summary

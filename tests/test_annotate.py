@@ -1,0 +1,77 @@
+import numpy as np
+import pytest
+import torch
+from scipy.spatial.transform import Rotation
+
+from hoi.annotate.body_fit import refit_body
+from hoi.annotate.interaction import box_iou, interaction_filter
+from hoi.annotate.pipeline import annotation_intrinsics, check_detections, rescale_camera
+from hoi.geometry import look_at
+
+
+def test_box_iou_hand_computed_and_filter_reasons():
+    a = np.array([[0, 0, 10, 10], [0, 0, 10, 10], [0, 0, 10, 10], [np.nan] * 4])
+    b = np.array([[5, 5, 15, 15], [20, 20, 30, 30], [0, 0, 10, 10], [0, 0, 1, 1]], dtype=float)
+    np.testing.assert_allclose(box_iou(a, b), [25 / 175, 0.0, 1.0, 0.0])
+    kept, reasons, iou = interaction_filter(a, b, 0.1)
+    assert kept.tolist() == [True, False, True, False]
+    assert reasons[1].startswith("box IoU 0.000") and reasons[3] == "no person box"
+    b2 = b.copy()
+    b2[0] = np.nan
+    assert interaction_filter(a, b2, 0.1)[1][0] == "no object box"
+
+
+def test_rescale_camera_keeps_the_body_origin_on_its_pixel():
+    K = annotation_intrinsics(256, 256, 55)
+    T = np.array([[0.3, -0.2, 80.0], [-1.0, 0.5, 120.0]])
+    f0, pp = np.array([[5000.0, 5000.0]] * 2), np.array([[128.0, 128.0]] * 2)
+    T2 = rescale_camera(T, f0, pp, K)
+    uv0 = T[:, :2] / T[:, 2:] * 5000 + 128
+    uv1 = T2[:, :2] / T2[:, 2:] * K[:2] + K[2:]
+    np.testing.assert_allclose(uv0, uv1)
+    np.testing.assert_allclose(T2[:, 2], T[:, 2] * K[0] / 5000)
+
+
+def test_detection_checks_name_the_video_and_field():
+    det = {f: np.zeros((2, 3)) for f in ("person_box", "object_box", "keypoints", "keypoint_conf", "est_betas",
+                                          "est_body_pose", "est_cam_R", "est_cam_T", "est_focal", "est_princpt",
+                                          "est_obj_R", "est_obj_t", "object_clicks")}
+    det["person_mask"] = det["object_mask"] = [b"", b""]
+    check_detections(det, "v007")
+    det["est_cam_T"] = np.array([[0, 0, 1.0], [np.nan, 0, 1]])
+    with pytest.raises(ValueError, match=r"v007.*'est_cam_T'.*rows \[1\]"):
+        check_detections(det, "v007")
+    del det["keypoints"]
+    with pytest.raises(ValueError, match="v007: detections lack the field 'keypoints'"):
+        check_detections(det, "v007")
+
+
+def test_body_refit_lowers_2d_and_3d_joint_error(anny_body):
+    rng = np.random.default_rng(0)
+    T = 4
+    K = annotation_intrinsics(256, 256, 55)
+    betas = rng.normal(0, 0.7, 6)
+    pose = np.zeros((T, 21, 3)) + rng.normal(0, 0.25, (1, 21, 3)) + np.linspace(0, 0.1, T)[:, None, None]
+    eye = np.array([1.5, 0.4, 4.5])
+    R = np.repeat(look_at(torch.as_tensor(eye), torch.zeros(3, dtype=torch.float64)).numpy()[None], T, 0)
+    cam_T = -np.einsum("tij,j->ti", R, eye)
+    with torch.no_grad():
+        j = anny_body(torch.as_tensor(np.repeat(betas[None], T, 0), dtype=torch.float32),
+                      torch.as_tensor(pose, dtype=torch.float32)).joints.double().numpy()
+    jc = j @ R.transpose(0, 2, 1) + cam_T[:, None]
+    kp = jc[..., :2] / jc[..., 2:] * K[:2] + K[2:] + rng.normal(0, 1.0, (T, 22, 2))
+    conf = np.full((T, 22), 0.9)
+    noise_R = np.stack([Rotation.from_rotvec(rng.normal(0, 0.05, 3)).as_matrix() for _ in range(T)])
+    init_pose = pose + rng.normal(0, 0.12, pose.shape)
+    fit = refit_body(anny_body, kp, conf, K, betas + rng.normal(0, 0.3, (T, 6)), init_pose, noise_R @ R,
+                     cam_T * np.array([1.0, 1.0, 1.15]), steps=80)
+    assert fit.residual_px.mean() < 0.5 * fit.residual_px_init.mean()
+    assert fit.residual_px.mean() < 6.0
+    with torch.no_grad():
+        j_init = anny_body(torch.as_tensor(np.repeat(betas[None], T, 0), dtype=torch.float32),
+                           torch.as_tensor(init_pose, dtype=torch.float32)).joints.double().numpy()
+    err_init = np.linalg.norm(j_init - j, axis=-1).mean()
+    err_fit = np.linalg.norm(fit.joints - j, axis=-1).mean()
+    assert err_fit < err_init
+    with pytest.raises(ValueError, match="keypoints holds NaN"):
+        refit_body(anny_body, np.full((T, 22, 2), np.nan), conf, K, betas, pose, R, cam_T)
