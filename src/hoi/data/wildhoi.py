@@ -1,0 +1,857 @@
+"""Reader for the WildHOI authors' released layout -> this project's annotation tables.
+
+The release (Huo et al., ACM MM 2024; code at github.com/huochf/WildHOI) is a tree of pickles per object
+category. This module reads one category and writes one ``annotations/{category}/{video_id}.parquet`` per
+person-object track (schema :mod:`hoi.annotate.table`). Every pickle goes through
+:func:`hoi.data.safe_pickle.safe_load_pickle` (numpy arrays and builtins only); a pickle referencing any other
+global is refused with :class:`~hoi.data.safe_pickle.UnsafePickleError` naming the file.
+
+Public API::
+
+    wildhoi_videos(root, category, layout=DEFAULT_LAYOUT) -> {video_id: split}     # directory listing only
+    read_wildhoi_video(root, category, video_id, layout=...) -> (columns, metadata)
+    read_wildhoi_category(root, category, layout=...) -> {video_id: columns}
+    convert_wildhoi(root, category, out_dir, layout=...) -> [written table paths]
+    write_wildhoi_video(root, category, video_id, out_path, layout=...) -> out_path   # one DAG job
+
+Video ids
+    ``{hoi}`` in the release names one person-object pair track inside the source video ``{video}`` (the
+    authors' tracker numbers tracks ``000, 001, ...`` per video; videos are ``0000, 0001, ...``). Each
+    ``(video, hoi)`` becomes one annotation video with id ``f"{video}_{hoi}"``, e.g. ``0007_002``. The split
+    of a track is the split of its source video.
+
+Layout (:class:`WildHOILayout`, paths relative to ``root``; ``{obj}`` is the release's name of the category,
+:data:`RELEASE_NAMES`: ``baseball_bat -> baseball``, ``tennis_racket -> tennis``, others unchanged)
+
+=================  ===========================================  ===================================================
+file               default template                             content
+=================  ===========================================  ===================================================
+2D keypoints       ``{obj}/hoi_kps/{video}/{hoi}_hoi_kps.pkl``  arrays over frames (:data:`HOI_KPS_FIELDS`); defines
+                                                                the rows of the table (one per frame id)
+body fit           ``{obj}/smplx_tuned/{video}/{hoi}_smplx.pkl`` per-frame records (:data:`SMPLX_FIELDS`)
+object pose        ``{obj}/object_pose/{video}/{hoi}_obj_RT.pkl`` per-frame records (:data:`OBJECT_POSE_FIELDS`)
+masks (optional)   ``{obj}/hoi_mask/{video}/{hoi}/{frame}.pkl``  one pickle per frame (:data:`MASK_KEYS`)
+image (optional)   ``{obj}/images_temp/{video}/{frame}.jpg``     only its header is read, for the image size
+split              ``{obj}/train_test_split.json`` then         ``{obj: {"train_videos": [...], "test_videos":
+                   ``train_test_split.json``                    [...], "test_frames": ["{video}_{hoi}_{frame}"]}}``
+                                                                (the ``{obj}`` level may be absent)
+test annotations   ``{obj}/annotation_hoi/test/{video}_{hoi}_   per-frame dict (:data:`TEST_FIELDS`), looked up for
+(optional)         {frame}.pkl`` then ``annotation_hoi/{obj}/   the frames of test videos only
+                   test/...``
+=================  ===========================================  ===================================================
+
+Containers: a file may hold per-frame records (a list of dicts, or a dict ``{frame_id: dict}``) or a dict of
+arrays over frames (first axis = frame); every field is looked up the same way in both. Records without frame
+ids are aligned with the keypoint file by position (the lengths must match); with frame ids, by id (ids are
+compared as integers, so ``"000123" == 123``); a keypoint frame missing from the body or pose file is an error.
+
+Fields (:class:`Field`): our name, the accepted keys (first present wins), the per-frame shape and what a
+non-finite value means. A value is accepted when its shape equals the target, or has the same number of
+elements (e.g. ``(1, 3) -> (3,)``, ``(63,) -> (21, 3)``, ``(1,) -> ()``); ``truncate`` fields may be longer on
+their first axis and keep the first rows (the release stores more joints / object keypoints than the 22 + K
+used here, and the authors' own loader keeps the first ones); ``scalar_ok`` accepts one number for both axes
+(a single focal length). ``None`` in a shape means any length (betas). Errors are :class:`ValueError` naming
+the file and the field: missing key, wrong shape, non-numeric values, and NaN/inf in a field whose
+``nonfinite`` policy is ``"error"``. Fields with policy ``"drop"`` (2D keypoints, the object pose) may be
+non-finite in single frames - the release marks failed frames that way - and such frames are kept in the
+table with ``kept=False`` and a ``drop_reason``.
+
+Conversion rules
+    * Body frame and camera (DESIGN.md): the release's ``cam_R, cam_T`` map the pelvis-centred SMPL-X body
+      (zero global orientation) to the camera, ``X_cam = cam_R X + cam_T`` - the same convention as ours (the
+      authors build their 2D keypoints as ``(J - J_pelvis) @ cam_R.T + cam_T``).
+    * Object pose: the release's ``rotmat, trans`` are in the camera frame (``X_cam = V @ rotmat.T + trans``).
+      Assumed - this is what the authors' own evaluation code does - and converted to the body frame:
+      ``R_rel = cam_R^T rotmat``, ``t_rel = cam_R^T (trans - cam_T)``. Test annotations already hold the
+      body-frame pose (``obj_rel_rotmat``, ``obj_rel_trans``, ``object_scale``) and are used directly; they also
+      replace ``betas`` and ``body_pose`` of that frame (the manual pseudo ground truth beats the pipeline's).
+      ``obj_scale`` is 1 elsewhere. A per-category ``template_align`` ``(R_a, t_a)`` (release mesh vertices
+      ``= V_ours @ R_a.T + t_a``) maps the pose onto our template's canonical frame:
+      ``obj_R = R_rel R_a``, ``obj_t = R_rel t_a + t_rel``; it defaults to the identity (unverified, see below).
+    * 2D / 2.5D: ``hoi_kps_2d`` = the 22 SMPL-order joints then the first K object keypoints of the keypoint
+      file (pixels); ``x25d = pixels_to_25d(hoi_kps_2d, K, cam_R, cam_T)`` (the rays of non-finite keypoints
+      are NaN; the camera centre row is always set).
+      ``keypoints`` = the joint part (the release's are projections of the fitted body, not a detector's),
+      ``keypoint_conf`` = 1 where finite, else 0.
+    * kept: the object pose succeeded (``success > success_threshold``, or a test annotation exists), the
+      object pose is finite, and every 2D keypoint is finite; ``drop_reason`` names the first failed check.
+    * Masks: the release stores SAM masks cropped to their tight box (``np.packbits`` of the crop, the
+      inclusive box ``x1, y1, x2, y2`` and the crop shape); they are pasted into a full ``(height, width)``
+      image and repacked with :func:`hoi.io.pack_mask` (empty bytes when the file or the entry is missing).
+      ``person_box`` / ``object_box`` are the mask boxes ``(x1, y1, x2 + 1, y2 + 1)`` (NaN when missing);
+      ``box_iou`` their IoU.
+    * Image size, first that applies: a full-image (unpacked 2-D) mask; an ``image_shape`` entry ``(H, W)``
+      in the mask file; the JPEG header of the frame image; else ``round(2 * princpt)`` enlarged to contain
+      the mask boxes. The last is a guess: in the authors' pipeline ``princpt`` is the centre of the SMPLer-X
+      person crop, not of the image, so without images the sizes (and the pasted masks) are only
+      approximately right. ``metadata["image_size_source"]`` lists which rules were used.
+    * ``timestamp = frame_id / fps`` (``layout.fps``, 30 by default: the authors sample at ``30 // fps``);
+      bicycle ``obj_articulation`` (``steer``) from the pose file's ``rot_angle`` when present, else 0;
+      the residual columns are NaN (not computed for released data).
+
+Uncertain (not checked against the real files; adjust the layout, not the code): the key names above are
+taken from the authors' pipeline scripts, not from the released archive; whether the release ships
+``smplx_tuned`` / ``hoi_mask`` / images at all; torch tensors inside ``smplx_tuned`` (SMPLer-X's ``focal`` and
+``princpt`` may have been pickled as 0-d torch tensors, which the safe loader refuses); the order and meaning
+of the release's object keypoints vs. our template's; and the release meshes' canonical frames (the extents
+in the authors' code suggest baseball, cello and violin have their long axis along Z, ours along Y, so
+``template_align`` is needed for those before ``obj_R`` / ``obj_t`` can be compared with our templates).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+from dataclasses import dataclass, field as dc_field
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from hoi.data.safe_pickle import safe_load_pickle
+
+#: Our category name -> the release's directory / split-key name (others are the same).
+RELEASE_NAMES: dict[str, str] = {"baseball_bat": "baseball", "tennis_racket": "tennis"}
+
+NUM_JOINTS = 22
+
+
+@dataclass(frozen=True)
+class Field:
+    """One field of a release file: where to find it and what it must look like.
+
+    Attributes:
+        name: our name for it (used in error messages and in the code).
+        keys: accepted key names, first present wins.
+        shape: per-frame shape; ints, ``None`` (any length) or ``"K"`` (the category's object keypoint count).
+        required: a missing optional field takes ``default``.
+        nonfinite: ``"error"`` (ValueError) or ``"drop"`` (the frame is dropped; ``None`` values read as NaN).
+        truncate: the first axis may be longer than ``shape[0]``; the first rows are kept.
+        scalar_ok: a single number fills the whole shape (e.g. one focal length for ``fx`` and ``fy``).
+        default: value of a missing optional field.
+    """
+
+    name: str
+    keys: tuple[str, ...]
+    shape: tuple[Any, ...]
+    required: bool = True
+    nonfinite: str = "error"
+    truncate: bool = False
+    scalar_ok: bool = False
+    default: float | None = None
+
+
+#: Keys tried for the frame id of a record (records) or the frame id array (arrays over frames).
+FRAME_ID_KEYS: tuple[str, ...] = ("frame_id", "frame_ids", "frame", "frames", "frame_idx")
+
+#: ``{obj}/hoi_kps/{video}/{hoi}_hoi_kps.pkl``: arrays over frames (frame ids required).
+HOI_KPS_FIELDS: tuple[Field, ...] = (
+    Field("smpl_kps", ("smpl_kps_seq", "smpl_kps"), (NUM_JOINTS, 2), nonfinite="drop", truncate=True),
+    Field("object_kps", ("object_kps_seq", "object_kps"), ("K", 2), nonfinite="drop", truncate=True),
+    Field("cam_R", ("cam_R_seq", "cam_R"), (3, 3)),
+    Field("cam_T", ("cam_T_seq", "cam_T"), (3,)),
+    Field("focal", ("focal_seq", "focal"), (2,), scalar_ok=True),
+    Field("princpt", ("princpt_seq", "princpt"), (2,)),
+)
+
+#: ``{obj}/smplx_tuned/{video}/{hoi}_smplx.pkl``: per-frame records (the camera there is not used: the
+#: keypoint file's camera is the one its 2D keypoints were projected with).
+SMPLX_FIELDS: tuple[Field, ...] = (
+    Field("betas", ("betas", "smplx_betas", "shape"), (None,)),
+    Field("body_pose", ("body_pose", "smplx_body_pose"), (21, 3)),
+)
+
+#: ``{obj}/object_pose/{video}/{hoi}_obj_RT.pkl``: per-frame records, camera frame.
+OBJECT_POSE_FIELDS: tuple[Field, ...] = (
+    Field("rotmat", ("rotmat", "obj_rotmat", "R"), (3, 3), nonfinite="drop"),
+    Field("trans", ("trans", "obj_trans", "T", "t"), (3,), nonfinite="drop"),
+    Field("success", ("success", "valid"), (), required=False, nonfinite="drop", default=1.0),
+    Field("rot_angle", ("rot_angle",), (), required=False, nonfinite="drop", default=0.0),
+)
+
+#: Test annotation of one frame (body frame; ``focal``/``princpt`` must agree with the keypoint file).
+TEST_FIELDS: tuple[Field, ...] = (
+    Field("betas", ("smplx_betas", "betas"), (None,)),
+    Field("body_pose", ("smplx_body_pose", "body_pose"), (21, 3)),
+    Field("obj_R", ("obj_rel_rotmat", "object_rel_rotmat"), (3, 3)),
+    Field("obj_t", ("obj_rel_trans", "object_rel_trans"), (3,)),
+    Field("obj_scale", ("object_scale", "obj_scale"), ()),
+    Field("focal", ("focal",), (2,), scalar_ok=True),
+    Field("princpt", ("princpt",), (2,)),
+)
+
+#: Mask file keys: entries for the person and the object, and inside an entry the packed crop, its inclusive
+#: box ``x1, y1, x2, y2`` and its shape ``(h, w)``. An entry may also be a full-image 2-D array.
+MASK_KEYS: dict[str, tuple[str, ...]] = {
+    "person": ("human", "person"), "object": ("object",), "mask": ("mask",), "box": ("mask_box", "box"),
+    "shape": ("mask_shape", "shape"), "image_shape": ("image_shape", "img_shape"),
+}
+
+#: Split JSON keys (lists of video ids, or of ``{video}_{hoi}`` / ``{video}_{hoi}_{frame}`` ids).
+SPLIT_KEYS: dict[str, tuple[str, ...]] = {
+    "train": ("train_videos", "train"), "test": ("test_videos", "test"), "test_frames": ("test_frames",),
+}
+
+
+@dataclass(frozen=True)
+class WildHOILayout:
+    """Where the release's files are and how their contents map to ours (module docstring)."""
+
+    hoi_kps: str = "{obj}/hoi_kps/{video}/{hoi}_hoi_kps.pkl"
+    smplx: str = "{obj}/smplx_tuned/{video}/{hoi}_smplx.pkl"
+    object_pose: str = "{obj}/object_pose/{video}/{hoi}_obj_RT.pkl"
+    mask: str = "{obj}/hoi_mask/{video}/{hoi}/{frame}.pkl"
+    image: str = "{obj}/images_temp/{video}/{frame}.jpg"
+    split: tuple[str, ...] = ("{obj}/train_test_split.json", "train_test_split.json")
+    test: tuple[str, ...] = ("{obj}/annotation_hoi/test/{video}_{hoi}_{frame}.pkl",
+                             "annotation_hoi/{obj}/test/{video}_{hoi}_{frame}.pkl")
+    hoi_kps_fields: tuple[Field, ...] = HOI_KPS_FIELDS
+    smplx_fields: tuple[Field, ...] = SMPLX_FIELDS
+    object_pose_fields: tuple[Field, ...] = OBJECT_POSE_FIELDS
+    test_fields: tuple[Field, ...] = TEST_FIELDS
+    frame_id_keys: tuple[str, ...] = FRAME_ID_KEYS
+    mask_keys: Mapping[str, tuple[str, ...]] = dc_field(default_factory=lambda: dict(MASK_KEYS))
+    split_keys: Mapping[str, tuple[str, ...]] = dc_field(default_factory=lambda: dict(SPLIT_KEYS))
+    #: frame ids stored as integers are formatted with this for file names.
+    frame_format: str = "{:06d}"
+    fps: float = 30.0
+    success_threshold: float = 0.5
+    #: articulation name -> object pose field holding it (radians).
+    articulation_fields: Mapping[str, str] = dc_field(default_factory=lambda: {"steer": "rot_angle"})
+    #: category -> ``(R_a (3, 3), t_a (3,))`` with release mesh vertices ``= V_ours @ R_a.T + t_a``.
+    template_align: Mapping[str, tuple[Sequence, Sequence]] = dc_field(default_factory=dict)
+    #: tolerance of the test annotation's intrinsics against the keypoint file's (relative, pixels).
+    intrinsics_rtol: float = 1e-3
+    rotation_atol: float = 1e-2
+
+
+DEFAULT_LAYOUT = WildHOILayout()
+
+
+def release_name(category: str) -> str:
+    """The release's name of one of our categories (``baseball_bat -> baseball``)."""
+    return RELEASE_NAMES.get(category, category)
+
+
+# ----------------------------------------------------------------------------------------------- fields
+
+
+def _lookup(container: Mapping, keys: Sequence[str]):
+    for k in keys:
+        if k in container:
+            return k, container[k]
+    return None, None
+
+
+def _target(field: Field, n_obj_kps: int) -> tuple:
+    return tuple(n_obj_kps if d == "K" else d for d in field.shape)
+
+
+def _conform(a: np.ndarray, field: Field, target: tuple, lead: int, where: str, key: str) -> np.ndarray:
+    """Reshape ``a`` (``lead`` leading frame axes, then one frame's value) to ``(*lead_dims, *target)``."""
+    head, frame = a.shape[:lead], a.shape[lead:]
+    if None in target:  # any-length 1-D (betas): accept (n,), (1, n), ...
+        if len(target) != 1:
+            raise AssertionError("only 1-D shapes may have a free length")
+        n = int(np.prod(frame)) if frame else 1
+        if frame and max(frame) == n:
+            return a.reshape(head + (n,))
+        raise ValueError(f"{where}: field {field.name!r} (key {key!r}) has per-frame shape {frame}, "
+                         f"expected a vector")
+    if field.truncate and len(frame) == len(target) and frame[1:] == target[1:] and frame[0] >= target[0]:
+        return a[(slice(None),) * lead + (slice(0, target[0]),)]
+    size = int(np.prod(target)) if target else 1
+    fsize = int(np.prod(frame)) if frame else 1
+    if frame == target or fsize == size:
+        return a.reshape(head + target)
+    if field.scalar_ok and fsize == 1:
+        return np.broadcast_to(a.reshape(head + (1,) * len(target)), head + target).copy()
+    raise ValueError(f"{where}: field {field.name!r} (key {key!r}) has per-frame shape {frame}, expected "
+                     f"{target}" + (" or longer on the first axis" if field.truncate else ""))
+
+
+def _as_float(value, field: Field, where: str, key: str, frame=None) -> np.ndarray:
+    if value is None and field.nonfinite == "drop":
+        return np.array(np.nan)
+    try:
+        return np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as e:
+        at = f" (frame {frame})" if frame is not None else ""
+        raise ValueError(f"{where}: field {field.name!r} (key {key!r}){at} is not numeric "
+                         f"({type(value).__name__}: {e})") from None
+
+
+def _check_finite(a: np.ndarray, field: Field, where: str, key: str, frame_ids: Sequence) -> None:
+    if field.nonfinite == "drop":
+        return
+    bad = ~np.isfinite(a.reshape(len(a), -1)).all(1)
+    if bad.any():
+        frames = [frame_ids[i] for i in np.flatnonzero(bad)[:5]]
+        raise ValueError(f"{where}: field {field.name!r} (key {key!r}) holds NaN or infinite values "
+                         f"(frames {frames})")
+
+
+class _Frames:
+    """A release file as frames: ``records`` (list of dicts) or ``arrays`` (dict of arrays over frames)."""
+
+    def __init__(self, obj: Any, where: str, id_keys: Sequence[str], need_ids: bool):
+        self.where = where
+        self.n_arrays = 0
+        self.records: list[Mapping] | None = None
+        self.arrays: Mapping | None = None
+        ids: list | None = None
+        if isinstance(obj, (list, tuple)):
+            if not all(isinstance(r, Mapping) for r in obj):
+                raise ValueError(f"{where}: expected a list of per-frame dicts")
+            self.records = list(obj)
+            got = [_lookup(r, id_keys)[0] is not None for r in self.records]
+            if any(got) and not all(got):
+                raise ValueError(f"{where}: some frames lack a frame id (keys {tuple(id_keys)})")
+            if self.records and all(got):
+                ids = [_lookup(r, id_keys)[1] for r in self.records]
+        elif isinstance(obj, Mapping) and obj and all(isinstance(v, Mapping) for v in obj.values()):
+            self.records = list(obj.values())  # {frame_id: record}
+            ids = list(obj.keys())
+        elif isinstance(obj, Mapping):
+            self.arrays = obj
+            key, value = _lookup(obj, id_keys)
+            if key is not None:
+                ids = list(np.asarray(value).reshape(-1).tolist())
+            else:  # no ids: the frame count is the first axis of the first array
+                first = next((np.shape(v) for v in obj.values() if np.ndim(v) >= 1), None)
+                self.n_arrays = first[0] if first else 0
+        else:
+            raise ValueError(f"{where}: expected per-frame records or a dict of arrays, got {type(obj).__name__}")
+        if ids is None and need_ids:
+            raise ValueError(f"{where}: missing field 'frame_id' (looked for keys {tuple(id_keys)})")
+        self.raw_ids = ids
+        self.ids = None if ids is None else [_int_frame(f, where) for f in ids]
+        if self.ids is not None and len(set(self.ids)) != len(self.ids):
+            raise ValueError(f"{where}: duplicate frame ids")
+
+    def __len__(self):
+        if self.records is not None:
+            return len(self.records)
+        return len(self.ids) if self.ids is not None else self.n_arrays
+
+    def get(self, field: Field, n_obj_kps: int = 0, rows: Sequence[int] | None = None) -> np.ndarray:
+        """``(len(rows), *shape)`` float64 of ``field`` at ``rows`` (all frames when None), validated."""
+        target = _target(field, n_obj_kps)
+        if self.records is not None:
+            rows = range(len(self.records)) if rows is None else rows
+            out, used = [], None
+            for i in rows:
+                rec = self.records[i]
+                key, value = _lookup(rec, field.keys)
+                fid = self.raw_ids[i] if self.raw_ids is not None else i
+                if key is None:
+                    if field.required:
+                        raise ValueError(f"{self.where}: missing field {field.name!r} (frame {fid}; looked for "
+                                         f"keys {field.keys})")
+                    out.append(np.full(target, field.default, dtype=np.float64))
+                    continue
+                used = key
+                a = _as_float(value, field, self.where, key, fid)
+                if a.ndim == 0 and np.isnan(a) and field.nonfinite == "drop":
+                    a = np.full(target, np.nan)
+                out.append(_conform(a, field, target, 0, self.where, key))
+            if None in target and len({a.shape for a in out}) > 1:
+                raise ValueError(f"{self.where}: field {field.name!r} changes length between frames")
+            arr = np.stack(out) if out else np.zeros((0,) + tuple(d or 0 for d in target))
+            key = used or field.keys[0]
+        else:
+            key, value = _lookup(self.arrays, field.keys)
+            if key is None:
+                if field.required:
+                    raise ValueError(f"{self.where}: missing field {field.name!r} (looked for keys {field.keys})")
+                n = len(self) if rows is None else len(rows)
+                return np.full((n,) + target, field.default, dtype=np.float64)
+            a = _as_float(value, field, self.where, key)
+            if a.ndim == 0 or a.shape[0] != len(self):
+                raise ValueError(f"{self.where}: field {field.name!r} (key {key!r}) has shape {a.shape}, expected "
+                                 f"{len(self)} frames on its first axis")
+            arr = _conform(a, field, target, 1, self.where, key)
+            if rows is not None:
+                arr = arr[np.asarray(rows, dtype=np.int64)]
+        fids = self.raw_ids if rows is None or self.raw_ids is None else [self.raw_ids[i] for i in rows]
+        _check_finite(arr, field, self.where, key, fids if fids is not None else list(range(len(arr))))
+        return arr
+
+    def rows_for(self, frame_ids: Sequence[int], other: str) -> list[int]:
+        """Row index of each of ``frame_ids`` (by id, else by position when lengths match)."""
+        if self.ids is None:
+            if len(self) != len(frame_ids):
+                raise ValueError(f"{self.where}: {len(self)} frames without frame ids, but {other} has "
+                                 f"{len(frame_ids)}; cannot align them")
+            return list(range(len(frame_ids)))
+        pos = {f: i for i, f in enumerate(self.ids)}
+        missing = [f for f in frame_ids if f not in pos]
+        if missing:
+            raise ValueError(f"{self.where}: no entry for frames {missing[:5]} of {other}")
+        return [pos[f] for f in frame_ids]
+
+
+def _int_frame(f, where: str) -> int:
+    if isinstance(f, (bytes, bytearray)):
+        f = f.decode()
+    try:
+        return int(f)
+    except (TypeError, ValueError):
+        raise ValueError(f"{where}: frame id {f!r} is not an integer") from None
+
+
+def _check_rotations(R: np.ndarray, name: str, where: str, atol: float, frame_ids: Sequence) -> None:
+    ok = np.isfinite(R.reshape(len(R), -1)).all(1)
+    if not ok.any():
+        return
+    err = np.abs(np.einsum("tji,tjk->tik", R[ok], R[ok]) - np.eye(3)).max((1, 2))
+    det = np.linalg.det(R[ok])
+    bad = (err > atol) | (det < 0)
+    if bad.any():
+        fids = [frame_ids[i] for i in np.flatnonzero(ok)[bad][:5]]
+        raise ValueError(f"{where}: field {name!r} is not a rotation matrix (frames {fids})")
+
+
+# ------------------------------------------------------------------------------------------------ layout
+
+
+def _template_regex(template: str) -> re.Pattern:
+    parts = re.split(r"(\{\w+\})", template)
+    out = []
+    for p in parts:
+        m = re.fullmatch(r"\{(\w+)\}", p)
+        out.append(f"(?P<{m.group(1)}>[^/]+?)" if m else re.escape(p))
+    return re.compile("".join(out) + r"\Z")
+
+
+def _scan_tracks(root: Path, obj: str, layout: WildHOILayout) -> list[tuple[str, str]]:
+    """``(video, hoi)`` of every keypoint file, sorted, from a directory listing."""
+    tmpl = layout.hoi_kps.replace("{obj}", obj)
+    rx = _template_regex(tmpl)
+    pattern = re.sub(r"\{\w+\}", "*", tmpl)
+    tracks = set()
+    for p in root.glob(pattern):
+        m = rx.match(p.relative_to(root).as_posix())
+        if m and p.is_file():
+            tracks.add((m.group("video"), m.group("hoi")))
+    return sorted(tracks)
+
+
+def _find_split_file(root: Path, obj: str, layout: WildHOILayout) -> Path:
+    tried = [root / t.format(obj=obj) for t in layout.split]
+    for p in tried:
+        if p.is_file():
+            return p
+    raise FileNotFoundError(f"no WildHOI split file; looked for {[str(p) for p in tried]}")
+
+
+@dataclass
+class _Split:
+    path: Path
+    train: set
+    test: set
+    has_test_list: bool
+
+    def of(self, video: str, hoi: str) -> str | None:
+        ids = {video, f"{video}_{hoi}"}
+        tr, te = bool(ids & self.train), bool(ids & self.test)
+        if tr and te:
+            raise ValueError(f"{self.path}: video {video} (track {hoi}) is listed as both train and test")
+        if tr:
+            return "train"
+        if te or not self.has_test_list:
+            return "test"  # only a train list: the rest is test
+        return None
+
+
+def _load_split(root: Path, obj: str, layout: WildHOILayout) -> _Split:
+    path = _find_split_file(root, obj, layout)
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError) as e:
+        raise ValueError(f"{path}: not a readable JSON file ({e})") from None
+    if isinstance(data, dict) and isinstance(data.get(obj), dict):
+        data = data[obj]
+    keys = layout.split_keys
+    if not isinstance(data, dict) or not any(k in data for ks in keys.values() for k in ks):
+        raise ValueError(f"{path}: no split for {obj!r} (expected keys {keys['train'] + keys['test']}, "
+                         f"optionally under {obj!r})")
+
+    def ids(kind):
+        k, v = _lookup(data, keys[kind])
+        if k is None:
+            return None
+        if not isinstance(v, (list, tuple)):
+            raise ValueError(f"{path}: {k!r} must be a list of ids")
+        return {str(x) for x in v}
+
+    train, test, frames = ids("train"), ids("test"), ids("test_frames")
+    test_set = set(test or ())
+    for f in frames or ():  # "{video}_{hoi}_{frame}"
+        parts = f.split("_")
+        test_set.add(parts[0])
+    if train is None and test is None and frames is None:
+        raise ValueError(f"{path}: no train or test list for {obj!r}")
+    return _Split(path, set(train or ()), test_set, has_test_list=test is not None or frames is not None)
+
+
+def wildhoi_videos(root: str | os.PathLike, category: str, layout: WildHOILayout = DEFAULT_LAYOUT) -> dict[str, str]:
+    """``{video_id: split}`` of the category's tracks (``video_id = f"{video}_{hoi}"``), sorted by id.
+
+    Cheap (a directory listing and the split JSON, no pickle is opened), for listing the DAG's videos at parse
+    time. Tracks whose source video the split does not list are left out (when the JSON has a test list;
+    with only a train list every other video is ``test``).
+    """
+    root = Path(root)
+    obj = release_name(category)
+    split = _load_split(root, obj, layout)
+    out = {}
+    for video, hoi in _scan_tracks(root, obj, layout):
+        s = split.of(video, hoi)
+        if s is not None:
+            out[f"{video}_{hoi}"] = s
+    return out
+
+
+def _track_of(root: Path, obj: str, video_id: str, layout: WildHOILayout) -> tuple[str, str]:
+    parts = video_id.split("_")
+    for k in range(1, len(parts)):  # direct look-up first (no listing)
+        video, hoi = "_".join(parts[:k]), "_".join(parts[k:])
+        if (root / layout.hoi_kps.format(obj=obj, video=video, hoi=hoi)).is_file():
+            return video, hoi
+    for video, hoi in _scan_tracks(root, obj, layout):
+        if f"{video}_{hoi}" == video_id:
+            return video, hoi
+    raise FileNotFoundError(f"{root}: no WildHOI keypoint file for video id {video_id!r} "
+                            f"(pattern {layout.hoi_kps.replace('{obj}', obj)})")
+
+
+def _load(path: Path):
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: missing WildHOI file")
+    return safe_load_pickle(path)
+
+
+# ------------------------------------------------------------------------------------------------- masks
+
+
+def _mask_entry(entry, where: str, which: str, keys: Mapping[str, tuple[str, ...]]):
+    """``None``, ``("full", mask)`` or ``("crop", crop, x1, y1)``."""
+    if entry is None:
+        return None
+    if isinstance(entry, np.ndarray) and entry.ndim == 2:
+        return ("full", entry.astype(bool))
+    if not isinstance(entry, Mapping):
+        raise ValueError(f"{where}: {which} mask must be a dict or a 2-D array, got {type(entry).__name__}")
+    _, packed = _lookup(entry, keys["mask"])
+    if packed is None:
+        return None
+    _, box = _lookup(entry, keys["box"])
+    _, shape = _lookup(entry, keys["shape"])
+    if box is None or shape is None:
+        raise ValueError(f"{where}: {which} mask lacks its box or shape (keys {keys['box']}, {keys['shape']})")
+    try:
+        x1, y1, x2, y2 = (int(round(float(v))) for v in np.asarray(box).reshape(-1))
+        h, w = (int(v) for v in np.asarray(shape).reshape(-1)[:2])
+    except (TypeError, ValueError):
+        raise ValueError(f"{where}: {which} mask box {box!r} / shape {shape!r} malformed") from None
+    if (y2 - y1 + 1, x2 - x1 + 1) != (h, w) or h <= 0 or w <= 0:
+        raise ValueError(f"{where}: {which} mask box {[x1, y1, x2, y2]} does not fit its shape {(h, w)}")
+    data = np.asarray(packed)
+    if data.ndim == 2 and data.shape == (h, w):  # stored unpacked
+        return ("crop", data.astype(bool), x1, y1)
+    data = data.astype(np.uint8).reshape(-1)
+    if len(data) != (h * w + 7) // 8:
+        raise ValueError(f"{where}: {which} mask has {len(data)} packed bytes, expected {(h * w + 7) // 8} for {h}x{w}")
+    return ("crop", np.unpackbits(data, count=h * w).astype(bool).reshape(h, w), x1, y1)
+
+
+def _entry_box(e) -> np.ndarray:
+    if e is None:
+        return np.full(4, np.nan)
+    if e[0] == "full":
+        ys, xs = np.nonzero(e[1])
+        if not len(xs):
+            return np.full(4, np.nan)
+        return np.array([xs.min(), ys.min(), xs.max() + 1, ys.max() + 1], dtype=np.float64)
+    _, crop, x1, y1 = e
+    return np.array([x1, y1, x1 + crop.shape[1], y1 + crop.shape[0]], dtype=np.float64)
+
+
+def _paste(e, H: int, W: int) -> bytes:
+    from hoi.io import pack_mask
+
+    if e is None:
+        return b""
+    if e[0] == "full":
+        m = e[1]
+        if m.shape != (H, W):
+            canvas = np.zeros((H, W), bool)
+            h, w = min(H, m.shape[0]), min(W, m.shape[1])
+            canvas[:h, :w] = m[:h, :w]
+            m = canvas
+        return pack_mask(m)
+    _, crop, x1, y1 = e
+    canvas = np.zeros((H, W), bool)
+    ys, xs = max(0, y1), max(0, x1)
+    ye, xe = min(H, y1 + crop.shape[0]), min(W, x1 + crop.shape[1])
+    if ye > ys and xe > xs:
+        canvas[ys:ye, xs:xe] = crop[ys - y1:ye - y1, xs - x1:xe - x1]
+    return pack_mask(canvas)
+
+
+def _image_size(path: Path) -> tuple[int, int] | None:
+    if not path.is_file():
+        return None
+    from PIL import Image
+
+    try:
+        with Image.open(path) as im:
+            return int(im.size[0]), int(im.size[1])
+    except OSError as e:
+        raise ValueError(f"{path}: unreadable image ({e})") from None
+
+
+# ---------------------------------------------------------------------------------------------- reading
+
+
+def read_wildhoi_video(root: str | os.PathLike, category: str, video_id: str,
+                       layout: WildHOILayout = DEFAULT_LAYOUT, split: str | None = None,
+                       ) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The annotation columns and table metadata of one track ``video_id = f"{video}_{hoi}"``.
+
+    Args:
+        split: the track's split; looked up in the split JSON when None.
+    Raises:
+        ValueError: a field is missing, misshapen or non-finite (the message names the file and the field).
+        FileNotFoundError: a required file is missing (keypoints, body fit, object pose, split).
+        UnsafePickleError: a pickle references a disallowed global.
+    """
+    import torch
+
+    from hoi.annotate.interaction import box_iou
+    from hoi.annotate.table import REQUIRED_COLUMNS
+    from hoi.body.base import SMPL_JOINT_NAMES
+    from hoi.geometry import pixels_to_25d
+    from hoi.objects import load_template
+
+    root = Path(root)
+    obj = release_name(category)
+    template = load_template(category)
+    nk_obj = template.num_keypoints
+    video, hoi = _track_of(root, obj, video_id, layout)
+    if split is None:
+        split = _load_split(root, obj, layout).of(video, hoi)
+        if split is None:
+            raise ValueError(f"{video_id}: the split file does not list video {video}")
+    fmt = dict(obj=obj, video=video, hoi=hoi)
+
+    # --- 2D keypoints and camera (defines the rows)
+    kp_path = root / layout.hoi_kps.format(**fmt)
+    kp = _Frames(_load(kp_path), str(kp_path), layout.frame_id_keys, need_ids=True)
+    fields = {f.name: f for f in layout.hoi_kps_fields}
+    frame_ids = kp.ids
+    n = len(frame_ids)
+    raw_ids = [f if isinstance(f, str) else layout.frame_format.format(int(f)) for f in kp.raw_ids]
+    smpl_kps = kp.get(fields["smpl_kps"])
+    obj_kps = kp.get(fields["object_kps"], nk_obj)
+    cam_R = kp.get(fields["cam_R"])
+    cam_T = kp.get(fields["cam_T"])
+    focal = kp.get(fields["focal"])
+    princpt = kp.get(fields["princpt"])
+    _check_rotations(cam_R, "cam_R", str(kp_path), layout.rotation_atol, kp.raw_ids)
+    if (focal <= 0).any():
+        raise ValueError(f"{kp_path}: field 'focal' has non-positive values")
+    K = np.concatenate([focal, princpt], 1)
+
+    # --- body
+    sx_path = root / layout.smplx.format(**fmt)
+    sx = _Frames(_load(sx_path), str(sx_path), layout.frame_id_keys, need_ids=False)
+    sx_rows = sx.rows_for(frame_ids, str(kp_path))
+    sfields = {f.name: f for f in layout.smplx_fields}
+    betas = sx.get(sfields["betas"], rows=sx_rows)
+    body_pose = sx.get(sfields["body_pose"], rows=sx_rows)
+
+    # --- object pose (camera frame) -> body frame
+    op_path = root / layout.object_pose.format(**fmt)
+    op = _Frames(_load(op_path), str(op_path), layout.frame_id_keys, need_ids=False)
+    op_rows = op.rows_for(frame_ids, str(kp_path))
+    ofields = {f.name: f for f in layout.object_pose_fields}
+    R_obj = op.get(ofields["rotmat"], rows=op_rows)
+    t_obj = op.get(ofields["trans"], rows=op_rows)
+    success = op.get(ofields["success"], rows=op_rows)
+    _check_rotations(R_obj, "rotmat", str(op_path), layout.rotation_atol, [op.raw_ids[i] if op.raw_ids else i
+                                                                           for i in op_rows])
+    R_rel = cam_R.transpose(0, 2, 1) @ R_obj
+    t_rel = np.einsum("tji,tj->ti", cam_R, t_obj - cam_T)
+    obj_scale = np.ones(n)
+    art_names = sorted(template.articulation)
+    articulation = np.zeros((n, max(1, len(art_names))))
+    for j, name in enumerate(art_names):
+        fname = layout.articulation_fields.get(name)
+        if fname in ofields:
+            articulation[:, j] = np.nan_to_num(op.get(ofields[fname], rows=op_rows), nan=0.0)
+
+    # --- test annotations (body-frame pose, replaces the pipeline's for those frames)
+    annotated = np.zeros(n, bool)
+    if split == "test":
+        tfields = {f.name: f for f in layout.test_fields}
+        for i, fr in enumerate(raw_ids):
+            path = next((p for p in (root / t.format(frame=fr, **fmt) for t in layout.test) if p.is_file()), None)
+            if path is None:
+                continue
+            rec = _load(path)
+            if not isinstance(rec, Mapping):
+                raise ValueError(f"{path}: expected a dict, got {type(rec).__name__}")
+            ta = _Frames([rec], str(path), (), need_ids=False)
+            vals = {name: ta.get(f)[0] for name, f in tfields.items()}
+            if vals["betas"].shape != betas.shape[1:]:
+                raise ValueError(f"{path}: field 'betas' has {vals['betas'].shape[0]} values, {sx_path} has "
+                                 f"{betas.shape[1]}")
+            for name, ref in (("focal", focal[i]), ("princpt", princpt[i])):
+                if not np.allclose(vals[name], ref, rtol=layout.intrinsics_rtol, atol=1e-2):
+                    raise ValueError(f"{path}: field {name!r} {vals[name].tolist()} disagrees with {kp_path} "
+                                     f"({ref.tolist()}) for frame {fr}")
+            _check_rotations(vals["obj_R"][None], "obj_R", str(path), layout.rotation_atol, [fr])
+            betas[i], body_pose[i] = vals["betas"], vals["body_pose"]
+            R_rel[i], t_rel[i], obj_scale[i] = vals["obj_R"], vals["obj_t"], vals["obj_scale"]
+            annotated[i] = True
+
+    align = layout.template_align.get(category)
+    if align is not None:
+        R_a, t_a = np.asarray(align[0], np.float64).reshape(3, 3), np.asarray(align[1], np.float64).reshape(3)
+        t_rel = np.einsum("tij,j->ti", R_rel, t_a) + t_rel
+        R_rel = R_rel @ R_a
+
+    # --- kept / drop_reason and 2.5D
+    hoi_kps_2d = np.concatenate([smpl_kps, obj_kps], 1)
+    kps_ok = np.isfinite(hoi_kps_2d.reshape(n, -1)).all(1)
+    pose_ok = np.isfinite(np.concatenate([R_rel.reshape(n, -1), t_rel], 1)).all(1)
+    kept = np.zeros(n, bool)
+    reasons = []
+    for i in range(n):
+        if not annotated[i] and not (success[i] > layout.success_threshold):
+            reasons.append(f"object pose failed (success {success[i]:.2f})")
+        elif not pose_ok[i]:
+            reasons.append("object pose not finite")
+        elif not kps_ok[i]:
+            reasons.append("2D keypoints not finite")
+        else:
+            reasons.append("")
+            kept[i] = True
+    kp_finite = np.isfinite(hoi_kps_2d).all(-1)  # (n, 22 + K); non-finite keypoints get NaN rays
+    x25d = pixels_to_25d(torch.from_numpy(np.where(kp_finite[..., None], hoi_kps_2d, 0.0)), torch.from_numpy(K),
+                         torch.from_numpy(cam_R), torch.from_numpy(cam_T)).numpy()
+    x25d[:, :-1][~kp_finite] = np.nan
+
+    # --- masks, boxes, image size
+    person_box, object_box = np.full((n, 4), np.nan), np.full((n, 4), np.nan)
+    person_mask, object_mask = [b""] * n, [b""] * n
+    width, height = np.zeros(n, np.int64), np.zeros(n, np.int64)
+    sources = set()
+    mk = layout.mask_keys
+    for i, fr in enumerate(raw_ids):
+        entries, size = {"person": None, "object": None}, None
+        mpath = root / layout.mask.format(frame=fr, **fmt)
+        if mpath.is_file():
+            m = safe_load_pickle(mpath)
+            if not isinstance(m, Mapping):
+                raise ValueError(f"{mpath}: expected a dict of masks, got {type(m).__name__}")
+            for which in ("person", "object"):
+                entries[which] = _mask_entry(_lookup(m, mk[which])[1], str(mpath), which, mk)
+            full = [e[1].shape for e in entries.values() if e is not None and e[0] == "full"]
+            if full:
+                size, src = (full[0][1], full[0][0]), "mask"
+            elif _lookup(m, mk["image_shape"])[0] is not None:
+                hw = np.asarray(_lookup(m, mk["image_shape"])[1]).reshape(-1)
+                size, src = (int(hw[1]), int(hw[0])), "mask image_shape"
+        if size is None:
+            size = _image_size(root / layout.image.format(frame=fr, **fmt))
+            src = "image"
+        pb, ob = _entry_box(entries["person"]), _entry_box(entries["object"])
+        if size is None:
+            boxes = np.stack([pb, ob])
+            ext = np.nanmax(boxes[:, 2:], 0) if np.isfinite(boxes).any() else np.zeros(2)
+            ext = np.nan_to_num(ext)
+            size = (max(1, int(round(2 * princpt[i, 0])), int(ext[0])),
+                    max(1, int(round(2 * princpt[i, 1])), int(ext[1])))
+            src = "2*princpt"
+        sources.add(src)
+        width[i], height[i] = size
+        person_box[i], object_box[i] = pb, ob
+        person_mask[i] = _paste(entries["person"], size[1], size[0])
+        object_mask[i] = _paste(entries["object"], size[1], size[0])
+
+    cols = {
+        "video": [video_id] * n, "frame_id": np.asarray(frame_ids, np.int64),
+        "timestamp": np.asarray(frame_ids, np.float64) / layout.fps, "split": [split] * n,
+        "kept": kept, "drop_reason": reasons, "width": width, "height": height,
+        "person_box": person_box, "object_box": object_box, "box_iou": box_iou(person_box, object_box),
+        "person_mask": person_mask, "object_mask": object_mask,
+        "keypoints": smpl_kps.copy(), "keypoint_conf": np.isfinite(smpl_kps).all(-1).astype(np.float64),
+        "betas": betas, "body_pose": body_pose, "cam_R": cam_R, "cam_T": cam_T, "K": K,
+        "obj_R": R_rel, "obj_t": t_rel, "obj_scale": obj_scale, "obj_articulation": articulation,
+        "hoi_kps_2d": hoi_kps_2d, "x25d": x25d,
+        "body_residual_px": np.full(n, np.nan), "body_residual_px_init": np.full(n, np.nan),
+        "object_residual_px": np.full(n, np.nan),
+    }
+    missing = set(REQUIRED_COLUMNS) - set(cols)
+    assert not missing, missing
+    meta = {
+        "category": category, "video": video_id, "split": split, "source": "wildhoi", "body": "smplx",
+        "keypoint_names": [f"joint:{j}" for j in SMPL_JOINT_NAMES] + list(template.keypoint_names),
+        "wildhoi_video": video, "wildhoi_hoi": hoi, "wildhoi_object": obj,
+        "articulation_names": art_names, "fps": layout.fps,
+        "image_size_source": sorted(sources),
+        "test_annotated_frames": [int(f) for f, a in zip(frame_ids, annotated) if a],
+        "template_align": "given" if align is not None else "identity (unverified)",
+    }
+    return cols, meta
+
+
+def read_wildhoi_category(root: str | os.PathLike, category: str, layout: WildHOILayout = DEFAULT_LAYOUT,
+                          ) -> dict[str, dict[str, Any]]:
+    """``{video_id: columns}`` for every track of the category that the split lists (see module docstring)."""
+    return {vid: read_wildhoi_video(root, category, vid, layout, split=s)[0]
+            for vid, s in wildhoi_videos(root, category, layout).items()}
+
+
+def write_wildhoi_video(root: str | os.PathLike, category: str, video_id: str, out_path: str | os.PathLike,
+                        layout: WildHOILayout = DEFAULT_LAYOUT, split: str | None = None) -> Path:
+    """Convert one track and write its annotation table (atomically) to ``out_path``."""
+    from hoi.annotate.table import SCHEMA, VERSION
+    from hoi.io import write_table
+
+    cols, meta = read_wildhoi_video(root, category, video_id, layout, split=split)
+    out_path = Path(out_path)
+    out_path.parent.mkdir(parents=True, exist_ok=True)
+    write_table(out_path, cols, SCHEMA, VERSION, meta)
+    return out_path
+
+
+def convert_wildhoi(root: str | os.PathLike, category: str, out_dir: str | os.PathLike,
+                    layout: WildHOILayout = DEFAULT_LAYOUT) -> list[Path]:
+    """Write ``{out_dir}/annotations/{category}/{video_id}.parquet`` for every listed track; returns the paths.
+
+    ``out_dir`` is the results root. Nothing is written when any track fails validation (all are read first).
+    """
+    videos = wildhoi_videos(root, category, layout)
+    tables = {vid: read_wildhoi_video(root, category, vid, layout, split=s) for vid, s in videos.items()}
+    from hoi.annotate.table import SCHEMA, VERSION
+    from hoi.io import write_table
+
+    out = []
+    for vid, (cols, meta) in tables.items():
+        path = Path(out_dir) / "annotations" / category / f"{vid}.parquet"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write_table(path, cols, SCHEMA, VERSION, meta)
+        out.append(path)
+    return out
+
+
+__all__ = [
+    "DEFAULT_LAYOUT", "Field", "HOI_KPS_FIELDS", "MASK_KEYS", "OBJECT_POSE_FIELDS", "RELEASE_NAMES", "SMPLX_FIELDS",
+    "SPLIT_KEYS", "TEST_FIELDS", "WildHOILayout", "convert_wildhoi", "read_wildhoi_category", "read_wildhoi_video",
+    "release_name", "wildhoi_videos", "write_wildhoi_video",
+]
