@@ -11,8 +11,9 @@ body:
   cache_dir: null           # Anny's asset cache; null = $ANNY_CACHE_DIR or ~/.cache/hoi/anny
 
 data:
-  source: synthetic         # synthetic (render the world) | manifest (your own videos, see README)
+  source: synthetic         # synthetic (render the world) | manifest (your own videos) | wildhoi (the release)
   manifest: null            # CSV with columns category,video,path,split when source = manifest
+  wildhoi_root: null        # the WildHOI release directory when source = wildhoi
 
 world:                      # the synthetic world; per_category entries override these defaults
   defaults:

@@ -37,21 +37,40 @@ def world_settings(category):
     return hoi.config.world_settings(config, category)
 
 
-if config["data"]["source"] == "manifest":
+def stage_settings(stage, category):
+    """A stage's settings for one category (defaults with the category's overrides): the job's params."""
+    return hoi.config.stage_settings(config, stage, category)
+
+
+SOURCE = config["data"]["source"]
+_MANIFEST, _WILDHOI = None, {}
+if SOURCE == "manifest":
     if not config["data"]["manifest"]:
         raise ValueError("config: data.source is 'manifest' but data.manifest is not set")
     _MANIFEST = read_manifest(config["data"]["manifest"], CATEGORIES)
-else:
-    _MANIFEST = None
+elif SOURCE == "wildhoi":
+    from hoi.data.wildhoi import wildhoi_videos
+
+    if not config["data"]["wildhoi_root"]:
+        raise ValueError("config: data.source is 'wildhoi' but data.wildhoi_root is not set")
+    _WILDHOI = {c: wildhoi_videos(config["data"]["wildhoi_root"], c) for c in CATEGORIES}
+
+
+def _video_splits(category):
+    if SOURCE == "synthetic":
+        return synthetic_videos(world_settings(category)["videos"], config["seed"], category)
+    if SOURCE == "manifest":
+        return _MANIFEST[category]
+    return _WILDHOI[category]
 
 
 def videos(category, split=None):
-    """Video ids of a category (optionally one split), from the synthetic settings or the manifest."""
-    if _MANIFEST is None:
-        items = synthetic_videos(world_settings(category)["videos"], config["seed"], category)
-    else:
-        items = _MANIFEST[category]
-    return [v for v, s in items.items() if split is None or s == split]
+    """Video ids of a category (optionally one split): synthetic settings, manifest, or the WildHOI release."""
+    return [v for v, s in _video_splits(category).items() if split is None or s == split]
+
+
+def video_split(category, video):
+    return _video_splits(category)[video]
 
 
 def video_source(wildcards):
@@ -68,19 +87,27 @@ def video_path(wildcards):
 
 
 def all_frames():
-    return [R(f"frames/{c}/{v}.parquet") for c in CATEGORIES for v in videos(c)]
+    """Frames of every video (none for the WildHOI release, which ships annotations, not videos)."""
+    return [R(f"frames/{c}/{v}.parquet") for c in CATEGORIES for v in videos(c)] if SOURCE != "wildhoi" else []
+
+
+def all_annotations():
+    """Annotations need detections: the synthetic world's, or the WildHOI release's (not yet for a manifest)."""
+    return [R(f"annotations/{c}/{v}.parquet") for c in CATEGORIES for v in videos(c)] if SOURCE != "manifest" else []
 
 
 def contact_sheets():
-    return [R(f"world/{c}/contact_sheet.png") for c in CATEGORIES] if _MANIFEST is None else []
+    return [R(f"world/{c}/contact_sheet.png") for c in CATEGORIES] if SOURCE == "synthetic" else []
 
 
 def category_outputs(wildcards):
-    c = wildcards.category
-    out = [R(f"frames/{c}/{v}.parquet") for v in videos(c)]
-    if _MANIFEST is None:
-        out.append(R(f"world/{c}/contact_sheet.png"))
-    return out
+    return [f for f in all_frames() + contact_sheets() + all_annotations() if _of_category(f, wildcards.category)]
+
+
+def _of_category(path, category):
+    """Whether a results path belongs to a category (``stage/<category>/...`` or ``stage/<category>.ext``)."""
+    parts = Path(path).relative_to(RESULTS).parts
+    return len(parts) > 1 and (parts[1] == category or parts[1].split(".")[0] == category)
 
 
 def record_path(rule_name):

@@ -113,8 +113,9 @@ properties:
     type: object
     additionalProperties: false
     properties:
-      source: {enum: [synthetic, manifest], default: synthetic}
+      source: {enum: [synthetic, manifest, wildhoi], default: synthetic}
       manifest: {type: ["string", "null"], default: null}
+      wildhoi_root: {type: ["string", "null"], default: null}
     default: {}
   world:
     type: object
