@@ -1,0 +1,63 @@
+"""Conditional normalizing-flow prior over 2.5D human-object keypoints (paper: "Prior Learning with Normalizing Flow").
+
+- :class:`FlowConfig`, :class:`HOIFlow` — the model: ``log_prob(x, cond) -> (B,)``, ``sample(n, cond) -> (B, n, D)``,
+  ``forward(x, cond) -> (z, logdet)``, ``inverse(z, cond) -> x``; :func:`save_flow` / :func:`load_flow`.
+- :mod:`hoi.flow.layers` — actnorm (data-dependent init), LU invertible linear, affine / additive coupling.
+- :mod:`hoi.flow.encoders` — ``image`` (small CNN from scratch), ``keypoints`` (MLP), ``none``.
+- :func:`square_crop`, :func:`augment_crops` — the image condition's input.
+- :class:`FlowData`, :class:`TrainConfig`, :func:`train_flow`, :func:`neighbour_weight` — KNN-weighted training.
+
+Choices where the paper is silent (or differs from the authors' code):
+
+- Coupling: ``affine`` (the paper, Glow) by default, with the log-scale bounded as ``2 tanh(raw / 2)``, or
+  ``additive`` (the authors' code). The condition enters every coupling network and, by default, every actnorm as a
+  scale/shift drift (the authors' code; ``conditional_actnorm=False`` gives the paper's plain Glow). Coupling nets: plain ReLU MLPs (no
+  BatchNorm, so a row's density does not depend on its batch), last layer zero-initialised (each step starts as
+  actnorm + rotation). LU linear layers start from a random rotation (Glow). The base is a learned diagonal
+  Gaussian (not conditioned).
+- ``log_prob`` is in nats for the whole ``D``-vector; training / validation report the NLL *per dimension*
+  (``-log p / D``, as the authors' code does), and the loss is ``sum(w * nll) / sum(w)`` over the anchors and
+  their neighbours, ``w = (lambda d^4 + 1) exp(-lambda d^4)``, lambda = 1e5 (``w = 0.5`` at 6.4 cm).
+- Validation: ``val_nll`` is each held-out anchor's own item given its own (unaugmented) condition,
+  ``val_nll_weighted`` the training loss on the held-out clusters; the same input noise as in training, from a
+  fixed seed, so the two curves are comparable.
+- Image condition: a small CNN trained from scratch on 64 px crops (1.2x the union of the person and object
+  boxes) with shift / scale / rotation / colour augmentation. The paper's pretrained backbone (a torchvision
+  ResNet in the authors' code) is not offered: torchvision cannot be installed alongside this torch build, and the
+  default pipeline downloads no weights.
+- Resumption: bit-identical on the CPU with the same thread count; to float rounding on a GPU.
+"""
+
+from hoi.flow.crop import AugmentConfig, augment_crops, crops_to_tensor, square_box, square_crop
+from hoi.flow.model import N_BODY_JOINTS, FlowConfig, HOIFlow, flow_metadata, item_dim, load_flow, save_flow
+from hoi.flow.train import (
+    NEIGHBOUR_LAMBDA,
+    FlowData,
+    TrainConfig,
+    TrainResult,
+    neighbour_weight,
+    plot_curve,
+    train_flow,
+)
+
+__all__ = [
+    "NEIGHBOUR_LAMBDA",
+    "N_BODY_JOINTS",
+    "AugmentConfig",
+    "FlowConfig",
+    "FlowData",
+    "HOIFlow",
+    "TrainConfig",
+    "TrainResult",
+    "augment_crops",
+    "crops_to_tensor",
+    "flow_metadata",
+    "item_dim",
+    "load_flow",
+    "neighbour_weight",
+    "plot_curve",
+    "save_flow",
+    "square_box",
+    "square_crop",
+    "train_flow",
+]

@@ -1,0 +1,409 @@
+"""hoi.flow: invertibility, log-determinants, density, training toward a known entropy, save/load, resume, crops,
+the neighbour weight, and bad inputs. Small models throughout (the whole file runs in well under 90 s on 2 cores).
+"""
+
+import math
+
+import numpy as np
+import pytest
+import torch
+from scipy.optimize import brentq
+
+from hoi.flow import (
+    AugmentConfig,
+    FlowConfig,
+    FlowData,
+    HOIFlow,
+    TrainConfig,
+    augment_crops,
+    crops_to_tensor,
+    flow_metadata,
+    item_dim,
+    load_flow,
+    neighbour_weight,
+    save_flow,
+    square_box,
+    square_crop,
+    train_flow,
+)
+from hoi.flow.train import _batch_nll, _Tensors, _weighted
+from hoi.geometry import points_to_25d
+
+
+@pytest.fixture(autouse=True, scope="module")
+def one_thread():
+    # Tiny matrices: one thread is much faster than two on a shared 2-core machine (OpenMP contention).
+    old = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(old)
+
+
+def small_config(dim=12, **kw):
+    base = dict(dim=dim, depth=3, width=24, cond_dim=8, image_size=16, cnn_width=4, keypoint_width=16)
+    base.update(kw)
+    return FlowConfig(**base)
+
+
+def perturbed(model, scale=0.1, seed=0):
+    """Random non-trivial parameters (the couplings start as the identity)."""
+    g = torch.Generator().manual_seed(seed)
+    with torch.no_grad():
+        for p in model.parameters():
+            p.add_(scale * torch.randn(p.shape, generator=g, dtype=p.dtype))
+    return model
+
+
+def condition_for(kind, b, dim, dtype=torch.float64, seed=1):
+    g = torch.Generator().manual_seed(seed)
+    if kind == "image":
+        return torch.randint(0, 256, (b, 16, 16, 3), generator=g, dtype=torch.uint8)
+    if kind == "keypoints":
+        return torch.randn(b, dim, generator=g, dtype=dtype)
+    return None
+
+
+def synthetic_items(n, n_kp=3, seed=0):
+    """2.5D items (N, n_kp + 1, 3) of a jittered rigid keypoint set seen from random camera centres."""
+    rng = np.random.default_rng(seed)
+    base = rng.normal(size=(n_kp, 3)) * 0.3
+    pts = base[None] + 0.02 * rng.normal(size=(n, n_kp, 3))
+    az = rng.uniform(-math.pi, math.pi, n)
+    t = np.stack([3 * np.sin(az), 0.3 * rng.normal(size=n), 3 * np.cos(az)], 1)
+    return points_to_25d(torch.as_tensor(pts), torch.as_tensor(t)).numpy().astype(np.float32)
+
+
+def no_neighbours(n):
+    return dict(neighbours=np.zeros((n, 0), np.int64), distances=np.zeros((n, 0), np.float32))
+
+
+# ------------------------------------------------------------------------------------------------ invertibility
+@pytest.mark.parametrize("coupling", ["affine", "additive"])
+@pytest.mark.parametrize("condition", ["image", "keypoints", "none"])
+def test_round_trip_float64(coupling, condition):
+    model = perturbed(HOIFlow(small_config(condition=condition, coupling=coupling,
+                                           conditional_actnorm=True)).double())
+    torch.set_grad_enabled(False)
+    try:
+        _round_trip(model, condition)
+    finally:
+        torch.set_grad_enabled(True)
+
+
+def _round_trip(model, condition):
+    x = torch.randn(5, 4, 3, dtype=torch.float64)  # (B, n + 1, 3)
+    cond = condition_for(condition, 5, 12)
+    z, logdet = model(x, cond)
+    assert z.shape == (5, 12) and logdet.shape == (5,)
+    assert (z - x.reshape(5, 12)).abs().max() > 1e-2  # the flow is not the identity
+    back = model.inverse(z, cond)
+    np.testing.assert_allclose(back.numpy(), x.reshape(5, 12).numpy(), atol=1e-5, rtol=0)
+    # several items per condition: (B, m, D)
+    xm = torch.randn(5, 3, 12, dtype=torch.float64)
+    zm, ldm = model(xm, cond)
+    assert zm.shape == (5, 3, 12) and ldm.shape == (5, 3)
+    np.testing.assert_allclose(model.inverse(zm, cond).numpy(), xm.numpy(), atol=1e-5, rtol=0)
+    assert model.log_prob(xm, cond).shape == (5, 3)
+
+
+@pytest.mark.parametrize("coupling", ["affine", "additive"])
+def test_logdet_equals_autograd_jacobian(coupling):
+    model = perturbed(HOIFlow(small_config(dim=6, condition="keypoints", coupling=coupling,
+                                           conditional_actnorm=True)).double(), scale=0.3)
+    cond = condition_for("keypoints", 4, 6)
+    feats = model.encode(cond).detach()
+    x = torch.randn(4, 6, dtype=torch.float64)
+    _, logdet = model(x, features=feats)
+    for i in range(4):
+        jac = torch.autograd.functional.jacobian(lambda v: model(v[None], features=feats[i:i + 1])[0][0], x[i])
+        sign, ref = torch.linalg.slogdet(jac)
+        assert sign != 0
+        assert abs(float(ref) - float(logdet[i].detach())) < 1e-8, float(ref)
+    assert float((logdet - logdet.mean()).abs().max().detach()) > 1e-3  # x-dependent for affine, cond-dependent actnorm both
+
+
+def test_log_prob_differentiable_in_x_and_item_dim():
+    # the fitting stage differentiates log p(X_2.5D(virtual cameras) | I) with respect to the items
+    model = perturbed(HOIFlow(small_config(dim=6, condition="keypoints", depth=2, width=8)).double(), scale=0.3)
+    model.requires_grad_(False)
+    feats = model.encode(condition_for("keypoints", 2, 6))
+    x = torch.randn(2, 3, 2, 3, dtype=torch.float64, requires_grad=True)  # (B, m, n + 1, 3)
+    assert torch.autograd.gradcheck(lambda v: model.log_prob(v, features=feats), (x,))
+    assert item_dim(4) == 81 and item_dim(14) == 111
+
+
+# ------------------------------------------------------------------------------------------------ density
+def test_density_integrates_to_one_and_matches_samples():
+    model = perturbed(HOIFlow(small_config(dim=2, condition="none", depth=3, width=16)).double(), scale=0.25)
+    model.eval()
+    lim, n = 9.0, 601
+    g = torch.linspace(-lim, lim, n, dtype=torch.float64)
+    gx, gy = torch.meshgrid(g, g, indexing="ij")
+    grid = torch.stack([gx.reshape(-1), gy.reshape(-1)], 1)
+    with torch.no_grad():
+        p = model.log_prob(grid).exp().reshape(n, n)
+    cell = (g[1] - g[0]) ** 2
+    x, logp = model.sample(40000, generator=torch.Generator().manual_seed(0), return_log_prob=True)
+    x, logp = x[0], logp[0]
+    inside = ((x.abs() < lim).all(1)).double().mean()
+    assert inside > 0.9  # most of the mass on the grid
+    assert abs(float(p.sum() * cell) - float(inside)) < 0.01, (float(p.sum() * cell), float(inside))
+    # the probability of a box: density integral vs the fraction of samples (change of variables on both paths)
+    box = (gx > 0) & (gy > -1)
+    frac = ((x[:, 0] > 0) & (x[:, 1] > -1) & (x.abs() < lim).all(1)).double().mean()
+    assert abs(float(p[box].sum() * cell) - float(frac)) < 0.015
+    # the density returned by sample (inverse path) equals log_prob (forward path)
+    with torch.no_grad():
+        np.testing.assert_allclose(logp.detach().numpy(), model.log_prob(x).numpy(), atol=1e-8)
+
+
+def test_training_reduces_nll_toward_true_entropy():
+    # banana: x = (y1, y2 + a y1^2), y ~ N(0, diag(s1^2, s2^2)); volume preserving, so H(x) = H(y) in closed form.
+    rng = np.random.default_rng(0)
+    s1, s2, a = 1.0, 0.2, 0.6
+
+    def draw(n):
+        y = rng.standard_normal((n, 2)) * [s1, s2]
+        return np.stack([y[:, 0], y[:, 1] + a * y[:, 0] ** 2], 1).astype(np.float32)
+
+    h_per_dim = math.log(2 * math.pi * math.e * s1 * s2) / 2
+    train = FlowData(draw(4096), **no_neighbours(4096))
+    val = FlowData(draw(4096))
+    res = train_flow(train, val, FlowConfig(dim=2, condition="none", depth=4, width=32),
+                     TrainConfig(batch_size=256, epochs=30, lr=3e-3, noise=0.0, log_every=16,
+                                 checkpoint_every=10 ** 6), num_threads=1, device="cpu")
+    vals = [h["val_nll"] for h in res.history]
+    assert vals[0] > h_per_dim + 0.2  # a Gaussian-like start is far off
+    assert min(vals[-5:]) < h_per_dim + 0.04, (vals[-5:], h_per_dim)
+    assert min(vals) > h_per_dim - 0.03  # cannot beat the entropy beyond sampling error
+    assert res.device == "cpu" and res.steps == 30 * 16
+
+
+def test_image_condition_is_learned():
+    # x on a circle of radius 3 at angle 2 theta (+ noise); the crop shows a bar at angle theta. An unconditional
+    # model cannot beat the marginal entropy; the image-conditioned one must, and shuffled crops must hurt.
+    import cv2
+
+    def make(n, seed):
+        rng = np.random.default_rng(seed)
+        th = rng.uniform(0, np.pi, n)
+        x = np.stack([3 * np.cos(2 * th), 3 * np.sin(2 * th), 0 * th], 1) + 0.05 * rng.standard_normal((n, 3))
+        crops = rng.integers(0, 60, (n, 16, 16, 3)).astype(np.uint8)
+        for i in range(n):
+            dx, dy = 6 * np.cos(th[i]), 6 * np.sin(th[i])
+            cv2.line(crops[i], (round(8 + dx), round(8 + dy)), (round(8 - dx), round(8 - dy)), (255, 200, 100), 2)
+        return x.astype(np.float32), crops
+
+    x, crops = make(1024, 0)
+    xv, cv = make(256, 1)
+    res = train_flow(FlowData(x, crops, **no_neighbours(1024)), FlowData(xv, cv),
+                     FlowConfig(dim=3, depth=3, width=32, cond_dim=16, image_size=16, cnn_width=8),
+                     TrainConfig(batch_size=64, epochs=5, lr=2e-3, noise=0.0, log_every=16,
+                                 augment=AugmentConfig(rotation=0)), num_threads=1)
+    marginal = (math.log(2 * math.pi * 3) + math.log(2 * math.pi * math.e * 0.05 ** 2)) / 3  # per dimension
+    own = res.history[-1]["val_nll"]
+    assert own < marginal - 0.15, (own, marginal)
+    with torch.no_grad():
+        shuffled = float(-res.model.log_prob(xv, cv[np.random.default_rng(3).permutation(256)]).mean()) / 3
+    assert shuffled > own + 1.0
+
+
+# ------------------------------------------------------------------------------------------------ save / load
+def test_save_load_same_log_prob(tmp_path):
+    items = synthetic_items(64)
+    nb = np.stack([(np.arange(64) + 1) % 64, (np.arange(64) + 2) % 64], 1)
+    data = FlowData(items, neighbours=nb, distances=np.full((64, 2), 0.03, np.float32))
+    res = train_flow(data, None, small_config(condition="keypoints", coupling="additive"),
+                     TrainConfig(batch_size=16, epochs=2, log_every=4), num_threads=1)
+    model = res.model
+    assert all(bool(m.initialized) for m in model.modules() if hasattr(m, "initialized"))
+    x = torch.as_tensor(items[:10]) + 0.001
+    cond = torch.as_tensor(items[:10])
+    with torch.no_grad():
+        ref = model.log_prob(x, cond)
+    path = tmp_path / "flow.pt"
+    save_flow(model, path, metadata={"category": "cello", "steps": res.steps})
+    torch.load(path, weights_only=True)  # no pickled objects
+    loaded = load_flow(path)
+    with torch.no_grad():
+        assert torch.equal(loaded.log_prob(x, cond), ref)
+        # the actnorm initialisation travelled with the weights: a training-mode pass does not redo it
+        loaded.train()
+        loaded.log_prob(x * 3 + 1, cond)
+        loaded.eval()
+        assert torch.equal(loaded.log_prob(x, cond), ref)
+    assert flow_metadata(path) == {"category": "cello", "steps": res.steps}
+
+
+# ------------------------------------------------------------------------------------------------ training loop
+def image_data(n=24, k=3, seed=0):
+    rng = np.random.default_rng(seed)
+    items = synthetic_items(n, seed=seed)
+    crops = rng.integers(0, 256, (n, 16, 16, 3), dtype=np.uint8)
+    nb = np.stack([rng.permutation(n)[:k] for _ in range(n)])
+    nb[0, 1] = -1
+    dist = rng.uniform(0, 0.08, (n, k)).astype(np.float32)
+    return FlowData(items, crops, nb, dist)
+
+
+class Interrupted(Exception):
+    pass
+
+
+def test_resume_from_checkpoint_matches_uninterrupted(tmp_path):
+    data, val = image_data(), image_data(8, seed=1)
+    mc = small_config(condition="image")
+    tc = TrainConfig(batch_size=4, epochs=2, log_every=2, checkpoint_every=4, neighbours_per_anchor=2)
+    full = train_flow(data, val, mc, tc, checkpoint_path=tmp_path / "a.ckpt", curve_path=tmp_path / "a.png",
+                      num_threads=1)
+    assert full.steps == 12 and full.resumed_from is None
+    assert (tmp_path / "a.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert {"train_nll", "val_nll", "val_nll_weighted", "epoch", "step"} <= set(full.history[-1])
+
+    seen = []
+
+    def crash(step, metrics):
+        seen.append(step)
+        if step == 10 and seen.count(10) == 1:
+            raise Interrupted  # killed between the checkpoints at 8 and 12
+
+    with pytest.raises(Interrupted):
+        train_flow(data, val, mc, tc, checkpoint_path=tmp_path / "b.ckpt", callback=crash, num_threads=1)
+    again = train_flow(data, val, mc, tc, checkpoint_path=tmp_path / "b.ckpt", callback=crash, num_threads=1)
+    assert again.resumed_from == 8 and again.steps == 12
+    assert seen == [2, 4, 6, 8, 10, 10, 12]
+    for (k, a), (_, b) in zip(full.model.state_dict().items(), again.model.state_dict().items()):
+        assert torch.equal(a, b), k
+    assert again.history == full.history
+    # a finished run is not redone; changed settings start over
+    done = train_flow(data, val, mc, tc, checkpoint_path=tmp_path / "b.ckpt", num_threads=1)
+    assert done.resumed_from == 12 and done.steps_per_s == 0.0
+    other = train_flow(data, val, mc, TrainConfig(**{**tc.to_dict(), "lr": 2e-4}), checkpoint_path=tmp_path / "b.ckpt",
+                       num_threads=1)
+    assert other.resumed_from is None and other.steps == 12
+
+
+def test_loss_weights_neighbours_and_conditions_them_on_the_anchor():
+    items = synthetic_items(6)
+    rng = np.random.default_rng(3)
+    crops = rng.integers(0, 256, (6, 16, 16, 3), dtype=np.uint8)
+    nb = np.array([[1, 2]] + [[-1, -1]] * 5)
+    dist = np.array([[0.0, 1.0]] + [[0, 0]] * 5, np.float32)  # neighbour 2 is 1 m away: weight ~ 0
+    data = _Tensors(FlowData(items, crops, nb, dist), torch.device("cpu"))
+    model = perturbed(HOIFlow(small_config(dim=items.shape[1] * 3, condition="image")))
+    cfg = TrainConfig(noise=0.0, augment=AugmentConfig(enabled=False))
+    with torch.no_grad():
+        nll, w, valid = _batch_nll(model, data, torch.tensor([0]), torch.Generator(), cfg, train=True)
+        assert w[0].tolist() == pytest.approx([1.0, 1.0, 0.0], abs=1e-12)
+        x = torch.as_tensor(items[[0, 1]])
+        ref = -model.log_prob(x, np.repeat(crops[:1], 2, 0)) / 12  # both on the anchor's crop
+        np.testing.assert_allclose(nll[0, :2].numpy(), ref.numpy(), rtol=1e-6)
+        assert float(_weighted(nll, w)) == pytest.approx(float(ref.mean()), rel=1e-6)
+        own_crop = -model.log_prob(x[1:], crops[1:2]) / 12
+        assert abs(float(own_crop[0]) - float(ref[1])) > 1e-4  # the condition matters
+
+
+# ------------------------------------------------------------------------------------------------ crops
+def test_square_crop_hand_made():
+    img = np.zeros((100, 200, 3), np.uint8)
+    img[..., 0] = np.arange(200)[None, :]  # red = column
+    img[..., 1] = np.arange(100)[:, None]  # green = row
+    # union (40, 20, 90, 80): 50 x 60, side 72 at (65, 50) -> columns 29..100, rows 14..85
+    assert square_box([40, 20, 60, 80], [50, 30, 90, 50]) == (65.0, 50.0, pytest.approx(72.0))
+    crop = square_crop(img, [40, 20, 60, 80], [50, 30, 90, 50], size=72)
+    np.testing.assert_array_equal(crop, img[14:86, 29:101])
+    # leaving the image: black padding; resize halves
+    edge = square_crop(img, [0, 0, 10, 10], None, size=6, scale=1.2)  # side 12 at (5, 5): rows/cols -1..10
+    assert edge.shape == (6, 6, 3)
+    assert edge[0, 0, 2] == 0 and edge[0, 0].tolist() == [0, 0, 0]
+    small = square_crop(img, [40, 20, 60, 80], [50, 30, 90, 50], size=36)
+    np.testing.assert_allclose(small[..., 0].astype(float), img[14:86, 29:101, 0].reshape(36, 2, 36, 2).mean((1, 3)),
+                               atol=1)
+
+
+def test_augment_crops():
+    rng = np.random.default_rng(0)
+    crops = rng.integers(0, 256, (5, 16, 16, 3), dtype=np.uint8)
+    imgs = crops_to_tensor(crops)
+    assert imgs.shape == (5, 3, 16, 16) and float(imgs.max()) <= 1.0
+    still = AugmentConfig(shift=0, scale=0, rotation=0, colour=0)
+    np.testing.assert_allclose(augment_crops(imgs, torch.Generator(), still).numpy(), imgs.numpy(), atol=1e-6)
+    a = augment_crops(imgs, torch.Generator().manual_seed(1))
+    b = augment_crops(imgs, torch.Generator().manual_seed(1))
+    assert torch.equal(a, b) and a.shape == imgs.shape
+    assert float((a - imgs).abs().mean()) > 0.05
+    assert torch.equal(augment_crops(imgs, None, AugmentConfig(enabled=False)), imgs)
+
+
+# ------------------------------------------------------------------------------------------------ weight
+def test_neighbour_weight_values():
+    assert neighbour_weight(0.0) == 1.0
+    half = brentq(lambda d: neighbour_weight(d) - 0.5, 0.01, 0.2)
+    assert half == pytest.approx(0.06400, abs=5e-5)  # 6.4 cm (the "about 5-6 cm" is w = 0.87 .. 0.63)
+    assert neighbour_weight(0.05) == pytest.approx(0.8698, abs=1e-4)
+    assert neighbour_weight(0.06) == pytest.approx(0.6282, abs=1e-4)
+    assert neighbour_weight(0.10) == pytest.approx(11 * math.exp(-10), rel=1e-9)
+    d = np.linspace(0, 0.2, 50)
+    w = neighbour_weight(d)
+    assert np.all(np.diff(w) <= 0) and w[-1] < 1e-60
+    np.testing.assert_allclose(neighbour_weight(torch.as_tensor(d)).numpy(), w, rtol=1e-12)
+
+
+# ------------------------------------------------------------------------------------------------ bad inputs
+def test_bad_inputs():
+    items = synthetic_items(8)
+    mc = small_config(condition="none")
+    tc = TrainConfig(batch_size=4)
+    with pytest.raises(ValueError, match="at least 2 items"):
+        train_flow(FlowData(items[:1], **no_neighbours(1)), None, mc, TrainConfig(batch_size=1))
+    with pytest.raises(ValueError, match="batch_size"):
+        train_flow(FlowData(items[:3], **no_neighbours(3)), None, mc, tc)
+    with pytest.raises(ValueError, match="no neighbours"):
+        train_flow(FlowData(items), None, mc, tc)
+    with pytest.raises(ValueError, match="every entry is -1"):
+        train_flow(FlowData(items, neighbours=-np.ones((8, 2), np.int64), distances=np.zeros((8, 2))), None, mc, tc)
+    with pytest.raises(ValueError, match="crops"):
+        train_flow(FlowData(items, **no_neighbours(8)), None, small_config(condition="image"), tc)
+    with pytest.raises(ValueError, match="dim"):
+        train_flow(FlowData(items, **no_neighbours(8)), None, small_config(dim=9, condition="none"), tc)
+    with pytest.raises(ValueError, match=r"\[-1, 8\)"):
+        FlowData(items, neighbours=np.full((8, 2), 8), distances=np.zeros((8, 2)))
+    with pytest.raises(ValueError, match="together"):
+        FlowData(items, neighbours=np.zeros((8, 2), np.int64))
+    with pytest.raises(ValueError, match="NaN"):
+        FlowData(np.full((4, 4, 3), np.nan))
+    with pytest.raises(ValueError, match="finite"):
+        FlowData(items, neighbours=np.zeros((8, 1), np.int64), distances=np.full((8, 1), np.nan))
+    with pytest.raises(ValueError, match="crops"):
+        FlowData(items, crops=np.zeros((8, 16, 16, 3), np.float32))
+    with pytest.raises(ValueError, match="coupling"):
+        FlowConfig(dim=12, coupling="spline")
+    with pytest.raises(ValueError, match="condition"):
+        FlowConfig(dim=12, condition="text")
+    with pytest.raises(ValueError, match="unknown"):
+        FlowConfig.from_dict({"dim": 12, "widht": 3})
+    with pytest.raises(ValueError, match="batch_size"):
+        TrainConfig(batch_size=0)
+    model = HOIFlow(small_config(condition="image"))
+    with pytest.raises(ValueError, match="cond is required"):
+        model.log_prob(torch.zeros(2, 12))
+    with pytest.raises(ValueError, match=r"\(\.\.\., 12\)"):
+        model.log_prob(torch.zeros(2, 5), torch.zeros(2, 16, 16, 3, dtype=torch.uint8))
+    with pytest.raises(ValueError, match="B = 3"):
+        model.log_prob(torch.zeros(2, 12), torch.zeros(3, 16, 16, 3, dtype=torch.uint8))
+    with pytest.raises(ValueError, match="unconditional"):
+        HOIFlow(mc).log_prob(torch.zeros(2, 12), torch.zeros(2, 12))
+    img = np.zeros((10, 10, 3), np.uint8)
+    with pytest.raises(ValueError, match="uint8"):
+        square_crop(img.astype(float), [0, 0, 5, 5], None)
+    with pytest.raises(ValueError, match="x2 >= x1"):
+        square_crop(img, [5, 0, 0, 5], None)
+    with pytest.raises(ValueError, match="NaN"):
+        square_crop(img, [0, 0, 5, 5], [np.nan, 0, 1, 1])
+
+
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device")
+def test_trains_on_cuda_when_available():
+    res = train_flow(image_data(), None, small_config(condition="image"), TrainConfig(batch_size=4, epochs=1))
+    assert res.device.startswith("cuda")
+    assert next(res.model.parameters()).is_cuda
