@@ -11,6 +11,8 @@ configfile: "config/config.yaml"
 include: "workflow/rules/common.smk"
 include: "workflow/rules/world.smk"
 include: "workflow/rules/frames.smk"
+include: "workflow/rules/annotate.smk"
+include: "workflow/rules/occlusion.smk"
 
 
 rule all:
@@ -18,6 +20,8 @@ rule all:
     input:
         all_frames(),
         contact_sheets(),
+        all_annotations(),
+        all_occlusion(),
 
 
 rule category_target:

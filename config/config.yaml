@@ -44,6 +44,7 @@ world:                      # the synthetic world; per_category entries override
       object_rot_deg: 12.0
       object_depth_log_std: 0.35    # the object estimate's large depth error
       object_pixel_px: 4.0
+      click_px: 1.5                 # noise of the annotator's part-labelled clicks on the object
   per_category: {}
 
 frames:

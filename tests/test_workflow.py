@@ -96,10 +96,19 @@ def test_tiny_run_outputs_tracking_and_nothing_to_redo(tiny_run):
     assert all(r.info.status == "FINISHED" for r in runs)
 
 
+def _planned_wildcards(proc) -> list[str]:
+    return [line.split("wildcards:")[1].strip() for line in proc.stdout.splitlines() if "wildcards:" in line]
+
+
 def test_deleting_one_video_reruns_that_job_only(tiny_run):
     tmp, cfg = tiny_run
     (tmp / "results/frames/skateboard/v002.parquet").unlink()
-    assert planned_jobs(snakemake("-n", config_file=cfg)) == {"extract_frames": 1, "all": 1}
+    proc = snakemake("-n", config_file=cfg)
+    jobs = planned_jobs(proc)
+    assert jobs["extract_frames"] == 1 and jobs["annotate"] == 1  # that video's frames, then what depends on them
+    assert "world" not in jobs
+    for wc in _planned_wildcards(proc):  # nothing of another video or category
+        assert "category=skateboard" in wc and ("video=" not in wc or "video=v002" in wc), wc
 
 
 def test_changing_one_category_reruns_that_category_only(tiny_run):

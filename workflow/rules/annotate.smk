@@ -1,5 +1,6 @@
-# Annotations: interaction filter, body refit, object pose from part-labelled clicks, 2D HOI keypoints, 2.5D.
-# With data.source = wildhoi the annotations are converted from the authors' release instead.
+# Annotations: interaction filter, body refit, object pose from part-labelled clicks, 2D HOI keypoints, 2.5D,
+# and the video's occlusion maps from the fitted meshes (one job: both need the body model, whose set-up costs
+# more than an occlusion map). With data.source = wildhoi the annotations are converted from the release.
 
 if SOURCE == "wildhoi":
 
@@ -25,7 +26,8 @@ rule annotate:
         detections=R("world/{category}/detections.parquet"),
         truth=R("world/{category}/gt.parquet"),
     output:
-        R("annotations/{category}/{video}.parquet"),
+        annotations=R("annotations/{category}/{video}.parquet"),
+        occlusion=R("occlusion/{category}/{video}.parquet"),
     params:
         settings=lambda wc: stage_settings("annotate", wc.category),
         split=lambda wc: video_split(wc.category, wc.video),

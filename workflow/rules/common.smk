@@ -96,12 +96,22 @@ def all_annotations():
     return [R(f"annotations/{c}/{v}.parquet") for c in CATEGORIES for v in videos(c)] if SOURCE != "manifest" else []
 
 
+def all_occlusion():
+    """Per-video occlusion maps and the per-category means (wherever there are annotations)."""
+    if SOURCE == "manifest":
+        return []
+    return [R(f"occlusion/{c}/{v}.parquet") for c in CATEGORIES for v in videos(c)] + [
+        R(f"occlusion/{c}.mean.npz") for c in CATEGORIES
+    ]
+
+
 def contact_sheets():
     return [R(f"world/{c}/contact_sheet.png") for c in CATEGORIES] if SOURCE == "synthetic" else []
 
 
 def category_outputs(wildcards):
-    return [f for f in all_frames() + contact_sheets() + all_annotations() if _of_category(f, wildcards.category)]
+    stages = all_frames() + contact_sheets() + all_annotations() + all_occlusion()
+    return [f for f in stages if _of_category(f, wildcards.category)]
 
 
 def _of_category(path, category):

@@ -66,6 +66,7 @@ $defs:
           object_rot_deg: {type: number, minimum: 0, default: 12.0}
           object_depth_log_std: {type: number, minimum: 0, default: 0.35}
           object_pixel_px: {type: number, minimum: 0, default: 4.0}
+          click_px: {type: number, minimum: 0, default: 1.5}
         default: {}
   annotate_settings:
     type: object

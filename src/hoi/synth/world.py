@@ -26,6 +26,7 @@ from hoi.objects import ObjectTemplate
 from hoi.render import interpolate, rasterize, shade
 from hoi.seeding import rng as make_rng
 from hoi.synth import detectors
+from hoi.synth.clicks import simulate_part_clicks
 from hoi.synth.archetypes import Archetype, load_archetypes
 from hoi.synth.split import synthetic_videos
 
@@ -244,6 +245,8 @@ def simulate_video(plan: VideoPlan, settings: dict, body: BodyModel, template: O
             det[f"est_{k}"].append(est[k])
         det["est_obj_R"].append(oR)
         det["est_obj_t"].append(ot)
+        det["object_clicks"].append(simulate_part_clicks(frag, 1, template.face_part, len(template.part_names), r,
+                                                         noise_px=det_s["click_px"]))
         if plan.split == "test":
             coords = interpolate(frag, 1, obj_v_rest)
             det["correspondence"].append(detectors.encode_correspondence(obj, coords))

@@ -1,0 +1,41 @@
+# Occlusion maps per video (fitted body and object against the masks; computed by the annotate job, or here for
+# imported WildHOI annotations) and the mean maps of each category (train videos only).
+
+
+if SOURCE == "wildhoi":
+
+    rule occlusion:
+        input:
+            R("annotations/{category}/{video}.parquet"),
+        output:
+            R("occlusion/{category}/{video}.parquet"),
+        params:
+            body=config["body"],
+        log:
+            R("logs/occlusion/{category}/{video}.log"),
+        conda:
+            "../envs/hoi.yaml"
+        script:
+            "../scripts/occlusion.py"
+
+
+rule mean_occlusion:
+    input:
+        lambda wc: [R(f"occlusion/{wc.category}/{v}.parquet") for v in videos(wc.category, "train")],
+    output:
+        npz=R("occlusion/{category}.mean.npz"),
+        png=R("occlusion/{category}.mean.png"),
+    params:
+        body=config["body"],
+        tracking=TRACKING,
+    log:
+        R("logs/mean_occlusion/{category}.log"),
+    conda:
+        "../envs/hoi.yaml"
+    script:
+        "../scripts/mean_occlusion.py"
+
+
+rule occlusions:
+    input:
+        [R(f"occlusion/{c}.mean.npz") for c in CATEGORIES],
