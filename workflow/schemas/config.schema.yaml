@@ -92,6 +92,7 @@ $defs:
           iters: {type: integer, minimum: 0, default: 100}
           smooth_weight: {type: number, minimum: 0, default: 1.0}
           min_clicks: {type: integer, minimum: 3, default: 4}
+          restarts: {type: integer, minimum: 0, default: 3}
         default: {}
 properties:
   results: {type: string, description: "results root"}
