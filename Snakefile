@@ -13,6 +13,7 @@ include: "workflow/rules/world.smk"
 include: "workflow/rules/frames.smk"
 include: "workflow/rules/annotate.smk"
 include: "workflow/rules/occlusion.smk"
+include: "workflow/rules/knn.smk"
 
 
 rule all:
@@ -22,6 +23,7 @@ rule all:
         contact_sheets(),
         all_annotations(),
         all_occlusion(),
+        all_knn(),
 
 
 rule category_target:

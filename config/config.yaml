@@ -62,3 +62,17 @@ annotate:                   # per-video annotation (paper: "Dataset"); per_categ
     body: {steps: 80, lr: 0.03, sigma_px: 30.0, pose_prior: 2.0, shape_prior: 0.5, smooth: 5.0}
     object: {iters: 100, smooth_weight: 1.0, min_clicks: 4, restarts: 3}   # restarts: rotations tried around the init
   per_category: {}
+
+knn:                        # top-k grouping of train frames by ray distance (paper supplementary, Algorithm 1)
+  defaults:
+    k: 16                   # the paper's k on in-the-wild data (8 on BEHAVE)
+    mode: paper             # paper (cluster score + viewpoint diversity) | plain | gt (true archetype, synthetic only)
+    n_iters: 30
+    delta: 0.001            # stop when the update rate falls below this
+    similarity_threshold: 0.3    # s (metres, Frobenius norm of the 2.5D difference): reject near-duplicate views
+    alpha: 0.5              # score = alpha d(p,q) + (1-alpha) mean_i d(q,i), as the authors' code
+    max_distance: 0.15      # metres; farther neighbours are dropped
+    flip: true              # horizontally flipped copies of every frame
+    permutations: true      # symmetric keypoint relabellings (barbell ends, skateboard nose/tail)
+    shrink_k: true          # a category with too few frames uses k = N - 1 (with a warning)
+  per_category: {}

@@ -8,9 +8,9 @@ world:
   defaults:
     videos: {train: 4, test: 1}
     fps: 4
-    duration_s: 1.5
-    width: 128
-    height: 128
+    duration_s: 3.0
+    width: 192
+    height: 192
   per_category: {}
 frames: {sample_fps: 2, jpeg_quality: 85}
 tracking: {uri: null, experiment: hoi-test}

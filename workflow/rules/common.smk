@@ -105,12 +105,28 @@ def all_occlusion():
     ]
 
 
+def knn_inputs(wc):
+    """Inputs of a KNN job: the train videos' annotations and frames, and the world's truth when synthetic."""
+    train = videos(wc.category, "train")
+    inputs = {
+        "annotations": [R(f"annotations/{wc.category}/{v}.parquet") for v in train],
+        "frames": [R(f"frames/{wc.category}/{v}.parquet") for v in train] if SOURCE != "wildhoi" else [],
+    }
+    if SOURCE == "synthetic":
+        inputs["truth"] = R(f"world/{wc.category}/gt.parquet")
+    return inputs
+
+
+def all_knn():
+    return [R(f"knn/{c}.parquet") for c in CATEGORIES] if SOURCE != "manifest" else []
+
+
 def contact_sheets():
     return [R(f"world/{c}/contact_sheet.png") for c in CATEGORIES] if SOURCE == "synthetic" else []
 
 
 def category_outputs(wildcards):
-    stages = all_frames() + contact_sheets() + all_annotations() + all_occlusion()
+    stages = all_frames() + contact_sheets() + all_annotations() + all_occlusion() + all_knn()
     return [f for f in stages if _of_category(f, wildcards.category)]
 
 

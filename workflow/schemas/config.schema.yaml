@@ -94,6 +94,20 @@ $defs:
           min_clicks: {type: integer, minimum: 3, default: 4}
           restarts: {type: integer, minimum: 0, default: 3}
         default: {}
+  knn_settings:
+    type: object
+    additionalProperties: false
+    properties:
+      k: {type: integer, minimum: 1, default: 16}
+      mode: {enum: [paper, plain, gt], default: paper}
+      n_iters: {type: integer, minimum: 1, default: 30}
+      delta: {type: number, minimum: 0, default: 0.001}
+      similarity_threshold: {type: number, minimum: 0, default: 0.3}
+      alpha: {type: number, minimum: 0, maximum: 1, default: 0.5}
+      max_distance: {type: ["number", "null"], exclusiveMinimum: 0, default: 0.15}
+      flip: {type: boolean, default: true}
+      permutations: {type: boolean, default: true}
+      shrink_k: {type: boolean, default: true}
 properties:
   results: {type: string, description: "results root"}
   seed: {type: integer, minimum: 0}
@@ -141,6 +155,18 @@ properties:
         propertyNames:
           enum: [barbell, baseball_bat, basketball, bicycle, cello, skateboard, tennis_racket, violin]
         additionalProperties: {$ref: "#/$defs/annotate_settings"}
+        default: {}
+    default: {}
+  knn:
+    type: object
+    additionalProperties: false
+    properties:
+      defaults: {$ref: "#/$defs/knn_settings", default: {}}
+      per_category:
+        type: object
+        propertyNames:
+          enum: [barbell, baseball_bat, basketball, bicycle, cello, skateboard, tennis_racket, violin]
+        additionalProperties: {$ref: "#/$defs/knn_settings"}
         default: {}
     default: {}
   frames:

@@ -1,0 +1,147 @@
+"""The KNN stage of the DAG: group a category's train frames into clusters of other views of the same
+interaction, ``knn/{category}.parquet``, with a gallery PNG and, on the synthetic world, purity figures."""
+
+from __future__ import annotations
+
+import logging
+import os
+from typing import Sequence
+
+import cv2
+import numpy as np
+
+from hoi.annotate.table import SCHEMA as ANNOTATION_SCHEMA
+from hoi.io import read_table, write_table
+from hoi.knn.augment import augment, item_keypoint_names, item_permutations
+from hoi.knn.descent import nn_descent
+from hoi.knn.gt import grouping_stats, gt_neighbours
+
+log = logging.getLogger(__name__)
+SCHEMA, VERSION = "knn", 1
+
+
+def load_train_items(annotation_paths: Sequence[str | os.PathLike]) -> dict:
+    """Kept frames of the given annotation tables: ``x25d (N, n + 1, 3)``, ``video (N,)``, ``frame_id (N,)``."""
+    xs, vids, fids = [], [], []
+    for p in annotation_paths:
+        a, _ = read_table(p, ANNOTATION_SCHEMA, columns=["video", "frame_id", "kept", "x25d"])
+        k = np.asarray(a["kept"], dtype=bool)
+        xs.append(a["x25d"][k])
+        vids += [v for v, keep in zip(a["video"], k) if keep]
+        fids.append(np.asarray(a["frame_id"])[k])
+    if not xs or sum(len(x) for x in xs) == 0:
+        raise ValueError(f"no kept train frames in {len(annotation_paths)} annotation tables")
+    return {"x25d": np.concatenate(xs), "video": np.array(vids), "frame_id": np.concatenate(fids)}
+
+
+def truth_labels(truth_path, video: np.ndarray, frame_id: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Synthetic world: archetype ``(N,)`` and true 3D layout ``(N, n, 3)`` of the given frames."""
+    from hoi.annotate.pipeline import select_rows
+    from hoi.synth.world import GT_SCHEMA
+
+    gt, _ = read_table(truth_path, GT_SCHEMA, columns=["video", "frame_id", "archetype", "joints_3d", "obj_kps_3d"])
+    arch, layout = [], []
+    for v in np.unique(video):
+        sel = np.flatnonzero(video == v)
+        rows = select_rows(gt, v, frame_id[sel], str(truth_path))
+        arch.append((sel, np.asarray(rows["archetype"])))
+        layout.append((sel, np.concatenate([rows["joints_3d"], rows["obj_kps_3d"]], 1)))
+    A = np.empty(len(video), dtype=object)
+    L = np.empty((len(video),) + layout[0][1].shape[1:])
+    for (sel, a), (_, lay) in zip(arch, layout):
+        A[sel], L[sel] = a, lay
+    return A.astype(str), L
+
+
+def category_knn(category: str, annotation_paths: Sequence, out_path, settings: dict, seed: int = 0,
+                 truth_path=None) -> tuple[dict, dict]:
+    """Group a category's train items (with flips and symmetric relabellings) and write the KNN table.
+
+    Returns ``(summary, table columns)``; the summary has the search statistics and, with ``truth_path``,
+    purity (neighbours of the same archetype) and the share of neighbours from another video, with chance levels.
+    """
+    items = load_train_items(annotation_paths)
+    names = item_keypoint_names(category)
+    perms = item_permutations(category) if settings["permutations"] else None
+    mode = settings["mode"]
+    flip = settings["flip"] and mode != "gt"
+    X, source, kind = augment(items["x25d"], names, perms, flip=flip)
+    video = items["video"][source]
+    frame_id = items["frame_id"][source]
+    if mode == "gt":
+        if truth_path is None:
+            raise ValueError(f"{category}: knn mode 'gt' needs the synthetic world's ground truth")
+        arch, layouts = truth_labels(truth_path, items["video"], items["frame_id"])
+        res = gt_neighbours(layouts[source], arch[source], video, settings["k"], items=X,
+                            max_distance=None, shrink_k=settings["shrink_k"])
+    else:
+        res = nn_descent(X, settings["k"], mode, n_iters=settings["n_iters"], delta=settings["delta"],
+                         similarity_threshold=settings["similarity_threshold"], alpha=settings["alpha"],
+                         max_distance=settings["max_distance"], groups=source, shrink_k=settings["shrink_k"],
+                         seed=seed)
+    stats = {k: v for k, v in res.stats.items() if isinstance(v, (int, float)) and not isinstance(v, bool)}
+    stats.update(items=int(len(X)), frames=int(len(items["x25d"])), k=int(res.k),
+                 neighbours_kept=float((res.neighbours >= 0).mean()))
+    rates = list(res.stats.get("update_rate", []))
+    if truth_path is not None:
+        arch, _ = truth_labels(truth_path, items["video"], items["frame_id"])
+        stats.update(grouping_stats(res.neighbours, arch[source], video))
+    cols = {"item": np.arange(len(X)), "video": list(video), "frame_id": frame_id, "kind": list(kind),
+            "source_item": source, "x25d": X.astype(np.float32), "neighbours": res.neighbours,
+            "distances": np.where(np.isfinite(res.distances), res.distances, np.nan)}
+    write_table(out_path, cols, SCHEMA, VERSION, {"category": category, "mode": mode, "k": int(res.k),
+                                                  "settings": settings, "update_rate": rates,
+                                                  "keypoint_names": list(names)})
+    log.info("%s: %s", category, stats)
+    return {**stats, "update_rate": rates}, cols
+
+
+def read_knn(path) -> tuple[dict, dict]:
+    """The KNN table's columns and metadata."""
+    return read_table(path, SCHEMA, VERSION)
+
+
+def gallery(cols: dict, frames_dir, n_items: int = 4, n_neighbours: int = 5, tile: int = 128, seed: int = 0) -> np.ndarray:
+    """``(H, W, 3)`` RGB: rows of an item's frame and its nearest neighbours' frames (flipped items shown
+    mirrored), labelled with video/frame and distance, so a person can check they show the same interaction."""
+    from hoi.frames import decode_jpeg, read_frames
+    from hoi.viz.contact_sheet import contact_sheet
+
+    cache: dict[str, object] = {}
+
+    def image(i: int) -> np.ndarray:
+        v = cols["video"][i]
+        if v not in cache:
+            cache[v] = read_frames(os.path.join(frames_dir, f"{v}.parquet"))
+        fr = cache[v]
+        row = int(np.flatnonzero(fr.frame_id == cols["frame_id"][i])[0])
+        img = decode_jpeg(fr.jpeg[row])
+        return img[:, ::-1] if "flip" in cols["kind"][i] else img
+
+    rng = np.random.default_rng(seed)
+    nb = cols["neighbours"]
+    good = np.flatnonzero((nb >= 0).sum(1) >= min(n_neighbours, nb.shape[1]))
+    chosen = rng.choice(good, size=min(n_items, len(good)), replace=False) if len(good) else []
+    tiles, labels = [], []
+    for i in chosen:
+        row = [i] + [int(j) for j in nb[i, :n_neighbours] if j >= 0]
+        row += [None] * (n_neighbours + 1 - len(row))
+        for pos, j in enumerate(row):
+            if j is None:
+                tiles.append(np.full((tile, tile, 3), 255, np.uint8))
+                labels.append("")
+                continue
+            tiles.append(image(j))
+            dist = "" if pos == 0 else f" d={100 * cols['distances'][i, pos - 1]:.1f}cm"
+            labels.append(f"{'item ' if pos == 0 else ''}{cols['video'][j]}:{cols['frame_id'][j]}{dist}")
+    if not tiles:
+        raise ValueError("no item has enough neighbours for a gallery")
+    return contact_sheet(tiles, labels, n_neighbours + 1, tile_size=tile,
+                         title="KNN gallery: each row = an item (left) and its nearest neighbours")
+
+
+def write_gallery(path, cols: dict, frames_dir, **kw) -> None:
+    from hoi.viz import write_png
+
+    img = gallery(cols, frames_dir, **kw)
+    write_png(path, cv2.resize(img, (img.shape[1], img.shape[0])))

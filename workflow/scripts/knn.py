@@ -1,0 +1,17 @@
+"""Group one category's train frames (KNN over 2.5D items) and draw the gallery."""
+
+from hoi.joblog import job_logging
+from hoi.knn.stage import category_knn, write_gallery
+from hoi.tracking import job_run
+
+snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
+p, wc, i, o, t = snakemake.params, snakemake.wildcards, snakemake.input, snakemake.output, snakemake.params.tracking
+truth = i.get("truth") if hasattr(i, "get") else getattr(i, "truth", None)
+with job_logging(snakemake.log[0]) as log, job_run(t["uri"], t["experiment"], t["artifacts"], "knn",
+                                                   {"knn": p.settings, "seed": p.seed}, category=wc.category) as run:
+    summary, cols = category_knn(wc.category, list(i.annotations), o.table, p.settings, p.seed, truth_path=truth)
+    for step, rate in enumerate(summary.pop("update_rate")):
+        run.log_metrics({"update_rate": rate}, step=step)
+    run.log_metrics(summary)
+    write_gallery(o.gallery, cols, p.frames_dir)
+    run.log_artifact(o.gallery)
