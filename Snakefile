@@ -14,6 +14,7 @@ include: "workflow/rules/frames.smk"
 include: "workflow/rules/annotate.smk"
 include: "workflow/rules/occlusion.smk"
 include: "workflow/rules/knn.smk"
+include: "workflow/rules/flow.smk"
 
 
 rule all:
@@ -24,6 +25,7 @@ rule all:
         all_annotations(),
         all_occlusion(),
         all_knn(),
+        all_flows(),
 
 
 rule category_target:

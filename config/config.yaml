@@ -76,3 +76,20 @@ knn:                        # top-k grouping of train frames by ray distance (pa
     permutations: true      # symmetric keypoint relabellings (barbell ends, skateboard nose/tail)
     shrink_k: true          # a category with too few frames uses k = N - 1 (with a warning)
   per_category: {}
+
+flow:                       # the conditional normalizing flow per category (paper: depth 8, width 512, 30 epochs)
+  defaults:
+    supervision: 2d-knn     # neighbours from the KNN stage (2d-gt and 3d: ablations, not wired yet)
+    condition: image        # image (a small CNN on the person-object crop) | keypoints | none
+    coupling: affine        # affine (the paper) | additive (the authors' code)
+    depth: 4                # scaled down from the paper's 8 x 512 to train in minutes on a CPU
+    width: 128
+    image_size: 64
+    batch_size: 16          # anchors per step, each with up to neighbours_per_anchor neighbours
+    neighbours_per_anchor: 8
+    epochs: 30
+    max_steps: 300
+    lr: 0.0001
+    log_every: 25
+    checkpoint_every: 100
+  per_category: {}

@@ -117,6 +117,21 @@ def knn_inputs(wc):
     return inputs
 
 
+def flow_inputs(wc):
+    """Inputs of a flow job: the KNN table, train and test annotations, and their frames (for the crops)."""
+    c = wc.category
+    return {
+        "knn": R(f"knn/{c}.parquet"),
+        "train": [R(f"annotations/{c}/{v}.parquet") for v in videos(c, "train")],
+        "test": [R(f"annotations/{c}/{v}.parquet") for v in videos(c, "test")],
+        "frames": [R(f"frames/{c}/{v}.parquet") for v in videos(c)] if SOURCE != "wildhoi" else [],
+    }
+
+
+def all_flows():
+    return [R(f"flow/{c}.pt") for c in CATEGORIES] if SOURCE == "synthetic" else []
+
+
 def all_knn():
     return [R(f"knn/{c}.parquet") for c in CATEGORIES] if SOURCE != "manifest" else []
 
@@ -126,7 +141,7 @@ def contact_sheets():
 
 
 def category_outputs(wildcards):
-    stages = all_frames() + contact_sheets() + all_annotations() + all_occlusion() + all_knn()
+    stages = all_frames() + contact_sheets() + all_annotations() + all_occlusion() + all_knn() + all_flows()
     return [f for f in stages if _of_category(f, wildcards.category)]
 
 

@@ -108,6 +108,23 @@ $defs:
       flip: {type: boolean, default: true}
       permutations: {type: boolean, default: true}
       shrink_k: {type: boolean, default: true}
+  flow_settings:
+    type: object
+    additionalProperties: false
+    properties:
+      supervision: {enum: ["2d-knn", "2d-gt", "3d"], default: "2d-knn"}
+      condition: {enum: [image, keypoints, none], default: image}
+      coupling: {enum: [affine, additive], default: affine}
+      depth: {type: integer, minimum: 1, default: 4}
+      width: {type: integer, minimum: 8, default: 128}
+      image_size: {type: integer, minimum: 16, maximum: 256, default: 64}
+      batch_size: {type: integer, minimum: 1, default: 16}
+      epochs: {type: integer, minimum: 1, default: 30}
+      max_steps: {type: ["integer", "null"], minimum: 1, default: 300}
+      lr: {type: number, exclusiveMinimum: 0, default: 0.0001}
+      neighbours_per_anchor: {type: ["integer", "null"], minimum: 0, default: 8}
+      log_every: {type: integer, minimum: 1, default: 25}
+      checkpoint_every: {type: integer, minimum: 1, default: 100}
 properties:
   results: {type: string, description: "results root"}
   seed: {type: integer, minimum: 0}
@@ -167,6 +184,18 @@ properties:
         propertyNames:
           enum: [barbell, baseball_bat, basketball, bicycle, cello, skateboard, tennis_racket, violin]
         additionalProperties: {$ref: "#/$defs/knn_settings"}
+        default: {}
+    default: {}
+  flow:
+    type: object
+    additionalProperties: false
+    properties:
+      defaults: {$ref: "#/$defs/flow_settings", default: {}}
+      per_category:
+        type: object
+        propertyNames:
+          enum: [barbell, baseball_bat, basketball, bicycle, cello, skateboard, tennis_racket, violin]
+        additionalProperties: {$ref: "#/$defs/flow_settings"}
         default: {}
     default: {}
   frames:
