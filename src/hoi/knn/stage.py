@@ -120,8 +120,10 @@ def gallery(cols: dict, frames_dir, n_items: int = 4, n_neighbours: int = 5, til
 
     rng = np.random.default_rng(seed)
     nb = cols["neighbours"]
-    good = np.flatnonzero((nb >= 0).sum(1) >= min(n_neighbours, nb.shape[1]))
-    chosen = rng.choice(good, size=min(n_items, len(good)), replace=False) if len(good) else []
+    n_valid = (nb >= 0).sum(1)
+    # items with the most neighbours first (random among equals); items without any only if nothing else
+    order = np.lexsort((rng.random(len(nb)), -np.minimum(n_valid, n_neighbours)))
+    chosen = order[:n_items]
     tiles, labels = [], []
     for i in chosen:
         row = [i] + [int(j) for j in nb[i, :n_neighbours] if j >= 0]
@@ -135,7 +137,7 @@ def gallery(cols: dict, frames_dir, n_items: int = 4, n_neighbours: int = 5, til
             dist = "" if pos == 0 else f" d={100 * cols['distances'][i, pos - 1]:.1f}cm"
             labels.append(f"{'item ' if pos == 0 else ''}{cols['video'][j]}:{cols['frame_id'][j]}{dist}")
     if not tiles:
-        raise ValueError("no item has enough neighbours for a gallery")
+        raise ValueError("the KNN table has no items to show")
     return contact_sheet(tiles, labels, n_neighbours + 1, tile_size=tile,
                          title="KNN gallery: each row = an item (left) and its nearest neighbours")
 
