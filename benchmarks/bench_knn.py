@@ -15,11 +15,14 @@ recall@k (against that exact top-k) of
 - ``hoi plain explore=0``: textbook NN-descent (no exploration);
 - ``pynndescent``: ``NNDescent`` with the same metric written in numba on the flattened
   ``(n + 1) * 3`` float32 vector, ``n_neighbors = k + 1`` (it returns the item itself), the same
-  thread count; once with its default RP-tree initialisation and once with ``tree_init=False``
-  (random initialisation, like ours);
+  thread count: with its default RP-tree initialisation (``tree``), with ``tree_init=False``
+  (random initialisation like ours, ``random``) and with ``tree_init=False, max_candidates=60``
+  (its most thorough setting, ``random60``);
+- ``hoi plain at matched recall``: the cheapest ``hoi plain`` run (``n_iters`` from a ladder) whose
+  recall reaches the best recall of the pynndescent runs, for the "equal recall" comparison;
 
-with the ratio ``time(peer) / time(hoi plain)``. Both libraries are compiled (warm-up run on 2,000
-items) before anything is timed.
+with the ratio ``time(row) / time(hoi plain)`` (the matched row: time(best peer) / time(matched
+hoi)). Both libraries are compiled (warm-up run on 2,000 items) before anything is timed.
 """
 
 from __future__ import annotations
@@ -63,6 +66,16 @@ def ray_metric(x, y):
     return s / n
 
 
+#: pynndescent configurations: name shown, NNDescent keyword arguments.
+PEERS = {
+    "tree": ("pynndescent (RP-tree init)", {}),
+    "random": ("pynndescent (random init)", {"tree_init": False}),
+    "random60": ("pynndescent (random, mc=60)", {"tree_init": False, "max_candidates": 60}),
+}
+#: n_iters tried, in order, for the matched-recall row.
+MATCH_LADDER = (2, 3, 4, 5, 6, 8, 10, 12, 16, 20, 30)
+
+
 def recall(found: np.ndarray, exact: np.ndarray, queries: np.ndarray) -> float:
     """Mean over queries of |found_q & exact_q| / k; ``found (N, >=k)`` may contain the query itself."""
     k = exact.shape[1]
@@ -92,7 +105,9 @@ def main() -> None:
     ap.add_argument("--exact-max", type=int, default=50000, help="largest N with all items as queries")
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--peers", default="tree,random", help="pynndescent runs: 'tree', 'random', both or ''")
+    ap.add_argument("--peers", default="tree,random,random60",
+                    help="pynndescent runs, comma-separated: tree, random, random60 (or '' for none)")
+    ap.add_argument("--no-match", action="store_true", help="skip the matched-recall hoi runs")
     ap.add_argument("--no-textbook", action="store_true", help="skip the explore=0 run")
     args = ap.parse_args()
     sizes = [int(s) for s in args.sizes.split(",") if s]
@@ -106,8 +121,7 @@ def main() -> None:
     nn_descent(w, k, explore=0, n_threads=args.threads)
     brute_force_knn(w[:100], k)
     for p in peers:
-        run_pynndescent(w.reshape(len(w), -1).astype(np.float32), k, 0, args.threads,
-                        **({} if p == "tree" else {"tree_init": False}))
+        run_pynndescent(w.reshape(len(w), -1).astype(np.float32), k, 0, args.threads, **PEERS[p][1])
 
     print(f"hoi.knn benchmark: k = {k}, n = 25 keypoints, {args.per_archetype} items per archetype, "
           f"{args.threads} threads (numba {numba.__version__})")
@@ -136,12 +150,24 @@ def main() -> None:
                   f"{recall(r0.neighbours, exact, queries):>9.4f} | {r0.stats['time_s'] / t_hoi:>8.2f} | "
                   f"{r0.stats['iterations']} it, {r0.stats['distance_evals'] / N:.0f} dist/item", flush=True)
         flat = X.reshape(N, -1).astype(np.float32)
+        best = None
         for p in peers:
-            kw = {} if p == "tree" else {"tree_init": False}
+            name, kw = PEERS[p]
             t_p, ids = run_pynndescent(flat, k, args.seed, args.threads, **kw)
-            name = "pynndescent" + (" (RP-tree init)" if p == "tree" else " (tree_init=False)")
-            print(f"{N:>8} | {name:<28} | {t_p:>8.1f} | {recall(ids, exact, queries):>9.4f} | "
-                  f"{t_p / t_hoi:>8.2f} | defaults otherwise", flush=True)
+            r_p = recall(ids, exact, queries)
+            if best is None or r_p > best[1]:
+                best = (t_p, r_p, name)
+            print(f"{N:>8} | {name:<28} | {t_p:>8.1f} | {r_p:>9.4f} | "
+                  f"{t_p / t_hoi:>8.2f} | {kw or 'defaults'}", flush=True)
+        if best is not None and not args.no_match:
+            for it in MATCH_LADDER:
+                rm = nn_descent(X, k, n_iters=it, delta=0.0, n_threads=args.threads, seed=args.seed)
+                r_m = recall(rm.neighbours, exact, queries)
+                if r_m >= best[1] or it == MATCH_LADDER[-1]:
+                    print(f"{N:>8} | {'hoi plain at matched recall':<28} | {rm.stats['time_s']:>8.1f} | "
+                          f"{r_m:>9.4f} | {best[0] / rm.stats['time_s']:>8.2f} | n_iters={it}; "
+                          f"vs {best[2]}", flush=True)
+                    break
 
 
 if __name__ == "__main__":

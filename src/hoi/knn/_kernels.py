@@ -529,15 +529,32 @@ def explore_tiles(DT, TT, D, T, P, thr, alpha, g, use_group, S, offsets, blk0, b
 
 # --------------------------------------------------------------------------- paper mode
 @njit(cache=True, error_model="numpy")
+def _member_score(p, j, dist, csum, ids, alpha, k):
+    """Score of member slot ``j`` of cluster ``p``: ``alpha d(p, i) + (1 - alpha) (1/k) sum_{l in N_p} d(i, l)``
+    (``csum[p, j]`` holds the sum; ``d(i, i) = 0`` is part of it, as in Algorithm 1); inf for an empty slot."""
+    if ids[p, j] < 0:
+        return np.inf
+    return alpha * dist[p, j] + (1.0 - alpha) * csum[p, j] / k
+
+
+@njit(cache=True, error_model="numpy")
+def member_scores(dist, csum, ids, alpha):
+    """``(N, k)`` scores of all member slots (see :func:`_member_score`)."""
+    N, k = ids.shape
+    out = np.empty((N, k), dtype=np.float64)
+    for p in range(N):
+        for j in range(k):
+            out[p, j] = _member_score(p, j, dist, csum, ids, alpha, k)
+    return out
+
+
+@njit(cache=True, error_model="numpy")
 def _paper_refresh(p, dist, csum, ids, smax, imax, thr, alpha, k):
     """Recompute the worst member (largest score) of cluster ``p`` and its admission bound ``thr[p]``."""
     best = -1.0
     bi = 0
     for j in range(k):
-        if ids[p, j] < 0:
-            sc = np.inf
-        else:
-            sc = alpha * dist[p, j] + (1.0 - alpha) * csum[p, j] / k
+        sc = _member_score(p, j, dist, csum, ids, alpha, k)
         if sc > best:
             best = sc
             bi = j

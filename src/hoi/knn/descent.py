@@ -30,7 +30,7 @@ _EXPLORE_SLOT = 8
 #: Entries of the pair buffer (16 bytes each): bounds the join block size.
 _MAX_BUFFER = 1 << 22
 #: Paper mode: rejected candidates remembered per item (until its cluster changes).
-_PAPER_MEMO = 8
+_PAPER_MEMO = 16
 
 
 @dataclass
@@ -190,7 +190,7 @@ def nn_descent(items, k: int = DEFAULT_K, mode: str = "plain", *, n_iters: int =
         counters = {"evals": 0, "explored": 0}
 
         def iterate(phase, ids, dist, flags, n_it, it0):
-            """Run up to ``n_it`` iterations of NN-descent with the ``phase`` rules; returns (rates, state)."""
+            """Run up to ``n_it`` iterations with the ``phase`` rules, updating ids/dist/flags in place; returns the update rates."""
             if phase == "paper":
                 csum, smax, imax, thr = K.paper_init(P.D, P.T, ids, dist, P.params, float(alpha))
                 memo = np.full((N, _PAPER_MEMO), -1, dtype=np.int32)
@@ -300,7 +300,7 @@ def paper_offer(items, p: int, members, q: int, *, alpha: float = 0.5, similarit
     ids = (mem + 1).astype(np.int32)[None].copy()
     dist = K.pair_dist(P.D, P.T, np.zeros(k, dtype=np.int64), mem + 1, P.params)[None].copy()
     csum, smax, imax, thr = K.paper_init(P.D, P.T, ids, dist, P.params, float(alpha))
-    scores = alpha * dist[0] + (1 - alpha) * csum[0] / k
+    scores = K.member_scores(dist, csum, ids, float(alpha))[0]
     score_q = float("nan")
     admitted = 0
     if q != p and q not in mem:
