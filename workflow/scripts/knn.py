@@ -9,7 +9,8 @@ p, wc, i, o, t = snakemake.params, snakemake.wildcards, snakemake.input, snakema
 truth = i.get("truth") if hasattr(i, "get") else getattr(i, "truth", None)
 with job_logging(snakemake.log[0]) as log, job_run(t["uri"], t["experiment"], t["artifacts"], "knn",
                                                    {"knn": p.settings, "seed": p.seed}, category=wc.category) as run:
-    summary, cols = category_knn(wc.category, list(i.annotations), o.table, p.settings, p.seed, truth_path=truth)
+    summary, cols = category_knn(wc.category, list(i.annotations), o.table, p.settings, p.seed, truth_path=truth,
+                                 n_threads=snakemake.threads)
     for step, rate in enumerate(summary.pop("update_rate")):
         run.log_metrics({"update_rate": rate}, step=step)
     run.log_metrics(summary)

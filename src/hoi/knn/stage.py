@@ -54,7 +54,7 @@ def truth_labels(truth_path, video: np.ndarray, frame_id: np.ndarray) -> tuple[n
 
 
 def category_knn(category: str, annotation_paths: Sequence, out_path, settings: dict, seed: int = 0,
-                 truth_path=None) -> tuple[dict, dict]:
+                 truth_path=None, n_threads: int | None = None) -> tuple[dict, dict]:
     """Group a category's train items (with flips and symmetric relabellings) and write the KNN table.
 
     Returns ``(summary, table columns)``; the summary has the search statistics and, with ``truth_path``,
@@ -78,7 +78,7 @@ def category_knn(category: str, annotation_paths: Sequence, out_path, settings: 
         res = nn_descent(X, settings["k"], mode, n_iters=settings["n_iters"], delta=settings["delta"],
                          similarity_threshold=settings["similarity_threshold"], alpha=settings["alpha"],
                          max_distance=settings["max_distance"], groups=source, shrink_k=settings["shrink_k"],
-                         seed=seed)
+                         seed=seed, n_threads=n_threads)
     stats = {k: v for k, v in res.stats.items() if isinstance(v, (int, float)) and not isinstance(v, bool)}
     stats.update(items=int(len(X)), frames=int(len(items["x25d"])), k=int(res.k),
                  neighbours_kept=float((res.neighbours >= 0).mean()))
