@@ -7,7 +7,6 @@ import logging
 import os
 from typing import Sequence
 
-import cv2
 import numpy as np
 
 from hoi.annotate.table import SCHEMA as ANNOTATION_SCHEMA
@@ -145,5 +144,4 @@ def gallery(cols: dict, frames_dir, n_items: int = 4, n_neighbours: int = 5, til
 def write_gallery(path, cols: dict, frames_dir, **kw) -> None:
     from hoi.viz import write_png
 
-    img = gallery(cols, frames_dir, **kw)
-    write_png(path, cv2.resize(img, (img.shape[1], img.shape[0])))
+    write_png(path, gallery(cols, frames_dir, **kw))
