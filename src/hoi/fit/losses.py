@@ -1,0 +1,202 @@
+"""The post-optimisation losses (paper eq. 9-11 and PHOSA's interaction terms), batched over test frames.
+
+Every loss takes tensors with a leading frame dimension ``B`` and returns a ``(B,)`` tensor (one value per frame),
+so a fit of many frames sums independent problems. Frames of reference follow DESIGN.md: 3D points in the body
+frame, ``X_cam = cam_R @ X + cam_T``, pixels ``u = fx X / Z + cx``.
+"""
+
+from __future__ import annotations
+
+import torch
+
+from hoi.geometry import points_to_25d, project
+
+__all__ = [
+    "coarse_interaction_loss",
+    "contact_loss",
+    "correspondence_loss",
+    "fine_interaction_loss",
+    "joint_loss",
+    "norm_loss",
+    "ordinal_depth_loss",
+    "prior_loss",
+    "splat_depth",
+]
+
+
+def joint_loss(joints_cam: torch.Tensor, K: torch.Tensor, keypoints: torch.Tensor, conf: torch.Tensor) -> torch.Tensor:
+    """L_J: confidence-weighted squared reprojection error of the body joints (px², mean over joints).
+
+    Args:
+        joints_cam: ``(B, J, 3)`` joints in the camera frame; K: ``(B, 4)``.
+        keypoints: ``(B, J, 2)`` detected pixels; conf: ``(B, J)`` confidences (0 where missing).
+    Returns:
+        ``(B,)``.
+    """
+    uv = project(joints_cam, K)
+    r2 = ((uv - torch.nan_to_num(keypoints)) ** 2).sum(-1)
+    return (conf * r2).sum(-1) / conf.sum(-1).clamp_min(1e-9)
+
+
+def correspondence_loss(obj_points_cam: torch.Tensor, K: torch.Tensor, pixels: torch.Tensor, weights: torch.Tensor,
+                        trim: float = 0.02) -> torch.Tensor:
+    """L_coor: squared reprojection error (px²) of correspondence-map pixels, the worst ``trim`` share dropped.
+
+    Args:
+        obj_points_cam: ``(B, G, M, 3)`` the template coordinates of ``M`` mask pixels under ``G`` symmetric
+            alternatives, posed into the camera frame; K: ``(B, 4)``.
+        pixels: ``(B, M, 2)`` the pixel centres; weights: ``(B, M)`` 1 for real pixels, 0 for padding.
+    Returns:
+        ``(B,)``: the minimum over the ``G`` alternatives of the trimmed mean.
+    """
+    B, G, M, _ = obj_points_cam.shape
+    uv = project(obj_points_cam, K[:, None].expand(B, G, 4))
+    r2 = ((uv - pixels[:, None]) ** 2).sum(-1)  # (B, G, M)
+    w = weights[:, None].expand(B, G, M)
+    if trim > 0:
+        with torch.no_grad():
+            n = w.sum(-1, keepdim=True)
+            masked = torch.where(w > 0, r2, torch.full_like(r2, -1.0))
+            rank = masked.argsort(-1, descending=True).argsort(-1).to(r2.dtype)  # 0 = worst real pixel
+            keep = (rank >= torch.floor(trim * n)) & (w > 0)
+        w = w * keep
+    per_alt = (w * r2).sum(-1) / w.sum(-1).clamp_min(1e-9)
+    return per_alt.min(-1).values
+
+
+def norm_loss(body_pose: torch.Tensor, init_body_pose: torch.Tensor, betas: torch.Tensor, init_betas: torch.Tensor,
+              scale: torch.Tensor, pose_weight: float = 1.0, shape_weight: float = 1.0) -> torch.Tensor:
+    """L_norm: pose and shape kept near the estimate, and ``(s - 1)²`` on the object's relative scale.
+
+    Args:
+        body_pose, init_body_pose: ``(B, 21, 3)``; betas, init_betas: ``(B, nb)``; scale: ``(B,)``.
+    Returns:
+        ``(B,)``.
+    """
+    pose = ((body_pose - init_body_pose) ** 2).flatten(1).sum(-1)
+    shape = ((betas - init_betas) ** 2).sum(-1)
+    return pose_weight * pose + shape_weight * shape + (scale - 1.0) ** 2
+
+
+def prior_loss(flow, features: torch.Tensor | None, keypoints_3d: torch.Tensor, cameras: torch.Tensor) -> torch.Tensor:
+    """L_prior: mean over ``m`` virtual cameras of ``-log p(X_2.5D | I)`` per dimension (nats).
+
+    Args:
+        flow: a :class:`hoi.flow.HOIFlow` in eval mode; features: ``(B, C)`` the test images' condition features
+            (``flow.encode``), or None for an unconditional flow.
+        keypoints_3d: ``(B, n, 3)`` the 22 joints and the object keypoints in the body frame.
+        cameras: ``(B, m, 3)`` the virtual camera centres in the body frame.
+    Returns:
+        ``(B,)``.
+    """
+    B, m, _ = cameras.shape
+    items = points_to_25d(keypoints_3d[:, None].expand(B, m, *keypoints_3d.shape[1:]), cameras)  # (B, m, n+1, 3)
+    x = items.reshape(B, m, -1)
+    if features is None:
+        lp = flow.log_prob(x.reshape(B * m, -1)).reshape(B, m)
+    else:
+        lp = flow.log_prob(x, features=features)
+    return -lp.mean(-1) / x.shape[-1]
+
+
+def _pairwise_min(a: torch.Tensor, b: torch.Tensor, b_valid: torch.Tensor) -> torch.Tensor:
+    """``(B, N)`` distance from each point of ``a (B, N, 3)`` to the nearest valid point of ``b (B, M, 3)``."""
+    d = torch.cdist(a, b)
+    d = torch.where(b_valid[:, None, :], d, torch.full_like(d, float("inf")))
+    return d.min(-1).values
+
+
+def contact_loss(body_points: torch.Tensor, body_weights: torch.Tensor, obj_points: torch.Tensor,
+                 obj_weights: torch.Tensor) -> torch.Tensor:
+    """L_contact: weighted chamfer distance (metres) between the body's and the object's contact candidates.
+
+    Args:
+        body_points: ``(B, N, 3)``; body_weights: ``(B, N)`` the candidates' weights ``c_i c̄_i`` (0 = padding).
+        obj_points: ``(B, M, 3)``; obj_weights: ``(B, M)``.
+    Returns:
+        ``(B,)``; 0 for a frame without candidates on either side.
+    """
+    bv, ov = body_weights > 0, obj_weights > 0
+    has = bv.any(-1) & ov.any(-1)
+    d_bo = torch.nan_to_num(_pairwise_min(body_points, obj_points, ov), posinf=0.0)
+    d_ob = torch.nan_to_num(_pairwise_min(obj_points, body_points, bv), posinf=0.0)
+    wb, wo = body_weights * has[:, None], obj_weights * has[:, None]
+    return ((wb * d_bo).sum(-1) / wb.sum(-1).clamp_min(1e-9)) + ((wo * d_ob).sum(-1) / wo.sum(-1).clamp_min(1e-9))
+
+
+def coarse_interaction_loss(body_vertices: torch.Tensor, obj_vertices: torch.Tensor) -> torch.Tensor:
+    """PHOSA's coarse interaction: the distance (metres) between the body's and the object's centroids, applied
+    where their 3D bounding boxes overlap.
+
+    Args:
+        body_vertices: ``(B, Vb, 3)``; obj_vertices: ``(B, Vo, 3)`` in one frame (the body frame).
+    Returns:
+        ``(B,)``.
+    """
+    with torch.no_grad():
+        lo = torch.maximum(body_vertices.amin(1), obj_vertices.amin(1))
+        hi = torch.minimum(body_vertices.amax(1), obj_vertices.amax(1))
+        overlap = (hi >= lo).all(-1)
+    d = (body_vertices.mean(1) - obj_vertices.mean(1)).norm(dim=-1)
+    return d * overlap
+
+
+def fine_interaction_loss(body_vertices: torch.Tensor, obj_vertices: torch.Tensor, pairs, threshold: float
+                          ) -> torch.Tensor:
+    """PHOSA's fine interaction: for each (body part, object part) pair whose centroids are closer than
+    ``threshold`` metres, the distance between the centroids (summed over pairs).
+
+    Args:
+        body_vertices: ``(B, Vb, 3)``; obj_vertices: ``(B, Vo, 3)``.
+        pairs: a sequence of ``(body index tensor, object index tensor)``.
+    Returns:
+        ``(B,)``.
+    """
+    total = body_vertices.new_zeros(body_vertices.shape[0])
+    for bi, oi in pairs:
+        d = (body_vertices[:, bi].mean(1) - obj_vertices[:, oi].mean(1)).norm(dim=-1)
+        total = total + d * (d.detach() < threshold)
+    return total
+
+
+def splat_depth(points_cam: torch.Tensor, K: torch.Tensor, width: int, height: int, stride: int = 4) -> torch.Tensor:
+    """Depth map by point splatting: each cell of a ``stride``-subsampled pixel grid takes the smallest camera
+    depth of the points projecting into it (differentiable in the depth of that point).
+
+    Args:
+        points_cam: ``(B, N, 3)``; K: ``(B, 4)``.
+    Returns:
+        ``(B, ceil(H / stride), ceil(W / stride))``, ``+inf`` where no point falls.
+    """
+    B, N, _ = points_cam.shape
+    h, w = -(-height // stride), -(-width // stride)
+    uv = project(points_cam, K).detach()
+    col = torch.floor(uv[..., 0] / stride).long()
+    row = torch.floor(uv[..., 1] / stride).long()
+    z = points_cam[..., 2]
+    ok = (col >= 0) & (col < w) & (row >= 0) & (row < h) & (z.detach() > 1e-3)
+    flat = torch.where(ok, row * w + col, torch.full_like(col, h * w))  # off-image points go to a spare cell
+    out = z.new_full((B, h * w + 1), float("inf"))
+    out = out.scatter_reduce(1, flat, z, reduce="amin", include_self=True)
+    return out[:, : h * w].reshape(B, h, w)
+
+
+def ordinal_depth_loss(body_depth: torch.Tensor, obj_depth: torch.Tensor, person_mask: torch.Tensor,
+                       object_mask: torch.Tensor) -> torch.Tensor:
+    """PHOSA's ordinal depth loss: where both meshes cover a cell, the segmentation says which is in front;
+    ``log(1 + exp(D_front - D_back))`` penalises the wrong order (mean over such cells).
+
+    Args:
+        body_depth, obj_depth: ``(B, h, w)`` splatted depths (``+inf`` = not covered).
+        person_mask, object_mask: ``(B, h, w)`` bool, the detected masks on the same grid.
+    Returns:
+        ``(B,)``.
+    """
+    both = torch.isfinite(body_depth) & torch.isfinite(obj_depth)
+    db = torch.where(both, body_depth, torch.zeros_like(body_depth))
+    do = torch.where(both, obj_depth, torch.zeros_like(obj_depth))
+    person_front = both & person_mask & ~object_mask
+    object_front = both & object_mask & ~person_mask
+    loss = torch.nn.functional.softplus(db - do) * person_front + torch.nn.functional.softplus(do - db) * object_front
+    n = (person_front | object_front).sum((1, 2)).clamp_min(1)
+    return loss.sum((1, 2)) / n

@@ -1,0 +1,425 @@
+"""Post-optimisation of test frames: body, object pose and scale, with the 2D prior and the contact loss (paper
+"Human-Object Reconstruction with 2D Prior"), or PHOSA's interaction losses in their place.
+
+Parameterisation (per frame; all optimised jointly, frames independent):
+
+- body: ``betas (nb,)``, ``body_pose (21, 3)``, the camera rotation ``cam_R`` (6D) and ``cam_T = z_b (x_b, y_b, 1)``
+  with ``log z_b`` optimised (depth moves along the pelvis's viewing ray);
+- object, in the camera frame: rotation ``R_c`` (6D), ``t_c = z_o (x_o, y_o, 1)`` with ``z_o = s / sigma``;
+  ``log s`` and ``log sigma`` are optimised. The image fixes ``sigma`` (apparent size) and ``(x_o, y_o)``; ``s``
+  moves the object along the scale-depth ambiguity, the one coordinate the image leaves open, which the prior
+  and the contact loss decide against ``(s - 1)^2``;
+- virtual camera centres ``(m, 3)`` in the body frame, drawn from the flow and then optimised (paper eq. 10).
+
+Relative pose (DESIGN.md): ``R_rel = cam_R^T R_c``, ``t_rel = cam_R^T (t_c - cam_T)``.
+
+Phase 1 fits the object alone (L_coor and its scale term) with the body fixed; the frame's occlusion map is then
+computed from the two meshes and the detected masks, giving the contact candidates; phase 2 optimises everything.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass, field, fields
+from typing import Any, Callable
+
+import numpy as np
+import torch
+
+from hoi.fit import losses as L
+from hoi.geometry import matrix_to_rot6d, rot6d_to_matrix
+
+log = logging.getLogger(__name__)
+
+INTERACTIONS = ("wildhoi", "phosa")
+
+
+@dataclass(frozen=True)
+class FitSettings:
+    """Weights and steps of one fitting method (the ``fit`` config section, merged with the method's entry)."""
+
+    steps_object: int = 150
+    steps_all: int = 120
+    lr: float = 0.02
+    lambda_j: float = 0.01
+    lambda_coor: float = 0.1
+    lambda_norm: float = 1.0
+    lambda_prior: float = 0.1
+    lambda_contact: float = 1.0
+    pose_weight: float = 0.05
+    shape_weight: float = 0.05
+    virtual_cameras: int = 8
+    eta: float = 0.1
+    trim: float = 0.02
+    interaction: str = "wildhoi"
+    lambda_coarse: float = 0.0
+    lambda_fine: float = 0.0
+    lambda_depth: float = 0.0
+    fine_threshold: float = 0.3
+    depth_stride: int = 4
+    log_every: int = 20
+
+    def __post_init__(self):
+        if self.interaction not in INTERACTIONS:
+            raise ValueError(f"fit: interaction must be one of {INTERACTIONS}, got {self.interaction!r}")
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, (int, float)) and not isinstance(v, bool) and (not np.isfinite(v) or v < 0):
+                raise ValueError(f"fit: {f.name} must be a finite number >= 0, got {v!r}")
+        if self.virtual_cameras < 1:
+            raise ValueError(f"fit: virtual_cameras must be >= 1, got {self.virtual_cameras}")
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> "FitSettings":
+        names = {f.name for f in fields(cls)}
+        unknown = set(d) - names
+        if unknown:
+            raise ValueError(f"fit: unknown settings {sorted(unknown)}; valid: {sorted(names)}")
+        return cls(**d)
+
+    @property
+    def uses_prior(self) -> bool:
+        return self.interaction == "wildhoi" and self.lambda_prior > 0
+
+    @property
+    def uses_contact(self) -> bool:
+        return self.interaction == "wildhoi" and self.lambda_contact > 0
+
+    @property
+    def needs_vertices(self) -> bool:
+        return self.uses_contact or (self.interaction == "phosa" and
+                                     (self.lambda_coarse > 0 or self.lambda_fine > 0 or self.lambda_depth > 0))
+
+
+@dataclass
+class FitInputs:
+    """What a test frame offers the fit (``B`` frames of one category, one image size).
+
+    Attributes:
+        video, frame_id: ``B`` ids.
+        K: ``(B, 4)`` intrinsics of the fitting camera; width, height: image size.
+        keypoints, keypoint_conf: ``(B, 22, 2)``, ``(B, 22)`` detected body keypoints.
+        person_mask, object_mask: ``(B, H, W)`` bool detected masks.
+        corr_pixels, corr_coords, corr_weights: ``(B, M, 2)`` pixel centres of the object's correspondence map,
+            ``(B, M, 3)`` their template coordinates, ``(B, M)`` 1 for real entries, 0 for padding.
+        init_betas, init_body_pose, init_cam_R, init_cam_T: the body estimate ``(B, nb)``, ``(B, 21, 3)``,
+            ``(B, 3, 3)``, ``(B, 3)`` (moved to ``K``).
+        init_obj_R, init_obj_t: the object estimate in the camera frame ``(B, 3, 3)``, ``(B, 3)``.
+        crops: ``(B, S, S, 3)`` uint8 person-object crops (the flow's image condition) or None.
+    """
+
+    video: list
+    frame_id: np.ndarray
+    K: np.ndarray
+    width: int
+    height: int
+    keypoints: np.ndarray
+    keypoint_conf: np.ndarray
+    person_mask: np.ndarray
+    object_mask: np.ndarray
+    corr_pixels: np.ndarray
+    corr_coords: np.ndarray
+    corr_weights: np.ndarray
+    init_betas: np.ndarray
+    init_body_pose: np.ndarray
+    init_cam_R: np.ndarray
+    init_cam_T: np.ndarray
+    init_obj_R: np.ndarray
+    init_obj_t: np.ndarray
+    crops: np.ndarray | None = None
+
+    def __len__(self) -> int:
+        return len(self.frame_id)
+
+    def __post_init__(self):
+        B = len(self.frame_id)
+        shapes = {"K": (B, 4), "keypoints": (B, 22, 2), "keypoint_conf": (B, 22), "init_body_pose": (B, 21, 3),
+                  "init_cam_R": (B, 3, 3), "init_cam_T": (B, 3), "init_obj_R": (B, 3, 3), "init_obj_t": (B, 3),
+                  "person_mask": (B, self.height, self.width), "object_mask": (B, self.height, self.width)}
+        for name, shape in shapes.items():
+            a = np.asarray(getattr(self, name))
+            if a.shape != shape:
+                raise ValueError(f"FitInputs.{name} must have shape {shape}, got {a.shape}")
+        for name in ("K", "keypoint_conf", "init_betas", "init_body_pose", "init_cam_R", "init_cam_T", "init_obj_R",
+                     "init_obj_t", "corr_pixels", "corr_coords", "corr_weights"):
+            if not np.isfinite(np.asarray(getattr(self, name), dtype=np.float64)).all():
+                raise ValueError(f"FitInputs.{name} holds NaN or infinite values")
+        if (np.asarray(self.init_cam_T)[:, 2] <= 0).any() or (np.asarray(self.init_obj_t)[:, 2] <= 0).any():
+            raise ValueError("FitInputs: the body and object estimates must lie in front of the camera (z > 0)")
+
+
+@dataclass
+class FitResult:
+    """Fitted and initial parameters (body frame, DESIGN.md) of ``B`` frames, the final per-frame losses, the
+    virtual cameras ``(B, m, 3)`` (None without the prior) and the loss history."""
+
+    betas: np.ndarray
+    body_pose: np.ndarray
+    cam_R: np.ndarray
+    cam_T: np.ndarray
+    obj_R: np.ndarray
+    obj_t: np.ndarray
+    obj_scale: np.ndarray
+    init: dict
+    losses: dict
+    contact_candidates: np.ndarray
+    virtual_cameras: np.ndarray | None
+    history: list = field(default_factory=list)
+    seconds: float = 0.0
+
+
+def relative_object_pose(cam_R, cam_T, R_c, t_c):
+    """Object pose in the body frame from its camera-frame pose: ``(R_rel (B, 3, 3), t_rel (B, 3))``."""
+    R_rel = cam_R.transpose(-1, -2) @ R_c
+    t_rel = ((t_c - cam_T)[..., None, :] @ cam_R)[..., 0, :]
+    return R_rel, t_rel
+
+
+class _Params(torch.nn.Module):
+    """The optimised parameters of ``B`` frames (see the module docstring)."""
+
+    def __init__(self, inp: FitInputs, dtype: torch.dtype):
+        super().__init__()
+        t = lambda a: torch.as_tensor(np.array(a), dtype=dtype)  # noqa: E731
+        P = torch.nn.Parameter
+        self.betas = P(t(inp.init_betas).clone())
+        self.body_pose = P(t(inp.init_body_pose).clone())
+        self.cam6d = P(matrix_to_rot6d(t(inp.init_cam_R)).clone())
+        T = t(inp.init_cam_T)
+        self.body_xy = P(T[:, :2] / T[:, 2:])
+        self.log_zb = P(torch.log(T[:, 2]))
+        self.obj6d = P(matrix_to_rot6d(t(inp.init_obj_R)).clone())
+        to = t(inp.init_obj_t)
+        self.obj_xy = P(to[:, :2] / to[:, 2:])
+        self.log_s = P(torch.zeros(len(inp), dtype=dtype))  # s = 1 at the start (the category's typical size)
+        self.log_sigma = P(-torch.log(to[:, 2]))  # sigma = s / z_o, the apparent size
+        self.cameras = P(torch.zeros(len(inp), 1, 3, dtype=dtype))
+
+    def object_parameters(self):
+        return [self.obj6d, self.obj_xy, self.log_s, self.log_sigma]
+
+    def state(self) -> dict[str, torch.Tensor]:
+        one = torch.ones_like(self.log_zb)[:, None]
+        cam_R = rot6d_to_matrix(self.cam6d)
+        cam_T = torch.exp(self.log_zb)[:, None] * torch.cat([self.body_xy, one], -1)
+        R_c = rot6d_to_matrix(self.obj6d)
+        t_c = torch.exp(self.log_s - self.log_sigma)[:, None] * torch.cat([self.obj_xy, one], -1)
+        s = torch.exp(self.log_s)
+        R_rel, t_rel = relative_object_pose(cam_R, cam_T, R_c, t_c)
+        return {"cam_R": cam_R, "cam_T": cam_T, "R_c": R_c, "t_c": t_c, "s": s, "R_rel": R_rel, "t_rel": t_rel}
+
+
+def _pad(rows: list[np.ndarray], weights: list[np.ndarray], dtype) -> tuple[torch.Tensor, torch.Tensor]:
+    n = max(1, max((len(r) for r in rows), default=1))
+    idx = np.zeros((len(rows), n), np.int64)
+    w = np.zeros((len(rows), n))
+    for i, (r, wi) in enumerate(zip(rows, weights)):
+        idx[i, : len(r)], w[i, : len(r)] = r, wi
+    return torch.as_tensor(idx), torch.as_tensor(w, dtype=dtype)
+
+
+def _pool_mask(mask: np.ndarray, stride: int) -> torch.Tensor:
+    m = torch.as_tensor(np.asarray(mask, dtype=np.float32))[:, None]
+    return torch.nn.functional.max_pool2d(m, stride, stride, ceil_mode=True)[:, 0] > 0
+
+
+class Objective:
+    """The fitting objective of one method for ``B`` frames; :meth:`__call__` returns per-term ``(B,)`` losses."""
+
+    def __init__(self, inp: FitInputs, body, template, settings: FitSettings, flow=None, features=None,
+                 phosa_pairs=None):
+        self.inp, self.body, self.template, self.cfg = inp, body, template, settings
+        dt = body.dtype
+        t = lambda a: torch.as_tensor(np.array(a), dtype=dt)  # noqa: E731
+        self.K = t(inp.K)
+        self.kp, self.conf = t(np.nan_to_num(inp.keypoints)), t(inp.keypoint_conf)
+        self.corr_px, self.corr_w = t(inp.corr_pixels), t(inp.corr_weights)
+        S = t(template.symmetry.rotations)  # (G, 3, 3); continuous symmetries need no alternatives
+        self.corr_alts = torch.einsum("gij,bmj->bgmi", S, t(inp.corr_coords))  # S_g c
+        self.kp_obj = t(template.keypoints)
+        self.obj_verts = t(template.vertices)
+        self.init_betas, self.init_pose = t(inp.init_betas), t(inp.init_body_pose)
+        self.flow, self.features = flow, features
+        self.phosa_pairs = phosa_pairs or []
+        if settings.interaction == "phosa" and settings.lambda_depth > 0:
+            self.pm = _pool_mask(inp.person_mask, settings.depth_stride)
+            self.om = _pool_mask(inp.object_mask, settings.depth_stride)
+        self.contact = None  # (body idx, body w, object idx, object w) once set
+
+    def set_contact(self, body_idx, body_w, obj_idx, obj_w):
+        self.contact = (body_idx, body_w, obj_idx, obj_w)
+
+    def object_terms(self, st) -> dict[str, torch.Tensor]:
+        c = self.cfg
+        pts = st["s"][:, None, None, None] * self.corr_alts @ st["R_c"][:, None].transpose(-1, -2) \
+            + st["t_c"][:, None, None]
+        return {"coor": c.lambda_coor * L.correspondence_loss(pts, self.K, self.corr_px, self.corr_w, c.trim)}
+
+    def __call__(self, params: _Params, phase: int) -> dict[str, torch.Tensor]:
+        c = self.cfg
+        st = params.state()
+        terms = self.object_terms(st)
+        if phase == 1:  # the object alone: its image evidence and the scale part of L_norm
+            terms["norm"] = c.lambda_norm * (st["s"] - 1.0) ** 2
+            return terms
+        need_v = c.needs_vertices
+        out = self.body(params.betas, params.body_pose, with_vertices=need_v)
+        joints_cam = out.joints @ st["cam_R"].transpose(1, 2) + st["cam_T"][:, None]
+        terms["J"] = c.lambda_j * L.joint_loss(joints_cam, self.K, self.kp, self.conf)
+        terms["norm"] = c.lambda_norm * (L.norm_loss(params.body_pose, self.init_pose, params.betas, self.init_betas,
+                                                     st["s"], c.pose_weight, c.shape_weight))
+        kp_obj = st["s"][:, None, None] * self.kp_obj @ st["R_rel"].transpose(1, 2) + st["t_rel"][:, None]
+        if c.uses_prior:
+            X = torch.cat([out.joints, kp_obj], 1)
+            terms["prior"] = c.lambda_prior * L.prior_loss(self.flow, self.features, X, params.cameras)
+        if need_v:
+            vb = out.vertices
+            vo = st["s"][:, None, None] * self.obj_verts @ st["R_rel"].transpose(1, 2) + st["t_rel"][:, None]
+            if c.uses_contact and self.contact is not None:
+                bi, bw, oi, ow = self.contact
+                pb = torch.gather(vb, 1, bi[..., None].expand(-1, -1, 3))
+                po = torch.gather(vo, 1, oi[..., None].expand(-1, -1, 3))
+                terms["contact"] = c.lambda_contact * L.contact_loss(pb, bw, po, ow)
+            if c.interaction == "phosa":
+                if c.lambda_coarse > 0:
+                    terms["coarse"] = c.lambda_coarse * L.coarse_interaction_loss(vb, vo)
+                if c.lambda_fine > 0 and self.phosa_pairs:
+                    terms["fine"] = c.lambda_fine * L.fine_interaction_loss(vb, vo, self.phosa_pairs, c.fine_threshold)
+                if c.lambda_depth > 0:
+                    cam = lambda v: v @ st["cam_R"].transpose(1, 2) + st["cam_T"][:, None]  # noqa: E731
+                    db = L.splat_depth(cam(vb), self.K, self.inp.width, self.inp.height, c.depth_stride)
+                    do = L.splat_depth(cam(vo), self.K, self.inp.width, self.inp.height, c.depth_stride)
+                    terms["depth"] = c.lambda_depth * L.ordinal_depth_loss(db, do, self.pm, self.om)
+        return terms
+
+
+def _run(params: _Params, objective: Objective, phase: int, steps: int, lr: float, history: list,
+         progress: Callable | None, step0: int) -> None:
+    if steps == 0:
+        return
+    group = params.object_parameters() if phase == 1 else list(params.parameters())
+    opt = torch.optim.Adam(group, lr=lr)
+    # Adam's steps have the size of lr even where the objective is flat (the scale-depth valley at the optimum):
+    # a cosine decay to 0 lets each phase settle instead of wandering.
+    sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda k: 0.5 * (1 + math.cos(math.pi * k / steps)))
+    for k in range(steps):
+        opt.zero_grad(set_to_none=True)
+        terms = objective(params, phase)
+        total = sum(v.sum() for v in terms.values())
+        total.backward()
+        for p in group:  # a frame with a degenerate term must not poison the others
+            if p.grad is not None:
+                torch.nan_to_num_(p.grad, nan=0.0, posinf=0.0, neginf=0.0)
+        opt.step()
+        sched.step()
+        step = step0 + k + 1
+        if k == steps - 1 or step % max(1, objective.cfg.log_every) == 0:
+            rec = {"step": step, "phase": phase, "loss": float(total.detach()) / len(params.log_zb),
+                   **{f"loss_{n}": float(v.detach().mean()) for n, v in terms.items()}}
+            history.append(rec)
+            if progress is not None:
+                progress(rec)
+
+
+def contact_candidates_for(inp: FitInputs, body_vertices: np.ndarray, obj_vertices: np.ndarray, cam_R, cam_T,
+                           body_faces, obj_faces, mean_map, eta: float) -> tuple[list, list, list, list, np.ndarray]:
+    """Per-frame contact candidates ``C_h``, ``C_o`` (paper): the frame's occlusion map, computed from the current
+    meshes and the detected masks, times the category's mean map, above ``eta``.
+
+    Args:
+        body_vertices: ``(B, Vb, 3)``, obj_vertices: ``(B, Vo, 3)`` body frame; cam_R ``(B, 3, 3)``, cam_T ``(B, 3)``.
+        mean_map: a :class:`hoi.occlusion.MeanOcclusion`.
+    Returns:
+        body indices, body weights, object indices, object weights (lists of per-frame arrays) and ``(B, 2)``
+        candidate counts.
+    """
+    from hoi.io import pack_mask
+    from hoi.occlusion.contact import contact_candidates
+    from hoi.occlusion.video import occlusion_for_frames
+
+    occ = occlusion_for_frames(body_vertices, body_faces, obj_vertices, obj_faces, inp.K, inp.width, inp.height,
+                               [pack_mask(m) for m in inp.person_mask], [pack_mask(m) for m in inp.object_mask],
+                               cam_R=cam_R, cam_T=cam_T)
+    cb, co = occ.unpacked()
+    out = ([], [], [], [])
+    counts = np.zeros((len(inp), 2), np.int64)
+    for i in range(len(inp)):
+        bi, bw = contact_candidates(cb[i], mean_map.body, eta)
+        oi, ow = contact_candidates(co[i], mean_map.object, eta)
+        for lst, v in zip(out, (bi, bw, oi, ow)):
+            lst.append(v)
+        counts[i] = len(bi), len(oi)
+    return (*out, counts)
+
+
+def fit_frames(inp: FitInputs, body, template, settings: FitSettings, flow=None, mean_map=None, phosa_pairs=None,
+               seed: int = 0, progress: Callable | None = None) -> FitResult:
+    """Fit ``B`` test frames with one method (see the module docstring for the parameters and phases).
+
+    Args:
+        inp: :class:`FitInputs`; body: a :class:`hoi.body.BodyModel`; template: the category's object template.
+        flow: the category's :class:`hoi.flow.HOIFlow` (needed when the method uses the prior), frozen here.
+        mean_map: the category's :class:`hoi.occlusion.MeanOcclusion` (needed for the contact loss).
+        phosa_pairs: ``[(body part indices, object region indices)]`` for PHOSA's fine interaction loss.
+        progress: called with a dict of losses every ``settings.log_every`` steps.
+    Returns:
+        :class:`FitResult`.
+    """
+    t0 = time.perf_counter()
+    c = settings
+    if c.uses_prior and flow is None:
+        raise ValueError("fit: this method uses the prior (lambda_prior > 0) but no flow was given")
+    if c.uses_contact and mean_map is None:
+        raise ValueError("fit: this method uses the contact loss (lambda_contact > 0) but no mean occlusion map")
+    torch.manual_seed(seed)
+    features = None
+    if flow is not None and c.uses_prior:
+        flow.eval()
+        for p in flow.parameters():
+            p.requires_grad_(False)
+        cond_kind = flow.config.condition
+        if cond_kind == "image":
+            if inp.crops is None:
+                raise ValueError("fit: the flow is conditioned on images but the inputs carry no crops")
+            with torch.no_grad():
+                features = flow.encode(torch.as_tensor(inp.crops)).to(body.dtype)
+        elif cond_kind == "keypoints":
+            raise ValueError("fit: a flow conditioned on the item's own 2.5D keypoints cannot serve as a test-time "
+                             "prior (the 2.5D of a test image is unknown); train it with condition image or none")
+    params = _Params(inp, body.dtype)
+    objective = Objective(inp, body, template, c, flow=flow, features=features, phosa_pairs=phosa_pairs)
+    history: list = []
+    init_state = {k: v.detach().clone() for k, v in params.state().items()}
+    _run(params, objective, 1, c.steps_object, c.lr, history, progress, 0)
+
+    counts = np.zeros((len(inp), 2), np.int64)
+    with torch.no_grad():
+        st = params.state()
+        if c.uses_contact:
+            out = body(params.betas, params.body_pose)
+            vo = st["s"][:, None, None] * objective.obj_verts @ st["R_rel"].transpose(1, 2) + st["t_rel"][:, None]
+            bi, bw, oi, ow, counts = contact_candidates_for(
+                inp, out.vertices.double().numpy(), vo.double().numpy(), st["cam_R"].double().numpy(),
+                st["cam_T"].double().numpy(), body.faces.numpy(), template.faces, mean_map, c.eta)
+            objective.set_contact(*_pad(bi, bw, body.dtype), *_pad(oi, ow, body.dtype))
+        if c.uses_prior:
+            gen = torch.Generator().manual_seed(int(seed))
+            x = flow.sample(c.virtual_cameras, features=features, generator=gen) if features is not None else \
+                flow.sample(c.virtual_cameras, generator=gen).expand(len(inp), -1, -1)
+            params.cameras = torch.nn.Parameter(x.reshape(len(inp), c.virtual_cameras, -1)[..., -3:].to(body.dtype))
+    _run(params, objective, 2, c.steps_all, c.lr, history, progress, c.steps_object)
+
+    with torch.no_grad():
+        final = {k: v.detach().double().numpy() for k, v in objective(params, 2).items()}
+        st = params.state()
+    npy = lambda x: x.detach().double().numpy()  # noqa: E731
+    init = {"betas": np.asarray(inp.init_betas, np.float64), "body_pose": np.asarray(inp.init_body_pose, np.float64),
+            "cam_R": npy(init_state["cam_R"]), "cam_T": npy(init_state["cam_T"]),
+            "obj_R": npy(init_state["R_rel"]), "obj_t": npy(init_state["t_rel"]), "obj_scale": npy(init_state["s"])}
+    return FitResult(betas=npy(params.betas), body_pose=npy(params.body_pose), cam_R=npy(st["cam_R"]),
+                     cam_T=npy(st["cam_T"]), obj_R=npy(st["R_rel"]), obj_t=npy(st["t_rel"]), obj_scale=npy(st["s"]),
+                     init=init, losses=final, contact_candidates=counts,
+                     virtual_cameras=npy(params.cameras) if c.uses_prior else None, history=history,
+                     seconds=time.perf_counter() - t0)

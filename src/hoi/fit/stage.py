@@ -1,0 +1,211 @@
+"""The fit stage of the DAG: ``fit/{method}/{category}.parquet`` (schema ``fit``, version 1).
+
+The test frames are the kept frames of the test videos' annotation tables (the interaction filter runs on the
+detected boxes only). Everything a frame is fitted from comes from the detector outputs (keypoints, masks, the
+body and object estimates and the object's correspondence map) and the frame image (the flow's condition): the
+annotator's clicks, which fixed the test videos' annotated object poses, are not used.
+
+Columns: ``video, frame_id``; fitted ``betas (nb,), body_pose (21, 3), cam_R (3, 3), cam_T (3,), K (4,),
+obj_R (3, 3), obj_t (3,), obj_scale, obj_articulation (A,)`` (body frame, DESIGN.md; articulations stay at 0);
+the same with the prefix ``init_`` for the initial estimate; ``loss_<term>`` the final weighted losses;
+``contact_body, contact_object`` the numbers of contact candidates.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+import yaml
+
+from hoi.annotate.pipeline import rescale_camera, select_rows
+from hoi.annotate.table import SCHEMA as ANNOTATION_SCHEMA
+from hoi.fit.optimize import FitInputs, FitResult, FitSettings, fit_frames
+from hoi.io import read_table, write_table
+
+log = logging.getLogger(__name__)
+
+SCHEMA, VERSION = "fit", 1
+PHOSA_PARTS = Path(__file__).with_name("phosa_parts.yaml")
+
+
+def phosa_part_pairs(category: str, body, template) -> list:
+    """PHOSA's hand-made (body part, object part) interaction pairs of a category, as vertex index tensors."""
+    import torch
+
+    with open(PHOSA_PARTS) as f:
+        table = yaml.safe_load(f)
+    if category not in table:
+        raise ValueError(f"{PHOSA_PARTS}: no PHOSA part pairs for category {category!r}")
+    pairs = []
+    for body_part, obj_part in table[category]:
+        if obj_part not in template.contact_regions:
+            raise ValueError(f"{PHOSA_PARTS}: {category} has no contact region {obj_part!r} "
+                             f"(regions: {sorted(template.contact_regions)})")
+        pairs.append((body.part_vertices(body_part), torch.as_tensor(np.asarray(template.contact_regions[obj_part]))))
+    return pairs
+
+
+def _correspondences(data: bytes, n_max: int, rng: np.random.Generator, where: str):
+    from hoi.synth.detectors import decode_correspondence
+
+    if not data:
+        raise ValueError(f"{where}: no object correspondence map (test frames need one)")
+    mask, coords = decode_correspondence(data)
+    rows, cols = np.nonzero(mask)
+    if len(rows) < 4:
+        raise ValueError(f"{where}: the correspondence map covers {len(rows)} pixels, too few to fit the object")
+    pick = rng.choice(len(rows), size=min(n_max, len(rows)), replace=False)
+    rows, cols = rows[pick], cols[pick]
+    return np.stack([cols + 0.5, rows + 0.5], 1), coords[rows, cols].astype(np.float64)
+
+
+def load_fit_inputs(category: str, annotation_paths: Sequence, detections_path, frames_dir=None,
+                    crop_size: int | None = None, max_correspondences: int = 300, seed: int = 0) -> FitInputs:
+    """Collect the kept test frames of a category into :class:`FitInputs`.
+
+    Args:
+        annotation_paths: the test videos' annotation tables (kept flags and the fitting camera ``K``).
+        detections_path: the detector outputs (``world/{category}/detections.parquet`` on the synthetic world).
+        frames_dir: ``frames/{category}`` (for the image crops; None when the flow is not image-conditioned).
+        crop_size: the flow's crop size.
+    """
+    from hoi.flow.crop import square_crop
+    from hoi.frames import decode_jpeg, read_frames
+    from hoi.io import unpack_mask
+    from hoi.seeding import rng as make_rng
+
+    det, _ = read_table(detections_path, "detections")
+    cols: dict[str, list] = {k: [] for k in ("video", "frame_id", "K", "keypoints", "keypoint_conf", "person_mask",
+                                             "object_mask", "px", "xyz", "init_betas", "init_body_pose",
+                                             "init_cam_R", "init_cam_T", "init_obj_R", "init_obj_t", "crops")}
+    size = None
+    for path in annotation_paths:
+        ann, _ = read_table(path, ANNOTATION_SCHEMA, columns=["video", "frame_id", "kept", "split", "K", "width",
+                                                              "height", "person_box", "object_box"])
+        kept = np.flatnonzero(np.asarray(ann["kept"], bool))
+        if not len(kept):
+            continue
+        video = ann["video"][0]
+        if size is None:
+            size = (int(ann["width"][0]), int(ann["height"][0]))
+        elif size != (int(ann["width"][0]), int(ann["height"][0])):
+            raise ValueError(f"{path}: image size {ann['width'][0]}x{ann['height'][0]} differs from the other test "
+                             f"videos' {size[0]}x{size[1]}")
+        fids = ann["frame_id"][kept]
+        d = select_rows(det, video, fids, str(detections_path))
+        K = ann["K"][kept]
+        W, H = size
+        images = None
+        if crop_size is not None:
+            fr = read_frames(os.path.join(frames_dir, f"{video}.parquet"))
+            images = {int(f): j for j, f in enumerate(fr.frame_id)}
+        cam_T0 = rescale_camera(np.asarray(d["est_cam_T"]), np.asarray(d["est_focal"]), np.asarray(d["est_princpt"]),
+                                K[0])
+        for j, i in enumerate(kept):
+            where = f"{detections_path} ({video} frame {int(fids[j])})"
+            r = make_rng(seed, "fit", category, video, int(fids[j]))
+            px, xyz = _correspondences(d["correspondence"][j], max_correspondences, r, where)
+            cols["video"].append(video)
+            cols["frame_id"].append(int(fids[j]))
+            cols["K"].append(K[j])
+            cols["keypoints"].append(d["keypoints"][j])
+            cols["keypoint_conf"].append(d["keypoint_conf"][j])
+            cols["person_mask"].append(unpack_mask(d["person_mask"][j], H, W))
+            cols["object_mask"].append(unpack_mask(d["object_mask"][j], H, W))
+            cols["px"].append(px)
+            cols["xyz"].append(xyz)
+            for k in ("betas", "body_pose", "cam_R", "obj_R", "obj_t"):
+                cols[f"init_{k}"].append(d[f"est_{k}"][j])
+            cols["init_cam_T"].append(cam_T0[j])
+            if images is not None:
+                if int(fids[j]) not in images:
+                    raise ValueError(f"{frames_dir}/{video}.parquet: no frame {int(fids[j])}")
+                img = decode_jpeg(fr.jpeg[images[int(fids[j])]])
+                ob = ann["object_box"][i]
+                cols["crops"].append(square_crop(img, ann["person_box"][i], ob if np.isfinite(ob).all() else None,
+                                                 size=crop_size))
+    if not cols["video"]:
+        raise ValueError(f"{category}: no kept test frames to fit (annotations: {list(map(str, annotation_paths))})")
+    M = max(len(p) for p in cols["px"])
+    B = len(cols["video"])
+    px, xyz, w = np.zeros((B, M, 2)), np.zeros((B, M, 3)), np.zeros((B, M))
+    for b, (p, x) in enumerate(zip(cols["px"], cols["xyz"])):
+        px[b, : len(p)], xyz[b, : len(p)], w[b, : len(p)] = p, x, 1.0
+    st = lambda k: np.stack(cols[k]).astype(np.float64)  # noqa: E731
+    return FitInputs(video=cols["video"], frame_id=np.asarray(cols["frame_id"], np.int64), K=st("K"),
+                     width=size[0], height=size[1], keypoints=st("keypoints"), keypoint_conf=st("keypoint_conf"),
+                     person_mask=np.stack(cols["person_mask"]), object_mask=np.stack(cols["object_mask"]),
+                     corr_pixels=px, corr_coords=xyz, corr_weights=w, init_betas=st("init_betas"),
+                     init_body_pose=st("init_body_pose"), init_cam_R=st("init_cam_R"), init_cam_T=st("init_cam_T"),
+                     init_obj_R=st("init_obj_R"), init_obj_t=st("init_obj_t"),
+                     crops=np.stack(cols["crops"]) if cols["crops"] else None)
+
+
+def write_fit_table(path, inp: FitInputs, res: FitResult, n_articulation: int, metadata: dict) -> None:
+    """Write a :class:`FitResult` as the ``fit`` table (see the module docstring)."""
+    B = len(inp)
+    art = np.zeros((B, max(1, n_articulation)))
+    cols = {"video": list(inp.video), "frame_id": inp.frame_id, "K": inp.K,
+            "betas": res.betas, "body_pose": res.body_pose, "cam_R": res.cam_R, "cam_T": res.cam_T,
+            "obj_R": res.obj_R, "obj_t": res.obj_t, "obj_scale": res.obj_scale, "obj_articulation": art,
+            **{f"init_{k}": v for k, v in res.init.items()}, "init_obj_articulation": art,
+            **{f"loss_{k}": v for k, v in res.losses.items()},
+            "contact_body": res.contact_candidates[:, 0], "contact_object": res.contact_candidates[:, 1]}
+    if res.virtual_cameras is not None:
+        cols["virtual_cameras"] = res.virtual_cameras
+    write_table(path, cols, SCHEMA, VERSION, metadata=metadata)
+
+
+def read_fit_table(path) -> tuple[dict, dict]:
+    """Read a ``fit`` table: ``(columns, metadata)``."""
+    return read_table(path, SCHEMA, VERSION)
+
+
+def category_fit(category: str, method: str, settings: dict, annotation_paths: Sequence, detections_path,
+                 out_path, body, frames_dir=None, flow_path=None, mean_path=None, seed: int = 0,
+                 progress: Callable | None = None) -> dict:
+    """Fit a category's test frames with one method and write ``fit/{method}/{category}.parquet``.
+
+    Args:
+        settings: the method's fit settings (:class:`FitSettings` fields plus ``max_correspondences``).
+        flow_path: ``flow/{category}.pt`` (methods with the prior); mean_path: ``occlusion/{category}.mean.npz``.
+    Returns:
+        figures for the log and MLflow.
+    """
+    from hoi.objects import load_template
+
+    settings = dict(settings)
+    n_corr = int(settings.pop("max_correspondences", 300))
+    cfg = FitSettings.from_dict(settings)
+    template = load_template(category)
+    flow = mean = None
+    if cfg.uses_prior:
+        from hoi.flow.model import load_flow
+
+        if flow_path is None or not os.path.exists(flow_path):
+            raise FileNotFoundError(f"{category}/{method}: the flow {flow_path} is missing; run the flow stage first")
+        flow = load_flow(flow_path)
+    if cfg.uses_contact:
+        from hoi.occlusion.mean import load_mean_occlusion
+
+        mean = load_mean_occlusion(mean_path, category)
+    crop = flow.config.image_size if (flow is not None and flow.config.condition == "image") else None
+    inp = load_fit_inputs(category, annotation_paths, detections_path, frames_dir, crop, n_corr, seed)
+    pairs = phosa_part_pairs(category, body, template) if cfg.interaction == "phosa" else None
+    log.info("%s/%s: fitting %d test frames (%d + %d steps)", category, method, len(inp), cfg.steps_object,
+             cfg.steps_all)
+    res = fit_frames(inp, body, template, cfg, flow=flow, mean_map=mean, phosa_pairs=pairs, seed=seed,
+                     progress=progress)
+    write_fit_table(out_path, inp, res, len(template.articulation),
+                    {"category": category, "method": method, "settings": {**settings, "max_correspondences": n_corr},
+                     "flow": str(flow_path) if flow is not None else None})
+    summary = {"frames": len(inp), "seconds": res.seconds, "seconds_per_frame": res.seconds / len(inp),
+               **{f"loss_{k}": float(np.mean(v)) for k, v in res.losses.items()},
+               "contact_body_mean": float(res.contact_candidates[:, 0].mean()),
+               "contact_object_mean": float(res.contact_candidates[:, 1].mean())}
+    log.info("%s/%s: %s", category, method, summary)
+    return summary

@@ -1,0 +1,403 @@
+"""The paper's result tables from the per-(method, category) metric JSON records.
+
+A record (``metrics/{method}/{category}.json``)::
+
+    {"method": "ours", "category": "bicycle", "frames": 24,
+     "settings": {"lambda_prior": 0.1, "lambda_contact": 1.0, "interaction": "wildhoi",
+                  "virtual_cameras": 8, "flow_supervision": "2d-knn"},
+     "metrics": {six keys of hoi.metrics.METRIC_KEYS}, "init_metrics": {the same six}}
+
+``interaction`` is ``"wildhoi"`` (the paper's prior/contact losses) or ``"phosa"`` (PHOSA's interaction losses
+instead); ``flow_supervision`` is ``"3d"``, ``"2d-gt"`` or ``"2d-knn"``.
+
+Method means are unweighted means over the categories the method has records for (the paper's per-category
+tables average categories the same way). Tables select rows by *settings*, never by method name:
+
+- main comparison: every ``interaction == "phosa"`` method and every *full* method (``interaction ==
+  "wildhoi"``, ``lambda_prior > 0``, ``lambda_contact > 0``, ``virtual_cameras == 8``, ``flow_supervision ==
+  "2d-knn"``); WildHOI-protocol columns, a BEHAVE-protocol table, and a per-category translation table of every
+  method (methods as rows, categories as columns, as the paper's supplementary per-category table);
+- loss ablation: wildhoi methods at ``m = 8``, 2d-knn, rows by (prior on/off, contact on/off);
+- virtual cameras: wildhoi methods with prior and contact on, 2d-knn, sorted by ``m``;
+- supervision: wildhoi methods with prior and contact on, ``m = 8``, ordered 3d, 2d-gt, 2d-knn.
+
+Every table starts with an ``init`` row: the initial estimate's means (all methods share the init; per category
+the record of the alphabetically first method is used), over the categories the table's rows cover.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+
+import pandas as pd
+
+from hoi.io.atomic import atomic_path, write_bytes
+
+from .evaluate import METRIC_KEYS
+
+__all__ = [
+    "SETTING_KEYS",
+    "read_metric_records",
+    "summary_markdown",
+    "summary_table",
+    "validate_record",
+    "write_summary",
+]
+
+#: The settings every record carries (the table selectors).
+SETTING_KEYS: tuple[str, ...] = ("lambda_prior", "lambda_contact", "interaction", "virtual_cameras",
+                                 "flow_supervision")
+INTERACTIONS = ("wildhoi", "phosa")
+SUPERVISIONS = ("3d", "2d-gt", "2d-knn")
+SUPERVISION_LABELS = {"3d": "3D", "2d-gt": "2D (GT grouping)", "2d-knn": "2D (KNN)"}
+#: The virtual-camera counts of the paper's ablation.
+PAPER_VIRTUAL_CAMERAS = (1, 4, 8, 16, 32)
+DEFAULT_M = 8
+DEFAULT_SUPERVISION = "2d-knn"
+_TOP_KEYS = ("method", "category", "frames", "settings", "metrics", "init_metrics")
+_MAIN_COLS = (("wildhoi_smpl_cm", "SMPL (cm)"), ("wildhoi_object_cm", "Obj. (cm)"), ("rotation_deg", "Rot. (deg)"),
+              ("translation_cm", "Transl. (cm)"))
+_BEHAVE_COLS = (("behave_smpl_cm", "SMPL (cm)"), ("behave_object_cm", "Obj. (cm)"))
+MEAN = "mean"
+
+
+# ----------------------------------------------------------------------------- records
+def validate_record(record, source: str | os.PathLike | None = None) -> dict:
+    """Check one metric record (see the module docstring); returns it.
+
+    Raises:
+        ValueError: a missing key or a wrong type, naming ``source`` (a file name) when given.
+    """
+    where = f"{source}: " if source is not None else ""
+    if not isinstance(record, dict):
+        raise ValueError(f"{where}a metric record must be a JSON object, got {type(record).__name__}")
+    missing = [k for k in _TOP_KEYS if k not in record]
+    if missing:
+        raise ValueError(f"{where}metric record is missing keys {missing}")
+    for k in ("method", "category"):
+        if not isinstance(record[k], str) or not record[k]:
+            raise ValueError(f"{where}{k!r} must be a non-empty string, got {record[k]!r}")
+    if record["category"] == MEAN:
+        raise ValueError(f"{where}category {MEAN!r} is reserved for the per-method means")
+    if not _is_int(record["frames"]) or record["frames"] < 0:
+        raise ValueError(f"{where}'frames' must be a non-negative integer, got {record['frames']!r}")
+    settings = record["settings"]
+    if not isinstance(settings, dict):
+        raise ValueError(f"{where}'settings' must be an object")
+    missing = [k for k in SETTING_KEYS if k not in settings]
+    if missing:
+        raise ValueError(f"{where}'settings' is missing keys {missing}")
+    for k in ("lambda_prior", "lambda_contact"):
+        if not _is_number(settings[k]):
+            raise ValueError(f"{where}settings.{k} must be a finite number, got {settings[k]!r}")
+    if settings["interaction"] not in INTERACTIONS:
+        raise ValueError(f"{where}settings.interaction must be one of {INTERACTIONS}, got {settings['interaction']!r}")
+    if not _is_int(settings["virtual_cameras"]) or settings["virtual_cameras"] < 1:
+        raise ValueError(f"{where}settings.virtual_cameras must be a positive integer, "
+                         f"got {settings['virtual_cameras']!r}")
+    if settings["flow_supervision"] not in SUPERVISIONS:
+        raise ValueError(f"{where}settings.flow_supervision must be one of {SUPERVISIONS}, "
+                         f"got {settings['flow_supervision']!r}")
+    for group in ("metrics", "init_metrics"):
+        m = record[group]
+        if not isinstance(m, dict):
+            raise ValueError(f"{where}{group!r} must be an object")
+        missing = [k for k in METRIC_KEYS if k not in m]
+        if missing:
+            raise ValueError(f"{where}{group!r} is missing keys {missing}")
+        bad = [k for k in METRIC_KEYS if not _is_number(m[k])]
+        if bad:
+            raise ValueError(f"{where}{group}: {bad} must be finite numbers")
+    return record
+
+
+def read_metric_records(paths: Iterable[str | os.PathLike]) -> list[dict]:
+    """Read and validate metric JSON files.
+
+    Args:
+        paths: the ``metrics/{method}/{category}.json`` files.
+
+    Returns:
+        The records, in the order of ``paths``.
+
+    Raises:
+        FileNotFoundError: a missing file (named).
+        ValueError: a file that is not valid JSON or misses keys (named).
+    """
+    records = []
+    for p in paths:
+        path = Path(p)
+        if not path.is_file():
+            raise FileNotFoundError(f"{path}: no such metrics file")
+        try:
+            record = json.loads(path.read_text(encoding="utf-8"))
+        except (json.JSONDecodeError, UnicodeDecodeError) as e:
+            raise ValueError(f"{path}: not valid JSON ({e})") from None
+        records.append(validate_record(record, source=path))
+    return records
+
+
+def _is_number(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def _is_int(x) -> bool:
+    return isinstance(x, int) and not isinstance(x, bool)
+
+
+def _checked(records: Sequence[dict]) -> list[dict]:
+    records = [validate_record(r, source=f"record {i} ({r.get('method')}/{r.get('category')})"
+                               if isinstance(r, dict) else f"record {i}") for i, r in enumerate(records)]
+    seen: dict[tuple[str, str], int] = {}
+    settings: dict[str, dict] = {}
+    for i, r in enumerate(records):
+        key = (r["method"], r["category"])
+        if key in seen:
+            raise ValueError(f"records {seen[key]} and {i}: two records for method {key[0]!r}, category {key[1]!r}")
+        seen[key] = i
+        s = {k: r["settings"][k] for k in SETTING_KEYS}
+        if settings.setdefault(r["method"], s) != s:
+            raise ValueError(f"method {r['method']!r} has different settings across categories: "
+                             f"{settings[r['method']]} vs {s} ({r['category']})")
+    return records
+
+
+# ----------------------------------------------------------------------------- the CSV table
+def summary_table(records: Sequence[dict]) -> pd.DataFrame:
+    """One row per (method, category) and one per method with category ``"mean"``.
+
+    Args:
+        records: validated metric records (see the module docstring).
+
+    Returns:
+        DataFrame with columns ``method, category, frames``, the six metrics, the settings
+        (:data:`SETTING_KEYS`) and the six ``init_`` metrics; methods sorted by name, categories sorted, each
+        method's ``mean`` row (unweighted mean over its categories; ``frames`` summed) last.
+    """
+    records = _checked(records)
+    columns = ["method", "category", "frames", *METRIC_KEYS, *SETTING_KEYS, *(f"init_{k}" for k in METRIC_KEYS)]
+    rows = []
+    for method in sorted({r["method"] for r in records}):
+        own = sorted((r for r in records if r["method"] == method), key=lambda r: r["category"])
+        for r in own:
+            rows.append({"method": method, "category": r["category"], "frames": r["frames"], **r["metrics"],
+                         **{k: r["settings"][k] for k in SETTING_KEYS},
+                         **{f"init_{k}": r["init_metrics"][k] for k in METRIC_KEYS}})
+        mean = {"method": method, "category": MEAN, "frames": sum(r["frames"] for r in own),
+                **{k: r0 for k, r0 in own[0]["settings"].items() if k in SETTING_KEYS}}
+        for k in METRIC_KEYS:
+            mean[k] = sum(r["metrics"][k] for r in own) / len(own)
+            mean[f"init_{k}"] = sum(r["init_metrics"][k] for r in own) / len(own)
+        rows.append(mean)
+    return pd.DataFrame(rows, columns=columns)
+
+
+# ----------------------------------------------------------------------------- selection
+def _full(s: dict) -> bool:
+    return (s["interaction"] == "wildhoi" and s["lambda_prior"] > 0 and s["lambda_contact"] > 0
+            and s["virtual_cameras"] == DEFAULT_M and s["flow_supervision"] == DEFAULT_SUPERVISION)
+
+
+def _loss_ablation(s: dict) -> bool:
+    return (s["interaction"] == "wildhoi" and s["virtual_cameras"] == DEFAULT_M
+            and s["flow_supervision"] == DEFAULT_SUPERVISION)
+
+
+def _camera_ablation(s: dict) -> bool:
+    return (s["interaction"] == "wildhoi" and s["lambda_prior"] > 0 and s["lambda_contact"] > 0
+            and s["flow_supervision"] == DEFAULT_SUPERVISION)
+
+
+def _supervision_ablation(s: dict) -> bool:
+    return (s["interaction"] == "wildhoi" and s["lambda_prior"] > 0 and s["lambda_contact"] > 0
+            and s["virtual_cameras"] == DEFAULT_M)
+
+
+class _Methods:
+    """Per-method settings, per-category metrics and category means, plus the shared init per category."""
+
+    def __init__(self, records: list[dict]):
+        self.names = sorted({r["method"] for r in records})
+        self.categories = sorted({r["category"] for r in records})
+        self.settings = {r["method"]: r["settings"] for r in records}
+        self.by_cat = {(r["method"], r["category"]): r for r in records}
+        self.init: dict[str, dict] = {}
+        self.init_source: dict[str, str] = {}
+        self.init_mismatch: list[str] = []
+        for c in self.categories:
+            own = [self.by_cat[(m, c)] for m in self.names if (m, c) in self.by_cat]
+            self.init[c], self.init_source[c] = own[0]["init_metrics"], own[0]["method"]
+            if any(any(abs(o["init_metrics"][k] - self.init[c][k]) > 1e-6 * max(1.0, abs(self.init[c][k]))
+                       for k in METRIC_KEYS) for o in own[1:]):
+                self.init_mismatch.append(c)
+
+    def cats(self, method: str) -> list[str]:
+        return [c for c in self.categories if (method, c) in self.by_cat]
+
+    def mean(self, method: str, key: str) -> float:
+        cs = self.cats(method)
+        return sum(self.by_cat[(method, c)]["metrics"][key] for c in cs) / len(cs)
+
+    def init_mean(self, key: str, categories: Iterable[str]) -> float:
+        cs = sorted(set(categories))
+        return sum(self.init[c][key] for c in cs) / len(cs)
+
+    def select(self, pred) -> list[str]:
+        return [m for m in self.names if pred(self.settings[m])]
+
+
+# ----------------------------------------------------------------------------- markdown
+def _fmt(x: float) -> str:
+    return f"{x:.2f}"
+
+
+def _md_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
+    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
+    return lines
+
+
+def _coverage_note(db: _Methods, methods: Sequence[str]) -> list[str]:
+    sets = {m: tuple(db.cats(m)) for m in methods}
+    if len(set(sets.values())) <= 1:
+        return []
+    return ["", "Note: these rows average over different categories: "
+            + "; ".join(f"{m}: {', '.join(c)}" for m, c in sets.items()) + "."]
+
+
+def _metric_rows(db: _Methods, methods: Sequence[str], cols, lead) -> list[list[str]]:
+    """``[lead(m)..., metric means...]`` rows for ``methods``, after an init row over their categories."""
+    cats = [c for m in methods for c in db.cats(m)]
+    rows = [[*lead(None), *(_fmt(db.init_mean(k, cats)) for k, _ in cols)]]
+    rows += [[*lead(m), *(_fmt(db.mean(m, k)) for k, _ in cols)] for m in methods]
+    return rows
+
+
+def _main_section(db: _Methods) -> list[str]:
+    out = ["## Main comparison", "",
+           "PHOSA-interaction methods vs the full method (prior and contact on, m = 8, 2D KNN supervision); "
+           "WildHOI protocol (body frame, no alignment), means over categories."]
+    phosa = db.select(lambda s: s["interaction"] == "phosa")
+    full = db.select(_full)
+    missing = []
+    if not phosa:
+        missing.append("a PHOSA-interaction method (settings.interaction = 'phosa')")
+    if not full:
+        missing.append("the full method (interaction 'wildhoi', lambda_prior > 0, lambda_contact > 0, "
+                       "virtual_cameras = 8, flow_supervision '2d-knn')")
+    rows = phosa + full
+    if rows:
+        lead = lambda m: ["init" if m is None else m]  # noqa: E731
+        out += ["", *_md_table(["Method", *(h for _, h in _MAIN_COLS)], _metric_rows(db, rows, _MAIN_COLS, lead))]
+        out += _coverage_note(db, rows)
+        out += ["", "### BEHAVE protocol", "",
+                "Chamfer distance after a similarity Procrustes alignment of the prediction onto the truth.", "",
+                *_md_table(["Method", *(h for _, h in _BEHAVE_COLS)], _metric_rows(db, rows, _BEHAVE_COLS, lead))]
+    if missing:
+        out += ["", "Missing: " + "; ".join(missing) + "."]
+    return out
+
+
+def _per_category_section(db: _Methods) -> list[str]:
+    out = ["### Object translation per category (cm)", "", "Every method; the last column is the mean over the "
+           "method's categories (a dash: no record)."]
+    header = ["Method", *db.categories, "mean"]
+    init = ["init", *(_fmt(db.init[c]["translation_cm"]) for c in db.categories),
+            _fmt(db.init_mean("translation_cm", db.categories))]
+    rows = [init]
+    for m in db.names:
+        rows.append([m, *(_fmt(db.by_cat[(m, c)]["metrics"]["translation_cm"]) if (m, c) in db.by_cat else "–"
+                          for c in db.categories), _fmt(db.mean(m, "translation_cm"))])
+    return out + ["", *_md_table(header, rows)]
+
+
+def _loss_section(db: _Methods) -> list[str]:
+    out = ["## Loss ablation", "", "WildHOI-interaction methods at m = 8 with 2D KNN supervision; WildHOI protocol."]
+    combos = lambda m: (db.settings[m]["lambda_prior"] > 0, db.settings[m]["lambda_contact"] > 0)  # noqa: E731
+    rows = sorted(db.select(_loss_ablation), key=lambda m: (combos(m), m))
+    mark = lambda on: "✓" if on else "✗"  # noqa: E731
+    present = {combos(m) for m in rows}
+    missing = [f"prior {mark(p)} contact {mark(c)}" for p in (False, True) for c in (False, True)
+               if (p, c) not in present]
+    if rows:
+        lead = lambda m: ["init", "–", "–"] if m is None else [m, *map(mark, combos(m))]  # noqa: E731
+        out += ["", *_md_table(["Method", "L_prior", "L_contact", *(h for _, h in _MAIN_COLS)],
+                               _metric_rows(db, rows, _MAIN_COLS, lead))]
+        out += _coverage_note(db, rows)
+    if missing:
+        out += ["", "Missing: " + ", ".join(missing) + "."]
+    return out
+
+
+def _camera_section(db: _Methods) -> list[str]:
+    out = ["## Virtual cameras", "", "Prior and contact on, 2D KNN supervision, varying the number of virtual "
+           "cameras m; WildHOI protocol."]
+    rows = sorted(db.select(_camera_ablation), key=lambda m: (db.settings[m]["virtual_cameras"], m))
+    present = {db.settings[m]["virtual_cameras"] for m in rows}
+    missing = [str(m) for m in PAPER_VIRTUAL_CAMERAS if m not in present]
+    if rows:
+        lead = lambda m: ["init", "–"] if m is None else [m, str(db.settings[m]["virtual_cameras"])]  # noqa: E731
+        out += ["", *_md_table(["Method", "m", *(h for _, h in _MAIN_COLS)], _metric_rows(db, rows, _MAIN_COLS, lead))]
+        out += _coverage_note(db, rows)
+    if missing:
+        out += ["", f"Missing: m = {', '.join(missing)} (the paper varies m over "
+                    f"{', '.join(map(str, PAPER_VIRTUAL_CAMERAS))})."]
+    return out
+
+
+def _supervision_section(db: _Methods) -> list[str]:
+    out = ["## Supervision", "", "Prior and contact on, m = 8, varying the flow's training supervision; "
+           "WildHOI protocol."]
+    order = {s: i for i, s in enumerate(SUPERVISIONS)}
+    rows = sorted(db.select(_supervision_ablation), key=lambda m: (order[db.settings[m]["flow_supervision"]], m))
+    present = {db.settings[m]["flow_supervision"] for m in rows}
+    missing = [SUPERVISION_LABELS[s] for s in SUPERVISIONS if s not in present]
+    if rows:
+        lead = (lambda m: ["init", "–"] if m is None  # noqa: E731
+                else [m, SUPERVISION_LABELS[db.settings[m]["flow_supervision"]]])
+        out += ["", *_md_table(["Method", "Supervision", *(h for _, h in _MAIN_COLS)],
+                               _metric_rows(db, rows, _MAIN_COLS, lead))]
+        out += _coverage_note(db, rows)
+    if missing:
+        out += ["", "Missing: " + ", ".join(missing) + "."]
+    return out
+
+
+def summary_markdown(records: Sequence[dict]) -> str:
+    """The paper's tables as Markdown (sections and row selection in the module docstring).
+
+    Args:
+        records: metric records (validated here).
+
+    Returns:
+        Markdown text: main comparison (WildHOI and BEHAVE protocol, per-category translation), loss ablation,
+        virtual cameras, supervision. A section whose rows are missing says which ones.
+    """
+    records = _checked(records)
+    if not records:
+        return "# Results\n\nNo metric records.\n"
+    db = _Methods(records)
+    out = ["# Results", "",
+           f"{len(db.names)} methods over {len(db.categories)} categories ({', '.join(db.categories)}). "
+           "Errors: chamfer distances of the body (SMPL) and object meshes from 10,000 surface samples each, "
+           "object rotation error (symmetry-aware) and translation error relative to the body; lower is better. "
+           "Means are unweighted over categories. The `init` row is the initial estimate."]
+    if db.init_mismatch:
+        out += ["", "Note: the methods' initial estimates differ for " + ", ".join(db.init_mismatch)
+                + "; the init row uses " + ", ".join(f"{c}: {db.init_source[c]}" for c in db.init_mismatch) + "."]
+    for section in (_main_section, _per_category_section, _loss_section, _camera_section, _supervision_section):
+        out += ["", *section(db)]
+    return "\n".join(out) + "\n"
+
+
+def write_summary(records: Sequence[dict], csv_path: str | os.PathLike, md_path: str | os.PathLike) -> None:
+    """Write :func:`summary_table` as CSV and :func:`summary_markdown` as Markdown, each atomically."""
+    table = summary_table(records)
+    text = summary_markdown(records)
+    with atomic_path(csv_path) as tmp:
+        table.to_csv(tmp, index=False)
+    write_bytes(md_path, text.encode("utf-8"))

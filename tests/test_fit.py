@@ -1,0 +1,325 @@
+"""hoi.fit: each loss against a naive reference or a closed form, zero/minimal at the truth, finite gradients;
+a fit started at the truth stays there; settings and input errors."""
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from hoi.fit import FitInputs, FitSettings, fit_frames, relative_object_pose
+from hoi.fit import losses as L
+from hoi.geometry import axis_angle_to_matrix, points_to_25d, project
+
+DT = torch.float64
+
+
+def rand_rot(n, seed=0, scale=1.0):
+    g = torch.Generator().manual_seed(seed)
+    return axis_angle_to_matrix(scale * torch.randn(n, 3, generator=g, dtype=DT))
+
+
+K2 = torch.tensor([[300.0, 300.0, 128.0, 128.0], [250.0, 260.0, 120.0, 130.0]], dtype=DT)
+
+
+# ------------------------------------------------------------------------------------------------ L_J
+def test_joint_loss_matches_naive_and_is_zero_at_truth():
+    g = torch.Generator().manual_seed(0)
+    X = torch.randn(2, 22, 3, generator=g, dtype=DT) * 0.3 + torch.tensor([0, 0, 3.0], dtype=DT)
+    uv = project(X, K2)
+    conf = torch.rand(2, 22, generator=g, dtype=DT)
+    assert torch.allclose(L.joint_loss(X, K2, uv, conf), torch.zeros(2, dtype=DT), atol=1e-18)
+    kp = uv + torch.randn(2, 22, 2, generator=g, dtype=DT)
+    got = L.joint_loss(X, K2, kp, conf)
+    for b in range(2):
+        num = sum(conf[b, j] * ((uv[b, j] - kp[b, j]) ** 2).sum() for j in range(22))
+        assert torch.isclose(got[b], num / conf[b].sum())
+    Xg = X.clone().requires_grad_(True)
+    assert torch.autograd.gradcheck(lambda x: L.joint_loss(x, K2, kp, conf), (Xg,))
+
+
+# ------------------------------------------------------------------------------------------------ L_coor
+def corr_setup(seed=0, M=50):
+    g = torch.Generator().manual_seed(seed)
+    c = torch.randn(2, M, 3, generator=g, dtype=DT) * 0.2
+    R = rand_rot(2, seed)
+    t = torch.tensor([[0.1, -0.2, 3.0], [-0.3, 0.1, 2.5]], dtype=DT)
+    px = project(c @ R.transpose(1, 2) + t[:, None], K2)
+    return c, R, t, px
+
+
+def test_correspondence_loss_zero_at_truth_and_naive_trim():
+    c, R, t, px = corr_setup()
+    w = torch.ones(2, 50, dtype=DT)
+    pts = (c @ R.transpose(1, 2) + t[:, None])[:, None]
+    assert L.correspondence_loss(pts, K2, px, w, trim=0.02).abs().max() < 1e-18
+    # one gross outlier per frame: dropped by the 2% trim (floor(0.02 * 50) = 1 pixel), counted without it
+    bad = px.clone()
+    bad[:, 7] += 80.0
+    noisy = bad + 0.5
+    got = L.correspondence_loss(pts, K2, noisy, w, trim=0.02)
+    uv = project(pts[:, 0], K2)
+    for b in range(2):
+        r2 = ((uv[b] - noisy[b]) ** 2).sum(-1)
+        keep = torch.argsort(r2)[:-1]
+        assert torch.isclose(got[b], r2[keep].mean())
+    assert torch.allclose(L.correspondence_loss(pts, K2, noisy, w, trim=0.0),
+                          ((uv - noisy) ** 2).sum(-1).mean(-1))
+
+
+def test_correspondence_loss_min_over_symmetric_alternatives_and_padding():
+    c, R, t, px = corr_setup(1)
+    S = axis_angle_to_matrix(torch.tensor([[0.0, math.pi, 0.0]], dtype=DT))[0]
+    # the pose R S^-1 sees S c where R sees c: alternative 1 of that pose fits exactly
+    Rt = R @ S.T
+    alts = torch.stack([c, c @ S.T], 1)  # (B, 2, M, 3)
+    pts = alts @ Rt[:, None].transpose(-1, -2) + t[:, None, None]
+    w = torch.ones(2, 50, dtype=DT)
+    w[:, 40:] = 0  # padding entries must not count, whatever their values
+    px_pad = px.clone()
+    px_pad[:, 40:] = 1e4
+    assert L.correspondence_loss(pts, K2, px_pad, w, trim=0.0).abs().max() < 1e-16
+    assert L.correspondence_loss(pts[:, :1], K2, px_pad, w, trim=0.0).min() > 1.0
+
+
+# ------------------------------------------------------------------------------------------------ L_norm
+def test_norm_loss_zero_at_estimate_and_gradients():
+    g = torch.Generator().manual_seed(0)
+    pose, betas = torch.randn(3, 21, 3, generator=g, dtype=DT), torch.randn(3, 6, generator=g, dtype=DT)
+    s = torch.ones(3, dtype=DT)
+    assert L.norm_loss(pose, pose, betas, betas, s).abs().max() == 0
+    s2 = torch.tensor([1.2, 0.9, 1.0], dtype=DT)
+    assert torch.allclose(L.norm_loss(pose, pose, betas, betas, s2), (s2 - 1) ** 2)
+    p = pose.clone().requires_grad_(True)
+    assert torch.autograd.gradcheck(lambda x: L.norm_loss(x, pose, betas, betas, s2, 0.3, 0.2), (p,))
+
+
+# ------------------------------------------------------------------------------------------------ L_contact
+def test_contact_loss_matches_naive_weighted_chamfer():
+    g = torch.Generator().manual_seed(0)
+    a, b = torch.randn(2, 7, 3, generator=g, dtype=DT), torch.randn(2, 5, 3, generator=g, dtype=DT)
+    wa, wb = torch.rand(2, 7, generator=g, dtype=DT), torch.rand(2, 5, generator=g, dtype=DT)
+    wa[0, 3] = 0  # padding
+    wb[1, 0] = 0
+    got = L.contact_loss(a, wa, b, wb)
+    for f in range(2):
+        ia, ib = torch.nonzero(wa[f] > 0)[:, 0], torch.nonzero(wb[f] > 0)[:, 0]
+        d_ab = [min(float((a[f, i] - b[f, j]).norm()) for j in ib) for i in ia]
+        d_ba = [min(float((b[f, j] - a[f, i]).norm()) for i in ia) for j in ib]
+        ref = (sum(float(wa[f, i]) * d for i, d in zip(ia, d_ab)) / float(wa[f, ia].sum())
+               + sum(float(wb[f, j]) * d for j, d in zip(ib, d_ba)) / float(wb[f, ib].sum()))
+        assert math.isclose(float(got[f]), ref, rel_tol=1e-10)
+    assert L.contact_loss(a, wa, a, wa).abs().max() < 1e-12  # touching sets: zero
+    empty = torch.zeros(2, 5, dtype=DT)
+    assert (L.contact_loss(a, wa, b, empty) == 0).all()  # no candidates: no loss, no NaN
+    x = a.clone().requires_grad_(True)
+    L.contact_loss(x, wa, b, empty).sum().backward()
+    assert torch.isfinite(x.grad).all()
+
+
+# ------------------------------------------------------------------------------------------------ L_prior
+def test_prior_loss_equals_naive_negative_log_prob():
+    from hoi.flow import FlowConfig, HOIFlow
+
+    n_kp = 4
+    flow = HOIFlow(FlowConfig(dim=3 * (n_kp + 1), depth=2, width=16, condition="none")).double().eval()
+    g = torch.Generator().manual_seed(0)
+    X = torch.randn(2, n_kp, 3, generator=g, dtype=DT)
+    cams = torch.randn(2, 3, 3, generator=g, dtype=DT) * 3
+    got = L.prior_loss(flow, None, X, cams)
+    for b in range(2):
+        lp = [flow.log_prob(points_to_25d(X[b], cams[b, j]).reshape(1, -1))[0] for j in range(3)]
+        assert torch.isclose(got[b], -torch.stack(lp).mean() / (3 * (n_kp + 1)))
+    Xg, cg = X.clone().requires_grad_(True), cams.clone().requires_grad_(True)
+    L.prior_loss(flow, None, Xg, cg).sum().backward()
+    assert torch.isfinite(Xg.grad).all() and torch.isfinite(cg.grad).all() and Xg.grad.abs().sum() > 0
+
+
+# ------------------------------------------------------------------------------------------------ PHOSA terms
+def test_coarse_and_fine_interaction_closed_forms():
+    body = torch.zeros(1, 4, 3, dtype=DT)
+    body[0, :, 0] = torch.tensor([-1.0, 1.0, -1.0, 1.0])
+    body[0, :, 1] = torch.tensor([-1.0, -1.0, 1.0, 1.0])
+    obj = body * 0.1 + torch.tensor([0.5, 0.0, 0.0], dtype=DT)  # inside the body's box: centroid distance 0.5
+    assert torch.isclose(L.coarse_interaction_loss(body, obj), torch.tensor([0.5], dtype=DT))
+    far = body * 0.1 + torch.tensor([5.0, 0.0, 0.0], dtype=DT)  # boxes apart: no coarse loss
+    assert L.coarse_interaction_loss(body, far)[0] == 0
+    pairs = [(torch.tensor([0, 2]), torch.tensor([0])), (torch.tensor([1]), torch.tensor([3]))]
+    # pair 1: centroid (-1, 0, 0) vs obj[0] = (0.4, -0.1, 0): 1.4036 > threshold 1 -> off; pair 2: |(1,-1,0)-(0.6,0.1,0)|
+    d2 = float(np.linalg.norm([0.4, -1.1, 0.0]))
+    assert torch.isclose(L.fine_interaction_loss(body, obj, pairs, 1.2), torch.tensor([d2], dtype=DT))
+    d1 = float(np.linalg.norm([1.4, 0.1, 0.0]))
+    assert torch.isclose(L.fine_interaction_loss(body, obj, pairs, 2.0), torch.tensor([d1 + d2], dtype=DT))
+
+
+def test_splat_depth_matches_naive_loop():
+    g = torch.Generator().manual_seed(0)
+    P = torch.randn(2, 300, 3, generator=g, dtype=DT) * torch.tensor([0.6, 0.6, 0.3], dtype=DT) \
+        + torch.tensor([0, 0, 3.0], dtype=DT)
+    D = L.splat_depth(P, K2, 256, 256, stride=8)
+    uv = project(P, K2)
+    ref = np.full((2, 32, 32), np.inf)
+    for b in range(2):
+        for i in range(300):
+            c, r = int(np.floor(float(uv[b, i, 0]) / 8)), int(np.floor(float(uv[b, i, 1]) / 8))
+            if 0 <= c < 32 and 0 <= r < 32:
+                ref[b, r, c] = min(ref[b, r, c], float(P[b, i, 2]))
+    assert np.array_equal(D.numpy(), ref)
+    Pg = P.clone().requires_grad_(True)
+    d = L.splat_depth(Pg, K2, 256, 256, stride=8)
+    d[torch.isfinite(d)].sum().backward()
+    assert Pg.grad[..., 2].sum() == torch.isfinite(d).sum()  # one unit of gradient per covered cell
+
+
+def test_ordinal_depth_penalises_the_wrong_order():
+    person = torch.zeros(1, 2, 2, dtype=torch.bool)
+    person[0, 0] = True  # top row: the person is in front
+    obj = ~person
+    near, far = torch.full((1, 2, 2), 2.0, dtype=DT), torch.full((1, 2, 2), 3.0, dtype=DT)
+    body_d = torch.where(person, near, far)  # consistent with the masks
+    obj_d = torch.where(person, far, near)
+    good = L.ordinal_depth_loss(body_d, obj_d, person, obj)
+    bad = L.ordinal_depth_loss(obj_d, body_d, person, obj)
+    assert torch.isclose(good, torch.nn.functional.softplus(torch.tensor([-1.0], dtype=DT)))
+    assert torch.isclose(bad, torch.nn.functional.softplus(torch.tensor([1.0], dtype=DT)))
+    uncovered = torch.full((1, 2, 2), float("inf"), dtype=DT)
+    assert L.ordinal_depth_loss(uncovered, obj_d, person, obj)[0] == 0
+
+
+# ------------------------------------------------------------------------------------------------ settings
+def test_settings_validation():
+    with pytest.raises(ValueError, match="interaction"):
+        FitSettings(interaction="magic")
+    with pytest.raises(ValueError, match="lambda_prior"):
+        FitSettings(lambda_prior=-1.0)
+    with pytest.raises(ValueError, match="unknown settings"):
+        FitSettings.from_dict({"lambda_priors": 0.1})
+    s = FitSettings(lambda_prior=0.0, lambda_contact=0.0)
+    assert not s.uses_prior and not s.uses_contact and not s.needs_vertices
+    assert FitSettings(interaction="phosa", lambda_fine=1.0).needs_vertices
+
+
+def test_relative_object_pose_round_trip():
+    cam_R, R_c = rand_rot(3, 1), rand_rot(3, 2)
+    g = torch.Generator().manual_seed(0)
+    cam_T, t_c = torch.randn(3, 3, generator=g, dtype=DT), torch.randn(3, 3, generator=g, dtype=DT)
+    R_rel, t_rel = relative_object_pose(cam_R, cam_T, R_c, t_c)
+    X = torch.randn(3, 5, 3, generator=g, dtype=DT)
+    via_body = (X @ R_rel.transpose(1, 2) + t_rel[:, None]) @ cam_R.transpose(1, 2) + cam_T[:, None]
+    direct = X @ R_c.transpose(1, 2) + t_c[:, None]
+    assert torch.allclose(via_body, direct, atol=1e-12)
+
+
+# ------------------------------------------------------------------------------------------------ whole fit
+def truth_scene(body, template, B=2, seed=0):
+    """Exact observations of a known scene: keypoints, correspondences, masks, estimates = the truth."""
+    from hoi.render import rasterize
+
+    rng = np.random.default_rng(seed)
+    W = H = 160
+    K = np.tile([200.0, 200.0, 80.0, 80.0], (B, 1))
+    betas = rng.normal(0, 0.3, (B, body.num_betas))
+    pose = rng.normal(0, 0.1, (B, 21, 3))
+    cam_R = axis_angle_to_matrix(torch.as_tensor(rng.normal(0, 0.2, (B, 3)) + [0, math.pi, 0])).numpy()
+    cam_T = np.array([[0.05, 0.1, 4.0], [-0.1, 0.0, 4.5]])[:B]
+    R_rel = axis_angle_to_matrix(torch.as_tensor(rng.normal(0, 0.5, (B, 3)))).numpy()
+    t_rel = np.array([[0.3, 0.1, 0.3], [-0.3, 0.0, 0.35]])[:B]
+    with torch.no_grad():
+        out = body(torch.as_tensor(betas, dtype=body.dtype), torch.as_tensor(pose, dtype=body.dtype))
+    joints, verts = out.joints.double().numpy(), out.vertices.double().numpy()
+    R_c = cam_R @ R_rel
+    t_c = np.einsum("bij,bj->bi", cam_R, t_rel) + cam_T
+    kp = project(torch.as_tensor(joints @ cam_R.transpose(0, 2, 1) + cam_T[:, None]), torch.as_tensor(K)).numpy()
+    V = template.vertices
+    idx = rng.choice(len(V), 120, replace=False)
+    px = project(torch.as_tensor(V[idx] @ R_c.transpose(0, 2, 1) + t_c[:, None]), torch.as_tensor(K)).numpy()
+    pm, om = [], []
+    for b in range(B):
+        vb = verts[b] @ cam_R[b].T + cam_T[b]
+        vo = (V @ R_rel[b].T + t_rel[b]) @ cam_R[b].T + cam_T[b]
+        fr = rasterize([(vb, body.faces.numpy()), (vo, template.faces)], *K[b], W, H)
+        pm.append(fr.mask(0))
+        om.append(fr.mask(1))
+    inp = FitInputs(video=["v"] * B, frame_id=np.arange(B), K=K, width=W, height=H, keypoints=kp,
+                    keypoint_conf=np.ones((B, 22)), person_mask=np.stack(pm), object_mask=np.stack(om),
+                    corr_pixels=px, corr_coords=np.tile(V[idx], (B, 1, 1)), corr_weights=np.ones((B, 120)),
+                    init_betas=betas, init_body_pose=pose, init_cam_R=cam_R, init_cam_T=cam_T, init_obj_R=R_c,
+                    init_obj_t=t_c)
+    return inp, dict(betas=betas, body_pose=pose, cam_R=cam_R, cam_T=cam_T, obj_R=R_rel, obj_t=t_rel)
+
+
+def test_fit_started_at_truth_stays_there(anny_body):
+    from hoi.objects import load_template
+
+    template = load_template("barbell")
+    inp, truth = truth_scene(anny_body, template)
+    s = FitSettings(steps_object=20, steps_all=20, lr=0.01, lambda_prior=0.0, lambda_contact=0.0)
+    res = fit_frames(inp, anny_body, template, s)
+    # Adam's first steps have the size of lr whatever the gradient: "stays" means within a pixel and a centimetre
+    assert res.losses["coor"].max() < 0.1 * 1.0 and res.losses["J"].max() < 0.01 * 1.0
+    assert np.abs(res.obj_t - truth["obj_t"]).max() < 0.02  # relative: carries the body depth drift below
+    # body depth from 2D joints alone is flat-ish (shape trades against distance): half a percent of 4 m
+    assert np.abs(res.cam_T - truth["cam_T"]).max() < 0.02
+    assert np.allclose(res.init["obj_t"], truth["obj_t"], atol=1e-5)
+    assert np.abs(res.obj_scale - 1).max() < 0.02
+
+
+def test_phosa_fit_keeps_the_image_fit(anny_body):
+    """PHOSA's terms are not 0 at the truth (the coarse term pulls the centroids together): the object may slide
+    along its viewing ray, but it keeps its image-plane fit, and every term stays finite."""
+    from hoi.fit.stage import phosa_part_pairs
+    from hoi.objects import load_template
+
+    template = load_template("barbell")
+    inp, truth = truth_scene(anny_body, template)
+    s = FitSettings(steps_object=15, steps_all=15, lr=0.01, interaction="phosa", lambda_prior=0.0,
+                    lambda_contact=0.0, lambda_coarse=0.1, lambda_fine=1.0, lambda_depth=0.5)
+    res = fit_frames(inp, anny_body, template, s, phosa_pairs=phosa_part_pairs("barbell", anny_body, template))
+    assert {"coarse", "fine", "depth"} <= set(res.losses)
+    assert all(np.isfinite(v).all() for v in res.losses.values())
+    assert res.losses["coor"].max() < 0.1 * 5.0 and res.losses["J"].max() < 0.01 * 5.0
+
+
+def test_fit_recovers_scale_depth_and_contact_candidates(anny_body):
+    """A wrong object depth at the start: phase 1 keeps the image-plane fit and brings s back to ~1."""
+    from hoi.objects import load_template
+    from hoi.occlusion.mean import MeanOcclusion
+
+    template = load_template("barbell")
+    inp, truth = truth_scene(anny_body, template)
+    inp.init_obj_t = inp.init_obj_t * np.array([[1.0], [1.0]]) * 1.3  # 30% too far along the viewing ray
+    mean = MeanOcclusion(body=np.ones(anny_body.num_vertices), object=np.ones(template.num_vertices), n_frames=1)
+    s = FitSettings(steps_object=150, steps_all=0, lambda_prior=0.0, lambda_contact=0.0)
+    res = fit_frames(inp, anny_body, template, s)
+    err = np.linalg.norm(res.obj_t - truth["obj_t"], axis=-1)
+    init_err = np.linalg.norm(res.init["obj_t"] - truth["obj_t"], axis=-1)
+    assert (err < 0.1 * init_err).all(), (err, init_err)
+    assert np.abs(res.obj_scale - 1).max() < 1e-3
+    # phase 2 with the contact loss: candidates from the occlusion map (everything allowed by the mean map)
+    s = FitSettings(steps_object=150, steps_all=3, lambda_prior=0.0, lambda_contact=1.0, eta=0.5)
+    res = fit_frames(inp, anny_body, template, s, mean_map=mean)
+    assert (res.contact_candidates > 0).any() and np.isfinite(res.losses["contact"]).all()
+
+
+def test_fit_needs_flow_and_mean_map(anny_body):
+    from hoi.objects import load_template
+
+    template = load_template("barbell")
+    inp, _ = truth_scene(anny_body, template, B=1)
+    with pytest.raises(ValueError, match="no flow"):
+        fit_frames(inp, anny_body, template, FitSettings(lambda_contact=0.0))
+    with pytest.raises(ValueError, match="mean occlusion"):
+        fit_frames(inp, anny_body, template, FitSettings(lambda_prior=0.0))
+
+
+def test_fit_inputs_reject_bad_arrays(anny_body):
+    from hoi.objects import load_template
+
+    inp, _ = truth_scene(anny_body, load_template("barbell"), B=1)
+    kw = {k: getattr(inp, k) for k in inp.__dataclass_fields__}
+    with pytest.raises(ValueError, match="init_obj_t"):
+        FitInputs(**{**kw, "init_obj_t": np.full((1, 3), np.nan)})
+    with pytest.raises(ValueError, match="keypoints must have shape"):
+        FitInputs(**{**kw, "keypoints": np.zeros((1, 21, 2))})
+    with pytest.raises(ValueError, match="in front of the camera"):
+        FitInputs(**{**kw, "init_cam_T": np.array([[0.0, 0.0, -1.0]])})
