@@ -29,6 +29,10 @@ venv: $(STAMP)
 ## demo: run the whole DAG on the embedded synthetic world and print the metrics.
 demo: $(STAMP)
 	$(BIN)/snakemake --cores $(CORES) --configfile $(CONFIG) --workflow-profile workflow/profiles/default
+	@RES=$$($(BIN)/python -c "import yaml,sys; c={}; [c.update(yaml.safe_load(open(f)) or {}) for f in sys.argv[1:]]; print(c['results'])" config/config.yaml $(CONFIG)); \
+	awk '/^## Main comparison/{p=1} /^## Loss ablation|^## Virtual cameras|^## Supervision/{p=0} p' $$RES/metrics/summary.md; \
+	echo; echo "All tables: $$RES/metrics/summary.md; figures: $$RES/metrics/<method>/<category>.png"; \
+	echo "MLflow: $(BIN)/mlflow ui --backend-store-uri sqlite:///$$(cd $$RES && pwd)/mlflow.db"
 
 ## test: run the test suite.
 test: $(STAMP)

@@ -15,6 +15,8 @@ include: "workflow/rules/annotate.smk"
 include: "workflow/rules/occlusion.smk"
 include: "workflow/rules/knn.smk"
 include: "workflow/rules/flow.smk"
+include: "workflow/rules/fit.smk"
+include: "workflow/rules/metrics.smk"
 
 
 rule all:
@@ -26,6 +28,7 @@ rule all:
         all_occlusion(),
         all_knn(),
         all_flows(),
+        all_metrics(),
 
 
 rule category_target:

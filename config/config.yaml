@@ -17,9 +17,9 @@ data:
 
 world:                      # the synthetic world; per_category entries override these defaults
   defaults:
-    videos: {train: 16, test: 4}   # the 4:1 split by video
+    videos: {train: 8, test: 2}    # the 4:1 split by video (kept small: the whole default DAG runs in minutes)
     fps: 6
-    duration_s: 3.0
+    duration_s: 4.0
     width: 256
     height: 256
     away_fraction: 0.25     # share of videos whose first frames show the object put aside (no interaction)
@@ -93,3 +93,41 @@ flow:                       # the conditional normalizing flow per category (pap
     log_every: 25
     checkpoint_every: 100
   per_category: {}
+
+fit:                        # post-optimisation of the test frames (paper: "Human-Object Reconstruction with 2D Prior")
+  defaults:                 # the paper's WildHOI weights (lambda_J 0.01, lambda_prior 0.1, lambda_coor 0.1, lambda_contact 1, m = 8)
+    steps_object: 150       # phase 1: object pose and scale against its correspondence map
+    steps_all: 120          # phase 2: everything
+    lr: 0.02
+    lambda_j: 0.01          # px^2, confidence-weighted body joints
+    lambda_coor: 0.1        # px^2, correspondence map, worst 2% trimmed, min over symmetric twins
+    lambda_norm: 1.0        # pose/shape towards the estimate (pose_weight, shape_weight) + (s - 1)^2
+    lambda_prior: 0.1       # nats per dimension, mean over the virtual cameras
+    lambda_contact: 1.0     # metres, weighted chamfer of the contact candidates
+    pose_weight: 0.05
+    shape_weight: 0.05
+    virtual_cameras: 8      # m
+    eta: 0.1                # contact threshold on c_i * mean_i
+    max_correspondences: 300   # correspondence pixels used per frame
+  per_category: {}
+  methods:                  # one code path; each method overrides the defaults (flow: a flow variant's name)
+    isolation: {lambda_prior: 0.0, lambda_contact: 0.0}
+    contact: {lambda_prior: 0.0}
+    prior: {lambda_contact: 0.0}
+    ours: {}
+    phosa: {interaction: phosa, lambda_prior: 0.0, lambda_contact: 0.0, lambda_coarse: 0.1, lambda_fine: 1.0,
+            lambda_depth: 0.5}
+    ours_m1: {virtual_cameras: 1}
+    ours_m4: {virtual_cameras: 4}
+    ours_m16: {virtual_cameras: 16}
+    ours_m32: {virtual_cameras: 32}
+    ours_sup_3d: {flow: sup-3d}
+    ours_sup_2d_gt: {flow: sup-2d-gt}
+  run: [isolation, phosa, ours]   # what the default target fits and evaluates (the main table)
+  ablations:                # extra targets: snakemake --cores 2 ablation_<name> (adds these methods' fits)
+    losses: [isolation, contact, prior, ours]
+    virtual_cameras: [ours_m1, ours_m4, ours, ours_m16, ours_m32]
+    supervision: [ours_sup_3d, ours_sup_2d_gt, ours]
+
+metrics:
+  n_samples: 10000          # surface samples per mesh for the chamfer distances (the paper's 10,000)

@@ -69,7 +69,8 @@ def test_bad_config_fails_before_any_job_with_the_schema_message(tmp_path):
 def test_default_dag_lists_every_stage():
     jobs = planned_jobs(snakemake("-n", results="/tmp/hoi-never-written"))
     assert jobs["world"] == 8 and jobs["contact_sheet"] == 8
-    assert jobs["extract_frames"] == 8 * 20
+    assert jobs["extract_frames"] == 8 * 10
+    assert jobs["fit"] == 8 * 3 and jobs["metrics"] == 8 * 3 and jobs["summary"] == 1  # isolation, phosa, ours
 
 
 @pytest.fixture(scope="module")
@@ -94,6 +95,29 @@ def test_tiny_run_outputs_tracking_and_nothing_to_redo(tiny_run):
     rules = sorted(r.data.tags["rule"] for r in runs)
     assert rules.count("world") == 2 and rules.count("frames") == 10
     assert all(r.info.status == "FINISHED" for r in runs)
+    fitted = sorted((r.data.tags["method"], r.data.tags["category"]) for r in runs if r.data.tags["rule"] == "metrics")
+    assert fitted == sorted((m, c) for m in ("isolation", "ours", "phosa") for c in ("basketball", "skateboard"))
+    assert all("translation_cm" in r.data.metrics for r in runs if r.data.tags["rule"] == "metrics")
+
+
+def test_tiny_run_tables_and_figures(tiny_run):
+    import json
+
+    tmp, _ = tiny_run
+    res = tmp / "results"
+    md = (res / "metrics/summary.md").read_text()
+    assert "Main comparison" in md and "phosa" in md and "ours" in md
+    for m in ("isolation", "phosa", "ours"):
+        rec = json.loads((res / f"metrics/{m}/skateboard.json").read_text())
+        assert rec["method"] == m and rec["frames"] > 0 and rec["metrics"]["translation_cm"] > 0
+        assert (res / f"metrics/{m}/skateboard.png").stat().st_size > 5000
+
+
+def test_changing_one_method_reruns_that_method_only(tiny_run):
+    tmp, _ = tiny_run
+    cfg = write_config(tmp / "method.yaml", tmp / "results", **{"fit.methods.ours": {"virtual_cameras": 3}})
+    jobs = planned_jobs(snakemake("-n", config_file=cfg))
+    assert jobs == {"fit": 2, "metrics": 2, "summary": 1, "all": 1}, jobs
 
 
 def _planned_wildcards(proc) -> list[str]:

@@ -142,7 +142,8 @@ def contact_sheets():
 
 def category_outputs(wildcards):
     stages = all_frames() + contact_sheets() + all_annotations() + all_occlusion() + all_knn() + all_flows()
-    return [f for f in stages if _of_category(f, wildcards.category)]
+    fitted = [R(f"metrics/{m}/{wildcards.category}.json") for m in config["fit"]["run"]] if SOURCE == "synthetic" else []
+    return [f for f in stages if _of_category(f, wildcards.category)] + fitted
 
 
 def _of_category(path, category):

@@ -125,6 +125,32 @@ $defs:
       neighbours_per_anchor: {type: ["integer", "null"], minimum: 0, default: 8}
       log_every: {type: integer, minimum: 1, default: 25}
       checkpoint_every: {type: integer, minimum: 1, default: 100}
+  fit_settings:
+    type: object
+    additionalProperties: false
+    properties:
+      steps_object: {type: integer, minimum: 0, default: 150, description: "phase 1: the object pose and scale only"}
+      steps_all: {type: integer, minimum: 0, default: 120, description: "phase 2: everything"}
+      lr: {type: number, exclusiveMinimum: 0, default: 0.02}
+      lambda_j: {type: number, minimum: 0, default: 0.01}
+      lambda_coor: {type: number, minimum: 0, default: 0.1}
+      lambda_norm: {type: number, minimum: 0, default: 1.0}
+      lambda_prior: {type: number, minimum: 0, default: 0.1}
+      lambda_contact: {type: number, minimum: 0, default: 1.0}
+      pose_weight: {type: number, minimum: 0, default: 0.05}
+      shape_weight: {type: number, minimum: 0, default: 0.05}
+      virtual_cameras: {type: integer, minimum: 1, default: 8}
+      eta: {type: number, minimum: 0, default: 0.1}
+      trim: {type: number, minimum: 0, maximum: 0.5, default: 0.02}
+      interaction: {enum: [wildhoi, phosa], default: wildhoi}
+      lambda_coarse: {type: number, minimum: 0, default: 0.0}
+      lambda_fine: {type: number, minimum: 0, default: 0.0}
+      lambda_depth: {type: number, minimum: 0, default: 0.0}
+      fine_threshold: {type: number, exclusiveMinimum: 0, default: 0.3}
+      depth_stride: {type: integer, minimum: 1, default: 4}
+      max_correspondences: {type: integer, minimum: 4, default: 300}
+      log_every: {type: integer, minimum: 1, default: 20}
+      flow: {type: ["string", "null"], default: null, description: "a flow variant name (flow/{variant}/{category}.pt); null = flow/{category}.pt"}
 properties:
   results: {type: string, description: "results root"}
   seed: {type: integer, minimum: 0}
@@ -197,6 +223,37 @@ properties:
           enum: [barbell, baseball_bat, basketball, bicycle, cello, skateboard, tennis_racket, violin]
         additionalProperties: {$ref: "#/$defs/flow_settings"}
         default: {}
+    default: {}
+  fit:
+    type: object
+    additionalProperties: false
+    properties:
+      defaults: {$ref: "#/$defs/fit_settings", default: {}}
+      per_category:
+        type: object
+        propertyNames:
+          enum: [barbell, baseball_bat, basketball, bicycle, cello, skateboard, tennis_racket, violin]
+        additionalProperties: {$ref: "#/$defs/fit_settings"}
+        default: {}
+      methods:
+        type: object
+        minProperties: 1
+        propertyNames: {pattern: "^[A-Za-z0-9_\\-]+$"}
+        additionalProperties: {$ref: "#/$defs/fit_settings"}
+      run:
+        type: array
+        items: {type: string}
+        uniqueItems: true
+      ablations:
+        type: object
+        additionalProperties: {type: array, items: {type: string}, uniqueItems: true}
+        default: {}
+    required: [methods, run]
+  metrics:
+    type: object
+    additionalProperties: false
+    properties:
+      n_samples: {type: integer, minimum: 100, default: 10000}
     default: {}
   frames:
     type: object

@@ -1,4 +1,4 @@
-"""Train one category's conditional flow on its KNN clusters; log the curves to MLflow."""
+"""Train one category's conditional flow (default settings or a variant); log the curves to MLflow."""
 
 from hoi.flow.stage import category_flow
 from hoi.joblog import job_logging
@@ -6,12 +6,18 @@ from hoi.tracking import job_run
 
 snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
 p, wc, i, o, t = snakemake.params, snakemake.wildcards, snakemake.input, snakemake.output, snakemake.params.tracking
+variant = p.variant
+truth = i.get("truth") if hasattr(i, "get") else getattr(i, "truth", None)
+tags = {"coupling": p.settings["coupling"], "supervision": p.settings["supervision"],
+        "condition": p.settings["condition"], "variant": variant}
 with job_logging(snakemake.log[0]) as log, job_run(t["uri"], t["experiment"], t["artifacts"], "flow",
                                                    {"flow": p.settings, "seed": p.seed}, category=wc.category,
-                                                   extra_tags={"coupling": p.settings["coupling"]}) as run:
+                                                   method=None if variant == "default" else variant,
+                                                   extra_tags=tags) as run:
     summary = category_flow(wc.category, i.knn, list(i.train), list(i.test), p.frames_dir, o.model, o.curve,
                             p.settings, p.seed, checkpoint_path=p.checkpoint, cameras_path=o.cameras,
-                            callback=lambda step, m: run.log_metrics(m, step=step), num_threads=snakemake.threads)
-    run.log_metrics({k: v for k, v in summary.items() if isinstance(v, (int, float))})
+                            callback=lambda step, m: run.log_metrics(m, step=step), num_threads=snakemake.threads,
+                            truth_path=truth, camera=p.camera)
+    run.log_metrics({k: v for k, v in summary.items() if isinstance(v, (int, float)) and not isinstance(v, bool)})
     for png in (o.curve, o.cameras):
         run.log_artifact(png)

@@ -7,8 +7,10 @@ from hoi.tracking import job_run
 snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
 p, wc, i, o, t = snakemake.params, snakemake.wildcards, snakemake.input, snakemake.output, snakemake.params.tracking
 truth = i.get("truth") if hasattr(i, "get") else getattr(i, "truth", None)
+method = getattr(p, "method", None)  # "gt": the ground-truth grouping of the knn_gt rule
 with job_logging(snakemake.log[0]) as log, job_run(t["uri"], t["experiment"], t["artifacts"], "knn",
-                                                   {"knn": p.settings, "seed": p.seed}, category=wc.category) as run:
+                                                   {"knn": p.settings, "seed": p.seed}, category=wc.category,
+                                                   method=method, extra_tags={"mode": p.settings["mode"]}) as run:
     summary, cols = category_knn(wc.category, list(i.annotations), o.table, p.settings, p.seed, truth_path=truth,
                                  n_threads=snakemake.threads)
     for step, rate in enumerate(summary.pop("update_rate")):

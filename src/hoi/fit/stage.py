@@ -202,7 +202,8 @@ def category_fit(category: str, method: str, settings: dict, annotation_paths: S
                      progress=progress)
     write_fit_table(out_path, inp, res, len(template.articulation),
                     {"category": category, "method": method, "settings": {**settings, "max_correspondences": n_corr},
-                     "flow": str(flow_path) if flow is not None else None})
+                     "flow": str(flow_path) if flow is not None else None,
+                     "seconds_per_frame": res.seconds / len(inp)})
     summary = {"frames": len(inp), "seconds": res.seconds, "seconds_per_frame": res.seconds / len(inp),
                **{f"loss_{k}": float(np.mean(v)) for k, v in res.losses.items()},
                "contact_body_mean": float(res.contact_candidates[:, 0].mean()),

@@ -39,12 +39,13 @@ class ImageEncoder(nn.Module):
     ``max(1, min(4, floor(log2(size)) - 2))`` stride-2 stages with ``width, 2 width, 4 width, 8 width`` channels
     (64 px: 4 stages down to 4 x 4), each followed by a stride-1 convolution. ``norm="group"`` (default) rather
     than BatchNorm, so an item's feature does not depend on the rest of the batch (and train and eval modes
-    agree); ``"batch"`` and ``"none"`` are there for comparison.
+    agree); ``"batch"`` and ``"none"`` are there for comparison. ``dropout`` acts on the pooled features in
+    training mode.
 
     Shapes: ``(B, 3, S, S)`` float in ``[0, 1]`` or ``(B, S, S, 3)`` uint8 -> ``(B, cond_dim)``.
     """
 
-    def __init__(self, size: int, cond_dim: int, width: int = 32, norm: str = "group"):
+    def __init__(self, size: int, cond_dim: int, width: int = 32, norm: str = "group", dropout: float = 0.0):
         super().__init__()
         if size < 8:
             raise ValueError(f"image_size must be >= 8, got {size}")
@@ -61,6 +62,7 @@ class ImageEncoder(nn.Module):
                            nn.ReLU()]
                 c_in = c
         self.features = nn.Sequential(*layers)
+        self.drop = nn.Dropout(dropout) if dropout > 0 else nn.Identity()
         self.head = nn.Linear(c_in, cond_dim)
 
     def forward(self, images: torch.Tensor) -> torch.Tensor:
@@ -70,7 +72,7 @@ class ImageEncoder(nn.Module):
             raise ValueError(f"images must be (B, 3, {self.size}, {self.size}) float or (B, {self.size}, {self.size}, 3)"
                              f" uint8, got {tuple(images.shape)} {images.dtype}")
         x = (images.to(self.head.weight.dtype) - IMAGE_MEAN) / IMAGE_STD
-        return self.head(self.features(x).mean((2, 3)))
+        return self.head(self.drop(self.features(x).mean((2, 3))))
 
 
 class KeypointEncoder(nn.Module):

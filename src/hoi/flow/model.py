@@ -55,6 +55,8 @@ class FlowConfig:
         cond_dim: size of the condition feature; image_size, cnn_width: crop side and first CNN width;
         cnn_norm: the CNN's normalisation, ``"group"`` (default: an item's feature is independent of its batch,
             train and eval agree), ``"batch"`` or ``"none"``;
+        cond_dropout: dropout probability on the image encoder's pooled features (training only; a regulariser
+            against memorising the few hundred train crops of a category);
         keypoint_width: hidden width of the keypoint encoder.
     """
 
@@ -70,6 +72,7 @@ class FlowConfig:
     image_size: int = 64
     cnn_width: int = 32
     cnn_norm: str = "group"
+    cond_dropout: float = 0.0
     keypoint_width: int = 256
 
     def __post_init__(self):
@@ -82,6 +85,8 @@ class FlowConfig:
         for name in ("depth", "width", "hidden_layers", "cond_dim", "cnn_width", "keypoint_width"):
             if int(getattr(self, name)) != getattr(self, name) or getattr(self, name) < 1:
                 raise ValueError(f"{name} must be a positive integer, got {getattr(self, name)}")
+        if not 0.0 <= self.cond_dropout < 1.0:
+            raise ValueError(f"cond_dropout must be in [0, 1), got {self.cond_dropout}")
         if not self.scale_bound > 0:
             raise ValueError(f"scale_bound must be > 0, got {self.scale_bound}")
         if self.cnn_norm not in ("batch", "group", "none"):
@@ -129,7 +134,8 @@ class HOIFlow(nn.Module):
             gen = torch.Generator().manual_seed(seed)
             c = config
             if c.condition == "image":
-                self.encoder: nn.Module | None = ImageEncoder(c.image_size, c.cond_dim, c.cnn_width, c.cnn_norm)
+                self.encoder: nn.Module | None = ImageEncoder(c.image_size, c.cond_dim, c.cnn_width, c.cnn_norm,
+                                                             c.cond_dropout)
             elif c.condition == "keypoints":
                 self.encoder = KeypointEncoder(c.dim, c.cond_dim, c.keypoint_width)
             else:

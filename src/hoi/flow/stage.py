@@ -1,8 +1,9 @@
 """The flow stage of the DAG: train a category's conditional flow on its KNN clusters, ``flow/{category}.pt``,
 with a training-curve PNG and a PNG of virtual cameras sampled for a test image.
 
-Supervision ``2d-knn`` (the paper's method) takes neighbours from the KNN table; the ``2d-gt`` and ``3d``
-ablations need the KNN table built in ``gt`` mode or virtual views of the true layouts (not wired yet).
+Supervision (:mod:`hoi.flow.supervision`): ``2d-knn`` (the paper's method) takes neighbours from the KNN table;
+the ``2d-gt`` ablation from the KNN table built in ``gt`` mode; ``3d`` from virtual views of the true 3D layouts of
+the synthetic world. The saved weights are those of the best validation NLL (:class:`hoi.flow.TrainConfig`).
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import numpy as np
 from hoi.annotate.table import SCHEMA as ANNOTATION_SCHEMA
 from hoi.flow.crop import square_crop
 from hoi.flow.model import FlowConfig, item_dim, save_flow
-from hoi.flow.train import FlowData, TrainConfig, plot_curve, train_flow
+from hoi.flow.train import FlowData, TrainConfig, train_flow
 from hoi.io import read_table
 
 log = logging.getLogger(__name__)
@@ -61,72 +62,186 @@ def _crop(images, boxes, video, frame_id, flip: bool, size: int) -> np.ndarray:
     return square_crop(np.ascontiguousarray(img), pb, ob if np.isfinite(ob).all() else None, size=size)
 
 
+#: flow settings (config ``flow.defaults``) that go to :class:`FlowConfig` / :class:`TrainConfig` when present.
+MODEL_KEYS = ("condition", "coupling", "depth", "width", "hidden_layers", "cond_dim", "cnn_width", "cnn_norm",
+              "cond_dropout", "image_size", "keypoint_width", "conditional_actnorm")
+TRAIN_KEYS = ("batch_size", "epochs", "max_steps", "lr", "weight_decay", "grad_clip", "noise", "camera_noise", "val_noise",
+              "neighbours_per_anchor",
+              "anchor_weight", "augment", "log_every", "checkpoint_every", "select_best", "patience", "min_improvement")
+#: settings that choose the data rather than the model or the training.
+DATA_KEYS = ("supervision", "virtual_views")
+
+
+def split_settings(settings: dict) -> tuple[dict, dict]:
+    """A flow settings dict -> (:class:`FlowConfig` kwargs without ``dim``, :class:`TrainConfig` kwargs without
+    ``seed``); unknown keys raise ValueError."""
+    extra = set(settings) - set(MODEL_KEYS) - set(TRAIN_KEYS) - set(DATA_KEYS)
+    if extra:
+        raise ValueError(f"unknown flow settings: {sorted(extra)}")
+    return ({k: settings[k] for k in MODEL_KEYS if k in settings},
+            {k: settings[k] for k in TRAIN_KEYS if k in settings})
+
+
+def virtual_view_data(category: str, knn: dict, meta: dict, truth_path, n_views: int, seed: int,
+                      camera: dict | None = None) -> tuple[np.ndarray, np.ndarray, dict]:
+    """``3d`` supervision: ``n_views`` virtual views of each KNN row's true 3D keypoints.
+
+    Camera centres are drawn like the world's cameras (``camera``: the world's ``azimuth_deg`` / ``elevation_deg``
+    ranges; default all around, -5..35 degrees) at distances drawn from the true camera distances of the train
+    frames. Returns ``(pool (N * V, n + 1, 3), neighbours (N, V), summary)``; the row ``i``'s views are
+    ``pool[i * V:(i + 1) * V]``.
+    """
+    from hoi.flow.supervision import anchor_layouts, camera_distances, draw_camera_centres, true_layouts, virtual_views
+    from hoi.knn.augment import item_keypoint_names, item_permutations
+    from hoi.seeding import rng as make_rng
+
+    if truth_path is None or not os.path.exists(truth_path):
+        raise FileNotFoundError(f"{category}: supervision '3d' needs the synthetic world's ground truth "
+                                f"(world/{category}/gt.parquet), got {truth_path!r}")
+    names = meta.get("keypoint_names") or list(item_keypoint_names(category))
+    ks = meta.get("settings", {})
+    perms = item_permutations(category) if ks.get("permutations", True) else None
+    video = np.asarray(knn["video"]).astype(str)
+    frame_id = np.asarray(knn["frame_id"], dtype=np.int64)
+    orig = np.asarray(knn["kind"]).astype(str) == "orig"
+    L, C = true_layouts(truth_path, video, frame_id)
+    if L.shape[1] + 1 != np.asarray(knn["x25d"]).shape[1]:
+        raise ValueError(f"{category}: the ground truth has {L.shape[1]} keypoints, the KNN items "
+                         f"{np.asarray(knn['x25d']).shape[1] - 1}")
+    layouts = anchor_layouts(L, knn["kind"], names, perms)
+    dists = camera_distances(L[orig], C[orig])
+    cam = camera or {}
+    centres = draw_camera_centres(layouts, n_views, make_rng(seed, "flow", "virtual-views", category),
+                                  cam.get("azimuth_deg", (0.0, 360.0)), cam.get("elevation_deg", (-5.0, 35.0)), dists)
+    views = virtual_views(layouts, centres)  # (N, V, n + 1, 3)
+    N = len(views)
+    pool = views.reshape(N * n_views, *views.shape[2:])
+    nb = np.arange(N * n_views, dtype=np.int64).reshape(N, n_views)
+    return pool, nb, {"virtual_views": int(n_views), "virtual_camera_distance_m": float(np.median(dists))}
+
+
+def subset_knn(knn: dict, keep: np.ndarray) -> dict:
+    """The KNN table's rows where ``keep``, neighbour indices renumbered (neighbours left out become -1)."""
+    keep = np.asarray(keep, dtype=bool)
+    new = np.full(len(keep), -1, dtype=np.int64)
+    new[keep] = np.arange(int(keep.sum()))
+    out = {}
+    for k, v in knn.items():
+        out[k] = v[keep] if isinstance(v, np.ndarray) else [x for x, m in zip(v, keep) if m]
+    nb = np.asarray(out["neighbours"], dtype=np.int64)
+    out["neighbours"] = np.where(nb >= 0, new[np.clip(nb, 0, None)], -1)
+    dist = np.asarray(out["distances"], dtype=np.float64)
+    out["distances"] = np.where(out["neighbours"] >= 0, dist, np.nan)
+    return out
+
+
+def holdout_video(knn: dict, seed: int, category: str, min_videos: int = 3) -> str | None:
+    """A train video to validate on when the test videos have no kept frames (seeded choice among the videos
+    with kept frames; ``None`` with fewer than ``min_videos`` of them)."""
+    from hoi.seeding import rng as make_rng
+
+    vids = sorted(set(np.asarray(knn["video"]).astype(str).tolist()))
+    if len(vids) < min_videos:
+        return None
+    return vids[int(make_rng(seed, "flow", "holdout", category).integers(len(vids)))]
+
+
 def category_flow(category: str, knn_path, train_annotations: Sequence, test_annotations: Sequence, frames_dir,
                   out_path, curve_path, settings: dict, seed: int = 0, checkpoint_path=None, cameras_path=None,
-                  callback: Callable | None = None, num_threads: int | None = None) -> dict:
-    """Train the category's flow on its KNN clusters (``2d-knn``), validate on the test videos, save it."""
+                  callback: Callable | None = None, num_threads: int | None = None, truth_path=None,
+                  camera: dict | None = None) -> dict:
+    """Train the category's flow, validate on the test videos, save the best-validation weights.
+
+    ``settings["supervision"]`` picks the neighbours (:mod:`hoi.flow.supervision`): ``2d-knn`` and ``2d-gt`` from
+    the KNN table at ``knn_path`` (built in the matching mode), ``3d`` virtual views of the true 3D keypoints of the
+    table's rows (needs ``truth_path``, the world's ``gt.parquet``; ``camera``: the world's camera settings).
+    """
+    from hoi.flow.supervision import check_supervision
     from hoi.knn.stage import read_knn
 
-    if settings["supervision"] != "2d-knn":
-        raise NotImplementedError(f"{category}: supervision {settings['supervision']!r} is not wired into the DAG yet")
+    supervision = settings.get("supervision", "2d-knn")
+    model_kw, train_kw = split_settings(settings)
     if not os.path.exists(knn_path):
         raise FileNotFoundError(f"{category}: KNN table {knn_path} is missing; run the knn stage first")
     knn, meta = read_knn(knn_path)
-    S = settings["image_size"]
+    check_supervision(supervision, meta.get("mode"), f"{category}: ")
+    S = model_kw.get("image_size", FlowConfig.image_size)
+    condition = model_kw.get("condition", FlowConfig.condition)
     images = _FrameImages(frames_dir)
     train_boxes = _boxes(train_annotations)
+    test_boxes = _boxes(test_annotations)
+    validation = "test"
+    if not test_boxes:
+        held = holdout_video(knn, seed, category)
+        if held is None:
+            raise ValueError(f"{category}: no kept test frames to validate the flow on, and too few train videos"
+                             " with kept frames to hold one out")
+        log.warning("%s: the test videos have no kept frames; validating on the held-out train video %s instead "
+                    "(its items and their copies leave the training set)", category, held)
+        keep = np.asarray(knn["video"]).astype(str) != held
+        test_boxes = {k: b for k, b in train_boxes.items() if k[0] == held}
+        knn = subset_knn(knn, keep)
+        validation = f"holdout:{held}"
     X = np.array(knn["x25d"], dtype=np.float32)  # a writable copy (torch.from_numpy needs one)
     n_items = len(X)
-    if n_items < settings["batch_size"] + 1:
+    batch_size = train_kw.get("batch_size", TrainConfig.batch_size)
+    if n_items < batch_size + 1:
         raise ValueError(f"{category}: {n_items} KNN items, too few to train a flow with batch size "
-                         f"{settings['batch_size']} (render more videos or lower flow.batch_size)")
-    need_crops = settings["condition"] == "image"
+                         f"{batch_size} (render more videos or lower flow.batch_size)")
+    need_crops = condition == "image"
     crops = (np.stack([_crop(images, train_boxes, v, f, "flip" in k, S)
                        for v, f, k in zip(knn["video"], knn["frame_id"], knn["kind"])]) if need_crops else None)
-    nb = np.asarray(knn["neighbours"], dtype=np.int64)
-    dist = np.nan_to_num(np.asarray(knn["distances"], dtype=np.float32), nan=np.inf)
-    train = FlowData(x=X, crops=crops, neighbours=nb, distances=np.where(nb >= 0, dist, np.inf).astype(np.float32))
-    test_boxes = _boxes(test_annotations)
-    if not test_boxes:
-        raise ValueError(f"{category}: no kept test frames to validate the flow on")
+    extra = {}
+    if supervision == "3d":
+        pool, nb, extra = virtual_view_data(category, knn, meta, truth_path, int(settings.get("virtual_views", 16)),
+                                            seed, camera)
+        train = FlowData(x=X, crops=crops, neighbours=nb, distances=np.zeros(nb.shape, np.float32), pool=pool)
+    else:
+        nb = np.asarray(knn["neighbours"], dtype=np.int64)
+        dist = np.nan_to_num(np.asarray(knn["distances"], dtype=np.float32), nan=np.inf)
+        train = FlowData(x=X, crops=crops, neighbours=nb, distances=np.where(nb >= 0, dist, np.inf).astype(np.float32))
     keys = sorted(test_boxes)
     vx = np.stack([test_boxes[k][2] for k in keys]).astype(np.float32)
     vcrops = np.stack([_crop(images, test_boxes, v, f, False, S) for v, f in keys]) if need_crops else None
     val = FlowData(x=vx, crops=vcrops, neighbours=np.zeros((len(vx), 0), np.int64), distances=np.zeros((len(vx), 0), np.float32))
     n_obj = X.shape[1] - 1 - 22
-    model_cfg = FlowConfig(dim=item_dim(n_obj), condition=settings["condition"], coupling=settings["coupling"],
-                           depth=settings["depth"], width=settings["width"], image_size=S)
-    train_cfg = TrainConfig(batch_size=settings["batch_size"], epochs=settings["epochs"], max_steps=settings["max_steps"],
-                            lr=settings["lr"], log_every=settings["log_every"], checkpoint_every=settings["checkpoint_every"],
-                            seed=seed, neighbours_per_anchor=settings["neighbours_per_anchor"])
+    model_cfg = FlowConfig(dim=item_dim(n_obj), **model_kw)
+    train_cfg = TrainConfig(seed=seed, **train_kw)
     res = train_flow(train, val, model_cfg, train_cfg, checkpoint_path=checkpoint_path, curve_path=curve_path,
                      callback=callback, num_threads=num_threads)
     if cameras_path is not None:
-        cond = vcrops[:1] if need_crops else (vx[:1] if settings["condition"] == "keypoints" else None)
+        cond = vcrops[:1] if need_crops else (vx[:1] if condition == "keypoints" else None)
         summary_cams = camera_figure(res.model, cond, X[:, -1], cameras_path,
-                                     title=f"{category}: cameras sampled for test frame {keys[0][0]}:{keys[0][1]}")
+                                     title=f"{category}: cameras sampled for test frame {keys[0][0]}:{keys[0][1]}",
+                                     test_t_cam=vx[0, -1])
     else:
         summary_cams = {}
     save_flow(res.model, out_path, metadata={"category": category, "settings": settings, "knn_mode": meta.get("mode"),
-                                             "steps": res.steps, "keypoint_names": meta.get("keypoint_names")})
+                                             "supervision": supervision, "steps": res.steps,
+                                             "best_step": res.best_step, "best_val_nll": res.best_val_nll,
+                                             "keypoint_names": meta.get("keypoint_names")})
     h = res.history
     first = next((r for r in h if r.get("val_nll") is not None), {})
     last = next((r for r in reversed(h) if r.get("val_nll") is not None), {})
     summary = {"steps": res.steps, "seconds": res.seconds, "steps_per_s": res.steps_per_s, "items": n_items,
-               "val_frames": len(vx), "val_nll_first": first.get("val_nll"), "val_nll_last": last.get("val_nll"),
+               "val_frames": len(vx), "validation": validation, "val_nll_first": first.get("val_nll"), "val_nll_last": last.get("val_nll"),
+               "val_nll_best": res.best_val_nll, "best_step": res.best_step, "stopped_early": res.stopped_early,
                "train_nll_last": h[-1].get("train_nll") if h else None, "resumed_from": res.resumed_from or 0,
-               **summary_cams}
+               **extra, **summary_cams}
     log.info("%s: %s", category, summary)
     return summary
 
 
-def camera_figure(model, cond, train_t_cam: np.ndarray, path, n_samples: int = 200, title: str = "") -> dict:
+def camera_figure(model, cond, train_t_cam: np.ndarray, path, n_samples: int = 200, title: str = "",
+                  test_t_cam: np.ndarray | None = None) -> dict:
     """Top and side views of camera centres sampled from the flow for one test image, over the train cameras.
 
     Args:
         cond: the condition of one test frame (e.g. ``(1, S, S, 3)`` uint8 crop, or None for ``none``).
         train_t_cam: ``(N, 3)`` camera centres of the train items (body frame).
-    Returns: the spread (std, metres) of the sampled camera centres.
+        test_t_cam: ``(3,)`` the test frame's own (annotated) camera centre, drawn as a cross.
+    Returns: the spread (norm of the per-axis std, metres) of the sampled and of the train camera centres, and the
+        median angle (degrees, around the vertical) between a sampled centre and the test frame's own.
     """
     import matplotlib
 
@@ -137,12 +252,15 @@ def camera_figure(model, cond, train_t_cam: np.ndarray, path, n_samples: int = 2
     from hoi.io import atomic_path
 
     with torch.no_grad():
-        s = model.sample(n_samples, cond).reshape(n_samples, -1, 3)[:, -1].cpu().numpy()
+        s = model.sample(n_samples, cond, generator=torch.Generator().manual_seed(0))
+        s = s.reshape(n_samples, -1, 3)[:, -1].cpu().numpy()
     fig, axes = plt.subplots(1, 2, figsize=(9, 4.5))
     for ax, (a, b, la, lb) in zip(axes, ((0, 2, "x (body left)", "z (body front)"), (0, 1, "x (body left)", "y (up)"))):
         ax.scatter(train_t_cam[:, a], train_t_cam[:, b], s=6, c="0.7", label="train cameras")
         ax.scatter(s[:, a], s[:, b], s=8, c="tab:red", alpha=0.6, label="sampled for the test image")
         ax.scatter([0], [0], marker="*", s=150, c="k", label="pelvis")
+        if test_t_cam is not None:
+            ax.scatter([test_t_cam[a]], [test_t_cam[b]], marker="X", s=120, c="tab:blue", label="test frame's camera")
         ax.set_xlabel(la)
         ax.set_ylabel(lb)
         ax.set_aspect("equal", adjustable="datalim")
@@ -152,4 +270,10 @@ def camera_figure(model, cond, train_t_cam: np.ndarray, path, n_samples: int = 2
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=100)
     plt.close(fig)
-    return {"sampled_camera_std_m": float(np.linalg.norm(s.std(0))), "train_camera_std_m": float(np.linalg.norm(train_t_cam.std(0)))}
+    out = {"sampled_camera_std_m": float(np.linalg.norm(s.std(0))),
+           "train_camera_std_m": float(np.linalg.norm(train_t_cam.std(0)))}
+    if test_t_cam is not None:
+        az = lambda t: np.arctan2(t[..., 0], t[..., 2])  # noqa: E731 - azimuth around the body's vertical axis
+        d = np.angle(np.exp(1j * (az(s) - az(np.asarray(test_t_cam)))))
+        out["sampled_camera_azimuth_error_deg"] = float(np.degrees(np.median(np.abs(d))))
+    return out

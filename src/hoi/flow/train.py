@@ -20,7 +20,13 @@ is bit-identical to an uninterrupted run (tested); on a GPU, cuBLAS/cuDNN kernel
 and runs agree to float rounding only. Checkpoints (model, Adam state, step, history) are written atomically
 every ``checkpoint_every`` steps and at the end; a checkpoint whose fingerprint (architecture, the training
 settings that change the trajectory, the data) does not match is ignored with a warning and training starts over.
-Raising ``epochs`` / ``max_steps`` and rerunning continues a finished run.
+Raising ``epochs`` / ``max_steps`` and rerunning continues a finished run (unless it stopped early).
+
+Model selection. With validation data and ``select_best`` (default) the returned model is the state with the lowest
+validation NLL (``val_nll``, the held-out anchors' own items) among the logged steps, not the last one: with a few
+hundred training frames per category an image-conditioned flow overfits. ``patience`` stops training after that
+many logs without a new best. The best state travels in the checkpoints, so a resumed run selects the same weights.
+Optimiser: AdamW (decoupled weight decay ``weight_decay``; with 0 it is Adam).
 """
 
 from __future__ import annotations
@@ -48,7 +54,7 @@ log = logging.getLogger(__name__)
 
 #: lambda of the neighbour weight w(d) = (lambda d^4 + 1) exp(-lambda d^4) (authors' code), d in metres.
 NEIGHBOUR_LAMBDA = 1e5
-CHECKPOINT_FORMAT, CHECKPOINT_VERSION = "hoi.flow.checkpoint", 1
+CHECKPOINT_FORMAT, CHECKPOINT_VERSION = "hoi.flow.checkpoint", 2
 
 
 def neighbour_weight(d, lam: float = NEIGHBOUR_LAMBDA):
@@ -157,7 +163,11 @@ class TrainConfig:
     Attributes:
         batch_size: anchors per step (each brings up to ``k`` neighbours).
         epochs: passes over the anchors (the last partial batch of an epoch is dropped); max_steps: optional cap.
-        lr, grad_clip, weight_decay: Adam and gradient-norm clipping.
+        lr, grad_clip, weight_decay: AdamW (decoupled weight decay) and gradient-norm clipping.
+        camera_noise: std (metres) of the noise on the camera-centre row ``t_cam`` instead (``None``: ``noise``): a
+            smoothing regulariser across the few viewpoints of a small training set.
+        val_noise: the noise std of the validation items (``None``: ``noise``); keep it fixed to compare runs
+            trained with different noise.
         noise: std of the Gaussian noise added to every item (the 2.5D rays are unit vectors: without it the
             density is degenerate).
         lam: lambda of :func:`neighbour_weight`.
@@ -167,6 +177,11 @@ class TrainConfig:
         augment: crop augmentation (training only).
         log_every, checkpoint_every: in steps; val_batch_size: anchors per validation batch.
         seed: seeds the initialisation and every step's randomness.
+        select_best: with validation data, return (and checkpoint as ``best``) the logged state of lowest
+            ``val_nll`` instead of the last one.
+        patience: stop after this many logs in a row without a new lowest ``val_nll`` (``None``: never; needs
+            validation data).
+        min_improvement: a new best must beat the old one by more than this (nats per dimension).
     """
 
     batch_size: int = 32
@@ -176,6 +191,8 @@ class TrainConfig:
     grad_clip: float = 1.0
     weight_decay: float = 0.0
     noise: float = 1e-3
+    camera_noise: float | None = None
+    val_noise: float | None = None
     lam: float = NEIGHBOUR_LAMBDA
     neighbours_per_anchor: int | None = None
     anchor_weight: float = 1.0
@@ -184,9 +201,12 @@ class TrainConfig:
     checkpoint_every: int = 500
     val_batch_size: int = 256
     seed: int = 0
+    select_best: bool = True
+    patience: int | None = None
+    min_improvement: float = 0.0
 
-    #: settings that do not change the trajectory of the steps (left out of the checkpoint fingerprint).
-    _NOT_FINGERPRINTED = ("epochs", "max_steps", "log_every", "checkpoint_every", "val_batch_size")
+    #: settings that change neither the steps nor the selected weights (left out of the checkpoint fingerprint).
+    _NOT_FINGERPRINTED = ("epochs", "max_steps", "checkpoint_every", "val_batch_size")
 
     def __post_init__(self):
         for name in ("batch_size", "epochs", "log_every", "checkpoint_every", "val_batch_size"):
@@ -195,14 +215,19 @@ class TrainConfig:
                 raise ValueError(f"{name} must be a positive integer, got {v}")
         if self.max_steps is not None and (int(self.max_steps) != self.max_steps or self.max_steps < 1):
             raise ValueError(f"max_steps must be a positive integer or None, got {self.max_steps}")
+        if self.patience is not None and (int(self.patience) != self.patience or self.patience < 1):
+            raise ValueError(f"patience must be a positive integer or None, got {self.patience}")
         if self.neighbours_per_anchor is not None and self.neighbours_per_anchor < 0:
             raise ValueError(f"neighbours_per_anchor must be >= 0 or None, got {self.neighbours_per_anchor}")
         for name in ("lr", "lam"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
-        for name in ("grad_clip", "noise", "anchor_weight", "weight_decay"):
+        for name in ("grad_clip", "noise", "anchor_weight", "weight_decay", "min_improvement"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+        for name in ("camera_noise", "val_noise"):
+            if getattr(self, name) is not None and not getattr(self, name) >= 0:
+                raise ValueError(f"{name} must be >= 0 or None, got {getattr(self, name)}")
         if isinstance(self.augment, dict):
             object.__setattr__(self, "augment", AugmentConfig(**self.augment))
 
@@ -224,12 +249,15 @@ class TrainResult:
     """What :func:`train_flow` returns.
 
     Attributes:
-        model: the trained :class:`HOIFlow` (eval mode, on the training device).
+        model: the trained :class:`HOIFlow` (eval mode, on the training device): the best-validation state when
+            ``select_best`` and there is validation data, else the last one.
         history: one dict per log: ``step``, ``epoch``, ``train_nll`` (mean loss since the last log, nats per
             dimension) and, with validation data, ``val_nll`` (the anchors' own items given their own condition)
             and ``val_nll_weighted`` (the training loss on the validation clusters, if they have neighbours).
         steps: steps done in total; resumed_from: the checkpoint step this run started from (``None``: fresh).
         steps_per_epoch, device, seconds (wall time of this call), steps_per_s (of this call's steps).
+        best_step, best_val_nll: the logged step of lowest ``val_nll`` and its value (``None`` without validation
+            data); stopped_early: whether ``patience`` ended the run before ``epochs`` / ``max_steps``.
     """
 
     model: HOIFlow
@@ -240,6 +268,9 @@ class TrainResult:
     device: str
     seconds: float
     steps_per_s: float
+    best_step: int | None = None
+    best_val_nll: float | None = None
+    stopped_early: bool = False
 
 
 # ---------------------------------------------------------------------------- internals
@@ -286,8 +317,10 @@ def _batch_nll(model: HOIFlow, data: _Tensors, idx: torch.Tensor, gen: torch.Gen
     weights = torch.cat([torch.full((b, 1), float(cfg.anchor_weight), dtype=torch.float64), w_nb], 1)
     items = data.pool[nb.clamp_min(0).to(device)]  # (B, m, D)
     rows = torch.cat([anchors[:, None], items], 1)
-    if cfg.noise > 0:
-        rows = rows + cfg.noise * torch.randn(rows.shape, generator=gen, dtype=rows.dtype).to(device)
+    std = _noise_std(cfg, data.dim, train)
+    if std is not None:
+        rows = rows + std.to(device=device, dtype=rows.dtype) * torch.randn(rows.shape, generator=gen,
+                                                                               dtype=rows.dtype).to(device)
     condition = model.config.condition
     if condition == "image":
         imgs = crops_to_tensor(data.crops[idx]).to(device)
@@ -298,6 +331,18 @@ def _batch_nll(model: HOIFlow, data: _Tensors, idx: torch.Tensor, gen: torch.Gen
         cond = None
     nll = -model.log_prob(rows, cond) / data.dim
     return nll, weights.to(device=device, dtype=nll.dtype), valid
+
+
+def _noise_std(cfg: TrainConfig, dim: int, train: bool) -> torch.Tensor | None:
+    """Per-dimension std ``(D,)`` of the input noise (``None``: none): ``noise`` on the rays, ``camera_noise`` on the
+    last 3 numbers (``t_cam``) in training; ``val_noise`` everywhere in validation."""
+    if not train and cfg.val_noise is not None:
+        std = torch.full((dim,), float(cfg.val_noise), dtype=torch.float64)
+    else:
+        std = torch.full((dim,), float(cfg.noise), dtype=torch.float64)
+        if train and cfg.camera_noise is not None and dim % 3 == 0:
+            std[-3:] = float(cfg.camera_noise)
+    return std if bool((std > 0).any()) else None
 
 
 def _weighted(nll: torch.Tensor, weights: torch.Tensor) -> torch.Tensor:
@@ -329,12 +374,23 @@ def _fingerprint(model_config: FlowConfig, cfg: TrainConfig, train: FlowData, va
     return hashlib.sha256(blob.encode()).hexdigest()
 
 
-def _save_checkpoint(path: Path, model, opt, step: int, history, window, fingerprint: str) -> None:
+def _save_checkpoint(path: Path, model, opt, step: int, history, window, fingerprint: str, best: dict | None,
+                     stopped: bool) -> None:
     payload = {"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION, "fingerprint": fingerprint, "step": step,
                "model": model.state_dict(), "optimizer": opt.state_dict(), "history": history,
-               "window": [float(window[0]), int(window[1])], "config": model.config.to_dict()}
+               "window": [float(window[0]), int(window[1])], "config": model.config.to_dict(),
+               "best": best, "stopped": bool(stopped)}
     with atomic_path(path) as tmp:
         torch.save(payload, tmp)
+
+
+def _state_copy(model: torch.nn.Module) -> dict[str, torch.Tensor]:
+    return {k: v.detach().clone() for k, v in model.state_dict().items()}
+
+
+def _logs_since_best(history: list[dict[str, float]], best_step: int | None) -> int:
+    """Validation logs after the best one (the patience counter, recomputed from the history)."""
+    return sum(1 for h in history if h.get("val_nll") is not None and best_step is not None and h["step"] > best_step)
 
 
 def _check_training_data(train: FlowData, val: FlowData | None, mc: FlowConfig, cfg: TrainConfig) -> None:
@@ -364,6 +420,8 @@ def _check_training_data(train: FlowData, val: FlowData | None, mc: FlowConfig, 
                          " check the KNN table / the join of neighbour ids to items")
     if cfg.anchor_weight == 0 and train.neighbours.shape[1] == 0:
         raise ValueError("anchor_weight = 0 with no neighbours leaves nothing to train on")
+    if cfg.patience is not None and val is None:
+        raise ValueError("patience (early stopping) needs validation data")
 
 
 # ---------------------------------------------------------------------------- public
@@ -401,9 +459,11 @@ def train_flow(train: FlowData, val: FlowData | None, model_config: FlowConfig,
         dev = torch.device(device if device is not None else ("cuda" if torch.cuda.is_available() else "cpu"))
         model = HOIFlow(model_config, seed=_seed_int(config.seed, "flow", "init") % (2 ** 31)).to(dev)
         model.train()
-        opt = torch.optim.Adam(model.parameters(), lr=config.lr, weight_decay=config.weight_decay)
+        opt = torch.optim.AdamW(model.parameters(), lr=config.lr, weight_decay=config.weight_decay)
         fingerprint = _fingerprint(model_config, config, train, val)
         step, history, window, resumed_from = 0, [], [0.0, 0], None
+        best: dict | None = None  # {"step", "val_nll", "state"} of the lowest validation NLL so far
+        stopped = False
         ckpt = Path(checkpoint_path) if checkpoint_path is not None else None
         if ckpt is not None and ckpt.exists():
             try:
@@ -423,6 +483,8 @@ def train_flow(train: FlowData, val: FlowData | None, model_config: FlowConfig,
                 step = resumed_from = int(payload["step"])
                 history = list(payload["history"])
                 window = [float(payload["window"][0]), int(payload["window"][1])]
+                best = payload.get("best")
+                stopped = bool(payload.get("stopped", False))
                 log.info("resuming flow training from %s at step %d", ckpt, step)
         tr = _Tensors(train, dev)
         va = None if val is None else _Tensors(val, dev)
@@ -432,7 +494,8 @@ def train_flow(train: FlowData, val: FlowData | None, model_config: FlowConfig,
             total = min(total, config.max_steps)
         first = step
         perm_epoch, perm = -1, None
-        while step < total:
+        track = va is not None and (config.select_best or config.patience is not None)
+        while step < total and not stopped:
             epoch = step // spe
             if epoch != perm_epoch:
                 perm = torch.randperm(tr.n, generator=_generator(config.seed, "flow", "epoch", epoch))
@@ -440,8 +503,11 @@ def train_flow(train: FlowData, val: FlowData | None, model_config: FlowConfig,
             j = step % spe
             idx = perm[j * config.batch_size:(j + 1) * config.batch_size]
             gen = _generator(config.seed, "flow", "step", step)
-            nll, w, _ = _batch_nll(model, tr, idx, gen, config, train=True)
-            loss = _weighted(nll, w)
+            # dropout draws from torch's global generators: seed them per step too (and leave the caller's alone)
+            with torch.random.fork_rng(devices=[dev] if dev.type == "cuda" else []):
+                torch.manual_seed(_seed_int(config.seed, "flow", "dropout", step))
+                nll, w, _ = _batch_nll(model, tr, idx, gen, config, train=True)
+                loss = _weighted(nll, w)
             if not torch.isfinite(loss):
                 raise FloatingPointError(f"non-finite training loss at step {step}")
             opt.zero_grad(set_to_none=True)
@@ -458,23 +524,38 @@ def train_flow(train: FlowData, val: FlowData | None, model_config: FlowConfig,
                     metrics.update(_validate(model, va, config))
                 history.append({"step": step, **metrics})
                 window = [0.0, 0]
+                if track:
+                    v = float(metrics["val_nll"])
+                    if best is None or v < float(best["val_nll"]) - config.min_improvement:
+                        best = {"step": step, "val_nll": v, "state": _state_copy(model)}
+                    metrics.update(best_val_nll=float(best["val_nll"]), best_step=float(best["step"]))
+                    if config.patience is not None and _logs_since_best(history, int(best["step"])) >= config.patience:
+                        stopped = True
+                        log.info("early stop at step %d: no better validation NLL for %d logs since step %d",
+                                 step, config.patience, best["step"])
                 if callback is not None:
                     callback(step, dict(metrics))
-            if ckpt is not None and (step % config.checkpoint_every == 0 or step == total):
-                _save_checkpoint(ckpt, model, opt, step, history, window, fingerprint)
+            if ckpt is not None and (step % config.checkpoint_every == 0 or step == total or stopped):
+                _save_checkpoint(ckpt, model, opt, step, history, window, fingerprint, best, stopped)
         if curve_path is not None:
-            plot_curve(history, curve_path)
+            plot_curve(history, curve_path, best_step=None if best is None else int(best["step"]))
         seconds = time.perf_counter() - t0
+        if best is not None and config.select_best:
+            model.load_state_dict(best["state"])
         return TrainResult(model=model.eval(), history=history, steps=step, resumed_from=resumed_from,
                            steps_per_epoch=spe, device=str(dev), seconds=seconds,
-                           steps_per_s=(step - first) / seconds if step > first else 0.0)
+                           steps_per_s=(step - first) / seconds if step > first else 0.0,
+                           best_step=None if best is None else int(best["step"]),
+                           best_val_nll=None if best is None else float(best["val_nll"]),
+                           stopped_early=stopped)
     finally:
         torch.set_num_threads(old_threads)
 
 
-def plot_curve(history: list[dict[str, float]], path: str | os.PathLike, title: str | None = None) -> None:
+def plot_curve(history: list[dict[str, float]], path: str | os.PathLike, title: str | None = None,
+               best_step: int | None = None) -> None:
     """Training curve PNG (matplotlib, Agg canvas): ``train_nll`` and, if logged, ``val_nll`` / ``val_nll_weighted``
-    against the step; written atomically."""
+    against the step, with a vertical line at ``best_step`` (the selected weights); written atomically."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -487,6 +568,8 @@ def plot_curve(history: list[dict[str, float]], path: str | os.PathLike, title: 
         ys = [h.get(key, math.nan) for h in history]
         if any(math.isfinite(y) for y in ys):
             ax.plot(steps, ys, marker="." if len(steps) < 50 else None, label=label)
+    if best_step is not None:
+        ax.axvline(best_step, color="0.4", ls="--", lw=1, label=f"selected (best validation), step {best_step}")
     ax.set_xlabel("step")
     ax.set_ylabel("NLL per dimension (nats)")
     ax.set_title(title or "flow training")

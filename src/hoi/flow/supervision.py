@@ -1,0 +1,149 @@
+"""Where the training neighbours of the flow come from: the paper's supervision ablation (BEHAVE table).
+
+- ``2d-knn`` (the paper's method): each train item's neighbours are its KNN neighbours by ray distance, from the
+  KNN table built in the ``paper`` (or ``plain``) mode; weight ``w(d)`` of the ray distance.
+- ``2d-gt``: the same, from the KNN table built in the ``gt`` mode (synthetic world: the frames of the same
+  interaction archetype in other videos, nearest by true 3D layout; ``knn/gt/{category}.parquet``); still 2D
+  supervision (the neighbours' own annotated 2.5D items), weight ``w(d)`` of their ray distance.
+- ``3d``: the anchors of the ``2d-knn`` table, each with ``n_views`` virtual views of its *true* 3D keypoints
+  (the world's ``joints_3d`` and ``obj_kps_3d`` in the body frame, relabelled and mirrored like the anchor row:
+  :func:`anchor_layouts`), seen from camera centres drawn like the world's cameras (:func:`draw_camera_centres`)
+  and turned into 2.5D items by :func:`hoi.geometry.points_to_25d`; weight 1 (distance 0).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import numpy as np
+
+SUPERVISIONS = ("2d-knn", "2d-gt", "3d")
+#: which KNN table mode each supervision needs (``3d`` takes its anchors from the ``2d-knn`` table).
+KNN_MODES = {"2d-knn": ("paper", "plain"), "2d-gt": ("gt",), "3d": ("paper", "plain")}
+
+
+def check_supervision(supervision: str, knn_mode: str | None, where: str = "") -> None:
+    """ValueError unless ``supervision`` is known and the KNN table's mode fits it."""
+    if supervision not in SUPERVISIONS:
+        raise ValueError(f"{where}unknown flow supervision {supervision!r}; choose one of {list(SUPERVISIONS)}")
+    if knn_mode not in KNN_MODES[supervision]:
+        need = " or ".join(repr(m) for m in KNN_MODES[supervision])
+        hint = (" (the knn stage's gt variant, knn/gt/{category}.parquet)" if supervision == "2d-gt"
+                else " (the default knn table, knn/{category}.parquet)")
+        raise ValueError(f"{where}supervision {supervision!r} needs a KNN table built in mode {need}{hint}, "
+                         f"got one built in mode {knn_mode!r}")
+
+
+def true_layouts(truth_path, video: Sequence[str], frame_id: Sequence[int]) -> tuple[np.ndarray, np.ndarray]:
+    """Synthetic world: the true 3D keypoints ``(N, 22 + K, 3)`` (body frame: ``joints_3d`` then ``obj_kps_3d``) and
+    the true camera centres ``(N, 3)`` (``-cam_R^T cam_T``) of the given frames, from ``world/{category}/gt.parquet``."""
+    from hoi.annotate.pipeline import select_rows
+    from hoi.io import read_table
+    from hoi.synth.world import GT_SCHEMA
+
+    gt, _ = read_table(truth_path, GT_SCHEMA, columns=["video", "frame_id", "joints_3d", "obj_kps_3d", "cam_R", "cam_T"])
+    video = np.asarray(video)
+    frame_id = np.asarray(frame_id, dtype=np.int64)
+    n = gt["joints_3d"].shape[1] + gt["obj_kps_3d"].shape[1]
+    L, C = np.empty((len(video), n, 3)), np.empty((len(video), 3))
+    for v in np.unique(video):
+        sel = np.flatnonzero(video == v)
+        rows = select_rows(gt, str(v), frame_id[sel], str(truth_path))
+        L[sel] = np.concatenate([rows["joints_3d"], rows["obj_kps_3d"]], 1)
+        C[sel] = -np.einsum("nji,nj->ni", rows["cam_R"], rows["cam_T"])
+    return L, C
+
+
+def anchor_layouts(layouts: np.ndarray, kind: Sequence[str], keypoint_names: Sequence[str],
+                   permutations=None) -> np.ndarray:
+    """The true 3D keypoints of KNN-table rows, relabelled / mirrored as the row's ``kind`` says.
+
+    A row of kind ``perm{g}`` is the frame relabelled by permutation ``g``, ``flip`` its mirror image (see
+    :mod:`hoi.knn.augment`): the same transforms apply to 3D points (``X'_k = M X_sigma(k)``), so the virtual views
+    of the transformed layout are the transformed virtual views.
+
+    Args:
+        layouts: ``(N, n, 3)`` the true keypoints of each row's source frame.
+        kind: ``(N,)`` the rows' kinds (``orig``, ``perm{g}``, ``flip``, ``flip+perm{g}``).
+        keypoint_names: ``(n,)`` names; permutations: as given to :func:`hoi.knn.augment.augment` for the table.
+    """
+    from hoi.knn.augment import augment
+
+    L = np.asarray(layouts, dtype=np.float64)
+    kind = np.asarray(kind).astype(str)
+    if L.ndim != 3 or L.shape[0] != len(kind):
+        raise ValueError(f"layouts must be (N={len(kind)}, n, 3), got {L.shape}")
+    # points as pseudo-items: a zero camera row, which permutations keep and the mirror leaves at zero
+    pseudo = np.concatenate([L, np.zeros((len(L), 1, 3))], 1)
+    aug, src, kinds = augment(pseudo, keypoint_names, permutations, flip=bool(np.char.startswith(kind, "flip").any()))
+    lookup = {(str(k), int(s)): i for i, (k, s) in enumerate(zip(kinds, src))}
+    missing = sorted({k for k in kind if (k, 0) not in lookup})
+    if missing:
+        raise ValueError(f"KNN rows of kinds {missing} cannot be rebuilt from the permutations given "
+                         f"(known kinds: {sorted(set(kinds.tolist()))})")
+    rows = np.array([lookup[(k, i)] for i, k in enumerate(kind)])
+    return aug[rows, :-1]
+
+
+def draw_camera_centres(layouts: np.ndarray, n_views: int, rng: np.random.Generator, azimuth_deg=(0.0, 360.0),
+                        elevation_deg=(-5.0, 35.0), distances: np.ndarray | None = None,
+                        distance_range=(2.0, 4.0)) -> np.ndarray:
+    """Virtual camera centres around each layout, drawn like the synthetic world's cameras.
+
+    The world puts its camera at ``centre + dist * (sin a cos e, sin e, cos a cos e)`` (body frame: x left, y up,
+    z front) around the centre of the scene's bounding box, azimuth ``a`` and elevation ``e`` uniform in the
+    configured ranges. Here the centre is that of the layout's keypoints and ``dist`` is drawn from ``distances``
+    (e.g. the true camera distances of the train frames) or uniform in ``distance_range``.
+
+    Returns: ``(N, n_views, 3)``.
+    """
+    L = np.asarray(layouts, dtype=np.float64)
+    N = L.shape[0]
+    if int(n_views) != n_views or n_views < 1:
+        raise ValueError(f"n_views must be a positive integer, got {n_views}")
+    (a0, a1), (e0, e1) = _check_range(azimuth_deg, "azimuth_deg"), _check_range(elevation_deg, "elevation_deg")
+    centre = 0.5 * (L.min(1) + L.max(1))  # (N, 3)
+    a = np.radians(rng.uniform(a0, a1, (N, n_views)))
+    e = np.radians(rng.uniform(e0, e1, (N, n_views)))
+    if distances is not None and len(distances):
+        dist = rng.choice(np.asarray(distances, dtype=np.float64), (N, n_views))
+    else:
+        d0, d1 = _check_range(distance_range, "distance_range")
+        dist = rng.uniform(d0, d1, (N, n_views))
+    d = np.stack([np.sin(a) * np.cos(e), np.sin(e), np.cos(a) * np.cos(e)], -1)
+    return centre[:, None] + dist[..., None] * d
+
+
+def virtual_views(layouts: np.ndarray, centres: np.ndarray) -> np.ndarray:
+    """2.5D items of each layout seen from each of its camera centres.
+
+    Args:
+        layouts: ``(N, n, 3)`` 3D keypoints (body frame); centres: ``(N, V, 3)`` camera centres.
+    Returns:
+        ``(N, V, n + 1, 3)`` float32 (:func:`hoi.geometry.points_to_25d`: unit rays towards the points, then the
+        centre).
+    """
+    import torch
+
+    from hoi.geometry import points_to_25d
+
+    L = torch.as_tensor(np.asarray(layouts, dtype=np.float64))
+    C = torch.as_tensor(np.asarray(centres, dtype=np.float64))
+    if L.ndim != 3 or C.ndim != 3 or C.shape[0] != L.shape[0] or C.shape[-1] != 3:
+        raise ValueError(f"layouts (N, n, 3) and centres (N, V, 3) expected, got {tuple(L.shape)}, {tuple(C.shape)}")
+    items = points_to_25d(L[:, None].expand(-1, C.shape[1], -1, -1), C)
+    return items.numpy().astype(np.float32)
+
+
+def camera_distances(layouts: np.ndarray, centres: np.ndarray) -> np.ndarray:
+    """``(N,)`` distance of each camera centre ``(N, 3)`` to the centre of its layout's keypoints ``(N, n, 3)``."""
+    L = np.asarray(layouts, dtype=np.float64)
+    return np.linalg.norm(np.asarray(centres) - 0.5 * (L.min(1) + L.max(1)), axis=-1)
+
+
+def _check_range(r, name: str) -> tuple[float, float]:
+    lo, hi = (float(x) for x in r)
+    if not (math.isfinite(lo) and math.isfinite(hi) and hi >= lo):
+        raise ValueError(f"{name} must be a finite [low, high] range, got {r}")
+    return lo, hi

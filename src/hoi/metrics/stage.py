@@ -1,0 +1,86 @@
+"""The metrics stage of the DAG: ``metrics/{method}/{category}.json`` (the record the summary tables read), the
+per-frame errors ``metrics/{method}/{category}.frames.csv`` and the qualitative figure ``.png``."""
+
+from __future__ import annotations
+
+import logging
+import os
+
+import numpy as np
+import pandas as pd
+
+from hoi.io import read_table, write_json
+from hoi.io.atomic import atomic_path
+
+log = logging.getLogger(__name__)
+
+N_QUALITATIVE = 3
+
+
+def table_frame(columns: dict) -> pd.DataFrame:
+    """A ``read_table`` dict as a DataFrame (array columns as one array per cell)."""
+    return pd.DataFrame({k: (list(v) if isinstance(v, np.ndarray) and v.ndim > 1 else v) for k, v in columns.items()})
+
+
+def _qualitative(path, fit: dict, truth: dict, rows: pd.DataFrame, body, template, frames_dir, title: str) -> None:
+    """The paper's qualitative figure for a few test frames (spread over the fitted frames)."""
+    import torch
+
+    from hoi.frames import decode_jpeg, read_frames
+    from hoi.metrics.evaluate import object_vertices
+    from hoi.viz.qualitative import write_qualitative_figure
+
+    pick = np.unique(np.linspace(0, len(fit["video"]) - 1, min(N_QUALITATIVE, len(fit["video"]))).round().astype(int))
+    pos = {(v, int(f)): i for i, (v, f) in enumerate(zip(truth["video"], truth["frame_id"]))}
+    panels, cache = [], {}
+    for i in pick:
+        video, fid = fit["video"][i], int(fit["frame_id"][i])
+        j = pos[(video, fid)]
+        if video not in cache:
+            cache[video] = read_frames(os.path.join(frames_dir, f"{video}.parquet"))
+        fr = cache[video]
+        image = decode_jpeg(fr.jpeg[int(np.flatnonzero(fr.frame_id == fid)[0])])
+        with torch.no_grad():
+            vb = body(torch.as_tensor(np.stack([fit["betas"][i], truth["betas"][j]]), dtype=body.dtype),
+                      torch.as_tensor(np.stack([fit["body_pose"][i], truth["body_pose"][j]]), dtype=body.dtype)
+                      ).vertices.double().numpy()
+        fo = object_vertices(template, fit["obj_R"][i], fit["obj_t"][i], float(fit["obj_scale"][i]),
+                             fit["obj_articulation"][i])
+        to = object_vertices(template, truth["obj_R"][j], truth["obj_t"][j], float(truth["obj_scale"][j]),
+                             truth["obj_articulation"][j])
+        err = float(rows["translation_cm"].iloc[i])
+        panels.append((image, {"body": vb[0], "object": fo, "cam_R": fit["cam_R"][i], "cam_T": fit["cam_T"][i],
+                               "K": fit["K"][i]}, {"body": vb[1], "object": to}, f"{video}:{fid} {err:.0f}cm"))
+    write_qualitative_figure(path, panels, body.faces.numpy(), template.faces, title)
+
+
+def category_metrics(category: str, method: str, fit_path, truth_path, out_json, out_csv, out_png, body,
+                     settings: dict, frames_dir=None, seed: int = 0, n_samples: int = 10000) -> dict:
+    """Evaluate one method's fits of one category against the truth; write the record, the CSV and the figure.
+
+    Args:
+        settings: the method's settings as the tables select rows by them: ``lambda_prior``, ``lambda_contact``,
+            ``interaction``, ``virtual_cameras``, ``flow_supervision``.
+    Returns:
+        the record (also written to ``out_json``).
+    """
+    from hoi.fit.stage import read_fit_table
+    from hoi.metrics.evaluate import TRUTH_COLUMNS, evaluate_fit
+    from hoi.metrics.summary import SETTING_KEYS
+    from hoi.objects import load_template
+
+    fit, meta = read_fit_table(fit_path)
+    truth, _ = read_table(truth_path, "world_gt", columns=list(TRUTH_COLUMNS))
+    template = load_template(category)
+    rows, summary = evaluate_fit(table_frame(fit), table_frame(truth), body, template, seed=seed, n_samples=n_samples)
+    record = {"method": method, "category": category, "frames": summary["frames"],
+              "settings": {k: settings[k] for k in SETTING_KEYS}, "metrics": summary["metrics"],
+              "init_metrics": summary["init_metrics"], "fit_seconds_per_frame": meta.get("seconds_per_frame")}
+    write_json(out_json, record)
+    with atomic_path(out_csv) as tmp:
+        rows.to_csv(tmp, index=False)
+    if out_png is not None:
+        _qualitative(out_png, fit, truth, rows, body, template, frames_dir,
+                     f"{category} / {method}: input, fit overlaid, side and top views (fit vs truth)")
+    log.info("%s/%s: %s", category, method, {k: round(v, 2) for k, v in record["metrics"].items()})
+    return record

@@ -1,0 +1,82 @@
+# Metrics of every (method, category) fit against the synthetic world's truth, and the paper's tables over all of
+# them (metrics/summary.{csv,md}); the ablation targets add the methods of config fit.ablations.
+
+
+def metric_settings(wc):
+    """The settings the tables select rows by (see hoi.metrics.summary)."""
+    s = fit_settings(wc.method, wc.category)
+    return {"lambda_prior": s["lambda_prior"], "lambda_contact": s["lambda_contact"],
+            "interaction": s["interaction"], "virtual_cameras": s["virtual_cameras"],
+            "flow_supervision": method_flow_supervision(wc.method, wc.category)}
+
+
+rule metrics:
+    input:
+        fit=R("fit/{method}/{category}.parquet"),
+        truth=R("world/{category}/gt.parquet"),
+        frames=lambda wc: [R(f"frames/{wc.category}/{v}.parquet") for v in videos(wc.category, "test")],
+    output:
+        record=R("metrics/{method}/{category}.json"),
+        frames=R("metrics/{method}/{category}.frames.csv"),
+        figure=R("metrics/{method}/{category}.png"),
+    params:
+        settings=metric_settings,
+        frames_dir=lambda wc: R(f"frames/{wc.category}"),
+        body=config["body"],
+        seed=config["seed"],
+        n_samples=config["metrics"]["n_samples"],
+        tracking=TRACKING,
+    log:
+        R("logs/metrics/{method}/{category}.log"),
+    conda:
+        "../envs/hoi.yaml"
+    script:
+        "../scripts/metrics.py"
+
+
+def metric_records(methods):
+    return [R(f"metrics/{m}/{c}.json") for m in methods for c in CATEGORIES]
+
+
+rule summary:
+    input:
+        metric_records(FIT["run"]),
+    output:
+        csv=R("metrics/summary.csv"),
+        md=R("metrics/summary.md"),
+    log:
+        R("logs/summary/summary.log"),
+    conda:
+        "../envs/hoi.yaml"
+    script:
+        "../scripts/summary.py"
+
+
+rule ablation_summary:
+    input:
+        lambda wc: metric_records(list(dict.fromkeys(FIT["run"] + FIT["ablations"][wc.ablation]))),
+    output:
+        csv=R("metrics/ablation_{ablation}.csv"),
+        md=R("metrics/ablation_{ablation}.md"),
+    log:
+        R("logs/summary/ablation_{ablation}.log"),
+    wildcard_constraints:
+        ablation="|".join(FIT["ablations"]) or "no-ablation",
+    conda:
+        "../envs/hoi.yaml"
+    script:
+        "../scripts/summary.py"
+
+
+for _ablation in FIT["ablations"]:
+
+    rule:
+        name:
+            f"ablation_{_ablation}"
+        input:
+            R(f"metrics/ablation_{_ablation}.md"),
+
+
+def all_metrics():
+    """The summary tables need the truth: the synthetic world (a real release would need its test annotations)."""
+    return [R("metrics/summary.md")] if SOURCE == "synthetic" else []
