@@ -43,7 +43,9 @@ def main() -> None:
     inp, _ = exact_observations(body, template, B=a.frames)
     inp.crops = np.random.default_rng(0).integers(0, 256, (a.frames, 64, 64, 3), dtype=np.uint8)
     flow = HOIFlow(FlowConfig(dim=item_dim(template.num_keypoints), depth=4, width=128, image_size=64)).eval()
-    mean = MeanOcclusion(body=np.full(body.num_vertices, 0.5), object=np.full(template.num_vertices, 0.5), n_frames=1)
+    rng = np.random.default_rng(1)  # a mean map like the default world's: a few percent of the vertices light up
+    mean = MeanOcclusion(body=0.5 * (rng.random(body.num_vertices) < 0.03),
+                         object=0.5 * (rng.random(template.num_vertices) < 0.1), n_frames=1)
     cfg = FitSettings(steps_object=150, steps_all=120)
     t0 = time.perf_counter()
     fit_frames(inp, body, template, cfg, flow=flow, mean_map=mean)

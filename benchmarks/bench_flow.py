@@ -11,8 +11,9 @@ the log-scale with a tanh, normflows' uses a plain ``exp`` (one elementwise op o
 batch of ``batch`` rows of dimension ``dim`` (544 = 32 anchors x (1 + 16 neighbours)), backward, gradient clipping
 at 1, Adam. The two are timed in alternation (ABAB...) in this process and the median of the repeats is reported.
 
-An extra line times our full training step with the image condition (64 px crops, small CNN, 32 anchors with 16
-neighbours each) through :func:`hoi.flow.train_flow`; it has no peer.
+Extra lines time our full training step with the image condition (64 px crops, small CNN, 32 anchors with 16
+neighbours each) through :func:`hoi.flow.train_flow`, and the DAG's default flow job (the architecture and batch of
+``config/config.yaml`` ``flow.defaults``); they have no peer.
 """
 
 from __future__ import annotations
@@ -118,6 +119,23 @@ def main():
                          device="cpu")
         print(f"  end to end (train_flow, image condition {s} px, 32 anchors x 17 rows): {res.steps_per_s:.2f} steps/s"
               f" over {res.steps} steps, including set-up and the data-dependent init (no peer)")
+        # the DAG's default flow job (config/config.yaml flow.defaults): its architecture and batch, same items
+        from pathlib import Path
+
+        from hoi.config import load_config_file
+        from hoi.flow.stage import split_settings
+
+        root = Path(__file__).resolve().parents[1]
+        cfg = load_config_file(root / "config/config.yaml", root / "workflow/schemas/config.schema.yaml")
+        model_kw, train_kw = split_settings(cfg["flow"]["defaults"])
+        s = model_kw["image_size"]
+        data = FlowData(xs, rng.integers(0, 256, (n, s, s, 3), dtype=np.uint8), data.neighbours, data.distances)
+        train_kw.update(max_steps=4 * steps, log_every=10 ** 6, patience=None)
+        res = train_flow(data, None, FlowConfig(dim=args.dim, **model_kw), TrainConfig(**train_kw),
+                         num_threads=args.threads, device="cpu")
+        print(f"  the DAG's default flow job (depth {model_kw['depth']}, width {model_kw['width']}, {s} px, "
+              f"{train_kw['batch_size']} anchors x {1 + train_kw['neighbours_per_anchor']} rows): "
+              f"{res.steps_per_s:.2f} steps/s over {res.steps} steps (no peer)")
 
 
 if __name__ == "__main__":

@@ -79,20 +79,32 @@ knn:                        # top-k grouping of train frames by ray distance (pa
 
 flow:                       # the conditional normalizing flow per category (paper: depth 8, width 512, 30 epochs)
   defaults:
-    supervision: 2d-knn     # neighbours from the KNN stage (2d-gt and 3d: ablations, not wired yet)
+    supervision: 2d-knn     # 2d-knn: neighbours from the KNN stage (the paper) | 2d-gt: knn/gt table | 3d: true 3D, virtual views
     condition: image        # image (a small CNN on the person-object crop) | keypoints | none
     coupling: affine        # affine (the paper) | additive (the authors' code)
-    depth: 4                # scaled down from the paper's 8 x 512 to train in minutes on a CPU
-    width: 128
-    image_size: 64
+    depth: 4                # scaled down from the paper's 8 x 512: ~100-350 train items per category overfit a big flow
+    width: 64
+    image_size: 32          # crop side; a small CNN (cnn_width, cond_dim) with feature dropout: the crops are few
+    cnn_width: 8
+    cond_dim: 32
+    cond_dropout: 0.3
     batch_size: 16          # anchors per step, each with up to neighbours_per_anchor neighbours
     neighbours_per_anchor: 8
-    epochs: 30
-    max_steps: 300
+    epochs: 150
+    max_steps: 900
     lr: 0.0001
+    weight_decay: 0.01      # AdamW
+    noise: 0.04             # input noise on the 2.5D items (rays ~2 deg): the main regulariser on this small data
+    val_noise: 0.001        # validation items' noise, fixed so runs with other training noise compare
+    patience: 12            # stop after 12 logs without a better validation NLL; the best-validation weights are kept
     log_every: 25
     checkpoint_every: 100
+    virtual_views: 16       # 3d supervision: virtual views per anchor
   per_category: {}
+  variants:                 # flow/{variant}/{category}.pt: these overrides on top of defaults (+ per_category)
+    additive: {coupling: additive}
+    sup-2d-gt: {supervision: 2d-gt}
+    sup-3d: {supervision: 3d}
 
 fit:                        # post-optimisation of the test frames (paper: "Human-Object Reconstruction with 2D Prior")
   defaults:                 # the paper's WildHOI weights (lambda_J 0.01, lambda_prior 0.1, lambda_coor 0.1, lambda_contact 1, m = 8)

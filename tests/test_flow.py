@@ -252,7 +252,7 @@ class Interrupted(Exception):
 
 def test_resume_from_checkpoint_matches_uninterrupted(tmp_path):
     data, val = image_data(), image_data(8, seed=1)
-    mc = small_config(condition="image")
+    mc = small_config(condition="image", cond_dropout=0.3)  # dropout draws are seeded per step too
     tc = TrainConfig(batch_size=4, epochs=2, log_every=2, checkpoint_every=4, neighbours_per_anchor=2)
     full = train_flow(data, val, mc, tc, checkpoint_path=tmp_path / "a.ckpt", curve_path=tmp_path / "a.png",
                       num_threads=1)
@@ -269,6 +269,7 @@ def test_resume_from_checkpoint_matches_uninterrupted(tmp_path):
 
     with pytest.raises(Interrupted):
         train_flow(data, val, mc, tc, checkpoint_path=tmp_path / "b.ckpt", callback=crash, num_threads=1)
+    torch.manual_seed(1234)  # another process: the global generator is elsewhere (dropout must not depend on it)
     again = train_flow(data, val, mc, tc, checkpoint_path=tmp_path / "b.ckpt", callback=crash, num_threads=1)
     assert again.resumed_from == 8 and again.steps == 12
     assert seen == [2, 4, 6, 8, 10, 10, 12]
@@ -407,3 +408,271 @@ def test_trains_on_cuda_when_available():
     res = train_flow(image_data(), None, small_config(condition="image"), TrainConfig(batch_size=4, epochs=1))
     assert res.device.startswith("cuda")
     assert next(res.model.parameters()).is_cuda
+
+
+# ------------------------------------------------------------------------------------------------ model selection
+def diverging_data():
+    """Train on one rigid layout, validate on another: the validation NLL first falls, then rises."""
+    train = FlowData(synthetic_items(32, seed=0), **no_neighbours(32))
+    val = FlowData(synthetic_items(16, seed=7))
+    return train, val
+
+
+def test_best_validation_weights_are_returned_and_resume_keeps_them(tmp_path):
+    from hoi.flow.train import _validate
+
+    train, val = diverging_data()
+    mc = small_config(condition="none", width=32)
+    tc = TrainConfig(batch_size=8, epochs=60, lr=1e-2, log_every=4, checkpoint_every=8)
+    res = train_flow(train, val, mc, tc, num_threads=1)
+    vals = [h["val_nll"] for h in res.history]
+    i = int(np.argmin(vals))
+    assert res.best_step == res.history[i]["step"] and res.best_val_nll == vals[i]
+    assert res.best_step < res.steps and vals[-1] > vals[i] + 0.5  # the setting does overfit
+    # the returned weights are the best-validation state: their validation NLL is the best, not the last
+    again = _validate(res.model, _Tensors(val, torch.device("cpu")), tc)["val_nll"]
+    assert again == pytest.approx(vals[i], abs=1e-6) and abs(again - vals[-1]) > 0.5
+    last = train_flow(train, val, mc, TrainConfig(**{**tc.to_dict(), "select_best": False}), num_threads=1)
+    assert _validate(last.model, _Tensors(val, torch.device("cpu")), tc)["val_nll"] == pytest.approx(vals[-1], abs=1e-6)
+
+    # interrupted between checkpoints after the best step, then resumed: the same selected weights, bit for bit
+    stop_at = res.best_step + 2 * tc.log_every + 4
+
+    def crash(step, metrics):
+        if step == stop_at:
+            raise Interrupted
+
+    with pytest.raises(Interrupted):
+        train_flow(train, val, mc, tc, checkpoint_path=tmp_path / "c.pt", callback=crash, num_threads=1)
+    resumed = train_flow(train, val, mc, tc, checkpoint_path=tmp_path / "c.pt", num_threads=1)
+    assert resumed.resumed_from is not None and resumed.best_step == res.best_step
+    for (k, a), (_, b) in zip(res.model.state_dict().items(), resumed.model.state_dict().items()):
+        assert torch.equal(a, b), k
+
+
+def test_patience_stops_early_and_a_stopped_run_is_not_continued(tmp_path):
+    train, val = diverging_data()
+    mc = small_config(condition="none", width=32)
+    tc = TrainConfig(batch_size=8, epochs=60, lr=1e-2, log_every=4, checkpoint_every=1000, patience=3)
+    res = train_flow(train, val, mc, tc, checkpoint_path=tmp_path / "c.pt", num_threads=1)
+    assert res.stopped_early and res.steps == res.best_step + 3 * tc.log_every < 60 * 4
+    again = train_flow(train, val, mc, tc, checkpoint_path=tmp_path / "c.pt", num_threads=1)
+    assert again.resumed_from == res.steps and again.steps == res.steps and again.best_step == res.best_step
+    with pytest.raises(ValueError, match="patience"):
+        train_flow(train, None, mc, tc)
+    with pytest.raises(ValueError, match="patience"):
+        TrainConfig(patience=0)
+
+
+def test_weight_decay_uses_adamw_and_noise_settings(tmp_path):
+    train, val = diverging_data()
+    mc = small_config(condition="none")
+    base = dict(batch_size=8, epochs=1, lr=1e-3, log_every=4)
+    plain = train_flow(train, val, mc, TrainConfig(**base), num_threads=1).model.state_dict()
+    decayed = train_flow(train, val, mc, TrainConfig(**base, weight_decay=1.0), checkpoint_path=tmp_path / "c.pt",
+                         num_threads=1).model.state_dict()
+    group = torch.load(tmp_path / "c.pt", weights_only=True)["optimizer"]["param_groups"][0]
+    assert group["weight_decay"] == 1.0 and group.get("decoupled_weight_decay", True) is True
+    # decoupled decay shrinks every matrix towards 0 (lr * wd per step); gradients are unchanged by it
+    k = next(k for k, v in plain.items() if v.ndim == 2 and k.endswith("weight") and float(v.abs().sum()) > 0)
+    assert float(decayed[k].norm()) < float(plain[k].norm())
+    from hoi.flow.train import _noise_std
+
+    std = _noise_std(TrainConfig(noise=0.04, camera_noise=0.3, val_noise=1e-3), 12, train=True)
+    assert std[:9].tolist() == [0.04] * 9 and std[9:].tolist() == [0.3] * 3
+    assert _noise_std(TrainConfig(noise=0.04, val_noise=1e-3), 12, train=False).tolist() == [1e-3] * 12
+    assert _noise_std(TrainConfig(noise=0.0), 12, train=True) is None
+    model = HOIFlow(small_config(condition="image", cond_dropout=0.5))
+    x, c = torch.zeros(3, 12), torch.zeros(3, 16, 16, 3, dtype=torch.uint8) + 100
+    model.train()
+    with torch.no_grad():
+        model(x * 0 + 1, c)  # actnorm initialisation
+        model.eval()
+        ref = model.log_prob(x, c)
+        assert torch.equal(model.log_prob(x, c), ref)  # no dropout in eval mode
+    with pytest.raises(ValueError, match="cond_dropout"):
+        small_config(cond_dropout=1.0)
+
+
+# ------------------------------------------------------------------------------------------------ supervision modes
+def test_3d_virtual_views_pass_through_the_true_points_and_follow_relabellings():
+    from hoi.flow.supervision import anchor_layouts, camera_distances, draw_camera_centres, virtual_views
+    from hoi.knn.augment import MIRROR, augment
+
+    rng = np.random.default_rng(0)
+    names = ["l_hip", "r_hip", "head", "end_left", "end_right"]
+    L = rng.normal(0, 0.5, (4, 5, 3))
+    C = draw_camera_centres(L, 6, rng, (0, 360), (-5, 35), distances=[2.5, 3.0])
+    V = virtual_views(L, C)
+    assert V.shape == (4, 6, 6, 3) and V.dtype == np.float32
+    d, t = V[..., :5, :].astype(np.float64), V[..., 5, :].astype(np.float64)
+    np.testing.assert_allclose(t, C, atol=1e-6)
+    to_point = L[:, None] - t[..., None, :]
+    np.testing.assert_allclose(np.linalg.norm(np.cross(to_point, d), axis=-1), 0, atol=2e-6)  # the rays hit the points
+    assert (np.einsum("...k,...k->...", to_point, d) > 0).all()  # in front of the camera
+    np.testing.assert_allclose(np.linalg.norm(d, axis=-1), 1, atol=1e-6)
+    np.testing.assert_allclose(np.sort(np.unique(np.round(camera_distances(L[:, None].repeat(6, 1).reshape(-1, 5, 3),
+                                                                          C.reshape(-1, 3)), 6))), [2.5, 3.0])
+    centre = 0.5 * (L.min(1) + L.max(1))
+    elev = np.degrees(np.arcsin((C - centre[:, None])[..., 1] / np.linalg.norm(C - centre[:, None], axis=-1)))
+    assert elev.min() >= -5 - 1e-9 and elev.max() <= 35 + 1e-9 and elev.std() > 3
+    # rows relabelled or mirrored like KNN-table rows: their views are the relabelled / mirrored views
+    perms = np.array([[1, 0]])  # the object's two ends swap
+    kinds = ["orig", "perm1", "flip", "flip+perm1"]
+    A = anchor_layouts(np.repeat(L[:1], 4, 0), kinds, names, perms)
+    np.testing.assert_allclose(A[0], L[0])
+    np.testing.assert_allclose(A[1], L[0][[0, 1, 2, 4, 3]])
+    np.testing.assert_allclose(A[2], L[0][[1, 0, 2, 4, 3]] @ MIRROR)  # l/r swapped, then mirrored
+    aug, _, aug_kinds = augment(V[0, :1].astype(np.float64), names, perms, flip=True)
+    for j, kind in enumerate(kinds):
+        cam = C[0, :1] @ MIRROR if kind.startswith("flip") else C[0, :1]
+        mine = virtual_views(A[j:j + 1], cam[None])[0, 0]
+        np.testing.assert_allclose(mine, aug[list(aug_kinds).index(kind)], atol=1e-6)
+    with pytest.raises(ValueError, match="kinds"):
+        anchor_layouts(L[:1], ["perm3"], names, perms)
+
+
+def _tiny_world(tmp_path, n_videos=6, frames=4, seed=0):
+    """Annotation tables of basketball videos from 2 true layouts, each video one camera, and the world's truth."""
+    from hoi.annotate.table import SCHEMA, VERSION
+    from hoi.geometry import look_at
+    from hoi.io import write_table
+
+    rng = np.random.default_rng(seed)
+    layouts = [rng.normal(0, 0.4, (23, 3)) for _ in range(2)]
+    paths, truth = [], {k: [] for k in ("video", "frame_id", "archetype", "joints_3d", "obj_kps_3d", "cam_R", "cam_T")}
+    for v in range(n_videos):
+        az = 2 * np.pi * v / n_videos + 0.3
+        eye = np.array([3 * np.sin(az), 0.3 + 0.1 * v, 3 * np.cos(az)])
+        X = layouts[v % 2][None] + rng.normal(0, 0.005, (frames, 23, 3))
+        items = points_to_25d(torch.as_tensor(X), torch.as_tensor(eye).expand(frames, 3)).numpy()
+        R = look_at(torch.as_tensor(eye), torch.zeros(3, dtype=torch.float64)).numpy()
+        cols = {"video": [f"v{v}"] * frames, "frame_id": np.arange(frames), "kept": np.ones(frames, bool),
+                "x25d": items, "person_box": np.tile([10.0, 10, 50, 90], (frames, 1)),
+                "object_box": np.tile([30.0, 40, 45, 55], (frames, 1))}
+        write_table(tmp_path / f"v{v}.parquet", cols, SCHEMA, VERSION, {"video": f"v{v}"})
+        paths.append(tmp_path / f"v{v}.parquet")
+        truth["video"] += [f"v{v}"] * frames
+        truth["frame_id"].append(np.arange(frames))
+        truth["archetype"] += [f"a{v % 2}"] * frames
+        truth["joints_3d"].append(X[:, :22])
+        truth["obj_kps_3d"].append(X[:, 22:])
+        truth["cam_R"].append(np.repeat(R[None], frames, 0))
+        truth["cam_T"].append(np.repeat((-R @ eye)[None], frames, 0))
+    truth = {k: (np.concatenate(v) if isinstance(v[0], np.ndarray) else v) for k, v in truth.items()}
+    write_table(tmp_path / "gt.parquet", truth, "world_gt", 1, {"category": "basketball"})
+    return paths, tmp_path / "gt.parquet"
+
+
+TINY_KNN = {"k": 4, "mode": "plain", "n_iters": 10, "delta": 0.001, "similarity_threshold": 0.0, "alpha": 0.5,
+            "max_distance": None, "flip": True, "permutations": True, "shrink_k": True}
+TINY_FLOW = {"supervision": "2d-knn", "condition": "none", "coupling": "affine", "depth": 2, "width": 16,
+             "image_size": 32, "batch_size": 4, "neighbours_per_anchor": 2, "epochs": 2, "max_steps": 6,
+             "lr": 1e-3, "log_every": 3, "checkpoint_every": 3, "noise": 0.03, "val_noise": 1e-3, "virtual_views": 5}
+
+
+def test_3d_and_2d_gt_supervision_train_from_their_sources(tmp_path):
+    from hoi.flow import flow_metadata
+    from hoi.flow.stage import category_flow, virtual_view_data
+    from hoi.knn.augment import MIRROR, mirror_permutation
+    from hoi.knn.stage import category_knn, read_knn
+
+    paths, truth = _tiny_world(tmp_path)
+    train, test = paths[:4], paths[4:]
+    category_knn("basketball", train, tmp_path / "knn.parquet", dict(TINY_KNN))
+    category_knn("basketball", train, tmp_path / "knn_gt.parquet", {**TINY_KNN, "mode": "gt"}, truth_path=truth)
+    run = lambda knn, out, **kw: category_flow("basketball", tmp_path / knn, train, test, tmp_path,  # noqa: E731
+                                               tmp_path / f"{out}.pt", tmp_path / f"{out}.png",
+                                               {**TINY_FLOW, **kw.pop("settings", {})}, **kw)
+
+    # 2d-gt: the gt-mode table's neighbours (same archetype, other videos)
+    gt_table, gt_meta = read_knn(tmp_path / "knn_gt.parquet")
+    assert gt_meta["mode"] == "gt"
+    s = run("knn_gt.parquet", "gt", settings={"supervision": "2d-gt"})
+    assert s["steps"] == 6 and s["items"] == len(gt_table["item"]) and flow_metadata(tmp_path / "gt.pt")["knn_mode"] == "gt"
+    with pytest.raises(ValueError, match="needs a KNN table built in mode 'gt'"):
+        run("knn.parquet", "bad", settings={"supervision": "2d-gt"})
+    with pytest.raises(ValueError, match="needs a KNN table built in mode 'paper' or 'plain'"):
+        run("knn_gt.parquet", "bad", settings={"supervision": "2d-knn"})
+
+    # 3d: virtual views of each anchor row's true 3D keypoints (mirrored for flipped rows)
+    table, meta = read_knn(tmp_path / "knn.parquet")
+    pool, nb, info = virtual_view_data("basketball", table, meta, truth, 5, 0)
+    n_rows = len(table["item"])
+    assert pool.shape == (n_rows * 5, 24, 3) and nb.shape == (n_rows, 5) and info["virtual_views"] == 5
+    true = {(f"v{v}", f): None for v in range(4) for f in range(4)}
+    from hoi.io import read_table
+
+    gt, _ = read_table(truth, "world_gt")
+    for i, (v, f, kind) in enumerate(zip(table["video"], table["frame_id"], table["kind"])):
+        row = [j for j in range(len(gt["video"])) if gt["video"][j] == v and gt["frame_id"][j] == f][0]
+        X = np.concatenate([gt["joints_3d"][row], gt["obj_kps_3d"][row]])
+        if kind == "flip":
+            X = X[mirror_permutation(meta["keypoint_names"])] @ MIRROR
+        views = pool[nb[i]].astype(np.float64)
+        to_point = X[None] - views[:, -1:, :]
+        np.testing.assert_allclose(np.linalg.norm(np.cross(to_point, views[:, :-1]), axis=-1), 0, atol=1e-5)
+        assert (np.einsum("vnk,vnk->vn", to_point, views[:, :-1]) > 0).all()
+        true[(v, int(f))] = True
+    assert all(true.values())
+    s3 = run("knn.parquet", "3d", settings={"supervision": "3d"}, truth_path=truth)
+    assert s3["steps"] == 6 and s3["virtual_views"] == 5 and flow_metadata(tmp_path / "3d.pt")["supervision"] == "3d"
+    with pytest.raises(FileNotFoundError, match="ground truth"):
+        run("knn.parquet", "bad", settings={"supervision": "3d"})
+
+
+def test_bad_supervision_and_variant_names_fail_clearly(tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    import yaml
+
+    from hoi.config import ConfigError, load_config_file, validate_config
+    from hoi.flow.stage import category_flow
+    from hoi.flow.supervision import check_supervision, supervision_inputs, variant_settings
+
+    root = Path(__file__).resolve().parents[1]
+    schema = root / "workflow/schemas/config.schema.yaml"
+    with pytest.raises(ValueError, match="unknown flow supervision '4d'"):
+        check_supervision("4d", "paper")
+    with pytest.raises(ValueError, match="unknown flow supervision '4d'"):  # before looking for any file
+        category_flow("basketball", tmp_path / "knn.parquet", [], [], tmp_path, tmp_path / "f.pt", tmp_path / "c.png",
+                      {**TINY_FLOW, "supervision": "4d"})
+    with pytest.raises(ValueError, match="unknown flow settings"):
+        category_flow("basketball", tmp_path / "knn.parquet", [], [], tmp_path, tmp_path / "f.pt", tmp_path / "c.png",
+                      {**TINY_FLOW, "widht": 3})
+    with pytest.raises(ValueError, match="needs the synthetic world"):
+        supervision_inputs({"supervision": "3d"}, "cello", "wildhoi")
+    assert supervision_inputs({"supervision": "2d-gt"}, "cello", "synthetic") == {"knn": "knn/gt/cello.parquet"}
+
+    raw = yaml.safe_load((root / "config/config.yaml").read_text())
+    cfg = load_config_file(root / "config/config.yaml", schema)
+    assert variant_settings(cfg, "cello", "additive") == {**variant_settings(cfg, "cello"), "coupling": "additive"}
+    cfg["flow"]["per_category"] = {"cello": {"width": 32}}
+    assert variant_settings(cfg, "cello", "sup-3d")["width"] == 32  # variants apply on top of per_category
+    with pytest.raises(ValueError, match="unknown flow variant 'nosuch'"):
+        variant_settings(cfg, "cello", "nosuch")
+    for bad, message in (({"bicycle": {}}, "should not be valid"), ({"bad name": {}}, "does not match"),
+                         ({"x": {"coupling": "spline"}}, "'spline' is not one of"),
+                         ({"x": {"supervision": "4d"}}, "'4d' is not one of"),
+                         ({"x": {"widht": 3}}, "Additional properties")):
+        with pytest.raises(ConfigError, match=message):
+            validate_config({**raw, "flow": {**raw["flow"], "variants": bad}}, schema)
+
+    # the DAG: a variant that is not configured has no rule; configured ones plan one job per category
+    tiny = yaml.safe_load((root / "config/test.yaml").read_text())
+    tiny["results"] = str(tmp_path / "results")
+    tiny["flow"]["variants"] = {"add": {"coupling": "additive"}, "gt2d": {"supervision": "2d-gt"}}
+    (tmp_path / "c.yaml").write_text(yaml.safe_dump(tiny))
+    cmd = [str(Path(sys.executable).with_name("snakemake")), "-n", "--nolock", "--cores", "1", "--snakefile",
+           str(root / "Snakefile"), "--configfile", str(tmp_path / "c.yaml"), "--"]
+    ok = subprocess.run(cmd + ["flow_variants"], cwd=root, capture_output=True, text=True, timeout=120)
+    assert ok.returncode == 0, ok.stderr[-2000:]
+    counts = {p[0]: int(p[1]) for p in (ln.split() for ln in ok.stdout.splitlines()) if len(p) == 2 and p[1].isdigit()}
+    n_variants = len(set(raw["flow"]["variants"]) | set(tiny["flow"]["variants"]))  # --configfile merges into config.yaml
+    assert counts["flow_variant"] == n_variants * 2 and counts["knn_gt"] == 2, counts
+    bad = subprocess.run(cmd + [str(tmp_path / "results/flow/nosuch/basketball.pt")], cwd=root, capture_output=True,
+                         text=True, timeout=120)
+    assert bad.returncode != 0 and "No rule to produce" in bad.stdout + bad.stderr
+    assert not (tmp_path / "results").exists()

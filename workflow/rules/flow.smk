@@ -1,60 +1,37 @@
 # The conditional normalizing flow of each category, trained on its KNN clusters (paper: "Prior Learning with
 # Normalizing Flow"), with a training curve and the virtual cameras it samples for a test image.
 # flow/{category}.pt uses flow.defaults (+ per_category); flow/{variant}/{category}.pt the same with the overrides
-# of flow.variants.<variant> on top (the ablations: coupling, supervision 2d-gt / 3d, ...).
+# of flow.variants.<variant> on top (the ablations: coupling, supervision 2d-gt / 3d, ...). The job's inputs follow
+# its supervision (hoi.flow.supervision): 2d-gt reads knn/gt/{category}.parquet, 3d the world's gt.parquet.
 import re
 
-FLOW_VARIANTS = dict(config["flow"].get("variants") or {})
+from hoi.flow.supervision import supervision_inputs, variant_settings
 
-
-def flow_settings(category, variant=None):
-    """The flow job's settings: defaults, the category's overrides, then the variant's."""
-    settings = stage_settings("flow", category)
-    if variant is None:
-        return settings
-    if variant not in FLOW_VARIANTS:
-        raise ValueError(f"unknown flow variant {variant!r}; configured: {sorted(FLOW_VARIANTS)} (config flow.variants)")
-    return hoi.config.deep_merge(settings, FLOW_VARIANTS[variant])
-
-
-def _flow_job_inputs(wc, settings):
-    """flow_inputs (common.smk) with the KNN table and ground truth that the supervision needs."""
-    category = wc.category
-    inputs = dict(flow_inputs(wc))
-    supervision = settings["supervision"]
-    if supervision in ("2d-gt", "3d") and SOURCE != "synthetic":
-        raise ValueError(f"flow supervision {supervision!r} needs the synthetic world's ground truth "
-                         f"(data.source is {SOURCE!r})")
-    if supervision == "2d-gt":
-        inputs["knn"] = R(f"knn/gt/{category}.parquet")
-    if supervision == "3d":
-        inputs["truth"] = R(f"world/{category}/gt.parquet")
-    return inputs
-
-
-def _flow_camera(category):
-    """The synthetic world's camera ranges (the 3d supervision draws its virtual cameras like them)."""
-    return dict(world_settings(category)["camera"]) if SOURCE == "synthetic" else None
-
-
-def all_flow_variants():
-    """Every configured variant of every category (synthetic world only, like all_flows)."""
-    if SOURCE != "synthetic":
-        return []
-    return [R(f"flow/{v}/{c}.pt") for v in FLOW_VARIANTS for c in CATEGORIES]
+FLOW_VARIANTS = list(config["flow"].get("variants") or {})
 
 
 rule flow:
     input:
-        unpack(lambda wc: _flow_job_inputs(wc, flow_settings(wc.category))),
+        unpack(
+            lambda wc: {
+                **flow_inputs(wc),
+                **{
+                    k: R(p)
+                    for k, p in supervision_inputs(
+                        variant_settings(config, wc.category), wc.category, SOURCE
+                    ).items()
+                },
+            }
+        ),
     output:
         model=R("flow/{category}.pt"),
         curve=R("flow/{category}.curve.png"),
         cameras=R("flow/{category}.cameras.png"),
     params:
-        settings=lambda wc: flow_settings(wc.category),
+        settings=lambda wc: variant_settings(config, wc.category),
         variant="default",
-        camera=lambda wc: _flow_camera(wc.category),
+        # the world's camera ranges: the 3d supervision draws its virtual cameras like them
+        camera=lambda wc: world_settings(wc.category)["camera"] if SOURCE == "synthetic" else None,
         seed=config["seed"],
         frames_dir=lambda wc: R(f"frames/{wc.category}"),
         checkpoint=lambda wc: R(f"flow/{wc.category}.checkpoint.pt"),
@@ -70,15 +47,25 @@ rule flow:
 
 rule flow_variant:
     input:
-        unpack(lambda wc: _flow_job_inputs(wc, flow_settings(wc.category, wc.variant))),
+        unpack(
+            lambda wc: {
+                **flow_inputs(wc),
+                **{
+                    k: R(p)
+                    for k, p in supervision_inputs(
+                        variant_settings(config, wc.category, wc.variant), wc.category, SOURCE
+                    ).items()
+                },
+            }
+        ),
     output:
         model=R("flow/{variant}/{category}.pt"),
         curve=R("flow/{variant}/{category}.curve.png"),
         cameras=R("flow/{variant}/{category}.cameras.png"),
     params:
-        settings=lambda wc: flow_settings(wc.category, wc.variant),
+        settings=lambda wc: variant_settings(config, wc.category, wc.variant),
         variant=lambda wc: wc.variant,
-        camera=lambda wc: _flow_camera(wc.category),
+        camera=lambda wc: world_settings(wc.category)["camera"] if SOURCE == "synthetic" else None,
         seed=config["seed"],
         frames_dir=lambda wc: R(f"frames/{wc.category}"),
         checkpoint=lambda wc: R(f"flow/{wc.variant}/{wc.category}.checkpoint.pt"),
@@ -100,6 +87,7 @@ rule flows:
         [R(f"flow/{c}.pt") for c in CATEGORIES],
 
 
+# Every configured variant of every category (synthetic world only, like all_flows in common.smk).
 rule flow_variants:
     input:
-        all_flow_variants(),
+        [R(f"flow/{v}/{c}.pt") for v in FLOW_VARIANTS for c in CATEGORIES] if SOURCE == "synthetic" else [],

@@ -27,35 +27,27 @@ rule knns:
         [R(f"knn/{c}.parquet") for c in CATEGORIES],
 
 
-def knn_gt_settings(category):
-    """The knn settings of the ground-truth grouping (the 2d-gt flow supervision): mode gt, same k."""
-    return {**stage_settings("knn", category), "mode": "gt"}
 
+# The ground-truth grouping (synthetic world only; the 2d-gt flow supervision): the knn settings in mode gt, i.e.
+# each frame's neighbours are the frames of the same archetype in other videos, nearest by true 3D layout.
+if SOURCE == "synthetic":
 
-def _knn_gt_inputs(wc):
-    if SOURCE != "synthetic":
-        raise ValueError(f"knn/gt/{wc.category}.parquet needs the synthetic world's ground truth "
-                         f"(data.source is {SOURCE!r})")
-    return knn_inputs(wc)
-
-
-# The ground-truth grouping (synthetic world only): same archetype, other videos, nearest true 3D layout.
-rule knn_gt:
-    input:
-        unpack(_knn_gt_inputs),
-    output:
-        table=R("knn/gt/{category}.parquet"),
-        gallery=R("knn/gt/{category}.gallery.png"),
-    params:
-        settings=lambda wc: knn_gt_settings(wc.category),
-        method="gt",
-        seed=config["seed"],
-        frames_dir=lambda wc: R(f"frames/{wc.category}"),
-        tracking=TRACKING,
-    log:
-        R("logs/knn/gt/{category}.log"),
-    threads: 1
-    conda:
-        "../envs/hoi.yaml"
-    script:
-        "../scripts/knn.py"
+    rule knn_gt:
+        input:
+            unpack(knn_inputs),
+        output:
+            table=R("knn/gt/{category}.parquet"),
+            gallery=R("knn/gt/{category}.gallery.png"),
+        params:
+            settings=lambda wc: {**stage_settings("knn", wc.category), "mode": "gt"},
+            method="gt",
+            seed=config["seed"],
+            frames_dir=lambda wc: R(f"frames/{wc.category}"),
+            tracking=TRACKING,
+        log:
+            R("logs/knn/gt/{category}.log"),
+        threads: 1
+        conda:
+            "../envs/hoi.yaml"
+        script:
+            "../scripts/knn.py"

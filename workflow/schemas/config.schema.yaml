@@ -116,15 +116,35 @@ $defs:
       condition: {enum: [image, keypoints, none], default: image}
       coupling: {enum: [affine, additive], default: affine}
       depth: {type: integer, minimum: 1, default: 4}
-      width: {type: integer, minimum: 8, default: 128}
-      image_size: {type: integer, minimum: 16, maximum: 256, default: 64}
+      width: {type: integer, minimum: 8, default: 64}
+      image_size: {type: integer, minimum: 16, maximum: 256, default: 32}
       batch_size: {type: integer, minimum: 1, default: 16}
-      epochs: {type: integer, minimum: 1, default: 30}
-      max_steps: {type: ["integer", "null"], minimum: 1, default: 300}
+      epochs: {type: integer, minimum: 1, default: 150}
+      max_steps: {type: ["integer", "null"], minimum: 1, default: 900}
       lr: {type: number, exclusiveMinimum: 0, default: 0.0001}
       neighbours_per_anchor: {type: ["integer", "null"], minimum: 0, default: 8}
       log_every: {type: integer, minimum: 1, default: 25}
       checkpoint_every: {type: integer, minimum: 1, default: 100}
+      cnn_width: {type: integer, minimum: 1, default: 8}
+      cond_dim: {type: integer, minimum: 1, default: 32}
+      cond_dropout: {type: number, minimum: 0, exclusiveMaximum: 1, default: 0.3}
+      weight_decay: {type: number, minimum: 0, default: 0.01}
+      noise: {type: number, minimum: 0, default: 0.04}
+      camera_noise: {type: ["number", "null"], minimum: 0, default: null}
+      val_noise: {type: ["number", "null"], minimum: 0, default: 0.001}
+      select_best: {type: boolean, default: true}
+      patience: {type: ["integer", "null"], minimum: 1, default: 12}
+      virtual_views: {type: integer, minimum: 1, default: 16}
+      augment:
+        type: object
+        additionalProperties: false
+        properties:
+          enabled: {type: boolean}
+          shift: {type: number, minimum: 0}
+          scale: {type: number, minimum: 0}
+          rotation: {type: number, minimum: 0}
+          rotation_prob: {type: number, minimum: 0, maximum: 1}
+          colour: {type: number, minimum: 0}
   fit_settings:
     type: object
     additionalProperties: false
@@ -223,6 +243,14 @@ properties:
           enum: [barbell, baseball_bat, basketball, bicycle, cello, skateboard, tennis_racket, violin]
         additionalProperties: {$ref: "#/$defs/flow_settings"}
         default: {}
+      variants:
+        description: "flow/{variant}/{category}.pt: overrides of the flow settings on top of defaults and per_category"
+        type: object
+        propertyNames:
+          pattern: "^[A-Za-z0-9][A-Za-z0-9_-]*$"
+          not: {enum: [default, gt, barbell, baseball_bat, basketball, bicycle, cello, skateboard, tennis_racket, violin]}
+        additionalProperties: {$ref: "#/$defs/flow_settings"}
+        default: {}
     default: {}
   fit:
     type: object
@@ -237,18 +265,19 @@ properties:
         default: {}
       methods:
         type: object
-        minProperties: 1
         propertyNames: {pattern: "^[A-Za-z0-9_\\-]+$"}
         additionalProperties: {$ref: "#/$defs/fit_settings"}
+        default: {}
       run:
         type: array
         items: {type: string}
         uniqueItems: true
+        default: []
       ablations:
         type: object
         additionalProperties: {type: array, items: {type: string}, uniqueItems: true}
         default: {}
-    required: [methods, run]
+    default: {}
   metrics:
     type: object
     additionalProperties: false

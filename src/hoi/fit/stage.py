@@ -1,7 +1,7 @@
 """The fit stage of the DAG: ``fit/{method}/{category}.parquet`` (schema ``fit``, version 1).
 
-The test frames are the kept frames of the test videos' annotation tables (the interaction filter runs on the
-detected boxes only). Everything a frame is fitted from comes from the detector outputs (keypoints, masks, the
+The test frames are the test videos' frames where both the person and the object were detected (the
+interaction filter, which selects training frames, is not applied: test frames include non-contact interactions). Everything a frame is fitted from comes from the detector outputs (keypoints, masks, the
 body and object estimates and the object's correspondence map) and the frame image (the flow's condition): the
 annotator's clicks, which fixed the test videos' annotated object poses, are not used.
 
@@ -68,7 +68,7 @@ def load_fit_inputs(category: str, annotation_paths: Sequence, detections_path, 
     """Collect the kept test frames of a category into :class:`FitInputs`.
 
     Args:
-        annotation_paths: the test videos' annotation tables (kept flags and the fitting camera ``K``).
+        annotation_paths: the test videos' annotation tables (detected boxes and the fitting camera ``K``).
         detections_path: the detector outputs (``world/{category}/detections.parquet`` on the synthetic world).
         frames_dir: ``frames/{category}`` (for the image crops; None when the flow is not image-conditioned).
         crop_size: the flow's crop size.
@@ -84,9 +84,11 @@ def load_fit_inputs(category: str, annotation_paths: Sequence, detections_path, 
                                              "init_cam_R", "init_cam_T", "init_obj_R", "init_obj_t", "crops")}
     size = None
     for path in annotation_paths:
-        ann, _ = read_table(path, ANNOTATION_SCHEMA, columns=["video", "frame_id", "kept", "split", "K", "width",
+        ann, _ = read_table(path, ANNOTATION_SCHEMA, columns=["video", "frame_id", "split", "K", "width",
                                                               "height", "person_box", "object_box"])
-        kept = np.flatnonzero(np.asarray(ann["kept"], bool))
+        # Every test frame with a detected person and object: the interaction filter (box overlap) selects
+        # training data; test frames include non-contact interactions (a ball in the air), as WildHOI-test does.
+        kept = np.flatnonzero(np.isfinite(ann["person_box"]).all(1) & np.isfinite(ann["object_box"]).all(1))
         if not len(kept):
             continue
         video = ann["video"][0]
@@ -129,7 +131,7 @@ def load_fit_inputs(category: str, annotation_paths: Sequence, detections_path, 
                 cols["crops"].append(square_crop(img, ann["person_box"][i], ob if np.isfinite(ob).all() else None,
                                                  size=crop_size))
     if not cols["video"]:
-        raise ValueError(f"{category}: no kept test frames to fit (annotations: {list(map(str, annotation_paths))})")
+        raise ValueError(f"{category}: no test frames with a detected person and object to fit (annotations: {list(map(str, annotation_paths))})")
     M = max(len(p) for p in cols["px"])
     B = len(cols["video"])
     px, xyz, w = np.zeros((B, M, 2)), np.zeros((B, M, 3)), np.zeros((B, M))

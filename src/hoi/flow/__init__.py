@@ -5,7 +5,11 @@
 - :mod:`hoi.flow.layers` — actnorm (data-dependent init), LU invertible linear, affine / additive coupling.
 - :mod:`hoi.flow.encoders` — ``image`` (small CNN from scratch), ``keypoints`` (MLP), ``none``.
 - :func:`square_crop`, :func:`augment_crops` — the image condition's input.
-- :class:`FlowData`, :class:`TrainConfig`, :func:`train_flow`, :func:`neighbour_weight` — KNN-weighted training.
+- :class:`FlowData`, :class:`TrainConfig`, :func:`train_flow`, :func:`neighbour_weight` — KNN-weighted training,
+  AdamW, best-validation selection and early stopping.
+- :mod:`hoi.flow.supervision` — where the neighbours come from: ``2d-knn`` (the KNN table), ``2d-gt`` (the KNN
+  table built in ``gt`` mode), ``3d`` (virtual views of the true 3D keypoints, synthetic world only).
+- :mod:`hoi.flow.stage` — the DAG's flow job (:func:`hoi.flow.stage.category_flow`).
 
 Choices where the paper is silent (or differs from the authors' code):
 
@@ -26,6 +30,12 @@ Choices where the paper is silent (or differs from the authors' code):
   ResNet in the authors' code) is not offered: torchvision cannot be installed alongside this torch build, and the
   default pipeline downloads no weights.
 - Resumption: bit-identical on the CPU with the same thread count; to float rounding on a GPU.
+- Small data (the default synthetic world: 80-350 train items per category, 2 test videos): a big flow memorises
+  the train items within a few hundred steps (validation NLL rising from about -0.6 to +8 nats/dim, even
+  unconditional). The defaults counter it with input noise 0.04 on the items (validation at a fixed 1e-3), a small
+  flow (depth 4, width 64) and CNN (32 px crops, 8 channels, 32 features, dropout 0.3), AdamW, and returning the
+  best-validation weights; with them the validation NLL falls to about -1.4 nats/dim and tracks the training NLL.
+  When a category's test videos have no kept frame, the flow job validates on a held-out train video instead.
 """
 
 from hoi.flow.crop import AugmentConfig, augment_crops, crops_to_tensor, square_box, square_crop

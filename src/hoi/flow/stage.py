@@ -156,10 +156,12 @@ def category_flow(category: str, knn_path, train_annotations: Sequence, test_ann
     the KNN table at ``knn_path`` (built in the matching mode), ``3d`` virtual views of the true 3D keypoints of the
     table's rows (needs ``truth_path``, the world's ``gt.parquet``; ``camera``: the world's camera settings).
     """
-    from hoi.flow.supervision import check_supervision
+    from hoi.flow.supervision import SUPERVISIONS, check_supervision
     from hoi.knn.stage import read_knn
 
     supervision = settings.get("supervision", "2d-knn")
+    if supervision not in SUPERVISIONS:
+        raise ValueError(f"{category}: unknown flow supervision {supervision!r}; choose one of {list(SUPERVISIONS)}")
     model_kw, train_kw = split_settings(settings)
     if not os.path.exists(knn_path):
         raise FileNotFoundError(f"{category}: KNN table {knn_path} is missing; run the knn stage first")

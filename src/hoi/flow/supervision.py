@@ -147,3 +147,36 @@ def _check_range(r, name: str) -> tuple[float, float]:
     if not (math.isfinite(lo) and math.isfinite(hi) and hi >= lo):
         raise ValueError(f"{name} must be a finite [low, high] range, got {r}")
     return lo, hi
+
+
+# ---------------------------------------------------------------------------- the DAG's view (no Snakemake import)
+def variant_settings(config: dict, category: str, variant: str | None = None) -> dict:
+    """A flow job's settings: ``flow.defaults``, the category's ``per_category`` entry, then (for
+    ``flow/{variant}/{category}.pt``) the overrides of ``flow.variants.<variant>``. ValueError for an unknown
+    variant or supervision."""
+    from hoi.config import deep_merge, stage_settings
+
+    settings = stage_settings(config, "flow", category)
+    if variant is not None:
+        variants = config["flow"].get("variants") or {}
+        if variant not in variants:
+            raise ValueError(f"unknown flow variant {variant!r}; configured (config flow.variants): {sorted(variants)}")
+        settings = deep_merge(settings, variants[variant])
+    if settings.get("supervision") not in SUPERVISIONS:
+        raise ValueError(f"unknown flow supervision {settings.get('supervision')!r}; choose one of {list(SUPERVISIONS)}")
+    return settings
+
+
+def supervision_inputs(settings: dict, category: str, source: str) -> dict[str, str]:
+    """The inputs a flow job's supervision adds or replaces, as paths under the results root: ``2d-gt`` reads the
+    ``gt`` KNN table ``knn/gt/{category}.parquet``, ``3d`` the world's ``world/{category}/gt.parquet``. Both need the
+    synthetic world (``source == "synthetic"``), else ValueError."""
+    supervision = settings["supervision"]
+    if supervision in ("2d-gt", "3d") and source != "synthetic":
+        raise ValueError(f"flow supervision {supervision!r} needs the synthetic world's ground truth "
+                         f"(data.source is {source!r})")
+    if supervision == "2d-gt":
+        return {"knn": f"knn/gt/{category}.parquet"}
+    if supervision == "3d":
+        return {"truth": f"world/{category}/gt.parquet"}
+    return {}
