@@ -193,7 +193,7 @@ def test_settings_validation():
         FitSettings(interaction="magic")
     with pytest.raises(ValueError, match="lambda_prior"):
         FitSettings(lambda_prior=-1.0)
-    with pytest.raises(ValueError, match="unknown settings"):
+    with pytest.raises(ValueError, match="unknown fit settings keys"):
         FitSettings.from_dict({"lambda_priors": 0.1})
     s = FitSettings(lambda_prior=0.0, lambda_contact=0.0)
     assert not s.uses_prior and not s.uses_contact and not s.needs_vertices

@@ -532,7 +532,7 @@ def test_3d_virtual_views_pass_through_the_true_points_and_follow_relabellings()
         anchor_layouts(L[:1], ["perm3"], names, perms)
 
 
-def _tiny_world(tmp_path, n_videos=6, frames=4, seed=0):
+def _tiny_world(tmp_path, n_videos=6, frames=4, seed=0, truth_name="gt.parquet", unique_archetypes=False):
     """Annotation tables of basketball videos from 2 true layouts, each video one camera, and the world's truth."""
     from hoi.annotate.table import SCHEMA, VERSION
     from hoi.geometry import look_at
@@ -554,14 +554,14 @@ def _tiny_world(tmp_path, n_videos=6, frames=4, seed=0):
         paths.append(tmp_path / f"v{v}.parquet")
         truth["video"] += [f"v{v}"] * frames
         truth["frame_id"].append(np.arange(frames))
-        truth["archetype"] += [f"a{v % 2}"] * frames
+        truth["archetype"] += [f"a{v if unique_archetypes else v % 2}"] * frames
         truth["joints_3d"].append(X[:, :22])
         truth["obj_kps_3d"].append(X[:, 22:])
         truth["cam_R"].append(np.repeat(R[None], frames, 0))
         truth["cam_T"].append(np.repeat((-R @ eye)[None], frames, 0))
     truth = {k: (np.concatenate(v) if isinstance(v[0], np.ndarray) else v) for k, v in truth.items()}
-    write_table(tmp_path / "gt.parquet", truth, "world_gt", 1, {"category": "basketball"})
-    return paths, tmp_path / "gt.parquet"
+    write_table(tmp_path / truth_name, truth, "world_gt", 1, {"category": "basketball"})
+    return paths, tmp_path / truth_name
 
 
 TINY_KNN = {"k": 4, "mode": "plain", "n_iters": 10, "delta": 0.001, "similarity_threshold": 0.0, "alpha": 0.5,
@@ -594,6 +594,12 @@ def test_3d_and_2d_gt_supervision_train_from_their_sources(tmp_path):
         run("knn.parquet", "bad", settings={"supervision": "2d-gt"})
     with pytest.raises(ValueError, match="needs a KNN table built in mode 'paper' or 'plain'"):
         run("knn_gt.parquet", "bad", settings={"supervision": "2d-knn"})
+    # a world where no archetype is seen in two train videos: no gt neighbour at all, the anchors alone train
+    _, lonely = _tiny_world(tmp_path, truth_name="lonely.parquet", unique_archetypes=True)
+    category_knn("basketball", train, tmp_path / "knn_lonely.parquet", {**TINY_KNN, "mode": "gt"}, truth_path=lonely)
+    assert (read_knn(tmp_path / "knn_lonely.parquet")[0]["neighbours"] < 0).all()
+    s = run("knn_lonely.parquet", "lonely", settings={"supervision": "2d-gt"})
+    assert s["steps"] == 6 and s["neighbours_valid_fraction"] == 0.0
 
     # 3d: virtual views of each anchor row's true 3D keypoints (mirrored for flipped rows)
     table, meta = read_knn(tmp_path / "knn.parquet")
@@ -619,6 +625,32 @@ def test_3d_and_2d_gt_supervision_train_from_their_sources(tmp_path):
     assert s3["steps"] == 6 and s3["virtual_views"] == 5 and flow_metadata(tmp_path / "3d.pt")["supervision"] == "3d"
     with pytest.raises(FileNotFoundError, match="ground truth"):
         run("knn.parquet", "bad", settings={"supervision": "3d"})
+
+
+def test_no_kept_test_frame_validates_on_a_held_out_train_video(tmp_path):
+    from hoi.annotate.table import SCHEMA
+    from hoi.flow.stage import category_flow, subset_knn
+    from hoi.io import read_table, write_table
+    from hoi.knn.stage import category_knn, read_knn
+
+    paths, _ = _tiny_world(tmp_path)
+    train, test = paths[:4], paths[4:]
+    for p in test:  # the test videos keep no frame (e.g. the object never overlaps the person)
+        cols, meta = read_table(p, SCHEMA)
+        write_table(p, {**cols, "kept": np.zeros(len(cols["kept"]), bool)}, SCHEMA, meta["version"], {})
+    category_knn("basketball", train, tmp_path / "knn.parquet", dict(TINY_KNN))
+    table, _ = read_knn(tmp_path / "knn.parquet")
+    s = category_flow("basketball", tmp_path / "knn.parquet", train, test, tmp_path, tmp_path / "f.pt",
+                      tmp_path / "c.png", dict(TINY_FLOW))
+    held = s["validation"].removeprefix("holdout:")
+    assert held in {"v0", "v1", "v2", "v3"} and s["val_frames"] == 4
+    assert s["items"] == sum(v != held for v in table["video"])  # its items (and their flips) left the training set
+    sub = subset_knn(table, np.array([v != held for v in table["video"]]))
+    kept_ids = np.flatnonzero([v != held for v in table["video"]])
+    for i, row in enumerate(sub["neighbours"]):  # renumbered: the same neighbours, or -1 where they were held out
+        old = table["neighbours"][kept_ids[i]]
+        expect = [int(np.flatnonzero(kept_ids == j)[0]) if j in kept_ids else -1 for j in old if j >= 0]
+        assert [int(j) for j in row if j >= 0] == [j for j in expect if j >= 0]
 
 
 def test_bad_supervision_and_variant_names_fail_clearly(tmp_path):

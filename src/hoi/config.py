@@ -93,3 +93,14 @@ def load_config_file(path: str | os.PathLike, schema_path: str | os.PathLike) ->
         return validate_config(raw, schema_path)
     except ConfigError as e:
         raise ConfigError(f"{Path(path)}: {e}") from None
+
+
+def dataclass_from_dict(cls, d: Mapping[str, Any], what: str):
+    """``cls(**d)`` for a settings dataclass; keys that are not fields raise ValueError naming ``what``."""
+    import dataclasses
+
+    known = {f.name for f in dataclasses.fields(cls)}
+    extra = set(d) - known
+    if extra:
+        raise ValueError(f"unknown {what} keys: {sorted(extra)} (known: {sorted(known)})")
+    return cls(**d)

@@ -28,6 +28,7 @@ from typing import Any, Callable
 import numpy as np
 import torch
 
+from hoi.config import dataclass_from_dict
 from hoi.fit import losses as L
 from hoi.geometry import matrix_to_rot6d, rot6d_to_matrix
 
@@ -46,7 +47,7 @@ class FitSettings:
     lambda_j: float = 0.01
     lambda_coor: float = 0.1
     lambda_norm: float = 1.0
-    lambda_prior: float = 0.1
+    lambda_prior: float = 0.5
     lambda_contact: float = 1.0
     pose_weight: float = 0.05
     shape_weight: float = 0.05
@@ -73,11 +74,7 @@ class FitSettings:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> "FitSettings":
-        names = {f.name for f in fields(cls)}
-        unknown = set(d) - names
-        if unknown:
-            raise ValueError(f"fit: unknown settings {sorted(unknown)}; valid: {sorted(names)}")
-        return cls(**d)
+        return dataclass_from_dict(cls, d, "fit settings")
 
     @property
     def uses_prior(self) -> bool:

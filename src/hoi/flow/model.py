@@ -21,6 +21,7 @@ from typing import Any
 import torch
 from torch import nn
 
+from hoi.config import dataclass_from_dict
 from hoi.flow.encoders import ImageEncoder, KeypointEncoder
 from hoi.flow.layers import ConditionalFlow
 from hoi.io import atomic_path
@@ -104,11 +105,7 @@ class FlowConfig:
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> "FlowConfig":
         """Build from a config dict; unknown keys raise ValueError."""
-        known = {f.name for f in fields(cls)}
-        extra = set(d) - known
-        if extra:
-            raise ValueError(f"unknown flow config keys: {sorted(extra)} (known: {sorted(known)})")
-        return cls(**d)
+        return dataclass_from_dict(cls, d, "flow config")
 
 
 class HOIFlow(nn.Module):

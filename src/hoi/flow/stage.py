@@ -65,9 +65,9 @@ def _crop(images, boxes, video, frame_id, flip: bool, size: int) -> np.ndarray:
 #: flow settings (config ``flow.defaults``) that go to :class:`FlowConfig` / :class:`TrainConfig` when present.
 MODEL_KEYS = ("condition", "coupling", "depth", "width", "hidden_layers", "cond_dim", "cnn_width", "cnn_norm",
               "cond_dropout", "image_size", "keypoint_width", "conditional_actnorm")
-TRAIN_KEYS = ("batch_size", "epochs", "max_steps", "lr", "weight_decay", "grad_clip", "noise", "camera_noise", "val_noise",
-              "neighbours_per_anchor",
-              "anchor_weight", "augment", "log_every", "checkpoint_every", "select_best", "patience", "min_improvement")
+TRAIN_KEYS = ("batch_size", "epochs", "max_steps", "lr", "weight_decay", "grad_clip", "noise", "camera_noise",
+              "val_noise", "neighbours_per_anchor", "anchor_weight", "augment", "log_every", "checkpoint_every",
+              "select_best", "patience", "min_improvement")
 #: settings that choose the data rather than the model or the training.
 DATA_KEYS = ("supervision", "virtual_views")
 
@@ -201,6 +201,12 @@ def category_flow(category: str, knn_path, train_annotations: Sequence, test_ann
     else:
         nb = np.asarray(knn["neighbours"], dtype=np.int64)
         dist = np.nan_to_num(np.asarray(knn["distances"], dtype=np.float32), nan=np.inf)
+        extra = {"neighbours_valid_fraction": float((nb >= 0).mean()) if nb.size else 0.0}
+        if nb.size and not (nb >= 0).any():
+            # e.g. the gt grouping of a tiny world where no archetype is seen in two train videos
+            log.warning("%s: the KNN table (%s mode) has no neighbour at all; training on the anchors alone",
+                        category, meta.get("mode"))
+            nb, dist = nb[:, :0], dist[:, :0]
         train = FlowData(x=X, crops=crops, neighbours=nb, distances=np.where(nb >= 0, dist, np.inf).astype(np.float32))
     keys = sorted(test_boxes)
     vx = np.stack([test_boxes[k][2] for k in keys]).astype(np.float32)

@@ -45,6 +45,7 @@ from typing import Any, Callable
 import numpy as np
 import torch
 
+from hoi.config import dataclass_from_dict
 from hoi.flow.crop import AugmentConfig, augment_crops, crops_to_tensor
 from hoi.flow.model import FlowConfig, HOIFlow
 from hoi.io import atomic_path
@@ -237,11 +238,7 @@ class TrainConfig:
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> "TrainConfig":
         """Build from a config dict (``augment`` may be a dict); unknown keys raise ValueError."""
-        known = {f.name for f in fields(cls)}
-        extra = set(d) - known
-        if extra:
-            raise ValueError(f"unknown training config keys: {sorted(extra)} (known: {sorted(known)})")
-        return cls(**d)
+        return dataclass_from_dict(cls, d, "training config")
 
 
 @dataclass
