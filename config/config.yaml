@@ -114,7 +114,7 @@ fit:                        # post-optimisation of the test frames (paper: "Huma
     lambda_j: 0.01          # px^2, confidence-weighted body joints
     lambda_coor: 0.1        # px^2, correspondence map, worst 2% trimmed, min over symmetric twins
     lambda_norm: 1.0        # pose/shape towards the estimate (pose_weight, shape_weight) + (s - 1)^2
-    lambda_prior: 0.5       # nats per dimension, mean over the virtual cameras (see README: the MAP weighting)
+    lambda_prior: 0.1       # nats per dimension, mean over the virtual cameras (the paper's value; see README)
     lambda_contact: 1.0     # metres, weighted chamfer of the contact candidates
     pose_weight: 0.05
     shape_weight: 0.05

@@ -309,6 +309,14 @@ def test_evaluate_fit_truth_equals_fit_and_translation_offset(tiny_body, tmp_pat
     np.testing.assert_array_equal(evaluate_fit(fit, truth, tiny_body, tpl, seed=3, n_samples=n)[0], rows)
     other, _ = evaluate_fit(fit.iloc[[1]], truth, tiny_body, tpl, seed=4, n_samples=n)
     assert other["wildhoi_smpl_cm"].iloc[0] != pytest.approx(rows["wildhoi_smpl_cm"].iloc[1], rel=1e-4)
+    # scoring one estimate alone gives exactly that estimate's numbers (the DAG scores the shared init once)
+    for est, prefix in (("final", ""), ("init", "init_")):
+        alone, summ = evaluate_fit(fit, truth, tiny_body, tpl, seed=3, n_samples=n, estimates=(est,))
+        assert list(alone.columns) == ["video", "frame_id", *(prefix + k for k in METRIC_KEYS)]
+        np.testing.assert_array_equal(alone[[prefix + k for k in METRIC_KEYS]], rows[[prefix + k for k in METRIC_KEYS]])
+        assert summ["init_metrics" if est == "final" else "metrics"] is None
+    with pytest.raises(ValueError, match="estimates"):
+        evaluate_fit(fit, truth, tiny_body, tpl, estimates=("best",))
 
 
 def test_evaluate_fit_errors(tiny_body):

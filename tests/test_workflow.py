@@ -71,6 +71,7 @@ def test_default_dag_lists_every_stage():
     assert jobs["world"] == 8 and jobs["contact_sheet"] == 8
     assert jobs["extract_frames"] == 8 * 10
     assert jobs["fit"] == 8 * 3 and jobs["metrics"] == 8 * 3 and jobs["summary"] == 1  # isolation, phosa, ours
+    assert jobs["init_metrics"] == 8  # the shared initial estimate, scored once per category
 
 
 @pytest.fixture(scope="module")

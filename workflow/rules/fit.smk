@@ -3,6 +3,8 @@
 
 FIT = config["fit"]
 _unknown = [m for m in FIT["run"] + [m for ms in FIT["ablations"].values() for m in ms] if m not in FIT["methods"]]
+if "init" in FIT["methods"]:
+    raise ValueError("config: fit.methods may not name a method 'init' (metrics/init/ holds the initial estimate)")
 if _unknown:
     raise ValueError(f"config: fit.run / fit.ablations name methods not in fit.methods: {sorted(set(_unknown))}")
 

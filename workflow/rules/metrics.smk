@@ -10,9 +10,31 @@ def metric_settings(wc):
             "flow_supervision": method_flow_supervision(wc.method, wc.category)}
 
 
+INIT_SOURCE = (FIT["run"] or list(FIT["methods"]) or [None])[0]  # every fit table holds the same initial estimate
+
+
+rule init_metrics:
+    input:
+        fit=R(f"fit/{INIT_SOURCE}/{{category}}.parquet"),
+        truth=R("world/{category}/gt.parquet"),
+    output:
+        R("metrics/init/{category}.json"),
+    params:
+        body=config["body"],
+        seed=config["seed"],
+        n_samples=config["metrics"]["n_samples"],
+    log:
+        R("logs/metrics/init/{category}.log"),
+    conda:
+        "../envs/hoi.yaml"
+    script:
+        "../scripts/init_metrics.py"
+
+
 rule metrics:
     input:
         fit=R("fit/{method}/{category}.parquet"),
+        init=R("metrics/init/{category}.json"),
         truth=R("world/{category}/gt.parquet"),
         frames=lambda wc: [R(f"frames/{wc.category}/{v}.parquet") for v in videos(wc.category, "test")],
     output:

@@ -155,7 +155,7 @@ $defs:
       lambda_j: {type: number, minimum: 0, default: 0.01}
       lambda_coor: {type: number, minimum: 0, default: 0.1}
       lambda_norm: {type: number, minimum: 0, default: 1.0}
-      lambda_prior: {type: number, minimum: 0, default: 0.5}
+      lambda_prior: {type: number, minimum: 0, default: 0.1}
       lambda_contact: {type: number, minimum: 0, default: 1.0}
       pose_weight: {type: number, minimum: 0, default: 0.05}
       shape_weight: {type: number, minimum: 0, default: 0.05}

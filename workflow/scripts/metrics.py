@@ -12,6 +12,7 @@ with job_logging(snakemake.log[0]), job_run(t["uri"], t["experiment"], t["artifa
                                             category=wc.category, method=wc.method) as run:
     body = build_body_model(p.body["kind"], p.body["model_path"], p.body["cache_dir"])
     record = category_metrics(wc.category, wc.method, i.fit, i.truth, o.record, o.frames, o.figure, body,
-                              p.settings, frames_dir=p.frames_dir, seed=p.seed, n_samples=p.n_samples)
+                              p.settings, frames_dir=p.frames_dir, seed=p.seed, n_samples=p.n_samples,
+                              init_path=getattr(i, "init", None))
     run.log_metrics({**record["metrics"], **{f"init_{k}": v for k, v in record["init_metrics"].items()}})
     run.log_artifact(o.figure)

@@ -47,7 +47,7 @@ class FitSettings:
     lambda_j: float = 0.01
     lambda_coor: float = 0.1
     lambda_norm: float = 1.0
-    lambda_prior: float = 0.5
+    lambda_prior: float = 0.1
     lambda_contact: float = 1.0
     pose_weight: float = 0.05
     shape_weight: float = 0.05

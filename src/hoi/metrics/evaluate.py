@@ -69,6 +69,8 @@ def frame_errors(pred_body: np.ndarray, true_body: np.ndarray, body_faces: np.nd
         rng: random generator for the surface samples (drawn in the order true body, true object, predicted
             body, predicted object; ``4 * 3 * n_samples`` uniforms).
         n_samples: surface samples per mesh.
+        estimates: which estimates to score, ``"final"`` and/or ``"init"`` (the initial estimate is the same for
+            every method of a category, so the DAG scores it once).
 
     Returns:
         ``{key: float}`` for the keys of :data:`METRIC_KEYS` (cm and degrees).
@@ -133,7 +135,7 @@ def object_vertices(template, R: np.ndarray, t: np.ndarray, scale: float, articu
 
 
 def evaluate_fit(fit: pd.DataFrame, truth: pd.DataFrame, body_model, template, seed: int = 0,
-                 n_samples: int = 10000) -> tuple[pd.DataFrame, dict]:
+                 n_samples: int = 10000, estimates: tuple[str, ...] = ("final", "init")) -> tuple[pd.DataFrame, dict]:
     """Errors of every fitted frame (final and initial estimate) against the ground truth.
 
     Args:
@@ -150,16 +152,22 @@ def evaluate_fit(fit: pd.DataFrame, truth: pd.DataFrame, body_model, template, s
         seed: the metrics seed; each frame's samples come from ``hoi.seeding.rng(seed, "metrics", video,
             frame_id)``, the same stream for the final and the initial estimate.
         n_samples: surface samples per mesh.
+        estimates: which estimates to score, ``"final"`` and/or ``"init"`` (the initial estimate is the same for
+            every method of a category, so the DAG scores it once).
 
     Returns:
         ``(rows, summary)``: ``rows`` a DataFrame with ``video, frame_id``, the :data:`METRIC_KEYS` and the same
         with the prefix ``init_``, in the order of ``fit``; ``summary = {"frames": n, "metrics": {key: mean},
-        "init_metrics": {key: mean}}``.
+        "init_metrics": {key: mean}}`` (an estimate not scored has ``None`` and no columns).
 
     Raises:
         ValueError: empty ``fit``, missing columns, duplicate frames, a fit frame without a truth row (named),
             malformed arrays.
     """
+    unknown = set(estimates) - {"final", "init"}
+    if unknown or not estimates:
+        raise ValueError(f"estimates must name 'final' and/or 'init', got {estimates!r}")
+    prefixes = tuple(p for e, p in (("final", ""), ("init", "init_")) if e in estimates)
     _require_columns(fit, FIT_COLUMNS, "fit")
     _require_columns(truth, TRUTH_COLUMNS, "truth")
     if len(fit) == 0:
@@ -176,7 +184,7 @@ def evaluate_fit(fit: pd.DataFrame, truth: pd.DataFrame, body_model, template, s
     fit = fit.reset_index(drop=True)
 
     body_faces = _to_numpy(body_model.faces).astype(np.int64)
-    params = {"": _params(fit, "", "fit"), "init_": _params(fit, "init_", "fit"), "true": _params(truth, "", "truth")}
+    params = {**{p: _params(fit, p, "fit") for p in prefixes}, "true": _params(truth, "", "truth")}
     bodies = {k: _body_vertices(body_model, p["betas"], p["body_pose"]) for k, p in params.items()}
 
     rows = []
@@ -189,19 +197,16 @@ def evaluate_fit(fit: pd.DataFrame, truth: pd.DataFrame, body_model, template, s
             raise ValueError(f"frame {where}: {e}") from None
         row = {"video": video, "frame_id": frame_id}
         true = params["true"]
-        for prefix in ("", "init_"):
+        for prefix in prefixes:
             p = params[prefix]
             errs = frame_errors(bodies[prefix][i], bodies["true"][i], body_faces, objs[prefix], objs["true"],
                                 template.faces, p["obj_R"][i], true["obj_R"][i], p["obj_t"][i], true["obj_t"][i],
                                 template.symmetry, make_rng(seed, "metrics", video, frame_id), n_samples)
             row.update({prefix + k: v for k, v in errs.items()})
         rows.append(row)
-    table = pd.DataFrame(rows, columns=["video", "frame_id", *METRIC_KEYS, *(f"init_{k}" for k in METRIC_KEYS)])
-    summary = {
-        "frames": len(table),
-        "metrics": {k: float(table[k].mean()) for k in METRIC_KEYS},
-        "init_metrics": {k: float(table[f"init_{k}"].mean()) for k in METRIC_KEYS},
-    }
+    table = pd.DataFrame(rows, columns=["video", "frame_id", *(p + k for p in prefixes for k in METRIC_KEYS)])
+    means = {p: {k: float(table[p + k].mean()) for k in METRIC_KEYS} if p in prefixes else None for p in ("", "init_")}
+    summary = {"frames": len(table), "metrics": means[""], "init_metrics": means["init_"]}
     return table, summary
 
 

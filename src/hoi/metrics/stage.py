@@ -1,5 +1,6 @@
 """The metrics stage of the DAG: ``metrics/{method}/{category}.json`` (the record the summary tables read), the
-per-frame errors ``metrics/{method}/{category}.frames.csv`` and the qualitative figure ``.png``."""
+per-frame errors ``metrics/{method}/{category}.frames.csv``, the qualitative figure ``.png``, and the initial
+estimate's errors ``metrics/init/{category}.json`` (shared by every method, scored once)."""
 
 from __future__ import annotations
 
@@ -55,12 +56,14 @@ def _qualitative(path, fit: dict, truth: dict, rows: pd.DataFrame, body, templat
 
 
 def category_metrics(category: str, method: str, fit_path, truth_path, out_json, out_csv, out_png, body,
-                     settings: dict, frames_dir=None, seed: int = 0, n_samples: int = 10000) -> dict:
+                     settings: dict, frames_dir=None, seed: int = 0, n_samples: int = 10000, init_path=None) -> dict:
     """Evaluate one method's fits of one category against the truth; write the record, the CSV and the figure.
 
     Args:
         settings: the method's settings as the tables select rows by them: ``lambda_prior``, ``lambda_contact``,
             ``interaction``, ``virtual_cameras``, ``flow_supervision``.
+        init_path: the category's :func:`init_metrics` record (the initial estimate is shared by every method
+            and scored once); None scores it here.
     Returns:
         the record (also written to ``out_json``).
     """
@@ -72,10 +75,18 @@ def category_metrics(category: str, method: str, fit_path, truth_path, out_json,
     fit, meta = read_fit_table(fit_path)
     truth, _ = read_table(truth_path, "world_gt", columns=list(TRUTH_COLUMNS))
     template = load_template(category)
-    rows, summary = evaluate_fit(table_frame(fit), table_frame(truth), body, template, seed=seed, n_samples=n_samples)
+    init = None
+    if init_path is not None:
+        init = read_json_record(init_path, ("category", "frames", "init_metrics"))
+        if init["category"] != category or init["frames"] != len(fit["video"]):
+            raise ValueError(f"{init_path}: scores {init['frames']} {init['category']} frames, but {fit_path} "
+                             f"holds {len(fit['video'])} {category} frames (rerun the init metrics)")
+    rows, summary = evaluate_fit(table_frame(fit), table_frame(truth), body, template, seed=seed, n_samples=n_samples,
+                                 estimates=("final",) if init is not None else ("final", "init"))
     record = {"method": method, "category": category, "frames": summary["frames"],
               "settings": {k: settings[k] for k in SETTING_KEYS}, "metrics": summary["metrics"],
-              "init_metrics": summary["init_metrics"], "fit_seconds_per_frame": meta.get("seconds_per_frame")}
+              "init_metrics": init["init_metrics"] if init is not None else summary["init_metrics"],
+              "fit_seconds_per_frame": meta.get("seconds_per_frame")}
     write_json(out_json, record)
     with atomic_path(out_csv) as tmp:
         rows.to_csv(tmp, index=False)
@@ -84,3 +95,35 @@ def category_metrics(category: str, method: str, fit_path, truth_path, out_json,
                      f"{category} / {method}: input, fit overlaid, side and top views (fit vs truth)")
     log.info("%s/%s: %s", category, method, {k: round(v, 2) for k, v in record["metrics"].items()})
     return record
+
+
+def init_metrics(category: str, fit_path, truth_path, out_json, body, seed: int = 0, n_samples: int = 10000) -> dict:
+    """Score the initial estimate (the detectors' body and object estimates) of a category's test frames once:
+    ``metrics/init/{category}.json`` with ``category, frames, init_metrics``."""
+    from hoi.fit.stage import read_fit_table
+    from hoi.metrics.evaluate import TRUTH_COLUMNS, evaluate_fit
+    from hoi.objects import load_template
+
+    fit, _ = read_fit_table(fit_path)
+    truth, _ = read_table(truth_path, "world_gt", columns=list(TRUTH_COLUMNS))
+    _, summary = evaluate_fit(table_frame(fit), table_frame(truth), body, load_template(category), seed=seed,
+                              n_samples=n_samples, estimates=("init",))
+    record = {"category": category, "frames": summary["frames"], "init_metrics": summary["init_metrics"]}
+    write_json(out_json, record)
+    log.info("%s/init: %s", category, {k: round(v, 2) for k, v in record["init_metrics"].items()})
+    return record
+
+
+def read_json_record(path, keys) -> dict:
+    """A JSON record with the given keys; a clear error naming the file otherwise."""
+    import json
+
+    try:
+        with open(path) as f:
+            rec = json.load(f)
+    except (OSError, json.JSONDecodeError) as e:
+        raise ValueError(f"{path}: not a readable JSON record ({e})") from None
+    missing = [k for k in keys if k not in rec]
+    if missing:
+        raise ValueError(f"{path}: missing keys {missing}")
+    return rec

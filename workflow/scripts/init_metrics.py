@@ -1,0 +1,11 @@
+"""Score a category's initial estimate (the detectors' body and object estimates) once for every method."""
+
+from hoi.body import build_body_model
+from hoi.joblog import job_logging
+from hoi.metrics.stage import init_metrics
+
+snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
+p, wc, i = snakemake.params, snakemake.wildcards, snakemake.input
+with job_logging(snakemake.log[0]):
+    body = build_body_model(p.body["kind"], p.body["model_path"], p.body["cache_dir"])
+    init_metrics(wc.category, i.fit, i.truth, snakemake.output[0], body, seed=p.seed, n_samples=p.n_samples)
