@@ -2,14 +2,6 @@
 # them (metrics/summary.{csv,md}); the ablation targets add the methods of config fit.ablations.
 
 
-def metric_settings(wc):
-    """The settings the tables select rows by (see hoi.metrics.summary)."""
-    s = fit_settings(wc.method, wc.category)
-    return {"lambda_prior": s["lambda_prior"], "lambda_contact": s["lambda_contact"],
-            "interaction": s["interaction"], "virtual_cameras": s["virtual_cameras"],
-            "flow_supervision": method_flow_supervision(wc.method, wc.category)}
-
-
 INIT_SOURCE = (FIT["run"] or list(FIT["methods"]) or [None])[0]  # every fit table holds the same initial estimate
 
 
@@ -56,10 +48,6 @@ rule metrics:
         "../scripts/metrics.py"
 
 
-def metric_records(methods):
-    return [R(f"metrics/{m}/{c}.json") for m in methods for c in CATEGORIES]
-
-
 rule summary:
     input:
         metric_records(FIT["run"]),
@@ -97,8 +85,3 @@ for _ablation in FIT["ablations"]:
             f"ablation_{_ablation}"
         input:
             R(f"metrics/ablation_{_ablation}.md"),
-
-
-def all_metrics():
-    """The summary tables need the truth: the synthetic world (a real release would need its test annotations)."""
-    return [R("metrics/summary.md")] if SOURCE == "synthetic" else []
