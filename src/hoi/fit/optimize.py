@@ -208,6 +208,11 @@ class _Params(torch.nn.Module):
         return {"cam_R": cam_R, "cam_T": cam_T, "R_c": R_c, "t_c": t_c, "s": s, "R_rel": R_rel, "t_rel": t_rel}
 
 
+def posed_object(points: torch.Tensor, st: dict) -> torch.Tensor:
+    """Template points ``(P, 3)`` placed in the body frame by a state's ``s, R_rel, t_rel``: ``(B, P, 3)``."""
+    return st["s"][:, None, None] * points @ st["R_rel"].transpose(1, 2) + st["t_rel"][:, None]
+
+
 def _pad(rows: list[np.ndarray], weights: list[np.ndarray], dtype) -> tuple[torch.Tensor, torch.Tensor]:
     n = max(1, max((len(r) for r in rows), default=1))
     idx = np.zeros((len(rows), n), np.int64)
@@ -267,13 +272,13 @@ class Objective:
         terms["J"] = c.lambda_j * L.joint_loss(joints_cam, self.K, self.kp, self.conf)
         terms["norm"] = c.lambda_norm * (L.norm_loss(params.body_pose, self.init_pose, params.betas, self.init_betas,
                                                      st["s"], c.pose_weight, c.shape_weight))
-        kp_obj = st["s"][:, None, None] * self.kp_obj @ st["R_rel"].transpose(1, 2) + st["t_rel"][:, None]
+        kp_obj = posed_object(self.kp_obj, st)
         if c.uses_prior:
             X = torch.cat([out.joints, kp_obj], 1)
             terms["prior"] = c.lambda_prior * L.prior_loss(self.flow, self.features, X, params.cameras)
         if need_v:
             vb = out.vertices
-            vo = st["s"][:, None, None] * self.obj_verts @ st["R_rel"].transpose(1, 2) + st["t_rel"][:, None]
+            vo = posed_object(self.obj_verts, st)
             if c.uses_contact and self.contact is not None:
                 bi, bw, oi, ow = self.contact
                 pb = torch.gather(vb, 1, bi[..., None].expand(-1, -1, 3))
@@ -396,7 +401,7 @@ def fit_frames(inp: FitInputs, body, template, settings: FitSettings, flow=None,
         st = params.state()
         if c.uses_contact:
             out = body(params.betas, params.body_pose)
-            vo = st["s"][:, None, None] * objective.obj_verts @ st["R_rel"].transpose(1, 2) + st["t_rel"][:, None]
+            vo = posed_object(objective.obj_verts, st)
             bi, bw, oi, ow, counts = contact_candidates_for(
                 inp, out.vertices.double().numpy(), vo.double().numpy(), st["cam_R"].double().numpy(),
                 st["cam_T"].double().numpy(), body.faces.numpy(), template.faces, mean_map, c.eta)

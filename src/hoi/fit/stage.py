@@ -84,7 +84,7 @@ def load_fit_inputs(category: str, annotation_paths: Sequence, detections_path, 
                                              "init_cam_R", "init_cam_T", "init_obj_R", "init_obj_t", "crops")}
     size = None
     for path in annotation_paths:
-        ann, _ = read_table(path, ANNOTATION_SCHEMA, columns=["video", "frame_id", "split", "K", "width",
+        ann, _ = read_table(path, ANNOTATION_SCHEMA, columns=["video", "frame_id", "K", "width",
                                                               "height", "person_box", "object_box"])
         # Every test frame with a detected person and object: the interaction filter (box overlap) selects
         # training data; test frames include non-contact interactions (a ball in the air), as WildHOI-test does.
