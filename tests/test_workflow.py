@@ -70,6 +70,7 @@ def test_default_dag_lists_every_stage():
     jobs = planned_jobs(snakemake("-n", results="/tmp/hoi-never-written"))
     assert jobs["world"] == 8 and jobs["contact_sheet"] == 8
     assert jobs["extract_frames"] == 8 * 10
+    assert all(jobs[f"annotate_{c}"] == 1 for c in ("barbell", "bicycle", "cello", "violin"))  # one per category
     assert jobs["fit"] == 8 * 3 and jobs["metrics"] == 8 * 3 and jobs["summary"] == 1  # isolation, phosa, ours
     assert jobs["init_metrics"] == 8  # the shared initial estimate, scored once per category
 
@@ -94,7 +95,9 @@ def test_tiny_run_outputs_tracking_and_nothing_to_redo(tiny_run):
     client = mlflow.MlflowClient(f"sqlite:///{res / 'mlflow.db'}")
     runs = client.search_runs([client.get_experiment_by_name("hoi-test").experiment_id])
     rules = sorted(r.data.tags["rule"] for r in runs)
-    assert rules.count("world") == 2 and rules.count("frames") == 10
+    assert rules.count("world") == 2 and rules.count("frames") == 10 and rules.count("annotate") == 2
+    annotate = next(r for r in runs if r.data.tags["rule"] == "annotate" and r.data.tags["category"] == "skateboard")
+    assert {"kept", "v000.kept", "v004.occlusion_frames"} <= set(annotate.data.metrics)  # means and per video
     assert all(r.info.status == "FINISHED" for r in runs)
     fitted = sorted((r.data.tags["method"], r.data.tags["category"]) for r in runs if r.data.tags["rule"] == "metrics")
     assert fitted == sorted((m, c) for m in ("isolation", "ours", "phosa") for c in ("basketball", "skateboard"))
@@ -130,8 +133,8 @@ def test_deleting_one_video_reruns_that_job_only(tiny_run):
     (tmp / "results/frames/skateboard/v002.parquet").unlink()
     proc = snakemake("-n", config_file=cfg)
     jobs = planned_jobs(proc)
-    assert jobs["extract_frames"] == 1 and jobs["annotate"] == 1  # that video's frames, then what depends on them
-    assert "world" not in jobs
+    assert jobs["extract_frames"] == 1 and jobs["annotate_skateboard"] == 1  # that video's frames, its category
+    assert "world" not in jobs and "annotate_basketball" not in jobs
     for wc in _planned_wildcards(proc):  # nothing of another video or category
         assert "category=skateboard" in wc and ("video=" not in wc or "video=v002" in wc), wc
 
@@ -172,3 +175,49 @@ def test_manifest_mode_keeps_going_past_a_broken_video(tmp_path):
     log = (res / "logs/frames/cello/broken.log").read_text()
     assert "broken.mp4" in log and "not a" in log.lower()
     shutil.rmtree(res)
+
+
+def _assert_same_tables(a_path, b_path, schema):
+    from hoi.io import read_table
+
+    a, meta_a = read_table(a_path, schema)
+    b, meta_b = read_table(b_path, schema)
+    assert set(a) == set(b) and meta_a.get("video") == meta_b.get("video")
+    for k in a:
+        x, y = np.asarray(a[k]), np.asarray(b[k])
+        if x.dtype.kind == "f":
+            np.testing.assert_allclose(x, y, rtol=1e-4, atol=1e-5, err_msg=k)
+        else:
+            assert x.tolist() == y.tolist(), k
+
+
+def test_category_annotate_job_matches_annotating_each_video_alone(tiny_run, tmp_path, anny_body):
+    """The per-category job (detections read once, videos in a loop) writes what the per-video functions write."""
+    import torch
+
+    from hoi.annotate.pipeline import annotate_video_files
+    from hoi.annotate.stage import VideoFiles, annotate_category_files
+    from hoi.occlusion.stage import video_occlusion
+
+    res = tiny_run[0] / "results"
+    settings = yaml.safe_load((ROOT / "config/config.yaml").read_text())["annotate"]["defaults"]
+    world = res / "world/skateboard"
+    split = yaml.safe_load((world / "split.json").read_text())
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)  # as in the job, so that reductions run in the same order
+    try:
+        annotate_video_files("skateboard", "v004", res / "frames/skateboard/v004.parquet",
+                             world / "detections.parquet", split["v004"], tmp_path / "ann.parquet", settings,
+                             anny_body, truth_path=world / "gt.parquet")
+        video_occlusion("skateboard", tmp_path / "ann.parquet", tmp_path / "occ.parquet", anny_body)
+    finally:
+        torch.set_num_threads(threads)
+    _assert_same_tables(tmp_path / "ann.parquet", res / "annotations/skateboard/v004.parquet", "annotations")
+    _assert_same_tables(tmp_path / "occ.parquet", res / "occlusion/skateboard/v004.parquet", "occlusion")
+
+    broken = tmp_path / "v001.parquet"
+    broken.write_bytes(b"not a parquet file")
+    videos = [VideoFiles("v001", "train", broken, tmp_path / "a1.parquet", tmp_path / "o1.parquet")]
+    with pytest.raises(RuntimeError, match=r"skateboard/v001 \(.*v001\.parquet\): annotation failed"):
+        annotate_category_files("skateboard", videos, world / "detections.parquet", settings, anny_body)
+    assert not (tmp_path / "a1.parquet").exists()

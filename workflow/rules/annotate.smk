@@ -1,6 +1,8 @@
 # Annotations: interaction filter, body refit, object pose from part-labelled clicks, 2D HOI keypoints, 2.5D,
-# and the video's occlusion maps from the fitted meshes (one job: both need the body model, whose set-up costs
-# more than an occlusion map). With data.source = wildhoi the annotations are converted from the release.
+# and each video's occlusion maps from the fitted meshes. One job per category (annotate_<category>) writes one
+# file per video: a job's set-up (torch, the body model, the category's detections) costs as much as a video,
+# and everything downstream needs all of a category's videos. With data.source = wildhoi the annotations are
+# converted from the release, one job per video.
 
 if SOURCE == "wildhoi":
 
@@ -17,31 +19,35 @@ if SOURCE == "wildhoi":
         script:
             "../scripts/import_wildhoi.py"
 
-    ruleorder: import_wildhoi > annotate
+elif SOURCE == "synthetic":
 
+    for _category in CATEGORIES:
 
-rule annotate:
-    input:
-        frames=R("frames/{category}/{video}.parquet"),
-        detections=R("world/{category}/detections.parquet"),
-        truth=R("world/{category}/gt.parquet"),
-    output:
-        annotations=R("annotations/{category}/{video}.parquet"),
-        occlusion=R("occlusion/{category}/{video}.parquet"),
-    params:
-        settings=lambda wc: stage_settings("annotate", wc.category),
-        split=lambda wc: video_split(wc.category, wc.video),
-        body=config["body"],
-        tracking=TRACKING,
-        record=record_path("annotate"),
-    log:
-        R("logs/annotate/{category}/{video}.log"),
-    conda:
-        "../envs/hoi.yaml"
-    script:
-        "../scripts/annotate.py"
+        rule:
+            name:
+                f"annotate_{_category}"
+            input:
+                frames=[R(f"frames/{_category}/{v}.parquet") for v in videos(_category)],
+                detections=R(f"world/{_category}/detections.parquet"),
+                truth=R(f"world/{_category}/gt.parquet"),
+            output:
+                annotations=[R(f"annotations/{_category}/{v}.parquet") for v in videos(_category)],
+                occlusion=[R(f"occlusion/{_category}/{v}.parquet") for v in videos(_category)],
+            params:
+                category=_category,
+                videos=videos(_category),
+                splits=[video_split(_category, v) for v in videos(_category)],
+                settings=stage_settings("annotate", _category),
+                body=config["body"],
+                tracking=job_tracking("annotate", _category),
+            log:
+                R(f"logs/annotate/{_category}.log"),
+            conda:
+                "../envs/hoi.yaml"
+            script:
+                "../scripts/annotate.py"
 
 
 rule annotations:
     input:
-        [R(f"annotations/{c}/{v}.parquet") for c in CATEGORIES for v in videos(c)],
+        all_annotations(),

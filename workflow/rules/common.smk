@@ -223,9 +223,11 @@ def all_metrics():
     return [R("metrics/summary.md")] if SOURCE == "synthetic" else []
 
 
-def record_path(rule_name):
-    """Where a small per-video job records its MLflow run (imported when the workflow ends)."""
-    return lambda wc: R(f"tracking/records/{rule_name}/{wc.category}/{wc.video}.json")
+def job_tracking(rule_name, key=None):
+    """A job's tracking params: the store, plus the JSON file its MLflow run is recorded to and imported from
+    when the workflow ends (importing MLflow in every job would cost ~3 s a job). The file is named by ``key``,
+    else by the job's wildcards."""
+    return lambda wc: {**TRACKING, "record": R(f"tracking/records/{rule_name}/{key or '/'.join(wc)}.json")}
 
 
 def import_tracking_records():

@@ -16,7 +16,7 @@ rule fit:
         frames_dir=lambda wc: R(f"frames/{wc.category}"),
         body=config["body"],
         seed=config["seed"],
-        tracking=TRACKING,
+        tracking=job_tracking("fit"),
     log:
         R("logs/fit/{method}/{category}.log"),
     threads: 1

@@ -35,10 +35,11 @@ rule flow:
         seed=config["seed"],
         frames_dir=lambda wc: R(f"frames/{wc.category}"),
         checkpoint=lambda wc: R(f"flow/{wc.category}.checkpoint.pt"),
-        tracking=TRACKING,
+        tracking=job_tracking("flow"),
     log:
         R("logs/flow/{category}.log"),
     threads: 1
+    priority: 10  # the fits with the prior wait for it
     conda:
         "../envs/hoi.yaml"
     script:
@@ -69,7 +70,7 @@ rule flow_variant:
         seed=config["seed"],
         frames_dir=lambda wc: R(f"frames/{wc.category}"),
         checkpoint=lambda wc: R(f"flow/{wc.variant}/{wc.category}.checkpoint.pt"),
-        tracking=TRACKING,
+        tracking=job_tracking("flow_variant"),
     log:
         R("logs/flow/{variant}/{category}.log"),
     wildcard_constraints:

@@ -9,8 +9,7 @@ rule extract_frames:
     params:
         video=video_path,
         settings=config["frames"],
-        tracking=TRACKING,
-        record=record_path("frames"),
+        tracking=job_tracking("frames"),
     log:
         R("logs/frames/{category}/{video}.log"),
     conda:

@@ -12,10 +12,11 @@ rule knn:
         settings=lambda wc: stage_settings("knn", wc.category),
         seed=config["seed"],
         frames_dir=lambda wc: R(f"frames/{wc.category}"),
-        tracking=TRACKING,
+        tracking=job_tracking("knn"),
     log:
         R("logs/knn/{category}.log"),
-    threads: 2
+    threads: 1  # a few seconds; more threads (snakemake --set-threads knn=N) would hold back the other jobs
+    priority: 10  # on the path to the flow and the fits: start it as soon as a category's annotations are done
     conda:
         "../envs/hoi.yaml"
     script:
@@ -43,7 +44,7 @@ if SOURCE == "synthetic":
             method="gt",
             seed=config["seed"],
             frames_dir=lambda wc: R(f"frames/{wc.category}"),
-            tracking=TRACKING,
+            tracking=job_tracking("knn_gt"),
         log:
             R("logs/knn/gt/{category}.log"),
         threads: 1

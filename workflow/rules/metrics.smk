@@ -39,7 +39,7 @@ rule metrics:
         body=config["body"],
         seed=config["seed"],
         n_samples=config["metrics"]["n_samples"],
-        tracking=TRACKING,
+        tracking=job_tracking("metrics"),
     log:
         R("logs/metrics/{method}/{category}.log"),
     conda:

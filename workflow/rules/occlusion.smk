@@ -27,7 +27,7 @@ rule mean_occlusion:
         png=R("occlusion/{category}.mean.png"),
     params:
         body=config["body"],
-        tracking=TRACKING,
+        tracking=job_tracking("mean_occlusion"),
     log:
         R("logs/mean_occlusion/{category}.log"),
     conda:

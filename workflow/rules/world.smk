@@ -11,7 +11,7 @@ rule world:
         settings=lambda wc: world_settings(wc.category),
         body=config["body"],
         seed=config["seed"],
-        tracking=TRACKING,
+        tracking=job_tracking("world"),
     log:
         R("logs/world/{category}.log"),
     threads: 1

@@ -1,19 +1,20 @@
-"""Annotate one video (filter, body refit, object pose from clicks, 2D HOI keypoints, 2.5D) and compute its
-occlusion maps from the fitted meshes."""
+"""Annotate every video of one category (filter, body refit, object pose from clicks, 2D HOI keypoints, 2.5D) and
+compute each video's occlusion maps from the fitted meshes."""
 
-from hoi.annotate.pipeline import annotate_video_files
+from hoi.annotate.stage import VideoFiles, annotate_category_files
 from hoi.body import build_body_model
 from hoi.joblog import job_logging
-from hoi.occlusion.stage import video_occlusion
 from hoi.tracking import job_run
 
 snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
-p, wc, i, o, t = snakemake.params, snakemake.wildcards, snakemake.input, snakemake.output, snakemake.params.tracking
+p, i, o, t = snakemake.params, snakemake.input, snakemake.output, snakemake.params.tracking
+videos = [VideoFiles(*files) for files in zip(p.videos, p.splits, i.frames, o.annotations, o.occlusion)]
 with job_logging(snakemake.log[0]), job_run(t["uri"], t["experiment"], t["artifacts"], "annotate",
-                                            {"annotate": p.settings, "body": p.body}, category=wc.category,
-                                            extra_tags={"video": wc.video}, record_to=p.record) as run:
+                                            {"annotate": p.settings, "body": p.body}, category=p.category,
+                                            record_to=t["record"]) as run:
     body = build_body_model(p.body["kind"], p.body["model_path"], p.body["cache_dir"])
-    summary = annotate_video_files(wc.category, wc.video, i.frames, i.detections, p.split, o.annotations,
-                                   p.settings, body, truth_path=i.truth)
-    occ = video_occlusion(wc.category, o.annotations, o.occlusion, body)
-    run.log_metrics({**summary, **{f"occlusion_{k}": v for k, v in occ.items()}})
+    summaries = annotate_category_files(p.category, videos, i.detections, p.settings, body, truth_path=i.truth,
+                                        progress=lambda video, s: run.log_metrics({f"{video}.{k}": v
+                                                                                   for k, v in s.items()}))
+    run.log_metrics({k: sum(s[k] for s in summaries.values()) / len(summaries)
+                     for k in set.intersection(*(set(s) for s in summaries.values()))})

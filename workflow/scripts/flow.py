@@ -13,7 +13,7 @@ tags = {"coupling": p.settings["coupling"], "supervision": p.settings["supervisi
 with job_logging(snakemake.log[0]) as log, job_run(t["uri"], t["experiment"], t["artifacts"], "flow",
                                                    {"flow": p.settings, "seed": p.seed}, category=wc.category,
                                                    method=None if variant == "default" else variant,
-                                                   extra_tags=tags) as run:
+                                                   extra_tags=tags, record_to=t["record"]) as run:
     summary = category_flow(wc.category, i.knn, list(i.train), list(i.test), p.frames_dir, o.model, o.curve,
                             p.settings, p.seed, checkpoint_path=p.checkpoint, cameras_path=o.cameras,
                             callback=lambda step, m: run.log_metrics(m, step=step), num_threads=snakemake.threads,

@@ -10,7 +10,8 @@ truth = i.get("truth") if hasattr(i, "get") else getattr(i, "truth", None)
 method = getattr(p, "method", None)  # "gt": the ground-truth grouping of the knn_gt rule
 with job_logging(snakemake.log[0]) as log, job_run(t["uri"], t["experiment"], t["artifacts"], "knn",
                                                    {"knn": p.settings, "seed": p.seed}, category=wc.category,
-                                                   method=method, extra_tags={"mode": p.settings["mode"]}) as run:
+                                                   method=method, extra_tags={"mode": p.settings["mode"]},
+                                                   record_to=t["record"]) as run:
     summary, cols = category_knn(wc.category, list(i.annotations), o.table, p.settings, p.seed, truth_path=truth,
                                  n_threads=snakemake.threads)
     for step, rate in enumerate(summary.pop("update_rate")):

@@ -9,7 +9,7 @@ snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
 p, wc, t, out = snakemake.params, snakemake.wildcards, snakemake.params.tracking, snakemake.output
 with job_logging(snakemake.log[0]), job_run(t["uri"], t["experiment"], t["artifacts"], "mean_occlusion",
                                             {"body": p.body, "videos": len(snakemake.input)},
-                                            category=wc.category) as run:
+                                            category=wc.category, record_to=t["record"]) as run:
     body = build_body_model(p.body["kind"], p.body["model_path"], p.body["cache_dir"])
     run.log_metrics(category_mean_occlusion(wc.category, list(snakemake.input), out.npz, out.png, body))
     run.log_artifact(out.png)

@@ -9,7 +9,7 @@ snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
 p, wc, i, o, t = snakemake.params, snakemake.wildcards, snakemake.input, snakemake.output, snakemake.params.tracking
 with job_logging(snakemake.log[0]), job_run(t["uri"], t["experiment"], t["artifacts"], "metrics",
                                             {"method_settings": p.settings, "seed": p.seed},
-                                            category=wc.category, method=wc.method) as run:
+                                            category=wc.category, method=wc.method, record_to=t["record"]) as run:
     body = build_body_model(p.body["kind"], p.body["model_path"], p.body["cache_dir"])
     record = category_metrics(wc.category, wc.method, i.fit, i.truth, o.record, o.frames, o.figure, body,
                               p.settings, frames_dir=p.frames_dir, seed=p.seed, n_samples=p.n_samples,

@@ -139,6 +139,10 @@ def annotate_video(video: str, split: str, frames: dict, det: dict, template: Ob
     return cols, summary
 
 
+#: Ground-truth columns the annotation's synthetic-world check reads (:func:`truth_errors`).
+TRUTH_COLUMNS = ("video", "frame_id", "joints_3d")
+
+
 def select_rows(table: dict, video: str, frame_ids: np.ndarray, where: str) -> dict:
     """Rows of a per-category table for one video's frames, in ``frame_ids`` order (ValueError if any is missing)."""
     vids = np.asarray(table["video"])
@@ -167,8 +171,13 @@ def truth_errors(body: BodyModel, cols: dict, det: dict, truth: dict) -> dict:
 
 
 def annotate_video_files(category: str, video: str, frames_path, detections_path, split: str, out_path,
-                         settings: dict, body: BodyModel, truth_path=None) -> dict:
-    """Read a video's frames and detections, annotate it, write ``out_path``; returns the summary figures."""
+                         settings: dict, body: BodyModel, truth_path=None, detections: dict | None = None,
+                         truth: dict | None = None) -> dict:
+    """Read a video's frames and detections, annotate it, write ``out_path``; returns the summary figures.
+
+    ``detections`` / ``truth``: the category's tables already read from ``detections_path`` / ``truth_path``
+    (:func:`hoi.annotate.stage.annotate_category_files` reads them once for all of a category's videos).
+    """
     from hoi.frames import read_frames
     from hoi.io import read_table, write_table
     from hoi.objects import load_template
@@ -177,12 +186,12 @@ def annotate_video_files(category: str, video: str, frames_path, detections_path
 
     fr = read_frames(frames_path)
     frames = {"frame_id": fr.frame_id, "timestamp": fr.timestamp, "width": fr.width, "height": fr.height}
-    det_all, _ = read_table(detections_path, DET_SCHEMA)
+    det_all = detections if detections is not None else read_table(detections_path, DET_SCHEMA)[0]
     det = select_rows(det_all, video, fr.frame_id, str(detections_path))
     template = load_template(category)
     cols, summary = annotate_video(video, split, frames, det, template, body, settings)
-    if truth_path is not None:
-        gt_all, _ = read_table(truth_path, GT_SCHEMA, columns=["video", "frame_id", "joints_3d"])
+    if truth is not None or truth_path is not None:
+        gt_all = truth if truth is not None else read_table(truth_path, GT_SCHEMA, columns=list(TRUTH_COLUMNS))[0]
         summary.update(truth_errors(body, cols, det, select_rows(gt_all, video, fr.frame_id, str(truth_path))))
     meta = {"category": category, "video": video, "split": split, "body": body.kind,
             "keypoint_names": [f"joint:{j}" for j in SMPL_JOINT_NAMES] + list(template.keypoint_names),
