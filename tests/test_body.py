@@ -209,3 +209,20 @@ def test_smpl_loader_refuses_code_and_reports_problems(tmp_path):
         build_body_model("smpl", model_path=partial)
     with pytest.raises(ValueError, match="model_path"):
         build_body_model("smplx")
+
+
+def test_anny_joints_only_path_matches_the_skinned_path(anny_body):
+    """``with_vertices=False`` builds the skeleton without the rest vertices: same joints, same gradients."""
+    gen = torch.Generator().manual_seed(3)
+    betas = (torch.randn(5, 6, generator=gen) * 0.8).requires_grad_()
+    pose = (torch.randn(5, 21, 3, generator=gen) * 0.3).requires_grad_()
+    orient, transl = torch.randn(5, 3, generator=gen) * 0.5, torch.randn(5, 3, generator=gen)
+    full = anny_body(betas, pose, orient, transl)
+    fast = anny_body(betas, pose, orient, transl, with_vertices=False)
+    assert fast.vertices is None
+    torch.testing.assert_close(fast.joints, full.joints, rtol=0, atol=1e-6)
+    w = torch.randn(5, 22, 3, generator=gen)
+    g_full = torch.autograd.grad((full.joints * w).sum(), (betas, pose))
+    g_fast = torch.autograd.grad((fast.joints * w).sum(), (betas, pose))
+    for a, b in zip(g_fast, g_full):
+        torch.testing.assert_close(a, b, rtol=1e-5, atol=1e-5)

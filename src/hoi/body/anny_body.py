@@ -77,6 +77,26 @@ def _anny_core(cache_dir: Path, rig: str = "mixamo") -> torch.nn.Module:
         return _ANNY_CORE[key]
 
 
+def _rest_bone_poses(core: torch.nn.Module, coeffs: torch.Tensor) -> torch.Tensor:
+    """Anny's rest bone poses ``(B, bones, 4, 4)`` for blend-shape coefficients ``coeffs (B, C)``.
+
+    The same as ``core.get_rest_model(coeffs)["rest_bone_poses"]`` (Anny's "blender" bone orientation: poses
+    from the blended bone heads and tails) without blending the 13,718 rest vertices, which the skeleton does not
+    use; other orientations go through Anny itself."""
+    if core.bone_orientation != "blender":
+        return core.get_rest_model(coeffs)["rest_bone_poses"]
+    from anny.skinning.skinning import apply_linear_blendshape
+    from anny.utils.kinematics import get_bone_poses
+
+    heads = apply_linear_blendshape(core.template_bone_heads, core.bone_heads_blendshapes, coeffs)
+    tails = apply_linear_blendshape(core.template_bone_tails, core.bone_tails_blendshapes, coeffs)
+    poses = get_bone_poses(heads, tails, core.bone_rolls_rotmat, y_axis=core.y_axis,
+                           degenerate_rotation=core.degenerate_rotation)
+    if core.root_identity_orientation:
+        poses[:, 0, :3, :3] = torch.eye(3, dtype=poses.dtype, device=poses.device)
+    return poses
+
+
 def _rotation_between(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     """Smallest rotation taking unit vector ``a (3,)`` to unit vector ``b (3,)``: ``(3, 3)``."""
     a, b = torch.nn.functional.normalize(a, dim=0), torch.nn.functional.normalize(b, dim=0)
@@ -186,7 +206,6 @@ class AnnyBody(BodyModel):
         else:  # forward kinematics only: the rest skeleton from the blend shapes, no skinning
             none = phen.new_zeros(phen.shape[0], 0)
             coeffs = core._get_phenotype_blendshape_coefficients(phen, none, none)
-            rest = core.get_rest_model(coeffs)
-            _, bone_poses = core.get_bone_transforms(pose, rest["rest_bone_poses"])
+            _, bone_poses = core.get_bone_transforms(pose, _rest_bone_poses(core, coeffs))
             verts = None
         return verts, bone_poses[:, self.bone_of_joint, :3, 3] @ C.T
