@@ -128,6 +128,14 @@ def flow_inputs(wc):
     }
 
 
+def flow_job_inputs(wc, variant=None):
+    """flow_inputs with what the flow job's supervision adds or replaces (the gt KNN table, the world's truth)."""
+    from hoi.flow.supervision import supervision_inputs, variant_settings
+
+    settings = variant_settings(config, wc.category, variant)
+    return {**flow_inputs(wc), **{k: R(p) for k, p in supervision_inputs(settings, wc.category, SOURCE).items()}}
+
+
 def all_flows():
     return [R(f"flow/{c}.pt") for c in CATEGORIES] if SOURCE == "synthetic" else []
 

@@ -5,24 +5,14 @@
 # its supervision (hoi.flow.supervision): 2d-gt reads knn/gt/{category}.parquet, 3d the world's gt.parquet.
 import re
 
-from hoi.flow.supervision import supervision_inputs, variant_settings
+from hoi.flow.supervision import variant_settings
 
 FLOW_VARIANTS = list(config["flow"].get("variants") or {})
 
 
 rule flow:
     input:
-        unpack(
-            lambda wc: {
-                **flow_inputs(wc),
-                **{
-                    k: R(p)
-                    for k, p in supervision_inputs(
-                        variant_settings(config, wc.category), wc.category, SOURCE
-                    ).items()
-                },
-            }
-        ),
+        unpack(lambda wc: flow_job_inputs(wc)),
     output:
         model=R("flow/{category}.pt"),
         curve=R("flow/{category}.curve.png"),
@@ -48,17 +38,7 @@ rule flow:
 
 rule flow_variant:
     input:
-        unpack(
-            lambda wc: {
-                **flow_inputs(wc),
-                **{
-                    k: R(p)
-                    for k, p in supervision_inputs(
-                        variant_settings(config, wc.category, wc.variant), wc.category, SOURCE
-                    ).items()
-                },
-            }
-        ),
+        unpack(lambda wc: flow_job_inputs(wc, wc.variant)),
     output:
         model=R("flow/{variant}/{category}.pt"),
         curve=R("flow/{variant}/{category}.curve.png"),

@@ -1,7 +1,8 @@
 """The fit stage of the DAG: ``fit/{method}/{category}.parquet`` (schema ``fit``, version 1).
 
 The test frames are the test videos' frames where both the person and the object were detected (the
-interaction filter, which selects training frames, is not applied: test frames include non-contact interactions). Everything a frame is fitted from comes from the detector outputs (keypoints, masks, the
+interaction filter, which selects training frames, is not applied: test frames include non-contact
+interactions). Everything a frame is fitted from comes from the detector outputs (keypoints, masks, the
 body and object estimates and the object's correspondence map) and the frame image (the flow's condition): the
 annotator's clicks, which fixed the test videos' annotated object poses, are not used.
 
@@ -131,7 +132,8 @@ def load_fit_inputs(category: str, annotation_paths: Sequence, detections_path, 
                 cols["crops"].append(square_crop(img, ann["person_box"][i], ob if np.isfinite(ob).all() else None,
                                                  size=crop_size))
     if not cols["video"]:
-        raise ValueError(f"{category}: no test frames with a detected person and object to fit (annotations: {list(map(str, annotation_paths))})")
+        raise ValueError(f"{category}: no test frames with a detected person and object to fit "
+                         f"(annotations: {list(map(str, annotation_paths))})")
     M = max(len(p) for p in cols["px"])
     B = len(cols["video"])
     px, xyz, w = np.zeros((B, M, 2)), np.zeros((B, M, 3)), np.zeros((B, M))
