@@ -96,6 +96,7 @@ flow:                       # the conditional normalizing flow per category (pap
     weight_decay: 0.01      # AdamW
     noise: 0.04             # input noise on the 2.5D items (rays ~2 deg): the main regulariser on this small data
     val_noise: 0.001        # validation items' noise, fixed so runs with other training noise compare
+    validation_videos: 1    # whole train videos held out (seeded): early stopping and the kept weights use them, never a test video
     patience: 12            # stop after 12 logs without a better validation NLL; the best-validation weights are kept
     log_every: 25
     checkpoint_every: 100

@@ -496,13 +496,14 @@ def test_weight_decay_uses_adamw_and_noise_settings(tmp_path):
 
 # ------------------------------------------------------------------------------------------------ supervision modes
 def test_3d_virtual_views_pass_through_the_true_points_and_follow_relabellings():
-    from hoi.flow.supervision import anchor_layouts, camera_distances, draw_camera_centres, virtual_views
+    from hoi.flow.supervision import anchor_layouts, virtual_views
     from hoi.knn.augment import MIRROR, augment
 
     rng = np.random.default_rng(0)
     names = ["l_hip", "r_hip", "head", "end_left", "end_right"]
     L = rng.normal(0, 0.5, (4, 5, 3))
-    C = draw_camera_centres(L, 6, rng, (0, 360), (-5, 35), distances=[2.5, 3.0])
+    a, e = rng.uniform(0, 2 * np.pi, (4, 6)), rng.uniform(-0.1, 0.6, (4, 6))
+    C = 2.5 * np.stack([np.sin(a) * np.cos(e), np.sin(e), np.cos(a) * np.cos(e)], -1)
     V = virtual_views(L, C)
     assert V.shape == (4, 6, 6, 3) and V.dtype == np.float32
     d, t = V[..., :5, :].astype(np.float64), V[..., 5, :].astype(np.float64)
@@ -511,11 +512,6 @@ def test_3d_virtual_views_pass_through_the_true_points_and_follow_relabellings()
     np.testing.assert_allclose(np.linalg.norm(np.cross(to_point, d), axis=-1), 0, atol=2e-6)  # the rays hit the points
     assert (np.einsum("...k,...k->...", to_point, d) > 0).all()  # in front of the camera
     np.testing.assert_allclose(np.linalg.norm(d, axis=-1), 1, atol=1e-6)
-    np.testing.assert_allclose(np.sort(np.unique(np.round(camera_distances(L[:, None].repeat(6, 1).reshape(-1, 5, 3),
-                                                                          C.reshape(-1, 3)), 6))), [2.5, 3.0])
-    centre = 0.5 * (L.min(1) + L.max(1))
-    elev = np.degrees(np.arcsin((C - centre[:, None])[..., 1] / np.linalg.norm(C - centre[:, None], axis=-1)))
-    assert elev.min() >= -5 - 1e-9 and elev.max() <= 35 + 1e-9 and elev.std() > 3
     # rows relabelled or mirrored like KNN-table rows: their views are the relabelled / mirrored views
     perms = np.array([[1, 0]])  # the object's two ends swap
     kinds = ["orig", "perm1", "flip", "flip+perm1"]
@@ -581,7 +577,7 @@ def test_3d_and_2d_gt_supervision_train_from_their_sources(tmp_path):
     train, test = paths[:4], paths[4:]
     category_knn("basketball", train, tmp_path / "knn.parquet", dict(TINY_KNN))
     category_knn("basketball", train, tmp_path / "knn_gt.parquet", {**TINY_KNN, "mode": "gt"}, truth_path=truth)
-    run = lambda knn, out, **kw: category_flow("basketball", tmp_path / knn, train, test, tmp_path,  # noqa: E731
+    run = lambda knn, out, **kw: category_flow("basketball", tmp_path / knn, train, tmp_path,  # noqa: E731
                                                tmp_path / f"{out}.pt", tmp_path / f"{out}.png",
                                                {**TINY_FLOW, **kw.pop("settings", {})}, **kw)
 
@@ -589,7 +585,8 @@ def test_3d_and_2d_gt_supervision_train_from_their_sources(tmp_path):
     gt_table, gt_meta = read_knn(tmp_path / "knn_gt.parquet")
     assert gt_meta["mode"] == "gt"
     s = run("knn_gt.parquet", "gt", settings={"supervision": "2d-gt"})
-    assert s["steps"] == 6 and s["items"] == len(gt_table["item"]) and flow_metadata(tmp_path / "gt.pt")["knn_mode"] == "gt"
+    held = [v != s["validation"] for v in gt_table["video"]]  # one train video validates
+    assert s["steps"] == 6 and s["items"] == sum(held) and flow_metadata(tmp_path / "gt.pt")["knn_mode"] == "gt"
     with pytest.raises(ValueError, match="needs a KNN table built in mode 'gt'"):
         run("knn.parquet", "bad", settings={"supervision": "2d-gt"})
     with pytest.raises(ValueError, match="needs a KNN table built in mode 'paper' or 'plain'"):
@@ -627,30 +624,40 @@ def test_3d_and_2d_gt_supervision_train_from_their_sources(tmp_path):
         run("knn.parquet", "bad", settings={"supervision": "3d"})
 
 
-def test_no_kept_test_frame_validates_on_a_held_out_train_video(tmp_path):
-    from hoi.annotate.table import SCHEMA
-    from hoi.flow.stage import category_flow, subset_knn
-    from hoi.io import read_table, write_table
+def test_the_flow_validates_on_held_out_train_videos_and_never_reads_a_test_video(tmp_path):
+    from hoi.flow import flow_metadata
+    from hoi.flow.stage import category_flow, subset_knn, validation_videos
     from hoi.knn.stage import category_knn, read_knn
 
     paths, _ = _tiny_world(tmp_path)
     train, test = paths[:4], paths[4:]
-    for p in test:  # the test videos keep no frame (e.g. the object never overlaps the person)
-        cols, meta = read_table(p, SCHEMA)
-        write_table(p, {**cols, "kept": np.zeros(len(cols["kept"]), bool)}, SCHEMA, meta["version"], {})
+    for p in test:  # a test video's file is garbage: the flow job must not open it (it is not even given)
+        p.write_bytes(b"not a parquet file")
     category_knn("basketball", train, tmp_path / "knn.parquet", dict(TINY_KNN))
     table, _ = read_knn(tmp_path / "knn.parquet")
-    s = category_flow("basketball", tmp_path / "knn.parquet", train, test, tmp_path, tmp_path / "f.pt",
-                      tmp_path / "c.png", dict(TINY_FLOW))
-    held = s["validation"].removeprefix("holdout:")
+    s = category_flow("basketball", tmp_path / "knn.parquet", train, tmp_path, tmp_path / "f.pt",
+                      tmp_path / "c.png", {**TINY_FLOW, "validation_videos": 1}, cameras_path=tmp_path / "cam.png")
+    held = s["validation"]
     assert held in {"v0", "v1", "v2", "v3"} and s["val_frames"] == 4
+    assert flow_metadata(tmp_path / "f.pt")["validation_videos"] == [held]
     assert s["items"] == sum(v != held for v in table["video"])  # its items (and their flips) left the training set
+    # the choice is seeded and whole videos: the same videos for the same seed, two distinct ones for n = 2
+    assert validation_videos(table, 1, 0, "basketball") == [held]
+    two = validation_videos(table, 2, 0, "basketball")
+    assert len(set(two)) == 2 and set(two) <= {"v0", "v1", "v2", "v3"}
+    with pytest.raises(ValueError, match="too few to hold 3 out"):
+        validation_videos(table, 3, 0, "basketball")
+    assert validation_videos(table, 0, 0, "basketball") == []
     sub = subset_knn(table, np.array([v != held for v in table["video"]]))
     kept_ids = np.flatnonzero([v != held for v in table["video"]])
     for i, row in enumerate(sub["neighbours"]):  # renumbered: the same neighbours, or -1 where they were held out
         old = table["neighbours"][kept_ids[i]]
         expect = [int(np.flatnonzero(kept_ids == j)[0]) if j in kept_ids else -1 for j in old if j >= 0]
         assert [int(j) for j in row if j >= 0] == [j for j in expect if j >= 0]
+    # without validation the last weights are kept and nothing is held out
+    s0 = category_flow("basketball", tmp_path / "knn.parquet", train, tmp_path, tmp_path / "g.pt",
+                       tmp_path / "g.png", {**TINY_FLOW, "validation_videos": 0})
+    assert s0["validation"] == "" and s0["items"] == len(table["item"]) and s0["val_nll_best"] is None
 
 
 def test_bad_supervision_and_variant_names_fail_clearly(tmp_path):
@@ -669,10 +676,10 @@ def test_bad_supervision_and_variant_names_fail_clearly(tmp_path):
     with pytest.raises(ValueError, match="unknown flow supervision '4d'"):
         check_supervision("4d", "paper")
     with pytest.raises(ValueError, match="unknown flow supervision '4d'"):  # before looking for any file
-        category_flow("basketball", tmp_path / "knn.parquet", [], [], tmp_path, tmp_path / "f.pt", tmp_path / "c.png",
+        category_flow("basketball", tmp_path / "knn.parquet", [], tmp_path, tmp_path / "f.pt", tmp_path / "c.png",
                       {**TINY_FLOW, "supervision": "4d"})
     with pytest.raises(ValueError, match="unknown flow settings"):
-        category_flow("basketball", tmp_path / "knn.parquet", [], [], tmp_path, tmp_path / "f.pt", tmp_path / "c.png",
+        category_flow("basketball", tmp_path / "knn.parquet", [], tmp_path, tmp_path / "f.pt", tmp_path / "c.png",
                       {**TINY_FLOW, "widht": 3})
     with pytest.raises(ValueError, match="needs the synthetic world"):
         supervision_inputs({"supervision": "3d"}, "cello", "wildhoi")

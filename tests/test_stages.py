@@ -68,12 +68,12 @@ def test_flow_stage_fails_clearly_without_knn_or_with_too_few_items(tmp_path):
                 "lr": 1e-3, "log_every": 2, "checkpoint_every": 2}
     paths = _annotations(tmp_path, n_videos=2, frames=1)
     with pytest.raises(FileNotFoundError, match="run the knn stage first"):
-        category_flow("basketball", tmp_path / "missing.parquet", paths, paths, tmp_path, tmp_path / "f.pt",
+        category_flow("basketball", tmp_path / "missing.parquet", paths, tmp_path, tmp_path / "f.pt",
                       tmp_path / "c.png", settings)
     category_knn("basketball", paths, tmp_path / "knn.parquet", {**KNN, "k": 1})
     with pytest.raises(ValueError, match="too few to train a flow"):
-        category_flow("basketball", tmp_path / "knn.parquet", paths, paths, tmp_path, tmp_path / "f.pt",
-                      tmp_path / "c.png", {**settings, "batch_size": 8})
+        category_flow("basketball", tmp_path / "knn.parquet", paths, tmp_path, tmp_path / "f.pt",
+                      tmp_path / "c.png", {**settings, "batch_size": 8, "validation_videos": 0})
 
 
 def test_flow_stage_trains_and_validation_nll_falls(tmp_path):
@@ -82,11 +82,11 @@ def test_flow_stage_trains_and_validation_nll_falls(tmp_path):
 
     settings = {"supervision": "2d-knn", "condition": "none", "coupling": "affine", "depth": 2, "width": 32,
                 "image_size": 32, "batch_size": 8, "neighbours_per_anchor": 2, "epochs": 50, "max_steps": 120,
-                "lr": 3e-3, "log_every": 20, "checkpoint_every": 60}
-    paths = _annotations(tmp_path, n_videos=6, frames=6)
+                "lr": 3e-3, "log_every": 20, "checkpoint_every": 60, "noise": 0.05}
+    paths = _annotations(tmp_path, n_videos=12, frames=4)  # held-out videos see the layouts from new cameras
     category_knn("basketball", paths, tmp_path / "knn.parquet", dict(KNN))
-    s = category_flow("basketball", tmp_path / "knn.parquet", paths[:4], paths[4:], tmp_path, tmp_path / "f.pt",
-                      tmp_path / "c.png", settings, checkpoint_path=tmp_path / "ck.pt", cameras_path=tmp_path / "cam.png")
+    s = category_flow("basketball", tmp_path / "knn.parquet", paths, tmp_path, tmp_path / "f.pt",
+                      tmp_path / "c.png", {**settings, "validation_videos": 2}, checkpoint_path=tmp_path / "ck.pt", cameras_path=tmp_path / "cam.png")
     assert s["val_nll_last"] < s["val_nll_first"]
     assert (tmp_path / "c.png").stat().st_size > 0 and (tmp_path / "cam.png").stat().st_size > 0
     model = load_flow(tmp_path / "f.pt")

@@ -221,3 +221,72 @@ def test_category_annotate_job_matches_annotating_each_video_alone(tiny_run, tmp
     with pytest.raises(RuntimeError, match=r"skateboard/v001 \(.*v001\.parquet\): annotation failed"):
         annotate_category_files("skateboard", videos, world / "detections.parquet", settings, anny_body)
     assert not (tmp_path / "a1.parquet").exists()
+
+
+# ---- no test data chooses a model: the dry-run DAG of every source
+#: the jobs that learn or select something from data (the KNN grouping, the flows, the mean occlusion maps)
+MODEL_RULES = ("knn", "knn_gt", "flow", "flow_variant", "mean_occlusion")
+
+
+def planned_inputs(proc) -> list[tuple[str, list[str]]]:
+    """``(rule, input paths)`` of every job in a dry run's listing."""
+    jobs, rule = [], None
+    for line in (proc.stdout + proc.stderr).splitlines():
+        if line.startswith("rule ") and line.rstrip().endswith(":"):
+            rule = line[5:].strip().rstrip(":")
+            jobs.append((rule, []))
+        elif rule is not None and line.startswith("    input: "):
+            jobs[-1][1].extend(p.strip() for p in line[len("    input: "):].split(","))
+    return jobs
+
+
+def _test_video_files(jobs, test_videos: dict[str, list[str]]) -> dict[str, list[str]]:
+    """The inputs of model-selecting jobs that are per-video files of a test video (``.../{category}/{video}.*``)."""
+    bad = {}
+    for rule, inputs in jobs:
+        if rule not in MODEL_RULES:
+            continue
+        for p in inputs:
+            parts = Path(p).parts
+            if len(parts) >= 2 and parts[-1].split(".")[0] in test_videos.get(parts[-2], ()):
+                bad.setdefault(rule, []).append(p)
+    return bad
+
+
+def test_no_knn_flow_or_mean_occlusion_job_lists_a_test_video_synthetic(tmp_path):
+    from hoi.config import load_config_file, world_settings
+    from hoi.synth.split import synthetic_videos
+
+    cfg = load_config_file(ROOT / "config/config.yaml", ROOT / "workflow/schemas/config.schema.yaml")
+    test_videos = {c: [v for v, s in synthetic_videos(world_settings(cfg, c)["videos"], cfg["seed"], c).items()
+                       if s == "test"] for c in cfg["categories"]}
+    proc = snakemake("-n", "all", "flow_variants", "ablation_supervision", results=str(tmp_path / "r"))
+    jobs = planned_inputs(proc)
+    counts = {r: sum(j[0] == r for j in jobs) for r in MODEL_RULES}
+    assert counts["knn"] == 8 and counts["knn_gt"] == 8 and counts["flow"] == 8 and counts["mean_occlusion"] == 8
+    assert counts["flow_variant"] == 8 * 3
+    assert _test_video_files(jobs, test_videos) == {}
+    # the check itself sees a test video's file where one is listed: the fits read them
+    fits = [(r if r != "fit" else "flow", i) for r, i in jobs]
+    assert _test_video_files(fits, test_videos)["flow"]
+
+
+def test_no_knn_flow_or_mean_occlusion_job_lists_a_test_video_wildhoi(tmp_path):
+    from test_wildhoi import CAT, OBJ, _track, _write_track, load_template  # the release-layout fixture writers
+
+    rng = np.random.default_rng(3)
+    template = load_template(CAT)
+    root = tmp_path / "wildhoi"
+    vids = {"0000": "train", "0001": "train", "0002": "train", "0003": "train", "0004": "test"}
+    for v in vids:
+        _write_track(root, v, "000", _track(rng, template, [f"{i:06d}" for i in range(4)]))
+    import json
+
+    (root / "train_test_split.json").write_text(json.dumps({OBJ: {
+        "train_videos": [v for v, s in vids.items() if s == "train"],
+        "test_videos": [v for v, s in vids.items() if s == "test"]}}))
+    cfg = write_config(tmp_path / "c.yaml", tmp_path / "r", categories=[CAT],
+                       data={"source": "wildhoi", "wildhoi_root": str(root)})
+    jobs = planned_inputs(snakemake("-n", "knns", "occlusions", str(tmp_path / f"r/flow/{CAT}.pt"), config_file=cfg))
+    assert {r for r, _ in jobs} >= {"knn", "mean_occlusion", "flow"}
+    assert _test_video_files(jobs, {CAT: ["0004_000"]}) == {}

@@ -118,13 +118,14 @@ def knn_inputs(wc):
 
 
 def flow_inputs(wc):
-    """Inputs of a flow job: the KNN table, train and test annotations, and their frames (for the crops)."""
+    """Inputs of a flow job: the KNN table, the train videos' annotations and frames (for the crops). No test
+    video: the flow validates on held-out train videos (flow.validation_videos)."""
     c = wc.category
+    train = videos(c, "train")
     return {
         "knn": R(f"knn/{c}.parquet"),
-        "train": [R(f"annotations/{c}/{v}.parquet") for v in videos(c, "train")],
-        "test": [R(f"annotations/{c}/{v}.parquet") for v in videos(c, "test")],
-        "frames": [R(f"frames/{c}/{v}.parquet") for v in videos(c)] if SOURCE != "wildhoi" else [],
+        "train": [R(f"annotations/{c}/{v}.parquet") for v in train],
+        "frames": [R(f"frames/{c}/{v}.parquet") for v in train] if SOURCE != "wildhoi" else [],
     }
 
 

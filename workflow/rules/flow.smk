@@ -1,5 +1,6 @@
 # The conditional normalizing flow of each category, trained on its KNN clusters (paper: "Prior Learning with
-# Normalizing Flow"), with a training curve and the virtual cameras it samples for a test image.
+# Normalizing Flow"), with a training curve and the virtual cameras it samples for a held-out train frame. Only train videos are
+# inputs: validation (early stopping, the kept weights) uses whole train videos held out (flow.validation_videos).
 # flow/{category}.pt uses flow.defaults (+ per_category); flow/{variant}/{category}.pt the same with the overrides
 # of flow.variants.<variant> on top (the ablations: coupling, supervision 2d-gt / 3d, ...). The job's inputs follow
 # its supervision (hoi.flow.supervision): 2d-gt reads knn/gt/{category}.parquet, 3d the world's gt.parquet.
@@ -20,8 +21,6 @@ rule flow:
     params:
         settings=lambda wc: variant_settings(config, wc.category),
         variant="default",
-        # the world's camera ranges: the 3d supervision draws its virtual cameras like them
-        camera=lambda wc: world_settings(wc.category)["camera"] if SOURCE == "synthetic" else None,
         seed=config["seed"],
         frames_dir=lambda wc: R(f"frames/{wc.category}"),
         checkpoint=lambda wc: R(f"flow/{wc.category}.checkpoint.pt"),
@@ -46,7 +45,6 @@ rule flow_variant:
     params:
         settings=lambda wc: variant_settings(config, wc.category, wc.variant),
         variant=lambda wc: wc.variant,
-        camera=lambda wc: world_settings(wc.category)["camera"] if SOURCE == "synthetic" else None,
         seed=config["seed"],
         frames_dir=lambda wc: R(f"frames/{wc.category}"),
         checkpoint=lambda wc: R(f"flow/{wc.variant}/{wc.category}.checkpoint.pt"),

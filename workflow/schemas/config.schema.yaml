@@ -135,6 +135,7 @@ $defs:
       select_best: {type: boolean, default: true}
       patience: {type: ["integer", "null"], minimum: 1, default: 12}
       virtual_views: {type: integer, minimum: 1, default: 16}
+      validation_videos: {type: integer, minimum: 0, default: 1, description: "whole train videos held out to validate on (early stopping, kept weights); never a test video"}
       augment:
         type: object
         additionalProperties: false

@@ -14,10 +14,10 @@ with job_logging(snakemake.log[0]) as log, job_run(t["uri"], t["experiment"], t[
                                                    {"flow": p.settings, "seed": p.seed}, category=wc.category,
                                                    method=None if variant == "default" else variant,
                                                    extra_tags=tags, record_to=t["record"]) as run:
-    summary = category_flow(wc.category, i.knn, list(i.train), list(i.test), p.frames_dir, o.model, o.curve,
+    summary = category_flow(wc.category, i.knn, list(i.train), p.frames_dir, o.model, o.curve,
                             p.settings, p.seed, checkpoint_path=p.checkpoint, cameras_path=o.cameras,
                             callback=lambda step, m: run.log_metrics(m, step=step), num_threads=snakemake.threads,
-                            truth_path=truth, camera=p.camera)
+                            truth_path=truth)
     run.log_metrics({k: v for k, v in summary.items() if isinstance(v, (int, float)) and not isinstance(v, bool)})
     for png in (o.curve, o.cameras):
         run.log_artifact(png)

@@ -1,5 +1,8 @@
 """The flow stage of the DAG: train a category's conditional flow on its KNN clusters, ``flow/{category}.pt``,
-with a training-curve PNG and a PNG of virtual cameras sampled for a test image.
+with a training-curve PNG and a PNG of virtual cameras sampled for a held-out frame.
+
+Only train videos are read: a seeded choice of whole train videos (``validation_videos``) is held out, with every
+copy of their items, and early stopping and the best-validation weights are chosen on them.
 
 Supervision (:mod:`hoi.flow.supervision`): ``2d-knn`` (the paper's method) takes neighbours from the KNN table;
 the ``2d-gt`` ablation from the KNN table built in ``gt`` mode; ``3d`` from virtual views of the true 3D layouts of
@@ -69,7 +72,7 @@ TRAIN_KEYS = ("batch_size", "epochs", "max_steps", "lr", "weight_decay", "grad_c
               "val_noise", "neighbours_per_anchor", "anchor_weight", "augment", "log_every", "checkpoint_every",
               "select_best", "patience", "min_improvement")
 #: settings that choose the data rather than the model or the training.
-DATA_KEYS = ("supervision", "virtual_views")
+DATA_KEYS = ("supervision", "virtual_views", "validation_videos")
 
 
 def split_settings(settings: dict) -> tuple[dict, dict]:
@@ -82,42 +85,45 @@ def split_settings(settings: dict) -> tuple[dict, dict]:
             {k: settings[k] for k in TRAIN_KEYS if k in settings})
 
 
-def virtual_view_data(category: str, knn: dict, meta: dict, truth_path, n_views: int, seed: int,
-                      camera: dict | None = None) -> tuple[np.ndarray, np.ndarray, dict]:
+def virtual_view_data(category: str, knn: dict, meta: dict, truth_path, n_views: int,
+                      seed: int) -> tuple[np.ndarray, np.ndarray, dict]:
     """``3d`` supervision: ``n_views`` virtual views of each KNN row's true 3D keypoints.
 
-    Camera centres are drawn like the world's cameras (``camera``: the world's ``azimuth_deg`` / ``elevation_deg``
-    ranges; default all around, -5..35 degrees) at distances drawn from the true camera distances of the train
-    frames. Returns ``(pool (N * V, n + 1, 3), neighbours (N, V), summary)``; the row ``i``'s views are
+    The virtual camera centres (body frame) are drawn from the camera distribution of the train annotations: each
+    view takes the annotated camera centre ``t_cam`` of a random train item (the last row of its 2.5D item), so the
+    3D supervision sees the same viewpoints as the 2D ones, not the world's camera settings. Returns
+    ``(pool (N * V, n + 1, 3), neighbours (N, V), summary)``; the row ``i``'s views are
     ``pool[i * V:(i + 1) * V]``.
     """
-    from hoi.flow.supervision import anchor_layouts, camera_distances, draw_camera_centres, true_layouts, virtual_views
+    from hoi.flow.supervision import anchor_layouts, true_layouts, virtual_views
     from hoi.knn.augment import item_keypoint_names, item_permutations
     from hoi.seeding import rng as make_rng
 
     if truth_path is None or not os.path.exists(truth_path):
         raise FileNotFoundError(f"{category}: supervision '3d' needs the synthetic world's ground truth "
                                 f"(world/{category}/gt.parquet), got {truth_path!r}")
+    if int(n_views) != n_views or n_views < 1:
+        raise ValueError(f"{category}: virtual_views must be a positive integer, got {n_views}")
     names = meta.get("keypoint_names") or list(item_keypoint_names(category))
     ks = meta.get("settings", {})
     perms = item_permutations(category) if ks.get("permutations", True) else None
     video = np.asarray(knn["video"]).astype(str)
     frame_id = np.asarray(knn["frame_id"], dtype=np.int64)
-    orig = np.asarray(knn["kind"]).astype(str) == "orig"
-    L, C = true_layouts(truth_path, video, frame_id)
-    if L.shape[1] + 1 != np.asarray(knn["x25d"]).shape[1]:
+    x25d = np.asarray(knn["x25d"], dtype=np.float64)
+    L, _ = true_layouts(truth_path, video, frame_id)
+    if L.shape[1] + 1 != x25d.shape[1]:
         raise ValueError(f"{category}: the ground truth has {L.shape[1]} keypoints, the KNN items "
-                         f"{np.asarray(knn['x25d']).shape[1] - 1}")
+                         f"{x25d.shape[1] - 1}")
     layouts = anchor_layouts(L, knn["kind"], names, perms)
-    dists = camera_distances(L[orig], C[orig])
-    cam = camera or {}
-    centres = draw_camera_centres(layouts, n_views, make_rng(seed, "flow", "virtual-views", category),
-                                  cam.get("azimuth_deg", (0.0, 360.0)), cam.get("elevation_deg", (-5.0, 35.0)), dists)
+    train_cams = x25d[:, -1]  # (N, 3): every train item's annotated camera centre, flips included
+    rng = make_rng(seed, "flow", "virtual-views", category)
+    centres = train_cams[rng.integers(len(train_cams), size=(len(layouts), n_views))]
     views = virtual_views(layouts, centres)  # (N, V, n + 1, 3)
     N = len(views)
     pool = views.reshape(N * n_views, *views.shape[2:])
     nb = np.arange(N * n_views, dtype=np.int64).reshape(N, n_views)
-    return pool, nb, {"virtual_views": int(n_views), "virtual_camera_distance_m": float(np.median(dists))}
+    return pool, nb, {"virtual_views": int(n_views),
+                      "virtual_camera_distance_m": float(np.median(np.linalg.norm(train_cams, axis=-1)))}
 
 
 def subset_knn(knn: dict, keep: np.ndarray) -> dict:
@@ -135,26 +141,36 @@ def subset_knn(knn: dict, keep: np.ndarray) -> dict:
     return out
 
 
-def holdout_video(knn: dict, seed: int, category: str, min_videos: int = 3) -> str | None:
-    """A train video to validate on when the test videos have no kept frames (seeded choice among the videos
-    with kept frames; ``None`` with fewer than ``min_videos`` of them)."""
+def validation_videos(knn: dict, n: int, seed: int, category: str, min_train: int = 2) -> list[str]:
+    """The train videos held out to validate the flow on: ``n`` whole videos, a seeded choice among those with
+    items in the KNN table (sorted). Their items and every copy of them (flips, relabellings) leave the training
+    set; the test videos are never read (no test data chooses the model). ``n = 0``: no validation.
+
+    Raises ValueError when fewer than ``n + min_train`` videos have items.
+    """
     from hoi.seeding import rng as make_rng
 
+    if n <= 0:
+        return []
     vids = sorted(set(np.asarray(knn["video"]).astype(str).tolist()))
-    if len(vids) < min_videos:
-        return None
-    return vids[int(make_rng(seed, "flow", "holdout", category).integers(len(vids)))]
+    if len(vids) < n + min_train:
+        raise ValueError(f"{category}: {len(vids)} train videos with kept frames, too few to hold {n} out for "
+                         f"validation and train on at least {min_train} (set flow.validation_videos lower)")
+    pick = make_rng(seed, "flow", "holdout", category).choice(len(vids), size=n, replace=False)
+    return sorted(vids[int(i)] for i in pick)
 
 
-def category_flow(category: str, knn_path, train_annotations: Sequence, test_annotations: Sequence, frames_dir,
-                  out_path, curve_path, settings: dict, seed: int = 0, checkpoint_path=None, cameras_path=None,
-                  callback: Callable | None = None, num_threads: int | None = None, truth_path=None,
-                  camera: dict | None = None) -> dict:
-    """Train the category's flow, validate on the test videos, save the best-validation weights.
+def category_flow(category: str, knn_path, train_annotations: Sequence, frames_dir, out_path, curve_path,
+                  settings: dict, seed: int = 0, checkpoint_path=None, cameras_path=None,
+                  callback: Callable | None = None, num_threads: int | None = None, truth_path=None) -> dict:
+    """Train the category's flow on its train videos, validate on held-out train videos, save the weights.
 
-    ``settings["supervision"]`` picks the neighbours (:mod:`hoi.flow.supervision`): ``2d-knn`` and ``2d-gt`` from
-    the KNN table at ``knn_path`` (built in the matching mode), ``3d`` virtual views of the true 3D keypoints of the
-    table's rows (needs ``truth_path``, the world's ``gt.parquet``; ``camera``: the world's camera settings).
+    ``settings["validation_videos"]`` whole train videos (:func:`validation_videos`) are the validation set: early
+    stopping and the best-validation weights are chosen on them, never on the test videos, which this function
+    does not read. ``settings["supervision"]`` picks the neighbours (:mod:`hoi.flow.supervision`): ``2d-knn`` and
+    ``2d-gt`` from the KNN table at ``knn_path`` (built in the matching mode), ``3d`` virtual views of the true 3D
+    keypoints of the table's rows (needs ``truth_path``, the world's ``gt.parquet``), seen from the train
+    annotations' cameras.
     """
     from hoi.flow.supervision import SUPERVISIONS, check_supervision
     from hoi.knn.stage import read_knn
@@ -171,19 +187,10 @@ def category_flow(category: str, knn_path, train_annotations: Sequence, test_ann
     condition = model_kw.get("condition", FlowConfig.condition)
     images = _FrameImages(frames_dir)
     train_boxes = _boxes(train_annotations)
-    test_boxes = _boxes(test_annotations)
-    validation = "test"
-    if not test_boxes:
-        held = holdout_video(knn, seed, category)
-        if held is None:
-            raise ValueError(f"{category}: no kept test frames to validate the flow on, and too few train videos"
-                             " with kept frames to hold one out")
-        log.warning("%s: the test videos have no kept frames; validating on the held-out train video %s instead "
-                    "(its items and their copies leave the training set)", category, held)
-        keep = np.asarray(knn["video"]).astype(str) != held
-        test_boxes = {k: b for k, b in train_boxes.items() if k[0] == held}
-        knn = subset_knn(knn, keep)
-        validation = f"holdout:{held}"
+    held = validation_videos(knn, int(settings.get("validation_videos", 1)), seed, category)
+    if held:
+        knn = subset_knn(knn, ~np.isin(np.asarray(knn["video"]).astype(str), held))
+    val_boxes = {k: b for k, b in train_boxes.items() if k[0] in held}
     X = np.array(knn["x25d"], dtype=np.float32)  # a writable copy (torch.from_numpy needs one)
     n_items = len(X)
     batch_size = train_kw.get("batch_size", TrainConfig.batch_size)
@@ -196,7 +203,7 @@ def category_flow(category: str, knn_path, train_annotations: Sequence, test_ann
     extra = {}
     if supervision == "3d":
         pool, nb, extra = virtual_view_data(category, knn, meta, truth_path, int(settings.get("virtual_views", 16)),
-                                            seed, camera)
+                                            seed)
         train = FlowData(x=X, crops=crops, neighbours=nb, distances=np.zeros(nb.shape, np.float32), pool=pool)
     else:
         nb = np.asarray(knn["neighbours"], dtype=np.int64)
@@ -208,48 +215,56 @@ def category_flow(category: str, knn_path, train_annotations: Sequence, test_ann
                         category, meta.get("mode"))
             nb, dist = nb[:, :0], dist[:, :0]
         train = FlowData(x=X, crops=crops, neighbours=nb, distances=np.where(nb >= 0, dist, np.inf).astype(np.float32))
-    keys = sorted(test_boxes)
-    vx = np.stack([test_boxes[k][2] for k in keys]).astype(np.float32)
-    vcrops = np.stack([_crop(images, test_boxes, v, f, False, S) for v, f in keys]) if need_crops else None
-    val = FlowData(x=vx, crops=vcrops, neighbours=np.zeros((len(vx), 0), np.int64), distances=np.zeros((len(vx), 0), np.float32))
+    keys = sorted(val_boxes)
+    val = None
+    if keys:
+        vx = np.stack([val_boxes[k][2] for k in keys]).astype(np.float32)
+        vcrops = np.stack([_crop(images, val_boxes, v, f, False, S) for v, f in keys]) if need_crops else None
+        val = FlowData(x=vx, crops=vcrops, neighbours=np.zeros((len(vx), 0), np.int64),
+                       distances=np.zeros((len(vx), 0), np.float32))
     n_obj = X.shape[1] - 1 - 22
     model_cfg = FlowConfig(dim=item_dim(n_obj), **model_kw)
     train_cfg = TrainConfig(seed=seed, **train_kw)
     res = train_flow(train, val, model_cfg, train_cfg, checkpoint_path=checkpoint_path, curve_path=curve_path,
                      callback=callback, num_threads=num_threads)
+    summary_cams = {}
     if cameras_path is not None:
-        cond = vcrops[:1] if need_crops else (vx[:1] if condition == "keypoints" else None)
+        # one validation frame (or, without validation, the first train anchor): never a test frame
+        if val is not None:
+            cond, t_cam, name = (val.crops[:1] if need_crops else (val.x[:1] if condition == "keypoints" else None),
+                                 val.x[0].reshape(-1, 3)[-1], f"held-out frame {keys[0][0]}:{keys[0][1]}")
+        else:
+            cond, t_cam, name = (crops[:1] if need_crops else (X[:1] if condition == "keypoints" else None), X[0, -1],
+                                 f"train frame {knn['video'][0]}:{knn['frame_id'][0]}")
         summary_cams = camera_figure(res.model, cond, X[:, -1], cameras_path,
-                                     title=f"{category}: cameras sampled for test frame {keys[0][0]}:{keys[0][1]}",
-                                     test_t_cam=vx[0, -1])
-    else:
-        summary_cams = {}
+                                     title=f"{category}: cameras sampled for {name}", frame_t_cam=t_cam)
     save_flow(res.model, out_path, metadata={"category": category, "settings": settings, "knn_mode": meta.get("mode"),
                                              "supervision": supervision, "steps": res.steps,
                                              "best_step": res.best_step, "best_val_nll": res.best_val_nll,
+                                             "validation_videos": held,
                                              "keypoint_names": meta.get("keypoint_names")})
     h = res.history
     first = next((r for r in h if r.get("val_nll") is not None), {})
     last = next((r for r in reversed(h) if r.get("val_nll") is not None), {})
     summary = {"steps": res.steps, "seconds": res.seconds, "steps_per_s": res.steps_per_s, "items": n_items,
-               "val_frames": len(vx), "validation": validation, "val_nll_first": first.get("val_nll"), "val_nll_last": last.get("val_nll"),
-               "val_nll_best": res.best_val_nll, "best_step": res.best_step, "stopped_early": res.stopped_early,
-               "train_nll_last": h[-1].get("train_nll") if h else None, "resumed_from": res.resumed_from or 0,
-               **extra, **summary_cams}
+               "val_frames": len(keys), "validation": ",".join(held), "val_nll_first": first.get("val_nll"),
+               "val_nll_last": last.get("val_nll"), "val_nll_best": res.best_val_nll, "best_step": res.best_step,
+               "stopped_early": res.stopped_early, "train_nll_last": h[-1].get("train_nll") if h else None,
+               "resumed_from": res.resumed_from or 0, **extra, **summary_cams}
     log.info("%s: %s", category, summary)
     return summary
 
 
 def camera_figure(model, cond, train_t_cam: np.ndarray, path, n_samples: int = 200, title: str = "",
-                  test_t_cam: np.ndarray | None = None) -> dict:
-    """Top and side views of camera centres sampled from the flow for one test image, over the train cameras.
+                  frame_t_cam: np.ndarray | None = None) -> dict:
+    """Top and side views of camera centres sampled from the flow for one image, over the train cameras.
 
     Args:
-        cond: the condition of one test frame (e.g. ``(1, S, S, 3)`` uint8 crop, or None for ``none``).
+        cond: the condition of one frame (e.g. ``(1, S, S, 3)`` uint8 crop, or None for ``none``).
         train_t_cam: ``(N, 3)`` camera centres of the train items (body frame).
-        test_t_cam: ``(3,)`` the test frame's own (annotated) camera centre, drawn as a cross.
+        frame_t_cam: ``(3,)`` the frame's own (annotated) camera centre, drawn as a cross.
     Returns: the spread (norm of the per-axis std, metres) of the sampled and of the train camera centres, and the
-        median angle (degrees, around the vertical) between a sampled centre and the test frame's own.
+        median angle (degrees, around the vertical) between a sampled centre and the frame's own.
     """
     import matplotlib
 
@@ -267,8 +282,8 @@ def camera_figure(model, cond, train_t_cam: np.ndarray, path, n_samples: int = 2
         ax.scatter(train_t_cam[:, a], train_t_cam[:, b], s=6, c="0.7", label="train cameras")
         ax.scatter(s[:, a], s[:, b], s=8, c="tab:red", alpha=0.6, label="sampled for the test image")
         ax.scatter([0], [0], marker="*", s=150, c="k", label="pelvis")
-        if test_t_cam is not None:
-            ax.scatter([test_t_cam[a]], [test_t_cam[b]], marker="X", s=120, c="tab:blue", label="test frame's camera")
+        if frame_t_cam is not None:
+            ax.scatter([frame_t_cam[a]], [frame_t_cam[b]], marker="X", s=120, c="tab:blue", label="the frame's own camera")
         ax.set_xlabel(la)
         ax.set_ylabel(lb)
         ax.set_aspect("equal", adjustable="datalim")
@@ -280,8 +295,8 @@ def camera_figure(model, cond, train_t_cam: np.ndarray, path, n_samples: int = 2
     plt.close(fig)
     out = {"sampled_camera_std_m": float(np.linalg.norm(s.std(0))),
            "train_camera_std_m": float(np.linalg.norm(train_t_cam.std(0)))}
-    if test_t_cam is not None:
+    if frame_t_cam is not None:
         az = lambda t: np.arctan2(t[..., 0], t[..., 2])  # noqa: E731 - azimuth around the body's vertical axis
-        d = np.angle(np.exp(1j * (az(s) - az(np.asarray(test_t_cam)))))
+        d = np.angle(np.exp(1j * (az(s) - az(np.asarray(frame_t_cam)))))
         out["sampled_camera_azimuth_error_deg"] = float(np.degrees(np.median(np.abs(d))))
     return out

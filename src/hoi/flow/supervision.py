@@ -7,13 +7,12 @@
   supervision (the neighbours' own annotated 2.5D items), weight ``w(d)`` of their ray distance.
 - ``3d``: the anchors of the ``2d-knn`` table, each with ``n_views`` virtual views of its *true* 3D keypoints
   (the world's ``joints_3d`` and ``obj_kps_3d`` in the body frame, relabelled and mirrored like the anchor row:
-  :func:`anchor_layouts`), seen from camera centres drawn like the world's cameras (:func:`draw_camera_centres`)
-  and turned into 2.5D items by :func:`hoi.geometry.points_to_25d`; weight 1 (distance 0).
+  :func:`anchor_layouts`), seen from the annotated camera centres of random train items (the camera distribution of the train
+  annotations, :func:`hoi.flow.stage.virtual_view_data`) and turned into 2.5D items by :func:`hoi.geometry.points_to_25d`; weight 1 (distance 0).
 """
 
 from __future__ import annotations
 
-import math
 from typing import Sequence
 
 import numpy as np
@@ -86,35 +85,6 @@ def anchor_layouts(layouts: np.ndarray, kind: Sequence[str], keypoint_names: Seq
     return aug[rows, :-1]
 
 
-def draw_camera_centres(layouts: np.ndarray, n_views: int, rng: np.random.Generator, azimuth_deg=(0.0, 360.0),
-                        elevation_deg=(-5.0, 35.0), distances: np.ndarray | None = None,
-                        distance_range=(2.0, 4.0)) -> np.ndarray:
-    """Virtual camera centres around each layout, drawn like the synthetic world's cameras.
-
-    The world puts its camera at ``centre + dist * (sin a cos e, sin e, cos a cos e)`` (body frame: x left, y up,
-    z front) around the centre of the scene's bounding box, azimuth ``a`` and elevation ``e`` uniform in the
-    configured ranges. Here the centre is that of the layout's keypoints and ``dist`` is drawn from ``distances``
-    (e.g. the true camera distances of the train frames) or uniform in ``distance_range``.
-
-    Returns: ``(N, n_views, 3)``.
-    """
-    L = np.asarray(layouts, dtype=np.float64)
-    N = L.shape[0]
-    if int(n_views) != n_views or n_views < 1:
-        raise ValueError(f"n_views must be a positive integer, got {n_views}")
-    (a0, a1), (e0, e1) = _check_range(azimuth_deg, "azimuth_deg"), _check_range(elevation_deg, "elevation_deg")
-    centre = 0.5 * (L.min(1) + L.max(1))  # (N, 3)
-    a = np.radians(rng.uniform(a0, a1, (N, n_views)))
-    e = np.radians(rng.uniform(e0, e1, (N, n_views)))
-    if distances is not None and len(distances):
-        dist = rng.choice(np.asarray(distances, dtype=np.float64), (N, n_views))
-    else:
-        d0, d1 = _check_range(distance_range, "distance_range")
-        dist = rng.uniform(d0, d1, (N, n_views))
-    d = np.stack([np.sin(a) * np.cos(e), np.sin(e), np.cos(a) * np.cos(e)], -1)
-    return centre[:, None] + dist[..., None] * d
-
-
 def virtual_views(layouts: np.ndarray, centres: np.ndarray) -> np.ndarray:
     """2.5D items of each layout seen from each of its camera centres.
 
@@ -134,19 +104,6 @@ def virtual_views(layouts: np.ndarray, centres: np.ndarray) -> np.ndarray:
         raise ValueError(f"layouts (N, n, 3) and centres (N, V, 3) expected, got {tuple(L.shape)}, {tuple(C.shape)}")
     items = points_to_25d(L[:, None].expand(-1, C.shape[1], -1, -1), C)
     return items.numpy().astype(np.float32)
-
-
-def camera_distances(layouts: np.ndarray, centres: np.ndarray) -> np.ndarray:
-    """``(N,)`` distance of each camera centre ``(N, 3)`` to the centre of its layout's keypoints ``(N, n, 3)``."""
-    L = np.asarray(layouts, dtype=np.float64)
-    return np.linalg.norm(np.asarray(centres) - 0.5 * (L.min(1) + L.max(1)), axis=-1)
-
-
-def _check_range(r, name: str) -> tuple[float, float]:
-    lo, hi = (float(x) for x in r)
-    if not (math.isfinite(lo) and math.isfinite(hi) and hi >= lo):
-        raise ValueError(f"{name} must be a finite [low, high] range, got {r}")
-    return lo, hi
 
 
 # ---------------------------------------------------------------------------- the DAG's view (no Snakemake import)
