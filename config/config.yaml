@@ -109,18 +109,21 @@ flow:                       # the conditional normalizing flow per category (pap
 
 fit:                        # post-optimisation of the test frames (paper: "Human-Object Reconstruction with 2D Prior")
   defaults:                 # the paper's WildHOI weights (lambda_J 0.01, lambda_prior 0.1, lambda_coor 0.1, lambda_contact 1, m = 8)
-    steps_object: 150       # phase 1: object pose and scale against its correspondence map
-    steps_all: 120          # phase 2: everything
+    steps_object: 100       # phase 1: object pose and scale against its correspondence map
+    steps_relative: 160     # phase 2: object and virtual cameras with the prior / contact, body fixed (authors' phase 0)
+    steps_all: 40           # phase 3: everything (authors' phase 1; their 4000 + 1000 steps, scaled to a CPU budget)
     lr: 0.02
     lambda_j: 0.01          # px^2, confidence-weighted body joints
     lambda_coor: 0.1        # px^2, correspondence map, worst 2% trimmed, min over symmetric twins
     lambda_norm: 1.0        # pose/shape towards the estimate (pose_weight, shape_weight) + (s - 1)^2
     lambda_prior: 0.1       # nats per dimension, mean over the virtual cameras (the paper's value; see README)
-    lambda_contact: 1.0     # metres, weighted chamfer of the contact candidates
+    prior_reduction: per_dim   # per_dim: -log p / D as the authors' code | full: -log p as the paper's equation
+    lambda_contact: 1.0     # metres: (1/|C_h|) sum_i min_j a_i b_j d_ij + the same from the object (paper, authors' code)
+    contact_form: paper     # paper | normalised (weights outside the min, weight-normalised)
     pose_weight: 0.05
     shape_weight: 0.05
     virtual_cameras: 8      # m
-    eta: 0.1                # contact threshold on c_i * mean_i
+    eta: 0.05               # contact threshold on c_i * mean_i (the authors' code)
     max_correspondences: 300   # correspondence pixels used per frame
   per_category: {}
   methods:                  # one code path; each method overrides the defaults (flow: a flow variant's name)

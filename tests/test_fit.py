@@ -96,30 +96,40 @@ def test_norm_loss_zero_at_estimate_and_gradients():
 
 
 # ------------------------------------------------------------------------------------------------ L_contact
-def test_contact_loss_matches_naive_weighted_chamfer():
+def test_contact_loss_matches_the_papers_formula_and_the_normalised_form():
     g = torch.Generator().manual_seed(0)
     a, b = torch.randn(2, 7, 3, generator=g, dtype=DT), torch.randn(2, 5, 3, generator=g, dtype=DT)
     wa, wb = torch.rand(2, 7, generator=g, dtype=DT), torch.rand(2, 5, generator=g, dtype=DT)
     wa[0, 3] = 0  # padding
     wb[1, 0] = 0
-    got = L.contact_loss(a, wa, b, wb)
+    paper, normalised = L.contact_loss(a, wa, b, wb), L.contact_loss(a, wa, b, wb, form="normalised")
     for f in range(2):
-        ia, ib = torch.nonzero(wa[f] > 0)[:, 0], torch.nonzero(wb[f] > 0)[:, 0]
-        d_ab = [min(float((a[f, i] - b[f, j]).norm()) for j in ib) for i in ia]
-        d_ba = [min(float((b[f, j] - a[f, i]).norm()) for i in ia) for j in ib]
-        ref = (sum(float(wa[f, i]) * d for i, d in zip(ia, d_ab)) / float(wa[f, ia].sum())
-               + sum(float(wb[f, j]) * d for j, d in zip(ib, d_ba)) / float(wb[f, ib].sum()))
-        assert math.isclose(float(got[f]), ref, rel_tol=1e-10)
-    assert L.contact_loss(a, wa, a, wa).abs().max() < 1e-12  # touching sets: zero
-    empty = torch.zeros(2, 5, dtype=DT)
-    assert (L.contact_loss(a, wa, b, empty) == 0).all()  # no candidates: no loss, no NaN
-    x = a.clone().requires_grad_(True)
-    L.contact_loss(x, wa, b, empty).sum().backward()
-    assert torch.isfinite(x.grad).all()
+        Ch = [i for i in range(7) if wa[f, i] > 0]
+        Co = [j for j in range(5) if wb[f, j] > 0]
+        dist = lambda i, j: math.sqrt(sum((float(a[f, i, k]) - float(b[f, j, k])) ** 2 for k in range(3)))  # noqa
+        w = lambda i, j: float(wa[f, i]) * float(wb[f, j])  # noqa: E731 - w_ij = a_i b_j
+        # the paper: (1/|C_h|) sum_i min_j w_ij d_ij + (1/|C_o|) sum_j min_i w_ij d_ij
+        ref = (sum(min(w(i, j) * dist(i, j) for j in Co) for i in Ch) / len(Ch)
+               + sum(min(w(i, j) * dist(i, j) for i in Ch) for j in Co) / len(Co))
+        assert math.isclose(float(paper[f]), ref, rel_tol=1e-10)
+        ref_n = (sum(float(wa[f, i]) * min(dist(i, j) for j in Co) for i in Ch) / sum(float(wa[f, i]) for i in Ch)
+                 + sum(float(wb[f, j]) * min(dist(i, j) for i in Ch) for j in Co) / sum(float(wb[f, j]) for j in Co))
+        assert math.isclose(float(normalised[f]), ref_n, rel_tol=1e-10)
+    for form in ("paper", "normalised"):
+        assert L.contact_loss(a, wa, a, wa, form=form).abs().max() < 1e-12  # touching sets: zero
+        empty = torch.zeros(2, 5, dtype=DT)
+        assert (L.contact_loss(a, wa, b, empty, form=form) == 0).all()  # no candidates: no loss, no NaN
+        x = a.clone().requires_grad_(True)
+        L.contact_loss(x, wa, b, empty, form=form).sum().backward()
+        assert torch.isfinite(x.grad).all()
+        x = a.clone().requires_grad_(True)
+        assert torch.autograd.gradcheck(lambda p: L.contact_loss(p, wa, b, wb, form=form), (x,))
+    with pytest.raises(ValueError, match="form must be one of"):
+        L.contact_loss(a, wa, b, wb, form="chamfer")
 
 
 # ------------------------------------------------------------------------------------------------ L_prior
-def test_prior_loss_equals_naive_negative_log_prob():
+def test_prior_loss_equals_naive_negative_log_prob_in_both_reductions():
     from hoi.flow import FlowConfig, HOIFlow
 
     n_kp = 4
@@ -127,13 +137,23 @@ def test_prior_loss_equals_naive_negative_log_prob():
     g = torch.Generator().manual_seed(0)
     X = torch.randn(2, n_kp, 3, generator=g, dtype=DT)
     cams = torch.randn(2, 3, 3, generator=g, dtype=DT) * 3
-    got = L.prior_loss(flow, None, X, cams)
+    per_dim, full = L.prior_loss(flow, None, X, cams), L.prior_loss(flow, None, X, cams, reduction="full")
+    D = 3 * (n_kp + 1)
     for b in range(2):
-        lp = [flow.log_prob(points_to_25d(X[b], cams[b, j]).reshape(1, -1))[0] for j in range(3)]
-        assert torch.isclose(got[b], -torch.stack(lp).mean() / (3 * (n_kp + 1)))
+        # the item of view j: unit rays from the camera to each point, then the camera centre (paper eq. 6-7)
+        nll = []
+        for j in range(3):
+            c = cams[b, j]
+            rays = [(X[b, i] - c) / (X[b, i] - c).norm() for i in range(n_kp)]
+            item = torch.cat(rays + [c]).reshape(1, -1)
+            nll.append(-float(flow.log_prob(item)[0].detach()))
+        assert math.isclose(float(full[b]), sum(nll) / 3, rel_tol=1e-9)  # -log p averaged over the m views
+        assert math.isclose(float(per_dim[b]), sum(nll) / 3 / D, rel_tol=1e-9)  # the authors' code: / D
     Xg, cg = X.clone().requires_grad_(True), cams.clone().requires_grad_(True)
     L.prior_loss(flow, None, Xg, cg).sum().backward()
     assert torch.isfinite(Xg.grad).all() and torch.isfinite(cg.grad).all() and Xg.grad.abs().sum() > 0
+    with pytest.raises(ValueError, match="reduction must be one of"):
+        L.prior_loss(flow, None, X, cams, reduction="sum")
 
 
 # ------------------------------------------------------------------------------------------------ PHOSA terms
@@ -191,6 +211,10 @@ def test_ordinal_depth_penalises_the_wrong_order():
 def test_settings_validation():
     with pytest.raises(ValueError, match="interaction"):
         FitSettings(interaction="magic")
+    with pytest.raises(ValueError, match="prior_reduction"):
+        FitSettings(prior_reduction="mean")
+    with pytest.raises(ValueError, match="contact_form"):
+        FitSettings(contact_form="chamfer")
     with pytest.raises(ValueError, match="lambda_prior"):
         FitSettings(lambda_prior=-1.0)
     with pytest.raises(ValueError, match="unknown fit settings keys"):
@@ -263,6 +287,29 @@ def test_fit_recovers_scale_depth_and_contact_candidates(anny_body):
     s = FitSettings(steps_object=150, steps_all=3, lambda_prior=0.0, lambda_contact=1.0, eta=0.5)
     res = fit_frames(inp, anny_body, template, s, mean_map=mean)
     assert (res.contact_candidates > 0).any() and np.isfinite(res.losses["contact"]).all()
+
+
+def test_the_relative_phase_moves_the_object_and_cameras_and_leaves_the_body(anny_body):
+    """Phase 2 (the authors' first phase): the object's pose and scale and the virtual cameras change, the body's
+    parameters stay bit for bit; phase 3 then moves the body too."""
+    from hoi.flow import FlowConfig, HOIFlow
+    from hoi.objects import load_template
+
+    template = load_template("barbell")
+    inp, _ = truth_scene(anny_body, template)
+    inp.init_obj_t = inp.init_obj_t * 1.2
+    flow = HOIFlow(FlowConfig(dim=3 * (22 + len(template.keypoints) + 1), depth=2, width=16, condition="none"))
+    s = FitSettings(steps_object=0, steps_relative=8, steps_all=0, lambda_contact=0.0, lambda_prior=1.0)
+    res = fit_frames(inp, anny_body, template, s, flow=flow.to(anny_body.dtype))
+    as_run = lambda a: np.asarray(a, np.float32).astype(np.float64)  # noqa: E731 - the body model's float32
+    for name in ("betas", "body_pose", "cam_R", "cam_T"):
+        np.testing.assert_array_equal(getattr(res, name), as_run(res.init[name]), err_msg=name)
+    assert np.abs(res.obj_t - res.init["obj_t"]).max() > 1e-4
+    assert [r["phase"] for r in res.history] == [2] * len(res.history) and "prior" in res.losses
+    res3 = fit_frames(inp, anny_body, template, FitSettings(steps_object=0, steps_relative=0, steps_all=8,
+                                                            lambda_contact=0.0, lambda_prior=1.0),
+                      flow=flow.to(anny_body.dtype))
+    assert np.abs(res3.body_pose - res3.init["body_pose"]).max() > 1e-5
 
 
 def test_fit_needs_flow_and_mean_map(anny_body):

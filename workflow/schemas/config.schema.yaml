@@ -150,8 +150,9 @@ $defs:
     type: object
     additionalProperties: false
     properties:
-      steps_object: {type: integer, minimum: 0, default: 150, description: "phase 1: the object pose and scale only"}
-      steps_all: {type: integer, minimum: 0, default: 120, description: "phase 2: everything"}
+      steps_object: {type: integer, minimum: 0, default: 100, description: "phase 1: the object pose and scale against the image only"}
+      steps_relative: {type: integer, minimum: 0, default: 160, description: "phase 2: the object and the virtual cameras with every object term, the body fixed (the authors' first phase)"}
+      steps_all: {type: integer, minimum: 0, default: 40, description: "phase 3: everything (the authors' second phase)"}
       lr: {type: number, exclusiveMinimum: 0, default: 0.02}
       lambda_j: {type: number, minimum: 0, default: 0.01}
       lambda_coor: {type: number, minimum: 0, default: 0.1}
@@ -161,7 +162,9 @@ $defs:
       pose_weight: {type: number, minimum: 0, default: 0.05}
       shape_weight: {type: number, minimum: 0, default: 0.05}
       virtual_cameras: {type: integer, minimum: 1, default: 8}
-      eta: {type: number, minimum: 0, default: 0.1}
+      eta: {type: number, minimum: 0, default: 0.05}
+      prior_reduction: {enum: [per_dim, full], default: per_dim, description: "per_dim: -log p / D (the authors' code); full: -log p (the paper's equation)"}
+      contact_form: {enum: [paper, normalised], default: paper, description: "paper: min_j a_i b_j d_ij, plain means (paper and authors' code); normalised: weight-normalised chamfer"}
       trim: {type: number, minimum: 0, maximum: 0.5, default: 0.02}
       interaction: {enum: [wildhoi, phosa], default: wildhoi}
       lambda_coarse: {type: number, minimum: 0, default: 0.0}

@@ -78,8 +78,22 @@ def norm_loss(body_pose: torch.Tensor, init_body_pose: torch.Tensor, betas: torc
     return pose_weight * pose + shape_weight * shape + (scale - 1.0) ** 2
 
 
-def prior_loss(flow, features: torch.Tensor | None, keypoints_3d: torch.Tensor, cameras: torch.Tensor) -> torch.Tensor:
-    """L_prior: mean over ``m`` virtual cameras of ``-log p(X_2.5D | I)`` per dimension (nats).
+#: reductions of L_prior: ``per_dim`` -log p / D, the authors' code (``ConditionFlow.log_prob`` divides by D);
+#: ``full`` -log p of the whole item, as the paper's equation writes it.
+PRIOR_REDUCTIONS = ("per_dim", "full")
+#: forms of L_contact: ``paper`` (the paper's equation and the authors' ``ContactLoss``: the weights inside the min,
+#: plain means over the candidates); ``normalised`` (weights outside the min, weight-normalised sums).
+CONTACT_FORMS = ("paper", "normalised")
+
+
+def prior_loss(flow, features: torch.Tensor | None, keypoints_3d: torch.Tensor, cameras: torch.Tensor,
+               reduction: str = "per_dim") -> torch.Tensor:
+    """L_prior: mean over the ``m`` virtual cameras of ``-log p(X_2.5D | I)`` (nats).
+
+    The paper writes ``-sum_i log p(X_2.5D^(i) | I)`` over the views; the authors' code takes the mean over the
+    views (and the frames) of ``-log p / D``. ``reduction``: ``per_dim`` divides by the item's dimension ``D``
+    (the authors' code), ``full`` does not (the whole item's NLL); both average over the views, so ``m`` does not
+    change the loss's scale.
 
     Args:
         flow: a :class:`hoi.flow.HOIFlow` in eval mode; features: ``(B, C)`` the test images' condition features
@@ -89,6 +103,8 @@ def prior_loss(flow, features: torch.Tensor | None, keypoints_3d: torch.Tensor, 
     Returns:
         ``(B,)``.
     """
+    if reduction not in PRIOR_REDUCTIONS:
+        raise ValueError(f"prior_loss: reduction must be one of {PRIOR_REDUCTIONS}, got {reduction!r}")
     B, m, _ = cameras.shape
     items = points_to_25d(keypoints_3d[:, None].expand(B, m, *keypoints_3d.shape[1:]), cameras)  # (B, m, n+1, 3)
     x = items.reshape(B, m, -1)
@@ -96,31 +112,42 @@ def prior_loss(flow, features: torch.Tensor | None, keypoints_3d: torch.Tensor, 
         lp = flow.log_prob(x.reshape(B * m, -1)).reshape(B, m)
     else:
         lp = flow.log_prob(x, features=features)
-    return -lp.mean(-1) / x.shape[-1]
-
-
-def _pairwise_min(a: torch.Tensor, b: torch.Tensor, b_valid: torch.Tensor) -> torch.Tensor:
-    """``(B, N)`` distance from each point of ``a (B, N, 3)`` to the nearest valid point of ``b (B, M, 3)``."""
-    d = torch.cdist(a, b)
-    d = torch.where(b_valid[:, None, :], d, torch.full_like(d, float("inf")))
-    return d.min(-1).values
+    nll = -lp.mean(-1)
+    return nll / x.shape[-1] if reduction == "per_dim" else nll
 
 
 def contact_loss(body_points: torch.Tensor, body_weights: torch.Tensor, obj_points: torch.Tensor,
-                 obj_weights: torch.Tensor) -> torch.Tensor:
-    """L_contact: weighted chamfer distance (metres) between the body's and the object's contact candidates.
+                 obj_weights: torch.Tensor, form: str = "paper") -> torch.Tensor:
+    """L_contact between the body's and the object's contact candidates (metres).
+
+    ``paper``: ``(1/|C_h|) sum_i min_j w_ij d_ij + (1/|C_o|) sum_j min_i w_ij d_ij`` with ``w_ij = a_i b_j``
+    (``a_i = c_i c̄_i`` of the body, ``b_j`` of the object) and ``d_ij`` the Euclidean distance: the paper's
+    equation and the authors' ``ContactLoss`` (weights applied before the min, plain means over the candidates).
+    ``normalised``: ``sum_i a_i min_j d_ij / sum_i a_i + sum_j b_j min_i d_ij / sum_j b_j`` (this project's earlier
+    form, kept as a named option).
 
     Args:
-        body_points: ``(B, N, 3)``; body_weights: ``(B, N)`` the candidates' weights ``c_i c̄_i`` (0 = padding).
-        obj_points: ``(B, M, 3)``; obj_weights: ``(B, M)``.
+        body_points: ``(B, N, 3)``; body_weights: ``(B, N)`` the candidates' weights ``a_i`` (0 = padding).
+        obj_points: ``(B, M, 3)``; obj_weights: ``(B, M)`` the weights ``b_j``.
     Returns:
         ``(B,)``; 0 for a frame without candidates on either side.
     """
+    if form not in CONTACT_FORMS:
+        raise ValueError(f"contact_loss: form must be one of {CONTACT_FORMS}, got {form!r}")
     bv, ov = body_weights > 0, obj_weights > 0
     has = bv.any(-1) & ov.any(-1)
-    d_bo = torch.nan_to_num(_pairwise_min(body_points, obj_points, ov), posinf=0.0)
-    d_ob = torch.nan_to_num(_pairwise_min(obj_points, body_points, bv), posinf=0.0)
-    wb, wo = body_weights * has[:, None], obj_weights * has[:, None]
+    d = torch.cdist(body_points, obj_points)  # (B, N, M)
+    valid = bv[:, :, None] & ov[:, None, :]
+    if form == "paper":
+        d = d * (body_weights[:, :, None] * obj_weights[:, None, :])
+    inf = torch.full_like(d, float("inf"))
+    d_bo = torch.nan_to_num(torch.where(valid, d, inf).min(2).values, posinf=0.0)  # (B, N)
+    d_ob = torch.nan_to_num(torch.where(valid, d, inf).min(1).values, posinf=0.0)  # (B, M)
+    if form == "paper":
+        wb, wo = bv.to(d.dtype), ov.to(d.dtype)
+    else:
+        wb, wo = body_weights, obj_weights
+    wb, wo = wb * has[:, None], wo * has[:, None]
     return ((wb * d_bo).sum(-1) / wb.sum(-1).clamp_min(1e-9)) + ((wo * d_ob).sum(-1) / wo.sum(-1).clamp_min(1e-9))
 
 

@@ -13,8 +13,18 @@ Parameterisation (per frame; all optimised jointly, frames independent):
 
 Relative pose (DESIGN.md): ``R_rel = cam_R^T R_c``, ``t_rel = cam_R^T (t_c - cam_T)``.
 
-Phase 1 fits the object alone (L_coor and its scale term) with the body fixed; the frame's occlusion map is then
-computed from the two meshes and the detected masks, giving the contact candidates; phase 2 optimises everything.
+Phases (the authors' schedule, ``optimize_with_kps_flow_contact_imagewise.py``, with one step in front):
+
+1. ``steps_object``: the object alone against its image evidence (L_coor and the scale term), the body fixed. The
+   frame's occlusion map is then computed from the two meshes and the detected masks, giving the contact
+   candidates, and the virtual cameras are drawn from the flow. (The authors read precomputed occlusion maps, so
+   they need no such step.)
+2. ``steps_relative``: the object's pose and scale and the virtual cameras with every object term (L_coor, scale,
+   L_prior, L_contact or PHOSA's), the body fixed: the authors' first phase, which tunes the relative pose.
+3. ``steps_all``: everything, body included: the authors' second phase.
+
+The authors run 4000 + 1000 steps at lr 0.05 on a GPU; the defaults here are far fewer (a CPU budget). Their weights
+are divided by 11 in the second phase, a uniform scale that Adam's steps are blind to, so it is not copied.
 """
 
 from __future__ import annotations
@@ -41,8 +51,9 @@ INTERACTIONS = ("wildhoi", "phosa")
 class FitSettings:
     """Weights and steps of one fitting method (the ``fit`` config section, merged with the method's entry)."""
 
-    steps_object: int = 150
-    steps_all: int = 120
+    steps_object: int = 100
+    steps_relative: int = 160
+    steps_all: int = 40
     lr: float = 0.02
     lambda_j: float = 0.01
     lambda_coor: float = 0.1
@@ -52,8 +63,10 @@ class FitSettings:
     pose_weight: float = 0.05
     shape_weight: float = 0.05
     virtual_cameras: int = 8
-    eta: float = 0.1
+    eta: float = 0.05
     trim: float = 0.02
+    prior_reduction: str = "per_dim"
+    contact_form: str = "paper"
     interaction: str = "wildhoi"
     lambda_coarse: float = 0.0
     lambda_fine: float = 0.0
@@ -65,6 +78,10 @@ class FitSettings:
     def __post_init__(self):
         if self.interaction not in INTERACTIONS:
             raise ValueError(f"fit: interaction must be one of {INTERACTIONS}, got {self.interaction!r}")
+        if self.prior_reduction not in L.PRIOR_REDUCTIONS:
+            raise ValueError(f"fit: prior_reduction must be one of {L.PRIOR_REDUCTIONS}, got {self.prior_reduction!r}")
+        if self.contact_form not in L.CONTACT_FORMS:
+            raise ValueError(f"fit: contact_form must be one of {L.CONTACT_FORMS}, got {self.contact_form!r}")
         for f in fields(self):
             v = getattr(self, f.name)
             if isinstance(v, (int, float)) and not isinstance(v, bool) and (not np.isfinite(v) or v < 0):
@@ -249,6 +266,7 @@ class Objective:
             self.pm = _pool_mask(inp.person_mask, settings.depth_stride)
             self.om = _pool_mask(inp.object_mask, settings.depth_stride)
         self.contact = None  # (body idx, body w, object idx, object w) once set
+        self._fixed_body = None
 
     def set_contact(self, body_idx, body_w, obj_idx, obj_w):
         self.contact = (body_idx, body_w, obj_idx, obj_w)
@@ -259,23 +277,36 @@ class Objective:
             + st["t_c"][:, None, None]
         return {"coor": c.lambda_coor * L.correspondence_loss(pts, self.K, self.corr_px, self.corr_w, c.trim)}
 
+    def _body(self, params: _Params, phase: int):
+        """The body model's output; in phase 2 the body is fixed, so it is computed once and reused."""
+        if phase == 2:
+            if self._fixed_body is None:
+                with torch.no_grad():
+                    self._fixed_body = self.body(params.betas, params.body_pose, with_vertices=self.cfg.needs_vertices)
+            return self._fixed_body
+        self._fixed_body = None
+        return self.body(params.betas, params.body_pose, with_vertices=self.cfg.needs_vertices)
+
     def __call__(self, params: _Params, phase: int) -> dict[str, torch.Tensor]:
         c = self.cfg
         st = params.state()
         terms = self.object_terms(st)
-        if phase == 1:  # the object alone: its image evidence and the scale part of L_norm
+        if phase < 3:  # the body fixed: the scale part of L_norm
             terms["norm"] = c.lambda_norm * (st["s"] - 1.0) ** 2
+        if phase == 1:  # the object alone against its image evidence
             return terms
         need_v = c.needs_vertices
-        out = self.body(params.betas, params.body_pose, with_vertices=need_v)
-        joints_cam = out.joints @ st["cam_R"].transpose(1, 2) + st["cam_T"][:, None]
-        terms["J"] = c.lambda_j * L.joint_loss(joints_cam, self.K, self.kp, self.conf)
-        terms["norm"] = c.lambda_norm * (L.norm_loss(params.body_pose, self.init_pose, params.betas, self.init_betas,
-                                                     st["s"], c.pose_weight, c.shape_weight))
+        out = self._body(params, phase)
+        if phase == 3:
+            joints_cam = out.joints @ st["cam_R"].transpose(1, 2) + st["cam_T"][:, None]
+            terms["J"] = c.lambda_j * L.joint_loss(joints_cam, self.K, self.kp, self.conf)
+            terms["norm"] = c.lambda_norm * (L.norm_loss(params.body_pose, self.init_pose, params.betas,
+                                                         self.init_betas, st["s"], c.pose_weight, c.shape_weight))
         kp_obj = posed_object(self.kp_obj, st)
         if c.uses_prior:
             X = torch.cat([out.joints, kp_obj], 1)
-            terms["prior"] = c.lambda_prior * L.prior_loss(self.flow, self.features, X, params.cameras)
+            terms["prior"] = c.lambda_prior * L.prior_loss(self.flow, self.features, X, params.cameras,
+                                                           c.prior_reduction)
         if need_v:
             vb = out.vertices
             vo = posed_object(self.obj_verts, st)
@@ -283,7 +314,7 @@ class Objective:
                 bi, bw, oi, ow = self.contact
                 pb = torch.gather(vb, 1, bi[..., None].expand(-1, -1, 3))
                 po = torch.gather(vo, 1, oi[..., None].expand(-1, -1, 3))
-                terms["contact"] = c.lambda_contact * L.contact_loss(pb, bw, po, ow)
+                terms["contact"] = c.lambda_contact * L.contact_loss(pb, bw, po, ow, c.contact_form)
             if c.interaction == "phosa":
                 if c.lambda_coarse > 0:
                     terms["coarse"] = c.lambda_coarse * L.coarse_interaction_loss(vb, vo)
@@ -301,7 +332,12 @@ def _run(params: _Params, objective: Objective, phase: int, steps: int, lr: floa
          progress: Callable | None, step0: int) -> None:
     if steps == 0:
         return
-    group = params.object_parameters() if phase == 1 else list(params.parameters())
+    if phase == 1:
+        group = params.object_parameters()
+    elif phase == 2:
+        group = params.object_parameters() + [params.cameras]
+    else:
+        group = list(params.parameters())
     opt = torch.optim.Adam(group, lr=lr)
     # Adam's steps have the size of lr even where the objective is flat (the scale-depth valley at the optimum):
     # a cosine decay to 0 lets each phase settle instead of wandering.
@@ -410,11 +446,13 @@ def fit_frames(inp: FitInputs, body, template, settings: FitSettings, flow=None,
             gen = torch.Generator().manual_seed(int(seed))
             x = flow.sample(c.virtual_cameras, features=features, generator=gen) if features is not None else \
                 flow.sample(c.virtual_cameras, generator=gen).expand(len(inp), -1, -1)
-            params.cameras = torch.nn.Parameter(x.reshape(len(inp), c.virtual_cameras, -1)[..., -3:].to(body.dtype))
-    _run(params, objective, 2, c.steps_all, c.lr, history, progress, c.steps_object)
+            params.cameras = torch.nn.Parameter(
+                x.reshape(len(inp), c.virtual_cameras, -1)[..., -3:].to(body.dtype).clone())  # own memory per frame
+    _run(params, objective, 2, c.steps_relative, c.lr, history, progress, c.steps_object)
+    _run(params, objective, 3, c.steps_all, c.lr, history, progress, c.steps_object + c.steps_relative)
 
     with torch.no_grad():
-        final = {k: v.detach().double().numpy() for k, v in objective(params, 2).items()}
+        final = {k: v.detach().double().numpy() for k, v in objective(params, 3).items()}
         st = params.state()
     npy = lambda x: x.detach().double().numpy()  # noqa: E731
     init = {"betas": np.asarray(inp.init_betas, np.float64), "body_pose": np.asarray(inp.init_body_pose, np.float64),

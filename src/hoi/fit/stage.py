@@ -200,8 +200,8 @@ def category_fit(category: str, method: str, settings: dict, annotation_paths: S
     crop = flow.config.image_size if (flow is not None and flow.config.condition == "image") else None
     inp = load_fit_inputs(category, annotation_paths, detections_path, frames_dir, crop, n_corr, seed)
     pairs = phosa_part_pairs(category, body, template) if cfg.interaction == "phosa" else None
-    log.info("%s/%s: fitting %d test frames (%d + %d steps)", category, method, len(inp), cfg.steps_object,
-             cfg.steps_all)
+    log.info("%s/%s: fitting %d test frames (%d + %d + %d steps)", category, method, len(inp), cfg.steps_object,
+             cfg.steps_relative, cfg.steps_all)
     res = fit_frames(inp, body, template, cfg, flow=flow, mean_map=mean, phosa_pairs=pairs, seed=seed,
                      progress=progress)
     write_fit_table(out_path, inp, res, len(template.articulation),
