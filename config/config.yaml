@@ -106,6 +106,7 @@ flow:                       # the conditional normalizing flow per category (pap
     additive: {coupling: additive}
     sup-2d-gt: {supervision: 2d-gt}
     sup-3d: {supervision: 3d}
+    cond-none: {condition: none}   # the prior diagnosis: the same flow without its image condition
 
 fit:                        # post-optimisation of the test frames (paper: "Human-Object Reconstruction with 2D Prior")
   defaults:                 # the paper's WildHOI weights (lambda_J 0.01, lambda_prior 0.1, lambda_coor 0.1, lambda_contact 1, m = 8)
@@ -139,11 +140,20 @@ fit:                        # post-optimisation of the test frames (paper: "Huma
     ours_m32: {virtual_cameras: 32}
     ours_sup_3d: {flow: sup-3d}
     ours_sup_2d_gt: {flow: sup-2d-gt}
+    ours_cond_none: {flow: cond-none}
+    ours_prior_div10: {lambda_prior: 0.01}
+    ours_prior_x10: {lambda_prior: 1.0}
+    oracle_layout: {interaction: oracle, lambda_prior: 0.0, lambda_contact: 0.0, lambda_layout: 100.0}
   run: [isolation, phosa, ours]   # what the default target fits and evaluates (the main table)
   ablations:                # extra targets: snakemake --cores 2 ablation_<name> (adds these methods' fits)
     losses: [isolation, contact, prior, ours]
     virtual_cameras: [ours_m1, ours_m4, ours, ours_m16, ours_m32]
     supervision: [ours_sup_3d, ours_sup_2d_gt, ours]
+    # where the prior's gain is lost (metrics/ablation_prior_diagnosis.md): the true layout as the target (the
+    # upper bound), 3D supervision, the image condition against none, the prior's weight, prior alone, isolation
+    prior_diagnosis: [oracle_layout, ours_sup_3d, ours, ours_cond_none, ours_prior_div10, ours_prior_x10, prior,
+                      contact, isolation]
 
 metrics:
   n_samples: 10000          # surface samples per mesh for the chamfer distances (the paper's 10,000)
+  prior_diagnosis: {offsets_cm: [-50, 50, 5], camera_steps: 50, lr: 0.02}

@@ -312,6 +312,32 @@ def test_the_relative_phase_moves_the_object_and_cameras_and_leaves_the_body(ann
     assert np.abs(res3.body_pose - res3.init["body_pose"]).max() > 1e-5
 
 
+def test_the_oracle_layout_target_pulls_a_wrong_depth_to_the_truth(anny_body):
+    """The prior diagnosis's upper bound: with the true layout as the target, an object started 30% too far along
+    its viewing ray ends near the true relative pose; without the target, and without the (s - 1)^2 pull that
+    would find the truth here (its s is 1), the image terms leave it where it started."""
+    from hoi.objects import load_template
+
+    template = load_template("barbell")
+    inp, truth = truth_scene(anny_body, template)
+    with torch.no_grad():
+        joints = anny_body(torch.as_tensor(truth["betas"], dtype=anny_body.dtype),
+                           torch.as_tensor(truth["body_pose"], dtype=anny_body.dtype)).joints.double().numpy()
+    kp = np.asarray(template.keypoints) @ np.swapaxes(truth["obj_R"], 1, 2) + truth["obj_t"][:, None]
+    inp.target_layout = np.concatenate([joints, kp], 1)
+    inp.init_obj_t = inp.init_obj_t * 1.3
+    base = dict(steps_object=60, steps_relative=120, steps_all=20, lambda_prior=0.0, lambda_contact=0.0,
+                lambda_norm=0.0)
+    oracle = fit_frames(inp, anny_body, template, FitSettings(**base, interaction="oracle", lambda_layout=100.0))
+    alone = fit_frames(inp, anny_body, template, FitSettings(**base))
+    err = lambda r: np.linalg.norm(r.obj_t - truth["obj_t"], axis=-1)  # noqa: E731
+    assert (err(oracle) < 0.04).all() and "layout" in oracle.losses, err(oracle)
+    assert (err(oracle) < 0.2 * err(alone)).all(), (err(oracle), err(alone))
+    inp.target_layout = None
+    with pytest.raises(ValueError, match="needs the true layouts"):
+        fit_frames(inp, anny_body, template, FitSettings(**base, interaction="oracle", lambda_layout=1.0))
+
+
 def test_fit_needs_flow_and_mean_map(anny_body):
     from hoi.objects import load_template
 

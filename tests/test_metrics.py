@@ -546,3 +546,33 @@ def test_bad_inputs_name_the_argument():
         similarity_procrustes(np.ones((4, 3)), a[:4])
     with pytest.raises(ValueError, match="R must have shape"):
         apply_similarity(a, 1.0, np.eye(2), np.zeros(3))
+
+
+def test_prior_diagnosis_table_rows_and_measures():
+    from hoi.metrics.summary import prior_diagnosis_markdown
+
+    records = _records()
+    ladder = ["ours", "nosuch", "isolation"]
+    diag = []
+    for i, c in enumerate(CATS):
+        r = {"true_item_nll_median": 10.0 + i, "landscape_fixed": {}, "landscape_optimised": {}}
+        for j, tag in enumerate(("landscape_fixed", "landscape_optimised")):
+            r[tag] = {"median_abs_min_offset_cm": 5.0 * (i + 1) + j, "share_min_within_10cm": 0.5 - 0.1 * i,
+                      "median_rise_at_-50cm": 0.25 * i, "median_rise_at_+50cm": 0.5}
+        diag.append({"category": c, "flows": {"default": r}})
+    md = prior_diagnosis_markdown(records, ladder, diag, {"ours": "the default"})
+    lines = md.splitlines()
+    by = {(r["method"], r["category"]): r for r in records}
+    ours = [ln for ln in lines if ln.startswith("| ours |")][0].split(" | ")
+    assert ours[1] == "the default"
+    for k, c in enumerate(sorted(CATS)):
+        assert ours[2 + k] == f"{by[('ours', c)]['metrics']['translation_cm']:.2f}"
+    mean_t = sum(by[("ours", c)]["metrics"]["translation_cm"] for c in CATS) / len(CATS)
+    assert ours[2 + len(CATS)] == f"{mean_t:.2f}"
+    assert lines.index([ln for ln in lines if ln.startswith("| ours |")][0]) < \
+        lines.index([ln for ln in lines if ln.startswith("| isolation |")][0])  # ladder order
+    assert "No records for: nosuch." in md
+    mean_row = [ln for ln in lines if ln.startswith("| mean | default |")][0].split(" | ")
+    n = len(CATS)
+    assert mean_row[2] == f"{sum(10.0 + i for i in range(n)) / n:.2f}"
+    assert mean_row[5] == f"{sum(5.0 * (i + 1) + 1 for i in range(n)) / n:.2f}"

@@ -208,6 +208,8 @@ def fit_inputs(wc):
         inputs["frames"] = [R(f"frames/{c}/{v}.parquet") for v in videos(c, "test")]
     if s["lambda_contact"] > 0 and s["interaction"] == "wildhoi":
         inputs["mean"] = R(f"occlusion/{c}.mean.npz")
+    if s["interaction"] == "oracle":  # the prior diagnosis's upper bound: the true layout as the target
+        inputs["truth"] = R(f"world/{c}/gt.parquet")
     return inputs
 
 
@@ -230,6 +232,50 @@ def metric_records(methods):
 def all_metrics():
     """The summary tables need the truth: the synthetic world (a real release would need its test annotations)."""
     return [R("metrics/summary.md")] if SOURCE == "synthetic" else []
+
+
+def prior_diagnosis_flows(category):
+    """``{label: flow path}`` of the flows the prior-diagnosis ladder's methods use (``default`` = flow/{c}.pt)."""
+    out = {}
+    for m in FIT["ablations"].get("prior_diagnosis", []):
+        s = fit_settings(m, category)
+        if s["interaction"] == "wildhoi" and s["lambda_prior"] > 0:
+            out[s["flow"] or "default"] = method_flow(m, category)
+    return out
+
+
+def prior_diagnosis_inputs(wc):
+    c = wc.category
+    test = videos(c, "test")
+    return {
+        "flows": list(prior_diagnosis_flows(c).values()),
+        "annotations": [R(f"annotations/{c}/{v}.parquet") for v in test],
+        "frames": [R(f"frames/{c}/{v}.parquet") for v in test],
+        "detections": R(f"world/{c}/detections.parquet"),
+        "truth": R(f"world/{c}/gt.parquet"),
+    }
+
+
+def prior_diagnosis_settings(category):
+    """The landscape's settings: the metrics.prior_diagnosis section, with the fit's m and prior reduction."""
+    s = stage_settings("fit", category)
+    return {**config["metrics"]["prior_diagnosis"], "virtual_cameras": s["virtual_cameras"],
+            "reduction": s["prior_reduction"]}
+
+
+def rung_label(method):
+    """What a method changes against the default fit (for the prior diagnosis table)."""
+    base, s = FIT["defaults"], hoi.config.deep_merge(FIT["defaults"], FIT["methods"][method])
+    if s["interaction"] == "oracle":
+        return "true 3D layout as a fixed target (upper bound)"
+    parts = [f"flow {s['flow']}"] if s.get("flow") else []
+    if s["lambda_prior"] == 0:
+        parts.append("no prior")
+    elif s["lambda_prior"] != base["lambda_prior"]:
+        parts.append(f"lambda_prior x{s['lambda_prior'] / base['lambda_prior']:g}")
+    if s["lambda_contact"] == 0:
+        parts.append("no contact")
+    return ", ".join(parts) or "ours (default)"
 
 
 def job_tracking(rule_name, key=None):

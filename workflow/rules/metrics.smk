@@ -71,7 +71,8 @@ rule ablation_summary:
     log:
         R("logs/summary/ablation_{ablation}.log"),
     wildcard_constraints:
-        ablation="|".join(FIT["ablations"]) or "no-ablation",
+        # the prior diagnosis has its own table (prior_diagnosis_summary below)
+        ablation="|".join(a for a in FIT["ablations"] if a != "prior_diagnosis") or "no-ablation",
     conda:
         "../envs/hoi.yaml"
     script:
@@ -85,3 +86,41 @@ for _ablation in FIT["ablations"]:
             f"ablation_{_ablation}"
         input:
             R(f"metrics/ablation_{_ablation}.md"),
+
+
+# The prior diagnosis (synthetic world): the flows the ladder's methods use, measured on the test frames' truth
+# (the true item's NLL, the prior's landscape along the test camera's ray), and the ladder's table.
+rule prior_diagnosis:
+    input:
+        unpack(prior_diagnosis_inputs),
+    output:
+        json=R("metrics/prior_diagnosis/{category}.json"),
+        png=R("metrics/prior_diagnosis/{category}.png"),
+    params:
+        flows=lambda wc: list(prior_diagnosis_flows(wc.category)),
+        settings=lambda wc: prior_diagnosis_settings(wc.category),
+        frames_dir=lambda wc: R(f"frames/{wc.category}"),
+        seed=config["seed"],
+    log:
+        R("logs/metrics/prior_diagnosis/{category}.log"),
+    conda:
+        "../envs/hoi.yaml"
+    script:
+        "../scripts/prior_diagnosis.py"
+
+
+rule prior_diagnosis_summary:
+    input:
+        records=metric_records(FIT["ablations"].get("prior_diagnosis", [])),
+        diagnoses=[R(f"metrics/prior_diagnosis/{c}.json") for c in CATEGORIES],
+    output:
+        md=R("metrics/ablation_prior_diagnosis.md"),
+    params:
+        ladder=FIT["ablations"].get("prior_diagnosis", []),
+        labels={m: rung_label(m) for m in FIT["ablations"].get("prior_diagnosis", [])},
+    log:
+        R("logs/summary/ablation_prior_diagnosis.log"),
+    conda:
+        "../envs/hoi.yaml"
+    script:
+        "../scripts/prior_diagnosis_summary.py"

@@ -166,10 +166,11 @@ $defs:
       prior_reduction: {enum: [per_dim, full], default: per_dim, description: "per_dim: -log p / D (the authors' code); full: -log p (the paper's equation)"}
       contact_form: {enum: [paper, normalised], default: paper, description: "paper: min_j a_i b_j d_ij, plain means (paper and authors' code); normalised: weight-normalised chamfer"}
       trim: {type: number, minimum: 0, maximum: 0.5, default: 0.02}
-      interaction: {enum: [wildhoi, phosa], default: wildhoi}
+      interaction: {enum: [wildhoi, phosa, oracle], default: wildhoi, description: "oracle: the true 3D layout as a fixed target (synthetic world; the prior diagnosis)"}
       lambda_coarse: {type: number, minimum: 0, default: 0.0}
       lambda_fine: {type: number, minimum: 0, default: 0.0}
       lambda_depth: {type: number, minimum: 0, default: 0.0}
+      lambda_layout: {type: number, minimum: 0, default: 0.0, description: "oracle interaction: weight of the mean squared distance (m^2) to the true layout"}
       fine_threshold: {type: number, exclusiveMinimum: 0, default: 0.3}
       depth_stride: {type: integer, minimum: 1, default: 4}
       max_correspondences: {type: integer, minimum: 4, default: 300}
@@ -287,6 +288,15 @@ properties:
     additionalProperties: false
     properties:
       n_samples: {type: integer, minimum: 100, default: 10000}
+      prior_diagnosis:
+        type: object
+        additionalProperties: false
+        description: "the direct measures of the ablation_prior_diagnosis target (synthetic world)"
+        properties:
+          offsets_cm: {type: array, items: {type: number}, minItems: 3, maxItems: 3, default: [-50, 50, 5], description: "low, high, step along the test camera's ray"}
+          camera_steps: {type: integer, minimum: 0, default: 50, description: "Adam steps on the virtual cameras at each offset (the optimised landscape)"}
+          lr: {type: number, exclusiveMinimum: 0, default: 0.02}
+        default: {}
     default: {}
   frames:
     type: object

@@ -17,7 +17,7 @@ with job_logging(snakemake.log[0]) as log, job_run(t["uri"], t["experiment"], t[
     body = build_body_model(p.body["kind"], p.body["model_path"], p.body["cache_dir"])
     summary = category_fit(wc.category, wc.method, p.settings, list(i.annotations), i.detections, o[0], body,
                            frames_dir=p.frames_dir, flow_path=getattr(i, "flow", None),
-                           mean_path=getattr(i, "mean", None), seed=p.seed,
+                           mean_path=getattr(i, "mean", None), seed=p.seed, truth_path=getattr(i, "truth", None),
                            progress=lambda r: run.log_metrics({k: v for k, v in r.items() if k != "step"},
                                                               step=r["step"]))
     run.log_metrics(summary)

@@ -44,7 +44,9 @@ from hoi.geometry import matrix_to_rot6d, rot6d_to_matrix
 
 log = logging.getLogger(__name__)
 
-INTERACTIONS = ("wildhoi", "phosa")
+#: the interaction terms: the paper's prior and contact, PHOSA's, or (a diagnosis on synthetic data only) the true
+#: 3D keypoint layout as a fixed target, the upper bound of any layout prior.
+INTERACTIONS = ("wildhoi", "phosa", "oracle")
 
 
 @dataclass(frozen=True)
@@ -71,6 +73,7 @@ class FitSettings:
     lambda_coarse: float = 0.0
     lambda_fine: float = 0.0
     lambda_depth: float = 0.0
+    lambda_layout: float = 0.0
     fine_threshold: float = 0.3
     depth_stride: int = 4
     log_every: int = 20
@@ -122,6 +125,8 @@ class FitInputs:
             ``(B, 3, 3)``, ``(B, 3)`` (moved to ``K``).
         init_obj_R, init_obj_t: the object estimate in the camera frame ``(B, 3, 3)``, ``(B, 3)``.
         crops: ``(B, S, S, 3)`` uint8 person-object crops (the flow's image condition) or None.
+        target_layout: ``(B, n, 3)`` the true joints and object keypoints in the body frame (the ``oracle``
+            interaction only; synthetic data), or None.
     """
 
     video: list
@@ -143,6 +148,7 @@ class FitInputs:
     init_obj_R: np.ndarray
     init_obj_t: np.ndarray
     crops: np.ndarray | None = None
+    target_layout: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.frame_id)
@@ -267,6 +273,10 @@ class Objective:
             self.om = _pool_mask(inp.object_mask, settings.depth_stride)
         self.contact = None  # (body idx, body w, object idx, object w) once set
         self._fixed_body = None
+        if settings.interaction == "oracle" and settings.lambda_layout > 0:
+            if inp.target_layout is None:
+                raise ValueError("fit: the oracle interaction needs the true layouts (FitInputs.target_layout)")
+            self.target_layout = t(inp.target_layout)
 
     def set_contact(self, body_idx, body_w, obj_idx, obj_w):
         self.contact = (body_idx, body_w, obj_idx, obj_w)
@@ -303,6 +313,10 @@ class Objective:
             terms["norm"] = c.lambda_norm * (L.norm_loss(params.body_pose, self.init_pose, params.betas,
                                                          self.init_betas, st["s"], c.pose_weight, c.shape_weight))
         kp_obj = posed_object(self.kp_obj, st)
+        if c.interaction == "oracle" and c.lambda_layout > 0:
+            # the mean squared distance (m^2) of the fitted keypoints to the true layout, both in the body frame
+            X = torch.cat([out.joints, kp_obj], 1)
+            terms["layout"] = c.lambda_layout * ((X - self.target_layout) ** 2).sum(-1).mean(-1)
         if c.uses_prior:
             X = torch.cat([out.joints, kp_obj], 1)
             terms["prior"] = c.lambda_prior * L.prior_loss(self.flow, self.features, X, params.cameras,

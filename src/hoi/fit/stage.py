@@ -171,12 +171,13 @@ def read_fit_table(path) -> tuple[dict, dict]:
 
 def category_fit(category: str, method: str, settings: dict, annotation_paths: Sequence, detections_path,
                  out_path, body, frames_dir=None, flow_path=None, mean_path=None, seed: int = 0,
-                 progress: Callable | None = None) -> dict:
+                 progress: Callable | None = None, truth_path=None) -> dict:
     """Fit a category's test frames with one method and write ``fit/{method}/{category}.parquet``.
 
     Args:
         settings: the method's fit settings (:class:`FitSettings` fields plus ``max_correspondences``).
         flow_path: ``flow/{category}.pt`` (methods with the prior); mean_path: ``occlusion/{category}.mean.npz``.
+        truth_path: the synthetic world's ``gt.parquet``, read only by the ``oracle`` interaction (a diagnosis).
     Returns:
         figures for the log and MLflow.
     """
@@ -199,6 +200,13 @@ def category_fit(category: str, method: str, settings: dict, annotation_paths: S
         mean = load_mean_occlusion(mean_path, category)
     crop = flow.config.image_size if (flow is not None and flow.config.condition == "image") else None
     inp = load_fit_inputs(category, annotation_paths, detections_path, frames_dir, crop, n_corr, seed)
+    if cfg.interaction == "oracle":
+        from hoi.fit.diagnosis import true_layouts
+
+        if truth_path is None or not os.path.exists(truth_path):
+            raise FileNotFoundError(f"{category}/{method}: the oracle interaction needs the synthetic world's truth, "
+                                    f"got {truth_path!r}")
+        inp.target_layout, _ = true_layouts(truth_path, inp.video, inp.frame_id)
     pairs = phosa_part_pairs(category, body, template) if cfg.interaction == "phosa" else None
     log.info("%s/%s: fitting %d test frames (%d + %d + %d steps)", category, method, len(inp), cfg.steps_object,
              cfg.steps_relative, cfg.steps_all)

@@ -7,8 +7,8 @@ A record (``metrics/{method}/{category}.json``)::
                   "virtual_cameras": 8, "flow_supervision": "2d-knn"},
      "metrics": {six keys of hoi.metrics.METRIC_KEYS}, "init_metrics": {the same six}}
 
-``interaction`` is ``"wildhoi"`` (the paper's prior/contact losses) or ``"phosa"`` (PHOSA's interaction losses
-instead); ``flow_supervision`` is ``"3d"``, ``"2d-gt"`` or ``"2d-knn"``.
+``interaction`` is ``"wildhoi"`` (the paper's prior/contact losses), ``"phosa"`` (PHOSA's interaction losses
+instead) or ``"oracle"`` (the true layout as a fixed target: the prior diagnosis only, in no paper table); ``flow_supervision`` is ``"3d"``, ``"2d-gt"`` or ``"2d-knn"``.
 
 Method means are unweighted means over the categories the method has records for (the paper's per-category
 tables average categories the same way). Tables select rows by *settings*, never by method name:
@@ -41,6 +41,7 @@ from .evaluate import METRIC_KEYS
 
 __all__ = [
     "SETTING_KEYS",
+    "prior_diagnosis_markdown",
     "read_metric_records",
     "summary_markdown",
     "summary_table",
@@ -51,7 +52,7 @@ __all__ = [
 #: The settings every record carries (the table selectors).
 SETTING_KEYS: tuple[str, ...] = ("lambda_prior", "lambda_contact", "interaction", "virtual_cameras",
                                  "flow_supervision")
-INTERACTIONS = ("wildhoi", "phosa")
+INTERACTIONS = ("wildhoi", "phosa", "oracle")
 SUPERVISIONS = ("3d", "2d-gt", "2d-knn")
 SUPERVISION_LABELS = {"3d": "3D", "2d-gt": "2D (GT grouping)", "2d-knn": "2D (KNN)"}
 #: The virtual-camera counts of the paper's ablation.
@@ -401,3 +402,71 @@ def write_summary(records: Sequence[dict], csv_path: str | os.PathLike, md_path:
     with atomic_path(csv_path) as tmp:
         table.to_csv(tmp, index=False)
     write_bytes(md_path, text.encode("utf-8"))
+
+
+def prior_diagnosis_markdown(records: Sequence[dict], ladder: Sequence[str], diagnoses: Sequence[dict],
+                             labels: dict | None = None) -> str:
+    """The prior diagnosis (``metrics/ablation_prior_diagnosis.md``): the oracle ladder and the direct measures.
+
+    Args:
+        records: metric records of the ladder's methods (validated here).
+        ladder: the methods in ladder order (``fit.ablations.prior_diagnosis``); rows missing a record are noted.
+        diagnoses: per-category records of :func:`hoi.fit.diagnosis.category_prior_diagnosis`.
+        labels: optional ``{method: what the rung is}``.
+    """
+    records = _checked(records)
+    db = _Methods(records) if records else None
+    labels = labels or {}
+    out = ["# Prior diagnosis", "",
+           "Where the prior's gain is lost, on the synthetic world's test frames. Object translation relative to "
+           "the body (cm) per category; the last columns are the means of translation and of the object chamfer "
+           "(WildHOI protocol). Rows follow `fit.ablations.prior_diagnosis`."]
+    if db is not None:
+        cats = db.categories
+        rows = [["init", "initial estimate", *(_fmt(db.init[c]["translation_cm"]) for c in cats),
+                 _fmt(db.init_mean("translation_cm", cats)), _fmt(db.init_mean("wildhoi_object_cm", cats))]]
+        missing = []
+        for m in ladder:
+            if m not in db.names:
+                missing.append(m)
+                continue
+            rows.append([m, labels.get(m, ""),
+                         *(_fmt(db.by_cat[(m, c)]["metrics"]["translation_cm"]) if (m, c) in db.by_cat else "–"
+                           for c in cats), _fmt(db.mean(m, "translation_cm")), _fmt(db.mean(m, "wildhoi_object_cm"))])
+        out += ["", *_md_table(["Method", "rung", *cats, "transl. mean", "obj. chamfer mean"], rows)]
+        if missing:
+            out += ["", "No records for: " + ", ".join(missing) + "."]
+    if diagnoses:
+        flows = list(dict.fromkeys(f for d in diagnoses for f in d["flows"]))
+        out += ["", "## The flows on the test frames' truth", "",
+                "NLL: -log p (nats, whole item) of each test frame's true 2.5D item (true 3D keypoints from the true "
+                "camera), median over frames. Landscape: L_prior at the true layout with the object moved along the "
+                "test camera's ray (image unchanged), virtual cameras drawn from the flow as the fit draws them "
+                "(fixed) or then optimised at each offset (optimised); |argmin|: median distance (cm) of the "
+                "minimum from the truth; <=10 cm: share of frames whose minimum is within 10 cm; rise: median "
+                "L_prior(-50 cm) - L_prior(0) / L_prior(+50 cm) - L_prior(0), per dimension (0 = flat)."]
+        header = ["category", "flow", "NLL (true item)", "|argmin| fixed", "<=10 cm fixed", "|argmin| optimised",
+                  "<=10 cm optimised", "rise -50 / +50 (optimised)"]
+        rows = []
+        for d in sorted(diagnoses, key=lambda d: d["category"]):
+            for f in flows:
+                r = d["flows"].get(f)
+                if r is None:
+                    continue
+                lf, lo = r["landscape_fixed"], r["landscape_optimised"]
+                rows.append([d["category"], f, _fmt(r["true_item_nll_median"]), _fmt(lf["median_abs_min_offset_cm"]),
+                             _fmt(lf["share_min_within_10cm"]), _fmt(lo["median_abs_min_offset_cm"]),
+                             _fmt(lo["share_min_within_10cm"]),
+                             f"{lo['median_rise_at_-50cm']:.3f} / {lo['median_rise_at_+50cm']:.3f}"])
+        for f in flows:
+            rs = [d["flows"][f] for d in diagnoses if f in d["flows"]]
+            mean = lambda g: sum(g(r) for r in rs) / len(rs)  # noqa: E731
+            rows.append(["mean", f, _fmt(mean(lambda r: r["true_item_nll_median"])),
+                         _fmt(mean(lambda r: r["landscape_fixed"]["median_abs_min_offset_cm"])),
+                         _fmt(mean(lambda r: r["landscape_fixed"]["share_min_within_10cm"])),
+                         _fmt(mean(lambda r: r["landscape_optimised"]["median_abs_min_offset_cm"])),
+                         _fmt(mean(lambda r: r["landscape_optimised"]["share_min_within_10cm"])),
+                         f"{mean(lambda r: r['landscape_optimised']['median_rise_at_-50cm']):.3f} / "
+                         f"{mean(lambda r: r['landscape_optimised']['median_rise_at_+50cm']):.3f}"])
+        out += ["", *_md_table(header, rows), "", "Landscapes: `metrics/prior_diagnosis/<category>.png`."]
+    return "\n".join(out) + "\n"

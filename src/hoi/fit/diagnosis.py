@@ -1,0 +1,210 @@
+"""Direct measures of a learned prior on test frames with known truth (synthetic world): where the gain is lost.
+
+Two measures per frame (the ``ablation_prior_diagnosis`` target):
+
+- the NLL of the frame's *true* 2.5D item (the true 3D keypoints seen from the true camera) under the flow,
+  conditioned on the frame's image; compared between a conditioned and an unconditioned flow it says how much the
+  condition tells;
+- the prior's *landscape along the ambiguous coordinate*: ``L_prior`` at the true layout with the object moved
+  along the test camera's ray by ``delta`` (metres), scaled with its distance so that its image stays the same
+  (the scale-depth valley that the image terms leave open, :mod:`hoi.fit.optimize`). A prior that is flat along
+  that valley cannot fix the object's depth; one whose minimum sits at ``delta = 0`` can.
+
+Frames follow DESIGN.md: points in the body frame, camera centre ``C = -cam_R^T cam_T``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from hoi.fit import losses as L
+from hoi.geometry import points_to_25d
+
+__all__ = ["along_ray", "category_prior_diagnosis", "landscape_figure", "prior_landscape", "true_item_nll",
+           "true_layouts"]
+
+N_BODY_JOINTS = 22
+
+
+def along_ray(layouts: torch.Tensor, n_body: int, centres: torch.Tensor, offsets: torch.Tensor) -> torch.Tensor:
+    """Layouts with the object slid along the camera's ray through its centre, scaled about the camera centre.
+
+    Args:
+        layouts: ``(B, n, 3)`` body joints (the first ``n_body``) and object keypoints, body frame.
+        centres: ``(B, 3)`` the cameras' centres in the body frame.
+        offsets: ``(O,)`` metres along the ray (positive: away from the camera).
+    Returns:
+        ``(B, O, n, 3)``: the object keypoints ``C + (X - C)(1 + delta / |c_o - C|)`` (``c_o`` the mean of the
+        object keypoints), the joints unchanged.
+    """
+    B, n, _ = layouts.shape
+    obj = layouts[:, n_body:]
+    dist = (obj.mean(1) - centres).norm(dim=-1)  # (B,)
+    f = 1 + offsets[None, :] / dist[:, None]  # (B, O)
+    moved = centres[:, None, None] + (obj[:, None] - centres[:, None, None]) * f[..., None, None]
+    body = layouts[:, None, :n_body].expand(B, len(offsets), n_body, 3)
+    return torch.cat([body, moved], 2)
+
+
+def true_item_nll(flow, features: torch.Tensor | None, layouts: torch.Tensor, centres: torch.Tensor) -> torch.Tensor:
+    """``-log p`` (nats, whole item) of each frame's true 2.5D item under the flow.
+
+    Args:
+        features: ``(B, C)`` condition features (``flow.encode``) or None (unconditioned flow).
+        layouts: ``(B, n, 3)``; centres: ``(B, 3)`` the true camera centres (body frame).
+    Returns:
+        ``(B,)``.
+    """
+    items = points_to_25d(layouts, centres).reshape(len(layouts), -1)
+    with torch.no_grad():
+        if features is None:
+            return -flow.log_prob(items)
+        return -flow.log_prob(items[:, None], features=features)[:, 0]
+
+
+def prior_landscape(flow, features: torch.Tensor | None, layouts: torch.Tensor, n_body: int,
+                    test_centres: torch.Tensor, offsets, virtual_cameras: int = 8, seed: int = 0,
+                    reduction: str = "per_dim", camera_steps: int = 0, lr: float = 0.02) -> np.ndarray:
+    """``L_prior`` (unweighted, ``reduction`` as in :func:`hoi.fit.losses.prior_loss`) along the ambiguous ray.
+
+    The ``m`` virtual cameras are drawn from the flow for each frame (as the fit draws them, same seed); with
+    ``camera_steps > 0`` they are then optimised (Adam, ``lr``) at each offset, as the fit optimises them, so the
+    curve is the profile of the prior over the cameras.
+
+    Args:
+        layouts: ``(B, n, 3)`` true layouts; test_centres: ``(B, 3)`` the test cameras' centres (body frame).
+        offsets: ``(O,)`` metres.
+    Returns:
+        ``(B, O)`` float64.
+    """
+    off = torch.as_tensor(np.asarray(offsets), dtype=layouts.dtype)
+    X = along_ray(layouts, n_body, test_centres, off)  # (B, O, n, 3)
+    B, O = X.shape[:2]
+    gen = torch.Generator().manual_seed(int(seed))
+    with torch.no_grad():
+        s = (flow.sample(virtual_cameras, features=features, generator=gen) if features is not None else
+             flow.sample(virtual_cameras, generator=gen).expand(B, -1, -1))
+    cams0 = s.reshape(B, virtual_cameras, -1)[..., -3:].to(layouts.dtype)
+    cams = cams0[:, None].expand(B, O, virtual_cameras, 3).reshape(B * O, virtual_cameras, 3).clone()
+    feats = None if features is None else features[:, None].expand(B, O, features.shape[-1]).reshape(B * O, -1)
+    Xf = X.reshape(B * O, *X.shape[2:])
+    if camera_steps > 0:
+        cams.requires_grad_(True)
+        opt = torch.optim.Adam([cams], lr=lr)
+        for _ in range(camera_steps):
+            opt.zero_grad(set_to_none=True)
+            L.prior_loss(flow, feats, Xf, cams, reduction).sum().backward()
+            opt.step()
+    with torch.no_grad():
+        out = L.prior_loss(flow, feats, Xf, cams.detach(), reduction)
+    return out.reshape(B, O).double().numpy()
+
+
+def landscape_figure(offsets, curves: dict, path, title: str = "") -> None:
+    """Median (line) and quartiles (band) over frames of each ``(B, O)`` curve, each shifted to its value at 0.
+
+    Args:
+        curves: ``{label: (B, O) array}``.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from hoi.io import atomic_path
+
+    x = 100 * np.asarray(offsets, dtype=np.float64)
+    i0 = int(np.argmin(np.abs(x)))
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for label, c in curves.items():
+        c = np.asarray(c, dtype=np.float64)
+        rel = c - c[:, i0:i0 + 1]
+        q1, med, q3 = np.percentile(rel, [25, 50, 75], axis=0)
+        ax.plot(x, med, label=label)
+        ax.fill_between(x, q1, q3, alpha=0.2)
+    ax.axvline(0, c="k", lw=0.8, ls=":")
+    ax.set_xlabel("object moved along the test camera's ray (cm; image unchanged)")
+    ax.set_ylabel("L_prior - L_prior(true)  (median, quartiles)")
+    ax.legend(fontsize=7)
+    ax.set_title(title or "prior landscape along the ambiguous coordinate", fontsize=9)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=100)
+    plt.close(fig)
+
+
+def true_layouts(truth_path, video, frame_id) -> tuple[np.ndarray, np.ndarray]:
+    """The true layouts ``(B, n, 3)`` (22 joints then the object keypoints, body frame) and camera centres
+    ``(B, 3)`` of the frames ``(video, frame_id)`` from the synthetic world's ``gt.parquet``."""
+    from hoi.io import read_table
+
+    gt, _ = read_table(truth_path, "world_gt", columns=["video", "frame_id", "joints_3d", "obj_kps_3d", "cam_R",
+                                                         "cam_T"])
+    pos = {(str(v), int(f)): i for i, (v, f) in enumerate(zip(gt["video"], gt["frame_id"]))}
+    missing = [(v, int(f)) for v, f in zip(video, frame_id) if (str(v), int(f)) not in pos]
+    if missing:
+        raise ValueError(f"{truth_path}: no truth for frames {missing[:5]}")
+    rows = [pos[(str(v), int(f))] for v, f in zip(video, frame_id)]
+    X = np.concatenate([np.asarray(gt["joints_3d"])[rows], np.asarray(gt["obj_kps_3d"])[rows]], 1)
+    C = -np.einsum("bji,bj->bi", np.asarray(gt["cam_R"])[rows], np.asarray(gt["cam_T"])[rows])
+    return X.astype(np.float64), C.astype(np.float64)
+
+
+def category_prior_diagnosis(category: str, flows: dict, annotation_paths, detections_path, frames_dir, truth_path,
+                             out_json, out_png, offsets_cm=(-50, 50, 5), virtual_cameras: int = 8,
+                             reduction: str = "per_dim", camera_steps: int = 50, lr: float = 0.02,
+                             seed: int = 0) -> dict:
+    """The two direct measures of each flow on a category's test frames (synthetic world: needs the truth).
+
+    Args:
+        flows: ``{label: flow path}``, e.g. the default flow and an unconditioned variant.
+        annotation_paths, detections_path, frames_dir: the test frames as the fit reads them (for the crops).
+        offsets_cm: ``(low, high, step)`` of the landscape, centimetres.
+    Returns (and writes to ``out_json``): per flow, the mean and median NLL of the true items (nats), the median
+    landscape minimum's offset (cm) with and without optimised cameras, the share of frames whose minimum lies
+    within 10 cm of the truth, and the median rise of the landscape at +-50 cm over its value at the truth.
+    """
+    import json
+
+    from hoi.fit.stage import load_fit_inputs
+    from hoi.flow.model import load_flow
+    from hoi.io import atomic_path
+
+    lo, hi, step = offsets_cm
+    offsets = np.arange(lo, hi + step / 2, step) / 100.0
+    i0 = int(np.argmin(np.abs(offsets)))
+    out, curves = {"category": category, "offsets_cm": (100 * offsets).round(6).tolist(), "flows": {}}, {}
+    for label, path in flows.items():
+        flow = load_flow(path).double().eval()
+        for p in flow.parameters():
+            p.requires_grad_(False)
+        crop = flow.config.image_size if flow.config.condition == "image" else None
+        inp = load_fit_inputs(category, annotation_paths, detections_path, frames_dir, crop, 4, seed)
+        Xn, Cn = true_layouts(truth_path, inp.video, inp.frame_id)
+        X, C = torch.as_tensor(Xn), torch.as_tensor(Cn)
+        feats = None
+        if crop is not None:
+            with torch.no_grad():
+                feats = flow.encode(torch.as_tensor(inp.crops)).double()
+        nll = true_item_nll(flow, feats, X, C).numpy()
+        rec = {"frames": len(inp), "true_item_nll_mean": float(nll.mean()), "true_item_nll_median": float(np.median(nll)),
+               "condition": flow.config.condition}
+        for steps, tag in ((0, "fixed"), (camera_steps, "optimised")):
+            c = prior_landscape(flow, feats, X, N_BODY_JOINTS, C, offsets, virtual_cameras, seed,
+                                reduction, steps, lr)
+            curves[f"{label}, cameras {tag}"] = c
+            argmin = 100 * offsets[np.argmin(c, 1)]
+            rec[f"landscape_{tag}"] = {
+                "median_abs_min_offset_cm": float(np.median(np.abs(argmin))),
+                "median_min_offset_cm": float(np.median(argmin)),
+                "share_min_within_10cm": float(np.mean(np.abs(argmin) <= 10 + 1e-9)),
+                "median_rise_at_-50cm": float(np.median(c[:, 0] - c[:, i0])),
+                "median_rise_at_+50cm": float(np.median(c[:, -1] - c[:, i0])),
+            }
+        out["flows"][label] = rec
+    landscape_figure(offsets, curves, out_png, title=f"{category}: L_prior ({reduction}) along the test camera's ray")
+    with atomic_path(out_json) as tmp:
+        with open(tmp, "w") as f:
+            json.dump(out, f, indent=1)
+    return out

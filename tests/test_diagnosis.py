@@ -1,0 +1,62 @@
+"""The prior diagnosis measures: the ambiguous ray, the true item's NLL and the landscape along the ray."""
+
+import numpy as np
+import pytest
+import torch
+
+from hoi.fit.diagnosis import along_ray, landscape_figure, prior_landscape, true_item_nll
+from hoi.flow import FlowConfig, HOIFlow
+from hoi.geometry import points_to_25d
+
+DT = torch.float64
+
+
+def _scene(B=3, n_body=4, n_obj=3, seed=0):
+    g = torch.Generator().manual_seed(seed)
+    X = torch.randn(B, n_body + n_obj, 3, generator=g, dtype=DT) * 0.4
+    C = torch.randn(B, 3, generator=g, dtype=DT)
+    C = 3 * C / C.norm(dim=-1, keepdim=True)
+    return X, C, n_body
+
+
+def test_along_ray_keeps_the_image_and_moves_the_object_centre_by_the_offset():
+    X, C, nb = _scene()
+    off = torch.tensor([-0.5, -0.1, 0.0, 0.2, 0.5], dtype=DT)
+    M = along_ray(X, nb, C, off)
+    assert M.shape == (3, 5, 7, 3)
+    for b in range(3):
+        d0 = (X[b, nb:].mean(0) - C[b]).norm()
+        rays0 = points_to_25d(X[b], C[b])[:-1]
+        for o in range(5):
+            assert torch.equal(M[b, o, :nb], X[b, :nb])  # the body stays
+            # every keypoint stays on its ray from the test camera: the test image is unchanged
+            torch.testing.assert_close(points_to_25d(M[b, o], C[b])[:-1], rays0, atol=1e-12, rtol=0)
+            d = (M[b, o, nb:].mean(0) - C[b]).norm()
+            assert abs(float(d - d0) - float(off[o])) < 1e-12  # the centre moved by the offset along the ray
+    torch.testing.assert_close(M[:, 2], X)
+
+
+def test_true_item_nll_and_landscape_against_direct_evaluation(tmp_path):
+    X, C, nb = _scene()
+    flow = HOIFlow(FlowConfig(dim=3 * 8, depth=2, width=16, condition="none")).double().eval()
+    nll = true_item_nll(flow, None, X, C)
+    for b in range(3):
+        item = torch.cat([(X[b, i] - C[b]) / (X[b, i] - C[b]).norm() for i in range(7)] + [C[b]])
+        assert abs(float(nll[b]) + float(flow.log_prob(item[None])[0].detach())) < 1e-9
+    off = np.array([-0.3, 0.0, 0.3])
+    land = prior_landscape(flow, None, X, nb, C, off, virtual_cameras=4, seed=1)
+    assert land.shape == (3, 3) and np.isfinite(land).all()
+    # with fixed cameras: -log p / D of the moved layouts seen from the cameras the flow samples (same seed)
+    cams = flow.sample(4, generator=torch.Generator().manual_seed(1))[0, :, -3:].detach()
+    moved = along_ray(X, nb, C, torch.as_tensor(off))
+    for b in range(3):
+        for o in range(3):
+            lp = [float(flow.log_prob(points_to_25d(moved[b, o], cams[j]).reshape(1, -1))[0].detach()) for j in range(4)]
+            assert abs(land[b, o] + np.mean(lp) / 24) < 1e-9
+    # optimised cameras can only lower the prior at every offset
+    opt = prior_landscape(flow, None, X, nb, C, off, virtual_cameras=4, seed=1, camera_steps=20, lr=0.01)
+    assert (opt <= land + 1e-9).all() and (opt < land).any()
+    landscape_figure(off, {"fixed": land, "optimised": opt}, tmp_path / "l.png")
+    assert (tmp_path / "l.png").stat().st_size > 0
+    with pytest.raises(ValueError, match="reduction"):
+        prior_landscape(flow, None, X, nb, C, off, reduction="mean")

@@ -1,0 +1,17 @@
+"""The direct measures of a category's flows on its test frames' truth (NLL of the true items, landscape)."""
+
+from hoi.fit.diagnosis import category_prior_diagnosis
+from hoi.joblog import job_logging
+
+snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
+p, wc, i, o = snakemake.params, snakemake.wildcards, snakemake.input, snakemake.output
+with job_logging(snakemake.log[0]) as log:
+    import torch
+
+    torch.set_num_threads(snakemake.threads)
+    s = p.settings
+    out = category_prior_diagnosis(wc.category, dict(zip(p.flows, i.flows)), list(i.annotations), i.detections,
+                                   p.frames_dir, i.truth, o.json, o.png, offsets_cm=tuple(s["offsets_cm"]),
+                                   virtual_cameras=s["virtual_cameras"], reduction=s["reduction"],
+                                   camera_steps=s["camera_steps"], lr=s["lr"], seed=p.seed)
+    log.info("%s: %s", wc.category, out["flows"])
