@@ -116,7 +116,8 @@ fit:                        # post-optimisation of the test frames (paper: "Huma
     lr: 0.02
     lambda_j: 0.01          # px^2, confidence-weighted body joints
     lambda_coor: 0.1        # px^2, correspondence map, worst 2% trimmed, min over symmetric twins
-    lambda_norm: 1.0        # pose/shape towards the estimate (pose_weight, shape_weight) + (s - 1)^2
+    lambda_norm: 1.0        # pose/shape towards the estimate (pose_weight, shape_weight)
+    lambda_scale: 0.1       # (s - 1)^2 on the object's relative scale (the authors' obj_scale weight)
     lambda_prior: 0.1       # nats per dimension, mean over the virtual cameras (the paper's value; see README)
     prior_reduction: per_dim   # per_dim: -log p / D as the authors' code | full: -log p as the paper's equation
     lambda_contact: 1.0     # metres: (1/|C_h|) sum_i min_j a_i b_j d_ij + the same from the object (paper, authors' code)
@@ -124,6 +125,7 @@ fit:                        # post-optimisation of the test frames (paper: "Huma
     pose_weight: 0.05
     shape_weight: 0.05
     virtual_cameras: 8      # m
+    camera_lr_scale: 0.02   # the virtual cameras' lr relative to lr (the authors: 1e-3 against 0.05)
     eta: 0.05               # contact threshold on c_i * mean_i (the authors' code)
     max_correspondences: 300   # correspondence pixels used per frame
   per_category: {}

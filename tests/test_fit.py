@@ -84,15 +84,16 @@ def test_correspondence_loss_min_over_symmetric_alternatives_and_padding():
 
 
 # ------------------------------------------------------------------------------------------------ L_norm
-def test_norm_loss_zero_at_estimate_and_gradients():
+def test_norm_loss_zero_at_estimate_closed_form_and_gradients():
     g = torch.Generator().manual_seed(0)
     pose, betas = torch.randn(3, 21, 3, generator=g, dtype=DT), torch.randn(3, 6, generator=g, dtype=DT)
-    s = torch.ones(3, dtype=DT)
-    assert L.norm_loss(pose, pose, betas, betas, s).abs().max() == 0
-    s2 = torch.tensor([1.2, 0.9, 1.0], dtype=DT)
-    assert torch.allclose(L.norm_loss(pose, pose, betas, betas, s2), (s2 - 1) ** 2)
+    assert L.norm_loss(pose, pose, betas, betas).abs().max() == 0
+    dp, db = torch.zeros_like(pose), torch.zeros_like(betas)
+    dp[0, 4, 1], db[1, 2] = 0.5, -2.0  # one pose angle off by 0.5 rad, one shape coefficient by 2
+    got = L.norm_loss(pose + dp, pose, betas + db, betas, 0.3, 0.2)
+    torch.testing.assert_close(got, torch.tensor([0.3 * 0.25, 0.2 * 4.0, 0.0], dtype=DT))
     p = pose.clone().requires_grad_(True)
-    assert torch.autograd.gradcheck(lambda x: L.norm_loss(x, pose, betas, betas, s2, 0.3, 0.2), (p,))
+    assert torch.autograd.gradcheck(lambda x: L.norm_loss(x, pose, betas, betas, 0.3, 0.2), (p,))
 
 
 # ------------------------------------------------------------------------------------------------ L_contact
@@ -327,7 +328,7 @@ def test_the_oracle_layout_target_pulls_a_wrong_depth_to_the_truth(anny_body):
     inp.target_layout = np.concatenate([joints, kp], 1)
     inp.init_obj_t = inp.init_obj_t * 1.3
     base = dict(steps_object=60, steps_relative=120, steps_all=20, lambda_prior=0.0, lambda_contact=0.0,
-                lambda_norm=0.0)
+                lambda_scale=0.0)
     oracle = fit_frames(inp, anny_body, template, FitSettings(**base, interaction="oracle", lambda_layout=100.0))
     alone = fit_frames(inp, anny_body, template, FitSettings(**base))
     err = lambda r: np.linalg.norm(r.obj_t - truth["obj_t"], axis=-1)  # noqa: E731

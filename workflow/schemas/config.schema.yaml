@@ -157,11 +157,13 @@ $defs:
       lambda_j: {type: number, minimum: 0, default: 0.01}
       lambda_coor: {type: number, minimum: 0, default: 0.1}
       lambda_norm: {type: number, minimum: 0, default: 1.0}
+      lambda_scale: {type: number, minimum: 0, default: 0.1, description: "(s - 1)^2 on the object's relative scale (the authors' obj_scale weight)"}
       lambda_prior: {type: number, minimum: 0, default: 0.1}
       lambda_contact: {type: number, minimum: 0, default: 1.0}
       pose_weight: {type: number, minimum: 0, default: 0.05}
       shape_weight: {type: number, minimum: 0, default: 0.05}
       virtual_cameras: {type: integer, minimum: 1, default: 8}
+      camera_lr_scale: {type: number, exclusiveMinimum: 0, default: 0.02, description: "the virtual cameras' learning rate relative to lr (the authors: 1e-3 against 0.05)"}
       eta: {type: number, minimum: 0, default: 0.05}
       prior_reduction: {enum: [per_dim, full], default: per_dim, description: "per_dim: -log p / D (the authors' code); full: -log p (the paper's equation)"}
       contact_form: {enum: [paper, normalised], default: paper, description: "paper: min_j a_i b_j d_ij, plain means (paper and authors' code); normalised: weight-normalised chamfer"}

@@ -65,17 +65,19 @@ def correspondence_loss(obj_points_cam: torch.Tensor, K: torch.Tensor, pixels: t
 
 
 def norm_loss(body_pose: torch.Tensor, init_body_pose: torch.Tensor, betas: torch.Tensor, init_betas: torch.Tensor,
-              scale: torch.Tensor, pose_weight: float = 1.0, shape_weight: float = 1.0) -> torch.Tensor:
-    """L_norm: pose and shape kept near the estimate, and ``(s - 1)²`` on the object's relative scale.
+              pose_weight: float = 1.0, shape_weight: float = 1.0) -> torch.Tensor:
+    """L_norm: the body's pose and shape kept near the estimate (sums of squares, radians and shape units).
+
+    The object's scale term ``(s - 1)^2`` is separate (``lambda_scale``, the authors' ``ObjectScaleLoss``).
 
     Args:
-        body_pose, init_body_pose: ``(B, 21, 3)``; betas, init_betas: ``(B, nb)``; scale: ``(B,)``.
+        body_pose, init_body_pose: ``(B, 21, 3)``; betas, init_betas: ``(B, nb)``.
     Returns:
         ``(B,)``.
     """
     pose = ((body_pose - init_body_pose) ** 2).flatten(1).sum(-1)
     shape = ((betas - init_betas) ** 2).sum(-1)
-    return pose_weight * pose + shape_weight * shape + (scale - 1.0) ** 2
+    return pose_weight * pose + shape_weight * shape
 
 
 #: reductions of L_prior: ``per_dim`` -log p / D, the authors' code (``ConditionFlow.log_prob`` divides by D);

@@ -60,11 +60,13 @@ class FitSettings:
     lambda_j: float = 0.01
     lambda_coor: float = 0.1
     lambda_norm: float = 1.0
+    lambda_scale: float = 0.1
     lambda_prior: float = 0.1
     lambda_contact: float = 1.0
     pose_weight: float = 0.05
     shape_weight: float = 0.05
     virtual_cameras: int = 8
+    camera_lr_scale: float = 0.02
     eta: float = 0.05
     trim: float = 0.02
     prior_reduction: str = "per_dim"
@@ -301,8 +303,7 @@ class Objective:
         c = self.cfg
         st = params.state()
         terms = self.object_terms(st)
-        if phase < 3:  # the body fixed: the scale part of L_norm
-            terms["norm"] = c.lambda_norm * (st["s"] - 1.0) ** 2
+        terms["scale"] = c.lambda_scale * (st["s"] - 1.0) ** 2  # the authors' ObjectScaleLoss
         if phase == 1:  # the object alone against its image evidence
             return terms
         need_v = c.needs_vertices
@@ -310,8 +311,8 @@ class Objective:
         if phase == 3:
             joints_cam = out.joints @ st["cam_R"].transpose(1, 2) + st["cam_T"][:, None]
             terms["J"] = c.lambda_j * L.joint_loss(joints_cam, self.K, self.kp, self.conf)
-            terms["norm"] = c.lambda_norm * (L.norm_loss(params.body_pose, self.init_pose, params.betas,
-                                                         self.init_betas, st["s"], c.pose_weight, c.shape_weight))
+            terms["norm"] = c.lambda_norm * L.norm_loss(params.body_pose, self.init_pose, params.betas,
+                                                        self.init_betas, c.pose_weight, c.shape_weight)
         kp_obj = posed_object(self.kp_obj, st)
         if c.interaction == "oracle" and c.lambda_layout > 0:
             # the mean squared distance (m^2) of the fitted keypoints to the true layout, both in the body frame
@@ -352,7 +353,11 @@ def _run(params: _Params, objective: Objective, phase: int, steps: int, lr: floa
         group = params.object_parameters() + [params.cameras]
     else:
         group = list(params.parameters())
-    opt = torch.optim.Adam(group, lr=lr)
+    # the virtual cameras move slower than the rest (the authors: lr 1e-3 against 0.05)
+    cams = [p for p in group if p is params.cameras]
+    rest = [p for p in group if p is not params.cameras]
+    groups = [{"params": rest}] + ([{"params": cams, "lr": lr * objective.cfg.camera_lr_scale}] if cams else [])
+    opt = torch.optim.Adam(groups, lr=lr)
     # Adam's steps have the size of lr even where the objective is flat (the scale-depth valley at the optimum):
     # a cosine decay to 0 lets each phase settle instead of wandering.
     sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda k: 0.5 * (1 + math.cos(math.pi * k / steps)))
