@@ -127,6 +127,7 @@ fit:                        # post-optimisation of the test frames (paper: "Huma
     virtual_cameras: 8      # m
     camera_lr_scale: 0.02   # the virtual cameras' lr relative to lr (the authors: 1e-3 against 0.05)
     eta: 0.05               # contact threshold on c_i * mean_i (the authors' code)
+    max_contact_candidates: 256   # per side and frame, the largest weights (CPU budget; the authors use all)
     max_correspondences: 300   # correspondence pixels used per frame
   per_category: {}
   methods:                  # one code path; each method overrides the defaults (flow: a flow variant's name)

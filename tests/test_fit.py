@@ -339,6 +339,15 @@ def test_the_oracle_layout_target_pulls_a_wrong_depth_to_the_truth(anny_body):
         fit_frames(inp, anny_body, template, FitSettings(**base, interaction="oracle", lambda_layout=1.0))
 
 
+def test_top_candidates_keep_the_largest_weights():
+    from hoi.fit.optimize import top_candidates
+
+    idx, w = np.array([3, 5, 8, 9, 12]), np.array([0.2, 0.9, 0.2, 0.5, 0.1])
+    i, ww = top_candidates(idx, w, 3)
+    assert i.tolist() == [3, 5, 9] and ww.tolist() == [0.2, 0.9, 0.5]  # 0.2 tie: the lower index
+    assert top_candidates(idx, w, 9)[0] is idx
+
+
 def test_fit_needs_flow_and_mean_map(anny_body):
     from hoi.objects import load_template
 

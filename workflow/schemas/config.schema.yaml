@@ -165,6 +165,7 @@ $defs:
       virtual_cameras: {type: integer, minimum: 1, default: 8}
       camera_lr_scale: {type: number, exclusiveMinimum: 0, default: 0.02, description: "the virtual cameras' learning rate relative to lr (the authors: 1e-3 against 0.05)"}
       eta: {type: number, minimum: 0, default: 0.05}
+      max_contact_candidates: {type: integer, minimum: 1, default: 256, description: "per side and frame, those of largest weight (a CPU budget)"}
       prior_reduction: {enum: [per_dim, full], default: per_dim, description: "per_dim: -log p / D (the authors' code); full: -log p (the paper's equation)"}
       contact_form: {enum: [paper, normalised], default: paper, description: "paper: min_j a_i b_j d_ij, plain means (paper and authors' code); normalised: weight-normalised chamfer"}
       trim: {type: number, minimum: 0, maximum: 0.5, default: 0.02}

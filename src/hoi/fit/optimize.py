@@ -68,6 +68,7 @@ class FitSettings:
     virtual_cameras: int = 8
     camera_lr_scale: float = 0.02
     eta: float = 0.05
+    max_contact_candidates: int = 256
     trim: float = 0.02
     prior_reduction: str = "per_dim"
     contact_form: str = "paper"
@@ -380,10 +381,21 @@ def _run(params: _Params, objective: Objective, phase: int, steps: int, lr: floa
                 progress(rec)
 
 
+def top_candidates(idx: np.ndarray, w: np.ndarray, n_max: int) -> tuple[np.ndarray, np.ndarray]:
+    """The ``n_max`` candidates of largest weight (ties: lower index first), indices ascending."""
+    if len(idx) <= n_max:
+        return idx, w
+    keep = np.sort(np.argsort(-w, kind="stable")[:n_max])
+    return idx[keep], w[keep]
+
+
 def contact_candidates_for(inp: FitInputs, body_vertices: np.ndarray, obj_vertices: np.ndarray, cam_R, cam_T,
-                           body_faces, obj_faces, mean_map, eta: float) -> tuple[list, list, list, list, np.ndarray]:
+                           body_faces, obj_faces, mean_map, eta: float, max_candidates: int | None = None
+                           ) -> tuple[list, list, list, list, np.ndarray]:
     """Per-frame contact candidates ``C_h``, ``C_o`` (paper): the frame's occlusion map, computed from the current
-    meshes and the detected masks, times the category's mean map, above ``eta``.
+    meshes and the detected masks, times the category's mean map, above ``eta``; with ``max_candidates``, only
+    that many of each side, those of largest weight (a CPU budget: the loss costs ``|C_h| x |C_o|`` distances per
+    frame and step; the authors use all on a GPU).
 
     Args:
         body_vertices: ``(B, Vb, 3)``, obj_vertices: ``(B, Vo, 3)`` body frame; cam_R ``(B, 3, 3)``, cam_T ``(B, 3)``.
@@ -405,6 +417,8 @@ def contact_candidates_for(inp: FitInputs, body_vertices: np.ndarray, obj_vertic
     for i in range(len(inp)):
         bi, bw = contact_candidates(cb[i], mean_map.body, eta)
         oi, ow = contact_candidates(co[i], mean_map.object, eta)
+        if max_candidates is not None:
+            (bi, bw), (oi, ow) = top_candidates(bi, bw, max_candidates), top_candidates(oi, ow, max_candidates)
         for lst, v in zip(out, (bi, bw, oi, ow)):
             lst.append(v)
         counts[i] = len(bi), len(oi)
@@ -459,7 +473,8 @@ def fit_frames(inp: FitInputs, body, template, settings: FitSettings, flow=None,
             vo = posed_object(objective.obj_verts, st)
             bi, bw, oi, ow, counts = contact_candidates_for(
                 inp, out.vertices.double().numpy(), vo.double().numpy(), st["cam_R"].double().numpy(),
-                st["cam_T"].double().numpy(), body.faces.numpy(), template.faces, mean_map, c.eta)
+                st["cam_T"].double().numpy(), body.faces.numpy(), template.faces, mean_map, c.eta,
+                c.max_contact_candidates)
             objective.set_contact(*_pad(bi, bw, body.dtype), *_pad(oi, ow, body.dtype))
         if c.uses_prior:
             gen = torch.Generator().manual_seed(int(seed))
