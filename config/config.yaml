@@ -159,4 +159,4 @@ fit:                        # post-optimisation of the test frames (paper: "Huma
 
 metrics:
   n_samples: 10000          # surface samples per mesh for the chamfer distances (the paper's 10,000)
-  prior_diagnosis: {offsets_cm: [-50, 50, 5], camera_steps: 50, lr: 0.02}
+  prior_diagnosis: {offsets_cm: [-50, 50, 10], camera_steps: 30, lr: 0.02}   # the landscape along the test ray

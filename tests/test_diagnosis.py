@@ -56,7 +56,7 @@ def test_true_item_nll_and_landscape_against_direct_evaluation(tmp_path):
     # optimised cameras can only lower the prior at every offset
     opt = prior_landscape(flow, None, X, nb, C, off, virtual_cameras=4, seed=1, camera_steps=20, lr=0.01)
     assert (opt <= land + 1e-9).all() and (opt < land).any()
-    landscape_figure(off, {"fixed": land, "optimised": opt}, tmp_path / "l.png")
+    landscape_figure(off, {("f", "fixed"): land, ("f", "optimised"): opt, ("g", "fixed"): land}, tmp_path / "l.png")
     assert (tmp_path / "l.png").stat().st_size > 0
     with pytest.raises(ValueError, match="reduction"):
         prior_landscape(flow, None, X, nb, C, off, reduction="mean")

@@ -296,8 +296,8 @@ properties:
         additionalProperties: false
         description: "the direct measures of the ablation_prior_diagnosis target (synthetic world)"
         properties:
-          offsets_cm: {type: array, items: {type: number}, minItems: 3, maxItems: 3, default: [-50, 50, 5], description: "low, high, step along the test camera's ray"}
-          camera_steps: {type: integer, minimum: 0, default: 50, description: "Adam steps on the virtual cameras at each offset (the optimised landscape)"}
+          offsets_cm: {type: array, items: {type: number}, minItems: 3, maxItems: 3, default: [-50, 50, 10], description: "low, high, step along the test camera's ray"}
+          camera_steps: {type: integer, minimum: 0, default: 30, description: "Adam steps on the virtual cameras at each offset (the optimised landscape)"}
           lr: {type: number, exclusiveMinimum: 0, default: 0.02}
         default: {}
     default: {}

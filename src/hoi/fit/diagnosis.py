@@ -102,10 +102,11 @@ def prior_landscape(flow, features: torch.Tensor | None, layouts: torch.Tensor, 
 
 
 def landscape_figure(offsets, curves: dict, path, title: str = "") -> None:
-    """Median (line) and quartiles (band) over frames of each ``(B, O)`` curve, each shifted to its value at 0.
+    """One panel per flow: median (line) and quartiles (band) over frames of each ``(B, O)`` curve, each shifted to
+    its value at offset 0.
 
     Args:
-        curves: ``{label: (B, O) array}``.
+        curves: ``{(flow label, curve label): (B, O) array}``, e.g. ``("default", "cameras fixed")``.
     """
     import matplotlib
 
@@ -116,18 +117,24 @@ def landscape_figure(offsets, curves: dict, path, title: str = "") -> None:
 
     x = 100 * np.asarray(offsets, dtype=np.float64)
     i0 = int(np.argmin(np.abs(x)))
-    fig, ax = plt.subplots(figsize=(6, 4))
-    for label, c in curves.items():
-        c = np.asarray(c, dtype=np.float64)
-        rel = c - c[:, i0:i0 + 1]
-        q1, med, q3 = np.percentile(rel, [25, 50, 75], axis=0)
-        ax.plot(x, med, label=label)
-        ax.fill_between(x, q1, q3, alpha=0.2)
-    ax.axvline(0, c="k", lw=0.8, ls=":")
-    ax.set_xlabel("object moved along the test camera's ray (cm; image unchanged)")
-    ax.set_ylabel("L_prior - L_prior(true)  (median, quartiles)")
-    ax.legend(fontsize=7)
-    ax.set_title(title or "prior landscape along the ambiguous coordinate", fontsize=9)
+    panels = list(dict.fromkeys(k[0] for k in curves))
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.6), squeeze=False)
+    for ax, panel in zip(axes[0], panels):
+        for (flow, label), c in curves.items():
+            if flow != panel:
+                continue
+            c = np.asarray(c, dtype=np.float64)
+            rel = c - c[:, i0:i0 + 1]
+            q1, med, q3 = np.percentile(rel, [25, 50, 75], axis=0)
+            ax.plot(x, med, label=label)
+            ax.fill_between(x, q1, q3, alpha=0.2)
+        ax.axvline(0, c="k", lw=0.8, ls=":")
+        ax.axhline(0, c="k", lw=0.5)
+        ax.set_title(f"flow: {panel}", fontsize=9)
+        ax.set_xlabel("object along the test camera's ray (cm)")
+        ax.legend(fontsize=7)
+    axes[0][0].set_ylabel("L_prior - L_prior(truth): median, quartiles")
+    fig.suptitle(title or "prior landscape along the ambiguous coordinate (image unchanged)", fontsize=10)
     fig.tight_layout()
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=100)
@@ -152,8 +159,8 @@ def true_layouts(truth_path, video, frame_id) -> tuple[np.ndarray, np.ndarray]:
 
 
 def category_prior_diagnosis(category: str, flows: dict, annotation_paths, detections_path, frames_dir, truth_path,
-                             out_json, out_png, offsets_cm=(-50, 50, 5), virtual_cameras: int = 8,
-                             reduction: str = "per_dim", camera_steps: int = 50, lr: float = 0.02,
+                             out_json, out_png, offsets_cm=(-50, 50, 10), virtual_cameras: int = 8,
+                             reduction: str = "per_dim", camera_steps: int = 30, lr: float = 0.02,
                              seed: int = 0) -> dict:
     """The two direct measures of each flow on a category's test frames (synthetic world: needs the truth).
 
@@ -193,7 +200,7 @@ def category_prior_diagnosis(category: str, flows: dict, annotation_paths, detec
         for steps, tag in ((0, "fixed"), (camera_steps, "optimised")):
             c = prior_landscape(flow, feats, X, N_BODY_JOINTS, C, offsets, virtual_cameras, seed,
                                 reduction, steps, lr)
-            curves[f"{label}, cameras {tag}"] = c
+            curves[(label, f"cameras {tag}")] = c
             argmin = 100 * offsets[np.argmin(c, 1)]
             rec[f"landscape_{tag}"] = {
                 "median_abs_min_offset_cm": float(np.median(np.abs(argmin))),
