@@ -576,3 +576,26 @@ def test_prior_diagnosis_table_rows_and_measures():
     n = len(CATS)
     assert mean_row[2] == f"{sum(10.0 + i for i in range(n)) / n:.2f}"
     assert mean_row[5] == f"{sum(5.0 * (i + 1) + 1 for i in range(n)) / n:.2f}"
+
+
+def test_data_scale_table_and_figure(tmp_path):
+    from hoi.metrics.summary import data_scale_figure, data_scale_markdown
+
+    base = _records()
+    recs = []
+    for n, f in ((8, 1.0), (16, 0.5)):
+        for r in base:
+            if r["method"] in ("ours", "prior"):
+                rr = {**r, "settings": {**r["settings"], "train_videos": n},
+                      "metrics": {**r["metrics"], "translation_cm": r["metrics"]["translation_cm"] * f}}
+                recs.append(rr)
+    md = data_scale_markdown(recs)
+    by = {(r["method"], r["category"]): r["metrics"]["translation_cm"] for r in base}
+    row = [ln for ln in md.splitlines() if ln.startswith("| ours | mean |")][0].split(" | ")
+    mean = sum(by[("ours", c)] for c in CATS) / len(CATS)
+    assert row[2] == f"{mean:.2f}" and row[3].rstrip(" |") == f"{mean * 0.5:.2f}"
+    assert "| 8 | 16 |" in md
+    data_scale_figure(recs, tmp_path / "ds.png")
+    assert (tmp_path / "ds.png").stat().st_size > 0
+    with pytest.raises(ValueError, match="train_videos"):
+        data_scale_markdown(base)

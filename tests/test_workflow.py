@@ -290,3 +290,31 @@ def test_no_knn_flow_or_mean_occlusion_job_lists_a_test_video_wildhoi(tmp_path):
     jobs = planned_inputs(snakemake("-n", "knns", "occlusions", str(tmp_path / f"r/flow/{CAT}.pt"), config_file=cfg))
     assert {r for r, _ in jobs} >= {"knn", "mean_occlusion", "flow"}
     assert _test_video_files(jobs, {CAT: ["0004_000"]}) == {}
+
+
+def test_data_scale_dag_learns_from_nested_train_subsets_and_never_a_test_video(tmp_path):
+    from hoi.config import load_config_file, world_settings
+    from hoi.synth.split import synthetic_videos
+
+    cfg = load_config_file(ROOT / "config/config.yaml", ROOT / "workflow/schemas/config.schema.yaml")
+    ds = yaml.safe_load((ROOT / "config/data_scale.yaml").read_text())
+    cfg = {**cfg, "world": {**cfg["world"], "defaults": {**cfg["world"]["defaults"], **ds["world"]["defaults"]}}}
+    splits = {c: synthetic_videos(world_settings(cfg, c)["videos"], cfg["seed"], c) for c in ds["categories"]}
+    proc = snakemake("-n", "ablation_data_scale", config_file=ROOT / "config/data_scale.yaml",
+                     results=str(tmp_path / "r"))
+    jobs = planned_inputs(proc)
+    assert _test_video_files(jobs, {c: [v for v, s in sp.items() if s == "test"] for c, sp in splits.items()}) == {}
+    used = {}  # (category, N) -> the train videos its KNN job reads
+    for rule, inputs in jobs:
+        if rule == "knn":
+            knn_out = [p for p in inputs if "/annotations/" in p]
+            c = Path(knn_out[0]).parts[-2]
+            used[(c, len(knn_out))] = {Path(p).stem for p in knn_out}
+    for c in ds["categories"]:
+        sizes = sorted(n for cc, n in used if cc == c)
+        assert sizes == [8, 16, 32, 64]
+        for a, b in zip(sizes, sizes[1:]):
+            assert used[(c, a)] < used[(c, b)]  # nested
+        assert used[(c, 64)] == {v for v, s in splits[c].items() if s == "train"}
+    counts = {r: sum(j[0] == r for j in jobs) for r in ("flow", "mean_occlusion", "metrics")}
+    assert counts == {"flow": 12, "mean_occlusion": 12, "metrics": 24}

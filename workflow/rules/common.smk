@@ -5,6 +5,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(workflow.basedir) / "src"))  # the library, also when not pip-installed
 
 import hoi.config
+import hoi.seeding
 import hoi.tracking
 from hoi.synth.split import synthetic_videos, read_manifest
 
@@ -26,6 +27,9 @@ TRACKING = {
 wildcard_constraints:
     category="|".join(CATEGORIES),
     video=r"[A-Za-z0-9_\-\.]+",
+    # the train subset of the data-scale ablation: "" (all train videos) or scale/n<N>/ (the first N of a seeded
+    # order of the train videos); it prefixes the paths of the stages that learn from train videos and of the fits
+    subset=r"(|scale/n[0-9]+/)",
 
 
 def R(path):
@@ -105,9 +109,23 @@ def all_occlusion():
     ]
 
 
+def train_videos(category, subset=""):
+    """The train videos a model-building job reads: all of them, or for ``subset = scale/n<N>/`` the first ``N`` of
+    a seeded order (nested: a larger subset holds every smaller one)."""
+    train = videos(category, "train")
+    if not subset:
+        return train
+    n = int(subset.strip("/").split("/")[1][1:])
+    if n > len(train):
+        raise ValueError(f"data scale: {category} has {len(train)} train videos, fewer than the {n} asked for "
+                         "(render more: world.per_category.<category>.videos.train, as config/data_scale.yaml does)")
+    order = hoi.seeding.rng(config["seed"], "data-scale", category).permutation(len(train))
+    return sorted(train[int(i)] for i in order[:n])
+
+
 def knn_inputs(wc):
     """Inputs of a KNN job: the train videos' annotations and frames, and the world's truth when synthetic."""
-    train = videos(wc.category, "train")
+    train = train_videos(wc.category, getattr(wc, "subset", ""))
     inputs = {
         "annotations": [R(f"annotations/{wc.category}/{v}.parquet") for v in train],
         "frames": [R(f"frames/{wc.category}/{v}.parquet") for v in train] if SOURCE != "wildhoi" else [],
@@ -120,10 +138,10 @@ def knn_inputs(wc):
 def flow_inputs(wc):
     """Inputs of a flow job: the KNN table, the train videos' annotations and frames (for the crops). No test
     video: the flow validates on held-out train videos (flow.validation_videos)."""
-    c = wc.category
-    train = videos(c, "train")
+    c, subset = wc.category, getattr(wc, "subset", "")
+    train = train_videos(c, subset)
     return {
-        "knn": R(f"knn/{c}.parquet"),
+        "knn": R(f"{subset}knn/{c}.parquet"),
         "train": [R(f"annotations/{c}/{v}.parquet") for v in train],
         "frames": [R(f"frames/{c}/{v}.parquet") for v in train] if SOURCE != "wildhoi" else [],
     }
@@ -181,10 +199,14 @@ def _fit_settings_without_flow(wc):
     return s
 
 
-def method_flow(method, category):
-    """The flow a method's prior uses: flow/{category}.pt, or a variant's flow/{variant}/{category}.pt."""
+def method_flow(method, category, subset=""):
+    """The flow a method's prior uses: flow/{category}.pt, or a variant's flow/{variant}/{category}.pt (with a
+    data-scale ``subset``: {subset}flow/{category}.pt; variants are not trained on subsets)."""
     variant = fit_settings(method, category)["flow"]
-    return R(f"flow/{category}.pt") if variant is None else R(f"flow/{variant}/{category}.pt")
+    if variant is not None and subset:
+        raise ValueError(f"config: data_scale.methods: {method!r} uses the flow variant {variant!r}; the data-scale "
+                         "ablation trains the default flow only")
+    return R(f"{subset}flow/{category}.pt") if variant is None else R(f"flow/{variant}/{category}.pt")
 
 
 def method_flow_supervision(method, category):
@@ -198,16 +220,16 @@ def method_flow_supervision(method, category):
 
 def fit_inputs(wc):
     s = fit_settings(wc.method, wc.category)
-    c = wc.category
+    c, subset = wc.category, wc.subset
     inputs = {
         "annotations": [R(f"annotations/{c}/{v}.parquet") for v in videos(c, "test")],
         "detections": R(f"world/{c}/detections.parquet"),
     }
     if s["lambda_prior"] > 0 and s["interaction"] == "wildhoi":
-        inputs["flow"] = method_flow(wc.method, c)
+        inputs["flow"] = method_flow(wc.method, c, subset)
         inputs["frames"] = [R(f"frames/{c}/{v}.parquet") for v in videos(c, "test")]
     if s["lambda_contact"] > 0 and s["interaction"] == "wildhoi":
-        inputs["mean"] = R(f"occlusion/{c}.mean.npz")
+        inputs["mean"] = R(f"{subset}occlusion/{c}.mean.npz")
     if s["interaction"] == "oracle":  # the prior diagnosis's upper bound: the true layout as the target
         inputs["truth"] = R(f"world/{c}/gt.parquet")
     return inputs
@@ -218,11 +240,24 @@ def fits(methods):
 
 
 def metric_settings(wc):
-    """The settings the tables select rows by (see hoi.metrics.summary)."""
+    """The settings the tables select rows by (see hoi.metrics.summary); with a data-scale subset, also the number
+    of train videos the prior and the mean occlusion map were learned from."""
     s = fit_settings(wc.method, wc.category)
-    return {"lambda_prior": s["lambda_prior"], "lambda_contact": s["lambda_contact"],
-            "interaction": s["interaction"], "virtual_cameras": s["virtual_cameras"],
-            "flow_supervision": method_flow_supervision(wc.method, wc.category)}
+    out = {"lambda_prior": s["lambda_prior"], "lambda_contact": s["lambda_contact"],
+           "interaction": s["interaction"], "virtual_cameras": s["virtual_cameras"],
+           "flow_supervision": method_flow_supervision(wc.method, wc.category)}
+    if wc.subset:
+        out["train_videos"] = len(train_videos(wc.category, wc.subset))
+    return out
+
+
+DATA_SCALE = config["data_scale"]
+
+
+def data_scale_records():
+    """The data-scale ablation's metric records: every (train-video count, method, category)."""
+    return [R(f"scale/n{n}/metrics/{m}/{c}.json") for n in DATA_SCALE["train_videos"]
+            for m in DATA_SCALE["methods"] for c in DATA_SCALE["categories"]]
 
 
 def metric_records(methods):
@@ -282,7 +317,8 @@ def job_tracking(rule_name, key=None):
     """A job's tracking params: the store, plus the JSON file its MLflow run is recorded to and imported from
     when the workflow ends (importing MLflow in every job would cost ~3 s a job). The file is named by ``key``,
     else by the job's wildcards."""
-    return lambda wc: {**TRACKING, "record": R(f"tracking/records/{rule_name}/{key or '/'.join(wc)}.json")}
+    name = lambda wc: key or "/".join(v.strip("/") for v in wc if v)  # noqa: E731
+    return lambda wc: {**TRACKING, "record": R(f"tracking/records/{rule_name}/{name(wc)}.json")}
 
 
 def import_tracking_records():

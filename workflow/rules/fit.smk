@@ -10,7 +10,7 @@ rule fit:
     input:
         unpack(fit_inputs),
     output:
-        R("fit/{method}/{category}.parquet"),
+        R("{subset}fit/{method}/{category}.parquet"),
     params:
         settings=_fit_settings_without_flow,
         frames_dir=lambda wc: R(f"frames/{wc.category}"),
@@ -18,7 +18,7 @@ rule fit:
         seed=config["seed"],
         tracking=job_tracking("fit"),
     log:
-        R("logs/fit/{method}/{category}.log"),
+        R("logs/{subset}fit/{method}/{category}.log"),
     threads: 1
     conda:
         "../envs/hoi.yaml"

@@ -15,18 +15,18 @@ rule flow:
     input:
         unpack(lambda wc: flow_job_inputs(wc)),
     output:
-        model=R("flow/{category}.pt"),
-        curve=R("flow/{category}.curve.png"),
-        cameras=R("flow/{category}.cameras.png"),
+        model=R("{subset}flow/{category}.pt"),
+        curve=R("{subset}flow/{category}.curve.png"),
+        cameras=R("{subset}flow/{category}.cameras.png"),
     params:
         settings=lambda wc: variant_settings(config, wc.category),
         variant="default",
         seed=config["seed"],
         frames_dir=lambda wc: R(f"frames/{wc.category}"),
-        checkpoint=lambda wc: R(f"flow/{wc.category}.checkpoint.pt"),
+        checkpoint=lambda wc: R(f"{wc.subset}flow/{wc.category}.checkpoint.pt"),
         tracking=job_tracking("flow"),
     log:
-        R("logs/flow/{category}.log"),
+        R("logs/{subset}flow/{category}.log"),
     threads: 1
     priority: 10  # the fits with the prior wait for it
     conda:

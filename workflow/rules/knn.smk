@@ -6,15 +6,15 @@ rule knn:
     input:
         unpack(knn_inputs),
     output:
-        table=R("knn/{category}.parquet"),
-        gallery=R("knn/{category}.gallery.png"),
+        table=R("{subset}knn/{category}.parquet"),
+        gallery=R("{subset}knn/{category}.gallery.png"),
     params:
         settings=lambda wc: stage_settings("knn", wc.category),
         seed=config["seed"],
         frames_dir=lambda wc: R(f"frames/{wc.category}"),
         tracking=job_tracking("knn"),
     log:
-        R("logs/knn/{category}.log"),
+        R("logs/{subset}knn/{category}.log"),
     threads: 1  # a few seconds; more threads (snakemake --set-threads knn=N) would hold back the other jobs
     priority: 10  # on the path to the flow and the fits: start it as soon as a category's annotations are done
     conda:

@@ -25,14 +25,14 @@ rule init_metrics:
 
 rule metrics:
     input:
-        fit=R("fit/{method}/{category}.parquet"),
+        fit=R("{subset}fit/{method}/{category}.parquet"),
         init=R("metrics/init/{category}.json"),
         truth=R("world/{category}/gt.parquet"),
         frames=lambda wc: [R(f"frames/{wc.category}/{v}.parquet") for v in videos(wc.category, "test")],
     output:
-        record=R("metrics/{method}/{category}.json"),
-        frames=R("metrics/{method}/{category}.frames.csv"),
-        figure=R("metrics/{method}/{category}.png"),
+        record=R("{subset}metrics/{method}/{category}.json"),
+        frames=R("{subset}metrics/{method}/{category}.frames.csv"),
+        figure=R("{subset}metrics/{method}/{category}.png"),
     params:
         settings=metric_settings,
         frames_dir=lambda wc: R(f"frames/{wc.category}"),
@@ -41,7 +41,7 @@ rule metrics:
         n_samples=config["metrics"]["n_samples"],
         tracking=job_tracking("metrics"),
     log:
-        R("logs/metrics/{method}/{category}.log"),
+        R("logs/{subset}metrics/{method}/{category}.log"),
     conda:
         "../envs/hoi.yaml"
     script:
@@ -124,3 +124,24 @@ rule prior_diagnosis_summary:
         "../envs/hoi.yaml"
     script:
         "../scripts/prior_diagnosis_summary.py"
+
+
+# More 2D data, a better prior? The same test videos, the prior and the mean occlusion maps learned from the first
+# N train videos (data_scale.train_videos) of a few categories (config/data_scale.yaml renders enough of them).
+rule data_scale_summary:
+    input:
+        data_scale_records(),
+    output:
+        md=R("metrics/ablation_data_scale.md"),
+        png=R("metrics/ablation_data_scale.png"),
+    log:
+        R("logs/summary/ablation_data_scale.log"),
+    conda:
+        "../envs/hoi.yaml"
+    script:
+        "../scripts/data_scale_summary.py"
+
+
+rule ablation_data_scale:
+    input:
+        R("metrics/ablation_data_scale.md"),

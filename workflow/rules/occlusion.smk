@@ -21,15 +21,15 @@ if SOURCE == "wildhoi":
 
 rule mean_occlusion:
     input:
-        lambda wc: [R(f"occlusion/{wc.category}/{v}.parquet") for v in videos(wc.category, "train")],
+        lambda wc: [R(f"occlusion/{wc.category}/{v}.parquet") for v in train_videos(wc.category, wc.subset)],
     output:
-        npz=R("occlusion/{category}.mean.npz"),
-        png=R("occlusion/{category}.mean.png"),
+        npz=R("{subset}occlusion/{category}.mean.npz"),
+        png=R("{subset}occlusion/{category}.mean.png"),
     params:
         body=config["body"],
         tracking=job_tracking("mean_occlusion"),
     log:
-        R("logs/mean_occlusion/{category}.log"),
+        R("logs/{subset}mean_occlusion/{category}.log"),
     conda:
         "../envs/hoi.yaml"
     script:

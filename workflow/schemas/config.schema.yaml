@@ -286,6 +286,19 @@ properties:
         additionalProperties: {type: array, items: {type: string}, uniqueItems: true}
         default: {}
     default: {}
+  data_scale:
+    type: object
+    additionalProperties: false
+    description: "the ablation_data_scale target: the prior learned from N train videos of a few categories"
+    properties:
+      categories:
+        type: array
+        items: {enum: [barbell, baseball_bat, basketball, bicycle, cello, skateboard, tennis_racket, violin]}
+        uniqueItems: true
+        default: [bicycle, cello, skateboard]
+      train_videos: {type: array, items: {type: integer, minimum: 3}, uniqueItems: true, minItems: 1, default: [8, 16, 32, 64]}
+      methods: {type: array, items: {type: string}, uniqueItems: true, minItems: 1, default: [ours, prior]}
+    default: {}
   metrics:
     type: object
     additionalProperties: false

@@ -1,0 +1,14 @@
+# The data-scale ablation (snakemake --cores 2 --configfile config/data_scale.yaml ablation_data_scale): three
+# categories rendered with 64 train videos and 2 test videos each, the prior and the mean
+# occlusion maps learned from 8, 16, 32 and 64 of them, the same test videos for all.
+results: results-data-scale
+categories: [bicycle, cello, skateboard]
+world:
+  defaults:
+    videos: {train: 64, test: 2}
+data_scale:
+  categories: [bicycle, cello, skateboard]
+  train_videos: [8, 16, 32, 64]
+  methods: [ours, prior]
+fit:
+  run: [isolation]
