@@ -1,4 +1,5 @@
 # Helpers shared by the rules: config validation, paths under the results root, video lists, params.
+import re
 import sys
 from pathlib import Path
 
@@ -115,7 +116,7 @@ def train_videos(category, subset=""):
     train = videos(category, "train")
     if not subset:
         return train
-    n = int(subset.strip("/").split("/")[1][1:])
+    n = int(re.fullmatch(r"scale.n(\d+).", subset).group(1))
     if n > len(train):
         raise ValueError(f"data scale: {category} has {len(train)} train videos, fewer than the {n} asked for "
                          "(render more: world.per_category.<category>.videos.train, as config/data_scale.yaml does)")
@@ -317,7 +318,7 @@ def job_tracking(rule_name, key=None):
     """A job's tracking params: the store, plus the JSON file its MLflow run is recorded to and imported from
     when the workflow ends (importing MLflow in every job would cost ~3 s a job). The file is named by ``key``,
     else by the job's wildcards."""
-    name = lambda wc: key or "/".join(v.strip("/") for v in wc if v)  # noqa: E731
+    name = lambda wc: key or str(Path(*[v for v in wc if v]))  # noqa: E731
     return lambda wc: {**TRACKING, "record": R(f"tracking/records/{rule_name}/{name(wc)}.json")}
 
 
