@@ -264,7 +264,7 @@ def test_no_knn_flow_or_mean_occlusion_job_lists_a_test_video_synthetic(tmp_path
     jobs = planned_inputs(proc)
     counts = {r: sum(j[0] == r for j in jobs) for r in MODEL_RULES}
     assert counts["knn"] == 8 and counts["knn_gt"] == 8 and counts["flow"] == 8 and counts["mean_occlusion"] == 8
-    assert counts["flow_variant"] == 8 * 3
+    assert counts["flow_variant"] == 8 * len(cfg["flow"]["variants"])
     assert _test_video_files(jobs, test_videos) == {}
     # the check itself sees a test video's file where one is listed: the fits read them
     fits = [(r if r != "fit" else "flow", i) for r, i in jobs]
