@@ -370,3 +370,24 @@ def test_fit_inputs_reject_bad_arrays(anny_body):
         FitInputs(**{**kw, "keypoints": np.zeros((1, 21, 2))})
     with pytest.raises(ValueError, match="in front of the camera"):
         FitInputs(**{**kw, "init_cam_T": np.array([[0.0, 0.0, -1.0]])})
+
+
+def test_fit_settings_defaults_agree_with_the_config_schema():
+    """One value per default: the dataclass and the schema must not disagree (nor the embedded config)."""
+    from dataclasses import fields
+    from pathlib import Path
+
+    import yaml
+
+    root = Path(__file__).resolve().parents[1]
+    props = yaml.safe_load((root / "workflow/schemas/config.schema.yaml").read_text())["$defs"]["fit_settings"][
+        "properties"]
+    config = yaml.safe_load((root / "config/config.yaml").read_text())["fit"]["defaults"]
+    checked = 0
+    for f in fields(FitSettings):
+        if f.name in props and "default" in props[f.name]:
+            assert props[f.name]["default"] == f.default, f.name
+            checked += 1
+        if f.name in config:
+            assert config[f.name] == f.default, f"config/config.yaml fit.defaults.{f.name}"
+    assert checked >= 20
