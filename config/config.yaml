@@ -135,8 +135,10 @@ fit:                        # post-optimisation of the test frames (paper: "Huma
     contact: {lambda_prior: 0.0}
     prior: {lambda_contact: 0.0}
     ours: {}
-    phosa: {interaction: phosa, lambda_prior: 0.0, lambda_contact: 0.0, lambda_coarse: 0.1, lambda_fine: 1.0,
-            lambda_depth: 0.5}
+    # PHOSA's coarse / fine interaction and ordinal depth terms at the weights of the authors' PHOSA baseline
+    # (optimize_with_phosa.py: inter 1, inter_part 1, depth 0.01); part pairs: src/hoi/fit/phosa_parts.yaml
+    phosa: {interaction: phosa, lambda_prior: 0.0, lambda_contact: 0.0, lambda_coarse: 1.0, lambda_fine: 1.0,
+            lambda_depth: 0.01}
     ours_m1: {virtual_cameras: 1}
     ours_m4: {virtual_cameras: 4}
     ours_m16: {virtual_cameras: 16}
