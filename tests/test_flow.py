@@ -645,8 +645,8 @@ def test_the_flow_validates_on_held_out_train_videos_and_never_reads_a_test_vide
     assert validation_videos(table, 1, 0, "basketball") == [held]
     two = validation_videos(table, 2, 0, "basketball")
     assert len(set(two)) == 2 and set(two) <= {"v0", "v1", "v2", "v3"}
-    with pytest.raises(ValueError, match="too few to hold 3 out"):
-        validation_videos(table, 3, 0, "basketball")
+    three = validation_videos(table, 3, 0, "basketball")  # 4 videos: two stay to train on
+    assert len(three) == 2 and validation_videos(table, 3, 0, "basketball", min_train=4) == []
     assert validation_videos(table, 0, 0, "basketball") == []
     sub = subset_knn(table, np.array([v != held for v in table["video"]]))
     kept_ids = np.flatnonzero([v != held for v in table["video"]])

@@ -146,7 +146,8 @@ def validation_videos(knn: dict, n: int, seed: int, category: str, min_train: in
     items in the KNN table (sorted). Their items and every copy of them (flips, relabellings) leave the training
     set; the test videos are never read (no test data chooses the model). ``n = 0``: no validation.
 
-    Raises ValueError when fewer than ``n + min_train`` videos have items.
+    With fewer than ``n + min_train`` videos, as many are held out as leave ``min_train`` to train on (none for
+    ``min_train`` videos or fewer: the flow then keeps its last weights), with a warning.
     """
     from hoi.seeding import rng as make_rng
 
@@ -154,8 +155,13 @@ def validation_videos(knn: dict, n: int, seed: int, category: str, min_train: in
         return []
     vids = sorted(set(np.asarray(knn["video"]).astype(str).tolist()))
     if len(vids) < n + min_train:
-        raise ValueError(f"{category}: {len(vids)} train videos with kept frames, too few to hold {n} out for "
-                         f"validation and train on at least {min_train} (set flow.validation_videos lower)")
+        fewer = max(0, len(vids) - min_train)
+        log.warning("%s: %d train videos with kept frames, too few to hold %d out for validation and train on %d; "
+                    "holding %d out%s", category, len(vids), n, min_train, fewer,
+                    " (no validation: the last weights are kept)" if fewer == 0 else "")
+        n = fewer
+        if n == 0:
+            return []
     pick = make_rng(seed, "flow", "holdout", category).choice(len(vids), size=n, replace=False)
     return sorted(vids[int(i)] for i in pick)
 
