@@ -228,6 +228,8 @@ def category_flow(category: str, knn_path, train_annotations: Sequence, frames_d
         vcrops = np.stack([_crop(images, val_boxes, v, f, False, S) for v, f in keys]) if need_crops else None
         val = FlowData(x=vx, crops=vcrops, neighbours=np.zeros((len(vx), 0), np.int64),
                        distances=np.zeros((len(vx), 0), np.float32))
+    if val is None:  # no validation: no early stopping, the last weights
+        train_kw = {**train_kw, "patience": None}
     n_obj = X.shape[1] - 1 - 22
     model_cfg = FlowConfig(dim=item_dim(n_obj), **model_kw)
     train_cfg = TrainConfig(seed=seed, **train_kw)
