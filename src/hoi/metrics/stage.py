@@ -61,7 +61,8 @@ def category_metrics(category: str, method: str, fit_path, truth_path, out_json,
 
     Args:
         settings: the method's settings as the tables select rows by them: ``lambda_prior``, ``lambda_contact``,
-            ``interaction``, ``virtual_cameras``, ``flow_supervision``.
+            ``interaction``, ``virtual_cameras``, ``flow_supervision`` (and, in the data-scale ablation,
+            ``train_videos``).
         init_path: the category's :func:`init_metrics` record (the initial estimate is shared by every method
             and scored once); None scores it here.
     Returns:
@@ -84,7 +85,9 @@ def category_metrics(category: str, method: str, fit_path, truth_path, out_json,
     rows, summary = evaluate_fit(table_frame(fit), table_frame(truth), body, template, seed=seed, n_samples=n_samples,
                                  estimates=("final",) if init is not None else ("final", "init"))
     record = {"method": method, "category": category, "frames": summary["frames"],
-              "settings": {k: settings[k] for k in SETTING_KEYS}, "metrics": summary["metrics"],
+              "settings": {**{k: settings[k] for k in SETTING_KEYS},
+                           **({"train_videos": settings["train_videos"]} if "train_videos" in settings else {})},
+              "metrics": summary["metrics"],
               "init_metrics": init["init_metrics"] if init is not None else summary["init_metrics"],
               "fit_seconds_per_frame": meta.get("seconds_per_frame")}
     write_json(out_json, record)
