@@ -6,6 +6,9 @@ categories: [bicycle, cello, skateboard]
 world:
   defaults:
     videos: {train: 64, test: 2}
+flow:
+  defaults:
+    max_steps: 4000   # every subset may train to its held-out NLL's early stop (900 cut the larger sets short)
 data_scale:
   categories: [bicycle, cello, skateboard]
   train_videos: [8, 16, 32, 64]
