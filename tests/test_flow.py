@@ -584,6 +584,14 @@ def test_3d_and_2d_gt_supervision_train_from_their_sources(tmp_path):
     # 2d-gt: the gt-mode table's neighbours (same archetype, other videos)
     gt_table, gt_meta = read_knn(tmp_path / "knn_gt.parquet")
     assert gt_meta["mode"] == "gt"
+    # the same anchor rows as the 2d-knn table, flips included; a mirrored row's neighbours are mirrored rows
+    plain, _ = read_knn(tmp_path / "knn.parquet")
+    rows = lambda t: list(zip(t["video"], t["frame_id"].tolist(), t["kind"]))  # noqa: E731
+    assert rows(gt_table) == rows(plain) and any(k.startswith("flip") for k in gt_table["kind"])
+    assert (gt_table["neighbours"] >= 0).any()
+    for i, nb in enumerate(gt_table["neighbours"]):
+        for j in nb[nb >= 0]:
+            assert gt_table["kind"][j].startswith("flip") == gt_table["kind"][i].startswith("flip")
     s = run("knn_gt.parquet", "gt", settings={"supervision": "2d-gt"})
     held = [v != s["validation"] for v in gt_table["video"]]  # one train video validates
     assert s["steps"] == 6 and s["items"] == sum(held) and flow_metadata(tmp_path / "gt.pt")["knn_mode"] == "gt"

@@ -4,7 +4,8 @@
   KNN table built in the ``paper`` (or ``plain``) mode; weight ``w(d)`` of the ray distance.
 - ``2d-gt``: the same, from the KNN table built in the ``gt`` mode (synthetic world: the frames of the same
   interaction archetype in other videos, nearest by true 3D layout; ``knn/gt/{category}.parquet``); still 2D
-  supervision (the neighbours' own annotated 2.5D items), weight ``w(d)`` of their ray distance.
+  supervision (the neighbours' own annotated 2.5D items), weight ``w(d)`` of their ray distance. Its rows are the
+  ``2d-knn`` table's (flips and relabellings included), so the three supervisions train on the same anchors.
 - ``3d``: the anchors of the ``2d-knn`` table, each with ``n_views`` virtual views of its *true* 3D keypoints
   (the world's ``joints_3d`` and ``obj_kps_3d`` in the body frame, relabelled and mirrored like the anchor row:
   :func:`anchor_layouts`), seen from the annotated camera centres of random train items (the camera distribution of the train

@@ -63,16 +63,21 @@ def category_knn(category: str, annotation_paths: Sequence, out_path, settings: 
     names = item_keypoint_names(category)
     perms = item_permutations(category) if settings["permutations"] else None
     mode = settings["mode"]
-    flip = settings["flip"] and mode != "gt"
-    X, source, kind = augment(items["x25d"], names, perms, flip=flip)
+    X, source, kind = augment(items["x25d"], names, perms, flip=settings["flip"])
     video = items["video"][source]
     frame_id = items["frame_id"][source]
     if mode == "gt":
+        from hoi.flow.supervision import anchor_layouts
+
         if truth_path is None:
             raise ValueError(f"{category}: knn mode 'gt' needs the synthetic world's ground truth")
         arch, layouts = truth_labels(truth_path, items["video"], items["frame_id"])
-        res = gt_neighbours(layouts[source], arch[source], video, settings["k"], items=X,
-                            max_distance=None, shrink_k=settings["shrink_k"])
+        # the same anchors as the other modes (flips and relabellings included): a row's true layout is mirrored
+        # and relabelled like its item, and a mirrored row's archetype is the mirror image of its frame's
+        rows = anchor_layouts(layouts[source], kind, names, perms)
+        row_arch = np.array([f"{a}|mirrored" if "flip" in k else str(a) for a, k in zip(arch[source], kind)])
+        res = gt_neighbours(rows, row_arch, video, settings["k"], items=X, max_distance=None,
+                            shrink_k=settings["shrink_k"])
     else:
         res = nn_descent(X, settings["k"], mode, n_iters=settings["n_iters"], delta=settings["delta"],
                          similarity_threshold=settings["similarity_threshold"], alpha=settings["alpha"],
