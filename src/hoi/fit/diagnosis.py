@@ -19,10 +19,10 @@ import numpy as np
 import torch
 
 from hoi.fit import losses as L
+from hoi.fit.optimize import draw_virtual_cameras
 from hoi.geometry import points_to_25d
 
-__all__ = ["along_ray", "category_prior_diagnosis", "landscape_figure", "prior_landscape", "true_item_nll",
-           "true_layouts"]
+__all__ = ["along_ray", "category_prior_diagnosis", "landscape_figure", "prior_landscape", "true_item_nll"]
 
 N_BODY_JOINTS = 22
 
@@ -81,11 +81,7 @@ def prior_landscape(flow, features: torch.Tensor | None, layouts: torch.Tensor, 
     off = torch.as_tensor(np.asarray(offsets), dtype=layouts.dtype)
     X = along_ray(layouts, n_body, test_centres, off)  # (B, O, n, 3)
     B, O = X.shape[:2]
-    gen = torch.Generator().manual_seed(int(seed))
-    with torch.no_grad():
-        s = (flow.sample(virtual_cameras, features=features, generator=gen) if features is not None else
-             flow.sample(virtual_cameras, generator=gen).expand(B, -1, -1))
-    cams0 = s.reshape(B, virtual_cameras, -1)[..., -3:].to(layouts.dtype)
+    cams0 = draw_virtual_cameras(flow, features, B, virtual_cameras, seed).to(layouts.dtype)
     cams = cams0[:, None].expand(B, O, virtual_cameras, 3).reshape(B * O, virtual_cameras, 3).clone()
     feats = None if features is None else features[:, None].expand(B, O, features.shape[-1]).reshape(B * O, -1)
     Xf = X.reshape(B * O, *X.shape[2:])
@@ -141,23 +137,6 @@ def landscape_figure(offsets, curves: dict, path, title: str = "") -> None:
     plt.close(fig)
 
 
-def true_layouts(truth_path, video, frame_id) -> tuple[np.ndarray, np.ndarray]:
-    """The true layouts ``(B, n, 3)`` (22 joints then the object keypoints, body frame) and camera centres
-    ``(B, 3)`` of the frames ``(video, frame_id)`` from the synthetic world's ``gt.parquet``."""
-    from hoi.io import read_table
-
-    gt, _ = read_table(truth_path, "world_gt", columns=["video", "frame_id", "joints_3d", "obj_kps_3d", "cam_R",
-                                                         "cam_T"])
-    pos = {(str(v), int(f)): i for i, (v, f) in enumerate(zip(gt["video"], gt["frame_id"]))}
-    missing = [(v, int(f)) for v, f in zip(video, frame_id) if (str(v), int(f)) not in pos]
-    if missing:
-        raise ValueError(f"{truth_path}: no truth for frames {missing[:5]}")
-    rows = [pos[(str(v), int(f))] for v, f in zip(video, frame_id)]
-    X = np.concatenate([np.asarray(gt["joints_3d"])[rows], np.asarray(gt["obj_kps_3d"])[rows]], 1)
-    C = -np.einsum("bji,bj->bi", np.asarray(gt["cam_R"])[rows], np.asarray(gt["cam_T"])[rows])
-    return X.astype(np.float64), C.astype(np.float64)
-
-
 def category_prior_diagnosis(category: str, flows: dict, annotation_paths, detections_path, frames_dir, truth_path,
                              out_json, out_png, offsets_cm=(-50, 50, 10), virtual_cameras: int = 8,
                              reduction: str = "per_dim", camera_steps: int = 30, lr: float = 0.02,
@@ -176,20 +155,23 @@ def category_prior_diagnosis(category: str, flows: dict, annotation_paths, detec
 
     from hoi.fit.stage import load_fit_inputs
     from hoi.flow.model import load_flow
+    from hoi.flow.supervision import true_layouts
     from hoi.io import atomic_path
 
     lo, hi, step = offsets_cm
     offsets = np.arange(lo, hi + step / 2, step) / 100.0
     i0 = int(np.argmin(np.abs(offsets)))
     out, curves = {"category": category, "offsets_cm": (100 * offsets).round(6).tolist(), "flows": {}}, {}
+    inputs = {}  # the test frames (and the truth) by crop size: read once for flows that share it
     for label, path in flows.items():
         flow = load_flow(path).double().eval()
         for p in flow.parameters():
             p.requires_grad_(False)
         crop = flow.config.image_size if flow.config.condition == "image" else None
-        inp = load_fit_inputs(category, annotation_paths, detections_path, frames_dir, crop, 4, seed)
-        Xn, Cn = true_layouts(truth_path, inp.video, inp.frame_id)
-        X, C = torch.as_tensor(Xn), torch.as_tensor(Cn)
+        if crop not in inputs:
+            inp = load_fit_inputs(category, annotation_paths, detections_path, frames_dir, crop, 4, seed)
+            inputs[crop] = (inp, *map(torch.as_tensor, true_layouts(truth_path, inp.video, inp.frame_id)))
+        inp, X, C = inputs[crop]
         feats = None
         if crop is not None:
             with torch.no_grad():

@@ -314,13 +314,11 @@ class Objective:
             terms["J"] = c.lambda_j * L.joint_loss(joints_cam, self.K, self.kp, self.conf)
             terms["norm"] = c.lambda_norm * L.norm_loss(params.body_pose, self.init_pose, params.betas,
                                                         self.init_betas, c.pose_weight, c.shape_weight)
-        kp_obj = posed_object(self.kp_obj, st)
+        X = torch.cat([out.joints, posed_object(self.kp_obj, st)], 1)  # the keypoint layout, body frame
         if c.interaction == "oracle" and c.lambda_layout > 0:
-            # the mean squared distance (m^2) of the fitted keypoints to the true layout, both in the body frame
-            X = torch.cat([out.joints, kp_obj], 1)
+            # the mean squared distance (m^2) of the fitted keypoints to the true layout
             terms["layout"] = c.lambda_layout * ((X - self.target_layout) ** 2).sum(-1).mean(-1)
         if c.uses_prior:
-            X = torch.cat([out.joints, kp_obj], 1)
             terms["prior"] = c.lambda_prior * L.prior_loss(self.flow, self.features, X, params.cameras,
                                                            c.prior_reduction)
         if need_v:
@@ -425,6 +423,17 @@ def contact_candidates_for(inp: FitInputs, body_vertices: np.ndarray, obj_vertic
     return (*out, counts)
 
 
+def draw_virtual_cameras(flow, features: torch.Tensor | None, B: int, m: int, seed: int) -> torch.Tensor:
+    """``m`` virtual camera centres per frame drawn from the flow (the ``t_cam`` rows of its samples), seeded:
+    ``(B, m, 3)``, each frame's own memory. ``features``: ``(B, C)`` condition features, or None (one draw shared
+    by every frame)."""
+    gen = torch.Generator().manual_seed(int(seed))
+    with torch.no_grad():
+        x = flow.sample(m, features=features, generator=gen) if features is not None else \
+            flow.sample(m, generator=gen).expand(B, -1, -1)
+    return x.reshape(B, m, -1)[..., -3:].clone()
+
+
 def fit_frames(inp: FitInputs, body, template, settings: FitSettings, flow=None, mean_map=None, phosa_pairs=None,
                seed: int = 0, progress: Callable | None = None) -> FitResult:
     """Fit ``B`` test frames with one method (see the module docstring for the parameters and phases).
@@ -477,11 +486,8 @@ def fit_frames(inp: FitInputs, body, template, settings: FitSettings, flow=None,
                 c.max_contact_candidates)
             objective.set_contact(*_pad(bi, bw, body.dtype), *_pad(oi, ow, body.dtype))
         if c.uses_prior:
-            gen = torch.Generator().manual_seed(int(seed))
-            x = flow.sample(c.virtual_cameras, features=features, generator=gen) if features is not None else \
-                flow.sample(c.virtual_cameras, generator=gen).expand(len(inp), -1, -1)
             params.cameras = torch.nn.Parameter(
-                x.reshape(len(inp), c.virtual_cameras, -1)[..., -3:].to(body.dtype).clone())  # own memory per frame
+                draw_virtual_cameras(flow, features, len(inp), c.virtual_cameras, seed).to(body.dtype))
     _run(params, objective, 2, c.steps_relative, c.lr, history, progress, c.steps_object)
     _run(params, objective, 3, c.steps_all, c.lr, history, progress, c.steps_object + c.steps_relative)
 

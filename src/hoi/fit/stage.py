@@ -201,7 +201,7 @@ def category_fit(category: str, method: str, settings: dict, annotation_paths: S
     crop = flow.config.image_size if (flow is not None and flow.config.condition == "image") else None
     inp = load_fit_inputs(category, annotation_paths, detections_path, frames_dir, crop, n_corr, seed)
     if cfg.interaction == "oracle":
-        from hoi.fit.diagnosis import true_layouts
+        from hoi.flow.supervision import true_layouts
 
         if truth_path is None or not os.path.exists(truth_path):
             raise FileNotFoundError(f"{category}/{method}: the oracle interaction needs the synthetic world's truth, "
