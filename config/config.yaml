@@ -80,7 +80,8 @@ knn:                        # top-k grouping of train frames by ray distance (pa
 flow:                       # the conditional normalizing flow per category (paper: depth 8, width 512, 30 epochs)
   defaults:
     supervision: 2d-knn     # 2d-knn: neighbours from the KNN stage (the paper) | 2d-gt: knn/gt table | 3d: true 3D, virtual views
-    condition: image        # image (a small CNN on the person-object crop) | keypoints | none
+    condition: image        # image (a small CNN on the person-object crop) | keypoints | none | archetype (oracle)
+    annotations: annotated  # annotated (the annotation stage) | oracle (the frames' true 2.5D items; synthetic only)
     coupling: affine        # affine (the paper) | additive (the authors' code)
     depth: 4                # scaled down from the paper's 8 x 512: ~100-350 train items per category overfit a big flow
     width: 64
@@ -106,7 +107,13 @@ flow:                       # the conditional normalizing flow per category (pap
     additive: {coupling: additive}
     sup-2d-gt: {supervision: 2d-gt}
     sup-3d: {supervision: 3d}
-    cond-none: {condition: none}   # the prior diagnosis: the same flow without its image condition
+    # the prior diagnosis: the same flow without its image condition, conditioned on the true archetype (an
+    # oracle of recognition), trained on the true 2.5D items of the same frames (an oracle of annotation), and
+    # both oracles with 3D supervision (the best flow this many train videos can give)
+    cond-none: {condition: none}
+    cond-archetype: {condition: archetype}
+    oracle-annotations: {annotations: oracle}
+    sup-3d-archetype: {supervision: 3d, condition: archetype}
 
 fit:                        # post-optimisation of the test frames (paper: "Human-Object Reconstruction with 2D Prior")
   defaults:                 # the paper's WildHOI weights (lambda_J 0.01, lambda_prior 0.1, lambda_coor 0.1, lambda_contact 1, m = 8)
@@ -146,6 +153,9 @@ fit:                        # post-optimisation of the test frames (paper: "Huma
     ours_sup_3d: {flow: sup-3d}
     ours_sup_2d_gt: {flow: sup-2d-gt}
     ours_cond_none: {flow: cond-none}
+    ours_cond_archetype: {flow: cond-archetype}
+    ours_oracle_annotations: {flow: oracle-annotations}
+    ours_sup_3d_archetype: {flow: sup-3d-archetype}
     ours_prior_div10: {lambda_prior: 0.01}
     ours_prior_x10: {lambda_prior: 1.0}
     oracle_layout: {interaction: oracle, lambda_prior: 0.0, lambda_contact: 0.0, lambda_layout: 100.0}
@@ -155,8 +165,10 @@ fit:                        # post-optimisation of the test frames (paper: "Huma
     virtual_cameras: [ours_m1, ours_m4, ours, ours_m16, ours_m32]
     supervision: [ours_sup_3d, ours_sup_2d_gt, ours]
     # where the prior's gain is lost (metrics/ablation_prior_diagnosis.md): the true layout as the target (the
-    # upper bound), 3D supervision, the image condition against none, the prior's weight, prior alone, isolation
-    prior_diagnosis: [oracle_layout, ours_sup_3d, ours, ours_cond_none, ours_prior_div10, ours_prior_x10, prior,
+    # upper bound), the oracle flows (true archetype, true items, 3D supervision), the image condition against
+    # none, the prior's weight, prior alone, isolation
+    prior_diagnosis: [oracle_layout, ours_sup_3d_archetype, ours_sup_3d, ours_cond_archetype,
+                      ours_oracle_annotations, ours, ours_cond_none, ours_prior_div10, ours_prior_x10, prior,
                       contact, isolation]
 
 metrics:

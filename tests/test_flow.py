@@ -718,7 +718,7 @@ def test_bad_supervision_and_variant_names_fail_clearly(tmp_path):
     assert ok.returncode == 0, ok.stderr[-2000:]
     counts = {p[0]: int(p[1]) for p in (ln.split() for ln in ok.stdout.splitlines()) if len(p) == 2 and p[1].isdigit()}
     n_variants = len(set(raw["flow"]["variants"]) | set(tiny["flow"]["variants"]))  # --configfile merges into config.yaml
-    assert counts["flow_variant"] == n_variants * 2 and counts["knn_gt"] == 2, counts
+    assert counts["flow_variant"] == n_variants * 2 and counts["knn_variant"] == 4, counts  # gt and oracle
     bad = subprocess.run(cmd + [str(tmp_path / "results/flow/nosuch/basketball.pt")], cwd=root, capture_output=True,
                          text=True, timeout=120)
     assert bad.returncode != 0 and "No rule to produce" in bad.stdout + bad.stderr

@@ -225,7 +225,7 @@ def test_category_annotate_job_matches_annotating_each_video_alone(tiny_run, tmp
 
 # ---- no test data chooses a model: the dry-run DAG of every source
 #: the jobs that learn or select something from data (the KNN grouping, the flows, the mean occlusion maps)
-MODEL_RULES = ("knn", "knn_gt", "flow", "flow_variant", "mean_occlusion")
+MODEL_RULES = ("knn", "knn_variant", "flow", "flow_variant", "mean_occlusion")
 
 
 def planned_inputs(proc) -> list[tuple[str, list[str]]]:
@@ -263,7 +263,7 @@ def test_no_knn_flow_or_mean_occlusion_job_lists_a_test_video_synthetic(tmp_path
     proc = snakemake("-n", "all", "flow_variants", "ablation_supervision", results=str(tmp_path / "r"))
     jobs = planned_inputs(proc)
     counts = {r: sum(j[0] == r for j in jobs) for r in MODEL_RULES}
-    assert counts["knn"] == 8 and counts["knn_gt"] == 8 and counts["flow"] == 8 and counts["mean_occlusion"] == 8
+    assert counts["knn"] == 8 and counts["knn_variant"] == 8 and counts["flow"] == 8 and counts["mean_occlusion"] == 8
     assert counts["flow_variant"] == 8 * len(cfg["flow"]["variants"])
     assert _test_video_files(jobs, test_videos) == {}
     # the check itself sees a test video's file where one is listed: the fits read them

@@ -210,13 +210,18 @@ def method_flow(method, category, subset=""):
     return R(f"{subset}flow/{category}.pt") if variant is None else R(f"flow/{variant}/{category}.pt")
 
 
-def method_flow_supervision(method, category):
-    """The supervision of the flow a method uses (for the tables)."""
+def method_flow_settings(method, category):
+    """The settings of the flow a method uses (flow.defaults, or a variant's)."""
     variant = fit_settings(method, category)["flow"]
     flow = stage_settings("flow", category)
     if variant is not None:
         flow = hoi.config.deep_merge(flow, config["flow"].get("variants", {}).get(variant, {}))
-    return flow["supervision"]
+    return flow
+
+
+def method_flow_supervision(method, category):
+    """The supervision of the flow a method uses (for the tables)."""
+    return method_flow_settings(method, category)["supervision"]
 
 
 def fit_inputs(wc):
@@ -226,12 +231,14 @@ def fit_inputs(wc):
         "annotations": [R(f"annotations/{c}/{v}.parquet") for v in videos(c, "test")],
         "detections": R(f"world/{c}/detections.parquet"),
     }
-    if s["lambda_prior"] > 0 and s["interaction"] == "wildhoi":
+    prior = s["lambda_prior"] > 0 and s["interaction"] == "wildhoi"
+    if prior:
         inputs["flow"] = method_flow(wc.method, c, subset)
         inputs["frames"] = [R(f"frames/{c}/{v}.parquet") for v in videos(c, "test")]
     if s["lambda_contact"] > 0 and s["interaction"] == "wildhoi":
         inputs["mean"] = R(f"{subset}occlusion/{c}.mean.npz")
-    if s["interaction"] == "oracle":  # the prior diagnosis's upper bound: the true layout as the target
+    # the prior diagnosis's oracles: the true layout as the target, a flow conditioned on the true archetype
+    if s["interaction"] == "oracle" or (prior and method_flow_settings(wc.method, c)["condition"] == "archetype"):
         inputs["truth"] = R(f"world/{c}/gt.parquet")
     return inputs
 
@@ -304,7 +311,8 @@ def rung_label(method):
     base, s = FIT["defaults"], hoi.config.deep_merge(FIT["defaults"], FIT["methods"][method])
     if s["interaction"] == "oracle":
         return "true 3D layout as a fixed target (upper bound)"
-    parts = [f"flow {s['flow']}"] if s.get("flow") else []
+    variant = (config["flow"].get("variants") or {}).get(s.get("flow")) if s.get("flow") else None
+    parts = [f"flow {s['flow']} (" + ", ".join(f"{k} {v}" for k, v in variant.items()) + ")"] if variant else []
     if s["lambda_prior"] == 0:
         parts.append("no prior")
     elif s["lambda_prior"] != base["lambda_prior"]:

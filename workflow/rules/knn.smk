@@ -29,24 +29,30 @@ rule knns:
 
 
 
-# The ground-truth grouping (synthetic world only; the 2d-gt flow supervision): the knn settings in mode gt, i.e.
-# each frame's neighbours are the frames of the same archetype in other videos, nearest by true 3D layout.
+# Groupings of the synthetic world's oracles, knn/{knn_variant}/{category}.parquet: the knn settings with
+# KNN_VARIANTS' overrides. gt (the 2d-gt flow supervision): each frame's neighbours are the frames of the same
+# archetype in other videos, nearest by true 3D layout. oracle (the prior diagnosis): the paper's grouping of the
+# frames' true 2.5D items instead of the annotated ones.
+KNN_VARIANTS = {"gt": {"mode": "gt"}, "oracle": {"annotations": "oracle"}}
+
 if SOURCE == "synthetic":
 
-    rule knn_gt:
+    rule knn_variant:
         input:
             unpack(knn_inputs),
         output:
-            table=R("knn/gt/{category}.parquet"),
-            gallery=R("knn/gt/{category}.gallery.png"),
+            table=R("knn/{knn_variant}/{category}.parquet"),
+            gallery=R("knn/{knn_variant}/{category}.gallery.png"),
         params:
-            settings=lambda wc: {**stage_settings("knn", wc.category), "mode": "gt"},
-            method="gt",
+            settings=lambda wc: {**stage_settings("knn", wc.category), **KNN_VARIANTS[wc.knn_variant]},
+            method=lambda wc: wc.knn_variant,
             seed=config["seed"],
             frames_dir=lambda wc: R(f"frames/{wc.category}"),
-            tracking=job_tracking("knn_gt"),
+            tracking=job_tracking("knn_variant"),
         log:
-            R("logs/knn/gt/{category}.log"),
+            R("logs/knn/{knn_variant}/{category}.log"),
+        wildcard_constraints:
+            knn_variant="|".join(KNN_VARIANTS),
         threads: 1
         conda:
             "../envs/hoi.yaml"

@@ -113,7 +113,8 @@ $defs:
     additionalProperties: false
     properties:
       supervision: {enum: ["2d-knn", "2d-gt", "3d"], default: "2d-knn"}
-      condition: {enum: [image, keypoints, none], default: image}
+      condition: {enum: [image, keypoints, archetype, none], default: image, description: "archetype: the true archetype (synthetic world; a prior-diagnosis oracle)"}
+      annotations: {enum: [annotated, oracle], default: annotated, description: "oracle: train on the frames' true 2.5D items (synthetic world; a prior-diagnosis oracle)"}
       coupling: {enum: [affine, additive], default: affine}
       depth: {type: integer, minimum: 1, default: 4}
       width: {type: integer, minimum: 8, default: 64}

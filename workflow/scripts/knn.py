@@ -7,7 +7,7 @@ from hoi.tracking import job_run
 snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
 p, wc, i, o, t = snakemake.params, snakemake.wildcards, snakemake.input, snakemake.output, snakemake.params.tracking
 truth = i.get("truth") if hasattr(i, "get") else getattr(i, "truth", None)
-method = getattr(p, "method", None)  # "gt": the ground-truth grouping of the knn_gt rule
+method = getattr(p, "method", None)  # "gt" or "oracle": the knn_variant rule's groupings
 with job_logging(snakemake.log[0]) as log, job_run(t["uri"], t["experiment"], t["artifacts"], "knn",
                                                    {"knn": p.settings, "seed": p.seed}, category=wc.category,
                                                    method=method, extra_tags={"mode": p.settings["mode"]},

@@ -19,7 +19,7 @@ import numpy as np
 import torch
 
 from hoi.fit import losses as L
-from hoi.fit.optimize import draw_virtual_cameras
+from hoi.fit.optimize import condition_features, draw_virtual_cameras
 from hoi.geometry import points_to_25d
 
 __all__ = ["along_ray", "category_prior_diagnosis", "landscape_figure", "prior_landscape", "true_item_nll"]
@@ -153,7 +153,7 @@ def category_prior_diagnosis(category: str, flows: dict, annotation_paths, detec
     """
     import json
 
-    from hoi.fit.stage import load_fit_inputs
+    from hoi.fit.stage import add_truth, load_fit_inputs
     from hoi.flow.model import load_flow
     from hoi.flow.supervision import true_layouts
     from hoi.io import atomic_path
@@ -172,10 +172,9 @@ def category_prior_diagnosis(category: str, flows: dict, annotation_paths, detec
             inp = load_fit_inputs(category, annotation_paths, detections_path, frames_dir, crop, 4, seed)
             inputs[crop] = (inp, *map(torch.as_tensor, true_layouts(truth_path, inp.video, inp.frame_id)))
         inp, X, C = inputs[crop]
-        feats = None
-        if crop is not None:
-            with torch.no_grad():
-                feats = flow.encode(torch.as_tensor(inp.crops)).double()
+        if flow.config.condition == "archetype":
+            add_truth(inp, category, truth_path, archetype=True)
+        feats = condition_features(flow, inp)
         nll = true_item_nll(flow, feats, X, C).numpy()
         rec = {"frames": len(inp), "true_item_nll_mean": float(nll.mean()), "true_item_nll_median": float(np.median(nll)),
                "condition": flow.config.condition}

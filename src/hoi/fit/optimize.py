@@ -130,6 +130,8 @@ class FitInputs:
         crops: ``(B, S, S, 3)`` uint8 person-object crops (the flow's image condition) or None.
         target_layout: ``(B, n, 3)`` the true joints and object keypoints in the body frame (the ``oracle``
             interaction only; synthetic data), or None.
+        archetype: ``(B,)`` int64 the frames' true archetype labels (a flow conditioned on ``archetype``, the
+            prior diagnosis's oracle; synthetic data), or None.
     """
 
     video: list
@@ -152,6 +154,7 @@ class FitInputs:
     init_obj_t: np.ndarray
     crops: np.ndarray | None = None
     target_layout: np.ndarray | None = None
+    archetype: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.frame_id)
@@ -434,6 +437,24 @@ def draw_virtual_cameras(flow, features: torch.Tensor | None, B: int, m: int, se
     return x.reshape(B, m, -1)[..., -3:].clone()
 
 
+def condition_features(flow, inp: FitInputs, dtype=torch.float64) -> torch.Tensor | None:
+    """The flow's condition features ``(B, cond_dim)`` of the frames (None for an unconditioned flow): the encoded
+    crops (``image``) or the true archetype labels (``archetype``). ValueError when the inputs lack them, and for a
+    flow conditioned on the item's own keypoints (unknown at test time)."""
+    kind = flow.config.condition
+    if kind == "none":
+        return None
+    if kind == "keypoints":
+        raise ValueError("fit: a flow conditioned on the item's own 2.5D keypoints cannot serve as a test-time "
+                         "prior (the 2.5D of a test image is unknown); train it with condition image or none")
+    cond = inp.crops if kind == "image" else inp.archetype
+    if cond is None:
+        raise ValueError(f"fit: the flow is conditioned on {kind!r} but the inputs carry none "
+                         f"({'crops' if kind == 'image' else 'archetype labels, from the truth'})")
+    with torch.no_grad():
+        return flow.encode(torch.as_tensor(cond)).to(dtype)
+
+
 def fit_frames(inp: FitInputs, body, template, settings: FitSettings, flow=None, mean_map=None, phosa_pairs=None,
                seed: int = 0, progress: Callable | None = None) -> FitResult:
     """Fit ``B`` test frames with one method (see the module docstring for the parameters and phases).
@@ -459,15 +480,7 @@ def fit_frames(inp: FitInputs, body, template, settings: FitSettings, flow=None,
         flow.eval()
         for p in flow.parameters():
             p.requires_grad_(False)
-        cond_kind = flow.config.condition
-        if cond_kind == "image":
-            if inp.crops is None:
-                raise ValueError("fit: the flow is conditioned on images but the inputs carry no crops")
-            with torch.no_grad():
-                features = flow.encode(torch.as_tensor(inp.crops)).to(body.dtype)
-        elif cond_kind == "keypoints":
-            raise ValueError("fit: a flow conditioned on the item's own 2.5D keypoints cannot serve as a test-time "
-                             "prior (the 2.5D of a test image is unknown); train it with condition image or none")
+        features = condition_features(flow, inp, body.dtype)
     params = _Params(inp, body.dtype)
     objective = Objective(inp, body, template, c, flow=flow, features=features, phosa_pairs=phosa_pairs)
     history: list = []

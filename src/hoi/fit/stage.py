@@ -149,6 +149,20 @@ def load_fit_inputs(category: str, annotation_paths: Sequence, detections_path, 
                      crops=np.stack(cols["crops"]) if cols["crops"] else None)
 
 
+def add_truth(inp: FitInputs, category: str, truth_path, layout: bool = False, archetype: bool = False) -> FitInputs:
+    """Synthetic world, the prior diagnosis's oracles: set ``inp.target_layout`` (the true layout) and / or
+    ``inp.archetype`` (the true archetype labels) of the frames from the world's ``gt.parquet``."""
+    from hoi.flow.supervision import archetype_labels, true_layouts
+    from hoi.knn.stage import truth_labels
+
+    if layout:
+        inp.target_layout, _ = true_layouts(truth_path, inp.video, inp.frame_id)
+    if archetype:
+        arch, _ = truth_labels(truth_path, np.asarray(inp.video).astype(str), inp.frame_id)
+        inp.archetype = archetype_labels(category, arch, np.zeros(len(inp), bool))
+    return inp
+
+
 def write_fit_table(path, inp: FitInputs, res: FitResult, n_articulation: int, metadata: dict) -> None:
     """Write a :class:`FitResult` as the ``fit`` table (see the module docstring)."""
     B = len(inp)
@@ -200,13 +214,12 @@ def category_fit(category: str, method: str, settings: dict, annotation_paths: S
         mean = load_mean_occlusion(mean_path, category)
     crop = flow.config.image_size if (flow is not None and flow.config.condition == "image") else None
     inp = load_fit_inputs(category, annotation_paths, detections_path, frames_dir, crop, n_corr, seed)
-    if cfg.interaction == "oracle":
-        from hoi.flow.supervision import true_layouts
-
+    oracle_flow = flow is not None and flow.config.condition == "archetype"
+    if cfg.interaction == "oracle" or oracle_flow:
         if truth_path is None or not os.path.exists(truth_path):
-            raise FileNotFoundError(f"{category}/{method}: the oracle interaction needs the synthetic world's truth, "
-                                    f"got {truth_path!r}")
-        inp.target_layout, _ = true_layouts(truth_path, inp.video, inp.frame_id)
+            raise FileNotFoundError(f"{category}/{method}: the oracle interaction and a flow conditioned on the true "
+                                    f"archetype need the synthetic world's truth, got {truth_path!r}")
+        add_truth(inp, category, truth_path, layout=cfg.interaction == "oracle", archetype=oracle_flow)
     pairs = phosa_part_pairs(category, body, template) if cfg.interaction == "phosa" else None
     log.info("%s/%s: fitting %d test frames (%d + %d + %d steps)", category, method, len(inp), cfg.steps_object,
              cfg.steps_relative, cfg.steps_all)

@@ -5,6 +5,9 @@
   torchvision ResNet-50); a torchvision option is **not** provided because torchvision cannot be installed
   alongside this project's torch build (and the default pipeline downloads no weights).
 - ``keypoints``: an MLP over a 2.5D item (the anchor's own), for ablations or when no image is at hand.
+- ``archetype``: a learned embedding of the frame's true interaction archetype and whether the item is mirrored
+  (synthetic world only: an oracle condition for the prior diagnosis, which tells how much of the prior's error
+  is the image encoder's failure to recognise the interaction).
 - ``none``: no condition (an unconditional prior), for ablations.
 """
 
@@ -93,3 +96,27 @@ class KeypointEncoder(nn.Module):
         if x.shape[1] != self.dim:
             raise ValueError(f"keypoint condition must flatten to (B, {self.dim}), got {tuple(items.shape)}")
         return self.net(self.norm(x)[0])
+
+
+class ArchetypeEncoder(nn.Module):
+    """A learned embedding of a class label: ``2 a + mirrored`` for archetype ``a`` of the category's archetype
+    list (:func:`hoi.flow.supervision.archetype_labels`); an oracle condition of the synthetic world.
+
+    Shapes: ``(B,)`` int64 labels in ``[0, n_classes)`` -> ``(B, cond_dim)``.
+    """
+
+    def __init__(self, n_classes: int, cond_dim: int):
+        super().__init__()
+        if int(n_classes) != n_classes or n_classes < 1:
+            raise ValueError(f"n_classes must be a positive integer, got {n_classes}")
+        self.n_classes = int(n_classes)
+        self.embed = nn.Embedding(self.n_classes, cond_dim)
+
+    def forward(self, labels: torch.Tensor) -> torch.Tensor:
+        if labels.ndim != 1 or labels.dtype.is_floating_point or labels.dtype == torch.bool:
+            raise ValueError(f"archetype labels must be (B,) integers, got {tuple(labels.shape)} {labels.dtype}")
+        labels = labels.to(torch.int64)
+        if labels.numel() and (labels.min() < 0 or labels.max() >= self.n_classes):
+            raise ValueError(f"archetype labels must be in [0, {self.n_classes}), got [{int(labels.min())}, "
+                             f"{int(labels.max())}]")
+        return self.embed(labels.to(self.embed.weight.device))

@@ -22,13 +22,13 @@ import torch
 from torch import nn
 
 from hoi.config import dataclass_from_dict
-from hoi.flow.encoders import ImageEncoder, KeypointEncoder
+from hoi.flow.encoders import ArchetypeEncoder, ImageEncoder, KeypointEncoder
 from hoi.flow.layers import ConditionalFlow
 from hoi.io import atomic_path
 
 #: human keypoints in a 2.5D item (the 22 SMPL body joints, DESIGN.md).
 N_BODY_JOINTS = 22
-CONDITIONS = ("image", "keypoints", "none")
+CONDITIONS = ("image", "keypoints", "archetype", "none")
 COUPLINGS = ("affine", "additive")
 FORMAT, FORMAT_VERSION = "hoi.flow", 1
 
@@ -46,7 +46,9 @@ class FlowConfig:
 
     Attributes:
         dim: ``D = 3 (n + 1)``, the flattened 2.5D size (any ``D >= 2`` works; items need ``D % 3 == 0``).
-        condition: ``"image"`` (CNN on the crop), ``"keypoints"`` (MLP on a 2.5D item) or ``"none"``.
+        condition: ``"image"`` (CNN on the crop), ``"keypoints"`` (MLP on a 2.5D item), ``"archetype"`` (an
+            embedding of the true archetype and mirroring: a synthetic-world oracle) or ``"none"``.
+        n_archetypes: the category's number of archetypes (``condition="archetype"``: ``2 n_archetypes`` classes).
         coupling: ``"affine"`` (paper; log-scale bounded by ``scale_bound`` via tanh) or ``"additive"`` (authors'
             code).
         conditional_actnorm: add a condition-dependent scale/shift to each actnorm (authors' code). ``None``: on
@@ -75,6 +77,7 @@ class FlowConfig:
     cnn_norm: str = "group"
     cond_dropout: float = 0.0
     keypoint_width: int = 256
+    n_archetypes: int = 0
 
     def __post_init__(self):
         if int(self.dim) != self.dim or self.dim < 2:
@@ -90,6 +93,8 @@ class FlowConfig:
             raise ValueError(f"cond_dropout must be in [0, 1), got {self.cond_dropout}")
         if not self.scale_bound > 0:
             raise ValueError(f"scale_bound must be > 0, got {self.scale_bound}")
+        if self.condition == "archetype" and (int(self.n_archetypes) != self.n_archetypes or self.n_archetypes < 1):
+            raise ValueError(f"condition 'archetype' needs n_archetypes >= 1, got {self.n_archetypes}")
         if self.cnn_norm not in ("batch", "group", "none"):
             raise ValueError(f"cnn_norm must be 'batch', 'group' or 'none', got {self.cnn_norm!r}")
 
@@ -117,6 +122,7 @@ class HOIFlow(nn.Module):
 
     - ``image``: crops ``(B, S, S, 3)`` uint8, or ``(B, 3, S, S)`` float in ``[0, 1]``;
     - ``keypoints``: 2.5D items ``(B, n + 1, 3)`` or ``(B, D)``;
+    - ``archetype``: ``(B,)`` int64 labels ``2 a + mirrored`` (:func:`hoi.flow.supervision.archetype_labels`);
     - ``none``: ``None`` (then ``x`` may have any batch shape).
 
     Precomputed ``features (B, cond_dim)`` (from :meth:`encode`) may replace ``cond``, e.g. to reuse one image
@@ -135,6 +141,8 @@ class HOIFlow(nn.Module):
                                                              c.cond_dropout)
             elif c.condition == "keypoints":
                 self.encoder = KeypointEncoder(c.dim, c.cond_dim, c.keypoint_width)
+            elif c.condition == "archetype":
+                self.encoder = ArchetypeEncoder(2 * c.n_archetypes, c.cond_dim)
             else:
                 self.encoder = None
             cond_dim = 0 if self.encoder is None else c.cond_dim
@@ -177,7 +185,9 @@ class HOIFlow(nn.Module):
             raise ValueError(f"this flow is conditioned on {self.config.condition!r}: cond is required")
         ref = self._ref()
         cond = torch.as_tensor(cond, device=ref.device)
-        if cond.dtype != torch.uint8:
+        if self.config.condition == "archetype":
+            cond = cond.to(torch.int64)
+        elif cond.dtype != torch.uint8:
             cond = cond.to(ref.dtype)
         return self.encoder(cond)
 

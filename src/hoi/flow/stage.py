@@ -72,7 +72,7 @@ TRAIN_KEYS = ("batch_size", "epochs", "max_steps", "lr", "weight_decay", "grad_c
               "val_noise", "neighbours_per_anchor", "anchor_weight", "augment", "log_every", "checkpoint_every",
               "select_best", "patience", "min_improvement")
 #: settings that choose the data rather than the model or the training.
-DATA_KEYS = ("supervision", "virtual_views", "validation_videos")
+DATA_KEYS = ("supervision", "virtual_views", "validation_videos", "annotations")
 
 
 def split_settings(settings: dict) -> tuple[dict, dict]:
@@ -124,6 +124,16 @@ def virtual_view_data(category: str, knn: dict, meta: dict, truth_path, n_views:
     nb = np.arange(N * n_views, dtype=np.int64).reshape(N, n_views)
     return pool, nb, {"virtual_views": int(n_views),
                       "virtual_camera_distance_m": float(np.median(np.linalg.norm(train_cams, axis=-1)))}
+
+
+def _archetype_labels(category: str, truth_path, video, frame_id, kind) -> np.ndarray:
+    """The ``archetype`` condition of items (:func:`hoi.flow.supervision.archetype_labels`): the true archetype of
+    each item's frame, mirrored for the ``flip`` rows."""
+    from hoi.flow.supervision import archetype_labels
+    from hoi.knn.stage import truth_labels
+
+    arch, _ = truth_labels(truth_path, np.asarray(video).astype(str), np.asarray(frame_id, dtype=np.int64))
+    return archetype_labels(category, arch, ["flip" in str(k) for k in kind])
 
 
 def subset_knn(knn: dict, keep: np.ndarray) -> dict:
@@ -191,12 +201,30 @@ def category_flow(category: str, knn_path, train_annotations: Sequence, frames_d
     check_supervision(supervision, meta.get("mode"), f"{category}: ")
     S = model_kw.get("image_size", FlowConfig.image_size)
     condition = model_kw.get("condition", FlowConfig.condition)
+    oracle = settings.get("annotations", "annotated") == "oracle"
+    if (oracle or condition == "archetype") and (truth_path is None or not os.path.exists(truth_path)):
+        raise FileNotFoundError(f"{category}: the flow's oracle settings (annotations {settings.get('annotations')!r},"
+                                f" condition {condition!r}) need the synthetic world's ground truth "
+                                f"(world/{category}/gt.parquet), got {truth_path!r}")
+    if oracle and meta.get("settings", {}).get("annotations", "annotated") != "oracle":
+        raise ValueError(f"{category}: annotations 'oracle' needs the KNN table built on the true items "
+                         f"(knn/oracle/{category}.parquet), got {knn_path}")
+    if condition == "archetype":
+        from hoi.flow.supervision import n_archetypes
+
+        model_kw = {**model_kw, "n_archetypes": n_archetypes(category)}
     images = _FrameImages(frames_dir)
     train_boxes = _boxes(train_annotations)
     held = validation_videos(knn, int(settings.get("validation_videos", 1)), seed, category)
     if held:
         knn = subset_knn(knn, ~np.isin(np.asarray(knn["video"]).astype(str), held))
     val_boxes = {k: b for k, b in train_boxes.items() if k[0] in held}
+    if oracle and val_boxes:  # the held-out items are the true items too
+        from hoi.flow.supervision import true_items
+
+        vk = sorted(val_boxes)
+        true = true_items(truth_path, [k[0] for k in vk], [k[1] for k in vk])
+        val_boxes = {k: (*val_boxes[k][:2], x) for k, x in zip(vk, true)}
     X = np.array(knn["x25d"], dtype=np.float32)  # a writable copy (torch.from_numpy needs one)
     n_items = len(X)
     batch_size = train_kw.get("batch_size", TrainConfig.batch_size)
@@ -206,11 +234,14 @@ def category_flow(category: str, knn_path, train_annotations: Sequence, frames_d
     need_crops = condition == "image"
     crops = (np.stack([_crop(images, train_boxes, v, f, "flip" in k, S)
                        for v, f, k in zip(knn["video"], knn["frame_id"], knn["kind"])]) if need_crops else None)
+    labels = _archetype_labels(category, truth_path, knn["video"], knn["frame_id"], knn["kind"]) \
+        if condition == "archetype" else None
     extra = {}
     if supervision == "3d":
         pool, nb, extra = virtual_view_data(category, knn, meta, truth_path, int(settings.get("virtual_views", 16)),
                                             seed)
-        train = FlowData(x=X, crops=crops, neighbours=nb, distances=np.zeros(nb.shape, np.float32), pool=pool)
+        train = FlowData(x=X, crops=crops, neighbours=nb, distances=np.zeros(nb.shape, np.float32), pool=pool,
+                         labels=labels)
     else:
         nb = np.asarray(knn["neighbours"], dtype=np.int64)
         dist = np.nan_to_num(np.asarray(knn["distances"], dtype=np.float32), nan=np.inf)
@@ -220,14 +251,17 @@ def category_flow(category: str, knn_path, train_annotations: Sequence, frames_d
             log.warning("%s: the KNN table (%s mode) has no neighbour at all; training on the anchors alone",
                         category, meta.get("mode"))
             nb, dist = nb[:, :0], dist[:, :0]
-        train = FlowData(x=X, crops=crops, neighbours=nb, distances=np.where(nb >= 0, dist, np.inf).astype(np.float32))
+        train = FlowData(x=X, crops=crops, neighbours=nb, distances=np.where(nb >= 0, dist, np.inf).astype(np.float32),
+                         labels=labels)
     keys = sorted(val_boxes)
     val = None
     if keys:
         vx = np.stack([val_boxes[k][2] for k in keys]).astype(np.float32)
         vcrops = np.stack([_crop(images, val_boxes, v, f, False, S) for v, f in keys]) if need_crops else None
+        vlabels = _archetype_labels(category, truth_path, [k[0] for k in keys], [k[1] for k in keys],
+                                    ["orig"] * len(keys)) if condition == "archetype" else None
         val = FlowData(x=vx, crops=vcrops, neighbours=np.zeros((len(vx), 0), np.int64),
-                       distances=np.zeros((len(vx), 0), np.float32))
+                       distances=np.zeros((len(vx), 0), np.float32), labels=vlabels)
     if val is None:  # no validation: no early stopping, the last weights
         train_kw = {**train_kw, "patience": None}
     n_obj = X.shape[1] - 1 - 22
@@ -238,12 +272,13 @@ def category_flow(category: str, knn_path, train_annotations: Sequence, frames_d
     summary_cams = {}
     if cameras_path is not None:
         # one validation frame (or, without validation, the first train anchor): never a test frame
+        d = val if val is not None else train
+        cond = {"image": d.crops, "keypoints": d.x, "archetype": d.labels}.get(condition)
+        cond = None if cond is None else cond[:1]
         if val is not None:
-            cond, t_cam, name = (val.crops[:1] if need_crops else (val.x[:1] if condition == "keypoints" else None),
-                                 val.x[0].reshape(-1, 3)[-1], f"held-out frame {keys[0][0]}:{keys[0][1]}")
+            t_cam, name = val.x[0].reshape(-1, 3)[-1], f"held-out frame {keys[0][0]}:{keys[0][1]}"
         else:
-            cond, t_cam, name = (crops[:1] if need_crops else (X[:1] if condition == "keypoints" else None), X[0, -1],
-                                 f"train frame {knn['video'][0]}:{knn['frame_id'][0]}")
+            t_cam, name = X[0, -1], f"train frame {knn['video'][0]}:{knn['frame_id'][0]}"
         summary_cams = camera_figure(res.model, cond, X[:, -1], cameras_path,
                                      title=f"{category}: cameras sampled for {name}", frame_t_cam=t_cam)
     save_flow(res.model, out_path, metadata={"category": category, "settings": settings, "knn_mode": meta.get("mode"),

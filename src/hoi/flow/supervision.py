@@ -10,6 +10,16 @@
   (the world's ``joints_3d`` and ``obj_kps_3d`` in the body frame, relabelled and mirrored like the anchor row:
   :func:`anchor_layouts`), seen from the annotated camera centres of random train items (the camera distribution of the train
   annotations, :func:`hoi.flow.stage.virtual_view_data`) and turned into 2.5D items by :func:`hoi.geometry.points_to_25d`; weight 1 (distance 0).
+
+Two oracles of the synthetic world, for the prior diagnosis (they tell annotation error and recognition error from
+learning error), each a flow setting:
+
+- ``annotations: oracle`` (:func:`true_items`): the train items are the frames' true 2.5D items (the true camera
+  centre, intrinsics and body and object poses) instead of the annotated ones (the assumed 55° field of view, the
+  refitted body, the object pose from clicks); the same frames are kept, and the KNN grouping of the flow
+  (``knn/oracle/{category}.parquet``) is built on the true items too.
+- ``condition: archetype`` (:func:`archetype_labels`): the flow is conditioned on the true archetype (and whether
+  the item is mirrored) instead of the image.
 """
 
 from __future__ import annotations
@@ -19,6 +29,8 @@ from typing import Sequence
 import numpy as np
 
 SUPERVISIONS = ("2d-knn", "2d-gt", "3d")
+#: where the train items come from: the annotation stage (the paper) or the world's truth (an oracle).
+ANNOTATIONS = ("annotated", "oracle")
 #: which KNN table mode each supervision needs (``3d`` takes its anchors from the ``2d-knn`` table).
 KNN_MODES = {"2d-knn": ("paper", "plain"), "2d-gt": ("gt",), "3d": ("paper", "plain")}
 
@@ -53,6 +65,39 @@ def true_layouts(truth_path, video: Sequence[str], frame_id: Sequence[int]) -> t
         L[sel] = np.concatenate([rows["joints_3d"], rows["obj_kps_3d"]], 1)
         C[sel] = -np.einsum("nji,nj->ni", rows["cam_R"], rows["cam_T"])
     return L, C
+
+
+def true_items(truth_path, video: Sequence[str], frame_id: Sequence[int]) -> np.ndarray:
+    """Synthetic world: the true 2.5D items ``(N, 22 + K + 1, 3)`` float32 of the given frames, i.e. the items an
+    annotation without error would give: the true keypoints seen from the true camera centre
+    (:func:`hoi.geometry.points_to_25d` of :func:`true_layouts`)."""
+    import torch
+
+    from hoi.geometry import points_to_25d
+
+    L, C = true_layouts(truth_path, video, frame_id)
+    return points_to_25d(torch.as_tensor(L), torch.as_tensor(C)).numpy().astype(np.float32)
+
+
+def archetype_labels(category: str, archetypes: Sequence[str], mirrored: Sequence[bool]) -> np.ndarray:
+    """The ``archetype`` condition: ``2 a + mirrored`` ``(N,)`` int64, ``a`` the index of the archetype's name in the
+    category's archetype list (:func:`hoi.synth.load_archetypes`, file order). A mirrored item shows the mirror
+    image of its interaction, so it is its own class. ValueError for a name the category does not have."""
+    from hoi.synth import load_archetypes
+
+    names = [a.name for a in load_archetypes(category)]
+    index = {n: i for i, n in enumerate(names)}
+    bad = sorted({str(a) for a in archetypes if str(a) not in index})
+    if bad:
+        raise ValueError(f"{category}: archetypes {bad} are not among the category's {names}")
+    return np.array([2 * index[str(a)] + int(bool(m)) for a, m in zip(archetypes, mirrored)], dtype=np.int64)
+
+
+def n_archetypes(category: str) -> int:
+    """The number of archetypes of a category of the synthetic world."""
+    from hoi.synth import load_archetypes
+
+    return len(load_archetypes(category))
 
 
 def anchor_layouts(layouts: np.ndarray, kind: Sequence[str], keypoint_names: Sequence[str],
@@ -126,15 +171,29 @@ def variant_settings(config: dict, category: str, variant: str | None = None) ->
 
 
 def supervision_inputs(settings: dict, category: str, source: str) -> dict[str, str]:
-    """The inputs a flow job's supervision adds or replaces, as paths under the results root: ``2d-gt`` reads the
-    ``gt`` KNN table ``knn/gt/{category}.parquet``, ``3d`` the world's ``world/{category}/gt.parquet``. Both need the
-    synthetic world (``source == "synthetic"``), else ValueError."""
+    """The inputs a flow job's supervision and oracles add or replace, as paths under the results root: ``2d-gt``
+    reads the ``gt`` KNN table ``knn/gt/{category}.parquet``; ``3d``, ``annotations: oracle`` and ``condition:
+    archetype`` the world's ``world/{category}/gt.parquet``; ``annotations: oracle`` the KNN table built on the true
+    items, ``knn/oracle/{category}.parquet``. All need the synthetic world (``source == "synthetic"``), else
+    ValueError."""
     supervision = settings["supervision"]
-    if supervision in ("2d-gt", "3d") and source != "synthetic":
-        raise ValueError(f"flow supervision {supervision!r} needs the synthetic world's ground truth "
+    oracle = settings.get("annotations", "annotated") == "oracle"
+    if settings.get("annotations", "annotated") not in ANNOTATIONS:
+        raise ValueError(f"unknown flow annotations {settings.get('annotations')!r}; choose one of {list(ANNOTATIONS)}")
+    needs_truth = [w for w, on in ((f"supervision {supervision!r}", supervision in ("2d-gt", "3d")),
+                                   ("annotations 'oracle'", oracle),
+                                   ("condition 'archetype'", settings.get("condition") == "archetype")) if on]
+    if needs_truth and source != "synthetic":
+        raise ValueError(f"flow {' and '.join(needs_truth)} needs the synthetic world's ground truth "
                          f"(data.source is {source!r})")
+    out = {}
     if supervision == "2d-gt":
-        return {"knn": f"knn/gt/{category}.parquet"}
-    if supervision == "3d":
-        return {"truth": f"world/{category}/gt.parquet"}
-    return {}
+        if oracle:
+            raise ValueError("flow supervision '2d-gt' with annotations 'oracle' is not built (the gt grouping "
+                             "already uses the true layouts)")
+        out["knn"] = f"knn/gt/{category}.parquet"
+    elif oracle:
+        out["knn"] = f"knn/oracle/{category}.parquet"
+    if supervision == "3d" or oracle or settings.get("condition") == "archetype":
+        out["truth"] = f"world/{category}/gt.parquet"
+    return out

@@ -79,6 +79,8 @@ class FlowData:
     Attributes:
         x: ``(N, n + 1, 3)`` (or flat ``(N, D)``) float32 2.5D items, one per anchor frame.
         crops: ``(N, S, S, 3)`` uint8 crops (:func:`hoi.flow.crop.square_crop`); required for ``condition="image"``.
+        labels: ``(N,)`` int64 archetype labels (:func:`hoi.flow.supervision.archetype_labels`); required for
+            ``condition="archetype"`` (a synthetic-world oracle).
         neighbours: ``(N, k)`` int64 row indices into ``pool`` (default: into ``x``), ``-1`` = no neighbour (e.g.
             dropped beyond the distance threshold). ``(N, 0)``: train on the anchors alone. Required for training.
         distances: ``(N, k)`` float32 ray distances (metres) of the neighbours to their anchor.
@@ -91,6 +93,7 @@ class FlowData:
     neighbours: np.ndarray | None = None
     distances: np.ndarray | None = None
     pool: np.ndarray | None = None
+    labels: np.ndarray | None = None
 
     def __post_init__(self):
         self.x = _items(self.x, "x")
@@ -104,6 +107,11 @@ class FlowData:
             if c.dtype != np.uint8 or c.ndim != 4 or c.shape[0] != n or c.shape[3] != 3 or c.shape[1] != c.shape[2]:
                 raise ValueError(f"crops must be (N={n}, S, S, 3) uint8, got {c.shape} {c.dtype}")
             self.crops = c
+        if self.labels is not None:
+            lab = np.asarray(self.labels)
+            if lab.shape != (n,) or not np.issubdtype(lab.dtype, np.integer) or (lab < 0).any():
+                raise ValueError(f"labels must be (N={n},) non-negative integers, got {lab.shape} {lab.dtype}")
+            self.labels = lab.astype(np.int64)
         if (self.neighbours is None) != (self.distances is None):
             raise ValueError("neighbours and distances must be given together")
         if self.neighbours is not None:
@@ -136,7 +144,8 @@ class FlowData:
     def digest(self) -> str:
         """SHA-256 of the arrays (used in the checkpoint fingerprint)."""
         h = hashlib.sha256()
-        for a in (self.x, self.crops, self.neighbours, self.distances, self.pool):
+        arrays = (self.x, self.crops, self.neighbours, self.distances, self.pool)
+        for a in arrays + ((self.labels,) if self.labels is not None else ()):  # old fingerprints stay valid
             if a is None:
                 h.update(b"none")
             else:
@@ -288,6 +297,7 @@ class _Tensors:
         self.x = torch.from_numpy(data.x).to(device)
         self.pool = self.x if data.pool is None else torch.from_numpy(data.pool).to(device)
         self.crops = None if data.crops is None else torch.from_numpy(data.crops)
+        self.labels = None if data.labels is None else torch.from_numpy(data.labels)
         if data.neighbours is None:
             self.nb = torch.zeros(self.n, 0, dtype=torch.int64)
             self.dist = torch.zeros(self.n, 0)
@@ -324,6 +334,8 @@ def _batch_nll(model: HOIFlow, data: _Tensors, idx: torch.Tensor, gen: torch.Gen
         cond = augment_crops(imgs, gen, cfg.augment) if train else imgs
     elif condition == "keypoints":
         cond = anchors
+    elif condition == "archetype":
+        cond = data.labels[idx]
     else:
         cond = None
     nll = -model.log_prob(rows, cond) / data.dim
@@ -409,6 +421,12 @@ def _check_training_data(train: FlowData, val: FlowData | None, mc: FlowConfig, 
             if d.crops.shape[1] != mc.image_size:
                 raise ValueError(f"{name} crops are {d.crops.shape[1]} px, the flow config says image_size ="
                                  f" {mc.image_size}")
+        if mc.condition == "archetype":
+            if d.labels is None:
+                raise ValueError(f"condition='archetype' needs {name} labels (N,) int64")
+            if d.labels.size and d.labels.max() >= 2 * mc.n_archetypes:
+                raise ValueError(f"{name} labels reach {d.labels.max()}, the flow has {2 * mc.n_archetypes} "
+                                 f"archetype classes (n_archetypes = {mc.n_archetypes})")
     if train.neighbours is None:
         raise ValueError("training FlowData has no neighbours: pass the KNN lists (N, k) with their distances, or"
                          " (N, 0) arrays to train on the anchors alone")

@@ -56,10 +56,19 @@ def category_knn(category: str, annotation_paths: Sequence, out_path, settings: 
                  truth_path=None, n_threads: int | None = None) -> tuple[dict, dict]:
     """Group a category's train items (with flips and symmetric relabellings) and write the KNN table.
 
+    ``settings["annotations"] == "oracle"`` (synthetic world, the prior diagnosis) groups the frames' true 2.5D items
+    (:func:`hoi.flow.supervision.true_items`) instead of the annotated ones.
+
     Returns ``(summary, table columns)``; the summary has the search statistics and, with ``truth_path``,
     purity (neighbours of the same archetype) and the share of neighbours from another video, with chance levels.
     """
     items = load_train_items(annotation_paths)
+    if settings.get("annotations", "annotated") == "oracle":  # the prior diagnosis: the true items of the same frames
+        from hoi.flow.supervision import true_items
+
+        if truth_path is None:
+            raise ValueError(f"{category}: knn annotations 'oracle' need the synthetic world's ground truth")
+        items["x25d"] = true_items(truth_path, items["video"], items["frame_id"])
     names = item_keypoint_names(category)
     perms = item_permutations(category) if settings["permutations"] else None
     mode = settings["mode"]
