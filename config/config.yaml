@@ -114,6 +114,9 @@ flow:                       # the conditional normalizing flow per category (pap
     cond-archetype: {condition: archetype}
     oracle-annotations: {annotations: oracle}
     sup-3d-archetype: {supervision: 3d, condition: archetype}
+    # the prior's resolution: a quarter of the training input noise on the rays (0.01, about 0.6 deg)
+    noise-001: {noise: 0.01}
+    sup-3d-noise-001: {supervision: 3d, noise: 0.01}
 
 fit:                        # post-optimisation of the test frames (paper: "Human-Object Reconstruction with 2D Prior")
   defaults:                 # the paper's WildHOI weights (lambda_J 0.01, lambda_prior 0.1, lambda_coor 0.1, lambda_contact 1, m = 8)
@@ -156,6 +159,8 @@ fit:                        # post-optimisation of the test frames (paper: "Huma
     ours_cond_archetype: {flow: cond-archetype}
     ours_oracle_annotations: {flow: oracle-annotations}
     ours_sup_3d_archetype: {flow: sup-3d-archetype}
+    ours_noise_001: {flow: noise-001}
+    ours_sup_3d_noise_001: {flow: sup-3d-noise-001}
     ours_prior_div10: {lambda_prior: 0.01}
     ours_prior_x10: {lambda_prior: 1.0}
     oracle_layout: {interaction: oracle, lambda_prior: 0.0, lambda_contact: 0.0, lambda_layout: 100.0}
@@ -165,11 +170,11 @@ fit:                        # post-optimisation of the test frames (paper: "Huma
     virtual_cameras: [ours_m1, ours_m4, ours, ours_m16, ours_m32]
     supervision: [ours_sup_3d, ours_sup_2d_gt, ours]
     # where the prior's gain is lost (metrics/ablation_prior_diagnosis.md): the true layout as the target (the
-    # upper bound), the oracle flows (true archetype, true items, 3D supervision), the image condition against
-    # none, the prior's weight, prior alone, isolation
-    prior_diagnosis: [oracle_layout, ours_sup_3d_archetype, ours_sup_3d, ours_cond_archetype,
-                      ours_oracle_annotations, ours, ours_cond_none, ours_prior_div10, ours_prior_x10, prior,
-                      contact, isolation]
+    # upper bound), the oracle flows (true archetype, true items, 3D supervision), a sharper flow (a quarter of
+    # the input noise), the image condition against none, the prior's weight, prior alone, isolation
+    prior_diagnosis: [oracle_layout, ours_sup_3d_archetype, ours_sup_3d, ours_sup_3d_noise_001, ours_cond_archetype,
+                      ours_oracle_annotations, ours, ours_noise_001, ours_cond_none, ours_prior_div10, ours_prior_x10,
+                      prior, contact, isolation]
 
 metrics:
   n_samples: 10000          # surface samples per mesh for the chamfer distances (the paper's 10,000)
