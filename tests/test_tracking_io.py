@@ -78,10 +78,21 @@ def test_recorded_runs_are_imported_once(tmp_path, monkeypatch):
         with tracking.job_run(uri, "hoi", tmp_path / "art", "frames", {"fps": 3}, category="cello",
                               extra_tags={"video": "v001"}, record_to=tmp_path / "records" / "frames" / "v001.json"):
             raise ValueError("corrupt video")
+    assert (tmp_path / "records/frames/v001.failed.json").exists()  # not the job's output, which Snakemake deletes
+    assert not (tmp_path / "records/frames/v001.json").exists()
     assert tracking.import_records(uri, tmp_path / "art", tmp_path / "records") == 2
     assert tracking.import_records(uri, tmp_path / "art", tmp_path / "records") == 0
+    assert rec.exists()  # the records are the jobs' declared outputs: they stay
     client = mlflow.MlflowClient(uri)
     runs = client.search_runs([client.get_experiment_by_name("hoi").experiment_id])
     by_video = {r.data.tags["video"]: r for r in runs}
     assert by_video["v000"].info.status == "FINISHED" and by_video["v000"].data.metrics == {"n_frames": 9.0}
     assert by_video["v001"].info.status == "FAILED" and by_video["v000"].data.params == {"fps": "3"}
+    # a rerun job rewrites its record: imported again, once; a half-written record (".name...") is left alone
+    with tracking.recorded_run(rec, "hoi", "frames", {"fps": 3}, category="cello", extra_tags={"video": "v000"}) as run:
+        run.log_metrics({"n_frames": 10})
+    (rec.parent / ".v002.json.abc.tmp.json").write_text("{")
+    assert tracking.import_records(uri, tmp_path / "art", tmp_path / "records") == 1
+    assert tracking.import_records(uri, tmp_path / "art", tmp_path / "records") == 0
+    runs = client.search_runs([client.get_experiment_by_name("hoi").experiment_id])
+    assert sorted(r.data.metrics.get("n_frames", 0) for r in runs) == [0, 9.0, 10.0]

@@ -14,13 +14,13 @@ ROOT = Path(__file__).resolve().parents[1]
 SNAKEMAKE = [str(Path(sys.executable).with_name("snakemake"))]
 
 
-def snakemake(*args, config_file=None, results=None, check=True):
-    cmd = SNAKEMAKE + ["--cores", "2", "--nolock", "--snakefile", str(ROOT / "Snakefile")]
+def snakemake(*args, config_file=None, results=None, check=True, cwd=ROOT, env=None):
+    cmd = SNAKEMAKE + ["--cores", "2", "--nolock", "--snakefile", str(Path(cwd) / "Snakefile")]
     if config_file:
         cmd += ["--configfile", str(config_file)]
     if results:
         cmd += ["--config", f"results={results}"]
-    proc = subprocess.run(cmd + list(args), cwd=ROOT, capture_output=True, text=True, timeout=600)
+    proc = subprocess.run(cmd + list(args), cwd=cwd, capture_output=True, text=True, timeout=600, env=env)
     if check and proc.returncode != 0:
         raise AssertionError(f"snakemake {' '.join(args)} failed:\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}")
     return proc
@@ -75,11 +75,23 @@ def test_default_dag_lists_every_stage():
     assert jobs["init_metrics"] == 8  # the shared initial estimate, scored once per category
 
 
+def copy_checkout(dest: Path) -> Path:
+    """The workflow's files (Snakefile, workflow/, config/, src/) copied to ``dest``: a checkout to run in."""
+    ignore = shutil.ignore_patterns("__pycache__", "*.egg-info", "*.pyc")
+    dest.mkdir(parents=True, exist_ok=True)
+    shutil.copy2(ROOT / "Snakefile", dest / "Snakefile")
+    for d in ("workflow", "config", "src"):
+        shutil.copytree(ROOT / d, dest / d, ignore=ignore)
+    return dest
+
+
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory):
-    tmp = tmp_path_factory.mktemp("dag")
-    cfg = write_config(tmp / "config.yaml", tmp / "results")
-    snakemake(config_file=cfg)
+    """The tiny DAG run to the end in a checkout of its own, with the results root relative to it (``results``),
+    as a user's default run is."""
+    tmp = copy_checkout(tmp_path_factory.mktemp("dag") / "checkout")
+    cfg = write_config(tmp / "config.yaml", "results")
+    snakemake(config_file=cfg, cwd=tmp)
     return tmp, cfg
 
 
@@ -91,7 +103,7 @@ def test_tiny_run_outputs_tracking_and_nothing_to_redo(tiny_run):
     for c in ("basketball", "skateboard"):
         assert (res / f"world/{c}/contact_sheet.png").stat().st_size > 1000
         assert len(list((res / f"frames/{c}").glob("*.parquet"))) == 5
-    assert planned_jobs(snakemake("-n", config_file=cfg)) == {}
+    assert planned_jobs(snakemake("-n", config_file=cfg, cwd=tmp)) == {}
     client = mlflow.MlflowClient(f"sqlite:///{res / 'mlflow.db'}")
     runs = client.search_runs([client.get_experiment_by_name("hoi-test").experiment_id])
     rules = sorted(r.data.tags["rule"] for r in runs)
@@ -102,6 +114,24 @@ def test_tiny_run_outputs_tracking_and_nothing_to_redo(tiny_run):
     fitted = sorted((r.data.tags["method"], r.data.tags["category"]) for r in runs if r.data.tags["rule"] == "metrics")
     assert fitted == sorted((m, c) for m in ("isolation", "ours", "phosa") for c in ("basketball", "skateboard"))
     assert all("translation_cm" in r.data.metrics for r in runs if r.data.tags["rule"] == "metrics")
+
+
+def test_tracking_store_and_checkout_moves_rerun_nothing(tiny_run, tmp_path):
+    """Where the jobs' runs are tracked and where the checkout lives never rerun a job."""
+    import os
+
+    tmp, cfg = tiny_run
+    env = {**os.environ, "MLFLOW_TRACKING_URI": f"sqlite:///{tmp_path / 'shared.db'}"}
+    assert planned_jobs(snakemake("-n", config_file=cfg, cwd=tmp, env=env)) == {}
+    other = write_config(tmp / "uri.yaml", "results", **{"tracking.uri": f"sqlite:///{tmp_path / 'other.db'}",
+                                                         "tracking.experiment": "elsewhere"})
+    assert planned_jobs(snakemake("-n", config_file=other, cwd=tmp)) == {}
+    moved = tmp_path / "moved"
+    shutil.copytree(tmp, moved, symlinks=True)  # the whole checkout with its results and Snakemake's metadata
+    assert planned_jobs(snakemake("-n", config_file=moved / "config.yaml", cwd=moved)) == {}
+    # the control: a changed setting does rerun, in the moved checkout too
+    changed = write_config(moved / "c.yaml", "results", **{"fit.methods.ours": {"virtual_cameras": 3}})
+    assert planned_jobs(snakemake("-n", config_file=changed, cwd=moved)).get("fit") == 2
 
 
 def test_tiny_run_tables_and_figures(tiny_run):
@@ -119,8 +149,8 @@ def test_tiny_run_tables_and_figures(tiny_run):
 
 def test_changing_one_method_reruns_that_method_only(tiny_run):
     tmp, _ = tiny_run
-    cfg = write_config(tmp / "method.yaml", tmp / "results", **{"fit.methods.ours": {"virtual_cameras": 3}})
-    jobs = planned_jobs(snakemake("-n", config_file=cfg))
+    cfg = write_config(tmp / "method.yaml", "results", **{"fit.methods.ours": {"virtual_cameras": 3}})
+    jobs = planned_jobs(snakemake("-n", config_file=cfg, cwd=tmp))
     assert jobs == {"fit": 2, "metrics": 2, "summary": 1, "all": 1}, jobs
 
 
@@ -131,7 +161,7 @@ def _planned_wildcards(proc) -> list[str]:
 def test_deleting_one_video_reruns_that_job_only(tiny_run):
     tmp, cfg = tiny_run
     (tmp / "results/frames/skateboard/v002.parquet").unlink()
-    proc = snakemake("-n", config_file=cfg)
+    proc = snakemake("-n", config_file=cfg, cwd=tmp)
     jobs = planned_jobs(proc)
     assert jobs["extract_frames"] == 1 and jobs["annotate_skateboard"] == 1  # that video's frames, its category
     assert "world" not in jobs and "annotate_basketball" not in jobs
@@ -141,8 +171,8 @@ def test_deleting_one_video_reruns_that_job_only(tiny_run):
 
 def test_changing_one_category_reruns_that_category_only(tiny_run):
     tmp, _ = tiny_run
-    cfg = write_config(tmp / "changed.yaml", tmp / "results", **{"world.per_category": {"skateboard": {"fps": 5}}})
-    proc = snakemake("-n", config_file=cfg)
+    cfg = write_config(tmp / "changed.yaml", "results", **{"world.per_category": {"skateboard": {"fps": 5}}})
+    proc = snakemake("-n", config_file=cfg, cwd=tmp)
     jobs = planned_jobs(proc)
     assert jobs.get("world") == 1 and jobs.get("contact_sheet") == 1
     assert "category=skateboard" in proc.stdout and "category=basketball" not in proc.stdout

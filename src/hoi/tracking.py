@@ -3,8 +3,10 @@
 The tracking URI is ``$MLFLOW_TRACKING_URI`` if set, else the config's ``tracking.uri``, else
 ``sqlite:///<results>/mlflow.db``; artifacts go to ``<results>/mlartifacts`` (set explicitly: MLflow 3 refuses the
 old file store). :func:`init_tracking` creates the database and experiment once, before jobs start; each job
-then opens :func:`job_run`, tagged with rule, category, method, config hash and code version, with the config
-slice it used as params.
+then opens :func:`recorded_run`, tagged with rule, category, method, config hash and code version, with the config
+slice it used as params, which writes the run to a JSON record (a declared output of the job); the workflow
+imports the records when it ends (:func:`import_records`). No job reads the tracking URI, so where the runs go never
+reruns a job.
 """
 
 from __future__ import annotations
@@ -161,36 +163,54 @@ def _tags(rule: str, params: Mapping[str, Any], category: str | None, method: st
 
 
 @contextlib.contextmanager
+def recorded_run(record_to: str | os.PathLike, experiment: str, rule: str, params: Mapping[str, Any],
+                 category: str | None = None, method: str | None = None,
+                 extra_tags: Mapping[str, str] | None = None) -> Iterator[RecordedRun]:
+    """A pipeline job's MLflow run, recorded to the JSON file ``record_to`` (one of the job's declared outputs) and
+    created in MLflow by :func:`import_records` when the workflow ends. The job needs no tracking store: where the
+    runs go (``MLFLOW_TRACKING_URI``, ``tracking.uri``) is the importer's business, so changing it reruns nothing.
+    The record ends FINISHED; if the job raises, the exception propagates and the record, marked FAILED, goes to
+    ``<record>.failed.json`` instead (Snakemake deletes a failed job's outputs; that file is not one of them)."""
+    from hoi.io import write_json
+
+    tags = _tags(rule, params, category, method, extra_tags)
+    record = {"experiment": experiment, "name": _run_name(rule, category, method, extra_tags), "tags": tags,
+              "params": {}, "metrics": [], "artifacts": [], "start": int(time.time() * 1000), "status": "RUNNING"}
+    handle = RecordedRun(record)
+    handle.log_params(params)
+
+    def finish(status: str) -> None:
+        record.update(status=status, end=int(time.time() * 1000))
+        path = Path(record_to)
+        write_json(path if status == "FINISHED" else path.with_name(path.stem + ".failed.json"), record)
+
+    try:
+        yield handle
+    except BaseException:
+        finish("FAILED")
+        raise
+    finish("FINISHED")
+
+
+def _run_name(rule, category, method, extra_tags) -> str:
+    return "/".join(x for x in (rule, method, category, (extra_tags or {}).get("video")) if x)
+
+
+@contextlib.contextmanager
 def job_run(uri: str, experiment: str, artifact_root: str | os.PathLike, rule: str, params: Mapping[str, Any],
             category: str | None = None, method: str | None = None, extra_tags: Mapping[str, str] | None = None,
             record_to: str | os.PathLike | None = None) -> Iterator[JobRun | RecordedRun]:
     """One MLflow run for a pipeline job; it ends FINISHED, or FAILED if the job raises.
 
-    With ``record_to`` (a ``.json`` path), the run is recorded there instead and created in MLflow by
-    :func:`import_records` (the Snakefile does that when the workflow ends).
+    With ``record_to`` (a ``.json`` path), the run is recorded there instead (:func:`recorded_run`) and created in
+    MLflow by :func:`import_records`.
     """
-    tags = _tags(rule, params, category, method, extra_tags)
-    name = "/".join(x for x in (rule, method, category, (extra_tags or {}).get("video")) if x)
     if record_to is not None:
-        record = {"experiment": experiment, "name": name, "tags": tags, "params": {}, "metrics": [],
-                  "artifacts": [], "start": int(time.time() * 1000), "status": "RUNNING"}
-        handle = RecordedRun(record)
-        handle.log_params(params)
-
-        def finish(status: str) -> None:
-            from hoi.io import write_json
-
-            record.update(status=status, end=int(time.time() * 1000))
-            write_json(record_to, record)
-
-        try:
+        with recorded_run(record_to, experiment, rule, params, category, method, extra_tags) as handle:
             yield handle
-        except BaseException:
-            finish("FAILED")
-            raise
-        finish("FINISHED")
         return
-
+    tags = _tags(rule, params, category, method, extra_tags)
+    name = _run_name(rule, category, method, extra_tags)
     import mlflow
 
     exp_id = init_tracking(uri, experiment, artifact_root)
@@ -207,21 +227,28 @@ def job_run(uri: str, experiment: str, artifact_root: str | os.PathLike, rule: s
 
 
 def import_records(uri: str, artifact_root: str | os.PathLike, records_dir: str | os.PathLike) -> int:
-    """Create the MLflow runs of the JSON records under ``records_dir`` (see :func:`job_run`), once each.
+    """Create the MLflow runs of the JSON records under ``records_dir`` (see :func:`recorded_run`), once each.
 
-    Imported records are renamed ``*.imported``; returns how many were imported.
+    The records are the jobs' outputs and stay; an imported record gets a marker ``*.imported`` beside it that holds
+    the record's SHA-256, so a record that a rerun job rewrote is imported again. Returns how many were imported.
     """
     import mlflow
     from mlflow.entities import Metric, Param
 
-    paths = sorted(Path(records_dir).rglob("*.json")) if Path(records_dir).exists() else []
+    paths = sorted(p for p in Path(records_dir).rglob("*.json") if not p.name.startswith(".")) \
+        if Path(records_dir).exists() else []  # (a name starting with "." is a record being written)
     if not paths:
         return 0
     client = mlflow.MlflowClient(uri)
     n = 0
     for path in paths:
+        marker = path.with_suffix(".imported")
         try:
-            rec = json.loads(path.read_text())
+            text = path.read_bytes()
+            digest = hashlib.sha256(text).hexdigest()
+            if marker.exists() and marker.read_text().strip() == digest:
+                continue
+            rec = json.loads(text)
         except (OSError, ValueError) as e:
             log.warning("skipping unreadable tracking record %s: %s", path, e)
             continue
@@ -238,6 +265,9 @@ def import_records(uri: str, artifact_root: str | os.PathLike, records_dir: str 
                 _retry(lambda: client.log_artifact(run.info.run_id, art, sub), "log artifact")
         status = rec["status"] if rec["status"] in ("FINISHED", "FAILED") else "KILLED"
         _retry(lambda: client.set_terminated(run.info.run_id, status, end_time=rec.get("end")), "end run")
-        os.replace(path, path.with_suffix(".imported"))
+        from hoi.io import atomic_path
+
+        with atomic_path(marker) as tmp:
+            Path(tmp).write_text(digest + "\n")
         n += 1
     return n

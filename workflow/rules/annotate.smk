@@ -33,13 +33,13 @@ elif SOURCE == "synthetic":
             output:
                 annotations=[R(f"annotations/{_category}/{v}.parquet") for v in videos(_category)],
                 occlusion=[R(f"occlusion/{_category}/{v}.parquet") for v in videos(_category)],
+                tracking=record("annotate", _category),
             params:
                 category=_category,
                 videos=videos(_category),
                 splits=[video_split(_category, v) for v in videos(_category)],
                 settings=stage_settings("annotate", _category),
-                body=config["body"],
-                tracking=job_tracking("annotate", _category),
+                body=BODY,
             log:
                 R(f"logs/annotate/{_category}.log"),
             conda:

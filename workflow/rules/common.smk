@@ -17,6 +17,8 @@ config.update(_validated)
 
 RESULTS = Path(config["results"])
 CATEGORIES = list(config["categories"])
+#: where the workflow imports the jobs' MLflow records (onsuccess / onerror); never a job's param, so changing it
+#: ($MLFLOW_TRACKING_URI, tracking.uri) or moving the checkout reruns nothing
 TRACKING_URI = hoi.tracking.resolve_tracking_uri(RESULTS, config["tracking"]["uri"])
 TRACKING = {
     "uri": TRACKING_URI,
@@ -36,6 +38,16 @@ wildcard_constraints:
 def R(path):
     """A path under the results root."""
     return str(RESULTS / path)
+
+
+#: the body model in params: only what changes results (its kind); a licensed model file is an input
+#: (body_inputs) and Anny's asset cache a place, read from the config by the jobs
+BODY = {"kind": config["body"]["kind"]}
+
+
+def body_inputs(wildcards=None):
+    """The licensed SMPL / SMPL-X model file (or folder) as an input of the jobs that build the body, when given."""
+    return {"body_model": config["body"]["model_path"]} if config["body"]["model_path"] else {}
 
 
 def world_settings(category):
@@ -322,12 +334,10 @@ def rung_label(method):
     return ", ".join(parts) or "ours (default)"
 
 
-def job_tracking(rule_name, key=None):
-    """A job's tracking params: the store, plus the JSON file its MLflow run is recorded to and imported from
-    when the workflow ends (importing MLflow in every job would cost ~3 s a job). The file is named by ``key``,
-    else by the job's wildcards."""
-    name = lambda wc: key or str(Path(*[v for v in wc if v]))  # noqa: E731
-    return lambda wc: {**TRACKING, "record": R(f"tracking/records/{rule_name}/{name(wc)}.json")}
+def record(rule_name, pattern):
+    """The JSON file a job records its MLflow run to (a declared output; imported into MLflow when the workflow
+    ends, so no job depends on where runs are tracked): tracking/records/<rule>/<pattern>.json."""
+    return R(f"tracking/records/{rule_name}/{pattern}.json")
 
 
 def import_tracking_records():

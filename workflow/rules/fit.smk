@@ -10,13 +10,13 @@ rule fit:
     input:
         unpack(fit_inputs),
     output:
-        R("{subset}fit/{method}/{category}.parquet"),
+        table=R("{subset}fit/{method}/{category}.parquet"),
+        tracking=record("fit", "{subset}{method}/{category}"),
     params:
         settings=_fit_settings_without_flow,
         frames_dir=lambda wc: R(f"frames/{wc.category}"),
-        body=config["body"],
+        body=BODY,
         seed=config["seed"],
-        tracking=job_tracking("fit"),
     log:
         R("logs/{subset}fit/{method}/{category}.log"),
     threads: 1

@@ -18,13 +18,12 @@ rule flow:
         model=R("{subset}flow/{category}.pt"),
         curve=R("{subset}flow/{category}.curve.png"),
         cameras=R("{subset}flow/{category}.cameras.png"),
+        tracking=record("flow", "{subset}{category}"),
     params:
         settings=lambda wc: variant_settings(config, wc.category),
         variant="default",
         seed=config["seed"],
         frames_dir=lambda wc: R(f"frames/{wc.category}"),
-        checkpoint=lambda wc: R(f"{wc.subset}flow/{wc.category}.checkpoint.pt"),
-        tracking=job_tracking("flow"),
     log:
         R("logs/{subset}flow/{category}.log"),
     threads: 1
@@ -42,13 +41,12 @@ rule flow_variant:
         model=R("flow/{variant}/{category}.pt"),
         curve=R("flow/{variant}/{category}.curve.png"),
         cameras=R("flow/{variant}/{category}.cameras.png"),
+        tracking=record("flow_variant", "{variant}/{category}"),
     params:
         settings=lambda wc: variant_settings(config, wc.category, wc.variant),
         variant=lambda wc: wc.variant,
         seed=config["seed"],
         frames_dir=lambda wc: R(f"frames/{wc.category}"),
-        checkpoint=lambda wc: R(f"flow/{wc.variant}/{wc.category}.checkpoint.pt"),
-        tracking=job_tracking("flow_variant"),
     log:
         R("logs/flow/{variant}/{category}.log"),
     wildcard_constraints:

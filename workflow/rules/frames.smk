@@ -6,10 +6,10 @@ rule extract_frames:
         video_source,
     output:
         R("frames/{category}/{video}.parquet"),
+        tracking=record("frames", "{category}/{video}"),
     params:
         video=video_path,
         settings=config["frames"],
-        tracking=job_tracking("frames"),
     log:
         R("logs/frames/{category}/{video}.log"),
     conda:

@@ -8,11 +8,11 @@ rule knn:
     output:
         table=R("{subset}knn/{category}.parquet"),
         gallery=R("{subset}knn/{category}.gallery.png"),
+        tracking=record("knn", "{subset}{category}"),
     params:
         settings=lambda wc: stage_settings("knn", wc.category),
         seed=config["seed"],
         frames_dir=lambda wc: R(f"frames/{wc.category}"),
-        tracking=job_tracking("knn"),
     log:
         R("logs/{subset}knn/{category}.log"),
     threads: 1  # a few seconds; more threads (snakemake --set-threads knn=N) would hold back the other jobs
@@ -43,12 +43,12 @@ if SOURCE == "synthetic":
         output:
             table=R("knn/{knn_variant}/{category}.parquet"),
             gallery=R("knn/{knn_variant}/{category}.gallery.png"),
+            tracking=record("knn_variant", "{knn_variant}/{category}"),
         params:
             settings=lambda wc: {**stage_settings("knn", wc.category), **KNN_VARIANTS[wc.knn_variant]},
             method=lambda wc: wc.knn_variant,
             seed=config["seed"],
             frames_dir=lambda wc: R(f"frames/{wc.category}"),
-            tracking=job_tracking("knn_variant"),
         log:
             R("logs/knn/{knn_variant}/{category}.log"),
         wildcard_constraints:

@@ -2,17 +2,16 @@
 # them (metrics/summary.{csv,md}); the ablation targets add the methods of config fit.ablations.
 
 
-INIT_SOURCE = (FIT["run"] or list(FIT["methods"]) or [None])[0]  # every fit table holds the same initial estimate
-
-
 rule init_metrics:
     input:
-        fit=R(f"fit/{INIT_SOURCE}/{{category}}.parquet"),
+        unpack(body_inputs),
+        annotations=lambda wc: [R(f"annotations/{wc.category}/{v}.parquet") for v in videos(wc.category, "test")],
+        detections=R("world/{category}/detections.parquet"),
         truth=R("world/{category}/gt.parquet"),
     output:
         R("metrics/init/{category}.json"),
     params:
-        body=config["body"],
+        body=BODY,
         seed=config["seed"],
         n_samples=config["metrics"]["n_samples"],
     log:
@@ -25,6 +24,7 @@ rule init_metrics:
 
 rule metrics:
     input:
+        unpack(body_inputs),
         fit=R("{subset}fit/{method}/{category}.parquet"),
         init=R("metrics/init/{category}.json"),
         truth=R("world/{category}/gt.parquet"),
@@ -33,13 +33,13 @@ rule metrics:
         record=R("{subset}metrics/{method}/{category}.json"),
         frames=R("{subset}metrics/{method}/{category}.frames.csv"),
         figure=R("{subset}metrics/{method}/{category}.png"),
+        tracking=record("metrics", "{subset}{method}/{category}"),
     params:
         settings=metric_settings,
         frames_dir=lambda wc: R(f"frames/{wc.category}"),
-        body=config["body"],
+        body=BODY,
         seed=config["seed"],
         n_samples=config["metrics"]["n_samples"],
-        tracking=job_tracking("metrics"),
     log:
         R("logs/{subset}metrics/{method}/{category}.log"),
     conda:

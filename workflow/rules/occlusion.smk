@@ -6,11 +6,12 @@ if SOURCE == "wildhoi":
 
     rule occlusion:
         input:
-            R("annotations/{category}/{video}.parquet"),
+            unpack(body_inputs),
+            annotations=R("annotations/{category}/{video}.parquet"),
         output:
             R("occlusion/{category}/{video}.parquet"),
         params:
-            body=config["body"],
+            body=BODY,
         log:
             R("logs/occlusion/{category}/{video}.log"),
         conda:
@@ -21,13 +22,14 @@ if SOURCE == "wildhoi":
 
 rule mean_occlusion:
     input:
-        lambda wc: [R(f"occlusion/{wc.category}/{v}.parquet") for v in train_videos(wc.category, wc.subset)],
+        unpack(body_inputs),
+        occlusion=lambda wc: [R(f"occlusion/{wc.category}/{v}.parquet") for v in train_videos(wc.category, wc.subset)],
     output:
         npz=R("{subset}occlusion/{category}.mean.npz"),
         png=R("{subset}occlusion/{category}.mean.png"),
+        tracking=record("mean_occlusion", "{subset}{category}"),
     params:
-        body=config["body"],
-        tracking=job_tracking("mean_occlusion"),
+        body=BODY,
     log:
         R("logs/{subset}mean_occlusion/{category}.log"),
     conda:

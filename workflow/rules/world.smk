@@ -2,16 +2,18 @@
 
 
 rule world:
+    input:
+        unpack(body_inputs),
     output:
         videos=directory(R("world/{category}/videos")),
         gt=R("world/{category}/gt.parquet"),
         detections=R("world/{category}/detections.parquet"),
         split=R("world/{category}/split.json"),
+        tracking=record("world", "{category}"),
     params:
         settings=lambda wc: world_settings(wc.category),
-        body=config["body"],
+        body=BODY,
         seed=config["seed"],
-        tracking=job_tracking("world"),
     log:
         R("logs/world/{category}.log"),
     threads: 1

@@ -4,15 +4,16 @@ compute each video's occlusion maps from the fitted meshes."""
 from hoi.annotate.stage import VideoFiles, annotate_category_files
 from hoi.body import build_body_model
 from hoi.joblog import job_logging
-from hoi.tracking import job_run
+from hoi.tracking import recorded_run
 
 snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
-p, i, o, t = snakemake.params, snakemake.input, snakemake.output, snakemake.params.tracking
+EXPERIMENT = snakemake.config["tracking"]["experiment"]  # where the record is imported: not a param (no reruns)
+p, i, o = snakemake.params, snakemake.input, snakemake.output
 videos = [VideoFiles(*files) for files in zip(p.videos, p.splits, i.frames, o.annotations, o.occlusion)]
-with job_logging(snakemake.log[0]), job_run(t["uri"], t["experiment"], t["artifacts"], "annotate",
-                                            {"annotate": p.settings, "body": p.body}, category=p.category,
-                                            record_to=t["record"]) as run:
-    body = build_body_model(p.body["kind"], p.body["model_path"], p.body["cache_dir"])
+with job_logging(snakemake.log[0]), recorded_run(snakemake.output.tracking, EXPERIMENT, "annotate",
+                                            {"annotate": p.settings, "body": p.body}, category=p.category) as run:
+    body = build_body_model(p.body["kind"], getattr(snakemake.input, "body_model", None),
+                            snakemake.config["body"]["cache_dir"])
     summaries = annotate_category_files(p.category, videos, i.detections, p.settings, body, truth_path=i.truth,
                                         progress=lambda video, s: run.log_metrics({f"{video}.{k}": v
                                                                                    for k, v in s.items()}))

@@ -1,21 +1,22 @@
 """Train one category's conditional flow (default settings or a variant); log the curves to MLflow."""
 
-from hoi.flow.stage import category_flow
+from hoi.flow.stage import category_flow, checkpoint_path
 from hoi.joblog import job_logging
-from hoi.tracking import job_run
+from hoi.tracking import recorded_run
 
 snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
-p, wc, i, o, t = snakemake.params, snakemake.wildcards, snakemake.input, snakemake.output, snakemake.params.tracking
+EXPERIMENT = snakemake.config["tracking"]["experiment"]  # where the record is imported: not a param (no reruns)
+p, wc, i, o = snakemake.params, snakemake.wildcards, snakemake.input, snakemake.output
 variant = p.variant
 truth = i.get("truth") if hasattr(i, "get") else getattr(i, "truth", None)
 tags = {"coupling": p.settings["coupling"], "supervision": p.settings["supervision"],
         "condition": p.settings["condition"], "variant": variant}
-with job_logging(snakemake.log[0]) as log, job_run(t["uri"], t["experiment"], t["artifacts"], "flow",
+with job_logging(snakemake.log[0]) as log, recorded_run(snakemake.output.tracking, EXPERIMENT, "flow",
                                                    {"flow": p.settings, "seed": p.seed}, category=wc.category,
                                                    method=None if variant == "default" else variant,
-                                                   extra_tags=tags, record_to=t["record"]) as run:
+                                                   extra_tags=tags) as run:
     summary = category_flow(wc.category, i.knn, list(i.train), p.frames_dir, o.model, o.curve,
-                            p.settings, p.seed, checkpoint_path=p.checkpoint, cameras_path=o.cameras,
+                            p.settings, p.seed, checkpoint_path=checkpoint_path(o.model), cameras_path=o.cameras,
                             callback=lambda step, m: run.log_metrics(m, step=step), num_threads=snakemake.threads,
                             truth_path=truth)
     run.log_metrics({k: v for k, v in summary.items() if isinstance(v, (int, float)) and not isinstance(v, bool)})

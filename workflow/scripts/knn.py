@@ -2,16 +2,16 @@
 
 from hoi.joblog import job_logging
 from hoi.knn.stage import category_knn, write_gallery
-from hoi.tracking import job_run
+from hoi.tracking import recorded_run
 
 snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
-p, wc, i, o, t = snakemake.params, snakemake.wildcards, snakemake.input, snakemake.output, snakemake.params.tracking
+EXPERIMENT = snakemake.config["tracking"]["experiment"]  # where the record is imported: not a param (no reruns)
+p, wc, i, o = snakemake.params, snakemake.wildcards, snakemake.input, snakemake.output
 truth = i.get("truth") if hasattr(i, "get") else getattr(i, "truth", None)
 method = getattr(p, "method", None)  # "gt" or "oracle": the knn_variant rule's groupings
-with job_logging(snakemake.log[0]) as log, job_run(t["uri"], t["experiment"], t["artifacts"], "knn",
+with job_logging(snakemake.log[0]) as log, recorded_run(snakemake.output.tracking, EXPERIMENT, "knn",
                                                    {"knn": p.settings, "seed": p.seed}, category=wc.category,
-                                                   method=method, extra_tags={"mode": p.settings["mode"]},
-                                                   record_to=t["record"]) as run:
+                                                   method=method, extra_tags={"mode": p.settings["mode"]}) as run:
     summary, cols = category_knn(wc.category, list(i.annotations), o.table, p.settings, p.seed, truth_path=truth,
                                  n_threads=snakemake.threads)
     for step, rate in enumerate(summary.pop("update_rate")):

@@ -3,14 +3,16 @@
 from hoi.body import build_body_model
 from hoi.joblog import job_logging
 from hoi.synth.world import render_category
-from hoi.tracking import job_run
+from hoi.tracking import recorded_run
 
 snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
-category, p, out, t = snakemake.wildcards.category, snakemake.params, snakemake.output, snakemake.params.tracking
-with job_logging(snakemake.log[0]) as log, job_run(t["uri"], t["experiment"], t["artifacts"], "world",
+EXPERIMENT = snakemake.config["tracking"]["experiment"]  # where the record is imported: not a param (no reruns)
+category, p, out = snakemake.wildcards.category, snakemake.params, snakemake.output
+with job_logging(snakemake.log[0]) as log, recorded_run(snakemake.output.tracking, EXPERIMENT, "world",
                                                    {"world": p.settings, "body": p.body, "seed": p.seed},
-                                                   category=category, record_to=t["record"]) as run:
-    body = build_body_model(p.body["kind"], p.body["model_path"], p.body["cache_dir"])
+                                                   category=category) as run:
+    body = build_body_model(p.body["kind"], getattr(snakemake.input, "body_model", None),
+                            snakemake.config["body"]["cache_dir"])
     summary = render_category(category, p.settings, p.seed, body, out.videos, out.gt, out.detections, out.split)
     run.log_metrics(summary)
     log.info("done: %s", summary)

@@ -426,6 +426,18 @@ def contact_candidates_for(inp: FitInputs, body_vertices: np.ndarray, obj_vertic
     return (*out, counts)
 
 
+def initial_estimate(inp: FitInputs, dtype: torch.dtype = torch.float64) -> dict[str, np.ndarray]:
+    """The fit's starting point, the detectors' estimates in the body frame (what every method starts from):
+    ``betas (B, nb)``, ``body_pose (B, 21, 3)``, ``cam_R (B, 3, 3)``, ``cam_T (B, 3)``, ``obj_R (B, 3, 3)``,
+    ``obj_t (B, 3)`` (relative to the body), ``obj_scale (B,)`` (1)."""
+    with torch.no_grad():
+        st = _Params(inp, dtype).state()
+    npy = lambda x: x.detach().double().numpy()  # noqa: E731
+    return {"betas": np.asarray(inp.init_betas, np.float64), "body_pose": np.asarray(inp.init_body_pose, np.float64),
+            "cam_R": npy(st["cam_R"]), "cam_T": npy(st["cam_T"]), "obj_R": npy(st["R_rel"]), "obj_t": npy(st["t_rel"]),
+            "obj_scale": npy(st["s"])}
+
+
 def draw_virtual_cameras(flow, features: torch.Tensor | None, B: int, m: int, seed: int) -> torch.Tensor:
     """``m`` virtual camera centres per frame drawn from the flow (the ``t_cam`` rows of its samples), seeded:
     ``(B, m, 3)``, each frame's own memory. ``features``: ``(B, C)`` condition features, or None (one draw shared
@@ -484,7 +496,7 @@ def fit_frames(inp: FitInputs, body, template, settings: FitSettings, flow=None,
     params = _Params(inp, body.dtype)
     objective = Objective(inp, body, template, c, flow=flow, features=features, phosa_pairs=phosa_pairs)
     history: list = []
-    init_state = {k: v.detach().clone() for k, v in params.state().items()}
+    init = initial_estimate(inp, body.dtype)
     _run(params, objective, 1, c.steps_object, c.lr, history, progress, 0)
 
     counts = np.zeros((len(inp), 2), np.int64)
@@ -508,9 +520,6 @@ def fit_frames(inp: FitInputs, body, template, settings: FitSettings, flow=None,
         final = {k: v.detach().double().numpy() for k, v in objective(params, 3).items()}
         st = params.state()
     npy = lambda x: x.detach().double().numpy()  # noqa: E731
-    init = {"betas": np.asarray(inp.init_betas, np.float64), "body_pose": np.asarray(inp.init_body_pose, np.float64),
-            "cam_R": npy(init_state["cam_R"]), "cam_T": npy(init_state["cam_T"]),
-            "obj_R": npy(init_state["R_rel"]), "obj_t": npy(init_state["t_rel"]), "obj_scale": npy(init_state["s"])}
     return FitResult(betas=npy(params.betas), body_pose=npy(params.body_pose), cam_R=npy(st["cam_R"]),
                      cam_T=npy(st["cam_T"]), obj_R=npy(st["R_rel"]), obj_t=npy(st["t_rel"]), obj_scale=npy(st["s"]),
                      init=init, losses=final, contact_candidates=counts,

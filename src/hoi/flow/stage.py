@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import logging
 import os
+from pathlib import Path
 from typing import Callable, Sequence
 
 import numpy as np
@@ -73,6 +74,20 @@ TRAIN_KEYS = ("batch_size", "epochs", "max_steps", "lr", "weight_decay", "grad_c
               "select_best", "patience", "min_improvement")
 #: settings that choose the data rather than the model or the training.
 DATA_KEYS = ("supervision", "virtual_views", "validation_videos", "annotations")
+
+
+#: where flow jobs keep their resume checkpoints: outside the results tree (not a declared output, which Snakemake
+#: would delete before a rerun), under the working directory.
+CHECKPOINT_DIR = Path(".hoi") / "checkpoints"
+
+
+def checkpoint_path(model_path) -> Path:
+    """The resume checkpoint of the flow written to ``model_path``: ``.hoi/checkpoints/<model_path>.checkpoint.pt``
+    (an absolute ``model_path`` without its root). A rerun after a kill resumes from it
+    (:func:`hoi.flow.train.train_flow` checks that data and settings match)."""
+    p = Path(model_path)
+    rel = p.relative_to(p.anchor) if p.is_absolute() else p
+    return CHECKPOINT_DIR / rel.with_name(rel.stem + ".checkpoint.pt")
 
 
 def split_settings(settings: dict) -> tuple[dict, dict]:

@@ -168,7 +168,7 @@ def evaluate_fit(fit: pd.DataFrame, truth: pd.DataFrame, body_model, template, s
     if unknown or not estimates:
         raise ValueError(f"estimates must name 'final' and/or 'init', got {estimates!r}")
     prefixes = tuple(p for e, p in (("final", ""), ("init", "init_")) if e in estimates)
-    _require_columns(fit, FIT_COLUMNS, "fit")
+    _require_columns(fit, ("video", "frame_id", *(f"{p}{c}" for p in prefixes for c in _PARAMS)), "fit")
     _require_columns(truth, TRUTH_COLUMNS, "truth")
     if len(fit) == 0:
         raise ValueError("fit is empty: no frames to evaluate")

@@ -100,16 +100,24 @@ def category_metrics(category: str, method: str, fit_path, truth_path, out_json,
     return record
 
 
-def init_metrics(category: str, fit_path, truth_path, out_json, body, seed: int = 0, n_samples: int = 10000) -> dict:
-    """Score the initial estimate (the detectors' body and object estimates) of a category's test frames once:
-    ``metrics/init/{category}.json`` with ``category, frames, init_metrics``."""
-    from hoi.fit.stage import read_fit_table
+def init_metrics(category: str, annotation_paths, detections_path, truth_path, out_json, body, seed: int = 0,
+                 n_samples: int = 10000) -> dict:
+    """Score the initial estimate (the detectors' body and object estimates, :func:`hoi.fit.optimize.initial_estimate`)
+    of a category's test frames once, from the fit's own inputs (no fit is read): ``metrics/init/{category}.json``
+    with ``category, frames, init_metrics``."""
+    from hoi.fit.optimize import initial_estimate
+    from hoi.fit.stage import load_fit_inputs
     from hoi.metrics.evaluate import TRUTH_COLUMNS, evaluate_fit
     from hoi.objects import load_template
 
-    fit, _ = read_fit_table(fit_path)
+    template = load_template(category)
+    inp = load_fit_inputs(category, annotation_paths, detections_path, max_correspondences=4, seed=seed)
+    init = initial_estimate(inp)
+    n_art = max(1, len(template.articulation))
+    fit = {"video": list(inp.video), "frame_id": inp.frame_id, "K": inp.K, **{f"init_{k}": v for k, v in init.items()},
+           "init_obj_articulation": np.zeros((len(inp), n_art))}
     truth, _ = read_table(truth_path, "world_gt", columns=list(TRUTH_COLUMNS))
-    _, summary = evaluate_fit(table_frame(fit), table_frame(truth), body, load_template(category), seed=seed,
+    _, summary = evaluate_fit(table_frame(fit), table_frame(truth), body, template, seed=seed,
                               n_samples=n_samples, estimates=("init",))
     record = {"category": category, "frames": summary["frames"], "init_metrics": summary["init_metrics"]}
     write_json(out_json, record)
