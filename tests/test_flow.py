@@ -120,6 +120,14 @@ def test_logdet_equals_autograd_jacobian(coupling):
         assert sign != 0
         assert abs(float(ref) - float(logdet[i].detach())) < 1e-8, float(ref)
     assert float((logdet - logdet.mean()).abs().max().detach()) > 1e-3  # x-dependent for affine, cond-dependent actnorm both
+    # the inverse map returns its own log-determinant, log|det dx/dz| (as nflows and normflows do)
+    z = torch.randn(4, 6, dtype=torch.float64)
+    h = model._rows((4,), None, feats)
+    _, inv_logdet = model.flow.inverse(z, h)
+    for i in range(4):
+        jac = torch.autograd.functional.jacobian(lambda v: model.flow.inverse(v[None], h[i:i + 1])[0][0], z[i])
+        sign, ref = torch.linalg.slogdet(jac)
+        assert sign != 0 and abs(float(ref) - float(inv_logdet[i].detach())) < 1e-8, (float(ref), float(inv_logdet[i]))
 
 
 def test_log_prob_differentiable_in_x_and_item_dim():

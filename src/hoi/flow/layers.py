@@ -83,7 +83,7 @@ class ActNorm(nn.Module):
 
     def inverse(self, y: torch.Tensor, h: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
         s, b = self._params(h, y.shape[0])
-        return (y - b) * torch.exp(-s), s.sum(-1)
+        return (y - b) * torch.exp(-s), -s.sum(-1)
 
 
 class LULinear(nn.Module):
@@ -130,7 +130,7 @@ class LULinear(nn.Module):
         t = self.perm.T @ y.T
         t = torch.linalg.solve_triangular(lower, t, upper=False, unitriangular=True)
         x = torch.linalg.solve_triangular(upper, t, upper=True).T
-        return x, self.log_s.sum().expand(y.shape[0])
+        return x, -self.log_s.sum().expand(y.shape[0])
 
 
 class Coupling(nn.Module):
@@ -192,7 +192,7 @@ class Coupling(nn.Module):
         t, log_s = self._shift_logscale(ya, h)
         if log_s is None:
             return self._merge(ya, yb - t), y.new_zeros(y.shape[0])
-        return self._merge(ya, (yb - t) * torch.exp(-log_s)), log_s.sum(-1)
+        return self._merge(ya, (yb - t) * torch.exp(-log_s)), -log_s.sum(-1)
 
 
 class DiagGaussian(nn.Module):
@@ -243,8 +243,9 @@ class FlowStep(nn.Module):
 class ConditionalFlow(nn.Module):
     """A stack of :class:`FlowStep` on flat vectors with a learned Gaussian base, conditioned on features.
 
-    Shapes: ``forward(x (N, D), h (N, C) | None) -> z (N, D), logdet (N,)``; ``inverse(z, h) -> x (N, D),
-    logdet (N,)`` (the forward log-determinant at ``x``); ``log_prob(x, h) -> (N,)``.
+    Shapes: ``forward(x (N, D), h (N, C) | None) -> z (N, D), logdet (N,)`` (``log|det dz/dx|``);
+    ``inverse(z, h) -> x (N, D), logdet (N,)`` (``log|det dx/dz|``, the inverse map's own, as nflows and normflows
+    return it: minus the forward log-determinant at ``x``); ``log_prob(x, h) -> (N,)``.
     """
 
     def __init__(self, dim: int, cond_dim: int = 0, depth: int = 8, width: int = 512, hidden_layers: int = 2,

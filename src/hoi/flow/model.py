@@ -248,8 +248,8 @@ class HOIFlow(nn.Module):
         x = x.reshape(b, int(n), self.dim)
         if not return_log_prob:
             return x
-        # inverse returns log|det dz/dx| at x, so log p(x) = log q(z) + ld.
-        return x, (self.flow.base.log_prob(z) + ld).reshape(b, int(n))
+        # inverse returns log|det dx/dz|, so log p(x) = log q(z) - log|det dx/dz|.
+        return x, (self.flow.base.log_prob(z) - ld).reshape(b, int(n))
 
 
 def save_flow(model: HOIFlow, path: str | os.PathLike, metadata: dict[str, Any] | None = None) -> None:
