@@ -115,7 +115,7 @@ def main():
                         rng.uniform(0, 0.08, (n, k)).astype(np.float32))
         steps = max(4, args.steps // 2)
         res = train_flow(data, None, FlowConfig(dim=args.dim, depth=args.depth, width=args.width, image_size=s),
-                         TrainConfig(batch_size=32, max_steps=steps, log_every=10 ** 6), num_threads=args.threads,
+                         TrainConfig(batch_size=32, max_steps=steps, log_every=10 ** 6, patience=None), num_threads=args.threads,
                          device="cpu")
         print(f"  end to end (train_flow, image condition {s} px, 32 anchors x 17 rows): {res.steps_per_s:.2f} steps/s"
               f" over {res.steps} steps, including set-up and the data-dependent init (no peer)")

@@ -60,7 +60,7 @@ annotate:                   # per-video annotation (paper: "Dataset"); per_categ
     iou_threshold: 0.0      # keep frames whose person and object boxes overlap (IoU > threshold)
     fov_deg: 55.0           # the annotation camera's assumed horizontal field of view
     body: {steps: 80, lr: 0.03, sigma_px: 30.0, pose_prior: 2.0, shape_prior: 0.5, smooth: 5.0}
-    object: {iters: 100, smooth_weight: 1.0, min_clicks: 4, restarts: 3}   # restarts: rotations tried around the init
+    object: {iters: 100, smooth_weight: 1.0, min_clicks: 4, n_restarts: 3}   # n_restarts: rotations tried around the init
   per_category: {}
 
 knn:                        # top-k grouping of train frames by ray distance (paper supplementary, Algorithm 1)

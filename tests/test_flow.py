@@ -39,8 +39,18 @@ def one_thread():
     torch.set_num_threads(old)
 
 
+#: the unit tests' training baseline: no step cap, decay, noise, validation noise, neighbour subsampling or
+#: patience unless a test asks for them (the pipeline's defaults, TrainConfig's own, are the config schema's)
+UNIT_TRAIN = dict(batch_size=32, epochs=30, max_steps=None, weight_decay=0.0, noise=1e-3, val_noise=None,
+                  neighbours_per_anchor=None, log_every=100, checkpoint_every=500, patience=None)
+
+
+def TC(**kw) -> TrainConfig:  # noqa: N802 - reads as the class it builds
+    return TrainConfig(**{**UNIT_TRAIN, **kw})
+
+
 def small_config(dim=12, **kw):
-    base = dict(dim=dim, depth=3, width=24, cond_dim=8, image_size=16, cnn_width=4, keypoint_width=16)
+    base = dict(dim=dim, depth=3, width=24, cond_dim=8, image_size=16, cnn_width=4, keypoint_width=16, cond_dropout=0.0)
     base.update(kw)
     return FlowConfig(**base)
 
@@ -178,7 +188,7 @@ def test_training_reduces_nll_toward_true_entropy():
     train = FlowData(draw(4096), **no_neighbours(4096))
     val = FlowData(draw(4096))
     res = train_flow(train, val, FlowConfig(dim=2, condition="none", depth=4, width=32),
-                     TrainConfig(batch_size=256, epochs=30, lr=3e-3, noise=0.0, log_every=16,
+                     TC(batch_size=256, epochs=30, lr=3e-3, noise=0.0, log_every=16,
                                  checkpoint_every=10 ** 6), num_threads=1, device="cpu")
     vals = [h["val_nll"] for h in res.history]
     assert vals[0] > h_per_dim + 0.2  # a Gaussian-like start is far off
@@ -205,8 +215,8 @@ def test_image_condition_is_learned():
     x, crops = make(1024, 0)
     xv, cv = make(256, 1)
     res = train_flow(FlowData(x, crops, **no_neighbours(1024)), FlowData(xv, cv),
-                     FlowConfig(dim=3, depth=3, width=32, cond_dim=16, image_size=16, cnn_width=8),
-                     TrainConfig(batch_size=64, epochs=5, lr=2e-3, noise=0.0, log_every=16,
+                     FlowConfig(dim=3, depth=3, width=32, cond_dim=16, image_size=16, cnn_width=8, cond_dropout=0.0),
+                     TC(batch_size=64, epochs=5, lr=2e-3, noise=0.0, log_every=16,
                                  augment=AugmentConfig(rotation=0)), num_threads=1)
     marginal = (math.log(2 * math.pi * 3) + math.log(2 * math.pi * math.e * 0.05 ** 2)) / 3  # per dimension
     own = res.history[-1]["val_nll"]
@@ -222,7 +232,7 @@ def test_save_load_same_log_prob(tmp_path):
     nb = np.stack([(np.arange(64) + 1) % 64, (np.arange(64) + 2) % 64], 1)
     data = FlowData(items, neighbours=nb, distances=np.full((64, 2), 0.03, np.float32))
     res = train_flow(data, None, small_config(condition="keypoints", coupling="additive"),
-                     TrainConfig(batch_size=16, epochs=2, log_every=4), num_threads=1)
+                     TC(batch_size=16, epochs=2, log_every=4), num_threads=1)
     model = res.model
     assert all(bool(m.initialized) for m in model.modules() if hasattr(m, "initialized"))
     x = torch.as_tensor(items[:10]) + 0.001
@@ -261,7 +271,7 @@ class Interrupted(Exception):
 def test_resume_from_checkpoint_matches_uninterrupted(tmp_path):
     data, val = image_data(), image_data(8, seed=1)
     mc = small_config(condition="image", cond_dropout=0.3)  # dropout draws are seeded per step too
-    tc = TrainConfig(batch_size=4, epochs=2, log_every=2, checkpoint_every=4, neighbours_per_anchor=2)
+    tc = TC(batch_size=4, epochs=2, log_every=2, checkpoint_every=4, neighbours_per_anchor=2)
     full = train_flow(data, val, mc, tc, checkpoint_path=tmp_path / "a.ckpt", curve_path=tmp_path / "a.png",
                       num_threads=1)
     assert full.steps == 12 and full.resumed_from is None
@@ -287,7 +297,7 @@ def test_resume_from_checkpoint_matches_uninterrupted(tmp_path):
     # a finished run is not redone; changed settings start over
     done = train_flow(data, val, mc, tc, checkpoint_path=tmp_path / "b.ckpt", num_threads=1)
     assert done.resumed_from == 12 and done.steps_per_s == 0.0
-    other = train_flow(data, val, mc, TrainConfig(**{**tc.to_dict(), "lr": 2e-4}), checkpoint_path=tmp_path / "b.ckpt",
+    other = train_flow(data, val, mc, TC(**{**tc.to_dict(), "lr": 2e-4}), checkpoint_path=tmp_path / "b.ckpt",
                        num_threads=1)
     assert other.resumed_from is None and other.steps == 12
 
@@ -300,7 +310,7 @@ def test_loss_weights_neighbours_and_conditions_them_on_the_anchor():
     dist = np.array([[0.0, 1.0]] + [[0, 0]] * 5, np.float32)  # neighbour 2 is 1 m away: weight ~ 0
     data = _Tensors(FlowData(items, crops, nb, dist), torch.device("cpu"))
     model = perturbed(HOIFlow(small_config(dim=items.shape[1] * 3, condition="image")))
-    cfg = TrainConfig(noise=0.0, augment=AugmentConfig(enabled=False))
+    cfg = TC(noise=0.0, augment=AugmentConfig(enabled=False))
     with torch.no_grad():
         nll, w, valid = _batch_nll(model, data, torch.tensor([0]), torch.Generator(), cfg, train=True)
         assert w[0].tolist() == pytest.approx([1.0, 1.0, 0.0], abs=1e-12)
@@ -362,9 +372,9 @@ def test_neighbour_weight_values():
 def test_bad_inputs():
     items = synthetic_items(8)
     mc = small_config(condition="none")
-    tc = TrainConfig(batch_size=4)
+    tc = TC(batch_size=4)
     with pytest.raises(ValueError, match="at least 2 items"):
-        train_flow(FlowData(items[:1], **no_neighbours(1)), None, mc, TrainConfig(batch_size=1))
+        train_flow(FlowData(items[:1], **no_neighbours(1)), None, mc, TC(batch_size=1))
     with pytest.raises(ValueError, match="batch_size"):
         train_flow(FlowData(items[:3], **no_neighbours(3)), None, mc, tc)
     with pytest.raises(ValueError, match="no neighbours"):
@@ -392,7 +402,7 @@ def test_bad_inputs():
     with pytest.raises(ValueError, match="unknown"):
         FlowConfig.from_dict({"dim": 12, "widht": 3})
     with pytest.raises(ValueError, match="batch_size"):
-        TrainConfig(batch_size=0)
+        TC(batch_size=0)
     model = HOIFlow(small_config(condition="image"))
     with pytest.raises(ValueError, match="cond is required"):
         model.log_prob(torch.zeros(2, 12))
@@ -413,7 +423,7 @@ def test_bad_inputs():
 
 @pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device")
 def test_trains_on_cuda_when_available():
-    res = train_flow(image_data(), None, small_config(condition="image"), TrainConfig(batch_size=4, epochs=1))
+    res = train_flow(image_data(), None, small_config(condition="image"), TC(batch_size=4, epochs=1))
     assert res.device.startswith("cuda")
     assert next(res.model.parameters()).is_cuda
 
@@ -431,7 +441,7 @@ def test_best_validation_weights_are_returned_and_resume_keeps_them(tmp_path):
 
     train, val = diverging_data()
     mc = small_config(condition="none", width=32)
-    tc = TrainConfig(batch_size=8, epochs=60, lr=1e-2, log_every=4, checkpoint_every=8)
+    tc = TC(batch_size=8, epochs=60, lr=1e-2, log_every=4, checkpoint_every=8)
     res = train_flow(train, val, mc, tc, num_threads=1)
     vals = [h["val_nll"] for h in res.history]
     i = int(np.argmin(vals))
@@ -440,7 +450,7 @@ def test_best_validation_weights_are_returned_and_resume_keeps_them(tmp_path):
     # the returned weights are the best-validation state: their validation NLL is the best, not the last
     again = _validate(res.model, _Tensors(val, torch.device("cpu")), tc)["val_nll"]
     assert again == pytest.approx(vals[i], abs=1e-6) and abs(again - vals[-1]) > 0.5
-    last = train_flow(train, val, mc, TrainConfig(**{**tc.to_dict(), "select_best": False}), num_threads=1)
+    last = train_flow(train, val, mc, TC(**{**tc.to_dict(), "select_best": False}), num_threads=1)
     assert _validate(last.model, _Tensors(val, torch.device("cpu")), tc)["val_nll"] == pytest.approx(vals[-1], abs=1e-6)
 
     # interrupted between checkpoints after the best step, then resumed: the same selected weights, bit for bit
@@ -461,7 +471,7 @@ def test_best_validation_weights_are_returned_and_resume_keeps_them(tmp_path):
 def test_patience_stops_early_and_a_stopped_run_is_not_continued(tmp_path):
     train, val = diverging_data()
     mc = small_config(condition="none", width=32)
-    tc = TrainConfig(batch_size=8, epochs=60, lr=1e-2, log_every=4, checkpoint_every=1000, patience=3)
+    tc = TC(batch_size=8, epochs=60, lr=1e-2, log_every=4, checkpoint_every=1000, patience=3)
     res = train_flow(train, val, mc, tc, checkpoint_path=tmp_path / "c.pt", num_threads=1)
     assert res.stopped_early and res.steps == res.best_step + 3 * tc.log_every < 60 * 4
     again = train_flow(train, val, mc, tc, checkpoint_path=tmp_path / "c.pt", num_threads=1)
@@ -469,15 +479,15 @@ def test_patience_stops_early_and_a_stopped_run_is_not_continued(tmp_path):
     with pytest.raises(ValueError, match="patience"):
         train_flow(train, None, mc, tc)
     with pytest.raises(ValueError, match="patience"):
-        TrainConfig(patience=0)
+        TC(patience=0)
 
 
 def test_weight_decay_uses_adamw_and_noise_settings(tmp_path):
     train, val = diverging_data()
     mc = small_config(condition="none")
     base = dict(batch_size=8, epochs=1, lr=1e-3, log_every=4)
-    plain = train_flow(train, val, mc, TrainConfig(**base), num_threads=1).model.state_dict()
-    decayed = train_flow(train, val, mc, TrainConfig(**base, weight_decay=1.0), checkpoint_path=tmp_path / "c.pt",
+    plain = train_flow(train, val, mc, TC(**base), num_threads=1).model.state_dict()
+    decayed = train_flow(train, val, mc, TC(**base, weight_decay=1.0), checkpoint_path=tmp_path / "c.pt",
                          num_threads=1).model.state_dict()
     group = torch.load(tmp_path / "c.pt", weights_only=True)["optimizer"]["param_groups"][0]
     assert group["weight_decay"] == 1.0 and group.get("decoupled_weight_decay", True) is True
@@ -486,10 +496,10 @@ def test_weight_decay_uses_adamw_and_noise_settings(tmp_path):
     assert float(decayed[k].norm()) < float(plain[k].norm())
     from hoi.flow.train import _noise_std
 
-    std = _noise_std(TrainConfig(noise=0.04, camera_noise=0.3, val_noise=1e-3), 12, train=True)
+    std = _noise_std(TC(noise=0.04, camera_noise=0.3, val_noise=1e-3), 12, train=True)
     assert std[:9].tolist() == [0.04] * 9 and std[9:].tolist() == [0.3] * 3
-    assert _noise_std(TrainConfig(noise=0.04, val_noise=1e-3), 12, train=False).tolist() == [1e-3] * 12
-    assert _noise_std(TrainConfig(noise=0.0), 12, train=True) is None
+    assert _noise_std(TC(noise=0.04, val_noise=1e-3), 12, train=False).tolist() == [1e-3] * 12
+    assert _noise_std(TC(noise=0.0), 12, train=True) is None
     model = HOIFlow(small_config(condition="image", cond_dropout=0.5))
     x, c = torch.zeros(3, 12), torch.zeros(3, 16, 16, 3, dtype=torch.uint8) + 100
     model.train()

@@ -253,6 +253,38 @@ def test_category_annotate_job_matches_annotating_each_video_alone(tiny_run, tmp
     assert not (tmp_path / "a1.parquet").exists()
 
 
+def test_annotation_passes_every_configured_setting_to_the_solvers(tiny_run, anny_body, monkeypatch):
+    """The body refit and the object pose solver get every annotate setting from the config, none from their own
+    keyword defaults."""
+    from hoi.annotate import object_pose, pipeline
+
+    res = tiny_run[0] / "results"
+    settings = yaml.safe_load((ROOT / "config/config.yaml").read_text())["annotate"]["defaults"]
+    settings = {**settings, "body": {k: v * 2 for k, v in settings["body"].items()},  # none of them a default
+                "object": {k: v if k == "min_clicks" else v + 1 for k, v in settings["object"].items()}}
+    seen = {}
+
+    class Stop(Exception):
+        pass
+
+    def spy(name, fn):
+        def call(*args, **kwargs):
+            seen[name] = kwargs
+            if name == "object":
+                raise Stop
+            return fn(*args, **kwargs)
+        return call
+
+    monkeypatch.setattr(pipeline, "refit_body", spy("body", pipeline.refit_body))
+    monkeypatch.setattr(object_pose, "solve_object_poses", spy("object", object_pose.solve_object_poses))
+    world = res / "world/skateboard"
+    with pytest.raises(Stop):
+        pipeline.annotate_video_files("skateboard", "v004", res / "frames/skateboard/v004.parquet",
+                                      world / "detections.parquet", "test", res / "never.parquet", settings, anny_body)
+    assert {k: seen["body"][k] for k in settings["body"]} == settings["body"]
+    assert {k: seen["object"][k] for k in settings["object"]} == settings["object"]
+
+
 # ---- no test data chooses a model: the dry-run DAG of every source
 #: the jobs that learn or select something from data (the KNN grouping, the flows, the mean occlusion maps)
 MODEL_RULES = ("knn", "knn_variant", "flow", "flow_variant", "mean_occlusion")

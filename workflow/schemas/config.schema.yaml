@@ -17,11 +17,11 @@ $defs:
         type: object
         additionalProperties: false
         properties:
-          train: {type: integer, minimum: 1, default: 16}
-          test: {type: integer, minimum: 1, default: 4}
+          train: {type: integer, minimum: 1, default: 8}
+          test: {type: integer, minimum: 1, default: 2}
         default: {}
       fps: {type: number, exclusiveMinimum: 0, maximum: 60, default: 6}
-      duration_s: {type: number, exclusiveMinimum: 0, maximum: 60, default: 3.0}
+      duration_s: {type: number, exclusiveMinimum: 0, maximum: 60, default: 4.0}
       width: {type: integer, minimum: 32, maximum: 2048, default: 256}
       height: {type: integer, minimum: 32, maximum: 2048, default: 256}
       away_fraction: {type: number, minimum: 0, maximum: 1, default: 0.25}
@@ -92,7 +92,7 @@ $defs:
           iters: {type: integer, minimum: 0, default: 100}
           smooth_weight: {type: number, minimum: 0, default: 1.0}
           min_clicks: {type: integer, minimum: 3, default: 4}
-          restarts: {type: integer, minimum: 0, default: 3}
+          n_restarts: {type: integer, minimum: 0, default: 3, description: "rotations tried around the init"}
         default: {}
   knn_settings:
     type: object
@@ -281,7 +281,7 @@ properties:
         type: array
         items: {type: string}
         uniqueItems: true
-        default: []
+        default: [isolation, phosa, ours]
       ablations:
         type: object
         additionalProperties: {type: array, items: {type: string}, uniqueItems: true}

@@ -108,7 +108,8 @@ def annotate_video(video: str, split: str, frames: dict, det: dict, template: Ob
         o = settings["object"]
         obj = solve_object_poses(clicks[idx], template, np.tile(K, (len(idx), 1)), np.asarray(det["est_obj_R"])[idx],
                                  np.asarray(det["est_obj_t"])[idx], np.ones(len(idx)), smooth_weight=o["smooth_weight"],
-                                 iters=o["iters"], n_restarts=o["restarts"], image_size=(W, H))
+                                 iters=o["iters"], n_restarts=o["n_restarts"], min_clicks=o["min_clicks"],
+                                 image_size=(W, H))
         R_cam, t_cam = np.asarray(obj.R), np.asarray(obj.t)
         R_rel = fit.cam_R.transpose(0, 2, 1) @ R_cam
         t_rel = np.einsum("tji,tj->ti", fit.cam_R, t_cam - fit.cam_T)

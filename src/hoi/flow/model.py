@@ -42,7 +42,9 @@ def item_dim(n_object_keypoints: int) -> int:
 
 @dataclass(frozen=True)
 class FlowConfig:
-    """Architecture of a :class:`HOIFlow`. Paper size: ``depth=8, width=512``.
+    """Architecture of a :class:`HOIFlow`. The defaults are the config schema's (``flow.defaults``, scaled down for
+    the few hundred train items per category of the default world); paper size: ``depth=8, width=512``, ``cond_dim``
+    256 from a 64 px crop.
 
     Attributes:
         dim: ``D = 3 (n + 1)``, the flattened 2.5D size (any ``D >= 2`` works; items need ``D % 3 == 0``).
@@ -66,16 +68,16 @@ class FlowConfig:
     dim: int
     condition: str = "image"
     coupling: str = "affine"
-    depth: int = 8
-    width: int = 512
+    depth: int = 4
+    width: int = 64
     hidden_layers: int = 2
     scale_bound: float = 2.0
     conditional_actnorm: bool | None = None
-    cond_dim: int = 256
-    image_size: int = 64
-    cnn_width: int = 32
+    cond_dim: int = 32
+    image_size: int = 32
+    cnn_width: int = 8
     cnn_norm: str = "group"
-    cond_dropout: float = 0.0
+    cond_dropout: float = 0.3
     keypoint_width: int = 256
     n_archetypes: int = 0
 

@@ -194,25 +194,25 @@ class TrainConfig:
         min_improvement: a new best must beat the old one by more than this (nats per dimension).
     """
 
-    batch_size: int = 32
-    epochs: int = 30
-    max_steps: int | None = None
+    batch_size: int = 16
+    epochs: int = 150
+    max_steps: int | None = 900
     lr: float = 1e-4
     grad_clip: float = 1.0
-    weight_decay: float = 0.0
-    noise: float = 1e-3
+    weight_decay: float = 0.01
+    noise: float = 0.04
     camera_noise: float | None = None
-    val_noise: float | None = None
+    val_noise: float | None = 0.001
     lam: float = NEIGHBOUR_LAMBDA
-    neighbours_per_anchor: int | None = None
+    neighbours_per_anchor: int | None = 8
     anchor_weight: float = 1.0
     augment: AugmentConfig = field(default_factory=AugmentConfig)
-    log_every: int = 100
-    checkpoint_every: int = 500
+    log_every: int = 25
+    checkpoint_every: int = 100
     val_batch_size: int = 256
     seed: int = 0
     select_best: bool = True
-    patience: int | None = None
+    patience: int | None = 12
     min_improvement: float = 0.0
 
     #: settings that change neither the steps nor the selected weights (left out of the checkpoint fingerprint).
