@@ -468,6 +468,17 @@ def test_summary_markdown_sections_select_rows_by_settings():
     assert list(_table_rows(_section(md2, "Virtual cameras"))) == ["init", "ours_m1", "zebra", "ours"]
 
 
+def test_summary_reference_is_the_configured_full_method():
+    """A config whose full method uses m = 2 (the tiny test config) still has it in the main table."""
+    recs = [r for r in _records() if r["method"] in ("phosa", "ours_m1", "ours")]
+    md = summary_markdown(recs, {"virtual_cameras": 1})
+    main = _table_rows(_section(md, "Main comparison").split("### BEHAVE")[0])
+    assert list(main) == ["init", "phosa", "ours_m1"]
+    assert "m = 1" in _section(md, "Main comparison") and "m = 1" in _section(md, "Supervision")
+    assert list(_table_rows(_section(summary_markdown(recs), "Main comparison").split("### BEHAVE")[0])) == \
+        ["init", "phosa", "ours"]
+
+
 def test_summary_markdown_notes_missing_rows():
     recs = [r for r in _records() if r["method"] == "ours"]
     md = summary_markdown(recs)

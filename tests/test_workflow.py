@@ -140,7 +140,8 @@ def test_tiny_run_tables_and_figures(tiny_run):
     tmp, _ = tiny_run
     res = tmp / "results"
     md = (res / "metrics/summary.md").read_text()
-    assert "Main comparison" in md and "phosa" in md and "ours" in md
+    main = md.split("## Main comparison")[1].split("### BEHAVE")[0]
+    assert "| phosa |" in main and "| ours |" in main  # the tiny config's full method (m = 2) is the main row
     for m in ("isolation", "phosa", "ours"):
         rec = json.loads((res / f"metrics/{m}/skateboard.json").read_text())
         assert rec["method"] == m and rec["frames"] > 0 and rec["metrics"]["translation_cm"] > 0

@@ -48,12 +48,21 @@ rule metrics:
         "../scripts/metrics.py"
 
 
+# the full method of the tables: the configured m and flow supervision (the tiny test config has its own)
+SUMMARY_REFERENCE = {
+    "virtual_cameras": FIT["defaults"]["virtual_cameras"],
+    "flow_supervision": config["flow"]["defaults"]["supervision"],
+}
+
+
 rule summary:
     input:
         metric_records(FIT["run"]),
     output:
         csv=R("metrics/summary.csv"),
         md=R("metrics/summary.md"),
+    params:
+        reference=SUMMARY_REFERENCE,
     log:
         R("logs/summary/summary.log"),
     conda:
@@ -68,6 +77,8 @@ rule ablation_summary:
     output:
         csv=R("metrics/ablation_{ablation}.csv"),
         md=R("metrics/ablation_{ablation}.md"),
+    params:
+        reference=SUMMARY_REFERENCE,
     log:
         R("logs/summary/ablation_{ablation}.log"),
     wildcard_constraints:

@@ -6,5 +6,5 @@ from hoi.metrics import read_metric_records, write_summary
 snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
 with job_logging(snakemake.log[0]) as log:
     records = read_metric_records(list(snakemake.input))
-    write_summary(records, snakemake.output.csv, snakemake.output.md)
+    write_summary(records, snakemake.output.csv, snakemake.output.md, snakemake.params.reference)
     log.info("tables of %d records written to %s", len(records), snakemake.output.md)

@@ -14,12 +14,13 @@ Method means are unweighted means over the categories the method has records for
 tables average categories the same way). Tables select rows by *settings*, never by method name:
 
 - main comparison: every ``interaction == "phosa"`` method and every *full* method (``interaction ==
-  "wildhoi"``, ``lambda_prior > 0``, ``lambda_contact > 0``, ``virtual_cameras == 8``, ``flow_supervision ==
-  "2d-knn"``); WildHOI-protocol columns, a BEHAVE-protocol table, and a per-category translation table of every
+  "wildhoi"``, ``lambda_prior > 0``, ``lambda_contact > 0`` and the reference ``virtual_cameras`` and
+  ``flow_supervision``); WildHOI-protocol columns, a BEHAVE-protocol table, and a per-category translation table of every
   method (methods as rows, categories as columns, as the paper's supplementary per-category table);
-- loss ablation: wildhoi methods at ``m = 8``, 2d-knn, rows by (prior on/off, contact on/off);
+- loss ablation: wildhoi methods at the reference ``m`` and supervision (``reference``: the config's; the paper's
+  ``m = 8``, 2d-knn by default), rows by (prior on/off, contact on/off);
 - virtual cameras: wildhoi methods with prior and contact on, 2d-knn, sorted by ``m``;
-- supervision: wildhoi methods with prior and contact on, ``m = 8``, ordered 3d, 2d-gt, 2d-knn.
+- supervision: wildhoi methods with prior and contact on, the reference ``m``, ordered 3d, 2d-gt, 2d-knn.
 
 Every table starts with an ``init`` row: the initial estimate's means (all methods share the init; per category
 the record of the alphabetically first method is used), over the categories the table's rows cover.
@@ -59,8 +60,8 @@ SUPERVISIONS = ("3d", "2d-gt", "2d-knn")
 SUPERVISION_LABELS = {"3d": "3D", "2d-gt": "2D (GT grouping)", "2d-knn": "2D (KNN)"}
 #: The virtual-camera counts of the paper's ablation.
 PAPER_VIRTUAL_CAMERAS = (1, 4, 8, 16, 32)
-DEFAULT_M = 8
-DEFAULT_SUPERVISION = "2d-knn"
+#: the paper's full method: m = 8 virtual cameras, 2D KNN supervision (the pipeline passes its own config's values)
+PAPER_REFERENCE = {"virtual_cameras": 8, "flow_supervision": "2d-knn"}
 _TOP_KEYS = ("method", "category", "frames", "settings", "metrics", "init_metrics")
 _MAIN_COLS = (("wildhoi_smpl_cm", "SMPL (cm)"), ("wildhoi_object_cm", "Obj. (cm)"), ("rotation_deg", "Rot. (deg)"),
               ("translation_cm", "Transl. (cm)"))
@@ -204,30 +205,35 @@ def summary_table(records: Sequence[dict]) -> pd.DataFrame:
 
 
 # ----------------------------------------------------------------------------- selection
-def _full(s: dict) -> bool:
+def _full(s: dict, ref: dict) -> bool:
     return (s["interaction"] == "wildhoi" and s["lambda_prior"] > 0 and s["lambda_contact"] > 0
-            and s["virtual_cameras"] == DEFAULT_M and s["flow_supervision"] == DEFAULT_SUPERVISION)
+            and s["virtual_cameras"] == ref["virtual_cameras"] and s["flow_supervision"] == ref["flow_supervision"])
 
 
-def _loss_ablation(s: dict) -> bool:
-    return (s["interaction"] == "wildhoi" and s["virtual_cameras"] == DEFAULT_M
-            and s["flow_supervision"] == DEFAULT_SUPERVISION)
+def _loss_ablation(s: dict, ref: dict) -> bool:
+    return (s["interaction"] == "wildhoi" and s["virtual_cameras"] == ref["virtual_cameras"]
+            and s["flow_supervision"] == ref["flow_supervision"])
 
 
-def _camera_ablation(s: dict) -> bool:
+def _camera_ablation(s: dict, ref: dict) -> bool:
     return (s["interaction"] == "wildhoi" and s["lambda_prior"] > 0 and s["lambda_contact"] > 0
-            and s["flow_supervision"] == DEFAULT_SUPERVISION)
+            and s["flow_supervision"] == ref["flow_supervision"])
 
 
-def _supervision_ablation(s: dict) -> bool:
+def _supervision_ablation(s: dict, ref: dict) -> bool:
     return (s["interaction"] == "wildhoi" and s["lambda_prior"] > 0 and s["lambda_contact"] > 0
-            and s["virtual_cameras"] == DEFAULT_M)
+            and s["virtual_cameras"] == ref["virtual_cameras"])
+
+
+def _ref_text(ref: dict) -> str:
+    return f"m = {ref['virtual_cameras']}, {SUPERVISION_LABELS.get(ref['flow_supervision'], ref['flow_supervision'])}"
 
 
 class _Methods:
     """Per-method settings, per-category metrics and category means, plus the shared init per category."""
 
-    def __init__(self, records: list[dict]):
+    def __init__(self, records: list[dict], reference: dict):
+        self.ref = dict(reference)
         self.names = sorted({r["method"] for r in records})
         self.categories = sorted({r["category"] for r in records})
         self.settings = {r["method"]: r["settings"] for r in records}
@@ -254,7 +260,7 @@ class _Methods:
         return sum(self.init[c][key] for c in cs) / len(cs)
 
     def select(self, pred) -> list[str]:
-        return [m for m in self.names if pred(self.settings[m])]
+        return [m for m in self.names if pred(self.settings[m], self.ref)]
 
 
 # ----------------------------------------------------------------------------- markdown
@@ -286,16 +292,17 @@ def _metric_rows(db: _Methods, methods: Sequence[str], cols, lead) -> list[list[
 
 def _main_section(db: _Methods) -> list[str]:
     out = ["## Main comparison", "",
-           "PHOSA-interaction methods vs the full method (prior and contact on, m = 8, 2D KNN supervision); "
+           f"PHOSA-interaction methods vs the full method (prior and contact on, {_ref_text(db.ref)} supervision); "
            "WildHOI protocol (body frame, no alignment), means over categories."]
-    phosa = db.select(lambda s: s["interaction"] == "phosa")
+    phosa = db.select(lambda s, ref: s["interaction"] == "phosa")
     full = db.select(_full)
     missing = []
     if not phosa:
         missing.append("a PHOSA-interaction method (settings.interaction = 'phosa')")
     if not full:
         missing.append("the full method (interaction 'wildhoi', lambda_prior > 0, lambda_contact > 0, "
-                       "virtual_cameras = 8, flow_supervision '2d-knn')")
+                       f"virtual_cameras = {db.ref['virtual_cameras']}, flow_supervision "
+                       f"'{db.ref['flow_supervision']}')")
     rows = phosa + full
     if rows:
         lead = lambda m: ["init" if m is None else m]  # noqa: E731
@@ -323,7 +330,7 @@ def _per_category_section(db: _Methods) -> list[str]:
 
 
 def _loss_section(db: _Methods) -> list[str]:
-    out = ["## Loss ablation", "", "WildHOI-interaction methods at m = 8 with 2D KNN supervision; WildHOI protocol."]
+    out = ["## Loss ablation", "", f"WildHOI-interaction methods at {_ref_text(db.ref)} supervision; WildHOI protocol."]
     combos = lambda m: (db.settings[m]["lambda_prior"] > 0, db.settings[m]["lambda_contact"] > 0)  # noqa: E731
     rows = sorted(db.select(_loss_ablation), key=lambda m: (combos(m), m))
     mark = lambda on: "✓" if on else "✗"  # noqa: E731
@@ -341,7 +348,8 @@ def _loss_section(db: _Methods) -> list[str]:
 
 
 def _camera_section(db: _Methods) -> list[str]:
-    out = ["## Virtual cameras", "", "Prior and contact on, 2D KNN supervision, varying the number of virtual "
+    sup = SUPERVISION_LABELS.get(db.ref["flow_supervision"], db.ref["flow_supervision"])
+    out = ["## Virtual cameras", "", f"Prior and contact on, {sup} supervision, varying the number of virtual "
            "cameras m; WildHOI protocol."]
     rows = sorted(db.select(_camera_ablation), key=lambda m: (db.settings[m]["virtual_cameras"], m))
     present = {db.settings[m]["virtual_cameras"] for m in rows}
@@ -357,7 +365,8 @@ def _camera_section(db: _Methods) -> list[str]:
 
 
 def _supervision_section(db: _Methods) -> list[str]:
-    out = ["## Supervision", "", "Prior and contact on, m = 8, varying the flow's training supervision; "
+    out = ["## Supervision", "", f"Prior and contact on, m = {db.ref['virtual_cameras']}, varying the flow's "
+           "training supervision; "
            "WildHOI protocol."]
     order = {s: i for i, s in enumerate(SUPERVISIONS)}
     rows = sorted(db.select(_supervision_ablation), key=lambda m: (order[db.settings[m]["flow_supervision"]], m))
@@ -374,11 +383,13 @@ def _supervision_section(db: _Methods) -> list[str]:
     return out
 
 
-def summary_markdown(records: Sequence[dict]) -> str:
+def summary_markdown(records: Sequence[dict], reference: dict | None = None) -> str:
     """The paper's tables as Markdown (sections and row selection in the module docstring).
 
     Args:
         records: metric records (validated here).
+        reference: the full method's ``virtual_cameras`` and ``flow_supervision`` (the pipeline passes the config's
+            ``fit.defaults.virtual_cameras`` and ``flow.defaults.supervision``); default: the paper's m = 8, 2D KNN.
 
     Returns:
         Markdown text: main comparison (WildHOI and BEHAVE protocol, per-category translation), loss ablation,
@@ -387,7 +398,7 @@ def summary_markdown(records: Sequence[dict]) -> str:
     records = _checked(records)
     if not records:
         return "# Results\n\nNo metric records.\n"
-    db = _Methods(records)
+    db = _Methods(records, {**PAPER_REFERENCE, **(reference or {})})
     out = ["# Results", "",
            f"{len(db.names)} methods over {len(db.categories)} categories ({', '.join(db.categories)}). "
            "Errors: chamfer distances of the body (SMPL) and object meshes from 10,000 surface samples each, "
@@ -401,10 +412,11 @@ def summary_markdown(records: Sequence[dict]) -> str:
     return "\n".join(out) + "\n"
 
 
-def write_summary(records: Sequence[dict], csv_path: str | os.PathLike, md_path: str | os.PathLike) -> None:
+def write_summary(records: Sequence[dict], csv_path: str | os.PathLike, md_path: str | os.PathLike,
+                  reference: dict | None = None) -> None:
     """Write :func:`summary_table` as CSV and :func:`summary_markdown` as Markdown, each atomically."""
     table = summary_table(records)
-    text = summary_markdown(records)
+    text = summary_markdown(records, reference)
     with atomic_path(csv_path) as tmp:
         table.to_csv(tmp, index=False)
     write_bytes(md_path, text.encode("utf-8"))
@@ -421,7 +433,7 @@ def prior_diagnosis_markdown(records: Sequence[dict], ladder: Sequence[str], dia
         labels: optional ``{method: what the rung is}``.
     """
     records = _checked(records)
-    db = _Methods(records) if records else None
+    db = _Methods(records, PAPER_REFERENCE) if records else None
     labels = labels or {}
     out = ["# Prior diagnosis", "",
            "Where the prior's gain is lost, on the synthetic world's test frames. Object translation relative to "
