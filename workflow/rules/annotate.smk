@@ -42,6 +42,9 @@ elif SOURCE == "synthetic":
                 body=BODY,
             log:
                 R(f"logs/annotate/{_category}.log"),
+            resources:
+                mem_mb=4000,
+                runtime=60,
             conda:
                 "../envs/hoi.yaml"
             script:

@@ -20,6 +20,10 @@ rule fit:
     log:
         R("logs/{subset}fit/{method}/{category}.log"),
     threads: 1
+    resources:
+        mem_mb=3000,
+        runtime=30,
+        gpu=0,  # a profile may request one (set-resources: fit: gpu: 1); the fit itself runs on the CPU today
     conda:
         "../envs/hoi.yaml"
     script:

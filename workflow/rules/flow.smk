@@ -27,6 +27,10 @@ rule flow:
     log:
         R("logs/{subset}flow/{category}.log"),
     threads: 1
+    resources:
+        mem_mb=3000,
+        runtime=30,
+        gpu=0,  # a GPU profile sets flow: gpu: 1 (set-resources); training uses a visible CUDA device
     priority: 10  # the fits with the prior wait for it
     conda:
         "../envs/hoi.yaml"
@@ -49,6 +53,10 @@ rule flow_variant:
         frames_dir=lambda wc: R(f"frames/{wc.category}"),
     log:
         R("logs/flow/{variant}/{category}.log"),
+    resources:
+        mem_mb=3000,
+        runtime=30,
+        gpu=0,
     wildcard_constraints:
         # only the configured names (a pattern that matches nothing when there are none)
         variant="|".join(re.escape(v) for v in FLOW_VARIANTS) or "(?!)",

@@ -15,6 +15,9 @@ rule knn:
         frames_dir=lambda wc: R(f"frames/{wc.category}"),
     log:
         R("logs/{subset}knn/{category}.log"),
+    resources:
+        mem_mb=2000,
+        runtime=15,
     threads: 1  # a few seconds; more threads (snakemake --set-threads knn=N) would hold back the other jobs
     priority: 10  # on the path to the flow and the fits: start it as soon as a category's annotations are done
     conda:
@@ -51,6 +54,9 @@ if SOURCE == "synthetic":
             frames_dir=lambda wc: R(f"frames/{wc.category}"),
         log:
             R("logs/knn/{knn_variant}/{category}.log"),
+        resources:
+            mem_mb=2000,
+            runtime=15,
         wildcard_constraints:
             knn_variant="|".join(KNN_VARIANTS),
         threads: 1

@@ -42,6 +42,9 @@ rule metrics:
         n_samples=config["metrics"]["n_samples"],
     log:
         R("logs/{subset}metrics/{method}/{category}.log"),
+    resources:
+        mem_mb=3000,
+        runtime=20,
     conda:
         "../envs/hoi.yaml"
     script:
@@ -90,13 +93,26 @@ rule ablation_summary:
         "../scripts/summary.py"
 
 
-for _ablation in FIT["ablations"]:
+# Targets of the built-in ablations (an ablation added to fit.ablations is built by naming its file,
+# results/metrics/ablation_<name>.md).
+rule ablation_losses:
+    input:
+        R("metrics/ablation_losses.md"),
 
-    rule:
-        name:
-            f"ablation_{_ablation}"
-        input:
-            R(f"metrics/ablation_{_ablation}.md"),
+
+rule ablation_virtual_cameras:
+    input:
+        R("metrics/ablation_virtual_cameras.md"),
+
+
+rule ablation_supervision:
+    input:
+        R("metrics/ablation_supervision.md"),
+
+
+rule ablation_prior_diagnosis:
+    input:
+        R("metrics/ablation_prior_diagnosis.md"),
 
 
 # The prior diagnosis (synthetic world): the flows the ladder's methods use, measured on the test frames' truth
@@ -114,6 +130,9 @@ rule prior_diagnosis:
         seed=config["seed"],
     log:
         R("logs/metrics/prior_diagnosis/{category}.log"),
+    resources:
+        mem_mb=3000,
+        runtime=30,
     conda:
         "../envs/hoi.yaml"
     script:

@@ -32,6 +32,9 @@ rule mean_occlusion:
         body=BODY,
     log:
         R("logs/{subset}mean_occlusion/{category}.log"),
+    resources:
+        mem_mb=3000,
+        runtime=20,
     conda:
         "../envs/hoi.yaml"
     script:

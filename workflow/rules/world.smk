@@ -17,6 +17,9 @@ rule world:
     log:
         R("logs/world/{category}.log"),
     threads: 1
+    resources:
+        mem_mb=3000,
+        runtime=20,
     conda:
         "../envs/hoi.yaml"
     script:

@@ -3,3 +3,4 @@ cores: 2
 printshellcmds: true
 rerun-triggers: [mtime, params, input, software-env]
 show-failed-logs: true
+keep-going: true
