@@ -11,7 +11,7 @@ GPU    ?= 0
 
 all: demo
 
-$(STAMP): environment.lock pyproject.toml
+$(STAMP): environment.lock lint.lock pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 ifeq ($(GPU),1)
 	# GPU machine: everything from the lock except its CPU torch, then PyPI's CUDA build of the same release.
@@ -21,6 +21,7 @@ ifeq ($(GPU),1)
 else
 	$(BIN)/python -m pip install --quiet --no-input --require-hashes --no-deps -r environment.lock
 endif
+	$(BIN)/python -m pip install --quiet --no-input --require-hashes --no-deps -r lint.lock
 	$(BIN)/python -m pip install --quiet --no-input --no-deps --no-build-isolation -e .
 	touch $(STAMP)
 
@@ -42,14 +43,21 @@ test: $(STAMP)
 bench: $(STAMP)
 	for b in benchmarks/bench_*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done
 
+## lint: the workflow (snakemake --lint, snakefmt) and the Python (ruff check, ruff format), all must be clean.
 lint: $(STAMP)
 	$(BIN)/snakemake --lint
+	$(BIN)/snakefmt -l 120 --check Snakefile workflow/
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
 
-## lock: recompile environment.lock from requirements.in (needs network access to the package index).
+## lock: recompile environment.lock from requirements.in, and lint.lock (the lint tools, held to the pins of
+## environment.lock) from requirements-lint.in (needs network access to the package index).
 lock:
 	$(PYTHON) -m venv /tmp/hoi-lock-env && /tmp/hoi-lock-env/bin/pip install --quiet pip-tools
 	/tmp/hoi-lock-env/bin/pip-compile --generate-hashes --allow-unsafe --strip-extras \
 	    --no-emit-index-url --no-emit-find-links -o environment.lock requirements.in
+	/tmp/hoi-lock-env/bin/pip-compile --generate-hashes --allow-unsafe --strip-extras \
+	    --no-emit-index-url --no-emit-find-links -o lint.lock requirements-lint.in
 
 clean-venv:
 	rm -rf $(VENV)

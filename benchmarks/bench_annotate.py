@@ -29,12 +29,25 @@ def synthetic_video(body, T: int, seed: int = 0):
     R = np.repeat(look_at(torch.as_tensor(eye), torch.zeros(3, dtype=torch.float64)).numpy()[None], T, 0)
     cam_T = -np.einsum("tij,j->ti", R, eye)
     with torch.no_grad():
-        j = body(torch.as_tensor(np.repeat(betas[None], T, 0), dtype=torch.float32),
-                 torch.as_tensor(pose, dtype=torch.float32)).joints.double().numpy()
+        j = (
+            body(
+                torch.as_tensor(np.repeat(betas[None], T, 0), dtype=torch.float32),
+                torch.as_tensor(pose, dtype=torch.float32),
+            )
+            .joints.double()
+            .numpy()
+        )
     jc = j @ R.transpose(0, 2, 1) + cam_T[:, None]
     kp = jc[..., :2] / jc[..., 2:] * K[:2] + K[2:] + rng.normal(0, 1.0, (T, 22, 2))
-    return dict(keypoints=kp, conf=np.full((T, 22), 0.9), K=K, init_betas=betas + rng.normal(0, 0.3, (T, 6)),
-                init_pose=pose + rng.normal(0, 0.12, pose.shape), init_cam_R=R, init_cam_T=cam_T * [1, 1, 1.15])
+    return dict(
+        keypoints=kp,
+        conf=np.full((T, 22), 0.9),
+        K=K,
+        init_betas=betas + rng.normal(0, 0.3, (T, 6)),
+        init_pose=pose + rng.normal(0, 0.12, pose.shape),
+        init_cam_R=R,
+        init_cam_T=cam_T * [1, 1, 1.15],
+    )
 
 
 def main() -> None:
@@ -59,8 +72,10 @@ def main() -> None:
         t_peer, _ = run()  # the same refit, skinning every vertex at every step
     fps, fps_peer = args.frames / t_fast, args.frames / t_peer
     print(f"body refit, {args.frames} frames x {args.steps} Adam steps, {torch.get_num_threads()} threads:")
-    print(f"  joints-only forward kinematics: {fps:7.1f} frames/s ({t_fast:.2f} s per video), "
-          f"2D error {fit.residual_px_init.mean():.1f} -> {fit.residual_px.mean():.1f} px")
+    print(
+        f"  joints-only forward kinematics: {fps:7.1f} frames/s ({t_fast:.2f} s per video), "
+        f"2D error {fit.residual_px_init.mean():.1f} -> {fit.residual_px.mean():.1f} px"
+    )
     print(f"  full mesh every step (peer):    {fps_peer:7.1f} frames/s ({t_peer:.2f} s per video)")
     print(f"  ratio: {fps / fps_peer:.2f}x")
 

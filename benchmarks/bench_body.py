@@ -69,8 +69,10 @@ def main() -> None:
     print(f"body model, batch {BATCH} forward+backward, {torch.get_num_threads()} threads:")
     print(f"  anny  ({anny.num_vertices:>6} vertices): {1000 * t_anny:8.1f} ms")
     print(f"  smplx ({smpl.num_vertices:>6} vertices): {1000 * t_smpl:8.1f} ms   (peer)")
-    print(f"  ratio anny / smplx: {t_anny / t_smpl:.2f}  "
-          f"(per vertex: {(t_anny / anny.num_vertices) / (t_smpl / smpl.num_vertices):.2f})")
+    print(
+        f"  ratio anny / smplx: {t_anny / t_smpl:.2f}  "
+        f"(per vertex: {(t_anny / anny.num_vertices) / (t_smpl / smpl.num_vertices):.2f})"
+    )
 
 
 if __name__ == "__main__":

@@ -28,7 +28,7 @@ def subset(inp: FitInputs, i: int) -> FitInputs:
     kw = {}
     for f in dataclasses.fields(inp):
         v = getattr(inp, f.name)
-        kw[f.name] = v if f.name in ("width", "height") or v is None else v[i:i + 1]
+        kw[f.name] = v if f.name in ("width", "height") or v is None else v[i : i + 1]
     return FitInputs(**kw)
 
 
@@ -44,8 +44,11 @@ def main() -> None:
     inp.crops = np.random.default_rng(0).integers(0, 256, (a.frames, 64, 64, 3), dtype=np.uint8)
     flow = HOIFlow(FlowConfig(dim=item_dim(template.num_keypoints), depth=4, width=128, image_size=64)).eval()
     rng = np.random.default_rng(1)  # a mean map like the default world's: a few percent of the vertices light up
-    mean = MeanOcclusion(body=0.5 * (rng.random(body.num_vertices) < 0.03),
-                         object=0.5 * (rng.random(template.num_vertices) < 0.1), n_frames=1)
+    mean = MeanOcclusion(
+        body=0.5 * (rng.random(body.num_vertices) < 0.03),
+        object=0.5 * (rng.random(template.num_vertices) < 0.1),
+        n_frames=1,
+    )
     cfg = FitSettings(steps_object=150, steps_all=120)
     t0 = time.perf_counter()
     fit_frames(inp, body, template, cfg, flow=flow, mean_map=mean)
@@ -55,8 +58,10 @@ def main() -> None:
     for i in range(n_loop):
         fit_frames(subset(inp, i), body, template, cfg, flow=flow, mean_map=mean)
     looped = (time.perf_counter() - t0) / n_loop
-    print(f"ours, {a.category}, {a.frames} frames, {cfg.steps_object}+{cfg.steps_all} steps, m={cfg.virtual_cameras}, "
-          f"{a.threads} threads")
+    print(
+        f"ours, {a.category}, {a.frames} frames, {cfg.steps_object}+{cfg.steps_all} steps, m={cfg.virtual_cameras}, "
+        f"{a.threads} threads"
+    )
     print(f"  batched over frames : {batched:.3f} s/frame")
     print(f"  one frame at a time : {looped:.3f} s/frame  ({n_loop} frames)")
     print(f"  speed-up            : {looped / batched:.2f}x")

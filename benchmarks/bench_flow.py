@@ -42,8 +42,7 @@ def items(n: int, dim: int, seed: int = 0) -> torch.Tensor:
 
 
 def ours(dim: int, depth: int, width: int):
-    model = HOIFlow(FlowConfig(dim=dim, condition="none", coupling="affine", depth=depth, width=width,
-                               hidden_layers=2))
+    model = HOIFlow(FlowConfig(dim=dim, condition="none", coupling="affine", depth=depth, width=width, hidden_layers=2))
     return model, lambda x: -model.log_prob(x).mean()
 
 
@@ -97,12 +96,17 @@ def main():
         for r in runs.values():
             r["rates"].append(timed_steps(r["model"], r["loss_fn"], x, args.steps, r["opt"]))
 
-    print(f"flow training step, D={args.dim}, depth={args.depth}, width={args.width}, batch={args.batch} rows, "
-          f"{args.threads} thread(s), torch {torch.__version__}, median of {args.repeats} x {args.steps} steps")
+    print(
+        f"flow training step, D={args.dim}, depth={args.depth}, width={args.width}, batch={args.batch} rows, "
+        f"{args.threads} thread(s), torch {torch.__version__}, median of {args.repeats} x {args.steps} steps"
+    )
     for name, r in runs.items():
-        print(f"  {name:10s} {statistics.median(r['rates']):8.2f} steps/s   ({r['params'] / 1e6:.2f} M params, "
-              f"NLL at init {r['first'] / args.dim:+.3f} nats/dim, repeats "
-              + ", ".join(f"{v:.2f}" for v in r["rates"]) + ")")
+        print(
+            f"  {name:10s} {statistics.median(r['rates']):8.2f} steps/s   ({r['params'] / 1e6:.2f} M params, "
+            f"NLL at init {r['first'] / args.dim:+.3f} nats/dim, repeats "
+            + ", ".join(f"{v:.2f}" for v in r["rates"])
+            + ")"
+        )
     ratio = statistics.median(runs["hoi.flow"]["rates"]) / statistics.median(runs["normflows"]["rates"])
     print(f"  ratio hoi.flow / normflows: {ratio:.2f}x")
 
@@ -110,15 +114,25 @@ def main():
         n, k, s = 256, 16, 64
         rng = np.random.default_rng(1)
         xs = items(n, args.dim, seed=1).numpy()
-        data = FlowData(xs, rng.integers(0, 256, (n, s, s, 3), dtype=np.uint8),
-                        np.stack([rng.permutation(n)[:k] for _ in range(n)]),
-                        rng.uniform(0, 0.08, (n, k)).astype(np.float32))
+        data = FlowData(
+            xs,
+            rng.integers(0, 256, (n, s, s, 3), dtype=np.uint8),
+            np.stack([rng.permutation(n)[:k] for _ in range(n)]),
+            rng.uniform(0, 0.08, (n, k)).astype(np.float32),
+        )
         steps = max(4, args.steps // 2)
-        res = train_flow(data, None, FlowConfig(dim=args.dim, depth=args.depth, width=args.width, image_size=s),
-                         TrainConfig(batch_size=32, max_steps=steps, log_every=10 ** 6, patience=None), num_threads=args.threads,
-                         device="cpu")
-        print(f"  end to end (train_flow, image condition {s} px, 32 anchors x 17 rows): {res.steps_per_s:.2f} steps/s"
-              f" over {res.steps} steps, including set-up and the data-dependent init (no peer)")
+        res = train_flow(
+            data,
+            None,
+            FlowConfig(dim=args.dim, depth=args.depth, width=args.width, image_size=s),
+            TrainConfig(batch_size=32, max_steps=steps, log_every=10**6, patience=None),
+            num_threads=args.threads,
+            device="cpu",
+        )
+        print(
+            f"  end to end (train_flow, image condition {s} px, 32 anchors x 17 rows): {res.steps_per_s:.2f} steps/s"
+            f" over {res.steps} steps, including set-up and the data-dependent init (no peer)"
+        )
         # the DAG's default flow job (config/config.yaml flow.defaults): its architecture and batch, same items
         from pathlib import Path
 
@@ -130,12 +144,20 @@ def main():
         model_kw, train_kw = split_settings(cfg["flow"]["defaults"])
         s = model_kw["image_size"]
         data = FlowData(xs, rng.integers(0, 256, (n, s, s, 3), dtype=np.uint8), data.neighbours, data.distances)
-        train_kw.update(max_steps=4 * steps, log_every=10 ** 6, patience=None)
-        res = train_flow(data, None, FlowConfig(dim=args.dim, **model_kw), TrainConfig(**train_kw),
-                         num_threads=args.threads, device="cpu")
-        print(f"  the DAG's default flow job (depth {model_kw['depth']}, width {model_kw['width']}, {s} px, "
-              f"{train_kw['batch_size']} anchors x {1 + train_kw['neighbours_per_anchor']} rows): "
-              f"{res.steps_per_s:.2f} steps/s over {res.steps} steps (no peer)")
+        train_kw.update(max_steps=4 * steps, log_every=10**6, patience=None)
+        res = train_flow(
+            data,
+            None,
+            FlowConfig(dim=args.dim, **model_kw),
+            TrainConfig(**train_kw),
+            num_threads=args.threads,
+            device="cpu",
+        )
+        print(
+            f"  the DAG's default flow job (depth {model_kw['depth']}, width {model_kw['width']}, {s} px, "
+            f"{train_kw['batch_size']} anchors x {1 + train_kw['neighbours_per_anchor']} rows): "
+            f"{res.steps_per_s:.2f} steps/s over {res.steps} steps (no peer)"
+        )
 
 
 if __name__ == "__main__":

@@ -105,8 +105,11 @@ def main() -> None:
     ap.add_argument("--exact-max", type=int, default=50000, help="largest N with all items as queries")
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--peers", default="tree,random,random60",
-                    help="pynndescent runs, comma-separated: tree, random, random60 (or '' for none)")
+    ap.add_argument(
+        "--peers",
+        default="tree,random,random60",
+        help="pynndescent runs, comma-separated: tree, random, random60 (or '' for none)",
+    )
     ap.add_argument("--no-match", action="store_true", help="skip the matched-recall hoi runs")
     ap.add_argument("--no-textbook", action="store_true", help="skip the explore=0 run")
     args = ap.parse_args()
@@ -123,9 +126,11 @@ def main() -> None:
     for p in peers:
         run_pynndescent(w.reshape(len(w), -1).astype(np.float32), k, 0, args.threads, **PEERS[p][1])
 
-    print(f"hoi.knn benchmark: k = {k}, n = 25 keypoints, {args.per_archetype} items per archetype, "
-          f"{args.threads} threads (numba {numba.__version__})")
-    header = f"{'N':>8} | {'method':<28} | {'time s':>8} | {'recall@%d' % k:>9} | {'peer/hoi':>8} | note"
+    print(
+        f"hoi.knn benchmark: k = {k}, n = 25 keypoints, {args.per_archetype} items per archetype, "
+        f"{args.threads} threads (numba {numba.__version__})"
+    )
+    header = f"{'N':>8} | {'method':<28} | {'time s':>8} | {f'recall@{k}':>9} | {'peer/hoi':>8} | note"
     print(header)
     print("-" * len(header))
     for N in sizes:
@@ -137,18 +142,26 @@ def main() -> None:
         exact, _ = brute_force_knn(X, k, queries=queries)
         t_exact = time.perf_counter() - t0
         note = "all queries" if len(queries) == N else f"{len(queries)} sampled queries"
-        print(f"{N:>8} | {'exact brute force (f64)':<28} | {t_exact:>8.1f} | {1.0:>9.4f} | {'':>8} | {note}", flush=True)
+        print(
+            f"{N:>8} | {'exact brute force (f64)':<28} | {t_exact:>8.1f} | {1.0:>9.4f} | {'':>8} | {note}", flush=True
+        )
 
         res = nn_descent(X, k, n_threads=args.threads, seed=args.seed)
         t_hoi = res.stats["time_s"]
         r_hoi = recall(res.neighbours, exact, queries)
-        print(f"{N:>8} | {'hoi plain':<28} | {t_hoi:>8.1f} | {r_hoi:>9.4f} | {1.0:>8.2f} | "
-              f"{res.stats['iterations']} it, {res.stats['distance_evals'] / N:.0f} dist/item", flush=True)
+        print(
+            f"{N:>8} | {'hoi plain':<28} | {t_hoi:>8.1f} | {r_hoi:>9.4f} | {1.0:>8.2f} | "
+            f"{res.stats['iterations']} it, {res.stats['distance_evals'] / N:.0f} dist/item",
+            flush=True,
+        )
         if not args.no_textbook:
             r0 = nn_descent(X, k, explore=0, n_threads=args.threads, seed=args.seed)
-            print(f"{N:>8} | {'hoi plain explore=0':<28} | {r0.stats['time_s']:>8.1f} | "
-                  f"{recall(r0.neighbours, exact, queries):>9.4f} | {r0.stats['time_s'] / t_hoi:>8.2f} | "
-                  f"{r0.stats['iterations']} it, {r0.stats['distance_evals'] / N:.0f} dist/item", flush=True)
+            print(
+                f"{N:>8} | {'hoi plain explore=0':<28} | {r0.stats['time_s']:>8.1f} | "
+                f"{recall(r0.neighbours, exact, queries):>9.4f} | {r0.stats['time_s'] / t_hoi:>8.2f} | "
+                f"{r0.stats['iterations']} it, {r0.stats['distance_evals'] / N:.0f} dist/item",
+                flush=True,
+            )
         flat = X.reshape(N, -1).astype(np.float32)
         best = None
         for p in peers:
@@ -157,16 +170,21 @@ def main() -> None:
             r_p = recall(ids, exact, queries)
             if best is None or r_p > best[1]:
                 best = (t_p, r_p, name)
-            print(f"{N:>8} | {name:<28} | {t_p:>8.1f} | {r_p:>9.4f} | "
-                  f"{t_p / t_hoi:>8.2f} | {kw or 'defaults'}", flush=True)
+            print(
+                f"{N:>8} | {name:<28} | {t_p:>8.1f} | {r_p:>9.4f} | {t_p / t_hoi:>8.2f} | {kw or 'defaults'}",
+                flush=True,
+            )
         if best is not None and not args.no_match:
             for it in MATCH_LADDER:
                 rm = nn_descent(X, k, n_iters=it, delta=0.0, n_threads=args.threads, seed=args.seed)
                 r_m = recall(rm.neighbours, exact, queries)
                 if r_m >= best[1] or it == MATCH_LADDER[-1]:
-                    print(f"{N:>8} | {'hoi plain at matched recall':<28} | {rm.stats['time_s']:>8.1f} | "
-                          f"{r_m:>9.4f} | {best[0] / rm.stats['time_s']:>8.2f} | n_iters={it}; "
-                          f"vs {best[2]}", flush=True)
+                    print(
+                        f"{N:>8} | {'hoi plain at matched recall':<28} | {rm.stats['time_s']:>8.1f} | "
+                        f"{r_m:>9.4f} | {best[0] / rm.stats['time_s']:>8.2f} | n_iters={it}; "
+                        f"vs {best[2]}",
+                        flush=True,
+                    )
                     break
 
 

@@ -52,8 +52,9 @@ def frames(n: int, size: int, seed: int = 0):
         ov = np.asarray(tmpl.vertices) @ Ry.T
         ov = ov + np.array([0.45, -0.95 - ov[:, 1].min(), 0.25]) + rng.normal(0, 0.05, 3)
         az = rng.uniform(-0.7, 0.7)
-        Rc = np.diag([1.0, -1.0, -1.0]) @ np.array([[np.cos(az), 0, -np.sin(az)], [0, 1, 0],
-                                                      [np.sin(az), 0, np.cos(az)]])
+        Rc = np.diag([1.0, -1.0, -1.0]) @ np.array(
+            [[np.cos(az), 0, -np.sin(az)], [0, 1, 0], [np.sin(az), 0, np.cos(az)]]
+        )
         T = np.array([0.0, 0.0, 3.2])
         bvc, ovc = bv @ Rc.T + T, ov @ Rc.T + T
         f = 1.1 * size
@@ -113,8 +114,10 @@ def main():
     for size in args.sizes:
         data = frames(args.frames, size)
         nb, no = len(data[0][0]), len(data[0][2])
-        print(f"\n== {size}x{size}: body {nb} vertices / {len(data[0][1])} faces, object {no} vertices / "
-              f"{len(data[0][3])} faces, {args.frames} frames, best of {args.repeats}")
+        print(
+            f"\n== {size}x{size}: body {nb} vertices / {len(data[0][1])} faces, object {no} vertices / "
+            f"{len(data[0][3])} faces, {args.frames} frames, best of {args.repeats}"
+        )
 
         def fast(bv, bf, ov, of, K, pm, om):
             return occlusion_bits(bv, bf, ov, of, K, size, size, pm, om)
@@ -144,13 +147,17 @@ def main():
             return body, obj
 
         nbits = np.mean([x[0].sum() + x[1].sum() for x in out_fast])
-        print(f"occlusion_bits (pixel)        {fps_fast:7.1f} frames/s  ({1e3 / fps_fast:6.1f} ms/frame; "
-              f"{nbits:.0f} bits set per frame)")
+        print(
+            f"occlusion_bits (pixel)        {fps_fast:7.1f} frames/s  ({1e3 / fps_fast:6.1f} ms/frame; "
+            f"{nbits:.0f} bits set per frame)"
+        )
         print(f"occlusion_bits (ray)          {fps_ray:7.1f} frames/s  ({1e3 / fps_ray:6.1f} ms/frame)")
         print(f"peer: trimesh/Embree per-vertex rays {fps_peer:7.1f} frames/s  ({1e3 / fps_peer:6.1f} ms/frame)")
         print(f"ratio pixel / peer: {fps_fast / fps_peer:.2f}x   ray / peer: {fps_ray / fps_peer:.2f}x")
-        print(f"  of which rasterisation: 2 single-mesh renders {1e3 / fps_two:.1f} ms vs one joint render "
-              f"{1e3 / fps_joint:.1f} ms (the joint one would be a third render: amodal silhouettes need both)")
+        print(
+            f"  of which rasterisation: 2 single-mesh renders {1e3 / fps_two:.1f} ms vs one joint render "
+            f"{1e3 / fps_joint:.1f} ms (the joint one would be a third render: amodal silhouettes need both)"
+        )
         ab, ao = agreement(out_fast, out_peer)
         print(f"agreement pixel vs peer (same rules): body {100 * ab:.3f}%  object {100 * ao:.3f}%")
         ab, ao = agreement(out_fast, out_ray)

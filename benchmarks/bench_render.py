@@ -120,8 +120,10 @@ def main() -> None:
     meshes, cam = scene(args.size, args.distance)
     nv = [len(v) for v, _ in meshes]
     nf = [len(f) for _, f in meshes]
-    print(f"scene: body {nv[0]} vertices / {nf[0]} faces, object {nv[1]} vertices / {nf[1]} faces, "
-          f"{args.size}x{args.size}, camera at {args.distance} m, {args.frames} frames")
+    print(
+        f"scene: body {nv[0]} vertices / {nf[0]} faces, object {nv[1]} vertices / {nf[1]} faces, "
+        f"{args.size}x{args.size}, camera at {args.distance} m, {args.frames} frames"
+    )
     fr = rasterize(meshes, *cam)
     print(f"coverage: {fr.covered.mean() * 100:.1f}% of the pixels")
 

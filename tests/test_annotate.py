@@ -33,9 +33,24 @@ def test_rescale_camera_keeps_the_body_origin_on_its_pixel():
 
 
 def test_detection_checks_name_the_video_and_field():
-    det = {f: np.zeros((2, 3)) for f in ("person_box", "object_box", "keypoints", "keypoint_conf", "est_betas",
-                                          "est_body_pose", "est_cam_R", "est_cam_T", "est_focal", "est_princpt",
-                                          "est_obj_R", "est_obj_t", "object_clicks")}
+    det = {
+        f: np.zeros((2, 3))
+        for f in (
+            "person_box",
+            "object_box",
+            "keypoints",
+            "keypoint_conf",
+            "est_betas",
+            "est_body_pose",
+            "est_cam_R",
+            "est_cam_T",
+            "est_focal",
+            "est_princpt",
+            "est_obj_R",
+            "est_obj_t",
+            "object_clicks",
+        )
+    }
     det["person_mask"] = det["object_mask"] = [b"", b""]
     check_detections(det, "v007")
     det["est_cam_T"] = np.array([[0, 0, 1.0], [np.nan, 0, 1]])
@@ -56,20 +71,41 @@ def test_body_refit_lowers_2d_and_3d_joint_error(anny_body):
     R = np.repeat(look_at(torch.as_tensor(eye), torch.zeros(3, dtype=torch.float64)).numpy()[None], T, 0)
     cam_T = -np.einsum("tij,j->ti", R, eye)
     with torch.no_grad():
-        j = anny_body(torch.as_tensor(np.repeat(betas[None], T, 0), dtype=torch.float32),
-                      torch.as_tensor(pose, dtype=torch.float32)).joints.double().numpy()
+        j = (
+            anny_body(
+                torch.as_tensor(np.repeat(betas[None], T, 0), dtype=torch.float32),
+                torch.as_tensor(pose, dtype=torch.float32),
+            )
+            .joints.double()
+            .numpy()
+        )
     jc = j @ R.transpose(0, 2, 1) + cam_T[:, None]
     kp = jc[..., :2] / jc[..., 2:] * K[:2] + K[2:] + rng.normal(0, 1.0, (T, 22, 2))
     conf = np.full((T, 22), 0.9)
     noise_R = np.stack([Rotation.from_rotvec(rng.normal(0, 0.05, 3)).as_matrix() for _ in range(T)])
     init_pose = pose + rng.normal(0, 0.12, pose.shape)
-    fit = refit_body(anny_body, kp, conf, K, betas + rng.normal(0, 0.3, (T, 6)), init_pose, noise_R @ R,
-                     cam_T * np.array([1.0, 1.0, 1.15]), steps=80)
+    fit = refit_body(
+        anny_body,
+        kp,
+        conf,
+        K,
+        betas + rng.normal(0, 0.3, (T, 6)),
+        init_pose,
+        noise_R @ R,
+        cam_T * np.array([1.0, 1.0, 1.15]),
+        steps=80,
+    )
     assert fit.residual_px.mean() < 0.5 * fit.residual_px_init.mean()
     assert fit.residual_px.mean() < 6.0
     with torch.no_grad():
-        j_init = anny_body(torch.as_tensor(np.repeat(betas[None], T, 0), dtype=torch.float32),
-                           torch.as_tensor(init_pose, dtype=torch.float32)).joints.double().numpy()
+        j_init = (
+            anny_body(
+                torch.as_tensor(np.repeat(betas[None], T, 0), dtype=torch.float32),
+                torch.as_tensor(init_pose, dtype=torch.float32),
+            )
+            .joints.double()
+            .numpy()
+        )
     err_init = np.linalg.norm(j_init - j, axis=-1).mean()
     err_fit = np.linalg.norm(fit.joints - j, axis=-1).mean()
     assert err_fit < err_init

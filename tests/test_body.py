@@ -38,8 +38,12 @@ def _rotate_about(p, centre, rotvec):
 def test_anny_pose_follows_smpl_kinematic_chain(anny_body):
     """A local rotation at a joint rotates its descendants rigidly about it, in world-aligned SMPL axes."""
     rest = anny_body(None, torch.zeros(1, 21, 3)).joints[0]
-    for joint, child, rotvec in (("l_shoulder", "l_wrist", [0.0, 0.0, 1.2]), ("r_elbow", "r_wrist", [0.0, -1.0, 0.3]),
-                                 ("l_knee", "l_ankle", [1.3, 0.0, 0.0]), ("spine1", "head", [0.4, 0.2, 0.0])):
+    for joint, child, rotvec in (
+        ("l_shoulder", "l_wrist", [0.0, 0.0, 1.2]),
+        ("r_elbow", "r_wrist", [0.0, -1.0, 0.3]),
+        ("l_knee", "l_ankle", [1.3, 0.0, 0.0]),
+        ("spine1", "head", [0.4, 0.2, 0.0]),
+    ):
         pose = torch.zeros(1, 21, 3)
         pose[0, J[joint] - 1] = torch.tensor(rotvec)
         posed = anny_body(None, pose).joints[0]
@@ -79,7 +83,13 @@ def test_anny_finite_difference_gradients(anny_body):
     betas, pose = betas0.clone().requires_grad_(True), pose0.clone().requires_grad_(True)
     f(betas, pose).backward()
     eps = 1e-2
-    for kind, idx in (("betas", (0, 4)), ("betas", (0, 0)), ("pose", (0, 15, 2)), ("pose", (0, 3, 0)), ("pose", (0, 17, 1))):
+    for kind, idx in (
+        ("betas", (0, 4)),
+        ("betas", (0, 0)),
+        ("pose", (0, 15, 2)),
+        ("pose", (0, 3, 0)),
+        ("pose", (0, 17, 1)),
+    ):
         base = betas0 if kind == "betas" else pose0
         plus, minus = base.clone(), base.clone()
         plus[idx] += eps
@@ -95,7 +105,12 @@ def test_anny_finite_difference_gradients(anny_body):
 def test_anny_parts_are_where_they_belong(anny_body):
     out = anny_body(None, None)
     v, j = out.vertices[0], out.joints[0]
-    for part, joint in (("left_hand", "l_wrist"), ("right_hand", "r_wrist"), ("left_foot", "l_ankle"), ("head", "head")):
+    for part, joint in (
+        ("left_hand", "l_wrist"),
+        ("right_hand", "r_wrist"),
+        ("left_foot", "l_ankle"),
+        ("head", "head"),
+    ):
         ids = anny_body.part_vertices(part)
         assert len(ids) > 50
         assert torch.linalg.norm(v[ids].mean(0) - j[J[joint]]) < 0.15, part

@@ -113,8 +113,10 @@ def test_the_body_refit_defaults_to_the_schema():
 def test_a_per_category_override_changes_only_its_key():
     from hoi.config import stage_settings
 
-    cfg = validate_config({"results": "r", "seed": 0, "categories": ["cello"],
-                           "flow": {"per_category": {"cello": {"depth": 2}}}}, SCHEMA_PATH)
+    cfg = validate_config(
+        {"results": "r", "seed": 0, "categories": ["cello"], "flow": {"per_category": {"cello": {"depth": 2}}}},
+        SCHEMA_PATH,
+    )
     s = stage_settings(cfg, "flow", "cello")
     assert s == {**cfg["flow"]["defaults"], "depth": 2} and cfg["flow"]["defaults"]["depth"] == 4
     assert stage_settings(cfg, "flow", "violin")["depth"] == 4

@@ -51,7 +51,9 @@ def test_true_item_nll_and_landscape_against_direct_evaluation(tmp_path):
     moved = along_ray(X, nb, C, torch.as_tensor(off))
     for b in range(3):
         for o in range(3):
-            lp = [float(flow.log_prob(points_to_25d(moved[b, o], cams[j]).reshape(1, -1))[0].detach()) for j in range(4)]
+            lp = [
+                float(flow.log_prob(points_to_25d(moved[b, o], cams[j]).reshape(1, -1))[0].detach()) for j in range(4)
+            ]
             assert abs(land[b, o] + np.mean(lp) / 24) < 1e-9
     # optimised cameras can only lower the prior at every offset
     opt = prior_landscape(flow, None, X, nb, C, off, virtual_cameras=4, seed=1, camera_steps=20, lr=0.01)

@@ -8,9 +8,9 @@ import pytest
 import torch
 
 from hoi.fit import FitInputs, FitSettings, fit_frames, relative_object_pose
-from hoi.fit.synthetic import exact_observations as truth_scene
 from hoi.fit import losses as L
-from hoi.geometry import axis_angle_to_matrix, points_to_25d, project
+from hoi.fit.synthetic import exact_observations as truth_scene
+from hoi.geometry import axis_angle_to_matrix, project
 
 DT = torch.float64
 
@@ -64,8 +64,7 @@ def test_correspondence_loss_zero_at_truth_and_naive_trim():
         r2 = ((uv[b] - noisy[b]) ** 2).sum(-1)
         keep = torch.argsort(r2)[:-1]
         assert torch.isclose(got[b], r2[keep].mean())
-    assert torch.allclose(L.correspondence_loss(pts, K2, noisy, w, trim=0.0),
-                          ((uv - noisy) ** 2).sum(-1).mean(-1))
+    assert torch.allclose(L.correspondence_loss(pts, K2, noisy, w, trim=0.0), ((uv - noisy) ** 2).sum(-1).mean(-1))
 
 
 def test_correspondence_loss_min_over_symmetric_alternatives_and_padding():
@@ -110,11 +109,13 @@ def test_contact_loss_matches_the_papers_formula_and_the_normalised_form():
         dist = lambda i, j: math.sqrt(sum((float(a[f, i, k]) - float(b[f, j, k])) ** 2 for k in range(3)))  # noqa
         w = lambda i, j: float(wa[f, i]) * float(wb[f, j])  # noqa: E731 - w_ij = a_i b_j
         # the paper: (1/|C_h|) sum_i min_j w_ij d_ij + (1/|C_o|) sum_j min_i w_ij d_ij
-        ref = (sum(min(w(i, j) * dist(i, j) for j in Co) for i in Ch) / len(Ch)
-               + sum(min(w(i, j) * dist(i, j) for i in Ch) for j in Co) / len(Co))
+        ref = sum(min(w(i, j) * dist(i, j) for j in Co) for i in Ch) / len(Ch) + sum(
+            min(w(i, j) * dist(i, j) for i in Ch) for j in Co
+        ) / len(Co)
         assert math.isclose(float(paper[f]), ref, rel_tol=1e-10)
-        ref_n = (sum(float(wa[f, i]) * min(dist(i, j) for j in Co) for i in Ch) / sum(float(wa[f, i]) for i in Ch)
-                 + sum(float(wb[f, j]) * min(dist(i, j) for i in Ch) for j in Co) / sum(float(wb[f, j]) for j in Co))
+        ref_n = sum(float(wa[f, i]) * min(dist(i, j) for j in Co) for i in Ch) / sum(float(wa[f, i]) for i in Ch) + sum(
+            float(wb[f, j]) * min(dist(i, j) for i in Ch) for j in Co
+        ) / sum(float(wb[f, j]) for j in Co)
         assert math.isclose(float(normalised[f]), ref_n, rel_tol=1e-10)
     for form in ("paper", "normalised"):
         assert L.contact_loss(a, wa, a, wa, form=form).abs().max() < 1e-12  # touching sets: zero
@@ -167,7 +168,8 @@ def test_coarse_and_fine_interaction_closed_forms():
     far = body * 0.1 + torch.tensor([5.0, 0.0, 0.0], dtype=DT)  # boxes apart: no coarse loss
     assert L.coarse_interaction_loss(body, far)[0] == 0
     pairs = [(torch.tensor([0, 2]), torch.tensor([0])), (torch.tensor([1]), torch.tensor([3]))]
-    # pair 1: centroid (-1, 0, 0) vs obj[0] = (0.4, -0.1, 0): 1.4036 > threshold 1 -> off; pair 2: |(1,-1,0)-(0.6,0.1,0)|
+    # pair 1: centroid (-1, 0, 0) vs obj[0] = (0.4, -0.1, 0): 1.4036 > threshold 1 -> off; pair 2:
+    # |(1,-1,0)-(0.6,0.1,0)|
     d2 = float(np.linalg.norm([0.4, -1.1, 0.0]))
     assert torch.isclose(L.fine_interaction_loss(body, obj, pairs, 1.2), torch.tensor([d2], dtype=DT))
     d1 = float(np.linalg.norm([1.4, 0.1, 0.0]))
@@ -176,8 +178,9 @@ def test_coarse_and_fine_interaction_closed_forms():
 
 def test_splat_depth_matches_naive_loop():
     g = torch.Generator().manual_seed(0)
-    P = torch.randn(2, 300, 3, generator=g, dtype=DT) * torch.tensor([0.6, 0.6, 0.3], dtype=DT) \
-        + torch.tensor([0, 0, 3.0], dtype=DT)
+    P = torch.randn(2, 300, 3, generator=g, dtype=DT) * torch.tensor([0.6, 0.6, 0.3], dtype=DT) + torch.tensor(
+        [0, 0, 3.0], dtype=DT
+    )
     D = L.splat_depth(P, K2, 256, 256, stride=8)
     uv = project(P, K2)
     ref = np.full((2, 32, 32), np.inf)
@@ -261,8 +264,17 @@ def test_phosa_fit_keeps_the_image_fit(anny_body):
 
     template = load_template("barbell")
     inp, truth = truth_scene(anny_body, template)
-    s = FitSettings(steps_object=15, steps_all=15, lr=0.01, interaction="phosa", lambda_prior=0.0,
-                    lambda_contact=0.0, lambda_coarse=0.1, lambda_fine=1.0, lambda_depth=0.5)
+    s = FitSettings(
+        steps_object=15,
+        steps_all=15,
+        lr=0.01,
+        interaction="phosa",
+        lambda_prior=0.0,
+        lambda_contact=0.0,
+        lambda_coarse=0.1,
+        lambda_fine=1.0,
+        lambda_depth=0.5,
+    )
     res = fit_frames(inp, anny_body, template, s, phosa_pairs=phosa_part_pairs("barbell", anny_body, template))
     assert {"coarse", "fine", "depth"} <= set(res.losses)
     assert all(np.isfinite(v).all() for v in res.losses.values())
@@ -307,9 +319,13 @@ def test_the_relative_phase_moves_the_object_and_cameras_and_leaves_the_body(ann
         np.testing.assert_array_equal(getattr(res, name), as_run(res.init[name]), err_msg=name)
     assert np.abs(res.obj_t - res.init["obj_t"]).max() > 1e-4
     assert [r["phase"] for r in res.history] == [2] * len(res.history) and "prior" in res.losses
-    res3 = fit_frames(inp, anny_body, template, FitSettings(steps_object=0, steps_relative=0, steps_all=8,
-                                                            lambda_contact=0.0, lambda_prior=1.0),
-                      flow=flow.to(anny_body.dtype))
+    res3 = fit_frames(
+        inp,
+        anny_body,
+        template,
+        FitSettings(steps_object=0, steps_relative=0, steps_all=8, lambda_contact=0.0, lambda_prior=1.0),
+        flow=flow.to(anny_body.dtype),
+    )
     assert np.abs(res3.body_pose - res3.init["body_pose"]).max() > 1e-5
 
 
@@ -322,13 +338,20 @@ def test_the_oracle_layout_target_pulls_a_wrong_depth_to_the_truth(anny_body):
     template = load_template("barbell")
     inp, truth = truth_scene(anny_body, template)
     with torch.no_grad():
-        joints = anny_body(torch.as_tensor(truth["betas"], dtype=anny_body.dtype),
-                           torch.as_tensor(truth["body_pose"], dtype=anny_body.dtype)).joints.double().numpy()
+        joints = (
+            anny_body(
+                torch.as_tensor(truth["betas"], dtype=anny_body.dtype),
+                torch.as_tensor(truth["body_pose"], dtype=anny_body.dtype),
+            )
+            .joints.double()
+            .numpy()
+        )
     kp = np.asarray(template.keypoints) @ np.swapaxes(truth["obj_R"], 1, 2) + truth["obj_t"][:, None]
     inp.target_layout = np.concatenate([joints, kp], 1)
     inp.init_obj_t = inp.init_obj_t * 1.3
-    base = dict(steps_object=60, steps_relative=120, steps_all=20, lambda_prior=0.0, lambda_contact=0.0,
-                lambda_scale=0.0)
+    base = dict(
+        steps_object=60, steps_relative=120, steps_all=20, lambda_prior=0.0, lambda_contact=0.0, lambda_scale=0.0
+    )
     oracle = fit_frames(inp, anny_body, template, FitSettings(**base, interaction="oracle", lambda_layout=100.0))
     alone = fit_frames(inp, anny_body, template, FitSettings(**base))
     err = lambda r: np.linalg.norm(r.obj_t - truth["obj_t"], axis=-1)  # noqa: E731
@@ -381,7 +404,8 @@ def test_fit_settings_defaults_agree_with_the_config_schema():
 
     root = Path(__file__).resolve().parents[1]
     props = yaml.safe_load((root / "workflow/schemas/config.schema.yaml").read_text())["$defs"]["fit_settings"][
-        "properties"]
+        "properties"
+    ]
     config = yaml.safe_load((root / "config/config.yaml").read_text())["fit"]["defaults"]
     checked = 0
     for f in fields(FitSettings):

@@ -41,8 +41,18 @@ def one_thread():
 
 #: the unit tests' training baseline: no step cap, decay, noise, validation noise, neighbour subsampling or
 #: patience unless a test asks for them (the pipeline's defaults, TrainConfig's own, are the config schema's)
-UNIT_TRAIN = dict(batch_size=32, epochs=30, max_steps=None, weight_decay=0.0, noise=1e-3, val_noise=None,
-                  neighbours_per_anchor=None, log_every=100, checkpoint_every=500, patience=None)
+UNIT_TRAIN = dict(
+    batch_size=32,
+    epochs=30,
+    max_steps=None,
+    weight_decay=0.0,
+    noise=1e-3,
+    val_noise=None,
+    neighbours_per_anchor=None,
+    log_every=100,
+    checkpoint_every=500,
+    patience=None,
+)
 
 
 def TC(**kw) -> TrainConfig:  # noqa: N802 - reads as the class it builds
@@ -91,8 +101,7 @@ def no_neighbours(n):
 @pytest.mark.parametrize("coupling", ["affine", "additive"])
 @pytest.mark.parametrize("condition", ["image", "keypoints", "none"])
 def test_round_trip_float64(coupling, condition):
-    model = perturbed(HOIFlow(small_config(condition=condition, coupling=coupling,
-                                           conditional_actnorm=True)).double())
+    model = perturbed(HOIFlow(small_config(condition=condition, coupling=coupling, conditional_actnorm=True)).double())
     torch.set_grad_enabled(False)
     try:
         _round_trip(model, condition)
@@ -118,24 +127,28 @@ def _round_trip(model, condition):
 
 @pytest.mark.parametrize("coupling", ["affine", "additive"])
 def test_logdet_equals_autograd_jacobian(coupling):
-    model = perturbed(HOIFlow(small_config(dim=6, condition="keypoints", coupling=coupling,
-                                           conditional_actnorm=True)).double(), scale=0.3)
+    model = perturbed(
+        HOIFlow(small_config(dim=6, condition="keypoints", coupling=coupling, conditional_actnorm=True)).double(),
+        scale=0.3,
+    )
     cond = condition_for("keypoints", 4, 6)
     feats = model.encode(cond).detach()
     x = torch.randn(4, 6, dtype=torch.float64)
     _, logdet = model(x, features=feats)
     for i in range(4):
-        jac = torch.autograd.functional.jacobian(lambda v: model(v[None], features=feats[i:i + 1])[0][0], x[i])
+        jac = torch.autograd.functional.jacobian(lambda v: model(v[None], features=feats[i : i + 1])[0][0], x[i])
         sign, ref = torch.linalg.slogdet(jac)
         assert sign != 0
         assert abs(float(ref) - float(logdet[i].detach())) < 1e-8, float(ref)
-    assert float((logdet - logdet.mean()).abs().max().detach()) > 1e-3  # x-dependent for affine, cond-dependent actnorm both
+    assert (
+        float((logdet - logdet.mean()).abs().max().detach()) > 1e-3
+    )  # x-dependent for affine, cond-dependent actnorm both
     # the inverse map returns its own log-determinant, log|det dx/dz| (as nflows and normflows do)
     z = torch.randn(4, 6, dtype=torch.float64)
     h = model._rows((4,), None, feats)
     _, inv_logdet = model.flow.inverse(z, h)
     for i in range(4):
-        jac = torch.autograd.functional.jacobian(lambda v: model.flow.inverse(v[None], h[i:i + 1])[0][0], z[i])
+        jac = torch.autograd.functional.jacobian(lambda v: model.flow.inverse(v[None], h[i : i + 1])[0][0], z[i])
         sign, ref = torch.linalg.slogdet(jac)
         assert sign != 0 and abs(float(ref) - float(inv_logdet[i].detach())) < 1e-8, (float(ref), float(inv_logdet[i]))
 
@@ -187,9 +200,14 @@ def test_training_reduces_nll_toward_true_entropy():
     h_per_dim = math.log(2 * math.pi * math.e * s1 * s2) / 2
     train = FlowData(draw(4096), **no_neighbours(4096))
     val = FlowData(draw(4096))
-    res = train_flow(train, val, FlowConfig(dim=2, condition="none", depth=4, width=32),
-                     TC(batch_size=256, epochs=30, lr=3e-3, noise=0.0, log_every=16,
-                                 checkpoint_every=10 ** 6), num_threads=1, device="cpu")
+    res = train_flow(
+        train,
+        val,
+        FlowConfig(dim=2, condition="none", depth=4, width=32),
+        TC(batch_size=256, epochs=30, lr=3e-3, noise=0.0, log_every=16, checkpoint_every=10**6),
+        num_threads=1,
+        device="cpu",
+    )
     vals = [h["val_nll"] for h in res.history]
     assert vals[0] > h_per_dim + 0.2  # a Gaussian-like start is far off
     assert min(vals[-5:]) < h_per_dim + 0.04, (vals[-5:], h_per_dim)
@@ -214,11 +232,14 @@ def test_image_condition_is_learned():
 
     x, crops = make(1024, 0)
     xv, cv = make(256, 1)
-    res = train_flow(FlowData(x, crops, **no_neighbours(1024)), FlowData(xv, cv),
-                     FlowConfig(dim=3, depth=3, width=32, cond_dim=16, image_size=16, cnn_width=8, cond_dropout=0.0),
-                     TC(batch_size=64, epochs=5, lr=2e-3, noise=0.0, log_every=16,
-                                 augment=AugmentConfig(rotation=0)), num_threads=1)
-    marginal = (math.log(2 * math.pi * 3) + math.log(2 * math.pi * math.e * 0.05 ** 2)) / 3  # per dimension
+    res = train_flow(
+        FlowData(x, crops, **no_neighbours(1024)),
+        FlowData(xv, cv),
+        FlowConfig(dim=3, depth=3, width=32, cond_dim=16, image_size=16, cnn_width=8, cond_dropout=0.0),
+        TC(batch_size=64, epochs=5, lr=2e-3, noise=0.0, log_every=16, augment=AugmentConfig(rotation=0)),
+        num_threads=1,
+    )
+    marginal = (math.log(2 * math.pi * 3) + math.log(2 * math.pi * math.e * 0.05**2)) / 3  # per dimension
     own = res.history[-1]["val_nll"]
     assert own < marginal - 0.15, (own, marginal)
     with torch.no_grad():
@@ -231,8 +252,13 @@ def test_save_load_same_log_prob(tmp_path):
     items = synthetic_items(64)
     nb = np.stack([(np.arange(64) + 1) % 64, (np.arange(64) + 2) % 64], 1)
     data = FlowData(items, neighbours=nb, distances=np.full((64, 2), 0.03, np.float32))
-    res = train_flow(data, None, small_config(condition="keypoints", coupling="additive"),
-                     TC(batch_size=16, epochs=2, log_every=4), num_threads=1)
+    res = train_flow(
+        data,
+        None,
+        small_config(condition="keypoints", coupling="additive"),
+        TC(batch_size=16, epochs=2, log_every=4),
+        num_threads=1,
+    )
     model = res.model
     assert all(bool(m.initialized) for m in model.modules() if hasattr(m, "initialized"))
     x = torch.as_tensor(items[:10]) + 0.001
@@ -272,8 +298,9 @@ def test_resume_from_checkpoint_matches_uninterrupted(tmp_path):
     data, val = image_data(), image_data(8, seed=1)
     mc = small_config(condition="image", cond_dropout=0.3)  # dropout draws are seeded per step too
     tc = TC(batch_size=4, epochs=2, log_every=2, checkpoint_every=4, neighbours_per_anchor=2)
-    full = train_flow(data, val, mc, tc, checkpoint_path=tmp_path / "a.ckpt", curve_path=tmp_path / "a.png",
-                      num_threads=1)
+    full = train_flow(
+        data, val, mc, tc, checkpoint_path=tmp_path / "a.ckpt", curve_path=tmp_path / "a.png", num_threads=1
+    )
     assert full.steps == 12 and full.resumed_from is None
     assert (tmp_path / "a.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert {"train_nll", "val_nll", "val_nll_weighted", "epoch", "step"} <= set(full.history[-1])
@@ -297,8 +324,9 @@ def test_resume_from_checkpoint_matches_uninterrupted(tmp_path):
     # a finished run is not redone; changed settings start over
     done = train_flow(data, val, mc, tc, checkpoint_path=tmp_path / "b.ckpt", num_threads=1)
     assert done.resumed_from == 12 and done.steps_per_s == 0.0
-    other = train_flow(data, val, mc, TC(**{**tc.to_dict(), "lr": 2e-4}), checkpoint_path=tmp_path / "b.ckpt",
-                       num_threads=1)
+    other = train_flow(
+        data, val, mc, TC(**{**tc.to_dict(), "lr": 2e-4}), checkpoint_path=tmp_path / "b.ckpt", num_threads=1
+    )
     assert other.resumed_from is None and other.steps == 12
 
 
@@ -336,8 +364,9 @@ def test_square_crop_hand_made():
     assert edge.shape == (6, 6, 3)
     assert edge[0, 0, 2] == 0 and edge[0, 0].tolist() == [0, 0, 0]
     small = square_crop(img, [40, 20, 60, 80], [50, 30, 90, 50], size=36)
-    np.testing.assert_allclose(small[..., 0].astype(float), img[14:86, 29:101, 0].reshape(36, 2, 36, 2).mean((1, 3)),
-                               atol=1)
+    np.testing.assert_allclose(
+        small[..., 0].astype(float), img[14:86, 29:101, 0].reshape(36, 2, 36, 2).mean((1, 3)), atol=1
+    )
 
 
 def test_augment_crops():
@@ -487,8 +516,9 @@ def test_weight_decay_uses_adamw_and_noise_settings(tmp_path):
     mc = small_config(condition="none")
     base = dict(batch_size=8, epochs=1, lr=1e-3, log_every=4)
     plain = train_flow(train, val, mc, TC(**base), num_threads=1).model.state_dict()
-    decayed = train_flow(train, val, mc, TC(**base, weight_decay=1.0), checkpoint_path=tmp_path / "c.pt",
-                         num_threads=1).model.state_dict()
+    decayed = train_flow(
+        train, val, mc, TC(**base, weight_decay=1.0), checkpoint_path=tmp_path / "c.pt", num_threads=1
+    ).model.state_dict()
     group = torch.load(tmp_path / "c.pt", weights_only=True)["optimizer"]["param_groups"][0]
     assert group["weight_decay"] == 1.0 and group.get("decoupled_weight_decay", True) is True
     # decoupled decay shrinks every matrix towards 0 (lr * wd per step); gradients are unchanged by it
@@ -540,7 +570,7 @@ def test_3d_virtual_views_pass_through_the_true_points_and_follow_relabellings()
     aug, _, aug_kinds = augment(V[0, :1].astype(np.float64), names, perms, flip=True)
     for j, kind in enumerate(kinds):
         cam = C[0, :1] @ MIRROR if kind.startswith("flip") else C[0, :1]
-        mine = virtual_views(A[j:j + 1], cam[None])[0, 0]
+        mine = virtual_views(A[j : j + 1], cam[None])[0, 0]
         np.testing.assert_allclose(mine, aug[list(aug_kinds).index(kind)], atol=1e-6)
     with pytest.raises(ValueError, match="kinds"):
         anchor_layouts(L[:1], ["perm3"], names, perms)
@@ -561,9 +591,14 @@ def _tiny_world(tmp_path, n_videos=6, frames=4, seed=0, truth_name="gt.parquet",
         X = layouts[v % 2][None] + rng.normal(0, 0.005, (frames, 23, 3))
         items = points_to_25d(torch.as_tensor(X), torch.as_tensor(eye).expand(frames, 3)).numpy()
         R = look_at(torch.as_tensor(eye), torch.zeros(3, dtype=torch.float64)).numpy()
-        cols = {"video": [f"v{v}"] * frames, "frame_id": np.arange(frames), "kept": np.ones(frames, bool),
-                "x25d": items, "person_box": np.tile([10.0, 10, 50, 90], (frames, 1)),
-                "object_box": np.tile([30.0, 40, 45, 55], (frames, 1))}
+        cols = {
+            "video": [f"v{v}"] * frames,
+            "frame_id": np.arange(frames),
+            "kept": np.ones(frames, bool),
+            "x25d": items,
+            "person_box": np.tile([10.0, 10, 50, 90], (frames, 1)),
+            "object_box": np.tile([30.0, 40, 45, 55], (frames, 1)),
+        }
         write_table(tmp_path / f"v{v}.parquet", cols, SCHEMA, VERSION, {"video": f"v{v}"})
         paths.append(tmp_path / f"v{v}.parquet")
         truth["video"] += [f"v{v}"] * frames
@@ -578,11 +613,36 @@ def _tiny_world(tmp_path, n_videos=6, frames=4, seed=0, truth_name="gt.parquet",
     return paths, tmp_path / truth_name
 
 
-TINY_KNN = {"k": 4, "mode": "plain", "n_iters": 10, "delta": 0.001, "similarity_threshold": 0.0, "alpha": 0.5,
-            "max_distance": None, "flip": True, "permutations": True, "shrink_k": True}
-TINY_FLOW = {"supervision": "2d-knn", "condition": "none", "coupling": "affine", "depth": 2, "width": 16,
-             "image_size": 32, "batch_size": 4, "neighbours_per_anchor": 2, "epochs": 2, "max_steps": 6,
-             "lr": 1e-3, "log_every": 3, "checkpoint_every": 3, "noise": 0.03, "val_noise": 1e-3, "virtual_views": 5}
+TINY_KNN = {
+    "k": 4,
+    "mode": "plain",
+    "n_iters": 10,
+    "delta": 0.001,
+    "similarity_threshold": 0.0,
+    "alpha": 0.5,
+    "max_distance": None,
+    "flip": True,
+    "permutations": True,
+    "shrink_k": True,
+}
+TINY_FLOW = {
+    "supervision": "2d-knn",
+    "condition": "none",
+    "coupling": "affine",
+    "depth": 2,
+    "width": 16,
+    "image_size": 32,
+    "batch_size": 4,
+    "neighbours_per_anchor": 2,
+    "epochs": 2,
+    "max_steps": 6,
+    "lr": 1e-3,
+    "log_every": 3,
+    "checkpoint_every": 3,
+    "noise": 0.03,
+    "val_noise": 1e-3,
+    "virtual_views": 5,
+}
 
 
 def test_3d_and_2d_gt_supervision_train_from_their_sources(tmp_path):
@@ -592,12 +652,19 @@ def test_3d_and_2d_gt_supervision_train_from_their_sources(tmp_path):
     from hoi.knn.stage import category_knn, read_knn
 
     paths, truth = _tiny_world(tmp_path)
-    train, test = paths[:4], paths[4:]
+    train = paths[:4]  # the rest are the test videos, which the flow never reads
     category_knn("basketball", train, tmp_path / "knn.parquet", dict(TINY_KNN))
     category_knn("basketball", train, tmp_path / "knn_gt.parquet", {**TINY_KNN, "mode": "gt"}, truth_path=truth)
-    run = lambda knn, out, **kw: category_flow("basketball", tmp_path / knn, train, tmp_path,  # noqa: E731
-                                               tmp_path / f"{out}.pt", tmp_path / f"{out}.png",
-                                               {**TINY_FLOW, **kw.pop("settings", {})}, **kw)
+    run = lambda knn, out, **kw: category_flow(
+        "basketball",
+        tmp_path / knn,
+        train,
+        tmp_path,  # noqa: E731
+        tmp_path / f"{out}.pt",
+        tmp_path / f"{out}.png",
+        {**TINY_FLOW, **kw.pop("settings", {})},
+        **kw,
+    )
 
     # 2d-gt: the gt-mode table's neighbours (same archetype, other videos)
     gt_table, gt_meta = read_knn(tmp_path / "knn_gt.parquet")
@@ -661,8 +728,16 @@ def test_the_flow_validates_on_held_out_train_videos_and_never_reads_a_test_vide
         p.write_bytes(b"not a parquet file")
     category_knn("basketball", train, tmp_path / "knn.parquet", dict(TINY_KNN))
     table, _ = read_knn(tmp_path / "knn.parquet")
-    s = category_flow("basketball", tmp_path / "knn.parquet", train, tmp_path, tmp_path / "f.pt",
-                      tmp_path / "c.png", {**TINY_FLOW, "validation_videos": 1}, cameras_path=tmp_path / "cam.png")
+    s = category_flow(
+        "basketball",
+        tmp_path / "knn.parquet",
+        train,
+        tmp_path,
+        tmp_path / "f.pt",
+        tmp_path / "c.png",
+        {**TINY_FLOW, "validation_videos": 1},
+        cameras_path=tmp_path / "cam.png",
+    )
     held = s["validation"]
     assert held in {"v0", "v1", "v2", "v3"} and s["val_frames"] == 4
     assert flow_metadata(tmp_path / "f.pt")["validation_videos"] == [held]
@@ -681,8 +756,15 @@ def test_the_flow_validates_on_held_out_train_videos_and_never_reads_a_test_vide
         expect = [int(np.flatnonzero(kept_ids == j)[0]) if j in kept_ids else -1 for j in old if j >= 0]
         assert [int(j) for j in row if j >= 0] == [j for j in expect if j >= 0]
     # without validation the last weights are kept and nothing is held out
-    s0 = category_flow("basketball", tmp_path / "knn.parquet", train, tmp_path, tmp_path / "g.pt",
-                       tmp_path / "g.png", {**TINY_FLOW, "validation_videos": 0})
+    s0 = category_flow(
+        "basketball",
+        tmp_path / "knn.parquet",
+        train,
+        tmp_path,
+        tmp_path / "g.pt",
+        tmp_path / "g.png",
+        {**TINY_FLOW, "validation_videos": 0},
+    )
     assert s0["validation"] == "" and s0["items"] == len(table["item"]) and s0["val_nll_best"] is None
 
 
@@ -702,11 +784,25 @@ def test_bad_supervision_and_variant_names_fail_clearly(tmp_path):
     with pytest.raises(ValueError, match="unknown flow supervision '4d'"):
         check_supervision("4d", "paper")
     with pytest.raises(ValueError, match="unknown flow supervision '4d'"):  # before looking for any file
-        category_flow("basketball", tmp_path / "knn.parquet", [], tmp_path, tmp_path / "f.pt", tmp_path / "c.png",
-                      {**TINY_FLOW, "supervision": "4d"})
+        category_flow(
+            "basketball",
+            tmp_path / "knn.parquet",
+            [],
+            tmp_path,
+            tmp_path / "f.pt",
+            tmp_path / "c.png",
+            {**TINY_FLOW, "supervision": "4d"},
+        )
     with pytest.raises(ValueError, match="unknown flow settings"):
-        category_flow("basketball", tmp_path / "knn.parquet", [], tmp_path, tmp_path / "f.pt", tmp_path / "c.png",
-                      {**TINY_FLOW, "widht": 3})
+        category_flow(
+            "basketball",
+            tmp_path / "knn.parquet",
+            [],
+            tmp_path,
+            tmp_path / "f.pt",
+            tmp_path / "c.png",
+            {**TINY_FLOW, "widht": 3},
+        )
     with pytest.raises(ValueError, match="needs the synthetic world"):
         supervision_inputs({"supervision": "3d"}, "cello", "wildhoi")
     assert supervision_inputs({"supervision": "2d-gt"}, "cello", "synthetic") == {"knn": "knn/gt/cello.parquet"}
@@ -718,10 +814,13 @@ def test_bad_supervision_and_variant_names_fail_clearly(tmp_path):
     assert variant_settings(cfg, "cello", "sup-3d")["width"] == 32  # variants apply on top of per_category
     with pytest.raises(ValueError, match="unknown flow variant 'nosuch'"):
         variant_settings(cfg, "cello", "nosuch")
-    for bad, message in (({"bicycle": {}}, "should not be valid"), ({"bad name": {}}, "does not match"),
-                         ({"x": {"coupling": "spline"}}, "'spline' is not one of"),
-                         ({"x": {"supervision": "4d"}}, "'4d' is not one of"),
-                         ({"x": {"widht": 3}}, "Additional properties")):
+    for bad, message in (
+        ({"bicycle": {}}, "should not be valid"),
+        ({"bad name": {}}, "does not match"),
+        ({"x": {"coupling": "spline"}}, "'spline' is not one of"),
+        ({"x": {"supervision": "4d"}}, "'4d' is not one of"),
+        ({"x": {"widht": 3}}, "Additional properties"),
+    ):
         with pytest.raises(ConfigError, match=message):
             validate_config({**raw, "flow": {**raw["flow"], "variants": bad}}, schema)
 
@@ -730,14 +829,31 @@ def test_bad_supervision_and_variant_names_fail_clearly(tmp_path):
     tiny["results"] = str(tmp_path / "results")
     tiny["flow"]["variants"] = {"add": {"coupling": "additive"}, "gt2d": {"supervision": "2d-gt"}}
     (tmp_path / "c.yaml").write_text(yaml.safe_dump(tiny))
-    cmd = [str(Path(sys.executable).with_name("snakemake")), "-n", "--nolock", "--cores", "1", "--snakefile",
-           str(root / "Snakefile"), "--configfile", str(tmp_path / "c.yaml"), "--"]
+    cmd = [
+        str(Path(sys.executable).with_name("snakemake")),
+        "-n",
+        "--nolock",
+        "--cores",
+        "1",
+        "--snakefile",
+        str(root / "Snakefile"),
+        "--configfile",
+        str(tmp_path / "c.yaml"),
+        "--",
+    ]
     ok = subprocess.run(cmd + ["flow_variants"], cwd=root, capture_output=True, text=True, timeout=120)
     assert ok.returncode == 0, ok.stderr[-2000:]
     counts = {p[0]: int(p[1]) for p in (ln.split() for ln in ok.stdout.splitlines()) if len(p) == 2 and p[1].isdigit()}
-    n_variants = len(set(raw["flow"]["variants"]) | set(tiny["flow"]["variants"]))  # --configfile merges into config.yaml
+    n_variants = len(
+        set(raw["flow"]["variants"]) | set(tiny["flow"]["variants"])
+    )  # --configfile merges into config.yaml
     assert counts["flow_variant"] == n_variants * 2 and counts["knn_variant"] == 4, counts  # gt and oracle
-    bad = subprocess.run(cmd + [str(tmp_path / "results/flow/nosuch/basketball.pt")], cwd=root, capture_output=True,
-                         text=True, timeout=120)
+    bad = subprocess.run(
+        cmd + [str(tmp_path / "results/flow/nosuch/basketball.pt")],
+        cwd=root,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert bad.returncode != 0 and "No rule to produce" in bad.stdout + bad.stderr
     assert not (tmp_path / "results").exists()

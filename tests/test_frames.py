@@ -44,8 +44,8 @@ def make_frame_rgb(i: int, w: int = W, h: int = H) -> np.ndarray:
     sw = w // BITS
     for b in range(BITS):
         if (i >> b) & 1:
-            img[: h // 2, b * sw:(b + 1) * sw] = 255
-    img[h // 2:] = frame_colour(i).astype(np.uint8)
+            img[: h // 2, b * sw : (b + 1) * sw] = 255
+    img[h // 2 :] = frame_colour(i).astype(np.uint8)
     return img
 
 
@@ -54,7 +54,7 @@ def read_frame_number(rgb: np.ndarray) -> int:
     sw = w // BITS
     n = 0
     for b in range(BITS):
-        stripe = rgb[h // 8: 3 * h // 8, b * sw + sw // 4:(b + 1) * sw - sw // 4]
+        stripe = rgb[h // 8 : 3 * h // 8, b * sw + sw // 4 : (b + 1) * sw - sw // 4]
         if stripe.mean() > 128:
             n |= 1 << b
     return n
@@ -62,7 +62,7 @@ def read_frame_number(rgb: np.ndarray) -> int:
 
 def bottom_colour(rgb: np.ndarray) -> np.ndarray:
     h, w = rgb.shape[:2]
-    return rgb[5 * h // 8: 7 * h // 8, w // 8: 7 * w // 8].reshape(-1, 3).mean(axis=0)
+    return rgb[5 * h // 8 : 7 * h // 8, w // 8 : 7 * w // 8].reshape(-1, 3).mean(axis=0)
 
 
 def write_video(path, fourcc: str, fps: float = FPS, n: int = N_FRAMES, w: int = W, h: int = H):
@@ -100,15 +100,15 @@ def video(request, videos):
 
 HAND = {  # (source fps, sample fps, n frames) -> kept ids, worked out by hand from the nearest-time rule
     (10, 3, 40): [0, 3, 7, 10, 13, 17, 20, 23, 27, 30, 33, 37],
-    (10, 4, 20): [0, 3, 5, 8, 10, 13, 15, 18],           # 2.5 -> 3 and 7.5 -> 8: ties go to the later frame
+    (10, 4, 20): [0, 3, 5, 8, 10, 13, 15, 18],  # 2.5 -> 3 and 7.5 -> 8: ties go to the later frame
     (10, 4, 40): [0, 3, 5, 8, 10, 13, 15, 18, 20, 23, 25, 28, 30, 33, 35, 38],
     (10, 10, 40): list(range(40)),
     (10, 25, 40): list(range(40)),
     (10, 1, 40): [0, 10, 20, 30],
     (10, 0.3, 40): [0, 33],
     (10, 10, 5): [0, 1, 2, 3, 4],
-    (10, 25, 5): [0, 1, 2, 3, 4],                         # faster than the source: every frame, no repeats
-    (7.5, 2, 20): [0, 4, 8, 11, 15, 19],                  # 3.75, 7.5, 11.25, 15, 18.75
+    (10, 25, 5): [0, 1, 2, 3, 4],  # faster than the source: every frame, no repeats
+    (7.5, 2, 20): [0, 4, 8, 11, 15, 19],  # 3.75, 7.5, 11.25, 15, 18.75
     (30, 12, 12): [0, 3, 5, 8, 10],
     (10, 3, 1): [0],
     (10, 3, 0): [],
@@ -157,6 +157,7 @@ def test_sample_frame_ids_rejects_bad_rate(rate):
 
 
 # --- extraction -------------------------------------------------------------------------------------------------
+
 
 @pytest.mark.parametrize("rate", [3.0, 4.0, 1.0, 10.0, 25.0])
 def test_extract_ids_timestamps_and_content(video, tmp_path, rate):
@@ -215,8 +216,16 @@ def test_jpeg_quality_is_used(videos, tmp_path):
     assert sum(map(len, read_frames(lo).jpeg)) < 0.9 * sum(map(len, read_frames(hi).jpeg))
 
 
-@pytest.mark.parametrize("kwargs", [{"jpeg_quality": 101}, {"jpeg_quality": -1}, {"jpeg_quality": 9.5},
-                                    {"sample_fps": 0}, {"sample_fps": float("nan")}])
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"jpeg_quality": 101},
+        {"jpeg_quality": -1},
+        {"jpeg_quality": 9.5},
+        {"sample_fps": 0},
+        {"sample_fps": float("nan")},
+    ],
+)
 def test_bad_arguments(videos, tmp_path, kwargs):
     args = {"sample_fps": 3, **kwargs}
     with pytest.raises(ValueError):
@@ -299,6 +308,7 @@ def test_read_frames_rejects_other_tables(tmp_path):
 
 # --- broken videos ----------------------------------------------------------------------------------------------
 
+
 def _truncate(src, dst, fraction=0.5):
     data = src.read_bytes()
     dst.write_bytes(data[: int(len(data) * fraction)])
@@ -319,8 +329,10 @@ BROKEN = {  # name -> (make(src_dir, videos) -> path, what the message must say)
     "missing": (lambda d, v: d / "nope.mp4", "no such file"),
     "empty": (lambda d, v: _write(d / "empty.mp4", b""), "empty file (0 bytes)"),
     "directory": (lambda d, v: _mkdir(d / "dir.mp4"), "not a regular file"),
-    "random-bytes": (lambda d, v: _write(d / "rand.mp4", np.random.default_rng(1).bytes(20000)),
-                     "not a readable video"),
+    "random-bytes": (
+        lambda d, v: _write(d / "rand.mp4", np.random.default_rng(1).bytes(20000)),
+        "not a readable video",
+    ),
     "text": (lambda d, v: _write(d / "notes.txt", b"hello\n" * 500), "text file"),
     "text-as-mp4": (lambda d, v: _write(d / "notes.mp4", "h\u00e9llo w\u00f6rld\n".encode() * 500), "text file"),
     "mp4-half": (lambda d, v: _truncate(v["mp4v-mp4"], d / "half.mp4"), "truncated"),

@@ -109,7 +109,9 @@ def _random_scene(batch=4, n=9, seed=0):
     gen = torch.Generator().manual_seed(seed)
     X = torch.randn(batch, n, 3, generator=gen, dtype=torch.float64) * 0.5
     R = random_rotations(batch, seed)
-    T = torch.tensor([0.0, 0.0, 4.0], dtype=torch.float64).expand(batch, 3) + 0.1 * torch.randn(batch, 3, generator=gen, dtype=torch.float64)
+    T = torch.tensor([0.0, 0.0, 4.0], dtype=torch.float64).expand(batch, 3) + 0.1 * torch.randn(
+        batch, 3, generator=gen, dtype=torch.float64
+    )
     K = torch.tensor([600.0, 620.0, 256.0, 250.0], dtype=torch.float64)
     return X, R, T, K
 
@@ -167,8 +169,9 @@ def test_pairwise_ray_distance_against_naive_loop():
         for j in range(6):
             assert D[i, j].item() == pytest.approx(_naive_distance(items[i], other[j]), rel=1e-9, abs=1e-12)
     # symmetric
-    np.testing.assert_allclose(g.pairwise_ray_distance(items, items).numpy(),
-                               g.pairwise_ray_distance(items, items).T.numpy(), atol=1e-12)
+    np.testing.assert_allclose(
+        g.pairwise_ray_distance(items, items).numpy(), g.pairwise_ray_distance(items, items).T.numpy(), atol=1e-12
+    )
 
 
 def test_ray_distance_gradients_finite():

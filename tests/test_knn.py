@@ -88,8 +88,11 @@ def test_distance_kernel_matches_naive_loop_and_reference(n):
     np.testing.assert_allclose(f32[keep][:, keep], naive[keep][:, keep], rtol=2e-4, atol=1e-6)
     np.testing.assert_allclose(f32, naive, rtol=5e-3, atol=1e-6)
     # torch input, batched reference
-    np.testing.assert_allclose(pair_distances(torch.from_numpy(X), i, j),
-                               ray_distance(torch.from_numpy(X[i]), torch.from_numpy(X[j])).numpy(), rtol=1e-9)
+    np.testing.assert_allclose(
+        pair_distances(torch.from_numpy(X), i, j),
+        ray_distance(torch.from_numpy(X[i]), torch.from_numpy(X[j])).numpy(),
+        rtol=1e-9,
+    )
 
 
 def _recall(found, exact):
@@ -136,12 +139,15 @@ def test_groups_and_max_distance():
 def _line_items():
     """n = 1 items (one ray each) with hand-computable distances (see test_paper_score_formula)."""
     z = np.zeros(3)
-    return np.array([
-        [[1, 0, 0], z],              # 0 p: the x axis
-        [[0, 0, 1], [0, 1, 0]],      # 1 a: z-direction through (0, 1, 0); d(p, a) = 1
-        [[0, 0, 1], [0, 2, 0]],      # 2 b: z-direction through (0, 2, 0); d(p, b) = 2, d(a, b) = 1 (parallel)
-        [[0, 1, 0], [0, 0, 3]],      # 3 q: y-direction through (0, 0, 3); d(p, q) = 3, meets a and b: 0
-    ], dtype=np.float64)
+    return np.array(
+        [
+            [[1, 0, 0], z],  # 0 p: the x axis
+            [[0, 0, 1], [0, 1, 0]],  # 1 a: z-direction through (0, 1, 0); d(p, a) = 1
+            [[0, 0, 1], [0, 2, 0]],  # 2 b: z-direction through (0, 2, 0); d(p, b) = 2, d(a, b) = 1 (parallel)
+            [[0, 1, 0], [0, 0, 3]],  # 3 q: y-direction through (0, 0, 3); d(p, q) = 3, meets a and b: 0
+        ],
+        dtype=np.float64,
+    )
 
 
 def test_paper_score_formula_hand_computed():
@@ -176,8 +182,10 @@ def test_paper_mode_key_is_the_cluster_score():
 
 
 def _views(layout, cams):
-    return points_to_25d(torch.from_numpy(np.broadcast_to(layout, (len(cams),) + layout.shape).copy()),
-                         torch.from_numpy(np.asarray(cams, dtype=np.float64))).numpy()
+    return points_to_25d(
+        torch.from_numpy(np.broadcast_to(layout, (len(cams),) + layout.shape).copy()),
+        torch.from_numpy(np.asarray(cams, dtype=np.float64)),
+    ).numpy()
 
 
 def test_diversity_rule_rejects_a_near_duplicate_view():
@@ -185,11 +193,13 @@ def test_diversity_rule_rejects_a_near_duplicate_view():
     L = rng.uniform(-0.5, 0.5, size=(10, 3))
     other = rng.uniform(-0.5, 0.5, size=(10, 3))
     cams = [[3, 0.5, 0], [0, 0.2, 3], [-3, 0, 0.5], [0, 1, -3]]
-    X = np.concatenate([
-        _views(L, cams),                              # 0 p, 1..3 good members
-        _views(other, [[2, 0, 2]]),                   # 4 a poor member (other layout)
-        _views(L, [[0.001, 0.2, 3.001]]),             # 5 q: near-duplicate view of member 1 (1.4 mm away)
-    ])
+    X = np.concatenate(
+        [
+            _views(L, cams),  # 0 p, 1..3 good members
+            _views(other, [[2, 0, 2]]),  # 4 a poor member (other layout)
+            _views(L, [[0.001, 0.2, 3.001]]),  # 5 q: near-duplicate view of member 1 (1.4 mm away)
+        ]
+    )
     members = [1, 2, 3, 4]
     assert np.linalg.norm(X[5] - X[1]) < 0.01
     adm, after, _, _ = paper_offer(X, 0, members, 5, similarity_threshold=0.0)
@@ -228,8 +238,13 @@ def test_flip_and_permutations_valid_and_round_trip():
     n = len(names)
     assert n == 22 + 8
     sigma = mirror_permutation(names)
-    for a, b in [("l_hip", "r_hip"), ("r_wrist", "l_wrist"), ("pelvis", "pelvis"),
-                 ("wheel_front_left", "wheel_front_right"), ("nose", "nose")]:
+    for a, b in [
+        ("l_hip", "r_hip"),
+        ("r_wrist", "l_wrist"),
+        ("pelvis", "pelvis"),
+        ("wheel_front_left", "wheel_front_right"),
+        ("nose", "nose"),
+    ]:
         assert names[sigma[names.index(a)]] == b
     assert np.array_equal(sigma[sigma], np.arange(n))
     Pts = rng.normal(scale=0.5, size=(20, n, 3))
@@ -240,9 +255,11 @@ def test_flip_and_permutations_valid_and_round_trip():
     np.testing.assert_allclose(flip_items(X, names), want, atol=1e-12)
     np.testing.assert_allclose(flip_items(flip_items(X, names), names), X, atol=1e-12)
     perms = item_permutations("skateboard")
-    np.testing.assert_allclose(permute_items(X, perms[1]),
-                               points_to_25d(torch.from_numpy(Pts[:, perms[1]]), torch.from_numpy(t)).numpy(),
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        permute_items(X, perms[1]),
+        points_to_25d(torch.from_numpy(Pts[:, perms[1]]), torch.from_numpy(t)).numpy(),
+        atol=1e-12,
+    )
     # augment with the template's (G, K) object permutations
     aug, src, kind = augment(X, names, load_template("skateboard").keypoint_permutations)
     assert aug.shape == (4 * 20, n + 1, 3)
@@ -290,9 +307,12 @@ def test_gt_mode_same_archetype_other_video():
 
 def test_too_few_items():
     S = synthetic_items(10, per_archetype=5, seed=10)
-    for fn in (lambda **kw: nn_descent(S.items, 16, **kw), lambda **kw: exact_knn(S.items, 16, **kw),
-               lambda **kw: nn_descent(S.items, 16, mode="paper", **kw),
-               lambda **kw: gt_neighbours(S.layouts, S.archetype, S.video, 16, **kw)):
+    for fn in (
+        lambda **kw: nn_descent(S.items, 16, **kw),
+        lambda **kw: exact_knn(S.items, 16, **kw),
+        lambda **kw: nn_descent(S.items, 16, mode="paper", **kw),
+        lambda **kw: gt_neighbours(S.layouts, S.archetype, S.video, 16, **kw),
+    ):
         with pytest.raises(ValueError, match=r"10 items for k = 16"):
             fn()
         with pytest.warns(RuntimeWarning, match="using k = 9"):

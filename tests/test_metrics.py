@@ -37,8 +37,11 @@ def _brute_chamfer(a, b):
 
 
 def _random_similarity(rng):
-    return float(rng.uniform(0.5, 2.0)), Rotation.random(random_state=rng.integers(1 << 31)).as_matrix(), \
-        rng.normal(0, 1, 3)
+    return (
+        float(rng.uniform(0.5, 2.0)),
+        Rotation.random(random_state=rng.integers(1 << 31)).as_matrix(),
+        rng.normal(0, 1, 3),
+    )
 
 
 # ----------------------------------------------------------------------------- chamfer
@@ -116,8 +119,10 @@ def test_sample_surface_reproducible():
 
 def test_mesh_chamfer_self_is_sampling_noise_decreasing_with_n():
     s = trimesh.creation.icosphere(subdivisions=3)
-    noise = [np.mean([mesh_chamfer(s.vertices, s.vertices, s.faces, n, np.random.default_rng(k)) for k in range(3)])
-             for n in (300, 3000, 30000)]
+    noise = [
+        np.mean([mesh_chamfer(s.vertices, s.vertices, s.faces, n, np.random.default_rng(k)) for k in range(3)])
+        for n in (300, 3000, 30000)
+    ]
     assert noise[0] > noise[1] > noise[2] > 0
     for n, c in zip((300, 3000, 30000), noise):  # planar Poisson process: ~ sqrt(area / n)
         assert 0.7 < c / np.sqrt(s.area / n) < 1.4
@@ -189,7 +194,6 @@ def _body_mesh():
 def test_frame_errors_symmetry_translation_and_protocols():
     tpl = load_template("skateboard")
     assert tpl.symmetry.order == 2  # half-turn about Y
-    rng = np.random.default_rng(0)
     body, bf = _body_mesh()
     R_true = Rotation.random(random_state=3).as_matrix()
     t_true = np.array([0.2, -0.6, 0.3])
@@ -201,28 +205,80 @@ def test_frame_errors_symmetry_translation_and_protocols():
     assert np.degrees(np.arccos((np.trace(R_twin.T @ R_true) - 1) / 2)) > 170
     off = np.array([0.06, 0.0, 0.08])
     twin = object_vertices(tpl, R_twin, t_true + off, 1.0, [0.0])
-    e = frame_errors(body, body, bf, twin, true_obj, tpl.faces, R_twin, R_true, t_true + off, t_true,
-                     tpl.symmetry, np.random.default_rng(1), n)
+    e = frame_errors(
+        body,
+        body,
+        bf,
+        twin,
+        true_obj,
+        tpl.faces,
+        R_twin,
+        R_true,
+        t_true + off,
+        t_true,
+        tpl.symmetry,
+        np.random.default_rng(1),
+        n,
+    )
     assert set(e) == set(METRIC_KEYS)
     assert e["rotation_deg"] == pytest.approx(0.0, abs=1e-6)
     assert e["translation_cm"] == pytest.approx(10.0, rel=1e-12)
-    e_none = frame_errors(body, body, bf, twin, true_obj, tpl.faces, R_twin, R_true, t_true, t_true, None,
-                          np.random.default_rng(1), n)
+    e_none = frame_errors(
+        body, body, bf, twin, true_obj, tpl.faces, R_twin, R_true, t_true, t_true, None, np.random.default_rng(1), n
+    )
     assert e_none["rotation_deg"] == pytest.approx(180.0, abs=1e-6)
     twin0 = object_vertices(tpl, R_twin, t_true, 1.0, [0.0])
-    e0 = frame_errors(body, body, bf, twin0, true_obj, tpl.faces, R_twin, R_true, t_true, t_true, tpl.symmetry,
-                      np.random.default_rng(1), n)
+    e0 = frame_errors(
+        body,
+        body,
+        bf,
+        twin0,
+        true_obj,
+        tpl.faces,
+        R_twin,
+        R_true,
+        t_true,
+        t_true,
+        tpl.symmetry,
+        np.random.default_rng(1),
+        n,
+    )
     self_floor = 100 * mesh_chamfer(true_obj, true_obj, tpl.faces, n, np.random.default_rng(9))
     assert e0["wildhoi_object_cm"] < 1.3 * self_floor  # the twin's surface is the truth's
     assert e0["translation_cm"] == 0.0
 
     # BEHAVE protocol: a similarity transform of the whole reconstruction is aligned away, WildHOI is not
     s, R, t = 1.15, Rotation.from_rotvec([0.3, -0.5, 0.2]).as_matrix(), np.array([0.1, 0.2, -0.15])
-    ident = frame_errors(body, body, bf, true_obj, true_obj, tpl.faces, R_true, R_true, t_true, t_true,
-                         tpl.symmetry, np.random.default_rng(2), n)
-    moved = frame_errors(apply_similarity(body, s, R, t), body, bf, apply_similarity(true_obj, s, R, t), true_obj,
-                         tpl.faces, R @ R_true, R_true, s * R @ t_true + t, t_true, tpl.symmetry,
-                         np.random.default_rng(2), n)
+    ident = frame_errors(
+        body,
+        body,
+        bf,
+        true_obj,
+        true_obj,
+        tpl.faces,
+        R_true,
+        R_true,
+        t_true,
+        t_true,
+        tpl.symmetry,
+        np.random.default_rng(2),
+        n,
+    )
+    moved = frame_errors(
+        apply_similarity(body, s, R, t),
+        body,
+        bf,
+        apply_similarity(true_obj, s, R, t),
+        true_obj,
+        tpl.faces,
+        R @ R_true,
+        R_true,
+        s * R @ t_true + t,
+        t_true,
+        tpl.symmetry,
+        np.random.default_rng(2),
+        n,
+    )
     # the same random draws: the aligned samples of the moved prediction are those of the exact prediction
     assert moved["behave_smpl_cm"] == pytest.approx(ident["behave_smpl_cm"], rel=1e-6)
     assert moved["behave_object_cm"] == pytest.approx(ident["behave_object_cm"], rel=1e-6)
@@ -236,13 +292,31 @@ def test_frame_errors_rejects_bad_inputs():
     tpl = load_template("skateboard")
     body, bf = _body_mesh()
     obj = np.asarray(tpl.vertices)
-    ok = dict(pred_body=body, true_body=body, body_faces=bf, pred_obj=obj, true_obj=obj, obj_faces=tpl.faces,
-              pred_R=np.eye(3), true_R=np.eye(3), pred_t=np.zeros(3), true_t=np.zeros(3), symmetry=tpl.symmetry,
-              rng=np.random.default_rng(0), n_samples=100)
+    ok = dict(
+        pred_body=body,
+        true_body=body,
+        body_faces=bf,
+        pred_obj=obj,
+        true_obj=obj,
+        obj_faces=tpl.faces,
+        pred_R=np.eye(3),
+        true_R=np.eye(3),
+        pred_t=np.zeros(3),
+        true_t=np.zeros(3),
+        symmetry=tpl.symmetry,
+        rng=np.random.default_rng(0),
+        n_samples=100,
+    )
     bad_t = np.zeros(3)
     bad_t[1] = np.nan
-    for name, value in [("pred_R", np.eye(3)[:, :2]), ("true_t", bad_t), ("pred_body", body[:-1]),
-                        ("pred_obj", obj[:, :2]), ("body_faces", bf + len(body)), ("true_obj", obj[:0])]:
+    for name, value in [
+        ("pred_R", np.eye(3)[:, :2]),
+        ("true_t", bad_t),
+        ("pred_body", body[:-1]),
+        ("pred_obj", obj[:, :2]),
+        ("body_faces", bf + len(body)),
+        ("true_obj", obj[:0]),
+    ]:
         with pytest.raises(ValueError, match=name):
             frame_errors(**{**ok, name: value})
     with pytest.raises(ValueError, match="symmetry"):
@@ -373,11 +447,22 @@ def _records():
     out = []
     for name, (lp, lc, inter, m, sup) in METHODS.items():
         for c in CATS:
-            out.append({"method": name, "category": c, "frames": int(rng.integers(5, 30)),
-                        "settings": {"lambda_prior": lp, "lambda_contact": lc, "interaction": inter,
-                                     "virtual_cameras": m, "flow_supervision": sup},
-                        "metrics": {k: float(rng.uniform(1, 50)) for k in METRIC_KEYS},
-                        "init_metrics": dict(init[c])})
+            out.append(
+                {
+                    "method": name,
+                    "category": c,
+                    "frames": int(rng.integers(5, 30)),
+                    "settings": {
+                        "lambda_prior": lp,
+                        "lambda_contact": lc,
+                        "interaction": inter,
+                        "virtual_cameras": m,
+                        "flow_supervision": sup,
+                    },
+                    "metrics": {k: float(rng.uniform(1, 50)) for k in METRIC_KEYS},
+                    "init_metrics": dict(init[c]),
+                }
+            )
     return out
 
 
@@ -392,9 +477,14 @@ def _section(md, title):
 
 
 def _table_rows(text):
-    return {cells[0]: cells[1:] for cells in
-            ([c.strip() for c in line.strip("|").split("|")] for line in text.splitlines()
-             if line.startswith("| ") and not line.startswith("| Method"))}
+    return {
+        cells[0]: cells[1:]
+        for cells in (
+            [c.strip() for c in line.strip("|").split("|")]
+            for line in text.splitlines()
+            if line.startswith("| ") and not line.startswith("| Method")
+        )
+    }
 
 
 def test_summary_table_rows_and_means():
@@ -424,30 +514,40 @@ def test_summary_markdown_sections_select_rows_by_settings():
     main_table = main.split("### BEHAVE")[0]
     rows = _table_rows(main_table)
     assert list(rows) == ["init", "phosa", "ours"]
-    assert rows["ours"] == [f(_mean(recs, "ours", k)) for k in
-                            ("wildhoi_smpl_cm", "wildhoi_object_cm", "rotation_deg", "translation_cm")]
+    assert rows["ours"] == [
+        f(_mean(recs, "ours", k)) for k in ("wildhoi_smpl_cm", "wildhoi_object_cm", "rotation_deg", "translation_cm")
+    ]
     assert rows["init"][3] == f(_mean(recs, "ours", "translation_cm", "init_metrics"))
     behave = _table_rows(main.split("### BEHAVE protocol")[1].split("###")[0])
     assert behave["phosa"] == [f(_mean(recs, "phosa", "behave_smpl_cm")), f(_mean(recs, "phosa", "behave_object_cm"))]
     per_cat = _table_rows(main.split("### Object translation per category (cm)")[1])
     assert set(per_cat) == {"init", *METHODS}
     rec = next(r for r in recs if r["method"] == "ours_m4" and r["category"] == "cello")
-    assert per_cat["ours_m4"] == [next(f(r["metrics"]["translation_cm"]) for r in recs
-                                       if r["method"] == "ours_m4" and r["category"] == c) for c in CATS] + \
-        [f(_mean(recs, "ours_m4", "translation_cm"))]
+    assert per_cat["ours_m4"] == [
+        next(f(r["metrics"]["translation_cm"]) for r in recs if r["method"] == "ours_m4" and r["category"] == c)
+        for c in CATS
+    ] + [f(_mean(recs, "ours_m4", "translation_cm"))]
     assert f(rec["metrics"]["translation_cm"]) in per_cat["ours_m4"]
 
     loss = _table_rows(_section(md, "Loss ablation"))
     assert list(loss) == ["init", "isolation", "contact", "prior", "ours"]  # (prior, contact): ✗✗ ✗✓ ✓✗ ✓✓
-    assert [loss[m][:2] for m in ("isolation", "contact", "prior", "ours")] == \
-        [["✗", "✗"], ["✗", "✓"], ["✓", "✗"], ["✓", "✓"]]
-    assert loss["prior"][2:] == [f(_mean(recs, "prior", k)) for k in
-                                 ("wildhoi_smpl_cm", "wildhoi_object_cm", "rotation_deg", "translation_cm")]
+    assert [loss[m][:2] for m in ("isolation", "contact", "prior", "ours")] == [
+        ["✗", "✗"],
+        ["✗", "✓"],
+        ["✓", "✗"],
+        ["✓", "✓"],
+    ]
+    assert loss["prior"][2:] == [
+        f(_mean(recs, "prior", k)) for k in ("wildhoi_smpl_cm", "wildhoi_object_cm", "rotation_deg", "translation_cm")
+    ]
 
     cams_text = _section(md, "Virtual cameras")
     cams = _table_rows(cams_text)
-    assert list(cams) == ["init", "ours_m1", "ours_m4", "ours"] and [cams[m][0] for m in list(cams)[1:]] == \
-        ["1", "4", "8"]
+    assert list(cams) == ["init", "ours_m1", "ours_m4", "ours"] and [cams[m][0] for m in list(cams)[1:]] == [
+        "1",
+        "4",
+        "8",
+    ]
     assert "16, 32" in cams_text  # the paper's missing m values are named
 
     sup_text = _section(md, "Supervision")
@@ -475,8 +575,11 @@ def test_summary_reference_is_the_configured_full_method():
     main = _table_rows(_section(md, "Main comparison").split("### BEHAVE")[0])
     assert list(main) == ["init", "phosa", "ours_m1"]
     assert "m = 1" in _section(md, "Main comparison") and "m = 1" in _section(md, "Supervision")
-    assert list(_table_rows(_section(summary_markdown(recs), "Main comparison").split("### BEHAVE")[0])) == \
-        ["init", "phosa", "ours"]
+    assert list(_table_rows(_section(summary_markdown(recs), "Main comparison").split("### BEHAVE")[0])) == [
+        "init",
+        "phosa",
+        "ours",
+    ]
 
 
 def test_summary_markdown_notes_missing_rows():
@@ -568,8 +671,12 @@ def test_prior_diagnosis_table_rows_and_measures():
     for i, c in enumerate(CATS):
         r = {"true_item_nll_median": 10.0 + i, "landscape_fixed": {}, "landscape_optimised": {}}
         for j, tag in enumerate(("landscape_fixed", "landscape_optimised")):
-            r[tag] = {"median_abs_min_offset_cm": 5.0 * (i + 1) + j, "share_min_within_10cm": 0.5 - 0.1 * i,
-                      "median_rise_at_-50cm": 0.25 * i, "median_rise_at_+50cm": 0.5}
+            r[tag] = {
+                "median_abs_min_offset_cm": 5.0 * (i + 1) + j,
+                "share_min_within_10cm": 0.5 - 0.1 * i,
+                "median_rise_at_-50cm": 0.25 * i,
+                "median_rise_at_+50cm": 0.5,
+            }
         diag.append({"category": c, "flows": {"default": r}})
     md = prior_diagnosis_markdown(records, ladder, diag, {"ours": "the default"})
     lines = md.splitlines()
@@ -580,8 +687,9 @@ def test_prior_diagnosis_table_rows_and_measures():
         assert ours[2 + k] == f"{by[('ours', c)]['metrics']['translation_cm']:.2f}"
     mean_t = sum(by[("ours", c)]["metrics"]["translation_cm"] for c in CATS) / len(CATS)
     assert ours[2 + len(CATS)] == f"{mean_t:.2f}"
-    assert lines.index([ln for ln in lines if ln.startswith("| ours |")][0]) < \
-        lines.index([ln for ln in lines if ln.startswith("| isolation |")][0])  # ladder order
+    assert lines.index([ln for ln in lines if ln.startswith("| ours |")][0]) < lines.index(
+        [ln for ln in lines if ln.startswith("| isolation |")][0]
+    )  # ladder order
     assert "No records for: nosuch." in md
     mean_row = [ln for ln in lines if ln.startswith("| mean | default |")][0].split(" | ")
     n = len(CATS)
@@ -597,8 +705,11 @@ def test_data_scale_table_and_figure(tmp_path):
     for n, f in ((8, 1.0), (16, 0.5)):
         for r in base:
             if r["method"] in ("ours", "prior"):
-                rr = {**r, "settings": {**r["settings"], "train_videos": n},
-                      "metrics": {**r["metrics"], "translation_cm": r["metrics"]["translation_cm"] * f}}
+                rr = {
+                    **r,
+                    "settings": {**r["settings"], "train_videos": n},
+                    "metrics": {**r["metrics"], "translation_cm": r["metrics"]["translation_cm"] * f},
+                }
                 recs.append(rr)
     md = data_scale_markdown(recs)
     by = {(r["method"], r["category"]): r["metrics"]["translation_cm"] for r in base}

@@ -44,8 +44,9 @@ def scene(category, seed, noise_px=0.0, min_clicks=12, min_parts=3):
         R = Rotation.random(random_state=int(rng.integers(1 << 31))).as_matrix()
         t = np.array([rng.uniform(-0.08, 0.08) * z, rng.uniform(-0.08, 0.08) * z, z])
         fr = render(tpl, R, t)
-        clicks = simulate_part_clicks(fr, 0, tpl.face_part, len(tpl.part_names),
-                                      np.random.default_rng(seed + 1000), noise_px=noise_px)
+        clicks = simulate_part_clicks(
+            fr, 0, tpl.face_part, len(tpl.part_names), np.random.default_rng(seed + 1000), noise_px=noise_px
+        )
         ok = clicks[:, 2] >= 0
         if ok.sum() >= min_clicks and len(np.unique(clicks[ok, 2])) >= min_parts:
             return tpl, R, t, fr, clicks
@@ -75,8 +76,9 @@ def test_clicks_lie_on_edges_of_visible_parts():
     q = np.array([[-2.0, -2.0, 1.0], [-0.1, -2.0, 1.0], [-0.1, 2.0, 1.0], [-2.0, 2.0, 1.0]])
     fr = rasterize([(q, np.array([[0, 1, 2], [0, 2, 3]])), (tpl.vertices @ R.T + t, tpl.faces)], *K, W, H)
     P = len(tpl.part_names)
-    clicks = simulate_part_clicks(fr, 1, tpl.face_part, P, np.random.default_rng(0), per_part=4, max_clicks=24,
-                                  noise_px=0.0, min_part_px=12)
+    clicks = simulate_part_clicks(
+        fr, 1, tpl.face_part, P, np.random.default_rng(0), per_part=4, max_clicks=24, noise_px=0.0, min_part_px=12
+    )
     assert clicks.shape == (24, 3)
     ok = clicks[:, 2] >= 0
     assert ok.sum() >= 12
@@ -116,8 +118,9 @@ def test_clicks_budget_and_small_parts():
     P = len(tpl.part_names)
     labels = part_label_map(fr, 0, tpl.face_part)
     areas = np.bincount(labels[labels >= 0], minlength=P)
-    c = simulate_part_clicks(fr, 0, tpl.face_part, P, np.random.default_rng(0), per_part=3, max_clicks=10,
-                             noise_px=0.0, min_part_px=200)
+    c = simulate_part_clicks(
+        fr, 0, tpl.face_part, P, np.random.default_rng(0), per_part=3, max_clicks=10, noise_px=0.0, min_part_px=200
+    )
     ok = c[:, 2] >= 0
     assert ok.sum() == min(10, 3 * int((areas >= 200).sum()))
     assert set(c[ok, 2].astype(int)) <= set(np.flatnonzero(areas >= 200))
@@ -150,9 +153,19 @@ def test_part_point_sets_cover_long_edges():
 
 
 # ----------------------------------------------------------------------------- solver accuracy
-@pytest.mark.parametrize("category,seed", [("bicycle", 0), ("bicycle", 1), ("tennis_racket", 0),
-                                           ("tennis_racket", 2), ("skateboard", 0), ("skateboard", 3),
-                                           ("violin", 0), ("violin", 1)])
+@pytest.mark.parametrize(
+    "category,seed",
+    [
+        ("bicycle", 0),
+        ("bicycle", 1),
+        ("tennis_racket", 0),
+        ("tennis_racket", 2),
+        ("skateboard", 0),
+        ("skateboard", 3),
+        ("violin", 0),
+        ("violin", 1),
+    ],
+)
 def test_recovers_pose_from_clean_clicks(category, seed):
     tpl, R, t, _, clicks = scene(category, seed)
     R0, t0 = perturbed_init(R, t, seed)
@@ -178,8 +191,9 @@ def test_loss_lower_at_truth_than_at_init():
             fit = solve_object_pose(clicks, tpl, K, R0, t0)
             assert click_objective(clicks, tpl, K, fit.R, fit.t) < 0.2 * l_init
             # the robust loss agrees on the ordering
-            assert click_objective(clicks, tpl, K, R, t, robust=True) < click_objective(clicks, tpl, K, R0, t0,
-                                                                                        robust=True)
+            assert click_objective(clicks, tpl, K, R, t, robust=True) < click_objective(
+                clicks, tpl, K, R0, t0, robust=True
+            )
             # per-click residuals: finite on clicks, NaN on padding, small at the truth when clean
             d = click_residuals(clicks, tpl, K, R, t)
             ok = clicks[:, 2] >= 0
@@ -282,8 +296,11 @@ def _sequence(category, B, noise_px, seed=0):
         R = Rotation.from_rotvec([0.0, 0.02 * b, 0.01 * b]).as_matrix() @ Rb
         t = np.array([0.002 * b * z, 0.0, z * (1.0 + 0.005 * b)])
         fr = render(tpl, R, t)
-        C.append(simulate_part_clicks(fr, 0, tpl.face_part, len(tpl.part_names),
-                                      np.random.default_rng(seed * 100 + b), noise_px=noise_px))
+        C.append(
+            simulate_part_clicks(
+                fr, 0, tpl.face_part, len(tpl.part_names), np.random.default_rng(seed * 100 + b), noise_px=noise_px
+            )
+        )
         Rs.append(R)
         ts.append(t)
     rng = np.random.default_rng(seed + 7)
@@ -364,9 +381,15 @@ def test_nan_padding_is_ignored():
     tpl, R, t, _, clicks = scene("tennis_racket", 0)
     R0, t0 = perturbed_init(R, t, 0)
     ok = clicks[clicks[:, 2] >= 0]
-    pad = np.concatenate([
-        [[np.nan, np.nan, -1.0]], ok[:5], [[np.nan, 10.0, 1.0], [20.0, 30.0, -1.0], [5.0, 5.0, np.nan]],
-        ok[5:], np.full((6, 3), np.nan)])
+    pad = np.concatenate(
+        [
+            [[np.nan, np.nan, -1.0]],
+            ok[:5],
+            [[np.nan, 10.0, 1.0], [20.0, 30.0, -1.0], [5.0, 5.0, np.nan]],
+            ok[5:],
+            np.full((6, 3), np.nan),
+        ]
+    )
     a = solve_object_pose(ok, tpl, K, R0, t0)
     b = solve_object_pose(pad, tpl, K, R0, t0)
     assert b.n_clicks == len(ok)

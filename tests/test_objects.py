@@ -450,8 +450,11 @@ def test_generic_builder_on_a_new_spec(tmp_path):
         ("parts: [bell_right]", "parts: [bell_middle]", r"keypoints\[1\]\.select\.parts.*bell_middle"),
         ("keypoint_permutation: [1, 0]", "keypoint_permutation: [0, 0]", r"keypoint_permutation"),
         ("keypoint_permutation: [1, 0]", "keypoint_permutation: [0, 1]", r"not consistent"),
-        ("grip: {parts: [handle]}", "grip: {parts: [handle], box: {min: [1, null, null], max: [2, null, null]}}",
-         r"contact_regions\.grip.*no vertices"),
+        (
+            "grip: {parts: [handle]}",
+            "grip: {parts: [handle], box: {min: [1, null, null], max: [2, null, null]}}",
+            r"contact_regions\.grip.*no vertices",
+        ),
         ("length_segments: 6}", "length_segments: 6, colour: red}", r"primitives\[0\]\.colour.*unknown field"),
         ("type: rotational", "type: helical", r"symmetry\.type"),
         ("  axis: [1, 0, 0]\n  elements", "  axis: [0, 1, 0]\n  elements", r"symmetry"),

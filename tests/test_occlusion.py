@@ -79,8 +79,13 @@ def reference_bits(meshes, masks, K, width, height, tol=TOL, mode="pixel"):
         # shortcut (exact): a pixel centre outside the projected bounding box of the other mesh is off its
         # silhouette, so only vertices whose pixel centre lies inside that box need rays
         ou, ov_, _ = proj[1 - k]
-        cand = np.flatnonzero(inside & (col + 0.5 >= ou.min()) & (col + 0.5 <= ou.max())
-                              & (row + 0.5 >= ov_.min()) & (row + 0.5 <= ov_.max()))
+        cand = np.flatnonzero(
+            inside
+            & (col + 0.5 >= ou.min())
+            & (col + 0.5 <= ou.max())
+            & (row + 0.5 >= ov_.min())
+            & (row + 0.5 <= ov_.max())
+        )
         d = np.stack([(col[cand] + 0.5 - cx) / fx, (row[cand] + 0.5 - cy) / fy, np.ones(len(cand))], 1)  # t = depth
         zero = np.zeros_like(d)
         first = [_hits(zero, d, vm, fm).min(1) for vm, fm in meshes]  # first hit depth of each mesh
@@ -132,8 +137,11 @@ def random_scene(seed):
     s = sphere(np.array([rng.uniform(-0.15, 0.15), rng.uniform(-0.15, 0.15), zs]), rng.uniform(0.35, 0.55))
     off = rng.normal(size=2)
     off = off / np.linalg.norm(off) * rng.uniform(0.2, 0.5)
-    b = box(np.array([s[0][:, 0].mean() + off[0], s[0][:, 1].mean() + off[1], zb]),
-            rng.uniform(0.25, 0.6, 3), Rotation.random(random_state=seed).as_matrix())
+    b = box(
+        np.array([s[0][:, 0].mean() + off[0], s[0][:, 1].mean() + off[1], zb]),
+        rng.uniform(0.25, 0.6, 3),
+        Rotation.random(random_state=seed).as_matrix(),
+    )
     fr = rasterize([s, b], *K, W, H)
     pm, om = fr.mask(0), fr.mask(1)
     if seed % 3:
@@ -160,8 +168,10 @@ def test_matches_brute_force_reference_on_random_scenes(mode):
             n_back_in += int((ov & ~front).sum())
     # not vacuous: the overlap holds front and back vertices of both kinds and many set bits
     assert n_set > 200 and n_front_in > 200 and n_back_in > 200
-    print(f"{mode}: agreement {agree / total:.5f} overall, {agree_ov / total_ov:.5f} in the overlap "
-          f"({total_ov} vertices), {n_set} reference bits")
+    print(
+        f"{mode}: agreement {agree / total:.5f} overall, {agree_ov / total_ov:.5f} in the overlap "
+        f"({total_ov} vertices), {n_set} reference bits"
+    )
     assert agree / total > 0.99, (agree, total)
     assert agree_ov / total_ov > 0.97, (agree_ov, total_ov)
 
@@ -241,8 +251,11 @@ def test_no_overlap_gives_no_bits():
     rng = np.random.default_rng(0)
     body = sphere(np.array([-0.6, 0.0, 3.0]), 0.4)
     obj = box(np.array([0.7, 0.0, 2.5]), [0.3, 0.3, 0.3])
-    for pm, om in ((np.zeros((H, W), bool),) * 2, (np.ones((H, W), bool),) * 2,
-                   (rng.random((H, W)) < 0.5, rng.random((H, W)) < 0.5)):
+    for pm, om in (
+        (np.zeros((H, W), bool),) * 2,
+        (np.ones((H, W), bool),) * 2,
+        (rng.random((H, W)) < 0.5, rng.random((H, W)) < 0.5),
+    ):
         d = occlusion_detail(body[0], body[1], obj[0], obj[1], K, W, H, pm, om)
         assert not d.overlap.any()
         assert not d.body.bits.any() and not d.object.bits.any()
@@ -278,36 +291,51 @@ def test_front_back_tolerance():
 # ----------------------------------------------------------------------------- input checks
 def _good():
     s, b, pm, om = random_scene(0)
-    return dict(body_verts_cam=s[0], body_faces=s[1], obj_verts_cam=b[0], obj_faces=b[1], K=K, width=W, height=H,
-                person_mask=pm, object_mask=om)
+    return dict(
+        body_verts_cam=s[0],
+        body_faces=s[1],
+        obj_verts_cam=b[0],
+        obj_faces=b[1],
+        K=K,
+        width=W,
+        height=H,
+        person_mask=pm,
+        object_mask=om,
+    )
 
 
-@pytest.mark.parametrize("key,value,match", [
-    ("body_verts_cam", "nan", "body_verts_cam contain NaN"),
-    ("obj_verts_cam", "inf", "obj_verts_cam contain NaN or infinite"),
-    ("body_verts_cam", "2d", r"body_verts_cam must have shape \(V, 3\)"),
-    ("obj_faces", "range", "obj_faces index out of range"),
-    ("body_faces", "float", "body_faces must be integer"),
-    ("person_mask", "shape", r"person_mask must have shape \(height, width\)"),
-    ("object_mask", "nonbinary", "object_mask must be binary"),
-    ("person_mask", "bytes", "person_mask: packed mask has"),
-    ("K", (150.0, 150.0, 64.0), "K must be"),
-    ("K", (-1.0, 150.0, 64.0, 64.0), "focal lengths must be positive"),
-    ("K", (np.nan, 150.0, 64.0, 64.0), "K must be finite"),
-    ("width", 12.5, "width must be a positive integer"),
-    ("height", 0, "height must be a positive integer"),
-])
+@pytest.mark.parametrize(
+    "key,value,match",
+    [
+        ("body_verts_cam", "nan", "body_verts_cam contain NaN"),
+        ("obj_verts_cam", "inf", "obj_verts_cam contain NaN or infinite"),
+        ("body_verts_cam", "2d", r"body_verts_cam must have shape \(V, 3\)"),
+        ("obj_faces", "range", "obj_faces index out of range"),
+        ("body_faces", "float", "body_faces must be integer"),
+        ("person_mask", "shape", r"person_mask must have shape \(height, width\)"),
+        ("object_mask", "nonbinary", "object_mask must be binary"),
+        ("person_mask", "bytes", "person_mask: packed mask has"),
+        ("K", (150.0, 150.0, 64.0), "K must be"),
+        ("K", (-1.0, 150.0, 64.0, 64.0), "focal lengths must be positive"),
+        ("K", (np.nan, 150.0, 64.0, 64.0), "K must be finite"),
+        ("width", 12.5, "width must be a positive integer"),
+        ("height", 0, "height must be a positive integer"),
+    ],
+)
 def test_bad_inputs_raise_value_error_naming_the_problem(key, value, match):
     kw = _good()
     x = kw[key]
     if value == "nan":
-        x = x.copy(); x[3, 1] = np.nan
+        x = x.copy()
+        x[3, 1] = np.nan
     elif value == "inf":
-        x = x.copy(); x[0, 0] = np.inf
+        x = x.copy()
+        x[0, 0] = np.inf
     elif value == "2d":
         x = x[:, :2]
     elif value == "range":
-        x = x.copy(); x[0, 0] = 10 ** 6
+        x = x.copy()
+        x[0, 0] = 10**6
     elif value == "float":
         x = x.astype(float) + 0.5
     elif value == "shape":
@@ -375,8 +403,19 @@ def test_occlusion_for_frames_matches_per_frame_calls_and_camera_transform():
     T = np.random.default_rng(1).normal(size=(3, 3))
     local_b = np.einsum("tij,tvj->tvi", R.transpose(0, 2, 1), bv - T[:, None])
     local_o = np.einsum("tij,tvj->tvi", R.transpose(0, 2, 1), ov - T[:, None])
-    occ2 = occlusion_for_frames(list(local_b), bf, list(local_o), of, np.tile(K, (3, 1)), W, H,
-                                [pack_mask(m) for m in pm], list(om), cam_R=R, cam_T=T)
+    occ2 = occlusion_for_frames(
+        list(local_b),
+        bf,
+        list(local_o),
+        of,
+        np.tile(K, (3, 1)),
+        W,
+        H,
+        [pack_mask(m) for m in pm],
+        list(om),
+        cam_R=R,
+        cam_T=T,
+    )
     u2 = occ2.unpacked()
     # rounding in the round trip through the body frame may move a vertex across a pixel edge: near-identical
     assert (u2[0] == ub).mean() > 0.999 and (u2[1] == uo).mean() > 0.999
@@ -416,14 +455,29 @@ def test_table_round_trip_and_checks(tmp_path):
     with pytest.raises(ValueError, match="unique"):
         write_occlusion_table(p, "vid0", [1, 1, 2], occ, "basketball")
     # counts that disagree with the bits are caught on reading
-    bad = FrameOcclusion(occ.body_bits, occ.object_bits, occ.n_body_occluded + 1, occ.n_object_occluded,
-                         occ.num_body_vertices, occ.num_object_vertices)
+    bad = FrameOcclusion(
+        occ.body_bits,
+        occ.object_bits,
+        occ.n_body_occluded + 1,
+        occ.n_object_occluded,
+        occ.num_body_vertices,
+        occ.num_object_vertices,
+    )
     write_occlusion_table(tmp_path / "bad.parquet", "v", [0, 1, 2], bad, "basketball")
     with pytest.raises(SchemaError, match="disagree with the bits"):
         read_occlusion_table(tmp_path / "bad.parquet")
     # an empty video is a valid table
-    empty = occlusion_for_frames(np.zeros((0, 10, 3)), bf[:0], np.zeros((0, 4, 3)), of[:0], K, W, H,
-                                 np.zeros((0, H, W), bool), np.zeros((0, H, W), bool))
+    empty = occlusion_for_frames(
+        np.zeros((0, 10, 3)),
+        bf[:0],
+        np.zeros((0, 4, 3)),
+        of[:0],
+        K,
+        W,
+        H,
+        np.zeros((0, H, W), bool),
+        np.zeros((0, H, W), bool),
+    )
     assert len(empty) == 0 and (empty.num_body_vertices, empty.num_object_vertices) == (10, 4)
     write_occlusion_table(tmp_path / "empty.parquet", "e", [], empty, "basketball")
     te = read_occlusion_table(tmp_path / "empty.parquet")
@@ -485,8 +539,15 @@ def test_mean_rejects_bad_inputs(tmp_path):
     assert z.n_frames == 0 and z.body.shape == (37,) and not z.body.any()
     # a pickled npz is refused
     bad = tmp_path / "bad.mean.npz"
-    np.savez(bad, schema=np.array("occlusion_mean"), version=np.array(1), body=np.array([object()], dtype=object),
-             object=np.zeros(3), n_frames=np.array(1), category=np.array("x"))
+    np.savez(
+        bad,
+        schema=np.array("occlusion_mean"),
+        version=np.array(1),
+        body=np.array([object()], dtype=object),
+        object=np.zeros(3),
+        n_frames=np.array(1),
+        category=np.array("x"),
+    )
     with pytest.raises(SchemaError):
         load_mean_occlusion(bad)
     with pytest.raises(SchemaError, match="no such"):
@@ -510,14 +571,17 @@ def test_contact_candidates_threshold():
     assert idx.dtype == np.int64
 
 
-@pytest.mark.parametrize("c,m,eta,match", [
-    (np.ones(4, bool), np.ones(5) * 0.5, 0.1, "shape of frame_bits"),
-    (np.ones((2, 2), bool), np.ones((2, 2)), 0.1, r"shape \(V,\)"),
-    (np.ones(3, bool), np.array([0.1, np.nan, 0.2]), 0.1, "mean_map contains NaN"),
-    (np.ones(3, bool), np.array([0.1, 1.2, 0.2]), 0.1, r"mean_map must lie in \[0, 1\]"),
-    (np.ones(3, bool), np.ones(3) * 0.5, float("nan"), "eta must be finite"),
-    (np.ones(3, bool), np.ones(3) * 0.5, "x", "eta must be a real number"),
-])
+@pytest.mark.parametrize(
+    "c,m,eta,match",
+    [
+        (np.ones(4, bool), np.ones(5) * 0.5, 0.1, "shape of frame_bits"),
+        (np.ones((2, 2), bool), np.ones((2, 2)), 0.1, r"shape \(V,\)"),
+        (np.ones(3, bool), np.array([0.1, np.nan, 0.2]), 0.1, "mean_map contains NaN"),
+        (np.ones(3, bool), np.array([0.1, 1.2, 0.2]), 0.1, r"mean_map must lie in \[0, 1\]"),
+        (np.ones(3, bool), np.ones(3) * 0.5, float("nan"), "eta must be finite"),
+        (np.ones(3, bool), np.ones(3) * 0.5, "x", "eta must be a real number"),
+    ],
+)
 def test_contact_candidates_bad_inputs(c, m, eta, match):
     with pytest.raises(ValueError, match=match):
         contact_candidates(c, m, eta)
@@ -534,7 +598,7 @@ def test_figure_shows_heat_on_both_meshes(tmp_path):
     img = mean_occlusion_figure(m, body[0], body[1], obj[0], obj[1], size=96)
     assert img.dtype == np.uint8 and img.ndim == 3 and img.shape[1] == 4 * 96
     red = (img[..., 0] > 150) & (img[..., 1] < 90) & (img[..., 2] < 90)
-    panels = [red[:, k * 96:(k + 1) * 96].sum() for k in range(4)]
+    panels = [red[:, k * 96 : (k + 1) * 96].sum() for k in range(4)]
     assert panels[0] > 100  # body front: the red cap
     assert panels[1] < panels[0] / 10  # body back: no cap
     assert panels[2] > 20 and panels[3] > 20

@@ -7,8 +7,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from hoi.render import Fragments, interpolate, rasterize, render, shade, vertex_normals
-from hoi.render import _zbuffer
+from hoi.render import Fragments, _zbuffer, interpolate, rasterize, render, shade, vertex_normals
 
 BACKENDS = ["zbuffer", "embree"]
 

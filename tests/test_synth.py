@@ -30,8 +30,16 @@ def tiny_settings():
 @pytest.fixture(scope="module")
 def tiny_world(tmp_path_factory, anny_body, tiny_settings):
     out = tmp_path_factory.mktemp("world")
-    summary = render_category("basketball", tiny_settings, 7, anny_body, out / "videos", out / "gt.parquet",
-                              out / "det.parquet", out / "split.json")
+    summary = render_category(
+        "basketball",
+        tiny_settings,
+        7,
+        anny_body,
+        out / "videos",
+        out / "gt.parquet",
+        out / "det.parquet",
+        out / "split.json",
+    )
     return out, summary
 
 
@@ -47,15 +55,31 @@ def test_split_is_four_to_one_by_video_and_stable():
 def test_world_is_reproducible_from_the_seed(tmp_path, tiny_world, anny_body, tiny_settings):
     out, _ = tiny_world
     again = tmp_path / "again"
-    render_category("basketball", tiny_settings, 7, anny_body, again / "videos", again / "gt.parquet",
-                    again / "det.parquet", again / "split.json")
+    render_category(
+        "basketball",
+        tiny_settings,
+        7,
+        anny_body,
+        again / "videos",
+        again / "gt.parquet",
+        again / "det.parquet",
+        again / "split.json",
+    )
     a, _ = read_table(out / "gt.parquet", GT_SCHEMA)
     b, _ = read_table(again / "gt.parquet", GT_SCHEMA)
     for k in a:
         assert np.array_equal(np.asarray(a[k]), np.asarray(b[k])), k
     other = tmp_path / "other"
-    render_category("basketball", tiny_settings, 8, anny_body, other / "videos", other / "gt.parquet",
-                    other / "det.parquet", other / "split.json")
+    render_category(
+        "basketball",
+        tiny_settings,
+        8,
+        anny_body,
+        other / "videos",
+        other / "gt.parquet",
+        other / "det.parquet",
+        other / "split.json",
+    )
     c, _ = read_table(other / "gt.parquet", GT_SCHEMA)
     assert not np.array_equal(a["cam_R"], c["cam_R"])
 
@@ -69,12 +93,16 @@ def test_ground_truth_keypoints_project_onto_the_rendered_silhouettes(tiny_world
     hits, total = 0, 0
     for i in range(0, n, 2):
         with torch.no_grad():
-            body = anny_body(torch.as_tensor(np.array(gt["betas"][i][None]), dtype=torch.float32),
-                             torch.as_tensor(np.array(gt["body_pose"][i][None]), dtype=torch.float32))
+            body = anny_body(
+                torch.as_tensor(np.array(gt["betas"][i][None]), dtype=torch.float32),
+                torch.as_tensor(np.array(gt["body_pose"][i][None]), dtype=torch.float32),
+            )
         R, T, K = gt["cam_R"][i], gt["cam_T"][i], gt["K"][i]
         vb = body.vertices[0].double().numpy() @ R.T + T
         vo = (gt["obj_scale"][i] * tpl.vertices @ gt["obj_R"][i].T + gt["obj_t"][i]) @ R.T + T
-        frag = rasterize([(vb, anny_body.faces.numpy()), (vo, tpl.faces)], *K, int(gt["width"][i]), int(gt["height"][i]))
+        frag = rasterize(
+            [(vb, anny_body.faces.numpy()), (vo, tpl.faces)], *K, int(gt["width"][i]), int(gt["height"][i])
+        )
         # the stored 3D joints are the posed body's joints; the stored 2D keypoints are their projections
         np.testing.assert_allclose(gt["joints_3d"][i], body.joints[0].double().numpy(), atol=1e-4)
         uv = gt["kps_2d"][i]
@@ -113,8 +141,13 @@ def test_limb_ik_reaches_targets(anny_body):
     from scipy.spatial.transform import Rotation
 
     G, P = forward_kinematics(rest, np.concatenate([np.eye(3)[None], Rotation.from_rotvec(pose).as_matrix()]))
-    hand = P[IDX["l_wrist"]] + 0.08 * (P[IDX["l_wrist"]] - P[IDX["l_elbow"]]) / np.linalg.norm(P[IDX["l_wrist"]] - P[IDX["l_elbow"]])
-    assert np.linalg.norm(hand - targets["l_wrist"]) < 1e-6 and np.linalg.norm(P[IDX["r_ankle"]] - targets["r_ankle"]) < 1e-6
+    hand = P[IDX["l_wrist"]] + 0.08 * (P[IDX["l_wrist"]] - P[IDX["l_elbow"]]) / np.linalg.norm(
+        P[IDX["l_wrist"]] - P[IDX["l_elbow"]]
+    )
+    assert (
+        np.linalg.norm(hand - targets["l_wrist"]) < 1e-6
+        and np.linalg.norm(P[IDX["r_ankle"]] - targets["r_ankle"]) < 1e-6
+    )
     # the numpy FK agrees with the body model's joints for that pose
     with torch.no_grad():
         j = anny_body(None, torch.as_tensor(pose[None], dtype=torch.float32)).joints[0].double().numpy()

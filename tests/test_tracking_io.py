@@ -70,13 +70,29 @@ def test_recorded_runs_are_imported_once(tmp_path, monkeypatch):
     monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
     uri = tracking.resolve_tracking_uri(tmp_path)
     rec = tmp_path / "records" / "frames" / "v000.json"
-    with tracking.job_run(uri, "hoi", tmp_path / "art", "frames", {"fps": 3}, category="cello",
-                          extra_tags={"video": "v000"}, record_to=rec) as run:
+    with tracking.job_run(
+        uri,
+        "hoi",
+        tmp_path / "art",
+        "frames",
+        {"fps": 3},
+        category="cello",
+        extra_tags={"video": "v000"},
+        record_to=rec,
+    ) as run:
         run.log_metrics({"n_frames": 9})
     assert not (tmp_path / "mlflow.db").exists()  # nothing touched MLflow yet
     with pytest.raises(ValueError):
-        with tracking.job_run(uri, "hoi", tmp_path / "art", "frames", {"fps": 3}, category="cello",
-                              extra_tags={"video": "v001"}, record_to=tmp_path / "records" / "frames" / "v001.json"):
+        with tracking.job_run(
+            uri,
+            "hoi",
+            tmp_path / "art",
+            "frames",
+            {"fps": 3},
+            category="cello",
+            extra_tags={"video": "v001"},
+            record_to=tmp_path / "records" / "frames" / "v001.json",
+        ):
             raise ValueError("corrupt video")
     assert (tmp_path / "records/frames/v001.failed.json").exists()  # not the job's output, which Snakemake deletes
     assert not (tmp_path / "records/frames/v001.json").exists()

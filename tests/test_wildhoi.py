@@ -47,10 +47,19 @@ def _project(X_cam, focal, princpt):
     return X_cam[:, :2] / X_cam[:, 2:] * focal + princpt
 
 
-def _track(rng, template, frame_ids, *, success=None, nan_kps=(), annotate=None, image_size=None, masks=False,
-           square_focal=False):
+def _track(
+    rng,
+    template,
+    frame_ids,
+    *,
+    success=None,
+    nan_kps=(),
+    annotate=None,
+    image_size=None,
+    masks=False,
+    square_focal=False,
+):
     """One track's truth: per frame body-frame points, camera, poses, 2D keypoints, masks."""
-    T = len(frame_ids)
     betas = rng.normal(size=10)
     fr = []
     for i, fid in enumerate(frame_ids):
@@ -63,13 +72,27 @@ def _track(rng, template, frame_ids, *, success=None, nan_kps=(), annotate=None,
         if square_focal:  # the release may store one focal length per frame
             focal[1] = focal[0]
         princpt = np.array([320.0, 240.0])
-        f = dict(fid=fid, J=J, cam_R=cam_R, cam_T=cam_T, focal=focal, princpt=princpt, betas=betas.copy(),
-                 body_pose=rng.normal(scale=0.2, size=(21, 3)), success=1.0 if success is None else success[i])
+        f = dict(
+            fid=fid,
+            J=J,
+            cam_R=cam_R,
+            cam_T=cam_T,
+            focal=focal,
+            princpt=princpt,
+            betas=betas.copy(),
+            body_pose=rng.normal(scale=0.2, size=(21, 3)),
+            success=1.0 if success is None else success[i],
+        )
         ann = annotate is not None and i in annotate
         if ann:  # the manual pose; the pipeline's camera-frame pose is then something else
             scale = 1.1
-            f["ann"] = dict(R_rel=R_rel, t_rel=t_rel, scale=scale, betas=rng.normal(size=10),
-                            body_pose=rng.normal(scale=0.2, size=(21, 3)))
+            f["ann"] = dict(
+                R_rel=R_rel,
+                t_rel=t_rel,
+                scale=scale,
+                betas=rng.normal(size=10),
+                body_pose=rng.normal(scale=0.2, size=(21, 3)),
+            )
             R_pipe, t_pipe = _rot(rng), rng.uniform(-0.3, 0.3, 3)
         else:
             R_pipe, t_pipe = R_rel, t_rel
@@ -90,9 +113,9 @@ def _track(rng, template, frame_ids, *, success=None, nan_kps=(), annotate=None,
             W, H = image_size
             pm = np.zeros((H, W), bool)
             om = np.zeros((H, W), bool)
-            pm[100 + i:300, 200:260 + i] = True
+            pm[100 + i : 300, 200 : 260 + i] = True
             pm[120, 205] = False
-            om[250:280 + i, 240:400] = True
+            om[250 : 280 + i, 240:400] = True
             f["person_mask"], f["object_mask"] = pm, om
         fr.append(f)
     return fr
@@ -101,7 +124,7 @@ def _track(rng, template, frame_ids, *, success=None, nan_kps=(), annotate=None,
 def _crop_entry(m):
     ys, xs = np.nonzero(m)
     x1, y1, x2, y2 = xs.min(), ys.min(), xs.max(), ys.max()
-    crop = m[y1:y2 + 1, x1:x2 + 1]
+    crop = m[y1 : y2 + 1, x1 : x2 + 1]
     return {"mask": np.packbits(crop), "mask_box": np.array([x1, y1, x2, y2]), "mask_shape": crop.shape}
 
 
@@ -110,31 +133,52 @@ def _write_track(root, video, hoi, frames, *, smplx_arrays=False, focal_scalar=F
     ids = [f["fid"] for f in frames]
     focal = np.stack([f["focal"] for f in frames])
     assert not focal_scalar or (focal[:, 0] == focal[:, 1]).all()
-    _dump(base / "hoi_kps" / video / f"{hoi}_hoi_kps.pkl", {
-        "frame_ids": ids,
-        "smpl_kps_seq": np.stack([f["smpl_kps"] for f in frames]).astype(np.float32),
-        "object_kps_seq": np.stack([f["object_kps"] for f in frames]).astype(np.float32),
-        "cam_R_seq": np.stack([f["cam_R"] for f in frames]),
-        "cam_T_seq": np.stack([f["cam_T"] for f in frames])[:, None],  # (T, 1, 3) as the authors' cam_T
-        "focal_seq": focal[:, 0] if focal_scalar else focal,
-        "princpt_seq": np.stack([f["princpt"] for f in frames]),
-    })
+    _dump(
+        base / "hoi_kps" / video / f"{hoi}_hoi_kps.pkl",
+        {
+            "frame_ids": ids,
+            "smpl_kps_seq": np.stack([f["smpl_kps"] for f in frames]).astype(np.float32),
+            "object_kps_seq": np.stack([f["object_kps"] for f in frames]).astype(np.float32),
+            "cam_R_seq": np.stack([f["cam_R"] for f in frames]),
+            "cam_T_seq": np.stack([f["cam_T"] for f in frames])[:, None],  # (T, 1, 3) as the authors' cam_T
+            "focal_seq": focal[:, 0] if focal_scalar else focal,
+            "princpt_seq": np.stack([f["princpt"] for f in frames]),
+        },
+    )
     if smplx_arrays:
-        smplx = {"frame_id": np.array(ids), "betas": np.stack([f["betas"] for f in frames]),
-                 "body_pose": np.stack([f["body_pose"].reshape(63) for f in frames]),
-                 "cam_R": np.stack([f["cam_R"] for f in frames]), "cam_T": np.stack([f["cam_T"] for f in frames])}
+        smplx = {
+            "frame_id": np.array(ids),
+            "betas": np.stack([f["betas"] for f in frames]),
+            "body_pose": np.stack([f["body_pose"].reshape(63) for f in frames]),
+            "cam_R": np.stack([f["cam_R"] for f in frames]),
+            "cam_T": np.stack([f["cam_T"] for f in frames]),
+        }
     else:
-        smplx = [{"frame_id": f["fid"], "betas": f["betas"], "body_pose": f["body_pose"], "cam_R": f["cam_R"],
-                  "cam_T": f["cam_T"][None], "focal": list(f["focal"]), "princpt": list(f["princpt"]),
-                  "bbox": np.array([0.0, 0.0, 100.0, 100.0]), "left_hand_pose": np.zeros((15, 3))} for f in frames]
+        smplx = [
+            {
+                "frame_id": f["fid"],
+                "betas": f["betas"],
+                "body_pose": f["body_pose"],
+                "cam_R": f["cam_R"],
+                "cam_T": f["cam_T"][None],
+                "focal": list(f["focal"]),
+                "princpt": list(f["princpt"]),
+                "bbox": np.array([0.0, 0.0, 100.0, 100.0]),
+                "left_hand_pose": np.zeros((15, 3)),
+            }
+            for f in frames
+        ]
     _dump(base / "smplx_tuned" / video / f"{hoi}_smplx.pkl", smplx)
-    _dump(base / "object_pose" / video / f"{hoi}_obj_RT.pkl",
-          [{"frame_id": f["fid"], "rotmat": f["R_obj"], "trans": f["t_obj"], "success": f["success"]}
-           for f in frames])
+    _dump(
+        base / "object_pose" / video / f"{hoi}_obj_RT.pkl",
+        [{"frame_id": f["fid"], "rotmat": f["R_obj"], "trans": f["t_obj"], "success": f["success"]} for f in frames],
+    )
     for f in frames:
         if "person_mask" in f:
-            _dump(base / "hoi_mask" / video / hoi / f"{f['fid']}.pkl",
-                  {"human": _crop_entry(f["person_mask"]), "object": _crop_entry(f["object_mask"])})
+            _dump(
+                base / "hoi_mask" / video / hoi / f"{f['fid']}.pkl",
+                {"human": _crop_entry(f["person_mask"]), "object": _crop_entry(f["object_mask"])},
+            )
         if image_size is not None:
             from PIL import Image
 
@@ -143,10 +187,19 @@ def _write_track(root, video, hoi, frames, *, smplx_arrays=False, focal_scalar=F
             Image.new("RGB", image_size).save(p)
         if "ann" in f:
             a = f["ann"]
-            _dump(base / "annotation_hoi" / "test" / f"{video}_{hoi}_{f['fid']}.pkl", {
-                "smplx_betas": a["betas"], "smplx_body_pose": a["body_pose"], "obj_rel_rotmat": a["R_rel"],
-                "obj_rel_trans": a["t_rel"], "object_scale": np.array([a["scale"]]), "focal": f["focal"],
-                "princpt": f["princpt"], "smplx_lhand_pose": np.zeros((15, 3))})
+            _dump(
+                base / "annotation_hoi" / "test" / f"{video}_{hoi}_{f['fid']}.pkl",
+                {
+                    "smplx_betas": a["betas"],
+                    "smplx_body_pose": a["body_pose"],
+                    "obj_rel_rotmat": a["R_rel"],
+                    "obj_rel_trans": a["t_rel"],
+                    "object_scale": np.array([a["scale"]]),
+                    "focal": f["focal"],
+                    "princpt": f["princpt"],
+                    "smplx_lhand_pose": np.zeros((15, 3)),
+                },
+            )
 
 
 @pytest.fixture
@@ -156,8 +209,14 @@ def release(tmp_path):
     template = load_template(CAT)
     root = tmp_path / "wildhoi"
     truth = {
-        "0000_000": _track(rng, template, ["000010", "000013", "000016", "000019"], success=[1, 1, 0, 1],
-                           masks=True, image_size=(800, 600)),
+        "0000_000": _track(
+            rng,
+            template,
+            ["000010", "000013", "000016", "000019"],
+            success=[1, 1, 0, 1],
+            masks=True,
+            image_size=(800, 600),
+        ),
         "0000_001": _track(rng, template, ["000100", "000101", "000102"], nan_kps=(1,), square_focal=True),
         "0001_000": _track(rng, template, ["000005", "000006", "000007"], annotate={0}),
     }
@@ -165,9 +224,14 @@ def release(tmp_path):
     _write_track(root, "0000", "001", truth["0000_001"], smplx_arrays=True, focal_scalar=True)
     _write_track(root, "0001", "000", truth["0001_000"])
     _write_track(root, "0002", "000", _track(rng, template, ["000001"]))  # not in the split: left out
-    (root / "train_test_split.json").write_text(json.dumps(
-        {OBJ: {"train_videos": ["0000"], "test_videos": ["0001"], "test_frames": ["0001_000_000005"]},
-         "barbell": {"train_videos": ["0002"]}}))
+    (root / "train_test_split.json").write_text(
+        json.dumps(
+            {
+                OBJ: {"train_videos": ["0000"], "test_videos": ["0001"], "test_frames": ["0001_000_000005"]},
+                "barbell": {"train_videos": ["0002"]},
+            }
+        )
+    )
     return root, truth
 
 
@@ -181,8 +245,12 @@ def test_split_file_in_category_dir_without_object_key(release):
     (root / "train_test_split.json").unlink()
     (root / OBJ / "train_test_split.json").write_text(json.dumps({"train_videos": ["0000", "0002"]}))
     # only a train list: every other video is test
-    assert wildhoi_videos(root, CAT) == {"0000_000": "train", "0000_001": "train", "0001_000": "test",
-                                         "0002_000": "train"}
+    assert wildhoi_videos(root, CAT) == {
+        "0000_000": "train",
+        "0000_001": "train",
+        "0001_000": "test",
+        "0002_000": "train",
+    }
 
 
 def test_convert_every_column(release, tmp_path):
@@ -239,8 +307,12 @@ def test_convert_every_column(release, tmp_path):
                 fin = np.isfinite(cols["hoi_kps_2d"][i]).all(-1)
                 assert not fin.all() and np.isnan(cols["x25d"][i, :-1][~fin]).all()
                 t = torch.tensor(cols["x25d"][i, -1])
-                d = torch.linalg.norm(torch.linalg.cross(torch.tensor(f["points"][fin]) - t,
-                                                         torch.tensor(cols["x25d"][i, :-1][fin]), dim=-1), dim=-1)
+                d = torch.linalg.norm(
+                    torch.linalg.cross(
+                        torch.tensor(f["points"][fin]) - t, torch.tensor(cols["x25d"][i, :-1][fin]), dim=-1
+                    ),
+                    dim=-1,
+                )
                 assert d.max() < 1e-5
         np.testing.assert_array_equal(cols["keypoint_conf"], np.isfinite(cols["keypoints"]).all(-1).astype(float))
 
@@ -264,8 +336,9 @@ def test_convert_every_column(release, tmp_path):
                     m = unpack_mask(cols[f"{which}_mask"][i], 600, 800)
                     np.testing.assert_array_equal(m, f[f"{which}_mask"])
                     ys, xs = np.nonzero(f[f"{which}_mask"])
-                    np.testing.assert_array_equal(cols[f"{which}_box"][i],
-                                                  [xs.min(), ys.min(), xs.max() + 1, ys.max() + 1])
+                    np.testing.assert_array_equal(
+                        cols[f"{which}_box"][i], [xs.min(), ys.min(), xs.max() + 1, ys.max() + 1]
+                    )
             np.testing.assert_allclose(cols["box_iou"], box_iou(cols["person_box"], cols["object_box"]))
             assert (cols["box_iou"] > 0).all()
         else:  # no masks, no images: empty masks, NaN boxes, size from 2 * princpt

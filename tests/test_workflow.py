@@ -123,8 +123,11 @@ def test_tracking_store_and_checkout_moves_rerun_nothing(tiny_run, tmp_path):
     tmp, cfg = tiny_run
     env = {**os.environ, "MLFLOW_TRACKING_URI": f"sqlite:///{tmp_path / 'shared.db'}"}
     assert planned_jobs(snakemake("-n", config_file=cfg, cwd=tmp, env=env)) == {}
-    other = write_config(tmp / "uri.yaml", "results", **{"tracking.uri": f"sqlite:///{tmp_path / 'other.db'}",
-                                                         "tracking.experiment": "elsewhere"})
+    other = write_config(
+        tmp / "uri.yaml",
+        "results",
+        **{"tracking.uri": f"sqlite:///{tmp_path / 'other.db'}", "tracking.experiment": "elsewhere"},
+    )
     assert planned_jobs(snakemake("-n", config_file=other, cwd=tmp)) == {}
     moved = tmp_path / "moved"
     shutil.copytree(tmp, moved, symlinks=True)  # the whole checkout with its results and Snakemake's metadata
@@ -192,12 +195,18 @@ def test_manifest_mode_keeps_going_past_a_broken_video(tmp_path):
     _write_video(vids / "good1.mp4")
     _write_video(vids / "good2.mp4")
     (vids / "broken.mp4").write_bytes(b"\x00\x01 not a video at all" * 50)
-    (tmp_path / "manifest.csv").write_text("category,video,path,split\n"
-                                           "cello,good1,videos/good1.mp4,train\n"
-                                           "cello,broken,videos/broken.mp4,train\n"
-                                           "cello,good2,videos/good2.mp4,test\n")
-    cfg = write_config(tmp_path / "config.yaml", tmp_path / "results", categories=["cello"],
-                       data={"source": "manifest", "manifest": str(tmp_path / "manifest.csv")})
+    (tmp_path / "manifest.csv").write_text(
+        "category,video,path,split\n"
+        "cello,good1,videos/good1.mp4,train\n"
+        "cello,broken,videos/broken.mp4,train\n"
+        "cello,good2,videos/good2.mp4,test\n"
+    )
+    cfg = write_config(
+        tmp_path / "config.yaml",
+        tmp_path / "results",
+        categories=["cello"],
+        data={"source": "manifest", "manifest": str(tmp_path / "manifest.csv")},
+    )
     proc = snakemake("--keep-going", config_file=cfg, check=False)
     assert proc.returncode != 0
     res = tmp_path / "results"
@@ -237,9 +246,17 @@ def test_category_annotate_job_matches_annotating_each_video_alone(tiny_run, tmp
     threads = torch.get_num_threads()
     torch.set_num_threads(1)  # as in the job, so that reductions run in the same order
     try:
-        annotate_video_files("skateboard", "v004", res / "frames/skateboard/v004.parquet",
-                             world / "detections.parquet", split["v004"], tmp_path / "ann.parquet", settings,
-                             anny_body, truth_path=world / "gt.parquet")
+        annotate_video_files(
+            "skateboard",
+            "v004",
+            res / "frames/skateboard/v004.parquet",
+            world / "detections.parquet",
+            split["v004"],
+            tmp_path / "ann.parquet",
+            settings,
+            anny_body,
+            truth_path=world / "gt.parquet",
+        )
         video_occlusion("skateboard", tmp_path / "ann.parquet", tmp_path / "occ.parquet", anny_body)
     finally:
         torch.set_num_threads(threads)
@@ -261,8 +278,11 @@ def test_annotation_passes_every_configured_setting_to_the_solvers(tiny_run, ann
 
     res = tiny_run[0] / "results"
     settings = yaml.safe_load((ROOT / "config/config.yaml").read_text())["annotate"]["defaults"]
-    settings = {**settings, "body": {k: v * 2 for k, v in settings["body"].items()},  # none of them a default
-                "object": {k: v if k == "min_clicks" else v + 1 for k, v in settings["object"].items()}}
+    settings = {
+        **settings,
+        "body": {k: v * 2 for k, v in settings["body"].items()},  # none of them a default
+        "object": {k: v if k == "min_clicks" else v + 1 for k, v in settings["object"].items()},
+    }
     seen = {}
 
     class Stop(Exception):
@@ -274,14 +294,23 @@ def test_annotation_passes_every_configured_setting_to_the_solvers(tiny_run, ann
             if name == "object":
                 raise Stop
             return fn(*args, **kwargs)
+
         return call
 
     monkeypatch.setattr(pipeline, "refit_body", spy("body", pipeline.refit_body))
     monkeypatch.setattr(object_pose, "solve_object_poses", spy("object", object_pose.solve_object_poses))
     world = res / "world/skateboard"
     with pytest.raises(Stop):
-        pipeline.annotate_video_files("skateboard", "v004", res / "frames/skateboard/v004.parquet",
-                                      world / "detections.parquet", "test", res / "never.parquet", settings, anny_body)
+        pipeline.annotate_video_files(
+            "skateboard",
+            "v004",
+            res / "frames/skateboard/v004.parquet",
+            world / "detections.parquet",
+            "test",
+            res / "never.parquet",
+            settings,
+            anny_body,
+        )
     assert {k: seen["body"][k] for k in settings["body"]} == settings["body"]
     assert {k: seen["object"][k] for k in settings["object"]} == settings["object"]
 
@@ -299,7 +328,7 @@ def planned_inputs(proc) -> list[tuple[str, list[str]]]:
             rule = line[5:].strip().rstrip(":")
             jobs.append((rule, []))
         elif rule is not None and line.startswith("    input: "):
-            jobs[-1][1].extend(p.strip() for p in line[len("    input: "):].split(","))
+            jobs[-1][1].extend(p.strip() for p in line[len("    input: ") :].split(","))
     return jobs
 
 
@@ -321,8 +350,10 @@ def test_no_knn_flow_or_mean_occlusion_job_lists_a_test_video_synthetic(tmp_path
     from hoi.synth.split import synthetic_videos
 
     cfg = load_config_file(ROOT / "config/config.yaml", ROOT / "workflow/schemas/config.schema.yaml")
-    test_videos = {c: [v for v, s in synthetic_videos(world_settings(cfg, c)["videos"], cfg["seed"], c).items()
-                       if s == "test"] for c in cfg["categories"]}
+    test_videos = {
+        c: [v for v, s in synthetic_videos(world_settings(cfg, c)["videos"], cfg["seed"], c).items() if s == "test"]
+        for c in cfg["categories"]
+    }
     proc = snakemake("-n", "all", "flow_variants", "ablation_supervision", results=str(tmp_path / "r"))
     jobs = planned_inputs(proc)
     counts = {r: sum(j[0] == r for j in jobs) for r in MODEL_RULES}
@@ -345,11 +376,19 @@ def test_no_knn_flow_or_mean_occlusion_job_lists_a_test_video_wildhoi(tmp_path):
         _write_track(root, v, "000", _track(rng, template, [f"{i:06d}" for i in range(4)]))
     import json
 
-    (root / "train_test_split.json").write_text(json.dumps({OBJ: {
-        "train_videos": [v for v, s in vids.items() if s == "train"],
-        "test_videos": [v for v, s in vids.items() if s == "test"]}}))
-    cfg = write_config(tmp_path / "c.yaml", tmp_path / "r", categories=[CAT],
-                       data={"source": "wildhoi", "wildhoi_root": str(root)})
+    (root / "train_test_split.json").write_text(
+        json.dumps(
+            {
+                OBJ: {
+                    "train_videos": [v for v, s in vids.items() if s == "train"],
+                    "test_videos": [v for v, s in vids.items() if s == "test"],
+                }
+            }
+        )
+    )
+    cfg = write_config(
+        tmp_path / "c.yaml", tmp_path / "r", categories=[CAT], data={"source": "wildhoi", "wildhoi_root": str(root)}
+    )
     jobs = planned_inputs(snakemake("-n", "knns", "occlusions", str(tmp_path / f"r/flow/{CAT}.pt"), config_file=cfg))
     assert {r for r, _ in jobs} >= {"knn", "mean_occlusion", "flow"}
     assert _test_video_files(jobs, {CAT: ["0004_000"]}) == {}
@@ -363,8 +402,9 @@ def test_data_scale_dag_learns_from_nested_train_subsets_and_never_a_test_video(
     ds = yaml.safe_load((ROOT / "config/data_scale.yaml").read_text())
     cfg = {**cfg, "world": {**cfg["world"], "defaults": {**cfg["world"]["defaults"], **ds["world"]["defaults"]}}}
     splits = {c: synthetic_videos(world_settings(cfg, c)["videos"], cfg["seed"], c) for c in ds["categories"]}
-    proc = snakemake("-n", "ablation_data_scale", config_file=ROOT / "config/data_scale.yaml",
-                     results=str(tmp_path / "r"))
+    proc = snakemake(
+        "-n", "ablation_data_scale", config_file=ROOT / "config/data_scale.yaml", results=str(tmp_path / "r")
+    )
     jobs = planned_inputs(proc)
     assert _test_video_files(jobs, {c: [v for v, s in sp.items() if s == "test"] for c, sp in splits.items()}) == {}
     used = {}  # (category, N) -> the train videos its KNN job reads

@@ -10,8 +10,9 @@ from __future__ import annotations
 
 import copy
 import os
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import yaml
 
@@ -60,7 +61,9 @@ def validate_config(config: Mapping[str, Any], schema_path: str | os.PathLike) -
     errors = sorted(validator.iter_errors(dict(config)), key=lambda e: list(e.absolute_path))
     if errors:
         lines = [f"  {'.'.join(map(str, e.absolute_path)) or '<top>'}: {e.message}" for e in errors[:10]]
-        raise ConfigError(f"invalid configuration ({len(errors)} problem{'s' * (len(errors) > 1)}):\n" + "\n".join(lines))
+        raise ConfigError(
+            f"invalid configuration ({len(errors)} problem{'s' * (len(errors) > 1)}):\n" + "\n".join(lines)
+        )
     out = copy.deepcopy(dict(config))
     _fill_defaults(out, schema, schema)
     return out
@@ -70,7 +73,9 @@ def deep_merge(base: Mapping[str, Any], override: Mapping[str, Any]) -> dict:
     """Recursive dict merge: values in ``override`` win; nested mappings merge."""
     out = copy.deepcopy(dict(base))
     for k, v in override.items():
-        out[k] = deep_merge(out[k], v) if isinstance(v, Mapping) and isinstance(out.get(k), Mapping) else copy.deepcopy(v)
+        out[k] = (
+            deep_merge(out[k], v) if isinstance(v, Mapping) and isinstance(out.get(k), Mapping) else copy.deepcopy(v)
+        )
     return out
 
 

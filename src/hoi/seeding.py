@@ -14,7 +14,7 @@ import numpy as np
 def stable_key(*keys: object) -> list[int]:
     """``keys`` -> a list of 32-bit ints for :class:`numpy.random.SeedSequence`."""
     digest = hashlib.sha256("\x1f".join(map(str, keys)).encode()).digest()
-    return [int.from_bytes(digest[i:i + 4], "little") for i in range(0, 16, 4)]
+    return [int.from_bytes(digest[i : i + 4], "little") for i in range(0, 16, 4)]
 
 
 def rng(seed: int, *keys: object) -> np.random.Generator:

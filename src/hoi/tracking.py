@@ -18,8 +18,9 @@ import logging
 import os
 import subprocess
 import time
+from collections.abc import Iterator, Mapping
 from pathlib import Path
-from typing import Any, Iterator, Mapping
+from typing import Any
 
 log = logging.getLogger(__name__)
 
@@ -44,10 +45,19 @@ def code_version() -> str:
 
     root = Path(__file__).resolve().parents[2]
     try:
-        sha = subprocess.run(["git", "-C", str(root), "rev-parse", "--short", "HEAD"], capture_output=True,
-                             text=True, timeout=5, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
-                               capture_output=True, text=True, timeout=5).stdout.strip()
+        sha = subprocess.run(
+            ["git", "-C", str(root), "rev-parse", "--short", "HEAD"],
+            capture_output=True,
+            text=True,
+            timeout=5,
+            check=True,
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True,
+            text=True,
+            timeout=5,
+        ).stdout.strip()
         return f"{__version__}+{sha}{'.dirty' if dirty else ''}"
     except (OSError, subprocess.SubprocessError):
         return __version__
@@ -73,7 +83,7 @@ def _retry(fn, what: str, attempts: int = 8):
         except Exception as e:  # mlflow wraps sqlite's "database is locked" in several exception types
             if "locked" not in str(e).lower() or i == attempts - 1:
                 raise
-            time.sleep(0.2 * 2 ** i)
+            time.sleep(0.2 * 2**i)
             log.debug("retrying %s after %s", what, e)
 
 
@@ -82,15 +92,17 @@ def init_tracking(uri: str, experiment: str, artifact_root: str | os.PathLike) -
     import mlflow
 
     if uri.startswith("sqlite:///"):
-        Path(uri[len("sqlite:///"):]).parent.mkdir(parents=True, exist_ok=True)
+        Path(uri[len("sqlite:///") :]).parent.mkdir(parents=True, exist_ok=True)
     client = mlflow.MlflowClient(uri)
     exp = _retry(lambda: client.get_experiment_by_name(experiment), "get experiment")
     if exp is not None:
         return exp.experiment_id
     Path(artifact_root).mkdir(parents=True, exist_ok=True)
     try:
-        return _retry(lambda: client.create_experiment(experiment, artifact_location=Path(artifact_root).resolve().as_uri()),
-                      "create experiment")
+        return _retry(
+            lambda: client.create_experiment(experiment, artifact_location=Path(artifact_root).resolve().as_uri()),
+            "create experiment",
+        )
     except Exception:  # created concurrently by another process
         exp = client.get_experiment_by_name(experiment)
         if exp is None:
@@ -117,7 +129,7 @@ class JobRun:
 
         items = [Param(k, v[:6000]) for k, v in flatten(params).items()]
         for i in range(0, len(items), 90):
-            _retry(lambda chunk=items[i:i + 90]: self.client.log_batch(self.run_id, params=chunk), "log params")
+            _retry(lambda chunk=items[i : i + 90]: self.client.log_batch(self.run_id, params=chunk), "log params")
 
     def log_artifact(self, path: str | os.PathLike, artifact_path: str | None = None) -> None:
         _retry(lambda: self.client.log_artifact(self.run_id, str(path), artifact_path), "log artifact")
@@ -151,8 +163,9 @@ def _finite(metrics: Mapping[str, float]) -> dict[str, float]:
     return out
 
 
-def _tags(rule: str, params: Mapping[str, Any], category: str | None, method: str | None,
-          extra_tags: Mapping[str, str] | None) -> dict[str, str]:
+def _tags(
+    rule: str, params: Mapping[str, Any], category: str | None, method: str | None, extra_tags: Mapping[str, str] | None
+) -> dict[str, str]:
     tags = {"rule": rule, "config_hash": config_hash(params), "code_version": code_version()}
     if category:
         tags["category"] = category
@@ -163,9 +176,15 @@ def _tags(rule: str, params: Mapping[str, Any], category: str | None, method: st
 
 
 @contextlib.contextmanager
-def recorded_run(record_to: str | os.PathLike, experiment: str, rule: str, params: Mapping[str, Any],
-                 category: str | None = None, method: str | None = None,
-                 extra_tags: Mapping[str, str] | None = None) -> Iterator[RecordedRun]:
+def recorded_run(
+    record_to: str | os.PathLike,
+    experiment: str,
+    rule: str,
+    params: Mapping[str, Any],
+    category: str | None = None,
+    method: str | None = None,
+    extra_tags: Mapping[str, str] | None = None,
+) -> Iterator[RecordedRun]:
     """A pipeline job's MLflow run, recorded to the JSON file ``record_to`` (one of the job's declared outputs) and
     created in MLflow by :func:`import_records` when the workflow ends. The job needs no tracking store: where the
     runs go (``MLFLOW_TRACKING_URI``, ``tracking.uri``) is the importer's business, so changing it reruns nothing.
@@ -174,8 +193,16 @@ def recorded_run(record_to: str | os.PathLike, experiment: str, rule: str, param
     from hoi.io import write_json
 
     tags = _tags(rule, params, category, method, extra_tags)
-    record = {"experiment": experiment, "name": _run_name(rule, category, method, extra_tags), "tags": tags,
-              "params": {}, "metrics": [], "artifacts": [], "start": int(time.time() * 1000), "status": "RUNNING"}
+    record = {
+        "experiment": experiment,
+        "name": _run_name(rule, category, method, extra_tags),
+        "tags": tags,
+        "params": {},
+        "metrics": [],
+        "artifacts": [],
+        "start": int(time.time() * 1000),
+        "status": "RUNNING",
+    }
     handle = RecordedRun(record)
     handle.log_params(params)
 
@@ -197,9 +224,17 @@ def _run_name(rule, category, method, extra_tags) -> str:
 
 
 @contextlib.contextmanager
-def job_run(uri: str, experiment: str, artifact_root: str | os.PathLike, rule: str, params: Mapping[str, Any],
-            category: str | None = None, method: str | None = None, extra_tags: Mapping[str, str] | None = None,
-            record_to: str | os.PathLike | None = None) -> Iterator[JobRun | RecordedRun]:
+def job_run(
+    uri: str,
+    experiment: str,
+    artifact_root: str | os.PathLike,
+    rule: str,
+    params: Mapping[str, Any],
+    category: str | None = None,
+    method: str | None = None,
+    extra_tags: Mapping[str, str] | None = None,
+    record_to: str | os.PathLike | None = None,
+) -> Iterator[JobRun | RecordedRun]:
     """One MLflow run for a pipeline job; it ends FINISHED, or FAILED if the job raises.
 
     With ``record_to`` (a ``.json`` path), the run is recorded there instead (:func:`recorded_run`) and created in
@@ -235,8 +270,11 @@ def import_records(uri: str, artifact_root: str | os.PathLike, records_dir: str 
     import mlflow
     from mlflow.entities import Metric, Param
 
-    paths = sorted(p for p in Path(records_dir).rglob("*.json") if not p.name.startswith(".")) \
-        if Path(records_dir).exists() else []  # (a name starting with "." is a record being written)
+    paths = (
+        sorted(p for p in Path(records_dir).rglob("*.json") if not p.name.startswith("."))
+        if Path(records_dir).exists()
+        else []
+    )  # (a name starting with "." is a record being written)
     if not paths:
         return 0
     client = mlflow.MlflowClient(uri)
@@ -253,13 +291,17 @@ def import_records(uri: str, artifact_root: str | os.PathLike, records_dir: str 
             log.warning("skipping unreadable tracking record %s: %s", path, e)
             continue
         exp_id = init_tracking(uri, rec["experiment"], artifact_root)
-        run = _retry(lambda: client.create_run(exp_id, run_name=rec["name"], tags=rec["tags"],
-                                               start_time=rec["start"]), "create run")
+        run = _retry(
+            lambda: client.create_run(exp_id, run_name=rec["name"], tags=rec["tags"], start_time=rec["start"]),
+            "create run",
+        )
         params = [Param(k, v[:6000]) for k, v in rec["params"].items()]
         metrics = [Metric(k, v, ts, step) for k, v, ts, step in rec["metrics"]]
         for i in range(0, max(len(params), len(metrics)), 90):
-            _retry(lambda: client.log_batch(run.info.run_id, metrics=metrics[i:i + 90], params=params[i:i + 90]),
-                   "log batch")
+            _retry(
+                lambda: client.log_batch(run.info.run_id, metrics=metrics[i : i + 90], params=params[i : i + 90]),
+                "log batch",
+            )
         for art, sub in rec["artifacts"]:
             if Path(art).exists():
                 _retry(lambda: client.log_artifact(run.info.run_id, art, sub), "log artifact")

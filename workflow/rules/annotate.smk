@@ -9,13 +9,13 @@ if SOURCE == "wildhoi":
     rule import_wildhoi:
         output:
             R("annotations/{category}/{video}.parquet"),
-        params:
-            root=config["data"]["wildhoi_root"],
-            split=lambda wc: video_split(wc.category, wc.video),
         log:
             R("logs/import_wildhoi/{category}/{video}.log"),
         conda:
             "../envs/hoi.yaml"
+        params:
+            root=config["data"]["wildhoi_root"],
+            split=lambda wc: video_split(wc.category, wc.video),
         script:
             "../scripts/import_wildhoi.py"
 
@@ -34,19 +34,19 @@ elif SOURCE == "synthetic":
                 annotations=[R(f"annotations/{_category}/{v}.parquet") for v in videos(_category)],
                 occlusion=[R(f"occlusion/{_category}/{v}.parquet") for v in videos(_category)],
                 tracking=record("annotate", _category),
+            log:
+                R(f"logs/annotate/{_category}.log"),
+            conda:
+                "../envs/hoi.yaml"
+            resources:
+                mem_mb=4000,
+                runtime=60,
             params:
                 category=_category,
                 videos=videos(_category),
                 splits=[video_split(_category, v) for v in videos(_category)],
                 settings=stage_settings("annotate", _category),
                 body=BODY,
-            log:
-                R(f"logs/annotate/{_category}.log"),
-            resources:
-                mem_mb=4000,
-                runtime=60,
-            conda:
-                "../envs/hoi.yaml"
             script:
                 "../scripts/annotate.py"
 

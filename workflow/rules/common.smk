@@ -130,8 +130,10 @@ def train_videos(category, subset=""):
         return train
     n = int(re.fullmatch(r"scale.n(\d+).", subset).group(1))
     if n > len(train):
-        raise ValueError(f"data scale: {category} has {len(train)} train videos, fewer than the {n} asked for "
-                         "(render more: world.per_category.<category>.videos.train, as config/data_scale.yaml does)")
+        raise ValueError(
+            f"data scale: {category} has {len(train)} train videos, fewer than the {n} asked for "
+            "(render more: world.per_category.<category>.videos.train, as config/data_scale.yaml does)"
+        )
     order = hoi.seeding.rng(config["seed"], "data-scale", category).permutation(len(train))
     return sorted(train[int(i)] for i in order[:n])
 
@@ -182,7 +184,9 @@ def contact_sheets():
 
 def category_outputs(wildcards):
     stages = all_frames() + contact_sheets() + all_annotations() + all_occlusion() + all_knn() + all_flows()
-    fitted = [R(f"metrics/{m}/{wildcards.category}.json") for m in config["fit"]["run"]] if SOURCE == "synthetic" else []
+    fitted = (
+        [R(f"metrics/{m}/{wildcards.category}.json") for m in config["fit"]["run"]] if SOURCE == "synthetic" else []
+    )
     return [f for f in stages if _of_category(f, wildcards.category)] + fitted
 
 
@@ -217,8 +221,10 @@ def method_flow(method, category, subset=""):
     data-scale ``subset``: {subset}flow/{category}.pt; variants are not trained on subsets)."""
     variant = fit_settings(method, category)["flow"]
     if variant is not None and subset:
-        raise ValueError(f"config: data_scale.methods: {method!r} uses the flow variant {variant!r}; the data-scale "
-                         "ablation trains the default flow only")
+        raise ValueError(
+            f"config: data_scale.methods: {method!r} uses the flow variant {variant!r}; the data-scale "
+            "ablation trains the default flow only"
+        )
     return R(f"{subset}flow/{category}.pt") if variant is None else R(f"flow/{variant}/{category}.pt")
 
 
@@ -263,9 +269,13 @@ def metric_settings(wc):
     """The settings the tables select rows by (see hoi.metrics.summary); with a data-scale subset, also the number
     of train videos the prior and the mean occlusion map were learned from."""
     s = fit_settings(wc.method, wc.category)
-    out = {"lambda_prior": s["lambda_prior"], "lambda_contact": s["lambda_contact"],
-           "interaction": s["interaction"], "virtual_cameras": s["virtual_cameras"],
-           "flow_supervision": method_flow_supervision(wc.method, wc.category)}
+    out = {
+        "lambda_prior": s["lambda_prior"],
+        "lambda_contact": s["lambda_contact"],
+        "interaction": s["interaction"],
+        "virtual_cameras": s["virtual_cameras"],
+        "flow_supervision": method_flow_supervision(wc.method, wc.category),
+    }
     if wc.subset:
         out["train_videos"] = len(train_videos(wc.category, wc.subset))
     return out
@@ -276,8 +286,12 @@ DATA_SCALE = config["data_scale"]
 
 def data_scale_records():
     """The data-scale ablation's metric records: every (train-video count, method, category)."""
-    return [R(f"scale/n{n}/metrics/{m}/{c}.json") for n in DATA_SCALE["train_videos"]
-            for m in DATA_SCALE["methods"] for c in DATA_SCALE["categories"]]
+    return [
+        R(f"scale/n{n}/metrics/{m}/{c}.json")
+        for n in DATA_SCALE["train_videos"]
+        for m in DATA_SCALE["methods"]
+        for c in DATA_SCALE["categories"]
+    ]
 
 
 def metric_records(methods):
@@ -314,8 +328,11 @@ def prior_diagnosis_inputs(wc):
 def prior_diagnosis_settings(category):
     """The landscape's settings: the metrics.prior_diagnosis section, with the fit's m and prior reduction."""
     s = stage_settings("fit", category)
-    return {**config["metrics"]["prior_diagnosis"], "virtual_cameras": s["virtual_cameras"],
-            "reduction": s["prior_reduction"]}
+    return {
+        **config["metrics"]["prior_diagnosis"],
+        "virtual_cameras": s["virtual_cameras"],
+        "reduction": s["prior_reduction"],
+    }
 
 
 def rung_label(method):

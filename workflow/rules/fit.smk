@@ -12,20 +12,20 @@ rule fit:
     output:
         table=R("{subset}fit/{method}/{category}.parquet"),
         tracking=record("fit", "{subset}{method}/{category}"),
-    params:
-        settings=_fit_settings_without_flow,
-        frames_dir=lambda wc: R(f"frames/{wc.category}"),
-        body=BODY,
-        seed=config["seed"],
     log:
         R("logs/{subset}fit/{method}/{category}.log"),
+    conda:
+        "../envs/hoi.yaml"
     threads: 1
     resources:
         mem_mb=3000,
         runtime=30,
         gpu=0,  # a profile may request one (set-resources: fit: gpu: 1); the fit itself runs on the CPU today
-    conda:
-        "../envs/hoi.yaml"
+    params:
+        settings=_fit_settings_without_flow,
+        frames_dir=lambda wc: R(f"frames/{wc.category}"),
+        body=BODY,
+        seed=config["seed"],
     script:
         "../scripts/fit.py"
 

@@ -19,21 +19,21 @@ rule flow:
         curve=R("{subset}flow/{category}.curve.png"),
         cameras=R("{subset}flow/{category}.cameras.png"),
         tracking=record("flow", "{subset}{category}"),
-    params:
-        settings=lambda wc: variant_settings(config, wc.category),
-        variant="default",
-        seed=config["seed"],
-        frames_dir=lambda wc: R(f"frames/{wc.category}"),
     log:
         R("logs/{subset}flow/{category}.log"),
+    priority: 10  # the fits with the prior wait for it
+    conda:
+        "../envs/hoi.yaml"
     threads: 1
     resources:
         mem_mb=3000,
         runtime=30,
         gpu=0,  # a GPU profile sets flow: gpu: 1 (set-resources); training uses a visible CUDA device
-    priority: 10  # the fits with the prior wait for it
-    conda:
-        "../envs/hoi.yaml"
+    params:
+        settings=lambda wc: variant_settings(config, wc.category),
+        variant="default",
+        seed=config["seed"],
+        frames_dir=lambda wc: R(f"frames/{wc.category}"),
     script:
         "../scripts/flow.py"
 
@@ -46,23 +46,23 @@ rule flow_variant:
         curve=R("flow/{variant}/{category}.curve.png"),
         cameras=R("flow/{variant}/{category}.cameras.png"),
         tracking=record("flow_variant", "{variant}/{category}"),
+    log:
+        R("logs/flow/{variant}/{category}.log"),
+    wildcard_constraints:
+        # only the configured names (a pattern that matches nothing when there are none)
+        variant="|".join(re.escape(v) for v in FLOW_VARIANTS) or "(?!)",
+    conda:
+        "../envs/hoi.yaml"
+    threads: 1
+    resources:
+        mem_mb=3000,
+        runtime=30,
+        gpu=0,
     params:
         settings=lambda wc: variant_settings(config, wc.category, wc.variant),
         variant=lambda wc: wc.variant,
         seed=config["seed"],
         frames_dir=lambda wc: R(f"frames/{wc.category}"),
-    log:
-        R("logs/flow/{variant}/{category}.log"),
-    resources:
-        mem_mb=3000,
-        runtime=30,
-        gpu=0,
-    wildcard_constraints:
-        # only the configured names (a pattern that matches nothing when there are none)
-        variant="|".join(re.escape(v) for v in FLOW_VARIANTS) or "(?!)",
-    threads: 1
-    conda:
-        "../envs/hoi.yaml"
     script:
         "../scripts/flow.py"
 

@@ -7,13 +7,13 @@ rule extract_frames:
     output:
         R("frames/{category}/{video}.parquet"),
         tracking=record("frames", "{category}/{video}"),
-    params:
-        video=video_path,
-        settings=config["frames"],
     log:
         R("logs/frames/{category}/{video}.log"),
     conda:
         "../envs/hoi.yaml"
+    params:
+        video=video_path,
+        settings=config["frames"],
     script:
         "../scripts/frames.py"
 

@@ -9,19 +9,19 @@ rule knn:
         table=R("{subset}knn/{category}.parquet"),
         gallery=R("{subset}knn/{category}.gallery.png"),
         tracking=record("knn", "{subset}{category}"),
+    log:
+        R("logs/{subset}knn/{category}.log"),
+    priority: 10  # on the path to the flow and the fits: start it as soon as a category's annotations are done
+    conda:
+        "../envs/hoi.yaml"
+    threads: 1  # a few seconds; more threads (snakemake --set-threads knn=N) would hold back the other jobs
+    resources:
+        mem_mb=2000,
+        runtime=15,
     params:
         settings=lambda wc: stage_settings("knn", wc.category),
         seed=config["seed"],
         frames_dir=lambda wc: R(f"frames/{wc.category}"),
-    log:
-        R("logs/{subset}knn/{category}.log"),
-    resources:
-        mem_mb=2000,
-        runtime=15,
-    threads: 1  # a few seconds; more threads (snakemake --set-threads knn=N) would hold back the other jobs
-    priority: 10  # on the path to the flow and the fits: start it as soon as a category's annotations are done
-    conda:
-        "../envs/hoi.yaml"
     script:
         "../scripts/knn.py"
 
@@ -29,7 +29,6 @@ rule knn:
 rule knns:
     input:
         [R(f"knn/{c}.parquet") for c in CATEGORIES],
-
 
 
 # Groupings of the synthetic world's oracles, knn/{knn_variant}/{category}.parquet: the knn settings with
@@ -47,20 +46,20 @@ if SOURCE == "synthetic":
             table=R("knn/{knn_variant}/{category}.parquet"),
             gallery=R("knn/{knn_variant}/{category}.gallery.png"),
             tracking=record("knn_variant", "{knn_variant}/{category}"),
+        log:
+            R("logs/knn/{knn_variant}/{category}.log"),
+        wildcard_constraints:
+            knn_variant="|".join(KNN_VARIANTS),
+        conda:
+            "../envs/hoi.yaml"
+        threads: 1
+        resources:
+            mem_mb=2000,
+            runtime=15,
         params:
             settings=lambda wc: {**stage_settings("knn", wc.category), **KNN_VARIANTS[wc.knn_variant]},
             method=lambda wc: wc.knn_variant,
             seed=config["seed"],
             frames_dir=lambda wc: R(f"frames/{wc.category}"),
-        log:
-            R("logs/knn/{knn_variant}/{category}.log"),
-        resources:
-            mem_mb=2000,
-            runtime=15,
-        wildcard_constraints:
-            knn_variant="|".join(KNN_VARIANTS),
-        threads: 1
-        conda:
-            "../envs/hoi.yaml"
         script:
             "../scripts/knn.py"

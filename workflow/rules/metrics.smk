@@ -10,14 +10,14 @@ rule init_metrics:
         truth=R("world/{category}/gt.parquet"),
     output:
         R("metrics/init/{category}.json"),
-    params:
-        body=BODY,
-        seed=config["seed"],
-        n_samples=config["metrics"]["n_samples"],
     log:
         R("logs/metrics/init/{category}.log"),
     conda:
         "../envs/hoi.yaml"
+    params:
+        body=BODY,
+        seed=config["seed"],
+        n_samples=config["metrics"]["n_samples"],
     script:
         "../scripts/init_metrics.py"
 
@@ -34,19 +34,19 @@ rule metrics:
         frames=R("{subset}metrics/{method}/{category}.frames.csv"),
         figure=R("{subset}metrics/{method}/{category}.png"),
         tracking=record("metrics", "{subset}{method}/{category}"),
+    log:
+        R("logs/{subset}metrics/{method}/{category}.log"),
+    conda:
+        "../envs/hoi.yaml"
+    resources:
+        mem_mb=3000,
+        runtime=20,
     params:
         settings=metric_settings,
         frames_dir=lambda wc: R(f"frames/{wc.category}"),
         body=BODY,
         seed=config["seed"],
         n_samples=config["metrics"]["n_samples"],
-    log:
-        R("logs/{subset}metrics/{method}/{category}.log"),
-    resources:
-        mem_mb=3000,
-        runtime=20,
-    conda:
-        "../envs/hoi.yaml"
     script:
         "../scripts/metrics.py"
 
@@ -64,12 +64,12 @@ rule summary:
     output:
         csv=R("metrics/summary.csv"),
         md=R("metrics/summary.md"),
-    params:
-        reference=SUMMARY_REFERENCE,
     log:
         R("logs/summary/summary.log"),
     conda:
         "../envs/hoi.yaml"
+    params:
+        reference=SUMMARY_REFERENCE,
     script:
         "../scripts/summary.py"
 
@@ -80,8 +80,6 @@ rule ablation_summary:
     output:
         csv=R("metrics/ablation_{ablation}.csv"),
         md=R("metrics/ablation_{ablation}.md"),
-    params:
-        reference=SUMMARY_REFERENCE,
     log:
         R("logs/summary/ablation_{ablation}.log"),
     wildcard_constraints:
@@ -89,6 +87,8 @@ rule ablation_summary:
         ablation="|".join(a for a in FIT["ablations"] if a != "prior_diagnosis") or "no-ablation",
     conda:
         "../envs/hoi.yaml"
+    params:
+        reference=SUMMARY_REFERENCE,
     script:
         "../scripts/summary.py"
 
@@ -123,18 +123,18 @@ rule prior_diagnosis:
     output:
         json=R("metrics/prior_diagnosis/{category}.json"),
         png=R("metrics/prior_diagnosis/{category}.png"),
+    log:
+        R("logs/metrics/prior_diagnosis/{category}.log"),
+    conda:
+        "../envs/hoi.yaml"
+    resources:
+        mem_mb=3000,
+        runtime=30,
     params:
         flows=lambda wc: list(prior_diagnosis_flows(wc.category)),
         settings=lambda wc: prior_diagnosis_settings(wc.category),
         frames_dir=lambda wc: R(f"frames/{wc.category}"),
         seed=config["seed"],
-    log:
-        R("logs/metrics/prior_diagnosis/{category}.log"),
-    resources:
-        mem_mb=3000,
-        runtime=30,
-    conda:
-        "../envs/hoi.yaml"
     script:
         "../scripts/prior_diagnosis.py"
 
@@ -145,13 +145,13 @@ rule prior_diagnosis_summary:
         diagnoses=[R(f"metrics/prior_diagnosis/{c}.json") for c in CATEGORIES],
     output:
         md=R("metrics/ablation_prior_diagnosis.md"),
-    params:
-        ladder=FIT["ablations"].get("prior_diagnosis", []),
-        labels={m: rung_label(m) for m in FIT["ablations"].get("prior_diagnosis", [])},
     log:
         R("logs/summary/ablation_prior_diagnosis.log"),
     conda:
         "../envs/hoi.yaml"
+    params:
+        ladder=FIT["ablations"].get("prior_diagnosis", []),
+        labels={m: rung_label(m) for m in FIT["ablations"].get("prior_diagnosis", [])},
     script:
         "../scripts/prior_diagnosis_summary.py"
 

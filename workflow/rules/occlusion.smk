@@ -10,12 +10,12 @@ if SOURCE == "wildhoi":
             annotations=R("annotations/{category}/{video}.parquet"),
         output:
             R("occlusion/{category}/{video}.parquet"),
-        params:
-            body=BODY,
         log:
             R("logs/occlusion/{category}/{video}.log"),
         conda:
             "../envs/hoi.yaml"
+        params:
+            body=BODY,
         script:
             "../scripts/occlusion.py"
 
@@ -28,15 +28,15 @@ rule mean_occlusion:
         npz=R("{subset}occlusion/{category}.mean.npz"),
         png=R("{subset}occlusion/{category}.mean.png"),
         tracking=record("mean_occlusion", "{subset}{category}"),
-    params:
-        body=BODY,
     log:
         R("logs/{subset}mean_occlusion/{category}.log"),
+    conda:
+        "../envs/hoi.yaml"
     resources:
         mem_mb=3000,
         runtime=20,
-    conda:
-        "../envs/hoi.yaml"
+    params:
+        body=BODY,
     script:
         "../scripts/mean_occlusion.py"
 

@@ -10,18 +10,18 @@ rule world:
         detections=R("world/{category}/detections.parquet"),
         split=R("world/{category}/split.json"),
         tracking=record("world", "{category}"),
-    params:
-        settings=lambda wc: world_settings(wc.category),
-        body=BODY,
-        seed=config["seed"],
     log:
         R("logs/world/{category}.log"),
+    conda:
+        "../envs/hoi.yaml"
     threads: 1
     resources:
         mem_mb=3000,
         runtime=20,
-    conda:
-        "../envs/hoi.yaml"
+    params:
+        settings=lambda wc: world_settings(wc.category),
+        body=BODY,
+        seed=config["seed"],
     script:
         "../scripts/world.py"
 
@@ -32,13 +32,13 @@ rule contact_sheet:
         gt=R("world/{category}/gt.parquet"),
     output:
         R("world/{category}/contact_sheet.png"),
-    params:
-        columns=6,
-        rows=4,
     log:
         R("logs/contact_sheet/{category}.log"),
     conda:
         "../envs/hoi.yaml"
+    params:
+        columns=6,
+        rows=4,
     script:
         "../scripts/contact_sheet.py"
 

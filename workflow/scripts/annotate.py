@@ -10,12 +10,27 @@ snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
 EXPERIMENT = snakemake.config["tracking"]["experiment"]  # where the record is imported: not a param (no reruns)
 p, i, o = snakemake.params, snakemake.input, snakemake.output
 videos = [VideoFiles(*files) for files in zip(p.videos, p.splits, i.frames, o.annotations, o.occlusion)]
-with job_logging(snakemake.log[0]), recorded_run(snakemake.output.tracking, EXPERIMENT, "annotate",
-                                            {"annotate": p.settings, "body": p.body}, category=p.category) as run:
-    body = build_body_model(p.body["kind"], getattr(snakemake.input, "body_model", None),
-                            snakemake.config["body"]["cache_dir"])
-    summaries = annotate_category_files(p.category, videos, i.detections, p.settings, body, truth_path=i.truth,
-                                        progress=lambda video, s: run.log_metrics({f"{video}.{k}": v
-                                                                                   for k, v in s.items()}))
-    run.log_metrics({k: sum(s[k] for s in summaries.values()) / len(summaries)
-                     for k in set.intersection(*(set(s) for s in summaries.values()))})
+with (
+    job_logging(snakemake.log[0]),
+    recorded_run(
+        snakemake.output.tracking, EXPERIMENT, "annotate", {"annotate": p.settings, "body": p.body}, category=p.category
+    ) as run,
+):
+    body = build_body_model(
+        p.body["kind"], getattr(snakemake.input, "body_model", None), snakemake.config["body"]["cache_dir"]
+    )
+    summaries = annotate_category_files(
+        p.category,
+        videos,
+        i.detections,
+        p.settings,
+        body,
+        truth_path=i.truth,
+        progress=lambda video, s: run.log_metrics({f"{video}.{k}": v for k, v in s.items()}),
+    )
+    run.log_metrics(
+        {
+            k: sum(s[k] for s in summaries.values()) / len(summaries)
+            for k in set.intersection(*(set(s) for s in summaries.values()))
+        }
+    )

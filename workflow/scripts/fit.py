@@ -8,17 +8,36 @@ from hoi.tracking import recorded_run
 snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
 EXPERIMENT = snakemake.config["tracking"]["experiment"]  # where the record is imported: not a param (no reruns)
 p, wc, i, o = snakemake.params, snakemake.wildcards, snakemake.input, snakemake.output
-with job_logging(snakemake.log[0]) as log, recorded_run(snakemake.output.tracking, EXPERIMENT, "fit",
-                                                   {"fit": p.settings, "body": p.body, "seed": p.seed},
-                                                   category=wc.category, method=wc.method) as run:
+with (
+    job_logging(snakemake.log[0]) as log,
+    recorded_run(
+        snakemake.output.tracking,
+        EXPERIMENT,
+        "fit",
+        {"fit": p.settings, "body": p.body, "seed": p.seed},
+        category=wc.category,
+        method=wc.method,
+    ) as run,
+):
     import torch
 
     torch.set_num_threads(snakemake.threads)
-    body = build_body_model(p.body["kind"], getattr(snakemake.input, "body_model", None),
-                            snakemake.config["body"]["cache_dir"])
-    summary = category_fit(wc.category, wc.method, p.settings, list(i.annotations), i.detections, o.table, body,
-                           frames_dir=p.frames_dir, flow_path=getattr(i, "flow", None),
-                           mean_path=getattr(i, "mean", None), seed=p.seed, truth_path=getattr(i, "truth", None),
-                           progress=lambda r: run.log_metrics({k: v for k, v in r.items() if k != "step"},
-                                                              step=r["step"]))
+    body = build_body_model(
+        p.body["kind"], getattr(snakemake.input, "body_model", None), snakemake.config["body"]["cache_dir"]
+    )
+    summary = category_fit(
+        wc.category,
+        wc.method,
+        p.settings,
+        list(i.annotations),
+        i.detections,
+        o.table,
+        body,
+        frames_dir=p.frames_dir,
+        flow_path=getattr(i, "flow", None),
+        mean_path=getattr(i, "mean", None),
+        seed=p.seed,
+        truth_path=getattr(i, "truth", None),
+        progress=lambda r: run.log_metrics({k: v for k, v in r.items() if k != "step"}, step=r["step"]),
+    )
     run.log_metrics(summary)

@@ -9,16 +9,39 @@ EXPERIMENT = snakemake.config["tracking"]["experiment"]  # where the record is i
 p, wc, i, o = snakemake.params, snakemake.wildcards, snakemake.input, snakemake.output
 variant = p.variant
 truth = i.get("truth") if hasattr(i, "get") else getattr(i, "truth", None)
-tags = {"coupling": p.settings["coupling"], "supervision": p.settings["supervision"],
-        "condition": p.settings["condition"], "variant": variant}
-with job_logging(snakemake.log[0]) as log, recorded_run(snakemake.output.tracking, EXPERIMENT, "flow",
-                                                   {"flow": p.settings, "seed": p.seed}, category=wc.category,
-                                                   method=None if variant == "default" else variant,
-                                                   extra_tags=tags) as run:
-    summary = category_flow(wc.category, i.knn, list(i.train), p.frames_dir, o.model, o.curve,
-                            p.settings, p.seed, checkpoint_path=checkpoint_path(o.model), cameras_path=o.cameras,
-                            callback=lambda step, m: run.log_metrics(m, step=step), num_threads=snakemake.threads,
-                            truth_path=truth)
+tags = {
+    "coupling": p.settings["coupling"],
+    "supervision": p.settings["supervision"],
+    "condition": p.settings["condition"],
+    "variant": variant,
+}
+with (
+    job_logging(snakemake.log[0]) as log,
+    recorded_run(
+        snakemake.output.tracking,
+        EXPERIMENT,
+        "flow",
+        {"flow": p.settings, "seed": p.seed},
+        category=wc.category,
+        method=None if variant == "default" else variant,
+        extra_tags=tags,
+    ) as run,
+):
+    summary = category_flow(
+        wc.category,
+        i.knn,
+        list(i.train),
+        p.frames_dir,
+        o.model,
+        o.curve,
+        p.settings,
+        p.seed,
+        checkpoint_path=checkpoint_path(o.model),
+        cameras_path=o.cameras,
+        callback=lambda step, m: run.log_metrics(m, step=step),
+        num_threads=snakemake.threads,
+        truth_path=truth,
+    )
     run.log_metrics({k: v for k, v in summary.items() if isinstance(v, (int, float)) and not isinstance(v, bool)})
     for png in (o.curve, o.cameras):
         run.log_artifact(png)

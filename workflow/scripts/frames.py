@@ -7,8 +7,16 @@ from hoi.tracking import recorded_run
 snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
 EXPERIMENT = snakemake.config["tracking"]["experiment"]  # where the record is imported: not a param (no reruns)
 p, wc = snakemake.params, snakemake.wildcards
-with job_logging(snakemake.log[0]), recorded_run(snakemake.output.tracking, EXPERIMENT, "frames",
-                                            {"frames": p.settings, "video": wc.video}, category=wc.category,
-                                            extra_tags={"video": wc.video}) as run:
+with (
+    job_logging(snakemake.log[0]),
+    recorded_run(
+        snakemake.output.tracking,
+        EXPERIMENT,
+        "frames",
+        {"frames": p.settings, "video": wc.video},
+        category=wc.category,
+        extra_tags={"video": wc.video},
+    ) as run,
+):
     summary = extract_frames(p.video, snakemake.output[0], p.settings["sample_fps"], p.settings["jpeg_quality"])
     run.log_metrics({k: v for k, v in summary.to_dict().items() if isinstance(v, (int, float))})

@@ -8,5 +8,13 @@ snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
 p, wc, i = snakemake.params, snakemake.wildcards, snakemake.input
 with job_logging(snakemake.log[0]):
     body = build_body_model(p.body["kind"], getattr(i, "body_model", None), snakemake.config["body"]["cache_dir"])
-    init_metrics(wc.category, list(i.annotations), i.detections, i.truth, snakemake.output[0], body, seed=p.seed,
-                 n_samples=p.n_samples)
+    init_metrics(
+        wc.category,
+        list(i.annotations),
+        i.detections,
+        i.truth,
+        snakemake.output[0],
+        body,
+        seed=p.seed,
+        n_samples=p.n_samples,
+    )

@@ -9,11 +9,21 @@ EXPERIMENT = snakemake.config["tracking"]["experiment"]  # where the record is i
 p, wc, i, o = snakemake.params, snakemake.wildcards, snakemake.input, snakemake.output
 truth = i.get("truth") if hasattr(i, "get") else getattr(i, "truth", None)
 method = getattr(p, "method", None)  # "gt" or "oracle": the knn_variant rule's groupings
-with job_logging(snakemake.log[0]) as log, recorded_run(snakemake.output.tracking, EXPERIMENT, "knn",
-                                                   {"knn": p.settings, "seed": p.seed}, category=wc.category,
-                                                   method=method, extra_tags={"mode": p.settings["mode"]}) as run:
-    summary, cols = category_knn(wc.category, list(i.annotations), o.table, p.settings, p.seed, truth_path=truth,
-                                 n_threads=snakemake.threads)
+with (
+    job_logging(snakemake.log[0]) as log,
+    recorded_run(
+        snakemake.output.tracking,
+        EXPERIMENT,
+        "knn",
+        {"knn": p.settings, "seed": p.seed},
+        category=wc.category,
+        method=method,
+        extra_tags={"mode": p.settings["mode"]},
+    ) as run,
+):
+    summary, cols = category_knn(
+        wc.category, list(i.annotations), o.table, p.settings, p.seed, truth_path=truth, n_threads=snakemake.threads
+    )
     for step, rate in enumerate(summary.pop("update_rate")):
         run.log_metrics({"update_rate": rate}, step=step)
     run.log_metrics(summary)

@@ -8,10 +8,18 @@ from hoi.tracking import recorded_run
 snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
 EXPERIMENT = snakemake.config["tracking"]["experiment"]  # where the record is imported: not a param (no reruns)
 p, wc, out = snakemake.params, snakemake.wildcards, snakemake.output
-with job_logging(snakemake.log[0]), recorded_run(snakemake.output.tracking, EXPERIMENT, "mean_occlusion",
-                                            {"body": p.body, "videos": len(snakemake.input.occlusion)},
-                                            category=wc.category) as run:
-    body = build_body_model(p.body["kind"], getattr(snakemake.input, "body_model", None),
-                            snakemake.config["body"]["cache_dir"])
+with (
+    job_logging(snakemake.log[0]),
+    recorded_run(
+        snakemake.output.tracking,
+        EXPERIMENT,
+        "mean_occlusion",
+        {"body": p.body, "videos": len(snakemake.input.occlusion)},
+        category=wc.category,
+    ) as run,
+):
+    body = build_body_model(
+        p.body["kind"], getattr(snakemake.input, "body_model", None), snakemake.config["body"]["cache_dir"]
+    )
     run.log_metrics(category_mean_occlusion(wc.category, list(snakemake.input.occlusion), out.npz, out.png, body))
     run.log_artifact(out.png)

@@ -8,13 +8,34 @@ from hoi.tracking import recorded_run
 snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
 EXPERIMENT = snakemake.config["tracking"]["experiment"]  # where the record is imported: not a param (no reruns)
 p, wc, i, o = snakemake.params, snakemake.wildcards, snakemake.input, snakemake.output
-with job_logging(snakemake.log[0]), recorded_run(snakemake.output.tracking, EXPERIMENT, "metrics",
-                                            {"method_settings": p.settings, "seed": p.seed},
-                                            category=wc.category, method=wc.method) as run:
-    body = build_body_model(p.body["kind"], getattr(snakemake.input, "body_model", None),
-                            snakemake.config["body"]["cache_dir"])
-    record = category_metrics(wc.category, wc.method, i.fit, i.truth, o.record, o.frames, o.figure, body,
-                              p.settings, frames_dir=p.frames_dir, seed=p.seed, n_samples=p.n_samples,
-                              init_path=getattr(i, "init", None))
+with (
+    job_logging(snakemake.log[0]),
+    recorded_run(
+        snakemake.output.tracking,
+        EXPERIMENT,
+        "metrics",
+        {"method_settings": p.settings, "seed": p.seed},
+        category=wc.category,
+        method=wc.method,
+    ) as run,
+):
+    body = build_body_model(
+        p.body["kind"], getattr(snakemake.input, "body_model", None), snakemake.config["body"]["cache_dir"]
+    )
+    record = category_metrics(
+        wc.category,
+        wc.method,
+        i.fit,
+        i.truth,
+        o.record,
+        o.frames,
+        o.figure,
+        body,
+        p.settings,
+        frames_dir=p.frames_dir,
+        seed=p.seed,
+        n_samples=p.n_samples,
+        init_path=getattr(i, "init", None),
+    )
     run.log_metrics({**record["metrics"], **{f"init_{k}": v for k, v in record["init_metrics"].items()}})
     run.log_artifact(o.figure)

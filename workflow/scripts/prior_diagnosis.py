@@ -10,8 +10,20 @@ with job_logging(snakemake.log[0]) as log:
 
     torch.set_num_threads(snakemake.threads)
     s = p.settings
-    out = category_prior_diagnosis(wc.category, dict(zip(p.flows, i.flows)), list(i.annotations), i.detections,
-                                   p.frames_dir, i.truth, o.json, o.png, offsets_cm=tuple(s["offsets_cm"]),
-                                   virtual_cameras=s["virtual_cameras"], reduction=s["reduction"],
-                                   camera_steps=s["camera_steps"], lr=s["lr"], seed=p.seed)
+    out = category_prior_diagnosis(
+        wc.category,
+        dict(zip(p.flows, i.flows)),
+        list(i.annotations),
+        i.detections,
+        p.frames_dir,
+        i.truth,
+        o.json,
+        o.png,
+        offsets_cm=tuple(s["offsets_cm"]),
+        virtual_cameras=s["virtual_cameras"],
+        reduction=s["reduction"],
+        camera_steps=s["camera_steps"],
+        lr=s["lr"],
+        seed=p.seed,
+    )
     log.info("%s: %s", wc.category, out["flows"])

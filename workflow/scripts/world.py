@@ -8,11 +8,19 @@ from hoi.tracking import recorded_run
 snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
 EXPERIMENT = snakemake.config["tracking"]["experiment"]  # where the record is imported: not a param (no reruns)
 category, p, out = snakemake.wildcards.category, snakemake.params, snakemake.output
-with job_logging(snakemake.log[0]) as log, recorded_run(snakemake.output.tracking, EXPERIMENT, "world",
-                                                   {"world": p.settings, "body": p.body, "seed": p.seed},
-                                                   category=category) as run:
-    body = build_body_model(p.body["kind"], getattr(snakemake.input, "body_model", None),
-                            snakemake.config["body"]["cache_dir"])
+with (
+    job_logging(snakemake.log[0]) as log,
+    recorded_run(
+        snakemake.output.tracking,
+        EXPERIMENT,
+        "world",
+        {"world": p.settings, "body": p.body, "seed": p.seed},
+        category=category,
+    ) as run,
+):
+    body = build_body_model(
+        p.body["kind"], getattr(snakemake.input, "body_model", None), snakemake.config["body"]["cache_dir"]
+    )
     summary = render_category(category, p.settings, p.seed, body, out.videos, out.gt, out.detections, out.split)
     run.log_metrics(summary)
     log.info("done: %s", summary)

@@ -33,20 +33,33 @@ class BodyFit:
 
 def gmof(r2: torch.Tensor, sigma: float) -> torch.Tensor:
     """Geman-McClure robust penalty of squared residuals: ``sigma^2 r^2 / (sigma^2 + r^2)``."""
-    return sigma ** 2 * r2 / (sigma ** 2 + r2)
+    return sigma**2 * r2 / (sigma**2 + r2)
 
 
-def weighted_joint_error(joints_cam: torch.Tensor, K: torch.Tensor, keypoints: torch.Tensor,
-                         conf: torch.Tensor) -> torch.Tensor:
+def weighted_joint_error(
+    joints_cam: torch.Tensor, K: torch.Tensor, keypoints: torch.Tensor, conf: torch.Tensor
+) -> torch.Tensor:
     """Confidence-weighted mean pixel error per frame: ``(T, 22, 3), (4,), (T, 22, 2), (T, 22) -> (T,)``."""
     err = torch.linalg.norm(project(joints_cam, K) - keypoints, dim=-1)
     return (conf * err).sum(-1) / conf.sum(-1).clamp_min(1e-6)
 
 
-def refit_body(body: BodyModel, keypoints: np.ndarray, conf: np.ndarray, K: np.ndarray, init_betas: np.ndarray,
-               init_pose: np.ndarray, init_cam_R: np.ndarray, init_cam_T: np.ndarray, steps: int = 80,
-               lr: float = 0.03, sigma_px: float = 30.0, pose_prior: float = 2.0, shape_prior: float = 0.5,
-               smooth: float = 5.0) -> BodyFit:
+def refit_body(
+    body: BodyModel,
+    keypoints: np.ndarray,
+    conf: np.ndarray,
+    K: np.ndarray,
+    init_betas: np.ndarray,
+    init_pose: np.ndarray,
+    init_cam_R: np.ndarray,
+    init_cam_T: np.ndarray,
+    steps: int = 80,
+    lr: float = 0.03,
+    sigma_px: float = 30.0,
+    pose_prior: float = 2.0,
+    shape_prior: float = 0.5,
+    smooth: float = 5.0,
+) -> BodyFit:
     """Refit a video's body to its 2D keypoints.
 
     Args:
@@ -58,9 +71,13 @@ def refit_body(body: BodyModel, keypoints: np.ndarray, conf: np.ndarray, K: np.n
         :class:`BodyFit`.
     """
     T = keypoints.shape[0]
-    for name, arr, shape in (("keypoints", keypoints, (T, 22, 2)), ("keypoint_conf", conf, (T, 22)),
-                             ("init_pose", init_pose, (T, 21, 3)), ("init_cam_R", init_cam_R, (T, 3, 3)),
-                             ("init_cam_T", init_cam_T, (T, 3))):
+    for name, arr, shape in (
+        ("keypoints", keypoints, (T, 22, 2)),
+        ("keypoint_conf", conf, (T, 22)),
+        ("init_pose", init_pose, (T, 21, 3)),
+        ("init_cam_R", init_cam_R, (T, 3, 3)),
+        ("init_cam_T", init_cam_T, (T, 3)),
+    ):
         if np.shape(arr) != shape:
             raise ValueError(f"{name} must have shape {shape}, got {np.shape(arr)}")
         if not np.isfinite(arr).all():
@@ -95,18 +112,27 @@ def refit_body(body: BodyModel, keypoints: np.ndarray, conf: np.ndarray, K: np.n
         opt.zero_grad()
         _, jc = joints_cam()
         r2 = ((project(jc, Kt) - kp) ** 2).sum(-1)
-        data = (w * gmof(r2, sigma_px)).sum() / w.sum().clamp_min(1e-6) / sigma_px ** 2
+        data = (w * gmof(r2, sigma_px)).sum() / w.sum().clamp_min(1e-6) / sigma_px**2
         loss = data + pose_prior * ((pose - p0) ** 2).mean() + shape_prior * ((betas - b0) ** 2).mean()
         if T > 1:
             R, t = camera()
-            loss = loss + smooth * (((pose[1:] - pose[:-1]) ** 2).mean() + ((R[1:] - R[:-1]) ** 2).mean()
-                                    + ((torch.log(t[1:, 2]) - torch.log(t[:-1, 2])) ** 2).mean())
+            loss = loss + smooth * (
+                ((pose[1:] - pose[:-1]) ** 2).mean()
+                + ((R[1:] - R[:-1]) ** 2).mean()
+                + ((torch.log(t[1:, 2]) - torch.log(t[:-1, 2])) ** 2).mean()
+            )
         loss.backward()
         opt.step()
     with torch.no_grad():
         j, jc = joints_cam()
         R, t = camera()
         err = weighted_joint_error(jc, Kt, kp, w)
-    return BodyFit(betas=betas.detach().double().numpy(), body_pose=pose.detach().double().numpy(),
-                   cam_R=R.double().numpy(), cam_T=t.double().numpy(), joints=j.double().numpy(),
-                   residual_px=err.double().numpy(), residual_px_init=init_err.double().numpy())
+    return BodyFit(
+        betas=betas.detach().double().numpy(),
+        body_pose=pose.detach().double().numpy(),
+        cam_R=R.double().numpy(),
+        cam_T=t.double().numpy(),
+        joints=j.double().numpy(),
+        residual_px=err.double().numpy(),
+        residual_px_init=init_err.double().numpy(),
+    )

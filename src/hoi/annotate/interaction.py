@@ -21,8 +21,11 @@ def box_iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.nan_to_num(iou, nan=0.0)
 
 
-def interaction_filter(person_box: np.ndarray, object_box: np.ndarray, iou_threshold: float,
-                       ) -> tuple[np.ndarray, list[str], np.ndarray]:
+def interaction_filter(
+    person_box: np.ndarray,
+    object_box: np.ndarray,
+    iou_threshold: float,
+) -> tuple[np.ndarray, list[str], np.ndarray]:
     """Keep frames with both boxes and box IoU > ``iou_threshold``.
 
     Returns:

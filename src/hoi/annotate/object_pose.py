@@ -227,9 +227,15 @@ class _Data:
         self.s, self.K, self.uv, self.lab, self.valid = s, K, uv, lab, valid
         self.metric = metric  # None, or (N, M, 2, 2) per-click residual metric (point-to-line: n n^T)
 
-    def take(self, idx) -> "_Data":
-        return _Data(self.s[idx], self.K[idx], self.uv[idx], self.lab[idx], self.valid[idx],
-                     None if self.metric is None else self.metric[idx])
+    def take(self, idx) -> _Data:
+        return _Data(
+            self.s[idx],
+            self.K[idx],
+            self.uv[idx],
+            self.lab[idx],
+            self.valid[idx],
+            None if self.metric is None else self.metric[idx],
+        )
 
     def __len__(self):
         return int(self.s.shape[0])
@@ -245,8 +251,7 @@ def _clicks_tensor(clicks, n_parts: int):
     valid = torch.isfinite(uv).all(-1) & torch.isfinite(lab) & (lab >= 0)
     labl = torch.where(valid, lab, torch.zeros_like(lab)).round().long()
     if bool((valid & (labl >= n_parts)).any()):
-        raise ValueError(f"click part label {int(labl[valid].max())} out of range for a template "
-                         f"with {n_parts} parts")
+        raise ValueError(f"click part label {int(labl[valid].max())} out of range for a template with {n_parts} parts")
     uv = torch.where(valid[..., None], uv, torch.zeros_like(uv))
     return uv, labl, valid
 
@@ -282,8 +287,9 @@ def _fibonacci_rotations(n: int) -> np.ndarray:
 
 def _project(X, K):
     z = X[..., 2].clamp_min(1e-6)
-    return torch.stack([K[:, None, 0] * X[..., 0] / z + K[:, None, 2],
-                        K[:, None, 1] * X[..., 1] / z + K[:, None, 3]], -1)
+    return torch.stack(
+        [K[:, None, 0] * X[..., 0] / z + K[:, None, 2], K[:, None, 1] * X[..., 1] / z + K[:, None, 3]], -1
+    )
 
 
 def _pose_points(X_obj, R, t, s):
@@ -343,7 +349,7 @@ def _match_points(prob: _Problem, R, t, D: _Data):
 
 def _fixed_d2(X_obj, R, t, D: _Data):
     r = _project(_pose_points(X_obj, R, t, D.s), D.K) - D.uv
-    d2 = (r ** 2).sum(-1) if D.metric is None else torch.einsum("nmi,nmij,nmj->nm", r, D.metric, r)
+    d2 = (r**2).sum(-1) if D.metric is None else torch.einsum("nmi,nmij,nmj->nm", r, D.metric, r)
     return torch.where(D.valid, d2, torch.zeros_like(d2))
 
 
@@ -434,8 +440,13 @@ def _normal_equations(X_obj, R, t, D: _Data, d2, sigma2):
     fx, fy = D.K[:, None, 0], D.K[:, None, 1]
     r = _project(X, D.K) - D.uv
     zero = torch.zeros_like(z)
-    Jp = torch.stack([torch.stack([fx / z, zero, -fx * X[..., 0] / z ** 2], -1),
-                      torch.stack([zero, fy / z, -fy * X[..., 1] / z ** 2], -1)], -2)  # (N,M,2,3)
+    Jp = torch.stack(
+        [
+            torch.stack([fx / z, zero, -fx * X[..., 0] / z**2], -1),
+            torch.stack([zero, fy / z, -fy * X[..., 1] / z**2], -1),
+        ],
+        -2,
+    )  # (N,M,2,3)
     Jpose = torch.cat([-_skew(p), torch.eye(3, dtype=_DT).expand(p.shape[:-1] + (3, 3))], -1)  # (N,M,3,6)
     J = Jp @ Jpose
     w = _weight(d2, sigma2) * D.valid.to(_DT)
@@ -519,7 +530,7 @@ def _smooth_setup(prob, t, D: _Data, frame_ok, smooth_weight):
 def _smooth_cost(prob, R, t, s, c2, pair_ok):
     X = s[:, None, None] * (prob.corners[None] @ R.transpose(-1, -2)) + t[:, None]
     e = (X[:-1] - X[1:]) * pair_ok[:, None, None].to(_DT)
-    return c2 * (e ** 2).sum()
+    return c2 * (e**2).sum()
 
 
 def _smooth_terms(prob, R, t, s, c2, pair_ok):
@@ -654,13 +665,15 @@ def _contour_refine(prob, R, t, D: _Data, frame_ok, sigma2, c2, rounds, iters, t
         if c2 > 0:
             Rn, tn, _c, n_it, _cv = _lm_joint(prob, R, t, Dm, frame_ok, sigma2, c2, iters, tol, X_obj)
         else:
-            Rr, tr, _c, n_it, _cv = _lm_independent(prob, R[rows], t[rows], Dm.take(rows), sigma2, iters, tol,
-                                                    X_obj[rows])
+            Rr, tr, _c, n_it, _cv = _lm_independent(
+                prob, R[rows], t[rows], Dm.take(rows), sigma2, iters, tol, X_obj[rows]
+            )
             Rn, tn = R.clone(), t.clone()
             Rn[rows], tn[rows] = Rr, tr
         its[rows] += n_it
         moved = ((Rn[rows] - R[rows]).abs().amax((-1, -2)) > 1e-7) | (
-            (tn[rows] - t[rows]).abs().amax(-1) > 1e-7 * t[rows, 2].abs())
+            (tn[rows] - t[rows]).abs().amax(-1) > 1e-7 * t[rows, 2].abs()
+        )
         R, t = Rn, tn
         still = rows[moved]
         conv[rows[~moved]] = True
@@ -699,8 +712,17 @@ def click_residuals(clicks, template, K, R, t, scale=1.0, point_spacing: float |
     return torch.where(D.valid, d2.sqrt(), torch.full_like(d2, float("nan"))).numpy().reshape(lead + (M,))
 
 
-def click_objective(clicks, template, K, R, t, scale=1.0, robust: bool = False, sigma_px: float = 8.0,
-                    point_spacing: float | None = None):
+def click_objective(
+    clicks,
+    template,
+    K,
+    R,
+    t,
+    scale=1.0,
+    robust: bool = False,
+    sigma_px: float = 8.0,
+    point_spacing: float | None = None,
+):
     """The objective (*): sum over valid clicks of ``d^2`` (``robust``: Geman-McClure ``rho(d^2)``)."""
     d2 = np.nan_to_num(click_residuals(clicks, template, K, R, t, scale, point_spacing), nan=0.0) ** 2
     if robust:
@@ -709,14 +731,30 @@ def click_objective(clicks, template, K, R, t, scale=1.0, robust: bool = False, 
     return d2.sum(-1)
 
 
-def contour_residuals(clicks, template, K, R, t, scale=1.0, image_size=None, point_to_line: bool = False,
-                      point_spacing: float | None = None) -> np.ndarray:
+def contour_residuals(
+    clicks,
+    template,
+    K,
+    R,
+    t,
+    scale=1.0,
+    image_size=None,
+    point_to_line: bool = False,
+    point_spacing: float | None = None,
+) -> np.ndarray:
     """Per-click distance (px) to the nearest rendered edge pixel centre of its part at pose
     ``(R, t)`` (``point_to_line=True``: its component along the outline normal, the contour
     stage's residual); clicks whose part shows no edge use (*). ``clicks (M, 3)`` -> ``(M,)``,
     NaN on padding rows."""
-    prob, D, R, t, lead, M = _as_rows(np.asarray(clicks)[None], template, K, np.asarray(R)[None],
-                                      np.asarray(t)[None], np.asarray(scale, np.float64).reshape(1), point_spacing)
+    prob, D, R, t, lead, M = _as_rows(
+        np.asarray(clicks)[None],
+        template,
+        K,
+        np.asarray(R)[None],
+        np.asarray(t)[None],
+        np.asarray(scale, np.float64).reshape(1),
+        point_spacing,
+    )
     _, X_pts = _match_points(prob, R, t, D)
     X_obj, _, metric = _match_contour(prob, R, t, D, X_pts, image_size, point_to_line=point_to_line)
     D.metric = metric
@@ -834,16 +872,60 @@ def solve_object_poses(
     if num_threads is not None:
         torch.set_num_threads(int(num_threads))
     try:
-        return _solve(clicks, template, K, init_R, init_t, scale, smooth_weight, robust, sigma_px, refine,
-                      image_size, iters, contour_iters, contour_starts, smooth_iters, tol, symmetric_init,
-                      n_restarts, restart_deg, depth_restarts, n_global, min_clicks, point_spacing)
+        return _solve(
+            clicks,
+            template,
+            K,
+            init_R,
+            init_t,
+            scale,
+            smooth_weight,
+            robust,
+            sigma_px,
+            refine,
+            image_size,
+            iters,
+            contour_iters,
+            contour_starts,
+            smooth_iters,
+            tol,
+            symmetric_init,
+            n_restarts,
+            restart_deg,
+            depth_restarts,
+            n_global,
+            min_clicks,
+            point_spacing,
+        )
     finally:
         torch.set_num_threads(prev_threads)
 
 
-def _solve(clicks, template, K, init_R, init_t, scale, smooth_weight, robust, sigma_px, refine, image_size, iters,
-           contour_iters, contour_starts, smooth_iters, tol, symmetric_init, n_restarts, restart_deg,
-           depth_restarts, n_global, min_clicks, point_spacing) -> ObjectPoseFit:
+def _solve(
+    clicks,
+    template,
+    K,
+    init_R,
+    init_t,
+    scale,
+    smooth_weight,
+    robust,
+    sigma_px,
+    refine,
+    image_size,
+    iters,
+    contour_iters,
+    contour_starts,
+    smooth_iters,
+    tol,
+    symmetric_init,
+    n_restarts,
+    restart_deg,
+    depth_restarts,
+    n_global,
+    min_clicks,
+    point_spacing,
+) -> ObjectPoseFit:
     prob = _Problem(template, point_spacing)
     clicks = np.asarray(clicks, dtype=np.float64)
     if clicks.ndim != 3 or clicks.shape[-1] != 3:
@@ -867,8 +949,9 @@ def _solve(clicks, template, K, init_R, init_t, scale, smooth_weight, robust, si
     frame_ok = n_valid >= int(min_clicks)
     bad = ~frame_ok & ~usable
     if bad.any():
-        raise ValueError(f"frames {np.flatnonzero(bad).tolist()} have fewer than {min_clicks} valid clicks "
-                         "and no usable init")
+        raise ValueError(
+            f"frames {np.flatnonzero(bad).tolist()} have fewer than {min_clicks} valid clicks and no usable init"
+        )
     t_start = np.where(have_t[:, None], t0, _t_from_clicks(uv.numpy(), valid.numpy(), Kt.numpy(), s_np, prob.size))
 
     # -- start candidates per frame
@@ -937,11 +1020,23 @@ def _solve(clicks, template, K, init_R, init_t, scale, smooth_weight, robust, si
             Rk, tk = torch.cat([Rc[kt], R_raw]), torch.cat([tc[kt], t_raw])
             rows = torch.cat([kt, rt])
             Rc, tc, cost, cits, cconv = _contour_refine(
-                prob, Rk, tk, Dc.take(rows), torch.ones(len(rows), dtype=torch.bool), s2, 0.0,
-                contour_iters, iters, tol, image_size)
+                prob,
+                Rk,
+                tk,
+                Dc.take(rows),
+                torch.ones(len(rows), dtype=torch.bool),
+                s2,
+                0.0,
+                contour_iters,
+                iters,
+                tol,
+                image_size,
+            )
             cf_np = cf_np[rows.numpy()]
-            its, conv = torch.cat([its[kt], torch.zeros(len(raw), dtype=its.dtype)]) + cits, torch.cat(
-                [conv[kt], torch.ones(len(raw), dtype=torch.bool)]) & cconv
+            its, conv = (
+                torch.cat([its[kt], torch.zeros(len(raw), dtype=its.dtype)]) + cits,
+                torch.cat([conv[kt], torch.ones(len(raw), dtype=torch.bool)]) & cconv,
+            )
         cost_np, Rc_np, tc_np = cost.numpy(), Rc.numpy(), tc.numpy()
         for b in np.flatnonzero(frame_ok):
             ids = np.flatnonzero(cf_np == b)
@@ -960,8 +1055,9 @@ def _solve(clicks, template, K, init_R, init_t, scale, smooth_weight, robust, si
             R_t, t_t = torch.as_tensor(R_out, dtype=_DT), torch.as_tensor(t_out, dtype=_DT)
             c2 = _smooth_setup(prob, t_t, D_all, fo, smooth_weight)
             if refine == "contour":
-                R_t, t_t, _c, jits, jconv = _contour_refine(prob, R_t, t_t, D_all, fo, s2, c2, contour_iters,
-                                                            smooth_iters, tol, image_size)
+                R_t, t_t, _c, jits, jconv = _contour_refine(
+                    prob, R_t, t_t, D_all, fo, s2, c2, contour_iters, smooth_iters, tol, image_size
+                )
                 jits, jconv = jits.numpy()[frame_ok], jconv.numpy()[frame_ok]
             else:
                 R_t, t_t, _c, jits, jconv = _lm_joint(prob, R_t, t_t, D_all, fo, s2, c2, smooth_iters, tol)
@@ -976,14 +1072,22 @@ def _solve(clicks, template, K, init_R, init_t, scale, smooth_weight, robust, si
     def rms(Rx, tx):
         d2, _ = _match_points(prob, torch.as_tensor(Rx, dtype=_DT), torch.as_tensor(tx, dtype=_DT), D_all)
         n = valid.sum(-1)
-        return torch.where(n > 0, (d2.sum(-1) / n.clamp_min(1)).sqrt(),
-                           torch.full((B,), float("nan"), dtype=_DT)).numpy()
+        return torch.where(
+            n > 0, (d2.sum(-1) / n.clamp_min(1)).sqrt(), torch.full((B,), float("nan"), dtype=_DT)
+        ).numpy()
 
     res = rms(R_out, t_out)
     R_init = np.where(usable[:, None, None], R0, np.eye(3))
     res_init = np.where(usable, rms(R_init, np.where(usable[:, None], t0, t_start)), np.nan)
-    return ObjectPoseFit(R=R_out, t=t_out, residual_px=res, residual_px_init=res_init,
-                         n_clicks=n_valid.astype(np.int64), converged=conv_out & frame_ok, iterations=iters_out)
+    return ObjectPoseFit(
+        R=R_out,
+        t=t_out,
+        residual_px=res,
+        residual_px_init=res_init,
+        n_clicks=n_valid.astype(np.int64),
+        converged=conv_out & frame_ok,
+        iterations=iters_out,
+    )
 
 
 def solve_object_pose(clicks, template, K, init_R=None, init_t=None, scale=1.0, **kwargs) -> ObjectPoseFit:
@@ -1000,10 +1104,20 @@ def solve_object_pose(clicks, template, K, init_R=None, init_t=None, scale=1.0, 
     if hasattr(K, "fx"):
         K = [K.fx, K.fy, K.cx, K.cy]
     fit = solve_object_poses(
-        clicks[None], template, np.asarray(K, dtype=np.float64).reshape(4),
+        clicks[None],
+        template,
+        np.asarray(K, dtype=np.float64).reshape(4),
         None if init_R is None else np.asarray(init_R, dtype=np.float64)[None],
         None if init_t is None else np.asarray(init_t, dtype=np.float64)[None],
-        np.asarray(scale, dtype=np.float64).reshape(1), **kwargs)
-    return ObjectPoseFit(R=fit.R[0], t=fit.t[0], residual_px=float(fit.residual_px[0]),
-                         residual_px_init=float(fit.residual_px_init[0]), n_clicks=int(fit.n_clicks[0]),
-                         converged=bool(fit.converged[0]), iterations=int(fit.iterations[0]))
+        np.asarray(scale, dtype=np.float64).reshape(1),
+        **kwargs,
+    )
+    return ObjectPoseFit(
+        R=fit.R[0],
+        t=fit.t[0],
+        residual_px=float(fit.residual_px[0]),
+        residual_px_init=float(fit.residual_px_init[0]),
+        n_clicks=int(fit.n_clicks[0]),
+        converged=bool(fit.converged[0]),
+        iterations=int(fit.iterations[0]),
+    )

@@ -21,9 +21,23 @@ from hoi.objects import ObjectTemplate
 log = logging.getLogger(__name__)
 
 #: Detection columns the annotation needs (the synthetic world writes them; real data must supply them).
-DETECTION_FIELDS = ("person_box", "object_box", "person_mask", "object_mask", "keypoints", "keypoint_conf",
-                    "est_betas", "est_body_pose", "est_cam_R", "est_cam_T", "est_focal", "est_princpt",
-                    "est_obj_R", "est_obj_t", "object_clicks")
+DETECTION_FIELDS = (
+    "person_box",
+    "object_box",
+    "person_mask",
+    "object_mask",
+    "keypoints",
+    "keypoint_conf",
+    "est_betas",
+    "est_body_pose",
+    "est_cam_R",
+    "est_cam_T",
+    "est_focal",
+    "est_princpt",
+    "est_obj_R",
+    "est_obj_t",
+    "object_clicks",
+)
 
 
 def annotation_intrinsics(width: int, height: int, fov_deg: float) -> np.ndarray:
@@ -46,16 +60,27 @@ def check_detections(det: dict, video: str) -> None:
     for f in DETECTION_FIELDS:
         if f not in det:
             raise ValueError(f"{video}: detections lack the field {f!r}")
-    for f in ("keypoints", "keypoint_conf", "est_betas", "est_body_pose", "est_cam_R", "est_cam_T", "est_focal",
-              "est_princpt", "est_obj_R", "est_obj_t"):
+    for f in (
+        "keypoints",
+        "keypoint_conf",
+        "est_betas",
+        "est_body_pose",
+        "est_cam_R",
+        "est_cam_T",
+        "est_focal",
+        "est_princpt",
+        "est_obj_R",
+        "est_obj_t",
+    ):
         a = np.asarray(det[f], dtype=np.float64)
         if not np.isfinite(a).all():
             bad = np.unique(np.nonzero(~np.isfinite(a.reshape(len(a), -1)))[0])
             raise ValueError(f"{video}: detection field {f!r} holds NaN or infinite values (rows {bad[:5].tolist()})")
 
 
-def annotate_video(video: str, split: str, frames: dict, det: dict, template: ObjectTemplate, body: BodyModel,
-                   settings: dict) -> tuple[dict, dict]:
+def annotate_video(
+    video: str, split: str, frames: dict, det: dict, template: ObjectTemplate, body: BodyModel, settings: dict
+) -> tuple[dict, dict]:
     """Annotate the sampled frames of one video.
 
     Args:
@@ -81,35 +106,71 @@ def annotate_video(video: str, split: str, frames: dict, det: dict, template: Ob
     nb = np.asarray(det["est_betas"]).shape[1]
     nk = 22 + template.num_keypoints
     cols = {
-        "video": [video] * n, "frame_id": np.asarray(frames["frame_id"], np.int64),
-        "timestamp": np.asarray(frames["timestamp"], np.float64), "split": [split] * n,
-        "width": np.full(n, W), "height": np.full(n, H),
-        "person_box": np.asarray(det["person_box"], np.float64), "object_box": np.asarray(det["object_box"], np.float64),
-        "box_iou": iou, "person_mask": list(det["person_mask"]), "object_mask": list(det["object_mask"]),
-        "keypoints": np.asarray(det["keypoints"], np.float64), "keypoint_conf": np.asarray(det["keypoint_conf"], np.float64),
-        "betas": np.full((n, nb), np.nan), "body_pose": np.full((n, 21, 3), np.nan),
-        "cam_R": np.full((n, 3, 3), np.nan), "cam_T": np.full((n, 3), np.nan), "K": np.tile(K, (n, 1)),
-        "obj_R": np.full((n, 3, 3), np.nan), "obj_t": np.full((n, 3), np.nan), "obj_scale": np.ones(n),
+        "video": [video] * n,
+        "frame_id": np.asarray(frames["frame_id"], np.int64),
+        "timestamp": np.asarray(frames["timestamp"], np.float64),
+        "split": [split] * n,
+        "width": np.full(n, W),
+        "height": np.full(n, H),
+        "person_box": np.asarray(det["person_box"], np.float64),
+        "object_box": np.asarray(det["object_box"], np.float64),
+        "box_iou": iou,
+        "person_mask": list(det["person_mask"]),
+        "object_mask": list(det["object_mask"]),
+        "keypoints": np.asarray(det["keypoints"], np.float64),
+        "keypoint_conf": np.asarray(det["keypoint_conf"], np.float64),
+        "betas": np.full((n, nb), np.nan),
+        "body_pose": np.full((n, 21, 3), np.nan),
+        "cam_R": np.full((n, 3, 3), np.nan),
+        "cam_T": np.full((n, 3), np.nan),
+        "K": np.tile(K, (n, 1)),
+        "obj_R": np.full((n, 3, 3), np.nan),
+        "obj_t": np.full((n, 3), np.nan),
+        "obj_scale": np.ones(n),
         "obj_articulation": np.zeros((n, max(1, len(template.articulation)))),
-        "hoi_kps_2d": np.full((n, nk, 2), np.nan), "x25d": np.full((n, nk + 1, 3), np.nan),
-        "body_residual_px": np.full(n, np.nan), "body_residual_px_init": np.full(n, np.nan),
+        "hoi_kps_2d": np.full((n, nk, 2), np.nan),
+        "x25d": np.full((n, nk + 1, 3), np.nan),
+        "body_residual_px": np.full(n, np.nan),
+        "body_residual_px_init": np.full(n, np.nan),
         "object_residual_px": np.full(n, np.nan),
     }
     idx = np.flatnonzero(kept)
     summary = {"frames": n, "kept": int(len(idx))}
     if len(idx):
-        cam_T0 = rescale_camera(np.asarray(det["est_cam_T"])[idx], np.asarray(det["est_focal"])[idx],
-                                np.asarray(det["est_princpt"])[idx], K)
+        cam_T0 = rescale_camera(
+            np.asarray(det["est_cam_T"])[idx], np.asarray(det["est_focal"])[idx], np.asarray(det["est_princpt"])[idx], K
+        )
         b = settings["body"]
-        fit = refit_body(body, cols["keypoints"][idx], cols["keypoint_conf"][idx], K, np.asarray(det["est_betas"])[idx],
-                         np.asarray(det["est_body_pose"])[idx], np.asarray(det["est_cam_R"])[idx], cam_T0,
-                         steps=b["steps"], lr=b["lr"], sigma_px=b["sigma_px"], pose_prior=b["pose_prior"],
-                         shape_prior=b["shape_prior"], smooth=b["smooth"])
+        fit = refit_body(
+            body,
+            cols["keypoints"][idx],
+            cols["keypoint_conf"][idx],
+            K,
+            np.asarray(det["est_betas"])[idx],
+            np.asarray(det["est_body_pose"])[idx],
+            np.asarray(det["est_cam_R"])[idx],
+            cam_T0,
+            steps=b["steps"],
+            lr=b["lr"],
+            sigma_px=b["sigma_px"],
+            pose_prior=b["pose_prior"],
+            shape_prior=b["shape_prior"],
+            smooth=b["smooth"],
+        )
         o = settings["object"]
-        obj = solve_object_poses(clicks[idx], template, np.tile(K, (len(idx), 1)), np.asarray(det["est_obj_R"])[idx],
-                                 np.asarray(det["est_obj_t"])[idx], np.ones(len(idx)), smooth_weight=o["smooth_weight"],
-                                 iters=o["iters"], n_restarts=o["n_restarts"], min_clicks=o["min_clicks"],
-                                 image_size=(W, H))
+        obj = solve_object_poses(
+            clicks[idx],
+            template,
+            np.tile(K, (len(idx), 1)),
+            np.asarray(det["est_obj_R"])[idx],
+            np.asarray(det["est_obj_t"])[idx],
+            np.ones(len(idx)),
+            smooth_weight=o["smooth_weight"],
+            iters=o["iters"],
+            n_restarts=o["n_restarts"],
+            min_clicks=o["min_clicks"],
+            image_size=(W, H),
+        )
         R_cam, t_cam = np.asarray(obj.R), np.asarray(obj.t)
         R_rel = fit.cam_R.transpose(0, 2, 1) @ R_cam
         t_rel = np.einsum("tji,tj->ti", fit.cam_R, t_cam - fit.cam_T)
@@ -117,20 +178,31 @@ def annotate_video(video: str, split: str, frames: dict, det: dict, template: Ob
         pts = np.concatenate([fit.joints, obj_kps], 1)  # (T, nk, 3) body frame
         cam_pts = pts @ fit.cam_R.transpose(0, 2, 1) + fit.cam_T[:, None]
         uv = cam_pts[..., :2] / cam_pts[..., 2:] * K[:2] + K[2:]
-        x25d = pixels_to_25d(torch.as_tensor(uv), torch.as_tensor(K), torch.as_tensor(fit.cam_R),
-                             torch.as_tensor(fit.cam_T)).numpy()
+        x25d = pixels_to_25d(
+            torch.as_tensor(uv), torch.as_tensor(K), torch.as_tensor(fit.cam_R), torch.as_tensor(fit.cam_T)
+        ).numpy()
         cols["betas"][:] = fit.betas
-        for k, v in (("body_pose", fit.body_pose), ("cam_R", fit.cam_R), ("cam_T", fit.cam_T), ("obj_R", R_rel),
-                     ("obj_t", t_rel), ("hoi_kps_2d", uv), ("x25d", x25d), ("body_residual_px", fit.residual_px),
-                     ("body_residual_px_init", fit.residual_px_init),
-                     ("object_residual_px", np.asarray(obj.residual_px))):
+        for k, v in (
+            ("body_pose", fit.body_pose),
+            ("cam_R", fit.cam_R),
+            ("cam_T", fit.cam_T),
+            ("obj_R", R_rel),
+            ("obj_t", t_rel),
+            ("hoi_kps_2d", uv),
+            ("x25d", x25d),
+            ("body_residual_px", fit.residual_px),
+            ("body_residual_px_init", fit.residual_px_init),
+            ("object_residual_px", np.asarray(obj.residual_px)),
+        ):
             cols[k][idx] = v
         behind = cam_pts[..., 2].min(1) <= 0
         for j in idx[behind]:
             kept[j], reasons[j] = False, "a keypoint is behind the camera after the fit"
-        summary.update(body_residual_px=float(np.mean(fit.residual_px)),
-                       body_residual_px_init=float(np.mean(fit.residual_px_init)),
-                       object_residual_px=float(np.nanmean(np.asarray(obj.residual_px))))
+        summary.update(
+            body_residual_px=float(np.mean(fit.residual_px)),
+            body_residual_px_init=float(np.mean(fit.residual_px_init)),
+            object_residual_px=float(np.nanmean(np.asarray(obj.residual_px))),
+        )
     cols["kept"] = kept
     cols["drop_reason"] = reasons
     missing = set(REQUIRED_COLUMNS) - set(cols)
@@ -162,28 +234,44 @@ def truth_errors(body: BodyModel, cols: dict, det: dict, truth: dict) -> dict:
     if not kept.any():
         return {}
     with torch.no_grad():
-        est = body(torch.as_tensor(np.asarray(det["est_betas"])[kept], dtype=body.dtype),
-                   torch.as_tensor(np.asarray(det["est_body_pose"])[kept], dtype=body.dtype), with_vertices=False)
-        fit = body(torch.as_tensor(cols["betas"][kept], dtype=body.dtype),
-                   torch.as_tensor(cols["body_pose"][kept], dtype=body.dtype), with_vertices=False)
+        est = body(
+            torch.as_tensor(np.asarray(det["est_betas"])[kept], dtype=body.dtype),
+            torch.as_tensor(np.asarray(det["est_body_pose"])[kept], dtype=body.dtype),
+            with_vertices=False,
+        )
+        fit = body(
+            torch.as_tensor(cols["betas"][kept], dtype=body.dtype),
+            torch.as_tensor(cols["body_pose"][kept], dtype=body.dtype),
+            with_vertices=False,
+        )
     gt = np.asarray(truth["joints_3d"])[kept]
     err = lambda j: float(100 * np.linalg.norm(j.double().numpy() - gt, axis=-1).mean())  # noqa: E731
     return {"joint_error_3d_cm_init": err(est.joints), "joint_error_3d_cm": err(fit.joints)}
 
 
-def annotate_video_files(category: str, video: str, frames_path, detections_path, split: str, out_path,
-                         settings: dict, body: BodyModel, truth_path=None, detections: dict | None = None,
-                         truth: dict | None = None) -> dict:
+def annotate_video_files(
+    category: str,
+    video: str,
+    frames_path,
+    detections_path,
+    split: str,
+    out_path,
+    settings: dict,
+    body: BodyModel,
+    truth_path=None,
+    detections: dict | None = None,
+    truth: dict | None = None,
+) -> dict:
     """Read a video's frames and detections, annotate it, write ``out_path``; returns the summary figures.
 
     ``detections`` / ``truth``: the category's tables already read from ``detections_path`` / ``truth_path``
     (:func:`hoi.annotate.stage.annotate_category_files` reads them once for all of a category's videos).
     """
+    from hoi.annotate.table import SCHEMA, VERSION
     from hoi.frames import read_frames
     from hoi.io import read_table, write_table
     from hoi.objects import load_template
     from hoi.synth.world import DET_SCHEMA, GT_SCHEMA
-    from hoi.annotate.table import SCHEMA, VERSION
 
     fr = read_frames(frames_path)
     frames = {"frame_id": fr.frame_id, "timestamp": fr.timestamp, "width": fr.width, "height": fr.height}
@@ -194,9 +282,14 @@ def annotate_video_files(category: str, video: str, frames_path, detections_path
     if truth is not None or truth_path is not None:
         gt_all = truth if truth is not None else read_table(truth_path, GT_SCHEMA, columns=list(TRUTH_COLUMNS))[0]
         summary.update(truth_errors(body, cols, det, select_rows(gt_all, video, fr.frame_id, str(truth_path))))
-    meta = {"category": category, "video": video, "split": split, "body": body.kind,
-            "keypoint_names": [f"joint:{j}" for j in SMPL_JOINT_NAMES] + list(template.keypoint_names),
-            "settings": settings}
+    meta = {
+        "category": category,
+        "video": video,
+        "split": split,
+        "body": body.kind,
+        "keypoint_names": [f"joint:{j}" for j in SMPL_JOINT_NAMES] + list(template.keypoint_names),
+        "settings": settings,
+    }
     write_table(out_path, cols, SCHEMA, VERSION, meta)
     log.info("%s/%s: %s", category, video, summary)
     return summary

@@ -12,8 +12,8 @@ from __future__ import annotations
 
 import logging
 import os
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Callable, Sequence
 
 from hoi.body import BodyModel
 
@@ -31,9 +31,15 @@ class VideoFiles:
     occlusion: str | os.PathLike
 
 
-def annotate_category_files(category: str, videos: Sequence[VideoFiles], detections_path, settings: dict,
-                            body: BodyModel, truth_path=None,
-                            progress: Callable[[str, dict], None] | None = None) -> dict[str, dict]:
+def annotate_category_files(
+    category: str,
+    videos: Sequence[VideoFiles],
+    detections_path,
+    settings: dict,
+    body: BodyModel,
+    truth_path=None,
+    progress: Callable[[str, dict], None] | None = None,
+) -> dict[str, dict]:
     """Annotate every video of a category and compute its occlusion maps (the detections read once).
 
     Args:
@@ -57,9 +63,19 @@ def annotate_category_files(category: str, videos: Sequence[VideoFiles], detecti
     summaries: dict[str, dict] = {}
     for i, v in enumerate(videos):
         try:
-            summary = annotate_video_files(category, v.video, v.frames, detections_path, v.split, v.annotations,
-                                           settings, body, truth_path=truth_path, detections=detections,
-                                           truth=truth)
+            summary = annotate_video_files(
+                category,
+                v.video,
+                v.frames,
+                detections_path,
+                v.split,
+                v.annotations,
+                settings,
+                body,
+                truth_path=truth_path,
+                detections=detections,
+                truth=truth,
+            )
             occ = video_occlusion(category, v.annotations, v.occlusion, body)
         except Exception as e:
             raise RuntimeError(f"{category}/{v.video} ({v.frames}): annotation failed: {e}") from e

@@ -36,8 +36,12 @@ def _build(kind: str, model_path: str | None, cache_dir: str | None, num_betas: 
     return SMPLBody(model_path, kind=kind, num_betas=num_betas)
 
 
-def build_body_model(kind: str = "anny", model_path: str | os.PathLike | None = None,
-                     cache_dir: str | os.PathLike | None = None, num_betas: int = 10) -> BodyModel:
+def build_body_model(
+    kind: str = "anny",
+    model_path: str | os.PathLike | None = None,
+    cache_dir: str | os.PathLike | None = None,
+    num_betas: int = 10,
+) -> BodyModel:
     """Build (once per process and arguments) a body model.
 
     Args:
@@ -48,11 +52,23 @@ def build_body_model(kind: str = "anny", model_path: str | os.PathLike | None = 
     """
     if kind not in KINDS:
         raise ValueError(f"unknown body model {kind!r}; expected one of {KINDS}")
-    return _build(kind, None if model_path is None else os.fspath(model_path),
-                  None if cache_dir is None else os.fspath(cache_dir), int(num_betas))
+    return _build(
+        kind,
+        None if model_path is None else os.fspath(model_path),
+        None if cache_dir is None else os.fspath(cache_dir),
+        int(num_betas),
+    )
 
 
 __all__ = [
-    "KINDS", "NUM_BODY_POSE", "NUM_JOINTS", "PART_RULES", "SMPL_JOINT_NAMES", "SMPL_PARENTS", "BodyModel",
-    "BodyOutput", "build_body_model", "vertex_normals",
+    "KINDS",
+    "NUM_BODY_POSE",
+    "NUM_JOINTS",
+    "PART_RULES",
+    "SMPL_JOINT_NAMES",
+    "SMPL_PARENTS",
+    "BodyModel",
+    "BodyOutput",
+    "build_body_model",
+    "vertex_normals",
 ]

@@ -24,14 +24,33 @@ from pathlib import Path
 
 import torch
 
-from hoi.body.base import NUM_JOINTS, SMPL_JOINT_NAMES, BodyModel, parts_from_weights
+from hoi.body.base import NUM_JOINTS, BodyModel, parts_from_weights
 from hoi.geometry import axis_angle_to_matrix
 
 #: Mixamo bone for each SMPL joint, in SMPL order.
 MIXAMO_BONES: tuple[str, ...] = (
-    "Hips", "LeftUpLeg", "RightUpLeg", "Spine", "LeftLeg", "RightLeg", "Spine1", "LeftFoot", "RightFoot",
-    "Spine2", "LeftToeBase", "RightToeBase", "Neck", "LeftShoulder", "RightShoulder", "Head", "LeftArm",
-    "RightArm", "LeftForeArm", "RightForeArm", "LeftHand", "RightHand",
+    "Hips",
+    "LeftUpLeg",
+    "RightUpLeg",
+    "Spine",
+    "LeftLeg",
+    "RightLeg",
+    "Spine1",
+    "LeftFoot",
+    "RightFoot",
+    "Spine2",
+    "LeftToeBase",
+    "RightToeBase",
+    "Neck",
+    "LeftShoulder",
+    "RightShoulder",
+    "Head",
+    "LeftArm",
+    "RightArm",
+    "LeftForeArm",
+    "RightForeArm",
+    "LeftHand",
+    "RightHand",
 )
 #: ``x_smpl = AXES @ x_anny``: Anny (x left, y back, z up) -> SMPL (x left, y up, z forward).
 AXES = torch.tensor([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
@@ -90,8 +109,9 @@ def _rest_bone_poses(core: torch.nn.Module, coeffs: torch.Tensor) -> torch.Tenso
 
     heads = apply_linear_blendshape(core.template_bone_heads, core.bone_heads_blendshapes, coeffs)
     tails = apply_linear_blendshape(core.template_bone_tails, core.bone_tails_blendshapes, coeffs)
-    poses = get_bone_poses(heads, tails, core.bone_rolls_rotmat, y_axis=core.y_axis,
-                           degenerate_rotation=core.degenerate_rotation)
+    poses = get_bone_poses(
+        heads, tails, core.bone_rolls_rotmat, y_axis=core.y_axis, degenerate_rotation=core.degenerate_rotation
+    )
     if core.root_identity_orientation:
         poses[:, 0, :3, :3] = torch.eye(3, dtype=poses.dtype, device=poses.device)
     return poses
@@ -150,7 +170,9 @@ class AnnyBody(BodyModel):
                     chain[b] = side + 1
         self.register_buffer("rest_correction", corr, persistent=False)
         self.register_buffer("chain_of_bone", chain, persistent=False)
-        self.register_buffer("chain_roots", bone_of_joint[[r for r, _, _ in REST_CORRECTIONS]].clone(), persistent=False)
+        self.register_buffer(
+            "chain_roots", bone_of_joint[[r for r, _, _ in REST_CORRECTIONS]].clone(), persistent=False
+        )
         # Corrected rest (T-pose) vertices and joints.
         self.register_buffer("v_template_rest", torch.zeros_like(rest_v), persistent=False)
         with torch.no_grad():
@@ -177,8 +199,12 @@ class AnnyBody(BodyModel):
         b[:, 1] = rng.uniform(-0.2, 1.2, n)  # age
         return b
 
-    def _forward_local(self, betas: torch.Tensor, body_pose: torch.Tensor, with_vertices: bool = True,
-                       ) -> tuple[torch.Tensor | None, torch.Tensor]:
+    def _forward_local(
+        self,
+        betas: torch.Tensor,
+        body_pose: torch.Tensor,
+        with_vertices: bool = True,
+    ) -> tuple[torch.Tensor | None, torch.Tensor]:
         core = self._core
         B = betas.shape[0]
         C = self.axes.to(body_pose.dtype)
@@ -194,8 +220,11 @@ class AnnyBody(BodyModel):
         Qc = Q[limb_root.gather(1, self.chain_of_bone[:, None])[:, 0]][None]  # (1, nb, 3, 3)
         is_root = torch.zeros(nb, dtype=torch.bool, device=R.device)
         is_root[self.chain_roots] = True
-        D = torch.where(is_root[None, :, None, None], D @ Qc,
-                        torch.where(in_chain[None, :, None, None], Qc.transpose(-1, -2) @ D @ Qc, D))
+        D = torch.where(
+            is_root[None, :, None, None],
+            D @ Qc,
+            torch.where(in_chain[None, :, None, None], Qc.transpose(-1, -2) @ D @ Qc, D),
+        )
         pose = torch.zeros(B, nb, 4, 4, dtype=R.dtype, device=R.device)
         pose[:, :, :3, :3] = D
         pose[:, :, 3, 3] = 1.0

@@ -17,9 +17,28 @@ from hoi.geometry import axis_angle_to_matrix
 
 #: The 22 SMPL body joints, in SMPL order.
 SMPL_JOINT_NAMES: tuple[str, ...] = (
-    "pelvis", "l_hip", "r_hip", "spine1", "l_knee", "r_knee", "spine2", "l_ankle", "r_ankle", "spine3",
-    "l_foot", "r_foot", "neck", "l_collar", "r_collar", "head", "l_shoulder", "r_shoulder", "l_elbow",
-    "r_elbow", "l_wrist", "r_wrist",
+    "pelvis",
+    "l_hip",
+    "r_hip",
+    "spine1",
+    "l_knee",
+    "r_knee",
+    "spine2",
+    "l_ankle",
+    "r_ankle",
+    "spine3",
+    "l_foot",
+    "r_foot",
+    "neck",
+    "l_collar",
+    "r_collar",
+    "head",
+    "l_shoulder",
+    "r_shoulder",
+    "l_elbow",
+    "r_elbow",
+    "l_wrist",
+    "r_wrist",
 )
 #: Parent of each joint in the SMPL kinematic tree (-1 for the pelvis).
 SMPL_PARENTS: tuple[int, ...] = (-1, 0, 0, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 9, 9, 12, 13, 14, 16, 17, 18, 19)
@@ -35,8 +54,12 @@ PART_RULES: dict[str, dict] = {
     "right_foot": {"joints": ("r_ankle", "r_foot")},
     "head": {"joints": ("head",)},
     "back": {"joints": ("spine1", "spine2", "spine3"), "normal": (0.0, 0.0, -1.0), "min_dot": 0.5},
-    "butt": {"joints": ("pelvis", "l_hip", "r_hip"), "normal": (0.0, 0.0, -1.0), "min_dot": 0.3,
-             "height": (-0.25, 0.05)},
+    "butt": {
+        "joints": ("pelvis", "l_hip", "r_hip"),
+        "normal": (0.0, 0.0, -1.0),
+        "min_dot": 0.3,
+        "height": (-0.25, 0.05),
+    },
     "front": {"joints": ("spine1", "spine2", "spine3"), "normal": (0.0, 0.0, 1.0), "min_dot": 0.5},
     "left_forearm": {"joints": ("l_elbow",)},
     "right_forearm": {"joints": ("r_elbow",)},
@@ -67,8 +90,9 @@ def vertex_normals(vertices: torch.Tensor, faces: torch.Tensor) -> torch.Tensor:
     return torch.nn.functional.normalize(vn, dim=-1)
 
 
-def parts_from_weights(dominant_joint: torch.Tensor, rest_vertices: torch.Tensor, faces: torch.Tensor,
-                       pelvis: torch.Tensor) -> dict[str, torch.Tensor]:
+def parts_from_weights(
+    dominant_joint: torch.Tensor, rest_vertices: torch.Tensor, faces: torch.Tensor, pelvis: torch.Tensor
+) -> dict[str, torch.Tensor]:
     """Per-part vertex index sets from :data:`PART_RULES`.
 
     Args:
@@ -125,8 +149,9 @@ class BodyModel(torch.nn.Module):
             raise ValueError(f"unknown body part {name!r}; valid parts: {sorted(self.parts)}")
         return self.parts[name]
 
-    def forward(self, betas=None, body_pose=None, global_orient=None, transl=None,
-                with_vertices: bool = True) -> BodyOutput:
+    def forward(
+        self, betas=None, body_pose=None, global_orient=None, transl=None, with_vertices: bool = True
+    ) -> BodyOutput:
         """Pose the body.
 
         Args:
@@ -138,19 +163,23 @@ class BodyModel(torch.nn.Module):
         Returns:
             :class:`BodyOutput` with ``vertices (B, V, 3)`` and ``joints (B, 22, 3)``.
         """
-        dtype, device = self.dtype, self.device
+        dtype = self.dtype
         batch = _batch_size(betas, body_pose, global_orient, transl)
         betas = self._checked(betas, (batch, self.num_betas), "betas")
         if body_pose is not None and body_pose.ndim == 2:
-            body_pose = body_pose.reshape(body_pose.shape[0], NUM_BODY_POSE, 3) if body_pose.shape[1] == 63 else body_pose
+            body_pose = (
+                body_pose.reshape(body_pose.shape[0], NUM_BODY_POSE, 3) if body_pose.shape[1] == 63 else body_pose
+            )
         body_pose = self._checked(body_pose, (batch, NUM_BODY_POSE, 3), "body_pose")
         global_orient = self._checked(global_orient, (batch, 3), "global_orient")
         transl = self._checked(transl, (batch, 3), "transl")
         verts, joints = self._forward_local(betas.to(dtype), body_pose.to(dtype), with_vertices)
         R = axis_angle_to_matrix(global_orient.to(dtype))
         shift = transl.to(dtype)[:, None, :]
-        return BodyOutput(vertices=None if verts is None else verts @ R.transpose(1, 2) + shift,
-                          joints=joints @ R.transpose(1, 2) + shift)
+        return BodyOutput(
+            vertices=None if verts is None else verts @ R.transpose(1, 2) + shift,
+            joints=joints @ R.transpose(1, 2) + shift,
+        )
 
     def _checked(self, x, shape: tuple[int, ...], name: str) -> torch.Tensor:
         if x is None:
@@ -171,8 +200,12 @@ class BodyModel(torch.nn.Module):
     def device(self) -> torch.device:
         return self.v_template_rest.device
 
-    def _forward_local(self, betas: torch.Tensor, body_pose: torch.Tensor, with_vertices: bool = True,
-                       ) -> tuple[torch.Tensor | None, torch.Tensor]:
+    def _forward_local(
+        self,
+        betas: torch.Tensor,
+        body_pose: torch.Tensor,
+        with_vertices: bool = True,
+    ) -> tuple[torch.Tensor | None, torch.Tensor]:
         raise NotImplementedError
 
 

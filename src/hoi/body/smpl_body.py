@@ -29,8 +29,10 @@ def load_model_arrays(path: str | os.PathLike) -> dict[str, np.ndarray]:
     """
     path = Path(path)
     if not path.is_file():
-        raise FileNotFoundError(f"SMPL/SMPL-X model file not found: {path} (download it from the SMPL or "
-                                "SMPL-X website after accepting its licence, and set body.model_path)")
+        raise FileNotFoundError(
+            f"SMPL/SMPL-X model file not found: {path} (download it from the SMPL or "
+            "SMPL-X website after accepting its licence, and set body.model_path)"
+        )
     if path.suffix == ".pkl":
         data = safe_load_pickle(path)
         if not isinstance(data, dict):
@@ -81,19 +83,33 @@ class SMPLBody(BodyModel):
             n_shape = min(n_shape, 300)
         if self.num_betas > n_shape:
             raise ValueError(f"{model_path}: num_betas={num_betas} but the model has {n_shape} shape components")
-        common = dict(num_betas=self.num_betas, create_betas=False, create_global_orient=False,
-                      create_body_pose=False, create_transl=False)
+        common = dict(
+            num_betas=self.num_betas,
+            create_betas=False,
+            create_global_orient=False,
+            create_body_pose=False,
+            create_transl=False,
+        )
         if kind == "smpl":
-            self.smpl = smplx.SMPL(model_path=str(Path(model_path).parent), data_struct=smplx.utils.Struct(**arrays),
-                                   **common)
+            self.smpl = smplx.SMPL(
+                model_path=str(Path(model_path).parent), data_struct=smplx.utils.Struct(**arrays), **common
+            )
         else:
             with tempfile.TemporaryDirectory() as tmp:  # hand smplx a pickle-free npz of the safe arrays
                 npz = Path(tmp) / "SMPLX_NEUTRAL.npz"
                 np.savez(npz, **{k: v for k, v in arrays.items() if isinstance(v, np.ndarray) and v.dtype != object})
-                self.smpl = smplx.SMPLX(model_path=str(npz), use_pca=False, create_left_hand_pose=False,
-                                        create_right_hand_pose=False, create_expression=False,
-                                        create_jaw_pose=False, create_leye_pose=False, create_reye_pose=False,
-                                        num_expression_coeffs=10, **common)
+                self.smpl = smplx.SMPLX(
+                    model_path=str(npz),
+                    use_pca=False,
+                    create_left_hand_pose=False,
+                    create_right_hand_pose=False,
+                    create_expression=False,
+                    create_jaw_pose=False,
+                    create_leye_pose=False,
+                    create_reye_pose=False,
+                    num_expression_coeffs=10,
+                    **common,
+                )
         # Only the 22 kinematic body joints are used: skip smplx's extra vertex-picked keypoints (nose, toes...).
         self.smpl.vertex_joint_selector = _KinematicJointsOnly()
         self.register_buffer("faces", torch.as_tensor(np.asarray(arrays["f"], dtype=np.int64)), persistent=False)
@@ -107,11 +123,16 @@ class SMPLBody(BodyModel):
         dominant = np.asarray(arrays["weights"]).argmax(1)
         for _ in range(len(parents)):  # hands/face joints -> their first ancestor among the 22 body joints
             dominant = np.where(dominant >= NUM_JOINTS, parents[dominant], dominant)
-        self.parts = parts_from_weights(torch.as_tensor(dominant), self.v_template_rest, self.faces,
-                                        self.j_template_rest[0])
+        self.parts = parts_from_weights(
+            torch.as_tensor(dominant), self.v_template_rest, self.faces, self.j_template_rest[0]
+        )
 
-    def _forward_local(self, betas: torch.Tensor, body_pose: torch.Tensor, with_vertices: bool = True,
-                       ) -> tuple[torch.Tensor | None, torch.Tensor]:
+    def _forward_local(
+        self,
+        betas: torch.Tensor,
+        body_pose: torch.Tensor,
+        with_vertices: bool = True,
+    ) -> tuple[torch.Tensor | None, torch.Tensor]:
         B = betas.shape[0]
         pose = body_pose.reshape(B, -1)
         if self.kind == "smpl":  # SMPL has 23 body joints: the two hand joints stay at rest
@@ -119,10 +140,17 @@ class SMPLBody(BodyModel):
         extra = {}
         if self.kind == "smplx":
             z = pose.new_zeros(B, 3)
-            extra = dict(jaw_pose=z, leye_pose=z, reye_pose=z, left_hand_pose=pose.new_zeros(B, 45),
-                         right_hand_pose=pose.new_zeros(B, 45), expression=pose.new_zeros(B, 10))
-        out = self.smpl(betas=betas, body_pose=pose, global_orient=pose.new_zeros(B, 3),
-                        transl=pose.new_zeros(B, 3), **extra)
+            extra = dict(
+                jaw_pose=z,
+                leye_pose=z,
+                reye_pose=z,
+                left_hand_pose=pose.new_zeros(B, 45),
+                right_hand_pose=pose.new_zeros(B, 45),
+                expression=pose.new_zeros(B, 10),
+            )
+        out = self.smpl(
+            betas=betas, body_pose=pose, global_orient=pose.new_zeros(B, 3), transl=pose.new_zeros(B, 3), **extra
+        )
         joints = out.joints[:, :NUM_JOINTS]
         pelvis = joints[:, :1]
         return out.vertices - pelvis, joints - pelvis

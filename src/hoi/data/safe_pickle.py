@@ -33,7 +33,9 @@ class _ChumpyArray:
         st = self.state
         if isinstance(st, dict) and "x" in st:
             return np.asarray(st["x"])
-        raise UnsafePickleError("a chumpy object without a stored value 'x' (derived chumpy expressions are not supported)")
+        raise UnsafePickleError(
+            "a chumpy object without a stored value 'x' (derived chumpy expressions are not supported)"
+        )
 
 
 def _allowed() -> dict[tuple[str, str], Any]:
@@ -58,8 +60,21 @@ def _allowed() -> dict[tuple[str, str], Any]:
     for name in ("float64", "float32", "float16", "int64", "int32", "int16", "uint8", "uint32", "bool_"):
         allowed[("numpy", name)] = getattr(np, name)
     for mod in ("builtins", "__builtin__"):
-        for name in ("dict", "list", "tuple", "set", "frozenset", "complex", "slice", "bytearray",
-                     "int", "float", "str", "bool", "object"):
+        for name in (
+            "dict",
+            "list",
+            "tuple",
+            "set",
+            "frozenset",
+            "complex",
+            "slice",
+            "bytearray",
+            "int",
+            "float",
+            "str",
+            "bool",
+            "object",
+        ):
             allowed[(mod, name)] = getattr(builtins, name)
     allowed[("collections", "OrderedDict")] = collections.OrderedDict
     for mod in ("copy_reg", "copyreg"):
@@ -83,8 +98,10 @@ class _RestrictedUnpickler(pickle.Unpickler):
         try:
             return _ALLOWED[(module, name)]
         except KeyError:
-            raise UnsafePickleError(f"refusing to load global {module}.{name}: only numpy arrays, scipy sparse "
-                                    "matrices, chumpy arrays and builtins are allowed") from None
+            raise UnsafePickleError(
+                f"refusing to load global {module}.{name}: only numpy arrays, scipy sparse "
+                "matrices, chumpy arrays and builtins are allowed"
+            ) from None
 
 
 def _to_numpy(obj):

@@ -103,9 +103,11 @@ from __future__ import annotations
 import json
 import os
 import re
-from dataclasses import dataclass, field as dc_field
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from dataclasses import field as dc_field
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -184,13 +186,19 @@ TEST_FIELDS: tuple[Field, ...] = (
 #: Mask file keys: entries for the person and the object, and inside an entry the packed crop, its inclusive
 #: box ``x1, y1, x2, y2`` and its shape ``(h, w)``. An entry may also be a full-image 2-D array.
 MASK_KEYS: dict[str, tuple[str, ...]] = {
-    "person": ("human", "person"), "object": ("object",), "mask": ("mask",), "box": ("mask_box", "box"),
-    "shape": ("mask_shape", "shape"), "image_shape": ("image_shape", "img_shape"),
+    "person": ("human", "person"),
+    "object": ("object",),
+    "mask": ("mask",),
+    "box": ("mask_box", "box"),
+    "shape": ("mask_shape", "shape"),
+    "image_shape": ("image_shape", "img_shape"),
 }
 
 #: Split JSON keys (lists of video ids, or of ``{video}_{hoi}`` / ``{video}_{hoi}_{frame}`` ids).
 SPLIT_KEYS: dict[str, tuple[str, ...]] = {
-    "train": ("train_videos", "train"), "test": ("test_videos", "test"), "test_frames": ("test_frames",),
+    "train": ("train_videos", "train"),
+    "test": ("test_videos", "test"),
+    "test_frames": ("test_frames",),
 }
 
 
@@ -204,8 +212,10 @@ class WildHOILayout:
     mask: str = "{obj}/hoi_mask/{video}/{hoi}/{frame}.pkl"
     image: str = "{obj}/images_temp/{video}/{frame}.jpg"
     split: tuple[str, ...] = ("{obj}/train_test_split.json", "train_test_split.json")
-    test: tuple[str, ...] = ("{obj}/annotation_hoi/test/{video}_{hoi}_{frame}.pkl",
-                             "annotation_hoi/{obj}/test/{video}_{hoi}_{frame}.pkl")
+    test: tuple[str, ...] = (
+        "{obj}/annotation_hoi/test/{video}_{hoi}_{frame}.pkl",
+        "annotation_hoi/{obj}/test/{video}_{hoi}_{frame}.pkl",
+    )
     hoi_kps_fields: tuple[Field, ...] = HOI_KPS_FIELDS
     smplx_fields: tuple[Field, ...] = SMPLX_FIELDS
     object_pose_fields: tuple[Field, ...] = OBJECT_POSE_FIELDS
@@ -257,8 +267,7 @@ def _conform(a: np.ndarray, field: Field, target: tuple, lead: int, where: str, 
         n = int(np.prod(frame)) if frame else 1
         if frame and max(frame) == n:
             return a.reshape(head + (n,))
-        raise ValueError(f"{where}: field {field.name!r} (key {key!r}) has per-frame shape {frame}, "
-                         f"expected a vector")
+        raise ValueError(f"{where}: field {field.name!r} (key {key!r}) has per-frame shape {frame}, expected a vector")
     if field.truncate and len(frame) == len(target) and frame[1:] == target[1:] and frame[0] >= target[0]:
         return a[(slice(None),) * lead + (slice(0, target[0]),)]
     size = int(np.prod(target)) if target else 1
@@ -267,8 +276,10 @@ def _conform(a: np.ndarray, field: Field, target: tuple, lead: int, where: str, 
         return a.reshape(head + target)
     if field.scalar_ok and fsize == 1:
         return np.broadcast_to(a.reshape(head + (1,) * len(target)), head + target).copy()
-    raise ValueError(f"{where}: field {field.name!r} (key {key!r}) has per-frame shape {frame}, expected "
-                     f"{target}" + (" or longer on the first axis" if field.truncate else ""))
+    raise ValueError(
+        f"{where}: field {field.name!r} (key {key!r}) has per-frame shape {frame}, expected "
+        f"{target}" + (" or longer on the first axis" if field.truncate else "")
+    )
 
 
 def _as_float(value, field: Field, where: str, key: str, frame=None) -> np.ndarray:
@@ -278,8 +289,9 @@ def _as_float(value, field: Field, where: str, key: str, frame=None) -> np.ndarr
         return np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError) as e:
         at = f" (frame {frame})" if frame is not None else ""
-        raise ValueError(f"{where}: field {field.name!r} (key {key!r}){at} is not numeric "
-                         f"({type(value).__name__}: {e})") from None
+        raise ValueError(
+            f"{where}: field {field.name!r} (key {key!r}){at} is not numeric ({type(value).__name__}: {e})"
+        ) from None
 
 
 def _check_finite(a: np.ndarray, field: Field, where: str, key: str, frame_ids: Sequence) -> None:
@@ -288,8 +300,7 @@ def _check_finite(a: np.ndarray, field: Field, where: str, key: str, frame_ids: 
     bad = ~np.isfinite(a.reshape(len(a), -1)).all(1)
     if bad.any():
         frames = [frame_ids[i] for i in np.flatnonzero(bad)[:5]]
-        raise ValueError(f"{where}: field {field.name!r} (key {key!r}) holds NaN or infinite values "
-                         f"(frames {frames})")
+        raise ValueError(f"{where}: field {field.name!r} (key {key!r}) holds NaN or infinite values (frames {frames})")
 
 
 class _Frames:
@@ -347,8 +358,9 @@ class _Frames:
                 fid = self.raw_ids[i] if self.raw_ids is not None else i
                 if key is None:
                     if field.required:
-                        raise ValueError(f"{self.where}: missing field {field.name!r} (frame {fid}; looked for "
-                                         f"keys {field.keys})")
+                        raise ValueError(
+                            f"{self.where}: missing field {field.name!r} (frame {fid}; looked for keys {field.keys})"
+                        )
                     out.append(np.full(target, field.default, dtype=np.float64))
                     continue
                 used = key
@@ -369,8 +381,10 @@ class _Frames:
                 return np.full((n,) + target, field.default, dtype=np.float64)
             a = _as_float(value, field, self.where, key)
             if a.ndim == 0 or a.shape[0] != len(self):
-                raise ValueError(f"{self.where}: field {field.name!r} (key {key!r}) has shape {a.shape}, expected "
-                                 f"{len(self)} frames on its first axis")
+                raise ValueError(
+                    f"{self.where}: field {field.name!r} (key {key!r}) has shape {a.shape}, expected "
+                    f"{len(self)} frames on its first axis"
+                )
             arr = _conform(a, field, target, 1, self.where, key)
             if rows is not None:
                 arr = arr[np.asarray(rows, dtype=np.int64)]
@@ -382,8 +396,10 @@ class _Frames:
         """Row index of each of ``frame_ids`` (by id, else by position when lengths match)."""
         if self.ids is None:
             if len(self) != len(frame_ids):
-                raise ValueError(f"{self.where}: {len(self)} frames without frame ids, but {other} has "
-                                 f"{len(frame_ids)}; cannot align them")
+                raise ValueError(
+                    f"{self.where}: {len(self)} frames without frame ids, but {other} has "
+                    f"{len(frame_ids)}; cannot align them"
+                )
             return list(range(len(frame_ids)))
         pos = {f: i for i, f in enumerate(self.ids)}
         missing = [f for f in frame_ids if f not in pos]
@@ -475,8 +491,9 @@ def _load_split(root: Path, obj: str, layout: WildHOILayout) -> _Split:
         data = data[obj]
     keys = layout.split_keys
     if not isinstance(data, dict) or not any(k in data for ks in keys.values() for k in ks):
-        raise ValueError(f"{path}: no split for {obj!r} (expected keys {keys['train'] + keys['test']}, "
-                         f"optionally under {obj!r})")
+        raise ValueError(
+            f"{path}: no split for {obj!r} (expected keys {keys['train'] + keys['test']}, optionally under {obj!r})"
+        )
 
     def ids(kind):
         k, v = _lookup(data, keys[kind])
@@ -523,8 +540,9 @@ def _track_of(root: Path, obj: str, video_id: str, layout: WildHOILayout) -> tup
     for video, hoi in _scan_tracks(root, obj, layout):
         if f"{video}_{hoi}" == video_id:
             return video, hoi
-    raise FileNotFoundError(f"{root}: no WildHOI keypoint file for video id {video_id!r} "
-                            f"(pattern {layout.hoi_kps.replace('{obj}', obj)})")
+    raise FileNotFoundError(
+        f"{root}: no WildHOI keypoint file for video id {video_id!r} (pattern {layout.hoi_kps.replace('{obj}', obj)})"
+    )
 
 
 def _load(path: Path):
@@ -597,7 +615,7 @@ def _paste(e, H: int, W: int) -> bytes:
     ys, xs = max(0, y1), max(0, x1)
     ye, xe = min(H, y1 + crop.shape[0]), min(W, x1 + crop.shape[1])
     if ye > ys and xe > xs:
-        canvas[ys:ye, xs:xe] = crop[ys - y1:ye - y1, xs - x1:xe - x1]
+        canvas[ys:ye, xs:xe] = crop[ys - y1 : ye - y1, xs - x1 : xe - x1]
     return pack_mask(canvas)
 
 
@@ -616,9 +634,13 @@ def _image_size(path: Path) -> tuple[int, int] | None:
 # ---------------------------------------------------------------------------------------------- reading
 
 
-def read_wildhoi_video(root: str | os.PathLike, category: str, video_id: str,
-                       layout: WildHOILayout = DEFAULT_LAYOUT, split: str | None = None,
-                       ) -> tuple[dict[str, Any], dict[str, Any]]:
+def read_wildhoi_video(
+    root: str | os.PathLike,
+    category: str,
+    video_id: str,
+    layout: WildHOILayout = DEFAULT_LAYOUT,
+    split: str | None = None,
+) -> tuple[dict[str, Any], dict[str, Any]]:
     """The annotation columns and table metadata of one track ``video_id = f"{video}_{hoi}"``.
 
     Args:
@@ -681,8 +703,9 @@ def read_wildhoi_video(root: str | os.PathLike, category: str, video_id: str,
     R_obj = op.get(ofields["rotmat"], rows=op_rows)
     t_obj = op.get(ofields["trans"], rows=op_rows)
     success = op.get(ofields["success"], rows=op_rows)
-    _check_rotations(R_obj, "rotmat", str(op_path), layout.rotation_atol, [op.raw_ids[i] if op.raw_ids else i
-                                                                           for i in op_rows])
+    _check_rotations(
+        R_obj, "rotmat", str(op_path), layout.rotation_atol, [op.raw_ids[i] if op.raw_ids else i for i in op_rows]
+    )
     R_rel = cam_R.transpose(0, 2, 1) @ R_obj
     t_rel = np.einsum("tji,tj->ti", cam_R, t_obj - cam_T)
     obj_scale = np.ones(n)
@@ -707,12 +730,15 @@ def read_wildhoi_video(root: str | os.PathLike, category: str, video_id: str,
             ta = _Frames([rec], str(path), (), need_ids=False)
             vals = {name: ta.get(f)[0] for name, f in tfields.items()}
             if vals["betas"].shape != betas.shape[1:]:
-                raise ValueError(f"{path}: field 'betas' has {vals['betas'].shape[0]} values, {sx_path} has "
-                                 f"{betas.shape[1]}")
+                raise ValueError(
+                    f"{path}: field 'betas' has {vals['betas'].shape[0]} values, {sx_path} has {betas.shape[1]}"
+                )
             for name, ref in (("focal", focal[i]), ("princpt", princpt[i])):
                 if not np.allclose(vals[name], ref, rtol=layout.intrinsics_rtol, atol=1e-2):
-                    raise ValueError(f"{path}: field {name!r} {vals[name].tolist()} disagrees with {kp_path} "
-                                     f"({ref.tolist()}) for frame {fr}")
+                    raise ValueError(
+                        f"{path}: field {name!r} {vals[name].tolist()} disagrees with {kp_path} "
+                        f"({ref.tolist()}) for frame {fr}"
+                    )
             _check_rotations(vals["obj_R"][None], "obj_R", str(path), layout.rotation_atol, [fr])
             betas[i], body_pose[i] = vals["betas"], vals["body_pose"]
             R_rel[i], t_rel[i], obj_scale[i] = vals["obj_R"], vals["obj_t"], vals["obj_scale"]
@@ -741,8 +767,12 @@ def read_wildhoi_video(root: str | os.PathLike, category: str, video_id: str,
             reasons.append("")
             kept[i] = True
     kp_finite = np.isfinite(hoi_kps_2d).all(-1)  # (n, 22 + K); non-finite keypoints get NaN rays
-    x25d = pixels_to_25d(torch.from_numpy(np.where(kp_finite[..., None], hoi_kps_2d, 0.0)), torch.from_numpy(K),
-                         torch.from_numpy(cam_R), torch.from_numpy(cam_T)).numpy()
+    x25d = pixels_to_25d(
+        torch.from_numpy(np.where(kp_finite[..., None], hoi_kps_2d, 0.0)),
+        torch.from_numpy(K),
+        torch.from_numpy(cam_R),
+        torch.from_numpy(cam_T),
+    ).numpy()
     x25d[:, :-1][~kp_finite] = np.nan
 
     # --- masks, boxes, image size
@@ -774,8 +804,10 @@ def read_wildhoi_video(root: str | os.PathLike, category: str, video_id: str,
             boxes = np.stack([pb, ob])
             ext = np.nanmax(boxes[:, 2:], 0) if np.isfinite(boxes).any() else np.zeros(2)
             ext = np.nan_to_num(ext)
-            size = (max(1, int(round(2 * princpt[i, 0])), int(ext[0])),
-                    max(1, int(round(2 * princpt[i, 1])), int(ext[1])))
+            size = (
+                max(1, int(round(2 * princpt[i, 0])), int(ext[0])),
+                max(1, int(round(2 * princpt[i, 1])), int(ext[1])),
+            )
             src = "2*princpt"
         sources.add(src)
         width[i], height[i] = size
@@ -784,25 +816,50 @@ def read_wildhoi_video(root: str | os.PathLike, category: str, video_id: str,
         object_mask[i] = _paste(entries["object"], size[1], size[0])
 
     cols = {
-        "video": [video_id] * n, "frame_id": np.asarray(frame_ids, np.int64),
-        "timestamp": np.asarray(frame_ids, np.float64) / layout.fps, "split": [split] * n,
-        "kept": kept, "drop_reason": reasons, "width": width, "height": height,
-        "person_box": person_box, "object_box": object_box, "box_iou": box_iou(person_box, object_box),
-        "person_mask": person_mask, "object_mask": object_mask,
-        "keypoints": smpl_kps.copy(), "keypoint_conf": np.isfinite(smpl_kps).all(-1).astype(np.float64),
-        "betas": betas, "body_pose": body_pose, "cam_R": cam_R, "cam_T": cam_T, "K": K,
-        "obj_R": R_rel, "obj_t": t_rel, "obj_scale": obj_scale, "obj_articulation": articulation,
-        "hoi_kps_2d": hoi_kps_2d, "x25d": x25d,
-        "body_residual_px": np.full(n, np.nan), "body_residual_px_init": np.full(n, np.nan),
+        "video": [video_id] * n,
+        "frame_id": np.asarray(frame_ids, np.int64),
+        "timestamp": np.asarray(frame_ids, np.float64) / layout.fps,
+        "split": [split] * n,
+        "kept": kept,
+        "drop_reason": reasons,
+        "width": width,
+        "height": height,
+        "person_box": person_box,
+        "object_box": object_box,
+        "box_iou": box_iou(person_box, object_box),
+        "person_mask": person_mask,
+        "object_mask": object_mask,
+        "keypoints": smpl_kps.copy(),
+        "keypoint_conf": np.isfinite(smpl_kps).all(-1).astype(np.float64),
+        "betas": betas,
+        "body_pose": body_pose,
+        "cam_R": cam_R,
+        "cam_T": cam_T,
+        "K": K,
+        "obj_R": R_rel,
+        "obj_t": t_rel,
+        "obj_scale": obj_scale,
+        "obj_articulation": articulation,
+        "hoi_kps_2d": hoi_kps_2d,
+        "x25d": x25d,
+        "body_residual_px": np.full(n, np.nan),
+        "body_residual_px_init": np.full(n, np.nan),
         "object_residual_px": np.full(n, np.nan),
     }
     missing = set(REQUIRED_COLUMNS) - set(cols)
     assert not missing, missing
     meta = {
-        "category": category, "video": video_id, "split": split, "source": "wildhoi", "body": "smplx",
+        "category": category,
+        "video": video_id,
+        "split": split,
+        "source": "wildhoi",
+        "body": "smplx",
         "keypoint_names": [f"joint:{j}" for j in SMPL_JOINT_NAMES] + list(template.keypoint_names),
-        "wildhoi_video": video, "wildhoi_hoi": hoi, "wildhoi_object": obj,
-        "articulation_names": art_names, "fps": layout.fps,
+        "wildhoi_video": video,
+        "wildhoi_hoi": hoi,
+        "wildhoi_object": obj,
+        "articulation_names": art_names,
+        "fps": layout.fps,
         "image_size_source": sorted(sources),
         "test_annotated_frames": [int(f) for f, a in zip(frame_ids, annotated) if a],
         "template_align": "given" if align is not None else "identity (unverified)",
@@ -810,15 +867,26 @@ def read_wildhoi_video(root: str | os.PathLike, category: str, video_id: str,
     return cols, meta
 
 
-def read_wildhoi_category(root: str | os.PathLike, category: str, layout: WildHOILayout = DEFAULT_LAYOUT,
-                          ) -> dict[str, dict[str, Any]]:
+def read_wildhoi_category(
+    root: str | os.PathLike,
+    category: str,
+    layout: WildHOILayout = DEFAULT_LAYOUT,
+) -> dict[str, dict[str, Any]]:
     """``{video_id: columns}`` for every track of the category that the split lists (see module docstring)."""
-    return {vid: read_wildhoi_video(root, category, vid, layout, split=s)[0]
-            for vid, s in wildhoi_videos(root, category, layout).items()}
+    return {
+        vid: read_wildhoi_video(root, category, vid, layout, split=s)[0]
+        for vid, s in wildhoi_videos(root, category, layout).items()
+    }
 
 
-def write_wildhoi_video(root: str | os.PathLike, category: str, video_id: str, out_path: str | os.PathLike,
-                        layout: WildHOILayout = DEFAULT_LAYOUT, split: str | None = None) -> Path:
+def write_wildhoi_video(
+    root: str | os.PathLike,
+    category: str,
+    video_id: str,
+    out_path: str | os.PathLike,
+    layout: WildHOILayout = DEFAULT_LAYOUT,
+    split: str | None = None,
+) -> Path:
     """Convert one track and write its annotation table (atomically) to ``out_path``."""
     from hoi.annotate.table import SCHEMA, VERSION
     from hoi.io import write_table
@@ -830,8 +898,9 @@ def write_wildhoi_video(root: str | os.PathLike, category: str, video_id: str, o
     return out_path
 
 
-def convert_wildhoi(root: str | os.PathLike, category: str, out_dir: str | os.PathLike,
-                    layout: WildHOILayout = DEFAULT_LAYOUT) -> list[Path]:
+def convert_wildhoi(
+    root: str | os.PathLike, category: str, out_dir: str | os.PathLike, layout: WildHOILayout = DEFAULT_LAYOUT
+) -> list[Path]:
     """Write ``{out_dir}/annotations/{category}/{video_id}.parquet`` for every listed track; returns the paths.
 
     ``out_dir`` is the results root. Nothing is written when any track fails validation (all are read first).
@@ -851,7 +920,20 @@ def convert_wildhoi(root: str | os.PathLike, category: str, out_dir: str | os.Pa
 
 
 __all__ = [
-    "DEFAULT_LAYOUT", "Field", "HOI_KPS_FIELDS", "MASK_KEYS", "OBJECT_POSE_FIELDS", "RELEASE_NAMES", "SMPLX_FIELDS",
-    "SPLIT_KEYS", "TEST_FIELDS", "WildHOILayout", "convert_wildhoi", "read_wildhoi_category", "read_wildhoi_video",
-    "release_name", "wildhoi_videos", "write_wildhoi_video",
+    "DEFAULT_LAYOUT",
+    "Field",
+    "HOI_KPS_FIELDS",
+    "MASK_KEYS",
+    "OBJECT_POSE_FIELDS",
+    "RELEASE_NAMES",
+    "SMPLX_FIELDS",
+    "SPLIT_KEYS",
+    "TEST_FIELDS",
+    "WildHOILayout",
+    "convert_wildhoi",
+    "read_wildhoi_category",
+    "read_wildhoi_video",
+    "release_name",
+    "wildhoi_videos",
+    "write_wildhoi_video",
 ]

@@ -12,5 +12,13 @@ one code path: :class:`FitSettings` values.
 from hoi.fit.optimize import FitInputs, FitResult, FitSettings, fit_frames, relative_object_pose
 from hoi.fit.stage import category_fit, load_fit_inputs, read_fit_table
 
-__all__ = ["FitInputs", "FitResult", "FitSettings", "category_fit", "fit_frames", "load_fit_inputs",
-           "read_fit_table", "relative_object_pose"]
+__all__ = [
+    "FitInputs",
+    "FitResult",
+    "FitSettings",
+    "category_fit",
+    "fit_frames",
+    "load_fit_inputs",
+    "read_fit_table",
+    "relative_object_pose",
+]

@@ -63,9 +63,19 @@ def true_item_nll(flow, features: torch.Tensor | None, layouts: torch.Tensor, ce
         return -flow.log_prob(items[:, None], features=features)[:, 0]
 
 
-def prior_landscape(flow, features: torch.Tensor | None, layouts: torch.Tensor, n_body: int,
-                    test_centres: torch.Tensor, offsets, virtual_cameras: int = 8, seed: int = 0,
-                    reduction: str = "per_dim", camera_steps: int = 0, lr: float = 0.02) -> np.ndarray:
+def prior_landscape(
+    flow,
+    features: torch.Tensor | None,
+    layouts: torch.Tensor,
+    n_body: int,
+    test_centres: torch.Tensor,
+    offsets,
+    virtual_cameras: int = 8,
+    seed: int = 0,
+    reduction: str = "per_dim",
+    camera_steps: int = 0,
+    lr: float = 0.02,
+) -> np.ndarray:
     """``L_prior`` (unweighted, ``reduction`` as in :func:`hoi.fit.losses.prior_loss`) along the ambiguous ray.
 
     The ``m`` virtual cameras are drawn from the flow for each frame (as the fit draws them, same seed); with
@@ -120,7 +130,7 @@ def landscape_figure(offsets, curves: dict, path, title: str = "") -> None:
             if flow != panel:
                 continue
             c = np.asarray(c, dtype=np.float64)
-            rel = c - c[:, i0:i0 + 1]
+            rel = c - c[:, i0 : i0 + 1]
             q1, med, q3 = np.percentile(rel, [25, 50, 75], axis=0)
             ax.plot(x, med, label=label)
             ax.fill_between(x, q1, q3, alpha=0.2)
@@ -137,10 +147,22 @@ def landscape_figure(offsets, curves: dict, path, title: str = "") -> None:
     plt.close(fig)
 
 
-def category_prior_diagnosis(category: str, flows: dict, annotation_paths, detections_path, frames_dir, truth_path,
-                             out_json, out_png, offsets_cm=(-50, 50, 10), virtual_cameras: int = 8,
-                             reduction: str = "per_dim", camera_steps: int = 30, lr: float = 0.02,
-                             seed: int = 0) -> dict:
+def category_prior_diagnosis(
+    category: str,
+    flows: dict,
+    annotation_paths,
+    detections_path,
+    frames_dir,
+    truth_path,
+    out_json,
+    out_png,
+    offsets_cm=(-50, 50, 10),
+    virtual_cameras: int = 8,
+    reduction: str = "per_dim",
+    camera_steps: int = 30,
+    lr: float = 0.02,
+    seed: int = 0,
+) -> dict:
     """The two direct measures of each flow on a category's test frames (synthetic world: needs the truth).
 
     Args:
@@ -176,11 +198,14 @@ def category_prior_diagnosis(category: str, flows: dict, annotation_paths, detec
             add_truth(inp, category, truth_path, archetype=True)
         feats = condition_features(flow, inp)
         nll = true_item_nll(flow, feats, X, C).numpy()
-        rec = {"frames": len(inp), "true_item_nll_mean": float(nll.mean()), "true_item_nll_median": float(np.median(nll)),
-               "condition": flow.config.condition}
+        rec = {
+            "frames": len(inp),
+            "true_item_nll_mean": float(nll.mean()),
+            "true_item_nll_median": float(np.median(nll)),
+            "condition": flow.config.condition,
+        }
         for steps, tag in ((0, "fixed"), (camera_steps, "optimised")):
-            c = prior_landscape(flow, feats, X, N_BODY_JOINTS, C, offsets, virtual_cameras, seed,
-                                reduction, steps, lr)
+            c = prior_landscape(flow, feats, X, N_BODY_JOINTS, C, offsets, virtual_cameras, seed, reduction, steps, lr)
             curves[(label, f"cameras {tag}")] = c
             argmin = 100 * offsets[np.argmin(c, 1)]
             rec[f"landscape_{tag}"] = {

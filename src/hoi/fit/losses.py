@@ -38,8 +38,9 @@ def joint_loss(joints_cam: torch.Tensor, K: torch.Tensor, keypoints: torch.Tenso
     return (conf * r2).sum(-1) / conf.sum(-1).clamp_min(1e-9)
 
 
-def correspondence_loss(obj_points_cam: torch.Tensor, K: torch.Tensor, pixels: torch.Tensor, weights: torch.Tensor,
-                        trim: float = 0.02) -> torch.Tensor:
+def correspondence_loss(
+    obj_points_cam: torch.Tensor, K: torch.Tensor, pixels: torch.Tensor, weights: torch.Tensor, trim: float = 0.02
+) -> torch.Tensor:
     """L_coor: squared reprojection error (px²) of correspondence-map pixels, the worst ``trim`` share dropped.
 
     Args:
@@ -64,8 +65,14 @@ def correspondence_loss(obj_points_cam: torch.Tensor, K: torch.Tensor, pixels: t
     return per_alt.min(-1).values
 
 
-def norm_loss(body_pose: torch.Tensor, init_body_pose: torch.Tensor, betas: torch.Tensor, init_betas: torch.Tensor,
-              pose_weight: float = 1.0, shape_weight: float = 1.0) -> torch.Tensor:
+def norm_loss(
+    body_pose: torch.Tensor,
+    init_body_pose: torch.Tensor,
+    betas: torch.Tensor,
+    init_betas: torch.Tensor,
+    pose_weight: float = 1.0,
+    shape_weight: float = 1.0,
+) -> torch.Tensor:
     """L_norm: the body's pose and shape kept near the estimate (sums of squares, radians and shape units).
 
     The object's scale term ``(s - 1)^2`` is separate (``lambda_scale``, the authors' ``ObjectScaleLoss``).
@@ -88,8 +95,9 @@ PRIOR_REDUCTIONS = ("per_dim", "full")
 CONTACT_FORMS = ("paper", "normalised")
 
 
-def prior_loss(flow, features: torch.Tensor | None, keypoints_3d: torch.Tensor, cameras: torch.Tensor,
-               reduction: str = "per_dim") -> torch.Tensor:
+def prior_loss(
+    flow, features: torch.Tensor | None, keypoints_3d: torch.Tensor, cameras: torch.Tensor, reduction: str = "per_dim"
+) -> torch.Tensor:
     """L_prior: mean over the ``m`` virtual cameras of ``-log p(X_2.5D | I)`` (nats).
 
     The paper writes ``-sum_i log p(X_2.5D^(i) | I)`` over the views; the authors' code takes the mean over the
@@ -118,8 +126,13 @@ def prior_loss(flow, features: torch.Tensor | None, keypoints_3d: torch.Tensor, 
     return nll / x.shape[-1] if reduction == "per_dim" else nll
 
 
-def contact_loss(body_points: torch.Tensor, body_weights: torch.Tensor, obj_points: torch.Tensor,
-                 obj_weights: torch.Tensor, form: str = "paper") -> torch.Tensor:
+def contact_loss(
+    body_points: torch.Tensor,
+    body_weights: torch.Tensor,
+    obj_points: torch.Tensor,
+    obj_weights: torch.Tensor,
+    form: str = "paper",
+) -> torch.Tensor:
     """L_contact between the body's and the object's contact candidates (metres).
 
     ``paper``: ``(1/|C_h|) sum_i min_j w_ij d_ij + (1/|C_o|) sum_j min_i w_ij d_ij`` with ``w_ij = a_i b_j``
@@ -170,8 +183,9 @@ def coarse_interaction_loss(body_vertices: torch.Tensor, obj_vertices: torch.Ten
     return d * overlap
 
 
-def fine_interaction_loss(body_vertices: torch.Tensor, obj_vertices: torch.Tensor, pairs, threshold: float
-                          ) -> torch.Tensor:
+def fine_interaction_loss(
+    body_vertices: torch.Tensor, obj_vertices: torch.Tensor, pairs, threshold: float
+) -> torch.Tensor:
     """PHOSA's fine interaction: for each (body part, object part) pair whose centroids are closer than
     ``threshold`` metres, the distance between the centroids (summed over pairs).
 
@@ -210,8 +224,9 @@ def splat_depth(points_cam: torch.Tensor, K: torch.Tensor, width: int, height: i
     return out[:, : h * w].reshape(B, h, w)
 
 
-def ordinal_depth_loss(body_depth: torch.Tensor, obj_depth: torch.Tensor, person_mask: torch.Tensor,
-                       object_mask: torch.Tensor) -> torch.Tensor:
+def ordinal_depth_loss(
+    body_depth: torch.Tensor, obj_depth: torch.Tensor, person_mask: torch.Tensor, object_mask: torch.Tensor
+) -> torch.Tensor:
     """PHOSA's ordinal depth loss: where both meshes cover a cell, the segmentation says which is in front;
     ``log(1 + exp(D_front - D_back))`` penalises the wrong order (mean over such cells).
 

@@ -32,8 +32,9 @@ from __future__ import annotations
 import logging
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field, fields
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 import torch
@@ -96,7 +97,7 @@ class FitSettings:
             raise ValueError(f"fit: virtual_cameras must be >= 1, got {self.virtual_cameras}")
 
     @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> "FitSettings":
+    def from_dict(cls, d: dict[str, Any]) -> FitSettings:
         return dataclass_from_dict(cls, d, "fit settings")
 
     @property
@@ -109,8 +110,9 @@ class FitSettings:
 
     @property
     def needs_vertices(self) -> bool:
-        return self.uses_contact or (self.interaction == "phosa" and
-                                     (self.lambda_coarse > 0 or self.lambda_fine > 0 or self.lambda_depth > 0))
+        return self.uses_contact or (
+            self.interaction == "phosa" and (self.lambda_coarse > 0 or self.lambda_fine > 0 or self.lambda_depth > 0)
+        )
 
 
 @dataclass
@@ -161,15 +163,35 @@ class FitInputs:
 
     def __post_init__(self):
         B = len(self.frame_id)
-        shapes = {"K": (B, 4), "keypoints": (B, 22, 2), "keypoint_conf": (B, 22), "init_body_pose": (B, 21, 3),
-                  "init_cam_R": (B, 3, 3), "init_cam_T": (B, 3), "init_obj_R": (B, 3, 3), "init_obj_t": (B, 3),
-                  "person_mask": (B, self.height, self.width), "object_mask": (B, self.height, self.width)}
+        shapes = {
+            "K": (B, 4),
+            "keypoints": (B, 22, 2),
+            "keypoint_conf": (B, 22),
+            "init_body_pose": (B, 21, 3),
+            "init_cam_R": (B, 3, 3),
+            "init_cam_T": (B, 3),
+            "init_obj_R": (B, 3, 3),
+            "init_obj_t": (B, 3),
+            "person_mask": (B, self.height, self.width),
+            "object_mask": (B, self.height, self.width),
+        }
         for name, shape in shapes.items():
             a = np.asarray(getattr(self, name))
             if a.shape != shape:
                 raise ValueError(f"FitInputs.{name} must have shape {shape}, got {a.shape}")
-        for name in ("K", "keypoint_conf", "init_betas", "init_body_pose", "init_cam_R", "init_cam_T", "init_obj_R",
-                     "init_obj_t", "corr_pixels", "corr_coords", "corr_weights"):
+        for name in (
+            "K",
+            "keypoint_conf",
+            "init_betas",
+            "init_body_pose",
+            "init_cam_R",
+            "init_cam_T",
+            "init_obj_R",
+            "init_obj_t",
+            "corr_pixels",
+            "corr_coords",
+            "corr_weights",
+        ):
             if not np.isfinite(np.asarray(getattr(self, name), dtype=np.float64)).all():
                 raise ValueError(f"FitInputs.{name} holds NaN or infinite values")
         if (np.asarray(self.init_cam_T)[:, 2] <= 0).any() or (np.asarray(self.init_obj_t)[:, 2] <= 0).any():
@@ -259,8 +281,9 @@ def _pool_mask(mask: np.ndarray, stride: int) -> torch.Tensor:
 class Objective:
     """The fitting objective of one method for ``B`` frames; :meth:`__call__` returns per-term ``(B,)`` losses."""
 
-    def __init__(self, inp: FitInputs, body, template, settings: FitSettings, flow=None, features=None,
-                 phosa_pairs=None):
+    def __init__(
+        self, inp: FitInputs, body, template, settings: FitSettings, flow=None, features=None, phosa_pairs=None
+    ):
         self.inp, self.body, self.template, self.cfg = inp, body, template, settings
         dt = body.dtype
         t = lambda a: torch.as_tensor(np.array(a), dtype=dt)  # noqa: E731
@@ -289,8 +312,10 @@ class Objective:
 
     def object_terms(self, st) -> dict[str, torch.Tensor]:
         c = self.cfg
-        pts = st["s"][:, None, None, None] * self.corr_alts @ st["R_c"][:, None].transpose(-1, -2) \
+        pts = (
+            st["s"][:, None, None, None] * self.corr_alts @ st["R_c"][:, None].transpose(-1, -2)
             + st["t_c"][:, None, None]
+        )
         return {"coor": c.lambda_coor * L.correspondence_loss(pts, self.K, self.corr_px, self.corr_w, c.trim)}
 
     def _body(self, params: _Params, phase: int):
@@ -315,15 +340,17 @@ class Objective:
         if phase == 3:
             joints_cam = out.joints @ st["cam_R"].transpose(1, 2) + st["cam_T"][:, None]
             terms["J"] = c.lambda_j * L.joint_loss(joints_cam, self.K, self.kp, self.conf)
-            terms["norm"] = c.lambda_norm * L.norm_loss(params.body_pose, self.init_pose, params.betas,
-                                                        self.init_betas, c.pose_weight, c.shape_weight)
+            terms["norm"] = c.lambda_norm * L.norm_loss(
+                params.body_pose, self.init_pose, params.betas, self.init_betas, c.pose_weight, c.shape_weight
+            )
         X = torch.cat([out.joints, posed_object(self.kp_obj, st)], 1)  # the keypoint layout, body frame
         if c.interaction == "oracle" and c.lambda_layout > 0:
             # the mean squared distance (m^2) of the fitted keypoints to the true layout
             terms["layout"] = c.lambda_layout * ((X - self.target_layout) ** 2).sum(-1).mean(-1)
         if c.uses_prior:
-            terms["prior"] = c.lambda_prior * L.prior_loss(self.flow, self.features, X, params.cameras,
-                                                           c.prior_reduction)
+            terms["prior"] = c.lambda_prior * L.prior_loss(
+                self.flow, self.features, X, params.cameras, c.prior_reduction
+            )
         if need_v:
             vb = out.vertices
             vo = posed_object(self.obj_verts, st)
@@ -345,8 +372,16 @@ class Objective:
         return terms
 
 
-def _run(params: _Params, objective: Objective, phase: int, steps: int, lr: float, history: list,
-         progress: Callable | None, step0: int) -> None:
+def _run(
+    params: _Params,
+    objective: Objective,
+    phase: int,
+    steps: int,
+    lr: float,
+    history: list,
+    progress: Callable | None,
+    step0: int,
+) -> None:
     if steps == 0:
         return
     if phase == 1:
@@ -375,8 +410,12 @@ def _run(params: _Params, objective: Objective, phase: int, steps: int, lr: floa
         sched.step()
         step = step0 + k + 1
         if k == steps - 1 or step % max(1, objective.cfg.log_every) == 0:
-            rec = {"step": step, "phase": phase, "loss": float(total.detach()) / len(params.log_zb),
-                   **{f"loss_{n}": float(v.detach().mean()) for n, v in terms.items()}}
+            rec = {
+                "step": step,
+                "phase": phase,
+                "loss": float(total.detach()) / len(params.log_zb),
+                **{f"loss_{n}": float(v.detach().mean()) for n, v in terms.items()},
+            }
             history.append(rec)
             if progress is not None:
                 progress(rec)
@@ -390,9 +429,18 @@ def top_candidates(idx: np.ndarray, w: np.ndarray, n_max: int) -> tuple[np.ndarr
     return idx[keep], w[keep]
 
 
-def contact_candidates_for(inp: FitInputs, body_vertices: np.ndarray, obj_vertices: np.ndarray, cam_R, cam_T,
-                           body_faces, obj_faces, mean_map, eta: float, max_candidates: int | None = None
-                           ) -> tuple[list, list, list, list, np.ndarray]:
+def contact_candidates_for(
+    inp: FitInputs,
+    body_vertices: np.ndarray,
+    obj_vertices: np.ndarray,
+    cam_R,
+    cam_T,
+    body_faces,
+    obj_faces,
+    mean_map,
+    eta: float,
+    max_candidates: int | None = None,
+) -> tuple[list, list, list, list, np.ndarray]:
     """Per-frame contact candidates ``C_h``, ``C_o`` (paper): the frame's occlusion map, computed from the current
     meshes and the detected masks, times the category's mean map, above ``eta``; with ``max_candidates``, only
     that many of each side, those of largest weight (a CPU budget: the loss costs ``|C_h| x |C_o|`` distances per
@@ -409,9 +457,19 @@ def contact_candidates_for(inp: FitInputs, body_vertices: np.ndarray, obj_vertic
     from hoi.occlusion.contact import contact_candidates
     from hoi.occlusion.video import occlusion_for_frames
 
-    occ = occlusion_for_frames(body_vertices, body_faces, obj_vertices, obj_faces, inp.K, inp.width, inp.height,
-                               [pack_mask(m) for m in inp.person_mask], [pack_mask(m) for m in inp.object_mask],
-                               cam_R=cam_R, cam_T=cam_T)
+    occ = occlusion_for_frames(
+        body_vertices,
+        body_faces,
+        obj_vertices,
+        obj_faces,
+        inp.K,
+        inp.width,
+        inp.height,
+        [pack_mask(m) for m in inp.person_mask],
+        [pack_mask(m) for m in inp.object_mask],
+        cam_R=cam_R,
+        cam_T=cam_T,
+    )
     cb, co = occ.unpacked()
     out = ([], [], [], [])
     counts = np.zeros((len(inp), 2), np.int64)
@@ -433,9 +491,15 @@ def initial_estimate(inp: FitInputs, dtype: torch.dtype = torch.float64) -> dict
     with torch.no_grad():
         st = _Params(inp, dtype).state()
     npy = lambda x: x.detach().double().numpy()  # noqa: E731
-    return {"betas": np.asarray(inp.init_betas, np.float64), "body_pose": np.asarray(inp.init_body_pose, np.float64),
-            "cam_R": npy(st["cam_R"]), "cam_T": npy(st["cam_T"]), "obj_R": npy(st["R_rel"]), "obj_t": npy(st["t_rel"]),
-            "obj_scale": npy(st["s"])}
+    return {
+        "betas": np.asarray(inp.init_betas, np.float64),
+        "body_pose": np.asarray(inp.init_body_pose, np.float64),
+        "cam_R": npy(st["cam_R"]),
+        "cam_T": npy(st["cam_T"]),
+        "obj_R": npy(st["R_rel"]),
+        "obj_t": npy(st["t_rel"]),
+        "obj_scale": npy(st["s"]),
+    }
 
 
 def draw_virtual_cameras(flow, features: torch.Tensor | None, B: int, m: int, seed: int) -> torch.Tensor:
@@ -444,8 +508,11 @@ def draw_virtual_cameras(flow, features: torch.Tensor | None, B: int, m: int, se
     by every frame)."""
     gen = torch.Generator().manual_seed(int(seed))
     with torch.no_grad():
-        x = flow.sample(m, features=features, generator=gen) if features is not None else \
-            flow.sample(m, generator=gen).expand(B, -1, -1)
+        x = (
+            flow.sample(m, features=features, generator=gen)
+            if features is not None
+            else flow.sample(m, generator=gen).expand(B, -1, -1)
+        )
     return x.reshape(B, m, -1)[..., -3:].clone()
 
 
@@ -457,18 +524,31 @@ def condition_features(flow, inp: FitInputs, dtype=torch.float64) -> torch.Tenso
     if kind == "none":
         return None
     if kind == "keypoints":
-        raise ValueError("fit: a flow conditioned on the item's own 2.5D keypoints cannot serve as a test-time "
-                         "prior (the 2.5D of a test image is unknown); train it with condition image or none")
+        raise ValueError(
+            "fit: a flow conditioned on the item's own 2.5D keypoints cannot serve as a test-time "
+            "prior (the 2.5D of a test image is unknown); train it with condition image or none"
+        )
     cond = inp.crops if kind == "image" else inp.archetype
     if cond is None:
-        raise ValueError(f"fit: the flow is conditioned on {kind!r} but the inputs carry none "
-                         f"({'crops' if kind == 'image' else 'archetype labels, from the truth'})")
+        raise ValueError(
+            f"fit: the flow is conditioned on {kind!r} but the inputs carry none "
+            f"({'crops' if kind == 'image' else 'archetype labels, from the truth'})"
+        )
     with torch.no_grad():
         return flow.encode(torch.as_tensor(cond)).to(dtype)
 
 
-def fit_frames(inp: FitInputs, body, template, settings: FitSettings, flow=None, mean_map=None, phosa_pairs=None,
-               seed: int = 0, progress: Callable | None = None) -> FitResult:
+def fit_frames(
+    inp: FitInputs,
+    body,
+    template,
+    settings: FitSettings,
+    flow=None,
+    mean_map=None,
+    phosa_pairs=None,
+    seed: int = 0,
+    progress: Callable | None = None,
+) -> FitResult:
     """Fit ``B`` test frames with one method (see the module docstring for the parameters and phases).
 
     Args:
@@ -506,13 +586,22 @@ def fit_frames(inp: FitInputs, body, template, settings: FitSettings, flow=None,
             out = body(params.betas, params.body_pose)
             vo = posed_object(objective.obj_verts, st)
             bi, bw, oi, ow, counts = contact_candidates_for(
-                inp, out.vertices.double().numpy(), vo.double().numpy(), st["cam_R"].double().numpy(),
-                st["cam_T"].double().numpy(), body.faces.numpy(), template.faces, mean_map, c.eta,
-                c.max_contact_candidates)
+                inp,
+                out.vertices.double().numpy(),
+                vo.double().numpy(),
+                st["cam_R"].double().numpy(),
+                st["cam_T"].double().numpy(),
+                body.faces.numpy(),
+                template.faces,
+                mean_map,
+                c.eta,
+                c.max_contact_candidates,
+            )
             objective.set_contact(*_pad(bi, bw, body.dtype), *_pad(oi, ow, body.dtype))
         if c.uses_prior:
             params.cameras = torch.nn.Parameter(
-                draw_virtual_cameras(flow, features, len(inp), c.virtual_cameras, seed).to(body.dtype))
+                draw_virtual_cameras(flow, features, len(inp), c.virtual_cameras, seed).to(body.dtype)
+            )
     _run(params, objective, 2, c.steps_relative, c.lr, history, progress, c.steps_object)
     _run(params, objective, 3, c.steps_all, c.lr, history, progress, c.steps_object + c.steps_relative)
 
@@ -520,8 +609,18 @@ def fit_frames(inp: FitInputs, body, template, settings: FitSettings, flow=None,
         final = {k: v.detach().double().numpy() for k, v in objective(params, 3).items()}
         st = params.state()
     npy = lambda x: x.detach().double().numpy()  # noqa: E731
-    return FitResult(betas=npy(params.betas), body_pose=npy(params.body_pose), cam_R=npy(st["cam_R"]),
-                     cam_T=npy(st["cam_T"]), obj_R=npy(st["R_rel"]), obj_t=npy(st["t_rel"]), obj_scale=npy(st["s"]),
-                     init=init, losses=final, contact_candidates=counts,
-                     virtual_cameras=npy(params.cameras) if c.uses_prior else None, history=history,
-                     seconds=time.perf_counter() - t0)
+    return FitResult(
+        betas=npy(params.betas),
+        body_pose=npy(params.body_pose),
+        cam_R=npy(st["cam_R"]),
+        cam_T=npy(st["cam_T"]),
+        obj_R=npy(st["R_rel"]),
+        obj_t=npy(st["t_rel"]),
+        obj_scale=npy(st["s"]),
+        init=init,
+        losses=final,
+        contact_candidates=counts,
+        virtual_cameras=npy(params.cameras) if c.uses_prior else None,
+        history=history,
+        seconds=time.perf_counter() - t0,
+    )

@@ -16,8 +16,8 @@ from __future__ import annotations
 
 import logging
 import os
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Callable, Sequence
 
 import numpy as np
 import yaml
@@ -44,8 +44,10 @@ def phosa_part_pairs(category: str, body, template) -> list:
     pairs = []
     for body_part, obj_part in table[category]:
         if obj_part not in template.contact_regions:
-            raise ValueError(f"{PHOSA_PARTS}: {category} has no contact region {obj_part!r} "
-                             f"(regions: {sorted(template.contact_regions)})")
+            raise ValueError(
+                f"{PHOSA_PARTS}: {category} has no contact region {obj_part!r} "
+                f"(regions: {sorted(template.contact_regions)})"
+            )
         pairs.append((body.part_vertices(body_part), torch.as_tensor(np.asarray(template.contact_regions[obj_part]))))
     return pairs
 
@@ -64,8 +66,15 @@ def _correspondences(data: bytes, n_max: int, rng: np.random.Generator, where: s
     return np.stack([cols + 0.5, rows + 0.5], 1), coords[rows, cols].astype(np.float64)
 
 
-def load_fit_inputs(category: str, annotation_paths: Sequence, detections_path, frames_dir=None,
-                    crop_size: int | None = None, max_correspondences: int = 300, seed: int = 0) -> FitInputs:
+def load_fit_inputs(
+    category: str,
+    annotation_paths: Sequence,
+    detections_path,
+    frames_dir=None,
+    crop_size: int | None = None,
+    max_correspondences: int = 300,
+    seed: int = 0,
+) -> FitInputs:
     """Collect the kept test frames of a category into :class:`FitInputs`.
 
     Args:
@@ -80,13 +89,32 @@ def load_fit_inputs(category: str, annotation_paths: Sequence, detections_path, 
     from hoi.seeding import rng as make_rng
 
     det, _ = read_table(detections_path, "detections")
-    cols: dict[str, list] = {k: [] for k in ("video", "frame_id", "K", "keypoints", "keypoint_conf", "person_mask",
-                                             "object_mask", "px", "xyz", "init_betas", "init_body_pose",
-                                             "init_cam_R", "init_cam_T", "init_obj_R", "init_obj_t", "crops")}
+    cols: dict[str, list] = {
+        k: []
+        for k in (
+            "video",
+            "frame_id",
+            "K",
+            "keypoints",
+            "keypoint_conf",
+            "person_mask",
+            "object_mask",
+            "px",
+            "xyz",
+            "init_betas",
+            "init_body_pose",
+            "init_cam_R",
+            "init_cam_T",
+            "init_obj_R",
+            "init_obj_t",
+            "crops",
+        )
+    }
     size = None
     for path in annotation_paths:
-        ann, _ = read_table(path, ANNOTATION_SCHEMA, columns=["video", "frame_id", "K", "width",
-                                                              "height", "person_box", "object_box"])
+        ann, _ = read_table(
+            path, ANNOTATION_SCHEMA, columns=["video", "frame_id", "K", "width", "height", "person_box", "object_box"]
+        )
         # Every test frame with a detected person and object: the interaction filter (box overlap) selects
         # training data; test frames include non-contact interactions (a ball in the air), as WildHOI-test does.
         kept = np.flatnonzero(np.isfinite(ann["person_box"]).all(1) & np.isfinite(ann["object_box"]).all(1))
@@ -96,8 +124,10 @@ def load_fit_inputs(category: str, annotation_paths: Sequence, detections_path, 
         if size is None:
             size = (int(ann["width"][0]), int(ann["height"][0]))
         elif size != (int(ann["width"][0]), int(ann["height"][0])):
-            raise ValueError(f"{path}: image size {ann['width'][0]}x{ann['height'][0]} differs from the other test "
-                             f"videos' {size[0]}x{size[1]}")
+            raise ValueError(
+                f"{path}: image size {ann['width'][0]}x{ann['height'][0]} differs from the other test "
+                f"videos' {size[0]}x{size[1]}"
+            )
         fids = ann["frame_id"][kept]
         d = select_rows(det, video, fids, str(detections_path))
         K = ann["K"][kept]
@@ -106,8 +136,9 @@ def load_fit_inputs(category: str, annotation_paths: Sequence, detections_path, 
         if crop_size is not None:
             fr = read_frames(os.path.join(frames_dir, f"{video}.parquet"))
             images = {int(f): j for j, f in enumerate(fr.frame_id)}
-        cam_T0 = rescale_camera(np.asarray(d["est_cam_T"]), np.asarray(d["est_focal"]), np.asarray(d["est_princpt"]),
-                                K[0])
+        cam_T0 = rescale_camera(
+            np.asarray(d["est_cam_T"]), np.asarray(d["est_focal"]), np.asarray(d["est_princpt"]), K[0]
+        )
         for j, i in enumerate(kept):
             where = f"{detections_path} ({video} frame {int(fids[j])})"
             r = make_rng(seed, "fit", category, video, int(fids[j]))
@@ -129,24 +160,41 @@ def load_fit_inputs(category: str, annotation_paths: Sequence, detections_path, 
                     raise ValueError(f"{frames_dir}/{video}.parquet: no frame {int(fids[j])}")
                 img = decode_jpeg(fr.jpeg[images[int(fids[j])]])
                 ob = ann["object_box"][i]
-                cols["crops"].append(square_crop(img, ann["person_box"][i], ob if np.isfinite(ob).all() else None,
-                                                 size=crop_size))
+                cols["crops"].append(
+                    square_crop(img, ann["person_box"][i], ob if np.isfinite(ob).all() else None, size=crop_size)
+                )
     if not cols["video"]:
-        raise ValueError(f"{category}: no test frames with a detected person and object to fit "
-                         f"(annotations: {list(map(str, annotation_paths))})")
+        raise ValueError(
+            f"{category}: no test frames with a detected person and object to fit "
+            f"(annotations: {list(map(str, annotation_paths))})"
+        )
     M = max(len(p) for p in cols["px"])
     B = len(cols["video"])
     px, xyz, w = np.zeros((B, M, 2)), np.zeros((B, M, 3)), np.zeros((B, M))
     for b, (p, x) in enumerate(zip(cols["px"], cols["xyz"])):
         px[b, : len(p)], xyz[b, : len(p)], w[b, : len(p)] = p, x, 1.0
     st = lambda k: np.stack(cols[k]).astype(np.float64)  # noqa: E731
-    return FitInputs(video=cols["video"], frame_id=np.asarray(cols["frame_id"], np.int64), K=st("K"),
-                     width=size[0], height=size[1], keypoints=st("keypoints"), keypoint_conf=st("keypoint_conf"),
-                     person_mask=np.stack(cols["person_mask"]), object_mask=np.stack(cols["object_mask"]),
-                     corr_pixels=px, corr_coords=xyz, corr_weights=w, init_betas=st("init_betas"),
-                     init_body_pose=st("init_body_pose"), init_cam_R=st("init_cam_R"), init_cam_T=st("init_cam_T"),
-                     init_obj_R=st("init_obj_R"), init_obj_t=st("init_obj_t"),
-                     crops=np.stack(cols["crops"]) if cols["crops"] else None)
+    return FitInputs(
+        video=cols["video"],
+        frame_id=np.asarray(cols["frame_id"], np.int64),
+        K=st("K"),
+        width=size[0],
+        height=size[1],
+        keypoints=st("keypoints"),
+        keypoint_conf=st("keypoint_conf"),
+        person_mask=np.stack(cols["person_mask"]),
+        object_mask=np.stack(cols["object_mask"]),
+        corr_pixels=px,
+        corr_coords=xyz,
+        corr_weights=w,
+        init_betas=st("init_betas"),
+        init_body_pose=st("init_body_pose"),
+        init_cam_R=st("init_cam_R"),
+        init_cam_T=st("init_cam_T"),
+        init_obj_R=st("init_obj_R"),
+        init_obj_t=st("init_obj_t"),
+        crops=np.stack(cols["crops"]) if cols["crops"] else None,
+    )
 
 
 def add_truth(inp: FitInputs, category: str, truth_path, layout: bool = False, archetype: bool = False) -> FitInputs:
@@ -167,12 +215,24 @@ def write_fit_table(path, inp: FitInputs, res: FitResult, n_articulation: int, m
     """Write a :class:`FitResult` as the ``fit`` table (see the module docstring)."""
     B = len(inp)
     art = np.zeros((B, max(1, n_articulation)))
-    cols = {"video": list(inp.video), "frame_id": inp.frame_id, "K": inp.K,
-            "betas": res.betas, "body_pose": res.body_pose, "cam_R": res.cam_R, "cam_T": res.cam_T,
-            "obj_R": res.obj_R, "obj_t": res.obj_t, "obj_scale": res.obj_scale, "obj_articulation": art,
-            **{f"init_{k}": v for k, v in res.init.items()}, "init_obj_articulation": art,
-            **{f"loss_{k}": v for k, v in res.losses.items()},
-            "contact_body": res.contact_candidates[:, 0], "contact_object": res.contact_candidates[:, 1]}
+    cols = {
+        "video": list(inp.video),
+        "frame_id": inp.frame_id,
+        "K": inp.K,
+        "betas": res.betas,
+        "body_pose": res.body_pose,
+        "cam_R": res.cam_R,
+        "cam_T": res.cam_T,
+        "obj_R": res.obj_R,
+        "obj_t": res.obj_t,
+        "obj_scale": res.obj_scale,
+        "obj_articulation": art,
+        **{f"init_{k}": v for k, v in res.init.items()},
+        "init_obj_articulation": art,
+        **{f"loss_{k}": v for k, v in res.losses.items()},
+        "contact_body": res.contact_candidates[:, 0],
+        "contact_object": res.contact_candidates[:, 1],
+    }
     if res.virtual_cameras is not None:
         cols["virtual_cameras"] = res.virtual_cameras
     write_table(path, cols, SCHEMA, VERSION, metadata=metadata)
@@ -183,9 +243,21 @@ def read_fit_table(path) -> tuple[dict, dict]:
     return read_table(path, SCHEMA, VERSION)
 
 
-def category_fit(category: str, method: str, settings: dict, annotation_paths: Sequence, detections_path,
-                 out_path, body, frames_dir=None, flow_path=None, mean_path=None, seed: int = 0,
-                 progress: Callable | None = None, truth_path=None) -> dict:
+def category_fit(
+    category: str,
+    method: str,
+    settings: dict,
+    annotation_paths: Sequence,
+    detections_path,
+    out_path,
+    body,
+    frames_dir=None,
+    flow_path=None,
+    mean_path=None,
+    seed: int = 0,
+    progress: Callable | None = None,
+    truth_path=None,
+) -> dict:
     """Fit a category's test frames with one method and write ``fit/{method}/{category}.parquet``.
 
     Args:
@@ -217,21 +289,44 @@ def category_fit(category: str, method: str, settings: dict, annotation_paths: S
     oracle_flow = flow is not None and flow.config.condition == "archetype"
     if cfg.interaction == "oracle" or oracle_flow:
         if truth_path is None or not os.path.exists(truth_path):
-            raise FileNotFoundError(f"{category}/{method}: the oracle interaction and a flow conditioned on the true "
-                                    f"archetype need the synthetic world's truth, got {truth_path!r}")
+            raise FileNotFoundError(
+                f"{category}/{method}: the oracle interaction and a flow conditioned on the true "
+                f"archetype need the synthetic world's truth, got {truth_path!r}"
+            )
         add_truth(inp, category, truth_path, layout=cfg.interaction == "oracle", archetype=oracle_flow)
     pairs = phosa_part_pairs(category, body, template) if cfg.interaction == "phosa" else None
-    log.info("%s/%s: fitting %d test frames (%d + %d + %d steps)", category, method, len(inp), cfg.steps_object,
-             cfg.steps_relative, cfg.steps_all)
-    res = fit_frames(inp, body, template, cfg, flow=flow, mean_map=mean, phosa_pairs=pairs, seed=seed,
-                     progress=progress)
-    write_fit_table(out_path, inp, res, len(template.articulation),
-                    {"category": category, "method": method, "settings": {**settings, "max_correspondences": n_corr},
-                     "flow": str(flow_path) if flow is not None else None,
-                     "seconds_per_frame": res.seconds / len(inp)})
-    summary = {"frames": len(inp), "seconds": res.seconds, "seconds_per_frame": res.seconds / len(inp),
-               **{f"loss_{k}": float(np.mean(v)) for k, v in res.losses.items()},
-               "contact_body_mean": float(res.contact_candidates[:, 0].mean()),
-               "contact_object_mean": float(res.contact_candidates[:, 1].mean())}
+    log.info(
+        "%s/%s: fitting %d test frames (%d + %d + %d steps)",
+        category,
+        method,
+        len(inp),
+        cfg.steps_object,
+        cfg.steps_relative,
+        cfg.steps_all,
+    )
+    res = fit_frames(
+        inp, body, template, cfg, flow=flow, mean_map=mean, phosa_pairs=pairs, seed=seed, progress=progress
+    )
+    write_fit_table(
+        out_path,
+        inp,
+        res,
+        len(template.articulation),
+        {
+            "category": category,
+            "method": method,
+            "settings": {**settings, "max_correspondences": n_corr},
+            "flow": str(flow_path) if flow is not None else None,
+            "seconds_per_frame": res.seconds / len(inp),
+        },
+    )
+    summary = {
+        "frames": len(inp),
+        "seconds": res.seconds,
+        "seconds_per_frame": res.seconds / len(inp),
+        **{f"loss_{k}": float(np.mean(v)) for k, v in res.losses.items()},
+        "contact_body_mean": float(res.contact_candidates[:, 0].mean()),
+        "contact_object_mean": float(res.contact_candidates[:, 1].mean()),
+    }
     log.info("%s/%s: %s", category, method, summary)
     return summary

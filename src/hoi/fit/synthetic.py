@@ -41,9 +41,24 @@ def exact_observations(body, template, B: int = 2, seed: int = 0) -> tuple[FitIn
         fr = rasterize([(vb, body.faces.numpy()), (vo, template.faces)], *K[b], W, H)
         pm.append(fr.mask(0))
         om.append(fr.mask(1))
-    inp = FitInputs(video=["v"] * B, frame_id=np.arange(B), K=K, width=W, height=H, keypoints=kp,
-                    keypoint_conf=np.ones((B, 22)), person_mask=np.stack(pm), object_mask=np.stack(om),
-                    corr_pixels=px, corr_coords=np.tile(V[idx], (B, 1, 1)), corr_weights=np.ones((B, 120)),
-                    init_betas=betas, init_body_pose=pose, init_cam_R=cam_R, init_cam_T=cam_T, init_obj_R=R_c,
-                    init_obj_t=t_c)
+    inp = FitInputs(
+        video=["v"] * B,
+        frame_id=np.arange(B),
+        K=K,
+        width=W,
+        height=H,
+        keypoints=kp,
+        keypoint_conf=np.ones((B, 22)),
+        person_mask=np.stack(pm),
+        object_mask=np.stack(om),
+        corr_pixels=px,
+        corr_coords=np.tile(V[idx], (B, 1, 1)),
+        corr_weights=np.ones((B, 120)),
+        init_betas=betas,
+        init_body_pose=pose,
+        init_cam_R=cam_R,
+        init_cam_T=cam_T,
+        init_obj_R=R_c,
+        init_obj_t=t_c,
+    )
     return inp, dict(betas=betas, body_pose=pose, cam_R=cam_R, cam_T=cam_T, obj_R=R_rel, obj_t=t_rel)

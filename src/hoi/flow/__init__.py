@@ -15,7 +15,8 @@ Choices where the paper is silent (or differs from the authors' code):
 
 - Coupling: ``affine`` (the paper, Glow) by default, with the log-scale bounded as ``2 tanh(raw / 2)``, or
   ``additive`` (the authors' code). The condition enters every coupling network and, by default, every actnorm as a
-  scale/shift drift (the authors' code; ``conditional_actnorm=False`` gives the paper's plain Glow). Coupling nets: plain ReLU MLPs (no
+  scale/shift drift (the authors' code; ``conditional_actnorm=False`` gives the paper's plain Glow). Coupling nets:
+  plain ReLU MLPs (no
   BatchNorm, so a row's density does not depend on its batch), last layer zero-initialised (each step starts as
   actnorm + rotation). LU linear layers start from a random rotation (Glow). The base is a learned diagonal
   Gaussian (not conditioned).

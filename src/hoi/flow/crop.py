@@ -65,7 +65,7 @@ def square_crop(image: np.ndarray, person_box, object_box=None, size: int = 64, 
     patch = np.zeros((s, s, 3), dtype=np.uint8)
     sx0, sy0, sx1, sy1 = max(x0, 0), max(y0, 0), min(x0 + s, w), min(y0 + s, h)
     if sx1 > sx0 and sy1 > sy0:
-        patch[sy0 - y0:sy1 - y0, sx0 - x0:sx1 - x0] = image[sy0:sy1, sx0:sx1]
+        patch[sy0 - y0 : sy1 - y0, sx0 - x0 : sx1 - x0] = image[sy0:sy1, sx0:sx1]
     if s == size:
         return patch
     interp = cv2.INTER_AREA if s > size else cv2.INTER_LINEAR
@@ -100,8 +100,9 @@ class AugmentConfig:
         return asdict(self)
 
 
-def augment_crops(images: torch.Tensor, generator: torch.Generator | None = None,
-                  config: AugmentConfig = AugmentConfig()) -> torch.Tensor:
+def augment_crops(
+    images: torch.Tensor, generator: torch.Generator | None = None, config: AugmentConfig = AugmentConfig()
+) -> torch.Tensor:
     """Random shift / scale / rotation / colour gain, one draw per image, in one batched ``grid_sample``.
 
     Args:
@@ -117,13 +118,14 @@ def augment_crops(images: torch.Tensor, generator: torch.Generator | None = None
     b = images.shape[0]
 
     def normal(std):
-        return (torch.randn(b, generator=generator, dtype=torch.float64).clamp(-3, 3) * std)
+        return torch.randn(b, generator=generator, dtype=torch.float64).clamp(-3, 3) * std
 
     tx, ty = normal(config.shift / 3), normal(config.shift / 3)
     sc = (1.0 + normal(config.scale / 3)).clamp_min(0.1)
     rot = torch.deg2rad(normal(config.rotation / 3))
-    rot = torch.where(torch.rand(b, generator=generator, dtype=torch.float64) < config.rotation_prob, rot,
-                      torch.zeros_like(rot))
+    rot = torch.where(
+        torch.rand(b, generator=generator, dtype=torch.float64) < config.rotation_prob, rot, torch.zeros_like(rot)
+    )
     gain = 1.0 + (2 * torch.rand(b, 3, generator=generator, dtype=torch.float64) - 1) * config.colour
     cos, sin = torch.cos(rot) * sc, torch.sin(rot) * sc
     # output normalised coords p -> input coords A p + t (affine_grid's theta); the shift is a fraction of the side.

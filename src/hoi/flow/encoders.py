@@ -59,10 +59,13 @@ class ImageEncoder(nn.Module):
         layers: list[nn.Module] = []
         c_in = 3
         for i in range(n):
-            c = width * 2 ** i
+            c = width * 2**i
             for stride in (2, 1):
-                layers += [nn.Conv2d(c_in, c, 3, stride=stride, padding=1, bias=norm == "none"), _norm(norm, c),
-                           nn.ReLU()]
+                layers += [
+                    nn.Conv2d(c_in, c, 3, stride=stride, padding=1, bias=norm == "none"),
+                    _norm(norm, c),
+                    nn.ReLU(),
+                ]
                 c_in = c
         self.features = nn.Sequential(*layers)
         self.drop = nn.Dropout(dropout) if dropout > 0 else nn.Identity()
@@ -72,8 +75,10 @@ class ImageEncoder(nn.Module):
         if images.dtype == torch.uint8:
             images = crops_to_tensor(images, device=self.head.weight.device, dtype=self.head.weight.dtype)
         if images.ndim != 4 or images.shape[1] != 3 or images.shape[2] != self.size or images.shape[3] != self.size:
-            raise ValueError(f"images must be (B, 3, {self.size}, {self.size}) float or (B, {self.size}, {self.size}, 3)"
-                             f" uint8, got {tuple(images.shape)} {images.dtype}")
+            raise ValueError(
+                f"images must be (B, 3, {self.size}, {self.size}) float or (B, {self.size}, {self.size}, 3)"
+                f" uint8, got {tuple(images.shape)} {images.dtype}"
+            )
         x = (images.to(self.head.weight.dtype) - IMAGE_MEAN) / IMAGE_STD
         return self.head(self.drop(self.features(x).mean((2, 3))))
 
@@ -88,8 +93,9 @@ class KeypointEncoder(nn.Module):
         super().__init__()
         self.dim = dim
         self.norm = ActNorm(dim)
-        self.net = nn.Sequential(nn.Linear(dim, width), nn.ReLU(), nn.Linear(width, width), nn.ReLU(),
-                                 nn.Linear(width, cond_dim))
+        self.net = nn.Sequential(
+            nn.Linear(dim, width), nn.ReLU(), nn.Linear(width, width), nn.ReLU(), nn.Linear(width, cond_dim)
+        )
 
     def forward(self, items: torch.Tensor) -> torch.Tensor:
         x = items.reshape(items.shape[0], -1).to(self.net[0].weight.dtype)
@@ -117,6 +123,7 @@ class ArchetypeEncoder(nn.Module):
             raise ValueError(f"archetype labels must be (B,) integers, got {tuple(labels.shape)} {labels.dtype}")
         labels = labels.to(torch.int64)
         if labels.numel() and (labels.min() < 0 or labels.max() >= self.n_classes):
-            raise ValueError(f"archetype labels must be in [0, {self.n_classes}), got [{int(labels.min())}, "
-                             f"{int(labels.max())}]")
+            raise ValueError(
+                f"archetype labels must be in [0, {self.n_classes}), got [{int(labels.min())}, {int(labels.max())}]"
+            )
         return self.embed(labels.to(self.embed.weight.device))

@@ -145,8 +145,16 @@ class Coupling(nn.Module):
     Shapes: ``x (N, D)``, ``h (N, C)`` or ``None`` -> ``y (N, D)``, ``logdet (N,)``.
     """
 
-    def __init__(self, dim: int, cond_dim: int, width: int, hidden_layers: int = 2, mode: str = "affine",
-                 scale_bound: float = 2.0, parity: int = 0):
+    def __init__(
+        self,
+        dim: int,
+        cond_dim: int,
+        width: int,
+        hidden_layers: int = 2,
+        mode: str = "affine",
+        scale_bound: float = 2.0,
+        parity: int = 0,
+    ):
         super().__init__()
         if mode not in ("affine", "additive"):
             raise ValueError(f"coupling must be 'affine' or 'additive', got {mode!r}")
@@ -157,7 +165,7 @@ class Coupling(nn.Module):
         self.dim, self.cond_dim, self.mode, self.scale_bound = dim, cond_dim, mode, float(scale_bound)
         half = dim // 2
         idx = torch.arange(dim)
-        a, b = (idx[:half], idx[half:]) if parity % 2 == 0 else (idx[dim - half:], idx[:dim - half])
+        a, b = (idx[:half], idx[half:]) if parity % 2 == 0 else (idx[dim - half :], idx[: dim - half])
         self.register_buffer("keep_idx", a, persistent=False)
         self.register_buffer("change_idx", b, persistent=False)
         n_out = len(b) * (2 if mode == "affine" else 1)
@@ -220,8 +228,18 @@ class DiagGaussian(nn.Module):
 class FlowStep(nn.Module):
     """One Glow step: actnorm -> invertible linear (LU) -> coupling. Shapes as the layers."""
 
-    def __init__(self, dim: int, cond_dim: int, width: int, hidden_layers: int, coupling: str, scale_bound: float,
-                 parity: int, conditional_actnorm: bool, generator: torch.Generator | None = None):
+    def __init__(
+        self,
+        dim: int,
+        cond_dim: int,
+        width: int,
+        hidden_layers: int,
+        coupling: str,
+        scale_bound: float,
+        parity: int,
+        conditional_actnorm: bool,
+        generator: torch.Generator | None = None,
+    ):
         super().__init__()
         self.actnorm = ActNorm(dim, cond_dim if conditional_actnorm else 0, min(width, 256), scale_bound)
         self.linear = LULinear(dim, generator)
@@ -248,16 +266,36 @@ class ConditionalFlow(nn.Module):
     return it: minus the forward log-determinant at ``x``); ``log_prob(x, h) -> (N,)``.
     """
 
-    def __init__(self, dim: int, cond_dim: int = 0, depth: int = 8, width: int = 512, hidden_layers: int = 2,
-                 coupling: str = "affine", scale_bound: float = 2.0, conditional_actnorm: bool = False,
-                 generator: torch.Generator | None = None):
+    def __init__(
+        self,
+        dim: int,
+        cond_dim: int = 0,
+        depth: int = 8,
+        width: int = 512,
+        hidden_layers: int = 2,
+        coupling: str = "affine",
+        scale_bound: float = 2.0,
+        conditional_actnorm: bool = False,
+        generator: torch.Generator | None = None,
+    ):
         super().__init__()
         if depth < 1:
             raise ValueError(f"depth must be >= 1, got {depth}")
         self.dim, self.cond_dim = dim, cond_dim
         self.steps = nn.ModuleList(
-            FlowStep(dim, cond_dim, width, hidden_layers, coupling, scale_bound, i, conditional_actnorm and cond_dim > 0,
-                     generator) for i in range(depth))
+            FlowStep(
+                dim,
+                cond_dim,
+                width,
+                hidden_layers,
+                coupling,
+                scale_bound,
+                i,
+                conditional_actnorm and cond_dim > 0,
+                generator,
+            )
+            for i in range(depth)
+        )
         self.base = DiagGaussian(dim)
 
     def forward(self, x: torch.Tensor, h: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:

@@ -15,7 +15,7 @@ with the same noise only.
 from __future__ import annotations
 
 import os
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import torch
@@ -110,7 +110,7 @@ class FlowConfig:
         return asdict(self)
 
     @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> "FlowConfig":
+    def from_dict(cls, d: dict[str, Any]) -> FlowConfig:
         """Build from a config dict; unknown keys raise ValueError."""
         return dataclass_from_dict(cls, d, "flow config")
 
@@ -139,8 +139,9 @@ class HOIFlow(nn.Module):
             gen = torch.Generator().manual_seed(seed)
             c = config
             if c.condition == "image":
-                self.encoder: nn.Module | None = ImageEncoder(c.image_size, c.cond_dim, c.cnn_width, c.cnn_norm,
-                                                             c.cond_dropout)
+                self.encoder: nn.Module | None = ImageEncoder(
+                    c.image_size, c.cond_dim, c.cnn_width, c.cnn_norm, c.cond_dropout
+                )
             elif c.condition == "keypoints":
                 self.encoder = KeypointEncoder(c.dim, c.cond_dim, c.keypoint_width)
             elif c.condition == "archetype":
@@ -148,8 +149,17 @@ class HOIFlow(nn.Module):
             else:
                 self.encoder = None
             cond_dim = 0 if self.encoder is None else c.cond_dim
-            self.flow = ConditionalFlow(c.dim, cond_dim, c.depth, c.width, c.hidden_layers, c.coupling, c.scale_bound,
-                                        c.actnorm_conditional, gen)
+            self.flow = ConditionalFlow(
+                c.dim,
+                cond_dim,
+                c.depth,
+                c.width,
+                c.hidden_layers,
+                c.coupling,
+                c.scale_bound,
+                c.actnorm_conditional,
+                gen,
+            )
 
     # ------------------------------------------------------------------ helpers
     @property
@@ -231,8 +241,16 @@ class HOIFlow(nn.Module):
         xf, batch = self._flat(x)
         return self.flow.log_prob(xf, self._rows(batch, cond, features)).reshape(batch)
 
-    def sample(self, n: int, cond=None, *, features=None, temperature: float = 1.0,
-               generator: torch.Generator | None = None, return_log_prob: bool = False):
+    def sample(
+        self,
+        n: int,
+        cond=None,
+        *,
+        features=None,
+        temperature: float = 1.0,
+        generator: torch.Generator | None = None,
+        return_log_prob: bool = False,
+    ):
         """Draw ``n`` items per condition.
 
         Returns:
@@ -261,8 +279,13 @@ def save_flow(model: HOIFlow, path: str | os.PathLike, metadata: dict[str, Any] 
     permutations; ``metadata`` must hold plain Python values (it is read back with ``weights_only=True``).
     """
     sd = {k: v.detach().cpu().clone() for k, v in model.state_dict().items()}
-    payload = {"format": FORMAT, "version": FORMAT_VERSION, "config": model.config.to_dict(), "state_dict": sd,
-               "metadata": dict(metadata or {})}
+    payload = {
+        "format": FORMAT,
+        "version": FORMAT_VERSION,
+        "config": model.config.to_dict(),
+        "state_dict": sd,
+        "metadata": dict(metadata or {}),
+    }
     with atomic_path(path) as tmp:
         torch.save(payload, tmp)
 

@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import logging
 import os
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Callable, Sequence
 
 import numpy as np
 
@@ -48,7 +48,9 @@ class _FrameImages:
 def _boxes(annotation_paths: Sequence) -> dict:
     out = {}
     for p in annotation_paths:
-        a, _ = read_table(p, ANNOTATION_SCHEMA, columns=["video", "frame_id", "kept", "person_box", "object_box", "x25d"])
+        a, _ = read_table(
+            p, ANNOTATION_SCHEMA, columns=["video", "frame_id", "kept", "person_box", "object_box", "x25d"]
+        )
         for i, v in enumerate(a["video"]):
             if a["kept"][i]:
                 out[(v, int(a["frame_id"][i]))] = (a["person_box"][i], a["object_box"][i], a["x25d"][i])
@@ -67,11 +69,39 @@ def _crop(images, boxes, video, frame_id, flip: bool, size: int) -> np.ndarray:
 
 
 #: flow settings (config ``flow.defaults``) that go to :class:`FlowConfig` / :class:`TrainConfig` when present.
-MODEL_KEYS = ("condition", "coupling", "depth", "width", "hidden_layers", "cond_dim", "cnn_width", "cnn_norm",
-              "cond_dropout", "image_size", "keypoint_width", "conditional_actnorm")
-TRAIN_KEYS = ("batch_size", "epochs", "max_steps", "lr", "weight_decay", "grad_clip", "noise", "camera_noise",
-              "val_noise", "neighbours_per_anchor", "anchor_weight", "augment", "log_every", "checkpoint_every",
-              "select_best", "patience", "min_improvement")
+MODEL_KEYS = (
+    "condition",
+    "coupling",
+    "depth",
+    "width",
+    "hidden_layers",
+    "cond_dim",
+    "cnn_width",
+    "cnn_norm",
+    "cond_dropout",
+    "image_size",
+    "keypoint_width",
+    "conditional_actnorm",
+)
+TRAIN_KEYS = (
+    "batch_size",
+    "epochs",
+    "max_steps",
+    "lr",
+    "weight_decay",
+    "grad_clip",
+    "noise",
+    "camera_noise",
+    "val_noise",
+    "neighbours_per_anchor",
+    "anchor_weight",
+    "augment",
+    "log_every",
+    "checkpoint_every",
+    "select_best",
+    "patience",
+    "min_improvement",
+)
 #: settings that choose the data rather than the model or the training.
 DATA_KEYS = ("supervision", "virtual_views", "validation_videos", "annotations")
 
@@ -96,12 +126,15 @@ def split_settings(settings: dict) -> tuple[dict, dict]:
     extra = set(settings) - set(MODEL_KEYS) - set(TRAIN_KEYS) - set(DATA_KEYS)
     if extra:
         raise ValueError(f"unknown flow settings: {sorted(extra)}")
-    return ({k: settings[k] for k in MODEL_KEYS if k in settings},
-            {k: settings[k] for k in TRAIN_KEYS if k in settings})
+    return (
+        {k: settings[k] for k in MODEL_KEYS if k in settings},
+        {k: settings[k] for k in TRAIN_KEYS if k in settings},
+    )
 
 
-def virtual_view_data(category: str, knn: dict, meta: dict, truth_path, n_views: int,
-                      seed: int) -> tuple[np.ndarray, np.ndarray, dict]:
+def virtual_view_data(
+    category: str, knn: dict, meta: dict, truth_path, n_views: int, seed: int
+) -> tuple[np.ndarray, np.ndarray, dict]:
     """``3d`` supervision: ``n_views`` virtual views of each KNN row's true 3D keypoints.
 
     The virtual camera centres (body frame) are drawn from the camera distribution of the train annotations: each
@@ -115,8 +148,10 @@ def virtual_view_data(category: str, knn: dict, meta: dict, truth_path, n_views:
     from hoi.seeding import rng as make_rng
 
     if truth_path is None or not os.path.exists(truth_path):
-        raise FileNotFoundError(f"{category}: supervision '3d' needs the synthetic world's ground truth "
-                                f"(world/{category}/gt.parquet), got {truth_path!r}")
+        raise FileNotFoundError(
+            f"{category}: supervision '3d' needs the synthetic world's ground truth "
+            f"(world/{category}/gt.parquet), got {truth_path!r}"
+        )
     if int(n_views) != n_views or n_views < 1:
         raise ValueError(f"{category}: virtual_views must be a positive integer, got {n_views}")
     names = meta.get("keypoint_names") or list(item_keypoint_names(category))
@@ -127,8 +162,7 @@ def virtual_view_data(category: str, knn: dict, meta: dict, truth_path, n_views:
     x25d = np.asarray(knn["x25d"], dtype=np.float64)
     L, _ = true_layouts(truth_path, video, frame_id)
     if L.shape[1] + 1 != x25d.shape[1]:
-        raise ValueError(f"{category}: the ground truth has {L.shape[1]} keypoints, the KNN items "
-                         f"{x25d.shape[1] - 1}")
+        raise ValueError(f"{category}: the ground truth has {L.shape[1]} keypoints, the KNN items {x25d.shape[1] - 1}")
     layouts = anchor_layouts(L, knn["kind"], names, perms)
     train_cams = x25d[:, -1]  # (N, 3): every train item's annotated camera centre, flips included
     rng = make_rng(seed, "flow", "virtual-views", category)
@@ -137,8 +171,14 @@ def virtual_view_data(category: str, knn: dict, meta: dict, truth_path, n_views:
     N = len(views)
     pool = views.reshape(N * n_views, *views.shape[2:])
     nb = np.arange(N * n_views, dtype=np.int64).reshape(N, n_views)
-    return pool, nb, {"virtual_views": int(n_views),
-                      "virtual_camera_distance_m": float(np.median(np.linalg.norm(train_cams, axis=-1)))}
+    return (
+        pool,
+        nb,
+        {
+            "virtual_views": int(n_views),
+            "virtual_camera_distance_m": float(np.median(np.linalg.norm(train_cams, axis=-1))),
+        },
+    )
 
 
 def _archetype_labels(category: str, truth_path, video, frame_id, kind) -> np.ndarray:
@@ -181,9 +221,16 @@ def validation_videos(knn: dict, n: int, seed: int, category: str, min_train: in
     vids = sorted(set(np.asarray(knn["video"]).astype(str).tolist()))
     if len(vids) < n + min_train:
         fewer = max(0, len(vids) - min_train)
-        log.warning("%s: %d train videos with kept frames, too few to hold %d out for validation and train on %d; "
-                    "holding %d out%s", category, len(vids), n, min_train, fewer,
-                    " (no validation: the last weights are kept)" if fewer == 0 else "")
+        log.warning(
+            "%s: %d train videos with kept frames, too few to hold %d out for validation and train on %d; "
+            "holding %d out%s",
+            category,
+            len(vids),
+            n,
+            min_train,
+            fewer,
+            " (no validation: the last weights are kept)" if fewer == 0 else "",
+        )
         n = fewer
         if n == 0:
             return []
@@ -191,9 +238,21 @@ def validation_videos(knn: dict, n: int, seed: int, category: str, min_train: in
     return sorted(vids[int(i)] for i in pick)
 
 
-def category_flow(category: str, knn_path, train_annotations: Sequence, frames_dir, out_path, curve_path,
-                  settings: dict, seed: int = 0, checkpoint_path=None, cameras_path=None,
-                  callback: Callable | None = None, num_threads: int | None = None, truth_path=None) -> dict:
+def category_flow(
+    category: str,
+    knn_path,
+    train_annotations: Sequence,
+    frames_dir,
+    out_path,
+    curve_path,
+    settings: dict,
+    seed: int = 0,
+    checkpoint_path=None,
+    cameras_path=None,
+    callback: Callable | None = None,
+    num_threads: int | None = None,
+    truth_path=None,
+) -> dict:
     """Train the category's flow on its train videos, validate on held-out train videos, save the weights.
 
     ``settings["validation_videos"]`` whole train videos (:func:`validation_videos`) are the validation set: early
@@ -218,12 +277,16 @@ def category_flow(category: str, knn_path, train_annotations: Sequence, frames_d
     condition = model_kw.get("condition", FlowConfig.condition)
     oracle = settings.get("annotations", "annotated") == "oracle"
     if (oracle or condition == "archetype") and (truth_path is None or not os.path.exists(truth_path)):
-        raise FileNotFoundError(f"{category}: the flow's oracle settings (annotations {settings.get('annotations')!r},"
-                                f" condition {condition!r}) need the synthetic world's ground truth "
-                                f"(world/{category}/gt.parquet), got {truth_path!r}")
+        raise FileNotFoundError(
+            f"{category}: the flow's oracle settings (annotations {settings.get('annotations')!r},"
+            f" condition {condition!r}) need the synthetic world's ground truth "
+            f"(world/{category}/gt.parquet), got {truth_path!r}"
+        )
     if oracle and meta.get("settings", {}).get("annotations", "annotated") != "oracle":
-        raise ValueError(f"{category}: annotations 'oracle' needs the KNN table built on the true items "
-                         f"(knn/oracle/{category}.parquet), got {knn_path}")
+        raise ValueError(
+            f"{category}: annotations 'oracle' needs the KNN table built on the true items "
+            f"(knn/oracle/{category}.parquet), got {knn_path}"
+        )
     if condition == "archetype":
         from hoi.flow.supervision import n_archetypes
 
@@ -244,46 +307,81 @@ def category_flow(category: str, knn_path, train_annotations: Sequence, frames_d
     n_items = len(X)
     batch_size = train_kw.get("batch_size", TrainConfig.batch_size)
     if n_items < batch_size + 1:
-        raise ValueError(f"{category}: {n_items} KNN items, too few to train a flow with batch size "
-                         f"{batch_size} (render more videos or lower flow.batch_size)")
+        raise ValueError(
+            f"{category}: {n_items} KNN items, too few to train a flow with batch size "
+            f"{batch_size} (render more videos or lower flow.batch_size)"
+        )
     need_crops = condition == "image"
-    crops = (np.stack([_crop(images, train_boxes, v, f, "flip" in k, S)
-                       for v, f, k in zip(knn["video"], knn["frame_id"], knn["kind"])]) if need_crops else None)
-    labels = _archetype_labels(category, truth_path, knn["video"], knn["frame_id"], knn["kind"]) \
-        if condition == "archetype" else None
+    crops = (
+        np.stack(
+            [
+                _crop(images, train_boxes, v, f, "flip" in k, S)
+                for v, f, k in zip(knn["video"], knn["frame_id"], knn["kind"])
+            ]
+        )
+        if need_crops
+        else None
+    )
+    labels = (
+        _archetype_labels(category, truth_path, knn["video"], knn["frame_id"], knn["kind"])
+        if condition == "archetype"
+        else None
+    )
     extra = {}
     if supervision == "3d":
-        pool, nb, extra = virtual_view_data(category, knn, meta, truth_path, int(settings.get("virtual_views", 16)),
-                                            seed)
-        train = FlowData(x=X, crops=crops, neighbours=nb, distances=np.zeros(nb.shape, np.float32), pool=pool,
-                         labels=labels)
+        pool, nb, extra = virtual_view_data(
+            category, knn, meta, truth_path, int(settings.get("virtual_views", 16)), seed
+        )
+        train = FlowData(
+            x=X, crops=crops, neighbours=nb, distances=np.zeros(nb.shape, np.float32), pool=pool, labels=labels
+        )
     else:
         nb = np.asarray(knn["neighbours"], dtype=np.int64)
         dist = np.nan_to_num(np.asarray(knn["distances"], dtype=np.float32), nan=np.inf)
         extra = {"neighbours_valid_fraction": float((nb >= 0).mean()) if nb.size else 0.0}
         if nb.size and not (nb >= 0).any():
             # e.g. the gt grouping of a tiny world where no archetype is seen in two train videos
-            log.warning("%s: the KNN table (%s mode) has no neighbour at all; training on the anchors alone",
-                        category, meta.get("mode"))
+            log.warning(
+                "%s: the KNN table (%s mode) has no neighbour at all; training on the anchors alone",
+                category,
+                meta.get("mode"),
+            )
             nb, dist = nb[:, :0], dist[:, :0]
-        train = FlowData(x=X, crops=crops, neighbours=nb, distances=np.where(nb >= 0, dist, np.inf).astype(np.float32),
-                         labels=labels)
+        train = FlowData(
+            x=X, crops=crops, neighbours=nb, distances=np.where(nb >= 0, dist, np.inf).astype(np.float32), labels=labels
+        )
     keys = sorted(val_boxes)
     val = None
     if keys:
         vx = np.stack([val_boxes[k][2] for k in keys]).astype(np.float32)
         vcrops = np.stack([_crop(images, val_boxes, v, f, False, S) for v, f in keys]) if need_crops else None
-        vlabels = _archetype_labels(category, truth_path, [k[0] for k in keys], [k[1] for k in keys],
-                                    ["orig"] * len(keys)) if condition == "archetype" else None
-        val = FlowData(x=vx, crops=vcrops, neighbours=np.zeros((len(vx), 0), np.int64),
-                       distances=np.zeros((len(vx), 0), np.float32), labels=vlabels)
+        vlabels = (
+            _archetype_labels(category, truth_path, [k[0] for k in keys], [k[1] for k in keys], ["orig"] * len(keys))
+            if condition == "archetype"
+            else None
+        )
+        val = FlowData(
+            x=vx,
+            crops=vcrops,
+            neighbours=np.zeros((len(vx), 0), np.int64),
+            distances=np.zeros((len(vx), 0), np.float32),
+            labels=vlabels,
+        )
     if val is None:  # no validation: no early stopping, the last weights
         train_kw = {**train_kw, "patience": None}
     n_obj = X.shape[1] - 1 - 22
     model_cfg = FlowConfig(dim=item_dim(n_obj), **model_kw)
     train_cfg = TrainConfig(seed=seed, **train_kw)
-    res = train_flow(train, val, model_cfg, train_cfg, checkpoint_path=checkpoint_path, curve_path=curve_path,
-                     callback=callback, num_threads=num_threads)
+    res = train_flow(
+        train,
+        val,
+        model_cfg,
+        train_cfg,
+        checkpoint_path=checkpoint_path,
+        curve_path=curve_path,
+        callback=callback,
+        num_threads=num_threads,
+    )
     summary_cams = {}
     if cameras_path is not None:
         # one validation frame (or, without validation, the first train anchor): never a test frame
@@ -294,27 +392,57 @@ def category_flow(category: str, knn_path, train_annotations: Sequence, frames_d
             t_cam, name = val.x[0].reshape(-1, 3)[-1], f"held-out frame {keys[0][0]}:{keys[0][1]}"
         else:
             t_cam, name = X[0, -1], f"train frame {knn['video'][0]}:{knn['frame_id'][0]}"
-        summary_cams = camera_figure(res.model, cond, X[:, -1], cameras_path,
-                                     title=f"{category}: cameras sampled for {name}", frame_t_cam=t_cam)
-    save_flow(res.model, out_path, metadata={"category": category, "settings": settings, "knn_mode": meta.get("mode"),
-                                             "supervision": supervision, "steps": res.steps,
-                                             "best_step": res.best_step, "best_val_nll": res.best_val_nll,
-                                             "validation_videos": held,
-                                             "keypoint_names": meta.get("keypoint_names")})
+        summary_cams = camera_figure(
+            res.model, cond, X[:, -1], cameras_path, title=f"{category}: cameras sampled for {name}", frame_t_cam=t_cam
+        )
+    save_flow(
+        res.model,
+        out_path,
+        metadata={
+            "category": category,
+            "settings": settings,
+            "knn_mode": meta.get("mode"),
+            "supervision": supervision,
+            "steps": res.steps,
+            "best_step": res.best_step,
+            "best_val_nll": res.best_val_nll,
+            "validation_videos": held,
+            "keypoint_names": meta.get("keypoint_names"),
+        },
+    )
     h = res.history
     first = next((r for r in h if r.get("val_nll") is not None), {})
     last = next((r for r in reversed(h) if r.get("val_nll") is not None), {})
-    summary = {"steps": res.steps, "seconds": res.seconds, "steps_per_s": res.steps_per_s, "items": n_items,
-               "val_frames": len(keys), "validation": ",".join(held), "val_nll_first": first.get("val_nll"),
-               "val_nll_last": last.get("val_nll"), "val_nll_best": res.best_val_nll, "best_step": res.best_step,
-               "stopped_early": res.stopped_early, "train_nll_last": h[-1].get("train_nll") if h else None,
-               "resumed_from": res.resumed_from or 0, **extra, **summary_cams}
+    summary = {
+        "steps": res.steps,
+        "seconds": res.seconds,
+        "steps_per_s": res.steps_per_s,
+        "items": n_items,
+        "val_frames": len(keys),
+        "validation": ",".join(held),
+        "val_nll_first": first.get("val_nll"),
+        "val_nll_last": last.get("val_nll"),
+        "val_nll_best": res.best_val_nll,
+        "best_step": res.best_step,
+        "stopped_early": res.stopped_early,
+        "train_nll_last": h[-1].get("train_nll") if h else None,
+        "resumed_from": res.resumed_from or 0,
+        **extra,
+        **summary_cams,
+    }
     log.info("%s: %s", category, summary)
     return summary
 
 
-def camera_figure(model, cond, train_t_cam: np.ndarray, path, n_samples: int = 200, title: str = "",
-                  frame_t_cam: np.ndarray | None = None) -> dict:
+def camera_figure(
+    model,
+    cond,
+    train_t_cam: np.ndarray,
+    path,
+    n_samples: int = 200,
+    title: str = "",
+    frame_t_cam: np.ndarray | None = None,
+) -> dict:
     """Top and side views of camera centres sampled from the flow for one image, over the train cameras.
 
     Args:
@@ -341,7 +469,9 @@ def camera_figure(model, cond, train_t_cam: np.ndarray, path, n_samples: int = 2
         ax.scatter(s[:, a], s[:, b], s=8, c="tab:red", alpha=0.6, label="sampled for the test image")
         ax.scatter([0], [0], marker="*", s=150, c="k", label="pelvis")
         if frame_t_cam is not None:
-            ax.scatter([frame_t_cam[a]], [frame_t_cam[b]], marker="X", s=120, c="tab:blue", label="the frame's own camera")
+            ax.scatter(
+                [frame_t_cam[a]], [frame_t_cam[b]], marker="X", s=120, c="tab:blue", label="the frame's own camera"
+            )
         ax.set_xlabel(la)
         ax.set_ylabel(lb)
         ax.set_aspect("equal", adjustable="datalim")
@@ -351,8 +481,10 @@ def camera_figure(model, cond, train_t_cam: np.ndarray, path, n_samples: int = 2
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=100)
     plt.close(fig)
-    out = {"sampled_camera_std_m": float(np.linalg.norm(s.std(0))),
-           "train_camera_std_m": float(np.linalg.norm(train_t_cam.std(0)))}
+    out = {
+        "sampled_camera_std_m": float(np.linalg.norm(s.std(0))),
+        "train_camera_std_m": float(np.linalg.norm(train_t_cam.std(0))),
+    }
     if frame_t_cam is not None:
         az = lambda t: np.arctan2(t[..., 0], t[..., 2])  # noqa: E731 - azimuth around the body's vertical axis
         d = np.angle(np.exp(1j * (az(s) - az(np.asarray(frame_t_cam)))))

@@ -8,8 +8,9 @@
   ``2d-knn`` table's (flips and relabellings included), so the three supervisions train on the same anchors.
 - ``3d``: the anchors of the ``2d-knn`` table, each with ``n_views`` virtual views of its *true* 3D keypoints
   (the world's ``joints_3d`` and ``obj_kps_3d`` in the body frame, relabelled and mirrored like the anchor row:
-  :func:`anchor_layouts`), seen from the annotated camera centres of random train items (the camera distribution of the train
-  annotations, :func:`hoi.flow.stage.virtual_view_data`) and turned into 2.5D items by :func:`hoi.geometry.points_to_25d`; weight 1 (distance 0).
+  :func:`anchor_layouts`), seen from the annotated camera centres of random train items (the camera distribution
+  of the train annotations, :func:`hoi.flow.stage.virtual_view_data`) and turned into 2.5D items by
+  :func:`hoi.geometry.points_to_25d`; weight 1 (distance 0).
 
 Two oracles of the synthetic world, for the prior diagnosis (they tell annotation error and recognition error from
 learning error), each a flow setting:
@@ -24,7 +25,7 @@ learning error), each a flow setting:
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -41,20 +42,28 @@ def check_supervision(supervision: str, knn_mode: str | None, where: str = "") -
         raise ValueError(f"{where}unknown flow supervision {supervision!r}; choose one of {list(SUPERVISIONS)}")
     if knn_mode not in KNN_MODES[supervision]:
         need = " or ".join(repr(m) for m in KNN_MODES[supervision])
-        hint = (" (the knn stage's gt variant, knn/gt/{category}.parquet)" if supervision == "2d-gt"
-                else " (the default knn table, knn/{category}.parquet)")
-        raise ValueError(f"{where}supervision {supervision!r} needs a KNN table built in mode {need}{hint}, "
-                         f"got one built in mode {knn_mode!r}")
+        hint = (
+            " (the knn stage's gt variant, knn/gt/{category}.parquet)"
+            if supervision == "2d-gt"
+            else " (the default knn table, knn/{category}.parquet)"
+        )
+        raise ValueError(
+            f"{where}supervision {supervision!r} needs a KNN table built in mode {need}{hint}, "
+            f"got one built in mode {knn_mode!r}"
+        )
 
 
 def true_layouts(truth_path, video: Sequence[str], frame_id: Sequence[int]) -> tuple[np.ndarray, np.ndarray]:
     """Synthetic world: the true 3D keypoints ``(N, 22 + K, 3)`` (body frame: ``joints_3d`` then ``obj_kps_3d``) and
-    the true camera centres ``(N, 3)`` (``-cam_R^T cam_T``) of the given frames, from ``world/{category}/gt.parquet``."""
+    the true camera centres ``(N, 3)`` (``-cam_R^T cam_T``) of the given frames, from
+    ``world/{category}/gt.parquet``."""
     from hoi.annotate.pipeline import select_rows
     from hoi.io import read_table
     from hoi.synth.world import GT_SCHEMA
 
-    gt, _ = read_table(truth_path, GT_SCHEMA, columns=["video", "frame_id", "joints_3d", "obj_kps_3d", "cam_R", "cam_T"])
+    gt, _ = read_table(
+        truth_path, GT_SCHEMA, columns=["video", "frame_id", "joints_3d", "obj_kps_3d", "cam_R", "cam_T"]
+    )
     video = np.asarray(video)
     frame_id = np.asarray(frame_id, dtype=np.int64)
     n = gt["joints_3d"].shape[1] + gt["obj_kps_3d"].shape[1]
@@ -100,8 +109,9 @@ def n_archetypes(category: str) -> int:
     return len(load_archetypes(category))
 
 
-def anchor_layouts(layouts: np.ndarray, kind: Sequence[str], keypoint_names: Sequence[str],
-                   permutations=None) -> np.ndarray:
+def anchor_layouts(
+    layouts: np.ndarray, kind: Sequence[str], keypoint_names: Sequence[str], permutations=None
+) -> np.ndarray:
     """The true 3D keypoints of KNN-table rows, relabelled / mirrored as the row's ``kind`` says.
 
     A row of kind ``perm{g}`` is the frame relabelled by permutation ``g``, ``flip`` its mirror image (see
@@ -125,8 +135,10 @@ def anchor_layouts(layouts: np.ndarray, kind: Sequence[str], keypoint_names: Seq
     lookup = {(str(k), int(s)): i for i, (k, s) in enumerate(zip(kinds, src))}
     missing = sorted({k for k in kind if (k, 0) not in lookup})
     if missing:
-        raise ValueError(f"KNN rows of kinds {missing} cannot be rebuilt from the permutations given "
-                         f"(known kinds: {sorted(set(kinds.tolist()))})")
+        raise ValueError(
+            f"KNN rows of kinds {missing} cannot be rebuilt from the permutations given "
+            f"(known kinds: {sorted(set(kinds.tolist()))})"
+        )
     rows = np.array([lookup[(k, i)] for i, k in enumerate(kind)])
     return aug[rows, :-1]
 
@@ -166,7 +178,9 @@ def variant_settings(config: dict, category: str, variant: str | None = None) ->
             raise ValueError(f"unknown flow variant {variant!r}; configured (config flow.variants): {sorted(variants)}")
         settings = deep_merge(settings, variants[variant])
     if settings.get("supervision") not in SUPERVISIONS:
-        raise ValueError(f"unknown flow supervision {settings.get('supervision')!r}; choose one of {list(SUPERVISIONS)}")
+        raise ValueError(
+            f"unknown flow supervision {settings.get('supervision')!r}; choose one of {list(SUPERVISIONS)}"
+        )
     return settings
 
 
@@ -180,17 +194,26 @@ def supervision_inputs(settings: dict, category: str, source: str) -> dict[str, 
     oracle = settings.get("annotations", "annotated") == "oracle"
     if settings.get("annotations", "annotated") not in ANNOTATIONS:
         raise ValueError(f"unknown flow annotations {settings.get('annotations')!r}; choose one of {list(ANNOTATIONS)}")
-    needs_truth = [w for w, on in ((f"supervision {supervision!r}", supervision in ("2d-gt", "3d")),
-                                   ("annotations 'oracle'", oracle),
-                                   ("condition 'archetype'", settings.get("condition") == "archetype")) if on]
+    needs_truth = [
+        w
+        for w, on in (
+            (f"supervision {supervision!r}", supervision in ("2d-gt", "3d")),
+            ("annotations 'oracle'", oracle),
+            ("condition 'archetype'", settings.get("condition") == "archetype"),
+        )
+        if on
+    ]
     if needs_truth and source != "synthetic":
-        raise ValueError(f"flow {' and '.join(needs_truth)} needs the synthetic world's ground truth "
-                         f"(data.source is {source!r})")
+        raise ValueError(
+            f"flow {' and '.join(needs_truth)} needs the synthetic world's ground truth (data.source is {source!r})"
+        )
     out = {}
     if supervision == "2d-gt":
         if oracle:
-            raise ValueError("flow supervision '2d-gt' with annotations 'oracle' is not built (the gt grouping "
-                             "already uses the true layouts)")
+            raise ValueError(
+                "flow supervision '2d-gt' with annotations 'oracle' is not built (the gt grouping "
+                "already uses the true layouts)"
+            )
         out["knn"] = f"knn/gt/{category}.parquet"
     elif oracle:
         out["knn"] = f"knn/oracle/{category}.parquet"

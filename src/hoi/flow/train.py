@@ -38,9 +38,10 @@ import math
 import os
 import pickle
 import time
-from dataclasses import asdict, dataclass, field, fields
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 import torch
@@ -245,7 +246,7 @@ class TrainConfig:
         return asdict(self)
 
     @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> "TrainConfig":
+    def from_dict(cls, d: dict[str, Any]) -> TrainConfig:
         """Build from a config dict (``augment`` may be a dict); unknown keys raise ValueError."""
         return dataclass_from_dict(cls, d, "training config")
 
@@ -306,8 +307,9 @@ class _Tensors:
             self.dist = torch.from_numpy(data.distances)
 
 
-def _batch_nll(model: HOIFlow, data: _Tensors, idx: torch.Tensor, gen: torch.Generator, cfg: TrainConfig,
-               train: bool) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+def _batch_nll(
+    model: HOIFlow, data: _Tensors, idx: torch.Tensor, gen: torch.Generator, cfg: TrainConfig, train: bool
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """Rows ``(B, 1 + m, D)`` of a batch of anchors -> (per-row NLL per dim ``(B, 1 + m)``, weights, same)."""
     device = data.x.device
     b = idx.shape[0]
@@ -326,8 +328,9 @@ def _batch_nll(model: HOIFlow, data: _Tensors, idx: torch.Tensor, gen: torch.Gen
     rows = torch.cat([anchors[:, None], items], 1)
     std = _noise_std(cfg, data.dim, train)
     if std is not None:
-        rows = rows + std.to(device=device, dtype=rows.dtype) * torch.randn(rows.shape, generator=gen,
-                                                                               dtype=rows.dtype).to(device)
+        rows = rows + std.to(device=device, dtype=rows.dtype) * torch.randn(
+            rows.shape, generator=gen, dtype=rows.dtype
+        ).to(device)
     condition = model.config.condition
     if condition == "image":
         imgs = crops_to_tensor(data.crops[idx]).to(device)
@@ -378,17 +381,35 @@ def _validate(model: HOIFlow, data: _Tensors, cfg: TrainConfig) -> dict[str, flo
 
 def _fingerprint(model_config: FlowConfig, cfg: TrainConfig, train: FlowData, val: FlowData | None) -> str:
     tc = {k: v for k, v in cfg.to_dict().items() if k not in TrainConfig._NOT_FINGERPRINTED}
-    blob = json.dumps({"model": model_config.to_dict(), "train": tc, "data": train.digest(),
-                       "val": None if val is None else val.digest()}, sort_keys=True, default=str)
+    blob = json.dumps(
+        {
+            "model": model_config.to_dict(),
+            "train": tc,
+            "data": train.digest(),
+            "val": None if val is None else val.digest(),
+        },
+        sort_keys=True,
+        default=str,
+    )
     return hashlib.sha256(blob.encode()).hexdigest()
 
 
-def _save_checkpoint(path: Path, model, opt, step: int, history, window, fingerprint: str, best: dict | None,
-                     stopped: bool) -> None:
-    payload = {"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION, "fingerprint": fingerprint, "step": step,
-               "model": model.state_dict(), "optimizer": opt.state_dict(), "history": history,
-               "window": [float(window[0]), int(window[1])], "config": model.config.to_dict(),
-               "best": best, "stopped": bool(stopped)}
+def _save_checkpoint(
+    path: Path, model, opt, step: int, history, window, fingerprint: str, best: dict | None, stopped: bool
+) -> None:
+    payload = {
+        "format": CHECKPOINT_FORMAT,
+        "version": CHECKPOINT_VERSION,
+        "fingerprint": fingerprint,
+        "step": step,
+        "model": model.state_dict(),
+        "optimizer": opt.state_dict(),
+        "history": history,
+        "window": [float(window[0]), int(window[1])],
+        "config": model.config.to_dict(),
+        "best": best,
+        "stopped": bool(stopped),
+    }
     with atomic_path(path) as tmp:
         torch.save(payload, tmp)
 
@@ -406,8 +427,10 @@ def _check_training_data(train: FlowData, val: FlowData | None, mc: FlowConfig, 
     if len(train) < 2:
         raise ValueError(f"training needs at least 2 items, got {len(train)}")
     if len(train) < cfg.batch_size:
-        raise ValueError(f"training needs at least batch_size = {cfg.batch_size} anchors, got {len(train)}"
-                         " (lower batch_size or supply more frames)")
+        raise ValueError(
+            f"training needs at least batch_size = {cfg.batch_size} anchors, got {len(train)}"
+            " (lower batch_size or supply more frames)"
+        )
     for name, d in (("train", train), ("val", val)):
         if d is None:
             continue
@@ -419,20 +442,27 @@ def _check_training_data(train: FlowData, val: FlowData | None, mc: FlowConfig, 
             if d.crops is None:
                 raise ValueError(f"condition='image' needs {name} crops (N, S, S, 3) uint8")
             if d.crops.shape[1] != mc.image_size:
-                raise ValueError(f"{name} crops are {d.crops.shape[1]} px, the flow config says image_size ="
-                                 f" {mc.image_size}")
+                raise ValueError(
+                    f"{name} crops are {d.crops.shape[1]} px, the flow config says image_size = {mc.image_size}"
+                )
         if mc.condition == "archetype":
             if d.labels is None:
                 raise ValueError(f"condition='archetype' needs {name} labels (N,) int64")
             if d.labels.size and d.labels.max() >= 2 * mc.n_archetypes:
-                raise ValueError(f"{name} labels reach {d.labels.max()}, the flow has {2 * mc.n_archetypes} "
-                                 f"archetype classes (n_archetypes = {mc.n_archetypes})")
+                raise ValueError(
+                    f"{name} labels reach {d.labels.max()}, the flow has {2 * mc.n_archetypes} "
+                    f"archetype classes (n_archetypes = {mc.n_archetypes})"
+                )
     if train.neighbours is None:
-        raise ValueError("training FlowData has no neighbours: pass the KNN lists (N, k) with their distances, or"
-                         " (N, 0) arrays to train on the anchors alone")
+        raise ValueError(
+            "training FlowData has no neighbours: pass the KNN lists (N, k) with their distances, or"
+            " (N, 0) arrays to train on the anchors alone"
+        )
     if train.neighbours.shape[1] > 0 and not (train.neighbours >= 0).any():
-        raise ValueError("training FlowData has neighbour lists but every entry is -1 (no neighbour at all):"
-                         " check the KNN table / the join of neighbour ids to items")
+        raise ValueError(
+            "training FlowData has neighbour lists but every entry is -1 (no neighbour at all):"
+            " check the KNN table / the join of neighbour ids to items"
+        )
     if cfg.anchor_weight == 0 and train.neighbours.shape[1] == 0:
         raise ValueError("anchor_weight = 0 with no neighbours leaves nothing to train on")
     if cfg.patience is not None and val is None:
@@ -440,11 +470,18 @@ def _check_training_data(train: FlowData, val: FlowData | None, mc: FlowConfig, 
 
 
 # ---------------------------------------------------------------------------- public
-def train_flow(train: FlowData, val: FlowData | None, model_config: FlowConfig,
-               config: TrainConfig = TrainConfig(), *, checkpoint_path: str | os.PathLike | None = None,
-               curve_path: str | os.PathLike | None = None,
-               callback: Callable[[int, dict[str, float]], None] | None = None,
-               device: str | torch.device | None = None, num_threads: int | None = None) -> TrainResult:
+def train_flow(
+    train: FlowData,
+    val: FlowData | None,
+    model_config: FlowConfig,
+    config: TrainConfig = TrainConfig(),
+    *,
+    checkpoint_path: str | os.PathLike | None = None,
+    curve_path: str | os.PathLike | None = None,
+    callback: Callable[[int, dict[str, float]], None] | None = None,
+    device: str | torch.device | None = None,
+    num_threads: int | None = None,
+) -> TrainResult:
     """Train one category's flow (see the module docstring for the loss and the resumption rules).
 
     Args:
@@ -472,7 +509,7 @@ def train_flow(train: FlowData, val: FlowData | None, model_config: FlowConfig,
         torch.set_num_threads(int(num_threads))
     try:
         dev = torch.device(device if device is not None else ("cuda" if torch.cuda.is_available() else "cpu"))
-        model = HOIFlow(model_config, seed=_seed_int(config.seed, "flow", "init") % (2 ** 31)).to(dev)
+        model = HOIFlow(model_config, seed=_seed_int(config.seed, "flow", "init") % (2**31)).to(dev)
         model.train()
         opt = torch.optim.AdamW(model.parameters(), lr=config.lr, weight_decay=config.weight_decay)
         fingerprint = _fingerprint(model_config, config, train, val)
@@ -516,7 +553,7 @@ def train_flow(train: FlowData, val: FlowData | None, model_config: FlowConfig,
                 perm = torch.randperm(tr.n, generator=_generator(config.seed, "flow", "epoch", epoch))
                 perm_epoch = epoch
             j = step % spe
-            idx = perm[j * config.batch_size:(j + 1) * config.batch_size]
+            idx = perm[j * config.batch_size : (j + 1) * config.batch_size]
             gen = _generator(config.seed, "flow", "step", step)
             # dropout draws from torch's global generators: seed them per step too (and leave the caller's alone)
             with torch.random.fork_rng(devices=[dev] if dev.type == "cuda" else []):
@@ -546,8 +583,12 @@ def train_flow(train: FlowData, val: FlowData | None, model_config: FlowConfig,
                     metrics.update(best_val_nll=float(best["val_nll"]), best_step=float(best["step"]))
                     if config.patience is not None and _logs_since_best(history, int(best["step"])) >= config.patience:
                         stopped = True
-                        log.info("early stop at step %d: no better validation NLL for %d logs since step %d",
-                                 step, config.patience, best["step"])
+                        log.info(
+                            "early stop at step %d: no better validation NLL for %d logs since step %d",
+                            step,
+                            config.patience,
+                            best["step"],
+                        )
                 if callback is not None:
                     callback(step, dict(metrics))
             if ckpt is not None and (step % config.checkpoint_every == 0 or step == total or stopped):
@@ -557,18 +598,26 @@ def train_flow(train: FlowData, val: FlowData | None, model_config: FlowConfig,
         seconds = time.perf_counter() - t0
         if best is not None and config.select_best:
             model.load_state_dict(best["state"])
-        return TrainResult(model=model.eval(), history=history, steps=step, resumed_from=resumed_from,
-                           steps_per_epoch=spe, device=str(dev), seconds=seconds,
-                           steps_per_s=(step - first) / seconds if step > first else 0.0,
-                           best_step=None if best is None else int(best["step"]),
-                           best_val_nll=None if best is None else float(best["val_nll"]),
-                           stopped_early=stopped)
+        return TrainResult(
+            model=model.eval(),
+            history=history,
+            steps=step,
+            resumed_from=resumed_from,
+            steps_per_epoch=spe,
+            device=str(dev),
+            seconds=seconds,
+            steps_per_s=(step - first) / seconds if step > first else 0.0,
+            best_step=None if best is None else int(best["step"]),
+            best_val_nll=None if best is None else float(best["val_nll"]),
+            stopped_early=stopped,
+        )
     finally:
         torch.set_num_threads(old_threads)
 
 
-def plot_curve(history: list[dict[str, float]], path: str | os.PathLike, title: str | None = None,
-               best_step: int | None = None) -> None:
+def plot_curve(
+    history: list[dict[str, float]], path: str | os.PathLike, title: str | None = None, best_step: int | None = None
+) -> None:
     """Training curve PNG (matplotlib, Agg canvas): ``train_nll`` and, if logged, ``val_nll`` / ``val_nll_weighted``
     against the step, with a vertical line at ``best_step`` (the selected weights); written atomically."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -578,8 +627,11 @@ def plot_curve(history: list[dict[str, float]], path: str | os.PathLike, title: 
     FigureCanvasAgg(fig)
     ax = fig.add_subplot(1, 1, 1)
     steps = [h["step"] for h in history]
-    for key, label in (("train_nll", "train (weighted)"), ("val_nll", "validation (own item)"),
-                       ("val_nll_weighted", "validation (weighted clusters)")):
+    for key, label in (
+        ("train_nll", "train (weighted)"),
+        ("val_nll", "validation (own item)"),
+        ("val_nll_weighted", "validation (weighted clusters)"),
+    ):
         ys = [h.get(key, math.nan) for h in history]
         if any(math.isfinite(y) for y in ys):
             ax.plot(steps, ys, marker="." if len(steps) < 50 else None, label=label)

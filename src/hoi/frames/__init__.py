@@ -11,5 +11,17 @@ from hoi.frames.sampling import sample_frame_ids
 from hoi.frames.table import COLUMNS, SCHEMA, VERSION, FramesTable, decode_jpeg, encode_jpeg, read_frames
 from hoi.frames.video import MIN_DECODED_FRACTION, FramesSummary, VideoError, extract_frames
 
-__all__ = ["COLUMNS", "MIN_DECODED_FRACTION", "SCHEMA", "VERSION", "FramesSummary", "FramesTable", "VideoError",
-           "decode_jpeg", "encode_jpeg", "extract_frames", "read_frames", "sample_frame_ids"]
+__all__ = [
+    "COLUMNS",
+    "MIN_DECODED_FRACTION",
+    "SCHEMA",
+    "VERSION",
+    "FramesSummary",
+    "FramesTable",
+    "VideoError",
+    "decode_jpeg",
+    "encode_jpeg",
+    "extract_frames",
+    "read_frames",
+    "sample_frame_ids",
+]

@@ -75,8 +75,13 @@ def _claimed_frame_count(cap: cv2.VideoCapture) -> int | None:
     return int(round(n))
 
 
-def extract_frames(video_path: str | os.PathLike, out_path: str | os.PathLike, sample_fps: float,
-                   jpeg_quality: int = 90, log_every: int = 100) -> FramesSummary:
+def extract_frames(
+    video_path: str | os.PathLike,
+    out_path: str | os.PathLike,
+    sample_fps: float,
+    jpeg_quality: int = 90,
+    log_every: int = 100,
+) -> FramesSummary:
     """Decode ``video_path``, keep the frames nearest to ``0, 1/sample_fps, 2/sample_fps, ...`` and write them.
 
     Args:
@@ -96,8 +101,11 @@ def extract_frames(video_path: str | os.PathLike, out_path: str | os.PathLike, s
     """
     video_path, out_path = Path(video_path), Path(out_path)
     check_rates(1.0, sample_fps)
-    if (isinstance(jpeg_quality, bool) or not isinstance(jpeg_quality, (int, np.integer))
-            or not 0 <= jpeg_quality <= 100):
+    if (
+        isinstance(jpeg_quality, bool)
+        or not isinstance(jpeg_quality, (int, np.integer))
+        or not 0 <= jpeg_quality <= 100
+    ):
         raise ValueError(f"jpeg_quality must be an integer in 0..100, got {jpeg_quality!r}")
     if not video_path.exists():
         raise VideoError(f"{video_path}: no such file")
@@ -113,8 +121,10 @@ def extract_frames(video_path: str | os.PathLike, out_path: str | os.PathLike, s
     cap = _open_capture(video_path)
     try:
         if not cap.isOpened():
-            raise VideoError(f"{video_path}: not a readable video: OpenCV cannot open it ({size} bytes)"
-                             + _container_hint(video_path, size))
+            raise VideoError(
+                f"{video_path}: not a readable video: OpenCV cannot open it ({size} bytes)"
+                + _container_hint(video_path, size)
+            )
         codec = _fourcc(cap)
         if codec.strip("\x00 ").lower() in _TEXT_CODECS:
             # FFmpeg's tty demuxer renders .txt/.ans/.nfo files as a video of the text
@@ -123,8 +133,13 @@ def extract_frames(video_path: str | os.PathLike, out_path: str | os.PathLike, s
         claimed = _claimed_frame_count(cap)
         if not math.isfinite(fps) or fps <= 0:
             raise VideoError(f"{video_path}: invalid frame rate {fps!r} (must be finite and positive)")
-        log.info("%s: %.6g fps, container claims %s frames; sampling at %.6g fps", video_path, fps,
-                 claimed if claimed is not None else "an unknown number of", sample_fps)
+        log.info(
+            "%s: %.6g fps, container claims %s frames; sampling at %.6g fps",
+            video_path,
+            fps,
+            claimed if claimed is not None else "an unknown number of",
+            sample_fps,
+        )
 
         every = keeps_every_frame(fps, sample_fps)
         frame_ids: list[int] = []
@@ -150,8 +165,13 @@ def extract_frames(video_path: str | os.PathLike, out_path: str | os.PathLike, s
                 next_id = i + 1 if every else target_frame(k, fps, sample_fps)
             i += 1
             if log_every and i % log_every == 0:
-                log.info("%s: decoded %d/%s frames, kept %d", video_path, i,
-                         claimed if claimed is not None else "?", len(frame_ids))
+                log.info(
+                    "%s: decoded %d/%s frames, kept %d",
+                    video_path,
+                    i,
+                    claimed if claimed is not None else "?",
+                    len(frame_ids),
+                )
     finally:
         cap.release()
 
@@ -159,26 +179,55 @@ def extract_frames(video_path: str | os.PathLike, out_path: str | os.PathLike, s
     if n_decoded == 0 or not frame_ids:
         if claimed is None:
             raise VideoError(f"{video_path}: zero frames (the video contains no decodable frame)")
-        raise VideoError(f"{video_path}: not a readable video: decoded no frame although the container claims "
-                         f"{claimed}" + _container_hint(video_path, size))
+        raise VideoError(
+            f"{video_path}: not a readable video: decoded no frame although the container claims "
+            f"{claimed}" + _container_hint(video_path, size)
+        )
     if claimed is not None and n_decoded < MIN_DECODED_FRACTION * claimed:
-        raise VideoError(f"{video_path}: truncated or corrupt: decoded {n_decoded} of the {claimed} frames the "
-                         f"container claims (< {MIN_DECODED_FRACTION:.0%})" + _container_hint(video_path, size))
+        raise VideoError(
+            f"{video_path}: truncated or corrupt: decoded {n_decoded} of the {claimed} frames the "
+            f"container claims (< {MIN_DECODED_FRACTION:.0%})" + _container_hint(video_path, size)
+        )
 
-    summary = FramesSummary(n_frames=len(frame_ids), source_fps=fps, source_frame_count=n_decoded,
-                            duration_s=n_decoded / fps, width=widths[0], height=heights[0])
+    summary = FramesSummary(
+        n_frames=len(frame_ids),
+        source_fps=fps,
+        source_frame_count=n_decoded,
+        duration_s=n_decoded / fps,
+        width=widths[0],
+        height=heights[0],
+    )
     ids = np.asarray(frame_ids, dtype=np.int64)
     write_table(
         out_path,
-        {"frame_id": ids, "timestamp": ids / fps, "width": np.asarray(widths, dtype=np.int32),
-         "height": np.asarray(heights, dtype=np.int32), "jpeg": jpegs},
-        schema=SCHEMA, version=VERSION,
-        metadata={"source": str(video_path), "source_fps": fps, "source_frame_count": n_decoded,
-                  "container_frame_count": claimed, "duration_s": summary.duration_s, "sample_fps": float(sample_fps),
-                  "jpeg_quality": int(jpeg_quality)},
+        {
+            "frame_id": ids,
+            "timestamp": ids / fps,
+            "width": np.asarray(widths, dtype=np.int32),
+            "height": np.asarray(heights, dtype=np.int32),
+            "jpeg": jpegs,
+        },
+        schema=SCHEMA,
+        version=VERSION,
+        metadata={
+            "source": str(video_path),
+            "source_fps": fps,
+            "source_frame_count": n_decoded,
+            "container_frame_count": claimed,
+            "duration_s": summary.duration_s,
+            "sample_fps": float(sample_fps),
+            "jpeg_quality": int(jpeg_quality),
+        },
     )
-    log.info("%s: wrote %d of %d frames (%dx%d) to %s", video_path, summary.n_frames, n_decoded, summary.width,
-             summary.height, out_path)
+    log.info(
+        "%s: wrote %d of %d frames (%dx%d) to %s",
+        video_path,
+        summary.n_frames,
+        n_decoded,
+        summary.width,
+        summary.height,
+        out_path,
+    )
     return summary
 
 
@@ -214,8 +263,21 @@ def _looks_like_text(path: Path, n: int = 512) -> bool:
     return True
 
 
-_MP4_TOP_BOXES = {b"ftyp", b"styp", b"moov", b"mdat", b"free", b"skip", b"wide", b"pdin", b"uuid", b"moof", b"mfra",
-                  b"sidx", b"meta"}
+_MP4_TOP_BOXES = {
+    b"ftyp",
+    b"styp",
+    b"moov",
+    b"mdat",
+    b"free",
+    b"skip",
+    b"wide",
+    b"pdin",
+    b"uuid",
+    b"moof",
+    b"mfra",
+    b"sidx",
+    b"meta",
+}
 
 
 def _container_hint(path: Path, size: int) -> str:
@@ -249,8 +311,10 @@ def _mp4_hint(f, size: int) -> str:
             return f"; MP4 box at byte {offset} has an invalid size {box_size} (corrupt)"
         types.append(box_type.decode("latin-1"))
         if offset + box_size > size:
-            return (f"; MP4 box '{types[-1]}' at byte {offset} declares {box_size} bytes but the file ends at {size} "
-                    f"(truncated)" + ("" if "moov" in types else "; no 'moov' index box before it"))
+            return (
+                f"; MP4 box '{types[-1]}' at byte {offset} declares {box_size} bytes but the file ends at {size} "
+                f"(truncated)" + ("" if "moov" in types else "; no 'moov' index box before it")
+            )
         offset += box_size
     if "moov" not in types:
         return f"; MP4 has no 'moov' index box (top-level boxes: {', '.join(types)}): truncated or never finalised"

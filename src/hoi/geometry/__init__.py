@@ -7,8 +7,8 @@ pixels follow OpenCV (``u = fx * X / Z + cx``, ``v = fy * Y / Z + cy``).
 
 from hoi.geometry.camera import (
     Intrinsics,
-    camera_centre,
     cam_T_from_centre,
+    camera_centre,
     look_at,
     project,
     transform_points,

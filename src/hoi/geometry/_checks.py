@@ -18,7 +18,7 @@ def as_tensor(x, name: str, dtype: torch.dtype | None = None) -> torch.Tensor:
 
 def check_last_dims(x: torch.Tensor, dims: tuple[int, ...], name: str) -> None:
     """Raise ValueError unless the trailing dimensions of ``x`` equal ``dims``."""
-    if x.ndim < len(dims) or tuple(x.shape[-len(dims):]) != dims:
+    if x.ndim < len(dims) or tuple(x.shape[-len(dims) :]) != dims:
         want = "(..., " + ", ".join(map(str, dims)) + ")"
         raise ValueError(f"{name} must have shape {want}, got {tuple(x.shape)}")
 

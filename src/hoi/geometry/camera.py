@@ -34,7 +34,7 @@ class Intrinsics:
             raise ValueError(f"image size must be positive, got {self.width}x{self.height}")
 
     @classmethod
-    def from_fov(cls, fov_deg: float, width: int, height: int) -> "Intrinsics":
+    def from_fov(cls, fov_deg: float, width: int, height: int) -> Intrinsics:
         """Square pixels with a horizontal field of view ``fov_deg``; principal point at the image centre."""
         import math
 

@@ -81,7 +81,9 @@ def ray_distance(a, b, eps: float = PARALLEL_EPS) -> torch.Tensor:
     check_last_dims(a, (3,), "a")
     check_last_dims(b, (3,), "b")
     if a.shape[-2] != b.shape[-2] or a.shape[-2] < 2:
-        raise ValueError(f"2.5D items must have the same number n + 1 >= 2 of rows, got {a.shape[-2]} and {b.shape[-2]}")
+        raise ValueError(
+            f"2.5D items must have the same number n + 1 >= 2 of rows, got {a.shape[-2]} and {b.shape[-2]}"
+        )
     da, ta = a[..., :-1, :], a[..., -1:, :]
     db, tb = b[..., :-1, :], b[..., -1:, :]
     return _line_distance(ta, da, tb, db, eps).mean(-1)
@@ -100,7 +102,7 @@ def pairwise_ray_distance(A, B, eps: float = PARALLEL_EPS, block: int = 1024) ->
         raise ValueError(f"A and B must be (N, n+1, 3) and (M, n+1, 3), got {tuple(A.shape)} and {tuple(B.shape)}")
     out = torch.empty(A.shape[0], B.shape[0], dtype=torch.promote_types(A.dtype, B.dtype))
     for s in range(0, A.shape[0], block):
-        out[s:s + block] = ray_distance(A[s:s + block, None], B[None], eps)
+        out[s : s + block] = ray_distance(A[s : s + block, None], B[None], eps)
     return out
 
 

@@ -51,8 +51,11 @@ def matrix_to_axis_angle(R) -> torch.Tensor:
     s = torch.linalg.norm(xyz, dim=-1, keepdim=True)
     angle = 2.0 * torch.atan2(s, w)
     small = s < 1e-7
-    scale = torch.where(small, 2.0 / w.clamp_min(1e-12) * (1 - s * s / (3 * w * w).clamp_min(1e-12)),
-                        angle / torch.where(small, torch.ones_like(s), s))
+    scale = torch.where(
+        small,
+        2.0 / w.clamp_min(1e-12) * (1 - s * s / (3 * w * w).clamp_min(1e-12)),
+        angle / torch.where(small, torch.ones_like(s), s),
+    )
     return xyz * scale
 
 
@@ -70,10 +73,18 @@ def _matrix_to_quaternion(R: torch.Tensor) -> torch.Tensor:
     )
     cands = torch.stack(
         [
-            torch.stack([t[..., 0], m[..., 2, 1] - m[..., 1, 2], m[..., 0, 2] - m[..., 2, 0], m[..., 1, 0] - m[..., 0, 1]], -1),
-            torch.stack([m[..., 2, 1] - m[..., 1, 2], t[..., 1], m[..., 1, 0] + m[..., 0, 1], m[..., 0, 2] + m[..., 2, 0]], -1),
-            torch.stack([m[..., 0, 2] - m[..., 2, 0], m[..., 1, 0] + m[..., 0, 1], t[..., 2], m[..., 2, 1] + m[..., 1, 2]], -1),
-            torch.stack([m[..., 1, 0] - m[..., 0, 1], m[..., 0, 2] + m[..., 2, 0], m[..., 2, 1] + m[..., 1, 2], t[..., 3]], -1),
+            torch.stack(
+                [t[..., 0], m[..., 2, 1] - m[..., 1, 2], m[..., 0, 2] - m[..., 2, 0], m[..., 1, 0] - m[..., 0, 1]], -1
+            ),
+            torch.stack(
+                [m[..., 2, 1] - m[..., 1, 2], t[..., 1], m[..., 1, 0] + m[..., 0, 1], m[..., 0, 2] + m[..., 2, 0]], -1
+            ),
+            torch.stack(
+                [m[..., 0, 2] - m[..., 2, 0], m[..., 1, 0] + m[..., 0, 1], t[..., 2], m[..., 2, 1] + m[..., 1, 2]], -1
+            ),
+            torch.stack(
+                [m[..., 1, 0] - m[..., 0, 1], m[..., 0, 2] + m[..., 2, 0], m[..., 2, 1] + m[..., 1, 2], t[..., 3]], -1
+            ),
         ],
         -2,
     )  # (..., 4 candidates, 4)

@@ -4,5 +4,15 @@ from hoi.io.atomic import atomic_path, write_bytes, write_json
 from hoi.io.masks import pack_mask, unpack_mask
 from hoi.io.tables import SchemaError, fixed_list_array, read_table, table_metadata, write_table
 
-__all__ = ["SchemaError", "atomic_path", "fixed_list_array", "pack_mask", "unpack_mask", "read_table", "table_metadata", "write_bytes",
-           "write_json", "write_table"]
+__all__ = [
+    "SchemaError",
+    "atomic_path",
+    "fixed_list_array",
+    "pack_mask",
+    "unpack_mask",
+    "read_table",
+    "table_metadata",
+    "write_bytes",
+    "write_json",
+    "write_table",
+]

@@ -8,8 +8,9 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 import pyarrow as pa
@@ -33,8 +34,13 @@ def fixed_list_array(values: np.ndarray) -> pa.Array:
     return pa.FixedSizeListArray.from_arrays(flat, width)
 
 
-def write_table(path: str | os.PathLike, columns: Mapping[str, Any], schema: str, version: int,
-                metadata: Mapping[str, Any] | None = None) -> None:
+def write_table(
+    path: str | os.PathLike,
+    columns: Mapping[str, Any],
+    schema: str,
+    version: int,
+    metadata: Mapping[str, Any] | None = None,
+) -> None:
     """Write a table atomically.
 
     Args:
@@ -74,8 +80,9 @@ def table_metadata(path: str | os.PathLike) -> dict[str, Any]:
     return json.loads(md[META_KEY])
 
 
-def read_table(path: str | os.PathLike, schema: str, version: int | None = None,
-               columns: list[str] | None = None) -> tuple[dict[str, Any], dict[str, Any]]:
+def read_table(
+    path: str | os.PathLike, schema: str, version: int | None = None, columns: list[str] | None = None
+) -> tuple[dict[str, Any], dict[str, Any]]:
     """Read a table written by :func:`write_table`.
 
     Returns:

@@ -441,16 +441,16 @@ def _partial_sums(DT, TT, a, b0, nbb, part, eps2, thr, scale):
     tay = TT[1, a]
     taz = TT[2, a]
     # 1D views indexed from 0: the vectoriser then needs no negative-index handling (~3x faster)
-    tbx = TT[0, b0:b0 + nbb]
-    tby = TT[1, b0:b0 + nbb]
-    tbz = TT[2, b0:b0 + nbb]
+    tbx = TT[0, b0 : b0 + nbb]
+    tby = TT[1, b0 : b0 + nbb]
+    tbz = TT[2, b0 : b0 + nbb]
     for r in range(DT.shape[1]):
         ax = DT[0, r, a]
         ay = DT[1, r, a]
         az = DT[2, r, a]
-        X = DT[0, r, b0:b0 + nbb]
-        Y = DT[1, r, b0:b0 + nbb]
-        Z = DT[2, r, b0:b0 + nbb]
+        X = DT[0, r, b0 : b0 + nbb]
+        Y = DT[1, r, b0 : b0 + nbb]
+        Z = DT[2, r, b0 : b0 + nbb]
         for j in range(nbb):
             bx = X[j]
             by = Y[j]
@@ -466,14 +466,13 @@ def _partial_sums(DT, TT, a, b0, nbb, part, eps2, thr, scale):
             part[j] += term if cn2 > eps2 else zero
     # margin: scale * bound - max(thr[a], thr[b]); the pair can matter only where it is negative
     ta = thr[a]
-    tb = thr[b0:b0 + nbb]
+    tb = thr[b0 : b0 + nbb]
     for j in range(nbb):
         part[j] = scale * part[j] - max(ta, tb[j])
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
-def explore_tiles(DT, TT, D, T, P, thr, alpha, g, use_group, S, offsets, blk0, blk1,
-                  buf_a, buf_b, buf_d, counts):
+def explore_tiles(DT, TT, D, T, P, thr, alpha, g, use_group, S, offsets, blk0, blk1, buf_a, buf_b, buf_d, counts):
     """Random exploration: every item of block ``bi`` against every item of blocks ``bi + offsets[r]``.
 
     Blocks are ``S`` consecutive (internally shuffled) items. A pair is skipped when the lower bound
@@ -622,8 +621,7 @@ def paper_init(D, T, ids, dist, P, alpha):
 
 
 @njit(cache=True, error_model="numpy")
-def _paper_try(p, q, dpq, D, T, ids, dist, flags, csum, smax, imax, thr, alpha, s2, div_self,
-               pad, n, eps2, eps, dq):
+def _paper_try(p, q, dpq, D, T, ids, dist, flags, csum, smax, imax, thr, alpha, s2, div_self, pad, n, eps2, eps, dq):
     """Offer candidate ``q`` (direct distance ``dpq``) to the cluster of ``p`` (paper rules).
 
     Returns ``(admitted 0/1, number of distances computed)``.
@@ -683,8 +681,30 @@ def _paper_try(p, q, dpq, D, T, ids, dist, flags, csum, smax, imax, thr, alpha, 
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
-def apply_paper(counts, buf_a, buf_b, buf_d, D, T, g, use_group, ids, dist, flags, csum, smax, imax,
-                thr, alpha, s2, div_self, P, nthreads, memo, mpos):
+def apply_paper(
+    counts,
+    buf_a,
+    buf_b,
+    buf_d,
+    D,
+    T,
+    g,
+    use_group,
+    ids,
+    dist,
+    flags,
+    csum,
+    smax,
+    imax,
+    thr,
+    alpha,
+    s2,
+    div_self,
+    P,
+    nthreads,
+    memo,
+    mpos,
+):
     """Offer buffered pairs to both items' clusters with the paper rules (targets partitioned by thread).
 
     ``memo (N, R)``, ``mpos (N,)``: per item, a ring of the last ``R`` rejected candidates, cleared
@@ -723,8 +743,28 @@ def apply_paper(counts, buf_a, buf_b, buf_d, D, T, g, use_group, ids, dist, flag
                             break
                     if seen:
                         continue
-                    x, y = _paper_try(p, q, buf_d[base + e], D, T, ids, dist, flags, csum, smax, imax, thr,
-                                      alpha, s2, div_self, pad, n, eps2, eps, dq)
+                    x, y = _paper_try(
+                        p,
+                        q,
+                        buf_d[base + e],
+                        D,
+                        T,
+                        ids,
+                        dist,
+                        flags,
+                        csum,
+                        smax,
+                        imax,
+                        thr,
+                        alpha,
+                        s2,
+                        div_self,
+                        pad,
+                        n,
+                        eps2,
+                        eps,
+                        dq,
+                    )
                     u += x
                     ne += y
                     if x:
@@ -755,7 +795,8 @@ def neighbour_dist(D, T, ids, P):
 
 @njit(parallel=True, cache=True, error_model="numpy")
 def cluster_scores(D, T, ids, P, alpha):
-    """``(N, k)`` paper scores ``alpha d(p, x) + (1 - alpha)/k sum_{i in N_p} d(x, i)`` of each member ``x`` (inf if none)."""
+    """``(N, k)`` paper scores ``alpha d(p, x) + (1 - alpha)/k sum_{i in N_p} d(x, i)`` of each member ``x`` (inf if
+    none)."""
     pad, n, eps2, eps = P
     N, k = ids.shape
     out = np.full((N, k), np.inf, dtype=np.float64)

@@ -31,8 +31,16 @@ import numpy as np
 
 from hoi.knn.distance import _as_items
 
-__all__ = ["MIRROR", "mirror_name", "mirror_permutation", "flip_items", "permute_items",
-           "item_keypoint_names", "item_permutations", "augment"]
+__all__ = [
+    "MIRROR",
+    "mirror_name",
+    "mirror_permutation",
+    "flip_items",
+    "permute_items",
+    "item_keypoint_names",
+    "item_permutations",
+    "augment",
+]
 
 #: The sagittal mirror in the body frame.
 MIRROR = np.diag([-1.0, 1.0, 1.0])
@@ -111,7 +119,8 @@ def permute_items(items, perm) -> np.ndarray:
 
 
 def item_keypoint_names(category: str) -> tuple[str, ...]:
-    """Names of the ``n = 22 + K`` rays of an item of ``category``: the SMPL body joints, then the object's keypoints."""
+    """Names of the ``n = 22 + K`` rays of an item of ``category``: the SMPL body joints, then the object's
+    keypoints."""
     from hoi.body import SMPL_JOINT_NAMES
     from hoi.objects import load_template
 

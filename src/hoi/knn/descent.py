@@ -15,8 +15,17 @@ import numpy as np
 from hoi.knn import _kernels as K
 from hoi.knn.distance import Packed, _as_items, _check_groups, brute_force_knn, pack
 
-__all__ = ["KnnResult", "MODES", "DEFAULT_K", "DEFAULT_K_BEHAVE", "check_k", "nn_descent",
-           "exact_knn", "finalize", "paper_offer"]
+__all__ = [
+    "KnnResult",
+    "MODES",
+    "DEFAULT_K",
+    "DEFAULT_K_BEHAVE",
+    "check_k",
+    "nn_descent",
+    "exact_knn",
+    "finalize",
+    "paper_offer",
+]
 
 MODES = ("plain", "paper", "gt")
 #: The paper's cluster size on WildHOI (supplementary) and on BEHAVE (main text).
@@ -69,8 +78,9 @@ def check_k(n_items: int, k: int, shrink_k: bool = False, eligible: int | None =
     avail = n_items - 1 if eligible is None else eligible
     if avail >= k:
         return k
-    msg = (f"top-k grouping needs at least k + 1 = {k + 1} items, got {n_items} items for k = {k}"
-           + ("" if eligible is None else f" (at most {eligible} eligible neighbours per item)"))
+    msg = f"top-k grouping needs at least k + 1 = {k + 1} items, got {n_items} items for k = {k}" + (
+        "" if eligible is None else f" (at most {eligible} eligible neighbours per item)"
+    )
     if not shrink_k or avail < 1:
         raise ValueError(msg + ("; pass shrink_k=True to use k = N - 1" if avail >= 1 else ""))
     warnings.warn(msg + f"; using k = {avail} (shrink_k=True)", RuntimeWarning, stacklevel=3)
@@ -101,16 +111,34 @@ def finalize(P: Packed, ids: np.ndarray, key: np.ndarray, max_distance: float | 
 
 def _summary(dist: np.ndarray) -> dict:
     f = dist[np.isfinite(dist)]
-    return {"mean_distance": float(f.mean()) if f.size else math.nan,
-            "median_distance": float(np.median(f)) if f.size else math.nan,
-            "valid_fraction": float(f.size / max(dist.size, 1))}
+    return {
+        "mean_distance": float(f.mean()) if f.size else math.nan,
+        "median_distance": float(np.median(f)) if f.size else math.nan,
+        "valid_fraction": float(f.size / max(dist.size, 1)),
+    }
 
 
-def nn_descent(items, k: int = DEFAULT_K, mode: str = "plain", *, n_iters: int = 30, delta: float = 0.001,
-               max_candidates: int | None = None, explore: int = 512, similarity_threshold: float = 0.0,
-               alpha: float = 0.5, diversity_self: bool = False, max_distance: float | None = None,
-               groups=None, shrink_k: bool = False, seed: int = 0, dtype=np.float32,
-               n_threads: int | None = None, block_size: int = 8192, init: str = "plain") -> KnnResult:
+def nn_descent(
+    items,
+    k: int = DEFAULT_K,
+    mode: str = "plain",
+    *,
+    n_iters: int = 30,
+    delta: float = 0.001,
+    max_candidates: int | None = None,
+    explore: int = 512,
+    similarity_threshold: float = 0.0,
+    alpha: float = 0.5,
+    diversity_self: bool = False,
+    max_distance: float | None = None,
+    groups=None,
+    shrink_k: bool = False,
+    seed: int = 0,
+    dtype=np.float32,
+    n_threads: int | None = None,
+    block_size: int = 8192,
+    init: str = "plain",
+) -> KnnResult:
     """Top-``k`` grouping of 2.5D items by NN-descent (plus random exploration).
 
     Args:
@@ -190,7 +218,8 @@ def nn_descent(items, k: int = DEFAULT_K, mode: str = "plain", *, n_iters: int =
         counters = {"evals": 0, "explored": 0}
 
         def iterate(phase, ids, dist, flags, n_it, it0):
-            """Run up to ``n_it`` iterations with the ``phase`` rules, updating ids/dist/flags in place; returns the update rates."""
+            """Run up to ``n_it`` iterations with the ``phase`` rules, updating ids/dist/flags in place; returns the
+            update rates."""
             if phase == "paper":
                 csum, smax, imax, thr = K.paper_init(P.D, P.T, ids, dist, P.params, float(alpha))
                 memo = np.full((N, _PAPER_MEMO), -1, dtype=np.int32)
@@ -204,9 +233,30 @@ def nn_descent(items, k: int = DEFAULT_K, mode: str = "plain", *, n_iters: int =
             def apply(cnt, ba, bb, bd):
                 if phase == "plain":
                     return int(K.apply_plain(cnt, ba, bb, bd, ids, dist, flags, thr, nthreads))
-                u, ne = K.apply_paper(cnt, ba, bb, bd, P.D, P.T, g, use_g, ids, dist, flags, csum, smax,
-                                      imax, thr, a_eff, s2, bool(diversity_self), P.params, nthreads,
-                                      memo, mpos)
+                u, ne = K.apply_paper(
+                    cnt,
+                    ba,
+                    bb,
+                    bd,
+                    P.D,
+                    P.T,
+                    g,
+                    use_g,
+                    ids,
+                    dist,
+                    flags,
+                    csum,
+                    smax,
+                    imax,
+                    thr,
+                    a_eff,
+                    s2,
+                    bool(diversity_self),
+                    P.params,
+                    nthreads,
+                    memo,
+                    mpos,
+                )
                 counters["evals"] += int(ne)
                 return int(u)
 
@@ -217,8 +267,9 @@ def nn_descent(items, k: int = DEFAULT_K, mode: str = "plain", *, n_iters: int =
                 for v0 in range(0, N, B):
                     v1 = min(N, v0 + B)
                     cnt = counts[: v1 - v0]
-                    K.local_join(P.D, P.T, v0, v1, new_c, old_c, thr, a_eff, g, use_g, P.params,
-                                 buf_a, buf_b, buf_d, cnt)
+                    K.local_join(
+                        P.D, P.T, v0, v1, new_c, old_c, thr, a_eff, g, use_g, P.params, buf_a, buf_b, buf_d, cnt
+                    )
                     counters["evals"] += int(K.join_pair_count(new_c, old_c, v0, v1))
                     upd += apply(cnt, buf_a, buf_b, buf_d)
                 if R and it >= 2:
@@ -228,8 +279,25 @@ def nn_descent(items, k: int = DEFAULT_K, mode: str = "plain", *, n_iters: int =
                         b1 = min(nblocks, b0 + echunk)
                         ec = ecounts[: b1 - b0]
                         n_b = (b1 - b0) * eslot
-                        nf = K.explore_tiles(DT, TT, P.D, P.T, P.params, thr, a_eff, g, use_g, S, offsets,
-                                             b0, b1, buf_a[:n_b], buf_b[:n_b], buf_d[:n_b], ec)
+                        nf = K.explore_tiles(
+                            DT,
+                            TT,
+                            P.D,
+                            P.T,
+                            P.params,
+                            thr,
+                            a_eff,
+                            g,
+                            use_g,
+                            S,
+                            offsets,
+                            b0,
+                            b1,
+                            buf_a[:n_b],
+                            buf_b[:n_b],
+                            buf_d[:n_b],
+                            ec,
+                        )
                         counters["evals"] += int(nf)
                         counters["explored"] += (b1 - b0) * S * S * R
                         upd += apply(ec, buf_a[:n_b], buf_b[:n_b], buf_d[:n_b])
@@ -252,13 +320,12 @@ def nn_descent(items, k: int = DEFAULT_K, mode: str = "plain", *, n_iters: int =
             rates = iterate("paper", ids, dist, flags, n_iters, len(rates_plain))
         it = len(rates_plain) + (len(rates) if mode == "paper" else 0)
         evals, explored = counters["evals"], counters["explored"]
-        del P
+        P = None  # free the working-precision copy (the closures above are done with it)
         P64 = pack(X[perm], np.float64)
         key = K.cluster_scores(P64.D, P64.T, ids, P64.params, float(alpha)) if mode == "paper" else None
     finally:
         K.set_threads(prev)
-    nb_ids, nb_dist, key_s, dropped = finalize(P64, ids, key if key is not None else np.zeros(ids.shape),
-                                               max_distance)
+    nb_ids, nb_dist, key_s, dropped = finalize(P64, ids, key if key is not None else np.zeros(ids.shape), max_distance)
     # back to the caller's item order
     nb_ids = np.where(nb_ids >= 0, perm[np.maximum(nb_ids, 0)], -1)
     inv = np.empty(N, dtype=np.int64)
@@ -266,21 +333,44 @@ def nn_descent(items, k: int = DEFAULT_K, mode: str = "plain", *, n_iters: int =
     nb_ids, nb_dist, key_s = nb_ids[inv], nb_dist[inv], key_s[inv]
     if key is None:
         key_s = nb_dist.copy()
-    stats = {"mode": mode, "k": k, "n_items": N, "iterations": it, "update_rate": rates,
-             "distance_evals": int(evals), "explored_pairs": int(explored),
-             "time_s": time.perf_counter() - t0, "dropped": dropped, "max_candidates": m,
-             "explore": int(R * S if R else 0), "seed": int(seed)}
+    stats = {
+        "mode": mode,
+        "k": k,
+        "n_items": N,
+        "iterations": it,
+        "update_rate": rates,
+        "distance_evals": int(evals),
+        "explored_pairs": int(explored),
+        "time_s": time.perf_counter() - t0,
+        "dropped": dropped,
+        "max_candidates": m,
+        "explore": int(R * S if R else 0),
+        "seed": int(seed),
+    }
     if mode == "paper":
-        stats.update(alpha=float(alpha), similarity_threshold=float(similarity_threshold), init=init,
-                     diversity_dropped_at_start=n_dedup,
-                     plain_iterations=len(rates_plain) if init == "plain" else 0,
-                     update_rate_plain=rates_plain if init == "plain" else [])
+        stats.update(
+            alpha=float(alpha),
+            similarity_threshold=float(similarity_threshold),
+            init=init,
+            diversity_dropped_at_start=n_dedup,
+            plain_iterations=len(rates_plain) if init == "plain" else 0,
+            update_rate_plain=rates_plain if init == "plain" else [],
+        )
     stats.update(_summary(nb_dist))
     return KnnResult(nb_ids, nb_dist, key_s, stats)
 
 
-def paper_offer(items, p: int, members, q: int, *, alpha: float = 0.5, similarity_threshold: float = 0.0,
-                diversity_self: bool = False, dtype=np.float64):
+def paper_offer(
+    items,
+    p: int,
+    members,
+    q: int,
+    *,
+    alpha: float = 0.5,
+    similarity_threshold: float = 0.0,
+    diversity_self: bool = False,
+    dtype=np.float64,
+):
     """One decision of the paper rules on cluster ``members`` of item ``p``, by the search's own kernel.
 
     Args:
@@ -296,7 +386,7 @@ def paper_offer(items, p: int, members, q: int, *, alpha: float = 0.5, similarit
     mem = np.asarray(members, dtype=np.int64).ravel()
     k = mem.size
     # item p first, so it is row 0 of a one-cluster problem; other ids shift by one
-    P = pack(np.concatenate([X[p:p + 1], X]), dtype)
+    P = pack(np.concatenate([X[p : p + 1], X]), dtype)
     ids = (mem + 1).astype(np.int32)[None].copy()
     dist = K.pair_dist(P.D, P.T, np.zeros(k, dtype=np.int64), mem + 1, P.params)[None].copy()
     csum, smax, imax, thr = K.paper_init(P.D, P.T, ids, dist, P.params, float(alpha))
@@ -310,14 +400,40 @@ def paper_offer(items, p: int, members, q: int, *, alpha: float = 0.5, similarit
         if alpha * dpq < smax[0]:  # the cheap check apply_paper does before _paper_try
             pad, n, eps2, eps = P.params
             flags = np.zeros((1, k), dtype=np.uint8)
-            admitted, _ = K._paper_try(0, q + 1, dpq, P.D, P.T, ids, dist, flags, csum, smax, imax, thr,
-                                       float(alpha), float(similarity_threshold) ** 2, bool(diversity_self),
-                                       pad, n, eps2, eps, np.empty(k))
+            admitted, _ = K._paper_try(
+                0,
+                q + 1,
+                dpq,
+                P.D,
+                P.T,
+                ids,
+                dist,
+                flags,
+                csum,
+                smax,
+                imax,
+                thr,
+                float(alpha),
+                float(similarity_threshold) ** 2,
+                bool(diversity_self),
+                pad,
+                n,
+                eps2,
+                eps,
+                np.empty(k),
+            )
     return bool(admitted), ids[0].astype(np.int64) - 1, scores, score_q
 
 
-def exact_knn(items, k: int = DEFAULT_K, *, groups=None, max_distance: float | None = None,
-              shrink_k: bool = False, dtype=np.float64) -> KnnResult:
+def exact_knn(
+    items,
+    k: int = DEFAULT_K,
+    *,
+    groups=None,
+    max_distance: float | None = None,
+    shrink_k: bool = False,
+    dtype=np.float64,
+) -> KnnResult:
     """Exact plain top-``k`` by brute force (``O(N^2)`` time, ``O(N k)`` memory); same output as :func:`nn_descent`."""
     t0 = time.perf_counter()
     P64 = pack(items, np.float64)
@@ -327,7 +443,15 @@ def exact_knn(items, k: int = DEFAULT_K, *, groups=None, max_distance: float | N
     k = check_k(N, k, shrink_k, int(N - np.bincount(g).max()) if use_g else None)
     ids, _ = brute_force_knn(P, k, groups=groups)
     nb_ids, nb_dist, _, dropped = finalize(P64, ids, np.zeros(ids.shape), max_distance)
-    stats = {"mode": "exact", "k": k, "n_items": N, "iterations": 0, "update_rate": [],
-             "distance_evals": N * (N - 1), "time_s": time.perf_counter() - t0, "dropped": dropped}
+    stats = {
+        "mode": "exact",
+        "k": k,
+        "n_items": N,
+        "iterations": 0,
+        "update_rate": [],
+        "distance_evals": N * (N - 1),
+        "time_s": time.perf_counter() - t0,
+        "dropped": dropped,
+    }
     stats.update(_summary(nb_dist))
     return KnnResult(nb_ids, nb_dist, nb_dist.copy(), stats)

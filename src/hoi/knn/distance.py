@@ -129,8 +129,9 @@ def _check_groups(groups, N):
     return inv.astype(np.int64), True
 
 
-def brute_force_knn(items, k: int, queries=None, groups=None, dtype=np.float64,
-                    query_block: int = 32, db_block: int = 2048):
+def brute_force_knn(
+    items, k: int, queries=None, groups=None, dtype=np.float64, query_block: int = 32, db_block: int = 2048
+):
     """Exact top-``k`` by ray distance, tiled (memory ``O(Q k)``; time ``O(Q N)`` distances).
 
     Args:
@@ -152,5 +153,4 @@ def brute_force_knn(items, k: int, queries=None, groups=None, dtype=np.float64,
     if q.size and (q.min() < 0 or q.max() >= N):
         raise IndexError(f"queries out of range for {N} items")
     g, use_g = _check_groups(groups, N)
-    return K.brute_topk(P.D[q], P.T[q], q, g[q], P.D, P.T, g, use_g, k, P.params,
-                        int(query_block), int(db_block))
+    return K.brute_topk(P.D[q], P.T[q], q, g[q], P.D, P.T, g, use_g, k, P.params, int(query_block), int(db_block))

@@ -27,9 +27,17 @@ def layout_distance(A, B) -> np.ndarray:
     return np.linalg.norm(A - B, axis=-1).mean(-1)
 
 
-def gt_neighbours(layouts, archetype, video, k: int = DEFAULT_K, *, items=None,
-                  max_distance: float | None = None, shrink_k: bool = False,
-                  max_block_elems: int = 1 << 24) -> KnnResult:
+def gt_neighbours(
+    layouts,
+    archetype,
+    video,
+    k: int = DEFAULT_K,
+    *,
+    items=None,
+    max_distance: float | None = None,
+    shrink_k: bool = False,
+    max_block_elems: int = 1 << 24,
+) -> KnnResult:
     """``k`` nearest frames of the same archetype in other videos, by true 3D layout distance.
 
     Args:
@@ -67,7 +75,7 @@ def gt_neighbours(layouts, archetype, video, k: int = DEFAULT_K, *, items=None,
         M = mem.size
         rows = max(1, int(max_block_elems // max(1, M * n * 3)))
         for s in range(0, M, rows):
-            q = mem[s:s + rows]
+            q = mem[s : s + rows]
             D = layout_distance(L[q][:, None], L[mem][None])  # (rows, M)
             D[v_inv[q][:, None] == v_inv[mem][None]] = np.inf  # same video (and self)
             kk = min(k, M)
@@ -95,11 +103,19 @@ def gt_neighbours(layouts, archetype, video, k: int = DEFAULT_K, *, items=None,
         dist[rr, cc] = pair_distances(items, rr, ids[rr, cc])
     else:
         dist = key.copy()
-    stats = {"mode": "gt", "k": k, "n_items": N, "iterations": 0, "update_rate": [], "distance_evals": 0,
-             "time_s": time.perf_counter() - t0, "dropped": dropped,
-             "short_items": int(np.sum((ids < 0).any(axis=1))),
-             "distance_kind": "ray" if items is not None else "layout",
-             "mean_layout_distance": float(key[np.isfinite(key)].mean()) if np.isfinite(key).any() else float("nan")}
+    stats = {
+        "mode": "gt",
+        "k": k,
+        "n_items": N,
+        "iterations": 0,
+        "update_rate": [],
+        "distance_evals": 0,
+        "time_s": time.perf_counter() - t0,
+        "dropped": dropped,
+        "short_items": int(np.sum((ids < 0).any(axis=1))),
+        "distance_kind": "ray" if items is not None else "layout",
+        "mean_layout_distance": float(key[np.isfinite(key)].mean()) if np.isfinite(key).any() else float("nan"),
+    }
     stats.update(_summary(dist))
     return KnnResult(ids, dist, key, stats)
 
@@ -132,9 +148,11 @@ def grouping_stats(neighbours, archetype, video) -> dict:
         return float((c * (c - 1)).sum() / (N * (N - 1))) if N > 1 else float("nan")
 
     item_pure = np.where(valid.any(1), (same_a | ~valid).all(1), False)
-    return {"purity": float(same_a.sum() / nv) if nv else float("nan"),
-            "other_video": float(other_v.sum() / nv) if nv else float("nan"),
-            "chance_purity": chance(arch),
-            "chance_other_video": 1.0 - chance(vid),
-            "valid_fraction": float(nv / max(nb.size, 1)),
-            "items_pure": float(item_pure.mean()) if N else float("nan")}
+    return {
+        "purity": float(same_a.sum() / nv) if nv else float("nan"),
+        "other_video": float(other_v.sum() / nv) if nv else float("nan"),
+        "chance_purity": chance(arch),
+        "chance_other_video": 1.0 - chance(vid),
+        "valid_fraction": float(nv / max(nb.size, 1)),
+        "items_pure": float(item_pure.mean()) if N else float("nan"),
+    }

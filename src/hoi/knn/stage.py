@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import logging
 import os
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -52,8 +52,15 @@ def truth_labels(truth_path, video: np.ndarray, frame_id: np.ndarray) -> tuple[n
     return A.astype(str), L
 
 
-def category_knn(category: str, annotation_paths: Sequence, out_path, settings: dict, seed: int = 0,
-                 truth_path=None, n_threads: int | None = None) -> tuple[dict, dict]:
+def category_knn(
+    category: str,
+    annotation_paths: Sequence,
+    out_path,
+    settings: dict,
+    seed: int = 0,
+    truth_path=None,
+    n_threads: int | None = None,
+) -> tuple[dict, dict]:
     """Group a category's train items (with flips and symmetric relabellings) and write the KNN table.
 
     ``settings["annotations"] == "oracle"`` (synthetic world, the prior diagnosis) groups the frames' true 2.5D items
@@ -85,26 +92,59 @@ def category_knn(category: str, annotation_paths: Sequence, out_path, settings: 
         # and relabelled like its item, and a mirrored row's archetype is the mirror image of its frame's
         rows = anchor_layouts(layouts[source], kind, names, perms)
         row_arch = np.array([f"{a}|mirrored" if "flip" in k else str(a) for a, k in zip(arch[source], kind)])
-        res = gt_neighbours(rows, row_arch, video, settings["k"], items=X, max_distance=None,
-                            shrink_k=settings["shrink_k"])
+        res = gt_neighbours(
+            rows, row_arch, video, settings["k"], items=X, max_distance=None, shrink_k=settings["shrink_k"]
+        )
     else:
-        res = nn_descent(X, settings["k"], mode, n_iters=settings["n_iters"], delta=settings["delta"],
-                         similarity_threshold=settings["similarity_threshold"], alpha=settings["alpha"],
-                         max_distance=settings["max_distance"], groups=source, shrink_k=settings["shrink_k"],
-                         seed=seed, n_threads=n_threads)
+        res = nn_descent(
+            X,
+            settings["k"],
+            mode,
+            n_iters=settings["n_iters"],
+            delta=settings["delta"],
+            similarity_threshold=settings["similarity_threshold"],
+            alpha=settings["alpha"],
+            max_distance=settings["max_distance"],
+            groups=source,
+            shrink_k=settings["shrink_k"],
+            seed=seed,
+            n_threads=n_threads,
+        )
     stats = {k: v for k, v in res.stats.items() if isinstance(v, (int, float)) and not isinstance(v, bool)}
-    stats.update(items=int(len(X)), frames=int(len(items["x25d"])), k=int(res.k),
-                 neighbours_kept=float((res.neighbours >= 0).mean()))
+    stats.update(
+        items=int(len(X)),
+        frames=int(len(items["x25d"])),
+        k=int(res.k),
+        neighbours_kept=float((res.neighbours >= 0).mean()),
+    )
     rates = list(res.stats.get("update_rate", []))
     if truth_path is not None:
         arch, _ = truth_labels(truth_path, items["video"], items["frame_id"])
         stats.update(grouping_stats(res.neighbours, arch[source], video))
-    cols = {"item": np.arange(len(X)), "video": list(video), "frame_id": frame_id, "kind": list(kind),
-            "source_item": source, "x25d": X.astype(np.float32), "neighbours": res.neighbours,
-            "distances": np.where(np.isfinite(res.distances), res.distances, np.nan)}
-    write_table(out_path, cols, SCHEMA, VERSION, {"category": category, "mode": mode, "k": int(res.k),
-                                                  "settings": settings, "update_rate": rates,
-                                                  "keypoint_names": list(names)})
+    cols = {
+        "item": np.arange(len(X)),
+        "video": list(video),
+        "frame_id": frame_id,
+        "kind": list(kind),
+        "source_item": source,
+        "x25d": X.astype(np.float32),
+        "neighbours": res.neighbours,
+        "distances": np.where(np.isfinite(res.distances), res.distances, np.nan),
+    }
+    write_table(
+        out_path,
+        cols,
+        SCHEMA,
+        VERSION,
+        {
+            "category": category,
+            "mode": mode,
+            "k": int(res.k),
+            "settings": settings,
+            "update_rate": rates,
+            "keypoint_names": list(names),
+        },
+    )
     log.info("%s: %s", category, stats)
     return {**stats, "update_rate": rates}, cols
 
@@ -114,7 +154,9 @@ def read_knn(path) -> tuple[dict, dict]:
     return read_table(path, SCHEMA, VERSION)
 
 
-def gallery(cols: dict, frames_dir, n_items: int = 4, n_neighbours: int = 5, tile: int = 128, seed: int = 0) -> np.ndarray:
+def gallery(
+    cols: dict, frames_dir, n_items: int = 4, n_neighbours: int = 5, tile: int = 128, seed: int = 0
+) -> np.ndarray:
     """``(H, W, 3)`` RGB: rows of an item's frame and its nearest neighbours' frames (flipped items shown
     mirrored), labelled with video/frame and distance, so a person can check they show the same interaction."""
     from hoi.frames import decode_jpeg, read_frames
@@ -151,8 +193,13 @@ def gallery(cols: dict, frames_dir, n_items: int = 4, n_neighbours: int = 5, til
             labels.append(f"{'item ' if pos == 0 else ''}{cols['video'][j]}:{cols['frame_id'][j]}{dist}")
     if not tiles:
         raise ValueError("the KNN table has no items to show")
-    return contact_sheet(tiles, labels, n_neighbours + 1, tile_size=tile,
-                         title="KNN gallery: each row = an item (left) and its nearest neighbours")
+    return contact_sheet(
+        tiles,
+        labels,
+        n_neighbours + 1,
+        tile_size=tile,
+        title="KNN gallery: each row = an item (left) and its nearest neighbours",
+    )
 
 
 def write_gallery(path, cols: dict, frames_dir, **kw) -> None:

@@ -31,8 +31,9 @@ class SyntheticItems:
     t_cam: np.ndarray
 
 
-def synthetic_items(N: int, n: int = 25, per_archetype: int = 100, jitter: float = 0.02,
-                    frames_per_video: int = 1, seed: int = 0) -> SyntheticItems:
+def synthetic_items(
+    N: int, n: int = 25, per_archetype: int = 100, jitter: float = 0.02, frames_per_video: int = 1, seed: int = 0
+) -> SyntheticItems:
     """``N`` items from ``max(1, N // per_archetype)`` archetypes of ``n`` keypoints (see module doc).
 
     With ``frames_per_video > 1``, each video is ``frames_per_video`` items of one archetype whose

@@ -16,8 +16,9 @@ def points(x, name: str, n: int | None = None, min_rows: int = 1) -> np.ndarray:
     if n is not None and a.shape[0] != n:
         raise ValueError(f"{name} must have shape ({n}, 3), got {a.shape}")
     if a.shape[0] < min_rows:
-        raise ValueError(f"{name} is empty" if min_rows == 1 else f"{name} needs at least {min_rows} points, "
-                         f"got {a.shape[0]}")
+        raise ValueError(
+            f"{name} is empty" if min_rows == 1 else f"{name} needs at least {min_rows} points, got {a.shape[0]}"
+        )
     if not np.isfinite(a).all():
         raise ValueError(f"{name} holds NaN or infinite values")
     return a

@@ -37,7 +37,12 @@ __all__ = ["FIT_COLUMNS", "METRIC_KEYS", "TRUTH_COLUMNS", "evaluate_fit", "frame
 
 #: The six per-frame errors, in report order.
 METRIC_KEYS: tuple[str, ...] = (
-    "wildhoi_smpl_cm", "wildhoi_object_cm", "behave_smpl_cm", "behave_object_cm", "rotation_deg", "translation_cm",
+    "wildhoi_smpl_cm",
+    "wildhoi_object_cm",
+    "behave_smpl_cm",
+    "behave_object_cm",
+    "rotation_deg",
+    "translation_cm",
 )
 _PARAMS = ("betas", "body_pose", "obj_R", "obj_t", "obj_scale", "obj_articulation")
 #: Columns :func:`evaluate_fit` needs in the ground-truth table.
@@ -48,10 +53,21 @@ FIT_COLUMNS: tuple[str, ...] = (*TRUTH_COLUMNS, *(f"init_{p}" for p in _PARAMS))
 _CM = 100.0
 
 
-def frame_errors(pred_body: np.ndarray, true_body: np.ndarray, body_faces: np.ndarray, pred_obj: np.ndarray,
-                 true_obj: np.ndarray, obj_faces: np.ndarray, pred_R: np.ndarray, true_R: np.ndarray,
-                 pred_t: np.ndarray, true_t: np.ndarray, symmetry: Symmetry | None, rng: np.random.Generator,
-                 n_samples: int = 10000) -> dict[str, float]:
+def frame_errors(
+    pred_body: np.ndarray,
+    true_body: np.ndarray,
+    body_faces: np.ndarray,
+    pred_obj: np.ndarray,
+    true_obj: np.ndarray,
+    obj_faces: np.ndarray,
+    pred_R: np.ndarray,
+    true_R: np.ndarray,
+    pred_t: np.ndarray,
+    true_t: np.ndarray,
+    symmetry: Symmetry | None,
+    rng: np.random.Generator,
+    n_samples: int = 10000,
+) -> dict[str, float]:
     """The six errors of one frame (see the module docstring), inputs in metres, body frame.
 
     Args:
@@ -124,8 +140,9 @@ def object_vertices(template, R: np.ndarray, t: np.ndarray, scale: float, articu
     names = sorted(template.articulation)
     if names:
         if len(art) != len(names):
-            raise ValueError(f"articulation must have {len(names)} values ({names}) for {template.name}, "
-                             f"got {len(art)}")
+            raise ValueError(
+                f"articulation must have {len(names)} values ({names}) for {template.name}, got {len(art)}"
+            )
         V = template.vertices_at(**dict(zip(names, art.tolist())))
     else:
         if np.any(art != 0.0):
@@ -134,8 +151,15 @@ def object_vertices(template, R: np.ndarray, t: np.ndarray, scale: float, articu
     return scale * V @ R.T + t
 
 
-def evaluate_fit(fit: pd.DataFrame, truth: pd.DataFrame, body_model, template, seed: int = 0,
-                 n_samples: int = 10000, estimates: tuple[str, ...] = ("final", "init")) -> tuple[pd.DataFrame, dict]:
+def evaluate_fit(
+    fit: pd.DataFrame,
+    truth: pd.DataFrame,
+    body_model,
+    template,
+    seed: int = 0,
+    n_samples: int = 10000,
+    estimates: tuple[str, ...] = ("final", "init"),
+) -> tuple[pd.DataFrame, dict]:
     """Errors of every fitted frame (final and initial estimate) against the ground truth.
 
     Args:
@@ -178,8 +202,9 @@ def evaluate_fit(fit: pd.DataFrame, truth: pd.DataFrame, body_model, template, s
     missing = [k for k in keys if k not in index]
     if missing:
         shown = ", ".join(f"{v}/{f}" for v, f in missing[:5])
-        raise ValueError(f"truth has no row for fit frame(s) {shown}" + (f" (+{len(missing) - 5} more)"
-                                                                          if len(missing) > 5 else ""))
+        raise ValueError(
+            f"truth has no row for fit frame(s) {shown}" + (f" (+{len(missing) - 5} more)" if len(missing) > 5 else "")
+        )
     truth = truth.iloc[[index[k] for k in keys]].reset_index(drop=True)
     fit = fit.reset_index(drop=True)
 
@@ -191,17 +216,31 @@ def evaluate_fit(fit: pd.DataFrame, truth: pd.DataFrame, body_model, template, s
     for i, (video, frame_id) in enumerate(keys):
         where = f"{video}/{frame_id}"
         try:
-            objs = {k: object_vertices(template, p["obj_R"][i], p["obj_t"][i], p["obj_scale"][i],
-                                       p["obj_articulation"][i]) for k, p in params.items()}
+            objs = {
+                k: object_vertices(template, p["obj_R"][i], p["obj_t"][i], p["obj_scale"][i], p["obj_articulation"][i])
+                for k, p in params.items()
+            }
         except ValueError as e:
             raise ValueError(f"frame {where}: {e}") from None
         row = {"video": video, "frame_id": frame_id}
         true = params["true"]
         for prefix in prefixes:
             p = params[prefix]
-            errs = frame_errors(bodies[prefix][i], bodies["true"][i], body_faces, objs[prefix], objs["true"],
-                                template.faces, p["obj_R"][i], true["obj_R"][i], p["obj_t"][i], true["obj_t"][i],
-                                template.symmetry, make_rng(seed, "metrics", video, frame_id), n_samples)
+            errs = frame_errors(
+                bodies[prefix][i],
+                bodies["true"][i],
+                body_faces,
+                objs[prefix],
+                objs["true"],
+                template.faces,
+                p["obj_R"][i],
+                true["obj_R"][i],
+                p["obj_t"][i],
+                true["obj_t"][i],
+                template.symmetry,
+                make_rng(seed, "metrics", video, frame_id),
+                n_samples,
+            )
             row.update({prefix + k: v for k, v in errs.items()})
         rows.append(row)
     table = pd.DataFrame(rows, columns=["video", "frame_id", *(p + k for p in prefixes for k in METRIC_KEYS)])
@@ -247,8 +286,9 @@ def _column(df: pd.DataFrame, column: str, shape: tuple[int, ...], name: str) ->
         raise ValueError(f"{name}.{column}: cells must be numeric arrays of shape {shape} ({e})") from None
     if not np.isfinite(a).all():
         bad = np.flatnonzero(~np.isfinite(a.reshape(len(df), -1)).all(axis=1))[0]
-        raise ValueError(f"{name}.{column} holds NaN or infinite values (frame "
-                         f"{df['video'].iloc[bad]}/{df['frame_id'].iloc[bad]})")
+        raise ValueError(
+            f"{name}.{column} holds NaN or infinite values (frame {df['video'].iloc[bad]}/{df['frame_id'].iloc[bad]})"
+        )
     return a
 
 
@@ -278,7 +318,7 @@ def _body_vertices(body_model, betas: np.ndarray, body_pose: np.ndarray, batch: 
     out = []
     with torch.no_grad():
         for i in range(0, len(betas), batch):
-            b = torch.as_tensor(betas[i:i + batch], dtype=dtype, device=device)
-            p = torch.as_tensor(body_pose[i:i + batch], dtype=dtype, device=device)
+            b = torch.as_tensor(betas[i : i + batch], dtype=dtype, device=device)
+            p = torch.as_tensor(body_pose[i : i + batch], dtype=dtype, device=device)
             out.append(_to_numpy(body_model(b, p).vertices).astype(np.float64))
     return np.concatenate(out)

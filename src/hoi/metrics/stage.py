@@ -42,21 +42,47 @@ def _qualitative(path, fit: dict, truth: dict, rows: pd.DataFrame, body, templat
         fr = cache[video]
         image = decode_jpeg(fr.jpeg[int(np.flatnonzero(fr.frame_id == fid)[0])])
         with torch.no_grad():
-            vb = body(torch.as_tensor(np.stack([fit["betas"][i], truth["betas"][j]]), dtype=body.dtype),
-                      torch.as_tensor(np.stack([fit["body_pose"][i], truth["body_pose"][j]]), dtype=body.dtype)
-                      ).vertices.double().numpy()
-        fo = object_vertices(template, fit["obj_R"][i], fit["obj_t"][i], float(fit["obj_scale"][i]),
-                             fit["obj_articulation"][i])
-        to = object_vertices(template, truth["obj_R"][j], truth["obj_t"][j], float(truth["obj_scale"][j]),
-                             truth["obj_articulation"][j])
+            vb = (
+                body(
+                    torch.as_tensor(np.stack([fit["betas"][i], truth["betas"][j]]), dtype=body.dtype),
+                    torch.as_tensor(np.stack([fit["body_pose"][i], truth["body_pose"][j]]), dtype=body.dtype),
+                )
+                .vertices.double()
+                .numpy()
+            )
+        fo = object_vertices(
+            template, fit["obj_R"][i], fit["obj_t"][i], float(fit["obj_scale"][i]), fit["obj_articulation"][i]
+        )
+        to = object_vertices(
+            template, truth["obj_R"][j], truth["obj_t"][j], float(truth["obj_scale"][j]), truth["obj_articulation"][j]
+        )
         err = float(rows["translation_cm"].iloc[i])
-        panels.append((image, {"body": vb[0], "object": fo, "cam_R": fit["cam_R"][i], "cam_T": fit["cam_T"][i],
-                               "K": fit["K"][i]}, {"body": vb[1], "object": to}, f"{video}:{fid} {err:.0f}cm"))
+        panels.append(
+            (
+                image,
+                {"body": vb[0], "object": fo, "cam_R": fit["cam_R"][i], "cam_T": fit["cam_T"][i], "K": fit["K"][i]},
+                {"body": vb[1], "object": to},
+                f"{video}:{fid} {err:.0f}cm",
+            )
+        )
     write_qualitative_figure(path, panels, body.faces.numpy(), template.faces, title)
 
 
-def category_metrics(category: str, method: str, fit_path, truth_path, out_json, out_csv, out_png, body,
-                     settings: dict, frames_dir=None, seed: int = 0, n_samples: int = 10000, init_path=None) -> dict:
+def category_metrics(
+    category: str,
+    method: str,
+    fit_path,
+    truth_path,
+    out_json,
+    out_csv,
+    out_png,
+    body,
+    settings: dict,
+    frames_dir=None,
+    seed: int = 0,
+    n_samples: int = 10000,
+    init_path=None,
+) -> dict:
     """Evaluate one method's fits of one category against the truth; write the record, the CSV and the figure.
 
     Args:
@@ -80,28 +106,52 @@ def category_metrics(category: str, method: str, fit_path, truth_path, out_json,
     if init_path is not None:
         init = read_json_record(init_path, ("category", "frames", "init_metrics"))
         if init["category"] != category or init["frames"] != len(fit["video"]):
-            raise ValueError(f"{init_path}: scores {init['frames']} {init['category']} frames, but {fit_path} "
-                             f"holds {len(fit['video'])} {category} frames (rerun the init metrics)")
-    rows, summary = evaluate_fit(table_frame(fit), table_frame(truth), body, template, seed=seed, n_samples=n_samples,
-                                 estimates=("final",) if init is not None else ("final", "init"))
-    record = {"method": method, "category": category, "frames": summary["frames"],
-              "settings": {**{k: settings[k] for k in SETTING_KEYS},
-                           **({"train_videos": settings["train_videos"]} if "train_videos" in settings else {})},
-              "metrics": summary["metrics"],
-              "init_metrics": init["init_metrics"] if init is not None else summary["init_metrics"],
-              "fit_seconds_per_frame": meta.get("seconds_per_frame")}
+            raise ValueError(
+                f"{init_path}: scores {init['frames']} {init['category']} frames, but {fit_path} "
+                f"holds {len(fit['video'])} {category} frames (rerun the init metrics)"
+            )
+    rows, summary = evaluate_fit(
+        table_frame(fit),
+        table_frame(truth),
+        body,
+        template,
+        seed=seed,
+        n_samples=n_samples,
+        estimates=("final",) if init is not None else ("final", "init"),
+    )
+    record = {
+        "method": method,
+        "category": category,
+        "frames": summary["frames"],
+        "settings": {
+            **{k: settings[k] for k in SETTING_KEYS},
+            **({"train_videos": settings["train_videos"]} if "train_videos" in settings else {}),
+        },
+        "metrics": summary["metrics"],
+        "init_metrics": init["init_metrics"] if init is not None else summary["init_metrics"],
+        "fit_seconds_per_frame": meta.get("seconds_per_frame"),
+    }
     write_json(out_json, record)
     with atomic_path(out_csv) as tmp:
         rows.to_csv(tmp, index=False)
     if out_png is not None:
-        _qualitative(out_png, fit, truth, rows, body, template, frames_dir,
-                     f"{category} / {method}: input, fit overlaid, side and top views (fit vs truth)")
+        _qualitative(
+            out_png,
+            fit,
+            truth,
+            rows,
+            body,
+            template,
+            frames_dir,
+            f"{category} / {method}: input, fit overlaid, side and top views (fit vs truth)",
+        )
     log.info("%s/%s: %s", category, method, {k: round(v, 2) for k, v in record["metrics"].items()})
     return record
 
 
-def init_metrics(category: str, annotation_paths, detections_path, truth_path, out_json, body, seed: int = 0,
-                 n_samples: int = 10000) -> dict:
+def init_metrics(
+    category: str, annotation_paths, detections_path, truth_path, out_json, body, seed: int = 0, n_samples: int = 10000
+) -> dict:
     """Score the initial estimate (the detectors' body and object estimates, :func:`hoi.fit.optimize.initial_estimate`)
     of a category's test frames once, from the fit's own inputs (no fit is read): ``metrics/init/{category}.json``
     with ``category, frames, init_metrics``."""
@@ -114,11 +164,17 @@ def init_metrics(category: str, annotation_paths, detections_path, truth_path, o
     inp = load_fit_inputs(category, annotation_paths, detections_path, max_correspondences=4, seed=seed)
     init = initial_estimate(inp)
     n_art = max(1, len(template.articulation))
-    fit = {"video": list(inp.video), "frame_id": inp.frame_id, "K": inp.K, **{f"init_{k}": v for k, v in init.items()},
-           "init_obj_articulation": np.zeros((len(inp), n_art))}
+    fit = {
+        "video": list(inp.video),
+        "frame_id": inp.frame_id,
+        "K": inp.K,
+        **{f"init_{k}": v for k, v in init.items()},
+        "init_obj_articulation": np.zeros((len(inp), n_art)),
+    }
     truth, _ = read_table(truth_path, "world_gt", columns=list(TRUTH_COLUMNS))
-    _, summary = evaluate_fit(table_frame(fit), table_frame(truth), body, template, seed=seed,
-                              n_samples=n_samples, estimates=("init",))
+    _, summary = evaluate_fit(
+        table_frame(fit), table_frame(truth), body, template, seed=seed, n_samples=n_samples, estimates=("init",)
+    )
     record = {"category": category, "frames": summary["frames"], "init_metrics": summary["init_metrics"]}
     write_json(out_json, record)
     log.info("%s/init: %s", category, {k: round(v, 2) for k, v in record["init_metrics"].items()})

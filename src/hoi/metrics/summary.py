@@ -8,14 +8,16 @@ A record (``metrics/{method}/{category}.json``)::
      "metrics": {six keys of hoi.metrics.METRIC_KEYS}, "init_metrics": {the same six}}
 
 ``interaction`` is ``"wildhoi"`` (the paper's prior/contact losses), ``"phosa"`` (PHOSA's interaction losses
-instead) or ``"oracle"`` (the true layout as a fixed target: the prior diagnosis only, in no paper table); ``flow_supervision`` is ``"3d"``, ``"2d-gt"`` or ``"2d-knn"``.
+instead) or ``"oracle"`` (the true layout as a fixed target: the prior diagnosis only, in no paper table);
+``flow_supervision`` is ``"3d"``, ``"2d-gt"`` or ``"2d-knn"``.
 
 Method means are unweighted means over the categories the method has records for (the paper's per-category
 tables average categories the same way). Tables select rows by *settings*, never by method name:
 
 - main comparison: every ``interaction == "phosa"`` method and every *full* method (``interaction ==
   "wildhoi"``, ``lambda_prior > 0``, ``lambda_contact > 0`` and the reference ``virtual_cameras`` and
-  ``flow_supervision``); WildHOI-protocol columns, a BEHAVE-protocol table, and a per-category translation table of every
+  ``flow_supervision``); WildHOI-protocol columns, a BEHAVE-protocol table, and a per-category translation table of
+  every
   method (methods as rows, categories as columns, as the paper's supplementary per-category table);
 - loss ablation: wildhoi methods at the reference ``m`` and supervision (``reference``: the config's; the paper's
   ``m = 8``, 2d-knn by default), rows by (prior on/off, contact on/off);
@@ -53,8 +55,7 @@ __all__ = [
 ]
 
 #: The settings every record carries (the table selectors).
-SETTING_KEYS: tuple[str, ...] = ("lambda_prior", "lambda_contact", "interaction", "virtual_cameras",
-                                 "flow_supervision")
+SETTING_KEYS: tuple[str, ...] = ("lambda_prior", "lambda_contact", "interaction", "virtual_cameras", "flow_supervision")
 INTERACTIONS = ("wildhoi", "phosa", "oracle")
 SUPERVISIONS = ("3d", "2d-gt", "2d-knn")
 SUPERVISION_LABELS = {"3d": "3D", "2d-gt": "2D (GT grouping)", "2d-knn": "2D (KNN)"}
@@ -63,8 +64,12 @@ PAPER_VIRTUAL_CAMERAS = (1, 4, 8, 16, 32)
 #: the paper's full method: m = 8 virtual cameras, 2D KNN supervision (the pipeline passes its own config's values)
 PAPER_REFERENCE = {"virtual_cameras": 8, "flow_supervision": "2d-knn"}
 _TOP_KEYS = ("method", "category", "frames", "settings", "metrics", "init_metrics")
-_MAIN_COLS = (("wildhoi_smpl_cm", "SMPL (cm)"), ("wildhoi_object_cm", "Obj. (cm)"), ("rotation_deg", "Rot. (deg)"),
-              ("translation_cm", "Transl. (cm)"))
+_MAIN_COLS = (
+    ("wildhoi_smpl_cm", "SMPL (cm)"),
+    ("wildhoi_object_cm", "Obj. (cm)"),
+    ("rotation_deg", "Rot. (deg)"),
+    ("translation_cm", "Transl. (cm)"),
+)
 _BEHAVE_COLS = (("behave_smpl_cm", "SMPL (cm)"), ("behave_object_cm", "Obj. (cm)"))
 MEAN = "mean"
 
@@ -101,11 +106,13 @@ def validate_record(record, source: str | os.PathLike | None = None) -> dict:
     if settings["interaction"] not in INTERACTIONS:
         raise ValueError(f"{where}settings.interaction must be one of {INTERACTIONS}, got {settings['interaction']!r}")
     if not _is_int(settings["virtual_cameras"]) or settings["virtual_cameras"] < 1:
-        raise ValueError(f"{where}settings.virtual_cameras must be a positive integer, "
-                         f"got {settings['virtual_cameras']!r}")
+        raise ValueError(
+            f"{where}settings.virtual_cameras must be a positive integer, got {settings['virtual_cameras']!r}"
+        )
     if settings["flow_supervision"] not in SUPERVISIONS:
-        raise ValueError(f"{where}settings.flow_supervision must be one of {SUPERVISIONS}, "
-                         f"got {settings['flow_supervision']!r}")
+        raise ValueError(
+            f"{where}settings.flow_supervision must be one of {SUPERVISIONS}, got {settings['flow_supervision']!r}"
+        )
     for group in ("metrics", "init_metrics"):
         m = record[group]
         if not isinstance(m, dict):
@@ -155,8 +162,12 @@ def _is_int(x) -> bool:
 
 def _checked(records: Sequence[dict], by_train_videos: bool = False) -> list[dict]:
     """Validated records, one per (method, category) (and, with ``by_train_videos``, per train-video count)."""
-    records = [validate_record(r, source=f"record {i} ({r.get('method')}/{r.get('category')})"
-                               if isinstance(r, dict) else f"record {i}") for i, r in enumerate(records)]
+    records = [
+        validate_record(
+            r, source=f"record {i} ({r.get('method')}/{r.get('category')})" if isinstance(r, dict) else f"record {i}"
+        )
+        for i, r in enumerate(records)
+    ]
     seen: dict[tuple, int] = {}
     settings: dict[str, dict] = {}
     for i, r in enumerate(records):
@@ -164,13 +175,17 @@ def _checked(records: Sequence[dict], by_train_videos: bool = False) -> list[dic
             raise ValueError(f"record {i} ({r['method']}/{r['category']}): settings.train_videos is missing")
         key = (r["method"], r["category"]) + ((r["settings"]["train_videos"],) if by_train_videos else ())
         if key in seen:
-            raise ValueError(f"records {seen[key]} and {i}: two records for method {key[0]!r}, category {key[1]!r}"
-                             + (f", {key[2]} train videos" if by_train_videos else ""))
+            raise ValueError(
+                f"records {seen[key]} and {i}: two records for method {key[0]!r}, category {key[1]!r}"
+                + (f", {key[2]} train videos" if by_train_videos else "")
+            )
         seen[key] = i
         s = {k: r["settings"][k] for k in SETTING_KEYS}
         if settings.setdefault(r["method"], s) != s:
-            raise ValueError(f"method {r['method']!r} has different settings across categories: "
-                             f"{settings[r['method']]} vs {s} ({r['category']})")
+            raise ValueError(
+                f"method {r['method']!r} has different settings across categories: "
+                f"{settings[r['method']]} vs {s} ({r['category']})"
+            )
     return records
 
 
@@ -192,11 +207,22 @@ def summary_table(records: Sequence[dict]) -> pd.DataFrame:
     for method in sorted({r["method"] for r in records}):
         own = sorted((r for r in records if r["method"] == method), key=lambda r: r["category"])
         for r in own:
-            rows.append({"method": method, "category": r["category"], "frames": r["frames"], **r["metrics"],
-                         **{k: r["settings"][k] for k in SETTING_KEYS},
-                         **{f"init_{k}": r["init_metrics"][k] for k in METRIC_KEYS}})
-        mean = {"method": method, "category": MEAN, "frames": sum(r["frames"] for r in own),
-                **{k: r0 for k, r0 in own[0]["settings"].items() if k in SETTING_KEYS}}
+            rows.append(
+                {
+                    "method": method,
+                    "category": r["category"],
+                    "frames": r["frames"],
+                    **r["metrics"],
+                    **{k: r["settings"][k] for k in SETTING_KEYS},
+                    **{f"init_{k}": r["init_metrics"][k] for k in METRIC_KEYS},
+                }
+            )
+        mean = {
+            "method": method,
+            "category": MEAN,
+            "frames": sum(r["frames"] for r in own),
+            **{k: r0 for k, r0 in own[0]["settings"].items() if k in SETTING_KEYS},
+        }
         for k in METRIC_KEYS:
             mean[k] = sum(r["metrics"][k] for r in own) / len(own)
             mean[f"init_{k}"] = sum(r["init_metrics"][k] for r in own) / len(own)
@@ -206,23 +232,39 @@ def summary_table(records: Sequence[dict]) -> pd.DataFrame:
 
 # ----------------------------------------------------------------------------- selection
 def _full(s: dict, ref: dict) -> bool:
-    return (s["interaction"] == "wildhoi" and s["lambda_prior"] > 0 and s["lambda_contact"] > 0
-            and s["virtual_cameras"] == ref["virtual_cameras"] and s["flow_supervision"] == ref["flow_supervision"])
+    return (
+        s["interaction"] == "wildhoi"
+        and s["lambda_prior"] > 0
+        and s["lambda_contact"] > 0
+        and s["virtual_cameras"] == ref["virtual_cameras"]
+        and s["flow_supervision"] == ref["flow_supervision"]
+    )
 
 
 def _loss_ablation(s: dict, ref: dict) -> bool:
-    return (s["interaction"] == "wildhoi" and s["virtual_cameras"] == ref["virtual_cameras"]
-            and s["flow_supervision"] == ref["flow_supervision"])
+    return (
+        s["interaction"] == "wildhoi"
+        and s["virtual_cameras"] == ref["virtual_cameras"]
+        and s["flow_supervision"] == ref["flow_supervision"]
+    )
 
 
 def _camera_ablation(s: dict, ref: dict) -> bool:
-    return (s["interaction"] == "wildhoi" and s["lambda_prior"] > 0 and s["lambda_contact"] > 0
-            and s["flow_supervision"] == ref["flow_supervision"])
+    return (
+        s["interaction"] == "wildhoi"
+        and s["lambda_prior"] > 0
+        and s["lambda_contact"] > 0
+        and s["flow_supervision"] == ref["flow_supervision"]
+    )
 
 
 def _supervision_ablation(s: dict, ref: dict) -> bool:
-    return (s["interaction"] == "wildhoi" and s["lambda_prior"] > 0 and s["lambda_contact"] > 0
-            and s["virtual_cameras"] == ref["virtual_cameras"])
+    return (
+        s["interaction"] == "wildhoi"
+        and s["lambda_prior"] > 0
+        and s["lambda_contact"] > 0
+        and s["virtual_cameras"] == ref["virtual_cameras"]
+    )
 
 
 def _ref_text(ref: dict) -> str:
@@ -244,8 +286,13 @@ class _Methods:
         for c in self.categories:
             own = [self.by_cat[(m, c)] for m in self.names if (m, c) in self.by_cat]
             self.init[c], self.init_source[c] = own[0]["init_metrics"], own[0]["method"]
-            if any(any(abs(o["init_metrics"][k] - self.init[c][k]) > 1e-6 * max(1.0, abs(self.init[c][k]))
-                       for k in METRIC_KEYS) for o in own[1:]):
+            if any(
+                any(
+                    abs(o["init_metrics"][k] - self.init[c][k]) > 1e-6 * max(1.0, abs(self.init[c][k]))
+                    for k in METRIC_KEYS
+                )
+                for o in own[1:]
+            ):
                 self.init_mismatch.append(c)
 
     def cats(self, method: str) -> list[str]:
@@ -278,8 +325,12 @@ def _coverage_note(db: _Methods, methods: Sequence[str]) -> list[str]:
     sets = {m: tuple(db.cats(m)) for m in methods}
     if len(set(sets.values())) <= 1:
         return []
-    return ["", "Note: these rows average over different categories: "
-            + "; ".join(f"{m}: {', '.join(c)}" for m, c in sets.items()) + "."]
+    return [
+        "",
+        "Note: these rows average over different categories: "
+        + "; ".join(f"{m}: {', '.join(c)}" for m, c in sets.items())
+        + ".",
+    ]
 
 
 def _metric_rows(db: _Methods, methods: Sequence[str], cols, lead) -> list[list[str]]:
@@ -291,41 +342,65 @@ def _metric_rows(db: _Methods, methods: Sequence[str], cols, lead) -> list[list[
 
 
 def _main_section(db: _Methods) -> list[str]:
-    out = ["## Main comparison", "",
-           f"PHOSA-interaction methods vs the full method (prior and contact on, {_ref_text(db.ref)} supervision); "
-           "WildHOI protocol (body frame, no alignment), means over categories."]
+    out = [
+        "## Main comparison",
+        "",
+        f"PHOSA-interaction methods vs the full method (prior and contact on, {_ref_text(db.ref)} supervision); "
+        "WildHOI protocol (body frame, no alignment), means over categories.",
+    ]
     phosa = db.select(lambda s, ref: s["interaction"] == "phosa")
     full = db.select(_full)
     missing = []
     if not phosa:
         missing.append("a PHOSA-interaction method (settings.interaction = 'phosa')")
     if not full:
-        missing.append("the full method (interaction 'wildhoi', lambda_prior > 0, lambda_contact > 0, "
-                       f"virtual_cameras = {db.ref['virtual_cameras']}, flow_supervision "
-                       f"'{db.ref['flow_supervision']}')")
+        missing.append(
+            "the full method (interaction 'wildhoi', lambda_prior > 0, lambda_contact > 0, "
+            f"virtual_cameras = {db.ref['virtual_cameras']}, flow_supervision "
+            f"'{db.ref['flow_supervision']}')"
+        )
     rows = phosa + full
     if rows:
         lead = lambda m: ["init" if m is None else m]  # noqa: E731
         out += ["", *_md_table(["Method", *(h for _, h in _MAIN_COLS)], _metric_rows(db, rows, _MAIN_COLS, lead))]
         out += _coverage_note(db, rows)
-        out += ["", "### BEHAVE protocol", "",
-                "Chamfer distance after a similarity Procrustes alignment of the prediction onto the truth.", "",
-                *_md_table(["Method", *(h for _, h in _BEHAVE_COLS)], _metric_rows(db, rows, _BEHAVE_COLS, lead))]
+        out += [
+            "",
+            "### BEHAVE protocol",
+            "",
+            "Chamfer distance after a similarity Procrustes alignment of the prediction onto the truth.",
+            "",
+            *_md_table(["Method", *(h for _, h in _BEHAVE_COLS)], _metric_rows(db, rows, _BEHAVE_COLS, lead)),
+        ]
     if missing:
         out += ["", "Missing: " + "; ".join(missing) + "."]
     return out
 
 
 def _per_category_section(db: _Methods) -> list[str]:
-    out = ["### Object translation per category (cm)", "", "Every method; the last column is the mean over the "
-           "method's categories (a dash: no record)."]
+    out = [
+        "### Object translation per category (cm)",
+        "",
+        "Every method; the last column is the mean over the method's categories (a dash: no record).",
+    ]
     header = ["Method", *db.categories, "mean"]
-    init = ["init", *(_fmt(db.init[c]["translation_cm"]) for c in db.categories),
-            _fmt(db.init_mean("translation_cm", db.categories))]
+    init = [
+        "init",
+        *(_fmt(db.init[c]["translation_cm"]) for c in db.categories),
+        _fmt(db.init_mean("translation_cm", db.categories)),
+    ]
     rows = [init]
     for m in db.names:
-        rows.append([m, *(_fmt(db.by_cat[(m, c)]["metrics"]["translation_cm"]) if (m, c) in db.by_cat else "–"
-                          for c in db.categories), _fmt(db.mean(m, "translation_cm"))])
+        rows.append(
+            [
+                m,
+                *(
+                    _fmt(db.by_cat[(m, c)]["metrics"]["translation_cm"]) if (m, c) in db.by_cat else "–"
+                    for c in db.categories
+                ),
+                _fmt(db.mean(m, "translation_cm")),
+            ]
+        )
     return out + ["", *_md_table(header, rows)]
 
 
@@ -335,12 +410,18 @@ def _loss_section(db: _Methods) -> list[str]:
     rows = sorted(db.select(_loss_ablation), key=lambda m: (combos(m), m))
     mark = lambda on: "✓" if on else "✗"  # noqa: E731
     present = {combos(m) for m in rows}
-    missing = [f"prior {mark(p)} contact {mark(c)}" for p in (False, True) for c in (False, True)
-               if (p, c) not in present]
+    missing = [
+        f"prior {mark(p)} contact {mark(c)}" for p in (False, True) for c in (False, True) if (p, c) not in present
+    ]
     if rows:
         lead = lambda m: ["init", "–", "–"] if m is None else [m, *map(mark, combos(m))]  # noqa: E731
-        out += ["", *_md_table(["Method", "L_prior", "L_contact", *(h for _, h in _MAIN_COLS)],
-                               _metric_rows(db, rows, _MAIN_COLS, lead))]
+        out += [
+            "",
+            *_md_table(
+                ["Method", "L_prior", "L_contact", *(h for _, h in _MAIN_COLS)],
+                _metric_rows(db, rows, _MAIN_COLS, lead),
+            ),
+        ]
         out += _coverage_note(db, rows)
     if missing:
         out += ["", "Missing: " + ", ".join(missing) + "."]
@@ -349,8 +430,11 @@ def _loss_section(db: _Methods) -> list[str]:
 
 def _camera_section(db: _Methods) -> list[str]:
     sup = SUPERVISION_LABELS.get(db.ref["flow_supervision"], db.ref["flow_supervision"])
-    out = ["## Virtual cameras", "", f"Prior and contact on, {sup} supervision, varying the number of virtual "
-           "cameras m; WildHOI protocol."]
+    out = [
+        "## Virtual cameras",
+        "",
+        f"Prior and contact on, {sup} supervision, varying the number of virtual cameras m; WildHOI protocol.",
+    ]
     rows = sorted(db.select(_camera_ablation), key=lambda m: (db.settings[m]["virtual_cameras"], m))
     present = {db.settings[m]["virtual_cameras"] for m in rows}
     missing = [str(m) for m in PAPER_VIRTUAL_CAMERAS if m not in present]
@@ -359,24 +443,38 @@ def _camera_section(db: _Methods) -> list[str]:
         out += ["", *_md_table(["Method", "m", *(h for _, h in _MAIN_COLS)], _metric_rows(db, rows, _MAIN_COLS, lead))]
         out += _coverage_note(db, rows)
     if missing:
-        out += ["", f"Missing: m = {', '.join(missing)} (the paper varies m over "
-                    f"{', '.join(map(str, PAPER_VIRTUAL_CAMERAS))})."]
+        out += [
+            "",
+            f"Missing: m = {', '.join(missing)} (the paper varies m over "
+            f"{', '.join(map(str, PAPER_VIRTUAL_CAMERAS))}).",
+        ]
     return out
 
 
 def _supervision_section(db: _Methods) -> list[str]:
-    out = ["## Supervision", "", f"Prior and contact on, m = {db.ref['virtual_cameras']}, varying the flow's "
-           "training supervision; "
-           "WildHOI protocol."]
+    out = [
+        "## Supervision",
+        "",
+        f"Prior and contact on, m = {db.ref['virtual_cameras']}, varying the flow's "
+        "training supervision; "
+        "WildHOI protocol.",
+    ]
     order = {s: i for i, s in enumerate(SUPERVISIONS)}
     rows = sorted(db.select(_supervision_ablation), key=lambda m: (order[db.settings[m]["flow_supervision"]], m))
     present = {db.settings[m]["flow_supervision"] for m in rows}
     missing = [SUPERVISION_LABELS[s] for s in SUPERVISIONS if s not in present]
     if rows:
-        lead = (lambda m: ["init", "–"] if m is None  # noqa: E731
-                else [m, SUPERVISION_LABELS[db.settings[m]["flow_supervision"]]])
-        out += ["", *_md_table(["Method", "Supervision", *(h for _, h in _MAIN_COLS)],
-                               _metric_rows(db, rows, _MAIN_COLS, lead))]
+        lead = lambda m: (
+            ["init", "–"]
+            if m is None  # noqa: E731
+            else [m, SUPERVISION_LABELS[db.settings[m]["flow_supervision"]]]
+        )
+        out += [
+            "",
+            *_md_table(
+                ["Method", "Supervision", *(h for _, h in _MAIN_COLS)], _metric_rows(db, rows, _MAIN_COLS, lead)
+            ),
+        ]
         out += _coverage_note(db, rows)
     if missing:
         out += ["", "Missing: " + ", ".join(missing) + "."]
@@ -399,21 +497,31 @@ def summary_markdown(records: Sequence[dict], reference: dict | None = None) -> 
     if not records:
         return "# Results\n\nNo metric records.\n"
     db = _Methods(records, {**PAPER_REFERENCE, **(reference or {})})
-    out = ["# Results", "",
-           f"{len(db.names)} methods over {len(db.categories)} categories ({', '.join(db.categories)}). "
-           "Errors: chamfer distances of the body (SMPL) and object meshes from 10,000 surface samples each, "
-           "object rotation error (symmetry-aware) and translation error relative to the body; lower is better. "
-           "Means are unweighted over categories. The `init` row is the initial estimate."]
+    out = [
+        "# Results",
+        "",
+        f"{len(db.names)} methods over {len(db.categories)} categories ({', '.join(db.categories)}). "
+        "Errors: chamfer distances of the body (SMPL) and object meshes from 10,000 surface samples each, "
+        "object rotation error (symmetry-aware) and translation error relative to the body; lower is better. "
+        "Means are unweighted over categories. The `init` row is the initial estimate.",
+    ]
     if db.init_mismatch:
-        out += ["", "Note: the methods' initial estimates differ for " + ", ".join(db.init_mismatch)
-                + "; the init row uses " + ", ".join(f"{c}: {db.init_source[c]}" for c in db.init_mismatch) + "."]
+        out += [
+            "",
+            "Note: the methods' initial estimates differ for "
+            + ", ".join(db.init_mismatch)
+            + "; the init row uses "
+            + ", ".join(f"{c}: {db.init_source[c]}" for c in db.init_mismatch)
+            + ".",
+        ]
     for section in (_main_section, _per_category_section, _loss_section, _camera_section, _supervision_section):
         out += ["", *section(db)]
     return "\n".join(out) + "\n"
 
 
-def write_summary(records: Sequence[dict], csv_path: str | os.PathLike, md_path: str | os.PathLike,
-                  reference: dict | None = None) -> None:
+def write_summary(
+    records: Sequence[dict], csv_path: str | os.PathLike, md_path: str | os.PathLike, reference: dict | None = None
+) -> None:
     """Write :func:`summary_table` as CSV and :func:`summary_markdown` as Markdown, each atomically."""
     table = summary_table(records)
     text = summary_markdown(records, reference)
@@ -422,8 +530,9 @@ def write_summary(records: Sequence[dict], csv_path: str | os.PathLike, md_path:
     write_bytes(md_path, text.encode("utf-8"))
 
 
-def prior_diagnosis_markdown(records: Sequence[dict], ladder: Sequence[str], diagnoses: Sequence[dict],
-                             labels: dict | None = None) -> str:
+def prior_diagnosis_markdown(
+    records: Sequence[dict], ladder: Sequence[str], diagnoses: Sequence[dict], labels: dict | None = None
+) -> str:
     """The prior diagnosis (``metrics/ablation_prior_diagnosis.md``): the oracle ladder and the direct measures.
 
     Args:
@@ -435,36 +544,67 @@ def prior_diagnosis_markdown(records: Sequence[dict], ladder: Sequence[str], dia
     records = _checked(records)
     db = _Methods(records, PAPER_REFERENCE) if records else None
     labels = labels or {}
-    out = ["# Prior diagnosis", "",
-           "Where the prior's gain is lost, on the synthetic world's test frames. Object translation relative to "
-           "the body (cm) per category; the last columns are the means of translation and of the object chamfer "
-           "(WildHOI protocol). Rows follow `fit.ablations.prior_diagnosis`."]
+    out = [
+        "# Prior diagnosis",
+        "",
+        "Where the prior's gain is lost, on the synthetic world's test frames. Object translation relative to "
+        "the body (cm) per category; the last columns are the means of translation and of the object chamfer "
+        "(WildHOI protocol). Rows follow `fit.ablations.prior_diagnosis`.",
+    ]
     if db is not None:
         cats = db.categories
-        rows = [["init", "initial estimate", *(_fmt(db.init[c]["translation_cm"]) for c in cats),
-                 _fmt(db.init_mean("translation_cm", cats)), _fmt(db.init_mean("wildhoi_object_cm", cats))]]
+        rows = [
+            [
+                "init",
+                "initial estimate",
+                *(_fmt(db.init[c]["translation_cm"]) for c in cats),
+                _fmt(db.init_mean("translation_cm", cats)),
+                _fmt(db.init_mean("wildhoi_object_cm", cats)),
+            ]
+        ]
         missing = []
         for m in ladder:
             if m not in db.names:
                 missing.append(m)
                 continue
-            rows.append([m, labels.get(m, ""),
-                         *(_fmt(db.by_cat[(m, c)]["metrics"]["translation_cm"]) if (m, c) in db.by_cat else "–"
-                           for c in cats), _fmt(db.mean(m, "translation_cm")), _fmt(db.mean(m, "wildhoi_object_cm"))])
+            rows.append(
+                [
+                    m,
+                    labels.get(m, ""),
+                    *(
+                        _fmt(db.by_cat[(m, c)]["metrics"]["translation_cm"]) if (m, c) in db.by_cat else "–"
+                        for c in cats
+                    ),
+                    _fmt(db.mean(m, "translation_cm")),
+                    _fmt(db.mean(m, "wildhoi_object_cm")),
+                ]
+            )
         out += ["", *_md_table(["Method", "rung", *cats, "transl. mean", "obj. chamfer mean"], rows)]
         if missing:
             out += ["", "No records for: " + ", ".join(missing) + "."]
     if diagnoses:
         flows = list(dict.fromkeys(f for d in diagnoses for f in d["flows"]))
-        out += ["", "## The flows on the test frames' truth", "",
-                "NLL: -log p (nats, whole item) of each test frame's true 2.5D item (true 3D keypoints from the true "
-                "camera), median over frames. Landscape: L_prior at the true layout with the object moved along the "
-                "test camera's ray (image unchanged), virtual cameras drawn from the flow as the fit draws them "
-                "(fixed) or then optimised at each offset (optimised); |argmin|: median distance (cm) of the "
-                "minimum from the truth; <=10 cm: share of frames whose minimum is within 10 cm; rise: median "
-                "L_prior(-50 cm) - L_prior(0) / L_prior(+50 cm) - L_prior(0), per dimension (0 = flat)."]
-        header = ["category", "flow", "NLL (true item)", "|argmin| fixed", "<=10 cm fixed", "|argmin| optimised",
-                  "<=10 cm optimised", "rise -50 / +50 (optimised)"]
+        out += [
+            "",
+            "## The flows on the test frames' truth",
+            "",
+            "NLL: -log p (nats, whole item) of each test frame's true 2.5D item (true 3D keypoints from the true "
+            "camera), median over frames. Landscape: L_prior at the true layout with the object moved along the "
+            "test camera's ray (image unchanged), virtual cameras drawn from the flow as the fit draws them "
+            "(fixed) or then optimised at each offset (optimised); |argmin|: median distance (cm) of the "
+            "minimum from the truth; <=10 cm: share of frames whose minimum is within 10 cm; rise: median "
+            "L_prior(-50 cm) - L_prior(0) / L_prior(+50 cm) - L_prior(0), per dimension (0 = flat).",
+        ]
+        header = [
+            "category",
+            "flow",
+            "NLL (true item)",
+            "|argmin| fixed",
+            "<=10 cm fixed",
+            "|argmin| optimised",
+            "<=10 cm optimised",
+            "rise -50 / +50 (optimised)",
+        ]
         rows = []
         for d in sorted(diagnoses, key=lambda d: d["category"]):
             for f in flows:
@@ -472,20 +612,34 @@ def prior_diagnosis_markdown(records: Sequence[dict], ladder: Sequence[str], dia
                 if r is None:
                     continue
                 lf, lo = r["landscape_fixed"], r["landscape_optimised"]
-                rows.append([d["category"], f, _fmt(r["true_item_nll_median"]), _fmt(lf["median_abs_min_offset_cm"]),
-                             _fmt(lf["share_min_within_10cm"]), _fmt(lo["median_abs_min_offset_cm"]),
-                             _fmt(lo["share_min_within_10cm"]),
-                             f"{lo['median_rise_at_-50cm']:.3f} / {lo['median_rise_at_+50cm']:.3f}"])
+                rows.append(
+                    [
+                        d["category"],
+                        f,
+                        _fmt(r["true_item_nll_median"]),
+                        _fmt(lf["median_abs_min_offset_cm"]),
+                        _fmt(lf["share_min_within_10cm"]),
+                        _fmt(lo["median_abs_min_offset_cm"]),
+                        _fmt(lo["share_min_within_10cm"]),
+                        f"{lo['median_rise_at_-50cm']:.3f} / {lo['median_rise_at_+50cm']:.3f}",
+                    ]
+                )
         for f in flows:
             rs = [d["flows"][f] for d in diagnoses if f in d["flows"]]
             mean = lambda g: sum(g(r) for r in rs) / len(rs)  # noqa: E731
-            rows.append(["mean", f, _fmt(mean(lambda r: r["true_item_nll_median"])),
-                         _fmt(mean(lambda r: r["landscape_fixed"]["median_abs_min_offset_cm"])),
-                         _fmt(mean(lambda r: r["landscape_fixed"]["share_min_within_10cm"])),
-                         _fmt(mean(lambda r: r["landscape_optimised"]["median_abs_min_offset_cm"])),
-                         _fmt(mean(lambda r: r["landscape_optimised"]["share_min_within_10cm"])),
-                         f"{mean(lambda r: r['landscape_optimised']['median_rise_at_-50cm']):.3f} / "
-                         f"{mean(lambda r: r['landscape_optimised']['median_rise_at_+50cm']):.3f}"])
+            rows.append(
+                [
+                    "mean",
+                    f,
+                    _fmt(mean(lambda r: r["true_item_nll_median"])),
+                    _fmt(mean(lambda r: r["landscape_fixed"]["median_abs_min_offset_cm"])),
+                    _fmt(mean(lambda r: r["landscape_fixed"]["share_min_within_10cm"])),
+                    _fmt(mean(lambda r: r["landscape_optimised"]["median_abs_min_offset_cm"])),
+                    _fmt(mean(lambda r: r["landscape_optimised"]["share_min_within_10cm"])),
+                    f"{mean(lambda r: r['landscape_optimised']['median_rise_at_-50cm']):.3f} / "
+                    f"{mean(lambda r: r['landscape_optimised']['median_rise_at_+50cm']):.3f}",
+                ]
+            )
         out += ["", *_md_table(header, rows), "", "Landscapes: `metrics/prior_diagnosis/<category>.png`."]
     return "\n".join(out) + "\n"
 
@@ -501,12 +655,17 @@ def data_scale_markdown(records: Sequence[dict]) -> str:
     ns = sorted({int(r["settings"]["train_videos"]) for r in records})
     methods = sorted({r["method"] for r in records})
     cats = sorted({r["category"] for r in records})
-    by = {(r["method"], r["category"], int(r["settings"]["train_videos"])): r["metrics"]["translation_cm"]
-          for r in records}
-    out = ["# Data scale", "",
-           "Object translation relative to the body (cm) on the same test videos, with the prior (and the mean "
-           "occlusion maps) learned from the first N train videos of a seeded order (nested subsets). "
-           "Columns: N; the last row of each method is the mean over categories."]
+    by = {
+        (r["method"], r["category"], int(r["settings"]["train_videos"])): r["metrics"]["translation_cm"]
+        for r in records
+    }
+    out = [
+        "# Data scale",
+        "",
+        "Object translation relative to the body (cm) on the same test videos, with the prior (and the mean "
+        "occlusion maps) learned from the first N train videos of a seeded order (nested subsets). "
+        "Columns: N; the last row of each method is the mean over categories.",
+    ]
     rows = []
     for m in methods:
         for c in cats:
@@ -532,11 +691,15 @@ def data_scale_figure(records: Sequence[dict], path: str | os.PathLike) -> None:
         rs = [r for r in records if r["method"] == m]
         ns = sorted({int(r["settings"]["train_videos"]) for r in rs})
         for c in sorted({r["category"] for r in rs}):
-            pts = sorted((int(r["settings"]["train_videos"]), r["metrics"]["translation_cm"]) for r in rs
-                         if r["category"] == c)
+            pts = sorted(
+                (int(r["settings"]["train_videos"]), r["metrics"]["translation_cm"]) for r in rs if r["category"] == c
+            )
             ax.plot(*zip(*pts), color=colour, lw=0.7, alpha=0.5)
-        mean = [sum(r["metrics"]["translation_cm"] for r in rs if int(r["settings"]["train_videos"]) == n)
-                / sum(1 for r in rs if int(r["settings"]["train_videos"]) == n) for n in ns]
+        mean = [
+            sum(r["metrics"]["translation_cm"] for r in rs if int(r["settings"]["train_videos"]) == n)
+            / sum(1 for r in rs if int(r["settings"]["train_videos"]) == n)
+            for n in ns
+        ]
         ax.plot(ns, mean, color=colour, lw=2.2, marker="o", label=f"{m} (mean)")
     ax.set_xscale("log", base=2)
     ax.set_xlabel("train videos per category")

@@ -93,8 +93,13 @@ def chamfer_distance(a: np.ndarray, b: np.ndarray) -> float:
     return float(d_ab.mean() + d_ba.mean())
 
 
-def mesh_chamfer(pred_vertices: np.ndarray, true_vertices: np.ndarray, faces: np.ndarray, n_samples: int = 10000,
-                 rng: np.random.Generator | None = None) -> float:
+def mesh_chamfer(
+    pred_vertices: np.ndarray,
+    true_vertices: np.ndarray,
+    faces: np.ndarray,
+    n_samples: int = 10000,
+    rng: np.random.Generator | None = None,
+) -> float:
     """Chamfer distance between ``n_samples`` surface samples of each of two meshes sharing ``faces``.
 
     Args:

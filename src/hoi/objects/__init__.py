@@ -54,7 +54,7 @@ Public API::
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 from importlib import resources
 
 from . import symmetry
@@ -97,13 +97,11 @@ def spec_path(category: str):
     Raises ``ValueError`` naming the category and listing the valid ones if unknown.
     """
     if category not in CATEGORIES:
-        raise ValueError(
-            f"unknown object category {category!r}; valid categories: {', '.join(CATEGORIES)}"
-        )
+        raise ValueError(f"unknown object category {category!r}; valid categories: {', '.join(CATEGORIES)}")
     return resources.files(__package__).joinpath("categories", f"{category}.yaml")
 
 
-@lru_cache(maxsize=None)
+@cache
 def _load_cached(category: str) -> ObjectTemplate:
     with resources.as_file(spec_path(category)) as p:
         return build_template(p)
@@ -115,9 +113,7 @@ def load_template(category: str) -> ObjectTemplate:
     Raises ``ValueError`` naming the category and listing the valid ones if unknown.
     """
     if not isinstance(category, str) or category not in CATEGORIES:
-        raise ValueError(
-            f"unknown object category {category!r}; valid categories: {', '.join(CATEGORIES)}"
-        )
+        raise ValueError(f"unknown object category {category!r}; valid categories: {', '.join(CATEGORIES)}")
     return _load_cached(category)
 
 

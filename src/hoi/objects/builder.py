@@ -96,11 +96,13 @@ def _local_mesh(p: dict, path: str, src: str) -> tuple[np.ndarray, np.ndarray]:
                 size = [size[0], length, size[1]]
             return prim.box(size)
         if t == "cylinder":
-            return prim.cylinder(p["radius"], length or p["height"], _seg(p), p.get("radius_top"),
-                                 p.get("length_segments", 1), phase)
+            return prim.cylinder(
+                p["radius"], length or p["height"], _seg(p), p.get("radius_top"), p.get("length_segments", 1), phase
+            )
         if t == "capsule":
-            return prim.capsule(p["radius"], length or p["height"], _seg(p), p.get("rings", 4),
-                                p.get("length_segments", 1), phase)
+            return prim.capsule(
+                p["radius"], length or p["height"], _seg(p), p.get("rings", 4), p.get("length_segments", 1), phase
+            )
         if t == "sphere":
             return prim.sphere(p["radius"], p.get("subdivisions", 2))
         if t == "torus":
@@ -143,8 +145,7 @@ def _local_mesh(p: dict, path: str, src: str) -> tuple[np.ndarray, np.ndarray]:
                 V, F = _local_mesh(c, cp, src)
                 A, tt = _placement(c)
                 solids.append(_to_solid(V @ A.T + tt, F, cp, src))
-            op = {"union": m3.OpType.Add, "intersection": m3.OpType.Intersect,
-                  "difference": m3.OpType.Subtract}[t]
+            op = {"union": m3.OpType.Add, "intersection": m3.OpType.Intersect, "difference": m3.OpType.Subtract}[t]
             out = m3.Manifold.batch_boolean(solids, op)
             if out.is_empty():
                 raise ValueError(f"{t} of the children is empty")
@@ -202,9 +203,11 @@ def _instances(spec: dict, src: str, body_of_part: dict[str, int]) -> list[_Inst
         A, t = _placement(p)
         V0 = V0 @ A.T + t
         regions = [
-            (r["part"],
-             np.array([-np.inf if x is None else x for x in r["box"]["min"]]),
-             np.array([np.inf if x is None else x for x in r["box"]["max"]]))
+            (
+                r["part"],
+                np.array([-np.inf if x is None else x for x in r["box"]["min"]]),
+                np.array([np.inf if x is None else x for x in r["box"]["max"]]),
+            )
             for r in p.get("regions", [])
         ]
         copies = [(np.eye(3), np.zeros(3))]
@@ -224,7 +227,11 @@ def _instances(spec: dict, src: str, body_of_part: dict[str, int]) -> list[_Inst
                 off = M @ b
                 V = V0 @ L.T + off
                 F = F0 if np.linalg.det(L) > 0 else F0[:, ::-1]
-                ip = f"{path}" + (f" copy {k}" if len(copies) > 1 else "") + (" (mirrored)" if M[0, 0] * M[1, 1] * M[2, 2] < 0 else "")
+                ip = (
+                    f"{path}"
+                    + (f" copy {k}" if len(copies) > 1 else "")
+                    + (" (mirrored)" if M[0, 0] * M[1, 1] * M[2, 2] < 0 else "")
+                )
                 solid = _to_solid(V, F, ip, src)
                 if "refine" in p:
                     solid = solid.refine_to_length(float(p["refine"]))
@@ -251,7 +258,7 @@ def _vertex_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
 def _select(sel, V, normals, vpart, part_names, path, src) -> np.ndarray:
     items = sel if isinstance(sel, list) else [sel]
     union = np.zeros(len(V), dtype=bool)
-    for i, it in enumerate(items):
+    for it in items:
         m = np.ones(len(V), dtype=bool)
         if "parts" in it:
             ids = [part_names.index(n) for n in it["parts"] if n in part_names]
@@ -293,9 +300,14 @@ def _symmetry(spec: dict, src: str) -> tuple[Symmetry, np.ndarray]:
     mats = [np.eye(3)]
     perms = [ident]
     names = ["identity"]
-    gens = [(axis_angle_matrix(e["axis"], np.radians(e["angle_deg"])),
-             np.asarray(e["keypoint_permutation"], dtype=np.int64), e["name"])
-            for e in sym.get("elements", [])]
+    gens = [
+        (
+            axis_angle_matrix(e["axis"], np.radians(e["angle_deg"])),
+            np.asarray(e["keypoint_permutation"], dtype=np.int64),
+            e["name"],
+        )
+        for e in sym.get("elements", [])
+    ]
 
     def find(M):
         for j, X in enumerate(mats):
@@ -387,7 +399,9 @@ def build_template(spec: str | Path | dict, source: str | None = None) -> Object
     for b in range(len(art_names) + 1):
         members = [ins for ins in insts if ins.body == b]
         if not members:
-            raise SpecError(f"{src}: articulation: rigid body {b} ({'static' if b == 0 else art_names[b - 1]}) has no primitives")
+            raise SpecError(
+                f"{src}: articulation: rigid body {b} ({'static' if b == 0 else art_names[b - 1]}) has no primitives"
+            )
         solid = m3.Manifold.batch_boolean([ins.solid for ins in members], m3.OpType.Add)
         if solid.status() != m3.Error.NoError or solid.is_empty():
             raise SpecError(f"{src}: union of rigid body {b} failed ({solid.status()})")

@@ -120,27 +120,29 @@ def _polygon_area(pts2: np.ndarray) -> float:
 def box(size) -> tuple[np.ndarray, np.ndarray]:
     """Axis-aligned box with edge lengths ``size (3,)``, centred; 8 vertices, 12 faces."""
     sx, sy, sz = (0.5 * float(s) for s in size)
-    v = np.array(
-        [[x, y, z] for x in (-sx, sx) for y in (-sy, sy) for z in (-sz, sz)], dtype=np.float64
-    )
+    v = np.array([[x, y, z] for x in (-sx, sx) for y in (-sy, sy) for z in (-sz, sz)], dtype=np.float64)
     # vertex index = 4*ix + 2*iy + iz
     f = np.array(
         [
-            [0, 1, 3], [0, 3, 2],  # -x
-            [4, 6, 7], [4, 7, 5],  # +x
-            [0, 4, 5], [0, 5, 1],  # -y
-            [2, 3, 7], [2, 7, 6],  # +y
-            [0, 2, 6], [0, 6, 4],  # -z
-            [1, 5, 7], [1, 7, 3],  # +z
+            [0, 1, 3],
+            [0, 3, 2],  # -x
+            [4, 6, 7],
+            [4, 7, 5],  # +x
+            [0, 4, 5],
+            [0, 5, 1],  # -y
+            [2, 3, 7],
+            [2, 7, 6],  # +y
+            [0, 2, 6],
+            [0, 6, 4],  # -z
+            [1, 5, 7],
+            [1, 7, 3],  # +z
         ],
         dtype=np.int64,
     )
     return orient_outward(v, f)
 
 
-def lathe(
-    profile, segments: int, closed: bool = False, phase: float = 0.0
-) -> tuple[np.ndarray, np.ndarray]:
+def lathe(profile, segments: int, closed: bool = False, phase: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Surface of revolution of ``profile (P, 2)`` rows ``(r, y)`` about local +Y.
 
     Open profiles run from one end to the other; an end point with ``r == 0`` becomes a
@@ -256,16 +258,45 @@ def sphere(radius: float, subdivisions: int = 2) -> tuple[np.ndarray, np.ndarray
     """Icosphere: 10 * 4**s + 2 vertices (s=2: 162, s=3: 642)."""
     t = (1.0 + 5.0**0.5) / 2.0
     v = np.array(
-        [[-1, t, 0], [1, t, 0], [-1, -t, 0], [1, -t, 0],
-         [0, -1, t], [0, 1, t], [0, -1, -t], [0, 1, -t],
-         [t, 0, -1], [t, 0, 1], [-t, 0, -1], [-t, 0, 1]],
+        [
+            [-1, t, 0],
+            [1, t, 0],
+            [-1, -t, 0],
+            [1, -t, 0],
+            [0, -1, t],
+            [0, 1, t],
+            [0, -1, -t],
+            [0, 1, -t],
+            [t, 0, -1],
+            [t, 0, 1],
+            [-t, 0, -1],
+            [-t, 0, 1],
+        ],
         dtype=np.float64,
     )
     f = np.array(
-        [[0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11],
-         [1, 5, 9], [5, 11, 4], [11, 10, 2], [10, 7, 6], [7, 1, 8],
-         [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8], [3, 8, 9],
-         [4, 9, 5], [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1]],
+        [
+            [0, 11, 5],
+            [0, 5, 1],
+            [0, 1, 7],
+            [0, 7, 10],
+            [0, 10, 11],
+            [1, 5, 9],
+            [5, 11, 4],
+            [11, 10, 2],
+            [10, 7, 6],
+            [7, 1, 8],
+            [3, 9, 4],
+            [3, 4, 2],
+            [3, 2, 6],
+            [3, 6, 8],
+            [3, 8, 9],
+            [4, 9, 5],
+            [2, 4, 11],
+            [6, 2, 10],
+            [8, 6, 7],
+            [9, 8, 1],
+        ],
         dtype=np.int64,
     )
     v /= np.linalg.norm(v, axis=1, keepdims=True)
@@ -296,9 +327,7 @@ def torus(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Ring torus about local +Y (the ring lies in the local XZ plane)."""
     th = 2.0 * np.pi * np.arange(int(tube_segments)) / int(tube_segments)
-    prof = np.stack(
-        [major_radius + minor_radius * np.cos(th), minor_radius * np.sin(th)], axis=1
-    )
+    prof = np.stack([major_radius + minor_radius * np.cos(th), minor_radius * np.sin(th)], axis=1)
     return lathe(prof, segments, closed=True)
 
 
@@ -309,9 +338,7 @@ def annulus(
     if not 0 < inner_radius < outer_radius:
         raise ValueError("annulus needs 0 < inner_radius < outer_radius")
     h = 0.5 * height
-    prof = np.array(
-        [[inner_radius, -h], [outer_radius, -h], [outer_radius, h], [inner_radius, h]]
-    )
+    prof = np.array([[inner_radius, -h], [outer_radius, -h], [outer_radius, h], [inner_radius, h]])
     return lathe(prof, segments, closed=True)
 
 
@@ -378,7 +405,7 @@ def sweep(
         raise ValueError("sweep path is parallel to its 'up' vector somewhere")
     side /= sn
     upv = np.cross(side, tang)
-    V = (P[:, None, :] + sec[None, :, 0:1] * side[:, None, :] + sec[None, :, 1:2] * upv[:, None, :])
+    V = P[:, None, :] + sec[None, :, 0:1] * side[:, None, :] + sec[None, :, 1:2] * upv[:, None, :]
     V = V.reshape(-1, 3)
     faces = []
     rows = n if closed else n - 1

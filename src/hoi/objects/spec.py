@@ -36,7 +36,8 @@ count*}`` (applied last, among the vertices passing the other conditions). Selec
 coordinates are in the authoring frame.
 
 Specs are parsed with ``yaml.safe_load``; YAML anchors and ``<<:`` merge keys may be used
-to reuse a primitive (e.g. the four skateboard wheels). Every problem raises :class:`SpecError` (a ``ValueError``) naming the file and the field.
+to reuse a primitive (e.g. the four skateboard wheels). Every problem raises :class:`SpecError` (a ``ValueError``)
+naming the file and the field.
 """
 
 from __future__ import annotations
@@ -54,8 +55,20 @@ class SpecError(ValueError):
 
 
 _PLACEMENT = {
-    "scale", "axis", "rotate", "center", "start", "end", "mirror", "mirror_part",
-    "repeat", "refine", "regions", "name", "part", "type",
+    "scale",
+    "axis",
+    "rotate",
+    "center",
+    "start",
+    "end",
+    "mirror",
+    "mirror_part",
+    "repeat",
+    "refine",
+    "regions",
+    "name",
+    "part",
+    "type",
 }
 
 #: primitive type -> (required fields, optional fields), besides placement fields.
@@ -218,8 +231,17 @@ def _validate_primitive(v: _V, p, path: str, need_part: bool):
             v.string(r["part"], f"{rp}.part")
             _validate_box(v, r["box"], f"{rp}.box")
     # type-specific
-    for k in ("radius", "radius_top", "height", "major_radius", "minor_radius",
-              "inner_radius", "outer_radius", "depth", "max_edge"):
+    for k in (
+        "radius",
+        "radius_top",
+        "height",
+        "major_radius",
+        "minor_radius",
+        "inner_radius",
+        "outer_radius",
+        "depth",
+        "max_edge",
+    ):
         if k in p:
             v.number(p[k], f"{path}.{k}", positive=True)
     for k in ("segments", "tube_segments"):
@@ -416,8 +438,7 @@ def validate_spec(data: Any, source: str = "<spec>") -> dict:
                 v.number(e["angle_deg"], f"{ep}.angle_deg")
                 perm = e["keypoint_permutation"]
                 if not isinstance(perm, list) or sorted(perm) != list(range(len(kps))):
-                    v.fail(f"{ep}.keypoint_permutation",
-                           f"expected a permutation of 0..{len(kps) - 1}, got {perm!r}")
+                    v.fail(f"{ep}.keypoint_permutation", f"expected a permutation of 0..{len(kps) - 1}, got {perm!r}")
     if "tolerance" in sym:
         v.number(sym["tolerance"], "symmetry.tolerance", positive=True)
 

@@ -59,9 +59,7 @@ class Symmetry:
         R = np.asarray(self.rotations, dtype=np.float64).reshape(-1, 3, 3)
         if not np.allclose(R[0], np.eye(3), atol=1e-9):
             raise ValueError("Symmetry.rotations[0] must be the identity")
-        if not np.allclose(R @ np.swapaxes(R, -1, -2), np.eye(3), atol=1e-6) or np.any(
-            np.linalg.det(R) < 0
-        ):
+        if not np.allclose(R @ np.swapaxes(R, -1, -2), np.eye(3), atol=1e-6) or np.any(np.linalg.det(R) < 0):
             raise ValueError("Symmetry.rotations must be proper rotations")
         R.setflags(write=False)
         object.__setattr__(self, "rotations", R)
@@ -79,12 +77,12 @@ class Symmetry:
 
     # ------------------------------------------------------------------ constructors
     @classmethod
-    def none(cls) -> "Symmetry":
+    def none(cls) -> Symmetry:
         """No symmetry (identity only)."""
         return cls()
 
     @classmethod
-    def ball(cls) -> "Symmetry":
+    def ball(cls) -> Symmetry:
         """Full SO(3) symmetry."""
         return cls(spherical=True)
 
@@ -133,14 +131,10 @@ def _angle_from_matrix(M):
         import torch
 
         tr = M[..., 0, 0] + M[..., 1, 1] + M[..., 2, 2]
-        v = torch.stack(
-            [M[..., 2, 1] - M[..., 1, 2], M[..., 0, 2] - M[..., 2, 0], M[..., 1, 0] - M[..., 0, 1]], -1
-        )
+        v = torch.stack([M[..., 2, 1] - M[..., 1, 2], M[..., 0, 2] - M[..., 2, 0], M[..., 1, 0] - M[..., 0, 1]], -1)
         return torch.atan2(torch.linalg.norm(v, dim=-1) * 0.5, (tr - 1.0) * 0.5)
     tr = np.trace(M, axis1=-2, axis2=-1)
-    v = np.stack(
-        [M[..., 2, 1] - M[..., 1, 2], M[..., 0, 2] - M[..., 2, 0], M[..., 1, 0] - M[..., 0, 1]], -1
-    )
+    v = np.stack([M[..., 2, 1] - M[..., 1, 2], M[..., 0, 2] - M[..., 2, 0], M[..., 1, 0] - M[..., 0, 1]], -1)
     return np.arctan2(np.linalg.norm(v, axis=-1) * 0.5, (tr - 1.0) * 0.5)
 
 

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import Mapping
 
 import numpy as np
 
@@ -97,8 +97,15 @@ class ObjectTemplate:
     canonical_frame: str = ""
 
     def __post_init__(self):
-        for k in ("vertices", "faces", "vertex_part", "face_part", "vertex_body",
-                  "keypoint_permutations", "origin_offset"):
+        for k in (
+            "vertices",
+            "faces",
+            "vertex_part",
+            "face_part",
+            "vertex_body",
+            "keypoint_permutations",
+            "origin_offset",
+        ):
             getattr(self, k).setflags(write=False)
         for a in self.keypoint_vertex_sets:
             a.setflags(write=False)
@@ -129,9 +136,7 @@ class ObjectTemplate:
         try:
             return self.part_names.index(name)
         except ValueError:
-            raise ValueError(
-                f"{self.name}: unknown part {name!r}; parts are {list(self.part_names)}"
-            ) from None
+            raise ValueError(f"{self.name}: unknown part {name!r}; parts are {list(self.part_names)}") from None
 
     def part_vertices(self, name: str) -> np.ndarray:
         """``(M,)`` int64 indices of the vertices labelled ``name`` (``vertex_part == index``)."""
@@ -154,8 +159,7 @@ class ObjectTemplate:
             art = self.articulation.get(name)
             if art is None:
                 raise ValueError(
-                    f"{self.name}: unknown articulation parameter {name!r}; "
-                    f"valid: {sorted(self.articulation)}"
+                    f"{self.name}: unknown articulation parameter {name!r}; valid: {sorted(self.articulation)}"
                 )
             angle = float(angle)
             lo, hi = art.limits
@@ -191,15 +195,13 @@ class ObjectTemplate:
         """
         import trimesh
 
-        mesh = trimesh.Trimesh(
-            vertices=self.vertices_at(**params), faces=np.asarray(self.faces), process=False
-        )
+        mesh = trimesh.Trimesh(vertices=self.vertices_at(**params), faces=np.asarray(self.faces), process=False)
         if colored:
             rng = np.random.default_rng(0)
             palette = rng.integers(40, 255, size=(len(self.part_names), 3))
-            rgba = np.concatenate(
-                [palette[self.face_part], np.full((len(self.faces), 1), 255)], axis=1
-            ).astype(np.uint8)
+            rgba = np.concatenate([palette[self.face_part], np.full((len(self.faces), 1), 255)], axis=1).astype(
+                np.uint8
+            )
             mesh.visual.face_colors = rgba
         return mesh
 

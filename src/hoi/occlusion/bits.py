@@ -64,8 +64,16 @@ class OcclusionDetail:
     object_depth: np.ndarray
 
 
-def _front_by_rays(verts: np.ndarray, faces: np.ndarray, idx: np.ndarray, u: np.ndarray, v: np.ndarray,
-                   proj: tuple, near: float, tol: float) -> np.ndarray:
+def _front_by_rays(
+    verts: np.ndarray,
+    faces: np.ndarray,
+    idx: np.ndarray,
+    u: np.ndarray,
+    v: np.ndarray,
+    proj: tuple,
+    near: float,
+    tol: float,
+) -> np.ndarray:
     """Exact visibility of vertices ``idx`` (projections ``u, v``) in their own mesh: no face of the mesh crosses
     the segment from the near plane to the vertex at a depth below ``z - tol`` (Embree occlusion rays, float32).
 
@@ -90,26 +98,33 @@ def _front_by_rays(verts: np.ndarray, faces: np.ndarray, idx: np.ndarray, u: np.
     fu = fx * verts[:, 0][faces] / zs + cx
     fv = fy * verts[:, 1][faces] / zs + cy
     ul, vl = u[live], v[live]
-    keep = ~ok.all(1) | ((fu.max(1) >= ul.min()) & (fu.min(1) <= ul.max())
-                         & (fv.max(1) >= vl.min()) & (fv.min(1) <= vl.max()))
+    keep = ~ok.all(1) | (
+        (fu.max(1) >= ul.min()) & (fu.min(1) <= ul.max()) & (fv.max(1) >= vl.min()) & (fv.min(1) <= vl.max())
+    )
     if not keep.any():
         return out
     from embreex import rtcore_scene
     from embreex.mesh_construction import TriangleMesh
 
     scene = rtcore_scene.EmbreeScene()
-    TriangleMesh(scene, np.ascontiguousarray(verts, dtype=np.float32),
-                 np.ascontiguousarray(faces[keep], dtype=np.int32))
+    TriangleMesh(
+        scene, np.ascontiguousarray(verts, dtype=np.float32), np.ascontiguousarray(faces[keep], dtype=np.int32)
+    )
     pl = p[live]
     origin = pl * (near / z[live])[:, None]  # the ray's point on the near plane
-    hit = scene.run(np.ascontiguousarray(origin, dtype=np.float32), np.ascontiguousarray(pl - origin, dtype=np.float32),
-                    query="OCCLUDED", dists=np.ascontiguousarray(t_far[live], dtype=np.float32))
+    hit = scene.run(
+        np.ascontiguousarray(origin, dtype=np.float32),
+        np.ascontiguousarray(pl - origin, dtype=np.float32),
+        query="OCCLUDED",
+        dists=np.ascontiguousarray(t_far[live], dtype=np.float32),
+    )
     out[np.flatnonzero(live)] = np.asarray(hit) < 0
     return out
 
 
-def _mesh_pass(verts, faces, fx, fy, cx, cy, width, height, near, own_depth, overlap, person_or_object_mask, tol,
-               visibility):
+def _mesh_pass(
+    verts, faces, fx, fy, cx, cy, width, height, near, own_depth, overlap, person_or_object_mask, tol, visibility
+):
     z = verts[:, 2]
     in_front = z >= near
     zs = np.where(in_front, z, 1.0)
@@ -177,8 +192,9 @@ def occlusion_detail(
     args = (fx, fy, cx, cy, width, height, near)
     body = _mesh_pass(bv, bf, *args, db, overlap, pm, tol, visibility)
     obj = _mesh_pass(ov, of, *args, do, overlap, om, tol, visibility)
-    return OcclusionDetail(body=body, object=obj, body_silhouette=sb, object_silhouette=so, overlap=overlap,
-                           body_depth=db, object_depth=do)
+    return OcclusionDetail(
+        body=body, object=obj, body_silhouette=sb, object_silhouette=so, overlap=overlap, body_depth=db, object_depth=do
+    )
 
 
 def occlusion_bits(
@@ -222,6 +238,19 @@ def occlusion_bits(
 
     The rules are in the :mod:`hoi.occlusion` docstring.
     """
-    d = occlusion_detail(body_verts_cam, body_faces, obj_verts_cam, obj_faces, K, width, height, person_mask,
-                         object_mask, depth_tol=depth_tol, visibility=visibility, near=near, backend=backend)
+    d = occlusion_detail(
+        body_verts_cam,
+        body_faces,
+        obj_verts_cam,
+        obj_faces,
+        K,
+        width,
+        height,
+        person_mask,
+        object_mask,
+        depth_tol=depth_tol,
+        visibility=visibility,
+        near=near,
+        backend=backend,
+    )
     return d.body.bits, d.object.bits

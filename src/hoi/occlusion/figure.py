@@ -59,8 +59,16 @@ def _object_views(verts) -> list[tuple[np.ndarray, np.ndarray]]:
     return [(np.cos(el) * e + np.sin(el) * up, up), (-np.cos(el) * e + np.sin(el) * up, up)]
 
 
-def mean_occlusion_figure(mean: MeanOcclusion, body_vertices, body_faces, obj_vertices, obj_faces, *,
-                          category: str | None = None, size: int = 320) -> np.ndarray:
+def mean_occlusion_figure(
+    mean: MeanOcclusion,
+    body_vertices,
+    body_faces,
+    obj_vertices,
+    obj_faces,
+    *,
+    category: str | None = None,
+    size: int = 320,
+) -> np.ndarray:
     """The mean maps of one category as an ``(H, W, 3)`` uint8 RGB figure.
 
     Four panels: the body from the front and from the back (body frame: y up, facing +z; e.g. the rest-pose
@@ -77,8 +85,10 @@ def mean_occlusion_figure(mean: MeanOcclusion, body_vertices, body_faces, obj_ve
     ov = _checks.vertices(obj_vertices, "obj_vertices")
     of = _checks.faces(obj_faces, len(ov), "obj_faces")
     if len(mean.body) != len(bv) or len(mean.object) != len(ov):
-        raise ValueError(f"mean maps have {len(mean.body)} body / {len(mean.object)} object values, meshes "
-                         f"{len(bv)} / {len(ov)} vertices")
+        raise ValueError(
+            f"mean maps have {len(mean.body)} body / {len(mean.object)} object values, meshes "
+            f"{len(bv)} / {len(ov)} vertices"
+        )
     category = category or mean.category or "?"
     el = np.radians(10.0)
     up = np.array([0.0, 1.0, 0.0])
@@ -86,24 +96,39 @@ def mean_occlusion_figure(mean: MeanOcclusion, body_vertices, body_faces, obj_ve
     bcol, ocol = heat_colours(mean.body), heat_colours(mean.object)
     panels = [_render_view(bv, bf, bcol, _view_rotation(d, u), size) for d, u in body_views]
     panels += [_render_view(ov, of, ocol, _view_rotation(d, u), size) for d, u in _object_views(ov)]
-    labels = [f"body front (max {mean.body.max(initial=0):.2f})", f"body back (max {mean.body.max(initial=0):.2f})",
-              f"object side A (max {mean.object.max(initial=0):.2f})",
-              f"object side B (max {mean.object.max(initial=0):.2f})"]
+    labels = [
+        f"body front (max {mean.body.max(initial=0):.2f})",
+        f"body back (max {mean.body.max(initial=0):.2f})",
+        f"object side A (max {mean.object.max(initial=0):.2f})",
+        f"object side B (max {mean.object.max(initial=0):.2f})",
+    ]
     header, footer = 34, 22
     fig = np.full((header + size + footer, 4 * size, 3), 255, np.uint8)
     for k, (p, lab) in enumerate(zip(panels, labels)):
-        fig[header:header + size, k * size:(k + 1) * size] = p
-        cv2.putText(fig, lab, (k * size + 6, header + size + 15), cv2.FONT_HERSHEY_SIMPLEX, 0.42, (0, 0, 0), 1,
-                    cv2.LINE_AA)
+        fig[header : header + size, k * size : (k + 1) * size] = p
+        cv2.putText(
+            fig, lab, (k * size + 6, header + size + 15), cv2.FONT_HERSHEY_SIMPLEX, 0.42, (0, 0, 0), 1, cv2.LINE_AA
+        )
     title = f"{category}: mean occlusion maps over {mean.n_frames} frames (white = 0, red = max)"
     cv2.putText(fig, title, (8, 23), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (0, 0, 0), 1, cv2.LINE_AA)
     return fig
 
 
-def write_mean_occlusion_figure(path: str | os.PathLike, mean: MeanOcclusion, body_vertices, body_faces,
-                                obj_vertices, obj_faces, *, category: str | None = None, size: int = 320) -> None:
+def write_mean_occlusion_figure(
+    path: str | os.PathLike,
+    mean: MeanOcclusion,
+    body_vertices,
+    body_faces,
+    obj_vertices,
+    obj_faces,
+    *,
+    category: str | None = None,
+    size: int = 320,
+) -> None:
     """:func:`mean_occlusion_figure` written as a PNG, atomically."""
     from hoi.viz import write_png
 
-    write_png(path, mean_occlusion_figure(mean, body_vertices, body_faces, obj_vertices, obj_faces,
-                                          category=category, size=size))
+    write_png(
+        path,
+        mean_occlusion_figure(mean, body_vertices, body_faces, obj_vertices, obj_faces, category=category, size=size),
+    )

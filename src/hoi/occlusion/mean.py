@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import os
+from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Iterable
 
 import numpy as np
 
@@ -53,8 +53,10 @@ def mean_occlusion(tables: Iterable, *, category: str | None = None, allow_empty
             sum_b = np.zeros(t.num_body_vertices, dtype=np.int64)
             sum_o = np.zeros(t.num_object_vertices, dtype=np.int64)
         elif (t.num_body_vertices, t.num_object_vertices) != (len(sum_b), len(sum_o)):
-            raise ValueError(f"table {k} ({t.video!r}) has {t.num_body_vertices} body / {t.num_object_vertices} "
-                             f"object vertices, earlier tables {len(sum_b)} / {len(sum_o)}")
+            raise ValueError(
+                f"table {k} ({t.video!r}) has {t.num_body_vertices} body / {t.num_object_vertices} "
+                f"object vertices, earlier tables {len(sum_b)} / {len(sum_o)}"
+            )
         sum_b += t.body_bits.sum(axis=0, dtype=np.int64)
         sum_o += t.object_bits.sum(axis=0, dtype=np.int64)
         n += len(t)
@@ -75,9 +77,15 @@ def save_mean_occlusion(path: str | os.PathLike, mean: MeanOcclusion) -> None:
     body, obj = _checked_map(mean.body, "body"), _checked_map(mean.object, "object")
     with atomic_path(path, suffix=".npz") as tmp:
         with open(tmp, "wb") as f:  # a file object: np.savez must not append another ".npz"
-            np.savez(f, schema=np.array(MEAN_SCHEMA), version=np.array(MEAN_VERSION, dtype=np.int64), body=body,
-                     object=obj, n_frames=np.array(int(mean.n_frames), dtype=np.int64),
-                     category=np.array("" if mean.category is None else str(mean.category)))
+            np.savez(
+                f,
+                schema=np.array(MEAN_SCHEMA),
+                version=np.array(MEAN_VERSION, dtype=np.int64),
+                body=body,
+                object=obj,
+                n_frames=np.array(int(mean.n_frames), dtype=np.int64),
+                category=np.array("" if mean.category is None else str(mean.category)),
+            )
 
 
 def load_mean_occlusion(path: str | os.PathLike, category: str | None = None) -> MeanOcclusion:
@@ -97,8 +105,9 @@ def load_mean_occlusion(path: str | os.PathLike, category: str | None = None) ->
     if missing:
         raise SchemaError(f"{path}: missing arrays {missing}")
     if str(data["schema"]) != MEAN_SCHEMA or int(data["version"]) != MEAN_VERSION:
-        raise SchemaError(f"{path}: is {str(data['schema'])!r} v{int(data['version'])}, expected "
-                          f"{MEAN_SCHEMA!r} v{MEAN_VERSION}")
+        raise SchemaError(
+            f"{path}: is {str(data['schema'])!r} v{int(data['version'])}, expected {MEAN_SCHEMA!r} v{MEAN_VERSION}"
+        )
     cat = str(data["category"]) or None
     if category is not None and cat != category:
         raise SchemaError(f"{path}: mean occlusion of category {cat!r}, expected {category!r}")

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 import pyarrow as pa
@@ -56,8 +57,10 @@ class FrameOcclusion:
 
     def unpacked(self) -> tuple[np.ndarray, np.ndarray]:
         """``(body (T, Vb) bool, object (T, Vo) bool)``."""
-        return (_unpack_rows(self.body_bits, self.num_body_vertices, "body_bits"),
-                _unpack_rows(self.object_bits, self.num_object_vertices, "object_bits"))
+        return (
+            _unpack_rows(self.body_bits, self.num_body_vertices, "body_bits"),
+            _unpack_rows(self.object_bits, self.num_object_vertices, "object_bits"),
+        )
 
 
 def _unpack_rows(rows, n: int, name: str) -> np.ndarray:
@@ -66,8 +69,9 @@ def _unpack_rows(rows, n: int, name: str) -> np.ndarray:
     rows = [None if r is None else bytes(r) for r in rows]
     for t, r in enumerate(rows):
         if r is None or len(r) != nbytes:
-            raise SchemaError(f"{name} of row {t}: {0 if r is None else len(r)} bytes, expected {nbytes} "
-                              f"for {n} vertices")
+            raise SchemaError(
+                f"{name} of row {t}: {0 if r is None else len(r)} bytes, expected {nbytes} for {n} vertices"
+            )
     if not rows:
         return np.zeros((0, n), dtype=bool)
     flat = np.frombuffer(b"".join(rows), dtype=np.uint8).reshape(len(rows), nbytes)
@@ -99,8 +103,9 @@ def _per_frame_K(K, n: int) -> list:
         try:
             a = np.asarray(K, dtype=np.float64)
         except (TypeError, ValueError):
-            raise ValueError(f"K must be (fx, fy, cx, cy), a 3x3 matrix, or one of those per frame; "
-                             f"got {K!r}") from None
+            raise ValueError(
+                f"K must be (fx, fy, cx, cy), a 3x3 matrix, or one of those per frame; got {K!r}"
+            ) from None
         if a.shape in ((4,), (3, 3)):
             return [a] * n
         if a.ndim in (2, 3) and a.shape[1:] in ((4,), (3, 3)):
@@ -181,13 +186,27 @@ def occlusion_for_frames(
             if nb is None:
                 nb, no = len(b), len(o)
             if len(b) != nb or len(o) != no:
-                raise ValueError(f"vertex count changed: body {len(b)} (first frame {nb}), object {len(o)} "
-                                 f"(first frame {no})")
+                raise ValueError(
+                    f"vertex count changed: body {len(b)} (first frame {nb}), object {len(o)} (first frame {no})"
+                )
             if cam_R is not None:
                 b = b @ R[t].T + T[t]
                 o = o @ R[t].T + T[t]
-            bb, obits = occlusion_bits(b, bf, o, of, Ks[t], width, height, pms[t], oms[t], depth_tol=depth_tol,
-                                       visibility=visibility, near=near, backend=backend)
+            bb, obits = occlusion_bits(
+                b,
+                bf,
+                o,
+                of,
+                Ks[t],
+                width,
+                height,
+                pms[t],
+                oms[t],
+                depth_tol=depth_tol,
+                visibility=visibility,
+                near=near,
+                backend=backend,
+            )
         except ValueError as e:
             raise ValueError(f"frame {t}: {e}") from None
         body_rows.append(pack_bits(bb))
@@ -197,8 +216,15 @@ def occlusion_for_frames(
     if nb is None:  # no frames: vertex counts from a (0, V, 3) array, else from the faces (max index + 1)
         nb = _count_hint(body_verts, bf)
         no = _count_hint(obj_verts, of)
-    return FrameOcclusion(body_rows, obj_rows, cb, co, nb, no,
-                          {"depth_tol": float(depth_tol), "visibility": visibility, "near": float(near)})
+    return FrameOcclusion(
+        body_rows,
+        obj_rows,
+        cb,
+        co,
+        nb,
+        no,
+        {"depth_tol": float(depth_tol), "visibility": visibility, "near": float(near)},
+    )
 
 
 def _count_hint(verts, faces) -> int:
@@ -257,8 +283,9 @@ class OcclusionTable:
         return int(self.object_bits.shape[1])
 
 
-def write_occlusion_table(path: str | os.PathLike, video: str, frame_ids: Sequence[int], occ: FrameOcclusion,
-                          category: str) -> None:
+def write_occlusion_table(
+    path: str | os.PathLike, video: str, frame_ids: Sequence[int], occ: FrameOcclusion, category: str
+) -> None:
     """Write ``occ`` as ``occlusion/{category}/{video}.parquet`` (schema ``"occlusion"`` v1), atomically."""
     if not isinstance(video, str) or not video:
         raise ValueError(f"video must be a non-empty string, got {video!r}")
@@ -284,8 +311,13 @@ def write_occlusion_table(path: str | os.PathLike, video: str, frame_ids: Sequen
         "n_body_occluded": pa.array(np.asarray(occ.n_body_occluded, dtype=np.int64), type=pa.int64()),
         "n_object_occluded": pa.array(np.asarray(occ.n_object_occluded, dtype=np.int64), type=pa.int64()),
     }
-    meta = {"num_body_vertices": int(occ.num_body_vertices), "num_object_vertices": int(occ.num_object_vertices),
-            "category": category, "video": video, **{k: v for k, v in dict(occ.settings).items()}}
+    meta = {
+        "num_body_vertices": int(occ.num_body_vertices),
+        "num_object_vertices": int(occ.num_object_vertices),
+        "category": category,
+        "video": video,
+        **{k: v for k, v in dict(occ.settings).items()},
+    }
     write_table(path, columns, SCHEMA, VERSION, metadata=meta)
 
 
@@ -315,6 +347,11 @@ def read_occlusion_table(path: str | os.PathLike, category: str | None = None) -
     no = np.asarray(cols["n_object_occluded"], dtype=np.int64)
     if not (np.array_equal(bb.sum(1), nb) and np.array_equal(ob.sum(1), no)):
         raise SchemaError(f"{path}: n_body_occluded / n_object_occluded disagree with the bits")
-    return OcclusionTable(video=video, category=meta["category"],
-                          frame_ids=np.asarray(cols["frame_id"], dtype=np.int64), body_bits=bb, object_bits=ob,
-                          metadata=meta)
+    return OcclusionTable(
+        video=video,
+        category=meta["category"],
+        frame_ids=np.asarray(cols["frame_id"], dtype=np.int64),
+        body_bits=bb,
+        object_bits=ob,
+        metadata=meta,
+    )

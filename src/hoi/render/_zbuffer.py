@@ -86,12 +86,7 @@ def _triangle_table(u: np.ndarray, v: np.ndarray, z: np.ndarray, width: int, hei
     i0 = np.maximum(np.ceil(vmin - 0.5), 0.0)
     i1 = np.minimum(np.floor(vmax - 0.5), height - 1.0)
     scale = np.abs(e1u) + np.abs(e1v) + np.abs(e2u) + np.abs(e2v)
-    keep = (
-        (i1 >= i0)
-        & (umax >= 0.5)
-        & (umin <= width - 0.5)
-        & (np.abs(area2) > 1e-12 * scale * scale)
-    )
+    keep = (i1 >= i0) & (umax >= 0.5) & (umin <= width - 0.5) & (np.abs(area2) > 1e-12 * scale * scale)
     idx = np.flatnonzero(keep)
     n = len(idx)
     tab = np.empty((_NCOL, n), dtype=np.float64)  # column-major: contiguous gathers
@@ -99,9 +94,7 @@ def _triangle_table(u: np.ndarray, v: np.ndarray, z: np.ndarray, width: int, hei
         return tab, 0, np.zeros(0, dtype=np.int64)
     if n < len(keep):
         u, v, q = u[:, idx], v[:, idx], q[:, idx]
-        e1u, e1v, e1q, e2u, e2v, e2q, area2, i0, i1 = (
-            a[idx] for a in (e1u, e1v, e1q, e2u, e2v, e2q, area2, i0, i1)
-        )
+        e1u, e1v, e1q, e2u, e2v, e2q, area2, i0, i1 = (a[idx] for a in (e1u, e1v, e1q, e2u, e2v, e2q, area2, i0, i1))
     (ua, va), (ub, vb), (uc, vc) = _sort_vertices(u, v)
     tab[_VA] = va
     tab[_UA] = ua

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import numbers
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -115,8 +116,7 @@ def _as_mesh(m: Any, k: int) -> tuple[np.ndarray, np.ndarray]:
     faces = faces.astype(np.int64, copy=False)
     if faces.size and (faces.min() < 0 or faces.max() >= len(verts)):
         raise ValueError(
-            f"mesh {k}: face indices out of range [0, {len(verts)}): "
-            f"min {int(faces.min())}, max {int(faces.max())}"
+            f"mesh {k}: face indices out of range [0, {len(verts)}): min {int(faces.min())}, max {int(faces.max())}"
         )
     return verts, faces
 
@@ -354,9 +354,7 @@ def interpolate(fragments: Fragments, k: int, vertex_attr, fill: float = 0.0) ->
         attr = attr[:, None]
     nv = fragments.num_vertices[k]
     if attr.ndim != 2 or attr.shape[0] != nv:
-        raise ValueError(
-            f"vertex_attr must have shape ({nv}, C) for mesh {k}, got {np.asarray(vertex_attr).shape}"
-        )
+        raise ValueError(f"vertex_attr must have shape ({nv}, C) for mesh {k}, got {np.asarray(vertex_attr).shape}")
     if not (np.issubdtype(attr.dtype, np.floating) or np.issubdtype(attr.dtype, np.integer)):
         raise ValueError(f"vertex_attr must be numeric, got dtype {attr.dtype}")
     dtype = np.float64 if attr.dtype == np.float64 else np.float32

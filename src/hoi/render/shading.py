@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
-from .raster import DEFAULT_NEAR, Fragments, _gather, interpolate, rasterize
+from .raster import DEFAULT_NEAR, Fragments, _gather, rasterize
 
 # Direction *towards* the light in the camera frame (x right, y down, z forward):
 # a key light above the camera, slightly to the left, shining into the scene.
@@ -45,8 +45,7 @@ def _colour_array(c, nv: int, k: int) -> np.ndarray:
         raise ValueError(f"colour of mesh {k} must have shape (3,) or ({nv}, 3), got {a.shape}")
     if not np.isfinite(a).all() or a.min() < 0 or a.max() > 1:
         raise ValueError(
-            f"colour of mesh {k} must be RGB in [0, 1] (float) or 0..255 (uint8), "
-            f"got values in [{a.min()}, {a.max()}]"
+            f"colour of mesh {k} must be RGB in [0, 1] (float) or 0..255 (uint8), got values in [{a.min()}, {a.max()}]"
         )
     return a
 
@@ -71,9 +70,7 @@ def _background(background, height: int, width: int) -> np.ndarray:
         else:
             raise ValueError(f"background must be numeric, got dtype {b.dtype}")
         return np.broadcast_to(col, (height, width, 3)).copy()
-    raise ValueError(
-        f"background must be an ({height}, {width}, 3) uint8 image or an RGB colour, got shape {b.shape}"
-    )
+    raise ValueError(f"background must be an ({height}, {width}, 3) uint8 image or an RGB colour, got shape {b.shape}")
 
 
 def shade(
@@ -109,8 +106,7 @@ def shade(
         raise ValueError(f"fragments must be a Fragments, got {type(fragments).__name__}")
     verts, faces = _gather(meshes)
     if len(verts) != fragments.num_meshes or any(
-        len(v) != n or f.shape != g.shape
-        for v, f, n, g in zip(verts, faces, fragments.num_vertices, fragments.faces)
+        len(v) != n or f.shape != g.shape for v, f, n, g in zip(verts, faces, fragments.num_vertices, fragments.faces)
     ):
         raise ValueError("meshes do not match the meshes the fragments were rasterised from")
     colors = list(colors) if not isinstance(colors, np.ndarray) or colors.ndim > 1 else [colors]
@@ -202,9 +198,7 @@ def render(
     if s == 1:
         frags = rasterize(meshes, fx, fy, cx, cy, width, height, near=near, backend=backend)
         return shade(frags, meshes, colors, light_dir=light_dir, ambient=ambient, background=background)
-    frags = rasterize(
-        meshes, fx * s, fy * s, cx * s, cy * s, width * s, height * s, near=near, backend=backend
-    )
+    frags = rasterize(meshes, fx * s, fy * s, cx * s, cy * s, width * s, height * s, near=near, backend=backend)
     bg = _background(background, height, width)
     big_bg = np.repeat(np.repeat(bg, s, axis=0), s, axis=1)
     big = shade(frags, meshes, colors, light_dir=light_dir, ambient=ambient, background=big_bg)

@@ -4,7 +4,8 @@ An archetype places the object in the body frame (SMPL axes: x = the body's left
 at the origin) and poses the body around it:
 
 * ``pose``: SMPL-order axis-angle rotations per named joint (spine lean, head, legs...);
-* ``object``: ``rotation`` (axis-angle of ``R_rel``, or ``{y: dir, z: dir}``: where two object axes point) and a placement: the object-frame ``point`` (coordinates
+* ``object``: ``rotation`` (axis-angle of ``R_rel``, or ``{y: dir, z: dir}``: where two object axes point) and a
+  placement: the object-frame ``point`` (coordinates
   or a keypoint name) goes to the body-frame position ``at``; optional ``articulation`` (bicycle ``steer``);
 * ``reach``: limb ends (``l_wrist``, ``r_wrist``, ``l_ankle``, ``r_ankle``) put on object points
   (``{object: [x, y, z] | keypoint}``) or body-frame points (``{body: [x, y, z]}``) by analytic two-bone IK,
@@ -18,7 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from functools import lru_cache
+from functools import cache
 from importlib import resources
 from pathlib import Path
 
@@ -88,8 +89,15 @@ class Archetype:
             return template.keypoints_at(**self.articulation)[names.index(point)]
         return np.asarray(point, dtype=np.float64)
 
-    def object_pose_at(self, t: float, phase: float, template, scale: float, rot_jitter=None, transl_jitter=None,
-                       ) -> tuple[np.ndarray, np.ndarray]:
+    def object_pose_at(
+        self,
+        t: float,
+        phase: float,
+        template,
+        scale: float,
+        rot_jitter=None,
+        transl_jitter=None,
+    ) -> tuple[np.ndarray, np.ndarray]:
         """``(R_rel (3, 3), t_rel (3,))`` of the object at time ``t``: ``X = s V R^T + t`` in the body frame."""
         f = self.motion.factor(t, phase)
         R = Rotation.from_rotvec(self.rotation + f * self.object_rotation_motion).as_matrix()
@@ -100,8 +108,17 @@ class Archetype:
             at = at + transl_jitter
         return R, at - scale * (R @ self.object_point(template, self.point))
 
-    def body_pose_at(self, t: float, phase: float, rest_joints: np.ndarray, R_rel: np.ndarray, t_rel: np.ndarray,
-                     scale: float, template, jitter: np.ndarray | None = None) -> np.ndarray:
+    def body_pose_at(
+        self,
+        t: float,
+        phase: float,
+        rest_joints: np.ndarray,
+        R_rel: np.ndarray,
+        t_rel: np.ndarray,
+        scale: float,
+        template,
+        jitter: np.ndarray | None = None,
+    ) -> np.ndarray:
         """``(21, 3)`` body pose at ``t``: the base pose with motion and jitter, limbs solved onto the targets."""
         pose = self.pose + self.motion.factor(t, phase) * self.pose_motion
         if jitter is not None:
@@ -191,22 +208,28 @@ def parse_archetypes(spec: dict, where: str) -> tuple[Archetype, ...]:
             if not isinstance(tgt, dict) or len(tgt) != 1 or next(iter(tgt)) not in ("object", "body"):
                 raise ArchetypeError(f"{w}.reach.{end}: expected {{object: point}} or {{body: [x, y, z]}}")
             frame, p = next(iter(tgt.items()))
-            reach[end] = Target(frame, _point(p, f"{w}.reach.{end}") if frame == "object" else _vec(p, f"{w}.reach.{end}"))
-        out.append(Archetype(
-            category=spec["category"], name=str(a["name"]), contact=bool(a.get("contact", True)),
-            pose=_joint_table(a.get("pose"), f"{w}.pose", BASE_STANCE),
-            motion=Motion(period, shape),
-            pose_motion=_joint_table(motion.get("joints"), f"{w}.motion.joints"),
-            rotation=_rotation(obj.get("rotation", [0, 0, 0]), f"{w}.object.rotation"),
-            point=_point(obj["point"], f"{w}.object.point"),
-            at=_vec(obj["at"], f"{w}.object.at"),
-            object_offset_motion=_vec(motion.get("object_offset", [0, 0, 0]), f"{w}.motion.object_offset"),
-            object_rotation_motion=_vec(motion.get("object_rotation", [0, 0, 0]), f"{w}.motion.object_rotation"),
-            reach=reach,
-            poles={k: _vec(v, f"{w}.poles.{k}") for k, v in (a.get("poles") or {}).items()},
-            articulation={str(k): float(v) for k, v in (obj.get("articulation") or {}).items()},
-            weight=float(a.get("weight", 1.0)),
-        ))
+            reach[end] = Target(
+                frame, _point(p, f"{w}.reach.{end}") if frame == "object" else _vec(p, f"{w}.reach.{end}")
+            )
+        out.append(
+            Archetype(
+                category=spec["category"],
+                name=str(a["name"]),
+                contact=bool(a.get("contact", True)),
+                pose=_joint_table(a.get("pose"), f"{w}.pose", BASE_STANCE),
+                motion=Motion(period, shape),
+                pose_motion=_joint_table(motion.get("joints"), f"{w}.motion.joints"),
+                rotation=_rotation(obj.get("rotation", [0, 0, 0]), f"{w}.object.rotation"),
+                point=_point(obj["point"], f"{w}.object.point"),
+                at=_vec(obj["at"], f"{w}.object.at"),
+                object_offset_motion=_vec(motion.get("object_offset", [0, 0, 0]), f"{w}.motion.object_offset"),
+                object_rotation_motion=_vec(motion.get("object_rotation", [0, 0, 0]), f"{w}.motion.object_rotation"),
+                reach=reach,
+                poles={k: _vec(v, f"{w}.poles.{k}") for k, v in (a.get("poles") or {}).items()},
+                articulation={str(k): float(v) for k, v in (obj.get("articulation") or {}).items()},
+                weight=float(a.get("weight", 1.0)),
+            )
+        )
     if not out:
         raise ArchetypeError(f"{where}: no archetypes")
     return tuple(out)
@@ -217,7 +240,7 @@ def load_archetype_file(path: str | Path) -> tuple[Archetype, ...]:
         return parse_archetypes(yaml.safe_load(f), str(path))
 
 
-@lru_cache(maxsize=None)
+@cache
 def load_archetypes(category: str) -> tuple[Archetype, ...]:
     """The packaged archetypes of ``category``."""
     from hoi.objects import CATEGORIES

@@ -29,8 +29,7 @@ def part_label_map(fragments, obj_index: int, face_part: np.ndarray) -> np.ndarr
     fid = fragments.face_id
     if mask.any() and int(fid[mask].max()) >= len(face_part):
         raise ValueError(
-            f"face_part has {len(face_part)} entries but mesh {obj_index} has visible face "
-            f"{int(fid[mask].max())}"
+            f"face_part has {len(face_part)} entries but mesh {obj_index} has visible face {int(fid[mask].max())}"
         )
     out = np.full(mask.shape, -1, dtype=np.int64)
     out[mask] = face_part[fid[mask]]

@@ -40,8 +40,9 @@ def box_from_mask(mask: np.ndarray, rng: np.random.Generator, jitter: float) -> 
     return box + rng.normal(0, jitter, 4) * size
 
 
-def simulate_keypoints(uv: np.ndarray, z: np.ndarray, depth: np.ndarray, rng: np.random.Generator,
-                       settings: dict) -> tuple[np.ndarray, np.ndarray]:
+def simulate_keypoints(
+    uv: np.ndarray, z: np.ndarray, depth: np.ndarray, rng: np.random.Generator, settings: dict
+) -> tuple[np.ndarray, np.ndarray]:
     """ViTPose-like 2D keypoints.
 
     Args:
@@ -108,8 +109,12 @@ def encode_correspondence(mask: np.ndarray, coords: np.ndarray) -> bytes:
     """Correspondence map as compressed bytes: the object mask and the ``(M, 3)`` float16 template
     coordinates of its pixels (row-major order). Decode with :func:`decode_correspondence`."""
     buf = io.BytesIO()
-    np.savez_compressed(buf, shape=np.array(mask.shape), mask=np.frombuffer(pack_mask(mask), np.uint8),
-                        coords=coords[mask].astype(np.float16))
+    np.savez_compressed(
+        buf,
+        shape=np.array(mask.shape),
+        mask=np.frombuffer(pack_mask(mask), np.uint8),
+        coords=coords[mask].astype(np.float16),
+    )
     return buf.getvalue()
 
 

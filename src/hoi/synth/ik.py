@@ -55,8 +55,12 @@ def _rotation_about(axis, a, b):
     return Rotation.from_rotvec(c / s * np.arctan2(s, co)).as_matrix()
 
 
-def solve_limbs(rest_joints: np.ndarray, body_pose: np.ndarray, targets: dict[str, np.ndarray],
-                poles: dict[str, np.ndarray] | None = None) -> np.ndarray:
+def solve_limbs(
+    rest_joints: np.ndarray,
+    body_pose: np.ndarray,
+    targets: dict[str, np.ndarray],
+    poles: dict[str, np.ndarray] | None = None,
+) -> np.ndarray:
     """Place limb ends on targets by rewriting the root and middle joint rotations of each limb.
 
     Args:

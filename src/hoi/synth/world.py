@@ -26,8 +26,8 @@ from hoi.objects import ObjectTemplate
 from hoi.render import interpolate, rasterize, shade
 from hoi.seeding import rng as make_rng
 from hoi.synth import detectors
-from hoi.synth.clicks import simulate_part_clicks
 from hoi.synth.archetypes import Archetype, load_archetypes
+from hoi.synth.clicks import simulate_part_clicks
 from hoi.synth.split import synthetic_videos
 
 log = logging.getLogger(__name__)
@@ -70,8 +70,9 @@ def _standing_pose() -> np.ndarray:
     return pose
 
 
-def plan_video(category: str, video: str, split: str, settings: dict, seed: int, body: BodyModel,
-               archetypes: tuple[Archetype, ...]) -> VideoPlan:
+def plan_video(
+    category: str, video: str, split: str, settings: dict, seed: int, body: BodyModel, archetypes: tuple[Archetype, ...]
+) -> VideoPlan:
     """Draw the actor, archetype, jitter, camera and colours of one video."""
     r = make_rng(seed, "world", category, video)
     w = np.array([a.weight for a in archetypes])
@@ -80,7 +81,9 @@ def plan_video(category: str, video: str, split: str, settings: dict, seed: int,
     n_frames = max(1, int(round(settings["duration_s"] * settings["fps"])))
     away = r.random() < settings["away_fraction"]
     return VideoPlan(
-        video=video, split=split, archetype=arch,
+        video=video,
+        split=split,
+        archetype=arch,
         betas=body.sample_betas(r, 1, settings["actor"]["beta_std"])[0],
         pose_jitter=r.normal(0, jit["pose_rad"], (21, 3)),
         rot_jitter=r.normal(0, jit["object_rot_rad"], 3),
@@ -123,7 +126,9 @@ def body_vertex_colors(body: BodyModel, plan: VideoPlan) -> np.ndarray:
 
 def object_vertex_colors(template: ObjectTemplate, plan: VideoPlan, seed: int) -> np.ndarray:
     """``(V, 3)`` one colour per part (stable per category and part name), tinted per video."""
-    palette = np.array([make_rng(seed, "part-colour", template.name, p).uniform(0.1, 0.9, 3) for p in template.part_names])
+    palette = np.array(
+        [make_rng(seed, "part-colour", template.name, p).uniform(0.1, 0.9, 3) for p in template.part_names]
+    )
     return np.clip(palette[template.vertex_part] * plan.colors["object_tint"], 0, 1)
 
 
@@ -135,8 +140,9 @@ def background(plan: VideoPlan, height: int, width: int) -> np.ndarray:
     sky = plan.colors["sky"] * (1.0 - 0.35 * rows / max(hz, 1e-3))
     ground = plan.colors["ground"] * (0.8 + 0.3 * (rows - hz) / max(1 - hz, 1e-3))
     img = np.where(rows < hz, sky, ground) * np.ones((1, width, 1))
-    noise = cv2.resize(r.normal(0, 0.035, (height // 24 + 2, width // 24 + 2, 3)), (width, height),
-                       interpolation=cv2.INTER_CUBIC)
+    noise = cv2.resize(
+        r.normal(0, 0.035, (height // 24 + 2, width // 24 + 2, 3)), (width, height), interpolation=cv2.INTER_CUBIC
+    )
     return (np.clip(img + noise, 0, 1) * 255).astype(np.uint8)
 
 
@@ -148,8 +154,9 @@ def _object_away_pose(vertices: np.ndarray, arch_rot: np.ndarray, side: float, f
     return R, t
 
 
-def simulate_video(plan: VideoPlan, settings: dict, body: BodyModel, template: ObjectTemplate, seed: int,
-                   category: str) -> tuple[list[np.ndarray], dict, dict]:
+def simulate_video(
+    plan: VideoPlan, settings: dict, body: BodyModel, template: ObjectTemplate, seed: int, category: str
+) -> tuple[list[np.ndarray], dict, dict]:
     """Pose, render and detect one video. Returns ``(frames RGB, gt columns, detection columns)``."""
     T, fps = plan.n_frames, settings["fps"]
     W, H = int(settings["width"]), int(settings["height"])
@@ -168,13 +175,17 @@ def simulate_video(plan: VideoPlan, settings: dict, body: BodyModel, template: O
             R_rel[i], t_rel[i] = _object_away_pose(obj_v_rest * plan.scale, arch.rotation, plan.away_side, rest_floor)
             poses[i] = standing + plan.pose_jitter
         else:
-            R_rel[i], t_rel[i] = arch.object_pose_at(t, plan.phase, template, plan.scale, plan.rot_jitter,
-                                                     plan.transl_jitter)
-            poses[i] = arch.body_pose_at(t, plan.phase, rest_joints, R_rel[i], t_rel[i], plan.scale, template,
-                                         plan.pose_jitter)
+            R_rel[i], t_rel[i] = arch.object_pose_at(
+                t, plan.phase, template, plan.scale, plan.rot_jitter, plan.transl_jitter
+            )
+            poses[i] = arch.body_pose_at(
+                t, plan.phase, rest_joints, R_rel[i], t_rel[i], plan.scale, template, plan.pose_jitter
+            )
     with torch.no_grad():
-        out = body(torch.as_tensor(np.repeat(plan.betas[None], T, 0), dtype=body.dtype),
-                   torch.as_tensor(poses, dtype=body.dtype))
+        out = body(
+            torch.as_tensor(np.repeat(plan.betas[None], T, 0), dtype=body.dtype),
+            torch.as_tensor(poses, dtype=body.dtype),
+        )
     verts = out.vertices.double().numpy()
     joints = out.joints.double().numpy()
     obj_v = plan.scale * obj_v_rest[None] @ R_rel.transpose(0, 2, 1) + t_rel[:, None]
@@ -186,8 +197,13 @@ def simulate_video(plan: VideoPlan, settings: dict, body: BodyModel, template: O
     radius = float(np.linalg.norm(pts - centre, axis=1).max())
     half_fov = math.radians(plan.fov_deg) / 2
     dist = radius / math.sin(half_fov) * plan.distance_scale
-    d = np.array([math.sin(plan.azimuth) * math.cos(plan.elevation), math.sin(plan.elevation),
-                  math.cos(plan.azimuth) * math.cos(plan.elevation)])
+    d = np.array(
+        [
+            math.sin(plan.azimuth) * math.cos(plan.elevation),
+            math.sin(plan.elevation),
+            math.cos(plan.azimuth) * math.cos(plan.elevation),
+        ]
+    )
     eye = centre + dist * d
     cam_R = look_at(torch.as_tensor(eye), torch.as_tensor(centre)).numpy()
     cam_T = -cam_R @ eye
@@ -218,9 +234,18 @@ def simulate_video(plan: VideoPlan, settings: dict, body: BodyModel, template: O
         gt["archetype"].append(arch.name)
         gt["contact"].append(bool(arch.contact and interacting))
         gt["interacting"].append(bool(interacting))
-        for k, v in (("betas", plan.betas), ("body_pose", poses[i]), ("cam_R", cam_R), ("cam_T", cam_T), ("K", K),
-                     ("obj_R", R_rel[i]), ("obj_t", t_rel[i]), ("joints_3d", joints[i]), ("obj_kps_3d", obj_kp[i]),
-                     ("kps_2d", uv)):
+        for k, v in (
+            ("betas", plan.betas),
+            ("body_pose", poses[i]),
+            ("cam_R", cam_R),
+            ("cam_T", cam_T),
+            ("K", K),
+            ("obj_R", R_rel[i]),
+            ("obj_t", t_rel[i]),
+            ("joints_3d", joints[i]),
+            ("obj_kps_3d", obj_kp[i]),
+            ("kps_2d", uv),
+        ):
             gt[k].append(np.asarray(v, dtype=np.float64))
         gt["obj_scale"].append(plan.scale)
         gt["obj_articulation"].append(np.array([art.get(a, 0.0) for a in sorted(template.articulation)] or [0.0]))
@@ -245,8 +270,9 @@ def simulate_video(plan: VideoPlan, settings: dict, body: BodyModel, template: O
             det[f"est_{k}"].append(est[k])
         det["est_obj_R"].append(oR)
         det["est_obj_t"].append(ot)
-        det["object_clicks"].append(simulate_part_clicks(frag, 1, template.face_part, len(template.part_names), r,
-                                                         noise_px=det_s["click_px"]))
+        det["object_clicks"].append(
+            simulate_part_clicks(frag, 1, template.face_part, len(template.part_names), r, noise_px=det_s["click_px"])
+        )
         if plan.split == "test":
             coords = interpolate(frag, 1, obj_v_rest)
             det["correspondence"].append(detectors.encode_correspondence(obj, coords))
@@ -277,8 +303,16 @@ def write_video(path: str | Path, frames: list[np.ndarray], fps: float) -> None:
         writer.release()
 
 
-def render_category(category: str, settings: dict, seed: int, body: BodyModel, out_videos: str | Path,
-                    out_gt: str | Path, out_detections: str | Path, out_split: str | Path) -> dict:
+def render_category(
+    category: str,
+    settings: dict,
+    seed: int,
+    body: BodyModel,
+    out_videos: str | Path,
+    out_gt: str | Path,
+    out_detections: str | Path,
+    out_split: str | Path,
+) -> dict:
     """Render every video of a category and write the world's tables. Returns summary figures."""
     from hoi.objects import load_template
 
@@ -294,20 +328,46 @@ def render_category(category: str, settings: dict, seed: int, body: BodyModel, o
         write_video(Path(out_videos) / f"{video}.mp4", frames, settings["fps"])
         gts.append(gt)
         dets.append(det)
-        log.info("%s: video %d/%d (%s, %s, %s, %d frames, %d away)", category, n, len(split), video, sp,
-                 plan.archetype.name, plan.n_frames, plan.n_away)
-    gt_all = {k: (np.concatenate([g[k] for g in gts]) if isinstance(gts[0][k], np.ndarray) else sum((g[k] for g in gts), []))
-              for k in gts[0]}
-    det_all = {k: (np.concatenate([d[k] for d in dets]) if isinstance(dets[0][k], np.ndarray) else sum((d[k] for d in dets), []))
-               for k in dets[0]}
-    meta = {"category": category, "seed": seed, "fps": settings["fps"], "keypoint_names":
-            list(template.keypoint_names), "body": body.kind}
+        log.info(
+            "%s: video %d/%d (%s, %s, %s, %d frames, %d away)",
+            category,
+            n,
+            len(split),
+            video,
+            sp,
+            plan.archetype.name,
+            plan.n_frames,
+            plan.n_away,
+        )
+    gt_all = {
+        k: (np.concatenate([g[k] for g in gts]) if isinstance(gts[0][k], np.ndarray) else sum((g[k] for g in gts), []))
+        for k in gts[0]
+    }
+    det_all = {
+        k: (
+            np.concatenate([d[k] for d in dets])
+            if isinstance(dets[0][k], np.ndarray)
+            else sum((d[k] for d in dets), [])
+        )
+        for k in dets[0]
+    }
+    meta = {
+        "category": category,
+        "seed": seed,
+        "fps": settings["fps"],
+        "keypoint_names": list(template.keypoint_names),
+        "body": body.kind,
+    }
     write_table(out_gt, gt_all, GT_SCHEMA, GT_VERSION, meta)
     write_table(out_detections, det_all, DET_SCHEMA, DET_VERSION, meta)
     write_json(out_split, split)
     n_frames = len(gt_all["frame_id"])
-    summary = {"videos": len(split), "frames": n_frames, "seconds": time.perf_counter() - t0,
-               "interacting_fraction": float(np.mean(gt_all["interacting"])),
-               "test_videos": sum(s == "test" for s in split.values())}
+    summary = {
+        "videos": len(split),
+        "frames": n_frames,
+        "seconds": time.perf_counter() - t0,
+        "interacting_fraction": float(np.mean(gt_all["interacting"])),
+        "test_videos": sum(s == "test" for s in split.values()),
+    }
     summary["frames_per_second"] = n_frames / summary["seconds"]
     return summary

@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import cv2
 import numpy as np
@@ -27,8 +27,9 @@ def read_video_frame(path: str | os.PathLike, index: int) -> np.ndarray:
         cap.release()
 
 
-def contact_sheet(tiles: Sequence[np.ndarray], labels: Sequence[str], columns: int, tile_size: int = 160,
-                  title: str | None = None) -> np.ndarray:
+def contact_sheet(
+    tiles: Sequence[np.ndarray], labels: Sequence[str], columns: int, tile_size: int = 160, title: str | None = None
+) -> np.ndarray:
     """Grid of ``(H, W, 3)`` RGB tiles resized to ``tile_size``, each labelled; returns ``(H', W', 3)`` uint8."""
     if not tiles:
         raise ValueError("contact sheet needs at least one tile")
@@ -40,7 +41,7 @@ def contact_sheet(tiles: Sequence[np.ndarray], labels: Sequence[str], columns: i
         t = cv2.resize(tile, (tile_size, tile_size), interpolation=cv2.INTER_AREA)
         cv2.rectangle(t, (0, 0), (tile_size, 14), (255, 255, 255), -1)
         cv2.putText(t, label[:28], (2, 11), cv2.FONT_HERSHEY_SIMPLEX, 0.33, (0, 0, 0), 1, cv2.LINE_AA)
-        sheet[header + r * tile_size: header + (r + 1) * tile_size, c * tile_size:(c + 1) * tile_size] = t
+        sheet[header + r * tile_size : header + (r + 1) * tile_size, c * tile_size : (c + 1) * tile_size] = t
     if title:
         cv2.putText(sheet, title, (6, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (0, 0, 0), 1, cv2.LINE_AA)
     return sheet

@@ -8,7 +8,7 @@ frame), so a misplaced object shows up as a shift between the "fit" and "truth" 
 from __future__ import annotations
 
 import os
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -17,12 +17,15 @@ from hoi.viz.contact_sheet import contact_sheet, write_png
 
 BODY_COLOUR = (0.62, 0.72, 0.88)
 OBJECT_COLOUR = (0.95, 0.55, 0.25)
-_VIEWS = {"side": (np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0])),
-          "top": (np.array([0.0, 1.0, 0.0]), np.array([0.0, 0.0, -1.0]))}
+_VIEWS = {
+    "side": (np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0])),
+    "top": (np.array([0.0, 1.0, 0.0]), np.array([0.0, 0.0, -1.0])),
+}
 
 
-def _view_camera(direction: np.ndarray, up: np.ndarray, centre: np.ndarray, radius: float, size: int,
-                 fov_deg: float = 40.0):
+def _view_camera(
+    direction: np.ndarray, up: np.ndarray, centre: np.ndarray, radius: float, size: int, fov_deg: float = 40.0
+):
     """Body-frame -> camera ``(R (3, 3), T (3,))`` and focal of a camera on ``direction`` framing a sphere."""
     z = -direction / np.linalg.norm(direction)
     y = -(up - np.dot(up, z) * z)
@@ -34,8 +37,18 @@ def _view_camera(direction: np.ndarray, up: np.ndarray, centre: np.ndarray, radi
     return R, T, f
 
 
-def render_scene(body_vertices: np.ndarray, body_faces: np.ndarray, obj_vertices: np.ndarray, obj_faces: np.ndarray,
-                 R: np.ndarray, T: np.ndarray, K, width: int, height: int, background=None) -> np.ndarray:
+def render_scene(
+    body_vertices: np.ndarray,
+    body_faces: np.ndarray,
+    obj_vertices: np.ndarray,
+    obj_faces: np.ndarray,
+    R: np.ndarray,
+    T: np.ndarray,
+    K,
+    width: int,
+    height: int,
+    background=None,
+) -> np.ndarray:
     """Shade body and object (body frame, ``(Vb, 3)`` and ``(Vo, 3)``) seen by ``X_cam = R X + T`` with
     intrinsics ``K = (fx, fy, cx, cy)``; returns ``(height, width, 3)`` uint8."""
     meshes = [(body_vertices @ R.T + T, body_faces), (obj_vertices @ R.T + T, obj_faces)]
@@ -50,8 +63,9 @@ def overlay(image: np.ndarray, render: np.ndarray, covered: np.ndarray, alpha: f
     return out.astype(np.uint8)
 
 
-def frame_tiles(image: np.ndarray, fit: dict, truth: dict, body_faces: np.ndarray, obj_faces: np.ndarray,
-                size: int = 192) -> tuple[list[np.ndarray], list[str]]:
+def frame_tiles(
+    image: np.ndarray, fit: dict, truth: dict, body_faces: np.ndarray, obj_faces: np.ndarray, size: int = 192
+) -> tuple[list[np.ndarray], list[str]]:
     """Six tiles for one frame: input, fit overlaid, fit side, truth side, fit top, truth top.
 
     Args:
@@ -71,14 +85,23 @@ def frame_tiles(image: np.ndarray, fit: dict, truth: dict, body_faces: np.ndarra
     for view, (direction, up) in _VIEWS.items():
         R, T, f = _view_camera(direction, up, centre, radius, size)
         for name, scene in (("fit", fit), ("truth", truth)):
-            tiles.append(render_scene(scene["body"], body_faces, scene["object"], obj_faces, R, T,
-                                      (f, f, size / 2, size / 2), size, size))
+            tiles.append(
+                render_scene(
+                    scene["body"], body_faces, scene["object"], obj_faces, R, T, (f, f, size / 2, size / 2), size, size
+                )
+            )
             labels.append(f"{name} {view}")
     return tiles, labels
 
 
-def write_qualitative_figure(path: str | os.PathLike, rows: Sequence[tuple[np.ndarray, dict, dict, str]],
-                             body_faces: np.ndarray, obj_faces: np.ndarray, title: str, tile_size: int = 160) -> None:
+def write_qualitative_figure(
+    path: str | os.PathLike,
+    rows: Sequence[tuple[np.ndarray, dict, dict, str]],
+    body_faces: np.ndarray,
+    obj_faces: np.ndarray,
+    title: str,
+    tile_size: int = 160,
+) -> None:
     """A PNG with one row of :func:`frame_tiles` per ``(image, fit, truth, label)``."""
     tiles, labels = [], []
     for image, fit, truth, label in rows:
