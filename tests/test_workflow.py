@@ -14,13 +14,13 @@ ROOT = Path(__file__).resolve().parents[1]
 SNAKEMAKE = [str(Path(sys.executable).with_name("snakemake"))]
 
 
-def snakemake(*args, config_file=None, results=None, check=True):
-    cmd = SNAKEMAKE + ["--cores", "2", "--nolock", "--snakefile", str(ROOT / "Snakefile")]
+def snakemake(*args, config_file=None, results=None, check=True, cwd=ROOT, env=None):
+    cmd = SNAKEMAKE + ["--cores", "2", "--nolock", "--snakefile", str(Path(cwd) / "Snakefile")]
     if config_file:
         cmd += ["--configfile", str(config_file)]
     if results:
         cmd += ["--config", f"results={results}"]
-    proc = subprocess.run(cmd + list(args), cwd=ROOT, capture_output=True, text=True, timeout=600)
+    proc = subprocess.run(cmd + list(args), cwd=cwd, capture_output=True, text=True, timeout=600, env=env)
     if check and proc.returncode != 0:
         raise AssertionError(f"snakemake {' '.join(args)} failed:\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}")
     return proc
@@ -75,11 +75,23 @@ def test_default_dag_lists_every_stage():
     assert jobs["init_metrics"] == 8  # the shared initial estimate, scored once per category
 
 
+def copy_checkout(dest: Path) -> Path:
+    """The workflow's files (Snakefile, workflow/, config/, src/) copied to ``dest``: a checkout to run in."""
+    ignore = shutil.ignore_patterns("__pycache__", "*.egg-info", "*.pyc")
+    dest.mkdir(parents=True, exist_ok=True)
+    shutil.copy2(ROOT / "Snakefile", dest / "Snakefile")
+    for d in ("workflow", "config", "src"):
+        shutil.copytree(ROOT / d, dest / d, ignore=ignore)
+    return dest
+
+
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory):
-    tmp = tmp_path_factory.mktemp("dag")
-    cfg = write_config(tmp / "config.yaml", tmp / "results")
-    snakemake(config_file=cfg)
+    """The tiny DAG run to the end in a checkout of its own, with the results root relative to it (``results``),
+    as a user's default run is."""
+    tmp = copy_checkout(tmp_path_factory.mktemp("dag") / "checkout")
+    cfg = write_config(tmp / "config.yaml", "results")
+    snakemake(config_file=cfg, cwd=tmp)
     return tmp, cfg
 
 
@@ -91,7 +103,7 @@ def test_tiny_run_outputs_tracking_and_nothing_to_redo(tiny_run):
     for c in ("basketball", "skateboard"):
         assert (res / f"world/{c}/contact_sheet.png").stat().st_size > 1000
         assert len(list((res / f"frames/{c}").glob("*.parquet"))) == 5
-    assert planned_jobs(snakemake("-n", config_file=cfg)) == {}
+    assert planned_jobs(snakemake("-n", config_file=cfg, cwd=tmp)) == {}
     client = mlflow.MlflowClient(f"sqlite:///{res / 'mlflow.db'}")
     runs = client.search_runs([client.get_experiment_by_name("hoi-test").experiment_id])
     rules = sorted(r.data.tags["rule"] for r in runs)
@@ -104,13 +116,35 @@ def test_tiny_run_outputs_tracking_and_nothing_to_redo(tiny_run):
     assert all("translation_cm" in r.data.metrics for r in runs if r.data.tags["rule"] == "metrics")
 
 
+def test_tracking_store_and_checkout_moves_rerun_nothing(tiny_run, tmp_path):
+    """Where the jobs' runs are tracked and where the checkout lives never rerun a job."""
+    import os
+
+    tmp, cfg = tiny_run
+    env = {**os.environ, "MLFLOW_TRACKING_URI": f"sqlite:///{tmp_path / 'shared.db'}"}
+    assert planned_jobs(snakemake("-n", config_file=cfg, cwd=tmp, env=env)) == {}
+    other = write_config(
+        tmp / "uri.yaml",
+        "results",
+        **{"tracking.uri": f"sqlite:///{tmp_path / 'other.db'}", "tracking.experiment": "elsewhere"},
+    )
+    assert planned_jobs(snakemake("-n", config_file=other, cwd=tmp)) == {}
+    moved = tmp_path / "moved"
+    shutil.copytree(tmp, moved, symlinks=True)  # the whole checkout with its results and Snakemake's metadata
+    assert planned_jobs(snakemake("-n", config_file=moved / "config.yaml", cwd=moved)) == {}
+    # the control: a changed setting does rerun, in the moved checkout too
+    changed = write_config(moved / "c.yaml", "results", **{"fit.methods.ours": {"virtual_cameras": 3}})
+    assert planned_jobs(snakemake("-n", config_file=changed, cwd=moved)).get("fit") == 2
+
+
 def test_tiny_run_tables_and_figures(tiny_run):
     import json
 
     tmp, _ = tiny_run
     res = tmp / "results"
     md = (res / "metrics/summary.md").read_text()
-    assert "Main comparison" in md and "phosa" in md and "ours" in md
+    main = md.split("## Main comparison")[1].split("### BEHAVE")[0]
+    assert "| phosa |" in main and "| ours |" in main  # the tiny config's full method (m = 2) is the main row
     for m in ("isolation", "phosa", "ours"):
         rec = json.loads((res / f"metrics/{m}/skateboard.json").read_text())
         assert rec["method"] == m and rec["frames"] > 0 and rec["metrics"]["translation_cm"] > 0
@@ -119,8 +153,8 @@ def test_tiny_run_tables_and_figures(tiny_run):
 
 def test_changing_one_method_reruns_that_method_only(tiny_run):
     tmp, _ = tiny_run
-    cfg = write_config(tmp / "method.yaml", tmp / "results", **{"fit.methods.ours": {"virtual_cameras": 3}})
-    jobs = planned_jobs(snakemake("-n", config_file=cfg))
+    cfg = write_config(tmp / "method.yaml", "results", **{"fit.methods.ours": {"virtual_cameras": 3}})
+    jobs = planned_jobs(snakemake("-n", config_file=cfg, cwd=tmp))
     assert jobs == {"fit": 2, "metrics": 2, "summary": 1, "all": 1}, jobs
 
 
@@ -131,7 +165,7 @@ def _planned_wildcards(proc) -> list[str]:
 def test_deleting_one_video_reruns_that_job_only(tiny_run):
     tmp, cfg = tiny_run
     (tmp / "results/frames/skateboard/v002.parquet").unlink()
-    proc = snakemake("-n", config_file=cfg)
+    proc = snakemake("-n", config_file=cfg, cwd=tmp)
     jobs = planned_jobs(proc)
     assert jobs["extract_frames"] == 1 and jobs["annotate_skateboard"] == 1  # that video's frames, its category
     assert "world" not in jobs and "annotate_basketball" not in jobs
@@ -141,8 +175,8 @@ def test_deleting_one_video_reruns_that_job_only(tiny_run):
 
 def test_changing_one_category_reruns_that_category_only(tiny_run):
     tmp, _ = tiny_run
-    cfg = write_config(tmp / "changed.yaml", tmp / "results", **{"world.per_category": {"skateboard": {"fps": 5}}})
-    proc = snakemake("-n", config_file=cfg)
+    cfg = write_config(tmp / "changed.yaml", "results", **{"world.per_category": {"skateboard": {"fps": 5}}})
+    proc = snakemake("-n", config_file=cfg, cwd=tmp)
     jobs = planned_jobs(proc)
     assert jobs.get("world") == 1 and jobs.get("contact_sheet") == 1
     assert "category=skateboard" in proc.stdout and "category=basketball" not in proc.stdout
@@ -161,12 +195,18 @@ def test_manifest_mode_keeps_going_past_a_broken_video(tmp_path):
     _write_video(vids / "good1.mp4")
     _write_video(vids / "good2.mp4")
     (vids / "broken.mp4").write_bytes(b"\x00\x01 not a video at all" * 50)
-    (tmp_path / "manifest.csv").write_text("category,video,path,split\n"
-                                           "cello,good1,videos/good1.mp4,train\n"
-                                           "cello,broken,videos/broken.mp4,train\n"
-                                           "cello,good2,videos/good2.mp4,test\n")
-    cfg = write_config(tmp_path / "config.yaml", tmp_path / "results", categories=["cello"],
-                       data={"source": "manifest", "manifest": str(tmp_path / "manifest.csv")})
+    (tmp_path / "manifest.csv").write_text(
+        "category,video,path,split\n"
+        "cello,good1,videos/good1.mp4,train\n"
+        "cello,broken,videos/broken.mp4,train\n"
+        "cello,good2,videos/good2.mp4,test\n"
+    )
+    cfg = write_config(
+        tmp_path / "config.yaml",
+        tmp_path / "results",
+        categories=["cello"],
+        data={"source": "manifest", "manifest": str(tmp_path / "manifest.csv")},
+    )
     proc = snakemake("--keep-going", config_file=cfg, check=False)
     assert proc.returncode != 0
     res = tmp_path / "results"
@@ -206,9 +246,17 @@ def test_category_annotate_job_matches_annotating_each_video_alone(tiny_run, tmp
     threads = torch.get_num_threads()
     torch.set_num_threads(1)  # as in the job, so that reductions run in the same order
     try:
-        annotate_video_files("skateboard", "v004", res / "frames/skateboard/v004.parquet",
-                             world / "detections.parquet", split["v004"], tmp_path / "ann.parquet", settings,
-                             anny_body, truth_path=world / "gt.parquet")
+        annotate_video_files(
+            "skateboard",
+            "v004",
+            res / "frames/skateboard/v004.parquet",
+            world / "detections.parquet",
+            split["v004"],
+            tmp_path / "ann.parquet",
+            settings,
+            anny_body,
+            truth_path=world / "gt.parquet",
+        )
         video_occlusion("skateboard", tmp_path / "ann.parquet", tmp_path / "occ.parquet", anny_body)
     finally:
         torch.set_num_threads(threads)
@@ -221,6 +269,50 @@ def test_category_annotate_job_matches_annotating_each_video_alone(tiny_run, tmp
     with pytest.raises(RuntimeError, match=r"skateboard/v001 \(.*v001\.parquet\): annotation failed"):
         annotate_category_files("skateboard", videos, world / "detections.parquet", settings, anny_body)
     assert not (tmp_path / "a1.parquet").exists()
+
+
+def test_annotation_passes_every_configured_setting_to_the_solvers(tiny_run, anny_body, monkeypatch):
+    """The body refit and the object pose solver get every annotate setting from the config, none from their own
+    keyword defaults."""
+    from hoi.annotate import object_pose, pipeline
+
+    res = tiny_run[0] / "results"
+    settings = yaml.safe_load((ROOT / "config/config.yaml").read_text())["annotate"]["defaults"]
+    settings = {
+        **settings,
+        "body": {k: v * 2 for k, v in settings["body"].items()},  # none of them a default
+        "object": {k: v if k == "min_clicks" else v + 1 for k, v in settings["object"].items()},
+    }
+    seen = {}
+
+    class Stop(Exception):
+        pass
+
+    def spy(name, fn):
+        def call(*args, **kwargs):
+            seen[name] = kwargs
+            if name == "object":
+                raise Stop
+            return fn(*args, **kwargs)
+
+        return call
+
+    monkeypatch.setattr(pipeline, "refit_body", spy("body", pipeline.refit_body))
+    monkeypatch.setattr(object_pose, "solve_object_poses", spy("object", object_pose.solve_object_poses))
+    world = res / "world/skateboard"
+    with pytest.raises(Stop):
+        pipeline.annotate_video_files(
+            "skateboard",
+            "v004",
+            res / "frames/skateboard/v004.parquet",
+            world / "detections.parquet",
+            "test",
+            res / "never.parquet",
+            settings,
+            anny_body,
+        )
+    assert {k: seen["body"][k] for k in settings["body"]} == settings["body"]
+    assert {k: seen["object"][k] for k in settings["object"]} == settings["object"]
 
 
 # ---- no test data chooses a model: the dry-run DAG of every source
@@ -236,7 +328,7 @@ def planned_inputs(proc) -> list[tuple[str, list[str]]]:
             rule = line[5:].strip().rstrip(":")
             jobs.append((rule, []))
         elif rule is not None and line.startswith("    input: "):
-            jobs[-1][1].extend(p.strip() for p in line[len("    input: "):].split(","))
+            jobs[-1][1].extend(p.strip() for p in line[len("    input: ") :].split(","))
     return jobs
 
 
@@ -258,8 +350,10 @@ def test_no_knn_flow_or_mean_occlusion_job_lists_a_test_video_synthetic(tmp_path
     from hoi.synth.split import synthetic_videos
 
     cfg = load_config_file(ROOT / "config/config.yaml", ROOT / "workflow/schemas/config.schema.yaml")
-    test_videos = {c: [v for v, s in synthetic_videos(world_settings(cfg, c)["videos"], cfg["seed"], c).items()
-                       if s == "test"] for c in cfg["categories"]}
+    test_videos = {
+        c: [v for v, s in synthetic_videos(world_settings(cfg, c)["videos"], cfg["seed"], c).items() if s == "test"]
+        for c in cfg["categories"]
+    }
     proc = snakemake("-n", "all", "flow_variants", "ablation_supervision", results=str(tmp_path / "r"))
     jobs = planned_inputs(proc)
     counts = {r: sum(j[0] == r for j in jobs) for r in MODEL_RULES}
@@ -282,11 +376,19 @@ def test_no_knn_flow_or_mean_occlusion_job_lists_a_test_video_wildhoi(tmp_path):
         _write_track(root, v, "000", _track(rng, template, [f"{i:06d}" for i in range(4)]))
     import json
 
-    (root / "train_test_split.json").write_text(json.dumps({OBJ: {
-        "train_videos": [v for v, s in vids.items() if s == "train"],
-        "test_videos": [v for v, s in vids.items() if s == "test"]}}))
-    cfg = write_config(tmp_path / "c.yaml", tmp_path / "r", categories=[CAT],
-                       data={"source": "wildhoi", "wildhoi_root": str(root)})
+    (root / "train_test_split.json").write_text(
+        json.dumps(
+            {
+                OBJ: {
+                    "train_videos": [v for v, s in vids.items() if s == "train"],
+                    "test_videos": [v for v, s in vids.items() if s == "test"],
+                }
+            }
+        )
+    )
+    cfg = write_config(
+        tmp_path / "c.yaml", tmp_path / "r", categories=[CAT], data={"source": "wildhoi", "wildhoi_root": str(root)}
+    )
     jobs = planned_inputs(snakemake("-n", "knns", "occlusions", str(tmp_path / f"r/flow/{CAT}.pt"), config_file=cfg))
     assert {r for r, _ in jobs} >= {"knn", "mean_occlusion", "flow"}
     assert _test_video_files(jobs, {CAT: ["0004_000"]}) == {}
@@ -300,8 +402,9 @@ def test_data_scale_dag_learns_from_nested_train_subsets_and_never_a_test_video(
     ds = yaml.safe_load((ROOT / "config/data_scale.yaml").read_text())
     cfg = {**cfg, "world": {**cfg["world"], "defaults": {**cfg["world"]["defaults"], **ds["world"]["defaults"]}}}
     splits = {c: synthetic_videos(world_settings(cfg, c)["videos"], cfg["seed"], c) for c in ds["categories"]}
-    proc = snakemake("-n", "ablation_data_scale", config_file=ROOT / "config/data_scale.yaml",
-                     results=str(tmp_path / "r"))
+    proc = snakemake(
+        "-n", "ablation_data_scale", config_file=ROOT / "config/data_scale.yaml", results=str(tmp_path / "r")
+    )
     jobs = planned_inputs(proc)
     assert _test_video_files(jobs, {c: [v for v, s in sp.items() if s == "test"] for c, sp in splits.items()}) == {}
     used = {}  # (category, N) -> the train videos its KNN job reads

@@ -17,6 +17,8 @@ config.update(_validated)
 
 RESULTS = Path(config["results"])
 CATEGORIES = list(config["categories"])
+#: where the workflow imports the jobs' MLflow records (onsuccess / onerror); never a job's param, so changing it
+#: ($MLFLOW_TRACKING_URI, tracking.uri) or moving the checkout reruns nothing
 TRACKING_URI = hoi.tracking.resolve_tracking_uri(RESULTS, config["tracking"]["uri"])
 TRACKING = {
     "uri": TRACKING_URI,
@@ -36,6 +38,16 @@ wildcard_constraints:
 def R(path):
     """A path under the results root."""
     return str(RESULTS / path)
+
+
+#: the body model in params: only what changes results (its kind); a licensed model file is an input
+#: (body_inputs) and Anny's asset cache a place, read from the config by the jobs
+BODY = {"kind": config["body"]["kind"]}
+
+
+def body_inputs(wildcards=None):
+    """The licensed SMPL / SMPL-X model file (or folder) as an input of the jobs that build the body, when given."""
+    return {"body_model": config["body"]["model_path"]} if config["body"]["model_path"] else {}
 
 
 def world_settings(category):
@@ -118,8 +130,10 @@ def train_videos(category, subset=""):
         return train
     n = int(re.fullmatch(r"scale.n(\d+).", subset).group(1))
     if n > len(train):
-        raise ValueError(f"data scale: {category} has {len(train)} train videos, fewer than the {n} asked for "
-                         "(render more: world.per_category.<category>.videos.train, as config/data_scale.yaml does)")
+        raise ValueError(
+            f"data scale: {category} has {len(train)} train videos, fewer than the {n} asked for "
+            "(render more: world.per_category.<category>.videos.train, as config/data_scale.yaml does)"
+        )
     order = hoi.seeding.rng(config["seed"], "data-scale", category).permutation(len(train))
     return sorted(train[int(i)] for i in order[:n])
 
@@ -170,7 +184,9 @@ def contact_sheets():
 
 def category_outputs(wildcards):
     stages = all_frames() + contact_sheets() + all_annotations() + all_occlusion() + all_knn() + all_flows()
-    fitted = [R(f"metrics/{m}/{wildcards.category}.json") for m in config["fit"]["run"]] if SOURCE == "synthetic" else []
+    fitted = (
+        [R(f"metrics/{m}/{wildcards.category}.json") for m in config["fit"]["run"]] if SOURCE == "synthetic" else []
+    )
     return [f for f in stages if _of_category(f, wildcards.category)] + fitted
 
 
@@ -205,8 +221,10 @@ def method_flow(method, category, subset=""):
     data-scale ``subset``: {subset}flow/{category}.pt; variants are not trained on subsets)."""
     variant = fit_settings(method, category)["flow"]
     if variant is not None and subset:
-        raise ValueError(f"config: data_scale.methods: {method!r} uses the flow variant {variant!r}; the data-scale "
-                         "ablation trains the default flow only")
+        raise ValueError(
+            f"config: data_scale.methods: {method!r} uses the flow variant {variant!r}; the data-scale "
+            "ablation trains the default flow only"
+        )
     return R(f"{subset}flow/{category}.pt") if variant is None else R(f"flow/{variant}/{category}.pt")
 
 
@@ -251,9 +269,13 @@ def metric_settings(wc):
     """The settings the tables select rows by (see hoi.metrics.summary); with a data-scale subset, also the number
     of train videos the prior and the mean occlusion map were learned from."""
     s = fit_settings(wc.method, wc.category)
-    out = {"lambda_prior": s["lambda_prior"], "lambda_contact": s["lambda_contact"],
-           "interaction": s["interaction"], "virtual_cameras": s["virtual_cameras"],
-           "flow_supervision": method_flow_supervision(wc.method, wc.category)}
+    out = {
+        "lambda_prior": s["lambda_prior"],
+        "lambda_contact": s["lambda_contact"],
+        "interaction": s["interaction"],
+        "virtual_cameras": s["virtual_cameras"],
+        "flow_supervision": method_flow_supervision(wc.method, wc.category),
+    }
     if wc.subset:
         out["train_videos"] = len(train_videos(wc.category, wc.subset))
     return out
@@ -264,8 +286,12 @@ DATA_SCALE = config["data_scale"]
 
 def data_scale_records():
     """The data-scale ablation's metric records: every (train-video count, method, category)."""
-    return [R(f"scale/n{n}/metrics/{m}/{c}.json") for n in DATA_SCALE["train_videos"]
-            for m in DATA_SCALE["methods"] for c in DATA_SCALE["categories"]]
+    return [
+        R(f"scale/n{n}/metrics/{m}/{c}.json")
+        for n in DATA_SCALE["train_videos"]
+        for m in DATA_SCALE["methods"]
+        for c in DATA_SCALE["categories"]
+    ]
 
 
 def metric_records(methods):
@@ -302,8 +328,11 @@ def prior_diagnosis_inputs(wc):
 def prior_diagnosis_settings(category):
     """The landscape's settings: the metrics.prior_diagnosis section, with the fit's m and prior reduction."""
     s = stage_settings("fit", category)
-    return {**config["metrics"]["prior_diagnosis"], "virtual_cameras": s["virtual_cameras"],
-            "reduction": s["prior_reduction"]}
+    return {
+        **config["metrics"]["prior_diagnosis"],
+        "virtual_cameras": s["virtual_cameras"],
+        "reduction": s["prior_reduction"],
+    }
 
 
 def rung_label(method):
@@ -322,12 +351,10 @@ def rung_label(method):
     return ", ".join(parts) or "ours (default)"
 
 
-def job_tracking(rule_name, key=None):
-    """A job's tracking params: the store, plus the JSON file its MLflow run is recorded to and imported from
-    when the workflow ends (importing MLflow in every job would cost ~3 s a job). The file is named by ``key``,
-    else by the job's wildcards."""
-    name = lambda wc: key or str(Path(*[v for v in wc if v]))  # noqa: E731
-    return lambda wc: {**TRACKING, "record": R(f"tracking/records/{rule_name}/{name(wc)}.json")}
+def record(rule_name, pattern):
+    """The JSON file a job records its MLflow run to (a declared output; imported into MLflow when the workflow
+    ends, so no job depends on where runs are tracked): tracking/records/<rule>/<pattern>.json."""
+    return R(f"tracking/records/{rule_name}/{pattern}.json")
 
 
 def import_tracking_records():

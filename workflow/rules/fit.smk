@@ -10,18 +10,22 @@ rule fit:
     input:
         unpack(fit_inputs),
     output:
-        R("{subset}fit/{method}/{category}.parquet"),
+        table=R("{subset}fit/{method}/{category}.parquet"),
+        tracking=record("fit", "{subset}{method}/{category}"),
+    log:
+        R("logs/{subset}fit/{method}/{category}.log"),
+    conda:
+        "../envs/hoi.yaml"
+    threads: 1
+    resources:
+        mem_mb=3000,
+        runtime=30,
+        gpu=0,  # a profile may request one (set-resources: fit: gpu: 1); the fit itself runs on the CPU today
     params:
         settings=_fit_settings_without_flow,
         frames_dir=lambda wc: R(f"frames/{wc.category}"),
-        body=config["body"],
+        body=BODY,
         seed=config["seed"],
-        tracking=job_tracking("fit"),
-    log:
-        R("logs/{subset}fit/{method}/{category}.log"),
-    threads: 1
-    conda:
-        "../envs/hoi.yaml"
     script:
         "../scripts/fit.py"
 

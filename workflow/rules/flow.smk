@@ -18,19 +18,22 @@ rule flow:
         model=R("{subset}flow/{category}.pt"),
         curve=R("{subset}flow/{category}.curve.png"),
         cameras=R("{subset}flow/{category}.cameras.png"),
+        tracking=record("flow", "{subset}{category}"),
+    log:
+        R("logs/{subset}flow/{category}.log"),
+    priority: 10  # the fits with the prior wait for it
+    conda:
+        "../envs/hoi.yaml"
+    threads: 1
+    resources:
+        mem_mb=3000,
+        runtime=30,
+        gpu=0,  # a GPU profile sets flow: gpu: 1 (set-resources); training uses a visible CUDA device
     params:
         settings=lambda wc: variant_settings(config, wc.category),
         variant="default",
         seed=config["seed"],
         frames_dir=lambda wc: R(f"frames/{wc.category}"),
-        checkpoint=lambda wc: R(f"{wc.subset}flow/{wc.category}.checkpoint.pt"),
-        tracking=job_tracking("flow"),
-    log:
-        R("logs/{subset}flow/{category}.log"),
-    threads: 1
-    priority: 10  # the fits with the prior wait for it
-    conda:
-        "../envs/hoi.yaml"
     script:
         "../scripts/flow.py"
 
@@ -42,21 +45,24 @@ rule flow_variant:
         model=R("flow/{variant}/{category}.pt"),
         curve=R("flow/{variant}/{category}.curve.png"),
         cameras=R("flow/{variant}/{category}.cameras.png"),
-    params:
-        settings=lambda wc: variant_settings(config, wc.category, wc.variant),
-        variant=lambda wc: wc.variant,
-        seed=config["seed"],
-        frames_dir=lambda wc: R(f"frames/{wc.category}"),
-        checkpoint=lambda wc: R(f"flow/{wc.variant}/{wc.category}.checkpoint.pt"),
-        tracking=job_tracking("flow_variant"),
+        tracking=record("flow_variant", "{variant}/{category}"),
     log:
         R("logs/flow/{variant}/{category}.log"),
     wildcard_constraints:
         # only the configured names (a pattern that matches nothing when there are none)
         variant="|".join(re.escape(v) for v in FLOW_VARIANTS) or "(?!)",
-    threads: 1
     conda:
         "../envs/hoi.yaml"
+    threads: 1
+    resources:
+        mem_mb=3000,
+        runtime=30,
+        gpu=0,
+    params:
+        settings=lambda wc: variant_settings(config, wc.category, wc.variant),
+        variant=lambda wc: wc.variant,
+        seed=config["seed"],
+        frames_dir=lambda wc: R(f"frames/{wc.category}"),
     script:
         "../scripts/flow.py"
 

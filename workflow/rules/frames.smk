@@ -6,14 +6,14 @@ rule extract_frames:
         video_source,
     output:
         R("frames/{category}/{video}.parquet"),
-    params:
-        video=video_path,
-        settings=config["frames"],
-        tracking=job_tracking("frames"),
+        tracking=record("frames", "{category}/{video}"),
     log:
         R("logs/frames/{category}/{video}.log"),
     conda:
         "../envs/hoi.yaml"
+    params:
+        video=video_path,
+        settings=config["frames"],
     script:
         "../scripts/frames.py"
 

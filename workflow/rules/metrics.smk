@@ -2,29 +2,29 @@
 # them (metrics/summary.{csv,md}); the ablation targets add the methods of config fit.ablations.
 
 
-INIT_SOURCE = (FIT["run"] or list(FIT["methods"]) or [None])[0]  # every fit table holds the same initial estimate
-
-
 rule init_metrics:
     input:
-        fit=R(f"fit/{INIT_SOURCE}/{{category}}.parquet"),
+        unpack(body_inputs),
+        annotations=lambda wc: [R(f"annotations/{wc.category}/{v}.parquet") for v in videos(wc.category, "test")],
+        detections=R("world/{category}/detections.parquet"),
         truth=R("world/{category}/gt.parquet"),
     output:
         R("metrics/init/{category}.json"),
-    params:
-        body=config["body"],
-        seed=config["seed"],
-        n_samples=config["metrics"]["n_samples"],
     log:
         R("logs/metrics/init/{category}.log"),
     conda:
         "../envs/hoi.yaml"
+    params:
+        body=BODY,
+        seed=config["seed"],
+        n_samples=config["metrics"]["n_samples"],
     script:
         "../scripts/init_metrics.py"
 
 
 rule metrics:
     input:
+        unpack(body_inputs),
         fit=R("{subset}fit/{method}/{category}.parquet"),
         init=R("metrics/init/{category}.json"),
         truth=R("world/{category}/gt.parquet"),
@@ -33,19 +33,29 @@ rule metrics:
         record=R("{subset}metrics/{method}/{category}.json"),
         frames=R("{subset}metrics/{method}/{category}.frames.csv"),
         figure=R("{subset}metrics/{method}/{category}.png"),
-    params:
-        settings=metric_settings,
-        frames_dir=lambda wc: R(f"frames/{wc.category}"),
-        body=config["body"],
-        seed=config["seed"],
-        n_samples=config["metrics"]["n_samples"],
-        tracking=job_tracking("metrics"),
+        tracking=record("metrics", "{subset}{method}/{category}"),
     log:
         R("logs/{subset}metrics/{method}/{category}.log"),
     conda:
         "../envs/hoi.yaml"
+    resources:
+        mem_mb=3000,
+        runtime=20,
+    params:
+        settings=metric_settings,
+        frames_dir=lambda wc: R(f"frames/{wc.category}"),
+        body=BODY,
+        seed=config["seed"],
+        n_samples=config["metrics"]["n_samples"],
     script:
         "../scripts/metrics.py"
+
+
+# the full method of the tables: the configured m and flow supervision (the tiny test config has its own)
+SUMMARY_REFERENCE = {
+    "virtual_cameras": FIT["defaults"]["virtual_cameras"],
+    "flow_supervision": config["flow"]["defaults"]["supervision"],
+}
 
 
 rule summary:
@@ -58,6 +68,8 @@ rule summary:
         R("logs/summary/summary.log"),
     conda:
         "../envs/hoi.yaml"
+    params:
+        reference=SUMMARY_REFERENCE,
     script:
         "../scripts/summary.py"
 
@@ -75,17 +87,32 @@ rule ablation_summary:
         ablation="|".join(a for a in FIT["ablations"] if a != "prior_diagnosis") or "no-ablation",
     conda:
         "../envs/hoi.yaml"
+    params:
+        reference=SUMMARY_REFERENCE,
     script:
         "../scripts/summary.py"
 
 
-for _ablation in FIT["ablations"]:
+# Targets of the built-in ablations (an ablation added to fit.ablations is built by naming its file,
+# results/metrics/ablation_<name>.md).
+rule ablation_losses:
+    input:
+        R("metrics/ablation_losses.md"),
 
-    rule:
-        name:
-            f"ablation_{_ablation}"
-        input:
-            R(f"metrics/ablation_{_ablation}.md"),
+
+rule ablation_virtual_cameras:
+    input:
+        R("metrics/ablation_virtual_cameras.md"),
+
+
+rule ablation_supervision:
+    input:
+        R("metrics/ablation_supervision.md"),
+
+
+rule ablation_prior_diagnosis:
+    input:
+        R("metrics/ablation_prior_diagnosis.md"),
 
 
 # The prior diagnosis (synthetic world): the flows the ladder's methods use, measured on the test frames' truth
@@ -96,15 +123,18 @@ rule prior_diagnosis:
     output:
         json=R("metrics/prior_diagnosis/{category}.json"),
         png=R("metrics/prior_diagnosis/{category}.png"),
+    log:
+        R("logs/metrics/prior_diagnosis/{category}.log"),
+    conda:
+        "../envs/hoi.yaml"
+    resources:
+        mem_mb=3000,
+        runtime=30,
     params:
         flows=lambda wc: list(prior_diagnosis_flows(wc.category)),
         settings=lambda wc: prior_diagnosis_settings(wc.category),
         frames_dir=lambda wc: R(f"frames/{wc.category}"),
         seed=config["seed"],
-    log:
-        R("logs/metrics/prior_diagnosis/{category}.log"),
-    conda:
-        "../envs/hoi.yaml"
     script:
         "../scripts/prior_diagnosis.py"
 
@@ -115,13 +145,13 @@ rule prior_diagnosis_summary:
         diagnoses=[R(f"metrics/prior_diagnosis/{c}.json") for c in CATEGORIES],
     output:
         md=R("metrics/ablation_prior_diagnosis.md"),
-    params:
-        ladder=FIT["ablations"].get("prior_diagnosis", []),
-        labels={m: rung_label(m) for m in FIT["ablations"].get("prior_diagnosis", [])},
     log:
         R("logs/summary/ablation_prior_diagnosis.log"),
     conda:
         "../envs/hoi.yaml"
+    params:
+        ladder=FIT["ablations"].get("prior_diagnosis", []),
+        labels={m: rung_label(m) for m in FIT["ablations"].get("prior_diagnosis", [])},
     script:
         "../scripts/prior_diagnosis_summary.py"
 

@@ -6,32 +6,37 @@ if SOURCE == "wildhoi":
 
     rule occlusion:
         input:
-            R("annotations/{category}/{video}.parquet"),
+            unpack(body_inputs),
+            annotations=R("annotations/{category}/{video}.parquet"),
         output:
             R("occlusion/{category}/{video}.parquet"),
-        params:
-            body=config["body"],
         log:
             R("logs/occlusion/{category}/{video}.log"),
         conda:
             "../envs/hoi.yaml"
+        params:
+            body=BODY,
         script:
             "../scripts/occlusion.py"
 
 
 rule mean_occlusion:
     input:
-        lambda wc: [R(f"occlusion/{wc.category}/{v}.parquet") for v in train_videos(wc.category, wc.subset)],
+        unpack(body_inputs),
+        occlusion=lambda wc: [R(f"occlusion/{wc.category}/{v}.parquet") for v in train_videos(wc.category, wc.subset)],
     output:
         npz=R("{subset}occlusion/{category}.mean.npz"),
         png=R("{subset}occlusion/{category}.mean.png"),
-    params:
-        body=config["body"],
-        tracking=job_tracking("mean_occlusion"),
+        tracking=record("mean_occlusion", "{subset}{category}"),
     log:
         R("logs/{subset}mean_occlusion/{category}.log"),
     conda:
         "../envs/hoi.yaml"
+    resources:
+        mem_mb=3000,
+        runtime=20,
+    params:
+        body=BODY,
     script:
         "../scripts/mean_occlusion.py"
 

@@ -2,21 +2,26 @@
 
 
 rule world:
+    input:
+        unpack(body_inputs),
     output:
         videos=directory(R("world/{category}/videos")),
         gt=R("world/{category}/gt.parquet"),
         detections=R("world/{category}/detections.parquet"),
         split=R("world/{category}/split.json"),
-    params:
-        settings=lambda wc: world_settings(wc.category),
-        body=config["body"],
-        seed=config["seed"],
-        tracking=job_tracking("world"),
+        tracking=record("world", "{category}"),
     log:
         R("logs/world/{category}.log"),
-    threads: 1
     conda:
         "../envs/hoi.yaml"
+    threads: 1
+    resources:
+        mem_mb=3000,
+        runtime=20,
+    params:
+        settings=lambda wc: world_settings(wc.category),
+        body=BODY,
+        seed=config["seed"],
     script:
         "../scripts/world.py"
 
@@ -27,13 +32,13 @@ rule contact_sheet:
         gt=R("world/{category}/gt.parquet"),
     output:
         R("world/{category}/contact_sheet.png"),
-    params:
-        columns=6,
-        rows=4,
     log:
         R("logs/contact_sheet/{category}.log"),
     conda:
         "../envs/hoi.yaml"
+    params:
+        columns=6,
+        rows=4,
     script:
         "../scripts/contact_sheet.py"
 

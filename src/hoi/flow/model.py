@@ -15,7 +15,7 @@ with the same noise only.
 from __future__ import annotations
 
 import os
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import torch
@@ -42,7 +42,9 @@ def item_dim(n_object_keypoints: int) -> int:
 
 @dataclass(frozen=True)
 class FlowConfig:
-    """Architecture of a :class:`HOIFlow`. Paper size: ``depth=8, width=512``.
+    """Architecture of a :class:`HOIFlow`. The defaults are the config schema's (``flow.defaults``, scaled down for
+    the few hundred train items per category of the default world); paper size: ``depth=8, width=512``, ``cond_dim``
+    256 from a 64 px crop.
 
     Attributes:
         dim: ``D = 3 (n + 1)``, the flattened 2.5D size (any ``D >= 2`` works; items need ``D % 3 == 0``).
@@ -66,16 +68,16 @@ class FlowConfig:
     dim: int
     condition: str = "image"
     coupling: str = "affine"
-    depth: int = 8
-    width: int = 512
+    depth: int = 4
+    width: int = 64
     hidden_layers: int = 2
     scale_bound: float = 2.0
     conditional_actnorm: bool | None = None
-    cond_dim: int = 256
-    image_size: int = 64
-    cnn_width: int = 32
+    cond_dim: int = 32
+    image_size: int = 32
+    cnn_width: int = 8
     cnn_norm: str = "group"
-    cond_dropout: float = 0.0
+    cond_dropout: float = 0.3
     keypoint_width: int = 256
     n_archetypes: int = 0
 
@@ -108,7 +110,7 @@ class FlowConfig:
         return asdict(self)
 
     @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> "FlowConfig":
+    def from_dict(cls, d: dict[str, Any]) -> FlowConfig:
         """Build from a config dict; unknown keys raise ValueError."""
         return dataclass_from_dict(cls, d, "flow config")
 
@@ -137,8 +139,9 @@ class HOIFlow(nn.Module):
             gen = torch.Generator().manual_seed(seed)
             c = config
             if c.condition == "image":
-                self.encoder: nn.Module | None = ImageEncoder(c.image_size, c.cond_dim, c.cnn_width, c.cnn_norm,
-                                                             c.cond_dropout)
+                self.encoder: nn.Module | None = ImageEncoder(
+                    c.image_size, c.cond_dim, c.cnn_width, c.cnn_norm, c.cond_dropout
+                )
             elif c.condition == "keypoints":
                 self.encoder = KeypointEncoder(c.dim, c.cond_dim, c.keypoint_width)
             elif c.condition == "archetype":
@@ -146,8 +149,17 @@ class HOIFlow(nn.Module):
             else:
                 self.encoder = None
             cond_dim = 0 if self.encoder is None else c.cond_dim
-            self.flow = ConditionalFlow(c.dim, cond_dim, c.depth, c.width, c.hidden_layers, c.coupling, c.scale_bound,
-                                        c.actnorm_conditional, gen)
+            self.flow = ConditionalFlow(
+                c.dim,
+                cond_dim,
+                c.depth,
+                c.width,
+                c.hidden_layers,
+                c.coupling,
+                c.scale_bound,
+                c.actnorm_conditional,
+                gen,
+            )
 
     # ------------------------------------------------------------------ helpers
     @property
@@ -229,8 +241,16 @@ class HOIFlow(nn.Module):
         xf, batch = self._flat(x)
         return self.flow.log_prob(xf, self._rows(batch, cond, features)).reshape(batch)
 
-    def sample(self, n: int, cond=None, *, features=None, temperature: float = 1.0,
-               generator: torch.Generator | None = None, return_log_prob: bool = False):
+    def sample(
+        self,
+        n: int,
+        cond=None,
+        *,
+        features=None,
+        temperature: float = 1.0,
+        generator: torch.Generator | None = None,
+        return_log_prob: bool = False,
+    ):
         """Draw ``n`` items per condition.
 
         Returns:
@@ -248,8 +268,8 @@ class HOIFlow(nn.Module):
         x = x.reshape(b, int(n), self.dim)
         if not return_log_prob:
             return x
-        # inverse returns log|det dz/dx| at x, so log p(x) = log q(z) + ld.
-        return x, (self.flow.base.log_prob(z) + ld).reshape(b, int(n))
+        # inverse returns log|det dx/dz|, so log p(x) = log q(z) - log|det dx/dz|.
+        return x, (self.flow.base.log_prob(z) - ld).reshape(b, int(n))
 
 
 def save_flow(model: HOIFlow, path: str | os.PathLike, metadata: dict[str, Any] | None = None) -> None:
@@ -259,8 +279,13 @@ def save_flow(model: HOIFlow, path: str | os.PathLike, metadata: dict[str, Any] 
     permutations; ``metadata`` must hold plain Python values (it is read back with ``weights_only=True``).
     """
     sd = {k: v.detach().cpu().clone() for k, v in model.state_dict().items()}
-    payload = {"format": FORMAT, "version": FORMAT_VERSION, "config": model.config.to_dict(), "state_dict": sd,
-               "metadata": dict(metadata or {})}
+    payload = {
+        "format": FORMAT,
+        "version": FORMAT_VERSION,
+        "config": model.config.to_dict(),
+        "state_dict": sd,
+        "metadata": dict(metadata or {}),
+    }
     with atomic_path(path) as tmp:
         torch.save(payload, tmp)
 
