@@ -357,7 +357,8 @@ def test_no_knn_flow_or_mean_occlusion_job_lists_a_test_video_synthetic(tmp_path
     proc = snakemake("-n", "all", "flow_variants", "ablation_supervision", results=str(tmp_path / "r"))
     jobs = planned_inputs(proc)
     counts = {r: sum(j[0] == r for j in jobs) for r in MODEL_RULES}
-    assert counts["knn"] == 8 and counts["knn_variant"] == 8 and counts["flow"] == 8 and counts["mean_occlusion"] == 8
+    assert counts["knn"] == 8 and counts["flow"] == 8 and counts["mean_occlusion"] == 8
+    assert counts["knn_variant"] == 8 * 2  # the gt and the oracle groupings
     assert counts["flow_variant"] == 8 * len(cfg["flow"]["variants"])
     assert _test_video_files(jobs, test_videos) == {}
     # the check itself sees a test video's file where one is listed: the fits read them
