@@ -7,7 +7,7 @@ CORES  ?= 2
 CONFIG ?= config/config.yaml
 GPU    ?= 0
 
-.PHONY: all venv demo test bench lint lock clean-venv
+.PHONY: all venv demo test bench lint lock clean-venv report report-check
 
 all: demo
 
@@ -38,6 +38,19 @@ demo: $(STAMP)
 ## test: run the test suite.
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
+
+RESULTS_ROOT = $$($(BIN)/python -c "import yaml,sys; c={}; [c.update(yaml.safe_load(open(f)) or {}) for f in sys.argv[1:]]; print(c['results'])" config/config.yaml $(CONFIG))
+
+## report: the self-contained HTML report of a finished run, <results>/report.html (open it in any browser).
+report: $(STAMP)
+	$(BIN)/snakemake --cores 1 --configfile $(CONFIG) --report $(RESULTS_ROOT)/report.html
+	@echo "Open $(RESULTS_ROOT)/report.html in a browser (e.g. chromium $(RESULTS_ROOT)/report.html)"
+
+## report-check: render the report in headless Chromium (installed with apt-get if missing) and check what it shows.
+report-check: report
+	command -v chromium >/dev/null || (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium)
+	$(BIN)/python -m hoi.viz.report_check $(RESULTS_ROOT)/report.html --expect "Tables" --expect "Qualitative" \
+	    --expect "Mean occlusion" --expect "KNN" --expect "Flows" --expect "hoi: monocular human-object reconstruction"
 
 ## bench: print timings against peers measured in the same run.
 bench: $(STAMP)

@@ -137,6 +137,50 @@ def test_tracking_store_and_checkout_moves_rerun_nothing(tiny_run, tmp_path):
     assert planned_jobs(snakemake("-n", config_file=changed, cwd=moved)).get("fit") == 2
 
 
+def _chromium():
+    """Headless Chromium, installed with apt-get when missing (as root); None where that cannot be done."""
+    import os
+
+    from hoi.viz.report_check import find_browser
+
+    if find_browser() is None and hasattr(os, "geteuid") and os.geteuid() == 0 and shutil.which("apt-get"):
+        env = {**os.environ, "DEBIAN_FRONTEND": "noninteractive"}
+        subprocess.run(["apt-get", "update", "-qq"], capture_output=True, timeout=600, env=env)
+        subprocess.run(["apt-get", "install", "-y", "-qq", "chromium"], capture_output=True, timeout=900, env=env)
+    return find_browser()
+
+
+def test_report_is_self_contained_and_renders_in_a_browser(tiny_run):
+    from hoi.viz.report_check import ReportError, check_report, external_references
+
+    tmp, cfg = tiny_run
+    report = tmp / "results/report.html"
+    snakemake("--report", str(report), config_file=cfg, cwd=tmp)
+    html = report.read_text(errors="replace")
+    assert external_references(html) == []
+    assert external_references('<script src="https://cdn.example/x.js"></script><a href="https://x.org">x</a>') == [
+        "<script src=https://cdn.example/x.js>"
+    ]  # the check sees a network load (and not a plain link)
+    browser = _chromium()
+    if browser is None:
+        pytest.skip("no Chromium and no way to install it here (apt-get as root)")
+    check_report(
+        report,
+        [
+            "Tables",
+            "Qualitative",
+            "Mean occlusion",
+            "KNN",
+            "Flows",
+            "World",
+            "hoi: monocular human-object reconstruction",
+        ],
+        browser,
+    )
+    with pytest.raises(ReportError, match="lacks"):
+        check_report(report, ["a text no report shows"], browser)
+
+
 def test_tiny_run_tables_and_figures(tiny_run):
     import json
 

@@ -16,8 +16,18 @@ rule flow:
         unpack(lambda wc: flow_job_inputs(wc)),
     output:
         model=R("{subset}flow/{category}.pt"),
-        curve=R("{subset}flow/{category}.curve.png"),
-        cameras=R("{subset}flow/{category}.cameras.png"),
+        curve=report(
+            R("{subset}flow/{category}.curve.png"),
+            caption="../report/flow_curve.rst",
+            category="Flows",
+            labels={"category": "{category}", "figure": "training curve", "train videos": "{subset}"},
+        ),
+        cameras=report(
+            R("{subset}flow/{category}.cameras.png"),
+            caption="../report/flow_cameras.rst",
+            category="Flows",
+            labels={"category": "{category}", "figure": "sampled cameras", "train videos": "{subset}"},
+        ),
         tracking=record("flow", "{subset}{category}"),
     log:
         R("logs/{subset}flow/{category}.log"),

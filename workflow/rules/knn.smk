@@ -7,7 +7,12 @@ rule knn:
         unpack(knn_inputs),
     output:
         table=R("{subset}knn/{category}.parquet"),
-        gallery=R("{subset}knn/{category}.gallery.png"),
+        gallery=report(
+            R("{subset}knn/{category}.gallery.png"),
+            caption="../report/knn.rst",
+            category="KNN",
+            labels={"category": "{category}", "train videos": "{subset}"},
+        ),
         tracking=record("knn", "{subset}{category}"),
     log:
         R("logs/{subset}knn/{category}.log"),

@@ -32,7 +32,13 @@ rule metrics:
     output:
         record=R("{subset}metrics/{method}/{category}.json"),
         frames=R("{subset}metrics/{method}/{category}.frames.csv"),
-        figure=R("{subset}metrics/{method}/{category}.png"),
+        figure=report(
+            R("{subset}metrics/{method}/{category}.png"),
+            caption="../report/qualitative.rst",
+            category="Qualitative",
+            subcategory="{method}",
+            labels={"method": "{method}", "category": "{category}", "train videos": "{subset}"},
+        ),
         tracking=record("metrics", "{subset}{method}/{category}"),
     log:
         R("logs/{subset}metrics/{method}/{category}.log"),
@@ -62,7 +68,9 @@ rule summary:
     input:
         metric_records(FIT["run"]),
     output:
-        csv=R("metrics/summary.csv"),
+        csv=report(
+            R("metrics/summary.csv"), caption="../report/summary.rst", category="Tables", labels={"table": "main"}
+        ),
         md=R("metrics/summary.md"),
     log:
         R("logs/summary/summary.log"),
@@ -78,7 +86,12 @@ rule ablation_summary:
     input:
         lambda wc: metric_records(list(dict.fromkeys(FIT["run"] + FIT["ablations"][wc.ablation]))),
     output:
-        csv=R("metrics/ablation_{ablation}.csv"),
+        csv=report(
+            R("metrics/ablation_{ablation}.csv"),
+            caption="../report/ablation.rst",
+            category="Tables",
+            labels={"table": "{ablation}"},
+        ),
         md=R("metrics/ablation_{ablation}.md"),
     log:
         R("logs/summary/ablation_{ablation}.log"),
@@ -122,7 +135,12 @@ rule prior_diagnosis:
         unpack(prior_diagnosis_inputs),
     output:
         json=R("metrics/prior_diagnosis/{category}.json"),
-        png=R("metrics/prior_diagnosis/{category}.png"),
+        png=report(
+            R("metrics/prior_diagnosis/{category}.png"),
+            caption="../report/prior_diagnosis.rst",
+            category="Prior diagnosis",
+            labels={"category": "{category}"},
+        ),
     log:
         R("logs/metrics/prior_diagnosis/{category}.log"),
     conda:
@@ -163,7 +181,12 @@ rule data_scale_summary:
         data_scale_records(),
     output:
         md=R("metrics/ablation_data_scale.md"),
-        png=R("metrics/ablation_data_scale.png"),
+        png=report(
+            R("metrics/ablation_data_scale.png"),
+            caption="../report/data_scale.rst",
+            category="Tables",
+            labels={"table": "data scale"},
+        ),
     log:
         R("logs/summary/ablation_data_scale.log"),
     conda:

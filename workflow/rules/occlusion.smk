@@ -26,7 +26,12 @@ rule mean_occlusion:
         occlusion=lambda wc: [R(f"occlusion/{wc.category}/{v}.parquet") for v in train_videos(wc.category, wc.subset)],
     output:
         npz=R("{subset}occlusion/{category}.mean.npz"),
-        png=R("{subset}occlusion/{category}.mean.png"),
+        png=report(
+            R("{subset}occlusion/{category}.mean.png"),
+            caption="../report/occlusion.rst",
+            category="Mean occlusion",
+            labels={"category": "{category}", "train videos": "{subset}"},
+        ),
         tracking=record("mean_occlusion", "{subset}{category}"),
     log:
         R("logs/{subset}mean_occlusion/{category}.log"),

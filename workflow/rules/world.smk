@@ -31,7 +31,12 @@ rule contact_sheet:
         videos=R("world/{category}/videos"),
         gt=R("world/{category}/gt.parquet"),
     output:
-        R("world/{category}/contact_sheet.png"),
+        report(
+            R("world/{category}/contact_sheet.png"),
+            caption="../report/contact_sheet.rst",
+            category="World",
+            labels={"category": "{category}"},
+        ),
     log:
         R("logs/contact_sheet/{category}.log"),
     conda:
