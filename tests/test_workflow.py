@@ -359,6 +359,93 @@ def test_annotation_passes_every_configured_setting_to_the_solvers(tiny_run, ann
     assert {k: seen["object"][k] for k in settings["object"]} == settings["object"]
 
 
+def test_a_frame_that_cannot_be_fitted_is_skipped_with_its_reason(tiny_run, tmp_path, anny_body):
+    """One test frame whose object correspondence map covers a single pixel: the category's other frames are
+    fitted and scored, the frame is counted as skipped with its reason in the fit table and the metrics records;
+    with every frame unusable the job fails, naming the reason."""
+    import json
+
+    from hoi.fit import category_fit
+    from hoi.fit.stage import read_fit_table
+    from hoi.io import read_table, write_table
+    from hoi.metrics.stage import category_metrics, init_metrics
+    from hoi.synth.detectors import decode_correspondence, encode_correspondence
+
+    res = tiny_run[0] / "results"
+    world = res / "world/skateboard"
+    split = json.loads((world / "split.json").read_text())
+    test = [res / f"annotations/skateboard/{v}.parquet" for v, sp in sorted(split.items()) if sp == "test"]
+    det, meta = read_table(world / "detections.parquet", "detections")
+    has_map = [i for i, c in enumerate(det["correspondence"]) if c]
+    bad = has_map[0]
+    mask, coords = decode_correspondence(det["correspondence"][bad])
+    one = np.zeros_like(mask)
+    one[tuple(np.argwhere(mask)[0])] = True
+    det["correspondence"][bad] = encode_correspondence(one, coords)
+    write_table(tmp_path / "det.parquet", det, "detections", 1, meta)
+    cfg = yaml.safe_load((tiny_run[1]).read_text())
+    settings = {
+        **yaml.safe_load((ROOT / "config/config.yaml").read_text())["fit"]["defaults"],
+        **cfg["fit"]["defaults"],
+    }
+    settings = {**settings, "lambda_prior": 0.0, "lambda_contact": 0.0}  # isolation: no flow, no occlusion map
+    summary = category_fit(
+        "skateboard", "isolation", settings, test, tmp_path / "det.parquet", tmp_path / "fit.parquet", anny_body, seed=1
+    )
+    fit, fmeta = read_fit_table(tmp_path / "fit.parquet")
+    bad_key = (str(det["video"][bad]), int(det["frame_id"][bad]))
+    assert bad_key not in set(zip(fit["video"], fit["frame_id"].tolist())) and summary["frames_skipped"] == 1
+    assert [(s["video"], s["frame_id"], s["reason"]) for s in fmeta["skipped"]] == [
+        (*bad_key, "correspondence map too small")
+    ]
+    assert "covers 1 pixels" in fmeta["skipped"][0]["detail"] and "det.parquet" in fmeta["skipped"][0]["detail"]
+    init = init_metrics(
+        "skateboard",
+        test,
+        tmp_path / "det.parquet",
+        world / "gt.parquet",
+        tmp_path / "init.json",
+        anny_body,
+        n_samples=500,
+    )
+    rec = category_metrics(
+        "skateboard",
+        "isolation",
+        tmp_path / "fit.parquet",
+        world / "gt.parquet",
+        tmp_path / "m.json",
+        tmp_path / "m.csv",
+        None,
+        anny_body,
+        {
+            "lambda_prior": 0.0,
+            "lambda_contact": 0.0,
+            "interaction": "wildhoi",
+            "virtual_cameras": 2,
+            "flow_supervision": "2d-knn",
+        },
+        n_samples=500,
+        init_path=tmp_path / "init.json",
+    )
+    assert rec["frames"] == init["frames"] == len(fit["video"]) and rec["frames"] > 0
+    assert rec["frames_skipped"] == init["frames_skipped"] == {"correspondence map too small": 1}
+    # nothing left to fit: the job fails, and says why
+    det["correspondence"] = [encode_correspondence(one, coords) if c else c for c in det["correspondence"]]
+    write_table(tmp_path / "none.parquet", det, "detections", 1, meta)
+    with pytest.raises(ValueError, match=r"no test frames .* skipped: \{'correspondence map too small': \d+\}"):
+        category_fit(
+            "skateboard",
+            "isolation",
+            settings,
+            test,
+            tmp_path / "none.parquet",
+            tmp_path / "f2.parquet",
+            anny_body,
+            seed=1,
+        )
+    assert not (tmp_path / "f2.parquet").exists()
+
+
 # ---- no test data chooses a model: the dry-run DAG of every source
 #: the jobs that learn or select something from data (the KNN grouping, the flows, the mean occlusion maps)
 MODEL_RULES = ("knn", "knn_variant", "flow", "flow_variant", "mean_occlusion")

@@ -134,6 +134,8 @@ class FitInputs:
             interaction only; synthetic data), or None.
         archetype: ``(B,)`` int64 the frames' true archetype labels (a flow conditioned on ``archetype``, the
             prior diagnosis's oracle; synthetic data), or None.
+        skipped: the test frames left out because they cannot be fitted, ``{"video", "frame_id", "reason",
+            "detail"}`` each (:func:`hoi.fit.stage.load_fit_inputs`).
     """
 
     video: list
@@ -157,6 +159,7 @@ class FitInputs:
     crops: np.ndarray | None = None
     target_layout: np.ndarray | None = None
     archetype: np.ndarray | None = None
+    skipped: list = field(default_factory=list)
 
     def __len__(self) -> int:
         return len(self.frame_id)

@@ -52,15 +52,32 @@ def phosa_part_pairs(category: str, body, template) -> list:
     return pairs
 
 
+class FrameSkipped(ValueError):
+    """A test frame that cannot be fitted: it is skipped with its ``reason`` (a short phrase; the message has the
+    file and the frame) and the rest of its category goes on. A job fails only when no frame of its category can
+    be fitted."""
+
+    def __init__(self, reason: str, message: str):
+        super().__init__(message)
+        self.reason = reason
+
+
+#: the fewest correspondence pixels that place an object (a rigid pose from 2D-3D pairs needs 4)
+MIN_CORRESPONDENCES = 4
+
+
 def _correspondences(data: bytes, n_max: int, rng: np.random.Generator, where: str):
     from hoi.synth.detectors import decode_correspondence
 
     if not data:
-        raise ValueError(f"{where}: no object correspondence map (test frames need one)")
+        raise FrameSkipped("no correspondence map", f"{where}: no object correspondence map (test frames need one)")
     mask, coords = decode_correspondence(data)
     rows, cols = np.nonzero(mask)
-    if len(rows) < 4:
-        raise ValueError(f"{where}: the correspondence map covers {len(rows)} pixels, too few to fit the object")
+    if len(rows) < MIN_CORRESPONDENCES:
+        raise FrameSkipped(
+            "correspondence map too small",
+            f"{where}: the correspondence map covers {len(rows)} pixels, too few to fit the object",
+        )
     pick = rng.choice(len(rows), size=min(n_max, len(rows)), replace=False)
     rows, cols = rows[pick], cols[pick]
     return np.stack([cols + 0.5, rows + 0.5], 1), coords[rows, cols].astype(np.float64)
@@ -76,6 +93,9 @@ def load_fit_inputs(
     seed: int = 0,
 ) -> FitInputs:
     """Collect the kept test frames of a category into :class:`FitInputs`.
+
+    A frame that cannot be fitted (no or a too small object correspondence map, no image for the crop) is left out
+    and listed in ``FitInputs.skipped`` with its reason; ValueError only when no frame is left.
 
     Args:
         annotation_paths: the test videos' annotation tables (detected boxes and the fitting camera ``K``).
@@ -111,6 +131,7 @@ def load_fit_inputs(
         )
     }
     size = None
+    skipped: list[dict] = []
     for path in annotation_paths:
         ann, _ = read_table(
             path, ANNOTATION_SCHEMA, columns=["video", "frame_id", "K", "width", "height", "person_box", "object_box"]
@@ -142,7 +163,14 @@ def load_fit_inputs(
         for j, i in enumerate(kept):
             where = f"{detections_path} ({video} frame {int(fids[j])})"
             r = make_rng(seed, "fit", category, video, int(fids[j]))
-            px, xyz = _correspondences(d["correspondence"][j], max_correspondences, r, where)
+            try:
+                px, xyz = _correspondences(d["correspondence"][j], max_correspondences, r, where)
+                if images is not None and int(fids[j]) not in images:
+                    raise FrameSkipped("no frame image", f"{frames_dir}/{video}.parquet: no frame {int(fids[j])}")
+            except FrameSkipped as e:
+                skipped.append({"video": str(video), "frame_id": int(fids[j]), "reason": e.reason, "detail": str(e)})
+                log.warning("skipping a test frame: %s", e)
+                continue
             cols["video"].append(video)
             cols["frame_id"].append(int(fids[j]))
             cols["K"].append(K[j])
@@ -156,17 +184,16 @@ def load_fit_inputs(
                 cols[f"init_{k}"].append(d[f"est_{k}"][j])
             cols["init_cam_T"].append(cam_T0[j])
             if images is not None:
-                if int(fids[j]) not in images:
-                    raise ValueError(f"{frames_dir}/{video}.parquet: no frame {int(fids[j])}")
                 img = decode_jpeg(fr.jpeg[images[int(fids[j])]])
                 ob = ann["object_box"][i]
                 cols["crops"].append(
                     square_crop(img, ann["person_box"][i], ob if np.isfinite(ob).all() else None, size=crop_size)
                 )
     if not cols["video"]:
+        why = f"; skipped: {skipped_counts(skipped)} (first: {skipped[0]['detail']})" if skipped else ""
         raise ValueError(
             f"{category}: no test frames with a detected person and object to fit "
-            f"(annotations: {list(map(str, annotation_paths))})"
+            f"(annotations: {list(map(str, annotation_paths))}){why}"
         )
     M = max(len(p) for p in cols["px"])
     B = len(cols["video"])
@@ -194,7 +221,16 @@ def load_fit_inputs(
         init_obj_R=st("init_obj_R"),
         init_obj_t=st("init_obj_t"),
         crops=np.stack(cols["crops"]) if cols["crops"] else None,
+        skipped=skipped,
     )
+
+
+def skipped_counts(skipped: Sequence[dict]) -> dict[str, int]:
+    """``{reason: frames}`` of a list of skipped frames (``FitInputs.skipped``)."""
+    out: dict[str, int] = {}
+    for s in skipped:
+        out[s["reason"]] = out.get(s["reason"], 0) + 1
+    return dict(sorted(out.items()))
 
 
 def add_truth(inp: FitInputs, category: str, truth_path, layout: bool = False, archetype: bool = False) -> FitInputs:
@@ -318,12 +354,14 @@ def category_fit(
             "settings": {**settings, "max_correspondences": n_corr},
             "flow": str(flow_path) if flow is not None else None,
             "seconds_per_frame": res.seconds / len(inp),
+            "skipped": list(inp.skipped),
         },
     )
     summary = {
         "frames": len(inp),
         "seconds": res.seconds,
         "seconds_per_frame": res.seconds / len(inp),
+        "frames_skipped": len(inp.skipped),
         **{f"loss_{k}": float(np.mean(v)) for k, v in res.losses.items()},
         "contact_body_mean": float(res.contact_candidates[:, 0].mean()),
         "contact_object_mean": float(res.contact_candidates[:, 1].mean()),

@@ -94,7 +94,7 @@ def category_metrics(
     Returns:
         the record (also written to ``out_json``).
     """
-    from hoi.fit.stage import read_fit_table
+    from hoi.fit.stage import read_fit_table, skipped_counts
     from hoi.metrics.evaluate import TRUTH_COLUMNS, evaluate_fit
     from hoi.metrics.summary import SETTING_KEYS
     from hoi.objects import load_template
@@ -130,6 +130,7 @@ def category_metrics(
         "metrics": summary["metrics"],
         "init_metrics": init["init_metrics"] if init is not None else summary["init_metrics"],
         "fit_seconds_per_frame": meta.get("seconds_per_frame"),
+        "frames_skipped": skipped_counts(meta.get("skipped", [])),  # {reason: frames}, not fitted nor scored
     }
     write_json(out_json, record)
     with atomic_path(out_csv) as tmp:
@@ -156,7 +157,7 @@ def init_metrics(
     of a category's test frames once, from the fit's own inputs (no fit is read): ``metrics/init/{category}.json``
     with ``category, frames, init_metrics``."""
     from hoi.fit.optimize import initial_estimate
-    from hoi.fit.stage import load_fit_inputs
+    from hoi.fit.stage import load_fit_inputs, skipped_counts
     from hoi.metrics.evaluate import TRUTH_COLUMNS, evaluate_fit
     from hoi.objects import load_template
 
@@ -175,7 +176,12 @@ def init_metrics(
     _, summary = evaluate_fit(
         table_frame(fit), table_frame(truth), body, template, seed=seed, n_samples=n_samples, estimates=("init",)
     )
-    record = {"category": category, "frames": summary["frames"], "init_metrics": summary["init_metrics"]}
+    record = {
+        "category": category,
+        "frames": summary["frames"],
+        "init_metrics": summary["init_metrics"],
+        "frames_skipped": skipped_counts(inp.skipped),
+    }
     write_json(out_json, record)
     log.info("%s/init: %s", category, {k: round(v, 2) for k, v in record["init_metrics"].items()})
     return record
