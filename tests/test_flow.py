@@ -857,3 +857,63 @@ def test_bad_supervision_and_variant_names_fail_clearly(tmp_path):
     )
     assert bad.returncode != 0 and "No rule to produce" in bad.stdout + bad.stderr
     assert not (tmp_path / "results").exists()
+
+
+# ------------------------------------------------------------------------------------------------ faults
+_KILLABLE_TRAINING = """
+import sys, time
+import numpy as np, torch
+from hoi.flow import FlowConfig, FlowData, TrainConfig, train_flow
+
+rng = np.random.default_rng(0)
+x = (rng.normal(size=(96, 4, 3)) * [0.3, 0.2, 1.0]).astype(np.float32)
+nb = np.stack([rng.permutation(96)[:3] for _ in range(96)])
+train = FlowData(x[:80], neighbours=nb[:80] % 80, distances=np.full((80, 3), 0.01, np.float32))
+val = FlowData(x[80:], neighbours=np.zeros((16, 0), np.int64), distances=np.zeros((16, 0), np.float32))
+cfg = FlowConfig(dim=12, condition="none", depth=2, width=16)
+tc = TrainConfig(batch_size=8, max_steps=60, epochs=1000, log_every=2, checkpoint_every=4, patience=None,
+                 neighbours_per_anchor=2, noise=0.01, val_noise=0.001)
+pause = float(sys.argv[3])
+res = train_flow(train, val, cfg, tc, checkpoint_path=sys.argv[1], num_threads=1,
+                 callback=lambda step, m: time.sleep(pause))
+torch.save(res.model.state_dict(), sys.argv[2])
+print("resumed_from", res.resumed_from, "steps", res.steps, flush=True)
+"""
+
+
+def test_kill_9_of_a_flow_job_midway_resumes_to_the_same_weights_bit_for_bit(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    script = tmp_path / "train.py"
+    script.write_text(_KILLABLE_TRAINING)
+    run = lambda ckpt, out, pause: [sys.executable, str(script), str(ckpt), str(out), str(pause)]  # noqa: E731
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    proc = subprocess.Popen(
+        run(tmp_path / "a.ckpt", tmp_path / "a.pt", 0.5), env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE
+    )
+    t0 = time.time()
+    while not (tmp_path / "a.ckpt").exists() and time.time() - t0 < 120 and proc.poll() is None:
+        time.sleep(0.05)
+    time.sleep(1.2)  # a few more steps past the checkpoint: they are lost with the kill
+    assert proc.poll() is None, proc.communicate()[1][-2000:]
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert proc.returncode == -signal.SIGKILL and not (tmp_path / "a.pt").exists()
+    resumed = subprocess.run(
+        run(tmp_path / "a.ckpt", tmp_path / "a.pt", 0), env=env, capture_output=True, text=True, timeout=300
+    )
+    assert resumed.returncode == 0, resumed.stderr[-2000:]
+    start = int(resumed.stdout.split("resumed_from")[1].split()[0])
+    assert 0 < start < 60, resumed.stdout
+    fresh = subprocess.run(
+        run(tmp_path / "b.ckpt", tmp_path / "b.pt", 0), env=env, capture_output=True, text=True, timeout=300
+    )
+    assert fresh.returncode == 0 and "resumed_from None" in fresh.stdout, fresh.stderr[-2000:]
+    a = torch.load(tmp_path / "a.pt", weights_only=True)
+    b = torch.load(tmp_path / "b.pt", weights_only=True)
+    assert a.keys() == b.keys()
+    assert all(torch.equal(a[k], b[k]) for k in a), [k for k in a if not torch.equal(a[k], b[k])]

@@ -112,3 +112,68 @@ def test_recorded_runs_are_imported_once(tmp_path, monkeypatch):
     assert tracking.import_records(uri, tmp_path / "art", tmp_path / "records") == 0
     runs = client.search_runs([client.get_experiment_by_name("hoi").experiment_id])
     assert sorted(r.data.metrics.get("n_frames", 0) for r in runs) == [0, 9.0, 10.0]
+
+
+_WRITE_OR_IMPORT = """
+import sys, time
+from pathlib import Path
+from hoi import tracking
+
+root, role, n = Path(sys.argv[1]), sys.argv[2], int(sys.argv[3])
+uri = f"sqlite:///{root}/mlflow.db"
+if role == "write":  # a job recording n runs, one after another
+    for i in range(n):
+        with tracking.recorded_run(root / "records" / "w" / f"r{i:03d}.json", "hoi", "fit", {"i": i},
+                                   method=f"m{i}") as run:
+            run.log_metrics({"i": float(i)})
+    (root / "written").touch()
+else:  # a workflow importing its own records, then (again and again) the writer's while it writes
+    print(tracking.import_records(uri, root / "art", root / role), flush=True)
+    k = 0
+    while not (root / "written").exists():
+        k += tracking.import_records(uri, root / "art", root / "records")
+    print(k + tracking.import_records(uri, root / "art", root / "records"), flush=True)
+"""
+
+
+def test_two_workflows_and_a_writing_job_share_one_store_without_loss(tmp_path):
+    """Two workflows (two record trees) importing into one SQLite store at once, while a job writes 200 records:
+    every run arrives exactly once, nothing fails with "database is locked" or a schema-migration race."""
+    import subprocess
+    import sys
+
+    import mlflow
+
+    for tree in ("wf1", "wf2"):
+        for i in range(40):
+            with tracking.recorded_run(
+                tmp_path / tree / "frames" / f"v{i:02d}.json",
+                "hoi",
+                "frames",
+                {"v": i},
+                category=tree,
+                extra_tags={"video": f"v{i:02d}"},
+            ) as run:
+                run.log_metrics({"n": float(i)})
+    script = tmp_path / "job.py"
+    script.write_text(_WRITE_OR_IMPORT)
+    procs = [
+        subprocess.Popen(
+            [sys.executable, str(script), str(tmp_path), role, "200"],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for role in ("wf1", "wf2", "write")
+    ]
+    outs = [p.communicate(timeout=600) for p in procs]
+    for p, (out, err) in zip(procs, outs):
+        assert p.returncode == 0, err[-3000:]
+        assert "locked" not in err.lower()
+    own = [int(o.split()[0]) for o, _ in outs[:2]]
+    assert own == [40, 40]
+    assert sum(int(o.split()[1]) for o, _ in outs[:2]) == 200  # the writer's runs, each imported once
+    client = mlflow.MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
+    runs = client.search_runs([client.get_experiment_by_name("hoi").experiment_id], max_results=1000)
+    names = sorted(r.info.run_name for r in runs)
+    assert len(names) == 280 and len(set(names)) == 280

@@ -87,12 +87,35 @@ def _retry(fn, what: str, attempts: int = 8):
             log.debug("retrying %s after %s", what, e)
 
 
+@contextlib.contextmanager
+def store_lock(uri: str) -> Iterator[None]:
+    """An exclusive lock on an SQLite tracking store (``<db>.lock``, ``flock``) for as long as the block runs; a
+    no-op for other stores. Two workflows that create or import into one store at once would otherwise race on
+    MLflow's schema migrations ("duplicate column") and on SQLite's single writer ("database is locked")."""
+    if not uri.startswith("sqlite:///"):
+        yield
+        return
+    import fcntl
+
+    db = Path(uri[len("sqlite:///") :])
+    db.parent.mkdir(parents=True, exist_ok=True)
+    with open(db.with_name(db.name + ".lock"), "a") as f:
+        fcntl.flock(f, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
+
+
 def init_tracking(uri: str, experiment: str, artifact_root: str | os.PathLike) -> str:
     """Create the tracking store and the experiment if missing; return the experiment id."""
+    with store_lock(uri):
+        return _init_tracking(uri, experiment, artifact_root)
+
+
+def _init_tracking(uri: str, experiment: str, artifact_root: str | os.PathLike) -> str:
     import mlflow
 
-    if uri.startswith("sqlite:///"):
-        Path(uri[len("sqlite:///") :]).parent.mkdir(parents=True, exist_ok=True)
     client = mlflow.MlflowClient(uri)
     exp = _retry(lambda: client.get_experiment_by_name(experiment), "get experiment")
     if exp is not None:
@@ -277,6 +300,11 @@ def import_records(uri: str, artifact_root: str | os.PathLike, records_dir: str 
     )  # (a name starting with "." is a record being written)
     if not paths:
         return 0
+    with store_lock(uri):  # one importer at a time per store: no "database is locked", no migration race
+        return _import_paths(uri, artifact_root, paths, mlflow, Metric, Param)
+
+
+def _import_paths(uri, artifact_root, paths, mlflow, Metric, Param) -> int:
     client = mlflow.MlflowClient(uri)
     n = 0
     for path in paths:
@@ -290,7 +318,7 @@ def import_records(uri: str, artifact_root: str | os.PathLike, records_dir: str 
         except (OSError, ValueError) as e:
             log.warning("skipping unreadable tracking record %s: %s", path, e)
             continue
-        exp_id = init_tracking(uri, rec["experiment"], artifact_root)
+        exp_id = _init_tracking(uri, rec["experiment"], artifact_root)  # the caller holds the store's lock
         run = _retry(
             lambda: client.create_run(exp_id, run_name=rec["name"], tags=rec["tags"], start_time=rec["start"]),
             "create run",
