@@ -167,7 +167,7 @@ def test_two_workflows_and_a_writing_job_share_one_store_without_loss(tmp_path):
         for role in ("wf1", "wf2", "write")
     ]
     outs = [p.communicate(timeout=600) for p in procs]
-    for p, (out, err) in zip(procs, outs):
+    for p, (_, err) in zip(procs, outs):
         assert p.returncode == 0, err[-3000:]
         assert "locked" not in err.lower()
     own = [int(o.split()[0]) for o, _ in outs[:2]]
