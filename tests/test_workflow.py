@@ -181,6 +181,71 @@ def test_report_is_self_contained_and_renders_in_a_browser(tiny_run):
         check_report(report, ["a text no report shows"], browser)
 
 
+def test_kill_9_of_the_workflow_mid_dag_reruns_only_the_incomplete_jobs(tiny_run, tmp_path):
+    """kill -9 of the whole workflow (Snakemake and its jobs) after the first flow: the rerun (after
+    ``--unlock``) plans no job that had finished, reruns the killed ones, and ends with the uninterrupted run's
+    tables."""
+    import os
+    import signal
+    import time
+
+    ref, _ = tiny_run
+    tmp = copy_checkout(tmp_path / "checkout")
+    cfg = write_config(tmp / "config.yaml", "results")
+    base = SNAKEMAKE + ["--snakefile", str(tmp / "Snakefile"), "--configfile", str(cfg)]
+    proc = subprocess.Popen(
+        base + ["--workflow-profile", str(tmp / "workflow/profiles/default")],
+        cwd=tmp,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    t0 = time.time()
+    while not list((tmp / "results/flow").glob("*.pt")) and time.time() - t0 < 500 and proc.poll() is None:
+        time.sleep(0.2)
+    assert proc.poll() is None, "the workflow ended before its first flow"
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    done = {p.relative_to(tmp) for p in (tmp / "results/annotations").rglob("*.parquet")}
+    assert done, "the annotations had finished before the kill"
+    subprocess.run(base + ["--unlock"], cwd=tmp, capture_output=True, check=True, timeout=120)
+    plan = subprocess.run(
+        base + ["-n", "--workflow-profile", str(tmp / "workflow/profiles/default")],
+        cwd=tmp,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    jobs = planned_jobs(plan)
+    flowed = [p.name.split(".")[0] for p in (tmp / "results/flow").glob("*.pt")]
+    assert "world" not in jobs and "extract_frames" not in jobs, jobs
+    assert not any(f"annotate_{c}" in jobs for c in flowed), (flowed, jobs)  # finished before the kill: kept
+    assert jobs.get("fit", 0) > 0 and jobs.get("summary") == 1, jobs
+    reasons, rule = set(), None
+    for ln in plan.stdout.splitlines():
+        if ln.startswith(("rule ", "localrule ")):
+            rule = ln.split()[1].rstrip(":")
+        elif "reason:" in ln and rule != "all":  # the target rule itself is always "forced"
+            reasons.add(ln.split("reason:")[1].split(":")[0].strip())
+    # "Forced execution": the killed jobs, which the profile's rerun-incomplete reruns
+    allowed = {
+        "Missing output files",
+        "Incomplete output files",
+        "Input files updated by another job",
+        "Forced execution",
+    }
+    assert reasons <= allowed, reasons  # nothing reruns for another reason, nothing partial is taken as done
+    rerun = subprocess.run(
+        base + ["--workflow-profile", str(tmp / "workflow/profiles/default")],
+        cwd=tmp,
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
+    assert rerun.returncode == 0, rerun.stderr[-3000:]
+    assert (tmp / "results/metrics/summary.csv").read_bytes() == (ref / "results/metrics/summary.csv").read_bytes()
+
+
 def test_tiny_run_tables_and_figures(tiny_run):
     import json
 
