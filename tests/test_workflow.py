@@ -2,58 +2,13 @@
 
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import cv2
 import numpy as np
 import pytest
 import yaml
-
-ROOT = Path(__file__).resolve().parents[1]
-SNAKEMAKE = [str(Path(sys.executable).with_name("snakemake"))]
-
-
-def snakemake(*args, config_file=None, results=None, check=True, cwd=ROOT, env=None):
-    cmd = SNAKEMAKE + ["--cores", "2", "--nolock", "--snakefile", str(Path(cwd) / "Snakefile")]
-    if config_file:
-        cmd += ["--configfile", str(config_file)]
-    if results:
-        cmd += ["--config", f"results={results}"]
-    proc = subprocess.run(cmd + list(args), cwd=cwd, capture_output=True, text=True, timeout=600, env=env)
-    if check and proc.returncode != 0:
-        raise AssertionError(f"snakemake {' '.join(args)} failed:\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}")
-    return proc
-
-
-def planned_jobs(proc) -> dict[str, int]:
-    """Job counts per rule from a dry run's summary table."""
-    counts, in_table = {}, False
-    for line in (proc.stdout + proc.stderr).splitlines():
-        parts = line.split()
-        if parts[:2] == ["job", "count"]:
-            in_table = True
-            continue
-        if in_table:
-            if len(parts) == 2 and parts[1].isdigit():
-                if parts[0] != "total":
-                    counts[parts[0]] = int(parts[1])
-            elif parts and not set(parts[0]) <= {"-"}:
-                break
-    return counts
-
-
-def write_config(path, results, **overrides):
-    cfg = yaml.safe_load((ROOT / "config/test.yaml").read_text())
-    cfg["results"] = str(results)
-    for key, value in overrides.items():
-        node = cfg
-        *head, last = key.split(".")
-        for h in head:
-            node = node.setdefault(h, {})
-        node[last] = value
-    path.write_text(yaml.safe_dump(cfg))
-    return path
+from dag import ROOT, SNAKEMAKE, copy_checkout, planned_jobs, snakemake, write_config
 
 
 def test_bad_config_fails_before_any_job_with_the_schema_message(tmp_path):
@@ -73,26 +28,6 @@ def test_default_dag_lists_every_stage():
     assert all(jobs[f"annotate_{c}"] == 1 for c in ("barbell", "bicycle", "cello", "violin"))  # one per category
     assert jobs["fit"] == 8 * 3 and jobs["metrics"] == 8 * 3 and jobs["summary"] == 1  # isolation, phosa, ours
     assert jobs["init_metrics"] == 8  # the shared initial estimate, scored once per category
-
-
-def copy_checkout(dest: Path) -> Path:
-    """The workflow's files (Snakefile, workflow/, config/, src/) copied to ``dest``: a checkout to run in."""
-    ignore = shutil.ignore_patterns("__pycache__", "*.egg-info", "*.pyc")
-    dest.mkdir(parents=True, exist_ok=True)
-    shutil.copy2(ROOT / "Snakefile", dest / "Snakefile")
-    for d in ("workflow", "config", "src"):
-        shutil.copytree(ROOT / d, dest / d, ignore=ignore)
-    return dest
-
-
-@pytest.fixture(scope="module")
-def tiny_run(tmp_path_factory):
-    """The tiny DAG run to the end in a checkout of its own, with the results root relative to it (``results``),
-    as a user's default run is."""
-    tmp = copy_checkout(tmp_path_factory.mktemp("dag") / "checkout")
-    cfg = write_config(tmp / "config.yaml", "results")
-    snakemake(config_file=cfg, cwd=tmp)
-    return tmp, cfg
 
 
 def test_tiny_run_outputs_tracking_and_nothing_to_redo(tiny_run):
