@@ -7,7 +7,7 @@ CORES  ?= 2
 CONFIG ?= config/config.yaml
 GPU    ?= 0
 
-.PHONY: all venv demo test bench lint lock clean-venv report report-check
+.PHONY: all venv demo test test-slurm bench lint lock clean-venv report report-check
 
 all: demo
 
@@ -51,6 +51,11 @@ report-check: report
 	command -v chromium >/dev/null || (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium)
 	$(BIN)/python -m hoi.viz.report_check $(RESULTS_ROOT)/report.html --expect "Tables" --expect "Qualitative" \
 	    --expect "Mean occlusion" --expect "KNN" --expect "Flows" --expect "hoi: monocular human-object reconstruction"
+
+## test-slurm: the tiny DAG on a real single-node SLURM cluster that tests/slurm/cluster.sh installs (Debian's
+## slurm-wlm, slurmdbd, munge, mariadb-server; as root), starts and stops; compared with a local run.
+test-slurm: $(STAMP)
+	HOI_TEST_SLURM=1 $(BIN)/python -m pytest -q -s tests/slurm
 
 ## bench: print timings against peers measured in the same run.
 bench: $(STAMP)
