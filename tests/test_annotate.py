@@ -52,10 +52,11 @@ def test_detection_checks_name_the_video_and_field():
         )
     }
     det["person_mask"] = det["object_mask"] = [b"", b""]
-    check_detections(det, "v007")
+    assert check_detections(det, "v007") == [None, None]
     det["est_cam_T"] = np.array([[0, 0, 1.0], [np.nan, 0, 1]])
-    with pytest.raises(ValueError, match=r"v007.*'est_cam_T'.*rows \[1\]"):
-        check_detections(det, "v007")
+    det["keypoints"] = np.array([[0, 0, 1.0], [np.inf, 0, 1]])
+    # a frame with non-finite detections is dropped with the first such field as its reason, the video goes on
+    assert check_detections(det, "v007") == [None, "detection field 'keypoints' not finite"]
     del det["keypoints"]
     with pytest.raises(ValueError, match="v007: detections lack the field 'keypoints'"):
         check_detections(det, "v007")

@@ -315,6 +315,40 @@ def test_category_annotate_job_matches_annotating_each_video_alone(tiny_run, tmp
     assert not (tmp_path / "a1.parquet").exists()
 
 
+def test_a_frame_with_nan_detections_is_dropped_from_its_video_with_the_reason(tiny_run, tmp_path, anny_body):
+    from hoi.annotate.pipeline import annotate_video_files
+    from hoi.io import read_table, write_table
+
+    res = tiny_run[0] / "results"
+    world = res / "world/skateboard"
+    det, meta = read_table(world / "detections.parquet", "detections")
+    rows = [i for i, v in enumerate(det["video"]) if v == "v004"]
+    ann, _ = read_table(res / "annotations/skateboard/v004.parquet", "annotations")
+    kept_before = [int(f) for f, k in zip(ann["frame_id"], ann["kept"]) if k]
+    assert len(kept_before) >= 2
+    bad_frame = kept_before[0]
+    bad_row = next(i for i in rows if int(det["frame_id"][i]) == bad_frame)
+    det["est_cam_T"] = np.array(det["est_cam_T"], dtype=np.float64)
+    det["est_cam_T"][bad_row, 0] = np.nan
+    write_table(tmp_path / "det.parquet", det, "detections", 1, meta)
+    settings = yaml.safe_load((ROOT / "config/config.yaml").read_text())["annotate"]["defaults"]
+    split = yaml.safe_load((world / "split.json").read_text())["v004"]
+    annotate_video_files(
+        "skateboard",
+        "v004",
+        res / "frames/skateboard/v004.parquet",
+        tmp_path / "det.parquet",
+        split,
+        tmp_path / "ann.parquet",
+        settings,
+        anny_body,
+    )
+    out, _ = read_table(tmp_path / "ann.parquet", "annotations")
+    by_frame = {int(f): (bool(k), r) for f, k, r in zip(out["frame_id"], out["kept"], out["drop_reason"])}
+    assert by_frame[bad_frame] == (False, "detection field 'est_cam_T' not finite")
+    assert [f for f, (k, _) in by_frame.items() if k] == kept_before[1:]  # every other frame still annotated
+
+
 def test_annotation_passes_every_configured_setting_to_the_solvers(tiny_run, anny_body, monkeypatch):
     """The body refit and the object pose solver get every annotate setting from the config, none from their own
     keyword defaults."""

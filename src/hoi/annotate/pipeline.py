@@ -55,27 +55,51 @@ def rescale_camera(cam_T: np.ndarray, focal_from: np.ndarray, princpt: np.ndarra
     return np.concatenate([(uv - K_to[2:]) / K_to[:2] * z, z], 1)
 
 
-def check_detections(det: dict, video: str) -> None:
-    """Every needed field present and finite where it must be; the message names the video and the field."""
+def check_detections(det: dict, video: str) -> list[str | None]:
+    """Every needed field present (else ValueError naming the video and the field); per frame, the reason it cannot
+    be annotated (the first field holding NaN or infinite values), or None.
+
+    A frame with non-finite detections is dropped from the annotation with that reason (one bad frame does not
+    sink its video); a missing field is a broken table and fails the video.
+    """
     for f in DETECTION_FIELDS:
         if f not in det:
             raise ValueError(f"{video}: detections lack the field {f!r}")
-    for f in (
-        "keypoints",
-        "keypoint_conf",
-        "est_betas",
-        "est_body_pose",
-        "est_cam_R",
-        "est_cam_T",
-        "est_focal",
-        "est_princpt",
-        "est_obj_R",
-        "est_obj_t",
-    ):
+    n = len(np.asarray(det["keypoints"]))
+    bad: list[str | None] = [None] * n
+    for f in _FINITE_FIELDS:
         a = np.asarray(det[f], dtype=np.float64)
-        if not np.isfinite(a).all():
-            bad = np.unique(np.nonzero(~np.isfinite(a.reshape(len(a), -1)))[0])
-            raise ValueError(f"{video}: detection field {f!r} holds NaN or infinite values (rows {bad[:5].tolist()})")
+        rows = np.flatnonzero(~np.isfinite(a.reshape(len(a), -1)).all(1))
+        for r in rows:
+            bad[int(r)] = bad[int(r)] or f"detection field {f!r} not finite"
+    return bad
+
+
+#: the detection fields that must be finite on a frame that is annotated (:func:`check_detections`)
+_FINITE_FIELDS = (
+    "keypoints",
+    "keypoint_conf",
+    "est_betas",
+    "est_body_pose",
+    "est_cam_R",
+    "est_cam_T",
+    "est_focal",
+    "est_princpt",
+    "est_obj_R",
+    "est_obj_t",
+)
+
+
+def _finite_rows(values, bad) -> np.ndarray:
+    """The field with the dropped frames' rows replaced by a finite stand-in (their first good row, or zeros):
+    those frames are not annotated, and no NaN reaches a batched computation."""
+    a = np.array(values, dtype=np.float64)
+    good = [i for i, b in enumerate(bad) if b is None]
+    fill = a[good[0]] if good else np.zeros(a.shape[1:])
+    for i, b in enumerate(bad):
+        if b is not None:
+            a[i] = fill
+    return a
 
 
 def annotate_video(
@@ -93,11 +117,17 @@ def annotate_video(
     from hoi.annotate.object_pose import solve_object_poses
 
     t0 = time.perf_counter()
-    check_detections(det, video)
+    bad = check_detections(det, video)
+    if any(bad):
+        log.warning("%s: %d frames with non-finite detections are dropped", video, sum(b is not None for b in bad))
+        det = {k: _finite_rows(v, bad) if k in _FINITE_FIELDS else v for k, v in det.items()}
     n = len(frames["frame_id"])
     W, H = int(frames["width"][0]), int(frames["height"][0])
     K = annotation_intrinsics(W, H, settings["fov_deg"])
     kept, reasons, iou = interaction_filter(det["person_box"], det["object_box"], settings["iou_threshold"])
+    for i, why in enumerate(bad):
+        if why is not None:
+            kept[i], reasons[i] = False, why
     clicks = np.asarray(det["object_clicks"], dtype=np.float64)
     n_clicks = np.isfinite(clicks[:, :, 0]).sum(1)
     for i in range(n):
