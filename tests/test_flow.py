@@ -917,3 +917,83 @@ def test_kill_9_of_a_flow_job_midway_resumes_to_the_same_weights_bit_for_bit(tmp
     b = torch.load(tmp_path / "b.pt", weights_only=True)
     assert a.keys() == b.keys()
     assert all(torch.equal(a[k], b[k]) for k in a), [k for k in a if not torch.equal(a[k], b[k])]
+
+
+# ------------------------------------------------------------------------------------------------ the oracles
+def test_archetype_labels_and_encoder():
+    from hoi.flow.encoders import ArchetypeEncoder
+    from hoi.flow.supervision import archetype_labels, n_archetypes
+    from hoi.synth import load_archetypes
+
+    names = [a.name for a in load_archetypes("basketball")]
+    assert n_archetypes("basketball") == len(names) >= 2
+    got = archetype_labels("basketball", [names[0], names[1], names[0]], [False, True, True])
+    assert got.tolist() == [0, 3, 1]  # 2 a + mirrored, a in the file's order
+    with pytest.raises(ValueError, match=r"basketball: archetypes \['dunk-from-mars'\] are not among"):
+        archetype_labels("basketball", ["dunk-from-mars"], [False])
+    enc = ArchetypeEncoder(4, 8)
+    assert enc(torch.tensor([0, 3, 1])).shape == (3, 8)
+    with pytest.raises(ValueError, match="integers"):
+        enc(torch.tensor([0.0, 1.0]))
+    with pytest.raises(ValueError, match=r"in \[0, 4\)"):
+        enc(torch.tensor([4]))
+    with pytest.raises(ValueError, match="n_archetypes >= 1"):
+        FlowConfig(dim=12, condition="archetype")
+    model = perturbed(HOIFlow(small_config(condition="archetype", n_archetypes=2)).double(), scale=0.3).eval()
+    x = torch.randn(1, 12, dtype=torch.float64).expand(4, 12)
+    lp = model.log_prob(x, torch.tensor([0, 1, 2, 3])).detach()
+    assert lp.shape == (4,) and len(set(np.round(lp.numpy(), 6))) == 4  # the label conditions the density
+
+
+def test_true_items_and_the_oracle_grouping_and_flow(tmp_path):
+    """``true_items`` are the truth's 2.5D items (closed form here: the tiny world's annotations are exact); the
+    ``oracle`` KNN grouping groups them instead of noisy annotated ones; a flow with both oracles trains."""
+    from hoi.annotate.table import SCHEMA as ANN
+    from hoi.flow.stage import category_flow
+    from hoi.flow.supervision import true_items
+    from hoi.io import read_table, write_table
+    from hoi.knn.stage import category_knn, read_knn
+    from hoi.synth import load_archetypes
+
+    paths, truth = _tiny_world(tmp_path)
+    rows = [read_table(p, ANN)[0] for p in paths]
+    video = np.concatenate([r["video"] for r in rows]).astype(str)
+    fid = np.concatenate([r["frame_id"] for r in rows])
+    exact = np.concatenate([r["x25d"] for r in rows])
+    np.testing.assert_allclose(true_items(truth, video, fid), exact, atol=1e-6)
+    # the world's archetype names, and annotations with an error the oracle does not have
+    gt, gmeta = read_table(truth, "world_gt")
+    names = [a.name for a in load_archetypes("basketball")]
+    gt["archetype"] = [names[int(a[1:]) % len(names)] for a in gt["archetype"]]
+    write_table(truth, gt, "world_gt", 1, gmeta)
+    rng = np.random.default_rng(5)
+    for p in paths:
+        cols, meta = read_table(p, ANN)
+        x = np.array(cols["x25d"])
+        x[:, :-1] += rng.normal(0, 0.05, x[:, :-1].shape)
+        write_table(p, {**cols, "x25d": x}, ANN, 1, meta)
+    train = paths[:4]
+    settings = {**TINY_KNN, "flip": False, "permutations": False}
+    category_knn("basketball", train, tmp_path / "knn.parquet", settings, truth_path=truth)
+    category_knn(
+        "basketball", train, tmp_path / "oracle.parquet", {**settings, "annotations": "oracle"}, truth_path=truth
+    )
+    plain, _ = read_knn(tmp_path / "knn.parquet")
+    oracle, meta = read_knn(tmp_path / "oracle.parquet")
+    want = true_items(truth, np.asarray(oracle["video"]).astype(str), oracle["frame_id"])
+    np.testing.assert_allclose(oracle["x25d"], want, atol=1e-6)
+    assert np.abs(plain["x25d"] - want).max() > 0.01 and meta["settings"]["annotations"] == "oracle"
+    run = lambda knn, s: category_flow(
+        "basketball",
+        tmp_path / knn,
+        train,
+        tmp_path,
+        tmp_path / "f.pt",  # noqa: E731
+        tmp_path / "c.png",
+        {**TINY_FLOW, "validation_videos": 1, **s},
+        truth_path=truth,
+    )
+    out = run("oracle.parquet", {"annotations": "oracle", "condition": "archetype"})
+    assert out["steps"] > 0 and load_flow(tmp_path / "f.pt").config.n_archetypes == len(names)
+    with pytest.raises(ValueError, match="needs the KNN table built on the true items"):
+        run("knn.parquet", {"annotations": "oracle"})
