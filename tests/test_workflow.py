@@ -30,6 +30,21 @@ def test_default_dag_lists_every_stage():
     assert jobs["init_metrics"] == 8  # the shared initial estimate, scored once per category
 
 
+def test_heavy_rules_declare_resources_a_profile_can_raise():
+    """Every heavy job carries its memory and runtime, and a profile's set-resources reaches the flow's GPU
+    request (what a cluster profile places jobs by)."""
+    proc = snakemake("-n", "--set-resources", "flow:gpu=1", results="/tmp/hoi-never-written")
+    res, rule = {}, None
+    for ln in proc.stdout.splitlines():
+        if ln.startswith(("rule ", "localrule ")):
+            rule = ln.split()[1].rstrip(":")
+        elif ln.strip().startswith("resources:") and rule:
+            res.setdefault(rule, ln.strip())
+    for heavy in ("world", "annotate_cello", "knn", "flow", "fit", "metrics", "mean_occlusion"):
+        assert "mem_mb=" in res[heavy] and "runtime=" in res[heavy], (heavy, res.get(heavy))
+    assert "gpu=1" in res["flow"] and "gpu=0" in res["fit"], (res["flow"], res["fit"])
+
+
 def test_tiny_run_outputs_tracking_and_nothing_to_redo(tiny_run):
     import mlflow
 
