@@ -38,7 +38,7 @@ from hoi.knn import brute_force_knn, nn_descent, synthetic_items
 
 @numba.njit(fastmath=True)
 def ray_metric(x, y):
-    """DESIGN.md ray distance on flattened ``(n + 1) * 3`` vectors (pynndescent custom metric)."""
+    """docs/conventions.md ray distance on flattened ``(n + 1) * 3`` vectors (pynndescent custom metric)."""
     n = x.shape[0] // 3 - 1
     o = 3 * n
     tx = x[o] - y[o]

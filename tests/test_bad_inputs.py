@@ -89,7 +89,7 @@ def test_a_bad_config_names_the_key(override, message):
 
 
 def test_a_video_listed_twice_names_the_manifest_line(tmp_path):
-    from hoi.synth.split import read_manifest
+    from hoi.tables.manifest import read_manifest
 
     m = tmp_path / "manifest.csv"
     m.write_text("category,video,path,split\ncello,a,a.mp4,train\ncello,b,b.mp4,test\ncello,a,c.mp4,train\n")
@@ -98,7 +98,7 @@ def test_a_video_listed_twice_names_the_manifest_line(tmp_path):
 
 
 def test_a_pickle_with_a_disallowed_class_is_refused_naming_the_file_and_the_class(tmp_path):
-    from hoi.data.safe_pickle import UnsafePickleError, safe_load_pickle
+    from hoi.io.safe_pickle import UnsafePickleError, safe_load_pickle
 
     p = tmp_path / "model.pkl"
     p.write_bytes(pickle.dumps({"v": subprocess.Popen}))  # a class no model file holds
@@ -117,7 +117,7 @@ def test_a_corrupt_category_fails_alone_and_keep_going_finishes_the_others(tiny_
     src, _ = tiny_run
     run = tmp_path / "run"
     shutil.copytree(src, run, symlinks=True)
-    det = run / "results/world/skateboard/detections.parquet"
+    det = run / "results/world/skateboard/train.detections.parquet"
     data = det.read_bytes()
     det.write_bytes(data[: len(data) // 3])
     for p in (run / "results/metrics/isolation").glob("basketball.*"):
@@ -131,6 +131,6 @@ def test_a_corrupt_category_fails_alone_and_keep_going_finishes_the_others(tiny_
     rec = json.loads((run / "results/metrics/isolation/basketball.json").read_text())
     assert rec["category"] == "basketball" and rec["frames"] > 0
     logs = "\n".join(p.read_text() for p in (run / "results/logs").rglob("*skateboard*.log") if p.is_file())
-    assert str(det) in logs or "world/skateboard/detections.parquet" in logs + out
+    assert str(det) in logs or "world/skateboard/train.detections.parquet" in logs + out
     assert "not a readable Parquet file" in logs + out
     assert (run / "results/metrics/summary.md").read_bytes() == (src / "results/metrics/summary.md").read_bytes()

@@ -8,7 +8,7 @@ import trimesh
 from scipy.spatial.transform import Rotation
 
 from hoi.body import SMPL_JOINT_NAMES, SMPL_PARENTS, build_body_model
-from hoi.data import UnsafePickleError
+from hoi.io.safe_pickle import UnsafePickleError
 
 J = {n: i for i, n in enumerate(SMPL_JOINT_NAMES)}
 

@@ -578,9 +578,9 @@ def test_3d_virtual_views_pass_through_the_true_points_and_follow_relabellings()
 
 def _tiny_world(tmp_path, n_videos=6, frames=4, seed=0, truth_name="gt.parquet", unique_archetypes=False):
     """Annotation tables of basketball videos from 2 true layouts, each video one camera, and the world's truth."""
-    from hoi.annotate.table import SCHEMA, VERSION
     from hoi.geometry import look_at
     from hoi.io import write_table
+    from hoi.tables.annotations import SCHEMA, VERSION
 
     rng = np.random.default_rng(seed)
     layouts = [rng.normal(0, 0.4, (23, 3)) for _ in range(2)]
@@ -609,8 +609,8 @@ def _tiny_world(tmp_path, n_videos=6, frames=4, seed=0, truth_name="gt.parquet",
         truth["cam_R"].append(np.repeat(R[None], frames, 0))
         truth["cam_T"].append(np.repeat((-R @ eye)[None], frames, 0))
     truth = {k: (np.concatenate(v) if isinstance(v[0], np.ndarray) else v) for k, v in truth.items()}
-    write_table(tmp_path / truth_name, truth, "world_gt", 1, {"category": "basketball"})
-    return paths, tmp_path / truth_name
+    write_table(tmp_path / truth_name, truth, "truth", 1, {"category": "basketball", "archetypes": ["a0", "a1"]})
+    return paths, {f"v{v}": tmp_path / truth_name for v in range(n_videos)}  # one truth table shared by the videos
 
 
 TINY_KNN = {
@@ -654,12 +654,12 @@ def test_3d_and_2d_gt_supervision_train_from_their_sources(tmp_path):
     paths, truth = _tiny_world(tmp_path)
     train = paths[:4]  # the rest are the test videos, which the flow never reads
     category_knn("basketball", train, tmp_path / "knn.parquet", dict(TINY_KNN))
-    category_knn("basketball", train, tmp_path / "knn_gt.parquet", {**TINY_KNN, "mode": "gt"}, truth_path=truth)
+    category_knn("basketball", train, tmp_path / "knn_gt.parquet", {**TINY_KNN, "mode": "gt"}, truth=truth)
     run = lambda knn, out, **kw: category_flow(
         "basketball",
         tmp_path / knn,
         train,
-        tmp_path,  # noqa: E731
+        {},  # noqa: E731 (no frames: the flow is not image-conditioned)
         tmp_path / f"{out}.pt",
         tmp_path / f"{out}.png",
         {**TINY_FLOW, **kw.pop("settings", {})},
@@ -686,7 +686,7 @@ def test_3d_and_2d_gt_supervision_train_from_their_sources(tmp_path):
         run("knn_gt.parquet", "bad", settings={"supervision": "2d-knn"})
     # a world where no archetype is seen in two train videos: no gt neighbour at all, the anchors alone train
     _, lonely = _tiny_world(tmp_path, truth_name="lonely.parquet", unique_archetypes=True)
-    category_knn("basketball", train, tmp_path / "knn_lonely.parquet", {**TINY_KNN, "mode": "gt"}, truth_path=lonely)
+    category_knn("basketball", train, tmp_path / "knn_lonely.parquet", {**TINY_KNN, "mode": "gt"}, truth=lonely)
     assert (read_knn(tmp_path / "knn_lonely.parquet")[0]["neighbours"] < 0).all()
     s = run("knn_lonely.parquet", "lonely", settings={"supervision": "2d-gt"})
     assert s["steps"] == 6 and s["neighbours_valid_fraction"] == 0.0
@@ -699,7 +699,7 @@ def test_3d_and_2d_gt_supervision_train_from_their_sources(tmp_path):
     true = {(f"v{v}", f): None for v in range(4) for f in range(4)}
     from hoi.io import read_table
 
-    gt, _ = read_table(truth, "world_gt")
+    gt, _ = read_table(truth["v0"], "truth")
     for i, (v, f, kind) in enumerate(zip(table["video"], table["frame_id"], table["kind"])):
         row = [j for j in range(len(gt["video"])) if gt["video"][j] == v and gt["frame_id"][j] == f][0]
         X = np.concatenate([gt["joints_3d"][row], gt["obj_kps_3d"][row]])
@@ -711,9 +711,9 @@ def test_3d_and_2d_gt_supervision_train_from_their_sources(tmp_path):
         assert (np.einsum("vnk,vnk->vn", to_point, views[:, :-1]) > 0).all()
         true[(v, int(f))] = True
     assert all(true.values())
-    s3 = run("knn.parquet", "3d", settings={"supervision": "3d"}, truth_path=truth)
+    s3 = run("knn.parquet", "3d", settings={"supervision": "3d"}, truth=truth)
     assert s3["steps"] == 6 and s3["virtual_views"] == 5 and flow_metadata(tmp_path / "3d.pt")["supervision"] == "3d"
-    with pytest.raises(FileNotFoundError, match="ground truth"):
+    with pytest.raises(FileNotFoundError, match="truth tables"):
         run("knn.parquet", "bad", settings={"supervision": "3d"})
 
 
@@ -732,7 +732,7 @@ def test_the_flow_validates_on_held_out_train_videos_and_never_reads_a_test_vide
         "basketball",
         tmp_path / "knn.parquet",
         train,
-        tmp_path,
+        {},
         tmp_path / "f.pt",
         tmp_path / "c.png",
         {**TINY_FLOW, "validation_videos": 1},
@@ -760,7 +760,7 @@ def test_the_flow_validates_on_held_out_train_videos_and_never_reads_a_test_vide
         "basketball",
         tmp_path / "knn.parquet",
         train,
-        tmp_path,
+        {},
         tmp_path / "g.pt",
         tmp_path / "g.png",
         {**TINY_FLOW, "validation_videos": 0},
@@ -777,7 +777,7 @@ def test_bad_supervision_and_variant_names_fail_clearly(tmp_path):
 
     from hoi.config import ConfigError, load_config_file, validate_config
     from hoi.flow.stage import category_flow
-    from hoi.flow.supervision import check_supervision, supervision_inputs, variant_settings
+    from hoi.flow.supervision import check_supervision, supervision_needs, variant_settings
 
     root = Path(__file__).resolve().parents[1]
     schema = root / "workflow/schemas/config.schema.yaml"
@@ -788,7 +788,7 @@ def test_bad_supervision_and_variant_names_fail_clearly(tmp_path):
             "basketball",
             tmp_path / "knn.parquet",
             [],
-            tmp_path,
+            {},
             tmp_path / "f.pt",
             tmp_path / "c.png",
             {**TINY_FLOW, "supervision": "4d"},
@@ -798,14 +798,22 @@ def test_bad_supervision_and_variant_names_fail_clearly(tmp_path):
             "basketball",
             tmp_path / "knn.parquet",
             [],
-            tmp_path,
+            {},
             tmp_path / "f.pt",
             tmp_path / "c.png",
             {**TINY_FLOW, "widht": 3},
         )
-    with pytest.raises(ValueError, match="needs the synthetic world"):
-        supervision_inputs({"supervision": "3d"}, "cello", "wildhoi")
-    assert supervision_inputs({"supervision": "2d-gt"}, "cello", "synthetic") == {"knn": "knn/gt/cello.parquet"}
+    assert supervision_needs({"supervision": "3d"}) == {"knn": None, "truth": ["supervision '3d'"]}
+    assert supervision_needs({"supervision": "2d-gt"}) == {"knn": "gt", "truth": ["supervision '2d-gt'"]}
+    assert supervision_needs({"supervision": "2d-knn", "annotations": "oracle", "condition": "archetype"}) == {
+        "knn": "oracle",
+        "truth": ["annotations 'oracle'", "condition 'archetype'"],
+    }
+    assert supervision_needs({"supervision": "2d-knn"}) == {"knn": None, "truth": []}
+    with pytest.raises(ValueError, match="is not built"):
+        supervision_needs({"supervision": "2d-gt", "annotations": "oracle"})
+    with pytest.raises(ValueError, match="unknown flow annotations"):
+        supervision_needs({"supervision": "2d-knn", "annotations": "guessed"})
 
     raw = yaml.safe_load((root / "config/config.yaml").read_text())
     cfg = load_config_file(root / "config/config.yaml", schema)
@@ -922,15 +930,13 @@ def test_kill_9_of_a_flow_job_midway_resumes_to_the_same_weights_bit_for_bit(tmp
 # ------------------------------------------------------------------------------------------------ the oracles
 def test_archetype_labels_and_encoder():
     from hoi.flow.encoders import ArchetypeEncoder
-    from hoi.flow.supervision import archetype_labels, n_archetypes
-    from hoi.synth import load_archetypes
+    from hoi.flow.supervision import archetype_labels
 
-    names = [a.name for a in load_archetypes("basketball")]
-    assert n_archetypes("basketball") == len(names) >= 2
-    got = archetype_labels("basketball", [names[0], names[1], names[0]], [False, True, True])
-    assert got.tolist() == [0, 3, 1]  # 2 a + mirrored, a in the file's order
-    with pytest.raises(ValueError, match=r"basketball: archetypes \['dunk-from-mars'\] are not among"):
-        archetype_labels("basketball", ["dunk-from-mars"], [False])
+    names = ["spin", "dribble", "shot"]
+    got = archetype_labels(names, [names[0], names[1], names[0]], [False, True, True])
+    assert got.tolist() == [0, 3, 1]  # 2 a + mirrored, a in the vocabulary's order
+    with pytest.raises(ValueError, match=r"archetypes \['dunk-from-mars'\] are not among"):
+        archetype_labels(names, ["dunk-from-mars"], [False])
     enc = ArchetypeEncoder(4, 8)
     assert enc(torch.tensor([0, 3, 1])).shape == (3, 8)
     with pytest.raises(ValueError, match="integers"):
@@ -948,12 +954,12 @@ def test_archetype_labels_and_encoder():
 def test_true_items_and_the_oracle_grouping_and_flow(tmp_path):
     """``true_items`` are the truth's 2.5D items (closed form here: the tiny world's annotations are exact); the
     ``oracle`` KNN grouping groups them instead of noisy annotated ones; a flow with both oracles trains."""
-    from hoi.annotate.table import SCHEMA as ANN
     from hoi.flow.stage import category_flow
     from hoi.flow.supervision import true_items
     from hoi.io import read_table, write_table
     from hoi.knn.stage import category_knn, read_knn
     from hoi.synth import load_archetypes
+    from hoi.tables.annotations import SCHEMA as ANN
 
     paths, truth = _tiny_world(tmp_path)
     rows = [read_table(p, ANN)[0] for p in paths]
@@ -961,11 +967,11 @@ def test_true_items_and_the_oracle_grouping_and_flow(tmp_path):
     fid = np.concatenate([r["frame_id"] for r in rows])
     exact = np.concatenate([r["x25d"] for r in rows])
     np.testing.assert_allclose(true_items(truth, video, fid), exact, atol=1e-6)
-    # the world's archetype names, and annotations with an error the oracle does not have
-    gt, gmeta = read_table(truth, "world_gt")
+    # the world's archetype names (the truth's vocabulary), and annotations with an error the oracle does not have
+    gt, gmeta = read_table(truth["v0"], "truth")
     names = [a.name for a in load_archetypes("basketball")]
     gt["archetype"] = [names[int(a[1:]) % len(names)] for a in gt["archetype"]]
-    write_table(truth, gt, "world_gt", 1, gmeta)
+    write_table(truth["v0"], gt, "truth", 1, {**gmeta, "archetypes": names})
     rng = np.random.default_rng(5)
     for p in paths:
         cols, meta = read_table(p, ANN)
@@ -974,10 +980,8 @@ def test_true_items_and_the_oracle_grouping_and_flow(tmp_path):
         write_table(p, {**cols, "x25d": x}, ANN, 1, meta)
     train = paths[:4]
     settings = {**TINY_KNN, "flip": False, "permutations": False}
-    category_knn("basketball", train, tmp_path / "knn.parquet", settings, truth_path=truth)
-    category_knn(
-        "basketball", train, tmp_path / "oracle.parquet", {**settings, "annotations": "oracle"}, truth_path=truth
-    )
+    category_knn("basketball", train, tmp_path / "knn.parquet", settings, truth=truth)
+    category_knn("basketball", train, tmp_path / "oracle.parquet", {**settings, "annotations": "oracle"}, truth=truth)
     plain, _ = read_knn(tmp_path / "knn.parquet")
     oracle, meta = read_knn(tmp_path / "oracle.parquet")
     want = true_items(truth, np.asarray(oracle["video"]).astype(str), oracle["frame_id"])
@@ -987,11 +991,11 @@ def test_true_items_and_the_oracle_grouping_and_flow(tmp_path):
         "basketball",
         tmp_path / knn,
         train,
-        tmp_path,
+        {},
         tmp_path / "f.pt",  # noqa: E731
         tmp_path / "c.png",
         {**TINY_FLOW, "validation_videos": 1, **s},
-        truth_path=truth,
+        truth=truth,
     )
     out = run("oracle.parquet", {"annotations": "oracle", "condition": "archetype"})
     assert out["steps"] > 0 and load_flow(tmp_path / "f.pt").config.n_archetypes == len(names)

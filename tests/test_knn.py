@@ -31,7 +31,7 @@ from hoi.objects import load_template
 
 
 def _naive_distance(a, b, eps=1e-6):
-    """DESIGN.md formula, one pair at a time in plain Python."""
+    """docs/conventions.md formula, one pair at a time in plain Python."""
     n = a.shape[0] - 1
     t, t2 = a[n], b[n]
     total = 0.0

@@ -8,7 +8,7 @@ import pytest
 import trimesh
 from scipy.spatial.transform import Rotation
 
-from hoi.io import SchemaError, pack_mask
+from hoi.io import SchemaError
 from hoi.occlusion import (
     FrameOcclusion,
     MeanOcclusion,
@@ -28,6 +28,7 @@ from hoi.occlusion import (
 )
 from hoi.occlusion.figure import heat_colours
 from hoi.render import rasterize
+from hoi.tables import pack_mask
 
 TOL = 0.01
 W = H = 128

@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 import torch
 
-from hoi.annotate.table import SCHEMA, VERSION
 from hoi.geometry import points_to_25d
 from hoi.io import write_table
 from hoi.knn.stage import category_knn, read_knn
+from hoi.tables.annotations import SCHEMA, VERSION
 
 KNN = {
     "k": 4,
@@ -80,7 +80,7 @@ def test_knn_stage_errors_are_clear(tmp_path):
     )
     with pytest.raises(ValueError, match="no kept train frames"):
         category_knn("basketball", [empty], tmp_path / "k.parquet", dict(KNN))
-    with pytest.raises(ValueError, match="needs the synthetic world's ground truth"):
+    with pytest.raises(ValueError, match="needs the train videos' truth tables"):
         category_knn("basketball", _annotations(tmp_path), tmp_path / "k.parquet", {**KNN, "mode": "gt"})
 
 
@@ -105,7 +105,7 @@ def test_flow_stage_fails_clearly_without_knn_or_with_too_few_items(tmp_path):
     paths = _annotations(tmp_path, n_videos=2, frames=1)
     with pytest.raises(FileNotFoundError, match="run the knn stage first"):
         category_flow(
-            "basketball", tmp_path / "missing.parquet", paths, tmp_path, tmp_path / "f.pt", tmp_path / "c.png", settings
+            "basketball", tmp_path / "missing.parquet", paths, {}, tmp_path / "f.pt", tmp_path / "c.png", settings
         )
     category_knn("basketball", paths, tmp_path / "knn.parquet", {**KNN, "k": 1})
     with pytest.raises(ValueError, match="too few to train a flow"):
@@ -113,7 +113,7 @@ def test_flow_stage_fails_clearly_without_knn_or_with_too_few_items(tmp_path):
             "basketball",
             tmp_path / "knn.parquet",
             paths,
-            tmp_path,
+            {},
             tmp_path / "f.pt",
             tmp_path / "c.png",
             {**settings, "batch_size": 8, "validation_videos": 0},
@@ -146,7 +146,7 @@ def test_flow_stage_trains_and_validation_nll_falls(tmp_path):
         "basketball",
         tmp_path / "knn.parquet",
         paths,
-        tmp_path,
+        {},
         tmp_path / "f.pt",
         tmp_path / "c.png",
         {**settings, "validation_videos": 2},

@@ -1,4 +1,5 @@
 import copy
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,9 +11,11 @@ from hoi.objects import load_template
 from hoi.render import rasterize
 from hoi.synth import ArchetypeError, load_archetypes, synthetic_videos
 from hoi.synth.archetypes import parse_archetypes
-from hoi.synth.detectors import decode_correspondence
 from hoi.synth.ik import IDX, forward_kinematics, solve_limbs
-from hoi.synth.world import DET_SCHEMA, GT_SCHEMA, render_category
+from hoi.synth.world import render_category
+from hoi.tables import decode_correspondence, read_manifest
+from hoi.tables.detections import SCHEMA as DET_SCHEMA
+from hoi.tables.truth import SCHEMA as GT_SCHEMA
 
 SCHEMA = "workflow/schemas/config.schema.yaml"
 
@@ -36,11 +39,36 @@ def tiny_world(tmp_path_factory, anny_body, tiny_settings):
         7,
         anny_body,
         out / "videos",
-        out / "gt.parquet",
-        out / "det.parquet",
-        out / "split.json",
+        {"train": out / "gt.parquet", "test": out / "gt_test.parquet"},
+        {"train": out / "det.parquet", "test": out / "det_test.parquet"},
+        out / "manifest.csv",
     )
     return out, summary
+
+
+def _both(out, name, schema):
+    """The world's train and test tables of one kind, as one table (train rows first) and the metadata."""
+    a, meta = read_table(out / f"{name}.parquet", schema)
+    b, _ = read_table(out / f"{name}_test.parquet", schema)
+    both = {k: (np.concatenate([a[k], b[k]]) if isinstance(a[k], np.ndarray) else a[k] + b[k]) for k in a}
+    assert set(a["split"] if "split" in a else ["train"]) == {"train"}
+    return both, meta
+
+
+def test_the_world_writes_the_input_contract(tiny_world, tiny_settings):
+    """The world's manifest lists every video with its split and the tables it wrote, as a user's would."""
+    out, _ = tiny_world
+    m = read_manifest(out / "manifest.csv", ["basketball", "cello"])
+    assert set(m.entries) == {"basketball"}
+    assert m["basketball"] == synthetic_videos(tiny_settings["videos"], 7, "basketball")
+    for v, e in m.entries["basketball"].items():
+        assert Path(e.path) == out / "videos" / f"{v}.mp4" and Path(e.path).is_file()
+        suffix = "" if e.split == "train" else "_test"  # one table per split
+        assert Path(e.detections) == out / f"det{suffix}.parquet" and Path(e.truth) == out / f"gt{suffix}.parquet"
+    row = (out / "manifest.csv").read_text().splitlines()[1].split(",")
+    assert row[2].startswith("videos/") and row[4].startswith("det") and "/" not in row[4] + row[5]  # relative
+    _, meta = _both(out, "gt", GT_SCHEMA)
+    assert meta["archetypes"] and len(set(meta["archetypes"])) == len(meta["archetypes"])
 
 
 def test_split_is_four_to_one_by_video_and_stable():
@@ -61,12 +89,12 @@ def test_world_is_reproducible_from_the_seed(tmp_path, tiny_world, anny_body, ti
         7,
         anny_body,
         again / "videos",
-        again / "gt.parquet",
-        again / "det.parquet",
-        again / "split.json",
+        {"train": again / "gt.parquet", "test": again / "gt_test.parquet"},
+        {"train": again / "det.parquet", "test": again / "det_test.parquet"},
+        again / "manifest.csv",
     )
-    a, _ = read_table(out / "gt.parquet", GT_SCHEMA)
-    b, _ = read_table(again / "gt.parquet", GT_SCHEMA)
+    a, _ = _both(out, "gt", GT_SCHEMA)
+    b, _ = _both(again, "gt", GT_SCHEMA)
     for k in a:
         assert np.array_equal(np.asarray(a[k]), np.asarray(b[k])), k
     other = tmp_path / "other"
@@ -76,17 +104,17 @@ def test_world_is_reproducible_from_the_seed(tmp_path, tiny_world, anny_body, ti
         8,
         anny_body,
         other / "videos",
-        other / "gt.parquet",
-        other / "det.parquet",
-        other / "split.json",
+        {"train": other / "gt.parquet", "test": other / "gt_test.parquet"},
+        {"train": other / "det.parquet", "test": other / "det_test.parquet"},
+        other / "manifest.csv",
     )
-    c, _ = read_table(other / "gt.parquet", GT_SCHEMA)
+    c, _ = _both(other, "gt", GT_SCHEMA)
     assert not np.array_equal(a["cam_R"], c["cam_R"])
 
 
 def test_ground_truth_keypoints_project_onto_the_rendered_silhouettes(tiny_world, anny_body):
     out, summary = tiny_world
-    gt, meta = read_table(out / "gt.parquet", GT_SCHEMA)
+    gt, meta = _both(out, "gt", GT_SCHEMA)
     tpl = load_template("basketball")
     n = len(gt["frame_id"])
     assert summary["frames"] == n and 0 < summary["interacting_fraction"] < 1  # some frames put the ball aside
@@ -115,8 +143,8 @@ def test_ground_truth_keypoints_project_onto_the_rendered_silhouettes(tiny_world
 
 def test_detections_are_noisy_versions_of_the_truth(tiny_world):
     out, _ = tiny_world
-    gt, _ = read_table(out / "gt.parquet", GT_SCHEMA)
-    det, _ = read_table(out / "det.parquet", DET_SCHEMA)
+    gt, _ = _both(out, "gt", GT_SCHEMA)
+    det, _ = _both(out, "det", DET_SCHEMA)
     err = np.linalg.norm(det["keypoints"] - gt["kps_2d"][:, :22], axis=-1)
     conf = det["keypoint_conf"]
     assert 1.0 < np.median(err[conf > 0.7]) < 8.0

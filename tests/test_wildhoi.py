@@ -14,8 +14,6 @@ import pytest
 import torch
 
 from hoi.annotate.interaction import box_iou
-from hoi.annotate.table import REQUIRED_COLUMNS, SCHEMA, VERSION
-from hoi.data.safe_pickle import UnsafePickleError
 from hoi.data.wildhoi import (
     WildHOILayout,
     convert_wildhoi,
@@ -24,8 +22,11 @@ from hoi.data.wildhoi import (
     wildhoi_videos,
 )
 from hoi.geometry import rays_point_distance
-from hoi.io import read_table, unpack_mask
+from hoi.io import read_table
+from hoi.io.safe_pickle import UnsafePickleError
 from hoi.objects import load_template
+from hoi.tables import unpack_mask
+from hoi.tables.annotations import REQUIRED_COLUMNS, SCHEMA, VERSION
 
 CAT, OBJ = "tennis_racket", "tennis"  # release name differs from ours
 EXTRA_OBJ_KPS = 2  # the release stores more object keypoints than the template's K; the first K are used

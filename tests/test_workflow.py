@@ -10,6 +10,8 @@ import pytest
 import yaml
 from dag import ROOT, SNAKEMAKE, copy_checkout, planned_jobs, snakemake, write_config
 
+from hoi.tables import read_manifest
+
 
 def test_bad_config_fails_before_any_job_with_the_schema_message(tmp_path):
     cfg = write_config(tmp_path / "bad.yaml", tmp_path / "r", **{"world.defaults.fps": -1, "categories": ["sofa"]})
@@ -290,6 +292,18 @@ def _assert_same_tables(a_path, b_path, schema):
             assert x.tolist() == y.tolist(), k
 
 
+def _entry(world, video):
+    """The tiny world's manifest entry of a skateboard video."""
+    return read_manifest(world / "manifest.csv", ["skateboard"]).entry("skateboard", video)
+
+
+def _video_rows(path, video, schema):
+    """One video's rows of a per-frame table that holds several videos."""
+    from hoi.tables import read_videos
+
+    return read_videos({video: path}, schema)[video]
+
+
 def test_category_annotate_job_matches_annotating_each_video_alone(tiny_run, tmp_path, anny_body):
     """The per-category job (detections read once, videos in a loop) writes what the per-video functions write."""
     import torch
@@ -301,7 +315,7 @@ def test_category_annotate_job_matches_annotating_each_video_alone(tiny_run, tmp
     res = tiny_run[0] / "results"
     settings = yaml.safe_load((ROOT / "config/config.yaml").read_text())["annotate"]["defaults"]
     world = res / "world/skateboard"
-    split = yaml.safe_load((world / "split.json").read_text())
+    split = read_manifest(world / "manifest.csv", ["skateboard"])["skateboard"]
     threads = torch.get_num_threads()
     torch.set_num_threads(1)  # as in the job, so that reductions run in the same order
     try:
@@ -309,12 +323,12 @@ def test_category_annotate_job_matches_annotating_each_video_alone(tiny_run, tmp
             "skateboard",
             "v004",
             res / "frames/skateboard/v004.parquet",
-            world / "detections.parquet",
             split["v004"],
             tmp_path / "ann.parquet",
             settings,
             anny_body,
-            truth_path=world / "gt.parquet",
+            _video_rows(_entry(world, "v004").detections, "v004", "detections"),
+            _video_rows(_entry(world, "v004").truth, "v004", "truth"),
         )
         video_occlusion("skateboard", tmp_path / "ann.parquet", tmp_path / "occ.parquet", anny_body)
     finally:
@@ -324,9 +338,13 @@ def test_category_annotate_job_matches_annotating_each_video_alone(tiny_run, tmp
 
     broken = tmp_path / "v001.parquet"
     broken.write_bytes(b"not a parquet file")
-    videos = [VideoFiles("v001", "train", broken, tmp_path / "a1.parquet", tmp_path / "o1.parquet")]
+    videos = [
+        VideoFiles(
+            "v001", "train", broken, _entry(world, "v001").detections, tmp_path / "a1.parquet", tmp_path / "o1.parquet"
+        )
+    ]
     with pytest.raises(RuntimeError, match=r"skateboard/v001 \(.*v001\.parquet\): annotation failed"):
-        annotate_category_files("skateboard", videos, world / "detections.parquet", settings, anny_body)
+        annotate_category_files("skateboard", videos, settings, anny_body)
     assert not (tmp_path / "a1.parquet").exists()
 
 
@@ -336,7 +354,7 @@ def test_a_frame_with_nan_detections_is_dropped_from_its_video_with_the_reason(t
 
     res = tiny_run[0] / "results"
     world = res / "world/skateboard"
-    det, meta = read_table(world / "detections.parquet", "detections")
+    det, meta = read_table(_entry(world, "v004").detections, "detections")
     rows = [i for i, v in enumerate(det["video"]) if v == "v004"]
     ann, _ = read_table(res / "annotations/skateboard/v004.parquet", "annotations")
     kept_before = [int(f) for f, k in zip(ann["frame_id"], ann["kept"]) if k]
@@ -347,16 +365,16 @@ def test_a_frame_with_nan_detections_is_dropped_from_its_video_with_the_reason(t
     det["est_cam_T"][bad_row, 0] = np.nan
     write_table(tmp_path / "det.parquet", det, "detections", 1, meta)
     settings = yaml.safe_load((ROOT / "config/config.yaml").read_text())["annotate"]["defaults"]
-    split = yaml.safe_load((world / "split.json").read_text())["v004"]
+    split = read_manifest(world / "manifest.csv", ["skateboard"])["skateboard"]["v004"]
     annotate_video_files(
         "skateboard",
         "v004",
         res / "frames/skateboard/v004.parquet",
-        tmp_path / "det.parquet",
         split,
         tmp_path / "ann.parquet",
         settings,
         anny_body,
+        _video_rows(tmp_path / "det.parquet", "v004", "detections"),
     )
     out, _ = read_table(tmp_path / "ann.parquet", "annotations")
     by_frame = {int(f): (bool(k), r) for f, k, r in zip(out["frame_id"], out["kept"], out["drop_reason"])}
@@ -398,11 +416,11 @@ def test_annotation_passes_every_configured_setting_to_the_solvers(tiny_run, ann
             "skateboard",
             "v004",
             res / "frames/skateboard/v004.parquet",
-            world / "detections.parquet",
             "test",
             res / "never.parquet",
             settings,
             anny_body,
+            _video_rows(_entry(world, "v004").detections, "v004", "detections"),
         )
     assert {k: seen["body"][k] for k in settings["body"]} == settings["body"]
     assert {k: seen["object"][k] for k in settings["object"]} == settings["object"]
@@ -412,19 +430,20 @@ def test_a_frame_that_cannot_be_fitted_is_skipped_with_its_reason(tiny_run, tmp_
     """One test frame whose object correspondence map covers a single pixel: the category's other frames are
     fitted and scored, the frame is counted as skipped with its reason in the fit table and the metrics records;
     with every frame unusable the job fails, naming the reason."""
-    import json
 
     from hoi.fit import category_fit
     from hoi.fit.stage import read_fit_table
     from hoi.io import read_table, write_table
     from hoi.metrics.stage import category_metrics, init_metrics
-    from hoi.synth.detectors import decode_correspondence, encode_correspondence
+    from hoi.tables import decode_correspondence, encode_correspondence
 
     res = tiny_run[0] / "results"
     world = res / "world/skateboard"
-    split = json.loads((world / "split.json").read_text())
-    test = [res / f"annotations/skateboard/{v}.parquet" for v, sp in sorted(split.items()) if sp == "test"]
-    det, meta = read_table(world / "detections.parquet", "detections")
+    split = read_manifest(world / "manifest.csv", ["skateboard"])["skateboard"]
+    test_videos = [v for v, sp in sorted(split.items()) if sp == "test"]
+    test = [res / f"annotations/skateboard/{v}.parquet" for v in test_videos]
+    on = lambda path: {v: path for v in test_videos}  # noqa: E731 (one table of every test video)
+    det, meta = read_table(world / "test.detections.parquet", "detections")  # the test videos' detections
     has_map = [i for i, c in enumerate(det["correspondence"]) if c]
     bad = has_map[0]
     mask, coords = decode_correspondence(det["correspondence"][bad])
@@ -439,7 +458,14 @@ def test_a_frame_that_cannot_be_fitted_is_skipped_with_its_reason(tiny_run, tmp_
     }
     settings = {**settings, "lambda_prior": 0.0, "lambda_contact": 0.0}  # isolation: no flow, no occlusion map
     summary = category_fit(
-        "skateboard", "isolation", settings, test, tmp_path / "det.parquet", tmp_path / "fit.parquet", anny_body, seed=1
+        "skateboard",
+        "isolation",
+        settings,
+        test,
+        on(tmp_path / "det.parquet"),
+        tmp_path / "fit.parquet",
+        anny_body,
+        seed=1,
     )
     fit, fmeta = read_fit_table(tmp_path / "fit.parquet")
     bad_key = (str(det["video"][bad]), int(det["frame_id"][bad]))
@@ -451,8 +477,8 @@ def test_a_frame_that_cannot_be_fitted_is_skipped_with_its_reason(tiny_run, tmp_
     init = init_metrics(
         "skateboard",
         test,
-        tmp_path / "det.parquet",
-        world / "gt.parquet",
+        on(tmp_path / "det.parquet"),
+        on(world / "test.truth.parquet"),
         tmp_path / "init.json",
         anny_body,
         n_samples=500,
@@ -461,7 +487,7 @@ def test_a_frame_that_cannot_be_fitted_is_skipped_with_its_reason(tiny_run, tmp_
         "skateboard",
         "isolation",
         tmp_path / "fit.parquet",
-        world / "gt.parquet",
+        on(world / "test.truth.parquet"),
         tmp_path / "m.json",
         tmp_path / "m.csv",
         None,
@@ -487,7 +513,7 @@ def test_a_frame_that_cannot_be_fitted_is_skipped_with_its_reason(tiny_run, tmp_
             "isolation",
             settings,
             test,
-            tmp_path / "none.parquet",
+            on(tmp_path / "none.parquet"),
             tmp_path / "f2.parquet",
             anny_body,
             seed=1,

@@ -4,7 +4,7 @@
 # and everything downstream needs all of a category's videos. With data.source = wildhoi the annotations are
 # converted from the release, one job per video.
 
-if SOURCE == "wildhoi":
+if IMPORTED_ANNOTATIONS:
 
     rule import_wildhoi:
         output:
@@ -19,17 +19,17 @@ if SOURCE == "wildhoi":
         script:
             "../scripts/import_wildhoi.py"
 
-elif SOURCE == "synthetic":
+else:
 
-    for _category in CATEGORIES:
+    for _category in [c for c in CATEGORIES if has_detections(c)]:
 
         rule:
             name:
                 f"annotate_{_category}"
             input:
-                frames=[R(f"frames/{_category}/{v}.parquet") for v in videos(_category)],
-                detections=R(f"world/{_category}/detections.parquet"),
-                truth=R(f"world/{_category}/gt.parquet"),
+                frames=frames_files(_category, videos(_category)),
+                detections=detections_files(_category, videos(_category)),
+                truth=truth_files(_category, videos(_category), "") if has_truth(_category, videos(_category)) else [],
             output:
                 annotations=[R(f"annotations/{_category}/{v}.parquet") for v in videos(_category)],
                 occlusion=[R(f"occlusion/{_category}/{v}.parquet") for v in videos(_category)],

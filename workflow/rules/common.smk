@@ -8,7 +8,8 @@ sys.path.insert(0, str(Path(workflow.basedir) / "src"))  # the library, also whe
 import hoi.config
 import hoi.seeding
 import hoi.tracking
-from hoi.synth.split import synthetic_videos, read_manifest
+from hoi.synth.split import synthetic_videos
+from hoi.tables import Manifest, VideoEntry, read_manifest
 
 # Validate before any job runs: a bad config fails here with the schema's message.
 _validated = hoi.config.validate_config(config, Path(workflow.basedir) / "workflow/schemas/config.schema.yaml")
@@ -59,66 +60,128 @@ def stage_settings(stage, category):
     return hoi.config.stage_settings(config, stage, category)
 
 
+# ---- the dataset: common.smk chooses its producer once, here; every other rule and helper is source-blind.
+# A dataset is a manifest (hoi.tables.manifest): per video its category, split, video file, detections table and,
+# optionally, truth table. The synthetic world's manifest points into world/ (the world jobs write those files; a
+# category's videos are rendered by one job, so its frames jobs read the world's video folder); a user's manifest
+# is read as given; the WildHOI release ships annotations, not videos or detections (import_wildhoi writes them).
 SOURCE = config["data"]["source"]
-_MANIFEST, _WILDHOI = None, {}
-if SOURCE == "manifest":
+if SOURCE == "synthetic":
+    DATASET = Manifest()
+    for _c in CATEGORIES:
+        DATASET.entries[_c] = {
+            v: VideoEntry(
+                _c,
+                v,
+                R(f"world/{_c}/videos/{v}.mp4"),
+                s,
+                R(f"world/{_c}/detections.parquet"),
+                R(f"world/{_c}/truth.parquet"),
+            )
+            for v, s in synthetic_videos(world_settings(_c)["videos"], config["seed"], _c).items()
+        }
+
+    def video_input(wildcards):
+        """The frames job's input: the world job's video folder (it renders the category in one job)."""
+        return {"videos": R(f"world/{wildcards.category}/videos")}
+
+    WORLD, IMPORTED_ANNOTATIONS = True, False
+
+elif SOURCE == "manifest":
     if not config["data"]["manifest"]:
         raise ValueError("config: data.source is 'manifest' but data.manifest is not set")
-    _MANIFEST = read_manifest(config["data"]["manifest"], CATEGORIES)
-elif SOURCE == "wildhoi":
+    DATASET = read_manifest(config["data"]["manifest"], CATEGORIES)
+
+    def video_input(wildcards):
+        """The frames job's input: the video file."""
+        return {"video": DATASET.path(wildcards.category, wildcards.video)}
+
+    WORLD, IMPORTED_ANNOTATIONS = False, False
+
+else:  # wildhoi
     from hoi.data.wildhoi import wildhoi_videos
 
     if not config["data"]["wildhoi_root"]:
         raise ValueError("config: data.source is 'wildhoi' but data.wildhoi_root is not set")
-    _WILDHOI = {c: wildhoi_videos(config["data"]["wildhoi_root"], c) for c in CATEGORIES}
+    DATASET = Manifest()
+    for _c in CATEGORIES:
+        DATASET.entries[_c] = {
+            v: VideoEntry(_c, v, "", s) for v, s in wildhoi_videos(config["data"]["wildhoi_root"], _c).items()
+        }
 
+    def video_input(wildcards):
+        raise ValueError("the WildHOI release ships no videos (data.source: wildhoi)")
 
-def _video_splits(category):
-    if SOURCE == "synthetic":
-        return synthetic_videos(world_settings(category)["videos"], config["seed"], category)
-    if SOURCE == "manifest":
-        return _MANIFEST[category]
-    return _WILDHOI[category]
+    WORLD, IMPORTED_ANNOTATIONS = False, True
 
 
 def videos(category, split=None):
-    """Video ids of a category (optionally one split): synthetic settings, manifest, or the WildHOI release."""
-    return [v for v, s in _video_splits(category).items() if split is None or s == split]
+    """Video ids of a category (optionally one split), in manifest order."""
+    return [v for v, s in DATASET[category].items() if split is None or s == split]
 
 
 def video_split(category, video):
-    return _video_splits(category)[video]
+    return DATASET[category][video]
 
 
-def video_source(wildcards):
-    """Input of the frames job: the world job's video folder (synthetic) or the user's video file."""
-    if _MANIFEST is None:
-        return R(f"world/{wildcards.category}/videos")
-    return _MANIFEST.path(wildcards.category, wildcards.video)
+def _entries(category, vids):
+    return [DATASET.entry(category, v) for v in vids]
 
 
-def video_path(wildcards):
-    if _MANIFEST is None:
-        return R(f"world/{wildcards.category}/videos/{wildcards.video}.mp4")
-    return _MANIFEST.path(wildcards.category, wildcards.video)
+def has_videos(category):
+    """Whether the dataset has video files (frames, crops and figures can be made)."""
+    return all(e.path for e in DATASET.entries.get(category, {}).values())
+
+
+def has_detections(category, vids=None):
+    vids = videos(category) if vids is None else vids
+    return bool(vids) and all(e.detections for e in _entries(category, vids))
+
+
+def has_truth(category, vids=None):
+    vids = videos(category, "test") if vids is None else vids
+    return bool(vids) and all(e.truth for e in _entries(category, vids))
+
+
+def frames_files(category, vids):
+    return [R(f"frames/{category}/{v}.parquet") for v in vids] if has_videos(category) else []
+
+
+def annotation_files(category, vids):
+    return [R(f"annotations/{category}/{v}.parquet") for v in vids]
+
+
+def detections_files(category, vids):
+    """The detections tables of the videos (one per video, repeated where videos share a file)."""
+    return [e.detections for e in _entries(category, vids)]
+
+
+def truth_files(category, vids, why):
+    """The truth tables of the videos; ValueError naming ``why`` when the dataset has none for some of them."""
+    entries = _entries(category, vids)
+    missing = [e.video for e in entries if not e.truth]
+    if missing:
+        raise ValueError(f"config: {why} needs truth tables, and {category} videos {missing[:5]} have none")
+    return [e.truth for e in entries]
 
 
 def all_frames():
-    """Frames of every video (none for the WildHOI release, which ships annotations, not videos)."""
-    return [R(f"frames/{c}/{v}.parquet") for c in CATEGORIES for v in videos(c)] if SOURCE != "wildhoi" else []
+    """Frames of every video (none when the dataset has no video files, e.g. the WildHOI release)."""
+    return [f for c in CATEGORIES for f in frames_files(c, videos(c))]
 
 
 def all_annotations():
-    """Annotations need detections: the synthetic world's, or the WildHOI release's (not yet for a manifest)."""
-    return [R(f"annotations/{c}/{v}.parquet") for c in CATEGORIES for v in videos(c)] if SOURCE != "manifest" else []
+    """Every video's annotations (from its detections, or imported from a release)."""
+    return [f for c in CATEGORIES if has_detections(c) or IMPORTED_ANNOTATIONS for f in annotation_files(c, videos(c))]
 
 
 def all_occlusion():
     """Per-video occlusion maps and the per-category means (wherever there are annotations)."""
-    if SOURCE == "manifest":
-        return []
-    return [R(f"occlusion/{c}/{v}.parquet") for c in CATEGORIES for v in videos(c)] + [
-        R(f"occlusion/{c}.mean.npz") for c in CATEGORIES
+    return [
+        f
+        for c in CATEGORIES
+        if has_detections(c) or IMPORTED_ANNOTATIONS
+        for f in [R(f"occlusion/{c}/{v}.parquet") for v in videos(c)] + [R(f"occlusion/{c}.mean.npz")]
     ]
 
 
@@ -139,14 +202,12 @@ def train_videos(category, subset=""):
 
 
 def knn_inputs(wc):
-    """Inputs of a KNN job: the train videos' annotations and frames, and the world's truth when synthetic."""
+    """Inputs of a KNN job: the train videos' annotations and frames (the gallery), and their truth where the
+    dataset has it (purity figures; the gt and oracle groupings)."""
     train = train_videos(wc.category, getattr(wc, "subset", ""))
-    inputs = {
-        "annotations": [R(f"annotations/{wc.category}/{v}.parquet") for v in train],
-        "frames": [R(f"frames/{wc.category}/{v}.parquet") for v in train] if SOURCE != "wildhoi" else [],
-    }
-    if SOURCE == "synthetic":
-        inputs["truth"] = R(f"world/{wc.category}/gt.parquet")
+    inputs = {"annotations": annotation_files(wc.category, train), "frames": frames_files(wc.category, train)}
+    if has_truth(wc.category, train):
+        inputs["truth"] = truth_files(wc.category, train, "knn")
     return inputs
 
 
@@ -157,37 +218,54 @@ def flow_inputs(wc):
     train = train_videos(c, subset)
     return {
         "knn": R(f"{subset}knn/{c}.parquet"),
-        "train": [R(f"annotations/{c}/{v}.parquet") for v in train],
-        "frames": [R(f"frames/{c}/{v}.parquet") for v in train] if SOURCE != "wildhoi" else [],
+        "train": annotation_files(c, train),
+        "frames": frames_files(c, train),
     }
 
 
 def flow_job_inputs(wc, variant=None):
-    """flow_inputs with what the flow job's supervision adds or replaces (the gt KNN table, the world's truth)."""
-    from hoi.flow.supervision import supervision_inputs, variant_settings
+    """flow_inputs with what the flow job's supervision adds or replaces (another KNN grouping, the train videos'
+    truth: hoi.flow.supervision.supervision_needs)."""
+    from hoi.flow.supervision import supervision_needs, variant_settings
 
-    settings = variant_settings(config, wc.category, variant)
-    return {**flow_inputs(wc), **{k: R(p) for k, p in supervision_inputs(settings, wc.category, SOURCE).items()}}
+    needs = supervision_needs(variant_settings(config, wc.category, variant))
+    inputs = flow_inputs(wc)
+    if needs["knn"]:
+        inputs["knn"] = R(f"knn/{needs['knn']}/{wc.category}.parquet")
+    if needs["truth"]:
+        train = train_videos(wc.category, getattr(wc, "subset", ""))
+        inputs["truth"] = truth_files(wc.category, train, f"flow {' and '.join(needs['truth'])}")
+    return inputs
+
+
+def can_fit(category):
+    """The fits need annotations and detections of the test videos (the flow's image condition also frames)."""
+    return has_detections(category, videos(category, "test"))
 
 
 def all_flows():
-    return [R(f"flow/{c}.pt") for c in CATEGORIES] if SOURCE == "synthetic" else []
+    return [R(f"flow/{c}.pt") for c in CATEGORIES if can_fit(c)]
 
 
 def all_knn():
-    return [R(f"knn/{c}.parquet") for c in CATEGORIES] if SOURCE != "manifest" else []
+    return [R(f"knn/{c}.parquet") for c in CATEGORIES if has_detections(c) or IMPORTED_ANNOTATIONS]
 
 
 def contact_sheets():
-    return [R(f"world/{c}/contact_sheet.png") for c in CATEGORIES] if SOURCE == "synthetic" else []
+    """The synthetic world's contact sheets and its manifest (the input of data.source: manifest)."""
+    return [R(f"world/{c}/contact_sheet.png") for c in CATEGORIES] + [R("world/manifest.csv")] if WORLD else []
+
+
+def fitted_tables(category):
+    """What the user gets for a category: the metrics where the dataset has the test videos' truth, else the fits."""
+    if has_truth(category):
+        return [R(f"metrics/{m}/{category}.json") for m in config["fit"]["run"]]
+    return [R(f"fit/{m}/{category}.parquet") for m in config["fit"]["run"]] if can_fit(category) else []
 
 
 def category_outputs(wildcards):
     stages = all_frames() + contact_sheets() + all_annotations() + all_occlusion() + all_knn() + all_flows()
-    fitted = (
-        [R(f"metrics/{m}/{wildcards.category}.json") for m in config["fit"]["run"]] if SOURCE == "synthetic" else []
-    )
-    return [f for f in stages if _of_category(f, wildcards.category)] + fitted
+    return [f for f in stages if _of_category(f, wildcards.category)] + fitted_tables(wildcards.category)
 
 
 def _of_category(path, category):
@@ -245,19 +323,17 @@ def method_flow_supervision(method, category):
 def fit_inputs(wc):
     s = fit_settings(wc.method, wc.category)
     c, subset = wc.category, wc.subset
-    inputs = {
-        "annotations": [R(f"annotations/{c}/{v}.parquet") for v in videos(c, "test")],
-        "detections": R(f"world/{c}/detections.parquet"),
-    }
+    test = videos(c, "test")
+    inputs = {"annotations": annotation_files(c, test), "detections": detections_files(c, test)}
     prior = s["lambda_prior"] > 0 and s["interaction"] == "wildhoi"
     if prior:
         inputs["flow"] = method_flow(wc.method, c, subset)
-        inputs["frames"] = [R(f"frames/{c}/{v}.parquet") for v in videos(c, "test")]
+        inputs["frames"] = frames_files(c, test)
     if s["lambda_contact"] > 0 and s["interaction"] == "wildhoi":
         inputs["mean"] = R(f"{subset}occlusion/{c}.mean.npz")
     # the prior diagnosis's oracles: the true layout as the target, a flow conditioned on the true archetype
     if s["interaction"] == "oracle" or (prior and method_flow_settings(wc.method, c)["condition"] == "archetype"):
-        inputs["truth"] = R(f"world/{c}/gt.parquet")
+        inputs["truth"] = truth_files(c, test, f"fit method {wc.method!r} (an oracle)")
     return inputs
 
 
@@ -299,8 +375,10 @@ def metric_records(methods):
 
 
 def all_metrics():
-    """The summary tables need the truth: the synthetic world (a real release would need its test annotations)."""
-    return [R("metrics/summary.md")] if SOURCE == "synthetic" else []
+    """The summary tables, where every category has the test videos' truth; else the fits (fitted_tables)."""
+    if all(has_truth(c) for c in CATEGORIES):
+        return [R("metrics/summary.md")]
+    return [f for c in CATEGORIES for f in fitted_tables(c)]
 
 
 def prior_diagnosis_flows(category):
@@ -318,10 +396,10 @@ def prior_diagnosis_inputs(wc):
     test = videos(c, "test")
     return {
         "flows": list(prior_diagnosis_flows(c).values()),
-        "annotations": [R(f"annotations/{c}/{v}.parquet") for v in test],
-        "frames": [R(f"frames/{c}/{v}.parquet") for v in test],
-        "detections": R(f"world/{c}/detections.parquet"),
-        "truth": R(f"world/{c}/gt.parquet"),
+        "annotations": annotation_files(c, test),
+        "frames": frames_files(c, test),
+        "detections": detections_files(c, test),
+        "truth": truth_files(c, test, "the prior diagnosis"),
     }
 
 

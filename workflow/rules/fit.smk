@@ -23,7 +23,7 @@ rule fit:
         gpu=0,  # a profile may request one (set-resources: fit: gpu: 1); the fit itself runs on the CPU today
     params:
         settings=_fit_settings_without_flow,
-        frames_dir=lambda wc: R(f"frames/{wc.category}"),
+        videos=lambda wc: videos(wc.category, "test"),
         body=BODY,
         seed=config["seed"],
     script:

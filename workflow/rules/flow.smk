@@ -43,7 +43,7 @@ rule flow:
         settings=lambda wc: variant_settings(config, wc.category),
         variant="default",
         seed=config["seed"],
-        frames_dir=lambda wc: R(f"frames/{wc.category}"),
+        videos=lambda wc: train_videos(wc.category, getattr(wc, "subset", "")),
     script:
         "../scripts/flow.py"
 
@@ -72,7 +72,7 @@ rule flow_variant:
         settings=lambda wc: variant_settings(config, wc.category, wc.variant),
         variant=lambda wc: wc.variant,
         seed=config["seed"],
-        frames_dir=lambda wc: R(f"frames/{wc.category}"),
+        videos=lambda wc: train_videos(wc.category, getattr(wc, "subset", "")),
     script:
         "../scripts/flow.py"
 
@@ -82,7 +82,7 @@ rule flows:
         [R(f"flow/{c}.pt") for c in CATEGORIES],
 
 
-# Every configured variant of every category (synthetic world only, like all_flows in common.smk).
+# Every configured variant of every category.
 rule flow_variants:
     input:
-        [R(f"flow/{v}/{c}.pt") for v in FLOW_VARIANTS for c in CATEGORIES] if SOURCE == "synthetic" else [],
+        [R(f"flow/{v}/{c}.pt") for v in FLOW_VARIANTS for c in CATEGORIES],

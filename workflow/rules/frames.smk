@@ -3,7 +3,7 @@
 
 rule extract_frames:
     input:
-        video_source,
+        unpack(video_input),
     output:
         R("frames/{category}/{video}.parquet"),
         tracking=record("frames", "{category}/{video}"),
@@ -12,7 +12,6 @@ rule extract_frames:
     conda:
         "../envs/hoi.yaml"
     params:
-        video=video_path,
         settings=config["frames"],
     script:
         "../scripts/frames.py"

@@ -26,7 +26,7 @@ rule knn:
     params:
         settings=lambda wc: stage_settings("knn", wc.category),
         seed=config["seed"],
-        frames_dir=lambda wc: R(f"frames/{wc.category}"),
+        videos=lambda wc: train_videos(wc.category, wc.subset),
     script:
         "../scripts/knn.py"
 
@@ -36,35 +36,34 @@ rule knns:
         [R(f"knn/{c}.parquet") for c in CATEGORIES],
 
 
-# Groupings of the synthetic world's oracles, knn/{knn_variant}/{category}.parquet: the knn settings with
+# Groupings of the oracles (where the dataset has the train videos' truth: the synthetic world), knn/{knn_variant}/{category}.parquet: the knn settings with
 # KNN_VARIANTS' overrides. gt (the 2d-gt flow supervision): each frame's neighbours are the frames of the same
 # archetype in other videos, nearest by true 3D layout. oracle (the prior diagnosis): the paper's grouping of the
 # frames' true 2.5D items instead of the annotated ones.
 KNN_VARIANTS = {"gt": {"mode": "gt"}, "oracle": {"annotations": "oracle"}}
 
-if SOURCE == "synthetic":
 
-    rule knn_variant:
-        input:
-            unpack(knn_inputs),
-        output:
-            table=R("knn/{knn_variant}/{category}.parquet"),
-            gallery=R("knn/{knn_variant}/{category}.gallery.png"),
-            tracking=record("knn_variant", "{knn_variant}/{category}"),
-        log:
-            R("logs/knn/{knn_variant}/{category}.log"),
-        wildcard_constraints:
-            knn_variant="|".join(KNN_VARIANTS),
-        conda:
-            "../envs/hoi.yaml"
-        threads: 1
-        resources:
-            mem_mb=2000,
-            runtime=15,
-        params:
-            settings=lambda wc: {**stage_settings("knn", wc.category), **KNN_VARIANTS[wc.knn_variant]},
-            method=lambda wc: wc.knn_variant,
-            seed=config["seed"],
-            frames_dir=lambda wc: R(f"frames/{wc.category}"),
-        script:
-            "../scripts/knn.py"
+rule knn_variant:
+    input:
+        unpack(knn_inputs),
+    output:
+        table=R("knn/{knn_variant}/{category}.parquet"),
+        gallery=R("knn/{knn_variant}/{category}.gallery.png"),
+        tracking=record("knn_variant", "{knn_variant}/{category}"),
+    log:
+        R("logs/knn/{knn_variant}/{category}.log"),
+    wildcard_constraints:
+        knn_variant="|".join(KNN_VARIANTS),
+    conda:
+        "../envs/hoi.yaml"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=15,
+    params:
+        settings=lambda wc: {**stage_settings("knn", wc.category), **KNN_VARIANTS[wc.knn_variant]},
+        method=lambda wc: wc.knn_variant,
+        seed=config["seed"],
+        videos=lambda wc: train_videos(wc.category),
+    script:
+        "../scripts/knn.py"

@@ -5,9 +5,9 @@
 rule init_metrics:
     input:
         unpack(body_inputs),
-        annotations=lambda wc: [R(f"annotations/{wc.category}/{v}.parquet") for v in videos(wc.category, "test")],
-        detections=R("world/{category}/detections.parquet"),
-        truth=R("world/{category}/gt.parquet"),
+        annotations=lambda wc: annotation_files(wc.category, videos(wc.category, "test")),
+        detections=lambda wc: detections_files(wc.category, videos(wc.category, "test")),
+        truth=lambda wc: truth_files(wc.category, videos(wc.category, "test"), "the metrics"),
     output:
         R("metrics/init/{category}.json"),
     log:
@@ -15,6 +15,7 @@ rule init_metrics:
     conda:
         "../envs/hoi.yaml"
     params:
+        videos=lambda wc: videos(wc.category, "test"),
         body=BODY,
         seed=config["seed"],
         n_samples=config["metrics"]["n_samples"],
@@ -27,8 +28,8 @@ rule metrics:
         unpack(body_inputs),
         fit=R("{subset}fit/{method}/{category}.parquet"),
         init=R("metrics/init/{category}.json"),
-        truth=R("world/{category}/gt.parquet"),
-        frames=lambda wc: [R(f"frames/{wc.category}/{v}.parquet") for v in videos(wc.category, "test")],
+        truth=lambda wc: truth_files(wc.category, videos(wc.category, "test"), "the metrics"),
+        frames=lambda wc: frames_files(wc.category, videos(wc.category, "test")),
     output:
         record=R("{subset}metrics/{method}/{category}.json"),
         frames=R("{subset}metrics/{method}/{category}.frames.csv"),
@@ -49,7 +50,7 @@ rule metrics:
         runtime=20,
     params:
         settings=metric_settings,
-        frames_dir=lambda wc: R(f"frames/{wc.category}"),
+        videos=lambda wc: videos(wc.category, "test"),
         body=BODY,
         seed=config["seed"],
         n_samples=config["metrics"]["n_samples"],
@@ -151,7 +152,7 @@ rule prior_diagnosis:
     params:
         flows=lambda wc: list(prior_diagnosis_flows(wc.category)),
         settings=lambda wc: prior_diagnosis_settings(wc.category),
-        frames_dir=lambda wc: R(f"frames/{wc.category}"),
+        videos=lambda wc: videos(wc.category, "test"),
         seed=config["seed"],
     script:
         "../scripts/prior_diagnosis.py"

@@ -2,7 +2,7 @@
 # imported WildHOI annotations) and the mean maps of each category (train videos only).
 
 
-if SOURCE == "wildhoi":
+if IMPORTED_ANNOTATIONS:
 
     rule occlusion:
         input:

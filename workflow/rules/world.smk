@@ -6,9 +6,11 @@ rule world:
         unpack(body_inputs),
     output:
         videos=directory(R("world/{category}/videos")),
-        gt=R("world/{category}/gt.parquet"),
-        detections=R("world/{category}/detections.parquet"),
-        split=R("world/{category}/split.json"),
+        truth_train=R("world/{category}/train.truth.parquet"),
+        truth_test=R("world/{category}/test.truth.parquet"),
+        detections_train=R("world/{category}/train.detections.parquet"),
+        detections_test=R("world/{category}/test.detections.parquet"),
+        manifest=R("world/{category}/manifest.csv"),
         tracking=record("world", "{category}"),
     log:
         R("logs/world/{category}.log"),
@@ -29,7 +31,7 @@ rule world:
 rule contact_sheet:
     input:
         videos=R("world/{category}/videos"),
-        gt=R("world/{category}/gt.parquet"),
+        truth=[R("world/{category}/train.truth.parquet"), R("world/{category}/test.truth.parquet")],
     output:
         report(
             R("world/{category}/contact_sheet.png"),
@@ -48,6 +50,20 @@ rule contact_sheet:
         "../scripts/contact_sheet.py"
 
 
+# The world's manifest of every category (hoi.tables.manifest): data.source: manifest on it reproduces the run.
+rule world_manifest:
+    input:
+        [R(f"world/{c}/manifest.csv") for c in CATEGORIES],
+    output:
+        R("world/manifest.csv"),
+    log:
+        R("logs/world/manifest.log"),
+    conda:
+        "../envs/hoi.yaml"
+    script:
+        "../scripts/world_manifest.py"
+
+
 rule worlds:
     input:
-        [R(f"world/{c}/gt.parquet") for c in CATEGORIES] if _MANIFEST is None else [],
+        R("world/manifest.csv") if WORLD else [],

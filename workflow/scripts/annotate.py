@@ -9,7 +9,11 @@ from hoi.tracking import recorded_run
 snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
 EXPERIMENT = snakemake.config["tracking"]["experiment"]  # where the record is imported: not a param (no reruns)
 p, i, o = snakemake.params, snakemake.input, snakemake.output
-videos = [VideoFiles(*files) for files in zip(p.videos, p.splits, i.frames, o.annotations, o.occlusion)]
+truth = list(i.truth) or [None] * len(p.videos)  # the truth tables where the dataset has them (3D joint errors)
+videos = [
+    VideoFiles(*files)
+    for files in zip(p.videos, p.splits, i.frames, i.detections, o.annotations, o.occlusion, truth, strict=True)
+]
 with (
     job_logging(snakemake.log[0]),
     recorded_run(
@@ -22,10 +26,8 @@ with (
     summaries = annotate_category_files(
         p.category,
         videos,
-        i.detections,
         p.settings,
         body,
-        truth_path=i.truth,
         progress=lambda video, s: run.log_metrics({f"{video}.{k}": v for k, v in s.items()}),
     )
     run.log_metrics(

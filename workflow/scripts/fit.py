@@ -3,6 +3,7 @@
 from hoi.body import build_body_model
 from hoi.fit import category_fit
 from hoi.joblog import job_logging
+from hoi.tables import by_video
 from hoi.tracking import recorded_run
 
 snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
@@ -30,14 +31,14 @@ with (
         wc.method,
         p.settings,
         list(i.annotations),
-        i.detections,
+        by_video(p.videos, i.detections),
         o.table,
         body,
-        frames_dir=p.frames_dir,
+        frames=by_video(p.videos, getattr(i, "frames", [])),
         flow_path=getattr(i, "flow", None),
         mean_path=getattr(i, "mean", None),
         seed=p.seed,
-        truth_path=getattr(i, "truth", None),
+        truth=by_video(p.videos, getattr(i, "truth", [])),
         progress=lambda r: run.log_metrics({k: v for k, v in r.items() if k != "step"}, step=r["step"]),
     )
     run.log_metrics(summary)

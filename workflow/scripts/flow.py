@@ -2,13 +2,14 @@
 
 from hoi.flow.stage import category_flow, checkpoint_path
 from hoi.joblog import job_logging
+from hoi.tables import by_video
 from hoi.tracking import recorded_run
 
 snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
 EXPERIMENT = snakemake.config["tracking"]["experiment"]  # where the record is imported: not a param (no reruns)
 p, wc, i, o = snakemake.params, snakemake.wildcards, snakemake.input, snakemake.output
 variant = p.variant
-truth = i.get("truth") if hasattr(i, "get") else getattr(i, "truth", None)
+truth = by_video(p.videos, getattr(i, "truth", []))
 tags = {
     "coupling": p.settings["coupling"],
     "supervision": p.settings["supervision"],
@@ -31,7 +32,7 @@ with (
         wc.category,
         i.knn,
         list(i.train),
-        p.frames_dir,
+        by_video(p.videos, i.frames),
         o.model,
         o.curve,
         p.settings,
@@ -40,7 +41,7 @@ with (
         cameras_path=o.cameras,
         callback=lambda step, m: run.log_metrics(m, step=step),
         num_threads=snakemake.threads,
-        truth_path=truth,
+        truth=truth,
     )
     run.log_metrics({k: v for k, v in summary.items() if isinstance(v, (int, float)) and not isinstance(v, bool)})
     for png in (o.curve, o.cameras):

@@ -18,5 +18,7 @@ with (
         extra_tags={"video": wc.video},
     ) as run,
 ):
-    summary = extract_frames(p.video, snakemake.output[0], p.settings["sample_fps"], p.settings["jpeg_quality"])
+    i = snakemake.input
+    video = i.video if hasattr(i, "video") else f"{i.videos}/{wc.video}.mp4"  # a file, or the world's folder
+    summary = extract_frames(video, snakemake.output[0], p.settings["sample_fps"], p.settings["jpeg_quality"])
     run.log_metrics({k: v for k, v in summary.to_dict().items() if isinstance(v, (int, float))})

@@ -3,6 +3,7 @@
 from hoi.body import build_body_model
 from hoi.joblog import job_logging
 from hoi.metrics.stage import init_metrics
+from hoi.tables import by_video
 
 snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
 p, wc, i = snakemake.params, snakemake.wildcards, snakemake.input
@@ -11,8 +12,8 @@ with job_logging(snakemake.log[0]):
     init_metrics(
         wc.category,
         list(i.annotations),
-        i.detections,
-        i.truth,
+        by_video(p.videos, i.detections),
+        by_video(p.videos, i.truth),
         snakemake.output[0],
         body,
         seed=p.seed,

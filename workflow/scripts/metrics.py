@@ -3,6 +3,7 @@
 from hoi.body import build_body_model
 from hoi.joblog import job_logging
 from hoi.metrics.stage import category_metrics
+from hoi.tables import by_video
 from hoi.tracking import recorded_run
 
 snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
@@ -26,13 +27,13 @@ with (
         wc.category,
         wc.method,
         i.fit,
-        i.truth,
+        by_video(p.videos, i.truth),
         o.record,
         o.frames,
         o.figure,
         body,
         p.settings,
-        frames_dir=p.frames_dir,
+        frames=by_video(p.videos, i.frames),
         seed=p.seed,
         n_samples=p.n_samples,
         init_path=getattr(i, "init", None),

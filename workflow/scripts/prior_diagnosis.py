@@ -2,6 +2,7 @@
 
 from hoi.fit.diagnosis import category_prior_diagnosis
 from hoi.joblog import job_logging
+from hoi.tables import by_video
 
 snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
 p, wc, i, o = snakemake.params, snakemake.wildcards, snakemake.input, snakemake.output
@@ -14,9 +15,9 @@ with job_logging(snakemake.log[0]) as log:
         wc.category,
         dict(zip(p.flows, i.flows)),
         list(i.annotations),
-        i.detections,
-        p.frames_dir,
-        i.truth,
+        by_video(p.videos, i.detections),
+        by_video(p.videos, i.frames),
+        by_video(p.videos, i.truth),
         o.json,
         o.png,
         offsets_cm=tuple(s["offsets_cm"]),

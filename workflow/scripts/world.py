@@ -1,4 +1,4 @@
-"""Render one category of the synthetic world: videos, ground truth, simulated detector outputs, split."""
+"""Render one category of the synthetic world: its videos, detections, truth and manifest (the input contract)."""
 
 from hoi.body import build_body_model
 from hoi.joblog import job_logging
@@ -21,6 +21,15 @@ with (
     body = build_body_model(
         p.body["kind"], getattr(snakemake.input, "body_model", None), snakemake.config["body"]["cache_dir"]
     )
-    summary = render_category(category, p.settings, p.seed, body, out.videos, out.gt, out.detections, out.split)
+    summary = render_category(
+        category,
+        p.settings,
+        p.seed,
+        body,
+        out.videos,
+        {"train": out.truth_train, "test": out.truth_test},
+        {"train": out.detections_train, "test": out.detections_test},
+        out.manifest,
+    )
     run.log_metrics(summary)
     log.info("done: %s", summary)

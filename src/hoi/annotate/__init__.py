@@ -4,5 +4,5 @@
 2. :func:`~hoi.annotate.body_fit.refit_body` — the body estimate refit to the 2D keypoints;
 3. :func:`~hoi.annotate.object_pose.solve_object_poses` — object 6D pose from part-labelled clicks;
 4. :func:`~hoi.annotate.pipeline.annotate_video` — all of it for one video, with the 2D human-object keypoints
-   and their 2.5D items (table layout in :mod:`hoi.annotate.table`).
+   and their 2.5D items (table layout in :mod:`hoi.tables.annotations`).
 """

@@ -2,7 +2,7 @@
 parameters predicted by SMPLer-X using reprojection loss").
 
 Per video, batched over its frames: one shape shared by the video, per-frame pose and camera (the camera pose
-is the body's global pose, DESIGN.md: ``X_cam = cam_R @ X + cam_T``). The loss is the confidence-weighted
+is the body's global pose, docs/conventions.md: ``X_cam = cam_R @ X + cam_T``). The loss is the confidence-weighted
 Geman-McClure reprojection error of the 22 joints, a pose prior pulling towards the estimate, a shape prior,
 and temporal smoothness of pose and camera between consecutive frames.
 """

@@ -6,7 +6,7 @@ its part ``l``; the paper solves
     R*, t* = argmin_{R, t}  sum_{(x_2D, l)}  min_{x_3D in P_l} || Pi(s R x_3D + t) - x_2D ||^2      (*)
 
 in the camera frame (OpenCV pinhole ``Pi(X) = (fx X/Z + cx, fy Y/Z + cy)``, pixel centres at
-``+0.5``; ``X_cam = s V R^T + t`` for template vertices ``V``, DESIGN.md), ``P_l`` the 3D points of
+``+0.5``; ``X_cam = s V R^T + t`` for template vertices ``V``, docs/conventions.md), ``P_l`` the 3D points of
 part ``l`` and ``s`` the given relative scale.
 
 How it is solved here

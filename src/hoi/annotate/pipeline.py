@@ -13,31 +13,13 @@ import torch
 
 from hoi.annotate.body_fit import refit_body
 from hoi.annotate.interaction import interaction_filter
-from hoi.annotate.table import REQUIRED_COLUMNS
 from hoi.body import SMPL_JOINT_NAMES, BodyModel
 from hoi.geometry import pixels_to_25d
 from hoi.objects import ObjectTemplate
+from hoi.tables import select_rows
+from hoi.tables.annotations import REQUIRED_COLUMNS
 
 log = logging.getLogger(__name__)
-
-#: Detection columns the annotation needs (the synthetic world writes them; real data must supply them).
-DETECTION_FIELDS = (
-    "person_box",
-    "object_box",
-    "person_mask",
-    "object_mask",
-    "keypoints",
-    "keypoint_conf",
-    "est_betas",
-    "est_body_pose",
-    "est_cam_R",
-    "est_cam_T",
-    "est_focal",
-    "est_princpt",
-    "est_obj_R",
-    "est_obj_t",
-    "object_clicks",
-)
 
 
 def annotation_intrinsics(width: int, height: int, fov_deg: float) -> np.ndarray:
@@ -55,19 +37,51 @@ def rescale_camera(cam_T: np.ndarray, focal_from: np.ndarray, princpt: np.ndarra
     return np.concatenate([(uv - K_to[2:]) / K_to[:2] * z, z], 1)
 
 
+def default_body_estimate(person_box: np.ndarray, K: np.ndarray, num_betas: int) -> dict:
+    """The body estimate of frames without one (a detections table without an HMR tool's output): the mean shape
+    in the rest pose, facing the camera upright (``cam_R = diag(1, -1, -1)``: body up is image up, the body's
+    front towards the camera), its pelvis at the person box's centre at the depth where a 1.7 m person fills the
+    box's height; ``K``'s focal length and principal point. Frames without a finite box get the image centre at
+    3 m (the interaction filter drops them). Returns the ``est_*`` fields for ``(T, 4)`` boxes."""
+    box = np.asarray(person_box, dtype=np.float64).reshape(-1, 4)
+    T = len(box)
+    fx, fy, cx, cy = (float(k) for k in K)
+    ok = np.isfinite(box).all(1) & (box[:, 3] - box[:, 1] > 1)
+    u = np.where(ok, 0.5 * (box[:, 0] + box[:, 2]), cx)
+    v = np.where(ok, 0.5 * (box[:, 1] + box[:, 3]), cy)
+    z = np.where(ok, fy * 1.7 / np.where(ok, box[:, 3] - box[:, 1], 1.0), 3.0)
+    return {
+        "est_betas": np.zeros((T, num_betas)),
+        "est_body_pose": np.zeros((T, 21, 3)),
+        "est_cam_R": np.tile(np.diag([1.0, -1.0, -1.0]), (T, 1, 1)),
+        "est_cam_T": np.stack([(u - cx) / fx * z, (v - cy) / fy * z, z], 1),
+        "est_focal": np.tile([fx, fy], (T, 1)),
+        "est_princpt": np.tile([cx, cy], (T, 1)),
+    }
+
+
 def check_detections(det: dict, video: str) -> list[str | None]:
-    """Every needed field present (else ValueError naming the video and the field); per frame, the reason it cannot
-    be annotated (the first field holding NaN or infinite values), or None.
+    """Every needed field present (else ValueError naming the video and the field; an optional estimate is all of
+    its fields or none); per frame, the reason it cannot be annotated (the first field holding NaN or infinite
+    values), or None.
 
     A frame with non-finite detections is dropped from the annotation with that reason (one bad frame does not
     sink its video); a missing field is a broken table and fails the video.
     """
-    for f in DETECTION_FIELDS:
+    from hoi.tables import detections as det_table
+
+    for f in det_table.REQUIRED:
         if f not in det:
             raise ValueError(f"{video}: detections lack the field {f!r}")
+    for group in (det_table.BODY_ESTIMATE, det_table.OBJECT_ESTIMATE):
+        have = [f for f in group if f in det]
+        if have and len(have) != len(group):
+            raise ValueError(f"{video}: detections have {have} but lack {[f for f in group if f not in have]}")
     n = len(np.asarray(det["keypoints"]))
     bad: list[str | None] = [None] * n
     for f in _FINITE_FIELDS:
+        if f not in det:
+            continue
         a = np.asarray(det[f], dtype=np.float64)
         rows = np.flatnonzero(~np.isfinite(a.reshape(len(a), -1)).all(1))
         for r in rows:
@@ -109,12 +123,13 @@ def annotate_video(
 
     Args:
         frames: the frames table columns (``frame_id``, ``timestamp``, ``width``, ``height``).
-        det: detection columns for the same frames, in the same order (see :data:`DETECTION_FIELDS`).
+        det: detection columns for the same frames, in the same order (:mod:`hoi.tables.detections`).
         settings: ``iou_threshold``, ``fov_deg``, ``body`` (refit options), ``object`` (solver options).
     Returns:
         ``(columns, summary)``: the annotation table columns (one row per frame) and figures for the log.
     """
     from hoi.annotate.object_pose import solve_object_poses
+    from hoi.tables import detections as det_table
 
     t0 = time.perf_counter()
     bad = check_detections(det, video)
@@ -124,6 +139,9 @@ def annotate_video(
     n = len(frames["frame_id"])
     W, H = int(frames["width"][0]), int(frames["height"][0])
     K = annotation_intrinsics(W, H, settings["fov_deg"])
+    if det_table.BODY_ESTIMATE[0] not in det:  # no HMR output: start from the mean shape facing the camera
+        det = {**det, **default_body_estimate(det["person_box"], K, body.num_betas)}
+    object_init = det_table.OBJECT_ESTIMATE[0] in det  # else the solver starts from the clicks alone
     kept, reasons, iou = interaction_filter(det["person_box"], det["object_box"], settings["iou_threshold"])
     for i, why in enumerate(bad):
         if why is not None:
@@ -192,8 +210,8 @@ def annotate_video(
             clicks[idx],
             template,
             np.tile(K, (len(idx), 1)),
-            np.asarray(det["est_obj_R"])[idx],
-            np.asarray(det["est_obj_t"])[idx],
+            np.asarray(det["est_obj_R"])[idx] if object_init else None,
+            np.asarray(det["est_obj_t"])[idx] if object_init else None,
             np.ones(len(idx)),
             smooth_weight=o["smooth_weight"],
             iters=o["iters"],
@@ -246,18 +264,6 @@ def annotate_video(
 TRUTH_COLUMNS = ("video", "frame_id", "joints_3d")
 
 
-def select_rows(table: dict, video: str, frame_ids: np.ndarray, where: str) -> dict:
-    """Rows of a per-category table for one video's frames, in ``frame_ids`` order (ValueError if any is missing)."""
-    vids = np.asarray(table["video"])
-    fids = np.asarray(table["frame_id"])
-    pos = {int(f): i for i, (v, f) in enumerate(zip(vids, fids)) if v == video}
-    missing = [int(f) for f in frame_ids if int(f) not in pos]
-    if missing:
-        raise ValueError(f"{where}: no rows for video {video!r} frames {missing[:5]}")
-    rows = [pos[int(f)] for f in frame_ids]
-    return {k: (v[rows] if isinstance(v, np.ndarray) else [v[i] for i in rows]) for k, v in table.items()}
-
-
 def truth_errors(body: BodyModel, cols: dict, det: dict, truth: dict) -> dict:
     """Synthetic world only: 3D joint error (cm, body frame) of the estimate and of the refit against the truth."""
     kept = cols["kept"]
@@ -283,35 +289,31 @@ def annotate_video_files(
     category: str,
     video: str,
     frames_path,
-    detections_path,
     split: str,
     out_path,
     settings: dict,
     body: BodyModel,
-    truth_path=None,
-    detections: dict | None = None,
+    detections: dict,
     truth: dict | None = None,
+    where: str = "detections",
 ) -> dict:
-    """Read a video's frames and detections, annotate it, write ``out_path``; returns the summary figures.
+    """Annotate one video from its frames table and its detections' rows, write ``out_path``; returns the summary.
 
-    ``detections`` / ``truth``: the category's tables already read from ``detections_path`` / ``truth_path``
-    (:func:`hoi.annotate.stage.annotate_category_files` reads them once for all of a category's videos).
+    ``detections`` / ``truth``: the video's rows of its detections and truth tables (:mod:`hoi.tables`), any
+    frame order; ``where`` names the detections file in errors.
     """
-    from hoi.annotate.table import SCHEMA, VERSION
     from hoi.frames import read_frames
-    from hoi.io import read_table, write_table
+    from hoi.io import write_table
     from hoi.objects import load_template
-    from hoi.synth.world import DET_SCHEMA, GT_SCHEMA
+    from hoi.tables.annotations import SCHEMA, VERSION
 
     fr = read_frames(frames_path)
     frames = {"frame_id": fr.frame_id, "timestamp": fr.timestamp, "width": fr.width, "height": fr.height}
-    det_all = detections if detections is not None else read_table(detections_path, DET_SCHEMA)[0]
-    det = select_rows(det_all, video, fr.frame_id, str(detections_path))
+    det = select_rows(detections, video, fr.frame_id, where)
     template = load_template(category)
     cols, summary = annotate_video(video, split, frames, det, template, body, settings)
-    if truth is not None or truth_path is not None:
-        gt_all = truth if truth is not None else read_table(truth_path, GT_SCHEMA, columns=list(TRUTH_COLUMNS))[0]
-        summary.update(truth_errors(body, cols, det, select_rows(gt_all, video, fr.frame_id, str(truth_path))))
+    if truth is not None:
+        summary.update(truth_errors(body, cols, det, select_rows(truth, video, fr.frame_id, f"truth of {video}")))
     meta = {
         "category": category,
         "video": video,

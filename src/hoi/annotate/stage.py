@@ -22,31 +22,30 @@ log = logging.getLogger(__name__)
 
 @dataclass(frozen=True)
 class VideoFiles:
-    """One video of an annotate job: its id, split, frames table, and the two tables the job writes."""
+    """One video of an annotate job: its id and split, the tables it reads (frames, detections and optionally
+    truth, which may be shared with other videos) and the two tables the job writes."""
 
     video: str
     split: str
     frames: str | os.PathLike
+    detections: str | os.PathLike
     annotations: str | os.PathLike
     occlusion: str | os.PathLike
+    truth: str | os.PathLike | None = None
 
 
 def annotate_category_files(
     category: str,
     videos: Sequence[VideoFiles],
-    detections_path,
     settings: dict,
     body: BodyModel,
-    truth_path=None,
     progress: Callable[[str, dict], None] | None = None,
 ) -> dict[str, dict]:
-    """Annotate every video of a category and compute its occlusion maps (the detections read once).
+    """Annotate every video of a category and compute its occlusion maps (each shared table read once).
 
     Args:
-        videos: the category's videos, in order.
-        detections_path: ``world/{category}/detections.parquet`` (simulated or real detector outputs).
+        videos: the category's videos, in order (a video with ``truth`` adds 3D joint errors to its summary).
         settings: the category's annotate settings.
-        truth_path: the synthetic world's ``gt.parquet`` (adds 3D joint errors to the summaries), or None.
         progress: called as ``progress(video, summary)`` after each video.
     Returns:
         ``{video: summary}``, the annotation figures and ``occlusion_*`` figures of each video.
@@ -54,27 +53,23 @@ def annotate_category_files(
         RuntimeError: naming the category, the video and its frames table, from the first video that fails.
     """
     from hoi.annotate.pipeline import TRUTH_COLUMNS, annotate_video_files
-    from hoi.io import read_table
     from hoi.occlusion.stage import video_occlusion
-    from hoi.synth.world import DET_SCHEMA, GT_SCHEMA
+    from hoi.tables import detections as det_table
+    from hoi.tables import read_videos
+    from hoi.tables import truth as truth_table
 
-    detections, _ = read_table(detections_path, DET_SCHEMA)
-    truth = read_table(truth_path, GT_SCHEMA, columns=list(TRUTH_COLUMNS))[0] if truth_path is not None else None
     summaries: dict[str, dict] = {}
+    cache: dict = {}
     for i, v in enumerate(videos):
         try:
+            det = read_videos({v.video: v.detections}, det_table.SCHEMA, det_table.VERSION, _cache=cache)[v.video]
+            truth = (
+                read_videos({v.video: v.truth}, truth_table.SCHEMA, None, list(TRUTH_COLUMNS), _cache=cache)[v.video]
+                if v.truth is not None
+                else None
+            )
             summary = annotate_video_files(
-                category,
-                v.video,
-                v.frames,
-                detections_path,
-                v.split,
-                v.annotations,
-                settings,
-                body,
-                truth_path=truth_path,
-                detections=detections,
-                truth=truth,
+                category, v.video, v.frames, v.split, v.annotations, settings, body, det, truth, where=str(v.detections)
             )
             occ = video_occlusion(category, v.annotations, v.occlusion, body)
         except Exception as e:

@@ -3,8 +3,9 @@
 Every implementation is a differentiable ``torch.nn.Module`` mapping shape parameters ``betas (B, num_betas)``,
 a body pose ``(B, 21, 3)`` (SMPL-order axis-angle rotations of joints 1..21 relative to their parents, in the
 SMPL axes: x = the body's left, y = up, z = forward), and optional ``global_orient (B, 3)`` and ``transl (B, 3)``
-to vertices and the 22 SMPL-order joints, in the body frame of DESIGN.md: with zero global orientation and zero
-translation, the pelvis joint is at the origin; ``global_orient`` rotates about the pelvis, then ``transl`` shifts.
+to vertices and the 22 SMPL-order joints, in the body frame of docs/conventions.md: with zero global orientation
+and zero translation, the pelvis joint is at the origin; ``global_orient`` rotates about the pelvis, then
+``transl`` shifts.
 """
 
 from __future__ import annotations

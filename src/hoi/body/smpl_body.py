@@ -15,7 +15,7 @@ import numpy as np
 import torch
 
 from hoi.body.base import NUM_BODY_POSE, NUM_JOINTS, BodyModel, parts_from_weights
-from hoi.data import safe_load_pickle
+from hoi.io.safe_pickle import safe_load_pickle
 
 REQUIRED_KEYS = ("v_template", "shapedirs", "posedirs", "J_regressor", "kintree_table", "weights", "f")
 

@@ -1,5 +1,2 @@
-"""Data readers and safe loaders for files the project did not write."""
-
-from hoi.data.safe_pickle import UnsafePickleError, safe_load_pickle
-
-__all__ = ["UnsafePickleError", "safe_load_pickle"]
+"""Readers of real datasets' releases (the WildHOI release), each a producer of the input contract of
+:mod:`hoi.tables`. Pickles go through :func:`hoi.io.safe_pickle.safe_load_pickle`."""

@@ -2,9 +2,9 @@
 
 The release (Huo et al., ACM MM 2024; code at github.com/huochf/WildHOI) is a tree of pickles per object
 category. This module reads one category and writes one ``annotations/{category}/{video_id}.parquet`` per
-person-object track (schema :mod:`hoi.annotate.table`). Every pickle goes through
-:func:`hoi.data.safe_pickle.safe_load_pickle` (numpy arrays and builtins only); a pickle referencing any other
-global is refused with :class:`~hoi.data.safe_pickle.UnsafePickleError` naming the file.
+person-object track (schema :mod:`hoi.tables.annotations`). Every pickle goes through
+:func:`hoi.io.safe_pickle.safe_load_pickle` (numpy arrays and builtins only); a pickle referencing any other
+global is refused with :class:`~hoi.io.safe_pickle.UnsafePickleError` naming the file.
 
 Public API::
 
@@ -57,7 +57,7 @@ non-finite in single frames - the release marks failed frames that way - and suc
 table with ``kept=False`` and a ``drop_reason``.
 
 Conversion rules
-    * Body frame and camera (DESIGN.md): the release's ``cam_R, cam_T`` map the pelvis-centred SMPL-X body
+    * Body frame and camera (docs/conventions.md): the release's ``cam_R, cam_T`` map the pelvis-centred SMPL-X body
       (zero global orientation) to the camera, ``X_cam = cam_R X + cam_T`` - the same convention as ours (the
       authors build their 2D keypoints as ``(J - J_pelvis) @ cam_R.T + cam_T``).
     * Object pose: the release's ``rotmat, trans`` are in the camera frame (``X_cam = V @ rotmat.T + trans``).
@@ -77,7 +77,7 @@ Conversion rules
       object pose is finite, and every 2D keypoint is finite; ``drop_reason`` names the first failed check.
     * Masks: the release stores SAM masks cropped to their tight box (``np.packbits`` of the crop, the
       inclusive box ``x1, y1, x2, y2`` and the crop shape); they are pasted into a full ``(height, width)``
-      image and repacked with :func:`hoi.io.pack_mask` (empty bytes when the file or the entry is missing).
+      image and repacked with :func:`hoi.tables.pack_mask` (empty bytes when the file or the entry is missing).
       ``person_box`` / ``object_box`` are the mask boxes ``(x1, y1, x2 + 1, y2 + 1)`` (NaN when missing);
       ``box_iou`` their IoU.
     * Image size, first that applies: a full-image (unpacked 2-D) mask; an ``image_shape`` entry ``(H, W)``
@@ -111,7 +111,7 @@ from typing import Any
 
 import numpy as np
 
-from hoi.data.safe_pickle import safe_load_pickle
+from hoi.io.safe_pickle import safe_load_pickle
 
 #: Our category name -> the release's directory / split-key name (others are the same).
 RELEASE_NAMES: dict[str, str] = {"baseball_bat": "baseball", "tennis_racket": "tennis"}
@@ -598,7 +598,7 @@ def _entry_box(e) -> np.ndarray:
 
 
 def _paste(e, H: int, W: int) -> bytes:
-    from hoi.io import pack_mask
+    from hoi.tables import pack_mask
 
     if e is None:
         return b""
@@ -653,10 +653,10 @@ def read_wildhoi_video(
     import torch
 
     from hoi.annotate.interaction import box_iou
-    from hoi.annotate.table import REQUIRED_COLUMNS
     from hoi.body.base import SMPL_JOINT_NAMES
     from hoi.geometry import pixels_to_25d
     from hoi.objects import load_template
+    from hoi.tables.annotations import REQUIRED_COLUMNS
 
     root = Path(root)
     obj = release_name(category)
@@ -888,8 +888,8 @@ def write_wildhoi_video(
     split: str | None = None,
 ) -> Path:
     """Convert one track and write its annotation table (atomically) to ``out_path``."""
-    from hoi.annotate.table import SCHEMA, VERSION
     from hoi.io import write_table
+    from hoi.tables.annotations import SCHEMA, VERSION
 
     cols, meta = read_wildhoi_video(root, category, video_id, layout, split=split)
     out_path = Path(out_path)
@@ -907,8 +907,8 @@ def convert_wildhoi(
     """
     videos = wildhoi_videos(root, category, layout)
     tables = {vid: read_wildhoi_video(root, category, vid, layout, split=s) for vid, s in videos.items()}
-    from hoi.annotate.table import SCHEMA, VERSION
     from hoi.io import write_table
+    from hoi.tables.annotations import SCHEMA, VERSION
 
     out = []
     for vid, (cols, meta) in tables.items():

@@ -10,7 +10,7 @@ Two measures per frame (the ``ablation_prior_diagnosis`` target):
   (the scale-depth valley that the image terms leave open, :mod:`hoi.fit.optimize`). A prior that is flat along
   that valley cannot fix the object's depth; one whose minimum sits at ``delta = 0`` can.
 
-Frames follow DESIGN.md: points in the body frame, camera centre ``C = -cam_R^T cam_T``.
+Frames follow docs/conventions.md: points in the body frame, camera centre ``C = -cam_R^T cam_T``.
 """
 
 from __future__ import annotations
@@ -151,9 +151,9 @@ def category_prior_diagnosis(
     category: str,
     flows: dict,
     annotation_paths,
-    detections_path,
-    frames_dir,
-    truth_path,
+    detections,
+    frames,
+    truth,
     out_json,
     out_png,
     offsets_cm=(-50, 50, 10),
@@ -167,7 +167,8 @@ def category_prior_diagnosis(
 
     Args:
         flows: ``{label: flow path}``, e.g. the default flow and an unconditioned variant.
-        annotation_paths, detections_path, frames_dir: the test frames as the fit reads them (for the crops).
+        annotation_paths, detections, frames: the test frames as the fit reads them (``{video: table}`` maps).
+        truth: ``{video: truth table}`` of the test videos.
         offsets_cm: ``(low, high, step)`` of the landscape, centimetres.
     Returns (and writes to ``out_json``): per flow, the mean and median NLL of the true items (nats), the median
     landscape minimum's offset (cm) with and without optimised cameras, the share of frames whose minimum lies
@@ -191,11 +192,11 @@ def category_prior_diagnosis(
             p.requires_grad_(False)
         crop = flow.config.image_size if flow.config.condition == "image" else None
         if crop not in inputs:
-            inp = load_fit_inputs(category, annotation_paths, detections_path, frames_dir, crop, 4, seed)
-            inputs[crop] = (inp, *map(torch.as_tensor, true_layouts(truth_path, inp.video, inp.frame_id)))
+            inp = load_fit_inputs(category, annotation_paths, detections, frames, crop, 4, seed)
+            inputs[crop] = (inp, *map(torch.as_tensor, true_layouts(truth, inp.video, inp.frame_id)))
         inp, X, C = inputs[crop]
         if flow.config.condition == "archetype":
-            add_truth(inp, category, truth_path, archetype=True)
+            add_truth(inp, truth, archetype=True)
         feats = condition_features(flow, inp)
         nll = true_item_nll(flow, feats, X, C).numpy()
         rec = {

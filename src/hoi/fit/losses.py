@@ -1,7 +1,7 @@
 """The post-optimisation losses (paper eq. 9-11 and PHOSA's interaction terms), batched over test frames.
 
 Every loss takes tensors with a leading frame dimension ``B`` and returns a ``(B,)`` tensor (one value per frame),
-so a fit of many frames sums independent problems. Frames of reference follow DESIGN.md: 3D points in the body
+so a fit of many frames sums independent problems. Frames of reference follow docs/conventions.md: 3D points in the body
 frame, ``X_cam = cam_R @ X + cam_T``, pixels ``u = fx X / Z + cx``.
 """
 

@@ -11,7 +11,7 @@ Parameterisation (per frame; all optimised jointly, frames independent):
   and the contact loss decide against ``(s - 1)^2``;
 - virtual camera centres ``(m, 3)`` in the body frame, drawn from the flow and then optimised (paper eq. 10).
 
-Relative pose (DESIGN.md): ``R_rel = cam_R^T R_c``, ``t_rel = cam_R^T (t_c - cam_T)``.
+Relative pose (docs/conventions.md): ``R_rel = cam_R^T R_c``, ``t_rel = cam_R^T (t_c - cam_T)``.
 
 Phases (the authors' schedule, ``optimize_with_kps_flow_contact_imagewise.py``, with one step in front):
 
@@ -203,7 +203,7 @@ class FitInputs:
 
 @dataclass
 class FitResult:
-    """Fitted and initial parameters (body frame, DESIGN.md) of ``B`` frames, the final per-frame losses, the
+    """Fitted and initial parameters (body frame, docs/conventions.md) of ``B`` frames, the final per-frame losses, the
     virtual cameras ``(B, m, 3)`` (None without the prior) and the loss history."""
 
     betas: np.ndarray
@@ -456,9 +456,9 @@ def contact_candidates_for(
         body indices, body weights, object indices, object weights (lists of per-frame arrays) and ``(B, 2)``
         candidate counts.
     """
-    from hoi.io import pack_mask
     from hoi.occlusion.contact import contact_candidates
     from hoi.occlusion.video import occlusion_for_frames
+    from hoi.tables import pack_mask
 
     occ = occlusion_for_frames(
         body_vertices,

@@ -7,7 +7,7 @@ body and object estimates and the object's correspondence map) and the frame ima
 annotator's clicks, which fixed the test videos' annotated object poses, are not used.
 
 Columns: ``video, frame_id``; fitted ``betas (nb,), body_pose (21, 3), cam_R (3, 3), cam_T (3,), K (4,),
-obj_R (3, 3), obj_t (3,), obj_scale, obj_articulation (A,)`` (body frame, DESIGN.md; articulations stay at 0);
+obj_R (3, 3), obj_t (3,), obj_scale, obj_articulation (A,)`` (body frame, docs/conventions.md; articulations stay at 0);
 the same with the prefix ``init_`` for the initial estimate; ``loss_<term>`` the final weighted losses;
 ``contact_body, contact_object`` the numbers of contact candidates.
 """
@@ -16,16 +16,17 @@ from __future__ import annotations
 
 import logging
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
 import yaml
 
-from hoi.annotate.pipeline import rescale_camera, select_rows
-from hoi.annotate.table import SCHEMA as ANNOTATION_SCHEMA
+from hoi.annotate.pipeline import rescale_camera
 from hoi.fit.optimize import FitInputs, FitResult, FitSettings, fit_frames
 from hoi.io import read_table, write_table
+from hoi.tables import select_rows
+from hoi.tables.annotations import SCHEMA as ANNOTATION_SCHEMA
 
 log = logging.getLogger(__name__)
 
@@ -67,11 +68,14 @@ MIN_CORRESPONDENCES = 4
 
 
 def _correspondences(data: bytes, n_max: int, rng: np.random.Generator, where: str):
-    from hoi.synth.detectors import decode_correspondence
+    from hoi.tables import decode_correspondence
 
     if not data:
         raise FrameSkipped("no correspondence map", f"{where}: no object correspondence map (test frames need one)")
-    mask, coords = decode_correspondence(data)
+    try:
+        mask, coords = decode_correspondence(data)
+    except ValueError as e:
+        raise FrameSkipped("unreadable correspondence map", f"{where}: {e}") from None
     rows, cols = np.nonzero(mask)
     if len(rows) < MIN_CORRESPONDENCES:
         raise FrameSkipped(
@@ -83,11 +87,46 @@ def _correspondences(data: bytes, n_max: int, rng: np.random.Generator, where: s
     return np.stack([cols + 0.5, rows + 0.5], 1), coords[rows, cols].astype(np.float64)
 
 
+def with_estimates(d: dict, ann: dict, rows: np.ndarray) -> dict:
+    """The test frames' detections with the estimates a detections table may lack: without a body estimate the
+    annotation's (:func:`hoi.annotate.pipeline.default_body_estimate`, the start of its refit), without an object
+    estimate the annotated object pose (from the clicks) in the camera frame, ``R_c = cam_R obj_R``,
+    ``t_c = cam_R obj_t + cam_T`` (the annotation's body camera)."""
+    from hoi.annotate.pipeline import default_body_estimate
+    from hoi.tables import detections as det_table
+
+    out = dict(d)
+    if det_table.BODY_ESTIMATE[0] not in d:
+        nb = int(np.asarray(ann["betas"]).shape[1])  # the body model's, as the annotation refit it
+        out.update(default_body_estimate(np.asarray(ann["person_box"])[rows], ann["K"][rows[0]], nb))
+    if det_table.OBJECT_ESTIMATE[0] not in d:
+        cam_R, cam_T = ann["cam_R"][rows], ann["cam_T"][rows]
+        out["est_obj_R"] = cam_R @ ann["obj_R"][rows]
+        out["est_obj_t"] = np.einsum("tij,tj->ti", cam_R, ann["obj_t"][rows]) + cam_T
+    return out
+
+
+def _rendered_correspondence(template, ann: dict, i: int, W: int, H: int, where: str) -> bytes:
+    """A test frame without a correspondence map: the template rendered at its annotated pose (as the paper does for
+    WildHOI-test), encoded as :mod:`hoi.tables.correspondence`. FrameSkipped when the frame has no annotated pose."""
+    from hoi.render import interpolate, rasterize
+    from hoi.tables import encode_correspondence
+
+    R, t, s = ann["obj_R"][i], ann["obj_t"][i], float(ann["obj_scale"][i])
+    cam_R, cam_T = ann["cam_R"][i], ann["cam_T"][i]
+    if not (np.isfinite(R).all() and np.isfinite(t).all() and np.isfinite(cam_R).all() and np.isfinite(cam_T).all()):
+        raise FrameSkipped("no correspondence map", f"{where}: no correspondence map and no annotated object pose")
+    V = np.asarray(template.vertices, dtype=np.float64)
+    X_cam = (s * V @ R.T + t) @ cam_R.T + cam_T
+    frag = rasterize([(X_cam, template.faces)], *ann["K"][i], W, H)
+    return encode_correspondence(frag.mask(0), interpolate(frag, 0, V))
+
+
 def load_fit_inputs(
     category: str,
     annotation_paths: Sequence,
-    detections_path,
-    frames_dir=None,
+    detections: Mapping[str, str | os.PathLike],
+    frames: Mapping[str, str | os.PathLike] | None = None,
     crop_size: int | None = None,
     max_correspondences: int = 300,
     seed: int = 0,
@@ -99,16 +138,19 @@ def load_fit_inputs(
 
     Args:
         annotation_paths: the test videos' annotation tables (detected boxes and the fitting camera ``K``).
-        detections_path: the detector outputs (``world/{category}/detections.parquet`` on the synthetic world).
-        frames_dir: ``frames/{category}`` (for the image crops; None when the flow is not image-conditioned).
+        detections: ``{video: detections table}`` of the test videos (:mod:`hoi.tables.detections`).
+        frames: ``{video: frames table}`` (for the image crops; None when the flow is not image-conditioned).
         crop_size: the flow's crop size.
     """
     from hoi.flow.crop import square_crop
     from hoi.frames import decode_jpeg, read_frames
-    from hoi.io import unpack_mask
+    from hoi.objects import load_template
     from hoi.seeding import rng as make_rng
+    from hoi.tables import detections as det_table
+    from hoi.tables import read_videos, unpack_mask
 
-    det, _ = read_table(detections_path, "detections")
+    det_by_video = read_videos(detections, det_table.SCHEMA, det_table.VERSION)
+    template = load_template(category)
     cols: dict[str, list] = {
         k: []
         for k in (
@@ -134,7 +176,12 @@ def load_fit_inputs(
     skipped: list[dict] = []
     for path in annotation_paths:
         ann, _ = read_table(
-            path, ANNOTATION_SCHEMA, columns=["video", "frame_id", "K", "width", "height", "person_box", "object_box"]
+            path,
+            ANNOTATION_SCHEMA,
+            columns=[
+                *("video", "frame_id", "K", "width", "height", "person_box", "object_box"),
+                *("betas", "cam_R", "cam_T", "obj_R", "obj_t", "obj_scale"),
+            ],
         )
         # Every test frame with a detected person and object: the interaction filter (box overlap) selects
         # training data; test frames include non-contact interactions (a ball in the air), as WildHOI-test does.
@@ -150,23 +197,30 @@ def load_fit_inputs(
                 f"videos' {size[0]}x{size[1]}"
             )
         fids = ann["frame_id"][kept]
-        d = select_rows(det, video, fids, str(detections_path))
+        if video not in det_by_video:
+            raise ValueError(f"{path}: no detections table for its video {video!r}")
+        d = with_estimates(select_rows(det_by_video[video], video, fids, str(detections[video])), ann, kept)
         K = ann["K"][kept]
         W, H = size
         images = None
         if crop_size is not None:
-            fr = read_frames(os.path.join(frames_dir, f"{video}.parquet"))
+            if not frames or video not in frames:
+                raise ValueError(f"{path}: no frames table for its video {video!r} (the image crops need one)")
+            fr = read_frames(frames[video])
             images = {int(f): j for j, f in enumerate(fr.frame_id)}
         cam_T0 = rescale_camera(
             np.asarray(d["est_cam_T"]), np.asarray(d["est_focal"]), np.asarray(d["est_princpt"]), K[0]
         )
         for j, i in enumerate(kept):
-            where = f"{detections_path} ({video} frame {int(fids[j])})"
+            where = f"{detections[video]} ({video} frame {int(fids[j])})"
             r = make_rng(seed, "fit", category, video, int(fids[j]))
             try:
-                px, xyz = _correspondences(d["correspondence"][j], max_correspondences, r, where)
+                if not (np.isfinite(d["est_obj_R"][j]).all() and np.isfinite(d["est_obj_t"][j]).all()):
+                    raise FrameSkipped("no object estimate", f"{where}: no object estimate and no annotated pose")
+                data = d["correspondence"][j] or _rendered_correspondence(template, ann, i, W, H, where)
+                px, xyz = _correspondences(data, max_correspondences, r, where)
                 if images is not None and int(fids[j]) not in images:
-                    raise FrameSkipped("no frame image", f"{frames_dir}/{video}.parquet: no frame {int(fids[j])}")
+                    raise FrameSkipped("no frame image", f"{frames[video]}: no frame {int(fids[j])}")
             except FrameSkipped as e:
                 skipped.append({"video": str(video), "frame_id": int(fids[j]), "reason": e.reason, "detail": str(e)})
                 log.warning("skipping a test frame: %s", e)
@@ -233,17 +287,17 @@ def skipped_counts(skipped: Sequence[dict]) -> dict[str, int]:
     return dict(sorted(out.items()))
 
 
-def add_truth(inp: FitInputs, category: str, truth_path, layout: bool = False, archetype: bool = False) -> FitInputs:
-    """Synthetic world, the prior diagnosis's oracles: set ``inp.target_layout`` (the true layout) and / or
-    ``inp.archetype`` (the true archetype labels) of the frames from the world's ``gt.parquet``."""
-    from hoi.flow.supervision import archetype_labels, true_layouts
+def add_truth(inp: FitInputs, truth: Mapping, layout: bool = False, archetype: bool = False) -> FitInputs:
+    """The prior diagnosis's oracles: set ``inp.target_layout`` (the true layout) and / or ``inp.archetype`` (the
+    true archetype labels) of the frames from the truth tables ``{video: path}``."""
+    from hoi.flow.supervision import archetype_labels, true_layouts, truth_archetypes
     from hoi.knn.stage import truth_labels
 
     if layout:
-        inp.target_layout, _ = true_layouts(truth_path, inp.video, inp.frame_id)
+        inp.target_layout, _ = true_layouts(truth, inp.video, inp.frame_id)
     if archetype:
-        arch, _ = truth_labels(truth_path, np.asarray(inp.video).astype(str), inp.frame_id)
-        inp.archetype = archetype_labels(category, arch, np.zeros(len(inp), bool))
+        arch, _ = truth_labels(truth, np.asarray(inp.video).astype(str), inp.frame_id)
+        inp.archetype = archetype_labels(truth_archetypes(truth), arch, np.zeros(len(inp), bool))
     return inp
 
 
@@ -284,22 +338,24 @@ def category_fit(
     method: str,
     settings: dict,
     annotation_paths: Sequence,
-    detections_path,
+    detections: Mapping[str, str | os.PathLike],
     out_path,
     body,
-    frames_dir=None,
+    frames: Mapping[str, str | os.PathLike] | None = None,
     flow_path=None,
     mean_path=None,
     seed: int = 0,
     progress: Callable | None = None,
-    truth_path=None,
+    truth: Mapping[str, str | os.PathLike] | None = None,
 ) -> dict:
     """Fit a category's test frames with one method and write ``fit/{method}/{category}.parquet``.
 
     Args:
         settings: the method's fit settings (:class:`FitSettings` fields plus ``max_correspondences``).
         flow_path: ``flow/{category}.pt`` (methods with the prior); mean_path: ``occlusion/{category}.mean.npz``.
-        truth_path: the synthetic world's ``gt.parquet``, read only by the ``oracle`` interaction (a diagnosis).
+        detections, frames: ``{video: table}`` of the test videos (:func:`load_fit_inputs`).
+        truth: ``{video: truth table}``, read only by the ``oracle`` interaction and a flow conditioned on the
+            true archetype (the prior diagnosis).
     Returns:
         figures for the log and MLflow.
     """
@@ -321,15 +377,15 @@ def category_fit(
 
         mean = load_mean_occlusion(mean_path, category)
     crop = flow.config.image_size if (flow is not None and flow.config.condition == "image") else None
-    inp = load_fit_inputs(category, annotation_paths, detections_path, frames_dir, crop, n_corr, seed)
+    inp = load_fit_inputs(category, annotation_paths, detections, frames, crop, n_corr, seed)
     oracle_flow = flow is not None and flow.config.condition == "archetype"
     if cfg.interaction == "oracle" or oracle_flow:
-        if truth_path is None or not os.path.exists(truth_path):
+        if not truth:
             raise FileNotFoundError(
                 f"{category}/{method}: the oracle interaction and a flow conditioned on the true "
-                f"archetype need the synthetic world's truth, got {truth_path!r}"
+                "archetype need the test videos' truth tables, got none"
             )
-        add_truth(inp, category, truth_path, layout=cfg.interaction == "oracle", archetype=oracle_flow)
+        add_truth(inp, truth, layout=cfg.interaction == "oracle", archetype=oracle_flow)
     pairs = phosa_part_pairs(category, body, template) if cfg.interaction == "phosa" else None
     log.info(
         "%s/%s: fitting %d test frames (%d + %d + %d steps)",

@@ -26,7 +26,7 @@ from hoi.flow.encoders import ArchetypeEncoder, ImageEncoder, KeypointEncoder
 from hoi.flow.layers import ConditionalFlow
 from hoi.io import atomic_path
 
-#: human keypoints in a 2.5D item (the 22 SMPL body joints, DESIGN.md).
+#: human keypoints in a 2.5D item (the 22 SMPL body joints, docs/conventions.md).
 N_BODY_JOINTS = 22
 CONDITIONS = ("image", "keypoints", "archetype", "none")
 COUPLINGS = ("affine", "additive")

@@ -13,35 +13,37 @@ from __future__ import annotations
 
 import logging
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
 
-from hoi.annotate.table import SCHEMA as ANNOTATION_SCHEMA
 from hoi.flow.crop import square_crop
 from hoi.flow.model import FlowConfig, item_dim, save_flow
 from hoi.flow.train import FlowData, TrainConfig, train_flow
 from hoi.io import read_table
+from hoi.tables.annotations import SCHEMA as ANNOTATION_SCHEMA
 
 log = logging.getLogger(__name__)
 
 
 class _FrameImages:
-    """Decoded frames by (video, frame_id), read lazily from ``frames/{category}/{video}.parquet``."""
+    """Decoded frames by (video, frame_id), read lazily from the frames tables ``{video: path}``."""
 
-    def __init__(self, frames_dir):
-        self.dir, self.cache = frames_dir, {}
+    def __init__(self, frames: Mapping):
+        self.frames, self.cache = dict(frames or {}), {}
 
     def __call__(self, video: str, frame_id: int) -> np.ndarray:
         from hoi.frames import decode_jpeg, read_frames
 
+        if video not in self.frames:
+            raise ValueError(f"no frames table for video {video!r}")
         if video not in self.cache:
-            self.cache[video] = read_frames(os.path.join(self.dir, f"{video}.parquet"))
+            self.cache[video] = read_frames(self.frames[video])
         fr = self.cache[video]
         hit = np.flatnonzero(fr.frame_id == int(frame_id))
         if not len(hit):
-            raise ValueError(f"{self.dir}/{video}.parquet: no frame {frame_id}")
+            raise ValueError(f"{self.frames[video]}: no frame {frame_id}")
         return decode_jpeg(fr.jpeg[int(hit[0])])
 
 
@@ -133,7 +135,7 @@ def split_settings(settings: dict) -> tuple[dict, dict]:
 
 
 def virtual_view_data(
-    category: str, knn: dict, meta: dict, truth_path, n_views: int, seed: int
+    category: str, knn: dict, meta: dict, truth: Mapping | None, n_views: int, seed: int
 ) -> tuple[np.ndarray, np.ndarray, dict]:
     """``3d`` supervision: ``n_views`` virtual views of each KNN row's true 3D keypoints.
 
@@ -147,11 +149,8 @@ def virtual_view_data(
     from hoi.knn.augment import item_keypoint_names, item_permutations
     from hoi.seeding import rng as make_rng
 
-    if truth_path is None or not os.path.exists(truth_path):
-        raise FileNotFoundError(
-            f"{category}: supervision '3d' needs the synthetic world's ground truth "
-            f"(world/{category}/gt.parquet), got {truth_path!r}"
-        )
+    if not truth:
+        raise FileNotFoundError(f"{category}: supervision '3d' needs the train videos' truth tables, got none")
     if int(n_views) != n_views or n_views < 1:
         raise ValueError(f"{category}: virtual_views must be a positive integer, got {n_views}")
     names = meta.get("keypoint_names") or list(item_keypoint_names(category))
@@ -160,7 +159,7 @@ def virtual_view_data(
     video = np.asarray(knn["video"]).astype(str)
     frame_id = np.asarray(knn["frame_id"], dtype=np.int64)
     x25d = np.asarray(knn["x25d"], dtype=np.float64)
-    L, _ = true_layouts(truth_path, video, frame_id)
+    L, _ = true_layouts(truth, video, frame_id)
     if L.shape[1] + 1 != x25d.shape[1]:
         raise ValueError(f"{category}: the ground truth has {L.shape[1]} keypoints, the KNN items {x25d.shape[1] - 1}")
     layouts = anchor_layouts(L, knn["kind"], names, perms)
@@ -181,14 +180,14 @@ def virtual_view_data(
     )
 
 
-def _archetype_labels(category: str, truth_path, video, frame_id, kind) -> np.ndarray:
+def _archetype_labels(truth: Mapping, video, frame_id, kind) -> np.ndarray:
     """The ``archetype`` condition of items (:func:`hoi.flow.supervision.archetype_labels`): the true archetype of
     each item's frame, mirrored for the ``flip`` rows."""
-    from hoi.flow.supervision import archetype_labels
+    from hoi.flow.supervision import archetype_labels, truth_archetypes
     from hoi.knn.stage import truth_labels
 
-    arch, _ = truth_labels(truth_path, np.asarray(video).astype(str), np.asarray(frame_id, dtype=np.int64))
-    return archetype_labels(category, arch, ["flip" in str(k) for k in kind])
+    arch, _ = truth_labels(truth, np.asarray(video).astype(str), np.asarray(frame_id, dtype=np.int64))
+    return archetype_labels(truth_archetypes(truth), arch, ["flip" in str(k) for k in kind])
 
 
 def subset_knn(knn: dict, keep: np.ndarray) -> dict:
@@ -242,7 +241,7 @@ def category_flow(
     category: str,
     knn_path,
     train_annotations: Sequence,
-    frames_dir,
+    frames: Mapping[str, str | os.PathLike] | None,
     out_path,
     curve_path,
     settings: dict,
@@ -251,7 +250,7 @@ def category_flow(
     cameras_path=None,
     callback: Callable | None = None,
     num_threads: int | None = None,
-    truth_path=None,
+    truth: Mapping[str, str | os.PathLike] | None = None,
 ) -> dict:
     """Train the category's flow on its train videos, validate on held-out train videos, save the weights.
 
@@ -259,8 +258,9 @@ def category_flow(
     stopping and the best-validation weights are chosen on them, never on the test videos, which this function
     does not read. ``settings["supervision"]`` picks the neighbours (:mod:`hoi.flow.supervision`): ``2d-knn`` and
     ``2d-gt`` from the KNN table at ``knn_path`` (built in the matching mode), ``3d`` virtual views of the true 3D
-    keypoints of the table's rows (needs ``truth_path``, the world's ``gt.parquet``), seen from the train
-    annotations' cameras.
+    keypoints of the table's rows (needs ``truth``, the train videos' truth tables), seen from the train
+    annotations' cameras. ``frames``: ``{video: frames table}`` of the train videos (for the image crops), and
+    ``truth`` ``{video: truth table}`` (read only by ``3d`` and the oracles).
     """
     from hoi.flow.supervision import SUPERVISIONS, check_supervision
     from hoi.knn.stage import read_knn
@@ -276,11 +276,10 @@ def category_flow(
     S = model_kw.get("image_size", FlowConfig.image_size)
     condition = model_kw.get("condition", FlowConfig.condition)
     oracle = settings.get("annotations", "annotated") == "oracle"
-    if (oracle or condition == "archetype") and (truth_path is None or not os.path.exists(truth_path)):
+    if (oracle or condition == "archetype") and not truth:
         raise FileNotFoundError(
             f"{category}: the flow's oracle settings (annotations {settings.get('annotations')!r},"
-            f" condition {condition!r}) need the synthetic world's ground truth "
-            f"(world/{category}/gt.parquet), got {truth_path!r}"
+            f" condition {condition!r}) need the train videos' truth tables, got none"
         )
     if oracle and meta.get("settings", {}).get("annotations", "annotated") != "oracle":
         raise ValueError(
@@ -288,10 +287,10 @@ def category_flow(
             f"(knn/oracle/{category}.parquet), got {knn_path}"
         )
     if condition == "archetype":
-        from hoi.flow.supervision import n_archetypes
+        from hoi.flow.supervision import truth_archetypes
 
-        model_kw = {**model_kw, "n_archetypes": n_archetypes(category)}
-    images = _FrameImages(frames_dir)
+        model_kw = {**model_kw, "n_archetypes": len(truth_archetypes(truth))}
+    images = _FrameImages(frames)
     train_boxes = _boxes(train_annotations)
     held = validation_videos(knn, int(settings.get("validation_videos", 1)), seed, category)
     if held:
@@ -301,7 +300,7 @@ def category_flow(
         from hoi.flow.supervision import true_items
 
         vk = sorted(val_boxes)
-        true = true_items(truth_path, [k[0] for k in vk], [k[1] for k in vk])
+        true = true_items(truth, [k[0] for k in vk], [k[1] for k in vk])
         val_boxes = {k: (*val_boxes[k][:2], x) for k, x in zip(vk, true)}
     X = np.array(knn["x25d"], dtype=np.float32)  # a writable copy (torch.from_numpy needs one)
     n_items = len(X)
@@ -322,16 +321,10 @@ def category_flow(
         if need_crops
         else None
     )
-    labels = (
-        _archetype_labels(category, truth_path, knn["video"], knn["frame_id"], knn["kind"])
-        if condition == "archetype"
-        else None
-    )
+    labels = _archetype_labels(truth, knn["video"], knn["frame_id"], knn["kind"]) if condition == "archetype" else None
     extra = {}
     if supervision == "3d":
-        pool, nb, extra = virtual_view_data(
-            category, knn, meta, truth_path, int(settings.get("virtual_views", 16)), seed
-        )
+        pool, nb, extra = virtual_view_data(category, knn, meta, truth, int(settings.get("virtual_views", 16)), seed)
         train = FlowData(
             x=X, crops=crops, neighbours=nb, distances=np.zeros(nb.shape, np.float32), pool=pool, labels=labels
         )
@@ -356,7 +349,7 @@ def category_flow(
         vx = np.stack([val_boxes[k][2] for k in keys]).astype(np.float32)
         vcrops = np.stack([_crop(images, val_boxes, v, f, False, S) for v, f in keys]) if need_crops else None
         vlabels = (
-            _archetype_labels(category, truth_path, [k[0] for k in keys], [k[1] for k in keys], ["orig"] * len(keys))
+            _archetype_labels(truth, [k[0] for k in keys], [k[1] for k in keys], ["orig"] * len(keys))
             if condition == "archetype"
             else None
         )

@@ -25,7 +25,8 @@ learning error), each a flow setting:
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import os
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
@@ -53,60 +54,55 @@ def check_supervision(supervision: str, knn_mode: str | None, where: str = "") -
         )
 
 
-def true_layouts(truth_path, video: Sequence[str], frame_id: Sequence[int]) -> tuple[np.ndarray, np.ndarray]:
-    """Synthetic world: the true 3D keypoints ``(N, 22 + K, 3)`` (body frame: ``joints_3d`` then ``obj_kps_3d``) and
-    the true camera centres ``(N, 3)`` (``-cam_R^T cam_T``) of the given frames, from
-    ``world/{category}/gt.parquet``."""
-    from hoi.annotate.pipeline import select_rows
-    from hoi.io import read_table
-    from hoi.synth.world import GT_SCHEMA
+def true_layouts(
+    truth: Mapping[str, str | os.PathLike], video: Sequence[str], frame_id: Sequence[int]
+) -> tuple[np.ndarray, np.ndarray]:
+    """The true 3D keypoints ``(N, 22 + K, 3)`` (body frame: ``joints_3d`` then ``obj_kps_3d``) and the true camera
+    centres ``(N, 3)`` (``-cam_R^T cam_T``) of the given frames, from the truth tables ``{video: path}``
+    (:mod:`hoi.tables.truth`)."""
+    from hoi.tables import gather_rows
+    from hoi.tables import truth as truth_table
 
-    gt, _ = read_table(
-        truth_path, GT_SCHEMA, columns=["video", "frame_id", "joints_3d", "obj_kps_3d", "cam_R", "cam_T"]
-    )
-    video = np.asarray(video)
-    frame_id = np.asarray(frame_id, dtype=np.int64)
-    n = gt["joints_3d"].shape[1] + gt["obj_kps_3d"].shape[1]
-    L, C = np.empty((len(video), n, 3)), np.empty((len(video), 3))
-    for v in np.unique(video):
-        sel = np.flatnonzero(video == v)
-        rows = select_rows(gt, str(v), frame_id[sel], str(truth_path))
-        L[sel] = np.concatenate([rows["joints_3d"], rows["obj_kps_3d"]], 1)
-        C[sel] = -np.einsum("nji,nj->ni", rows["cam_R"], rows["cam_T"])
+    rows = gather_rows(truth, truth_table.SCHEMA, video, frame_id, ["joints_3d", "obj_kps_3d", "cam_R", "cam_T"])
+    L = np.concatenate([rows["joints_3d"], rows["obj_kps_3d"]], 1)
+    C = -np.einsum("nji,nj->ni", rows["cam_R"], rows["cam_T"])
     return L, C
 
 
-def true_items(truth_path, video: Sequence[str], frame_id: Sequence[int]) -> np.ndarray:
-    """Synthetic world: the true 2.5D items ``(N, 22 + K + 1, 3)`` float32 of the given frames, i.e. the items an
-    annotation without error would give: the true keypoints seen from the true camera centre
-    (:func:`hoi.geometry.points_to_25d` of :func:`true_layouts`)."""
+def true_items(truth: Mapping[str, str | os.PathLike], video: Sequence[str], frame_id: Sequence[int]) -> np.ndarray:
+    """The true 2.5D items ``(N, 22 + K + 1, 3)`` float32 of the given frames, i.e. the items an annotation without
+    error would give: the true keypoints seen from the true camera centre (:func:`hoi.geometry.points_to_25d` of
+    :func:`true_layouts`)."""
     import torch
 
     from hoi.geometry import points_to_25d
 
-    L, C = true_layouts(truth_path, video, frame_id)
+    L, C = true_layouts(truth, video, frame_id)
     return points_to_25d(torch.as_tensor(L), torch.as_tensor(C)).numpy().astype(np.float32)
 
 
-def archetype_labels(category: str, archetypes: Sequence[str], mirrored: Sequence[bool]) -> np.ndarray:
-    """The ``archetype`` condition: ``2 a + mirrored`` ``(N,)`` int64, ``a`` the index of the archetype's name in the
-    category's archetype list (:func:`hoi.synth.load_archetypes`, file order). A mirrored item shows the mirror
-    image of its interaction, so it is its own class. ValueError for a name the category does not have."""
-    from hoi.synth import load_archetypes
+def truth_archetypes(truth: Mapping[str, str | os.PathLike]) -> list[str]:
+    """The archetype vocabulary of the synthetic world's truth tables (their ``archetypes`` metadata, the world's
+    archetype list in file order); ValueError when the tables do not have one or disagree."""
+    from hoi.io import table_metadata
 
-    names = [a.name for a in load_archetypes(category)]
+    names = {tuple(table_metadata(p).get("archetypes") or ()) for p in dict.fromkeys(map(os.fspath, truth.values()))}
+    if len(names) != 1 or not next(iter(names)):
+        raise ValueError(
+            f"the archetype condition needs truth tables with one archetype list in their metadata, got {sorted(names)}"
+        )
+    return list(next(iter(names)))
+
+
+def archetype_labels(names: Sequence[str], archetypes: Sequence[str], mirrored: Sequence[bool]) -> np.ndarray:
+    """The ``archetype`` condition: ``2 a + mirrored`` ``(N,)`` int64, ``a`` the index of the archetype's name in
+    ``names`` (:func:`truth_archetypes`). A mirrored item shows the mirror image of its interaction, so it is its own
+    class. ValueError for a name not in ``names``."""
     index = {n: i for i, n in enumerate(names)}
     bad = sorted({str(a) for a in archetypes if str(a) not in index})
     if bad:
-        raise ValueError(f"{category}: archetypes {bad} are not among the category's {names}")
+        raise ValueError(f"archetypes {bad} are not among the truth's {list(names)}")
     return np.array([2 * index[str(a)] + int(bool(m)) for a, m in zip(archetypes, mirrored)], dtype=np.int64)
-
-
-def n_archetypes(category: str) -> int:
-    """The number of archetypes of a category of the synthetic world."""
-    from hoi.synth import load_archetypes
-
-    return len(load_archetypes(category))
 
 
 def anchor_layouts(
@@ -184,17 +180,24 @@ def variant_settings(config: dict, category: str, variant: str | None = None) ->
     return settings
 
 
-def supervision_inputs(settings: dict, category: str, source: str) -> dict[str, str]:
-    """The inputs a flow job's supervision and oracles add or replace, as paths under the results root: ``2d-gt``
-    reads the ``gt`` KNN table ``knn/gt/{category}.parquet``; ``3d``, ``annotations: oracle`` and ``condition:
-    archetype`` the world's ``world/{category}/gt.parquet``; ``annotations: oracle`` the KNN table built on the true
-    items, ``knn/oracle/{category}.parquet``. All need the synthetic world (``source == "synthetic"``), else
-    ValueError."""
+def supervision_needs(settings: dict) -> dict:
+    """What a flow job's supervision and oracles read besides the default KNN table and the train annotations:
+    ``{"knn": None | "gt" | "oracle", "truth": [reasons]}``. ``2d-gt`` reads the ``gt`` grouping, ``annotations:
+    oracle`` the grouping of the true items; ``3d``, ``annotations: oracle`` and ``condition: archetype`` read the
+    train videos' truth tables (``truth`` lists why, empty when none is needed). The rule files turn this into
+    paths. ValueError for an unknown setting or a combination that is not built."""
     supervision = settings["supervision"]
-    oracle = settings.get("annotations", "annotated") == "oracle"
-    if settings.get("annotations", "annotated") not in ANNOTATIONS:
-        raise ValueError(f"unknown flow annotations {settings.get('annotations')!r}; choose one of {list(ANNOTATIONS)}")
-    needs_truth = [
+    check_supervision(supervision, KNN_MODES[supervision][0] if supervision in KNN_MODES else None)
+    annotations = settings.get("annotations", "annotated")
+    if annotations not in ANNOTATIONS:
+        raise ValueError(f"unknown flow annotations {annotations!r}; choose one of {list(ANNOTATIONS)}")
+    oracle = annotations == "oracle"
+    if supervision == "2d-gt" and oracle:
+        raise ValueError(
+            "flow supervision '2d-gt' with annotations 'oracle' is not built (the gt grouping already uses the "
+            "true layouts)"
+        )
+    truth = [
         w
         for w, on in (
             (f"supervision {supervision!r}", supervision in ("2d-gt", "3d")),
@@ -203,20 +206,4 @@ def supervision_inputs(settings: dict, category: str, source: str) -> dict[str, 
         )
         if on
     ]
-    if needs_truth and source != "synthetic":
-        raise ValueError(
-            f"flow {' and '.join(needs_truth)} needs the synthetic world's ground truth (data.source is {source!r})"
-        )
-    out = {}
-    if supervision == "2d-gt":
-        if oracle:
-            raise ValueError(
-                "flow supervision '2d-gt' with annotations 'oracle' is not built (the gt grouping "
-                "already uses the true layouts)"
-            )
-        out["knn"] = f"knn/gt/{category}.parquet"
-    elif oracle:
-        out["knn"] = f"knn/oracle/{category}.parquet"
-    if supervision == "3d" or oracle or settings.get("condition") == "archetype":
-        out["truth"] = f"world/{category}/gt.parquet"
-    return out
+    return {"knn": "gt" if supervision == "2d-gt" else ("oracle" if oracle else None), "truth": truth}

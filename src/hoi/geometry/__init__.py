@@ -1,6 +1,6 @@
 """Geometry: rotations, cameras, the 2.5D ray representation and ray-to-ray distances.
 
-Conventions (see DESIGN.md): metres and radians; the body frame maps to the camera with
+Conventions (see docs/conventions.md): metres and radians; the body frame maps to the camera with
 ``X_cam = cam_R @ X + cam_T``; the camera centre in the body frame is ``t_cam = -cam_R.T @ cam_T``;
 pixels follow OpenCV (``u = fx * X / Z + cx``, ``v = fy * Y / Z + cy``).
 """

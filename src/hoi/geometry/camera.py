@@ -1,4 +1,4 @@
-"""Pinhole cameras: intrinsics, projection, and the extrinsics <-> camera-centre conversions of DESIGN.md."""
+"""Pinhole cameras: intrinsics, projection, and the extrinsics <-> camera-centre conversions of docs/conventions.md."""
 
 from __future__ import annotations
 

@@ -68,7 +68,7 @@ def _line_distance(t1, d1, t2, d2, eps: float) -> torch.Tensor:
 
 
 def ray_distance(a, b, eps: float = PARALLEL_EPS) -> torch.Tensor:
-    """Mean ray-to-ray distance between 2.5D items (DESIGN.md).
+    """Mean ray-to-ray distance between 2.5D items (docs/conventions.md).
 
     ``mean_i |(t - t') . (d_i x d'_i)| / |d_i x d'_i|``, with ``|(t' - t) x d_i|`` when ``|d_i x d'_i| < eps``.
 

@@ -1,15 +1,12 @@
 """File formats shared by the stages: Parquet tables with a schema version, JSON summaries, atomic writes."""
 
 from hoi.io.atomic import atomic_path, write_bytes, write_json
-from hoi.io.masks import pack_mask, unpack_mask
 from hoi.io.tables import SchemaError, fixed_list_array, read_table, table_metadata, write_table
 
 __all__ = [
     "SchemaError",
     "atomic_path",
     "fixed_list_array",
-    "pack_mask",
-    "unpack_mask",
     "read_table",
     "table_metadata",
     "write_bytes",

@@ -1,4 +1,4 @@
-"""Parquet tables, one row per frame, with a schema name and version in the file metadata (DESIGN.md).
+"""Parquet tables, one row per frame, with a schema name and version in the file metadata (docs/conventions.md).
 
 Arrays go in fixed-size list columns: a ``(N, *shape)`` numpy array becomes a column of ``N`` flat fixed-size
 lists, and its shape is recorded in the metadata so :func:`read_table` can hand back ``(N, *shape)`` arrays.

@@ -1,8 +1,8 @@
 """Top-k nearest-neighbour grouping of 2.5D items (paper supplementary, "Top-k Nearest Neighbor Grouping").
 
-Each training frame is a 2.5D item ``X = [d_1 .. d_n, t_cam]`` of shape ``(n + 1, 3)`` (DESIGN.md).
+Each training frame is a 2.5D item ``X = [d_1 .. d_n, t_cam]`` of shape ``(n + 1, 3)`` (docs/conventions.md).
 The grouping gives every item ``k`` neighbours, the other views of (nearly) the same interaction,
-by the mean ray-to-ray distance of DESIGN.md (:func:`hoi.geometry.ray_distance`, computed here by
+by the mean ray-to-ray distance of docs/conventions.md (:func:`hoi.geometry.ray_distance`, computed here by
 a vectorised numba kernel that matches it to rounding).
 
 Modes

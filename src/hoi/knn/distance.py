@@ -1,4 +1,4 @@
-"""The ray distance of DESIGN.md as a fast batched kernel, and exact (brute force) top-k.
+"""The ray distance of docs/conventions.md as a fast batched kernel, and exact (brute force) top-k.
 
 The kernel computes exactly :func:`hoi.geometry.ray_distance` (mean over keypoints of the skew-line
 distance ``|(t - t') . (d x d')| / |d x d'|``, with the parallel fallback ``|(t' - t) x d|`` when

@@ -5,15 +5,15 @@ from __future__ import annotations
 
 import logging
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from hoi.annotate.table import SCHEMA as ANNOTATION_SCHEMA
 from hoi.io import read_table, write_table
 from hoi.knn.augment import augment, item_keypoint_names, item_permutations
 from hoi.knn.descent import nn_descent
 from hoi.knn.gt import grouping_stats, gt_neighbours
+from hoi.tables.annotations import SCHEMA as ANNOTATION_SCHEMA
 
 log = logging.getLogger(__name__)
 SCHEMA, VERSION = "knn", 1
@@ -33,23 +33,14 @@ def load_train_items(annotation_paths: Sequence[str | os.PathLike]) -> dict:
     return {"x25d": np.concatenate(xs), "video": np.array(vids), "frame_id": np.concatenate(fids)}
 
 
-def truth_labels(truth_path, video: np.ndarray, frame_id: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Synthetic world: archetype ``(N,)`` and true 3D layout ``(N, n, 3)`` of the given frames."""
-    from hoi.annotate.pipeline import select_rows
-    from hoi.synth.world import GT_SCHEMA
+def truth_labels(truth: Mapping, video: np.ndarray, frame_id: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Archetype ``(N,)`` and true 3D layout ``(N, n, 3)`` of the given frames, from the truth tables
+    ``{video: path}`` (:mod:`hoi.tables.truth`)."""
+    from hoi.tables import gather_rows
+    from hoi.tables import truth as truth_table
 
-    gt, _ = read_table(truth_path, GT_SCHEMA, columns=["video", "frame_id", "archetype", "joints_3d", "obj_kps_3d"])
-    arch, layout = [], []
-    for v in np.unique(video):
-        sel = np.flatnonzero(video == v)
-        rows = select_rows(gt, v, frame_id[sel], str(truth_path))
-        arch.append((sel, np.asarray(rows["archetype"])))
-        layout.append((sel, np.concatenate([rows["joints_3d"], rows["obj_kps_3d"]], 1)))
-    A = np.empty(len(video), dtype=object)
-    L = np.empty((len(video),) + layout[0][1].shape[1:])
-    for (sel, a), (_, lay) in zip(arch, layout):
-        A[sel], L[sel] = a, lay
-    return A.astype(str), L
+    rows = gather_rows(truth, truth_table.SCHEMA, video, frame_id, ["archetype", "joints_3d", "obj_kps_3d"])
+    return np.asarray(rows["archetype"]).astype(str), np.concatenate([rows["joints_3d"], rows["obj_kps_3d"]], 1)
 
 
 def category_knn(
@@ -58,7 +49,7 @@ def category_knn(
     out_path,
     settings: dict,
     seed: int = 0,
-    truth_path=None,
+    truth: Mapping | None = None,
     n_threads: int | None = None,
 ) -> tuple[dict, dict]:
     """Group a category's train items (with flips and symmetric relabellings) and write the KNN table.
@@ -66,16 +57,17 @@ def category_knn(
     ``settings["annotations"] == "oracle"`` (synthetic world, the prior diagnosis) groups the frames' true 2.5D items
     (:func:`hoi.flow.supervision.true_items`) instead of the annotated ones.
 
-    Returns ``(summary, table columns)``; the summary has the search statistics and, with ``truth_path``,
-    purity (neighbours of the same archetype) and the share of neighbours from another video, with chance levels.
+    Returns ``(summary, table columns)``; the summary has the search statistics and, with ``truth``
+    (``{video: truth table}``), purity (neighbours of the same archetype) and the share of neighbours from another
+    video, with chance levels.
     """
     items = load_train_items(annotation_paths)
     if settings.get("annotations", "annotated") == "oracle":  # the prior diagnosis: the true items of the same frames
         from hoi.flow.supervision import true_items
 
-        if truth_path is None:
-            raise ValueError(f"{category}: knn annotations 'oracle' need the synthetic world's ground truth")
-        items["x25d"] = true_items(truth_path, items["video"], items["frame_id"])
+        if not truth:
+            raise ValueError(f"{category}: knn annotations 'oracle' need the train videos' truth tables")
+        items["x25d"] = true_items(truth, items["video"], items["frame_id"])
     names = item_keypoint_names(category)
     perms = item_permutations(category) if settings["permutations"] else None
     mode = settings["mode"]
@@ -85,9 +77,9 @@ def category_knn(
     if mode == "gt":
         from hoi.flow.supervision import anchor_layouts
 
-        if truth_path is None:
-            raise ValueError(f"{category}: knn mode 'gt' needs the synthetic world's ground truth")
-        arch, layouts = truth_labels(truth_path, items["video"], items["frame_id"])
+        if not truth:
+            raise ValueError(f"{category}: knn mode 'gt' needs the train videos' truth tables")
+        arch, layouts = truth_labels(truth, items["video"], items["frame_id"])
         # the same anchors as the other modes (flips and relabellings included): a row's true layout is mirrored
         # and relabelled like its item, and a mirrored row's archetype is the mirror image of its frame's
         rows = anchor_layouts(layouts[source], kind, names, perms)
@@ -118,8 +110,8 @@ def category_knn(
         neighbours_kept=float((res.neighbours >= 0).mean()),
     )
     rates = list(res.stats.get("update_rate", []))
-    if truth_path is not None:
-        arch, _ = truth_labels(truth_path, items["video"], items["frame_id"])
+    if truth:
+        arch, _ = truth_labels(truth, items["video"], items["frame_id"])
         stats.update(grouping_stats(res.neighbours, arch[source], video))
     cols = {
         "item": np.arange(len(X)),
@@ -155,10 +147,11 @@ def read_knn(path) -> tuple[dict, dict]:
 
 
 def gallery(
-    cols: dict, frames_dir, n_items: int = 4, n_neighbours: int = 5, tile: int = 128, seed: int = 0
+    cols: dict, frames: Mapping, n_items: int = 4, n_neighbours: int = 5, tile: int = 128, seed: int = 0
 ) -> np.ndarray:
     """``(H, W, 3)`` RGB: rows of an item's frame and its nearest neighbours' frames (flipped items shown
-    mirrored), labelled with video/frame and distance, so a person can check they show the same interaction."""
+    mirrored), labelled with video/frame and distance, so a person can check they show the same interaction.
+    ``frames``: ``{video: frames table}``; a video without one is drawn as a blank tile."""
     from hoi.frames import decode_jpeg, read_frames
     from hoi.viz.contact_sheet import contact_sheet
 
@@ -166,8 +159,10 @@ def gallery(
 
     def image(i: int) -> np.ndarray:
         v = cols["video"][i]
+        if v not in frames:  # a dataset without video files (the WildHOI release): a blank tile with its label
+            return np.full((tile, tile, 3), 200, np.uint8)
         if v not in cache:
-            cache[v] = read_frames(os.path.join(frames_dir, f"{v}.parquet"))
+            cache[v] = read_frames(frames[v])
         fr = cache[v]
         row = int(np.flatnonzero(fr.frame_id == cols["frame_id"][i])[0])
         img = decode_jpeg(fr.jpeg[row])
@@ -202,7 +197,7 @@ def gallery(
     )
 
 
-def write_gallery(path, cols: dict, frames_dir, **kw) -> None:
+def write_gallery(path, cols: dict, frames: Mapping, **kw) -> None:
     from hoi.viz import write_png
 
-    write_png(path, gallery(cols, frames_dir, **kw))
+    write_png(path, gallery(cols, frames, **kw))

@@ -1,6 +1,6 @@
 """Evaluation of human-object reconstructions and the paper's result tables.
 
-Protocols (metres inside, cm and degrees reported; both meshes in the body frame of DESIGN.md, pelvis at the
+Protocols (metres inside, cm and degrees reported; both meshes in the body frame of docs/conventions.md, pelvis at the
 origin with zero global orientation, object ``X = s * V @ R.T + t``):
 
 - **WildHOI** (the paper's outdoor-dataset experiments): chamfer distance between 10,000 surface samples of

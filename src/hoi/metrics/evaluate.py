@@ -1,6 +1,6 @@
 """Per-frame and per-table errors of human-object reconstructions against the ground truth.
 
-Everything is in the body frame of DESIGN.md (pelvis at the origin, zero global orientation); the object is
+Everything is in the body frame of docs/conventions.md (pelvis at the origin, zero global orientation); the object is
 ``X = s * V @ R.T + t`` for template vertices ``V``. Per frame (:func:`frame_errors`):
 
 - ``wildhoi_smpl_cm``, ``wildhoi_object_cm``: chamfer distance (cm) between 10,000 surface samples of the

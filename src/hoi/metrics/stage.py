@@ -5,13 +5,15 @@ estimate's errors ``metrics/init/{category}.json`` (shared by every method, scor
 from __future__ import annotations
 
 import logging
-import os
+from collections.abc import Mapping
 
 import numpy as np
 import pandas as pd
 
-from hoi.io import read_table, write_json
+from hoi.io import write_json
 from hoi.io.atomic import atomic_path
+from hoi.tables import read_concat
+from hoi.tables import truth as truth_table
 
 log = logging.getLogger(__name__)
 
@@ -23,7 +25,7 @@ def table_frame(columns: dict) -> pd.DataFrame:
     return pd.DataFrame({k: (list(v) if isinstance(v, np.ndarray) and v.ndim > 1 else v) for k, v in columns.items()})
 
 
-def _qualitative(path, fit: dict, truth: dict, rows: pd.DataFrame, body, template, frames_dir, title: str) -> None:
+def _qualitative(path, fit: dict, truth: dict, rows: pd.DataFrame, body, template, frames: Mapping, title: str) -> None:
     """The paper's qualitative figure for a few test frames (spread over the fitted frames)."""
     import torch
 
@@ -38,7 +40,7 @@ def _qualitative(path, fit: dict, truth: dict, rows: pd.DataFrame, body, templat
         video, fid = fit["video"][i], int(fit["frame_id"][i])
         j = pos[(video, fid)]
         if video not in cache:
-            cache[video] = read_frames(os.path.join(frames_dir, f"{video}.parquet"))
+            cache[video] = read_frames(frames[video])
         fr = cache[video]
         image = decode_jpeg(fr.jpeg[int(np.flatnonzero(fr.frame_id == fid)[0])])
         with torch.no_grad():
@@ -72,13 +74,13 @@ def category_metrics(
     category: str,
     method: str,
     fit_path,
-    truth_path,
+    truth: Mapping,
     out_json,
     out_csv,
     out_png,
     body,
     settings: dict,
-    frames_dir=None,
+    frames: Mapping | None = None,
     seed: int = 0,
     n_samples: int = 10000,
     init_path=None,
@@ -86,6 +88,7 @@ def category_metrics(
     """Evaluate one method's fits of one category against the truth; write the record, the CSV and the figure.
 
     Args:
+        truth: ``{video: truth table}`` of the test videos; frames: ``{video: frames table}`` (for the figure).
         settings: the method's settings as the tables select rows by them: ``lambda_prior``, ``lambda_contact``,
             ``interaction``, ``virtual_cameras``, ``flow_supervision`` (and, in the data-scale ablation,
             ``train_videos``).
@@ -100,7 +103,7 @@ def category_metrics(
     from hoi.objects import load_template
 
     fit, meta = read_fit_table(fit_path)
-    truth, _ = read_table(truth_path, "world_gt", columns=list(TRUTH_COLUMNS))
+    truth = read_concat(truth, truth_table.SCHEMA, truth_table.VERSION, columns=list(TRUTH_COLUMNS))
     template = load_template(category)
     init = None
     if init_path is not None:
@@ -143,7 +146,7 @@ def category_metrics(
             rows,
             body,
             template,
-            frames_dir,
+            frames,
             f"{category} / {method}: input, fit overlaid, side and top views (fit vs truth)",
         )
     log.info("%s/%s: %s", category, method, {k: round(v, 2) for k, v in record["metrics"].items()})
@@ -151,7 +154,14 @@ def category_metrics(
 
 
 def init_metrics(
-    category: str, annotation_paths, detections_path, truth_path, out_json, body, seed: int = 0, n_samples: int = 10000
+    category: str,
+    annotation_paths,
+    detections: Mapping,
+    truth: Mapping,
+    out_json,
+    body,
+    seed: int = 0,
+    n_samples: int = 10000,
 ) -> dict:
     """Score the initial estimate (the detectors' body and object estimates, :func:`hoi.fit.optimize.initial_estimate`)
     of a category's test frames once, from the fit's own inputs (no fit is read): ``metrics/init/{category}.json``
@@ -162,7 +172,7 @@ def init_metrics(
     from hoi.objects import load_template
 
     template = load_template(category)
-    inp = load_fit_inputs(category, annotation_paths, detections_path, max_correspondences=4, seed=seed)
+    inp = load_fit_inputs(category, annotation_paths, detections, max_correspondences=4, seed=seed)
     init = initial_estimate(inp)
     n_art = max(1, len(template.articulation))
     fit = {
@@ -172,7 +182,7 @@ def init_metrics(
         **{f"init_{k}": v for k, v in init.items()},
         "init_obj_articulation": np.zeros((len(inp), n_art)),
     }
-    truth, _ = read_table(truth_path, "world_gt", columns=list(TRUTH_COLUMNS))
+    truth = read_concat(truth, truth_table.SCHEMA, truth_table.VERSION, columns=list(TRUTH_COLUMNS))
     _, summary = evaluate_fit(
         table_frame(fit), table_frame(truth), body, template, seed=seed, n_samples=n_samples, estimates=("init",)
     )

@@ -7,7 +7,7 @@ symmetry; typical size; articulation). One generic builder
 part-labelled triangle mesh at real-world size (metres) with keypoints defined as means of
 vertex sets. See :mod:`hoi.objects.spec` for the spec format.
 
-The object in the body frame is ``X = s * V @ R_rel.T + t_rel`` (DESIGN.md) for template
+The object in the body frame is ``X = s * V @ R_rel.T + t_rel`` (docs/conventions.md) for template
 vertices ``V``; ``s = 1`` is the real-world size (:attr:`ObjectTemplate.typical_size`).
 
 Canonical frames (all origins at the rest-pose bounding-box centre; "left" = +X

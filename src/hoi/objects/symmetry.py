@@ -1,7 +1,7 @@
 """Rotational symmetries of object templates and symmetry-aware rotation errors.
 
 An object whose template vertices satisfy ``{S v} == {v}`` (as a surface) for a rotation
-``S`` looks the same under the poses ``R`` and ``R @ S`` (DESIGN: ``X = s V R^T + t``).
+``S`` looks the same under the poses ``R`` and ``R @ S`` (docs/conventions.md: ``X = s V R^T + t``).
 :class:`Symmetry` describes the set of such ``S`` for a category:
 
 - ``rotations (G, 3, 3)``: a finite group of rotations (element 0 is the identity);

@@ -33,7 +33,7 @@ Rules of :func:`occlusion_bits` (our precise reading of the supplementary text)
 Files
 -----
 * ``occlusion/{category}/{video}.parquet`` — schema ``"occlusion"`` version 1, one row per frame: ``video``,
-  ``frame_id``, ``body_bits`` and ``object_bits`` (packed with :func:`hoi.io.pack_mask`, ``(V + 7) // 8``
+  ``frame_id``, ``body_bits`` and ``object_bits`` (packed with :func:`hoi.tables.pack_mask`, ``(V + 7) // 8``
   bytes), ``n_body_occluded``, ``n_object_occluded``; metadata ``num_body_vertices``,
   ``num_object_vertices``, ``category`` and the settings (``depth_tol``, ``visibility``, ``near``).
   :func:`write_occlusion_table` / :func:`read_occlusion_table`.

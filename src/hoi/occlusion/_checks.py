@@ -78,9 +78,9 @@ def intrinsics(K) -> tuple[float, float, float, float]:
 
 
 def mask(m, width: int, height: int, name: str) -> np.ndarray:
-    """``(H, W)`` bool from a bool array, a 0/1 numeric array, or packed bytes (:func:`hoi.io.pack_mask`)."""
+    """``(H, W)`` bool from a bool array, a 0/1 numeric array, or packed bytes (:func:`hoi.tables.pack_mask`)."""
     if isinstance(m, (bytes, bytearray, memoryview)):
-        from hoi.io import unpack_mask
+        from hoi.tables import unpack_mask
 
         try:
             return unpack_mask(bytes(m), height, width)

@@ -221,7 +221,7 @@ def occlusion_bits(
         obj_verts_cam: ``(Vo, 3)`` fitted object vertices in the camera frame; obj_faces: ``(Fo, 3)``.
         K: ``(fx, fy, cx, cy)``, a 3x3 matrix, or an :class:`hoi.geometry.Intrinsics`.
         width, height: image size in pixels.
-        person_mask, object_mask: ``(H, W)`` bool (or 0/1, or packed bytes from :func:`hoi.io.pack_mask`)
+        person_mask, object_mask: ``(H, W)`` bool (or 0/1, or packed bytes from :func:`hoi.tables.pack_mask`)
             observed (modal) segmentation masks of the image.
         depth_tol: metres, >= 0; the front/back tolerance (see ``visibility``); at least ``1e-5 * z`` is used, for
             the float32 depth maps.

@@ -9,13 +9,13 @@ from collections.abc import Sequence
 import numpy as np
 import torch
 
-from hoi.annotate.table import SCHEMA as ANNOTATION_SCHEMA
 from hoi.body import BodyModel
 from hoi.io import read_table
 from hoi.objects import load_template
 from hoi.occlusion.figure import write_mean_occlusion_figure
 from hoi.occlusion.mean import mean_occlusion, save_mean_occlusion
 from hoi.occlusion.video import occlusion_for_frames, write_occlusion_table
+from hoi.tables.annotations import SCHEMA as ANNOTATION_SCHEMA
 
 log = logging.getLogger(__name__)
 

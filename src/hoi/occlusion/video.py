@@ -10,8 +10,9 @@ from typing import Any
 import numpy as np
 import pyarrow as pa
 
-from hoi.io import SchemaError, pack_mask, read_table, unpack_mask, write_table
+from hoi.io import SchemaError, read_table, write_table
 from hoi.render import DEFAULT_NEAR
+from hoi.tables import pack_mask, unpack_mask
 
 from . import _checks
 from .bits import DEFAULT_DEPTH_TOL, occlusion_bits
@@ -21,7 +22,7 @@ VERSION = 1
 
 
 def pack_bits(bits) -> bytes:
-    """``(V,)`` bool -> ``(V + 7) // 8`` bytes (:func:`hoi.io.pack_mask` of a 1-row mask)."""
+    """``(V,)`` bool -> ``(V + 7) // 8`` bytes (:func:`hoi.tables.pack_mask` of a 1-row mask)."""
     a = np.asarray(bits)
     if a.ndim != 1:
         raise ValueError(f"bits must have shape (V,), got {a.shape}")
@@ -145,7 +146,7 @@ def occlusion_for_frames(
         K: ``(fx, fy, cx, cy)`` (or 3x3) shared by all frames, or ``T`` of them.
         width, height: image size (all frames).
         person_masks, object_masks: ``(T, H, W)`` bool, or ``T`` masks each ``(H, W)`` or packed bytes
-            (:func:`hoi.io.pack_mask`, as stored in the annotation tables).
+            (:func:`hoi.tables.pack_mask`, as stored in the annotation tables).
         cam_R: optional ``(T, 3, 3)``; cam_T: optional ``(T, 3)`` (both or neither).
         depth_tol, visibility, near, backend: as :func:`occlusion_bits`.
     Returns:

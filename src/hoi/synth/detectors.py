@@ -7,13 +7,9 @@ correspondence maps of test frames. Every noise level is a setting (``world.*.de
 
 from __future__ import annotations
 
-import io
-
 import cv2
 import numpy as np
 from scipy.spatial.transform import Rotation
-
-from hoi.io import pack_mask
 
 
 def noisy_mask(mask: np.ndarray, rng: np.random.Generator, max_px: int) -> np.ndarray:
@@ -103,28 +99,3 @@ def simulate_object_estimate(R_cam: np.ndarray, t_cam: np.ndarray, K, rng, setti
     u = fx * t_cam[0] / t_cam[2] + cx + rng.normal(0, settings["object_pixel_px"])
     v = fy * t_cam[1] / t_cam[2] + cy + rng.normal(0, settings["object_pixel_px"])
     return R, np.array([(u - cx) / fx * z, (v - cy) / fy * z, z])
-
-
-def encode_correspondence(mask: np.ndarray, coords: np.ndarray) -> bytes:
-    """Correspondence map as compressed bytes: the object mask and the ``(M, 3)`` float16 template
-    coordinates of its pixels (row-major order). Decode with :func:`decode_correspondence`."""
-    buf = io.BytesIO()
-    np.savez_compressed(
-        buf,
-        shape=np.array(mask.shape),
-        mask=np.frombuffer(pack_mask(mask), np.uint8),
-        coords=coords[mask].astype(np.float16),
-    )
-    return buf.getvalue()
-
-
-def decode_correspondence(data: bytes) -> tuple[np.ndarray, np.ndarray]:
-    """Inverse of :func:`encode_correspondence`: ``(H, W)`` mask and ``(H, W, 3)`` float32 coordinates (0 off-mask)."""
-    from hoi.io import unpack_mask
-
-    with np.load(io.BytesIO(data), allow_pickle=False) as z:
-        H, W = (int(x) for x in z["shape"])
-        mask = unpack_mask(z["mask"].tobytes(), H, W)
-        coords = np.zeros((H, W, 3), np.float32)
-        coords[mask] = z["coords"].astype(np.float32)
-    return mask, coords

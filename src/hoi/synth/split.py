@@ -1,16 +1,10 @@
-"""Video lists: the synthetic world's videos and their 4:1 train/test split, or a user's manifest of real videos."""
+"""The synthetic world's videos and their 4:1 train/test split by video."""
 
 from __future__ import annotations
 
-import csv
-import os
 from collections.abc import Mapping
-from dataclasses import dataclass, field
-from pathlib import Path
 
 from hoi.seeding import rng
-
-SPLITS = ("train", "test")
 
 
 def synthetic_videos(counts: Mapping[str, int], seed: int, category: str) -> dict[str, str]:
@@ -26,42 +20,3 @@ def synthetic_videos(counts: Mapping[str, int], seed: int, category: str) -> dic
     order = rng(seed, "split", category).permutation(n)
     test = set(order[:n_test].tolist())
     return {f"v{i:03d}": ("test" if i in test else "train") for i in range(n)}
-
-
-@dataclass
-class Manifest:
-    """Real videos: ``category -> {video: split}`` and their file paths."""
-
-    splits: dict[str, dict[str, str]] = field(default_factory=dict)
-    paths: dict[tuple[str, str], str] = field(default_factory=dict)
-
-    def __getitem__(self, category: str) -> dict[str, str]:
-        return self.splits.get(category, {})
-
-    def path(self, category: str, video: str) -> str:
-        return self.paths[(category, video)]
-
-
-def read_manifest(path: str | os.PathLike, categories) -> Manifest:
-    """Read a CSV manifest with columns ``category,video,path,split`` (relative paths are relative to the CSV)."""
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"manifest not found: {path}")
-    m = Manifest()
-    with open(path, newline="") as f:
-        reader = csv.DictReader(f)
-        missing = {"category", "video", "path", "split"} - set(reader.fieldnames or [])
-        if missing:
-            raise ValueError(f"{path}: manifest lacks columns {sorted(missing)}")
-        for line, row in enumerate(reader, start=2):
-            cat, vid, split = row["category"].strip(), row["video"].strip(), row["split"].strip()
-            if cat not in categories:
-                continue
-            if split not in SPLITS:
-                raise ValueError(f"{path}:{line}: split must be one of {SPLITS}, got {split!r}")
-            if vid in m.splits.get(cat, {}):
-                raise ValueError(f"{path}:{line}: duplicate video {cat}/{vid}")
-            p = Path(row["path"].strip())
-            m.splits.setdefault(cat, {})[vid] = split
-            m.paths[(cat, vid)] = str(p if p.is_absolute() else (path.parent / p))
-    return m

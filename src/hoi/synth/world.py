@@ -1,8 +1,10 @@
 """The synthetic WildHOI-like world: many people doing similar interactions with one object category, each
 video filmed from another viewpoint (the paper's "Internet as a multi-view capture system").
 
-:func:`render_category` writes, for one category: ``videos/{video}.mp4`` (MPEG-4), ``gt.parquet`` (ground truth
-per source frame), ``detections.parquet`` (simulated detector outputs per source frame) and ``split.json``.
+:func:`render_category` writes, for one category: ``videos/{video}.mp4`` (MPEG-4), ``{split}.truth.parquet``
+(ground truth per source frame), ``{split}.detections.parquet`` (simulated detector outputs per source frame) and
+``manifest.csv`` (the videos, their split and these tables): exactly the input contract of :mod:`hoi.tables`, one
+producer beside the dataset readers.
 Everything is drawn from ``rng(seed, "world", category, video)``, so a category is reproducible from one seed.
 """
 
@@ -11,6 +13,7 @@ from __future__ import annotations
 import logging
 import math
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -21,7 +24,7 @@ from scipy.spatial.transform import Rotation
 
 from hoi.body import BodyModel
 from hoi.geometry import look_at
-from hoi.io import atomic_path, pack_mask, write_json, write_table
+from hoi.io import atomic_path, write_table
 from hoi.objects import ObjectTemplate
 from hoi.render import interpolate, rasterize, shade
 from hoi.seeding import rng as make_rng
@@ -29,11 +32,12 @@ from hoi.synth import detectors
 from hoi.synth.archetypes import Archetype, load_archetypes
 from hoi.synth.clicks import simulate_part_clicks
 from hoi.synth.split import synthetic_videos
+from hoi.tables import VideoEntry, encode_correspondence, pack_mask, take_rows, write_manifest
+from hoi.tables import detections as det_table
+from hoi.tables import truth as truth_table
 
 log = logging.getLogger(__name__)
 
-GT_SCHEMA, GT_VERSION = "world_gt", 1
-DET_SCHEMA, DET_VERSION = "detections", 1
 #: Arms down, standing: the pose of frames where the object has been put aside.
 STANDING_POSE = {"l_shoulder": [0.0, 0.0, -1.3], "r_shoulder": [0.0, 0.0, 1.3]}
 
@@ -275,7 +279,7 @@ def simulate_video(
         )
         if plan.split == "test":
             coords = interpolate(frag, 1, obj_v_rest)
-            det["correspondence"].append(detectors.encode_correspondence(obj, coords))
+            det["correspondence"].append(encode_correspondence(obj, coords))
         else:
             det["correspondence"].append(b"")
     return frames, _stack(gt), _stack(det)
@@ -309,11 +313,14 @@ def render_category(
     seed: int,
     body: BodyModel,
     out_videos: str | Path,
-    out_gt: str | Path,
-    out_detections: str | Path,
-    out_split: str | Path,
+    out_truth: Mapping[str, str | Path],
+    out_detections: Mapping[str, str | Path],
+    out_manifest: str | Path,
 ) -> dict:
-    """Render every video of a category and write the world's tables. Returns summary figures."""
+    """Render every video of a category and write what the input contract asks of a dataset (:mod:`hoi.tables`):
+    the videos, per split one detections table and one truth table of the split's videos (``out_truth``,
+    ``out_detections``: ``{"train": path, "test": path}``, so that no file of a test video feeds a job that
+    learns), and the category's manifest pointing at them. Returns summary figures."""
     from hoi.objects import load_template
 
     t0 = time.perf_counter()
@@ -358,9 +365,20 @@ def render_category(
         "keypoint_names": list(template.keypoint_names),
         "body": body.kind,
     }
-    write_table(out_gt, gt_all, GT_SCHEMA, GT_VERSION, meta)
-    write_table(out_detections, det_all, DET_SCHEMA, DET_VERSION, meta)
-    write_json(out_split, split)
+    archetype_names = {"archetypes": [a.name for a in archetypes]}  # the archetype condition's vocabulary
+    for sp in ("train", "test"):
+        rows = np.flatnonzero(np.asarray(gt_all["split"]) == sp)
+        write_table(
+            out_truth[sp], take_rows(gt_all, rows), truth_table.SCHEMA, truth_table.VERSION, {**meta, **archetype_names}
+        )
+        write_table(out_detections[sp], take_rows(det_all, rows), det_table.SCHEMA, det_table.VERSION, meta)
+    write_manifest(
+        out_manifest,
+        [
+            VideoEntry(category, v, str(Path(out_videos) / f"{v}.mp4"), sp, out_detections[sp], out_truth[sp])
+            for v, sp in split.items()
+        ],
+    )
     n_frames = len(gt_all["frame_id"])
     summary = {
         "videos": len(split),

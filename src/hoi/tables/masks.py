@@ -1,4 +1,5 @@
-"""Binary masks as compact bytes (``numpy.packbits``), for Parquet binary columns."""
+"""Binary masks as compact bytes (``numpy.packbits``), for Parquet binary columns (person and object masks,
+occlusion bits)."""
 
 from __future__ import annotations
 

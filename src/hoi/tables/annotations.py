@@ -1,8 +1,9 @@
 """The annotation table: ``annotations/{category}/{video}.parquet`` (schema ``annotations``, version 1).
 
 One row per sampled frame, kept or not (``kept`` and ``drop_reason`` say why a frame was dropped). Frames of
-reference follow DESIGN.md: body params in the body frame, ``X_cam = cam_R @ X + cam_T``, the object in the body
-frame ``X = obj_scale * V @ obj_R.T + obj_t``; ``x25d`` is the 2.5D item of the 22 joints and the object keypoints.
+reference follow docs/conventions.md: body params in the body frame, ``X_cam = cam_R @ X + cam_T``, the object in
+the body frame ``X = obj_scale * V @ obj_R.T + obj_t``; ``x25d`` is the 2.5D item of the 22 joints and the
+object keypoints.
 
 Columns (``n_kp = 22 + K`` keypoints, ``nb`` shape parameters, ``A`` articulation parameters, at least 1):
 
@@ -17,7 +18,7 @@ drop_reason            str                 empty when kept, else e.g. ``no objec
 width, height          int                 image size
 person_box, object_box (4,)                ``x0, y0, x1, y1`` pixels (NaN when missing)
 box_iou                float               IoU of the two boxes
-person_mask, object_mask  bytes            packed (H, W) masks (:func:`hoi.io.pack_mask`)
+person_mask, object_mask  bytes            packed (H, W) masks (:func:`hoi.tables.pack_mask`)
 keypoints, keypoint_conf  (22, 2), (22,)   2D body keypoints and confidences (the detector's)
 betas                  (nb,)               body shape (shared by the video's frames)
 body_pose              (21, 3)             SMPL-order axis-angle

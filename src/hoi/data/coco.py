@@ -1,0 +1,293 @@
+"""COCO-style detections of one video -> the detections table (:mod:`hoi.tables.detections`).
+
+The export people have from their detectors and annotation tools: a JSON file with ``images``, ``annotations``
+and ``categories`` as in COCO, one image per video frame, plus the annotator's part-labelled object points.
+
+Input (one file per video)
+    ``images``: ``{"id", "width", "height"}`` and the frame's index in the video, ``frame_id`` (0-based, counting
+    decoded frames); without ``frame_id`` the image ``id`` is the frame index.
+    ``categories``: ``{"id", "name"}``; the person category is named ``person``, the object's is the hoi category
+    name (``tennis_racket``) or one of its :data:`ALIASES` (COCO's ``sports ball``, ``baseball bat``, ...).
+    ``annotations``: ``{"image_id", "category_id", "bbox": [x, y, w, h]}`` and, optionally, ``score``,
+    ``segmentation`` (polygons ``[[x1, y1, x2, y2, ...], ...]``, or RLE ``{"size": [h, w], "counts": ...}``
+    with ``counts`` a list of run lengths or COCO's compressed string), ``keypoints`` (the person's 17 COCO
+    keypoints as ``[x, y, v] * 17``) and ``object_points`` (the object's ``[[u, v, "part name"], ...]`` clicks,
+    part names of the category's template).
+
+Mapping (:data:`COCO17_TO_SMPL22`)
+    ============  ==========================  ====================================================
+    SMPL joint    COCO-17 keypoint            note
+    ============  ==========================  ====================================================
+    l_hip         11 left_hip
+    r_hip         12 right_hip
+    l_knee        13 left_knee
+    r_knee        14 right_knee
+    l_ankle       15 left_ankle
+    r_ankle       16 right_ankle
+    l_shoulder    5 left_shoulder
+    r_shoulder    6 right_shoulder
+    l_elbow       7 left_elbow
+    r_elbow       8 right_elbow
+    l_wrist       9 left_wrist
+    r_wrist       10 right_wrist
+    the other 10  (none)                      pelvis, spines, feet, neck, collars, head: confidence 0
+    ============  ==========================  ====================================================
+
+    COCO's face keypoints (nose, eyes, ears) have no SMPL joint and are dropped. The third value of each keypoint
+    is a visibility flag in ground-truth exports (all of them 0, 1 or 2: confidence 0, 0.5, 1) or a detector's
+    score (anything else: clipped to [0, 1]); an unlabelled keypoint (0) is at zero confidence.
+    A frame with several people or objects keeps the one with the highest ``score`` (else the largest box). A frame
+    without a person or an object gets NaN boxes and empty masks (the annotation drops it, with its reason).
+    There is no body or object estimate and no correspondence map: the annotation starts the body from the mean
+    shape facing the camera and the object from its clicks, and a test frame's correspondence map is rendered from
+    its annotated object pose (:mod:`hoi.tables.detections`).
+
+Errors are ValueError naming the file, the frame (image id) and the field.
+
+Command line: ``python -m hoi.data.coco export.json detections.parquet --video serve_01 --category tennis_racket``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from hoi.tables import detections as det_table
+from hoi.tables import pack_mask
+
+#: SMPL joint index -> COCO-17 keypoint index (the table in the module docstring)
+COCO17_TO_SMPL22 = {1: 11, 2: 12, 4: 13, 5: 14, 7: 15, 8: 16, 16: 5, 17: 6, 18: 7, 19: 8, 20: 9, 21: 10}
+#: COCO category names of the hoi categories (besides the hoi name itself)
+ALIASES = {
+    "baseball_bat": ("baseball bat",),
+    "basketball": ("sports ball", "ball"),
+    "skateboard": ("skate board",),
+    "tennis_racket": ("tennis racket", "racket"),
+}
+MAX_CLICKS = 24
+
+
+def decode_rle(rle: Mapping, where: str) -> np.ndarray:
+    """A COCO RLE (``{"size": [h, w], "counts": list | str}``, column-major runs starting with background) ->
+    ``(h, w)`` bool mask."""
+    try:
+        h, w = (int(x) for x in rle["size"])
+        counts = rle["counts"]
+    except (KeyError, TypeError, ValueError):
+        raise ValueError(f"{where}: an RLE segmentation needs 'size' [h, w] and 'counts'") from None
+    if isinstance(counts, str):
+        counts = _decode_rle_string(counts, where)
+    counts = [int(c) for c in counts]
+    if any(c < 0 for c in counts) or sum(counts) != h * w:
+        raise ValueError(f"{where}: RLE counts sum to {sum(counts)}, the mask has {h} x {w} = {h * w} pixels")
+    flat = np.zeros(h * w, bool)
+    pos = 0
+    for i, c in enumerate(counts):
+        if i % 2:
+            flat[pos : pos + c] = True
+        pos += c
+    return flat.reshape(w, h).T
+
+
+def _decode_rle_string(s: str, where: str) -> list[int]:
+    """COCO's compressed RLE string (6-bit groups of a variable-length integer, from the second run on each run the
+    difference to the run two before)."""
+    counts: list[int] = []
+    p = 0
+    data = s.encode("ascii")
+    while p < len(data):
+        x, k, more = 0, 0, True
+        while more:
+            if p >= len(data):
+                raise ValueError(f"{where}: truncated compressed RLE string")
+            c = data[p] - 48
+            x |= (c & 0x1F) << (5 * k)
+            more = bool(c & 0x20)
+            p += 1
+            k += 1
+            if not more and (c & 0x10):
+                x |= -1 << (5 * k)
+        if len(counts) > 2:
+            x += counts[-2]
+        counts.append(x)
+    return counts
+
+
+def polygon_mask(polygons: Sequence[Sequence[float]], height: int, width: int, where: str) -> np.ndarray:
+    """COCO polygons ``[[x1, y1, x2, y2, ...], ...]`` -> ``(height, width)`` bool mask: the pixels whose centres
+    ``(x + 0.5, y + 0.5)`` lie inside any of the polygons (their union)."""
+    from matplotlib.path import Path as PolygonPath
+
+    ys, xs = np.mgrid[0:height, 0:width]
+    centres = np.stack([xs.reshape(-1) + 0.5, ys.reshape(-1) + 0.5], 1)
+    inside = np.zeros(height * width, bool)
+    for poly in polygons:
+        pts = np.asarray(poly, dtype=np.float64)
+        if pts.ndim != 1 or len(pts) < 6 or len(pts) % 2 or not np.isfinite(pts).all():
+            raise ValueError(f"{where}: a polygon needs an even number (at least 6) of finite coordinates")
+        inside |= PolygonPath(pts.reshape(-1, 2)).contains_points(centres)
+    return inside.reshape(height, width)
+
+
+def segmentation_mask(seg, height: int, width: int, where: str) -> np.ndarray:
+    if isinstance(seg, Mapping):
+        m = decode_rle(seg, where)
+        if m.shape != (height, width):
+            raise ValueError(f"{where}: the RLE mask is {m.shape[0]}x{m.shape[1]}, the image {height}x{width}")
+        return m
+    if isinstance(seg, list):
+        return polygon_mask(seg, height, width, where)
+    raise ValueError(f"{where}: segmentation must be polygons or an RLE dict, got {type(seg).__name__}")
+
+
+def map_keypoints(values: Sequence[float], where: str) -> tuple[np.ndarray, np.ndarray]:
+    """``[x, y, v] * 17`` -> ``(22, 2)`` SMPL-order keypoints and ``(22,)`` confidences (:data:`COCO17_TO_SMPL22`)."""
+    a = np.asarray(values, dtype=np.float64)
+    if a.shape != (51,):
+        raise ValueError(f"{where}: 'keypoints' must be 17 [x, y, v] triples (51 numbers), got {a.size}")
+    a = a.reshape(17, 3)
+    if not np.isfinite(a).all():
+        raise ValueError(f"{where}: 'keypoints' hold non-finite values")
+    v = a[:, 2]
+    flags = np.isin(v, (0, 1, 2)).all()
+    conf17 = np.select([v == 0, v == 1], [0.0, 0.5], 1.0) if flags else np.clip(v, 0, 1)
+    kp, conf = np.zeros((22, 2)), np.zeros(22)
+    for smpl, coco in COCO17_TO_SMPL22.items():
+        kp[smpl], conf[smpl] = a[coco, :2], conf17[coco]
+    return kp, conf
+
+
+def _best(anns: list[dict]) -> dict | None:
+    if not anns:
+        return None
+    return max(anns, key=lambda a: (float(a.get("score", 0.0)), float(np.prod(a["bbox"][2:]))))
+
+
+def _box(ann: dict, where: str) -> np.ndarray:
+    b = np.asarray(ann.get("bbox", ()), dtype=np.float64)
+    if b.shape != (4,) or not np.isfinite(b).all() or (b[2:] < 0).any():
+        raise ValueError(f"{where}: 'bbox' must be [x, y, w, h] with w, h >= 0")
+    return np.array([b[0], b[1], b[0] + b[2], b[1] + b[3]])
+
+
+def coco_detections(path: str | os.PathLike, video: str, category: str) -> dict:
+    """Read a COCO-style export of one video (module docstring) -> detections table columns, by frame."""
+    from hoi.objects import load_template
+
+    path = Path(path)
+    try:
+        doc = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise ValueError(f"{path}: not a readable JSON file ({e})") from None
+    for key in ("images", "annotations", "categories"):
+        if not isinstance(doc.get(key), list):
+            raise ValueError(f"{path}: missing the list {key!r}")
+    names = {}
+    for c in doc["categories"]:
+        try:
+            names[c["id"]] = str(c["name"])
+        except (KeyError, TypeError):
+            raise ValueError(f"{path}: a category without 'id' and 'name'") from None
+    object_names = {category, category.replace("_", " "), *ALIASES.get(category, ())}
+    person_ids = {i for i, n in names.items() if n == "person"}
+    object_ids = {i for i, n in names.items() if n in object_names}
+    if not object_ids:
+        raise ValueError(f"{path}: no category named {sorted(object_names)} (categories: {sorted(names.values())})")
+    template = load_template(category)
+    parts = {n: i for i, n in enumerate(template.part_names)}
+    by_image: dict = {}
+    for a in doc["annotations"]:
+        if not isinstance(a, Mapping) or "image_id" not in a or "category_id" not in a:
+            raise ValueError(f"{path}: an annotation without 'image_id' and 'category_id'")
+        by_image.setdefault(a["image_id"], []).append(a)
+    cols: dict[str, list] = {k: [] for k in det_table.REQUIRED + ("correspondence",)}
+    seen = set()
+    images = sorted(doc["images"], key=lambda im: int(im.get("frame_id", im.get("id", -1))))
+    for im in images:
+        try:
+            image_id, H, W = im["id"], int(im["height"]), int(im["width"])
+        except (KeyError, TypeError, ValueError):
+            raise ValueError(f"{path}: an image without 'id', 'width' and 'height'") from None
+        frame = int(im.get("frame_id", image_id))
+        where = f"{path} (image {image_id}, frame {frame})"
+        if frame < 0 or frame in seen:
+            raise ValueError(f"{where}: frame_id must be unique and >= 0")
+        seen.add(frame)
+        anns = by_image.get(image_id, [])
+        person = _best([a for a in anns if a["category_id"] in person_ids])
+        obj = _best([a for a in anns if a["category_id"] in object_ids])
+        kp, conf = np.zeros((22, 2)), np.zeros(22)
+        clicks = np.full((MAX_CLICKS, 3), np.nan)
+        clicks[:, 2] = -1
+        row = {"person_box": np.full(4, np.nan), "object_box": np.full(4, np.nan)}
+        masks = {"person_mask": b"", "object_mask": b""}
+        for which, ann in (("person", person), ("object", obj)):
+            if ann is None:
+                continue
+            row[f"{which}_box"] = _box(ann, f"{where} {which}")
+            if ann.get("segmentation") is not None:
+                masks[f"{which}_mask"] = pack_mask(segmentation_mask(ann["segmentation"], H, W, f"{where} {which}"))
+        if person is not None and person.get("keypoints") is not None:
+            kp, conf = map_keypoints(person["keypoints"], f"{where} person")
+        if obj is not None and obj.get("object_points"):
+            pts = obj["object_points"]
+            if len(pts) > MAX_CLICKS:
+                raise ValueError(f"{where} object: {len(pts)} object_points, at most {MAX_CLICKS}")
+            for j, p in enumerate(pts):
+                try:
+                    u, v, part = float(p[0]), float(p[1]), str(p[2])
+                except (TypeError, ValueError, IndexError):
+                    raise ValueError(f"{where} object: object_points must be [u, v, 'part name']") from None
+                if part not in parts:
+                    raise ValueError(f"{where} object: unknown part {part!r} (parts of {category}: {list(parts)})")
+                clicks[j] = (u, v, parts[part])
+            order = np.argsort(np.where(clicks[:, 2] < 0, np.inf, clicks[:, 2]), kind="stable")
+            clicks = clicks[order]
+        cols["video"].append(video)
+        cols["frame_id"].append(frame)
+        cols["person_box"].append(row["person_box"])
+        cols["object_box"].append(row["object_box"])
+        cols["person_mask"].append(masks["person_mask"])
+        cols["object_mask"].append(masks["object_mask"])
+        cols["keypoints"].append(kp)
+        cols["keypoint_conf"].append(conf)
+        cols["object_clicks"].append(clicks)
+        cols["correspondence"].append(b"")
+    if not cols["video"]:
+        raise ValueError(f"{path}: no images")
+    return {k: (np.stack(v) if isinstance(v[0], np.ndarray) else v) for k, v in cols.items()}
+
+
+def convert_coco(path, out_path, video: str, category: str) -> int:
+    """Write the detections table of one video from its COCO-style export; returns the number of frames."""
+    from hoi.io import write_table
+
+    cols = coco_detections(path, video, category)
+    write_table(
+        out_path,
+        cols,
+        det_table.SCHEMA,
+        det_table.VERSION,
+        {"category": category, "video": video, "source": f"coco:{Path(path).name}"},
+    )
+    return len(cols["video"])
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(prog="python -m hoi.data.coco", description=__doc__.splitlines()[0])
+    ap.add_argument("export", help="the video's COCO-style JSON")
+    ap.add_argument("out", help="the detections table to write (.parquet)")
+    ap.add_argument("--video", required=True, help="the video's id in the manifest")
+    ap.add_argument("--category", required=True, help="the object category (e.g. tennis_racket)")
+    a = ap.parse_args(argv)
+    n = convert_coco(a.export, a.out, a.video, a.category)
+    print(f"{a.out}: {n} frames of {a.category}/{a.video}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,30 @@
+"""The tables and codecs every stage reads or writes: the input contract (manifest, detections, truth), the
+annotation table, and the mask and correspondence-map codecs. At the bottom of the library: it imports only
+:mod:`hoi.io`; the producers (:mod:`hoi.synth`, :mod:`hoi.data`, :mod:`hoi.data.coco`) and the stages stand
+above it. The documentation of every table, with a worked example, is ``docs/data.md``."""
+
+from hoi.tables import annotations, detections, truth
+from hoi.tables.correspondence import decode_correspondence, encode_correspondence
+from hoi.tables.manifest import Manifest, VideoEntry, read_manifest, write_manifest
+from hoi.tables.masks import pack_mask, unpack_mask
+from hoi.tables.select import by_video, gather_rows, read_concat, read_videos, select_rows, take_rows
+
+__all__ = [
+    "Manifest",
+    "VideoEntry",
+    "annotations",
+    "by_video",
+    "decode_correspondence",
+    "detections",
+    "encode_correspondence",
+    "gather_rows",
+    "pack_mask",
+    "read_concat",
+    "read_manifest",
+    "read_videos",
+    "select_rows",
+    "take_rows",
+    "truth",
+    "unpack_mask",
+    "write_manifest",
+]

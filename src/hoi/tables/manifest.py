@@ -1,0 +1,126 @@
+"""The manifest: the list of a dataset's videos, the one file that says what a run reads.
+
+A CSV with one row per video and the columns
+
+==========  ========  =======================================================================================
+column      required  meaning
+==========  ========  =======================================================================================
+category    yes       the object category (a name of ``hoi.objects``; rows of other categories are ignored)
+video       yes       the video's id, unique within its category (letters, digits, ``_ - .``)
+path        yes       the video file (anything OpenCV decodes)
+split       yes       ``train`` or ``test`` (split by video: a video's frames are all train or all test)
+detections  no        its detections table (:mod:`hoi.tables.detections`); several videos may share one file
+truth       no        its truth table (:mod:`hoi.tables.truth`), for the metrics; may be shared likewise
+==========  ========  =======================================================================================
+
+Relative paths are relative to the manifest's folder. The synthetic world writes one (``world/manifest.csv``); a
+user writes one for their own videos; the WildHOI converter writes one for the release.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+import re
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+SPLITS = ("train", "test")
+COLUMNS = ("category", "video", "path", "split", "detections", "truth")
+REQUIRED = COLUMNS[:4]
+_VIDEO_ID = re.compile(r"[A-Za-z0-9_\-\.]+")
+
+
+@dataclass(frozen=True)
+class VideoEntry:
+    """One video of a manifest (absolute paths; ``detections`` / ``truth`` None when not given)."""
+
+    category: str
+    video: str
+    path: str
+    split: str
+    detections: str | None = None
+    truth: str | None = None
+
+
+@dataclass
+class Manifest:
+    """A dataset's videos, by category, in file order."""
+
+    entries: dict[str, dict[str, VideoEntry]] = field(default_factory=dict)
+
+    def __getitem__(self, category: str) -> dict[str, str]:
+        """``{video: split}`` of a category (empty when the manifest has none of it)."""
+        return {v: e.split for v, e in self.entries.get(category, {}).items()}
+
+    def entry(self, category: str, video: str) -> VideoEntry:
+        return self.entries[category][video]
+
+    def path(self, category: str, video: str) -> str:
+        return self.entries[category][video].path
+
+
+def read_manifest(path: str | os.PathLike, categories: Iterable[str]) -> Manifest:
+    """Read a manifest CSV (module docstring), keeping the rows of ``categories``.
+
+    Raises:
+        FileNotFoundError: no such file.
+        ValueError: a missing column, a bad split or video id, a duplicate video, or an empty path; the message
+            names the file and the line.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"manifest not found: {path}")
+    categories = set(categories)
+    m = Manifest()
+    with open(path, newline="") as f:
+        reader = csv.DictReader(f)
+        missing = set(REQUIRED) - set(reader.fieldnames or [])
+        if missing:
+            raise ValueError(f"{path}: manifest lacks columns {sorted(missing)}")
+        for line, row in enumerate(reader, start=2):
+            cat, vid, split = (str(row[k] or "").strip() for k in ("category", "video", "split"))
+            if cat not in categories:
+                continue
+            if split not in SPLITS:
+                raise ValueError(f"{path}:{line}: split must be one of {SPLITS}, got {split!r}")
+            if not _VIDEO_ID.fullmatch(vid):
+                raise ValueError(f"{path}:{line}: video id {vid!r} must be letters, digits, '_', '-' or '.'")
+            if vid in m.entries.get(cat, {}):
+                raise ValueError(f"{path}:{line}: duplicate video {cat}/{vid}")
+
+            def resolve(key: str, required: bool) -> str | None:
+                value = str(row.get(key) or "").strip()
+                if not value:
+                    if required:
+                        raise ValueError(f"{path}:{line}: {cat}/{vid} has an empty {key!r}")
+                    return None
+                p = Path(value)
+                return str(p if p.is_absolute() else (path.parent / p))
+
+            m.entries.setdefault(cat, {})[vid] = VideoEntry(
+                cat, vid, resolve("path", True), split, resolve("detections", False), resolve("truth", False)
+            )
+    return m
+
+
+def write_manifest(path: str | os.PathLike, entries: Iterable[VideoEntry | Mapping]) -> None:
+    """Write a manifest CSV atomically, paths relative to its folder where they lie under it."""
+    from hoi.io import atomic_path
+
+    path = Path(path)
+    base = path.parent.resolve()
+
+    def rel(p) -> str:
+        if p is None:
+            return ""
+        p = Path(p).resolve()
+        return str(p.relative_to(base)) if p.is_relative_to(base) else str(p)
+
+    with atomic_path(path) as tmp, open(tmp, "w", newline="") as f:
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(COLUMNS)
+        for e in entries:
+            e = e if isinstance(e, VideoEntry) else VideoEntry(**e)
+            w.writerow([e.category, e.video, rel(e.path), e.split, rel(e.detections), rel(e.truth)])

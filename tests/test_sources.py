@@ -1,0 +1,141 @@
+"""One input contract for every source: the world's own manifest reproduces its run bit for bit, and a user's
+videos with a COCO-style export run through the fits (no truth: no metrics)."""
+
+import json
+import subprocess
+import sys
+
+import cv2
+import numpy as np
+import pytest
+from dag import ROOT, snakemake, write_config
+
+from hoi.data.coco import COCO17_TO_SMPL22
+from hoi.io import read_table
+from hoi.objects import load_template
+from hoi.tables import read_manifest, unpack_mask, write_manifest
+
+pytestmark = pytest.mark.slow
+
+
+def test_the_worlds_manifest_reproduces_the_default_run_bit_for_bit(tiny_run, tmp_path):
+    """data.source: manifest on the manifest the world wrote: the same summary.csv, byte for byte, and no job of
+    the world."""
+    checkout, _ = tiny_run
+    manifest = checkout / "results/world/manifest.csv"
+    cfg = write_config(
+        tmp_path / "c.yaml",
+        tmp_path / "r",
+        data={"source": "manifest", "manifest": str(manifest), "wildhoi_root": None},
+    )
+    plan = snakemake("-n", config_file=cfg, cwd=checkout)
+    assert "world" not in {line.split()[1] for line in plan.stdout.splitlines() if line.startswith("rule ")}
+    snakemake(config_file=cfg, cwd=checkout)
+    assert (tmp_path / "r/metrics/summary.csv").read_bytes() == (checkout / "results/metrics/summary.csv").read_bytes()
+    # the frames jobs decoded the video files the manifest names
+    assert (tmp_path / "r/frames/skateboard/v000.parquet").exists() and not (tmp_path / "r/world").exists()
+
+
+def _rle(mask):
+    """Uncompressed COCO RLE (column-major runs, background first)."""
+    flat = mask.T.reshape(-1).astype(np.int8)
+    change = np.flatnonzero(np.diff(np.concatenate([[0], flat, [1 - flat[-1]]])))
+    return {"size": list(mask.shape), "counts": np.diff(np.concatenate([[0], change])).tolist()}
+
+
+def _coco_export(det: dict, rows, W: int, H: int, parts) -> dict:
+    """A COCO-style export of one video, as a user's tools would write it, from the world's detections."""
+    images, anns = [], []
+    for n, i in enumerate(rows):
+        fid = int(det["frame_id"][i])
+        images.append({"id": 1000 + n, "frame_id": fid, "width": W, "height": H, "file_name": f"{fid:06d}.jpg"})
+        kp = np.zeros((17, 3))
+        for smpl, coco in COCO17_TO_SMPL22.items():
+            kp[coco] = (*det["keypoints"][i][smpl], det["keypoint_conf"][i][smpl])
+        for cat, which in ((1, "person"), (2, "object")):
+            box = det[f"{which}_box"][i]
+            if not np.isfinite(box).all():
+                continue
+            a = {"image_id": 1000 + n, "category_id": cat, "bbox": [*box[:2], *(box[2:] - box[:2])], "score": 0.9}
+            if det[f"{which}_mask"][i]:
+                a["segmentation"] = _rle(unpack_mask(det[f"{which}_mask"][i], H, W))
+            if which == "person":
+                a["keypoints"] = kp.reshape(-1).tolist()
+            else:
+                clicks = det["object_clicks"][i]
+                a["object_points"] = [[float(u), float(v), parts[int(p)]] for u, v, p in clicks if p >= 0]
+            anns.append(a)
+    return {
+        "images": images,
+        "annotations": anns,
+        "categories": [{"id": 1, "name": "person"}, {"id": 2, "name": "skateboard"}],
+    }
+
+
+def _reencode(src, dst):
+    """The video as Motion-JPEG in an AVI container (another codec and container than the world's)."""
+    cap = cv2.VideoCapture(str(src))
+    fps = cap.get(cv2.CAP_PROP_FPS)
+    frames = []
+    while True:
+        ok, f = cap.read()
+        if not ok:
+            break
+        frames.append(f)
+    cap.release()
+    w = cv2.VideoWriter(str(dst), cv2.VideoWriter_fourcc(*"MJPG"), fps, (frames[0].shape[1], frames[0].shape[0]))
+    for f in frames:
+        w.write(f)
+    w.release()
+    return len(frames), frames[0].shape[0], frames[0].shape[1]
+
+
+def test_own_videos_with_a_coco_export_run_through_the_fits(tiny_run, tmp_path):
+    """A user's videos (MJPEG AVI) and COCO-style exports (no body or object estimate, no correspondence map,
+    no truth), converted with the command line and listed in a manifest: frames, annotations, occlusion, KNN,
+    flow and the fits run; there are no metrics, and no job that learns lists a test video's file."""
+    checkout, _ = tiny_run
+    world = checkout / "results/world/skateboard"
+    parts = list(load_template("skateboard").part_names)
+    data = tmp_path / "my_data"
+    (data / "clips").mkdir(parents=True)
+    entries = []
+    for e in read_manifest(world / "manifest.csv", ["skateboard"]).entries["skateboard"].values():
+        det, _ = read_table(e.detections, "detections")
+        rows = [i for i, v in enumerate(det["video"]) if v == e.video]
+        n, H, W = _reencode(e.path, data / f"clips/{e.video}.avi")
+        assert n == len(rows)
+        export = data / f"coco/{e.video}.json"
+        export.parent.mkdir(exist_ok=True)
+        export.write_text(json.dumps(_coco_export(det, rows, W, H, parts)))
+        out = data / f"detections/{e.video}.parquet"
+        cmd = [sys.executable, "-m", "hoi.data.coco", str(export), str(out), "--video", e.video]
+        subprocess.run(cmd + ["--category", "skateboard"], check=True, capture_output=True, cwd=ROOT)
+        entries.append(dict(category="skateboard", video=e.video, path=data / f"clips/{e.video}.avi", split=e.split))
+        entries[-1]["detections"] = out
+    write_manifest(data / "manifest.csv", entries)
+    cfg = write_config(
+        tmp_path / "c.yaml",
+        tmp_path / "r",
+        categories=["skateboard"],
+        data={"source": "manifest", "manifest": str(data / "manifest.csv"), "wildhoi_root": None},
+    )
+    plan = snakemake("-n", config_file=cfg, cwd=checkout)
+    test = [e["video"] for e in entries if e["split"] == "test"]
+    learning = {"knn", "flow", "mean_occlusion"}
+    job, listed = None, {}
+    for line in plan.stdout.splitlines():
+        if line.startswith("rule "):
+            job = line.split()[1].rstrip(":")
+        elif line.startswith("    input: ") and job in learning:
+            listed.setdefault(job, []).extend(p.strip() for p in line[len("    input: ") :].split(","))
+    assert set(listed) == learning
+    assert not [p for ps in listed.values() for p in ps if any(v in p for v in test)], listed
+    snakemake(config_file=cfg, cwd=checkout)
+    res = tmp_path / "r"
+    assert not (res / "metrics").exists()  # no truth, no metrics
+    fit, meta = read_table(res / "fit/ours/skateboard.parquet", "fit")
+    assert len(fit["video"]) > 0 and set(fit["video"]) <= set(test)
+    assert np.isfinite(fit["obj_t"]).all() and np.isfinite(fit["betas"]).all()
+    ann, _ = read_table(res / f"annotations/skateboard/{entries[0]['video']}.parquet", "annotations")
+    assert ann["kept"].any()  # the body started from the mean shape facing the camera, the object from the clicks
