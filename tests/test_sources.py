@@ -130,12 +130,13 @@ def test_own_videos_with_a_coco_export_run_through_the_fits(tiny_run, tmp_path):
         elif line.startswith("    input: ") and job in learning:
             listed.setdefault(job, []).extend(p.strip() for p in line[len("    input: ") :].split(","))
     assert set(listed) == learning
-    assert not [p for ps in listed.values() for p in ps if any(v in p for v in test)], listed
+    assert not [p for ps in listed.values() for p in ps if any(v in p for v in test) or p.endswith("/test")], listed
     snakemake(config_file=cfg, cwd=checkout)
     res = tmp_path / "r"
     assert not (res / "metrics").exists()  # no truth, no metrics
     fit, meta = read_table(res / "fit/ours/skateboard.parquet", "fit")
     assert len(fit["video"]) > 0 and set(fit["video"]) <= set(test)
     assert np.isfinite(fit["obj_t"]).all() and np.isfinite(fit["betas"]).all()
-    ann, _ = read_table(res / f"annotations/skateboard/{entries[0]['video']}.parquet", "annotations")
+    first = entries[0]
+    ann, _ = read_table(res / f"annotations/skateboard/{first['split']}/{first['video']}.parquet", "annotations")
     assert ann["kept"].any()  # the body started from the mean shape facing the camera, the object from the clicks

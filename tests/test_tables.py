@@ -119,3 +119,28 @@ def test_correspondence_codec_round_trip_and_bad_bytes():
         decode_correspondence(b"garbage")
     with pytest.raises(ValueError, match=r"coords \(H, W, 3\)"):
         encode_correspondence(mask, coords[:, :, :2])
+
+
+def test_imports_point_one_way():
+    """No stage imports a producer (hoi.synth, hoi.data); the contracts (hoi.tables) import only hoi.io."""
+    import ast
+    from pathlib import Path
+
+    src = Path(__file__).resolve().parents[1] / "src/hoi"
+
+    def imports(path):
+        out = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.module:
+                out.add(node.module)
+            elif isinstance(node, ast.Import):
+                out.update(a.name for a in node.names)
+        return {m for m in out if m.startswith("hoi")}
+
+    stages = ("frames", "annotate", "occlusion", "knn", "flow", "fit", "metrics", "viz")
+    for stage in stages:
+        for f in (src / stage).rglob("*.py"):
+            bad = {m for m in imports(f) if m.startswith(("hoi.synth", "hoi.data"))}
+            assert not bad, (f, bad)
+    for f in (src / "tables").rglob("*.py"):
+        assert {m for m in imports(f) if not m.startswith(("hoi.tables", "hoi.io"))} == set(), f

@@ -34,17 +34,19 @@ def test_default_dag_lists_every_stage():
 
 def test_heavy_rules_declare_resources_a_profile_can_raise():
     """Every heavy job carries its memory and runtime, and a profile's set-resources reaches the flow's GPU
-    request (what a cluster profile places jobs by)."""
-    proc = snakemake("-n", "--set-resources", "flow:gpu=1", results="/tmp/hoi-never-written")
+    request and every category's annotate job (one rule with a category wildcard: what a cluster profile places
+    jobs by)."""
+    proc = snakemake("-n", "--set-resources", "flow:gpu=1", "annotate:mem_mb=7777", results="/tmp/hoi-never-written")
     res, rule = {}, None
     for ln in proc.stdout.splitlines():
         if ln.startswith(("rule ", "localrule ")):
             rule = ln.split()[1].rstrip(":")
         elif ln.strip().startswith("resources:") and rule:
-            res.setdefault(rule, ln.strip())
-    for heavy in ("world", "annotate_cello", "knn", "flow", "fit", "metrics", "mean_occlusion"):
-        assert "mem_mb=" in res[heavy] and "runtime=" in res[heavy], (heavy, res.get(heavy))
-    assert "gpu=1" in res["flow"] and "gpu=0" in res["fit"], (res["flow"], res["fit"])
+            res.setdefault(rule, []).append(ln.strip())
+    for heavy in ("world", "annotate", "knn", "flow", "fit", "metrics", "mean_occlusion"):
+        assert "mem_mb=" in res[heavy][0] and "runtime=" in res[heavy][0], (heavy, res.get(heavy))
+    assert "gpu=1" in res["flow"][0] and "gpu=0" in res["fit"][0], (res["flow"], res["fit"])
+    assert len(res["annotate"]) == 8 and all("mem_mb=7777" in r for r in res["annotate"]), res["annotate"]
 
 
 def test_tiny_run_outputs_tracking_and_nothing_to_redo(tiny_run):
@@ -333,8 +335,9 @@ def test_category_annotate_job_matches_annotating_each_video_alone(tiny_run, tmp
         video_occlusion("skateboard", tmp_path / "ann.parquet", tmp_path / "occ.parquet", anny_body)
     finally:
         torch.set_num_threads(threads)
-    _assert_same_tables(tmp_path / "ann.parquet", res / "annotations/skateboard/v004.parquet", "annotations")
-    _assert_same_tables(tmp_path / "occ.parquet", res / "occlusion/skateboard/v004.parquet", "occlusion")
+    sp = split["v004"]
+    _assert_same_tables(tmp_path / "ann.parquet", res / f"annotations/skateboard/{sp}/v004.parquet", "annotations")
+    _assert_same_tables(tmp_path / "occ.parquet", res / f"occlusion/skateboard/{sp}/v004.parquet", "occlusion")
 
     broken = tmp_path / "v001.parquet"
     broken.write_bytes(b"not a parquet file")
@@ -356,7 +359,7 @@ def test_a_frame_with_nan_detections_is_dropped_from_its_video_with_the_reason(t
     world = res / "world/skateboard"
     det, meta = read_table(_entry(world, "v004").detections, "detections")
     rows = [i for i, v in enumerate(det["video"]) if v == "v004"]
-    ann, _ = read_table(res / "annotations/skateboard/v004.parquet", "annotations")
+    ann, _ = read_table(res / f"annotations/skateboard/{_entry(world, 'v004').split}/v004.parquet", "annotations")
     kept_before = [int(f) for f, k in zip(ann["frame_id"], ann["kept"]) if k]
     assert len(kept_before) >= 2
     bad_frame = kept_before[0]
@@ -441,7 +444,7 @@ def test_a_frame_that_cannot_be_fitted_is_skipped_with_its_reason(tiny_run, tmp_
     world = res / "world/skateboard"
     split = read_manifest(world / "manifest.csv", ["skateboard"])["skateboard"]
     test_videos = [v for v, sp in sorted(split.items()) if sp == "test"]
-    test = [res / f"annotations/skateboard/{v}.parquet" for v in test_videos]
+    test = [res / f"annotations/skateboard/test/{v}.parquet" for v in test_videos]
     on = lambda path: {v: path for v in test_videos}  # noqa: E731 (one table of every test video)
     det, meta = read_table(world / "test.detections.parquet", "detections")  # the test videos' detections
     has_map = [i for i, c in enumerate(det["correspondence"]) if c]
@@ -539,14 +542,22 @@ def planned_inputs(proc) -> list[tuple[str, list[str]]]:
 
 
 def _test_video_files(jobs, test_videos: dict[str, list[str]]) -> dict[str, list[str]]:
-    """The inputs of model-selecting jobs that are per-video files of a test video (``.../{category}/{video}.*``)."""
+    """The inputs of model-selecting jobs that hold a test video's data: a per-video file of a test video
+    (``.../{category}/{video}.*``), a test split's folder (``.../{category}/test``) or a test split's table of the
+    world (``.../{category}/test.*``)."""
     bad = {}
     for rule, inputs in jobs:
         if rule not in MODEL_RULES:
             continue
         for p in inputs:
             parts = Path(p).parts
-            if len(parts) >= 2 and parts[-1].split(".")[0] in test_videos.get(parts[-2], ()):
+            if len(parts) < 2:
+                continue
+            name, parent = parts[-1], parts[-2]
+            test_file = parent in test_videos and (
+                name.split(".")[0] in test_videos[parent] or name.startswith("test.")
+            )
+            if test_file or (name == "test" and parent in test_videos):
                 bad.setdefault(rule, []).append(p)
     return bad
 
@@ -617,7 +628,7 @@ def test_data_scale_dag_learns_from_nested_train_subsets_and_never_a_test_video(
     used = {}  # (category, N) -> the train videos its KNN job reads
     for rule, inputs in jobs:
         if rule == "knn":
-            knn_out = [p for p in inputs if "/annotations/" in p]
+            knn_out = [p for p in inputs if "/frames/" in p]  # one frames table per train video it reads
             c = Path(knn_out[0]).parts[-2]
             used[(c, len(knn_out))] = {Path(p).stem for p in knn_out}
     for c in ds["categories"]:

@@ -75,8 +75,8 @@ if SOURCE == "synthetic":
                 v,
                 R(f"world/{_c}/videos/{v}.mp4"),
                 s,
-                R(f"world/{_c}/detections.parquet"),
-                R(f"world/{_c}/truth.parquet"),
+                R(f"world/{_c}/{s}.detections.parquet"),
+                R(f"world/{_c}/{s}.truth.parquet"),
             )
             for v, s in synthetic_videos(world_settings(_c)["videos"], config["seed"], _c).items()
         }
@@ -147,8 +147,20 @@ def frames_files(category, vids):
     return [R(f"frames/{category}/{v}.parquet") for v in vids] if has_videos(category) else []
 
 
-def annotation_files(category, vids):
-    return [R(f"annotations/{category}/{v}.parquet") for v in vids]
+def annotations_dir(category, split):
+    """The folder of a split's annotation tables, annotations/{category}/{split}/{video}.parquet (one job writes
+    a category's folders; a job reads one of them, never both)."""
+    return R(f"annotations/{category}/{split}")
+
+
+def annotate_inputs(wc):
+    """Inputs of a category's annotate job: every video's frames, detections and, where the dataset has them,
+    truth tables (in the order of params.videos; shared tables repeat)."""
+    vids = videos(wc.category)
+    inputs = {"frames": frames_files(wc.category, vids), "detections": detections_files(wc.category, vids)}
+    if has_truth(wc.category, vids):
+        inputs["truth"] = truth_files(wc.category, vids, "")
+    return inputs
 
 
 def detections_files(category, vids):
@@ -170,18 +182,22 @@ def all_frames():
     return [f for c in CATEGORIES for f in frames_files(c, videos(c))]
 
 
+def annotated(category):
+    return has_detections(category) or IMPORTED_ANNOTATIONS
+
+
 def all_annotations():
-    """Every video's annotations (from its detections, or imported from a release)."""
-    return [f for c in CATEGORIES if has_detections(c) or IMPORTED_ANNOTATIONS for f in annotation_files(c, videos(c))]
+    """Every category's annotation folders (from its detections, or imported from a release)."""
+    return [annotations_dir(c, s) for c in CATEGORIES if annotated(c) for s in ("train", "test")]
 
 
 def all_occlusion():
-    """Per-video occlusion maps and the per-category means (wherever there are annotations)."""
+    """The per-video occlusion maps' folders and the per-category means (wherever there are annotations)."""
     return [
         f
         for c in CATEGORIES
-        if has_detections(c) or IMPORTED_ANNOTATIONS
-        for f in [R(f"occlusion/{c}/{v}.parquet") for v in videos(c)] + [R(f"occlusion/{c}.mean.npz")]
+        if annotated(c)
+        for f in [R(f"occlusion/{c}/train"), R(f"occlusion/{c}/test"), R(f"occlusion/{c}.mean.npz")]
     ]
 
 
@@ -205,7 +221,7 @@ def knn_inputs(wc):
     """Inputs of a KNN job: the train videos' annotations and frames (the gallery), and their truth where the
     dataset has it (purity figures; the gt and oracle groupings)."""
     train = train_videos(wc.category, getattr(wc, "subset", ""))
-    inputs = {"annotations": annotation_files(wc.category, train), "frames": frames_files(wc.category, train)}
+    inputs = {"annotations": annotations_dir(wc.category, "train"), "frames": frames_files(wc.category, train)}
     if has_truth(wc.category, train):
         inputs["truth"] = truth_files(wc.category, train, "knn")
     return inputs
@@ -218,7 +234,7 @@ def flow_inputs(wc):
     train = train_videos(c, subset)
     return {
         "knn": R(f"{subset}knn/{c}.parquet"),
-        "train": annotation_files(c, train),
+        "train": annotations_dir(c, "train"),
         "frames": frames_files(c, train),
     }
 
@@ -248,7 +264,7 @@ def all_flows():
 
 
 def all_knn():
-    return [R(f"knn/{c}.parquet") for c in CATEGORIES if has_detections(c) or IMPORTED_ANNOTATIONS]
+    return [R(f"knn/{c}.parquet") for c in CATEGORIES if annotated(c)]
 
 
 def contact_sheets():
@@ -324,7 +340,7 @@ def fit_inputs(wc):
     s = fit_settings(wc.method, wc.category)
     c, subset = wc.category, wc.subset
     test = videos(c, "test")
-    inputs = {"annotations": annotation_files(c, test), "detections": detections_files(c, test)}
+    inputs = {"annotations": annotations_dir(c, "test"), "detections": detections_files(c, test)}
     prior = s["lambda_prior"] > 0 and s["interaction"] == "wildhoi"
     if prior:
         inputs["flow"] = method_flow(wc.method, c, subset)
@@ -396,7 +412,7 @@ def prior_diagnosis_inputs(wc):
     test = videos(c, "test")
     return {
         "flows": list(prior_diagnosis_flows(c).values()),
-        "annotations": annotation_files(c, test),
+        "annotations": annotations_dir(c, "test"),
         "frames": frames_files(c, test),
         "detections": detections_files(c, test),
         "truth": truth_files(c, test, "the prior diagnosis"),

@@ -5,7 +5,7 @@
 rule init_metrics:
     input:
         unpack(body_inputs),
-        annotations=lambda wc: annotation_files(wc.category, videos(wc.category, "test")),
+        annotations=lambda wc: annotations_dir(wc.category, "test"),
         detections=lambda wc: detections_files(wc.category, videos(wc.category, "test")),
         truth=lambda wc: truth_files(wc.category, videos(wc.category, "test"), "the metrics"),
     output:

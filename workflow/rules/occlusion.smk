@@ -1,5 +1,6 @@
 # Occlusion maps per video (fitted body and object against the masks; computed by the annotate job, or here for
-# imported WildHOI annotations) and the mean maps of each category (train videos only).
+# imported WildHOI annotations; occlusion/{category}/{split}/{video}.parquet) and the mean maps of each category
+# (train videos only).
 
 
 if IMPORTED_ANNOTATIONS:
@@ -7,14 +8,18 @@ if IMPORTED_ANNOTATIONS:
     rule occlusion:
         input:
             unpack(body_inputs),
-            annotations=R("annotations/{category}/{video}.parquet"),
+            train=R("annotations/{category}/train"),
+            test=R("annotations/{category}/test"),
         output:
-            R("occlusion/{category}/{video}.parquet"),
+            train=directory(R("occlusion/{category}/train")),
+            test=directory(R("occlusion/{category}/test")),
         log:
-            R("logs/occlusion/{category}/{video}.log"),
+            R("logs/occlusion/{category}.log"),
         conda:
             "../envs/hoi.yaml"
         params:
+            videos=lambda wc: videos(wc.category),
+            splits=lambda wc: [video_split(wc.category, v) for v in videos(wc.category)],
             body=BODY,
         script:
             "../scripts/occlusion.py"
@@ -23,7 +28,7 @@ if IMPORTED_ANNOTATIONS:
 rule mean_occlusion:
     input:
         unpack(body_inputs),
-        occlusion=lambda wc: [R(f"occlusion/{wc.category}/{v}.parquet") for v in train_videos(wc.category, wc.subset)],
+        occlusion=R("occlusion/{category}/train"),
     output:
         npz=R("{subset}occlusion/{category}.mean.npz"),
         png=report(
@@ -41,6 +46,7 @@ rule mean_occlusion:
         mem_mb=3000,
         runtime=20,
     params:
+        videos=lambda wc: train_videos(wc.category, wc.subset),
         body=BODY,
     script:
         "../scripts/mean_occlusion.py"

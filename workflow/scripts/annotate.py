@@ -1,30 +1,35 @@
 """Annotate every video of one category (filter, body refit, object pose from clicks, 2D HOI keypoints, 2.5D) and
-compute each video's occlusion maps from the fitted meshes."""
+compute each video's occlusion maps from the fitted meshes, into one folder per split."""
+
+import os
 
 from hoi.annotate.stage import VideoFiles, annotate_category_files
 from hoi.body import build_body_model
 from hoi.joblog import job_logging
+from hoi.tables import video_tables
 from hoi.tracking import recorded_run
 
 snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
 EXPERIMENT = snakemake.config["tracking"]["experiment"]  # where the record is imported: not a param (no reruns)
-p, i, o = snakemake.params, snakemake.input, snakemake.output
-truth = list(i.truth) or [None] * len(p.videos)  # the truth tables where the dataset has them (3D joint errors)
+p, i, o, category = snakemake.params, snakemake.input, snakemake.output, snakemake.wildcards.category
+truth = list(getattr(i, "truth", [])) or [None] * len(p.videos)  # where the dataset has it (3D joint errors)
+annotations = {split: video_tables(o[split], p.videos) for split in ("train", "test")}
+occlusion = {split: video_tables(o[f"occlusion_{split}"], p.videos) for split in ("train", "test")}
+for folder in (o.train, o.test, o.occlusion_train, o.occlusion_test):
+    os.makedirs(folder, exist_ok=True)  # a split without videos is an empty folder
 videos = [
-    VideoFiles(*files)
-    for files in zip(p.videos, p.splits, i.frames, i.detections, o.annotations, o.occlusion, truth, strict=True)
+    VideoFiles(v, s, frames, det, annotations[s][v], occlusion[s][v], t)
+    for v, s, frames, det, t in zip(p.videos, p.splits, i.frames, i.detections, truth, strict=True)
 ]
 with (
     job_logging(snakemake.log[0]),
     recorded_run(
-        snakemake.output.tracking, EXPERIMENT, "annotate", {"annotate": p.settings, "body": p.body}, category=p.category
+        o.tracking, EXPERIMENT, "annotate", {"annotate": p.settings, "body": p.body}, category=category
     ) as run,
 ):
-    body = build_body_model(
-        p.body["kind"], getattr(snakemake.input, "body_model", None), snakemake.config["body"]["cache_dir"]
-    )
+    body = build_body_model(p.body["kind"], getattr(i, "body_model", None), snakemake.config["body"]["cache_dir"])
     summaries = annotate_category_files(
-        p.category,
+        category,
         videos,
         p.settings,
         body,

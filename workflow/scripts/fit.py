@@ -3,7 +3,7 @@
 from hoi.body import build_body_model
 from hoi.fit import category_fit
 from hoi.joblog import job_logging
-from hoi.tables import by_video
+from hoi.tables import by_video, video_tables
 from hoi.tracking import recorded_run
 
 snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
@@ -30,7 +30,7 @@ with (
         wc.category,
         wc.method,
         p.settings,
-        list(i.annotations),
+        list(video_tables(i.annotations, p.videos).values()),
         by_video(p.videos, i.detections),
         o.table,
         body,

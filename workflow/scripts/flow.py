@@ -2,7 +2,7 @@
 
 from hoi.flow.stage import category_flow, checkpoint_path
 from hoi.joblog import job_logging
-from hoi.tables import by_video
+from hoi.tables import by_video, video_tables
 from hoi.tracking import recorded_run
 
 snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
@@ -31,7 +31,7 @@ with (
     summary = category_flow(
         wc.category,
         i.knn,
-        list(i.train),
+        list(video_tables(i.train, p.videos).values()),
         by_video(p.videos, i.frames),
         o.model,
         o.curve,

@@ -3,7 +3,7 @@
 from hoi.body import build_body_model
 from hoi.joblog import job_logging
 from hoi.metrics.stage import init_metrics
-from hoi.tables import by_video
+from hoi.tables import by_video, video_tables
 
 snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
 p, wc, i = snakemake.params, snakemake.wildcards, snakemake.input
@@ -11,7 +11,7 @@ with job_logging(snakemake.log[0]):
     body = build_body_model(p.body["kind"], getattr(i, "body_model", None), snakemake.config["body"]["cache_dir"])
     init_metrics(
         wc.category,
-        list(i.annotations),
+        list(video_tables(i.annotations, p.videos).values()),
         by_video(p.videos, i.detections),
         by_video(p.videos, i.truth),
         snakemake.output[0],

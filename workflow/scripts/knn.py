@@ -2,7 +2,7 @@
 
 from hoi.joblog import job_logging
 from hoi.knn.stage import category_knn, write_gallery
-from hoi.tables import by_video
+from hoi.tables import by_video, video_tables
 from hoi.tracking import recorded_run
 
 snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
@@ -23,7 +23,13 @@ with (
     ) as run,
 ):
     summary, cols = category_knn(
-        wc.category, list(i.annotations), o.table, p.settings, p.seed, truth=truth, n_threads=snakemake.threads
+        wc.category,
+        list(video_tables(i.annotations, p.videos).values()),
+        o.table,
+        p.settings,
+        p.seed,
+        truth=truth,
+        n_threads=snakemake.threads,
     )
     for step, rate in enumerate(summary.pop("update_rate")):
         run.log_metrics({"update_rate": rate}, step=step)

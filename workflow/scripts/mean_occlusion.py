@@ -3,6 +3,7 @@
 from hoi.body import build_body_model
 from hoi.joblog import job_logging
 from hoi.occlusion.stage import category_mean_occlusion
+from hoi.tables import video_tables
 from hoi.tracking import recorded_run
 
 snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
@@ -14,12 +15,16 @@ with (
         snakemake.output.tracking,
         EXPERIMENT,
         "mean_occlusion",
-        {"body": p.body, "videos": len(snakemake.input.occlusion)},
+        {"body": p.body, "videos": len(p.videos)},
         category=wc.category,
     ) as run,
 ):
     body = build_body_model(
         p.body["kind"], getattr(snakemake.input, "body_model", None), snakemake.config["body"]["cache_dir"]
     )
-    run.log_metrics(category_mean_occlusion(wc.category, list(snakemake.input.occlusion), out.npz, out.png, body))
+    run.log_metrics(
+        category_mean_occlusion(
+            wc.category, list(video_tables(snakemake.input.occlusion, p.videos).values()), out.npz, out.png, body
+        )
+    )
     run.log_artifact(out.png)

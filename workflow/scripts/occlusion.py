@@ -1,13 +1,18 @@
-"""Occlusion maps of one annotated video (imported annotations; synthetic ones get theirs in the annotate job)."""
+"""Occlusion maps of a category's imported annotations (the annotate job computes those of annotated videos)."""
+
+import os
 
 from hoi.body import build_body_model
 from hoi.joblog import job_logging
 from hoi.occlusion.stage import video_occlusion
+from hoi.tables import video_tables
 
 snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
-p, wc = snakemake.params, snakemake.wildcards
+p, wc, i, o = snakemake.params, snakemake.wildcards, snakemake.input, snakemake.output
 with job_logging(snakemake.log[0]):
-    body = build_body_model(
-        p.body["kind"], getattr(snakemake.input, "body_model", None), snakemake.config["body"]["cache_dir"]
-    )
-    video_occlusion(wc.category, snakemake.input.annotations, snakemake.output[0], body)
+    body = build_body_model(p.body["kind"], getattr(i, "body_model", None), snakemake.config["body"]["cache_dir"])
+    for folder in (o.train, o.test):
+        os.makedirs(folder, exist_ok=True)
+    for video, split in zip(p.videos, p.splits, strict=True):
+        source, out = video_tables(i[split], [video])[video], video_tables(o[split], [video])[video]
+        video_occlusion(wc.category, source, out, body)

@@ -2,7 +2,7 @@
 
 from hoi.fit.diagnosis import category_prior_diagnosis
 from hoi.joblog import job_logging
-from hoi.tables import by_video
+from hoi.tables import by_video, video_tables
 
 snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
 p, wc, i, o = snakemake.params, snakemake.wildcards, snakemake.input, snakemake.output
@@ -14,7 +14,7 @@ with job_logging(snakemake.log[0]) as log:
     out = category_prior_diagnosis(
         wc.category,
         dict(zip(p.flows, i.flows)),
-        list(i.annotations),
+        list(video_tables(i.annotations, p.videos).values()),
         by_video(p.videos, i.detections),
         by_video(p.videos, i.frames),
         by_video(p.videos, i.truth),

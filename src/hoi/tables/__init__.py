@@ -7,7 +7,7 @@ from hoi.tables import annotations, detections, truth
 from hoi.tables.correspondence import decode_correspondence, encode_correspondence
 from hoi.tables.manifest import Manifest, VideoEntry, read_manifest, write_manifest
 from hoi.tables.masks import pack_mask, unpack_mask
-from hoi.tables.select import by_video, gather_rows, read_concat, read_videos, select_rows, take_rows
+from hoi.tables.select import by_video, gather_rows, read_concat, read_videos, select_rows, take_rows, video_tables
 
 __all__ = [
     "Manifest",
@@ -26,5 +26,6 @@ __all__ = [
     "take_rows",
     "truth",
     "unpack_mask",
+    "video_tables",
     "write_manifest",
 ]

@@ -128,3 +128,9 @@ def by_video(videos: Sequence[str], files: Sequence) -> dict:
     if len(files) != len(videos):
         raise ValueError(f"{len(files)} files for {len(videos)} videos")
     return {str(v): f for v, f in zip(videos, files)}
+
+
+def video_tables(folder: str | os.PathLike, videos: Sequence[str]) -> dict[str, str]:
+    """``{video: folder/{video}.parquet}``: the per-video tables a stage keeps in one folder per split (the
+    annotations, the occlusion maps), for the videos a job reads."""
+    return {str(v): os.path.join(os.fspath(folder), f"{v}.parquet") for v in videos}
