@@ -7,7 +7,7 @@ CORES  ?= 2
 CONFIG ?= config/config.yaml
 GPU    ?= 0
 
-.PHONY: all venv demo test test-slurm bench lint lock clean-venv report report-check
+.PHONY: all venv demo test test-fast test-slurm bench lint lock clean-venv report report-check
 
 all: demo
 
@@ -38,6 +38,10 @@ demo: $(STAMP)
 ## test: run the test suite.
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
+
+## test-fast: the fast lane, every test not marked slow (no DAG run, no Anny body, no long training; ~1 min).
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -q -m "not slow"
 
 RESULTS_ROOT = $$($(BIN)/python -c "import yaml,sys; c={}; [c.update(yaml.safe_load(open(f)) or {}) for f in sys.argv[1:]]; print(c['results'])" config/config.yaml $(CONFIG))
 

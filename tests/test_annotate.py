@@ -52,11 +52,17 @@ def test_detection_checks_name_the_video_and_field():
         )
     }
     det["person_mask"] = det["object_mask"] = [b"", b""]
+    det["video"], det["frame_id"] = ["v007", "v007"], np.arange(2)
     assert check_detections(det, "v007") == [None, None]
     det["est_cam_T"] = np.array([[0, 0, 1.0], [np.nan, 0, 1]])
     det["keypoints"] = np.array([[0, 0, 1.0], [np.inf, 0, 1]])
     # a frame with non-finite detections is dropped with the first such field as its reason, the video goes on
     assert check_detections(det, "v007") == [None, "detection field 'keypoints' not finite"]
+    # the body and the object estimates are optional, each as a whole
+    no_estimates = {k: v for k, v in det.items() if not k.startswith("est_")}
+    assert check_detections(no_estimates, "v007") == [None, "detection field 'keypoints' not finite"]
+    with pytest.raises(ValueError, match=r"v007: detections have \['est_obj_R'\] but lack \['est_obj_t'\]"):
+        check_detections({**no_estimates, "est_obj_R": det["est_obj_R"]}, "v007")
     del det["keypoints"]
     with pytest.raises(ValueError, match="v007: detections lack the field 'keypoints'"):
         check_detections(det, "v007")
@@ -112,3 +118,24 @@ def test_body_refit_lowers_2d_and_3d_joint_error(anny_body):
     assert err_fit < err_init
     with pytest.raises(ValueError, match="keypoints holds NaN"):
         refit_body(anny_body, np.full((T, 22, 2), np.nan), conf, K, betas, pose, R, cam_T)
+
+
+def test_default_body_estimate_faces_the_camera_and_fills_the_box():
+    """Without an HMR estimate: the pelvis projects to the box centre, a 1.7 m person spans the box's height, the
+    body's up is the image's up and its front faces the camera; frames without a box get the image centre."""
+    from hoi.annotate.pipeline import default_body_estimate
+
+    K = np.array([500.0, 500.0, 320.0, 240.0])
+    est = default_body_estimate(np.array([[100.0, 50, 200, 390], [np.nan] * 4]), K, 10)
+    assert est["est_betas"].shape == (2, 10) and not est["est_body_pose"].any()
+    R, T = est["est_cam_R"][0], est["est_cam_T"][0]
+    uv = T[:2] / T[2] * K[:2] + K[2:]  # the pelvis (body origin) in the image
+    np.testing.assert_allclose(uv, [150, 220])
+    head = R @ np.array([0, 0.85, 0]) + T  # 0.85 m above the pelvis, and 0.85 m below
+    feet = R @ np.array([0, -0.85, 0]) + T
+    v_head, v_feet = (p[1] / p[2] * K[1] + K[3] for p in (head, feet))
+    assert v_head < v_feet  # up is up
+    np.testing.assert_allclose(v_feet - v_head, 340, rtol=0.01)  # fills the box (at the pelvis's depth)
+    assert (R @ np.array([0, 0, 1.0]))[2] < 0  # the body's front (+z) points to the camera
+    np.testing.assert_allclose(est["est_cam_T"][1], [0, 0, 3.0])  # no box: the image centre at 3 m
+    np.testing.assert_allclose(est["est_focal"], [[500, 500]] * 2)

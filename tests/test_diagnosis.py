@@ -36,6 +36,7 @@ def test_along_ray_keeps_the_image_and_moves_the_object_centre_by_the_offset():
     torch.testing.assert_close(M[:, 2], X)
 
 
+@pytest.mark.slow
 def test_true_item_nll_and_landscape_against_direct_evaluation(tmp_path):
     X, C, nb = _scene()
     flow = HOIFlow(FlowConfig(dim=3 * 8, depth=2, width=16, condition="none")).double().eval()

@@ -188,6 +188,7 @@ def test_density_integrates_to_one_and_matches_samples():
         np.testing.assert_allclose(logp.detach().numpy(), model.log_prob(x).numpy(), atol=1e-8)
 
 
+@pytest.mark.slow
 def test_training_reduces_nll_toward_true_entropy():
     # banana: x = (y1, y2 + a y1^2), y ~ N(0, diag(s1^2, s2^2)); volume preserving, so H(x) = H(y) in closed form.
     rng = np.random.default_rng(0)
@@ -215,6 +216,7 @@ def test_training_reduces_nll_toward_true_entropy():
     assert res.device == "cpu" and res.steps == 30 * 16
 
 
+@pytest.mark.slow
 def test_image_condition_is_learned():
     # x on a circle of radius 3 at angle 2 theta (+ noise); the crop shows a bar at angle theta. An unconditional
     # model cannot beat the marginal entropy; the image-conditioned one must, and shuffled crops must hurt.
@@ -294,6 +296,7 @@ class Interrupted(Exception):
     pass
 
 
+@pytest.mark.slow
 def test_resume_from_checkpoint_matches_uninterrupted(tmp_path):
     data, val = image_data(), image_data(8, seed=1)
     mc = small_config(condition="image", cond_dropout=0.3)  # dropout draws are seeded per step too
@@ -465,6 +468,7 @@ def diverging_data():
     return train, val
 
 
+@pytest.mark.slow
 def test_best_validation_weights_are_returned_and_resume_keeps_them(tmp_path):
     from hoi.flow.train import _validate
 
@@ -645,6 +649,7 @@ TINY_FLOW = {
 }
 
 
+@pytest.mark.slow
 def test_3d_and_2d_gt_supervision_train_from_their_sources(tmp_path):
     from hoi.flow import flow_metadata
     from hoi.flow.stage import category_flow, virtual_view_data
@@ -717,6 +722,7 @@ def test_3d_and_2d_gt_supervision_train_from_their_sources(tmp_path):
         run("knn.parquet", "bad", settings={"supervision": "3d"})
 
 
+@pytest.mark.slow
 def test_the_flow_validates_on_held_out_train_videos_and_never_reads_a_test_video(tmp_path):
     from hoi.flow import flow_metadata
     from hoi.flow.stage import category_flow, subset_knn, validation_videos
@@ -768,6 +774,7 @@ def test_the_flow_validates_on_held_out_train_videos_and_never_reads_a_test_vide
     assert s0["validation"] == "" and s0["items"] == len(table["item"]) and s0["val_nll_best"] is None
 
 
+@pytest.mark.slow
 def test_bad_supervision_and_variant_names_fail_clearly(tmp_path):
     import subprocess
     import sys
@@ -889,6 +896,7 @@ print("resumed_from", res.resumed_from, "steps", res.steps, flush=True)
 """
 
 
+@pytest.mark.slow
 def test_kill_9_of_a_flow_job_midway_resumes_to_the_same_weights_bit_for_bit(tmp_path):
     import os
     import signal
@@ -951,6 +959,7 @@ def test_archetype_labels_and_encoder():
     assert lp.shape == (4,) and len(set(np.round(lp.numpy(), 6))) == 4  # the label conditions the density
 
 
+@pytest.mark.slow
 def test_true_items_and_the_oracle_grouping_and_flow(tmp_path):
     """``true_items`` are the truth's 2.5D items (closed form here: the tiny world's annotations are exact); the
     ``oracle`` KNN grouping groups them instead of noisy annotated ones; a flow with both oracles trains."""

@@ -68,6 +68,7 @@ def _with_degenerate_pairs(X, rng):
 
 
 @pytest.mark.parametrize("n", [7, 25])
+@pytest.mark.slow
 def test_distance_kernel_matches_naive_loop_and_reference(n):
     rng = np.random.default_rng(n)
     X = _with_degenerate_pairs(_random_items(rng, 30, n), rng)
@@ -99,6 +100,7 @@ def _recall(found, exact):
     return float(np.mean([len(set(a[a >= 0]) & set(b)) / len(b) for a, b in zip(found, exact)]))
 
 
+@pytest.mark.slow
 def test_exact_brute_force_and_nn_descent_agree_small():
     S = synthetic_items(500, per_archetype=25, seed=3)
     D = cross_distances(S.items, S.items)
@@ -150,6 +152,7 @@ def _line_items():
     )
 
 
+@pytest.mark.slow
 def test_paper_score_formula_hand_computed():
     X = _line_items()
     D = cross_distances(X, X)
@@ -208,6 +211,7 @@ def test_diversity_rule_rejects_a_near_duplicate_view():
     assert not adm and after.tolist() == members
 
 
+@pytest.mark.slow
 def test_paper_mode_clusters_have_no_near_duplicates():
     S = synthetic_items(600, per_archetype=60, frames_per_video=6, seed=7)
     # near-duplicates: copies of some items shifted by 1 mm
@@ -326,6 +330,7 @@ def test_too_few_items():
         nn_descent(S.items[:1], 16, shrink_k=True)
 
 
+@pytest.mark.slow
 def test_reproducible_from_seed():
     S = synthetic_items(3000, per_archetype=30, seed=11)
     a = nn_descent(S.items, 16, seed=1)

@@ -346,6 +346,7 @@ def _truth(tpl, n_frames=3, seed=0):
     }
 
 
+@pytest.mark.slow
 def test_evaluate_fit_truth_equals_fit_and_translation_offset(tiny_body, tmp_path):
     tpl = load_template("bicycle")
     cols = _truth(tpl)

@@ -166,6 +166,7 @@ def test_part_point_sets_cover_long_edges():
         ("violin", 1),
     ],
 )
+@pytest.mark.slow
 def test_recovers_pose_from_clean_clicks(category, seed):
     tpl, R, t, _, clicks = scene(category, seed)
     R0, t0 = perturbed_init(R, t, seed)
@@ -180,6 +181,7 @@ def test_recovers_pose_from_clean_clicks(category, seed):
     np.testing.assert_allclose(fit.R @ fit.R.T, np.eye(3), atol=1e-9)
 
 
+@pytest.mark.slow
 def test_loss_lower_at_truth_than_at_init():
     for category, seed in (("violin", 0), ("skateboard", 0)):
         for noise in (0.0, 2.0):
@@ -230,6 +232,7 @@ def test_symmetric_alternatives_of_the_init_are_tried():
     np.testing.assert_allclose(off.R, R0, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_robust_loss_limits_outlier_clicks():
     for category, seed in (("tennis_racket", 0), ("skateboard", 0)):
         tpl, R, t, _, clicks = scene(category, seed)
@@ -248,6 +251,7 @@ def test_robust_loss_limits_outlier_clicks():
         assert errors(plain, tpl, R, t)[0] > rot
 
 
+@pytest.mark.slow
 def test_error_grows_gracefully_with_noise():
     rot = {0.0: [], 2.0: [], 5.0: []}
     trn = {0.0: [], 2.0: [], 5.0: []}
@@ -270,6 +274,7 @@ def test_error_grows_gracefully_with_noise():
     assert max(trn[2.0]) < 0.15 and max(trn[5.0]) < 0.35, trn
 
 
+@pytest.mark.slow
 def test_global_restarts_without_init():
     tpl, R, t, _, clicks = scene("bicycle", 1)
     fit = solve_object_pose(clicks, tpl, K)  # no detector estimate at all
@@ -317,6 +322,7 @@ def _jitter(R, t, Rs, ts):
     return float(np.mean(dR)), float(np.mean(dt))
 
 
+@pytest.mark.slow
 def test_temporal_smoothing_reduces_jitter():
     B = 10
     tpl, Rs, ts, C, R0, t0 = _sequence("violin", B, noise_px=3.0)
@@ -334,6 +340,7 @@ def test_temporal_smoothing_reduces_jitter():
     assert np.all(smooth.residual_px < 4.0)
 
 
+@pytest.mark.slow
 def test_batched_matches_single_frame_solves():
     B = 3
     tpl, Rs, ts, C, R0, t0 = _sequence("tennis_racket", B, noise_px=1.0, seed=1)
@@ -345,6 +352,7 @@ def test_batched_matches_single_frame_solves():
         assert one.n_clicks == batch.n_clicks[b]
 
 
+@pytest.mark.slow
 def test_scale_is_respected():
     """A 1.3x larger object at 1.3x the depth looks the same: with the scale given, depth follows."""
     tpl, R, t, _, clicks = scene("bicycle", 0)
@@ -355,6 +363,7 @@ def test_scale_is_respected():
 
 
 # ----------------------------------------------------------------------------- degenerate inputs
+@pytest.mark.slow
 def test_too_few_clicks_returns_init():
     tpl, R, t, _, clicks = scene("violin", 0)
     R0, t0 = perturbed_init(R, t, 0)
@@ -377,6 +386,7 @@ def test_too_few_clicks_returns_init():
     assert rotation_error_deg(f.R[[0, 2]], Rs[[0, 2]], tpl.symmetry).max() < 3.0
 
 
+@pytest.mark.slow
 def test_nan_padding_is_ignored():
     tpl, R, t, _, clicks = scene("tennis_racket", 0)
     R0, t0 = perturbed_init(R, t, 0)

@@ -107,6 +107,7 @@ def test_rigid_bodies_are_single_connected_shells(tmpl):
         assert len(np.unique(lab[tmpl.vertex_body == b])) == 1
 
 
+@pytest.mark.slow
 def test_deterministic_across_processes():
     code = textwrap.dedent(
         """
@@ -253,6 +254,7 @@ def test_rotation_error_zero_for_symmetric_twins(tmpl):
         assert np.all(rotation_error_deg(Rp, R, sym) > 1.0)
 
 
+@pytest.mark.slow
 def test_rotation_error_matches_brute_force():
     Rp, Rt = _rand_rot(12, 4), _rand_rot(12, 5)
     th = np.linspace(0.0, 2 * np.pi, 3600, endpoint=False)

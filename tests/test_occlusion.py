@@ -151,6 +151,7 @@ def random_scene(seed):
 
 
 @pytest.mark.parametrize("mode", ["pixel", "ray"])
+@pytest.mark.slow
 def test_matches_brute_force_reference_on_random_scenes(mode):
     agree = total = 0
     agree_ov = total_ov = 0

@@ -120,6 +120,7 @@ def test_flow_stage_fails_clearly_without_knn_or_with_too_few_items(tmp_path):
         )
 
 
+@pytest.mark.slow
 def test_flow_stage_trains_and_validation_nll_falls(tmp_path):
     from hoi.flow import load_flow
     from hoi.flow.stage import category_flow

@@ -34,6 +34,7 @@ def test_write_json_refuses_nan_and_is_atomic(tmp_path):
     assert not (tmp_path / "b.json").exists()
 
 
+@pytest.mark.slow
 def test_mlflow_job_runs_are_tagged_and_failures_marked(tmp_path, monkeypatch):
     import mlflow
 
@@ -64,6 +65,7 @@ def test_mlflow_job_runs_are_tagged_and_failures_marked(tmp_path, monkeypatch):
     assert tracking.resolve_tracking_uri(tmp_path) == "http://example.invalid:5000"
 
 
+@pytest.mark.slow
 def test_recorded_runs_are_imported_once(tmp_path, monkeypatch):
     import mlflow
 
@@ -136,6 +138,7 @@ else:  # a workflow importing its own records, then (again and again) the writer
 """
 
 
+@pytest.mark.slow
 def test_two_workflows_and_a_writing_job_share_one_store_without_loss(tmp_path):
     """Two workflows (two record trees) importing into one SQLite store at once, while a job writes 200 records:
     every run arrives exactly once, nothing fails with "database is locked" or a schema-migration race."""
