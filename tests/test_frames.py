@@ -406,3 +406,33 @@ def test_claims_frames_but_decodes_none(videos, tmp_path, monkeypatch):
     with pytest.raises(VideoError, match=rf"decoded no frame although the container claims {N_FRAMES}"):
         extract_frames(videos["mjpg-avi"], tmp_path / "v.parquet", sample_fps=3)
     assert not (tmp_path / "v.parquet").exists()
+
+
+def test_a_folder_of_numbered_frames_is_a_video(tmp_path):
+    """A release's frames (numbered JPEGs, already sampled): every image kept, its number the frame id, the JPEG
+    bytes stored unchanged; an empty folder or a broken image is a clear error."""
+    from hoi.frames.video import IMAGE_FOLDER_FPS
+
+    rng = np.random.default_rng(0)
+    folder = tmp_path / "images_temp/0007"
+    folder.mkdir(parents=True)
+    images = {}
+    for fid in (30, 0, 12):
+        img = rng.integers(0, 255, (24, 32, 3), dtype=np.uint8)
+        cv2.imwrite(str(folder / f"{fid:06d}.jpg"), img)
+        images[fid] = (folder / f"{fid:06d}.jpg").read_bytes()
+    cv2.imwrite(str(folder / "000045.png"), rng.integers(0, 255, (24, 32, 3), dtype=np.uint8))
+    (folder / "notes.txt").write_text("not a frame")
+    summary = extract_frames(folder, tmp_path / "f.parquet", sample_fps=3)
+    fr = read_frames(tmp_path / "f.parquet")
+    assert fr.frame_id.tolist() == [0, 12, 30, 45] and summary.n_frames == 4
+    np.testing.assert_allclose(fr.timestamp, fr.frame_id / IMAGE_FOLDER_FPS)
+    assert [fr.jpeg[i] for i in range(3)] == [images[0], images[12], images[30]]
+    assert decode_jpeg(fr.jpeg[3]).shape == (24, 32, 3) and (fr.width == 32).all()
+    (folder / "000050.jpg").write_bytes(b"\xff\xd8 broken")
+    with pytest.raises(VideoError, match="000050.jpg: not a readable image"):
+        extract_frames(folder, tmp_path / "g.parquet", sample_fps=3)
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(VideoError, match="no numbered frame images"):
+        extract_frames(tmp_path / "empty", tmp_path / "h.parquet", sample_fps=3)
+    assert not (tmp_path / "g.parquet").exists()

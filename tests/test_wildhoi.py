@@ -461,3 +461,38 @@ def test_full_image_mask_gives_size_and_box(release):
     np.testing.assert_array_equal(unpack_mask(cols["person_mask"][0], H, W), pm)
     np.testing.assert_array_equal(cols["person_box"][0], [30, 50, 90, 120])
     assert cols["object_mask"][0] == b"" and np.isnan(cols["object_box"][0]).all()
+
+
+def test_the_release_becomes_the_input_contract(release, tmp_path):
+    """The converter's contract tables: per split the detections with the release pipeline's own estimates (the
+    test tracks' annotated frames only), and the truth of the test annotations; the tracks' image folders."""
+    from hoi.data.wildhoi import wildhoi_frames_folder, write_wildhoi_contract
+    from hoi.tables import video_tables
+
+    root, truth = release
+    videos = wildhoi_videos(root, CAT)
+    folders = {s: video_tables(tmp_path / s, list(videos)) for s in ("train", "test")}
+    for s in ("train", "test"):
+        (tmp_path / s).mkdir()
+    det_paths = {"train": tmp_path / "train.det.parquet", "test": tmp_path / "test.det.parquet"}
+    counts = write_wildhoi_contract(root, CAT, videos, folders, det_paths, tmp_path / "truth.parquet")
+    assert counts == {"train.detections": 7, "test.detections": 1, "test.truth": 1}
+    train, _ = read_table(det_paths["train"], "detections")
+    test, _ = read_table(det_paths["test"], "detections")
+    gt, _ = read_table(tmp_path / "truth.parquet", "truth")
+    assert test["video"] == ["0001_000"] and test["frame_id"].tolist() == [5] and gt["frame_id"].tolist() == [5]
+    f = truth["0001_000"][0]
+    # the estimate is the pipeline's camera-frame pose, the truth the manual body-frame annotation
+    np.testing.assert_allclose(test["est_obj_R"][0], f["R_obj"], atol=1e-6)
+    np.testing.assert_allclose(test["est_obj_t"][0], f["t_obj"], atol=1e-6)
+    np.testing.assert_allclose(test["est_betas"][0], f["betas"])
+    np.testing.assert_allclose(gt["obj_R"][0], f["ann"]["R_rel"], atol=1e-6)
+    np.testing.assert_allclose(gt["betas"][0], f["ann"]["betas"])
+    assert gt["obj_scale"][0] == pytest.approx(1.1)
+    assert test["correspondence"] == [b""] and np.isnan(test["object_clicks"][..., :2]).all()
+    g = truth["0000_000"][1]
+    row = [i for i, (v, fid) in enumerate(zip(train["video"], train["frame_id"])) if (v, fid) == ("0000_000", 13)][0]
+    np.testing.assert_allclose(train["est_cam_T"][row], g["cam_T"])
+    np.testing.assert_allclose(train["est_focal"][row], g["focal"], rtol=1e-6)
+    assert (tmp_path / "train/0000_000.parquet").exists() and (tmp_path / "test/0001_000.parquet").exists()
+    assert wildhoi_frames_folder(root, CAT, "0000_000") == str(root / OBJ / "images_temp/0000")

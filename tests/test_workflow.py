@@ -590,8 +590,9 @@ def test_no_knn_flow_or_mean_occlusion_job_lists_a_test_video_wildhoi(tmp_path):
     template = load_template(CAT)
     root = tmp_path / "wildhoi"
     vids = {"0000": "train", "0001": "train", "0002": "train", "0003": "train", "0004": "test"}
-    for v in vids:
-        _write_track(root, v, "000", _track(rng, template, [f"{i:06d}" for i in range(4)]))
+    for v, split in vids.items():  # with frame images, and test annotations of the test track's first frames
+        track = _track(rng, template, [f"{i:06d}" for i in range(4)], annotate={0, 1} if split == "test" else None)
+        _write_track(root, v, "000", track, image_size=(64, 48))
     import json
 
     (root / "train_test_split.json").write_text(
@@ -607,9 +608,17 @@ def test_no_knn_flow_or_mean_occlusion_job_lists_a_test_video_wildhoi(tmp_path):
     cfg = write_config(
         tmp_path / "c.yaml", tmp_path / "r", categories=[CAT], data={"source": "wildhoi", "wildhoi_root": str(root)}
     )
-    jobs = planned_inputs(snakemake("-n", "knns", "occlusions", str(tmp_path / f"r/flow/{CAT}.pt"), config_file=cfg))
-    assert {r for r, _ in jobs} >= {"knn", "mean_occlusion", "flow"}
+    jobs = planned_inputs(snakemake("-n", config_file=cfg))
+    rules = {r for r, _ in jobs}
+    # the whole DAG: the release's annotations, detections and truth, frames from its images, through the metrics
+    assert rules >= {"import_wildhoi", "extract_frames", "knn", "mean_occlusion", "flow", "fit", "metrics", "summary"}
     assert _test_video_files(jobs, {CAT: ["0004_000"]}) == {}
+    fits = [i for r, i in jobs if r == "fit"]
+    assert all(any(p.endswith(f"wildhoi/{CAT}/test.detections.parquet") for p in i) for i in fits)
+    with_prior = [i for i in fits if any(p.endswith(f"flow/{CAT}.pt") for p in i)]  # ours: the crops of the test frames
+    assert with_prior and all(any(p.endswith(f"frames/{CAT}/0004_000.parquet") for p in i) for i in with_prior)
+    frames = [i for r, i in jobs if r == "extract_frames"]
+    assert len(frames) == 5 and all(i == [str(root / OBJ / "images_temp" / i[0].rsplit("/", 1)[-1])] for i in frames)
 
 
 def test_data_scale_dag_learns_from_nested_train_subsets_and_never_a_test_video(tmp_path):

@@ -3,7 +3,8 @@
 # folder per split, annotations/{category}/{split}/{video}.parquet (and occlusion/{category}/{split}/...): a job's
 # set-up (torch, the body model) costs as much as a video, and everything downstream reads all of a category's
 # videos of one split (the model-building jobs the train folder, the fits the test folder). With data.source =
-# wildhoi the annotations are converted from the release instead, one job per category.
+# wildhoi the annotations are converted from the release instead, one job per category, with the contract's
+# detections (the release pipeline's estimates) and truth (its test annotations).
 
 if IMPORTED_ANNOTATIONS:
 
@@ -11,6 +12,9 @@ if IMPORTED_ANNOTATIONS:
         output:
             train=directory(R("annotations/{category}/train")),
             test=directory(R("annotations/{category}/test")),
+            detections_train=R("wildhoi/{category}/train.detections.parquet"),
+            detections_test=R("wildhoi/{category}/test.detections.parquet"),
+            truth_test=R("wildhoi/{category}/test.truth.parquet"),
         log:
             R("logs/import_wildhoi/{category}.log"),
         conda:

@@ -64,7 +64,8 @@ def stage_settings(stage, category):
 # A dataset is a manifest (hoi.tables.manifest): per video its category, split, video file, detections table and,
 # optionally, truth table. The synthetic world's manifest points into world/ (the world jobs write those files; a
 # category's videos are rendered by one job, so its frames jobs read the world's video folder); a user's manifest
-# is read as given; the WildHOI release ships annotations, not videos or detections (import_wildhoi writes them).
+# is read as given; the WildHOI release's converter (import_wildhoi) writes annotations, detections and truth,
+# and its tracks' frames are folders of frame images.
 SOURCE = config["data"]["source"]
 if SOURCE == "synthetic":
     DATASET = Manifest()
@@ -99,18 +100,28 @@ elif SOURCE == "manifest":
     WORLD, IMPORTED_ANNOTATIONS = False, False
 
 else:  # wildhoi
-    from hoi.data.wildhoi import wildhoi_videos
+    from hoi.data.wildhoi import wildhoi_frames_folder, wildhoi_videos
 
     if not config["data"]["wildhoi_root"]:
         raise ValueError("config: data.source is 'wildhoi' but data.wildhoi_root is not set")
     DATASET = Manifest()
     for _c in CATEGORIES:
+        _root = config["data"]["wildhoi_root"]
         DATASET.entries[_c] = {
-            v: VideoEntry(_c, v, "", s) for v, s in wildhoi_videos(config["data"]["wildhoi_root"], _c).items()
+            v: VideoEntry(
+                _c,
+                v,
+                _images if Path(_images := wildhoi_frames_folder(_root, _c, v)).is_dir() else "",  # frame images
+                s,
+                R(f"wildhoi/{_c}/{s}.detections.parquet"),  # written by import_wildhoi with the annotations
+                R(f"wildhoi/{_c}/test.truth.parquet") if s == "test" else None,
+            )
+            for v, s in wildhoi_videos(_root, _c).items()
         }
 
     def video_input(wildcards):
-        raise ValueError("the WildHOI release ships no videos (data.source: wildhoi)")
+        """The frames job's input: the folder of the track's frame images."""
+        return {"video": DATASET.path(wildcards.category, wildcards.video)}
 
     WORLD, IMPORTED_ANNOTATIONS = False, True
 

@@ -1,17 +1,23 @@
-"""Convert one category's WildHOI release tracks into this project's annotation tables, one folder per split."""
+"""Convert one category's WildHOI release tracks: the annotation tables (one folder per split), and the input
+contract's detections (per split) and truth (the test annotations)."""
 
 import os
 
-from hoi.data.wildhoi import write_wildhoi_video
+from hoi.data.wildhoi import write_wildhoi_contract
 from hoi.joblog import job_logging
 from hoi.tables import video_tables
 
 snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
 wc, p, o = snakemake.wildcards, snakemake.params, snakemake.output
 with job_logging(snakemake.log[0]) as log:
-    tables = {split: video_tables(o[split], p.videos) for split in ("train", "test")}
     for folder in (o.train, o.test):
         os.makedirs(folder, exist_ok=True)
-    for video, split in zip(p.videos, p.splits, strict=True):
-        write_wildhoi_video(p.root, wc.category, video, tables[split][video], split=split)
-        log.info("converted %s/%s (%s)", wc.category, video, split)
+    counts = write_wildhoi_contract(
+        p.root,
+        wc.category,
+        dict(zip(p.videos, p.splits, strict=True)),
+        {split: video_tables(o[split], p.videos) for split in ("train", "test")},
+        {"train": o.detections_train, "test": o.detections_test},
+        o.truth_test,
+    )
+    log.info("converted %d %s tracks: %s", len(p.videos), wc.category, counts)

@@ -641,7 +641,21 @@ def read_wildhoi_video(
     layout: WildHOILayout = DEFAULT_LAYOUT,
     split: str | None = None,
 ) -> tuple[dict[str, Any], dict[str, Any]]:
-    """The annotation columns and table metadata of one track ``video_id = f"{video}_{hoi}"``.
+    """The annotation columns and table metadata of one track ``video_id = f"{video}_{hoi}"``."""
+    cols, meta, _ = _read_track(root, category, video_id, layout, split)
+    return cols, meta
+
+
+def _read_track(
+    root: str | os.PathLike,
+    category: str,
+    video_id: str,
+    layout: WildHOILayout = DEFAULT_LAYOUT,
+    split: str | None = None,
+) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any]]:
+    """:func:`read_wildhoi_video`, and the release pipeline's own body and object estimates of every frame
+    (before the test annotations replace them; body frame, aligned to our template) and which frames the test
+    annotations cover: ``(columns, metadata, estimates)``.
 
     Args:
         split: the track's split; looked up in the split JSON when None.
@@ -717,6 +731,7 @@ def read_wildhoi_video(
             articulation[:, j] = np.nan_to_num(op.get(ofields[fname], rows=op_rows), nan=0.0)
 
     # --- test annotations (body-frame pose, replaces the pipeline's for those frames)
+    pipeline = {"betas": betas.copy(), "body_pose": body_pose.copy(), "obj_R": R_rel.copy(), "obj_t": t_rel.copy()}
     annotated = np.zeros(n, bool)
     if split == "test":
         tfields = {f.name: f for f in layout.test_fields}
@@ -749,6 +764,8 @@ def read_wildhoi_video(
         R_a, t_a = np.asarray(align[0], np.float64).reshape(3, 3), np.asarray(align[1], np.float64).reshape(3)
         t_rel = np.einsum("tij,j->ti", R_rel, t_a) + t_rel
         R_rel = R_rel @ R_a
+        pipeline["obj_t"] = np.einsum("tij,j->ti", pipeline["obj_R"], t_a) + pipeline["obj_t"]
+        pipeline["obj_R"] = pipeline["obj_R"] @ R_a
 
     # --- kept / drop_reason and 2.5D
     hoi_kps_2d = np.concatenate([smpl_kps, obj_kps], 1)
@@ -864,7 +881,7 @@ def read_wildhoi_video(
         "test_annotated_frames": [int(f) for f, a in zip(frame_ids, annotated) if a],
         "template_align": "given" if align is not None else "identity (unverified)",
     }
-    return cols, meta
+    return cols, meta, {**pipeline, "annotated": annotated}
 
 
 def read_wildhoi_category(
@@ -919,6 +936,116 @@ def convert_wildhoi(
     return out
 
 
+def wildhoi_frames_folder(
+    root: str | os.PathLike, category: str, video_id: str, layout: WildHOILayout = DEFAULT_LAYOUT
+) -> str:
+    """The folder of a track's frame images (its source video's ``images_temp/{video}``): the track's "video" in
+    the manifest, read by the frames stage as a folder of numbered frames."""
+    root = Path(root)
+    obj = release_name(category)
+    video, hoi = _track_of(root, obj, video_id, layout)
+    return str((root / layout.image.format(obj=obj, video=video, hoi=hoi, frame="0")).parent)
+
+
+def contract_tables(cols: dict, estimates: dict, n_clicks: int = 1) -> tuple[dict, dict | None]:
+    """One converted track -> its rows of the input contract: the detections table (:mod:`hoi.tables.detections`;
+    the release pipeline's own body and object estimates, no clicks, no correspondence map: a test frame's map is
+    rendered from its annotated pose, as the paper does) and, for a test track, the truth table of its
+    test-annotated frames (:mod:`hoi.tables.truth`; None for a train track). The detections of a test track are
+    its test-annotated frames only: they are WildHOI-test's frames, the ones fitted and scored."""
+    n = len(cols["frame_id"])
+    rows = np.flatnonzero(estimates["annotated"]) if cols["split"][0] == "test" else np.arange(n)
+    cam_R, cam_T, K = cols["cam_R"][rows], cols["cam_T"][rows], cols["K"][rows]
+    clicks = np.full((len(rows), n_clicks, 3), np.nan)
+    clicks[..., 2] = -1
+    det = {
+        "video": [cols["video"][i] for i in rows],
+        "frame_id": cols["frame_id"][rows],
+        "person_box": cols["person_box"][rows],
+        "object_box": cols["object_box"][rows],
+        "person_mask": [cols["person_mask"][i] for i in rows],
+        "object_mask": [cols["object_mask"][i] for i in rows],
+        "keypoints": cols["keypoints"][rows],
+        "keypoint_conf": cols["keypoint_conf"][rows],
+        "object_clicks": clicks,
+        "est_betas": estimates["betas"][rows],
+        "est_body_pose": estimates["body_pose"][rows],
+        "est_cam_R": cam_R,
+        "est_cam_T": cam_T,
+        "est_focal": K[:, :2],
+        "est_princpt": K[:, 2:],
+        "est_obj_R": cam_R @ estimates["obj_R"][rows],
+        "est_obj_t": np.einsum("tij,tj->ti", cam_R, estimates["obj_t"][rows]) + cam_T,
+        "correspondence": [b""] * len(rows),
+    }
+    if cols["split"][0] != "test":
+        return det, None
+    keys = ("betas", "body_pose", "cam_R", "cam_T", "K", "obj_R", "obj_t", "obj_scale", "obj_articulation")
+    truth = {
+        "video": det["video"],
+        "frame_id": det["frame_id"],
+        "timestamp": cols["timestamp"][rows],
+        "split": ["test"] * len(rows),
+        **{k: cols[k][rows] for k in keys},
+        "width": cols["width"][rows],
+        "height": cols["height"][rows],
+    }
+    return det, truth
+
+
+def write_wildhoi_contract(
+    root: str | os.PathLike,
+    category: str,
+    videos: Mapping[str, str],
+    annotations: Mapping[str, Mapping[str, str | os.PathLike]],
+    detections: Mapping[str, str | os.PathLike],
+    truth: str | os.PathLike,
+    layout: WildHOILayout = DEFAULT_LAYOUT,
+) -> dict[str, int]:
+    """Convert a category's tracks ``{video_id: split}``: each track's annotation table (``annotations[split]
+    [video_id]``), and the contract's tables: one detections table per split (``detections[split]``) and the
+    truth table of the test tracks' annotated frames (``truth``). Every track is read before anything is written.
+    Returns the frames written per table."""
+    from hoi.io import write_table
+    from hoi.tables import detections as det_table
+    from hoi.tables import truth as truth_table
+    from hoi.tables.annotations import SCHEMA, VERSION
+
+    tracks = {v: _read_track(root, category, v, layout, split=s) for v, s in videos.items()}
+    dets: dict[str, list] = {"train": [], "test": []}
+    truths = []
+    for v, (cols, meta, est) in tracks.items():
+        split = videos[v]
+        write_table(annotations[split][v], cols, SCHEMA, VERSION, meta)
+        det, tru = contract_tables(cols, est)
+        dets[split].append(det)
+        if tru is not None:
+            truths.append(tru)
+    counts = {}
+    meta = {"category": category, "source": "wildhoi"}
+
+    def stack(parts: list[dict]) -> dict:
+        return {
+            k: (
+                np.concatenate([p[k] for p in parts])
+                if isinstance(parts[0][k], np.ndarray)
+                else sum((p[k] for p in parts), [])
+            )
+            for k in parts[0]
+        }
+
+    for split, parts in dets.items():
+        if not parts:
+            raise ValueError(f"{root}: the release lists no {split} tracks of {category}")
+        write_table(detections[split], stack(parts), det_table.SCHEMA, det_table.VERSION, meta)
+        counts[f"{split}.detections"] = sum(len(p["frame_id"]) for p in parts)
+    if not sum(len(t["frame_id"]) for t in truths):
+        raise ValueError(f"{root}: no test annotation of any {category} test track (annotation_hoi/.../test)")
+    write_table(truth, stack(truths), truth_table.SCHEMA, truth_table.VERSION, meta)
+    counts["test.truth"] = sum(len(t["frame_id"]) for t in truths)
+    return counts
+
+
 __all__ = [
     "DEFAULT_LAYOUT",
     "Field",
@@ -935,5 +1062,7 @@ __all__ = [
     "read_wildhoi_video",
     "release_name",
     "wildhoi_videos",
+    "wildhoi_frames_folder",
+    "write_wildhoi_contract",
     "write_wildhoi_video",
 ]

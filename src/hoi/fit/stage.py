@@ -185,10 +185,18 @@ def load_fit_inputs(
         )
         # Every test frame with a detected person and object: the interaction filter (box overlap) selects
         # training data; test frames include non-contact interactions (a ball in the air), as WildHOI-test does.
-        kept = np.flatnonzero(np.isfinite(ann["person_box"]).all(1) & np.isfinite(ann["object_box"]).all(1))
+        # The test frames are the frames of the video's detections table (a release's benchmark frames).
+        video = ann["video"][0] if len(ann["video"]) else None
+        if video is not None and video not in det_by_video:
+            raise ValueError(f"{path}: no detections table for its video {video!r}")
+        detected = set() if video is None else set(np.asarray(det_by_video[video]["frame_id"]).tolist())
+        kept = np.flatnonzero(
+            np.isfinite(ann["person_box"]).all(1)
+            & np.isfinite(ann["object_box"]).all(1)
+            & np.isin(ann["frame_id"], list(detected))
+        )
         if not len(kept):
             continue
-        video = ann["video"][0]
         if size is None:
             size = (int(ann["width"][0]), int(ann["height"][0]))
         elif size != (int(ann["width"][0]), int(ann["height"][0])):
@@ -197,8 +205,6 @@ def load_fit_inputs(
                 f"videos' {size[0]}x{size[1]}"
             )
         fids = ann["frame_id"][kept]
-        if video not in det_by_video:
-            raise ValueError(f"{path}: no detections table for its video {video!r}")
         d = with_estimates(select_rows(det_by_video[video], video, fids, str(detections[video])), ann, kept)
         K = ann["K"][kept]
         W, H = size

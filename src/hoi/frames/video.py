@@ -85,7 +85,8 @@ def extract_frames(
     """Decode ``video_path``, keep the frames nearest to ``0, 1/sample_fps, 2/sample_fps, ...`` and write them.
 
     Args:
-        video_path: any video OpenCV's FFmpeg backend reads (mp4, avi, mov, mkv, ...).
+        video_path: any video OpenCV's FFmpeg backend reads (mp4, avi, mov, mkv, ...), or a folder of a video's
+            frames as numbered JPEGs (:func:`extract_image_folder`; a release's frames, already sampled).
         out_path: the frames table to write (``frames/{category}/{video}.parquet``); parent folders are created.
         sample_fps: target rate; ``>= source fps`` keeps every frame.
         jpeg_quality: 0-100, passed to ``cv2.imencode``.
@@ -100,6 +101,8 @@ def extract_frames(
         ValueError: bad ``sample_fps`` or ``jpeg_quality``.
     """
     video_path, out_path = Path(video_path), Path(out_path)
+    if video_path.is_dir():
+        return extract_image_folder(video_path, out_path, jpeg_quality)
     check_rates(1.0, sample_fps)
     if (
         isinstance(jpeg_quality, bool)
@@ -228,6 +231,72 @@ def extract_frames(
         summary.height,
         out_path,
     )
+    return summary
+
+
+#: the frame rate of a folder of numbered frames: its numbers count the source video's frames at this rate
+IMAGE_FOLDER_FPS = 30.0
+
+
+def extract_image_folder(
+    folder: str | os.PathLike, out_path: str | os.PathLike, jpeg_quality: int = 90, fps: float = IMAGE_FOLDER_FPS
+) -> FramesSummary:
+    """A folder of one video's frames, ``{frame number}.jpg`` (a release's frames, e.g. WildHOI's
+    ``images_temp/{video}/000123.jpg``) -> the frames table, every image kept (a release is sampled already):
+    ``frame_id`` is the number in the name, ``timestamp = frame_id / fps``. JPEGs are stored as they are; other
+    images (``.png``) are encoded at ``jpeg_quality``.
+
+    Raises:
+        VideoError: no numbered image in the folder, or one that does not decode (the message names it).
+    """
+    folder, out_path = Path(folder), Path(out_path)
+    files = sorted(
+        (int(p.stem), p) for p in folder.iterdir() if p.suffix.lower() in (".jpg", ".jpeg", ".png") and p.stem.isdigit()
+    )
+    if not files:
+        raise VideoError(f"{folder}: no numbered frame images (000123.jpg) in the folder")
+    ids, widths, heights, jpegs = [], [], [], []
+    for fid, p in files:
+        data = p.read_bytes()
+        image = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
+        if image is None:
+            raise VideoError(f"{p}: not a readable image ({len(data)} bytes)")
+        ids.append(fid)
+        heights.append(int(image.shape[0]))
+        widths.append(int(image.shape[1]))
+        jpegs.append(data if p.suffix.lower() in (".jpg", ".jpeg") else encode_jpeg(image, jpeg_quality))
+    ids = np.asarray(ids, dtype=np.int64)
+    n_source = int(ids[-1]) + 1
+    summary = FramesSummary(
+        n_frames=len(ids),
+        source_fps=fps,
+        source_frame_count=n_source,
+        duration_s=n_source / fps,
+        width=widths[0],
+        height=heights[0],
+    )
+    write_table(
+        out_path,
+        {
+            "frame_id": ids,
+            "timestamp": ids / fps,
+            "width": np.asarray(widths, dtype=np.int32),
+            "height": np.asarray(heights, dtype=np.int32),
+            "jpeg": jpegs,
+        },
+        schema=SCHEMA,
+        version=VERSION,
+        metadata={
+            "source": str(folder),
+            "source_fps": fps,
+            "source_frame_count": n_source,
+            "container_frame_count": None,
+            "duration_s": summary.duration_s,
+            "sample_fps": None,
+            "jpeg_quality": int(jpeg_quality),
+        },
+    )
+    log.info("%s: wrote %d frame images to %s", folder, len(ids), out_path)
     return summary
 
 
