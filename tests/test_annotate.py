@@ -139,3 +139,24 @@ def test_default_body_estimate_faces_the_camera_and_fills_the_box():
     assert (R @ np.array([0, 0, 1.0]))[2] < 0  # the body's front (+z) points to the camera
     np.testing.assert_allclose(est["est_cam_T"][1], [0, 0, 3.0])  # no box: the image centre at 3 m
     np.testing.assert_allclose(est["est_focal"], [[500, 500]] * 2)
+
+
+def test_default_body_estimate_turns_its_back_when_the_shoulders_say_so():
+    """Left shoulder (SMPL 16) left of the right one (17) in the image: the person shows its back; the hips (1, 2)
+    decide where the shoulders are not seen; the body keeps standing upright either way."""
+    from hoi.annotate.pipeline import default_body_estimate
+
+    K = np.array([500.0, 500.0, 320.0, 240.0])
+    kp, conf = np.zeros((3, 22, 2)), np.zeros((3, 22))
+    kp[0, 16], kp[0, 17], conf[0, [16, 17]] = (300, 100), (340, 100), 1  # left shoulder on the image left: back
+    kp[1, 16], kp[1, 17], conf[1, [16, 17]] = (340, 100), (300, 100), 1  # on the image right: front
+    kp[1, 1], kp[1, 2], conf[1, [1, 2]] = (300, 200), (340, 200), 1  # hips disagree: the shoulders win
+    kp[2, 1], kp[2, 2], conf[2, [1, 2]] = (300, 200), (340, 200), 1  # no shoulders: the hips say back
+    boxes = np.tile([100.0, 50, 200, 390], (3, 1))
+    R = default_body_estimate(boxes, K, 6, kp, conf)["est_cam_R"]
+    for i, back in enumerate([True, False, True]):
+        assert ((R[i] @ np.array([0, 0, 1.0]))[2] > 0) == back  # the body's front points away from the camera
+        assert (R[i] @ np.array([0, 1.0, 0]))[1] < 0  # up stays up (image y points down)
+        assert np.isclose(np.linalg.det(R[i]), 1)
+        left = R[i] @ np.array([1.0, 0, 0])  # the body's left: image right when facing, image left from behind
+        assert (left[0] < 0) == back

@@ -137,6 +137,52 @@ def test_own_videos_with_a_coco_export_run_through_the_fits(tiny_run, tmp_path):
     fit, meta = read_table(res / "fit/ours/skateboard.parquet", "fit")
     assert len(fit["video"]) > 0 and set(fit["video"]) <= set(test)
     assert np.isfinite(fit["obj_t"]).all() and np.isfinite(fit["betas"]).all()
-    first = entries[0]
-    ann, _ = read_table(res / f"annotations/skateboard/{first['split']}/{first['video']}.parquet", "annotations")
-    assert ann["kept"].any()  # the body started from the mean shape facing the camera, the object from the clicks
+    # the body started from the mean shape (facing the way the shoulders say), the object from the clicks alone
+    kept = [
+        read_table(res / f"annotations/skateboard/{e['split']}/{e['video']}.parquet", "annotations")[0]["kept"].mean()
+        for e in entries
+    ]
+    assert sum(k > 0 for k in kept) >= len(entries) - 1, kept
+
+
+def test_a_release_in_the_wildhoi_layout_runs_through_the_metrics(tmp_path):
+    """data.source: wildhoi on a fixture in the release's layout (pickles, masks, frame images, a split file and
+    test annotations): import, frames from the image folders, occlusion, KNN, flow, fits and metrics all run; the
+    metrics score the test-annotated frames against the test annotations."""
+    from test_wildhoi import CAT, OBJ, _track, _write_track
+
+    from hoi.body.anny_body import AnnyBody
+
+    rng = np.random.default_rng(3)
+    template = load_template(CAT)
+    root = tmp_path / "wildhoi"
+    vids = {f"{i:04d}": ("test" if i == 4 else "train") for i in range(8)}
+    for v, split in vids.items():
+        track = _track(
+            rng,
+            template,
+            [f"{i:06d}" for i in range(5)],
+            annotate={0, 1, 2} if split == "test" else None,
+            image_size=(320, 240),
+            masks=True,
+        )
+        for f in track:  # the Anny body's shape parameters (the real release's are SMPL-X's: body.kind smplx)
+            f["betas"] = f["betas"][: AnnyBody.num_betas]
+            if "ann" in f:
+                f["ann"]["betas"] = f["ann"]["betas"][: AnnyBody.num_betas]
+        _write_track(root, v, "000", track, image_size=(320, 240))
+    split = {OBJ: {s: [v for v, sp in vids.items() if sp == s[:-7]] for s in ("train_videos", "test_videos")}}
+    (root / "train_test_split.json").write_text(json.dumps(split))
+    cfg = write_config(
+        tmp_path / "c.yaml",
+        tmp_path / "r",
+        categories=[CAT],
+        data={"source": "wildhoi", "wildhoi_root": str(root), "manifest": None},
+    )
+    snakemake(config_file=cfg)
+    res = tmp_path / "r"
+    assert (res / "metrics/summary.md").exists() and (res / f"frames/{CAT}/0004_000.parquet").exists()
+    rec = json.loads((res / f"metrics/ours/{CAT}.json").read_text())
+    assert rec["frames"] == 3 and rec["frames_skipped"] == {}  # the three test-annotated frames
+    truth, _ = read_table(res / f"wildhoi/{CAT}/test.truth.parquet", "truth")
+    assert truth["frame_id"].tolist() == [0, 1, 2] and np.allclose(truth["obj_scale"], 1.1)  # the annotations

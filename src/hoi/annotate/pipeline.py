@@ -37,12 +37,25 @@ def rescale_camera(cam_T: np.ndarray, focal_from: np.ndarray, princpt: np.ndarra
     return np.concatenate([(uv - K_to[2:]) / K_to[:2] * z, z], 1)
 
 
-def default_body_estimate(person_box: np.ndarray, K: np.ndarray, num_betas: int) -> dict:
+def default_body_estimate(
+    person_box: np.ndarray,
+    K: np.ndarray,
+    num_betas: int,
+    keypoints: np.ndarray | None = None,
+    keypoint_conf: np.ndarray | None = None,
+) -> dict:
     """The body estimate of frames without one (a detections table without an HMR tool's output): the mean shape
-    in the rest pose, facing the camera upright (``cam_R = diag(1, -1, -1)``: body up is image up, the body's
-    front towards the camera), its pelvis at the person box's centre at the depth where a 1.7 m person fills the
-    box's height; ``K``'s focal length and principal point. Frames without a finite box get the image centre at
-    3 m (the interaction filter drops them). Returns the ``est_*`` fields for ``(T, 4)`` boxes."""
+    in the rest pose, upright, its pelvis at the person box's centre at the depth where a 1.7 m person fills the
+    box's height; ``K``'s focal length and principal point. It faces the camera (``cam_R = diag(1, -1, -1)``:
+    body up is image up, the body's front towards the camera) unless the 2D keypoints say it turns its back: the
+    person's left shoulder (else hip) left of its right one in the image gives ``cam_R = diag(-1, -1, 1)``.
+    Frames without a finite box get the image centre at 3 m (the interaction filter drops them).
+
+    Args:
+        person_box: ``(T, 4)``; K: ``(4,)``; keypoints, keypoint_conf: ``(T, 22, 2)``, ``(T, 22)`` or None.
+    Returns:
+        the ``est_*`` fields, each with a leading ``T``.
+    """
     box = np.asarray(person_box, dtype=np.float64).reshape(-1, 4)
     T = len(box)
     fx, fy, cx, cy = (float(k) for k in K)
@@ -50,10 +63,19 @@ def default_body_estimate(person_box: np.ndarray, K: np.ndarray, num_betas: int)
     u = np.where(ok, 0.5 * (box[:, 0] + box[:, 2]), cx)
     v = np.where(ok, 0.5 * (box[:, 1] + box[:, 3]), cy)
     z = np.where(ok, fy * 1.7 / np.where(ok, box[:, 3] - box[:, 1], 1.0), 3.0)
+    facing = np.tile(np.diag([1.0, -1.0, -1.0]), (T, 1, 1))
+    if keypoints is not None and keypoint_conf is not None:
+        kp, conf = np.asarray(keypoints, np.float64), np.asarray(keypoint_conf, np.float64)
+        settled = np.zeros(T, bool)
+        for left, right in ((16, 17), (1, 2)):  # shoulders, then hips (SMPL order)
+            seen = ~settled & (conf[:, left] > 0) & (conf[:, right] > 0)
+            seen &= np.isfinite(kp[:, [left, right]]).all((1, 2))
+            facing[seen & (kp[:, left, 0] < kp[:, right, 0])] = np.diag([-1.0, -1.0, 1.0])
+            settled |= seen
     return {
         "est_betas": np.zeros((T, num_betas)),
         "est_body_pose": np.zeros((T, 21, 3)),
-        "est_cam_R": np.tile(np.diag([1.0, -1.0, -1.0]), (T, 1, 1)),
+        "est_cam_R": facing,
         "est_cam_T": np.stack([(u - cx) / fx * z, (v - cy) / fy * z, z], 1),
         "est_focal": np.tile([fx, fy], (T, 1)),
         "est_princpt": np.tile([cx, cy], (T, 1)),
@@ -140,7 +162,10 @@ def annotate_video(
     W, H = int(frames["width"][0]), int(frames["height"][0])
     K = annotation_intrinsics(W, H, settings["fov_deg"])
     if det_table.BODY_ESTIMATE[0] not in det:  # no HMR output: start from the mean shape facing the camera
-        det = {**det, **default_body_estimate(det["person_box"], K, body.num_betas)}
+        det = {
+            **det,
+            **default_body_estimate(det["person_box"], K, body.num_betas, det["keypoints"], det["keypoint_conf"]),
+        }
     object_init = det_table.OBJECT_ESTIMATE[0] in det  # else the solver starts from the clicks alone
     kept, reasons, iou = interaction_filter(det["person_box"], det["object_box"], settings["iou_threshold"])
     for i, why in enumerate(bad):

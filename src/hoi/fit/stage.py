@@ -98,7 +98,8 @@ def with_estimates(d: dict, ann: dict, rows: np.ndarray) -> dict:
     out = dict(d)
     if det_table.BODY_ESTIMATE[0] not in d:
         nb = int(np.asarray(ann["betas"]).shape[1])  # the body model's, as the annotation refit it
-        out.update(default_body_estimate(np.asarray(ann["person_box"])[rows], ann["K"][rows[0]], nb))
+        box, K = np.asarray(ann["person_box"])[rows], ann["K"][rows[0]]
+        out.update(default_body_estimate(box, K, nb, d["keypoints"], d["keypoint_conf"]))
     if det_table.OBJECT_ESTIMATE[0] not in d:
         cam_R, cam_T = ann["cam_R"][rows], ann["cam_T"][rows]
         out["est_obj_R"] = cam_R @ ann["obj_R"][rows]
