@@ -328,7 +328,7 @@ def _mkdir(path):
 BROKEN = {  # name -> (make(src_dir, videos) -> path, what the message must say)
     "missing": (lambda d, v: d / "nope.mp4", "no such file"),
     "empty": (lambda d, v: _write(d / "empty.mp4", b""), "empty file (0 bytes)"),
-    "directory": (lambda d, v: _mkdir(d / "dir.mp4"), "not a regular file"),
+    "directory": (lambda d, v: _mkdir(d / "dir.mp4"), "no numbered frame images"),  # a folder of frames, empty
     "random-bytes": (
         lambda d, v: _write(d / "rand.mp4", np.random.default_rng(1).bytes(20000)),
         "not a readable video",

@@ -260,7 +260,7 @@ def test_convert_every_column(release, tmp_path):
     K_obj = template.num_keypoints
     paths = convert_wildhoi(root, CAT, tmp_path / "results")
     assert sorted(p.name for p in paths) == ["0000_000.parquet", "0000_001.parquet", "0001_000.parquet"]
-    assert all(p.parent == tmp_path / "results" / "annotations" / CAT for p in paths)
+    assert all(p.parent == tmp_path / "results" for p in paths)
     for path in paths:
         vid = path.stem
         cols, meta = read_table(path, SCHEMA, VERSION)

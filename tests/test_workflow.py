@@ -27,7 +27,7 @@ def test_default_dag_lists_every_stage():
     jobs = planned_jobs(snakemake("-n", results="/tmp/hoi-never-written"))
     assert jobs["world"] == 8 and jobs["contact_sheet"] == 8
     assert jobs["extract_frames"] == 8 * 10
-    assert all(jobs[f"annotate_{c}"] == 1 for c in ("barbell", "bicycle", "cello", "violin"))  # one per category
+    assert jobs["annotate"] == 8  # one job per category
     assert jobs["fit"] == 8 * 3 and jobs["metrics"] == 8 * 3 and jobs["summary"] == 1  # isolation, phosa, ours
     assert jobs["init_metrics"] == 8  # the shared initial estimate, scored once per category
 
@@ -173,7 +173,8 @@ def test_kill_9_of_the_workflow_mid_dag_reruns_only_the_incomplete_jobs(tiny_run
     jobs = planned_jobs(plan)
     flowed = [p.name.split(".")[0] for p in (tmp / "results/flow").glob("*.pt")]
     assert "world" not in jobs and "extract_frames" not in jobs, jobs
-    assert not any(f"annotate_{c}" in jobs for c in flowed), (flowed, jobs)  # finished before the kill: kept
+    annotate = [wc for r, wc in _planned_rule_wildcards(plan) if r == "annotate"]
+    assert not any(f"category={c}" in wc for c in flowed for wc in annotate), (flowed, annotate)  # kept
     assert jobs.get("fit", 0) > 0 and jobs.get("summary") == 1, jobs
     reasons, rule = set(), None
     for ln in plan.stdout.splitlines():
@@ -225,13 +226,24 @@ def _planned_wildcards(proc) -> list[str]:
     return [line.split("wildcards:")[1].strip() for line in proc.stdout.splitlines() if "wildcards:" in line]
 
 
+def _planned_rule_wildcards(proc) -> list[tuple[str, str]]:
+    """``(rule, wildcards)`` of every planned job of a dry run."""
+    out, rule = [], None
+    for line in proc.stdout.splitlines():
+        if line.startswith(("rule ", "localrule ")):
+            rule = line.split()[1].rstrip(":")
+        elif "wildcards:" in line and rule:
+            out.append((rule, line.split("wildcards:")[1].strip()))
+    return out
+
+
 def test_deleting_one_video_reruns_that_job_only(tiny_run):
     tmp, cfg = tiny_run
     (tmp / "results/frames/skateboard/v002.parquet").unlink()
     proc = snakemake("-n", config_file=cfg, cwd=tmp)
     jobs = planned_jobs(proc)
-    assert jobs["extract_frames"] == 1 and jobs["annotate_skateboard"] == 1  # that video's frames, its category
-    assert "world" not in jobs and "annotate_basketball" not in jobs
+    assert jobs["extract_frames"] == 1 and jobs["annotate"] == 1  # that video's frames, its category's annotation
+    assert "world" not in jobs
     for wc in _planned_wildcards(proc):  # nothing of another video or category
         assert "category=skateboard" in wc and ("video=" not in wc or "video=v002" in wc), wc
 

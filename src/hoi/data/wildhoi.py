@@ -11,7 +11,7 @@ Public API::
     wildhoi_videos(root, category, layout=DEFAULT_LAYOUT) -> {video_id: split}     # directory listing only
     read_wildhoi_video(root, category, video_id, layout=...) -> (columns, metadata)
     read_wildhoi_category(root, category, layout=...) -> {video_id: columns}
-    convert_wildhoi(root, category, out_dir, layout=...) -> [written table paths]
+    convert_wildhoi(root, category, out_dir, layout=...) -> [out_dir/{video_id}.parquet written]
     write_wildhoi_video(root, category, video_id, out_path, layout=...) -> out_path   # one DAG job
 
 Video ids
@@ -918,22 +918,18 @@ def write_wildhoi_video(
 def convert_wildhoi(
     root: str | os.PathLike, category: str, out_dir: str | os.PathLike, layout: WildHOILayout = DEFAULT_LAYOUT
 ) -> list[Path]:
-    """Write ``{out_dir}/annotations/{category}/{video_id}.parquet`` for every listed track; returns the paths.
-
-    ``out_dir`` is the results root. Nothing is written when any track fails validation (all are read first).
-    """
-    videos = wildhoi_videos(root, category, layout)
-    tables = {vid: read_wildhoi_video(root, category, vid, layout, split=s) for vid, s in videos.items()}
+    """Write ``{out_dir}/{video_id}.parquet`` (a folder of annotation tables) for every listed track; returns the
+    paths. Nothing is written when any track fails validation (all are read first)."""
     from hoi.io import write_table
+    from hoi.tables import video_tables
     from hoi.tables.annotations import SCHEMA, VERSION
 
-    out = []
+    videos = wildhoi_videos(root, category, layout)
+    tables = {vid: read_wildhoi_video(root, category, vid, layout, split=s) for vid, s in videos.items()}
+    paths = video_tables(out_dir, list(tables))
     for vid, (cols, meta) in tables.items():
-        path = Path(out_dir) / "annotations" / category / f"{vid}.parquet"
-        path.parent.mkdir(parents=True, exist_ok=True)
-        write_table(path, cols, SCHEMA, VERSION, meta)
-        out.append(path)
-    return out
+        write_table(paths[vid], cols, SCHEMA, VERSION, meta)
+    return [Path(p) for p in paths.values()]
 
 
 def wildhoi_frames_folder(

@@ -200,28 +200,7 @@ def extract_frames(
         width=widths[0],
         height=heights[0],
     )
-    ids = np.asarray(frame_ids, dtype=np.int64)
-    write_table(
-        out_path,
-        {
-            "frame_id": ids,
-            "timestamp": ids / fps,
-            "width": np.asarray(widths, dtype=np.int32),
-            "height": np.asarray(heights, dtype=np.int32),
-            "jpeg": jpegs,
-        },
-        schema=SCHEMA,
-        version=VERSION,
-        metadata={
-            "source": str(video_path),
-            "source_fps": fps,
-            "source_frame_count": n_decoded,
-            "container_frame_count": claimed,
-            "duration_s": summary.duration_s,
-            "sample_fps": float(sample_fps),
-            "jpeg_quality": int(jpeg_quality),
-        },
-    )
+    _write_frames(out_path, frame_ids, widths, heights, jpegs, summary, video_path, claimed, sample_fps, jpeg_quality)
     log.info(
         "%s: wrote %d of %d frames (%dx%d) to %s",
         video_path,
@@ -232,6 +211,34 @@ def extract_frames(
         out_path,
     )
     return summary
+
+
+def _write_frames(
+    out_path, frame_ids, widths, heights, jpegs, summary: FramesSummary, source, claimed, sample_fps, quality
+):
+    """The frames table (:mod:`hoi.frames.table`) of the kept frames, with the source's figures as metadata."""
+    ids = np.asarray(frame_ids, dtype=np.int64)
+    write_table(
+        out_path,
+        {
+            "frame_id": ids,
+            "timestamp": ids / summary.source_fps,
+            "width": np.asarray(widths, dtype=np.int32),
+            "height": np.asarray(heights, dtype=np.int32),
+            "jpeg": jpegs,
+        },
+        schema=SCHEMA,
+        version=VERSION,
+        metadata={
+            "source": str(source),
+            "source_fps": summary.source_fps,
+            "source_frame_count": summary.source_frame_count,
+            "container_frame_count": claimed,
+            "duration_s": summary.duration_s,
+            "sample_fps": None if sample_fps is None else float(sample_fps),
+            "jpeg_quality": int(quality),
+        },
+    )
 
 
 #: the frame rate of a folder of numbered frames: its numbers count the source video's frames at this rate
@@ -275,27 +282,7 @@ def extract_image_folder(
         width=widths[0],
         height=heights[0],
     )
-    write_table(
-        out_path,
-        {
-            "frame_id": ids,
-            "timestamp": ids / fps,
-            "width": np.asarray(widths, dtype=np.int32),
-            "height": np.asarray(heights, dtype=np.int32),
-            "jpeg": jpegs,
-        },
-        schema=SCHEMA,
-        version=VERSION,
-        metadata={
-            "source": str(folder),
-            "source_fps": fps,
-            "source_frame_count": n_source,
-            "container_frame_count": None,
-            "duration_s": summary.duration_s,
-            "sample_fps": None,
-            "jpeg_quality": int(jpeg_quality),
-        },
-    )
+    _write_frames(out_path, ids, widths, heights, jpegs, summary, folder, None, None, jpeg_quality)
     log.info("%s: wrote %d frame images to %s", folder, len(ids), out_path)
     return summary
 

@@ -167,7 +167,7 @@ def evaluate_fit(
             ``betas (nb,)``, ``body_pose (21, 3)``, ``obj_R (3, 3)``, ``obj_t (3,)``, ``obj_scale`` float,
             ``obj_articulation (A,)`` and the same with the prefix ``init_`` (array cells may be nested
             lists / object arrays, as read from Parquet).
-        truth: the ground-truth table (``world/{category}/gt.parquet``) with :data:`TRUTH_COLUMNS`; may hold
+        truth: the truth table (:mod:`hoi.tables.truth`) with :data:`TRUTH_COLUMNS`; may hold
             more frames than ``fit``.
         body_model: a :class:`hoi.body.BodyModel`, or any callable ``body_model(betas (B, nb), body_pose
             (B, 21, 3)) -> output`` with ``output.vertices (B, Vb, 3)`` torch tensors in the body frame, and a

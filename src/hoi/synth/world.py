@@ -32,7 +32,7 @@ from hoi.synth import detectors
 from hoi.synth.archetypes import Archetype, load_archetypes
 from hoi.synth.clicks import simulate_part_clicks
 from hoi.synth.split import synthetic_videos
-from hoi.tables import VideoEntry, encode_correspondence, pack_mask, take_rows, write_manifest
+from hoi.tables import VideoEntry, concat_columns, encode_correspondence, pack_mask, take_rows, write_manifest
 from hoi.tables import detections as det_table
 from hoi.tables import truth as truth_table
 
@@ -346,18 +346,7 @@ def render_category(
             plan.n_frames,
             plan.n_away,
         )
-    gt_all = {
-        k: (np.concatenate([g[k] for g in gts]) if isinstance(gts[0][k], np.ndarray) else sum((g[k] for g in gts), []))
-        for k in gts[0]
-    }
-    det_all = {
-        k: (
-            np.concatenate([d[k] for d in dets])
-            if isinstance(dets[0][k], np.ndarray)
-            else sum((d[k] for d in dets), [])
-        )
-        for k in dets[0]
-    }
+    gt_all, det_all = concat_columns(gts), concat_columns(dets)
     meta = {
         "category": category,
         "seed": seed,

@@ -7,13 +7,23 @@ from hoi.tables import annotations, detections, truth
 from hoi.tables.correspondence import decode_correspondence, encode_correspondence
 from hoi.tables.manifest import Manifest, VideoEntry, read_manifest, write_manifest
 from hoi.tables.masks import pack_mask, unpack_mask
-from hoi.tables.select import by_video, gather_rows, read_concat, read_videos, select_rows, take_rows, video_tables
+from hoi.tables.select import (
+    by_video,
+    concat_columns,
+    gather_rows,
+    read_concat,
+    read_videos,
+    select_rows,
+    take_rows,
+    video_tables,
+)
 
 __all__ = [
     "Manifest",
     "VideoEntry",
     "annotations",
     "by_video",
+    "concat_columns",
     "decode_correspondence",
     "detections",
     "encode_correspondence",

@@ -109,11 +109,16 @@ def read_concat(
     parts = list(read_videos(paths, schema, version, columns).values())
     if not parts:
         raise ValueError(f"no {schema} tables given")
+    return concat_columns(parts)
+
+
+def concat_columns(parts: Sequence[Mapping]) -> dict:
+    """Tables of the same columns, one after the other (numpy columns concatenated, list columns joined)."""
     return {
         k: (
             np.concatenate([p[k] for p in parts])
             if isinstance(parts[0][k], np.ndarray)
-            else sum((p[k] for p in parts), [])
+            else sum((list(p[k]) for p in parts), [])
         )
         for k in parts[0]
     }
