@@ -13,6 +13,7 @@ report: "workflow/report/workflow.rst"
 
 include: "workflow/rules/common.smk"
 include: "workflow/rules/world.smk"
+include: "workflow/rules/behave.smk"
 include: "workflow/rules/frames.smk"
 include: "workflow/rules/annotate.smk"
 include: "workflow/rules/occlusion.smk"

@@ -135,15 +135,20 @@ def test_anny_bad_inputs(anny_body):
 
 # ---------------------------------------------------------------- SMPL through smplx, on a model file written here
 SMPL_PARENTS_24 = list(SMPL_PARENTS) + [20, 21]
+#: SMPL+H: the 22 body joints, then 15 joints per hand (5 fingers of 3), each finger chained from its wrist
+SMPLH_PARENTS_52 = list(SMPL_PARENTS) + [
+    p for wrist, first in ((20, 22), (21, 37)) for f in range(5) for p in (wrist, first + 3 * f, first + 3 * f + 1)
+]
 
 
-def _write_tiny_smpl(path, seed=0):
-    """A small model in the official SMPL .pkl layout (24 joints, chumpy-free arrays, sparse J_regressor)."""
+def _write_tiny_smpl(path, seed=0, parents=SMPL_PARENTS_24, hands=False):
+    """A small model in the official SMPL .pkl layout (24 joints, chumpy-free arrays, sparse J_regressor); with
+    ``parents=SMPLH_PARENTS_52, hands=True`` the SMPL+H layout (52 joints and the hand PCA arrays)."""
     rng = np.random.default_rng(seed)
     mesh = trimesh.creation.icosphere(subdivisions=2)
     v = np.array(mesh.vertices, dtype=np.float64) * np.array([0.3, 0.9, 0.2])
-    V = len(v)
-    joints = np.array([[0, 0, 0]] + [[0.1 * np.sign(i % 2 - 0.5), -0.05 * i + 0.5, 0] for i in range(1, 24)])
+    V, J = len(v), len(parents)
+    joints = np.array([[0, 0, 0]] + [[0.1 * np.sign(i % 2 - 0.5), -0.05 * (i % 24) + 0.5, 0] for i in range(1, J)])
     # J_regressor: each joint = weighted mean of its 4 nearest vertices
     rows, cols, vals = [], [], []
     for j, p in enumerate(joints):
@@ -152,37 +157,43 @@ def _write_tiny_smpl(path, seed=0):
         rows += [j] * 4
         cols += near.tolist()
         vals += (w / w.sum()).tolist()
-    weights = rng.random((V, 24)) ** 8
+    weights = rng.random((V, J)) ** 8
     weights /= weights.sum(1, keepdims=True)
     model = {
         "v_template": v,
         "shapedirs": 0.01 * rng.standard_normal((V, 3, 10)),
-        "posedirs": 0.005 * rng.standard_normal((V, 3, 207)),
-        "J_regressor": sp.csc_matrix((vals, (rows, cols)), shape=(24, V)),
-        "kintree_table": np.array([[4294967295] + SMPL_PARENTS_24[1:], list(range(24))], dtype=np.int64),
+        "posedirs": 0.005 * rng.standard_normal((V, 3, 9 * (J - 1))),
+        "J_regressor": sp.csc_matrix((vals, (rows, cols)), shape=(J, V)),
+        "kintree_table": np.array([[4294967295] + list(parents[1:]), list(range(J))], dtype=np.int64),
         "weights": weights,
         "f": np.array(mesh.faces, dtype=np.uint32),
     }
+    if hands:
+        for side in "lr":
+            model[f"hands_components{side}"] = np.linalg.qr(rng.standard_normal((45, 45)))[0]
+            model[f"hands_mean{side}"] = 0.3 * rng.standard_normal(45)  # unused: flat hands
     with open(path, "wb") as f:
         pickle.dump(model, f, protocol=2)
     return model
 
 
-def _naive_smpl(model, betas, body_pose):
-    """Plain numpy SMPL (shape blend, joint regression, pose blend, kinematic chain, LBS), body frame."""
+def _naive_smpl(model, betas, body_pose, parents=SMPL_PARENTS_24):
+    """Plain numpy SMPL (shape blend, joint regression, pose blend, kinematic chain, LBS), body frame; the joints
+    after the 22 body joints (SMPL's hands, SMPL+H's fingers) stay at rest."""
+    J = len(parents)
     v_shaped = model["v_template"] + model["shapedirs"] @ betas
     Jr = model["J_regressor"].toarray() @ v_shaped
-    pose = np.concatenate([np.zeros(3), body_pose.reshape(-1), np.zeros(6)]).reshape(24, 3)
+    pose = np.concatenate([np.zeros(3), body_pose.reshape(-1), np.zeros(3 * (J - 22))]).reshape(J, 3)
     R = Rotation.from_rotvec(pose).as_matrix()
     v_posed = v_shaped + model["posedirs"] @ (R[1:] - np.eye(3)).reshape(-1)
-    G = np.zeros((24, 4, 4))
-    for j in range(24):
+    G = np.zeros((J, 4, 4))
+    for j in range(J):
         local = np.eye(4)
         local[:3, :3] = R[j]
-        local[:3, 3] = Jr[j] - (Jr[SMPL_PARENTS_24[j]] if j else 0)
-        G[j] = local if j == 0 else G[SMPL_PARENTS_24[j]] @ local
+        local[:3, 3] = Jr[j] - (Jr[parents[j]] if j else 0)
+        G[j] = local if j == 0 else G[parents[j]] @ local
     A = G.copy()
-    for j in range(24):
+    for j in range(J):
         A[j, :3, 3] -= G[j, :3, :3] @ Jr[j]
     T = np.einsum("vj,jab->vab", model["weights"], A)
     verts = np.einsum("vab,vb->va", T[:, :3, :3], v_posed) + T[:, :3, 3]
@@ -203,6 +214,25 @@ def test_smpl_model_file_matches_naive_reference(tmp_path):
     np.testing.assert_allclose(out.joints[0].numpy(), j_ref, atol=1e-6)
     assert body.faces.shape == (len(model["f"]), 3) and body.num_betas == 10
     assert set(body.parts) >= {"left_hand", "right_hand", "back", "butt"}
+
+
+def test_smplh_model_file_matches_naive_reference(tmp_path):
+    """BEHAVE's SMPL+H through smplx, on a 52-joint model file in the MANO v1.2 layout written here: flat hands,
+    the 22 body joints posed, against the naive loop."""
+    path = tmp_path / "SMPLH_MALE.pkl"
+    model = _write_tiny_smpl(path, seed=1, parents=SMPLH_PARENTS_52, hands=True)
+    body = build_body_model("smplh", model_path=path).double()
+    rng = np.random.default_rng(4)
+    betas, pose = rng.standard_normal(10), 0.4 * rng.standard_normal((21, 3))
+    out = body(torch.as_tensor(betas)[None], torch.as_tensor(pose)[None])
+    v_ref, j_ref = _naive_smpl(model, betas, pose, SMPLH_PARENTS_52)
+    np.testing.assert_allclose(out.vertices[0].numpy(), v_ref, atol=1e-6)
+    np.testing.assert_allclose(out.joints[0].numpy(), j_ref, atol=1e-6)
+    assert set(body.parts) >= {"left_hand", "right_hand"}
+    no_hands = tmp_path / "SMPLH_NOHANDS.pkl"
+    _write_tiny_smpl(no_hands, parents=SMPLH_PARENTS_52)
+    with pytest.raises(ValueError, match="SMPL\\+H.*hands_components"):
+        build_body_model("smplh", model_path=no_hands)
 
 
 def test_smpl_loader_refuses_code_and_reports_problems(tmp_path):

@@ -436,3 +436,39 @@ def test_a_folder_of_numbered_frames_is_a_video(tmp_path):
     with pytest.raises(VideoError, match="no numbered frame images"):
         extract_frames(tmp_path / "empty", tmp_path / "h.parquet", sample_fps=3)
     assert not (tmp_path / "g.parquet").exists()
+
+
+def test_a_frame_list_is_a_video(tmp_path):
+    """A frame list (BEHAVE's per-Kinect images in their frame folders): the listed images in order, each id its
+    frame id, JPEG bytes unchanged, relative paths against the list; a missing image, a bad id or an unsorted list
+    is a clear error naming the list or the image."""
+    from hoi.frames.video import IMAGE_FOLDER_FPS
+
+    rng = np.random.default_rng(1)
+    images = {}
+    for fid in (90, 120, 150):
+        d = tmp_path / "seq" / f"t{fid // 30:04d}.000"
+        d.mkdir(parents=True)
+        cv2.imwrite(str(d / "k1.color.jpg"), rng.integers(0, 255, (18, 24, 3), dtype=np.uint8))
+        images[fid] = (d / "k1.color.jpg").read_bytes()
+    lst = tmp_path / "lists" / "seq.k1.frames.csv"
+    lst.parent.mkdir()
+    lines = ["frame_id,path"] + [f"{fid},../seq/t{fid // 30:04d}.000/k1.color.jpg" for fid in images]
+    lst.write_text("\n".join(lines) + "\n")
+    summary = extract_frames(lst, tmp_path / "f.parquet", sample_fps=3)
+    fr = read_frames(tmp_path / "f.parquet")
+    assert fr.frame_id.tolist() == [90, 120, 150] and summary.n_frames == 3
+    np.testing.assert_allclose(fr.timestamp, fr.frame_id / IMAGE_FOLDER_FPS)
+    assert list(fr.jpeg) == [images[90], images[120], images[150]]
+    bad = {
+        "missing": (lines + ["180,../seq/t0006.000/k1.color.jpg"], "k1.color.jpg: frame 180 .* not readable"),
+        "id": (lines[:1] + ["ninety,../seq/t0003.000/k1.color.jpg"], "frames.csv:2: frame_id 'ninety'"),
+        "order": ([lines[0], lines[2], lines[1]], "unique and increasing"),
+        "columns": (["frame,file"] + lines[1:], "columns frame_id,path"),
+    }
+    for name, (content, match) in bad.items():
+        p = tmp_path / "lists" / f"{name}.frames.csv"
+        p.write_text("\n".join(content) + "\n")
+        with pytest.raises(VideoError, match=match):
+            extract_frames(p, tmp_path / f"{name}.parquet", sample_fps=3)
+        assert not (tmp_path / f"{name}.parquet").exists()

@@ -1,4 +1,5 @@
 # Helpers shared by the rules: config validation, paths under the results root, video lists, params.
+import os
 import re
 import sys
 from pathlib import Path
@@ -6,6 +7,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(workflow.basedir) / "src"))  # the library, also when not pip-installed
 
 import hoi.config
+import hoi.objects
 import hoi.seeding
 import hoi.tracking
 from hoi.synth.split import synthetic_videos
@@ -67,6 +69,11 @@ def stage_settings(stage, category):
 # is read as given; the WildHOI release's converter (import_wildhoi) writes annotations, detections and truth,
 # and its tracks' frames are folders of frame images.
 SOURCE = config["data"]["source"]
+if SOURCE != "behave" and (_unknown := [c for c in CATEGORIES if c not in hoi.objects.CATEGORIES]):
+    raise ValueError(
+        f"config: categories {_unknown} have no packaged template (hoi.objects: {list(hoi.objects.CATEGORIES)}); "
+        "BEHAVE's objects need data.source: behave"
+    )
 if SOURCE == "synthetic":
     DATASET = Manifest()
     for _c in CATEGORIES:
@@ -96,6 +103,40 @@ elif SOURCE == "manifest":
     def video_input(wildcards):
         """The frames job's input: the video file."""
         return {"video": DATASET.path(wildcards.category, wildcards.video)}
+
+    WORLD, IMPORTED_ANNOTATIONS = False, False
+
+elif SOURCE == "behave":
+    from hoi.data.behave import BEHAVE_OBJECTS, behave_videos
+    from hoi.objects import TEMPLATES_ENV
+
+    if not config["data"]["behave_root"]:
+        raise ValueError("config: data.source is 'behave' but data.behave_root is not set")
+    if _other := [c for c in CATEGORIES if c not in BEHAVE_OBJECTS]:
+        raise ValueError(f"config: data.source 'behave' has no object {_other}; its objects: {list(BEHAVE_OBJECTS)}")
+    # import_behave writes, per category, each Kinect view's frame list, the detections and truth per split and the
+    # object's template file (behave/objects/{category}.npz), which every job's hoi.objects.load_template finds
+    # through $HOI_OBJECT_TEMPLATES (jobs inherit the environment; every job that reads a template also reads a
+    # table import_behave wrote, so a new template reruns them)
+    os.environ[TEMPLATES_ENV] = str(Path(R("behave/objects")).resolve())
+    DATASET = Manifest()
+    for _c in CATEGORIES:
+        DATASET.entries[_c] = {
+            v: VideoEntry(
+                _c,
+                v,
+                R(f"behave/{_c}/frames/{v}.frames.csv"),
+                s,
+                R(f"behave/{_c}/{s}.detections.parquet"),
+                R(f"behave/{_c}/{s}.truth.parquet"),
+            )
+            for v, s in behave_videos(config["data"]["behave_root"], _c).items()
+        }
+
+    def video_input(wildcards):
+        """The frames job's input: import_behave's folder of the category's frame lists (one job writes them all,
+        so the folder is its output; the frames job reads {video}.frames.csv in it)."""
+        return {"videos": R(f"behave/{wildcards.category}/frames")}
 
     WORLD, IMPORTED_ANNOTATIONS = False, False
 
@@ -168,7 +209,11 @@ def annotate_inputs(wc):
     """Inputs of a category's annotate job: every video's frames, detections and, where the dataset has them,
     truth tables (in the order of params.videos; shared tables repeat)."""
     vids = videos(wc.category)
-    inputs = {"frames": frames_files(wc.category, vids), "detections": detections_files(wc.category, vids)}
+    inputs = {
+        **body_inputs(),
+        "frames": frames_files(wc.category, vids),
+        "detections": detections_files(wc.category, vids),
+    }
     if has_truth(wc.category, vids):
         inputs["truth"] = truth_files(wc.category, vids, "")
     return inputs
@@ -351,7 +396,7 @@ def fit_inputs(wc):
     s = fit_settings(wc.method, wc.category)
     c, subset = wc.category, wc.subset
     test = videos(c, "test")
-    inputs = {"annotations": annotations_dir(c, "test"), "detections": detections_files(c, test)}
+    inputs = {**body_inputs(), "annotations": annotations_dir(c, "test"), "detections": detections_files(c, test)}
     prior = s["lambda_prior"] > 0 and s["interaction"] == "wildhoi"
     if prior:
         inputs["flow"] = method_flow(wc.method, c, subset)
@@ -404,7 +449,7 @@ def metric_records(methods):
 def all_metrics():
     """The summary tables, where every category has the test videos' truth; else the fits (fitted_tables)."""
     if all(has_truth(c) for c in CATEGORIES):
-        return [R("metrics/summary.md")]
+        return [R("metrics/summary.md")] + ([R("metrics/behave.md")] if "behave" in FIT["ablations"] else [])
     return [f for c in CATEGORIES for f in fitted_tables(c)]
 
 

@@ -199,3 +199,20 @@ rule data_scale_summary:
 rule ablation_data_scale:
     input:
         R("metrics/ablation_data_scale.md"),
+
+
+# The paper's BEHAVE table (config/behave.yaml: fit.ablations.behave lists its methods): the BEHAVE protocol's
+# SMPL and object chamfer after Procrustes, with the paper's numbers quoted beside them.
+if "behave" in FIT["ablations"]:
+
+    rule behave_table:
+        input:
+            metric_records(FIT["ablations"]["behave"]),
+        output:
+            R("metrics/behave.md"),
+        log:
+            R("logs/summary/behave.log"),
+        conda:
+            "../envs/hoi.yaml"
+        script:
+            "../scripts/behave_table.py"

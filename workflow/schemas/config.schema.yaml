@@ -4,6 +4,12 @@ type: object
 additionalProperties: false
 required: [results, seed, categories]
 $defs:
+  category:
+    description: "an object category: the 8 WildHOI categories (packaged specs) or BEHAVE's 20 objects (templates
+      from the dataset's meshes, data.source: behave)"
+    enum: [barbell, baseball_bat, basketball, bicycle, cello, skateboard, tennis_racket, violin,
+           backpack, boxlarge, boxlong, boxmedium, boxsmall, boxtiny, chairblack, chairwood, keyboard, monitor,
+           plasticcontainer, stool, suitcase, tablesmall, tablesquare, toolbox, trashbin, yogaball, yogamat]
   range:
     type: array
     items: {type: number}
@@ -187,13 +193,12 @@ properties:
     type: array
     minItems: 1
     uniqueItems: true
-    items:
-      enum: [barbell, baseball_bat, basketball, bicycle, cello, skateboard, tennis_racket, violin]
+    items: {$ref: "#/$defs/category"}
   body:
     type: object
     additionalProperties: false
     properties:
-      kind: {enum: [anny, smpl, smplx], default: anny}
+      kind: {enum: [anny, smpl, smplh, smplx], default: anny}
       model_path: {type: ["string", "null"], default: null}
       cache_dir: {type: ["string", "null"], default: null}
     default: {}
@@ -201,9 +206,11 @@ properties:
     type: object
     additionalProperties: false
     properties:
-      source: {enum: [synthetic, manifest, wildhoi], default: synthetic}
+      source: {enum: [synthetic, manifest, wildhoi, behave], default: synthetic}
       manifest: {type: ["string", "null"], default: null}
       wildhoi_root: {type: ["string", "null"], default: null}
+      behave_root: {type: ["string", "null"], default: null, description: "the BEHAVE dataset folder (split.json,
+        sequences/, calibs/, objects/) when source = behave"}
     default: {}
   world:
     type: object
@@ -213,7 +220,7 @@ properties:
       per_category:
         type: object
         propertyNames:
-          enum: [barbell, baseball_bat, basketball, bicycle, cello, skateboard, tennis_racket, violin]
+          $ref: "#/$defs/category"
         additionalProperties: {$ref: "#/$defs/world_settings"}
         default: {}
     default: {}
@@ -225,7 +232,7 @@ properties:
       per_category:
         type: object
         propertyNames:
-          enum: [barbell, baseball_bat, basketball, bicycle, cello, skateboard, tennis_racket, violin]
+          $ref: "#/$defs/category"
         additionalProperties: {$ref: "#/$defs/annotate_settings"}
         default: {}
     default: {}
@@ -237,7 +244,7 @@ properties:
       per_category:
         type: object
         propertyNames:
-          enum: [barbell, baseball_bat, basketball, bicycle, cello, skateboard, tennis_racket, violin]
+          $ref: "#/$defs/category"
         additionalProperties: {$ref: "#/$defs/knn_settings"}
         default: {}
     default: {}
@@ -249,7 +256,7 @@ properties:
       per_category:
         type: object
         propertyNames:
-          enum: [barbell, baseball_bat, basketball, bicycle, cello, skateboard, tennis_racket, violin]
+          $ref: "#/$defs/category"
         additionalProperties: {$ref: "#/$defs/flow_settings"}
         default: {}
       variants:
@@ -269,7 +276,7 @@ properties:
       per_category:
         type: object
         propertyNames:
-          enum: [barbell, baseball_bat, basketball, bicycle, cello, skateboard, tennis_racket, violin]
+          $ref: "#/$defs/category"
         additionalProperties: {$ref: "#/$defs/fit_settings"}
         default: {}
       methods:
@@ -294,7 +301,7 @@ properties:
     properties:
       categories:
         type: array
-        items: {enum: [barbell, baseball_bat, basketball, bicycle, cello, skateboard, tennis_racket, violin]}
+        items: {$ref: "#/$defs/category"}
         uniqueItems: true
         default: [bicycle, cello, skateboard]
       train_videos: {type: array, items: {type: integer, minimum: 3}, uniqueItems: true, minItems: 1, default: [8, 16, 32, 64]}

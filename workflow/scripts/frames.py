@@ -1,6 +1,7 @@
 """Decode one video at the configured sampling rate into frames/{category}/{video}.parquet."""
 
 from hoi.frames import extract_frames
+from hoi.frames.video import video_in_folder
 from hoi.joblog import job_logging
 from hoi.tracking import recorded_run
 
@@ -19,6 +20,6 @@ with (
     ) as run,
 ):
     i = snakemake.input
-    video = i.video if hasattr(i, "video") else f"{i.videos}/{wc.video}.mp4"  # a file, or the world's folder
+    video = i.video if hasattr(i, "video") else video_in_folder(i.videos, wc.video)  # a file, or a producer's folder
     summary = extract_frames(video, snakemake.output[0], p.settings["sample_fps"], p.settings["jpeg_quality"])
     run.log_metrics({k: v for k, v in summary.to_dict().items() if isinstance(v, (int, float))})

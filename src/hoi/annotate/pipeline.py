@@ -290,16 +290,19 @@ TRUTH_COLUMNS = ("video", "frame_id", "joints_3d")
 
 
 def truth_errors(body: BodyModel, cols: dict, det: dict, truth: dict) -> dict:
-    """Synthetic world only: 3D joint error (cm, body frame) of the estimate and of the refit against the truth."""
+    """Where the dataset has truth: 3D joint error (cm, body frame) of the refit and, where the detections hold a body
+    estimate, of that estimate against the truth."""
     kept = cols["kept"]
     if not kept.any():
         return {}
     with torch.no_grad():
-        est = body(
-            torch.as_tensor(np.asarray(det["est_betas"])[kept], dtype=body.dtype),
-            torch.as_tensor(np.asarray(det["est_body_pose"])[kept], dtype=body.dtype),
-            with_vertices=False,
-        )
+        est = None
+        if "est_betas" in det:
+            est = body(
+                torch.as_tensor(np.asarray(det["est_betas"])[kept], dtype=body.dtype),
+                torch.as_tensor(np.asarray(det["est_body_pose"])[kept], dtype=body.dtype),
+                with_vertices=False,
+            )
         fit = body(
             torch.as_tensor(cols["betas"][kept], dtype=body.dtype),
             torch.as_tensor(cols["body_pose"][kept], dtype=body.dtype),
@@ -307,7 +310,7 @@ def truth_errors(body: BodyModel, cols: dict, det: dict, truth: dict) -> dict:
         )
     gt = np.asarray(truth["joints_3d"])[kept]
     err = lambda j: float(100 * np.linalg.norm(j.double().numpy() - gt, axis=-1).mean())  # noqa: E731
-    return {"joint_error_3d_cm_init": err(est.joints), "joint_error_3d_cm": err(fit.joints)}
+    return {"joint_error_3d_cm": err(fit.joints)} | ({} if est is None else {"joint_error_3d_cm_init": err(est.joints)})
 
 
 def annotate_video_files(

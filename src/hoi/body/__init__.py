@@ -1,4 +1,5 @@
-"""Body models behind one interface (:class:`BodyModel`): the embedded Anny body and licensed SMPL/SMPL-X.
+"""Body models behind one interface (:class:`BodyModel`): the embedded Anny body and licensed SMPL, SMPL+H
+(BEHAVE's) and SMPL-X.
 
 >>> body = build_body_model("anny")                       # no download; first build ~45 s, then cached
 >>> out = body(betas, body_pose, global_orient, transl)    # (B, V, 3) vertices, (B, 22, 3) joints
@@ -20,7 +21,7 @@ from hoi.body.base import (
     vertex_normals,
 )
 
-KINDS = ("anny", "smpl", "smplx")
+KINDS = ("anny", "smpl", "smplh", "smplx")
 
 
 @functools.lru_cache(maxsize=8)
@@ -45,8 +46,8 @@ def build_body_model(
     """Build (once per process and arguments) a body model.
 
     Args:
-        kind: ``"anny"`` (embedded default), ``"smpl"`` or ``"smplx"``.
-        model_path: the licensed model file, for SMPL/SMPL-X.
+        kind: ``"anny"`` (embedded default), ``"smpl"``, ``"smplh"`` or ``"smplx"``.
+        model_path: the licensed model file, for SMPL/SMPL+H/SMPL-X.
         cache_dir: Anny's asset cache (default ``$ANNY_CACHE_DIR`` or ``~/.cache/hoi/anny``).
         num_betas: shape parameters for SMPL/SMPL-X (Anny has 6 phenotype parameters).
     """

@@ -1,4 +1,9 @@
-"""SMPL and SMPL-X bodies through the ``smplx`` package, for users who own the licensed model files.
+"""SMPL, SMPL+H and SMPL-X bodies through the ``smplx`` package, for users who own the licensed model files.
+
+SMPL+H (``kind="smplh"``, BEHAVE's body; the MANO v1.2 ``SMPLH_*.pkl`` or ``.npz`` files) is used with flat
+hands: the hand joints stay at zero rotation (``flat_hand_mean``), since the pipeline estimates and scores the 22
+body joints only. BEHAVE's fits carry hand poses; the truth meshes of :mod:`hoi.data.behave` drop them, a small
+difference at the fingers.
 
 Model files are read without running arbitrary pickle code: ``.pkl`` files go through
 :func:`hoi.data.safe_load_pickle` (numpy, scipy sparse and chumpy arrays only), ``.npz`` files through
@@ -18,6 +23,9 @@ from hoi.body.base import NUM_BODY_POSE, NUM_JOINTS, BodyModel, parts_from_weigh
 from hoi.io.safe_pickle import safe_load_pickle
 
 REQUIRED_KEYS = ("v_template", "shapedirs", "posedirs", "J_regressor", "kintree_table", "weights", "f")
+#: what SMPL+H adds (the hand PCA, unused with flat hands but read by ``smplx``)
+SMPLH_KEYS = ("hands_componentsl", "hands_componentsr", "hands_meanl", "hands_meanr")
+KINDS = ("smpl", "smplh", "smplx")
 
 
 def load_model_arrays(path: str | os.PathLike) -> dict[str, np.ndarray]:
@@ -62,11 +70,12 @@ class _KinematicJointsOnly(torch.nn.Module):
 
 
 class SMPLBody(BodyModel):
-    """SMPL (``kind="smpl"``) or SMPL-X (``kind="smplx"``) body through ``smplx``, in the body frame.
+    """SMPL (``kind="smpl"``), SMPL+H (``"smplh"``) or SMPL-X (``"smplx"``) body through ``smplx``, in the body
+    frame.
 
     Args:
         model_path: the ``.pkl``/``.npz`` model file.
-        kind: ``"smpl"`` or ``"smplx"``.
+        kind: ``"smpl"``, ``"smplh"`` or ``"smplx"``.
         num_betas: shape parameters used (10 by default).
     """
 
@@ -74,10 +83,12 @@ class SMPLBody(BodyModel):
         super().__init__()
         import smplx
 
-        if kind not in ("smpl", "smplx"):
-            raise ValueError(f"unknown SMPL-family kind {kind!r}; expected 'smpl' or 'smplx'")
+        if kind not in KINDS:
+            raise ValueError(f"unknown SMPL-family kind {kind!r}; expected one of {KINDS}")
         self.kind, self.num_betas, self.model_path = kind, int(num_betas), Path(model_path)
         arrays = load_model_arrays(model_path)
+        if kind == "smplh" and (missing := [k for k in SMPLH_KEYS if k not in arrays]):
+            raise ValueError(f"{model_path}: not an SMPL+H model file, missing {missing}")
         n_shape = arrays["shapedirs"].shape[-1]
         if kind == "smplx":
             n_shape = min(n_shape, 300)
@@ -93,6 +104,16 @@ class SMPLBody(BodyModel):
         if kind == "smpl":
             self.smpl = smplx.SMPL(
                 model_path=str(Path(model_path).parent), data_struct=smplx.utils.Struct(**arrays), **common
+            )
+        elif kind == "smplh":
+            self.smpl = smplx.SMPLH(
+                model_path=str(Path(model_path).parent),
+                data_struct=smplx.utils.Struct(**arrays),
+                use_pca=False,
+                flat_hand_mean=True,
+                create_left_hand_pose=False,
+                create_right_hand_pose=False,
+                **common,
             )
         else:
             with tempfile.TemporaryDirectory() as tmp:  # hand smplx a pickle-free npz of the safe arrays
@@ -138,6 +159,8 @@ class SMPLBody(BodyModel):
         if self.kind == "smpl":  # SMPL has 23 body joints: the two hand joints stay at rest
             pose = torch.cat([pose, pose.new_zeros(B, 6)], 1)
         extra = {}
+        if self.kind == "smplh":
+            extra = dict(left_hand_pose=pose.new_zeros(B, 45), right_hand_pose=pose.new_zeros(B, 45))
         if self.kind == "smplx":
             z = pose.new_zeros(B, 3)
             extra = dict(

@@ -34,12 +34,31 @@ SCHEMA, VERSION = "fit", 1
 PHOSA_PARTS = Path(__file__).with_name("phosa_parts.yaml")
 
 
-def phosa_part_pairs(category: str, body, template) -> list:
-    """PHOSA's hand-made (body part, object part) interaction pairs of a category, as vertex index tensors."""
-    import torch
+def phosa_fine_skipped(category: str) -> str | None:
+    """Why PHOSA's fine interaction term is skipped for ``category``, or None when it has part pairs: a template
+    from a dataset's scan (:mod:`hoi.objects.mesh_template`, BEHAVE's objects) has no authored parts to pair, and
+    PHOSA itself runs without the fine term for objects it has no part pairs for."""
+    from hoi.objects import template_file
 
     with open(PHOSA_PARTS) as f:
         table = yaml.safe_load(f)
+    if category in table and template_file(category) is None:
+        return None
+    return f"no PHOSA part pairs for {category}: its template is a scanned mesh without authored parts"
+
+
+def phosa_part_pairs(category: str, body, template) -> list:
+    """PHOSA's hand-made (body part, object part) interaction pairs of a category, as vertex index tensors; empty
+    for a scanned template (:func:`phosa_fine_skipped`)."""
+    import torch
+
+    from hoi.objects import template_file
+
+    with open(PHOSA_PARTS) as f:
+        table = yaml.safe_load(f)
+    if template_file(category) is not None:
+        log.info("%s: %s; PHOSA's fine interaction term is skipped", category, phosa_fine_skipped(category))
+        return []
     if category not in table:
         raise ValueError(f"{PHOSA_PARTS}: no PHOSA part pairs for category {category!r}")
     pairs = []
@@ -418,6 +437,7 @@ def category_fit(
             "flow": str(flow_path) if flow is not None else None,
             "seconds_per_frame": res.seconds / len(inp),
             "skipped": list(inp.skipped),
+            **({"phosa_fine_skipped": phosa_fine_skipped(category)} if cfg.interaction == "phosa" else {}),
         },
     )
     summary = {

@@ -85,8 +85,9 @@ def extract_frames(
     """Decode ``video_path``, keep the frames nearest to ``0, 1/sample_fps, 2/sample_fps, ...`` and write them.
 
     Args:
-        video_path: any video OpenCV's FFmpeg backend reads (mp4, avi, mov, mkv, ...), or a folder of a video's
-            frames as numbered JPEGs (:func:`extract_image_folder`; a release's frames, already sampled).
+        video_path: any video OpenCV's FFmpeg backend reads (mp4, avi, mov, mkv, ...), a folder of a video's
+            frames as numbered JPEGs (:func:`extract_image_folder`; a release's frames, already sampled), or a
+            frame list ``*.frames.csv`` (:func:`extract_image_list`; BEHAVE's per-Kinect images).
         out_path: the frames table to write (``frames/{category}/{video}.parquet``); parent folders are created.
         sample_fps: target rate; ``>= source fps`` keeps every frame.
         jpeg_quality: 0-100, passed to ``cv2.imencode``.
@@ -103,6 +104,8 @@ def extract_frames(
     video_path, out_path = Path(video_path), Path(out_path)
     if video_path.is_dir():
         return extract_image_folder(video_path, out_path, jpeg_quality)
+    if video_path.name.endswith(FRAME_LIST_SUFFIX):
+        return extract_image_list(video_path, out_path, jpeg_quality)
     check_rates(1.0, sample_fps)
     if (
         isinstance(jpeg_quality, bool)
@@ -256,22 +259,82 @@ def extract_image_folder(
     Raises:
         VideoError: no numbered image in the folder, or one that does not decode (the message names it).
     """
-    folder, out_path = Path(folder), Path(out_path)
+    folder = Path(folder)
     files = sorted(
         (int(p.stem), p) for p in folder.iterdir() if p.suffix.lower() in (".jpg", ".jpeg", ".png") and p.stem.isdigit()
     )
     if not files:
         raise VideoError(f"{folder}: no numbered frame images (000123.jpg) in the folder")
+    return _extract_images(files, folder, out_path, jpeg_quality, fps)
+
+
+#: the name ending of a frame list (a video given as its frame images, one per line)
+FRAME_LIST_SUFFIX = ".frames.csv"
+
+
+def extract_image_list(
+    list_path: str | os.PathLike, out_path: str | os.PathLike, jpeg_quality: int = 90, fps: float = IMAGE_FOLDER_FPS
+) -> FramesSummary:
+    """A frame list, CSV ``frame_id,path`` (one image per frame, ids counting source frames at ``fps``; relative
+    paths against the list's folder; BEHAVE's ``k1.color.jpg`` of each frame folder) -> the frames table, as
+    :func:`extract_image_folder`.
+
+    Raises:
+        VideoError: an unreadable list, a bad line, or an image that is missing or does not decode (naming it).
+    """
+    import csv
+
+    list_path = Path(list_path)
+    try:
+        with open(list_path, newline="") as f:
+            reader = csv.DictReader(f)
+            if reader.fieldnames is None or not {"frame_id", "path"} <= set(reader.fieldnames):
+                raise VideoError(f"{list_path}: a frame list needs the columns frame_id,path")
+            files = []
+            for line, row in enumerate(reader, start=2):
+                try:
+                    fid = int(row["frame_id"])
+                except (TypeError, ValueError):
+                    raise VideoError(f"{list_path}:{line}: frame_id {row['frame_id']!r} is not an integer") from None
+                files.append((fid, list_path.parent / row["path"]))
+    except (OSError, UnicodeDecodeError) as e:
+        raise VideoError(f"{list_path}: not a readable frame list ({e})") from None
+    if not files:
+        raise VideoError(f"{list_path}: the frame list is empty")
+    ids = [f for f, _ in files]
+    if len(set(ids)) != len(ids) or ids != sorted(ids):
+        raise VideoError(f"{list_path}: frame ids must be unique and increasing")
+    return _extract_images(files, list_path, out_path, jpeg_quality, fps)
+
+
+def video_in_folder(folder: str | os.PathLike, video: str) -> Path:
+    """The file of ``video`` in a producer's folder of videos: ``{video}.mp4`` (the synthetic world) or
+    ``{video}.frames.csv`` (the BEHAVE converter's frame lists).
+
+    Raises:
+        VideoError: neither is there (the message names the folder).
+    """
+    for name in (f"{video}.mp4", f"{video}{FRAME_LIST_SUFFIX}"):
+        if (p := Path(folder) / name).is_file():
+            return p
+    raise VideoError(f"{folder}: no video {video}.mp4 or frame list {video}{FRAME_LIST_SUFFIX}")
+
+
+def _extract_images(files, source: Path, out_path, jpeg_quality: int, fps: float) -> FramesSummary:
+    out_path = Path(out_path)
     ids, widths, heights, jpegs = [], [], [], []
     for fid, p in files:
-        data = p.read_bytes()
+        try:
+            data = Path(p).read_bytes()
+        except OSError as e:
+            raise VideoError(f"{p}: frame {fid} of {source} is not readable ({e})") from None
         image = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
         if image is None:
             raise VideoError(f"{p}: not a readable image ({len(data)} bytes)")
         ids.append(fid)
         heights.append(int(image.shape[0]))
         widths.append(int(image.shape[1]))
-        jpegs.append(data if p.suffix.lower() in (".jpg", ".jpeg") else encode_jpeg(image, jpeg_quality))
+        jpegs.append(data if Path(p).suffix.lower() in (".jpg", ".jpeg") else encode_jpeg(image, jpeg_quality))
     ids = np.asarray(ids, dtype=np.int64)
     n_source = int(ids[-1]) + 1
     summary = FramesSummary(
@@ -282,8 +345,8 @@ def extract_image_folder(
         width=widths[0],
         height=heights[0],
     )
-    _write_frames(out_path, ids, widths, heights, jpegs, summary, folder, None, None, jpeg_quality)
-    log.info("%s: wrote %d frame images to %s", folder, len(ids), out_path)
+    _write_frames(out_path, ids, widths, heights, jpegs, summary, source, None, None, jpeg_quality)
+    log.info("%s: wrote %d frame images to %s", source, len(ids), out_path)
     return summary
 
 

@@ -30,6 +30,7 @@ from hoi.metrics.evaluate import FIT_COLUMNS, METRIC_KEYS, TRUTH_COLUMNS, evalua
 from hoi.metrics.procrustes import apply_similarity, similarity_procrustes
 from hoi.metrics.summary import (
     SETTING_KEYS,
+    behave_markdown,
     read_metric_records,
     summary_markdown,
     summary_table,
@@ -44,6 +45,7 @@ __all__ = [
     "SETTING_KEYS",
     "TRUTH_COLUMNS",
     "apply_similarity",
+    "behave_markdown",
     "chamfer_distance",
     "evaluate_fit",
     "face_areas",

@@ -43,7 +43,9 @@ from hoi.io.atomic import atomic_path, write_bytes
 from .evaluate import METRIC_KEYS
 
 __all__ = [
+    "PAPER_BEHAVE",
     "SETTING_KEYS",
+    "behave_markdown",
     "data_scale_figure",
     "data_scale_markdown",
     "prior_diagnosis_markdown",
@@ -710,3 +712,81 @@ def data_scale_figure(records: Sequence[dict], path: str | os.PathLike) -> None:
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=100)
     plt.close(fig)
+
+
+# ----------------------------------------------------------------------------- the BEHAVE table
+#: the paper's BEHAVE numbers (Huo et al., ACM MM 2024: Table "Performance comparison between the 3D supervised
+#: methods and the 2D supervised methods on the BEHAVE dataset" and the supervision ablation); quoted, not run here
+PAPER_BEHAVE = (
+    ("CHORE", "3D", 5.55, 10.02),
+    ("StackFLOW", "3D", 4.79, 9.12),
+    ("PHOSA", "-", 12.86, 26.90),
+    ("Ours", "2D (KNN)", 4.55, 11.32),
+    ("Ours", "2D (GT grouping)", 4.51, 10.99),
+    ("Ours", "3D", 4.34, 10.23),
+)
+
+
+def _behave_label(s: dict) -> tuple[str, str]:
+    """(method, supervision) of a record's settings, as the paper's BEHAVE table names them."""
+    if s["interaction"] == "phosa":
+        return "PHOSA (adapted)", "-"
+    if s["lambda_prior"] > 0:
+        return "Ours", SUPERVISION_LABELS[s["flow_supervision"]]
+    return "isolation (no prior)", "-"
+
+
+def behave_markdown(records: Sequence[dict], notes: Sequence[str] = ()) -> str:
+    """The paper's BEHAVE table: per method (rows in the order of ``records``' methods), the BEHAVE protocol's
+    body (SMPL) and object chamfer distances after one similarity Procrustes of the concatenated meshes onto the
+    truth (:func:`hoi.metrics.frame_errors`), means over all test frames (each category weighted by its frames),
+    with the initial estimate first and the paper's published numbers below, labelled as quoted.
+
+    Args:
+        records: metric records of the BEHAVE run (validated here).
+        notes: lines added under the table (e.g. why PHOSA's fine term is skipped for an object).
+    """
+    records = _checked(records)
+    if not records:
+        return "# BEHAVE\n\nNo metric records.\n"
+    methods = list(dict.fromkeys(r["method"] for r in records))
+    cats = sorted({r["category"] for r in records})
+
+    def mean(rs: Sequence[dict], group: str, key: str) -> float:
+        n = sum(r["frames"] for r in rs)
+        return sum(r[group][key] * r["frames"] for r in rs) / n if n else float("nan")
+
+    first = [r for r in records if r["method"] == methods[0]]
+    rows = [["initial estimate", "-", "-", *(_fmt(mean(first, "init_metrics", k)) for k, _ in _BEHAVE_COLS)]]
+    for m in methods:
+        own = [r for r in records if r["method"] == m]
+        label, sup = _behave_label(own[0]["settings"])
+        rows.append([label, f"`{m}`", sup, *(_fmt(mean(own, "metrics", k)) for k, _ in _BEHAVE_COLS)])
+    frames = sum(r["frames"] for r in first)
+    out = [
+        "# BEHAVE",
+        "",
+        f"{frames} test frames (Kinect views of the key frames) of {len(cats)} object{"s" * (len(cats) != 1)} ({', '.join(cats)}). "
+        "Chamfer distances (cm) between 10,000 surface samples of the reconstructed and the true meshes, after "
+        "one similarity Procrustes alignment of the reconstruction onto the truth (the BEHAVE protocol); means "
+        "over frames; lower is better.",
+        "",
+        "## This run",
+        "",
+        *_md_table(["Method", "fit method", "Supervision", *(h for _, h in _BEHAVE_COLS)], rows),
+    ]
+    if notes:
+        out += ["", *notes]
+    out += [
+        "",
+        "## Quoted from the paper (not produced by this run)",
+        "",
+        "Huo et al., ACM MM 2024, the BEHAVE comparison and the supervision ablation (full BEHAVE test split, "
+        "ProHMR and EPro-PnP initialisation):",
+        "",
+        *_md_table(
+            ["Method", "Supervision", *(h for _, h in _BEHAVE_COLS)],
+            [[m, s, _fmt(a), _fmt(b)] for m, s, a, b in PAPER_BEHAVE],
+        ),
+    ]
+    return "\n".join(out) + "\n"

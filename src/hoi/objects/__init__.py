@@ -46,6 +46,8 @@ Public API::
 
     CATEGORIES                                   # the 8 names
     load_template(category) -> ObjectTemplate    # cached; ValueError for unknown names
+    template_from_mesh, save_template, read_template   # templates from a dataset's meshes (hoi.objects.mesh_template)
+    TEMPLATES_ENV                                # "HOI_OBJECT_TEMPLATES": folders of <category>.npz template files
     build_template(path_or_spec_dict) -> ObjectTemplate
     load_spec(path) -> dict                      # validated spec; SpecError (ValueError)
     spec_path(category) -> Traversable
@@ -54,17 +56,21 @@ Public API::
 
 from __future__ import annotations
 
+import os
 from functools import cache
 from importlib import resources
+from pathlib import Path
 
 from . import symmetry
 from .builder import build_template
+from .mesh_template import read_template, save_template, template_from_mesh
 from .spec import SpecError, load_spec
 from .symmetry import Symmetry, rotation_error_deg, symmetric_rotations
 from .template import Articulation, ObjectTemplate
 
 __all__ = [
     "CATEGORIES",
+    "TEMPLATES_ENV",
     "Articulation",
     "ObjectTemplate",
     "SpecError",
@@ -72,6 +78,9 @@ __all__ = [
     "build_template",
     "load_spec",
     "load_template",
+    "read_template",
+    "save_template",
+    "template_from_mesh",
     "rotation_error_deg",
     "spec_path",
     "symmetric_rotations",
@@ -107,14 +116,46 @@ def _load_cached(category: str) -> ObjectTemplate:
         return build_template(p)
 
 
+#: environment variable: ``os.pathsep``-separated folders of ``<category>.npz`` template files (written by
+#: :func:`save_template`, e.g. the BEHAVE converter's ``behave/objects/``); they come before the packaged specs,
+#: so a dataset's own mesh of a category (BEHAVE's basketball) replaces the authored one. The workflow sets it.
+TEMPLATES_ENV = "HOI_OBJECT_TEMPLATES"
+
+
+def template_file(category: str) -> Path | None:
+    """The template file of ``category`` in the folders of ``$HOI_OBJECT_TEMPLATES``, or None."""
+    for folder in filter(None, os.environ.get(TEMPLATES_ENV, "").split(os.pathsep)):
+        p = Path(folder) / f"{category}.npz"
+        if p.is_file():
+            return p
+    return None
+
+
+@cache
+def _read_cached(path: str, mtime_ns: int) -> ObjectTemplate:
+    return read_template(path)
+
+
 def load_template(category: str) -> ObjectTemplate:
-    """The template of ``category`` (built once per process, then cached; read-only arrays).
+    """The template of ``category``: a template file of ``$HOI_OBJECT_TEMPLATES`` if there is one, else the
+    packaged spec (built once per process, then cached; read-only arrays).
 
     Raises ``ValueError`` naming the category and listing the valid ones if unknown.
     """
+    if isinstance(category, str) and (p := template_file(category)) is not None:
+        return _read_cached(str(p), p.stat().st_mtime_ns)
     if not isinstance(category, str) or category not in CATEGORIES:
-        raise ValueError(f"unknown object category {category!r}; valid categories: {', '.join(CATEGORIES)}")
+        extra = os.environ.get(TEMPLATES_ENV, "")
+        raise ValueError(
+            f"unknown object category {category!r}; valid categories: {', '.join(CATEGORIES)}"
+            + (f", or a template file <category>.npz in {extra}" if extra else "")
+        )
     return _load_cached(category)
 
 
-load_template.cache_clear = _load_cached.cache_clear  # type: ignore[attr-defined]
+def _clear_caches() -> None:
+    _load_cached.cache_clear()
+    _read_cached.cache_clear()
+
+
+load_template.cache_clear = _clear_caches  # type: ignore[attr-defined]
