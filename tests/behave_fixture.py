@@ -62,7 +62,7 @@ def write_behave_fixture(
     trimesh.Trimesh(box.vertices + offset, box.faces, process=False).export(mesh_path)
     Vo = np.asarray(box.vertices) - np.asarray(box.vertices).mean(0)
     Fo = np.asarray(box.faces)
-    for k, (centre, yaw) in KINECTS.items():
+    for k in KINECTS:
         cal = {
             "color": {
                 "fx": FX,
@@ -111,7 +111,10 @@ def write_behave_fixture(
             Jb = out.joints[0].double().numpy() @ R_go.as_matrix().T + trans
             R_o = Rotation.from_rotvec(0.4 * rng.standard_normal(3)).as_matrix()
             t_o = Jb[21] + np.array([0.25, -0.3, -0.1]) + 0.03 * rng.standard_normal(3)
-            _dump(frame / OBJECT / "fit01" / f"{OBJECT}_fit.pkl", {"angle": Rotation.from_matrix(R_o).as_rotvec(), "trans": t_o})
+            _dump(
+                frame / OBJECT / "fit01" / f"{OBJECT}_fit.pkl",
+                {"angle": Rotation.from_matrix(R_o).as_rotvec(), "trans": t_o},
+            )
             Xo = Vo @ R_o.T + t_o
             for k in KINECTS:
                 R_w2c, t_w2c = _world_to_camera(k)

@@ -722,3 +722,37 @@ def test_data_scale_table_and_figure(tmp_path):
     assert (tmp_path / "ds.png").stat().st_size > 0
     with pytest.raises(ValueError, match="train_videos"):
         data_scale_markdown(base)
+
+
+def test_behave_table_weights_frames_and_quotes_the_paper():
+    """metrics/behave.md: per method the BEHAVE-protocol means over all test frames (a category weighs its frames),
+    written out again here as a loop; rows labelled by settings; the paper's numbers in their own section."""
+    from hoi.metrics import behave_markdown
+    from hoi.metrics.summary import PAPER_BEHAVE
+
+    records = [r for r in _records() if r["method"] in ("isolation", "phosa", "ours", "ours_3d")]
+    md = behave_markdown(records, notes=["a note"])
+    rows = {ln.split("|")[2].strip(): ln for ln in md.splitlines() if ln.startswith("| ") and "`" in ln}
+    for m, label, sup in (
+        ("isolation", "isolation (no prior)", "-"),
+        ("phosa", "PHOSA (adapted)", "-"),
+        ("ours", "Ours", "2D (KNN)"),
+        ("ours_3d", "Ours", "3D"),
+    ):
+        own = [r for r in records if r["method"] == m]
+        want = []
+        for key in ("behave_smpl_cm", "behave_object_cm"):
+            total = frames = 0.0
+            for r in own:
+                total += r["metrics"][key] * r["frames"]
+                frames += r["frames"]
+            want.append(f"{total / frames:.2f}")
+        cells = [c.strip() for c in rows[f"`{m}`"].strip("|").split("|")]
+        assert cells == [label, f"`{m}`", sup, *want]
+    first = [r for r in records if r["method"] == "isolation"]
+    n = sum(r["frames"] for r in first)
+    init = sum(r["init_metrics"]["behave_object_cm"] * r["frames"] for r in first) / n
+    assert "| initial estimate | - | - |" in md and f"{init:.2f} |" in md
+    quoted = md.split("## Quoted from the paper")[1]
+    assert all(f"| {m} | {s} | {a:.2f} | {b:.2f} |" in quoted for m, s, a, b in PAPER_BEHAVE)
+    assert "a note" in md.split("## Quoted")[0] and f"{n} test frames" in md

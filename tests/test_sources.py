@@ -188,3 +188,65 @@ def test_a_release_in_the_wildhoi_layout_runs_through_the_metrics(tmp_path):
     assert rec["frames"] == 3 and rec["frames_skipped"] == {}  # the three test-annotated frames
     truth, _ = read_table(res / f"wildhoi/{CAT}/test.truth.parquet", "truth")
     assert truth["frame_id"].tolist() == [0, 1, 2] and np.allclose(truth["obj_scale"], 1.1)  # the annotations
+
+
+def _behave_config(tmp_path, root, model):
+    """config/behave.yaml's settings on the tiny test config, for the fixture's one object and SMPL+H model."""
+    import yaml
+
+    from hoi.config import deep_merge
+
+    behave = yaml.safe_load((ROOT / "config/behave.yaml").read_text())
+    path = write_config(tmp_path / "c.yaml", tmp_path / "r")
+    cfg = yaml.safe_load(path.read_text())
+    cfg = deep_merge(cfg, {k: behave[k] for k in ("annotate", "knn", "flow", "fit")})
+    cfg |= {
+        "categories": ["boxsmall"],
+        "body": {"kind": "smplh", "model_path": str(model), "cache_dir": None},
+        "data": {"source": "behave", "behave_root": str(root), "manifest": None},
+    }
+    path.write_text(yaml.safe_dump(cfg))
+    return path
+
+
+def test_a_dataset_in_the_behave_layout_runs_through_the_behave_table(tmp_path):
+    """data.source: behave on a fixture in BEHAVE's layout (two sequences, two Kinects, four key frames, a small box
+    scan, a self-written SMPL+H model) with config/behave.yaml's settings: the dry run plans every stage and lists
+    no test file in a model-building job; the run writes metrics/behave.md with this run's four rows (frame counts
+    and the BEHAVE-protocol errors of the metric records) beside the paper's quoted numbers."""
+    from behave_fixture import write_behave_fixture
+    from test_workflow import _test_video_files, planned_inputs
+
+    root, model = tmp_path / "behave", tmp_path / "SMPLH_MALE.pkl"
+    write_behave_fixture(root, model)
+    cfg = _behave_config(tmp_path, root, model)
+    jobs = planned_inputs(snakemake("-n", config_file=cfg))
+    rules = {r for r, _ in jobs}
+    assert rules >= {"import_behave", "extract_frames", "annotate", "knn_variant", "flow", "fit", "behave_table"}
+    assert _test_video_files(jobs, {"boxsmall": ["Date02_Sub02_boxsmall_lift"]}) == {}
+    flow = [i for r, i in jobs if r == "flow"]
+    assert any(p.endswith("behave/boxsmall/train.truth.parquet") for p in flow[0])  # GT-rendered 2D, as the paper
+    assert all(
+        any(p.endswith("knn/oracle/boxsmall.parquet") for p in i) for r, i in jobs if r in ("flow", "flow_variant")
+    )
+    snakemake(config_file=cfg)
+    res = tmp_path / "r"
+    table = (res / "metrics/behave.md").read_text()
+    records = {m: json.loads((res / f"metrics/{m}/boxsmall.json").read_text()) for m in ("isolation", "phosa", "ours")}
+    records["ours_sup_3d"] = json.loads((res / "metrics/ours_sup_3d/boxsmall.json").read_text())
+    for m, label in (
+        ("isolation", "isolation"),
+        ("phosa", "PHOSA (adapted)"),
+        ("ours", "Ours"),
+        ("ours_sup_3d", "Ours"),
+    ):
+        r = records[m]["metrics"]
+        row = f"| {label}{' (no prior)' if m == 'isolation' else ''} | `{m}` |"
+        line = next(ln for ln in table.splitlines() if ln.startswith(row))
+        assert line.endswith(f"| {r['behave_smpl_cm']:.2f} | {r['behave_object_cm']:.2f} |")
+    assert "| 3D |" in table and "| 2D (KNN) |" in table
+    assert "Quoted from the paper" in table and "| StackFLOW | 3D | 4.79 | 9.12 |" in table
+    assert "no PHOSA part pairs for boxsmall" in table
+    assert records["ours"]["frames"] >= 6  # of the test sequence's 8 Kinect views of key frames
+    truth, _ = read_table(res / "behave/boxsmall/test.truth.parquet", "truth")
+    assert len(truth["frame_id"]) == 8 and set(truth["split"]) == {"test"}

@@ -46,6 +46,10 @@ def R(path):
 #: the body model in params: only what changes results (its kind); a licensed model file is an input
 #: (body_inputs) and Anny's asset cache a place, read from the config by the jobs
 BODY = {"kind": config["body"]["kind"]}
+if BODY["kind"] != "anny" and not config["body"]["model_path"]:
+    raise ValueError(
+        f"config: body.kind {BODY['kind']!r} needs body.model_path, your licensed {BODY['kind'].upper()} model file"
+    )
 
 
 def body_inputs(wildcards=None):

@@ -57,12 +57,13 @@ Conversion (docs/conventions.md)
     * Templates: :func:`hoi.objects.template_from_mesh` (keypoints, parts and symmetry by its documented rules),
       written to ``behave/objects/{cat}.npz``.
     * Detections: boxes are the masks' bounding boxes (NaN for an empty or missing mask); keypoints are the
-      OpenPose detections mapped to the 22 body joints by :data:`BODY25_TO_SMPL22` (plus half a pixel, as ``K``;
-      confidence 0 where the file is missing); no body estimate (the release has no HMR output: the annotation starts from the mean shape).
-      BEHAVE has no 2D object annotation, so the annotation's part-labelled clicks are the projections of the
-      fitted object: for each template part, the vertex of that part nearest its keypoint. This is a perfect 2D
-      part detector, the counterpart of the paper's BEHAVE setting, which trains the flow on 2D keypoints rendered
-      from the ground truth; the fits and the metrics then measure the lifting to 3D, not the 2D detection.
+      OpenPose detections mapped to the 22 body joints by :data:`BODY25_TO_SMPL22` (plus half a pixel, as
+      ``K``; confidence 0 where the file is missing); no body estimate (the release has no HMR output: the
+      annotation starts from the mean shape). BEHAVE has no 2D object annotation, so the annotation's
+      part-labelled clicks are the projections of the fitted object: for each template part, the vertex of that
+      part nearest its keypoint. This is a perfect 2D part detector, the counterpart of the paper's BEHAVE
+      setting, which trains the flow on 2D keypoints rendered from the ground truth; the fits and the metrics
+      then measure the lifting to 3D, not the 2D detection.
     * Truth: the body, camera and object above, the joints and object keypoints in the body frame, their
       projections, ``interacting = True``, ``contact`` when the body and the object come within 2 cm, and
       ``archetype = "{seq}@{t}"``: the other Kinects of the same instant are the true other views of one
@@ -214,7 +215,9 @@ def kinect_camera(info: Mapping, kinect: int) -> dict:
     color = _json(cal_path, f"the calibration of Kinect {kinect}").get("color")
     if not isinstance(color, Mapping):
         raise ValueError(f"{cal_path}: missing field 'color'")
-    fx, fy, cx, cy, w, h = (float(_field(color, k, 1, cal_path)[0]) for k in ("fx", "fy", "cx", "cy", "width", "height"))
+    fx, fy, cx, cy, w, h = (
+        float(_field(color, k, 1, cal_path)[0]) for k in ("fx", "fy", "cx", "cy", "width", "height")
+    )
     cfg_path = Path(info["config"]) / str(kinect) / "config.json"
     cfg = _json(cfg_path, f"the pose of Kinect {kinect}")
     R_cfg = _field(cfg, "rotation", 9, cfg_path).reshape(3, 3)

@@ -766,7 +766,8 @@ def behave_markdown(records: Sequence[dict], notes: Sequence[str] = ()) -> str:
     out = [
         "# BEHAVE",
         "",
-        f"{frames} test frames (Kinect views of the key frames) of {len(cats)} object{"s" * (len(cats) != 1)} ({', '.join(cats)}). "
+        f"{frames} test frames (Kinect views of the key frames) of {len(cats)} object{'s' * (len(cats) != 1)} "
+        f"({', '.join(cats)}). "
         "Chamfer distances (cm) between 10,000 surface samples of the reconstructed and the true meshes, after "
         "one similarity Procrustes alignment of the reconstruction onto the truth (the BEHAVE protocol); means "
         "over frames; lower is better.",

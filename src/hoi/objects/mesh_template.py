@@ -124,9 +124,7 @@ def detect_symmetry(
     size = float((V.max(0) - V.min(0)).max())
     _, vecs = np.linalg.eigh(np.cov((V - c).T))
     for axis in vecs.T[::-1]:  # the largest principal axis first
-        if all(
-            _mean_nn(P @ axis_angle_matrix(axis, np.radians(a)).T, P) < axis_tol * size for a in _TEST_ANGLES_DEG
-        ):
+        if all(_mean_nn(P @ axis_angle_matrix(axis, np.radians(a)).T, P) < axis_tol * size for a in _TEST_ANGLES_DEG):
             axis = axis * (1.0 if axis[np.argmax(np.abs(axis))] > 0 else -1.0)
             return Symmetry(axis=axis)
     return Symmetry.none()
