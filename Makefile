@@ -35,9 +35,10 @@ demo: $(STAMP)
 	echo; echo "All tables: $$RES/metrics/summary.md; figures: $$RES/metrics/<method>/<category>.png"; \
 	echo "MLflow: $(BIN)/mlflow ui --backend-store-uri sqlite:///$$(cd $$RES && pwd)/mlflow.db"
 
-## test: run the test suite.
+## test: run the test suite, on two pytest-xdist workers (the DAG tests are chains of single-core jobs: two of
+## them at a time keep both cores busy); the expensive session fixtures are built once (tests/conftest.py).
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n 2 --dist worksteal
 
 ## test-fast: the fast lane, every test not marked slow (no DAG run, no Anny body, no long training; ~1 min).
 test-fast: $(STAMP)

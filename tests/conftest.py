@@ -1,29 +1,61 @@
-"""Shared fixtures. The Anny cache lives in $ANNY_CACHE_DIR (default ~/.cache/hoi/anny) so it is built once."""
+"""Shared fixtures. The Anny cache lives in $ANNY_CACHE_DIR (default ~/.cache/hoi/anny) so it is built once.
 
+``make test`` runs the suite on two pytest-xdist workers (``-n 2``): the session fixtures that are expensive to
+build (the tiny DAG run, the Anny body's first build) are built once, by whichever worker comes first, under a
+file lock in the workers' shared temporary folder; the other worker waits and reuses them."""
+
+import contextlib
 import os
+from pathlib import Path
 
 import pytest
 import torch
+from filelock import FileLock
 
-torch.set_num_threads(min(2, os.cpu_count() or 1))
+#: one thread per worker when the workers share the cores
+WORKERS = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
+torch.set_num_threads(max(1, min(2, os.cpu_count() or 1) // WORKERS))
+
+
+def _shared_dir(tmp_path_factory) -> Path:
+    """A folder every worker of this pytest run sees (the plain basetemp without xdist)."""
+    base = tmp_path_factory.getbasetemp()
+    return base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+
+
+@contextlib.contextmanager
+def _once(tmp_path_factory, name: str):
+    """``(folder, done)`` under a lock shared by the workers: build into ``folder`` unless ``done``."""
+    shared = _shared_dir(tmp_path_factory)
+    with FileLock(str(shared / f"{name}.lock")):
+        folder = shared / name
+        yield folder, (folder / ".done").exists()
+        folder.mkdir(parents=True, exist_ok=True)
+        (folder / ".done").touch()
 
 
 @pytest.fixture(scope="session")
-def anny_body():
+def anny_body(tmp_path_factory):
     from hoi.body import build_body_model
 
-    return build_body_model("anny")
+    with _once(tmp_path_factory, "anny"):  # the first build writes Anny's cache: one worker at a time
+        return build_body_model("anny")
 
 
 @pytest.fixture(scope="session")
 def tiny_run(tmp_path_factory):
     """The tiny DAG run to the end in a checkout of its own, with the results root relative to it (``results``),
-    as a user's default run is; shared by the DAG tests (which only read it, dry-run it, or copy it)."""
+    as a user's default run is; shared by the DAG tests (which only read it, dry-run it, or copy it) and by the
+    workers."""
     from dag import copy_checkout, snakemake, write_config
 
-    tmp = copy_checkout(tmp_path_factory.mktemp("dag") / "checkout")
-    cfg = write_config(tmp / "config.yaml", "results")
-    snakemake(config_file=cfg, cwd=tmp)
+    with _once(tmp_path_factory, "tiny_run") as (folder, done):
+        tmp = folder / "checkout"
+        cfg = tmp / "config.yaml"
+        if not done:
+            copy_checkout(tmp)
+            write_config(cfg, "results")
+            snakemake(config_file=cfg, cwd=tmp)
     return tmp, cfg
 
 

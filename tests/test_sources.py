@@ -19,19 +19,33 @@ pytestmark = pytest.mark.slow
 
 
 def test_the_worlds_manifest_reproduces_the_default_run_bit_for_bit(tiny_run, tmp_path):
-    """data.source: manifest on the manifest the world wrote: the same summary.csv, byte for byte, and no job of
-    the world."""
+    """data.source: manifest on the manifest the world wrote: no job of the world, and for its category (one of the
+    tiny world's two, for the test's time) the same metric records (every error, bit for bit; the timings aside)
+    and the same summary rows."""
+    import pandas as pd
+
     checkout, _ = tiny_run
     manifest = checkout / "results/world/manifest.csv"
     cfg = write_config(
         tmp_path / "c.yaml",
         tmp_path / "r",
+        categories=["skateboard"],
         data={"source": "manifest", "manifest": str(manifest), "wildhoi_root": None},
     )
     plan = snakemake("-n", config_file=cfg, cwd=checkout)
     assert "world" not in {line.split()[1] for line in plan.stdout.splitlines() if line.startswith("rule ")}
     snakemake(config_file=cfg, cwd=checkout)
-    assert (tmp_path / "r/metrics/summary.csv").read_bytes() == (checkout / "results/metrics/summary.csv").read_bytes()
+    refs = sorted((checkout / "results/metrics").glob("*/skateboard.json"))  # the fitted methods and the init
+    assert len(refs) >= 4
+
+    def errors(path):  # the record without its timings
+        return {k: v for k, v in json.loads(path.read_text()).items() if "seconds" not in k}
+
+    for ref in refs:
+        assert errors(tmp_path / "r/metrics" / ref.parent.name / ref.name) == errors(ref), ref
+    rows = [pd.read_csv(p / "metrics/summary.csv") for p in (tmp_path / "r", checkout / "results")]
+    rows = [t[t["category"] == "skateboard"].reset_index(drop=True) for t in rows]
+    pd.testing.assert_frame_equal(*rows)
     # the frames jobs decoded the video files the manifest names
     assert (tmp_path / "r/frames/skateboard/v000.parquet").exists() and not (tmp_path / "r/world").exists()
 

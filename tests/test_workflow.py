@@ -8,7 +8,7 @@ import cv2
 import numpy as np
 import pytest
 import yaml
-from dag import ROOT, SNAKEMAKE, copy_checkout, planned_jobs, snakemake, write_config
+from dag import ROOT, SNAKEMAKE, planned_jobs, snakemake, write_config
 
 from hoi.tables import read_manifest
 
@@ -138,14 +138,18 @@ def test_report_is_self_contained_and_renders_in_a_browser(tiny_run):
 def test_kill_9_of_the_workflow_mid_dag_reruns_only_the_incomplete_jobs(tiny_run, tmp_path):
     """kill -9 of the whole workflow (Snakemake and its jobs) after the first flow: the rerun (after
     ``--unlock``) plans no job that had finished, reruns the killed ones, and ends with the uninterrupted run's
-    tables."""
+    tables. The run starts from a copy of the tiny run with its learning stages and everything after them removed
+    (the KNN groupings, flows, fits and metrics), so the kill lands in the middle of what remains."""
     import os
     import signal
     import time
 
     ref, _ = tiny_run
-    tmp = copy_checkout(tmp_path / "checkout")
-    cfg = write_config(tmp / "config.yaml", "results")
+    tmp = tmp_path / "checkout"
+    shutil.copytree(ref, tmp, symlinks=True)  # the checkout with its results and Snakemake's metadata
+    for stage in ("knn", "flow", "fit", "metrics", "done"):
+        shutil.rmtree(tmp / "results" / stage, ignore_errors=True)
+    cfg = tmp / "config.yaml"
     base = SNAKEMAKE + ["--snakefile", str(tmp / "Snakefile"), "--configfile", str(cfg)]
     proc = subprocess.Popen(
         base + ["--workflow-profile", str(tmp / "workflow/profiles/default")],
@@ -160,8 +164,6 @@ def test_kill_9_of_the_workflow_mid_dag_reruns_only_the_incomplete_jobs(tiny_run
     assert proc.poll() is None, "the workflow ended before its first flow"
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
-    done = {p.relative_to(tmp) for p in (tmp / "results/annotations").rglob("*.parquet")}
-    assert done, "the annotations had finished before the kill"
     subprocess.run(base + ["--unlock"], cwd=tmp, capture_output=True, check=True, timeout=120)
     plan = subprocess.run(
         base + ["-n", "--workflow-profile", str(tmp / "workflow/profiles/default")],
@@ -172,9 +174,10 @@ def test_kill_9_of_the_workflow_mid_dag_reruns_only_the_incomplete_jobs(tiny_run
     )
     jobs = planned_jobs(plan)
     flowed = [p.name.split(".")[0] for p in (tmp / "results/flow").glob("*.pt")]
-    assert "world" not in jobs and "extract_frames" not in jobs, jobs
-    annotate = [wc for r, wc in _planned_rule_wildcards(plan) if r == "annotate"]
-    assert not any(f"category={c}" in wc for c in flowed for wc in annotate), (flowed, annotate)  # kept
+    assert not {"world", "extract_frames", "annotate", "mean_occlusion"} & set(jobs), jobs  # finished before
+    knns = [wc for r, wc in _planned_rule_wildcards(plan) if r == "knn"]
+    # a flow had started, so its KNN grouping had finished: kept (the flow itself may be the killed job)
+    assert flowed and not any(f"category={c}" in wc for c in flowed for wc in knns), (flowed, knns)
     assert jobs.get("fit", 0) > 0 and jobs.get("summary") == 1, jobs
     reasons, rule = set(), None
     for ln in plan.stdout.splitlines():
