@@ -12,6 +12,13 @@ import pytest
 import torch
 from filelock import FileLock
 
+# Every Snakemake start imports the installed SLURM executor plugin, which asks `scontrol show config` for the
+# cluster's MinJobAge; where SLURM is installed but no controller runs (this machine between make test-slurm runs)
+# that costs about 9 s of connection retries per start. The local DAG tests are not about SLURM: point scontrol
+# at an empty configuration, which it refuses at once. make test-slurm (HOI_TEST_SLURM=1) keeps the real one.
+if not os.environ.get("HOI_TEST_SLURM"):
+    os.environ.setdefault("SLURM_CONF", os.devnull)
+
 #: one thread per worker when the workers share the cores
 WORKERS = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
 torch.set_num_threads(max(1, min(2, os.cpu_count() or 1) // WORKERS))

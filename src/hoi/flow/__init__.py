@@ -39,17 +39,27 @@ Choices where the paper is silent (or differs from the authors' code):
   When a category's test videos have no kept frame, the flow job validates on a held-out train video instead.
 """
 
-from hoi.flow.crop import AugmentConfig, augment_crops, crops_to_tensor, square_box, square_crop
-from hoi.flow.model import N_BODY_JOINTS, FlowConfig, HOIFlow, flow_metadata, item_dim, load_flow, save_flow
-from hoi.flow.train import (
-    NEIGHBOUR_LAMBDA,
-    FlowData,
-    TrainConfig,
-    TrainResult,
-    neighbour_weight,
-    plot_curve,
-    train_flow,
-)
+import importlib
+
+#: the public names and their modules, imported on first use (PEP 562): the workflow's rule files import
+#: :mod:`hoi.flow.supervision` when they parse, which must not pay for torch
+_EXPORTS = {
+    **dict.fromkeys(("AugmentConfig", "augment_crops", "crops_to_tensor", "square_box", "square_crop"), "crop"),
+    **dict.fromkeys(
+        ("N_BODY_JOINTS", "FlowConfig", "HOIFlow", "flow_metadata", "item_dim", "load_flow", "save_flow"), "model"
+    ),
+    **dict.fromkeys(
+        ("NEIGHBOUR_LAMBDA", "FlowData", "TrainConfig", "TrainResult", "neighbour_weight", "plot_curve", "train_flow"),
+        "train",
+    ),
+}
+
+
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        return getattr(importlib.import_module(f"hoi.flow.{_EXPORTS[name]}"), name)
+    raise AttributeError(f"module 'hoi.flow' has no attribute {name!r}")
+
 
 __all__ = [
     "NEIGHBOUR_LAMBDA",
