@@ -69,7 +69,7 @@ knn:                        # top-k grouping of train frames by ray distance (pa
     mode: paper             # paper (cluster score + viewpoint diversity) | plain | gt (true archetype, synthetic only)
     n_iters: 30
     delta: 0.001            # stop when the update rate falls below this
-    similarity_threshold: 0.3    # s (metres, Frobenius norm of the 2.5D difference): reject near-duplicate views
+    similarity_threshold: 0.2    # reject near-duplicate views: mean |unit points| difference < s (the authors' rule and value, ~29 deg)
     alpha: 0.5              # score = alpha d(p,q) + (1-alpha) mean_i d(q,i), as the authors' code
     max_distance: 0.15      # metres; farther neighbours are dropped
     flip: true              # horizontally flipped copies of every frame
@@ -136,6 +136,7 @@ fit:                        # post-optimisation of the test frames (paper: "Huma
     shape_weight: 0.05
     virtual_cameras: 8      # m
     camera_lr_scale: 0.02   # the virtual cameras' lr relative to lr (the authors: 1e-3 against 0.05)
+    body_global: fixed      # phase 3 keeps the body's global pose at the estimate, as the authors' code (free: optimise it)
     eta: 0.05               # contact threshold on c_i * mean_i (the authors' code)
     max_contact_candidates: 256   # per side and frame, the largest weights (CPU budget; the authors use all)
     max_correspondences: 300   # correspondence pixels used per frame

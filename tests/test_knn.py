@@ -26,6 +26,7 @@ from hoi.knn import (
     paper_offer,
     permute_items,
     synthetic_items,
+    view_differences,
 )
 from hoi.objects import load_template
 
@@ -191,49 +192,95 @@ def _views(layout, cams):
     ).numpy()
 
 
+def _naive_view_difference(a, b):
+    """The authors' ``kps3d_distance`` written out: each point over its own norm, mean |difference| of all coords."""
+    total = 0.0
+    for pa, pb in zip(a, b):
+        na, nb = math.sqrt(sum(v * v for v in pa)), math.sqrt(sum(v * v for v in pb))
+        for va, vb in zip(pa, pb):
+            total += abs((va / na if na > 0 else 0.0) - (vb / nb if nb > 0 else 0.0))
+    return total / (len(a) * 3)
+
+
+def test_view_difference_matches_the_formula():
+    rng = np.random.default_rng(12)
+    for n in (1, 8, 11, 30):  # below, at and above the 8-ray padding
+        X = rng.normal(size=(12, n + 1, 3)) * rng.uniform(0.1, 5.0, size=(12, n + 1, 1))  # non-unit points
+        X[3, 0] = 0.0  # zero points (a zero ray, a camera at the origin) are guarded: they stay zero
+        X[4, -1] = 0.0
+        i = rng.integers(0, 12, 40)
+        j = rng.integers(0, 12, 40)
+        i[:2], j[:2] = [3, 4], [4, 4]
+        want = np.array([_naive_view_difference(X[a].tolist(), X[b].tolist()) for a, b in zip(i, j)])
+        np.testing.assert_allclose(view_differences(X, i, j), want, rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(view_differences(X, i, j, dtype=np.float32), want, rtol=1e-5, atol=1e-6)
+    assert view_differences(X, [5], [5])[0] < 1e-12  # identical views (fma rounding aside)
+
+
+def _turned(deg, dist=3.0, el=10.0):
+    a, e = math.radians(deg), math.radians(el)
+    return [dist * math.cos(e) * math.sin(a), dist * math.sin(e), dist * math.cos(e) * math.cos(a)]
+
+
 def test_diversity_rule_rejects_a_near_duplicate_view():
     rng = np.random.default_rng(6)
     L = rng.uniform(-0.5, 0.5, size=(10, 3))
     other = rng.uniform(-0.5, 0.5, size=(10, 3))
-    cams = [[3, 0.5, 0], [0, 0.2, 3], [-3, 0, 0.5], [0, 1, -3]]
     X = np.concatenate(
         [
-            _views(L, cams),  # 0 p, 1..3 good members
-            _views(other, [[2, 0, 2]]),  # 4 a poor member (other layout)
-            _views(L, [[0.001, 0.2, 3.001]]),  # 5 q: near-duplicate view of member 1 (1.4 mm away)
+            _views(L, [_turned(a) for a in (0, 90, 180, 270)]),  # 0 p, 1..3 good members (90 degrees apart)
+            _views(other, [_turned(225)]),  # 4 a poor member (other layout)
+            _views(L, [_turned(90.5, dist=3.002)]),  # 5 near-duplicate view of member 1
+            _views(L, [_turned(135)]),  # 6 45 degrees around from members 1 and 2
+            _views(L, [_turned(45)]),  # 7 45 degrees around from p and member 1
         ]
     )
     members = [1, 2, 3, 4]
-    assert np.linalg.norm(X[5] - X[1]) < 0.01
-    adm, after, _, _ = paper_offer(X, 0, members, 5, similarity_threshold=0.0)
-    assert adm and sorted(after.tolist()) == [1, 2, 3, 5]  # without the rule q evicts the poor member
-    adm, after, _, _ = paper_offer(X, 0, members, 5, similarity_threshold=0.05)
+    vd = view_differences(X, [5, 6, 6, 7], [1, 1, 2, 0])
+    assert vd[0] < 0.01 and (vd[1:] > 0.25).all()  # the measure: ~0 for the duplicate, ~0.3 at 45 degrees
+    for q in (5, 6, 7):  # without the rule every q evicts the poor member
+        adm, after, _, _ = paper_offer(X, 0, members, q, similarity_threshold=0.0)
+        assert adm and sorted(after.tolist()) == sorted([1, 2, 3, q])
+    adm, after, _, _ = paper_offer(X, 0, members, 5, similarity_threshold=0.2)
     assert not adm and after.tolist() == members
+    adm, after, _, _ = paper_offer(X, 0, members, 6, similarity_threshold=0.2)
+    assert adm and sorted(after.tolist()) == [1, 2, 3, 6]
+    # diversity_self compares with p too: 45 degrees from p passes, a near-duplicate of p does not
+    adm, _, _, _ = paper_offer(X, 0, members, 7, similarity_threshold=0.2, diversity_self=True)
+    assert adm
+    Y = np.concatenate([X, _views(L, [_turned(0.5)])])  # 8 near-duplicate of p
+    assert paper_offer(Y, 0, members, 8, similarity_threshold=0.0)[0]
+    assert paper_offer(Y, 0, members, 8, similarity_threshold=0.2)[0]  # p is not a member
+    assert not paper_offer(Y, 0, members, 8, similarity_threshold=0.2, diversity_self=True)[0]
+    # the rule rejects below the threshold: q at 45 degrees is rejected once s exceeds its difference
+    s = float(min(view_differences(X, [6, 6, 6, 6], members)))
+    assert paper_offer(X, 0, members, 6, similarity_threshold=s * 0.999)[0]
+    assert not paper_offer(X, 0, members, 6, similarity_threshold=s * 1.001)[0]
 
 
 @pytest.mark.slow
 def test_paper_mode_clusters_have_no_near_duplicates():
     S = synthetic_items(600, per_archetype=60, frames_per_video=6, seed=7)
-    # near-duplicates: copies of some items shifted by 1 mm
+    # near-duplicates: copies of some items with the camera moved by 1 mm
     dup = S.items[:100].copy()
     dup[:, -1] += 0.001
     X = np.concatenate([S.items, dup])
-    s = 0.02
+    s = 0.05
     plain = nn_descent(X, 8)
     res = nn_descent(X, 8, mode="paper", similarity_threshold=s)
-    flat = X.reshape(len(X), -1)
 
     def min_gap(nb):
         gaps = []
         for row in nb:
             m = row[row >= 0]
-            d = np.linalg.norm(flat[m][:, None] - flat[m][None], axis=-1)
-            gaps.append(d[np.triu_indices(len(m), 1)].min())
+            a, b = np.triu_indices(len(m), 1)
+            gaps.append(view_differences(X, m[a], m[b]).min())
         return np.array(gaps)
 
     assert min_gap(plain.neighbours).min() < s  # the plain search keeps duplicates together
-    assert min_gap(res.neighbours).min() >= s
+    assert min_gap(res.neighbours).min() >= s * (1 - 1e-6)  # float32 search, float64 check
     assert res.stats["diversity_dropped_at_start"] > 0
+    assert (res.neighbours >= 0).mean() > 0.9  # the clusters are still (nearly) full
 
 
 def test_flip_and_permutations_valid_and_round_trip():
@@ -340,7 +387,7 @@ def test_reproducible_from_seed():
     np.testing.assert_array_equal(a.distances, b.distances)
     assert a.stats["update_rate"] == b.stats["update_rate"]
     assert c.stats["update_rate"] != a.stats["update_rate"]
-    p1 = nn_descent(S.items[:800], 8, mode="paper", similarity_threshold=0.01, seed=3)
-    p2 = nn_descent(S.items[:800], 8, mode="paper", similarity_threshold=0.01, seed=3, n_threads=1)
+    p1 = nn_descent(S.items[:800], 8, mode="paper", similarity_threshold=0.2, seed=3)
+    p2 = nn_descent(S.items[:800], 8, mode="paper", similarity_threshold=0.2, seed=3, n_threads=1)
     np.testing.assert_array_equal(p1.neighbours, p2.neighbours)
     np.testing.assert_array_equal(p1.key, p2.key)

@@ -108,7 +108,9 @@ $defs:
       mode: {enum: [paper, plain, gt], default: paper}
       n_iters: {type: integer, minimum: 1, default: 30}
       delta: {type: number, minimum: 0, default: 0.001}
-      similarity_threshold: {type: number, minimum: 0, default: 0.3}
+      similarity_threshold: {type: number, minimum: 0, default: 0.2, description: "paper mode, the authors' rule:
+          reject a candidate whose viewpoint difference to a member (mean |a/|a| - b/|b||, rays and camera centre
+          each unit-normalised) is below this; 0.2 as the authors (~29 degrees of azimuth); 0 disables"}
       alpha: {type: number, minimum: 0, maximum: 1, default: 0.5}
       max_distance: {type: ["number", "null"], exclusiveMinimum: 0, default: 0.15}
       flip: {type: boolean, default: true}
@@ -172,6 +174,7 @@ $defs:
       virtual_cameras: {type: integer, minimum: 1, default: 8}
       camera_lr_scale: {type: number, exclusiveMinimum: 0, default: 0.02, description: "the virtual cameras' learning rate relative to lr (the authors: 1e-3 against 0.05)"}
       eta: {type: number, minimum: 0, default: 0.05}
+      body_global: {enum: [fixed, free], default: fixed, description: "the body's global pose in phase 3: fixed at the estimate (the authors' code) or free"}
       max_contact_candidates: {type: integer, minimum: 1, default: 256, description: "per side and frame, those of largest weight (a CPU budget)"}
       prior_reduction: {enum: [per_dim, full], default: per_dim, description: "per_dim: -log p / D (the authors' code); full: -log p (the paper's equation)"}
       contact_form: {enum: [paper, normalised], default: paper, description: "paper: min_j a_i b_j d_ij, plain means (paper and authors' code); normalised: weight-normalised chamfer"}

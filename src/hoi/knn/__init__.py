@@ -21,16 +21,26 @@ Modes
        ``alpha d(p, x) + (1 - alpha) (1/k) sum_{i in N_p} d(x, i)`` (``alpha = 0.5``: the authors'
        code; ``alpha = 0``: Algorithm 1 as printed, lines 9-11, where ``d(x, x) = 0`` is part of a
        member's sum). ``q`` replaces the worst-scored member ``i_max`` when its score is smaller.
-    2. *Viewpoint diversity.* Line 12 admits ``q`` only if ``s_max < s`` with ``s_max = max_{i in
-       N_p} ||X_i - X_q||``. Read literally (a maximum of a *distance* below a threshold) this
-       demands that ``q`` be close to every member, which contradicts the text ("compare the
-       similarity ... to ensure the diversity of viewports"). We read ``s_max`` as the largest
-       *similarity* of ``q`` to a member, similarity decreasing with ``||X_i - X_q||``; "most
-       similar member not too similar" is then ``min_{i in N_p} ||X_i - X_q|| >= s``: a
-       near-duplicate view of a member already in the cluster is rejected.
-       ``similarity_threshold`` is that ``s`` on the Frobenius norm of the ``(n + 1, 3)``
-       difference (unit directions and camera centre in metres together); 0 disables the rule.
+    2. *Viewpoint diversity.* The authors' rule (``KNN_grouping.py``, ``kps3d_distance`` and ``step``):
+       every one of the ``n + 1`` points of an item (the ``n`` ray directions and the camera centre)
+       is divided by its own Euclidean norm (a zero point stays zero), and the viewpoint difference
+       of two items is the mean of ``|X^_i - X^_q|`` over all ``(n + 1) * 3`` coordinates
+       (:func:`view_differences`). ``q`` is admitted only if ``min_{i in N_p}`` of that difference is
+       at least ``similarity_threshold`` (the authors admit ``> 0.2``; we reject ``< s``): a
+       near-duplicate view of a member already in the cluster is rejected. 0 disables the rule;
        ``diversity_self=True`` also rejects near-duplicates of ``p`` itself.
+       This departs from our reading of Algorithm 1 line 12 (``s_max < s`` with ``s_max = max_{i in
+       N_p} ||X_i - X_q||``, read as "the most similar member not too similar", i.e. a threshold on
+       the Frobenius norm of the ``(n + 1, 3)`` difference, unit directions and camera centre in
+       metres mixed). Why: the authors' code is what produced the paper's numbers (their main uses
+       0.2); the measure is unit-free (normalised points, so neither the camera distance nor the
+       scene scale sets it: 3 m -> 4 m along one direction gives ~0.017); and it reads as an angle:
+       a camera turned by ``theta`` about the vertical axis through the body gives about ``0.8
+       sin(theta / 2)``, so 0.2 asks for ~29 degrees of azimuth between members (roughly 20-35
+       degrees for typical turns; a roll about the viewing axis counts for much less). The
+       authors' items hold the depth-1 image points in the body frame (``t_cam + d_i / (d_i . z)``)
+       where ours hold unit directions ``d_i``; both rotate with the camera, so the two measures agree
+       for turned views (to ~1e-3 on synthetic layouts) and differ slightly for other camera moves.
 
     Start (``init``). Algorithm 1 starts from random sets. From random sets the cluster term
     locks clusters into mutually close but wrong sets on large data (measured on the benchmark's
@@ -100,6 +110,7 @@ API
     flip_items, permute_items, mirror_permutation, mirror_name,
     item_keypoint_names(category), item_permutations(category)
     pair_distances(items, i (M,), j (M,)) -> (M,); cross_distances(A, B) -> (NA, NB)
+    view_differences(items, i (M,), j (M,)) -> (M,)  (the diversity rule's measure)
     brute_force_knn(items, k, queries=None, groups=None) -> ids (Q, k), dist (Q, k)
     pack(items, dtype) -> Packed; synthetic_items(N, ...) -> SyntheticItems
 """
@@ -124,7 +135,7 @@ from hoi.knn.descent import (
     nn_descent,
     paper_offer,
 )
-from hoi.knn.distance import Packed, brute_force_knn, cross_distances, pack, pair_distances
+from hoi.knn.distance import Packed, brute_force_knn, cross_distances, pack, pair_distances, view_differences
 from hoi.knn.gt import grouping_stats, gt_neighbours, layout_distance
 from hoi.knn.synthetic import SyntheticItems, synthetic_items
 
@@ -155,4 +166,5 @@ __all__ = [
     "pair_distances",
     "permute_items",
     "synthetic_items",
+    "view_differences",
 ]

@@ -143,16 +143,42 @@ def cross_dist(DA, TA, DB, TB, P):
 
 
 @njit(fastmath=_FM, cache=True, error_model="numpy")
-def _sqdiff(D, T, a, b):
-    """``||X_a - X_b||^2`` over all ``(n + 1) * 3`` entries of the 2.5D items."""
+def _view_diff(D, T, a, b, n):
+    """Viewpoint difference of two packed items, the authors' ``kps3d_distance``: each of the ``n + 1``
+    3D points (the ``n`` ray directions and the camera centre) divided by its own Euclidean norm, then the
+    mean of ``|x_a - x_b|`` over all ``(n + 1) * 3`` coordinates. A zero point stays zero (so a padded ray
+    adds 0; the sum runs over all ``npad`` rays for vectorisation and is divided by the real count)."""
+    tiny = 1e-300
     s = 0.0
-    for c in range(3):
-        dt = np.float64(T[a, c]) - np.float64(T[b, c])
-        s += dt * dt
-        for i in range(D.shape[2]):
-            dd = np.float64(D[a, c, i]) - np.float64(D[b, c, i])
-            s += dd * dd
-    return s
+    for i in range(D.shape[2]):
+        ax = np.float64(D[a, 0, i])
+        ay = np.float64(D[a, 1, i])
+        az = np.float64(D[a, 2, i])
+        bx = np.float64(D[b, 0, i])
+        by = np.float64(D[b, 1, i])
+        bz = np.float64(D[b, 2, i])
+        ia = 1.0 / np.sqrt(max(ax * ax + ay * ay + az * az, tiny))
+        ib = 1.0 / np.sqrt(max(bx * bx + by * by + bz * bz, tiny))
+        s += abs(ax * ia - bx * ib) + abs(ay * ia - by * ib) + abs(az * ia - bz * ib)
+    ax = np.float64(T[a, 0])
+    ay = np.float64(T[a, 1])
+    az = np.float64(T[a, 2])
+    bx = np.float64(T[b, 0])
+    by = np.float64(T[b, 1])
+    bz = np.float64(T[b, 2])
+    ia = 1.0 / np.sqrt(max(ax * ax + ay * ay + az * az, tiny))
+    ib = 1.0 / np.sqrt(max(bx * bx + by * by + bz * bz, tiny))
+    s += abs(ax * ia - bx * ib) + abs(ay * ia - by * ib) + abs(az * ia - bz * ib)
+    return s / (3.0 * (n + 1))
+
+
+@njit(parallel=True, cache=True, error_model="numpy")
+def pair_view_diff(D, T, ia, ib, n):
+    """``(M,)`` float64 viewpoint differences (:func:`_view_diff`) of the pairs ``(ia[m], ib[m])``."""
+    out = np.empty(ia.shape[0], dtype=np.float64)
+    for m in prange(ia.shape[0]):
+        out[m] = _view_diff(D, T, ia[m], ib[m], n)
+    return out
 
 
 # --------------------------------------------------------------------------- heaps
@@ -563,10 +589,10 @@ def _paper_refresh(p, dist, csum, ids, smax, imax, thr, alpha, k):
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
-def paper_dedup(D, T, ids, dist, s2, div_self):
+def paper_dedup(D, T, ids, dist, sthr, div_self, n):
     """Enforce the diversity rule on starting clusters: scanning members by increasing distance, drop
-    (id -1, dist inf) every member with ``||X_i - X_j||^2 < s2`` to a kept one (or to ``p`` when
-    ``div_self``). Returns the number dropped."""
+    (id -1, dist inf) every member with viewpoint difference (:func:`_view_diff`) ``< sthr`` to a kept one
+    (or to ``p`` when ``div_self``). Returns the number dropped."""
     N, k = ids.shape
     dropped = np.zeros(N, dtype=np.int64)
     for p in prange(N):
@@ -578,11 +604,11 @@ def paper_dedup(D, T, ids, dist, s2, div_self):
             x = ids[p, j]
             if x < 0:
                 continue
-            ok = not (div_self and _sqdiff(D, T, p, x) < s2)
+            ok = not (div_self and _view_diff(D, T, p, x, n) < sthr)
             for t in range(nk):
                 if not ok:
                     break
-                if _sqdiff(D, T, kept[t], x) < s2:
+                if _view_diff(D, T, kept[t], x, n) < sthr:
                     ok = False
             if ok:
                 kept[nk] = x
@@ -621,7 +647,7 @@ def paper_init(D, T, ids, dist, P, alpha):
 
 
 @njit(cache=True, error_model="numpy")
-def _paper_try(p, q, dpq, D, T, ids, dist, flags, csum, smax, imax, thr, alpha, s2, div_self, pad, n, eps2, eps, dq):
+def _paper_try(p, q, dpq, D, T, ids, dist, flags, csum, smax, imax, thr, alpha, sthr, div_self, pad, n, eps2, eps, dq):
     """Offer candidate ``q`` (direct distance ``dpq``) to the cluster of ``p`` (paper rules).
 
     Returns ``(admitted 0/1, number of distances computed)``.
@@ -629,19 +655,20 @@ def _paper_try(p, q, dpq, D, T, ids, dist, flags, csum, smax, imax, thr, alpha, 
     Called after the cheap checks (``q != p``, other group, ``alpha dpq < smax[p]``). Score of a
     member or candidate ``x``: ``alpha d(p, x) + (1 - alpha) (1/k) sum_{i in N_p} d(x, i)``. ``q``
     replaces the worst member when its score is smaller, it is not a member, and no member ``i``
-    (nor ``p`` when ``div_self``) has ``||X_i - X_q||^2 < s2``. The cluster term is accumulated with
-    an early exit (distances are >= 0, so a partial sum already over the bound rejects ``q`` exactly).
+    (nor ``p`` when ``div_self``) has a viewpoint difference (:func:`_view_diff`) ``< sthr`` to ``q``.
+    The cluster term is accumulated with an early exit (distances are >= 0, so a partial sum already
+    over the bound rejects ``q`` exactly).
     """
     k = ids.shape[1]
     for j in range(k):
         if ids[p, j] == q:
             return 0, 0
-    if s2 > 0:
-        if div_self and _sqdiff(D, T, p, q) < s2:
+    if sthr > 0:
+        if div_self and _view_diff(D, T, p, q, n) < sthr:
             return 0, 0
         for j in range(k):
             i = ids[p, j]
-            if i >= 0 and _sqdiff(D, T, i, q) < s2:
+            if i >= 0 and _view_diff(D, T, i, q, n) < sthr:
                 return 0, 0
     bound = smax[p]
     base = alpha * dpq
@@ -698,7 +725,7 @@ def apply_paper(
     imax,
     thr,
     alpha,
-    s2,
+    sthr,
     div_self,
     P,
     nthreads,
@@ -757,7 +784,7 @@ def apply_paper(
                         imax,
                         thr,
                         alpha,
-                        s2,
+                        sthr,
                         div_self,
                         pad,
                         n,

@@ -155,10 +155,13 @@ def nn_descent(
             textbook NN-descent). Needed when the data are many small tight clusters that the
             neighbour-of-neighbour joins alone do not connect (see :mod:`hoi.knn`).
         similarity_threshold: paper mode: ``s``; a candidate ``q`` is rejected if some member ``i``
-            has ``||X_i - X_q|| < s`` (Frobenius norm of the ``(n + 1, 3)`` difference). 0 = off.
+            has viewpoint difference ``mean |X^_i - X^_q| < s`` (the authors' rule: every point of the
+            item, ray directions and camera centre, divided by its own norm; mean over the ``(n + 1) * 3``
+            coordinates; see :mod:`hoi.knn` and :func:`hoi.knn.view_differences`). The authors use 0.2.
+            0 = off.
         alpha: paper mode: weight of the direct distance in the score (0.5 = the authors' code,
             0 = Algorithm 1 as printed, 1 = plain distance with the diversity rule).
-        diversity_self: paper mode: also reject candidates with ``||X_p - X_q|| < s``.
+        diversity_self: paper mode: also reject candidates whose viewpoint difference to ``p`` is ``< s``.
         max_distance: drop neighbours with ray distance above this at the end (-1 / inf).
         groups: ``(N,)`` optional labels; items with equal labels are never neighbours (e.g. the
             ``source_index`` of :func:`hoi.knn.augment`, or video ids).
@@ -199,7 +202,7 @@ def nn_descent(
     try:
         nthreads = K.nb.get_num_threads()
         seed_u = int(seed) & 0xFFFFFFFFFFFFFFFF
-        s2 = float(similarity_threshold) ** 2
+        sthr = float(similarity_threshold)
         maxp = m * (m - 1) // 2 + m * m
         B = int(max(1, min(block_size, N, _MAX_BUFFER // maxp)))
         buf_a = np.empty(B * maxp, dtype=np.int32)
@@ -250,7 +253,7 @@ def nn_descent(
                     imax,
                     thr,
                     a_eff,
-                    s2,
+                    sthr,
                     bool(diversity_self),
                     P.params,
                     nthreads,
@@ -315,8 +318,8 @@ def nn_descent(
         n_dedup = 0
         if mode == "paper":
             flags[:] = 1  # every member is new to the paper phase
-            if s2 > 0:  # the diversity rule holds for the starting clusters too
-                n_dedup = int(K.paper_dedup(P.D, P.T, ids, dist, s2, bool(diversity_self)))
+            if sthr > 0:  # the diversity rule holds for the starting clusters too
+                n_dedup = int(K.paper_dedup(P.D, P.T, ids, dist, sthr, bool(diversity_self), P.params[1]))
             rates = iterate("paper", ids, dist, flags, n_iters, len(rates_plain))
         it = len(rates_plain) + (len(rates) if mode == "paper" else 0)
         evals, explored = counters["evals"], counters["explored"]
@@ -414,7 +417,7 @@ def paper_offer(
                 imax,
                 thr,
                 float(alpha),
-                float(similarity_threshold) ** 2,
+                float(similarity_threshold),
                 bool(diversity_self),
                 pad,
                 n,

@@ -21,7 +21,7 @@ import numpy as np
 from hoi.geometry.rays import PARALLEL_EPS
 from hoi.knn import _kernels as K
 
-__all__ = ["Packed", "pack", "pair_distances", "cross_distances", "brute_force_knn"]
+__all__ = ["Packed", "pack", "pair_distances", "cross_distances", "brute_force_knn", "view_differences"]
 
 #: The parallel switch is checked exactly for ray pairs with ``|d x d'|^2`` below this factor times eps^2.
 _EPS_WIDEN = 1.01
@@ -109,6 +109,29 @@ def pair_distances(items, i, j, dtype=np.float64) -> np.ndarray:
         if a.size and (a.min() < 0 or a.max() >= len(P)):
             raise IndexError(f"{name} out of range for {len(P)} items")
     return K.pair_dist(P.D, P.T, i, j, P.params)
+
+
+def view_differences(items, i, j, dtype=np.float64) -> np.ndarray:
+    """Viewpoint differences of item pairs, the measure of the paper mode's diversity rule (the authors'
+    ``kps3d_distance``): every one of the ``n + 1`` points of an item (ray directions and camera centre) divided
+    by its own Euclidean norm (a zero point stays zero), then the mean of ``|X^_i - X^_j|`` over all
+    ``(n + 1) * 3`` coordinates. Unit-free; 0 for identical views, about 0.2 for views ~20-35 degrees apart.
+
+    Args:
+        items: ``(N, n + 1, 3)`` 2.5D items, or a :class:`Packed`.
+        i, j: ``(M,)`` integer indices.
+    Returns:
+        ``(M,)`` float64.
+    """
+    P = _packed(items, dtype)
+    i = np.ascontiguousarray(i, dtype=np.int64).ravel()
+    j = np.ascontiguousarray(j, dtype=np.int64).ravel()
+    if i.shape != j.shape:
+        raise ValueError(f"i and j must have the same length, got {i.shape} and {j.shape}")
+    for name, a in (("i", i), ("j", j)):
+        if a.size and (a.min() < 0 or a.max() >= len(P)):
+            raise IndexError(f"{name} out of range for {len(P)} items")
+    return K.pair_view_diff(P.D, P.T, i, j, np.int64(P.n))
 
 
 def cross_distances(A, B, dtype=np.float64) -> np.ndarray:
