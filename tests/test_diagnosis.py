@@ -63,3 +63,58 @@ def test_true_item_nll_and_landscape_against_direct_evaluation(tmp_path):
     assert (tmp_path / "l.png").stat().st_size > 0
     with pytest.raises(ValueError, match="reduction"):
         prior_landscape(flow, None, X, nb, C, off, reduction="mean")
+
+
+# ------------------------------------------------------------------------------------------------ reference rungs
+def test_landscape_share_counts_minima_within_ten_centimetres():
+    from hoi.fit.references import landscape_share
+
+    off = np.array([-0.3, -0.2, -0.1, 0.0, 0.1, 0.2])
+    curves = np.array([[5, 4, 3, 2, 3, 4], [5, 4, 3, 2, 1.5, 4], [0, 1, 2, 3, 4, 5], [9, 9, 1, 9, 9, 9.0]])
+    got = landscape_share(curves, off)
+    # minima at 0, +10, -30, -10 cm: three of four within 10 cm (inclusive), median |argmin| 10 cm
+    assert got == {"share_min_within_10cm": 0.75, "median_abs_min_offset_cm": 10.0, "frames": 4}
+
+
+def test_the_in_sample_flow_prefers_each_frames_own_layout():
+    """Trained on two frames' true layouts (no condition), the in-sample flow gives each frame's own views a
+    higher density than the same views with the object moved 30 cm along the camera ray."""
+    from hoi.fit.references import insample_flow
+
+    X, C, nb = _scene(B=2, n_body=22, n_obj=2, seed=3)
+    X, C = X.numpy(), C.numpy()
+    items = points_to_25d(torch.as_tensor(X), torch.as_tensor(C)).numpy()
+    rng = np.random.default_rng(0)
+    cams = rng.normal(size=(64, 3))
+    cams = 3 * cams / np.linalg.norm(cams, axis=-1, keepdims=True)
+    settings = dict(condition="none", depth=2, width=64, batch_size=2, epochs=1000, max_steps=400, lr=1e-3, noise=0.04)
+    flow, summary = insample_flow(settings, items, X, None, cams, seed=0)
+    assert summary["steps"] == 400 and np.isfinite(summary["train_nll_last"])
+    moved = along_ray(torch.as_tensor(X), 22, torch.as_tensor(C), torch.tensor([0.0, 0.3], dtype=DT))
+    with torch.no_grad():
+        flow = flow.double()
+        for b in range(2):
+            v = torch.as_tensor(cams[:16], dtype=DT)
+            lp = [flow.log_prob(points_to_25d(moved[b, o][None].expand(16, -1, -1), v).reshape(16, -1)) for o in (0, 1)]
+            assert float(lp[0].mean()) > float(lp[1].mean()) + 1.0
+    with pytest.raises(ValueError, match="in-sample flow"):
+        insample_flow({**settings, "condition": "keypoints"}, items, X, None, cams)
+
+
+def test_references_markdown_lists_every_rung_and_the_mean():
+    from hoi.metrics.summary import references_markdown
+
+    def rec(cat, k):
+        land = {s: {t: {"share_min_within_10cm": k / 10} for t in ("fixed", "optimised")} for s in ("train", "test")}
+        return {
+            "category": cat,
+            "perfect_density": {"sigma": 0.04, "prior": k, "ours": k + 1},
+            "insample_flow": {"prior": 2 * k, "ours": 2 * k + 1},
+            "landscape": land,
+        }
+
+    text = "\n".join(references_markdown([rec("violin", 3.0), rec("cello", 1.0)]))
+    assert "| rung | cello | violin | mean |" in text
+    assert "| perfect density, prior | 1.00 | 3.00 | 2.00 |" in text
+    assert "| in-sample flow, ours | 3.00 | 7.00 | 5.00 |" in text
+    assert "| train, cameras optimised | 0.10 | 0.30 | 0.20 |" in text and "sigma 0.04" in text

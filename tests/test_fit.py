@@ -415,3 +415,88 @@ def test_fit_settings_defaults_agree_with_the_config_schema():
         if f.name in config:
             assert config[f.name] == f.default, f"config/config.yaml fit.defaults.{f.name}"
     assert checked >= 20
+
+
+# ------------------------------------------------------------------------------------------------ references
+def test_true_layout_density_matches_the_formula_written_out():
+    """log p(x | b) = sum_k log N(d_k; normalize(X_bk - t_cam), sigma^2 I), flat in t_cam, as a naive loop."""
+    from hoi.fit.reference_density import TrueLayoutDensity
+
+    rng = np.random.default_rng(0)
+    B, n, m, sigma = 3, 5, 4, 0.05
+    layouts = rng.normal(size=(B, n, 3))
+    cams = rng.normal(size=(B, m, 3)) * 3
+    rays = rng.normal(size=(B, m, n, 3))
+    rays /= np.linalg.norm(rays, axis=-1, keepdims=True)
+    x = np.concatenate([rays, cams[:, :, None]], 2).reshape(B * m, -1)
+    dens = TrueLayoutDensity(layouts, sigma, camera_distance=3.0)
+    got = dens.log_prob(torch.as_tensor(x)).numpy()
+    want = np.zeros(B * m)
+    for b in range(B):
+        for v in range(m):
+            for k in range(n):
+                mu = layouts[b, k] - cams[b, v]
+                mu = mu / math.sqrt(sum(c * c for c in mu))
+                for j in range(3):
+                    r = rays[b, v, k, j] - mu[j]
+                    want[b * m + v] += -0.5 * r * r / sigma**2 - math.log(sigma) - 0.5 * math.log(2 * math.pi)
+    np.testing.assert_allclose(got, want, rtol=1e-10)
+    np.testing.assert_allclose(dens.log_prob(torch.as_tensor(x).reshape(B, m, -1)).numpy(), want.reshape(B, m))
+    # the maximum is at the true rays, whatever the camera
+    true = np.concatenate([(layouts[:, None] - cams[:, :, None]), cams[:, :, None]], 2)
+    true[:, :, :n] /= np.linalg.norm(true[:, :, :n], axis=-1, keepdims=True)
+    top = dens.log_prob(torch.as_tensor(true.reshape(B * m, -1))).numpy()
+    assert (top > got).all() and np.allclose(top, top[0])
+    s = dens.sample(6)
+    assert s.shape == (1, 6, 3 * (n + 1)) and np.allclose(s[0, :, -3:].norm(dim=-1).numpy(), 3.0)
+    with pytest.raises(ValueError, match="layouts must be"):
+        TrueLayoutDensity(layouts[0], sigma, 3.0)
+    with pytest.raises(ValueError, match="sigma"):
+        TrueLayoutDensity(layouts, 0.0, 3.0)
+    with pytest.raises(ValueError, match="x must be"):
+        dens.log_prob(torch.zeros(B * m, 7))
+
+
+def test_the_perfect_density_through_the_prior_path_pulls_a_wrong_depth_to_the_truth(anny_body):
+    """The perfect density (a Gaussian at the true layout) through the fit's own L_prior path, cameras drawn from it
+    and optimised: an object started 30% too far along its viewing ray ends near the true relative pose."""
+    from hoi.fit.reference_density import TrueLayoutDensity
+    from hoi.objects import load_template
+
+    template = load_template("barbell")
+    inp, truth = truth_scene(anny_body, template)
+    with torch.no_grad():
+        joints = anny_body(
+            torch.as_tensor(truth["betas"], dtype=anny_body.dtype),
+            torch.as_tensor(truth["body_pose"], dtype=anny_body.dtype),
+        ).joints.double()
+    kp = np.asarray(template.keypoints) @ np.swapaxes(truth["obj_R"], 1, 2) + truth["obj_t"][:, None]
+    dens = TrueLayoutDensity(np.concatenate([joints.numpy(), kp], 1), 0.04, camera_distance=4.0)
+    inp.init_obj_t = inp.init_obj_t * 1.3
+    base = dict(steps_object=60, steps_relative=120, steps_all=0, lambda_contact=0.0, lambda_scale=0.0)
+    fit = fit_frames(inp, anny_body, template, FitSettings(**base, lambda_prior=0.1), flow=dens)
+    alone = fit_frames(inp, anny_body, template, FitSettings(**base, lambda_prior=0.0))
+    err = lambda r: np.linalg.norm(r.obj_t - truth["obj_t"], axis=-1)  # noqa: E731
+    assert (err(fit) < 0.05).all(), err(fit)
+    assert (err(fit) < 0.25 * err(alone)).all(), (err(fit), err(alone))
+
+
+def test_phase_three_keeps_the_body_global_pose_unless_freed(anny_body):
+    """body_global fixed (the authors' code): phase 3 moves the body's pose, never its camera rotation and
+    translation; free: a body started too far moves."""
+    from hoi.objects import load_template
+
+    template = load_template("barbell")
+    inp, truth = truth_scene(anny_body, template)
+    inp.init_cam_T = inp.init_cam_T * 1.1
+    inp.init_body_pose = inp.init_body_pose + 0.05
+    base = dict(steps_object=0, steps_relative=0, steps_all=15, lr=0.01, lambda_prior=0.0, lambda_contact=0.0)
+    fixed = fit_frames(inp, anny_body, template, FitSettings(**base))
+    as_run = lambda a: np.asarray(a, np.float32).astype(np.float64)  # noqa: E731 - the body model's float32
+    for name in ("cam_R", "cam_T"):
+        np.testing.assert_array_equal(fixed.__dict__[name], as_run(fixed.init[name]), err_msg=name)
+    assert np.abs(fixed.body_pose - fixed.init["body_pose"]).max() > 1e-4
+    free = fit_frames(inp, anny_body, template, FitSettings(**base, body_global="free"))
+    assert np.abs(free.cam_T - free.init["cam_T"]).max() > 1e-3
+    with pytest.raises(ValueError, match="body_global"):
+        FitSettings(body_global="loose")

@@ -444,6 +444,37 @@ def test_annotation_passes_every_configured_setting_to_the_solvers(tiny_run, ann
     assert {k: seen["object"][k] for k in settings["object"]} == settings["object"]
 
 
+def test_test_frames_the_interaction_filter_rejects_are_counted_apart(tiny_run, tmp_path):
+    """The paper fits and scores interaction images: a test frame the annotation's interaction filter rejected is
+    left out of the fit's inputs and listed as skipped with the filter's reason and the file; with
+    ``interaction_only=False`` it is fitted."""
+    from hoi.fit.stage import load_fit_inputs, skipped_counts
+    from hoi.io import read_table, write_table
+
+    res = tiny_run[0] / "results"
+    world = res / "world/skateboard"
+    split = read_manifest(world / "manifest.csv", ["skateboard"])["skateboard"]
+    video = next(v for v, sp in sorted(split.items()) if sp == "test")
+    ann, meta = read_table(res / f"annotations/skateboard/test/{video}.parquet", "annotations")
+    ann["kept"] = np.asarray(ann["kept"], bool).copy()
+    first = int(np.flatnonzero(ann["kept"])[0])
+    ann["kept"][first] = False
+    ann["drop_reason"] = list(ann["drop_reason"])
+    ann["drop_reason"][first] = "box IoU 0.00 <= 0.0"
+    path = tmp_path / f"{video}.parquet"
+    write_table(path, ann, "annotations", 1, meta)
+    det = {video: world / "test.detections.parquet"}
+    inp = load_fit_inputs("skateboard", [path], det, max_correspondences=4)
+    everything = load_fit_inputs("skateboard", [path], det, max_correspondences=4, interaction_only=False)
+    fid = int(ann["frame_id"][first])
+    assert fid not in inp.frame_id.tolist() and fid in everything.frame_id.tolist()
+    assert len(everything) == len(inp) + skipped_counts(inp.skipped)["not an interaction frame"]
+    rejected = [s for s in inp.skipped if s["reason"] == "not an interaction frame"]
+    assert (video, fid) in {(s["video"], s["frame_id"]) for s in rejected}
+    detail = next(s["detail"] for s in rejected if s["frame_id"] == fid)
+    assert str(path) in detail and "box IoU 0.00" in detail
+
+
 def test_a_frame_that_cannot_be_fitted_is_skipped_with_its_reason(tiny_run, tmp_path, anny_body):
     """One test frame whose object correspondence map covers a single pixel: the category's other frames are
     fitted and scored, the frame is counted as skipped with its reason in the fit table and the metrics records;

@@ -479,6 +479,23 @@ def prior_diagnosis_inputs(wc):
     }
 
 
+def prior_references_inputs(wc):
+    c = wc.category
+    test, train = videos(c, "test"), train_videos(c)
+    return {
+        **body_inputs(),
+        "flow": R(f"flow/{c}.pt"),
+        "mean": R(f"occlusion/{c}.mean.npz"),
+        "test_annotations": annotations_dir(c, "test"),
+        "test_frames": frames_files(c, test),
+        "test_detections": detections_files(c, test),
+        "test_truth": truth_files(c, test, "the prior diagnosis's reference rungs"),
+        "train_annotations": annotations_dir(c, "train"),
+        "train_frames": frames_files(c, train),
+        "train_detections": detections_files(c, train),
+    }
+
+
 def prior_diagnosis_settings(category):
     """The landscape's settings: the metrics.prior_diagnosis section, with the fit's m and prior reduction."""
     s = stage_settings("fit", category)

@@ -158,10 +158,39 @@ rule prior_diagnosis:
         "../scripts/prior_diagnosis.py"
 
 
+# The ladder's reference rungs, diagnostics that read the test frames' truth (hoi.fit.references): the perfect
+# density (a Gaussian at the true layout, through the fit's L_prior path), the in-sample flow (the default flow's
+# settings, trained on the test frames), and the default flow's landscape on its train frames and the test frames.
+rule prior_references:
+    input:
+        unpack(prior_references_inputs),
+    output:
+        json=R("metrics/prior_diagnosis/{category}.references.json"),
+    log:
+        R("logs/metrics/prior_diagnosis/{category}.references.log"),
+    conda:
+        "../envs/hoi.yaml"
+    threads: 1
+    resources:
+        mem_mb=3000,
+        runtime=60,
+    params:
+        flow_settings=lambda wc: variant_settings(config, wc.category),
+        fit_settings=lambda wc: fit_settings("ours", wc.category),
+        landscape=config["metrics"]["prior_diagnosis"],
+        test_videos=lambda wc: videos(wc.category, "test"),
+        train_videos=lambda wc: train_videos(wc.category),
+        body=BODY,
+        seed=config["seed"],
+    script:
+        "../scripts/prior_references.py"
+
+
 rule prior_diagnosis_summary:
     input:
         records=metric_records(FIT["ablations"].get("prior_diagnosis", [])),
         diagnoses=[R(f"metrics/prior_diagnosis/{c}.json") for c in CATEGORIES],
+        references=[R(f"metrics/prior_diagnosis/{c}.references.json") for c in CATEGORIES],
     output:
         md=R("metrics/ablation_prior_diagnosis.md"),
     log:

@@ -11,6 +11,9 @@ snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
 with job_logging(snakemake.log[0]) as log:
     records = read_metric_records(list(snakemake.input.records))
     diagnoses = [json.load(open(p)) for p in snakemake.input.diagnoses]
-    text = prior_diagnosis_markdown(records, snakemake.params.ladder, diagnoses, dict(snakemake.params.labels))
+    references = [json.load(open(p)) for p in snakemake.input.references]
+    text = prior_diagnosis_markdown(
+        records, snakemake.params.ladder, diagnoses, dict(snakemake.params.labels), references
+    )
     write_bytes(snakemake.output.md, text.encode("utf-8"))
     log.info("prior diagnosis of %d records written to %s", len(records), snakemake.output.md)

@@ -21,7 +21,9 @@ Phases (the authors' schedule, ``optimize_with_kps_flow_contact_imagewise.py``, 
    they need no such step.)
 2. ``steps_relative``: the object's pose and scale and the virtual cameras with every object term (L_coor, scale,
    L_prior, L_contact or PHOSA's), the body fixed: the authors' first phase, which tunes the relative pose.
-3. ``steps_all``: everything, body included: the authors' second phase.
+3. ``steps_all``: everything, the body's shape and pose included: the authors' second phase. The body's global
+   pose (its camera rotation and translation) stays at the estimate (``body_global: fixed``), as in the authors'
+   code; ``free`` optimises it too.
 
 The authors run 4000 + 1000 steps at lr 0.05 on a GPU; the defaults here are far fewer (a CPU budget). Their weights
 are divided by 11 in the second phase, a uniform scale that Adam's steps are blind to, so it is not copied.
@@ -48,6 +50,9 @@ log = logging.getLogger(__name__)
 #: the interaction terms: the paper's prior and contact, PHOSA's, or (a diagnosis on synthetic data only) the true
 #: 3D keypoint layout as a fixed target, the upper bound of any layout prior.
 INTERACTIONS = ("wildhoi", "phosa", "oracle")
+#: the body's global pose (camera rotation and translation) in phase 3: ``fixed`` at the estimate, as the authors'
+#: code keeps it (``hoi_rot6d`` / ``hoi_trans`` never enter their optimiser), or ``free`` with everything else.
+BODY_GLOBALS = ("fixed", "free")
 
 
 @dataclass(frozen=True)
@@ -74,6 +79,7 @@ class FitSettings:
     prior_reduction: str = "per_dim"
     contact_form: str = "paper"
     interaction: str = "wildhoi"
+    body_global: str = "fixed"
     lambda_coarse: float = 0.0
     lambda_fine: float = 0.0
     lambda_depth: float = 0.0
@@ -87,6 +93,8 @@ class FitSettings:
             raise ValueError(f"fit: interaction must be one of {INTERACTIONS}, got {self.interaction!r}")
         if self.prior_reduction not in L.PRIOR_REDUCTIONS:
             raise ValueError(f"fit: prior_reduction must be one of {L.PRIOR_REDUCTIONS}, got {self.prior_reduction!r}")
+        if self.body_global not in BODY_GLOBALS:
+            raise ValueError(f"fit: body_global must be one of {BODY_GLOBALS}, got {self.body_global!r}")
         if self.contact_form not in L.CONTACT_FORMS:
             raise ValueError(f"fit: contact_form must be one of {L.CONTACT_FORMS}, got {self.contact_form!r}")
         for f in fields(self):
@@ -391,6 +399,9 @@ def _run(
         group = params.object_parameters()
     elif phase == 2:
         group = params.object_parameters() + [params.cameras]
+    elif objective.cfg.body_global == "fixed":
+        glob = {id(params.cam6d), id(params.body_xy), id(params.log_zb)}
+        group = [p for p in params.parameters() if id(p) not in glob]
     else:
         group = list(params.parameters())
     # the virtual cameras move slower than the rest (the authors: lr 1e-3 against 0.05)

@@ -150,11 +150,14 @@ def load_fit_inputs(
     crop_size: int | None = None,
     max_correspondences: int = 300,
     seed: int = 0,
+    interaction_only: bool = True,
 ) -> FitInputs:
-    """Collect the kept test frames of a category into :class:`FitInputs`.
+    """Collect the test frames of a category into :class:`FitInputs`.
 
     A frame that cannot be fitted (no or a too small object correspondence map, no image for the crop) is left out
-    and listed in ``FitInputs.skipped`` with its reason; ValueError only when no frame is left.
+    and listed in ``FitInputs.skipped`` with its reason; so is, with ``interaction_only`` (the paper's test images
+    are interaction images), a frame that the annotation's interaction filter rejected (reason ``not an
+    interaction frame``). ValueError only when no frame is left.
 
     Args:
         annotation_paths: the test videos' annotation tables (detected boxes and the fitting camera ``K``).
@@ -199,22 +202,36 @@ def load_fit_inputs(
             path,
             ANNOTATION_SCHEMA,
             columns=[
-                *("video", "frame_id", "K", "width", "height", "person_box", "object_box"),
+                *("video", "frame_id", "kept", "drop_reason", "K", "width", "height", "person_box", "object_box"),
                 *("betas", "cam_R", "cam_T", "obj_R", "obj_t", "obj_scale"),
             ],
         )
-        # Every test frame with a detected person and object: the interaction filter (box overlap) selects
-        # training data; test frames include non-contact interactions (a ball in the air), as WildHOI-test does.
-        # The test frames are the frames of the video's detections table (a release's benchmark frames).
+        # The test frames are the frames of the video's detections table (a release's benchmark frames) with a
+        # detected person and object. The paper fits and scores interaction images: with ``interaction_only`` a
+        # frame that the annotation's interaction filter rejected is left out, and listed as skipped with the
+        # filter's reason (counted apart in the metrics).
         video = ann["video"][0] if len(ann["video"]) else None
         if video is not None and video not in det_by_video:
             raise ValueError(f"{path}: no detections table for its video {video!r}")
         detected = set() if video is None else set(np.asarray(det_by_video[video]["frame_id"]).tolist())
-        kept = np.flatnonzero(
+        candidate = (
             np.isfinite(ann["person_box"]).all(1)
             & np.isfinite(ann["object_box"]).all(1)
             & np.isin(ann["frame_id"], list(detected))
         )
+        if interaction_only:
+            rejected = candidate & ~np.asarray(ann["kept"], bool)
+            for i in np.flatnonzero(rejected):
+                skipped.append(
+                    {
+                        "video": str(video),
+                        "frame_id": int(ann["frame_id"][i]),
+                        "reason": "not an interaction frame",
+                        "detail": f"{path}: frame {int(ann['frame_id'][i])}: {ann['drop_reason'][i]}",
+                    }
+                )
+            candidate &= ~rejected
+        kept = np.flatnonzero(candidate)
         if not len(kept):
             continue
         if size is None:

@@ -533,7 +533,11 @@ def write_summary(
 
 
 def prior_diagnosis_markdown(
-    records: Sequence[dict], ladder: Sequence[str], diagnoses: Sequence[dict], labels: dict | None = None
+    records: Sequence[dict],
+    ladder: Sequence[str],
+    diagnoses: Sequence[dict],
+    labels: dict | None = None,
+    references: Sequence[dict] | None = None,
 ) -> str:
     """The prior diagnosis (``metrics/ablation_prior_diagnosis.md``): the oracle ladder and the direct measures.
 
@@ -542,6 +546,7 @@ def prior_diagnosis_markdown(
         ladder: the methods in ladder order (``fit.ablations.prior_diagnosis``); rows missing a record are noted.
         diagnoses: per-category records of :func:`hoi.fit.diagnosis.category_prior_diagnosis`.
         labels: optional ``{method: what the rung is}``.
+        references: per-category records of the reference rungs (:func:`references_markdown`), or None.
     """
     records = _checked(records)
     db = _Methods(records, PAPER_REFERENCE) if records else None
@@ -643,7 +648,50 @@ def prior_diagnosis_markdown(
                 ]
             )
         out += ["", *_md_table(header, rows), "", "Landscapes: `metrics/prior_diagnosis/<category>.png`."]
+    if references:
+        out += ["", *references_markdown(references)]
     return "\n".join(out) + "\n"
+
+
+def references_markdown(references: Sequence[dict]) -> list[str]:
+    """The reference rungs' section of the prior diagnosis (records of
+    :func:`hoi.fit.references.category_reference_rungs`): object translation (cm) of the fits with the perfect
+    density and with the in-sample flow, and the default flow's landscape on its train and the test frames."""
+    refs = sorted(references, key=lambda r: r["category"])
+    cats = [r["category"] for r in refs]
+    mean = lambda g: sum(g(r) for r in refs) / len(refs)  # noqa: E731
+    rungs = [
+        ("perfect density, prior", lambda r: r["perfect_density"]["prior"]),
+        ("perfect density, ours", lambda r: r["perfect_density"]["ours"]),
+        ("in-sample flow, prior", lambda r: r["insample_flow"]["prior"]),
+        ("in-sample flow, ours", lambda r: r["insample_flow"]["ours"]),
+    ]
+    rows = [[name, *(_fmt(g(r)) for r in refs), _fmt(mean(g))] for name, g in rungs]
+    sigmas = sorted({r["perfect_density"]["sigma"] for r in refs})
+    shares = [
+        (f"{split}, cameras {tag}", lambda r, s=split, t=tag: r["landscape"][s][t]["share_min_within_10cm"])
+        for split in ("train", "test")
+        for tag in ("fixed", "optimised")
+    ]
+    srows = [[name, *(_fmt(g(r)) for r in refs), _fmt(mean(g))] for name, g in shares]
+    return [
+        "## Reference rungs (diagnostics that read the test frames' truth)",
+        "",
+        "Object translation (cm), mean over the fitted test frames. *Perfect density*: the fit's own L_prior path "
+        "with a Gaussian at each test frame's true layout at the default flow's training noise (sigma "
+        + ", ".join(f"{x:g}" for x in sigmas)
+        + "), the best any density at that noise could do. *In-sample flow*: the default flow's architecture and "
+        "training settings, trained on the test frames' own true layouts (no generalisation gap). Prior: no "
+        "contact term; ours: prior and contact.",
+        "",
+        *_md_table(["rung", *cats, "mean"], rows),
+        "",
+        "The default flow's landscape in its own convention (the annotated layout, the object slid along the "
+        "annotated camera's ray): share of frames whose minimum lies within 10 cm, on the flow's own train frames "
+        "(its validation videos left out) and on the test frames.",
+        "",
+        *_md_table(["frames", *cats, "mean"], srows),
+    ]
 
 
 def data_scale_markdown(records: Sequence[dict]) -> str:

@@ -1,0 +1,263 @@
+"""The prior diagnosis's reference rungs: diagnostics that read the test frames' truth, never methods.
+
+Three measures per category (rule ``prior_references``, ``metrics/prior_diagnosis/{category}.references.json``):
+
+- **the perfect density**: a fit whose ``L_prior`` is :class:`hoi.fit.reference_density.TrueLayoutDensity`, a
+  Gaussian at each test frame's true layout at the default flow's training noise, through the fit's own prior
+  path (the best any density at that noise could do);
+- **the in-sample flow**: a flow with the default flow's architecture and training settings, trained on the test
+  frames themselves: their true 2.5D items and ``virtual_views`` views of their true 3D layouts from the train
+  annotations' cameras, conditioned on their own crops (the flow without its generalisation gap);
+- **the default flow's landscape on its own train frames and on the test frames**, in the flow's own convention:
+  the annotated layout of each frame (the annotation stage's refit body and solved object, its assumed
+  intrinsics), the object slid along the annotated camera's ray, with the share of frames whose minimum lies
+  within 10 cm of the annotated position.
+
+Each fit is the method's fit (``prior``: no contact; ``ours``: prior and contact) with only the density changed.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+import torch
+
+from hoi.fit.diagnosis import prior_landscape
+from hoi.fit.optimize import FitSettings, condition_features, fit_frames
+from hoi.fit.reference_density import TrueLayoutDensity
+from hoi.io import read_table
+from hoi.tables.annotations import SCHEMA as ANNOTATION_SCHEMA
+
+log = logging.getLogger(__name__)
+
+N_BODY_JOINTS = 22
+
+__all__ = ["annotated_layouts", "category_reference_rungs", "insample_flow", "landscape_share"]
+
+
+def annotated_layouts(annotation_paths: Sequence, video, frame_id, body, template) -> tuple[np.ndarray, np.ndarray]:
+    """The annotated layouts ``(B, 22 + K, 3)`` (body frame) and camera centres ``(B, 3)`` of the given frames: the
+    annotation stage's refit body joints and its solved object's keypoints, ``C = -cam_R^T cam_T``."""
+    cols = ("video", "frame_id", "betas", "body_pose", "cam_R", "cam_T", "obj_R", "obj_t", "obj_scale")
+    rows: dict = {}
+    for p in annotation_paths:
+        ann, _ = read_table(p, ANNOTATION_SCHEMA, columns=list(cols))
+        for j, (v, f) in enumerate(zip(ann["video"], ann["frame_id"])):
+            rows[(str(v), int(f))] = {c: ann[c][j] for c in cols[2:]}
+    try:
+        sel = [rows[(str(v), int(f))] for v, f in zip(video, frame_id)]
+    except KeyError as e:
+        raise ValueError(f"frame {e.args[0]} is in no annotation table of {list(map(str, annotation_paths))}") from None
+    st = lambda k: np.stack([np.asarray(r[k], np.float64) for r in sel])  # noqa: E731
+    with torch.no_grad():
+        out = body(torch.as_tensor(st("betas"), dtype=body.dtype), torch.as_tensor(st("body_pose"), dtype=body.dtype))
+    joints = out.joints.double().numpy()
+    kp = np.asarray(template.keypoints, np.float64)
+    obj = st("obj_scale")[:, None, None] * kp[None] @ np.swapaxes(st("obj_R"), 1, 2) + st("obj_t")[:, None]
+    centres = -np.einsum("nji,nj->ni", st("cam_R"), st("cam_T"))
+    return np.concatenate([joints, obj], 1), centres
+
+
+def landscape_share(curves: np.ndarray, offsets: np.ndarray, within_m: float = 0.10) -> dict:
+    """``{"share_min_within_10cm", "median_abs_min_offset_cm"}`` of ``(B, O)`` landscapes over ``offsets (O,)``."""
+    argmin = np.asarray(offsets)[np.argmin(np.asarray(curves), 1)]
+    return {
+        "share_min_within_10cm": float(np.mean(np.abs(argmin) <= within_m + 1e-9)),
+        "median_abs_min_offset_cm": float(100 * np.median(np.abs(argmin))),
+        "frames": int(len(argmin)),
+    }
+
+
+def insample_flow(
+    flow_settings: dict,
+    items: np.ndarray,
+    layouts: np.ndarray,
+    crops: np.ndarray | None,
+    train_cameras: np.ndarray,
+    seed: int = 0,
+    num_threads: int | None = None,
+    steps: int | None = None,
+):
+    """A flow trained on the frames it will be used on (a diagnostic: no generalisation gap).
+
+    Args:
+        flow_settings: the default flow's settings (``flow.defaults`` + ``per_category``); its architecture and
+            training settings are kept, the supervision is replaced by ``virtual_views`` views of the true layouts.
+        items: ``(B, n + 1, 3)`` the frames' true 2.5D items (the anchors); layouts: ``(B, n, 3)`` their true 3D
+            keypoints; crops: ``(B, S, S, 3)`` uint8 their crops (``condition: image``) or None.
+        train_cameras: ``(N, 3)`` camera centres to draw the virtual views from (the train annotations').
+        steps: the number of optimisation steps (the default flow's own); None: the settings' epochs and cap.
+    Returns:
+        ``(flow, summary)``: the trained :class:`hoi.flow.HOIFlow` (last weights: there is no validation) and
+        ``{"steps", "seconds", "train_nll_last"}``.
+    """
+    from hoi.flow import FlowConfig, FlowData, TrainConfig, item_dim, train_flow
+    from hoi.flow.stage import split_settings
+    from hoi.flow.supervision import virtual_views
+
+    model_kw, train_kw = split_settings(flow_settings)
+    condition = model_kw.get("condition", "image")
+    if condition not in ("image", "none"):
+        raise ValueError(f"the in-sample flow is built for the image or no condition, got {condition!r}")
+    B = len(items)
+    V = int(flow_settings.get("virtual_views", 16))
+    rng = np.random.default_rng([int(seed), 7013])
+    centres = np.asarray(train_cameras)[rng.integers(len(train_cameras), size=(B, V))]
+    views = virtual_views(layouts, centres)
+    data = FlowData(
+        x=np.asarray(items, np.float32),
+        crops=crops if condition == "image" else None,
+        neighbours=np.arange(B * V).reshape(B, V),
+        distances=np.zeros((B, V), np.float32),
+        pool=views.reshape(B * V, *views.shape[2:]),
+    )
+    train_kw = {
+        **train_kw,
+        "patience": None,
+        "select_best": False,
+        "batch_size": min(train_kw.get("batch_size", 16), B),
+    }
+    if steps is not None:  # as many optimisation steps as the flow it stands in for, whatever the epoch size
+        train_kw.update(max_steps=int(steps), epochs=int(steps))
+    mc = FlowConfig(dim=item_dim(layouts.shape[1] - N_BODY_JOINTS), **model_kw)
+    res = train_flow(data, None, mc, TrainConfig(seed=seed, **train_kw), num_threads=num_threads)
+    return res.model, {"steps": res.steps, "seconds": res.seconds, "train_nll_last": res.history[-1]["train_nll"]}
+
+
+def _translation_cm(res, t_true: np.ndarray) -> float:
+    return float(100 * np.linalg.norm(res.obj_t - t_true, axis=-1).mean())
+
+
+def category_reference_rungs(
+    category: str,
+    flow_path,
+    flow_settings: dict,
+    fit_settings: dict,
+    test: Mapping[str, object],
+    train: Mapping[str, object],
+    body,
+    template,
+    mean_path,
+    out_json,
+    offsets_cm=(-50, 50, 10),
+    camera_steps: int = 30,
+    camera_lr: float = 0.02,
+    seed: int = 0,
+    num_threads: int | None = None,
+) -> dict:
+    """The reference rungs of one category (see the module docstring); written to ``out_json`` and returned.
+
+    Args:
+        flow_path: the default flow; flow_settings: its settings; fit_settings: ``ours``' fit settings.
+        test: ``{"annotations": [paths], "detections", "frames", "truth": {video: path}}`` of the test videos.
+        train: ``{"annotations": [paths], "detections", "frames": {video: path}}`` of the train videos (the flow's
+            own: its validation videos, read from its metadata, are left out of the train-frame landscape).
+        mean_path: the category's mean occlusion maps (the contact term of ``ours``).
+    Returns:
+        ``{"category", "perfect_density": {"sigma", "prior", "ours"}, "insample_flow": {"prior", "ours", ...},
+        "landscape": {"train": ..., "test": ...}, "frames"}``; fits are mean object translation errors (cm).
+    """
+    from hoi.fit.stage import load_fit_inputs
+    from hoi.flow.model import flow_metadata, load_flow
+    from hoi.flow.supervision import true_items, true_layouts
+    from hoi.io import atomic_path
+    from hoi.occlusion.mean import load_mean_occlusion
+    from hoi.tables import gather_rows
+    from hoi.tables import truth as truth_table
+
+    flow = load_flow(flow_path).double().eval()
+    for p in flow.parameters():
+        p.requires_grad_(False)
+    crop = flow.config.image_size if flow.config.condition == "image" else None
+    base = {k: v for k, v in fit_settings.items() if k not in ("flow", "max_correspondences")}
+    n_corr = int(fit_settings.get("max_correspondences", 300))
+    inp = load_fit_inputs(category, test["annotations"], test["detections"], test["frames"], crop, n_corr, seed)
+    L, _ = true_layouts(test["truth"], inp.video, inp.frame_id)
+    t_true = np.asarray(gather_rows(test["truth"], truth_table.SCHEMA, inp.video, inp.frame_id, ["obj_t"])["obj_t"])
+    mean = load_mean_occlusion(mean_path, category)
+    methods = {"prior": {**base, "lambda_contact": 0.0}, "ours": base}
+
+    def fits(density) -> dict:
+        out = {}
+        for name, s in methods.items():
+            cfg = FitSettings.from_dict(s)
+            res = fit_frames(
+                inp, body, template, cfg, flow=density, mean_map=mean if cfg.uses_contact else None, seed=seed
+            )
+            out[name] = _translation_cm(res, t_true)
+        return out
+
+    # the train annotations' cameras (the virtual views' and the perfect density's distances)
+    train_cams = _annotated_cameras(train["annotations"])
+    sigma = float(flow_settings.get("noise", 0.04))
+    record: dict = {"category": category, "frames": len(inp), "frames_skipped": len(inp.skipped)}
+    dens = TrueLayoutDensity(L, sigma, float(np.median(np.linalg.norm(train_cams, axis=-1))))
+    record["perfect_density"] = {"sigma": sigma, **fits(dens)}
+    log.info("%s: perfect density %s", category, record["perfect_density"])
+
+    items = true_items(test["truth"], inp.video, inp.frame_id)
+    steps = flow_metadata(flow_path).get("steps")
+    ins, summary = insample_flow(flow_settings, items, L, inp.crops, train_cams, seed, num_threads, steps)
+    ins = ins.double().eval()
+    for p in ins.parameters():
+        p.requires_grad_(False)
+    record["insample_flow"] = {**summary, **fits(ins)}
+    log.info("%s: in-sample flow %s", category, record["insample_flow"])
+
+    lo, hi, step = offsets_cm
+    offsets = np.arange(lo, hi + step / 2, step) / 100.0
+    m = int(fit_settings.get("virtual_cameras", 8))
+    reduction = fit_settings.get("prior_reduction", "per_dim")
+    held = set(flow_metadata(flow_path).get("validation_videos") or [])
+    own = [p for p in train["annotations"] if _video_of(p) not in held]
+    record["landscape"] = {}
+    for split, paths, det, frames in (
+        ("train", own, train["detections"], train["frames"]),
+        ("test", test["annotations"], test["detections"], test["frames"]),
+    ):
+        fi = inp if split == "test" else load_fit_inputs(category, paths, det, frames, crop, 4, seed)
+        lay, cen = annotated_layouts(paths, fi.video, fi.frame_id, body, template)
+        feats = condition_features(flow, fi)
+        rec = {}
+        for tag, steps in (("fixed", 0), ("optimised", camera_steps)):
+            c = prior_landscape(
+                flow,
+                feats,
+                torch.as_tensor(lay),
+                N_BODY_JOINTS,
+                torch.as_tensor(cen),
+                offsets,
+                m,
+                seed,
+                reduction,
+                steps,
+                camera_lr,
+            )
+            rec[tag] = landscape_share(c, offsets)
+        record["landscape"][split] = rec
+    log.info("%s: default flow's landscape %s", category, record["landscape"])
+    with atomic_path(out_json) as tmp:
+        with open(tmp, "w") as f:
+            json.dump(record, f, indent=1)
+    return record
+
+
+def _video_of(path) -> str:
+    return os.path.basename(str(path)).split(".")[0]
+
+
+def _annotated_cameras(annotation_paths: Sequence) -> np.ndarray:
+    """The kept train frames' annotated camera centres ``(N, 3)`` (the last row of their 2.5D items)."""
+    cams = []
+    for p in annotation_paths:
+        ann, _ = read_table(p, ANNOTATION_SCHEMA, columns=["kept", "x25d"])
+        kept = np.asarray(ann["kept"], bool)
+        if kept.any():
+            cams.append(np.stack([np.asarray(x, np.float64)[-1] for x, k in zip(ann["x25d"], kept) if k]))
+    if not cams:
+        raise ValueError(f"no kept train frame in {list(map(str, annotation_paths))}")
+    return np.concatenate(cams)

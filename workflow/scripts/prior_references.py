@@ -1,0 +1,39 @@
+"""The prior diagnosis's reference rungs of one category (diagnostics that read the test frames' truth)."""
+
+from hoi.body import build_body_model
+from hoi.fit.references import category_reference_rungs
+from hoi.joblog import job_logging
+from hoi.objects import load_template
+from hoi.tables import by_video, video_tables
+
+snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
+p, wc, i, o = snakemake.params, snakemake.wildcards, snakemake.input, snakemake.output
+with job_logging(snakemake.log[0]) as log:
+    import torch
+
+    torch.set_num_threads(snakemake.threads)
+    body = build_body_model(p.body["kind"], getattr(i, "body_model", None), snakemake.config["body"]["cache_dir"])
+    split = lambda prefix, vids: {  # noqa: E731
+        "annotations": list(video_tables(getattr(i, f"{prefix}_annotations"), vids).values()),
+        "detections": by_video(vids, getattr(i, f"{prefix}_detections")),
+        "frames": by_video(vids, getattr(i, f"{prefix}_frames")),
+        "truth": by_video(vids, getattr(i, f"{prefix}_truth", [])),
+    }
+    out = category_reference_rungs(
+        wc.category,
+        i.flow,
+        p.flow_settings,
+        p.fit_settings,
+        split("test", p.test_videos),
+        split("train", p.train_videos),
+        body,
+        load_template(wc.category),
+        i.mean,
+        o.json,
+        offsets_cm=tuple(p.landscape["offsets_cm"]),
+        camera_steps=p.landscape["camera_steps"],
+        camera_lr=p.landscape["lr"],
+        seed=p.seed,
+        num_threads=snakemake.threads,
+    )
+    log.info("%s: %s", wc.category, {k: out[k] for k in ("perfect_density", "insample_flow", "landscape")})
