@@ -83,17 +83,18 @@ flow:                       # the conditional normalizing flow per category (pap
     condition: image        # image (a small CNN on the person-object crop) | keypoints | none | archetype (oracle)
     annotations: annotated  # annotated (the annotation stage) | oracle (the frames' true 2.5D items; synthetic only)
     coupling: affine        # affine (the paper) | additive (the authors' code)
-    depth: 4                # scaled down from the paper's 8 x 512: ~100-350 train items per category overfit a big flow
-    width: 64
+    depth: 4                # the authors' code: 4 steps (the paper says 8)
+    width: 256              # the authors: 512 x 256; on held-out train videos 256 x 128 at lr 5e-4 did as well at a third of the cost (README)
     image_size: 32          # crop side; a small CNN (cnn_width, cond_dim) with feature dropout: the crops are few
+    encoder: cnn            # cnn (the small CNN) | resnet18 | resnet34 | resnet50 (torchvision's layout; the authors: ResNet-50 at 256 px, a GPU budget)
     cnn_width: 8
-    cond_dim: 32
+    cond_dim: 128
     cond_dropout: 0.3
     batch_size: 16          # anchors per step, each with up to neighbours_per_anchor neighbours
     neighbours_per_anchor: 8
     epochs: 150
-    max_steps: 900
-    lr: 0.0001
+    max_steps: 1500         # a cap: early stopping on the held-out train videos ends the flows at 500-900 steps
+    lr: 0.0005              # the authors' 1e-4 needs 3x the steps for the same held-out NLL
     weight_decay: 0.01      # AdamW
     noise: 0.04             # input noise on the 2.5D items (rays ~2 deg): the main regulariser on this small data
     val_noise: 0.001        # validation items' noise, fixed so runs with other training noise compare
@@ -102,6 +103,7 @@ flow:                       # the conditional normalizing flow per category (pap
     log_every: 25
     checkpoint_every: 100
     virtual_views: 16       # 3d supervision: virtual views per anchor
+  encoder_weights: null     # a torchvision ResNet state dict (e.g. ImageNet weights you have): a ResNet encoder's start
   per_category: {}
   variants:                 # flow/{variant}/{category}.pt: these overrides on top of defaults (+ per_category)
     additive: {coupling: additive}
@@ -134,8 +136,8 @@ fit:                        # post-optimisation of the test frames (paper: "Huma
     contact_form: paper     # paper | normalised (weights outside the min, weight-normalised)
     pose_weight: 0.05
     shape_weight: 0.05
-    virtual_cameras: 8      # m
-    camera_lr_scale: 0.02   # the virtual cameras' lr relative to lr (the authors: 1e-3 against 0.05)
+    virtual_cameras: 16     # m: the authors' code (the paper says 8); measured on held-out train videos (README)
+    camera_lr_scale: 1.0    # the virtual cameras' lr relative to lr: they may travel as far in our 200 steps as the authors' do in 5000 at 1e-3
     body_global: fixed      # phase 3 keeps the body's global pose at the estimate, as the authors' code (free: optimise it)
     eta: 0.05               # contact threshold on c_i * mean_i (the authors' code)
     max_contact_candidates: 256   # per side and frame, the largest weights (CPU budget; the authors use all)
@@ -152,7 +154,7 @@ fit:                        # post-optimisation of the test frames (paper: "Huma
             lambda_depth: 0.01}
     ours_m1: {virtual_cameras: 1}
     ours_m4: {virtual_cameras: 4}
-    ours_m16: {virtual_cameras: 16}
+    ours_m8: {virtual_cameras: 8}
     ours_m32: {virtual_cameras: 32}
     ours_sup_3d: {flow: sup-3d}
     ours_sup_2d_gt: {flow: sup-2d-gt}
@@ -168,7 +170,7 @@ fit:                        # post-optimisation of the test frames (paper: "Huma
   run: [isolation, phosa, ours]   # what the default target fits and evaluates (the main table)
   ablations:                # extra targets: snakemake --cores 2 ablation_<name> (adds these methods' fits)
     losses: [isolation, contact, prior, ours]
-    virtual_cameras: [ours_m1, ours_m4, ours, ours_m16, ours_m32]
+    virtual_cameras: [ours_m1, ours_m4, ours_m8, ours, ours_m32]
     supervision: [ours_sup_3d, ours_sup_2d_gt, ours]
     # where the prior's gain is lost (metrics/ablation_prior_diagnosis.md): the true layout as the target (the
     # upper bound), the oracle flows (true archetype, true items, 3D supervision), a sharper flow (a quarter of

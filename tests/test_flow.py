@@ -1010,3 +1010,64 @@ def test_true_items_and_the_oracle_grouping_and_flow(tmp_path):
     assert out["steps"] > 0 and load_flow(tmp_path / "f.pt").config.n_archetypes == len(names)
     with pytest.raises(ValueError, match="needs the KNN table built on the true items"):
         run("knn.parquet", {"annotations": "oracle"})
+
+
+# ------------------------------------------------------------------------------------------------ ResNet encoder
+@pytest.mark.parametrize(
+    "kind,total",  # torchvision's published parameter counts of the ImageNet models, minus the 1000-way fc layer
+    [("resnet18", 11_689_512 - 513_000), ("resnet34", 21_797_672 - 513_000), ("resnet50", 25_557_032 - 2_049_000)],
+)
+def test_resnet_backbones_have_torchvisions_sizes(kind, total):
+    from hoi.flow.encoders import ResNetEncoder
+
+    enc = ResNetEncoder(kind, 32, 16)
+    assert sum(p.numel() for p in enc.backbone.parameters()) == total
+    keys = set(enc.backbone.state_dict())
+    assert {"conv1.weight", "bn1.running_var", "layer1.0.conv1.weight", "layer2.0.downsample.0.weight"} <= keys
+    out = enc(torch.randint(0, 255, (2, 32, 32, 3), dtype=torch.uint8))
+    assert out.shape == (2, 16)
+    with pytest.raises(ValueError, match="images must be"):
+        enc(torch.zeros(2, 3, 40, 40))
+    with pytest.raises(ValueError, match="kind must be"):
+        ResNetEncoder("resnet101", 32, 16)
+
+
+def test_resnet_encoder_loads_a_torchvision_state_dict_the_test_writes(tmp_path):
+    from hoi.flow.encoders import ResNetEncoder
+
+    src = ResNetEncoder("resnet18", 32, 8)
+    g = torch.Generator().manual_seed(0)
+    sd = {
+        f"module.{k}": torch.randn(v.shape, generator=g) if v.is_floating_point() else v
+        for k, v in src.backbone.state_dict().items()
+    }
+    sd["module.fc.weight"], sd["module.fc.bias"] = torch.randn(1000, 512), torch.randn(1000)  # ignored
+    torch.save({"state_dict": sd}, tmp_path / "r18.pth")
+    enc = ResNetEncoder("resnet18", 32, 8)
+    enc.load_backbone(tmp_path / "r18.pth")
+    for k, v in enc.backbone.state_dict().items():
+        assert torch.equal(v, sd[f"module.{k}"]), k
+    torch.save({k: v for k, v in sd.items() if "layer4" not in k}, tmp_path / "bad.pth")
+    with pytest.raises(ValueError, match=r"bad\.pth: not a torchvision resnet18 state dict \(missing \['layer4"):
+        enc.load_backbone(tmp_path / "bad.pth")
+    with pytest.raises(ValueError, match="r18.pth: not a torchvision resnet50"):
+        ResNetEncoder("resnet50", 32, 8).load_backbone(tmp_path / "r18.pth")
+    # the flow's training starts from the file; a small CNN refuses it
+    from hoi.flow import FlowConfig, FlowData, TrainConfig, train_flow
+
+    rng = np.random.default_rng(0)
+    data = FlowData(
+        x=rng.normal(size=(4, 9)).astype(np.float32),
+        crops=rng.integers(0, 255, (4, 32, 32, 3), dtype=np.uint8),
+        neighbours=np.zeros((4, 0), np.int64),
+        distances=np.zeros((4, 0), np.float32),
+    )
+    mc = FlowConfig(dim=9, encoder="resnet18", depth=1, width=8, cond_dim=8, image_size=32)
+    tc = TrainConfig(batch_size=2, max_steps=1, lr=1e-12, weight_decay=0.0, patience=None)
+    res = train_flow(data, None, mc, tc, encoder_weights=tmp_path / "r18.pth")
+    w = res.model.encoder.backbone.conv1.weight.detach()
+    torch.testing.assert_close(w, sd["module.conv1.weight"], atol=1e-6, rtol=0)
+    with pytest.raises(ValueError, match="pretrained weights need a ResNet image encoder"):
+        train_flow(
+            data, None, FlowConfig(dim=9, depth=1, width=8, cond_dim=8), tc, encoder_weights=tmp_path / "r18.pth"
+        )

@@ -756,3 +756,17 @@ def test_behave_table_weights_frames_and_quotes_the_paper():
     quoted = md.split("## Quoted from the paper")[1]
     assert all(f"| {m} | {s} | {a:.2f} | {b:.2f} |" in quoted for m, s, a, b in PAPER_BEHAVE)
     assert "a note" in md.split("## Quoted")[0] and f"{n} test frames" in md
+
+
+def test_the_test_frames_note_counts_frames_left_out_and_the_fallback():
+    from hoi.metrics.summary import test_frames_note
+
+    recs = [
+        {"category": "cello", "frames": 20, "frames_skipped": {"not an interaction frame": 4}},
+        {"category": "cello", "frames": 20, "frames_skipped": {"not an interaction frame": 4}},
+        {"category": "basketball", "frames": 24, "frames_skipped": {}, "frame_selection": "every detected frame"},
+    ]
+    lines = test_frames_note(recs)
+    assert "basketball 24, cello 20 (4 not an interaction frame)." in lines[0]
+    assert "No test frame of basketball passed the interaction filter" in lines[-1]
+    assert len(test_frames_note(recs[:2])) == 1

@@ -448,7 +448,7 @@ def test_test_frames_the_interaction_filter_rejects_are_counted_apart(tiny_run, 
     """The paper fits and scores interaction images: a test frame the annotation's interaction filter rejected is
     left out of the fit's inputs and listed as skipped with the filter's reason and the file; with
     ``interaction_only=False`` it is fitted."""
-    from hoi.fit.stage import load_fit_inputs, skipped_counts
+    from hoi.fit.stage import ALL_DETECTED, INTERACTION_REJECTED, load_fit_inputs, skipped_counts
     from hoi.io import read_table, write_table
 
     res = tiny_run[0] / "results"
@@ -473,6 +473,15 @@ def test_test_frames_the_interaction_filter_rejects_are_counted_apart(tiny_run, 
     assert (video, fid) in {(s["video"], s["frame_id"]) for s in rejected}
     detail = next(s["detail"] for s in rejected if s["frame_id"] == fid)
     assert str(path) in detail and "box IoU 0.00" in detail
+    assert inp.frame_selection == "interaction frames"
+    # no frame passes the filter: every detected frame is fitted, and the inputs say so
+    ann["kept"][:] = False
+    write_table(path, ann, "annotations", 1, meta)
+    fallback = load_fit_inputs("skateboard", [path], det, max_correspondences=4)
+    assert fallback.frame_id.tolist() == everything.frame_id.tolist()
+    assert fallback.frame_selection == ALL_DETECTED and not any(
+        s["reason"] == INTERACTION_REJECTED for s in fallback.skipped
+    )
 
 
 def test_a_frame_that_cannot_be_fitted_is_skipped_with_its_reason(tiny_run, tmp_path, anny_body):

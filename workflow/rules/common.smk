@@ -311,6 +311,8 @@ def flow_job_inputs(wc, variant=None):
     if needs["truth"]:
         train = train_videos(wc.category, getattr(wc, "subset", ""))
         inputs["truth"] = truth_files(wc.category, train, f"flow {' and '.join(needs['truth'])}")
+    if config["flow"].get("encoder_weights"):  # a ResNet encoder's pretrained start: an input, never a param
+        inputs["encoder_weights"] = config["flow"]["encoder_weights"]
     return inputs
 
 

@@ -125,17 +125,18 @@ $defs:
       annotations: {enum: [annotated, oracle], default: annotated, description: "oracle: train on the frames' true 2.5D items (synthetic world; a prior-diagnosis oracle)"}
       coupling: {enum: [affine, additive], default: affine}
       depth: {type: integer, minimum: 1, default: 4}
-      width: {type: integer, minimum: 8, default: 64}
+      width: {type: integer, minimum: 8, default: 256}
       image_size: {type: integer, minimum: 16, maximum: 256, default: 32}
       batch_size: {type: integer, minimum: 1, default: 16}
       epochs: {type: integer, minimum: 1, default: 150}
-      max_steps: {type: ["integer", "null"], minimum: 1, default: 900}
-      lr: {type: number, exclusiveMinimum: 0, default: 0.0001}
+      max_steps: {type: ["integer", "null"], minimum: 1, default: 1500}
+      lr: {type: number, exclusiveMinimum: 0, default: 0.0005}
       neighbours_per_anchor: {type: ["integer", "null"], minimum: 0, default: 8}
       log_every: {type: integer, minimum: 1, default: 25}
       checkpoint_every: {type: integer, minimum: 1, default: 100}
       cnn_width: {type: integer, minimum: 1, default: 8}
-      cond_dim: {type: integer, minimum: 1, default: 32}
+      encoder: {enum: [cnn, resnet18, resnet34, resnet50], default: cnn, description: "the image encoder: the small CNN, or a ResNet of torchvision's layout (a GPU budget; pretrained start: flow.encoder_weights)"}
+      cond_dim: {type: integer, minimum: 1, default: 128}
       cond_dropout: {type: number, minimum: 0, exclusiveMaximum: 1, default: 0.3}
       weight_decay: {type: number, minimum: 0, default: 0.01}
       noise: {type: number, minimum: 0, default: 0.04}
@@ -171,8 +172,8 @@ $defs:
       lambda_contact: {type: number, minimum: 0, default: 1.0}
       pose_weight: {type: number, minimum: 0, default: 0.05}
       shape_weight: {type: number, minimum: 0, default: 0.05}
-      virtual_cameras: {type: integer, minimum: 1, default: 8}
-      camera_lr_scale: {type: number, exclusiveMinimum: 0, default: 0.02, description: "the virtual cameras' learning rate relative to lr (the authors: 1e-3 against 0.05)"}
+      virtual_cameras: {type: integer, minimum: 1, default: 16}
+      camera_lr_scale: {type: number, exclusiveMinimum: 0, default: 1.0, description: "the virtual cameras' learning rate relative to lr (the authors: 1e-3 against 0.05, for 5000 steps)"}
       eta: {type: number, minimum: 0, default: 0.05}
       body_global: {enum: [fixed, free], default: fixed, description: "the body's global pose in phase 3: fixed at the estimate (the authors' code) or free"}
       max_contact_candidates: {type: integer, minimum: 1, default: 256, description: "per side and frame, those of largest weight (a CPU budget)"}
@@ -256,6 +257,7 @@ properties:
     additionalProperties: false
     properties:
       defaults: {$ref: "#/$defs/flow_settings", default: {}}
+      encoder_weights: {type: ["string", "null"], default: null, description: "a torchvision ResNet state dict file: the pretrained start of a ResNet image encoder (flow settings encoder); an input of the flow jobs"}
       per_category:
         type: object
         propertyNames:

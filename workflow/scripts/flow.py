@@ -42,6 +42,7 @@ with (
         callback=lambda step, m: run.log_metrics(m, step=step),
         num_threads=snakemake.threads,
         truth=truth,
+        encoder_weights=getattr(i, "encoder_weights", None),
     )
     run.log_metrics({k: v for k, v in summary.items() if isinstance(v, (int, float)) and not isinstance(v, bool)})
     for png in (o.curve, o.cameras):

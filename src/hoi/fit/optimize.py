@@ -71,8 +71,8 @@ class FitSettings:
     lambda_contact: float = 1.0
     pose_weight: float = 0.05
     shape_weight: float = 0.05
-    virtual_cameras: int = 8
-    camera_lr_scale: float = 0.02
+    virtual_cameras: int = 16
+    camera_lr_scale: float = 1.0
     eta: float = 0.05
     max_contact_candidates: int = 256
     trim: float = 0.02
@@ -144,6 +144,8 @@ class FitInputs:
             prior diagnosis's oracle; synthetic data), or None.
         skipped: the test frames left out because they cannot be fitted, ``{"video", "frame_id", "reason",
             "detail"}`` each (:func:`hoi.fit.stage.load_fit_inputs`).
+        frame_selection: which test frames these are: ``"interaction frames"`` (those the annotation's interaction
+            filter kept, the paper's test images) or every detected frame when none passed the filter.
     """
 
     video: list
@@ -168,6 +170,7 @@ class FitInputs:
     target_layout: np.ndarray | None = None
     archetype: np.ndarray | None = None
     skipped: list = field(default_factory=list)
+    frame_selection: str = "interaction frames"
 
     def __len__(self) -> int:
         return len(self.frame_id)
@@ -404,7 +407,7 @@ def _run(
         group = [p for p in params.parameters() if id(p) not in glob]
     else:
         group = list(params.parameters())
-    # the virtual cameras move slower than the rest (the authors: lr 1e-3 against 0.05)
+    # the virtual cameras at their own lr (the authors: 1e-3 for 5000 steps against 0.05; here the same travel in 200)
     cams = [p for p in group if p is params.cameras]
     rest = [p for p in group if p is not params.cameras]
     groups = [{"params": rest}] + ([{"params": cams, "lr": lr * objective.cfg.camera_lr_scale}] if cams else [])

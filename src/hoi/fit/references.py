@@ -13,7 +13,8 @@ Three measures per category (rule ``prior_references``, ``metrics/prior_diagnosi
   intrinsics), the object slid along the annotated camera's ray, with the share of frames whose minimum lies
   within 10 cm of the annotated position.
 
-Each fit is the method's fit (``prior``: no contact; ``ours``: prior and contact) with only the density changed.
+Each fit is the method's fit (``prior``: no contact, by default the only one; ``ours``: prior and contact) with only
+the density changed.
 """
 
 from __future__ import annotations
@@ -148,6 +149,7 @@ def category_reference_rungs(
     camera_lr: float = 0.02,
     seed: int = 0,
     num_threads: int | None = None,
+    fits_of: Sequence[str] = ("prior",),
 ) -> dict:
     """The reference rungs of one category (see the module docstring); written to ``out_json`` and returned.
 
@@ -157,6 +159,8 @@ def category_reference_rungs(
         train: ``{"annotations": [paths], "detections", "frames": {video: path}}`` of the train videos (the flow's
             own: its validation videos, read from its metadata, are left out of the train-frame landscape).
         mean_path: the category's mean occlusion maps (the contact term of ``ours``).
+        fits_of: the methods fitted with each reference density: ``prior`` (no contact: the density alone, the
+            default) and ``ours`` (prior and contact).
     Returns:
         ``{"category", "perfect_density": {"sigma", "prior", "ours"}, "insample_flow": {"prior", "ours", ...},
         "landscape": {"train": ..., "test": ...}, "frames"}``; fits are mean object translation errors (cm).
@@ -180,6 +184,7 @@ def category_reference_rungs(
     t_true = np.asarray(gather_rows(test["truth"], truth_table.SCHEMA, inp.video, inp.frame_id, ["obj_t"])["obj_t"])
     mean = load_mean_occlusion(mean_path, category)
     methods = {"prior": {**base, "lambda_contact": 0.0}, "ours": base}
+    methods = {k: v for k, v in methods.items() if k in fits_of}
 
     def fits(density) -> dict:
         out = {}

@@ -142,6 +142,12 @@ def _rendered_correspondence(template, ann: dict, i: int, W: int, H: int, where:
     return encode_correspondence(frag.mask(0), interpolate(frag, 0, V))
 
 
+#: the skip reason of a test frame the annotation's interaction filter rejected.
+INTERACTION_REJECTED = "not an interaction frame"
+#: ``FitInputs.frame_selection`` when no test frame of a category passed the filter and every detected one is fitted.
+ALL_DETECTED = "every detected frame (none passed the interaction filter)"
+
+
 def load_fit_inputs(
     category: str,
     annotation_paths: Sequence,
@@ -157,7 +163,8 @@ def load_fit_inputs(
     A frame that cannot be fitted (no or a too small object correspondence map, no image for the crop) is left out
     and listed in ``FitInputs.skipped`` with its reason; so is, with ``interaction_only`` (the paper's test images
     are interaction images), a frame that the annotation's interaction filter rejected (reason ``not an
-    interaction frame``). ValueError only when no frame is left.
+    interaction frame``). When the filter leaves no frame of the category at all, every detected frame is fitted
+    instead and ``FitInputs.frame_selection`` says so. ValueError only when no frame is left.
 
     Args:
         annotation_paths: the test videos' annotation tables (detected boxes and the fitting camera ``K``).
@@ -226,7 +233,7 @@ def load_fit_inputs(
                     {
                         "video": str(video),
                         "frame_id": int(ann["frame_id"][i]),
-                        "reason": "not an interaction frame",
+                        "reason": INTERACTION_REJECTED,
                         "detail": f"{path}: frame {int(ann['frame_id'][i])}: {ann['drop_reason'][i]}",
                     }
                 )
@@ -286,6 +293,15 @@ def load_fit_inputs(
                 cols["crops"].append(
                     square_crop(img, ann["person_box"][i], ob if np.isfinite(ob).all() else None, size=crop_size)
                 )
+    if not cols["video"] and interaction_only and any(x["reason"] == INTERACTION_REJECTED for x in skipped):
+        # No frame of the category passed the interaction filter: fit every detected frame rather than none, and
+        # say so (FitInputs.frame_selection travels to the fit table and the metrics record).
+        log.warning("%s: no test frame passed the interaction filter; fitting every detected test frame", category)
+        inp = load_fit_inputs(
+            category, annotation_paths, detections, frames, crop_size, max_correspondences, seed, interaction_only=False
+        )
+        inp.frame_selection = ALL_DETECTED
+        return inp
     if not cols["video"]:
         why = f"; skipped: {skipped_counts(skipped)} (first: {skipped[0]['detail']})" if skipped else ""
         raise ValueError(
@@ -454,6 +470,7 @@ def category_fit(
             "flow": str(flow_path) if flow is not None else None,
             "seconds_per_frame": res.seconds / len(inp),
             "skipped": list(inp.skipped),
+            "frame_selection": inp.frame_selection,
             **({"phosa_fine_skipped": phosa_fine_skipped(category)} if cfg.interaction == "phosa" else {}),
         },
     )

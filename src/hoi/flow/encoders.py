@@ -1,9 +1,11 @@
 """Condition encoders: what the flow is conditioned on.
 
-- ``image``: a small CNN, trained from scratch end to end with the flow, on the square crop around the person and
-  the object (:func:`hoi.flow.crop.square_crop`). The paper uses a pretrained backbone (the authors' code: a
-  torchvision ResNet-50); a torchvision option is **not** provided because torchvision cannot be installed
-  alongside this project's torch build (and the default pipeline downloads no weights).
+- ``image``: a CNN on the square crop around the person and the object (:func:`hoi.flow.crop.square_crop`),
+  trained end to end with the flow: the small :class:`ImageEncoder` (default), or :class:`ResNetEncoder`, the
+  torchvision ResNet family (18, 34, 50) written out here with torchvision's parameter names, so that a user's
+  torchvision state dict (e.g. ImageNet weights, the authors' start for their ResNet-50) loads as the pretrained
+  start (:meth:`ResNetEncoder.load_backbone`). torchvision itself is not a dependency: its PyPI wheels are built
+  against CUDA torch and do not load with this project's CPU torch. Nothing downloads weights.
 - ``keypoints``: an MLP over a 2.5D item (the anchor's own), for ablations or when no image is at hand.
 - ``archetype``: a learned embedding of the frame's true interaction archetype and whether the item is mirrored
   (synthetic world only: an oracle condition for the prior diagnosis, which tells how much of the prior's error
@@ -14,6 +16,7 @@
 from __future__ import annotations
 
 import math
+import os
 
 import torch
 from torch import nn
@@ -22,6 +25,9 @@ from hoi.flow.crop import crops_to_tensor
 from hoi.flow.layers import ActNorm
 
 NORMS = ("batch", "group", "none")
+#: image encoders: the small CNN, or a ResNet of torchvision's layout (blocks per stage, bottleneck or basic).
+ENCODERS = ("cnn", "resnet18", "resnet34", "resnet50")
+_RESNET = {"resnet18": ((2, 2, 2, 2), False), "resnet34": ((3, 4, 6, 3), False), "resnet50": ((3, 4, 6, 3), True)}
 
 
 def _norm(kind: str, c: int) -> nn.Module:
@@ -127,3 +133,136 @@ class ArchetypeEncoder(nn.Module):
                 f"archetype labels must be in [0, {self.n_classes}), got [{int(labels.min())}, {int(labels.max())}]"
             )
         return self.embed(labels.to(self.embed.weight.device))
+
+
+class _BasicBlock(nn.Module):
+    expansion = 1
+
+    def __init__(self, c_in: int, c: int, stride: int):
+        super().__init__()
+        self.conv1 = nn.Conv2d(c_in, c, 3, stride, 1, bias=False)
+        self.bn1 = nn.BatchNorm2d(c)
+        self.conv2 = nn.Conv2d(c, c, 3, 1, 1, bias=False)
+        self.bn2 = nn.BatchNorm2d(c)
+        self.relu = nn.ReLU(inplace=True)
+        self.downsample = _downsample(c_in, c, stride)
+
+    def forward(self, x):
+        y = self.relu(self.bn1(self.conv1(x)))
+        y = self.bn2(self.conv2(y))
+        return self.relu(y + (x if self.downsample is None else self.downsample(x)))
+
+
+class _Bottleneck(nn.Module):
+    expansion = 4
+
+    def __init__(self, c_in: int, c: int, stride: int):
+        super().__init__()
+        self.conv1 = nn.Conv2d(c_in, c, 1, bias=False)
+        self.bn1 = nn.BatchNorm2d(c)
+        self.conv2 = nn.Conv2d(c, c, 3, stride, 1, bias=False)  # stride on the 3x3, as torchvision's v1.5
+        self.bn2 = nn.BatchNorm2d(c)
+        self.conv3 = nn.Conv2d(c, 4 * c, 1, bias=False)
+        self.bn3 = nn.BatchNorm2d(4 * c)
+        self.relu = nn.ReLU(inplace=True)
+        self.downsample = _downsample(c_in, 4 * c, stride)
+
+    def forward(self, x):
+        y = self.relu(self.bn1(self.conv1(x)))
+        y = self.relu(self.bn2(self.conv2(y)))
+        y = self.bn3(self.conv3(y))
+        return self.relu(y + (x if self.downsample is None else self.downsample(x)))
+
+
+def _downsample(c_in: int, c_out: int, stride: int) -> nn.Module | None:
+    if stride == 1 and c_in == c_out:
+        return None
+    return nn.Sequential(nn.Conv2d(c_in, c_out, 1, stride, bias=False), nn.BatchNorm2d(c_out))
+
+
+class _ResNetBackbone(nn.Module):
+    """torchvision's ResNet up to the global pooling, with its parameter names (``conv1``, ``bn1``, ``layer1``..
+    ``layer4``), so its state dicts load."""
+
+    def __init__(self, blocks: tuple[int, ...], bottleneck: bool):
+        super().__init__()
+        self.conv1 = nn.Conv2d(3, 64, 7, 2, 3, bias=False)
+        self.bn1 = nn.BatchNorm2d(64)
+        self.relu = nn.ReLU(inplace=True)
+        self.maxpool = nn.MaxPool2d(3, 2, 1)
+        block = _Bottleneck if bottleneck else _BasicBlock
+        c_in = 64
+        for i, n in enumerate(blocks):
+            c = 64 * 2**i
+            layers = []
+            for j in range(n):
+                layers.append(block(c_in, c, 2 if (j == 0 and i > 0) else 1))
+                c_in = c * block.expansion
+            setattr(self, f"layer{i + 1}", nn.Sequential(*layers))
+        self.out_channels = c_in
+
+    def forward(self, x):
+        x = self.maxpool(self.relu(self.bn1(self.conv1(x))))
+        for i in range(1, 5):
+            x = getattr(self, f"layer{i}")(x)
+        return x.mean((2, 3))
+
+
+#: ImageNet normalisation (torchvision's weights expect it; the authors' code uses it).
+IMAGENET_MEAN, IMAGENET_STD = (0.485, 0.456, 0.406), (0.229, 0.224, 0.225)
+
+
+class ResNetEncoder(nn.Module):
+    """A ResNet (torchvision's layout) on the crop, global pooling, dropout and a linear layer to ``cond_dim``
+    (the authors' code: a fine-tuned ImageNet ResNet-50 on 256 px crops, ``cond_dim`` 256).
+
+    Shapes: ``(B, 3, S, S)`` float in ``[0, 1]`` or ``(B, S, S, 3)`` uint8 -> ``(B, cond_dim)``.
+    """
+
+    def __init__(self, kind: str, size: int, cond_dim: int, dropout: float = 0.0):
+        super().__init__()
+        if kind not in _RESNET:
+            raise ValueError(f"ResNetEncoder: kind must be one of {sorted(_RESNET)}, got {kind!r}")
+        if size < 32:
+            raise ValueError(f"a ResNet encoder needs image_size >= 32, got {size}")
+        self.size, self.kind = size, kind
+        self.backbone = _ResNetBackbone(*_RESNET[kind])
+        self.drop = nn.Dropout(dropout) if dropout > 0 else nn.Identity()
+        self.head = nn.Linear(self.backbone.out_channels, cond_dim)
+        self.register_buffer("mean", torch.tensor(IMAGENET_MEAN).view(1, 3, 1, 1), persistent=False)
+        self.register_buffer("std", torch.tensor(IMAGENET_STD).view(1, 3, 1, 1), persistent=False)
+
+    def load_backbone(self, path: str | os.PathLike) -> None:
+        """Load a torchvision ResNet state dict (``torch.load(weights_only=True)``; a plain state dict, or one
+        under ``"state_dict"``; the classifier ``fc.*`` is ignored) into the backbone. ValueError naming the file
+        when its keys or shapes do not match this ResNet."""
+        try:
+            sd = torch.load(path, map_location="cpu", weights_only=True)
+        except (RuntimeError, OSError, EOFError, ValueError) as e:
+            raise ValueError(f"{path}: cannot read the encoder weights ({e})") from None
+        if isinstance(sd, dict) and isinstance(sd.get("state_dict"), dict):
+            sd = sd["state_dict"]
+        if not isinstance(sd, dict) or not all(isinstance(v, torch.Tensor) for v in sd.values()):
+            raise ValueError(f"{path}: not a state dict of tensors")
+        sd = {k.removeprefix("module."): v for k, v in sd.items() if not k.removeprefix("module.").startswith("fc.")}
+        own = self.backbone.state_dict()
+        missing, unexpected = sorted(set(own) - set(sd)), sorted(set(sd) - set(own))
+        bad = [k for k in set(own) & set(sd) if own[k].shape != sd[k].shape]
+        if missing or unexpected or bad:
+            raise ValueError(
+                f"{path}: not a torchvision {self.kind} state dict (missing {missing[:3]}, unexpected "
+                f"{unexpected[:3]}, wrong shapes {sorted(bad)[:3]})"
+            )
+        self.backbone.load_state_dict({k: v.to(own[k].dtype) for k, v in sd.items()})
+
+    def forward(self, images: torch.Tensor) -> torch.Tensor:
+        w = self.head.weight
+        if images.dtype == torch.uint8:
+            images = crops_to_tensor(images, device=w.device, dtype=w.dtype)
+        if images.ndim != 4 or images.shape[1] != 3 or images.shape[2] != self.size or images.shape[3] != self.size:
+            raise ValueError(
+                f"images must be (B, 3, {self.size}, {self.size}) float or (B, {self.size}, {self.size}, 3)"
+                f" uint8, got {tuple(images.shape)} {images.dtype}"
+            )
+        x = (images.to(w.dtype) - self.mean.to(w.dtype)) / self.std.to(w.dtype)
+        return self.head(self.drop(self.backbone(x)))

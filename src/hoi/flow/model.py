@@ -22,7 +22,7 @@ import torch
 from torch import nn
 
 from hoi.config import dataclass_from_dict
-from hoi.flow.encoders import ArchetypeEncoder, ImageEncoder, KeypointEncoder
+from hoi.flow.encoders import ENCODERS, ArchetypeEncoder, ImageEncoder, KeypointEncoder, ResNetEncoder
 from hoi.flow.layers import ConditionalFlow
 from hoi.io import atomic_path
 
@@ -42,9 +42,10 @@ def item_dim(n_object_keypoints: int) -> int:
 
 @dataclass(frozen=True)
 class FlowConfig:
-    """Architecture of a :class:`HOIFlow`. The defaults are the config schema's (``flow.defaults``, scaled down for
-    the few hundred train items per category of the default world); paper size: ``depth=8, width=512``, ``cond_dim``
-    256 from a 64 px crop.
+    """Architecture of a :class:`HOIFlow`. The defaults are the config schema's (``flow.defaults``): the authors'
+    depth 4, half their width (256 against 512) and condition (128 against 256), chosen on held-out train videos
+    (README, "The flow as a density"); the authors' encoder is a fine-tuned ResNet-50 on 256 px crops
+    (``encoder="resnet50"``, a GPU budget), ours by default a small CNN on 32 px crops.
 
     Attributes:
         dim: ``D = 3 (n + 1)``, the flattened 2.5D size (any ``D >= 2`` works; items need ``D % 3 == 0``).
@@ -63,23 +64,27 @@ class FlowConfig:
         cond_dropout: dropout probability on the image encoder's pooled features (training only; a regulariser
             against memorising the few hundred train crops of a category);
         keypoint_width: hidden width of the keypoint encoder.
+        encoder: the image encoder, ``"cnn"`` (the small CNN, ``cnn_width``, ``cnn_norm``) or ``"resnet18"``,
+            ``"resnet34"``, ``"resnet50"`` (torchvision's layout; the authors use a fine-tuned ImageNet ResNet-50;
+            a pretrained start is a weights file given to :func:`hoi.flow.train.train_flow`).
     """
 
     dim: int
     condition: str = "image"
     coupling: str = "affine"
     depth: int = 4
-    width: int = 64
+    width: int = 256
     hidden_layers: int = 2
     scale_bound: float = 2.0
     conditional_actnorm: bool | None = None
-    cond_dim: int = 32
+    cond_dim: int = 128
     image_size: int = 32
     cnn_width: int = 8
     cnn_norm: str = "group"
     cond_dropout: float = 0.3
     keypoint_width: int = 256
     n_archetypes: int = 0
+    encoder: str = "cnn"
 
     def __post_init__(self):
         if int(self.dim) != self.dim or self.dim < 2:
@@ -97,6 +102,8 @@ class FlowConfig:
             raise ValueError(f"scale_bound must be > 0, got {self.scale_bound}")
         if self.condition == "archetype" and (int(self.n_archetypes) != self.n_archetypes or self.n_archetypes < 1):
             raise ValueError(f"condition 'archetype' needs n_archetypes >= 1, got {self.n_archetypes}")
+        if self.encoder not in ENCODERS:
+            raise ValueError(f"encoder must be one of {ENCODERS}, got {self.encoder!r}")
         if self.cnn_norm not in ("batch", "group", "none"):
             raise ValueError(f"cnn_norm must be 'batch', 'group' or 'none', got {self.cnn_norm!r}")
 
@@ -138,10 +145,10 @@ class HOIFlow(nn.Module):
             torch.manual_seed(seed)
             gen = torch.Generator().manual_seed(seed)
             c = config
-            if c.condition == "image":
-                self.encoder: nn.Module | None = ImageEncoder(
-                    c.image_size, c.cond_dim, c.cnn_width, c.cnn_norm, c.cond_dropout
-                )
+            if c.condition == "image" and c.encoder != "cnn":
+                self.encoder: nn.Module | None = ResNetEncoder(c.encoder, c.image_size, c.cond_dim, c.cond_dropout)
+            elif c.condition == "image":
+                self.encoder = ImageEncoder(c.image_size, c.cond_dim, c.cnn_width, c.cnn_norm, c.cond_dropout)
             elif c.condition == "keypoints":
                 self.encoder = KeypointEncoder(c.dim, c.cond_dim, c.keypoint_width)
             elif c.condition == "archetype":

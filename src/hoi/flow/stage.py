@@ -84,6 +84,7 @@ MODEL_KEYS = (
     "image_size",
     "keypoint_width",
     "conditional_actnorm",
+    "encoder",
 )
 TRAIN_KEYS = (
     "batch_size",
@@ -251,6 +252,7 @@ def category_flow(
     callback: Callable | None = None,
     num_threads: int | None = None,
     truth: Mapping[str, str | os.PathLike] | None = None,
+    encoder_weights: str | os.PathLike | None = None,
 ) -> dict:
     """Train the category's flow on its train videos, validate on held-out train videos, save the weights.
 
@@ -260,7 +262,8 @@ def category_flow(
     ``2d-gt`` from the KNN table at ``knn_path`` (built in the matching mode), ``3d`` virtual views of the true 3D
     keypoints of the table's rows (needs ``truth``, the train videos' truth tables), seen from the train
     annotations' cameras. ``frames``: ``{video: frames table}`` of the train videos (for the image crops), and
-    ``truth`` ``{video: truth table}`` (read only by ``3d`` and the oracles).
+    ``truth`` ``{video: truth table}`` (read only by ``3d`` and the oracles). ``encoder_weights``: a torchvision
+    ResNet state dict, the pretrained start of a ResNet image encoder (``settings["encoder"]``).
     """
     from hoi.flow.supervision import SUPERVISIONS, check_supervision
     from hoi.knn.stage import read_knn
@@ -374,6 +377,7 @@ def category_flow(
         curve_path=curve_path,
         callback=callback,
         num_threads=num_threads,
+        encoder_weights=encoder_weights,
     )
     summary_cams = {}
     if cameras_path is not None:

@@ -197,8 +197,8 @@ class TrainConfig:
 
     batch_size: int = 16
     epochs: int = 150
-    max_steps: int | None = 900
-    lr: float = 1e-4
+    max_steps: int | None = 1500
+    lr: float = 5e-4
     grad_clip: float = 1.0
     weight_decay: float = 0.01
     noise: float = 0.04
@@ -481,6 +481,7 @@ def train_flow(
     callback: Callable[[int, dict[str, float]], None] | None = None,
     device: str | torch.device | None = None,
     num_threads: int | None = None,
+    encoder_weights: str | os.PathLike | None = None,
 ) -> TrainResult:
     """Train one category's flow (see the module docstring for the loss and the resumption rules).
 
@@ -494,6 +495,8 @@ def train_flow(
             a resume, logs between the checkpoint and the interruption are sent again (same values).
         device: default ``"cuda"`` when ``torch.cuda.is_available()``, else ``"cpu"``.
         num_threads: torch CPU threads for this call (restored afterwards).
+        encoder_weights: a torchvision ResNet state dict file, the pretrained start of a ResNet image encoder
+            (:meth:`hoi.flow.encoders.ResNetEncoder.load_backbone`); None: random initialisation.
     Returns:
         :class:`TrainResult`; save the model with :func:`hoi.flow.save_flow`.
     Raises:
@@ -509,7 +512,15 @@ def train_flow(
         torch.set_num_threads(int(num_threads))
     try:
         dev = torch.device(device if device is not None else ("cuda" if torch.cuda.is_available() else "cpu"))
-        model = HOIFlow(model_config, seed=_seed_int(config.seed, "flow", "init") % (2**31)).to(dev)
+        model = HOIFlow(model_config, seed=_seed_int(config.seed, "flow", "init") % (2**31))
+        if encoder_weights is not None:  # the pretrained start of a ResNet encoder (a resumed run loads its own)
+            if not hasattr(model.encoder, "load_backbone"):
+                raise ValueError(
+                    f"encoder weights {encoder_weights} given, but the flow's encoder is {model_config.encoder!r}"
+                    f" (condition {model_config.condition!r}): pretrained weights need a ResNet image encoder"
+                )
+            model.encoder.load_backbone(encoder_weights)
+        model = model.to(dev)
         model.train()
         opt = torch.optim.AdamW(model.parameters(), lr=config.lr, weight_decay=config.weight_decay)
         fingerprint = _fingerprint(model_config, config, train, val)

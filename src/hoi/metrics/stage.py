@@ -134,6 +134,7 @@ def category_metrics(
         "init_metrics": init["init_metrics"] if init is not None else summary["init_metrics"],
         "fit_seconds_per_frame": meta.get("seconds_per_frame"),
         "frames_skipped": skipped_counts(meta.get("skipped", [])),  # {reason: frames}, not fitted nor scored
+        "frame_selection": meta.get("frame_selection", "interaction frames"),
     }
     write_json(out_json, record)
     with atomic_path(out_csv) as tmp:

@@ -516,9 +516,40 @@ def summary_markdown(records: Sequence[dict], reference: dict | None = None) -> 
             + ", ".join(f"{c}: {db.init_source[c]}" for c in db.init_mismatch)
             + ".",
         ]
+    out += ["", *test_frames_note(records)]
     for section in (_main_section, _per_category_section, _loss_section, _camera_section, _supervision_section):
         out += ["", *section(db)]
     return "\n".join(out) + "\n"
+
+
+def test_frames_note(records: Sequence[dict]) -> list[str]:
+    """Which test frames are scored, per category (from the records' ``frames``, ``frames_skipped`` and
+    ``frame_selection``; the first record of each category speaks for all, as every method fits the same frames):
+    the paper scores interaction images, so frames the interaction filter rejects are counted apart."""
+    first: dict = {}
+    for r in records:
+        first.setdefault(r["category"], r)
+    parts, fallback = [], []
+    for c in sorted(first):
+        r = first[c]
+        skipped = r.get("frames_skipped") or {}
+        extra = "; ".join(f"{n} {why}" for why, n in sorted(skipped.items()))
+        parts.append(f"{c} {r['frames']}" + (f" ({extra})" if extra else ""))
+        if r.get("frame_selection", "interaction frames") != "interaction frames":
+            fallback.append(c)
+    lines = [
+        "Test frames scored (the interaction frames, as the paper's test images; frames left out counted apart): "
+        + ", ".join(parts)
+        + "."
+    ]
+    if fallback:
+        lines += [
+            "",
+            f"No test frame of {', '.join(fallback)} passed the interaction filter: every detected test frame of "
+            + ("it" if len(fallback) == 1 else "them")
+            + " is fitted and scored instead.",
+        ]
+    return lines
 
 
 def write_summary(
@@ -661,10 +692,10 @@ def references_markdown(references: Sequence[dict]) -> list[str]:
     cats = [r["category"] for r in refs]
     mean = lambda g: sum(g(r) for r in refs) / len(refs)  # noqa: E731
     rungs = [
-        ("perfect density, prior", lambda r: r["perfect_density"]["prior"]),
-        ("perfect density, ours", lambda r: r["perfect_density"]["ours"]),
-        ("in-sample flow, prior", lambda r: r["insample_flow"]["prior"]),
-        ("in-sample flow, ours", lambda r: r["insample_flow"]["ours"]),
+        (f"{label}, {m}", lambda r, k=key, m=m: r[k][m])
+        for key, label in (("perfect_density", "perfect density"), ("insample_flow", "in-sample flow"))
+        for m in ("prior", "ours")
+        if all(m in r[key] for r in refs)
     ]
     rows = [[name, *(_fmt(g(r)) for r in refs), _fmt(mean(g))] for name, g in rungs]
     sigmas = sorted({r["perfect_density"]["sigma"] for r in refs})
