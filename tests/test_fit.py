@@ -500,3 +500,21 @@ def test_phase_three_keeps_the_body_global_pose_unless_freed(anny_body):
     assert np.abs(free.cam_T - free.init["cam_T"]).max() > 1e-3
     with pytest.raises(ValueError, match="body_global"):
         FitSettings(body_global="loose")
+
+
+def test_true_intrinsics_keep_the_body_origins_pixel_and_scale_its_depth(anny_body):
+    """The oracle-annotations flow's fits use the true K: the body's start keeps the pixel its origin projects to,
+    and its depth scales with the focal length (an estimator's depth is in units of its assumed focal)."""
+    from hoi.fit.stage import use_true_intrinsics
+    from hoi.objects import load_template
+
+    inp, _ = truth_scene(anny_body, load_template("barbell"))
+    K0, T0 = inp.K.copy(), inp.init_cam_T.copy()
+    K = K0 * np.array([1.3, 1.3, 1.0, 1.0]) + np.array([0.0, 0.0, 4.0, -3.0])
+    use_true_intrinsics(inp, K)
+    pix = lambda T, k: T[:, :2] / T[:, 2:] * k[:, :2] + k[:, 2:]  # noqa: E731 - where the origin projects
+    np.testing.assert_allclose(pix(inp.init_cam_T, K), pix(T0, K0), atol=1e-9)
+    np.testing.assert_allclose(inp.init_cam_T[:, 2], T0[:, 2] * 1.3, rtol=1e-12)
+    assert np.array_equal(inp.K, K)
+    with pytest.raises(ValueError, match="K must be"):
+        use_true_intrinsics(inp, K[:1])

@@ -409,8 +409,11 @@ def fit_inputs(wc):
         inputs["frames"] = frames_files(c, test)
     if s["lambda_contact"] > 0 and s["interaction"] == "wildhoi":
         inputs["mean"] = R(f"{subset}occlusion/{c}.mean.npz")
-    # the prior diagnosis's oracles: the true layout as the target, a flow conditioned on the true archetype
-    if s["interaction"] == "oracle" or (prior and method_flow_settings(wc.method, c)["condition"] == "archetype"):
+    # the prior diagnosis's oracles: the true layout as the target, a flow conditioned on the true archetype, a
+    # flow trained on the true items (fitted with the true intrinsics)
+    flow_s = method_flow_settings(wc.method, c)
+    oracle_flow = flow_s["condition"] == "archetype" or flow_s.get("annotations") == "oracle"
+    if s["interaction"] == "oracle" or (prior and oracle_flow):
         inputs["truth"] = truth_files(c, test, f"fit method {wc.method!r} (an oracle)")
     return inputs
 

@@ -360,6 +360,25 @@ def add_truth(inp: FitInputs, truth: Mapping, layout: bool = False, archetype: b
     return inp
 
 
+def use_true_intrinsics(inp: FitInputs, K) -> FitInputs:
+    """Fit with the frames' true intrinsics ``K (B, 4)`` (the oracle-annotations flow's convention): ``inp.K``
+    becomes ``K``, and the body's starting translation is moved to it as an estimator's is (its origin keeps its
+    pixel, its depth scales with the focal length, :func:`hoi.annotate.pipeline.rescale_camera`). The object's
+    start, a metric pose in the camera frame, is kept. Returns ``inp``, changed in place."""
+    from hoi.annotate.pipeline import rescale_camera
+
+    K = np.asarray(K, np.float64)
+    if K.shape != (len(inp), 4) or not np.isfinite(K).all() or (K[:, :2] <= 0).any():
+        raise ValueError(f"use_true_intrinsics: K must be ({len(inp)}, 4) finite with positive focal lengths")
+    K0 = np.asarray(inp.K, np.float64)
+    T = np.asarray(inp.init_cam_T, np.float64)
+    inp.init_cam_T = np.concatenate(
+        [rescale_camera(T[i : i + 1], K0[i : i + 1, :2], K0[i : i + 1, 2:], K[i]) for i in range(len(inp))]
+    )
+    inp.K = K
+    return inp
+
+
 def write_fit_table(path, inp: FitInputs, res: FitResult, n_articulation: int, metadata: dict) -> None:
     """Write a :class:`FitResult` as the ``fit`` table (see the module docstring)."""
     B = len(inp)
@@ -426,7 +445,7 @@ def category_fit(
     template = load_template(category)
     flow = mean = None
     if cfg.uses_prior:
-        from hoi.flow.model import load_flow
+        from hoi.flow.model import flow_metadata, load_flow
 
         if flow_path is None or not os.path.exists(flow_path):
             raise FileNotFoundError(f"{category}/{method}: the flow {flow_path} is missing; run the flow stage first")
@@ -438,13 +457,21 @@ def category_fit(
     crop = flow.config.image_size if (flow is not None and flow.config.condition == "image") else None
     inp = load_fit_inputs(category, annotation_paths, detections, frames, crop, n_corr, seed)
     oracle_flow = flow is not None and flow.config.condition == "archetype"
-    if cfg.interaction == "oracle" or oracle_flow:
+    # a flow trained on the true 2.5D items (annotations: oracle) lives in the true cameras' convention: its test
+    # frames are fitted with the true intrinsics, not the annotation's assumed field of view
+    true_k = flow is not None and flow_metadata(flow_path).get("settings", {}).get("annotations") == "oracle"
+    if cfg.interaction == "oracle" or oracle_flow or true_k:
         if not truth:
             raise FileNotFoundError(
-                f"{category}/{method}: the oracle interaction and a flow conditioned on the true "
-                "archetype need the test videos' truth tables, got none"
+                f"{category}/{method}: the oracle interaction and the oracle flows (true archetype, true items) "
+                "need the test videos' truth tables, got none"
             )
         add_truth(inp, truth, layout=cfg.interaction == "oracle", archetype=oracle_flow)
+        if true_k:
+            from hoi.tables import gather_rows
+            from hoi.tables import truth as truth_table
+
+            use_true_intrinsics(inp, gather_rows(truth, truth_table.SCHEMA, inp.video, inp.frame_id, ["K"])["K"])
     pairs = phosa_part_pairs(category, body, template) if cfg.interaction == "phosa" else None
     log.info(
         "%s/%s: fitting %d test frames (%d + %d + %d steps)",
