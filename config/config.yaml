@@ -138,7 +138,7 @@ fit:                        # post-optimisation of the test frames (paper: "Huma
     shape_weight: 0.05
     virtual_cameras: 16     # m: the authors' code (the paper says 8); measured on held-out train videos (README)
     camera_lr_scale: 1.0    # the virtual cameras' lr relative to lr: they may travel as far in our 200 steps as the authors' do in 5000 at 1e-3
-    body_global: fixed      # phase 3 keeps the body's global pose at the estimate, as the authors' code (free: optimise it)
+    body_global: free       # phase 3 optimises the body's global pose too; the authors keep it fixed (fixed), worse on held-out train videos (README)
     eta: 0.05               # contact threshold on c_i * mean_i (the authors' code)
     max_contact_candidates: 256   # per side and frame, the largest weights (CPU budget; the authors use all)
     max_correspondences: 300   # correspondence pixels used per frame
@@ -167,11 +167,19 @@ fit:                        # post-optimisation of the test frames (paper: "Huma
     ours_prior_div10: {lambda_prior: 0.01}
     ours_prior_x10: {lambda_prior: 1.0}
     oracle_layout: {interaction: oracle, lambda_prior: 0.0, lambda_contact: 0.0, lambda_layout: 100.0}
+    # the body's global pose kept at the estimate in phase 3 (body_global: fixed), as the authors' code does
+    isolation_global_fixed: {lambda_prior: 0.0, lambda_contact: 0.0, body_global: fixed}
+    contact_global_fixed: {lambda_prior: 0.0, body_global: fixed}
+    prior_global_fixed: {lambda_contact: 0.0, body_global: fixed}
+    ours_global_fixed: {body_global: fixed}
+    phosa_global_fixed: {interaction: phosa, lambda_prior: 0.0, lambda_contact: 0.0, lambda_coarse: 1.0, lambda_fine: 1.0,
+                         lambda_depth: 0.01, body_global: fixed}
   run: [isolation, phosa, ours]   # what the default target fits and evaluates (the main table)
   ablations:                # extra targets: snakemake --cores 2 ablation_<name> (adds these methods' fits)
     losses: [isolation, contact, prior, ours]
     virtual_cameras: [ours_m1, ours_m4, ours_m8, ours, ours_m32]
     supervision: [ours_sup_3d, ours_sup_2d_gt, ours]
+    body_global: [isolation_global_fixed, contact_global_fixed, prior_global_fixed, ours_global_fixed, phosa_global_fixed]
     # where the prior's gain is lost (metrics/ablation_prior_diagnosis.md): the true layout as the target (the
     # upper bound), the oracle flows (true archetype, true items, 3D supervision), a sharper flow (a quarter of
     # the input noise), the image condition against none, the prior's weight, prior alone, isolation

@@ -483,7 +483,7 @@ def test_the_perfect_density_through_the_prior_path_pulls_a_wrong_depth_to_the_t
 
 def test_phase_three_keeps_the_body_global_pose_unless_freed(anny_body):
     """body_global fixed (the authors' code): phase 3 moves the body's pose, never its camera rotation and
-    translation; free: a body started too far moves."""
+    translation; free (the default): a body started too far moves."""
     from hoi.objects import load_template
 
     template = load_template("barbell")
@@ -491,7 +491,7 @@ def test_phase_three_keeps_the_body_global_pose_unless_freed(anny_body):
     inp.init_cam_T = inp.init_cam_T * 1.1
     inp.init_body_pose = inp.init_body_pose + 0.05
     base = dict(steps_object=0, steps_relative=0, steps_all=15, lr=0.01, lambda_prior=0.0, lambda_contact=0.0)
-    fixed = fit_frames(inp, anny_body, template, FitSettings(**base))
+    fixed = fit_frames(inp, anny_body, template, FitSettings(**base, body_global="fixed"))
     as_run = lambda a: np.asarray(a, np.float32).astype(np.float64)  # noqa: E731 - the body model's float32
     for name in ("cam_R", "cam_T"):
         np.testing.assert_array_equal(fixed.__dict__[name], as_run(fixed.init[name]), err_msg=name)

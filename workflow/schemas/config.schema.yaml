@@ -175,7 +175,7 @@ $defs:
       virtual_cameras: {type: integer, minimum: 1, default: 16}
       camera_lr_scale: {type: number, exclusiveMinimum: 0, default: 1.0, description: "the virtual cameras' learning rate relative to lr (the authors: 1e-3 against 0.05, for 5000 steps)"}
       eta: {type: number, minimum: 0, default: 0.05}
-      body_global: {enum: [fixed, free], default: fixed, description: "the body's global pose in phase 3: fixed at the estimate (the authors' code) or free"}
+      body_global: {enum: [fixed, free], default: free, description: "the body's global pose in phase 3: free (optimised) or fixed at the estimate (the authors' code)"}
       max_contact_candidates: {type: integer, minimum: 1, default: 256, description: "per side and frame, those of largest weight (a CPU budget)"}
       prior_reduction: {enum: [per_dim, full], default: per_dim, description: "per_dim: -log p / D (the authors' code); full: -log p (the paper's equation)"}
       contact_form: {enum: [paper, normalised], default: paper, description: "paper: min_j a_i b_j d_ij, plain means (paper and authors' code); normalised: weight-normalised chamfer"}

@@ -21,9 +21,9 @@ Phases (the authors' schedule, ``optimize_with_kps_flow_contact_imagewise.py``, 
    they need no such step.)
 2. ``steps_relative``: the object's pose and scale and the virtual cameras with every object term (L_coor, scale,
    L_prior, L_contact or PHOSA's), the body fixed: the authors' first phase, which tunes the relative pose.
-3. ``steps_all``: everything, the body's shape and pose included: the authors' second phase. The body's global
-   pose (its camera rotation and translation) stays at the estimate (``body_global: fixed``), as in the authors'
-   code; ``free`` optimises it too.
+3. ``steps_all``: everything, the body's shape, pose and global pose (its camera rotation and translation)
+   included: the authors' second phase, except that they keep the global pose at the estimate (``body_global:
+   fixed``); on held-out train videos the free global pose gave better fits for every method (README).
 
 The authors run 4000 + 1000 steps at lr 0.05 on a GPU; the defaults here are far fewer (a CPU budget). Their weights
 are divided by 11 in the second phase, a uniform scale that Adam's steps are blind to, so it is not copied.
@@ -50,8 +50,9 @@ log = logging.getLogger(__name__)
 #: the interaction terms: the paper's prior and contact, PHOSA's, or (a diagnosis on synthetic data only) the true
 #: 3D keypoint layout as a fixed target, the upper bound of any layout prior.
 INTERACTIONS = ("wildhoi", "phosa", "oracle")
-#: the body's global pose (camera rotation and translation) in phase 3: ``fixed`` at the estimate, as the authors'
-#: code keeps it (``hoi_rot6d`` / ``hoi_trans`` never enter their optimiser), or ``free`` with everything else.
+#: the body's global pose (camera rotation and translation) in phase 3: ``free`` with everything else (the default),
+#: or ``fixed`` at the estimate, as the authors' code keeps it (``hoi_rot6d`` / ``hoi_trans`` never enter their
+#: optimiser).
 BODY_GLOBALS = ("fixed", "free")
 
 
@@ -79,7 +80,7 @@ class FitSettings:
     prior_reduction: str = "per_dim"
     contact_form: str = "paper"
     interaction: str = "wildhoi"
-    body_global: str = "fixed"
+    body_global: str = "free"
     lambda_coarse: float = 0.0
     lambda_fine: float = 0.0
     lambda_depth: float = 0.0
