@@ -245,13 +245,20 @@ def test_fit_started_at_truth_stays_there(anny_body):
 
     template = load_template("barbell")
     inp, truth = truth_scene(anny_body, template)
-    s = FitSettings(steps_object=20, steps_all=20, lr=0.01, lambda_prior=0.0, lambda_contact=0.0)
+    s = FitSettings(steps_object=20, steps_all=20, lr=0.01, lambda_prior=0.0, lambda_contact=0.0, body_global="fixed")
     res = fit_frames(inp, anny_body, template, s)
     # Adam's first steps have the size of lr whatever the gradient: "stays" means within a pixel and a centimetre
     assert res.losses["coor"].max() < 0.1 * 1.0 and res.losses["J"].max() < 0.01 * 1.0
-    assert np.abs(res.obj_t - truth["obj_t"]).max() < 0.02  # relative: carries the body depth drift below
-    # body depth from 2D joints alone is flat-ish (shape trades against distance): half a percent of 4 m
-    assert np.abs(res.cam_T - truth["cam_T"]).max() < 0.02
+    assert np.abs(res.obj_t - truth["obj_t"]).max() < 0.02
+    assert np.abs(res.cam_T - truth["cam_T"]).max() < 1e-6  # the global pose kept
+    # with the global pose free, the body's depth from 2D joints alone is flat-ish (shape trades against distance):
+    # it drifts by Adam's steps, under 1% of the distance, and the relative object pose carries that drift
+    free = fit_frames(inp, anny_body, template, FitSettings(**{**s.__dict__, "body_global": "free"}))
+    dist = np.linalg.norm(truth["cam_T"], axis=-1)
+    drift = np.abs(free.cam_T - truth["cam_T"]).max(-1)
+    assert (drift < 0.01 * dist).all(), (drift, dist)
+    assert (np.abs(free.obj_t - truth["obj_t"]).max(-1) < drift + 0.02).all()
+    assert free.losses["coor"].max() < 0.1 * 1.0 and free.losses["J"].max() < 0.01 * 1.0
     assert np.allclose(res.init["obj_t"], truth["obj_t"], atol=1e-5)
     assert np.abs(res.obj_scale - 1).max() < 0.02
 
