@@ -91,6 +91,19 @@ def _packed(items, dtype=np.float64) -> Packed:
     return items if isinstance(items, Packed) else pack(items, dtype)
 
 
+def _pairs(items, i, j, dtype) -> tuple[Packed, np.ndarray, np.ndarray]:
+    """The packed items and the checked ``(M,)`` int64 index arrays of a pair query."""
+    P = _packed(items, dtype)
+    i = np.ascontiguousarray(i, dtype=np.int64).ravel()
+    j = np.ascontiguousarray(j, dtype=np.int64).ravel()
+    if i.shape != j.shape:
+        raise ValueError(f"i and j must have the same length, got {i.shape} and {j.shape}")
+    for name, a in (("i", i), ("j", j)):
+        if a.size and (a.min() < 0 or a.max() >= len(P)):
+            raise IndexError(f"{name} out of range for {len(P)} items")
+    return P, i, j
+
+
 def pair_distances(items, i, j, dtype=np.float64) -> np.ndarray:
     """Ray distances of item pairs: ``d(X[i[m]], X[j[m]])``.
 
@@ -100,14 +113,7 @@ def pair_distances(items, i, j, dtype=np.float64) -> np.ndarray:
     Returns:
         ``(M,)`` float64.
     """
-    P = _packed(items, dtype)
-    i = np.ascontiguousarray(i, dtype=np.int64).ravel()
-    j = np.ascontiguousarray(j, dtype=np.int64).ravel()
-    if i.shape != j.shape:
-        raise ValueError(f"i and j must have the same length, got {i.shape} and {j.shape}")
-    for name, a in (("i", i), ("j", j)):
-        if a.size and (a.min() < 0 or a.max() >= len(P)):
-            raise IndexError(f"{name} out of range for {len(P)} items")
+    P, i, j = _pairs(items, i, j, dtype)
     return K.pair_dist(P.D, P.T, i, j, P.params)
 
 
@@ -123,14 +129,7 @@ def view_differences(items, i, j, dtype=np.float64) -> np.ndarray:
     Returns:
         ``(M,)`` float64.
     """
-    P = _packed(items, dtype)
-    i = np.ascontiguousarray(i, dtype=np.int64).ravel()
-    j = np.ascontiguousarray(j, dtype=np.int64).ravel()
-    if i.shape != j.shape:
-        raise ValueError(f"i and j must have the same length, got {i.shape} and {j.shape}")
-    for name, a in (("i", i), ("j", j)):
-        if a.size and (a.min() < 0 or a.max() >= len(P)):
-            raise IndexError(f"{name} out of range for {len(P)} items")
+    P, i, j = _pairs(items, i, j, dtype)
     return K.pair_view_diff(P.D, P.T, i, j, np.int64(P.n))
 
 
