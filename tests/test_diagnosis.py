@@ -113,6 +113,10 @@ def test_references_markdown_lists_every_rung_and_the_mean():
             "landscape": land,
         }
 
+    empty = rec("basketball", 2.0)
+    empty["landscape"]["test"] = {"frames": 0, "why": "no frame with an annotated layout (none kept)"}
+    lines = references_markdown([rec("violin", 3.0), rec("cello", 1.0), empty])
+    assert "| test, cameras fixed | – | 0.10 | 0.30 | 0.20 |" in lines  # the mean over the categories that have it
     text = "\n".join(references_markdown([rec("violin", 3.0), rec("cello", 1.0)]))
     assert "| rung | cello | violin | mean |" in text
     assert "| perfect density, prior | 1.00 | 3.00 | 2.00 |" in text

@@ -225,8 +225,14 @@ def category_reference_rungs(
         ("test", test["annotations"], test["detections"], test["frames"]),
     ):
         fi = inp if split == "test" else load_fit_inputs(category, paths, det, frames, crop, 4, seed)
-        lay, cen = annotated_layouts(paths, fi.video, fi.frame_id, body, template)
+        # frames the interaction filter rejected have no annotated layout (the annotation stage fits kept frames)
+        ok = _annotated(paths, fi.video, fi.frame_id)
+        if not ok.any():
+            record["landscape"][split] = {"frames": 0, "why": "no frame with an annotated layout (none kept)"}
+            continue
+        lay, cen = annotated_layouts(paths, np.asarray(fi.video)[ok], fi.frame_id[ok], body, template)
         feats = condition_features(flow, fi)
+        feats = None if feats is None else feats[torch.as_tensor(ok)]
         rec = {}
         for tag, steps in (("fixed", 0), ("optimised", camera_steps)):
             c = prior_landscape(
@@ -249,6 +255,15 @@ def category_reference_rungs(
         with open(tmp, "w") as f:
             json.dump(record, f, indent=1)
     return record
+
+
+def _annotated(annotation_paths: Sequence, video, frame_id) -> np.ndarray:
+    """``(B,)`` bool: the frames the annotation stage kept (and so fitted a layout for)."""
+    kept = {}
+    for p in annotation_paths:
+        ann, _ = read_table(p, ANNOTATION_SCHEMA, columns=["video", "frame_id", "kept"])
+        kept.update({(str(v), int(f)): bool(k) for v, f, k in zip(ann["video"], ann["frame_id"], ann["kept"])})
+    return np.array([kept.get((str(v), int(f)), False) for v, f in zip(video, frame_id)], bool)
 
 
 def _video_of(path) -> str:

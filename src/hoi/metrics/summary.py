@@ -699,12 +699,23 @@ def references_markdown(references: Sequence[dict]) -> list[str]:
     ]
     rows = [[name, *(_fmt(g(r)) for r in refs), _fmt(mean(g))] for name, g in rungs]
     sigmas = sorted({r["perfect_density"]["sigma"] for r in refs})
-    shares = [
-        (f"{split}, cameras {tag}", lambda r, s=split, t=tag: r["landscape"][s][t]["share_min_within_10cm"])
-        for split in ("train", "test")
-        for tag in ("fixed", "optimised")
-    ]
-    srows = [[name, *(_fmt(g(r)) for r in refs), _fmt(mean(g))] for name, g in shares]
+
+    def share(r, split, tag):
+        land = r["landscape"][split]
+        return land[tag]["share_min_within_10cm"] if tag in land else None  # None: no annotated frame
+
+    srows = []
+    for split in ("train", "test"):
+        for tag in ("fixed", "optimised"):
+            vals = [share(r, split, tag) for r in refs]
+            have = [v for v in vals if v is not None]
+            srows.append(
+                [
+                    f"{split}, cameras {tag}",
+                    *("–" if v is None else _fmt(v) for v in vals),
+                    _fmt(sum(have) / len(have)) if have else "–",
+                ]
+            )
     return [
         "## Reference rungs (diagnostics that read the test frames' truth)",
         "",
