@@ -40,10 +40,13 @@ N_BODY_JOINTS = 22
 __all__ = ["annotated_layouts", "category_reference_rungs", "insample_flow", "landscape_share"]
 
 
-def annotated_layouts(annotation_paths: Sequence, video, frame_id, body, template) -> tuple[np.ndarray, np.ndarray]:
-    """The annotated layouts ``(B, 22 + K, 3)`` (body frame) and camera centres ``(B, 3)`` of the given frames: the
-    annotation stage's refit body joints and its solved object's keypoints, ``C = -cam_R^T cam_T``."""
-    cols = ("video", "frame_id", "betas", "body_pose", "cam_R", "cam_T", "obj_R", "obj_t", "obj_scale")
+def annotated_layouts(
+    annotation_paths: Sequence, video, frame_id, body, template
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The annotated layouts ``(B', 22 + K, 3)`` (body frame) and camera centres ``(B', 3)`` of the given frames
+    that the annotation stage kept, with ``kept (B,)`` bool saying which (a frame its interaction filter rejected
+    has no fitted layout): the refit body joints and the solved object's keypoints, ``C = -cam_R^T cam_T``."""
+    cols = ("video", "frame_id", "kept", "betas", "body_pose", "cam_R", "cam_T", "obj_R", "obj_t", "obj_scale")
     rows: dict = {}
     for p in annotation_paths:
         ann, _ = read_table(p, ANNOTATION_SCHEMA, columns=list(cols))
@@ -53,6 +56,10 @@ def annotated_layouts(annotation_paths: Sequence, video, frame_id, body, templat
         sel = [rows[(str(v), int(f))] for v, f in zip(video, frame_id)]
     except KeyError as e:
         raise ValueError(f"frame {e.args[0]} is in no annotation table of {list(map(str, annotation_paths))}") from None
+    kept = np.array([bool(r["kept"]) for r in sel], bool)
+    sel = [r for r, k in zip(sel, kept) if k]
+    if not sel:
+        return np.zeros((0, 0, 3)), np.zeros((0, 3)), kept
     st = lambda k: np.stack([np.asarray(r[k], np.float64) for r in sel])  # noqa: E731
     with torch.no_grad():
         out = body(torch.as_tensor(st("betas"), dtype=body.dtype), torch.as_tensor(st("body_pose"), dtype=body.dtype))
@@ -60,7 +67,7 @@ def annotated_layouts(annotation_paths: Sequence, video, frame_id, body, templat
     kp = np.asarray(template.keypoints, np.float64)
     obj = st("obj_scale")[:, None, None] * kp[None] @ np.swapaxes(st("obj_R"), 1, 2) + st("obj_t")[:, None]
     centres = -np.einsum("nji,nj->ni", st("cam_R"), st("cam_T"))
-    return np.concatenate([joints, obj], 1), centres
+    return np.concatenate([joints, obj], 1), centres, kept
 
 
 def landscape_share(curves: np.ndarray, offsets: np.ndarray, within_m: float = 0.10) -> dict:
@@ -173,9 +180,8 @@ def category_reference_rungs(
     from hoi.tables import gather_rows
     from hoi.tables import truth as truth_table
 
-    flow = load_flow(flow_path).double().eval()
-    for p in flow.parameters():
-        p.requires_grad_(False)
+    flow = _frozen(load_flow(flow_path))
+    meta = flow_metadata(flow_path)
     crop = flow.config.image_size if flow.config.condition == "image" else None
     base = {k: v for k, v in fit_settings.items() if k not in ("flow", "max_correspondences")}
     n_corr = int(fit_settings.get("max_correspondences", 300))
@@ -205,11 +211,8 @@ def category_reference_rungs(
     log.info("%s: perfect density %s", category, record["perfect_density"])
 
     items = true_items(test["truth"], inp.video, inp.frame_id)
-    steps = flow_metadata(flow_path).get("steps")
-    ins, summary = insample_flow(flow_settings, items, L, inp.crops, train_cams, seed, num_threads, steps)
-    ins = ins.double().eval()
-    for p in ins.parameters():
-        p.requires_grad_(False)
+    ins, summary = insample_flow(flow_settings, items, L, inp.crops, train_cams, seed, num_threads, meta.get("steps"))
+    ins = _frozen(ins)
     record["insample_flow"] = {**summary, **fits(ins)}
     log.info("%s: in-sample flow %s", category, record["insample_flow"])
 
@@ -217,7 +220,7 @@ def category_reference_rungs(
     offsets = np.arange(lo, hi + step / 2, step) / 100.0
     m = int(fit_settings.get("virtual_cameras", 8))
     reduction = fit_settings.get("prior_reduction", "per_dim")
-    held = set(flow_metadata(flow_path).get("validation_videos") or [])
+    held = set(meta.get("validation_videos") or [])
     own = [p for p in train["annotations"] if _video_of(p) not in held]
     record["landscape"] = {}
     for split, paths, det, frames in (
@@ -225,16 +228,14 @@ def category_reference_rungs(
         ("test", test["annotations"], test["detections"], test["frames"]),
     ):
         fi = inp if split == "test" else load_fit_inputs(category, paths, det, frames, crop, 4, seed)
-        # frames the interaction filter rejected have no annotated layout (the annotation stage fits kept frames)
-        ok = _annotated(paths, fi.video, fi.frame_id)
+        lay, cen, ok = annotated_layouts(paths, fi.video, fi.frame_id, body, template)
         if not ok.any():
             record["landscape"][split] = {"frames": 0, "why": "no frame with an annotated layout (none kept)"}
             continue
-        lay, cen = annotated_layouts(paths, np.asarray(fi.video)[ok], fi.frame_id[ok], body, template)
         feats = condition_features(flow, fi)
         feats = None if feats is None else feats[torch.as_tensor(ok)]
         rec = {}
-        for tag, steps in (("fixed", 0), ("optimised", camera_steps)):
+        for tag, n_steps in (("fixed", 0), ("optimised", camera_steps)):
             c = prior_landscape(
                 flow,
                 feats,
@@ -245,7 +246,7 @@ def category_reference_rungs(
                 m,
                 seed,
                 reduction,
-                steps,
+                n_steps,
                 camera_lr,
             )
             rec[tag] = landscape_share(c, offsets)
@@ -257,13 +258,12 @@ def category_reference_rungs(
     return record
 
 
-def _annotated(annotation_paths: Sequence, video, frame_id) -> np.ndarray:
-    """``(B,)`` bool: the frames the annotation stage kept (and so fitted a layout for)."""
-    kept = {}
-    for p in annotation_paths:
-        ann, _ = read_table(p, ANNOTATION_SCHEMA, columns=["video", "frame_id", "kept"])
-        kept.update({(str(v), int(f)): bool(k) for v, f, k in zip(ann["video"], ann["frame_id"], ann["kept"])})
-    return np.array([kept.get((str(v), int(f)), False) for v, f in zip(video, frame_id)], bool)
+def _frozen(flow):
+    """A flow in float64 eval mode with its parameters frozen (a fixed density for the fit)."""
+    flow = flow.double().eval()
+    for p in flow.parameters():
+        p.requires_grad_(False)
+    return flow
 
 
 def _video_of(path) -> str:
