@@ -16,26 +16,47 @@ data:
   wildhoi_root: null        # the WildHOI release directory when source = wildhoi
 
 world:                      # the synthetic world; per_category entries override these defaults
+  # A world with the properties of videos in the wild. Each value says where it comes from: a published figure, or
+  # "estimate" where no measurement is known to us (then the reason). config/world_static.yaml keeps the previous
+  # world (one static camera per video, continuous 4-s clips, exact grips, sizes 1 +- 15%) for comparison.
   defaults:
-    videos: {train: 8, test: 2}    # the 4:1 split by video (kept small: the whole default DAG runs in minutes)
-    fps: 6
-    duration_s: 4.0
-    width: 256
-    height: 256
-    away_fraction: 0.25     # share of videos whose first frames show the object put aside (no interaction)
+    videos: {train: 8, test: 2}    # the paper's 4:1 split by video; 8 + 2 (not WildHOI's 84-372 + 22-84) keeps the DAG in minutes
+    # A video's 12 frames are samples of one minute of it. Source: WildHOI's train videos hold 112-499 frames each at
+    # the authors' 3 fps, i.e. 37-166 s (the paper's dataset-scale table: e.g. barbell 37,869 frames / 204 videos).
+    fps: 0.2
+    duration_s: 60.0
+    # Frames 5 s apart show unrelated phases of a 2-3 s swing, dribble or bow stroke (the archetypes' periods).
+    action_phase: sampled
+    # Every test archetype has train videos. Source: WildHOI has 84-372 train videos per category (the paper's
+    # table) against a handful of interaction types each; with 8 train videos, drawn archetypes leave some out.
+    archetypes: balanced
+    away_fraction: 0.25     # share of videos whose first frames show the object put aside (estimate: the paper discards such frames by box IoU but does not give their rate)
     actor: {beta_std: 0.8}
+    # scale is unused when object_size is set (per_category below)
     archetype_jitter: {pose_rad: 0.08, object_rot_rad: 0.08, object_transl_m: 0.03, scale: 0.15}
+    # Where the palm closes on a handle: about a hand's breadth either way. Source: ANSUR II (Gordon et al. 2014),
+    # hand breadth 8.9 cm (men) and 7.9 cm (women) on average; a 3 cm std per axis, per video and limb.
+    grip_offset_m: 0.03
     camera:
       azimuth_deg: [0, 360]
       elevation_deg: [-5, 35]
       distance_scale: [1.0, 1.6]   # times the distance that frames person and object
       fov_deg: [35, 65]
+      # Over a minute of video the person turns and the camera moves. Estimates (no published statistic known to
+      # us): up to a quarter turn either way (a player shown from the front and the side; a performer filmed
+      # from several seats), 10 deg of elevation, a zoom over half the framing margin, and 0.5 deg of handheld
+      # shake per frame.
+      path: {turn_deg: 90, elevation_deg: 10, zoom: 0.5, shake_deg: 0.5}
     detector:
       box_jitter: 0.03              # fraction of box size
       mask_boundary_px: 2
       keypoint_px: 2.5
       keypoint_occluded_px: 8.0
       keypoint_dropout: 0.05
+      # Left/right confusions of a pose detector. Source: Ronchi and Perona, "Benchmarking and error diagnosis
+      # in multi-instance pose estimation" (ICCV 2017): inversions are a few per cent of COCO keypoints for the
+      # top methods; 3% per left/right pair and frame.
+      keypoint_inversion: 0.03
       body_pose_rad: 0.12
       body_beta: 0.3
       body_rot_deg: 3.0
@@ -45,7 +66,26 @@ world:                      # the synthetic world; per_category entries override
       object_depth_log_std: 0.35    # the object estimate's large depth error
       object_pixel_px: 4.0
       click_px: 1.5                 # noise of the annotator's part-labelled clicks on the object
-  per_category: {}
+  # The object's size among the category's products, relative to the template (the typical adult size, where the
+  # fit's scale starts: s = 1). Sizes from the standards and size charts named; the weights (how often each size
+  # is filmed) are estimates: the adult size the most common, no published share known to us.
+  per_category:
+    barbell:        # IWF Technical and Competition Rules: men's bar 2.20 m (the template), women's 2.01 m; training bars 1.5-1.8 m
+      object_size: {relative: [1.0, 0.914, 0.80, 0.68], weights: [4, 2, 1, 1]}
+    baseball_bat:   # template 33 in; youth bats 26-31 in, adult 32-34 in (bat makers' size charts; MLB rule 3.03: at most 42 in)
+      object_size: {relative: [0.79, 0.85, 0.91, 0.97, 1.0, 1.03], weights: [1, 1, 1, 2, 3, 2]}
+    basketball:     # FIBA equipment rules: size 7 749-780 mm circumference, size 6 724-737 mm; size 5 about 700 mm (template 754 mm)
+      object_size: {relative: [1.01, 0.97, 0.93], weights: [4, 2, 1]}
+    bicycle:        # ISO 5775 wheel sizes relative to 700C (the template's): 26 in 0.93, 24 in 0.86, 20 in (BMX) 0.72
+      object_size: {relative: [1.0, 0.93, 0.86, 0.72], weights: [4, 3, 1, 1]}
+    cello:          # body length by size (string makers' charts): 4/4 75.5 cm (the template), 3/4 69, 1/2 65, 1/4 60
+      object_size: {relative: [1.0, 0.914, 0.861, 0.795], weights: [4, 2, 1, 1]}
+    skateboard:     # deck lengths: standard 31-33 in (template 31.5), cruiser 27-29, 22 in "penny", longboard 38-42
+      object_size: {relative: [1.0, 1.05, 0.89, 0.70, 1.21, 1.33], weights: [4, 2, 2, 1, 1, 1]}
+    tennis_racket:  # ITF Rules of Tennis, appendix II: at most 29 in; adult 27 in (the template), junior 19-26 in
+      object_size: {relative: [0.70, 0.78, 0.85, 0.93, 0.96, 1.0, 1.02], weights: [1, 1, 1, 1, 1, 6, 1]}
+    violin:         # body length by size: 4/4 356 mm (the template), 3/4 335, 1/2 310, 1/4 280, 1/8 255
+      object_size: {relative: [1.0, 0.941, 0.871, 0.787, 0.716], weights: [5, 2, 1, 1, 1]}
 
 frames:
   sample_fps: 3             # the paper's authors train on 3 fps

@@ -97,6 +97,16 @@ def test_the_in_sample_flow_prefers_each_frames_own_layout():
             v = torch.as_tensor(cams[:16], dtype=DT)
             lp = [flow.log_prob(points_to_25d(moved[b, o][None].expand(16, -1, -1), v).reshape(16, -1)) for o in (0, 1)]
             assert float(lp[0].mean()) > float(lp[1].mean()) + 1.0
+    # trained on one frame (twice), its landscape (cameras drawn from it, as the fit draws them) in its own convention
+    # (the truth) has its minimum at the true depth
+    from hoi.fit.references import split_landscape
+
+    one, _ = insample_flow(settings, items[[0, 0]], X[[0, 0]], None, cams, seed=0)
+    offsets = np.array([-0.3, -0.15, 0.0, 0.15, 0.3])
+    rec = split_landscape(one.double(), None, X[:1], C[:1], np.ones(1, bool), offsets, {"virtual_cameras": 64})
+    for tag in ("fixed", "optimised"):
+        assert rec[tag] == {"share_min_within_10cm": 1.0, "median_abs_min_offset_cm": 0.0, "frames": 1}
+    assert split_landscape(one, None, X[:0], C[:0], np.zeros(2, bool), offsets, {})["frames"] == 0
     with pytest.raises(ValueError, match="in-sample flow"):
         insample_flow({**settings, "condition": "keypoints"}, items, X, None, cams)
 

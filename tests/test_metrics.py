@@ -530,8 +530,24 @@ def test_summary_markdown_sections_select_rows_by_settings():
     ] + [f(_mean(recs, "ours_m4", "translation_cm"))]
     assert f(rec["metrics"]["translation_cm"]) in per_cat["ours_m4"]
 
-    loss = _table_rows(_section(md, "Loss ablation"))
+    loss_text, paper_text = _section(md, "Loss ablation").split("Quoted from the paper")
+    loss = _table_rows(loss_text)
     assert list(loss) == ["init", "isolation", "contact", "prior", "ours"]  # (prior, contact): ✗✗ ✗✓ ✓✗ ✓✓
+    # the paper's table, as its text gives it (L_prior, L_contact, SMPL, Obj., Rot., Transl.)
+    paper = [
+        line.strip("|").split("|")
+        for line in paper_text.splitlines()
+        if line.startswith("| ✗") or line.startswith("| ✓")
+    ]
+    assert [[c.strip() for c in row] for row in paper] == [
+        ["✗", "✗", "3.57", "1259.57", "7.12", "658.16"],
+        ["✗", "✓", "3.71", "363.40", "6.47", "195.62"],
+        ["✓", "✗", "4.36", "19.37", "10.26", "14.26"],
+        ["✓", "✓", "4.43", "17.48", "10.12", "13.13"],
+    ]
+    tr = {m: _mean(recs, m, "translation_cm") for m in ("isolation", "contact", "prior", "ours")}
+    as_paper = tr["ours"] < tr["prior"] < tr["contact"] < tr["isolation"]
+    assert ("(as the paper's" if as_paper else "(not as the paper's") in loss_text
     assert [loss[m][:2] for m in ("isolation", "contact", "prior", "ours")] == [
         ["✗", "✗"],
         ["✗", "✓"],
@@ -567,6 +583,19 @@ def test_summary_markdown_sections_select_rows_by_settings():
     md2 = summary_markdown(renamed)
     assert list(_table_rows(_section(md2, "Main comparison").split("### BEHAVE")[0])) == ["init", "phosa", "zebra"]
     assert list(_table_rows(_section(md2, "Virtual cameras"))) == ["init", "ours_m1", "zebra", "ours"]
+
+
+def test_loss_ordering_names_the_order_and_whether_it_is_the_papers():
+    from hoi.metrics.summary import loss_ordering
+
+    paper = {(True, True): 13.1, (True, False): 14.3, (False, True): 195.6, (False, False): 658.2}
+    assert loss_ordering(paper) == (
+        "Ordering by object translation: both < prior only < contact only < isolation (as the paper's: "
+        "both < prior only < contact only < isolation)."
+    )
+    swapped = {**paper, (True, False): 200.0}
+    assert "both < contact only < prior only < isolation (not as the paper's" in loss_ordering(swapped)
+    assert "not all four" in loss_ordering({(True, True): 1.0})
 
 
 def test_summary_reference_is_the_configured_full_method():

@@ -20,10 +20,15 @@ from hoi.tables.truth import SCHEMA as GT_SCHEMA
 SCHEMA = "workflow/schemas/config.schema.yaml"
 
 
-@pytest.fixture(scope="module")
-def tiny_settings():
+@pytest.fixture(scope="module", params=["static", "wild"])
+def tiny_settings(request):
+    """The tiny world's settings: the static world (config/test.yaml alone, the schema's defaults), and the
+    default in-the-wild world's properties (config.yaml: camera path, sizes, grips, inversions) at its size."""
     cfg = load_config_file("config/test.yaml", SCHEMA)
     s = world_settings(cfg, "basketball")
+    if request.param == "wild":
+        wild = world_settings(load_config_file("config/config.yaml", SCHEMA), "basketball")
+        s = {**wild, **{k: s[k] for k in ("fps", "width", "height")}}
     s["videos"] = {"train": 3, "test": 1}
     s["duration_s"] = 1.0
     s["away_fraction"] = 0.5

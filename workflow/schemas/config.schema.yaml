@@ -27,10 +27,22 @@ $defs:
           test: {type: integer, minimum: 1, default: 2}
         default: {}
       fps: {type: number, exclusiveMinimum: 0, maximum: 60, default: 6}
-      duration_s: {type: number, exclusiveMinimum: 0, maximum: 60, default: 4.0}
+      duration_s: {type: number, exclusiveMinimum: 0, maximum: 3600, default: 4.0}
       width: {type: integer, minimum: 32, maximum: 2048, default: 256}
       height: {type: integer, minimum: 32, maximum: 2048, default: 256}
       away_fraction: {type: number, minimum: 0, maximum: 1, default: 0.25}
+      archetypes: {enum: [drawn, balanced], default: drawn, description: "drawn: each video draws its archetype by weight; balanced: the train videos cycle through them and the test videos draw among those"}
+      action_phase: {enum: [continuous, sampled], default: continuous, description: "sampled: each frame shows a random phase of the action (frames seconds apart in a long video)"}
+      object_size:
+        description: "the object's size among the category's products, relative to its template (the typical size the fit starts from); null: 1 +- archetype_jitter.scale"
+        type: ["object", "null"]
+        additionalProperties: false
+        required: [relative]
+        properties:
+          relative: {type: array, minItems: 1, items: {type: number, exclusiveMinimum: 0}}
+          weights: {type: array, minItems: 1, items: {type: number, exclusiveMinimum: 0}}
+        default: null
+      grip_offset_m: {type: number, minimum: 0, default: 0.0, description: "std (m, per axis, object frame) of each reach target's offset from the exact handle point, per video"}
       actor:
         type: object
         additionalProperties: false
@@ -54,6 +66,16 @@ $defs:
           elevation_deg: {$ref: "#/$defs/range", default: [-5, 35]}
           distance_scale: {$ref: "#/$defs/range", default: [1.0, 1.6]}
           fov_deg: {$ref: "#/$defs/range", default: [35, 65]}
+          path:
+            description: "the viewpoint's change over a video, from its first to its last frame (all 0: a static camera)"
+            type: object
+            additionalProperties: false
+            properties:
+              turn_deg: {type: number, minimum: 0, maximum: 360, default: 0.0, description: "the person's turn relative to the camera: uniform in +-turn_deg"}
+              elevation_deg: {type: number, minimum: 0, maximum: 45, default: 0.0}
+              zoom: {type: number, minimum: 0, maximum: 1, default: 0.0, description: "the focal length's change, a fraction of the framing margin (distance_scale - 1)"}
+              shake_deg: {type: number, minimum: 0, maximum: 10, default: 0.0, description: "std of a handheld camera's per-frame rotation jitter"}
+            default: {}
         default: {}
       detector:
         type: object
@@ -64,6 +86,7 @@ $defs:
           keypoint_px: {type: number, minimum: 0, default: 2.5}
           keypoint_occluded_px: {type: number, minimum: 0, default: 8.0}
           keypoint_dropout: {type: number, minimum: 0, maximum: 1, default: 0.05}
+          keypoint_inversion: {type: number, minimum: 0, maximum: 1, default: 0.0, description: "per frame, the probability of a left/right swap of the body's keypoints"}
           body_pose_rad: {type: number, minimum: 0, default: 0.12}
           body_beta: {type: number, minimum: 0, default: 0.3}
           body_rot_deg: {type: number, minimum: 0, default: 3.0}

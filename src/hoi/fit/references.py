@@ -37,7 +37,7 @@ log = logging.getLogger(__name__)
 
 N_BODY_JOINTS = 22
 
-__all__ = ["annotated_layouts", "category_reference_rungs", "insample_flow", "landscape_share"]
+__all__ = ["annotated_layouts", "category_reference_rungs", "insample_flow", "landscape_share", "split_landscape"]
 
 
 def annotated_layouts(
@@ -218,44 +218,74 @@ def category_reference_rungs(
 
     lo, hi, step = offsets_cm
     offsets = np.arange(lo, hi + step / 2, step) / 100.0
-    m = int(fit_settings.get("virtual_cameras", 8))
-    reduction = fit_settings.get("prior_reduction", "per_dim")
     held = set(meta.get("validation_videos") or [])
     own = [p for p in train["annotations"] if _video_of(p) not in held]
-    record["landscape"] = {}
-    for split, paths, det, frames in (
-        ("train", own, train["detections"], train["frames"]),
-        ("test", test["annotations"], test["detections"], test["frames"]),
-    ):
-        fi = inp if split == "test" else load_fit_inputs(category, paths, det, frames, crop, 4, seed)
-        lay, cen, ok = annotated_layouts(paths, fi.video, fi.frame_id, body, template)
-        if not ok.any():
-            record["landscape"][split] = {"frames": 0, "why": "no frame with an annotated layout (none kept)"}
-            continue
-        feats = condition_features(flow, fi)
-        feats = None if feats is None else feats[torch.as_tensor(ok)]
-        rec = {}
-        for tag, n_steps in (("fixed", 0), ("optimised", camera_steps)):
-            c = prior_landscape(
-                flow,
-                feats,
-                torch.as_tensor(lay),
-                N_BODY_JOINTS,
-                torch.as_tensor(cen),
-                offsets,
-                m,
-                seed,
-                reduction,
-                n_steps,
-                camera_lr,
-            )
-            rec[tag] = landscape_share(c, offsets)
-        record["landscape"][split] = rec
+    landscape = lambda fl, fi, lay: split_landscape(  # noqa: E731
+        fl, fi, *lay, offsets, fit_settings, seed, camera_steps, camera_lr
+    )
+    train_inp = load_fit_inputs(category, own, train["detections"], train["frames"], crop, 4, seed)
+    annotated = lambda fi, paths: annotated_layouts(paths, fi.video, fi.frame_id, body, template)  # noqa: E731
+    record["landscape"] = {
+        "train": landscape(flow, train_inp, annotated(train_inp, own)),
+        "test": landscape(flow, inp, annotated(inp, test["annotations"])),
+    }
+    # the in-sample flow's own frames and convention are the test frames' truth: how well this flow design fits
+    # the depth of the frames it was trained on, when its views carry that depth
+    truth = (L, items[:, -1], np.ones(len(L), bool))
+    record["insample_flow"]["landscape"] = landscape(ins, inp, truth)
     log.info("%s: default flow's landscape %s", category, record["landscape"])
     with atomic_path(out_json) as tmp:
         with open(tmp, "w") as f:
             json.dump(record, f, indent=1)
     return record
+
+
+def split_landscape(
+    flow,
+    inputs,
+    layouts: np.ndarray,
+    centres: np.ndarray,
+    kept: np.ndarray,
+    offsets,
+    fit_settings: Mapping,
+    seed: int = 0,
+    camera_steps: int = 30,
+    camera_lr: float = 0.02,
+) -> dict:
+    """A flow's landscape on some frames, cameras fixed and optimised: ``{"fixed": landscape_share,
+    "optimised": ...}``, or ``{"frames": 0, "why"}`` when no frame has a layout.
+
+    Args:
+        inputs: the frames' :class:`hoi.fit.stage.FitInputs` ``(B)`` (their crops condition the flow).
+        layouts: ``(B', n, 3)`` and centres ``(B', 3)``: the layouts and camera centres (body frame) of the
+            ``kept (B,)`` frames in the flow's own convention (:func:`annotated_layouts`, or the truth for a flow
+            trained on true items); offsets: ``(O,)`` metres along the camera's ray.
+        fit_settings: the fit's settings (``virtual_cameras``, ``prior_reduction``).
+    """
+    lay, cen, ok = layouts, centres, np.asarray(kept, bool)
+    if not ok.any():
+        return {"frames": 0, "why": "no frame with an annotated layout (none kept)"}
+    feats = condition_features(flow, inputs)
+    feats = None if feats is None else feats[torch.as_tensor(ok)]
+    m = int(fit_settings.get("virtual_cameras", 8))
+    reduction = fit_settings.get("prior_reduction", "per_dim")
+    out = {}
+    for tag, n_steps in (("fixed", 0), ("optimised", camera_steps)):
+        c = prior_landscape(
+            flow,
+            feats,
+            torch.as_tensor(lay),
+            N_BODY_JOINTS,
+            torch.as_tensor(cen),
+            offsets,
+            m,
+            seed,
+            reduction,
+            n_steps,
+            camera_lr,
+        )
+        out[tag] = landscape_share(c, offsets)
+    return out
 
 
 def _frozen(flow):

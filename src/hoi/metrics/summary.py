@@ -33,7 +33,7 @@ from __future__ import annotations
 import json
 import math
 import os
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 
 import pandas as pd
@@ -44,10 +44,12 @@ from .evaluate import METRIC_KEYS
 
 __all__ = [
     "PAPER_BEHAVE",
+    "PAPER_LOSS_ABLATION",
     "SETTING_KEYS",
     "behave_markdown",
     "data_scale_figure",
     "data_scale_markdown",
+    "loss_ordering",
     "prior_diagnosis_markdown",
     "read_metric_records",
     "summary_markdown",
@@ -406,6 +408,35 @@ def _per_category_section(db: _Methods) -> list[str]:
     return out + ["", *_md_table(header, rows)]
 
 
+#: the paper's loss ablation on WildHOI (Huo et al., ACM MM 2024, "The effectiveness of different losses on the
+#: reconstruction accuracy"): (L_prior, L_contact, SMPL cm, Obj. cm, Rot. deg, Transl. cm); quoted, not run here
+PAPER_LOSS_ABLATION = (
+    (False, False, 3.57, 1259.57, 7.12, 658.16),
+    (False, True, 3.71, 363.40, 6.47, 195.62),
+    (True, False, 4.36, 19.37, 10.26, 14.26),
+    (True, True, 4.43, 17.48, 10.12, 13.13),
+)
+
+
+def loss_ordering(translation: Mapping[tuple[bool, bool], float]) -> str:
+    """Whether the loss ablation's object translations order as the paper's do (both < prior only < contact only
+    < isolation), as a sentence; ``translation``: ``{(prior on, contact on): cm}`` with all four combinations."""
+    names = {
+        (True, True): "both",
+        (True, False): "prior only",
+        (False, True): "contact only",
+        (False, False): "isolation",
+    }
+    order = [(True, True), (True, False), (False, True), (False, False)]
+    if any(k not in translation for k in order):
+        return "Ordering: not all four combinations were run."
+    got = " < ".join(names[k] for k in sorted(order, key=lambda k: translation[k]))
+    ok = all(translation[a] < translation[b] for a, b in zip(order, order[1:]))
+    return f"Ordering by object translation: {got} ({'as' if ok else 'not as'} the paper's: " + (
+        "both < prior only < contact only < isolation)."
+    )
+
+
 def _loss_section(db: _Methods) -> list[str]:
     out = ["## Loss ablation", "", f"WildHOI-interaction methods at {_ref_text(db.ref)} supervision; WildHOI protocol."]
     combos = lambda m: (db.settings[m]["lambda_prior"] > 0, db.settings[m]["lambda_contact"] > 0)  # noqa: E731
@@ -425,8 +456,23 @@ def _loss_section(db: _Methods) -> list[str]:
             ),
         ]
         out += _coverage_note(db, rows)
+        # one method per combination for the ordering: the first in the table's order
+        first = {}
+        for m in rows:
+            first.setdefault(combos(m), db.mean(m, "translation_cm"))
+        out += ["", loss_ordering(first)]
     if missing:
         out += ["", "Missing: " + ", ".join(missing) + "."]
+    mark_paper = lambda on: "✓" if on else "✗"  # noqa: E731
+    out += [
+        "",
+        "Quoted from the paper (WildHOI test set, not produced by this run):",
+        "",
+        *_md_table(
+            ["L_prior", "L_contact", *(h for _, h in _MAIN_COLS)],
+            [[mark_paper(p), mark_paper(c), *map(_fmt, vals)] for p, c, *vals in PAPER_LOSS_ABLATION],
+        ),
+    ]
     return out
 
 

@@ -118,15 +118,18 @@ class Archetype:
         scale: float,
         template,
         jitter: np.ndarray | None = None,
+        grip_offsets: dict | None = None,
     ) -> np.ndarray:
-        """``(21, 3)`` body pose at ``t``: the base pose with motion and jitter, limbs solved onto the targets."""
+        """``(21, 3)`` body pose at ``t``: the base pose with motion and jitter, limbs solved onto the targets
+        (an object target moved by ``grip_offsets[end]``, ``(3,)`` metres in the object frame, when given)."""
         pose = self.pose + self.motion.factor(t, phase) * self.pose_motion
         if jitter is not None:
             pose = pose + jitter
         targets = {}
         for end, tgt in self.reach.items():
             if tgt.frame == "object":
-                targets[end] = scale * (R_rel @ self.object_point(template, tgt.point)) + t_rel
+                off = np.zeros(3) if not grip_offsets or end not in grip_offsets else np.asarray(grip_offsets[end])
+                targets[end] = R_rel @ (scale * self.object_point(template, tgt.point) + off) + t_rel
             else:
                 targets[end] = np.asarray(tgt.point, dtype=np.float64)
         return solve_limbs(rest_joints, pose, targets, self.poles) if targets else pose

@@ -62,6 +62,30 @@ def simulate_keypoints(
     return out, conf
 
 
+def left_right_swap() -> np.ndarray:
+    """``(22,)`` the index of each body joint's mirror twin (``l_*`` and ``r_*`` swapped; the others kept)."""
+    from hoi.body import SMPL_JOINT_NAMES
+
+    names = list(SMPL_JOINT_NAMES)
+    twin = lambda n: "r_" + n[2:] if n.startswith("l_") else ("l_" + n[2:] if n.startswith("r_") else n)  # noqa: E731
+    return np.array([names.index(twin(n)) for n in names])
+
+
+def invert_keypoints(
+    kp: np.ndarray, conf: np.ndarray, rng: np.random.Generator, rate: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """A pose detector's inversion errors: each left/right pair of body joints swapped with probability ``rate``
+    (``(J, 2)`` keypoints and ``(J,)`` confidences, J = 22; no draw when ``rate`` is 0)."""
+    if rate <= 0:
+        return kp, conf
+    idx = left_right_swap()
+    out = np.arange(len(idx))
+    for j in np.flatnonzero(idx > np.arange(len(idx))):  # each pair once, from its left joint
+        if rng.random() < rate:
+            out[j], out[idx[j]] = idx[j], j
+    return kp[out], conf[out]
+
+
 def random_rotation(rng: np.random.Generator, sigma_rad: float) -> np.ndarray:
     """A rotation by a Gaussian rotation vector of per-axis std ``sigma_rad``: ``(3, 3)``."""
     return Rotation.from_rotvec(rng.normal(0, sigma_rad, 3)).as_matrix()

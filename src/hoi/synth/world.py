@@ -63,6 +63,25 @@ class VideoPlan:
     distance_scale: float
     fov_deg: float
     colors: dict
+    path: CameraPath | None = None  # the camera's path and the person's turning (None: a static camera)
+    grip_offsets: dict | None = None  # limb end -> (3,) object-frame offset of its reach target (None: exact)
+    frame_phases: np.ndarray | None = None  # (n_frames,) the action's time of each frame (None: i / fps)
+
+
+@dataclass(frozen=True)
+class CameraPath:
+    """How the viewpoint of one video changes over its frames (drawn up front, applied linearly in time).
+
+    ``turn_rad``: the person's turn relative to the camera (azimuth change from the first to the last frame);
+    ``elevation_rad``: the elevation change; ``zoom``: the focal length's change as a fraction of the framing
+    margin (``distance_scale - 1``), signed (in or out); ``shake_rad``: the per-frame rotation jitter's std of a
+    handheld camera.
+    """
+
+    turn_rad: float = 0.0
+    elevation_rad: float = 0.0
+    zoom: float = 0.0
+    shake_rad: float = 0.0
 
 
 def _standing_pose() -> np.ndarray:
@@ -75,16 +94,26 @@ def _standing_pose() -> np.ndarray:
 
 
 def plan_video(
-    category: str, video: str, split: str, settings: dict, seed: int, body: BodyModel, archetypes: tuple[Archetype, ...]
+    category: str,
+    video: str,
+    split: str,
+    settings: dict,
+    seed: int,
+    body: BodyModel,
+    archetypes: tuple[Archetype, ...],
+    archetype: Archetype | None = None,
 ) -> VideoPlan:
-    """Draw the actor, archetype, jitter, camera and colours of one video."""
+    """Draw the actor, archetype (unless given), jitter, camera and colours of one video, and what makes it a
+    video in the wild (:func:`_plan_in_the_wild`)."""
     r = make_rng(seed, "world", category, video)
     w = np.array([a.weight for a in archetypes])
     arch = archetypes[int(r.choice(len(archetypes), p=w / w.sum()))]
+    if archetype is not None:  # assigned across the category's videos (assign_archetypes)
+        arch = archetype
     jit, cam = settings["archetype_jitter"], settings["camera"]
     n_frames = max(1, int(round(settings["duration_s"] * settings["fps"])))
     away = r.random() < settings["away_fraction"]
-    return VideoPlan(
+    plan = VideoPlan(
         video=video,
         split=split,
         archetype=arch,
@@ -113,6 +142,61 @@ def plan_video(
             "noise_seed": int(r.integers(2**31)),
         },
     )
+    _plan_in_the_wild(plan, settings, make_rng(seed, "world-wild", category, video))
+    return plan
+
+
+def _plan_in_the_wild(plan: VideoPlan, settings: dict, r: np.random.Generator) -> None:
+    """Draw what makes a video unlike a static studio shot, from its own stream ``r`` (so that a world with all
+    of it off draws exactly what it drew before): the camera path, the object's size among the category's
+    products, the grip's offset from the exact handle point, and each frame's phase of the action."""
+    p = settings.get("camera", {}).get("path") or {}
+    turn, elev = float(p.get("turn_deg", 0.0)), float(p.get("elevation_deg", 0.0))
+    zoom, shake = float(p.get("zoom", 0.0)), float(p.get("shake_deg", 0.0))
+    if turn or elev or zoom or shake:
+        plan.path = CameraPath(
+            turn_rad=math.radians(r.uniform(-turn, turn)),
+            elevation_rad=math.radians(r.uniform(-elev, elev)),
+            zoom=float(r.uniform(-zoom, zoom)),
+            shake_rad=math.radians(shake),
+        )
+    sizes = settings.get("object_size")
+    if sizes:
+        rel, w = (
+            np.asarray(sizes["relative"], float),
+            np.asarray(sizes.get("weights") or [1.0] * len(sizes["relative"])),
+        )
+        if rel.shape != w.shape:
+            raise ValueError(f"world.object_size: {len(rel)} sizes but {len(w)} weights")
+        plan.scale = float(rel[int(r.choice(len(rel), p=w / w.sum()))])
+    grip = float(settings.get("grip_offset_m", 0.0))
+    if grip:
+        plan.grip_offsets = {end: r.normal(0, grip, 3) for end in sorted(plan.archetype.reach)}
+    if settings.get("action_phase", "continuous") == "sampled":
+        plan.frame_phases = r.uniform(0, 1, plan.n_frames)  # fraction of the action's period: set per frame
+
+
+def assign_archetypes(
+    split: Mapping[str, str], archetypes: tuple[Archetype, ...], seed: int, category: str
+) -> dict[str, Archetype]:
+    """Balanced archetypes (``world.archetypes: balanced``): the train videos cycle through the category's
+    archetypes in a seeded order, so each has ``floor(n_train / A)`` train videos or more; each test video draws
+    its archetype by weight among those. Every test archetype is then present in training.
+
+    Returns:
+        ``{video: archetype}`` for every video of ``split`` (``{video: "train" | "test"}``).
+    """
+    r = make_rng(seed, "archetypes", category)
+    train = [v for v, sp in split.items() if sp == "train"]
+    order = r.permutation(len(archetypes))
+    out = {v: archetypes[int(order[i % len(order)])] for i, v in enumerate(train)}
+    seen = sorted({a.name for a in out.values()})
+    pool = [a for a in archetypes if a.name in seen]
+    w = np.array([a.weight for a in pool])
+    for v, sp in split.items():
+        if sp == "test":
+            out[v] = pool[int(r.choice(len(pool), p=w / w.sum()))]
+    return out
 
 
 def body_vertex_colors(body: BodyModel, plan: VideoPlan) -> np.ndarray:
@@ -158,6 +242,36 @@ def _object_away_pose(vertices: np.ndarray, arch_rot: np.ndarray, side: float, f
     return R, t
 
 
+def video_cameras(
+    plan: VideoPlan, points: np.ndarray, width: int, height: int, r: np.random.Generator
+) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """Per frame ``(cam_R (3, 3), cam_T (3,), K (4,))``: a camera that frames every point the video shows
+    (``points (P, 3)``, body frame) from the planned direction, moved along the plan's :class:`CameraPath`
+    (linearly from the first to the last frame: the person's turn, an elevation change, a zoom within the framing
+    margin, and a handheld shake drawn from ``r``). Without a path, every frame has the same camera."""
+    centre = 0.5 * (points.min(0) + points.max(0))
+    radius = float(np.linalg.norm(points - centre, axis=1).max())
+    half_fov = math.radians(plan.fov_deg) / 2
+    dist = radius / math.sin(half_fov) * plan.distance_scale
+    f0 = 0.5 * width / math.tan(half_fov)
+    path = plan.path or CameraPath()
+    T = plan.n_frames
+    out = []
+    for i in range(T):
+        a = i / (T - 1) if T > 1 else 0.0
+        az, el = plan.azimuth + a * path.turn_rad, plan.elevation + a * path.elevation_rad
+        d = np.array([math.sin(az) * math.cos(el), math.sin(el), math.cos(az) * math.cos(el)])
+        eye = centre + dist * d
+        cam_R = look_at(torch.as_tensor(eye), torch.as_tensor(centre)).numpy()
+        if path.shake_rad:
+            cam_R = detectors.random_rotation(r, path.shake_rad) @ cam_R
+        # a zoom in never crops what the margin keeps in view: the focal grows by at most distance_scale
+        z = path.zoom * (plan.distance_scale - 1.0)
+        f = f0 * (1.0 + (a if z >= 0 else 1.0 - a) * abs(z))
+        out.append((cam_R, -cam_R @ eye, np.array([f, f, width / 2, height / 2])))
+    return out
+
+
 def simulate_video(
     plan: VideoPlan, settings: dict, body: BodyModel, template: ObjectTemplate, seed: int, category: str
 ) -> tuple[list[np.ndarray], dict, dict]:
@@ -174,7 +288,9 @@ def simulate_video(
     obj_kp_rest = template.keypoints_at(**art)
     R_rel, t_rel, poses = np.empty((T, 3, 3)), np.empty((T, 3)), np.empty((T, 21, 3))
     standing = _standing_pose()
-    for i, t in enumerate(times):
+    # the action's time of each frame: continuous, or a random phase per frame (frames seconds apart in a video)
+    action_t = times if plan.frame_phases is None else plan.frame_phases * arch.motion.period_s
+    for i, t in enumerate(action_t):
         if i < plan.n_away:
             R_rel[i], t_rel[i] = _object_away_pose(obj_v_rest * plan.scale, arch.rotation, plan.away_side, rest_floor)
             poses[i] = standing + plan.pose_jitter
@@ -183,7 +299,15 @@ def simulate_video(
                 t, plan.phase, template, plan.scale, plan.rot_jitter, plan.transl_jitter
             )
             poses[i] = arch.body_pose_at(
-                t, plan.phase, rest_joints, R_rel[i], t_rel[i], plan.scale, template, plan.pose_jitter
+                t,
+                plan.phase,
+                rest_joints,
+                R_rel[i],
+                t_rel[i],
+                plan.scale,
+                template,
+                plan.pose_jitter,
+                plan.grip_offsets,
             )
     with torch.no_grad():
         out = body(
@@ -195,24 +319,8 @@ def simulate_video(
     obj_v = plan.scale * obj_v_rest[None] @ R_rel.transpose(0, 2, 1) + t_rel[:, None]
     obj_kp = plan.scale * obj_kp_rest[None] @ R_rel.transpose(0, 2, 1) + t_rel[:, None]
 
-    # Camera: frames everything the video shows, from the planned direction.
     pts = np.concatenate([joints.reshape(-1, 3), obj_v[:, ::7].reshape(-1, 3), verts[:, ::50].reshape(-1, 3)])
-    centre = 0.5 * (pts.min(0) + pts.max(0))
-    radius = float(np.linalg.norm(pts - centre, axis=1).max())
-    half_fov = math.radians(plan.fov_deg) / 2
-    dist = radius / math.sin(half_fov) * plan.distance_scale
-    d = np.array(
-        [
-            math.sin(plan.azimuth) * math.cos(plan.elevation),
-            math.sin(plan.elevation),
-            math.cos(plan.azimuth) * math.cos(plan.elevation),
-        ]
-    )
-    eye = centre + dist * d
-    cam_R = look_at(torch.as_tensor(eye), torch.as_tensor(centre)).numpy()
-    cam_T = -cam_R @ eye
-    f = 0.5 * W / math.tan(half_fov)
-    K = np.array([f, f, W / 2, H / 2])
+    cams = video_cameras(plan, pts, W, H, make_rng(seed, "world-camera", category, plan.video))
 
     body_colors = body_vertex_colors(body, plan)
     obj_colors = object_vertex_colors(template, plan, seed)
@@ -221,8 +329,9 @@ def simulate_video(
     r = make_rng(seed, "detect", category, plan.video)
     det_s = settings["detector"]
     frames, gt, det = [], _columns(), _columns()
-    to_cam = lambda X: X @ cam_R.T + cam_T  # noqa: E731
     for i in range(T):
+        cam_R, cam_T, K = cams[i]
+        to_cam = lambda X: X @ cam_R.T + cam_T  # noqa: E731, B023
         vb, vo = to_cam(verts[i]), to_cam(obj_v[i])
         frag = rasterize([(vb, faces_b), (vo, faces_o)], *K, W, H)
         frames.append(shade(frag, [(vb, faces_b), (vo, faces_o)], [body_colors, obj_colors], background=bg))
@@ -260,6 +369,7 @@ def simulate_video(
         pm = detectors.noisy_mask(person, r, det_s["mask_boundary_px"])
         om = detectors.noisy_mask(obj, r, det_s["mask_boundary_px"])
         kp, conf = detectors.simulate_keypoints(uv[:22], kp_cam[:22, 2], frag.depth, r, det_s)
+        kp, conf = detectors.invert_keypoints(kp, conf, r, det_s.get("keypoint_inversion", 0.0))
         est = detectors.simulate_body_estimate(plan.betas, poses[i], cam_R, cam_T, uv[0], K, r, det_s)
         oR, ot = detectors.simulate_object_estimate(cam_R @ R_rel[i], cam_R @ t_rel[i] + cam_T, K, r, det_s)
         det["video"].append(plan.video)
@@ -329,8 +439,9 @@ def render_category(
     split = synthetic_videos(settings["videos"], seed, category)
     Path(out_videos).mkdir(parents=True, exist_ok=True)
     gts, dets = [], []
+    assigned = assign_archetypes(split, archetypes, seed, category) if settings.get("archetypes") == "balanced" else {}
     for n, (video, sp) in enumerate(split.items(), start=1):
-        plan = plan_video(category, video, sp, settings, seed, body, archetypes)
+        plan = plan_video(category, video, sp, settings, seed, body, archetypes, assigned.get(video))
         frames, gt, det = simulate_video(plan, settings, body, template, seed, category)
         write_video(Path(out_videos) / f"{video}.mp4", frames, settings["fps"])
         gts.append(gt)
