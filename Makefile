@@ -7,7 +7,7 @@ CORES  ?= 2
 CONFIG ?= config/config.yaml
 GPU    ?= 0
 
-.PHONY: all venv demo test test-fast test-slurm bench lint lock clean-venv report report-check
+.PHONY: all venv demo test test-fast test-slurm bench lint lock clean-venv report report-check ui-check
 
 all: demo
 
@@ -56,6 +56,14 @@ report-check: report
 	command -v chromium >/dev/null || (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium)
 	$(BIN)/python -m hoi.viz.report_check $(RESULTS_ROOT)/report.html --expect "Tables" --expect "Qualitative" \
 	    --expect "Mean occlusion" --expect "KNN" --expect "Flows" --expect "hoi: monocular human-object reconstruction"
+
+## ui-check: serve a finished run's MLflow store and open its experiment in headless Chromium (installed with
+## apt-get if missing) as the printed link does: it must show the runs, not MLflow 3's GenAI page; writes
+## <results>/mlflow_ui.png.
+ui-check: $(STAMP)
+	command -v chromium >/dev/null || (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium)
+	RES=$(RESULTS_ROOT); $(BIN)/python -m hoi.viz.mlflow_ui_check --store "sqlite:///$$(cd $$RES && pwd)/mlflow.db" \
+	    --experiment hoi --screenshot $$RES/mlflow_ui.png
 
 ## test-slurm: the tiny DAG on a real single-node SLURM cluster that tests/slurm/cluster.sh installs (Debian's
 ## slurm-wlm, slurmdbd, munge, mariadb-server; as root), starts and stops; compared with a local run.

@@ -1,3 +1,4 @@
+import os
 import pickle
 
 import numpy as np
@@ -271,3 +272,30 @@ def test_anny_joints_only_path_matches_the_skinned_path(anny_body):
     g_fast = torch.autograd.grad((fast.joints * w).sum(), (betas, pose))
     for a, b in zip(g_fast, g_full):
         torch.testing.assert_close(a, b, rtol=1e-5, atol=1e-5)
+
+
+def test_warp_initialises_without_the_cuda_driver_warning_on_a_cpu_machine(tmp_path):
+    """Plain ``warp.init()`` on a machine without a CUDA driver prints warp's driver warning on stderr; through
+    :func:`hoi.body.anny_body.init_warp` (how the body model starts warp) nothing of it is left, and nothing on
+    stdout either."""
+    import subprocess
+    import sys
+
+    if torch.cuda.is_available():
+        pytest.skip("a CUDA machine: warp finds its driver and has nothing to warn about")
+    env = {**os.environ, "PYTHONWARNINGS": "ignore"}
+    plain = subprocess.run(
+        [sys.executable, "-c", f"import warp; warp.config.kernel_cache_dir = {str(tmp_path)!r}; warp.init()"],
+        capture_output=True,
+        text=True,
+        env=env,
+    )
+    if "CUDA driver" not in plain.stderr:
+        pytest.skip("this machine's warp prints no driver warning to remove")
+    code = (
+        "from pathlib import Path; from hoi.body.anny_body import init_warp; "
+        f"init_warp(Path({str(tmp_path)!r})); import warp; warp.init()"
+    )
+    ours = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+    assert ours.returncode == 0, ours.stderr
+    assert "CUDA" not in ours.stderr and ours.stdout == ""

@@ -61,6 +61,12 @@ def test_mlflow_job_runs_are_tagged_and_failures_marked(tmp_path, monkeypatch):
     assert ok.data.tags["rule"] == "world" and ok.data.tags["config_hash"] == tracking.config_hash(params)
     assert ok.data.params["world.videos"] == "4" and ok.data.metrics == {"frames": 12.0}
     assert [a.path for a in client.list_artifacts(ok.info.run_id)] == ["plot.txt"]
+    # the UI opens the experiment on its runs: MLflow 3's experiment kind for model training
+    assert exp.tags["mlflow.experimentKind"] == "custom_model_development"
+    old = client.create_experiment("made-before", artifact_location=(tmp_path / "art2").as_uri())
+    assert "mlflow.experimentKind" not in client.get_experiment(old).tags
+    assert tracking.init_tracking(uri, "made-before", tmp_path / "art2") == old  # a store an older hoi made
+    assert client.get_experiment(old).tags["mlflow.experimentKind"] == "custom_model_development"
     monkeypatch.setenv("MLFLOW_TRACKING_URI", "http://example.invalid:5000")
     assert tracking.resolve_tracking_uri(tmp_path) == "http://example.invalid:5000"
 
@@ -180,3 +186,24 @@ def test_two_workflows_and_a_writing_job_share_one_store_without_loss(tmp_path):
     runs = client.search_runs([client.get_experiment_by_name("hoi").experiment_id], max_results=1000)
     names = sorted(r.info.run_name for r in runs)
     assert len(names) == 280 and len(set(names)) == 280
+
+
+def test_the_ui_link_opens_the_runs_view_and_the_check_names_what_is_missing(tmp_path):
+    """The printed link asks for MLflow 3's model-training view of the experiment (its runs); the UI check fails,
+    naming the store, on an unknown experiment and on an experiment without runs (before serving anything). The
+    full check (server, browser, screenshot) is `make ui-check`."""
+    from hoi.viz.mlflow_ui_check import check_mlflow_ui, experiment_url
+    from hoi.viz.report_check import ReportError
+
+    assert experiment_url("http://127.0.0.1:5000/", "7") == (
+        "http://127.0.0.1:5000/#/experiments/7?workflowType=machine_learning"
+    )
+    uri = f"sqlite:///{tmp_path / 'mlflow.db'}"
+    exp_id = tracking.init_tracking(uri, "hoi", tmp_path / "art")
+    assert tracking.browse_hint(uri, "hoi", tmp_path / "art").endswith(
+        f"/#/experiments/{exp_id}?workflowType=machine_learning"
+    )
+    with pytest.raises(ReportError, match="no experiment 'nope'"):
+        check_mlflow_ui(uri, "nope")
+    with pytest.raises(ReportError, match="has no runs"):
+        check_mlflow_ui(uri, "hoi")

@@ -113,24 +113,46 @@ def init_tracking(uri: str, experiment: str, artifact_root: str | os.PathLike) -
         return _init_tracking(uri, experiment, artifact_root)
 
 
+#: the experiment tag that makes MLflow 3's UI open an experiment on its runs (its "model training" view) rather
+#: than on the GenAI page that asks for a first trace
+EXPERIMENT_KIND = ("mlflow.experimentKind", "custom_model_development")
+
+
 def _init_tracking(uri: str, experiment: str, artifact_root: str | os.PathLike) -> str:
     import mlflow
 
     client = mlflow.MlflowClient(uri)
     exp = _retry(lambda: client.get_experiment_by_name(experiment), "get experiment")
-    if exp is not None:
-        return exp.experiment_id
-    Path(artifact_root).mkdir(parents=True, exist_ok=True)
-    try:
-        return _retry(
-            lambda: client.create_experiment(experiment, artifact_location=Path(artifact_root).resolve().as_uri()),
-            "create experiment",
-        )
-    except Exception:  # created concurrently by another process
-        exp = client.get_experiment_by_name(experiment)
-        if exp is None:
-            raise
-        return exp.experiment_id
+    if exp is None:
+        Path(artifact_root).mkdir(parents=True, exist_ok=True)
+        try:
+            exp_id = _retry(
+                lambda: client.create_experiment(
+                    experiment,
+                    artifact_location=Path(artifact_root).resolve().as_uri(),
+                    tags=dict([EXPERIMENT_KIND]),
+                ),
+                "create experiment",
+            )
+            return exp_id
+        except Exception:  # created concurrently by another process
+            exp = client.get_experiment_by_name(experiment)
+            if exp is None:
+                raise
+    if exp.tags.get(EXPERIMENT_KIND[0]) != EXPERIMENT_KIND[1]:  # a store an older hoi created
+        _retry(lambda: client.set_experiment_tag(exp.experiment_id, *EXPERIMENT_KIND), "tag experiment")
+    return exp.experiment_id
+
+
+def browse_hint(uri: str, experiment: str, artifact_root: str | os.PathLike) -> str:
+    """How to look at the runs: the ``mlflow ui`` command for the store and the experiment's page in the
+    model-training view (:func:`hoi.viz.mlflow_ui_check.experiment_url`; MLflow 3 opens on its GenAI view
+    otherwise)."""
+    from hoi.viz.mlflow_ui_check import experiment_url
+
+    exp_id = init_tracking(uri, experiment, artifact_root)
+    page = experiment_url("http://127.0.0.1:5000", exp_id)
+    return f"browse runs with: mlflow ui --backend-store-uri {uri} and open {page}"
 
 
 class JobRun:

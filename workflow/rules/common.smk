@@ -545,7 +545,8 @@ onstart:
 
 onsuccess:
     import_tracking_records()
-    print(f"Results under {RESULTS.resolve()}; browse runs with: mlflow ui --backend-store-uri {TRACKING['uri']}")
+    hint = hoi.tracking.browse_hint(TRACKING["uri"], TRACKING["experiment"], TRACKING["artifacts"])
+    print(f"Results under {RESULTS.resolve()}; {hint}")
 
 
 onerror:

@@ -73,17 +73,47 @@ def default_cache_dir() -> Path:
     return Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "hoi" / "anny"
 
 
+#: what warp's native code prints on stderr where no CUDA driver is installed (a CPU machine: nothing is wrong)
+_NO_CUDA_DRIVER = "Could not find or load the NVIDIA CUDA driver"
+
+
+def init_warp(kernel_cache_dir: Path) -> None:
+    """Initialise warp (Anny's skinning imports it) quietly: no banner on stdout, its kernel cache under
+    ``kernel_cache_dir`` rather than ``~/.cache``, and on a machine without a CUDA driver none of the warning its
+    native code prints to stderr then (every other line it prints still reaches stderr). Idempotent."""
+    import sys
+    import tempfile
+
+    import warp
+
+    warp.config.log_level = getattr(warp, "LOG_WARNING", 30)
+    warp.config.quiet = True
+    warp.config.kernel_cache_dir = str(kernel_cache_dir)
+    if torch.cuda.is_available():  # a GPU machine: warp's messages, if any, are worth reading
+        warp.init()
+        return
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile(mode="w+b") as captured:
+        os.dup2(captured.fileno(), 2)  # the native fprintf writes to fd 2, below Python's sys.stderr
+        try:
+            warp.init()
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+        captured.seek(0)
+        kept = [ln for ln in captured.read().decode(errors="replace").splitlines(True) if _NO_CUDA_DRIVER not in ln]
+    if kept:
+        sys.stderr.write("".join(kept))
+
+
 def _anny_core(cache_dir: Path, rig: str = "mixamo") -> torch.nn.Module:
     """Build Anny once per process and cache dir (the first build ever takes ~45 s and fills the cache)."""
     key = (str(cache_dir), rig)
     with _LOCK:
         if key not in _ANNY_CORE:
             cache_dir.mkdir(parents=True, exist_ok=True)
-            import warp
-
-            # Anny's skinning imports warp, which otherwise prints a banner on stdout and caches in ~/.cache.
-            warp.config.log_level = getattr(warp, "LOG_WARNING", 30)
-            warp.config.kernel_cache_dir = str(cache_dir / "warp")
+            init_warp(cache_dir / "warp")
             import anny
             import anny.paths
 

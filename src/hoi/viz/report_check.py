@@ -41,30 +41,47 @@ def external_references(html: str) -> list[str]:
 
 
 def render_dom(
-    html_path: str | Path, browser: str | None = None, budget_ms: int = 15000, timeout_s: float = 120.0
+    html_path: str | Path,
+    browser: str | None = None,
+    budget_ms: int = 15000,
+    timeout_s: float = 120.0,
+    screenshot: str | Path | None = None,
 ) -> str:
-    """The page's DOM after its scripts ran, from headless Chromium (``--dump-dom``)."""
+    """The page's DOM after its scripts ran, from headless Chromium (``--dump-dom``); ``html_path`` is a file or an
+    ``http(s)://`` URL. With ``screenshot``, a PNG of the same page (1400 x 900) is written there too."""
     browser = browser or find_browser()
     if browser is None:
         raise ReportError("no Chromium found (Debian: apt-get install chromium)")
-    path = Path(html_path).resolve()
-    if not path.is_file():
-        raise ReportError(f"{path}: no such report (build it with snakemake --report {path})")
-    with tempfile.TemporaryDirectory() as profile:
-        cmd = [
-            browser,
-            "--headless",
-            "--no-sandbox",
-            "--disable-gpu",
-            "--disable-dev-shm-usage",
-            f"--user-data-dir={profile}",
-            f"--virtual-time-budget={int(budget_ms)}",
-            "--dump-dom",
-            path.as_uri(),
-        ]
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_s)
+    if str(html_path).startswith(("http://", "https://")):
+        where = url = str(html_path)
+    else:
+        path = Path(html_path).resolve()
+        if not path.is_file():
+            raise ReportError(f"{path}: no such report (build it with snakemake --report {path})")
+        where, url = path, path.as_uri()
+
+    def chromium(*args: str) -> subprocess.CompletedProcess:
+        with tempfile.TemporaryDirectory() as profile:
+            cmd = [
+                browser,
+                "--headless",
+                "--no-sandbox",
+                "--disable-gpu",
+                "--disable-dev-shm-usage",
+                f"--user-data-dir={profile}",
+                f"--virtual-time-budget={int(budget_ms)}",
+                *args,
+                url,
+            ]
+            return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_s)
+
+    proc = chromium("--dump-dom")
     if proc.returncode != 0 or not proc.stdout.strip():
-        raise ReportError(f"{path}: {browser} could not render it (exit {proc.returncode}): {proc.stderr[-800:]}")
+        raise ReportError(f"{where}: {browser} could not render it (exit {proc.returncode}): {proc.stderr[-800:]}")
+    if screenshot is not None:
+        shot = chromium("--window-size=1400,900", f"--screenshot={Path(screenshot).resolve()}")
+        if shot.returncode != 0 or not Path(screenshot).is_file():
+            raise ReportError(f"{where}: {browser} could not take a screenshot: {shot.stderr[-800:]}")
     return proc.stdout
 
 
