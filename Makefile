@@ -7,7 +7,7 @@ CORES  ?= 2
 CONFIG ?= config/config.yaml
 GPU    ?= 0
 
-.PHONY: all venv demo test test-fast test-slurm bench lint lock clean-venv report report-check ui-check
+.PHONY: all venv demo test test-fast test-slurm bench lint lock clean-venv report report-check ui-check bench-stages
 
 all: demo
 
@@ -73,6 +73,11 @@ test-slurm: $(STAMP)
 ## bench: print timings against peers measured in the same run.
 bench: $(STAMP)
 	for b in benchmarks/bench_*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done
+
+## bench-stages: where each job's seconds go: the tiny DAG, then each of its jobs rerun alone with timers
+## (interpreter, imports, body build, work) and each stage's first job profiled (benchmarks/bench_stages.py).
+bench-stages: $(STAMP)
+	$(BIN)/python benchmarks/bench_stages.py
 
 ## lint: the workflow (snakemake --lint, snakefmt) and the Python (ruff check, ruff format), all must be clean.
 lint: $(STAMP)

@@ -128,8 +128,9 @@ class Archetype:
         targets = {}
         for end, tgt in self.reach.items():
             if tgt.frame == "object":
-                off = np.zeros(3) if not grip_offsets or end not in grip_offsets else np.asarray(grip_offsets[end])
-                targets[end] = R_rel @ (scale * self.object_point(template, tgt.point) + off) + t_rel
+                targets[end] = scale * (R_rel @ self.object_point(template, tgt.point)) + t_rel
+                if grip_offsets and end in grip_offsets:
+                    targets[end] = targets[end] + R_rel @ np.asarray(grip_offsets[end])
             else:
                 targets[end] = np.asarray(tgt.point, dtype=np.float64)
         return solve_limbs(rest_joints, pose, targets, self.poles) if targets else pose
