@@ -18,13 +18,12 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from hoi.body import NUM_JOINTS
 from hoi.fit import losses as L
 from hoi.fit.optimize import condition_features, draw_virtual_cameras
 from hoi.geometry import points_to_25d
 
 __all__ = ["along_ray", "category_prior_diagnosis", "landscape_figure", "prior_landscape", "true_item_nll"]
-
-N_BODY_JOINTS = 22
 
 
 def along_ray(layouts: torch.Tensor, n_body: int, centres: torch.Tensor, offsets: torch.Tensor) -> torch.Tensor:
@@ -206,7 +205,7 @@ def category_prior_diagnosis(
             "condition": flow.config.condition,
         }
         for steps, tag in ((0, "fixed"), (camera_steps, "optimised")):
-            c = prior_landscape(flow, feats, X, N_BODY_JOINTS, C, offsets, virtual_cameras, seed, reduction, steps, lr)
+            c = prior_landscape(flow, feats, X, NUM_JOINTS, C, offsets, virtual_cameras, seed, reduction, steps, lr)
             curves[(label, f"cameras {tag}")] = c
             argmin = 100 * offsets[np.argmin(c, 1)]
             rec[f"landscape_{tag}"] = {

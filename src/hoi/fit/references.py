@@ -27,6 +27,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 import torch
 
+from hoi.body import NUM_JOINTS
 from hoi.fit.diagnosis import prior_landscape
 from hoi.fit.optimize import FitSettings, condition_features, fit_frames
 from hoi.fit.reference_density import TrueLayoutDensity
@@ -35,7 +36,6 @@ from hoi.tables.annotations import SCHEMA as ANNOTATION_SCHEMA
 
 log = logging.getLogger(__name__)
 
-N_BODY_JOINTS = 22
 
 __all__ = ["annotated_layouts", "category_reference_rungs", "insample_flow", "landscape_share", "split_landscape"]
 
@@ -131,7 +131,7 @@ def insample_flow(
     }
     if steps is not None:  # as many optimisation steps as the flow it stands in for, whatever the epoch size
         train_kw.update(max_steps=int(steps), epochs=int(steps))
-    mc = FlowConfig(dim=item_dim(layouts.shape[1] - N_BODY_JOINTS), **model_kw)
+    mc = FlowConfig(dim=item_dim(layouts.shape[1] - NUM_JOINTS), **model_kw)
     res = train_flow(data, None, mc, TrainConfig(seed=seed, **train_kw), num_threads=num_threads)
     return res.model, {"steps": res.steps, "seconds": res.seconds, "train_nll_last": res.history[-1]["train_nll"]}
 
@@ -275,7 +275,7 @@ def split_landscape(
             flow,
             feats,
             torch.as_tensor(lay),
-            N_BODY_JOINTS,
+            NUM_JOINTS,
             torch.as_tensor(cen),
             offsets,
             m,

@@ -45,9 +45,7 @@ import importlib
 #: :mod:`hoi.flow.supervision` when they parse, which must not pay for torch
 _EXPORTS = {
     **dict.fromkeys(("AugmentConfig", "augment_crops", "crops_to_tensor", "square_box", "square_crop"), "crop"),
-    **dict.fromkeys(
-        ("N_BODY_JOINTS", "FlowConfig", "HOIFlow", "flow_metadata", "item_dim", "load_flow", "save_flow"), "model"
-    ),
+    **dict.fromkeys(("FlowConfig", "HOIFlow", "flow_metadata", "item_dim", "load_flow", "save_flow"), "model"),
     **dict.fromkeys(
         ("NEIGHBOUR_LAMBDA", "FlowData", "TrainConfig", "TrainResult", "neighbour_weight", "plot_curve", "train_flow"),
         "train",
@@ -63,7 +61,6 @@ def __getattr__(name: str):
 
 __all__ = [
     "NEIGHBOUR_LAMBDA",
-    "N_BODY_JOINTS",
     "AugmentConfig",
     "FlowConfig",
     "FlowData",

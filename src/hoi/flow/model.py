@@ -21,13 +21,13 @@ from typing import Any
 import torch
 from torch import nn
 
+from hoi.body import NUM_JOINTS
 from hoi.config import dataclass_from_dict
 from hoi.flow.encoders import ENCODERS, ArchetypeEncoder, ImageEncoder, KeypointEncoder, ResNetEncoder
 from hoi.flow.layers import ConditionalFlow
 from hoi.io import atomic_path
 
 #: human keypoints in a 2.5D item (the 22 SMPL body joints, docs/conventions.md).
-N_BODY_JOINTS = 22
 CONDITIONS = ("image", "keypoints", "archetype", "none")
 COUPLINGS = ("affine", "additive")
 FORMAT, FORMAT_VERSION = "hoi.flow", 1
@@ -37,7 +37,7 @@ def item_dim(n_object_keypoints: int) -> int:
     """``D = 3 (22 + n_object_keypoints + 1)``: 81 for the barbell (4 keypoints), 111 for the cello / violin (14)."""
     if int(n_object_keypoints) != n_object_keypoints or n_object_keypoints < 0:
         raise ValueError(f"n_object_keypoints must be a non-negative integer, got {n_object_keypoints}")
-    return 3 * (N_BODY_JOINTS + int(n_object_keypoints) + 1)
+    return 3 * (NUM_JOINTS + int(n_object_keypoints) + 1)
 
 
 @dataclass(frozen=True)
