@@ -229,4 +229,5 @@ fit:                        # post-optimisation of the test frames (paper: "Huma
 
 metrics:
   n_samples: 10000          # surface samples per mesh for the chamfer distances (the paper's 10,000)
-  prior_diagnosis: {offsets_cm: [-50, 50, 10], camera_steps: 30, lr: 0.02}   # the landscape along the test ray
+  # the landscape along the test ray; the methods the reference rungs fit with each reference density
+  prior_diagnosis: {offsets_cm: [-50, 50, 10], camera_steps: 30, lr: 0.02, fits: [prior, ours]}

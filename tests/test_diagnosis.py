@@ -132,3 +132,9 @@ def test_references_markdown_lists_every_rung_and_the_mean():
     assert "| perfect density, prior | 1.00 | 3.00 | 2.00 |" in text
     assert "| in-sample flow, ours | 3.00 | 7.00 | 5.00 |" in text
     assert "| train, cameras optimised | 0.10 | 0.30 | 0.20 |" in text and "sigma 0.04" in text
+    assert "in-sample flow on its own frames" not in text  # records without its landscape: no row
+    withland = [rec("violin", 3.0), rec("cello", 1.0)]
+    for r, v in zip(withland, (0.9, 0.5)):
+        r["insample_flow"]["landscape"] = {t: {"share_min_within_10cm": v} for t in ("fixed", "optimised")}
+    text = "\n".join(references_markdown(withland))
+    assert "| in-sample flow on its own frames (the truth), cameras fixed | 0.50 | 0.90 | 0.70 |" in text

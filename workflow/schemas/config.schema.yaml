@@ -348,6 +348,7 @@ properties:
           offsets_cm: {type: array, items: {type: number}, minItems: 3, maxItems: 3, default: [-50, 50, 10], description: "low, high, step along the test camera's ray"}
           camera_steps: {type: integer, minimum: 0, default: 30, description: "Adam steps on the virtual cameras at each offset (the optimised landscape)"}
           lr: {type: number, exclusiveMinimum: 0, default: 0.02}
+          fits: {type: array, minItems: 1, uniqueItems: true, items: {enum: [prior, ours]}, default: [prior, ours], description: "the methods the reference rungs fit with each reference density (prior: no contact)"}
         default: {}
     default: {}
   frames:

@@ -747,17 +747,20 @@ def references_markdown(references: Sequence[dict]) -> list[str]:
     sigmas = sorted({r["perfect_density"]["sigma"] for r in refs})
 
     def share(r, split, tag):
-        land = r["landscape"][split]
-        return land[tag]["share_min_within_10cm"] if tag in land else None  # None: no annotated frame
+        land = r["insample_flow"].get("landscape", {}) if split == "in-sample" else r["landscape"][split]
+        return land[tag]["share_min_within_10cm"] if tag in land else None  # None: no (annotated) frame
 
     srows = []
-    for split in ("train", "test"):
+    for split in ("train", "test", "in-sample"):
         for tag in ("fixed", "optimised"):
             vals = [share(r, split, tag) for r in refs]
+            if split == "in-sample" and all(v is None for v in vals):
+                continue
             have = [v for v in vals if v is not None]
             srows.append(
                 [
-                    f"{split}, cameras {tag}",
+                    ("in-sample flow on its own frames (the truth)" if split == "in-sample" else split)
+                    + f", cameras {tag}",
                     *("–" if v is None else _fmt(v) for v in vals),
                     _fmt(sum(have) / len(have)) if have else "–",
                 ]
@@ -776,7 +779,8 @@ def references_markdown(references: Sequence[dict]) -> list[str]:
         "",
         "The default flow's landscape in its own convention (the annotated layout, the object slid along the "
         "annotated camera's ray): share of frames whose minimum lies within 10 cm, on the flow's own train frames "
-        "(its validation videos left out) and on the test frames.",
+        "(its validation videos left out) and on the test frames; and the in-sample flow's on its own frames in "
+        "its convention (the test frames' true layouts and cameras).",
         "",
         *_md_table(["frames", *cats, "mean"], srows),
     ]
