@@ -26,13 +26,13 @@ $defs:
           train: {type: integer, minimum: 1, default: 8}
           test: {type: integer, minimum: 1, default: 2}
         default: {}
-      fps: {type: number, exclusiveMinimum: 0, maximum: 60, default: 6}
-      duration_s: {type: number, exclusiveMinimum: 0, maximum: 3600, default: 4.0}
+      fps: {type: number, exclusiveMinimum: 0, maximum: 60, default: 0.2}
+      duration_s: {type: number, exclusiveMinimum: 0, maximum: 3600, default: 60.0}
       width: {type: integer, minimum: 32, maximum: 2048, default: 256}
       height: {type: integer, minimum: 32, maximum: 2048, default: 256}
       away_fraction: {type: number, minimum: 0, maximum: 1, default: 0.25}
-      archetypes: {enum: [drawn, balanced], default: drawn, description: "drawn: each video draws its archetype by weight; balanced: the train videos cycle through them and the test videos draw among those"}
-      action_phase: {enum: [continuous, sampled], default: continuous, description: "sampled: each frame shows a random phase of the action (frames seconds apart in a long video)"}
+      archetypes: {enum: [drawn, balanced], default: balanced, description: "drawn: each video draws its archetype by weight; balanced: the train videos cycle through them and the test videos draw among those"}
+      action_phase: {enum: [continuous, sampled], default: sampled, description: "sampled: each frame shows a random phase of the action (frames seconds apart in a long video)"}
       object_size:
         description: "the object's size among the category's products, relative to its template (the typical size the fit starts from); null: 1 +- archetype_jitter.scale"
         type: ["object", "null"]
@@ -42,7 +42,7 @@ $defs:
           relative: {type: array, minItems: 1, items: {type: number, exclusiveMinimum: 0}}
           weights: {type: array, minItems: 1, items: {type: number, exclusiveMinimum: 0}}
         default: null
-      grip_offset_m: {type: number, minimum: 0, default: 0.0, description: "std (m, per axis, object frame) of each reach target's offset from the exact handle point, per video"}
+      grip_offset_m: {type: number, minimum: 0, default: 0.03, description: "std (m, per axis, object frame) of each reach target's offset from the exact handle point, per video"}
       actor:
         type: object
         additionalProperties: false
@@ -71,10 +71,10 @@ $defs:
             type: object
             additionalProperties: false
             properties:
-              turn_deg: {type: number, minimum: 0, maximum: 360, default: 0.0, description: "the person's turn relative to the camera: uniform in +-turn_deg"}
-              elevation_deg: {type: number, minimum: 0, maximum: 45, default: 0.0}
-              zoom: {type: number, minimum: 0, maximum: 1, default: 0.0, description: "the focal length's change, a fraction of the framing margin (distance_scale - 1)"}
-              shake_deg: {type: number, minimum: 0, maximum: 10, default: 0.0, description: "std of a handheld camera's per-frame rotation jitter"}
+              turn_deg: {type: number, minimum: 0, maximum: 360, default: 90, description: "the person's turn relative to the camera: uniform in +-turn_deg"}
+              elevation_deg: {type: number, minimum: 0, maximum: 45, default: 10}
+              zoom: {type: number, minimum: 0, maximum: 1, default: 0.5, description: "the focal length's change, a fraction of the framing margin (distance_scale - 1)"}
+              shake_deg: {type: number, minimum: 0, maximum: 10, default: 0.5, description: "std of a handheld camera's per-frame rotation jitter"}
             default: {}
         default: {}
       detector:
@@ -86,7 +86,7 @@ $defs:
           keypoint_px: {type: number, minimum: 0, default: 2.5}
           keypoint_occluded_px: {type: number, minimum: 0, default: 8.0}
           keypoint_dropout: {type: number, minimum: 0, maximum: 1, default: 0.05}
-          keypoint_inversion: {type: number, minimum: 0, maximum: 1, default: 0.0, description: "per frame, the probability of a left/right swap of the body's keypoints"}
+          keypoint_inversion: {type: number, minimum: 0, maximum: 1, default: 0.03, description: "per frame, the probability of a left/right swap of the body's keypoints"}
           body_pose_rad: {type: number, minimum: 0, default: 0.12}
           body_beta: {type: number, minimum: 0, default: 0.3}
           body_rot_deg: {type: number, minimum: 0, default: 3.0}
