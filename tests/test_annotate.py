@@ -160,3 +160,27 @@ def test_default_body_estimate_turns_its_back_when_the_shoulders_say_so():
         assert np.isclose(np.linalg.det(R[i]), 1)
         left = R[i] @ np.array([1.0, 0, 0])  # the body's left: image right when facing, image left from behind
         assert (left[0] < 0) == back
+
+
+def test_truth_errors_add_the_annotated_objects_translation_error(anny_body):
+    """The object term is the mean over the kept frames of |obj_t - obj_t_true| in cm (a naive loop), and the
+    joint error is 0 for a refit equal to the truth."""
+    import math
+
+    from hoi.annotate.pipeline import truth_errors
+
+    rng = np.random.default_rng(0)
+    B = 4
+    betas = np.zeros((B, anny_body.num_betas))
+    pose = rng.normal(0, 0.1, (B, 21, 3))
+    with torch.no_grad():
+        joints = anny_body(torch.as_tensor(betas, dtype=torch.float32), torch.as_tensor(pose, dtype=torch.float32))
+    kept = np.array([True, False, True, True])
+    obj_t, true_t = rng.normal(size=(B, 3)), rng.normal(size=(B, 3))
+    cols = {"kept": kept, "betas": betas, "body_pose": pose, "obj_t": obj_t}
+    truth = {"joints_3d": joints.joints.double().numpy(), "obj_t": true_t}
+    got = truth_errors(anny_body, cols, {}, truth)
+    want = [math.sqrt(sum((obj_t[b, k] - true_t[b, k]) ** 2 for k in range(3))) for b in range(B) if kept[b]]
+    assert got["object_translation_error_cm"] == pytest.approx(100 * sum(want) / len(want), rel=1e-12)
+    assert got["joint_error_3d_cm"] == pytest.approx(0.0, abs=1e-3)
+    assert "object_translation_error_cm" not in truth_errors(anny_body, cols, {}, {"joints_3d": truth["joints_3d"]})

@@ -286,12 +286,13 @@ def annotate_video(
 
 
 #: Ground-truth columns the annotation's synthetic-world check reads (:func:`truth_errors`).
-TRUTH_COLUMNS = ("video", "frame_id", "joints_3d")
+TRUTH_COLUMNS = ("video", "frame_id", "joints_3d", "obj_t")
 
 
 def truth_errors(body: BodyModel, cols: dict, det: dict, truth: dict) -> dict:
     """Where the dataset has truth: 3D joint error (cm, body frame) of the refit and, where the detections hold a body
-    estimate, of that estimate against the truth."""
+    estimate, of that estimate against the truth; and the annotated object's translation error relative to the
+    body (cm, ``|obj_t - obj_t_true|``, as the fits are scored), over the kept frames."""
     kept = cols["kept"]
     if not kept.any():
         return {}
@@ -310,7 +311,11 @@ def truth_errors(body: BodyModel, cols: dict, det: dict, truth: dict) -> dict:
         )
     gt = np.asarray(truth["joints_3d"])[kept]
     err = lambda j: float(100 * np.linalg.norm(j.double().numpy() - gt, axis=-1).mean())  # noqa: E731
-    return {"joint_error_3d_cm": err(fit.joints)} | ({} if est is None else {"joint_error_3d_cm_init": err(est.joints)})
+    out = {"joint_error_3d_cm": err(fit.joints)} | ({} if est is None else {"joint_error_3d_cm_init": err(est.joints)})
+    if "obj_t" in truth:
+        diff = np.asarray(cols["obj_t"], np.float64)[kept] - np.asarray(truth["obj_t"], np.float64)[kept]
+        out["object_translation_error_cm"] = float(100 * np.linalg.norm(diff, axis=-1).mean())
+    return out
 
 
 def annotate_video_files(
