@@ -8,8 +8,8 @@ Run: ``python benchmarks/bench_stages.py [--workdir DIR] [--config config/test.y
 2. Each job's script runs again, alone, in a fresh process (it rewrites the same outputs), with timers that split
    the process's time into **start-up**, the interpreter's start, every import (timed at the outermost level,
    wherever it happens) and the body model's build (``build_body_model``, less its imports), and **work**, the
-   rest. Each stage's first job runs under cProfile as well: its three functions with the most own time outside
-   the import machinery are the stage's hottest (the split comes from the timers, not the profiler).
+   rest. Each stage's first job runs under cProfile as well: its three functions of hoi's own with the most own
+   time are the stage's hottest (the split comes from the timers, not the profiler).
 3. Per stage (rule) it prints: jobs, start-up and work seconds per job, the work per unit (per video, frame or
    train item, counted in the job's outputs), the share of start-up in the stage's time, and the hottest
    functions. The peer, measured in the same run: a bare ``python -c pass`` and ``python -c "import torch"``;
@@ -155,8 +155,9 @@ def profile_job(script: Path, workdir: Path, env: dict, hot: bool) -> dict:
         own = []
         for (file, line, name), (_, _, tt, _, _) in st.stats.items():
             where = f"{file}:{line}({name})"
-            if not any(m in where for m in IMPORT_MACHINERY):
-                own.append((tt, f"{Path(file).name}:{line}({name})"))
+            # the project's own functions (an import's work is the start-up's, not the job's)
+            if f"{os.sep}hoi{os.sep}" in file and not any(m in where for m in IMPORT_MACHINERY):
+                own.append((tt, f"{Path(file).parent.name}/{Path(file).name}:{line}({name})"))
         rec["hot"] = sorted(own, reverse=True)[:3]
     return rec
 
@@ -211,13 +212,13 @@ def main() -> int:
     torch_s = bare_startup(env, "import torch")
     print(f"\npeer: python -c pass {py:.2f} s, python -c 'import torch' {torch_s:.2f} s (best of 3)\n")
     print(
-        "| stage | jobs | start-up s/job (interpreter + imports + body) | x import torch | work s/job "
-        "| work per unit | start-up share | hottest (own time, first job, profiled) |"
+        "| stage | jobs | start-up s/job (interpreter start and exit + imports + body) | x import torch "
+        "| work s/job | work per unit | start-up share | hottest of hoi's functions (own time, first job) |"
     )
     print("|---|---|---|---|---|---|---|---|")
     for rule, recs in sorted(per_rule.items(), key=lambda kv: -sum(r["total"] for r in kv[1])):
         k = len(recs)
-        # start-up: the interpreter (the process less the script's own time), the imports, the body's build
+        # start-up: the interpreter's start and exit (the process less the script's own time), the imports, the body
         interp = sum(r["process"] - r["total"] for r in recs) / k
         imp = sum(r["imports"] for r in recs) / k
         bod = sum(r["body"] for r in recs) / k
