@@ -115,13 +115,16 @@ def _round_trip(model, condition):
     z, logdet = model(x, cond)
     assert z.shape == (5, 12) and logdet.shape == (5,)
     assert (z - x.reshape(5, 12)).abs().max() > 1e-2  # the flow is not the identity
-    back = model.inverse(z, cond)
+    back, back_logdet = model.inverse(z, cond)
     np.testing.assert_allclose(back.numpy(), x.reshape(5, 12).numpy(), atol=1e-5, rtol=0)
+    np.testing.assert_allclose(back_logdet.numpy(), -logdet.detach().numpy(), atol=1e-6)  # the inverse's Jacobian
     # several items per condition: (B, m, D)
     xm = torch.randn(5, 3, 12, dtype=torch.float64)
     zm, ldm = model(xm, cond)
     assert zm.shape == (5, 3, 12) and ldm.shape == (5, 3)
-    np.testing.assert_allclose(model.inverse(zm, cond).numpy(), xm.numpy(), atol=1e-5, rtol=0)
+    back_m, ld_back = model.inverse(zm, cond)
+    np.testing.assert_allclose(back_m.numpy(), xm.numpy(), atol=1e-5, rtol=0)
+    assert ld_back.shape == (5, 3)
     assert model.log_prob(xm, cond).shape == (5, 3)
 
 

@@ -1,7 +1,7 @@
 """Conditional normalizing-flow prior over 2.5D human-object keypoints (paper: "Prior Learning with Normalizing Flow").
 
 - :class:`FlowConfig`, :class:`HOIFlow` — the model: ``log_prob(x, cond) -> (B,)``, ``sample(n, cond) -> (B, n, D)``,
-  ``forward(x, cond) -> (z, logdet)``, ``inverse(z, cond) -> x``; :func:`save_flow` / :func:`load_flow`.
+  ``forward(x, cond) -> (z, logdet)``, ``inverse(z, cond) -> (x, logdet)``; :func:`save_flow` / :func:`load_flow`.
 - :mod:`hoi.flow.layers` — actnorm (data-dependent init), LU invertible linear, affine / additive coupling.
 - :mod:`hoi.flow.encoders` — ``image`` (small CNN from scratch), ``keypoints`` (MLP), ``none``.
 - :func:`square_crop`, :func:`augment_crops` — the image condition's input.

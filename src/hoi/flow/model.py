@@ -237,11 +237,12 @@ class HOIFlow(nn.Module):
         z, logdet = self.flow(xf, self._rows(batch, cond, features))
         return z.reshape(*batch, self.dim), logdet.reshape(batch)
 
-    def inverse(self, z, cond=None, *, features=None) -> torch.Tensor:
-        """``z (..., D) -> x (..., D)`` (flat; see :meth:`to_items`), same batch rules as :meth:`forward`."""
+    def inverse(self, z, cond=None, *, features=None) -> tuple[torch.Tensor, torch.Tensor]:
+        """``z -> (x, logdet)``, as the layers' inverses: ``x`` of shape ``batch + (D,)`` (flat; see
+        :meth:`to_items`), ``logdet = log|det dx/dz|`` of shape ``batch``; same batch rules as :meth:`forward`."""
         zf, batch = self._flat(z, "z")
-        x, _ = self.flow.inverse(zf, self._rows(batch, cond, features))
-        return x.reshape(*batch, self.dim)
+        x, logdet = self.flow.inverse(zf, self._rows(batch, cond, features))
+        return x.reshape(*batch, self.dim), logdet.reshape(batch)
 
     def log_prob(self, x, cond=None, *, features=None) -> torch.Tensor:
         """``log p(x | cond)`` in nats, shape ``batch`` (``(B,)`` or ``(B, m)``)."""
