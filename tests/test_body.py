@@ -299,3 +299,20 @@ def test_warp_initialises_without_the_cuda_driver_warning_on_a_cpu_machine(tmp_p
     ours = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
     assert ours.returncode == 0, ours.stderr
     assert "CUDA" not in ours.stderr and ours.stdout == ""
+
+
+def test_job_body_model_takes_the_kind_the_model_file_and_the_cache_from_the_job(monkeypatch):
+    """A job's body: the kind of its params, its body_model input where it has one (a licensed file), else none,
+    and the config's cache dir."""
+    from types import SimpleNamespace
+
+    import hoi.body
+
+    calls = []
+    monkeypatch.setattr(hoi.body, "build_body_model", lambda *a: calls.append(a) or "body")
+    job = lambda inputs: SimpleNamespace(  # noqa: E731
+        params=SimpleNamespace(body={"kind": "smpl"}), input=inputs, config={"body": {"cache_dir": "/c"}}
+    )
+    assert hoi.body.job_body_model(job(SimpleNamespace(body_model="/m/SMPL_NEUTRAL.pkl"))) == "body"
+    hoi.body.job_body_model(job(SimpleNamespace()))
+    assert calls == [("smpl", "/m/SMPL_NEUTRAL.pkl", "/c"), ("smpl", None, "/c")]

@@ -4,7 +4,7 @@ compute each video's occlusion maps from the fitted meshes, into one folder per 
 import os
 
 from hoi.annotate.stage import VideoFiles, annotate_category_files
-from hoi.body import build_body_model
+from hoi.body import job_body_model
 from hoi.joblog import job_logging
 from hoi.tables import video_tables
 from hoi.tracking import recorded_run
@@ -27,7 +27,7 @@ with (
         o.tracking, EXPERIMENT, "annotate", {"annotate": p.settings, "body": p.body}, category=category
     ) as run,
 ):
-    body = build_body_model(p.body["kind"], getattr(i, "body_model", None), snakemake.config["body"]["cache_dir"])
+    body = job_body_model(snakemake)
     summaries = annotate_category_files(
         category,
         videos,

@@ -1,6 +1,6 @@
 """Fit one category's test frames with one method (body, object pose and scale; prior, contact or PHOSA)."""
 
-from hoi.body import build_body_model
+from hoi.body import job_body_model
 from hoi.fit import category_fit
 from hoi.joblog import job_logging
 from hoi.tables import by_video, video_tables
@@ -23,9 +23,7 @@ with (
     import torch
 
     torch.set_num_threads(snakemake.threads)
-    body = build_body_model(
-        p.body["kind"], getattr(snakemake.input, "body_model", None), snakemake.config["body"]["cache_dir"]
-    )
+    body = job_body_model(snakemake)
     summary = category_fit(
         wc.category,
         wc.method,

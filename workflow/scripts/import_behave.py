@@ -3,7 +3,7 @@ and the object's template file from the dataset's mesh."""
 
 import os
 
-from hoi.body import build_body_model
+from hoi.body import job_body_model
 from hoi.data.behave import write_behave_contract
 from hoi.joblog import job_logging
 
@@ -11,9 +11,7 @@ snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
 wc, p, o = snakemake.wildcards, snakemake.params, snakemake.output
 with job_logging(snakemake.log[0]) as log:
     os.makedirs(o.frame_lists, exist_ok=True)
-    body = build_body_model(
-        p.body["kind"], getattr(snakemake.input, "body_model", None), snakemake.config["body"]["cache_dir"]
-    )
+    body = job_body_model(snakemake)
     counts = write_behave_contract(
         snakemake.config["data"]["behave_root"],
         wc.category,

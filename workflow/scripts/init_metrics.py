@@ -1,6 +1,6 @@
 """Score a category's initial estimate (the detectors' body and object estimates) once for every method."""
 
-from hoi.body import build_body_model
+from hoi.body import job_body_model
 from hoi.joblog import job_logging
 from hoi.metrics.stage import init_metrics
 from hoi.tables import by_video, video_tables
@@ -8,7 +8,7 @@ from hoi.tables import by_video, video_tables
 snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
 p, wc, i = snakemake.params, snakemake.wildcards, snakemake.input
 with job_logging(snakemake.log[0]):
-    body = build_body_model(p.body["kind"], getattr(i, "body_model", None), snakemake.config["body"]["cache_dir"])
+    body = job_body_model(snakemake)
     init_metrics(
         wc.category,
         list(video_tables(i.annotations, p.videos).values()),

@@ -1,6 +1,6 @@
 """Mean occlusion maps of a category (train videos) and their heat-map figure."""
 
-from hoi.body import build_body_model
+from hoi.body import job_body_model
 from hoi.joblog import job_logging
 from hoi.occlusion.stage import category_mean_occlusion
 from hoi.tables import video_tables
@@ -19,9 +19,7 @@ with (
         category=wc.category,
     ) as run,
 ):
-    body = build_body_model(
-        p.body["kind"], getattr(snakemake.input, "body_model", None), snakemake.config["body"]["cache_dir"]
-    )
+    body = job_body_model(snakemake)
     run.log_metrics(
         category_mean_occlusion(
             wc.category, list(video_tables(snakemake.input.occlusion, p.videos).values()), out.npz, out.png, body

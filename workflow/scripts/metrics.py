@@ -1,6 +1,6 @@
 """Evaluate one (method, category) fit against the truth: the metrics record, per-frame errors, a figure."""
 
-from hoi.body import build_body_model
+from hoi.body import job_body_model
 from hoi.joblog import job_logging
 from hoi.metrics.stage import category_metrics
 from hoi.tables import by_video
@@ -20,9 +20,7 @@ with (
         method=wc.method,
     ) as run,
 ):
-    body = build_body_model(
-        p.body["kind"], getattr(snakemake.input, "body_model", None), snakemake.config["body"]["cache_dir"]
-    )
+    body = job_body_model(snakemake)
     record = category_metrics(
         wc.category,
         wc.method,

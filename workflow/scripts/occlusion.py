@@ -2,7 +2,7 @@
 
 import os
 
-from hoi.body import build_body_model
+from hoi.body import job_body_model
 from hoi.joblog import job_logging
 from hoi.occlusion.stage import video_occlusion
 from hoi.tables import video_tables
@@ -10,7 +10,7 @@ from hoi.tables import video_tables
 snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
 p, wc, i, o = snakemake.params, snakemake.wildcards, snakemake.input, snakemake.output
 with job_logging(snakemake.log[0]):
-    body = build_body_model(p.body["kind"], getattr(i, "body_model", None), snakemake.config["body"]["cache_dir"])
+    body = job_body_model(snakemake)
     for folder in (o.train, o.test):
         os.makedirs(folder, exist_ok=True)
     for video, split in zip(p.videos, p.splits, strict=True):

@@ -1,6 +1,6 @@
 """The prior diagnosis's reference rungs of one category (diagnostics that read the test frames' truth)."""
 
-from hoi.body import build_body_model
+from hoi.body import job_body_model
 from hoi.fit.references import category_reference_rungs
 from hoi.joblog import job_logging
 from hoi.objects import load_template
@@ -12,7 +12,7 @@ with job_logging(snakemake.log[0]) as log:
     import torch
 
     torch.set_num_threads(snakemake.threads)
-    body = build_body_model(p.body["kind"], getattr(i, "body_model", None), snakemake.config["body"]["cache_dir"])
+    body = job_body_model(snakemake)
     split = lambda prefix, vids: {  # noqa: E731
         "annotations": list(video_tables(getattr(i, f"{prefix}_annotations"), vids).values()),
         "detections": by_video(vids, getattr(i, f"{prefix}_detections")),

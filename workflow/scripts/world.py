@@ -1,6 +1,6 @@
 """Render one category of the synthetic world: its videos, detections, truth and manifest (the input contract)."""
 
-from hoi.body import build_body_model
+from hoi.body import job_body_model
 from hoi.joblog import job_logging
 from hoi.synth.world import render_category
 from hoi.tracking import recorded_run
@@ -18,9 +18,7 @@ with (
         category=category,
     ) as run,
 ):
-    body = build_body_model(
-        p.body["kind"], getattr(snakemake.input, "body_model", None), snakemake.config["body"]["cache_dir"]
-    )
+    body = job_body_model(snakemake)
     summary = render_category(
         category,
         p.settings,

@@ -61,6 +61,14 @@ def build_body_model(
     )
 
 
+def job_body_model(job) -> BodyModel:
+    """The body model of a Snakemake job (its ``snakemake`` object): the kind in its ``params.body``, its
+    ``body_model`` input where the config names a licensed model file, and the config's ``body.cache_dir``."""
+    return build_body_model(
+        job.params.body["kind"], getattr(job.input, "body_model", None), job.config["body"]["cache_dir"]
+    )
+
+
 __all__ = [
     "KINDS",
     "NUM_BODY_POSE",
@@ -71,5 +79,6 @@ __all__ = [
     "BodyModel",
     "BodyOutput",
     "build_body_model",
+    "job_body_model",
     "vertex_normals",
 ]
