@@ -34,7 +34,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
-#: rule -> (unit, how to count it from the job's first output path)
+#: rule -> the unit its work is counted in (:func:`count_units`, from the job's outputs)
 UNITS = {
     "world": "video",
     "frames": "frame",

@@ -4,9 +4,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-import yaml
 
-from hoi.config import deep_merge, validate_config, world_settings
+from hoi.config import load_config_file, world_settings
 from hoi.io import read_table
 from hoi.objects import load_template
 from hoi.render import rasterize
@@ -26,10 +25,7 @@ def tiny_settings(request):
     """The tiny world's settings (config/test.yaml over config.yaml, as Snakemake merges them): the default
     in-the-wild world (camera path, sizes, grips, inversions), and with config/world_static.yaml the static one."""
     overlays = ["config/test.yaml"] + (["config/world_static.yaml"] if request.param == "static" else [])
-    cfg = yaml.safe_load(open("config/config.yaml"))
-    for path in overlays:
-        cfg = deep_merge(cfg, yaml.safe_load(open(path)))
-    s = world_settings(validate_config(cfg, SCHEMA), "basketball")
+    s = world_settings(load_config_file("config/config.yaml", SCHEMA, overlays), "basketball")
     s["videos"] = {"train": 3, "test": 1}
     s["duration_s"] = 1.0
     s["away_fraction"] = 0.5

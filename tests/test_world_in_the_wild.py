@@ -6,9 +6,8 @@ import math
 
 import numpy as np
 import pytest
-import yaml
 
-from hoi.config import deep_merge, validate_config, world_settings
+from hoi.config import load_config_file, world_settings
 from hoi.synth import load_archetypes, synthetic_videos
 from hoi.synth.detectors import invert_keypoints, left_right_swap
 from hoi.synth.world import CameraPath, assign_archetypes, plan_video, video_cameras
@@ -17,10 +16,7 @@ SCHEMA = "workflow/schemas/config.schema.yaml"
 
 
 def _config(*overlays):
-    cfg = yaml.safe_load(open("config/config.yaml"))
-    for path in overlays:
-        cfg = deep_merge(cfg, yaml.safe_load(open(path)))
-    return validate_config(cfg, SCHEMA)
+    return load_config_file("config/config.yaml", SCHEMA, overlays)
 
 
 def _centre_azimuths(cams, centre):

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import copy
 import os
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -90,14 +90,20 @@ def world_settings(config: Mapping[str, Any], category: str) -> dict:
     return stage_settings(config, "world", category)
 
 
-def load_config_file(path: str | os.PathLike, schema_path: str | os.PathLike) -> dict:
-    """Read a YAML config file and validate it (for scripts and tests outside Snakemake)."""
-    with open(path) as f:
-        raw = yaml.safe_load(f) or {}
+def load_config_file(
+    path: str | os.PathLike, schema_path: str | os.PathLike, overlays: Sequence[str | os.PathLike] = ()
+) -> dict:
+    """Read a YAML config file, deep-merge ``overlays`` over it in order (as Snakemake merges ``--configfile``
+    files over the workflow's config) and validate the result (for scripts and tests outside Snakemake)."""
+    paths = [path, *overlays]
+    raw: dict = {}
+    for p in paths:
+        with open(p) as f:
+            raw = deep_merge(raw, yaml.safe_load(f) or {})
     try:
         return validate_config(raw, schema_path)
     except ConfigError as e:
-        raise ConfigError(f"{Path(path)}: {e}") from None
+        raise ConfigError(f"{' + '.join(str(Path(p)) for p in paths)}: {e}") from None
 
 
 def dataclass_from_dict(cls, d: Mapping[str, Any], what: str):

@@ -19,6 +19,8 @@ exactly SMPL's kinematic chain for world-aligned rest frames.
 from __future__ import annotations
 
 import os
+import sys
+import tempfile
 import threading
 from pathlib import Path
 
@@ -81,10 +83,7 @@ def init_warp(kernel_cache_dir: Path) -> None:
     """Initialise warp (Anny's skinning imports it) quietly: no banner on stdout, its kernel cache under
     ``kernel_cache_dir`` rather than ``~/.cache``, and on a machine without a CUDA driver none of the warning its
     native code prints to stderr then (every other line it prints still reaches stderr). Idempotent."""
-    import sys
-    import tempfile
-
-    import warp
+    import warp  # only where Anny is built: warp is Anny's dependency, not the package's
 
     warp.config.log_level = getattr(warp, "LOG_WARNING", 30)
     warp.config.quiet = True

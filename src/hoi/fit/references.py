@@ -262,7 +262,7 @@ def split_landscape(
             trained on true items); offsets: ``(O,)`` metres along the camera's ray.
         fit_settings: the fit's settings (``virtual_cameras``, ``prior_reduction``).
     """
-    lay, cen, ok = layouts, centres, np.asarray(kept, bool)
+    ok = np.asarray(kept, bool)
     if not ok.any():
         return {"frames": 0, "why": "no frame with an annotated layout (none kept)"}
     feats = condition_features(flow, inputs)
@@ -274,9 +274,9 @@ def split_landscape(
         c = prior_landscape(
             flow,
             feats,
-            torch.as_tensor(lay),
+            torch.as_tensor(layouts),
             NUM_JOINTS,
-            torch.as_tensor(cen),
+            torch.as_tensor(centres),
             offsets,
             m,
             seed,

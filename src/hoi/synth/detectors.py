@@ -7,9 +7,13 @@ correspondence maps of test frames. Every noise level is a setting (``world.*.de
 
 from __future__ import annotations
 
+from functools import cache
+
 import cv2
 import numpy as np
 from scipy.spatial.transform import Rotation
+
+from hoi.body import SMPL_JOINT_NAMES
 
 
 def noisy_mask(mask: np.ndarray, rng: np.random.Generator, max_px: int) -> np.ndarray:
@@ -62,13 +66,16 @@ def simulate_keypoints(
     return out, conf
 
 
-def left_right_swap() -> np.ndarray:
-    """``(22,)`` the index of each body joint's mirror twin (``l_*`` and ``r_*`` swapped; the others kept)."""
-    from hoi.body import SMPL_JOINT_NAMES
-
+@cache
+def _twins() -> tuple[int, ...]:
     names = list(SMPL_JOINT_NAMES)
     twin = lambda n: "r_" + n[2:] if n.startswith("l_") else ("l_" + n[2:] if n.startswith("r_") else n)  # noqa: E731
-    return np.array([names.index(twin(n)) for n in names])
+    return tuple(names.index(twin(n)) for n in names)
+
+
+def left_right_swap() -> np.ndarray:
+    """``(22,)`` the index of each body joint's mirror twin (``l_*`` and ``r_*`` swapped; the others kept)."""
+    return np.array(_twins())
 
 
 def invert_keypoints(
