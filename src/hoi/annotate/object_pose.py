@@ -799,6 +799,35 @@ def _t_from_clicks(uv, valid, K, s, size):
     return out
 
 
+@dataclass(frozen=True)
+class PoseSolveSettings:
+    """The options of :func:`solve_object_poses` that travel together through its stages (its Args document
+    each; the defaults are its defaults)."""
+
+    smooth_weight: float = 0.0
+    robust: bool = True
+    sigma_px: float = 8.0
+    refine: str = "contour"
+    image_size: tuple[int, int] | None = None
+    iters: int = 60
+    contour_iters: int = 8
+    contour_starts: int = 3
+    smooth_iters: int = 40
+    tol: float = 1e-7
+    symmetric_init: bool = True
+    n_restarts: int = 6
+    restart_deg: float = 25.0
+    depth_restarts: tuple[float, ...] = (0.75, 1.33)
+    n_global: int = 96
+    min_clicks: int = 3
+    point_spacing: float | None = None
+
+    @property
+    def sigma2(self) -> float:
+        """The robust loss's ``sigma^2`` (px^2); ``inf`` (plain squares) when not ``robust``."""
+        return float(self.sigma_px) ** 2 if self.robust else float("inf")
+
+
 def solve_object_poses(
     clicks,
     template,
@@ -868,65 +897,100 @@ def solve_object_poses(
     """
     if refine not in ("contour", "none"):
         raise ValueError(f"refine must be 'contour' or 'none', got {refine!r}")
+    settings = PoseSolveSettings(
+        smooth_weight=smooth_weight,
+        robust=robust,
+        sigma_px=sigma_px,
+        refine=refine,
+        image_size=image_size,
+        iters=iters,
+        contour_iters=contour_iters,
+        contour_starts=contour_starts,
+        smooth_iters=smooth_iters,
+        tol=tol,
+        symmetric_init=symmetric_init,
+        n_restarts=n_restarts,
+        restart_deg=restart_deg,
+        depth_restarts=depth_restarts,
+        n_global=n_global,
+        min_clicks=min_clicks,
+        point_spacing=point_spacing,
+    )
     prev_threads = torch.get_num_threads()
     if num_threads is not None:
         torch.set_num_threads(int(num_threads))
     try:
-        return _solve(
-            clicks,
-            template,
-            K,
-            init_R,
-            init_t,
-            scale,
-            smooth_weight,
-            robust,
-            sigma_px,
-            refine,
-            image_size,
-            iters,
-            contour_iters,
-            contour_starts,
-            smooth_iters,
-            tol,
-            symmetric_init,
-            n_restarts,
-            restart_deg,
-            depth_restarts,
-            n_global,
-            min_clicks,
-            point_spacing,
-        )
+        return _solve(clicks, template, K, init_R, init_t, scale, settings)
     finally:
         torch.set_num_threads(prev_threads)
 
 
-def _solve(
-    clicks,
-    template,
-    K,
-    init_R,
-    init_t,
-    scale,
-    smooth_weight,
-    robust,
-    sigma_px,
-    refine,
-    image_size,
-    iters,
-    contour_iters,
-    contour_starts,
-    smooth_iters,
-    tol,
-    symmetric_init,
-    n_restarts,
-    restart_deg,
-    depth_restarts,
-    n_global,
-    min_clicks,
-    point_spacing,
-) -> ObjectPoseFit:
-    prob = _Problem(template, point_spacing)
+def _solve(clicks, template, K, init_R, init_t, scale, cfg: PoseSolveSettings) -> ObjectPoseFit:
+    """:func:`solve_object_poses` with its options in ``cfg`` (the torch threads already set)."""
+    # 1. the problem, the clicks and the inits of the B frames
+    prob = _Problem(template, cfg.point_spacing)
+    fr = _prepare_frames(prob, clicks, K, init_R, init_t, scale, cfg.min_clicks)
+    # 2. start candidates of the frames with enough clicks
+    cand_frame, cand_R, cand_t = _start_candidates(prob, fr, cfg)
+    R_out = np.where(fr.usable[:, None, None], fr.R0, np.eye(3))
+    t_out = fr.t_start.copy()
+    iters_out = np.zeros(fr.B, dtype=np.int64)
+    conv_out = np.zeros(fr.B, dtype=bool)
+    if cand_frame:
+        # 3. point stage (objective (*)): all starts of all frames at once
+        sol, raw = _point_stage(prob, fr, cand_frame, cand_R, cand_t, cfg)
+        # 4. contour stage on the best few distinct point-stage solutions of every frame, and the raw inits
+        if cfg.refine == "contour":
+            sol = _contour_stage(prob, sol, raw, cfg)
+        # 5. the best solution of every frame
+        _select_best(fr, sol, cfg.smooth_weight, R_out, t_out, iters_out, conv_out)
+        # 6. joint refinement of the frames with the temporal term
+        if cfg.smooth_weight > 0 and fr.frame_ok.sum() >= 2:
+            _joint_refine(prob, fr, cfg, R_out, t_out, iters_out, conv_out)
+    # frames left alone keep their init exactly
+    R_out[~fr.frame_ok] = fr.R0[~fr.frame_ok]
+    t_out[~fr.frame_ok] = fr.t0[~fr.frame_ok]
+    # 7. residuals at the solution and at the init
+    return _fit_result(prob, fr, R_out, t_out, iters_out, conv_out)
+
+
+@dataclass
+class _Batch:
+    """The ``B`` frames of one solve: clicks (``M`` per frame) and inits.
+
+    Attributes:
+        B: the number of frames.
+        D_all: the clicks of every frame (:class:`_Data`, one row per frame).
+        valid: ``(B, M)`` bool tensor, the valid clicks.
+        s_np: ``(B,)`` relative object scales.
+        R0, t0: ``(B, 3, 3)``, ``(B, 3)`` the inits as given (NaN when None).
+        have_R: ``(B,)`` bool, a finite rotation init with ``det = 1``.
+        usable: ``(B,)`` bool, a usable init (rotation and translation with ``t_z > 0``).
+        n_valid: ``(B,)`` valid clicks per frame.
+        frame_ok: ``(B,)`` bool, at least ``min_clicks`` valid clicks (solved).
+        t_start: ``(B, 3)`` the init translation, or the guess from the clicks where there is none.
+    """
+
+    B: int
+    D_all: _Data
+    valid: torch.Tensor
+    s_np: np.ndarray
+    R0: np.ndarray
+    t0: np.ndarray
+    have_R: np.ndarray
+    usable: np.ndarray
+    n_valid: np.ndarray
+    frame_ok: np.ndarray
+    t_start: np.ndarray
+
+
+def _prepare_frames(prob: _Problem, clicks, K, init_R, init_t, scale, min_clicks) -> _Batch:
+    """Check and convert the inputs of :func:`solve_object_poses` (``clicks (B, M, 3)``, ``K (4,)|(B, 4)``,
+    ``init_R (B, 3, 3)|None``, ``init_t (B, 3)|None``, ``scale (B,)|float``).
+
+    Raises:
+        ValueError: see :func:`solve_object_poses`.
+    """
     clicks = np.asarray(clicks, dtype=np.float64)
     if clicks.ndim != 3 or clicks.shape[-1] != 3:
         raise ValueError(f"clicks must have shape (B, M, 3), got {clicks.shape}")
@@ -953,24 +1017,32 @@ def _solve(
             f"frames {np.flatnonzero(bad).tolist()} have fewer than {min_clicks} valid clicks and no usable init"
         )
     t_start = np.where(have_t[:, None], t0, _t_from_clicks(uv.numpy(), valid.numpy(), Kt.numpy(), s_np, prob.size))
+    return _Batch(B, D_all, valid, s_np, R0, t0, have_R, usable, n_valid, frame_ok, t_start)
 
-    # -- start candidates per frame
+
+def _start_candidates(prob: _Problem, fr: _Batch, cfg: PoseSolveSettings) -> tuple[list, list, list]:
+    """The start poses of the solved frames (module docstring, "Starts"), in frame order.
+
+    Returns:
+        ``(frame, R, t)``: ``N`` frame indices, ``N`` rotations ``(3, 3)`` and ``N`` translations ``(3,)``.
+    """
     local = [np.eye(3)]
-    if n_restarts > 0:
+    if cfg.n_restarts > 0:
         from scipy.spatial.transform import Rotation
 
-        axes = np.concatenate([np.eye(3), -np.eye(3)])[[0, 3, 1, 4, 2, 5]][: min(int(n_restarts), 6)]
-        local += list(Rotation.from_rotvec(axes * np.radians(restart_deg)).as_matrix())
-    sym = prob.sym_rotations if (symmetric_init and not prob.spherical) else np.eye(3)[None]
-    glob = _fibonacci_rotations(int(n_global)) if n_global > 0 else np.eye(3)[None]
+        axes = np.concatenate([np.eye(3), -np.eye(3)])[[0, 3, 1, 4, 2, 5]][: min(int(cfg.n_restarts), 6)]
+        local += list(Rotation.from_rotvec(axes * np.radians(cfg.restart_deg)).as_matrix())
+    sym = prob.sym_rotations if (cfg.symmetric_init and not prob.spherical) else np.eye(3)[None]
+    glob = _fibonacci_rotations(int(cfg.n_global)) if cfg.n_global > 0 else np.eye(3)[None]
     cand_frame, cand_R, cand_t = [], [], []
-    dfac = [float(f) for f in depth_restarts]
-    for b in np.flatnonzero(frame_ok):
+    dfac = [float(f) for f in cfg.depth_restarts]
+    R0, t_start = fr.R0, fr.t_start
+    for b in np.flatnonzero(fr.frame_ok):
         if prob.spherical:
-            Rs = [R0[b] if have_R[b] else np.eye(3)]
+            Rs = [R0[b] if fr.have_R[b] else np.eye(3)]
             ts = [t_start[b]] + [t_start[b] * f for f in dfac]
             Rs = Rs * len(ts)
-        elif have_R[b]:
+        elif fr.have_R[b]:
             # the init and its symmetric twins; local rotation restarts; depth restarts along the ray
             Rs = [L @ R0[b] @ S for S in sym for L in local]
             ts = [t_start[b]] * len(Rs)
@@ -983,109 +1055,164 @@ def _solve(
         cand_frame += [b] * len(Rs)
         cand_R += Rs
         cand_t += ts
+    return cand_frame, cand_R, cand_t
 
-    R_out = np.where(usable[:, None, None], R0, np.eye(3))
-    t_out = t_start.copy()
-    iters_out = np.zeros(B, dtype=np.int64)
-    conv_out = np.zeros(B, dtype=bool)
-    s2 = float(sigma_px) ** 2 if robust else float("inf")
-    if cand_frame:
-        cf = torch.as_tensor(np.asarray(cand_frame))
-        Dc = D_all.take(cf)
-        Rc = torch.as_tensor(np.asarray(cand_R), dtype=_DT)
-        tc = torch.as_tensor(np.asarray(cand_t), dtype=_DT)
-        raw = np.flatnonzero(usable[np.asarray(cand_frame)] & (np.r_[-1, cand_frame[:-1]] != np.asarray(cand_frame)))
-        R_raw, t_raw = Rc[raw], tc[raw]  # the detector's init of each frame, as given
-        # 1. point stage (objective (*)): all starts of all frames at once
-        R_start, t_start_c = Rc, tc
-        Rc, tc, cost, its, conv = _lm_independent(prob, Rc, tc, Dc, float("inf"), iters, tol)
-        if robust:
-            # graduated Geman-McClure (sigma 4x, 2x, 1x), from the L2 solutions and from the raw
-            # starts (outlier clicks can drag the L2 solution out of the right basin)
-            cf = torch.cat([cf, cf])
-            Dc = D_all.take(cf)
-            Rc, tc = torch.cat([Rc, R_start]), torch.cat([tc, t_start_c])
-            its = torch.cat([its, torch.zeros_like(its)])
-            for f in (16.0, 4.0, 1.0):
-                Rc, tc, cost, its2, conv = _lm_independent(prob, Rc, tc, Dc, s2 * f, iters, tol)
-                its = its + its2
-        cf_np = cf.numpy()
-        # 2. contour stage on the best few distinct point-stage solutions of every frame
-        if refine == "contour":
-            keep = _distinct_best(cf_np, cost.numpy(), Rc.numpy(), tc.numpy(), int(contour_starts))
-            kt = torch.as_tensor(keep)
-            # ... and from the raw init (the point stage can be led astray by outlier clicks that
-            # interior points explain; the outline objective is not)
-            rt = torch.as_tensor(raw)
-            Rk, tk = torch.cat([Rc[kt], R_raw]), torch.cat([tc[kt], t_raw])
-            rows = torch.cat([kt, rt])
-            Rc, tc, cost, cits, cconv = _contour_refine(
-                prob,
-                Rk,
-                tk,
-                Dc.take(rows),
-                torch.ones(len(rows), dtype=torch.bool),
-                s2,
-                0.0,
-                contour_iters,
-                iters,
-                tol,
-                image_size,
-            )
-            cf_np = cf_np[rows.numpy()]
-            its, conv = (
-                torch.cat([its[kt], torch.zeros(len(raw), dtype=its.dtype)]) + cits,
-                torch.cat([conv[kt], torch.ones(len(raw), dtype=torch.bool)]) & cconv,
-            )
-        cost_np, Rc_np, tc_np = cost.numpy(), Rc.numpy(), tc.numpy()
-        for b in np.flatnonzero(frame_ok):
-            ids = np.flatnonzero(cf_np == b)
-            best = ids[np.argmin(cost_np[ids])]
-            if smooth_weight > 0 and b > 0 and frame_ok[b - 1]:
-                # among (near-)equivalent solutions take the one closest to the previous frame
-                eq = ids[cost_np[ids] <= cost_np[best] * 1.02 + 1e-6 * max(1, n_valid[b])]
-                rel = np.einsum("nji,jk->nik", Rc_np[eq], R_out[b - 1])
-                best = eq[np.argmax(np.trace(rel, axis1=1, axis2=2))]
-            R_out[b], t_out[b] = Rc_np[best], tc_np[best]
-            iters_out[b], conv_out[b] = int(its[best]), bool(conv[best])
 
-        # 3. joint refinement of the frames with the temporal term
-        if smooth_weight > 0 and frame_ok.sum() >= 2:
-            fo = torch.as_tensor(frame_ok)
-            R_t, t_t = torch.as_tensor(R_out, dtype=_DT), torch.as_tensor(t_out, dtype=_DT)
-            c2 = _smooth_setup(prob, t_t, D_all, fo, smooth_weight)
-            if refine == "contour":
-                R_t, t_t, _c, jits, jconv = _contour_refine(
-                    prob, R_t, t_t, D_all, fo, s2, c2, contour_iters, smooth_iters, tol, image_size
-                )
-                jits, jconv = jits.numpy()[frame_ok], jconv.numpy()[frame_ok]
-            else:
-                R_t, t_t, _c, jits, jconv = _lm_joint(prob, R_t, t_t, D_all, fo, s2, c2, smooth_iters, tol)
-            iters_out[frame_ok] += jits
-            conv_out[frame_ok] &= jconv
-            R_out[frame_ok] = R_t.numpy()[frame_ok]
-            t_out[frame_ok] = t_t.numpy()[frame_ok]
-    # frames left alone keep their init exactly
-    R_out[~frame_ok] = R0[~frame_ok]
-    t_out[~frame_ok] = t0[~frame_ok]
+@dataclass
+class _Solutions:
+    """``N`` candidate solutions of the frames of one solve.
+
+    Attributes:
+        frame: ``(N,)`` the frame of each (numpy).
+        D: their clicks (:class:`_Data`, one row per candidate; not updated by the contour stage).
+        R, t: ``(N, 3, 3)``, ``(N, 3)`` tensors.
+        cost: ``(N,)`` the last stage's cost; its: ``(N,)`` LM iterations; conv: ``(N,)`` bool converged.
+    """
+
+    frame: np.ndarray
+    D: _Data
+    R: torch.Tensor
+    t: torch.Tensor
+    cost: torch.Tensor
+    its: torch.Tensor
+    conv: torch.Tensor
+
+
+def _point_stage(
+    prob: _Problem, fr: _Batch, cand_frame: list, cand_R: list, cand_t: list, cfg: PoseSolveSettings
+) -> tuple[_Solutions, tuple[np.ndarray, torch.Tensor, torch.Tensor]]:
+    """LM on objective (*) from every start: plain squares, then (``robust``) the graduated Geman-McClure
+    (``sigma`` 4x, 2x, 1x) from the L2 solutions and from the raw starts (outlier clicks can drag the L2
+    solution out of the right basin).
+
+    Returns:
+        the solutions (``N`` starts, ``2 N`` when robust), and the raw inits ``(rows (F,), R (F, 3, 3),
+        t (F, 3))``: the first start of each frame with a usable init, as given.
+    """
+    cf = torch.as_tensor(np.asarray(cand_frame))
+    Dc = fr.D_all.take(cf)
+    Rc = torch.as_tensor(np.asarray(cand_R), dtype=_DT)
+    tc = torch.as_tensor(np.asarray(cand_t), dtype=_DT)
+    raw = np.flatnonzero(fr.usable[np.asarray(cand_frame)] & (np.r_[-1, cand_frame[:-1]] != np.asarray(cand_frame)))
+    R_raw, t_raw = Rc[raw], tc[raw]  # the detector's init of each frame, as given
+    R_start, t_start_c = Rc, tc
+    Rc, tc, cost, its, conv = _lm_independent(prob, Rc, tc, Dc, float("inf"), cfg.iters, cfg.tol)
+    if cfg.robust:
+        cf = torch.cat([cf, cf])
+        Dc = fr.D_all.take(cf)
+        Rc, tc = torch.cat([Rc, R_start]), torch.cat([tc, t_start_c])
+        its = torch.cat([its, torch.zeros_like(its)])
+        for f in (16.0, 4.0, 1.0):
+            Rc, tc, cost, its2, conv = _lm_independent(prob, Rc, tc, Dc, cfg.sigma2 * f, cfg.iters, cfg.tol)
+            its = its + its2
+    return _Solutions(cf.numpy(), Dc, Rc, tc, cost, its, conv), (raw, R_raw, t_raw)
+
+
+def _contour_stage(
+    prob: _Problem, sol: _Solutions, raw: tuple[np.ndarray, torch.Tensor, torch.Tensor], cfg: PoseSolveSettings
+) -> _Solutions:
+    """Contour-refine the ``contour_starts`` best distinct point-stage solutions of every frame and the raw
+    inits ``raw = (rows (F,), R (F, 3, 3), t (F, 3))`` (the point stage can be led astray by outlier clicks
+    that interior points explain; the outline objective is not). Iterations add to the point stage's."""
+    raw_rows, R_raw, t_raw = raw
+    keep = _distinct_best(sol.frame, sol.cost.numpy(), sol.R.numpy(), sol.t.numpy(), int(cfg.contour_starts))
+    kt = torch.as_tensor(keep)
+    rt = torch.as_tensor(raw_rows)
+    Rk, tk = torch.cat([sol.R[kt], R_raw]), torch.cat([sol.t[kt], t_raw])
+    rows = torch.cat([kt, rt])
+    Rc, tc, cost, cits, cconv = _contour_refine(
+        prob,
+        Rk,
+        tk,
+        sol.D.take(rows),
+        torch.ones(len(rows), dtype=torch.bool),
+        cfg.sigma2,
+        0.0,
+        cfg.contour_iters,
+        cfg.iters,
+        cfg.tol,
+        cfg.image_size,
+    )
+    its = torch.cat([sol.its[kt], torch.zeros(len(raw_rows), dtype=sol.its.dtype)]) + cits
+    conv = torch.cat([sol.conv[kt], torch.ones(len(raw_rows), dtype=torch.bool)]) & cconv
+    return _Solutions(sol.frame[rows.numpy()], sol.D, Rc, tc, cost, its, conv)
+
+
+def _select_best(
+    fr: _Batch,
+    sol: _Solutions,
+    smooth_weight: float,
+    R_out: np.ndarray,
+    t_out: np.ndarray,
+    iters_out: np.ndarray,
+    conv_out: np.ndarray,
+) -> None:
+    """Write the lowest-cost solution of every solved frame into ``R_out (B, 3, 3)``, ``t_out (B, 3)``,
+    ``iters_out (B,)``, ``conv_out (B,)``; with ``smooth_weight > 0``, among (near-)equivalent solutions the
+    one closest to the previous frame's choice."""
+    cost_np, Rc_np, tc_np = sol.cost.numpy(), sol.R.numpy(), sol.t.numpy()
+    for b in np.flatnonzero(fr.frame_ok):
+        ids = np.flatnonzero(sol.frame == b)
+        best = ids[np.argmin(cost_np[ids])]
+        if smooth_weight > 0 and b > 0 and fr.frame_ok[b - 1]:
+            eq = ids[cost_np[ids] <= cost_np[best] * 1.02 + 1e-6 * max(1, fr.n_valid[b])]
+            rel = np.einsum("nji,jk->nik", Rc_np[eq], R_out[b - 1])
+            best = eq[np.argmax(np.trace(rel, axis1=1, axis2=2))]
+        R_out[b], t_out[b] = Rc_np[best], tc_np[best]
+        iters_out[b], conv_out[b] = int(sol.its[best]), bool(sol.conv[best])
+
+
+def _joint_refine(
+    prob: _Problem,
+    fr: _Batch,
+    cfg: PoseSolveSettings,
+    R_out: np.ndarray,
+    t_out: np.ndarray,
+    iters_out: np.ndarray,
+    conv_out: np.ndarray,
+) -> None:
+    """Refine the solved frames of ``R_out (B, 3, 3)``, ``t_out (B, 3)`` jointly with the temporal term (contour
+    rounds or, with ``refine="none"``, the point-stage LM), in place; iterations add to ``iters_out (B,)``."""
+    frame_ok = fr.frame_ok
+    fo = torch.as_tensor(frame_ok)
+    R_t, t_t = torch.as_tensor(R_out, dtype=_DT), torch.as_tensor(t_out, dtype=_DT)
+    c2 = _smooth_setup(prob, t_t, fr.D_all, fo, cfg.smooth_weight)
+    if cfg.refine == "contour":
+        R_t, t_t, _c, jits, jconv = _contour_refine(
+            prob, R_t, t_t, fr.D_all, fo, cfg.sigma2, c2, cfg.contour_iters, cfg.smooth_iters, cfg.tol, cfg.image_size
+        )
+        jits, jconv = jits.numpy()[frame_ok], jconv.numpy()[frame_ok]
+    else:
+        R_t, t_t, _c, jits, jconv = _lm_joint(prob, R_t, t_t, fr.D_all, fo, cfg.sigma2, c2, cfg.smooth_iters, cfg.tol)
+    iters_out[frame_ok] += jits
+    conv_out[frame_ok] &= jconv
+    R_out[frame_ok] = R_t.numpy()[frame_ok]
+    t_out[frame_ok] = t_t.numpy()[frame_ok]
+
+
+def _fit_result(
+    prob: _Problem, fr: _Batch, R_out: np.ndarray, t_out: np.ndarray, iters_out: np.ndarray, conv_out: np.ndarray
+) -> ObjectPoseFit:
+    """The :class:`ObjectPoseFit` of the poses ``R_out (B, 3, 3)``, ``t_out (B, 3)``, with the RMS of objective
+    (*) at them and at the usable inits (NaN elsewhere)."""
 
     def rms(Rx, tx):
-        d2, _ = _match_points(prob, torch.as_tensor(Rx, dtype=_DT), torch.as_tensor(tx, dtype=_DT), D_all)
-        n = valid.sum(-1)
+        d2, _ = _match_points(prob, torch.as_tensor(Rx, dtype=_DT), torch.as_tensor(tx, dtype=_DT), fr.D_all)
+        n = fr.valid.sum(-1)
         return torch.where(
-            n > 0, (d2.sum(-1) / n.clamp_min(1)).sqrt(), torch.full((B,), float("nan"), dtype=_DT)
+            n > 0, (d2.sum(-1) / n.clamp_min(1)).sqrt(), torch.full((fr.B,), float("nan"), dtype=_DT)
         ).numpy()
 
     res = rms(R_out, t_out)
-    R_init = np.where(usable[:, None, None], R0, np.eye(3))
-    res_init = np.where(usable, rms(R_init, np.where(usable[:, None], t0, t_start)), np.nan)
+    R_init = np.where(fr.usable[:, None, None], fr.R0, np.eye(3))
+    res_init = np.where(fr.usable, rms(R_init, np.where(fr.usable[:, None], fr.t0, fr.t_start)), np.nan)
     return ObjectPoseFit(
         R=R_out,
         t=t_out,
         residual_px=res,
         residual_px_init=res_init,
-        n_clicks=n_valid.astype(np.int64),
-        converged=conv_out & frame_ok,
+        n_clicks=fr.n_valid.astype(np.int64),
+        converged=conv_out & fr.frame_ok,
         iterations=iters_out,
     )
 

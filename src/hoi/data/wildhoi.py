@@ -664,34 +664,93 @@ def _read_track(
         FileNotFoundError: a required file is missing (keypoints, body fit, object pose, split).
         UnsafePickleError: a pickle references a disallowed global.
     """
-    import torch
-
-    from hoi.annotate.interaction import box_iou
-    from hoi.body.base import SMPL_JOINT_NAMES
-    from hoi.geometry import pixels_to_25d
     from hoi.objects import load_template
-    from hoi.tables.annotations import REQUIRED_COLUMNS
 
     root = Path(root)
     obj = release_name(category)
     template = load_template(category)
-    nk_obj = template.num_keypoints
     video, hoi = _track_of(root, obj, video_id, layout)
     if split is None:
         split = _load_split(root, obj, layout).of(video, hoi)
         if split is None:
             raise ValueError(f"{video_id}: the split file does not list video {video}")
     fmt = dict(obj=obj, video=video, hoi=hoi)
+    art_names = sorted(template.articulation)
 
-    # --- 2D keypoints and camera (defines the rows)
+    # 1. 2D keypoints and camera (define the rows)
+    kp = _read_keypoints(root, layout, fmt, template.num_keypoints)
+    # 2. body fit
+    betas, body_pose, sx_path = _read_body(root, layout, fmt, kp)
+    # 3. object pose (camera frame) -> body frame
+    R_rel, t_rel, success, articulation = _read_object_pose(root, layout, fmt, kp, art_names)
+    obj_scale = np.ones(len(kp.frame_ids))
+    # 4. test annotations (body-frame pose, replaces the pipeline's for those frames, in place)
+    pipeline = {"betas": betas.copy(), "body_pose": body_pose.copy(), "obj_R": R_rel.copy(), "obj_t": t_rel.copy()}
+    if split == "test":
+        annotated = _apply_test_annotations(root, layout, fmt, kp, sx_path, betas, body_pose, R_rel, t_rel, obj_scale)
+    else:
+        annotated = np.zeros(len(kp.frame_ids), bool)
+    # 5. the release mesh's canonical frame -> our template's
+    align = layout.template_align.get(category)
+    if align is not None:
+        R_rel, t_rel = _align_to_template(R_rel, t_rel, align)
+        pipeline["obj_R"], pipeline["obj_t"] = _align_to_template(pipeline["obj_R"], pipeline["obj_t"], align)
+    # 6. kept / drop_reason and 2.5D
+    hoi_kps_2d = np.concatenate([kp.smpl_kps, kp.obj_kps], 1)
+    kept, reasons = _kept_frames(hoi_kps_2d, R_rel, t_rel, success, annotated, layout.success_threshold)
+    x25d = _rays_25d(hoi_kps_2d, kp.K, kp.cam_R, kp.cam_T)
+    # 7. masks, boxes, image size
+    masks = _read_masks(root, layout, fmt, kp.raw_ids, kp.princpt)
+    # 8. the table
+    body = {"betas": betas, "body_pose": body_pose}
+    pose = {"obj_R": R_rel, "obj_t": t_rel, "obj_scale": obj_scale, "obj_articulation": articulation}
+    cols = _track_columns(video_id, split, layout.fps, kp, body, pose, kept, reasons, masks, hoi_kps_2d, x25d)
+    meta = _track_metadata(category, video_id, split, layout, template, fmt, art_names, masks, kp, annotated, align)
+    return cols, meta, {**pipeline, "annotated": annotated}
+
+
+@dataclass
+class _TrackKeypoints:
+    """One track's keypoint file, which defines the rows of its table (``T`` frames, ``K_o`` object keypoints).
+
+    Attributes:
+        path: the keypoint file.
+        frame_ids: ``(T,)`` integer frame ids.
+        raw_ids: ``(T,)`` frame ids as the release's file names spell them (``"000123"``).
+        smpl_kps: ``(T, 22, 2)`` pixels, the SMPL-order joints (NaN where the release failed).
+        obj_kps: ``(T, K_o, 2)`` pixels, the first ``K_o`` object keypoints of the file.
+        cam_R: ``(T, 3, 3)`` body-to-camera rotations (checked to be rotations).
+        cam_T: ``(T, 3)`` body-to-camera translations.
+        focal: ``(T, 2)`` ``fx, fy`` (positive).
+        princpt: ``(T, 2)`` ``cx, cy``.
+        K: ``(T, 4)`` ``fx, fy, cx, cy``.
+    """
+
+    path: Path
+    frame_ids: list[int]
+    raw_ids: list[str]
+    smpl_kps: np.ndarray
+    obj_kps: np.ndarray
+    cam_R: np.ndarray
+    cam_T: np.ndarray
+    focal: np.ndarray
+    princpt: np.ndarray
+    K: np.ndarray
+
+
+def _read_keypoints(root: Path, layout: WildHOILayout, fmt: dict, n_obj_kps: int) -> _TrackKeypoints:
+    """Read and check the 2D keypoints and the camera of one track (``fmt``: ``obj``, ``video``, ``hoi``).
+
+    Raises:
+        ValueError: a field is missing, misshapen or non-finite; ``cam_R`` is not a rotation; a focal length
+            is not positive.
+    """
     kp_path = root / layout.hoi_kps.format(**fmt)
     kp = _Frames(_load(kp_path), str(kp_path), layout.frame_id_keys, need_ids=True)
     fields = {f.name: f for f in layout.hoi_kps_fields}
-    frame_ids = kp.ids
-    n = len(frame_ids)
     raw_ids = [f if isinstance(f, str) else layout.frame_format.format(int(f)) for f in kp.raw_ids]
     smpl_kps = kp.get(fields["smpl_kps"])
-    obj_kps = kp.get(fields["object_kps"], nk_obj)
+    obj_kps = kp.get(fields["object_kps"], n_obj_kps)
     cam_R = kp.get(fields["cam_R"])
     cam_T = kp.get(fields["cam_T"])
     focal = kp.get(fields["focal"])
@@ -700,19 +759,43 @@ def _read_track(
     if (focal <= 0).any():
         raise ValueError(f"{kp_path}: field 'focal' has non-positive values")
     K = np.concatenate([focal, princpt], 1)
+    return _TrackKeypoints(kp_path, kp.ids, raw_ids, smpl_kps, obj_kps, cam_R, cam_T, focal, princpt, K)
 
-    # --- body
+
+def _read_body(
+    root: Path, layout: WildHOILayout, fmt: dict, kp: _TrackKeypoints
+) -> tuple[np.ndarray, np.ndarray, Path]:
+    """The body fit at the keypoint file's frames: ``betas (T, n_betas)``, ``body_pose (T, 21, 3)`` and the
+    body file's path.
+
+    Raises:
+        ValueError: a field is missing, misshapen or non-finite, or a keypoint frame has no body record.
+    """
     sx_path = root / layout.smplx.format(**fmt)
     sx = _Frames(_load(sx_path), str(sx_path), layout.frame_id_keys, need_ids=False)
-    sx_rows = sx.rows_for(frame_ids, str(kp_path))
+    sx_rows = sx.rows_for(kp.frame_ids, str(kp.path))
     sfields = {f.name: f for f in layout.smplx_fields}
     betas = sx.get(sfields["betas"], rows=sx_rows)
     body_pose = sx.get(sfields["body_pose"], rows=sx_rows)
+    return betas, body_pose, sx_path
 
-    # --- object pose (camera frame) -> body frame
+
+def _read_object_pose(
+    root: Path, layout: WildHOILayout, fmt: dict, kp: _TrackKeypoints, art_names: Sequence[str]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The release pipeline's object pose at the keypoint file's frames, converted from the camera frame to the
+    body frame (``R_rel = cam_R^T rotmat``, ``t_rel = cam_R^T (trans - cam_T)``).
+
+    Returns:
+        ``R_rel (T, 3, 3)``, ``t_rel (T, 3)`` (NaN where the release failed), ``success (T,)`` and
+        ``articulation (T, max(1, A))`` for the ``A`` articulation names (radians; 0 where absent or NaN).
+    Raises:
+        ValueError: a field is missing or misshapen, ``rotmat`` is not a rotation, or a keypoint frame has no
+            pose record.
+    """
     op_path = root / layout.object_pose.format(**fmt)
     op = _Frames(_load(op_path), str(op_path), layout.frame_id_keys, need_ids=False)
-    op_rows = op.rows_for(frame_ids, str(kp_path))
+    op_rows = op.rows_for(kp.frame_ids, str(kp.path))
     ofields = {f.name: f for f in layout.object_pose_fields}
     R_obj = op.get(ofields["rotmat"], rows=op_rows)
     t_obj = op.get(ofields["trans"], rows=op_rows)
@@ -720,61 +803,116 @@ def _read_track(
     _check_rotations(
         R_obj, "rotmat", str(op_path), layout.rotation_atol, [op.raw_ids[i] if op.raw_ids else i for i in op_rows]
     )
-    R_rel = cam_R.transpose(0, 2, 1) @ R_obj
-    t_rel = np.einsum("tji,tj->ti", cam_R, t_obj - cam_T)
-    obj_scale = np.ones(n)
-    art_names = sorted(template.articulation)
-    articulation = np.zeros((n, max(1, len(art_names))))
+    R_rel = kp.cam_R.transpose(0, 2, 1) @ R_obj
+    t_rel = np.einsum("tji,tj->ti", kp.cam_R, t_obj - kp.cam_T)
+    articulation = np.zeros((len(kp.frame_ids), max(1, len(art_names))))
     for j, name in enumerate(art_names):
         fname = layout.articulation_fields.get(name)
         if fname in ofields:
             articulation[:, j] = np.nan_to_num(op.get(ofields[fname], rows=op_rows), nan=0.0)
+    return R_rel, t_rel, success, articulation
 
-    # --- test annotations (body-frame pose, replaces the pipeline's for those frames)
-    pipeline = {"betas": betas.copy(), "body_pose": body_pose.copy(), "obj_R": R_rel.copy(), "obj_t": t_rel.copy()}
-    annotated = np.zeros(n, bool)
-    if split == "test":
-        tfields = {f.name: f for f in layout.test_fields}
-        for i, fr in enumerate(raw_ids):
-            path = next((p for p in (root / t.format(frame=fr, **fmt) for t in layout.test) if p.is_file()), None)
-            if path is None:
-                continue
-            rec = _load(path)
-            if not isinstance(rec, Mapping):
-                raise ValueError(f"{path}: expected a dict, got {type(rec).__name__}")
-            ta = _Frames([rec], str(path), (), need_ids=False)
-            vals = {name: ta.get(f)[0] for name, f in tfields.items()}
-            if vals["betas"].shape != betas.shape[1:]:
-                raise ValueError(
-                    f"{path}: field 'betas' has {vals['betas'].shape[0]} values, {sx_path} has {betas.shape[1]}"
-                )
-            for name, ref in (("focal", focal[i]), ("princpt", princpt[i])):
-                if not np.allclose(vals[name], ref, rtol=layout.intrinsics_rtol, atol=1e-2):
-                    raise ValueError(
-                        f"{path}: field {name!r} {vals[name].tolist()} disagrees with {kp_path} "
-                        f"({ref.tolist()}) for frame {fr}"
-                    )
-            _check_rotations(vals["obj_R"][None], "obj_R", str(path), layout.rotation_atol, [fr])
-            betas[i], body_pose[i] = vals["betas"], vals["body_pose"]
-            R_rel[i], t_rel[i], obj_scale[i] = vals["obj_R"], vals["obj_t"], vals["obj_scale"]
-            annotated[i] = True
 
-    align = layout.template_align.get(category)
-    if align is not None:
-        R_a, t_a = np.asarray(align[0], np.float64).reshape(3, 3), np.asarray(align[1], np.float64).reshape(3)
-        t_rel = np.einsum("tij,j->ti", R_rel, t_a) + t_rel
-        R_rel = R_rel @ R_a
-        pipeline["obj_t"] = np.einsum("tij,j->ti", pipeline["obj_R"], t_a) + pipeline["obj_t"]
-        pipeline["obj_R"] = pipeline["obj_R"] @ R_a
+def _apply_test_annotations(
+    root: Path,
+    layout: WildHOILayout,
+    fmt: dict,
+    kp: _TrackKeypoints,
+    sx_path: Path,
+    betas: np.ndarray,
+    body_pose: np.ndarray,
+    R_rel: np.ndarray,
+    t_rel: np.ndarray,
+    obj_scale: np.ndarray,
+) -> np.ndarray:
+    """Overwrite, in place, the frames that have a test annotation file with its body-frame pose and body:
+    ``betas (T, n_betas)``, ``body_pose (T, 21, 3)``, ``R_rel (T, 3, 3)``, ``t_rel (T, 3)``, ``obj_scale (T,)``.
 
-    # --- kept / drop_reason and 2.5D
-    hoi_kps_2d = np.concatenate([smpl_kps, obj_kps], 1)
+    Returns:
+        ``(T,)`` bool, the annotated frames.
+    Raises:
+        ValueError: an annotation is not a dict, has a field missing or misshapen, a different number of betas
+            than the body file (``sx_path``), intrinsics that disagree with the keypoint file, or a non-rotation.
+    """
+    tfields = {f.name: f for f in layout.test_fields}
+    annotated = np.zeros(len(kp.frame_ids), bool)
+    for i, fr in enumerate(kp.raw_ids):
+        path = next((p for p in (root / t.format(frame=fr, **fmt) for t in layout.test) if p.is_file()), None)
+        if path is None:
+            continue
+        vals = _read_test_annotation(path, tfields, layout, kp, i, betas.shape[1:], sx_path)
+        betas[i], body_pose[i] = vals["betas"], vals["body_pose"]
+        R_rel[i], t_rel[i], obj_scale[i] = vals["obj_R"], vals["obj_t"], vals["obj_scale"]
+        annotated[i] = True
+    return annotated
+
+
+def _read_test_annotation(
+    path: Path,
+    tfields: Mapping[str, Field],
+    layout: WildHOILayout,
+    kp: _TrackKeypoints,
+    i: int,
+    betas_shape: tuple,
+    sx_path: Path,
+) -> dict[str, np.ndarray]:
+    """The checked fields of the test annotation ``path`` of keypoint row ``i``: ``{name: value}`` with
+    ``betas (n_betas,)``, ``body_pose (21, 3)``, ``obj_R (3, 3)``, ``obj_t (3,)``, ``obj_scale ()``,
+    ``focal (2,)``, ``princpt (2,)``.
+
+    Raises:
+        ValueError: see :func:`_apply_test_annotations`.
+    """
+    fr = kp.raw_ids[i]
+    rec = _load(path)
+    if not isinstance(rec, Mapping):
+        raise ValueError(f"{path}: expected a dict, got {type(rec).__name__}")
+    ta = _Frames([rec], str(path), (), need_ids=False)
+    vals = {name: ta.get(f)[0] for name, f in tfields.items()}
+    if vals["betas"].shape != betas_shape:
+        raise ValueError(f"{path}: field 'betas' has {vals['betas'].shape[0]} values, {sx_path} has {betas_shape[0]}")
+    for name, ref in (("focal", kp.focal[i]), ("princpt", kp.princpt[i])):
+        if not np.allclose(vals[name], ref, rtol=layout.intrinsics_rtol, atol=1e-2):
+            raise ValueError(
+                f"{path}: field {name!r} {vals[name].tolist()} disagrees with {kp.path} ({ref.tolist()}) for frame {fr}"
+            )
+    _check_rotations(vals["obj_R"][None], "obj_R", str(path), layout.rotation_atol, [fr])
+    return vals
+
+
+def _align_to_template(R: np.ndarray, t: np.ndarray, align: tuple[Sequence, Sequence]) -> tuple[np.ndarray, np.ndarray]:
+    """Map body-frame poses ``R (T, 3, 3)``, ``t (T, 3)`` of the release mesh onto our template's canonical frame
+    (``align = (R_a (3, 3), t_a (3,))``, release vertices ``= V_ours @ R_a.T + t_a``): ``(R R_a, R t_a + t)``."""
+    R_a, t_a = np.asarray(align[0], np.float64).reshape(3, 3), np.asarray(align[1], np.float64).reshape(3)
+    t = np.einsum("tij,j->ti", R, t_a) + t
+    return R @ R_a, t
+
+
+def _kept_frames(
+    hoi_kps_2d: np.ndarray,
+    R_rel: np.ndarray,
+    t_rel: np.ndarray,
+    success: np.ndarray,
+    annotated: np.ndarray,
+    success_threshold: float,
+) -> tuple[np.ndarray, list[str]]:
+    """Which frames are kept, and why the others are not.
+
+    Args:
+        hoi_kps_2d: ``(T, 22 + K_o, 2)`` pixels.
+        R_rel, t_rel: ``(T, 3, 3)``, ``(T, 3)`` the body-frame object pose.
+        success: ``(T,)`` the release's object pose success (ignored where ``annotated``).
+        annotated: ``(T,)`` bool, frames with a test annotation.
+    Returns:
+        ``kept (T,)`` bool and ``T`` drop reasons (``""`` for a kept frame; the first failed check).
+    """
+    n = len(hoi_kps_2d)
     kps_ok = np.isfinite(hoi_kps_2d.reshape(n, -1)).all(1)
     pose_ok = np.isfinite(np.concatenate([R_rel.reshape(n, -1), t_rel], 1)).all(1)
     kept = np.zeros(n, bool)
     reasons = []
     for i in range(n):
-        if not annotated[i] and not (success[i] > layout.success_threshold):
+        if not annotated[i] and not (success[i] > success_threshold):
             reasons.append(f"object pose failed (success {success[i]:.2f})")
         elif not pose_ok[i]:
             reasons.append("object pose not finite")
@@ -783,6 +921,20 @@ def _read_track(
         else:
             reasons.append("")
             kept[i] = True
+    return kept, reasons
+
+
+def _rays_25d(hoi_kps_2d: np.ndarray, K: np.ndarray, cam_R: np.ndarray, cam_T: np.ndarray) -> np.ndarray:
+    """2.5D of the keypoints: ``(T, 22 + K_o + 1, 3)`` body-frame ray directions, then the camera centre row.
+
+    Args:
+        hoi_kps_2d: ``(T, 22 + K_o, 2)`` pixels; the rays of non-finite keypoints are NaN.
+        K: ``(T, 4)``; cam_R: ``(T, 3, 3)``; cam_T: ``(T, 3)``.
+    """
+    import torch
+
+    from hoi.geometry import pixels_to_25d
+
     kp_finite = np.isfinite(hoi_kps_2d).all(-1)  # (n, 22 + K); non-finite keypoints get NaN rays
     x25d = pixels_to_25d(
         torch.from_numpy(np.where(kp_finite[..., None], hoi_kps_2d, 0.0)),
@@ -791,72 +943,147 @@ def _read_track(
         torch.from_numpy(cam_T),
     ).numpy()
     x25d[:, :-1][~kp_finite] = np.nan
+    return x25d
 
-    # --- masks, boxes, image size
-    person_box, object_box = np.full((n, 4), np.nan), np.full((n, 4), np.nan)
-    person_mask, object_mask = [b""] * n, [b""] * n
-    width, height = np.zeros(n, np.int64), np.zeros(n, np.int64)
-    sources = set()
-    mk = layout.mask_keys
+
+@dataclass
+class _TrackMasks:
+    """The masks of one track's ``T`` frames pasted into their images.
+
+    Attributes:
+        person_box, object_box: ``(T, 4)`` ``x1, y1, x2 + 1, y2 + 1`` (NaN without a mask).
+        person_mask, object_mask: ``T`` :func:`hoi.tables.pack_mask` bytes (empty without a mask).
+        width, height: ``(T,)`` int64 image size.
+        sources: which image size rules were used (module docstring).
+    """
+
+    person_box: np.ndarray
+    object_box: np.ndarray
+    person_mask: list[bytes]
+    object_mask: list[bytes]
+    width: np.ndarray
+    height: np.ndarray
+    sources: set[str]
+
+
+def _read_masks(
+    root: Path, layout: WildHOILayout, fmt: dict, raw_ids: Sequence[str], princpt: np.ndarray
+) -> _TrackMasks:
+    """Masks, boxes and image size of every frame ``raw_ids`` (``T``); ``princpt (T, 2)`` for the last
+    image size rule.
+
+    Raises:
+        ValueError: a mask file or entry is malformed, or a frame image is unreadable.
+    """
+    n = len(raw_ids)
+    out = _TrackMasks(
+        person_box=np.full((n, 4), np.nan),
+        object_box=np.full((n, 4), np.nan),
+        person_mask=[b""] * n,
+        object_mask=[b""] * n,
+        width=np.zeros(n, np.int64),
+        height=np.zeros(n, np.int64),
+        sources=set(),
+    )
     for i, fr in enumerate(raw_ids):
-        entries, size = {"person": None, "object": None}, None
-        mpath = root / layout.mask.format(frame=fr, **fmt)
-        if mpath.is_file():
-            m = safe_load_pickle(mpath)
-            if not isinstance(m, Mapping):
-                raise ValueError(f"{mpath}: expected a dict of masks, got {type(m).__name__}")
-            for which in ("person", "object"):
-                entries[which] = _mask_entry(_lookup(m, mk[which])[1], str(mpath), which, mk)
-            full = [e[1].shape for e in entries.values() if e is not None and e[0] == "full"]
-            if full:
-                size, src = (full[0][1], full[0][0]), "mask"
-            elif _lookup(m, mk["image_shape"])[0] is not None:
-                hw = np.asarray(_lookup(m, mk["image_shape"])[1]).reshape(-1)
-                size, src = (int(hw[1]), int(hw[0])), "mask image_shape"
+        entries, size, src = _mask_file(root / layout.mask.format(frame=fr, **fmt), layout.mask_keys)
         if size is None:
             size = _image_size(root / layout.image.format(frame=fr, **fmt))
             src = "image"
         pb, ob = _entry_box(entries["person"]), _entry_box(entries["object"])
         if size is None:
-            boxes = np.stack([pb, ob])
-            ext = np.nanmax(boxes[:, 2:], 0) if np.isfinite(boxes).any() else np.zeros(2)
-            ext = np.nan_to_num(ext)
-            size = (
-                max(1, int(round(2 * princpt[i, 0])), int(ext[0])),
-                max(1, int(round(2 * princpt[i, 1])), int(ext[1])),
-            )
+            size = _size_from_princpt(princpt[i], pb, ob)
             src = "2*princpt"
-        sources.add(src)
-        width[i], height[i] = size
-        person_box[i], object_box[i] = pb, ob
-        person_mask[i] = _paste(entries["person"], size[1], size[0])
-        object_mask[i] = _paste(entries["object"], size[1], size[0])
+        out.sources.add(src)
+        out.width[i], out.height[i] = size
+        out.person_box[i], out.object_box[i] = pb, ob
+        out.person_mask[i] = _paste(entries["person"], size[1], size[0])
+        out.object_mask[i] = _paste(entries["object"], size[1], size[0])
+    return out
 
+
+def _mask_file(mpath: Path, mk: Mapping[str, tuple[str, ...]]) -> tuple[dict, tuple[int, int] | None, str | None]:
+    """One frame's mask file: ``({"person": entry, "object": entry}, (width, height) or None, size source)``
+    (entries as :func:`_mask_entry`; no entries and no size when the file is missing). The size comes from a
+    full-image ``(H, W)`` mask, else from the file's ``image_shape`` ``(H, W)``."""
+    entries, size, src = {"person": None, "object": None}, None, None
+    if mpath.is_file():
+        m = safe_load_pickle(mpath)
+        if not isinstance(m, Mapping):
+            raise ValueError(f"{mpath}: expected a dict of masks, got {type(m).__name__}")
+        for which in ("person", "object"):
+            entries[which] = _mask_entry(_lookup(m, mk[which])[1], str(mpath), which, mk)
+        full = [e[1].shape for e in entries.values() if e is not None and e[0] == "full"]
+        if full:
+            size, src = (full[0][1], full[0][0]), "mask"
+        elif _lookup(m, mk["image_shape"])[0] is not None:
+            hw = np.asarray(_lookup(m, mk["image_shape"])[1]).reshape(-1)
+            size, src = (int(hw[1]), int(hw[0])), "mask image_shape"
+    return entries, size, src
+
+
+def _size_from_princpt(princpt: np.ndarray, person_box: np.ndarray, object_box: np.ndarray) -> tuple[int, int]:
+    """The image size guess ``(width, height)``: ``round(2 * princpt)`` (``princpt (2,)``) enlarged to contain
+    the mask boxes ``(4,)`` (NaN when missing); at least 1."""
+    boxes = np.stack([person_box, object_box])
+    ext = np.nanmax(boxes[:, 2:], 0) if np.isfinite(boxes).any() else np.zeros(2)
+    ext = np.nan_to_num(ext)
+    return (
+        max(1, int(round(2 * princpt[0])), int(ext[0])),
+        max(1, int(round(2 * princpt[1])), int(ext[1])),
+    )
+
+
+def _track_columns(
+    video_id: str,
+    split: str,
+    fps: float,
+    kp: _TrackKeypoints,
+    body: Mapping[str, np.ndarray],
+    pose: Mapping[str, np.ndarray],
+    kept: np.ndarray,
+    reasons: list[str],
+    masks: _TrackMasks,
+    hoi_kps_2d: np.ndarray,
+    x25d: np.ndarray,
+) -> dict[str, Any]:
+    """The annotation columns of one track (schema :mod:`hoi.tables.annotations`), ``T`` rows.
+
+    Args:
+        body: ``betas (T, n_betas)``, ``body_pose (T, 21, 3)``.
+        pose: ``obj_R (T, 3, 3)``, ``obj_t (T, 3)``, ``obj_scale (T,)``, ``obj_articulation (T, max(1, A))``.
+        kept: ``(T,)`` bool; reasons: ``T`` strings.
+        hoi_kps_2d: ``(T, 22 + K_o, 2)``; x25d: ``(T, 22 + K_o + 1, 3)``.
+    """
+    from hoi.annotate.interaction import box_iou
+    from hoi.tables.annotations import REQUIRED_COLUMNS
+
+    n = len(kp.frame_ids)
     cols = {
         "video": [video_id] * n,
-        "frame_id": np.asarray(frame_ids, np.int64),
-        "timestamp": np.asarray(frame_ids, np.float64) / layout.fps,
+        "frame_id": np.asarray(kp.frame_ids, np.int64),
+        "timestamp": np.asarray(kp.frame_ids, np.float64) / fps,
         "split": [split] * n,
         "kept": kept,
         "drop_reason": reasons,
-        "width": width,
-        "height": height,
-        "person_box": person_box,
-        "object_box": object_box,
-        "box_iou": box_iou(person_box, object_box),
-        "person_mask": person_mask,
-        "object_mask": object_mask,
-        "keypoints": smpl_kps.copy(),
-        "keypoint_conf": np.isfinite(smpl_kps).all(-1).astype(np.float64),
-        "betas": betas,
-        "body_pose": body_pose,
-        "cam_R": cam_R,
-        "cam_T": cam_T,
-        "K": K,
-        "obj_R": R_rel,
-        "obj_t": t_rel,
-        "obj_scale": obj_scale,
-        "obj_articulation": articulation,
+        "width": masks.width,
+        "height": masks.height,
+        "person_box": masks.person_box,
+        "object_box": masks.object_box,
+        "box_iou": box_iou(masks.person_box, masks.object_box),
+        "person_mask": masks.person_mask,
+        "object_mask": masks.object_mask,
+        "keypoints": kp.smpl_kps.copy(),
+        "keypoint_conf": np.isfinite(kp.smpl_kps).all(-1).astype(np.float64),
+        "betas": body["betas"],
+        "body_pose": body["body_pose"],
+        "cam_R": kp.cam_R,
+        "cam_T": kp.cam_T,
+        "K": kp.K,
+        "obj_R": pose["obj_R"],
+        "obj_t": pose["obj_t"],
+        "obj_scale": pose["obj_scale"],
+        "obj_articulation": pose["obj_articulation"],
         "hoi_kps_2d": hoi_kps_2d,
         "x25d": x25d,
         "body_residual_px": np.full(n, np.nan),
@@ -865,23 +1092,41 @@ def _read_track(
     }
     missing = set(REQUIRED_COLUMNS) - set(cols)
     assert not missing, missing
-    meta = {
+    return cols
+
+
+def _track_metadata(
+    category: str,
+    video_id: str,
+    split: str,
+    layout: WildHOILayout,
+    template,
+    fmt: dict,
+    art_names: list[str],
+    masks: _TrackMasks,
+    kp: _TrackKeypoints,
+    annotated: np.ndarray,
+    align,
+) -> dict[str, Any]:
+    """The table metadata of one track (``annotated``: ``(T,)`` bool, the test-annotated frames)."""
+    from hoi.body.base import SMPL_JOINT_NAMES
+
+    return {
         "category": category,
         "video": video_id,
         "split": split,
         "source": "wildhoi",
         "body": "smplx",
         "keypoint_names": [f"joint:{j}" for j in SMPL_JOINT_NAMES] + list(template.keypoint_names),
-        "wildhoi_video": video,
-        "wildhoi_hoi": hoi,
-        "wildhoi_object": obj,
+        "wildhoi_video": fmt["video"],
+        "wildhoi_hoi": fmt["hoi"],
+        "wildhoi_object": fmt["obj"],
         "articulation_names": art_names,
         "fps": layout.fps,
-        "image_size_source": sorted(sources),
-        "test_annotated_frames": [int(f) for f, a in zip(frame_ids, annotated) if a],
+        "image_size_source": sorted(masks.sources),
+        "test_annotated_frames": [int(f) for f, a in zip(kp.frame_ids, annotated) if a],
         "template_align": "given" if align is not None else "identity (unverified)",
     }
-    return cols, meta, {**pipeline, "annotated": annotated}
 
 
 def read_wildhoi_category(
