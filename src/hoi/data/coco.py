@@ -10,7 +10,8 @@ Input (one file per video)
     name (``tennis_racket``) or one of its :data:`ALIASES` (COCO's ``sports ball``, ``baseball bat``, ...).
     ``annotations``: ``{"image_id", "category_id", "bbox": [x, y, w, h]}`` and, optionally, ``score``,
     ``segmentation`` (polygons ``[[x1, y1, x2, y2, ...], ...]``, or RLE ``{"size": [h, w], "counts": ...}``
-    with ``counts`` a list of run lengths or COCO's compressed string), ``keypoints`` (the person's 17 COCO
+    with ``counts`` a list of run lengths or COCO's compressed string; the masks are pycocotools', as
+    ``COCO.annToMask`` makes them: :func:`segmentation_mask`), ``keypoints`` (the person's 17 COCO
     keypoints as ``[x, y, v] * 17``) and ``object_points`` (the object's ``[[u, v, "part name"], ...]`` clicks,
     part names of the category's template).
 
@@ -52,10 +53,12 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import warnings
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
+from pycocotools import mask as mask_utils
 
 from hoi.tables import detections as det_table
 from hoi.tables import pack_mask
@@ -72,40 +75,107 @@ ALIASES = {
 MAX_CLICKS = 24
 
 
-def decode_rle(rle: Mapping, where: str) -> np.ndarray:
-    """A COCO RLE (``{"size": [h, w], "counts": list | str}``, column-major runs starting with background) ->
-    ``(h, w)`` bool mask."""
+#: polygon coordinates (pixels) beyond which a polygon is taken for an error: pycocotools rasterises at 5x in C
+#: ``int`` and allocates memory by the outline's length, so wild numbers would overflow or exhaust memory
+MAX_COORD = 1e6
+
+
+def segmentation_mask(seg, height: int, width: int, where: str) -> np.ndarray:
+    """A COCO ``segmentation`` -> ``(height, width)`` bool mask, as pycocotools makes it (``COCO.annToMask``).
+
+    Polygons ``[[x1, y1, x2, y2, ...], ...]`` are rasterised by ``pycocotools.mask.frPyObjects`` and merged (their
+    union; an empty list is an empty mask); an uncompressed RLE ``{"size": [h, w], "counts": [int, ...]}`` is
+    converted by ``frPyObjects`` and a compressed one (``counts`` a string) taken as it is, both decoded by
+    ``pycocotools.mask.decode``. pycocotools' C code trusts its input, so it is checked first: bad input raises
+    ValueError naming ``where`` and the problem (wrong types, polygons of an odd or too small number of coordinates
+    or non-finite ones, RLE runs that do not add up to the RLE's size, an RLE size that is not the image's)."""
+    if height < 1 or width < 1:
+        raise ValueError(f"{where}: the image is {height}x{width} pixels")
+    if isinstance(seg, Mapping):
+        rle = _rle(seg, height, width, where)
+    elif isinstance(seg, list | tuple):
+        rle = _polygons_rle(seg, height, width, where)
+        if rle is None:
+            return np.zeros((height, width), bool)
+    else:
+        raise ValueError(f"{where}: segmentation must be polygons or an RLE dict, got {type(seg).__name__}")
+    with warnings.catch_warnings():  # pycocotools' mask class predates numpy 2's copy keyword of __array__
+        warnings.filterwarnings("ignore", "__array__ implementation doesn't accept a copy", DeprecationWarning)
+        m = mask_utils.decode(rle)  # (h, w) uint8, column-major
+    return np.ascontiguousarray(m, dtype=bool)
+
+
+def _polygons_rle(polygons: Sequence, height: int, width: int, where: str) -> dict | None:
+    """Checked COCO polygons -> the compressed RLE of their union (``frPyObjects`` + ``merge``); None for none."""
+    checked = []
+    for i, poly in enumerate(polygons):
+        what = f"{where}: polygon {i} of {len(polygons)}"
+        try:
+            pts = np.asarray(poly, dtype=np.float64)
+        except (TypeError, ValueError):
+            pts = None
+        if pts is None or pts.ndim != 1:
+            raise ValueError(f"{what} is not a list of numbers [x1, y1, x2, y2, ...] ({type(poly).__name__})")
+        if len(pts) < 6 or len(pts) % 2:
+            raise ValueError(f"{what} has {len(pts)} coordinates, a polygon needs an even number, at least 6")
+        if not np.isfinite(pts).all():
+            raise ValueError(f"{what} holds non-finite coordinates (NaN or inf)")
+        if np.abs(pts).max() > MAX_COORD:
+            raise ValueError(f"{what} has coordinates beyond +-{MAX_COORD:g} pixels")
+        checked.append(pts.tolist())
+    if not checked:
+        return None
+    return mask_utils.merge(mask_utils.frPyObjects(checked, height, width))
+
+
+def _rle(rle: Mapping, height: int, width: int, where: str) -> dict:
+    """A checked COCO RLE (column-major runs starting with background) -> pycocotools' compressed RLE."""
     try:
         h, w = (int(x) for x in rle["size"])
         counts = rle["counts"]
     except (KeyError, TypeError, ValueError):
         raise ValueError(f"{where}: an RLE segmentation needs 'size' [h, w] and 'counts'") from None
-    if isinstance(counts, str):
-        counts = _decode_rle_string(counts, where)
-    counts = [int(c) for c in counts]
-    if any(c < 0 for c in counts) or sum(counts) != h * w:
-        raise ValueError(f"{where}: RLE counts sum to {sum(counts)}, the mask has {h} x {w} = {h * w} pixels")
-    flat = np.zeros(h * w, bool)
-    pos = 0
-    for i, c in enumerate(counts):
-        if i % 2:
-            flat[pos : pos + c] = True
-        pos += c
-    return flat.reshape(w, h).T
+    if isinstance(counts, str | bytes):
+        runs = _rle_string_counts(counts, where)
+        out = {"size": [h, w], "counts": counts.encode("ascii") if isinstance(counts, str) else bytes(counts)}
+    elif isinstance(counts, list | tuple):
+        try:
+            c = np.asarray(counts, dtype=np.float64)
+        except (TypeError, ValueError):
+            c = None
+        if c is None or c.ndim != 1 or not np.isfinite(c).all() or (c != np.round(c)).any():
+            raise ValueError(f"{where}: RLE 'counts' must be a list of whole numbers (run lengths)")
+        runs = c.astype(np.int64).tolist()
+        out = None
+    else:
+        raise ValueError(f"{where}: RLE 'counts' must be a list of run lengths or a compressed string")
+    if any(r < 0 for r in runs):
+        raise ValueError(f"{where}: RLE counts hold a negative run length")
+    if sum(runs) != h * w:
+        raise ValueError(f"{where}: RLE counts sum to {sum(runs)}, the mask has {h} x {w} = {h * w} pixels")
+    if (h, w) != (height, width):
+        raise ValueError(f"{where}: the RLE mask is {h}x{w}, the image {height}x{width}")
+    return out if out is not None else mask_utils.frPyObjects({"size": [h, w], "counts": runs}, h, w)
 
 
-def _decode_rle_string(s: str, where: str) -> list[int]:
-    """COCO's compressed RLE string (6-bit groups of a variable-length integer, from the second run on each run the
-    difference to the run two before)."""
+def _rle_string_counts(s: str | bytes, where: str) -> list[int]:
+    """The run lengths in COCO's compressed RLE string (6-bit groups of a variable-length integer, from the fourth run
+    on each run the difference to the run two before), read to check them: pycocotools' reader runs past the end of
+    a truncated string and leaves the pixels past the runs' sum undefined."""
+    try:
+        data = s.encode("ascii") if isinstance(s, str) else bytes(s)
+    except UnicodeEncodeError:
+        raise ValueError(f"{where}: the compressed RLE string is not ASCII") from None
     counts: list[int] = []
     p = 0
-    data = s.encode("ascii")
     while p < len(data):
         x, k, more = 0, 0, True
         while more:
             if p >= len(data):
                 raise ValueError(f"{where}: truncated compressed RLE string")
             c = data[p] - 48
+            if not 0 <= c < 64:
+                raise ValueError(f"{where}: the compressed RLE string holds {chr(data[p])!r}, not one of '0'..'o'")
             x |= (c & 0x1F) << (5 * k)
             more = bool(c & 0x20)
             p += 1
@@ -116,33 +186,6 @@ def _decode_rle_string(s: str, where: str) -> list[int]:
             x += counts[-2]
         counts.append(x)
     return counts
-
-
-def polygon_mask(polygons: Sequence[Sequence[float]], height: int, width: int, where: str) -> np.ndarray:
-    """COCO polygons ``[[x1, y1, x2, y2, ...], ...]`` -> ``(height, width)`` bool mask: the pixels whose centres
-    ``(x + 0.5, y + 0.5)`` lie inside any of the polygons (their union)."""
-    from matplotlib.path import Path as PolygonPath
-
-    ys, xs = np.mgrid[0:height, 0:width]
-    centres = np.stack([xs.reshape(-1) + 0.5, ys.reshape(-1) + 0.5], 1)
-    inside = np.zeros(height * width, bool)
-    for poly in polygons:
-        pts = np.asarray(poly, dtype=np.float64)
-        if pts.ndim != 1 or len(pts) < 6 or len(pts) % 2 or not np.isfinite(pts).all():
-            raise ValueError(f"{where}: a polygon needs an even number (at least 6) of finite coordinates")
-        inside |= PolygonPath(pts.reshape(-1, 2)).contains_points(centres)
-    return inside.reshape(height, width)
-
-
-def segmentation_mask(seg, height: int, width: int, where: str) -> np.ndarray:
-    if isinstance(seg, Mapping):
-        m = decode_rle(seg, where)
-        if m.shape != (height, width):
-            raise ValueError(f"{where}: the RLE mask is {m.shape[0]}x{m.shape[1]}, the image {height}x{width}")
-        return m
-    if isinstance(seg, list):
-        return polygon_mask(seg, height, width, where)
-    raise ValueError(f"{where}: segmentation must be polygons or an RLE dict, got {type(seg).__name__}")
 
 
 def map_keypoints(values: Sequence[float], where: str) -> tuple[np.ndarray, np.ndarray]:
