@@ -126,15 +126,19 @@ def test_references_markdown_lists_every_rung_and_the_mean():
     empty = rec("basketball", 2.0)
     empty["landscape"]["test"] = {"frames": 0, "why": "no frame with an annotated layout (none kept)"}
     lines = references_markdown([rec("violin", 3.0), rec("cello", 1.0), empty])
-    assert "| test, cameras fixed | – | 0.10 | 0.30 | 0.20 |" in lines  # the mean over the categories that have it
+    # the mean over the categories that have it
+    assert "| test, annotated layout, cameras fixed | – | 0.10 | 0.30 | 0.20 |" in lines
     text = "\n".join(references_markdown([rec("violin", 3.0), rec("cello", 1.0)]))
     assert "| rung | cello | violin | mean |" in text
     assert "| perfect density, prior | 1.00 | 3.00 | 2.00 |" in text
     assert "| in-sample flow, ours | 3.00 | 7.00 | 5.00 |" in text
-    assert "| train, cameras optimised | 0.10 | 0.30 | 0.20 |" in text and "sigma 0.04" in text
+    assert "| train, annotated layout, cameras optimised | 0.10 | 0.30 | 0.20 |" in text and "sigma 0.04" in text
     assert "in-sample flow on its own frames" not in text  # records without its landscape: no row
+    assert "true layout, cameras" not in text  # records without the true-layout landscapes: no row
     withland = [rec("violin", 3.0), rec("cello", 1.0)]
     for r, v in zip(withland, (0.9, 0.5)):
         r["insample_flow"]["landscape"] = {t: {"share_min_within_10cm": v} for t in ("fixed", "optimised")}
+    withland[0]["landscape"]["train_truth"] = {t: {"share_min_within_10cm": 0.8} for t in ("fixed", "optimised")}
     text = "\n".join(references_markdown(withland))
-    assert "| in-sample flow on its own frames (the truth), cameras fixed | 0.50 | 0.90 | 0.70 |" in text
+    assert "| in-sample flow on its own frames (true layout), cameras fixed | 0.50 | 0.90 | 0.70 |" in text
+    assert "| train, true layout, cameras fixed | – | 0.80 | 0.80 |" in text  # only violin has it

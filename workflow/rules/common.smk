@@ -7,6 +7,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(workflow.basedir) / "src"))  # the library, also when not pip-installed
 
 import hoi.config
+import hoi.fit.settings
 import hoi.objects
 import hoi.seeding
 import hoi.tracking
@@ -403,11 +404,11 @@ def fit_inputs(wc):
     c, subset = wc.category, wc.subset
     test = videos(c, "test")
     inputs = {**body_inputs(), "annotations": annotations_dir(c, "test"), "detections": detections_files(c, test)}
-    prior = s["lambda_prior"] > 0 and s["interaction"] == "wildhoi"
+    prior = hoi.fit.settings.uses_prior(s)
     if prior:
         inputs["flow"] = method_flow(wc.method, c, subset)
         inputs["frames"] = frames_files(c, test)
-    if s["lambda_contact"] > 0 and s["interaction"] == "wildhoi":
+    if hoi.fit.settings.uses_contact(s):
         inputs["mean"] = R(f"{subset}occlusion/{c}.mean.npz")
     # the prior diagnosis's oracles: the true layout as the target, a flow conditioned on the true archetype, a
     # flow trained on the true items (fitted with the true intrinsics)
@@ -467,7 +468,7 @@ def prior_diagnosis_flows(category):
     out = {}
     for m in FIT["ablations"].get("prior_diagnosis", []):
         s = fit_settings(m, category)
-        if s["interaction"] == "wildhoi" and s["lambda_prior"] > 0:
+        if hoi.fit.settings.uses_prior(s):
             out[s["flow"] or "default"] = method_flow(m, category)
     return out
 
@@ -498,6 +499,8 @@ def prior_references_inputs(wc):
         "train_annotations": annotations_dir(c, "train"),
         "train_frames": frames_files(c, train),
         "train_detections": detections_files(c, train),
+        # the train frames' true-layout landscape, where the dataset has their truth (the synthetic world)
+        **({"train_truth": [e.truth for e in _entries(c, train)]} if all(e.truth for e in _entries(c, train)) else {}),
     }
 
 
@@ -513,18 +516,9 @@ def prior_diagnosis_settings(category):
 
 def rung_label(method):
     """What a method changes against the default fit (for the prior diagnosis table)."""
-    base, s = FIT["defaults"], hoi.config.deep_merge(FIT["defaults"], FIT["methods"][method])
-    if s["interaction"] == "oracle":
-        return "true 3D layout as a fixed target (upper bound)"
+    s = hoi.config.deep_merge(FIT["defaults"], FIT["methods"][method])
     variant = (config["flow"].get("variants") or {}).get(s.get("flow")) if s.get("flow") else None
-    parts = [f"flow {s['flow']} (" + ", ".join(f"{k} {v}" for k, v in variant.items()) + ")"] if variant else []
-    if s["lambda_prior"] == 0:
-        parts.append("no prior")
-    elif s["lambda_prior"] != base["lambda_prior"]:
-        parts.append(f"lambda_prior x{s['lambda_prior'] / base['lambda_prior']:g}")
-    if s["lambda_contact"] == 0:
-        parts.append("no contact")
-    return ", ".join(parts) or "ours (default)"
+    return hoi.fit.settings.rung_label(FIT["defaults"], s, variant)
 
 
 def record(rule_name, pattern):

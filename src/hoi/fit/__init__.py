@@ -1,24 +1,33 @@
 """Post-optimisation of test frames with the learned 2D prior (paper: "Human-Object Reconstruction with 2D Prior").
 
+- :mod:`hoi.fit.settings`: :class:`FitSettings` and the rules derived from a method's settings (torch-free: the
+  workflow reads them while it parses the rules);
 - :mod:`hoi.fit.losses`: L_J, L_coor, L_norm, L_prior, L_contact and PHOSA's coarse/fine interaction and ordinal
   depth losses, each ``(B,)`` per frame;
 - :mod:`hoi.fit.optimize`: the parameterisation, the two phases and :func:`fit_frames`;
 - :mod:`hoi.fit.stage`: the DAG stage ``fit/{method}/{category}.parquet``.
 
 Methods (``isolation``, ``contact``, ``prior``, ``ours``, ``phosa`` and the ablations) are config entries of
-one code path: :class:`FitSettings` values.
+one code path: :class:`FitSettings` values. The torch modules load on first use of a name below, so that
+``import hoi.fit.settings`` stays torch-free.
 """
 
-from hoi.fit.optimize import FitInputs, FitResult, FitSettings, fit_frames, relative_object_pose
-from hoi.fit.stage import category_fit, load_fit_inputs, read_fit_table
+import importlib
 
-__all__ = [
-    "FitInputs",
-    "FitResult",
-    "FitSettings",
-    "category_fit",
-    "fit_frames",
-    "load_fit_inputs",
-    "read_fit_table",
-    "relative_object_pose",
-]
+_NAMES = {
+    "FitInputs": "hoi.fit.optimize",
+    "FitResult": "hoi.fit.optimize",
+    "FitSettings": "hoi.fit.settings",
+    "category_fit": "hoi.fit.stage",
+    "fit_frames": "hoi.fit.optimize",
+    "load_fit_inputs": "hoi.fit.stage",
+    "read_fit_table": "hoi.fit.stage",
+    "relative_object_pose": "hoi.fit.optimize",
+}
+__all__ = sorted(_NAMES)
+
+
+def __getattr__(name: str):
+    if name in _NAMES:
+        return getattr(importlib.import_module(_NAMES[name]), name)
+    raise AttributeError(f"module 'hoi.fit' has no attribute {name!r}")

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import torch
 
+from hoi.fit.settings import CONTACT_FORMS, PRIOR_REDUCTIONS
 from hoi.geometry import points_to_25d, project
 
 __all__ = [
@@ -85,14 +86,6 @@ def norm_loss(
     pose = ((body_pose - init_body_pose) ** 2).flatten(1).sum(-1)
     shape = ((betas - init_betas) ** 2).sum(-1)
     return pose_weight * pose + shape_weight * shape
-
-
-#: reductions of L_prior: ``per_dim`` -log p / D, the authors' code (``ConditionFlow.log_prob`` divides by D);
-#: ``full`` -log p of the whole item, as the paper's equation writes it.
-PRIOR_REDUCTIONS = ("per_dim", "full")
-#: forms of L_contact: ``paper`` (the paper's equation and the authors' ``ContactLoss``: the weights inside the min,
-#: plain means over the candidates); ``normalised`` (weights outside the min, weight-normalised sums).
-CONTACT_FORMS = ("paper", "normalised")
 
 
 def prior_loss(

@@ -35,93 +35,16 @@ import logging
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field, fields
-from typing import Any
+from dataclasses import dataclass, field
 
 import numpy as np
 import torch
 
-from hoi.config import dataclass_from_dict
 from hoi.fit import losses as L
+from hoi.fit.settings import FitSettings
 from hoi.geometry import matrix_to_rot6d, rot6d_to_matrix
 
 log = logging.getLogger(__name__)
-
-#: the interaction terms: the paper's prior and contact, PHOSA's, or (a diagnosis on synthetic data only) the true
-#: 3D keypoint layout as a fixed target, the upper bound of any layout prior.
-INTERACTIONS = ("wildhoi", "phosa", "oracle")
-#: the body's global pose (camera rotation and translation) in phase 3: ``free`` with everything else (the default),
-#: or ``fixed`` at the estimate, as the authors' code keeps it (``hoi_rot6d`` / ``hoi_trans`` never enter their
-#: optimiser).
-BODY_GLOBALS = ("fixed", "free")
-
-
-@dataclass(frozen=True)
-class FitSettings:
-    """Weights and steps of one fitting method (the ``fit`` config section, merged with the method's entry)."""
-
-    steps_object: int = 100
-    steps_relative: int = 160
-    steps_all: int = 40
-    lr: float = 0.02
-    lambda_j: float = 0.01
-    lambda_coor: float = 0.1
-    lambda_norm: float = 1.0
-    lambda_scale: float = 0.1
-    lambda_prior: float = 0.1
-    lambda_contact: float = 1.0
-    pose_weight: float = 0.05
-    shape_weight: float = 0.05
-    virtual_cameras: int = 16
-    camera_lr_scale: float = 1.0
-    eta: float = 0.05
-    max_contact_candidates: int = 256
-    trim: float = 0.02
-    prior_reduction: str = "per_dim"
-    contact_form: str = "paper"
-    interaction: str = "wildhoi"
-    body_global: str = "free"
-    lambda_coarse: float = 0.0
-    lambda_fine: float = 0.0
-    lambda_depth: float = 0.0
-    lambda_layout: float = 0.0
-    fine_threshold: float = 0.3
-    depth_stride: int = 4
-    log_every: int = 20
-
-    def __post_init__(self):
-        if self.interaction not in INTERACTIONS:
-            raise ValueError(f"fit: interaction must be one of {INTERACTIONS}, got {self.interaction!r}")
-        if self.prior_reduction not in L.PRIOR_REDUCTIONS:
-            raise ValueError(f"fit: prior_reduction must be one of {L.PRIOR_REDUCTIONS}, got {self.prior_reduction!r}")
-        if self.body_global not in BODY_GLOBALS:
-            raise ValueError(f"fit: body_global must be one of {BODY_GLOBALS}, got {self.body_global!r}")
-        if self.contact_form not in L.CONTACT_FORMS:
-            raise ValueError(f"fit: contact_form must be one of {L.CONTACT_FORMS}, got {self.contact_form!r}")
-        for f in fields(self):
-            v = getattr(self, f.name)
-            if isinstance(v, (int, float)) and not isinstance(v, bool) and (not np.isfinite(v) or v < 0):
-                raise ValueError(f"fit: {f.name} must be a finite number >= 0, got {v!r}")
-        if self.virtual_cameras < 1:
-            raise ValueError(f"fit: virtual_cameras must be >= 1, got {self.virtual_cameras}")
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> FitSettings:
-        return dataclass_from_dict(cls, d, "fit settings")
-
-    @property
-    def uses_prior(self) -> bool:
-        return self.interaction == "wildhoi" and self.lambda_prior > 0
-
-    @property
-    def uses_contact(self) -> bool:
-        return self.interaction == "wildhoi" and self.lambda_contact > 0
-
-    @property
-    def needs_vertices(self) -> bool:
-        return self.uses_contact or (
-            self.interaction == "phosa" and (self.lambda_coarse > 0 or self.lambda_fine > 0 or self.lambda_depth > 0)
-        )
 
 
 @dataclass

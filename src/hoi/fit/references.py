@@ -8,10 +8,14 @@ Three measures per category (rule ``prior_references``, ``metrics/prior_diagnosi
 - **the in-sample flow**: a flow with the default flow's architecture and training settings, trained on the test
   frames themselves: their true 2.5D items and ``virtual_views`` views of their true 3D layouts from the train
   annotations' cameras, conditioned on their own crops (the flow without its generalisation gap);
-- **the default flow's landscape on its own train frames and on the test frames**, in the flow's own convention:
-  the annotated layout of each frame (the annotation stage's refit body and solved object, its assumed
-  intrinsics), the object slid along the annotated camera's ray, with the share of frames whose minimum lies
-  within 10 cm of the annotated position.
+- **the default flow's landscape on its own train frames and on the test frames**, twice: in the flow's own
+  convention, the annotated layout of each frame (the annotation stage's refit body and solved object, its assumed
+  intrinsics) with the object slid along the annotated camera's ray; and at the frame's true layout, slid along
+  the true camera's ray. Each gives the share of frames whose minimum lies within 10 cm of the layout. The
+  annotated object's depth is the annotation's least reliable output (the clicks fix it only through the
+  template's typical size) and the flow is never trained on it, only on its 2D projections, so the true-layout
+  share is the one that says whether the flow learned where the object is. Reading the train frames' truth
+  makes that row a diagnostic too.
 
 Each fit is the method's fit (``prior``: no contact, by default the only one; ``ours``: prior and contact) with only
 the density changed.
@@ -163,14 +167,16 @@ def category_reference_rungs(
     Args:
         flow_path: the default flow; flow_settings: its settings; fit_settings: ``ours``' fit settings.
         test: ``{"annotations": [paths], "detections", "frames", "truth": {video: path}}`` of the test videos.
-        train: ``{"annotations": [paths], "detections", "frames": {video: path}}`` of the train videos (the flow's
-            own: its validation videos, read from its metadata, are left out of the train-frame landscape).
+        train: ``{"annotations": [paths], "detections", "frames", "truth": {video: path}}`` of the train videos
+            (the flow's own: its validation videos, read from its metadata, are left out of the train-frame
+            landscape; without ``truth`` the train frames' true-layout landscape is left out).
         mean_path: the category's mean occlusion maps (the contact term of ``ours``).
         fits_of: the methods fitted with each reference density: ``prior`` (no contact: the density alone, the
             default) and ``ours`` (prior and contact).
     Returns:
         ``{"category", "perfect_density": {"sigma", "prior", "ours"}, "insample_flow": {"prior", "ours", ...},
-        "landscape": {"train": ..., "test": ...}, "frames"}``; fits are mean object translation errors (cm).
+        "landscape": {"train", "test", "train_truth", "test_truth"}, "frames"}``; fits are mean object
+        translation errors (cm).
     """
     from hoi.fit.stage import load_fit_inputs
     from hoi.flow.model import flow_metadata, load_flow
@@ -225,13 +231,21 @@ def category_reference_rungs(
     )
     train_inp = load_fit_inputs(category, own, train["detections"], train["frames"], crop, 4, seed)
     annotated = lambda fi, paths: annotated_layouts(paths, fi.video, fi.frame_id, body, template)  # noqa: E731
+    train_layouts = annotated(train_inp, own)
     record["landscape"] = {
-        "train": landscape(flow, train_inp, annotated(train_inp, own)),
+        "train": landscape(flow, train_inp, train_layouts),
         "test": landscape(flow, inp, annotated(inp, test["annotations"])),
     }
+    # the same frames at their true layouts from their true cameras: where the object is, not where the annotation
+    # put it (the flow never sees the annotated depth, only its 2D projections; on the train frames kept above)
+    truth = (L, items[:, -1], np.ones(len(L), bool))
+    record["landscape"]["test_truth"] = landscape(flow, inp, truth)
+    kept = train_layouts[2]
+    if train.get("truth") and kept.any():
+        Lt, Ct = true_layouts(train["truth"], np.asarray(train_inp.video)[kept], np.asarray(train_inp.frame_id)[kept])
+        record["landscape"]["train_truth"] = landscape(flow, train_inp, (Lt, Ct, kept))
     # the in-sample flow's own frames and convention are the test frames' truth: how well this flow design fits
     # the depth of the frames it was trained on, when its views carry that depth
-    truth = (L, items[:, -1], np.ones(len(L), bool))
     record["insample_flow"]["landscape"] = landscape(ins, inp, truth)
     log.info("%s: default flow's landscape %s", category, record["landscape"])
     with atomic_path(out_json) as tmp:

@@ -38,6 +38,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from hoi.fit.settings import INTERACTIONS, uses_contact, uses_prior
 from hoi.io.atomic import atomic_path, write_bytes
 
 from .evaluate import METRIC_KEYS
@@ -60,7 +61,6 @@ __all__ = [
 
 #: The settings every record carries (the table selectors).
 SETTING_KEYS: tuple[str, ...] = ("lambda_prior", "lambda_contact", "interaction", "virtual_cameras", "flow_supervision")
-INTERACTIONS = ("wildhoi", "phosa", "oracle")
 SUPERVISIONS = ("3d", "2d-gt", "2d-knn")
 SUPERVISION_LABELS = {"3d": "3D", "2d-gt": "2D (GT grouping)", "2d-knn": "2D (KNN)"}
 #: The virtual-camera counts of the paper's ablation.
@@ -237,9 +237,8 @@ def summary_table(records: Sequence[dict]) -> pd.DataFrame:
 # ----------------------------------------------------------------------------- selection
 def _full(s: dict, ref: dict) -> bool:
     return (
-        s["interaction"] == "wildhoi"
-        and s["lambda_prior"] > 0
-        and s["lambda_contact"] > 0
+        uses_prior(s)
+        and uses_contact(s)
         and s["virtual_cameras"] == ref["virtual_cameras"]
         and s["flow_supervision"] == ref["flow_supervision"]
     )
@@ -254,21 +253,11 @@ def _loss_ablation(s: dict, ref: dict) -> bool:
 
 
 def _camera_ablation(s: dict, ref: dict) -> bool:
-    return (
-        s["interaction"] == "wildhoi"
-        and s["lambda_prior"] > 0
-        and s["lambda_contact"] > 0
-        and s["flow_supervision"] == ref["flow_supervision"]
-    )
+    return uses_prior(s) and uses_contact(s) and s["flow_supervision"] == ref["flow_supervision"]
 
 
 def _supervision_ablation(s: dict, ref: dict) -> bool:
-    return (
-        s["interaction"] == "wildhoi"
-        and s["lambda_prior"] > 0
-        and s["lambda_contact"] > 0
-        and s["virtual_cameras"] == ref["virtual_cameras"]
-    )
+    return uses_prior(s) and uses_contact(s) and s["virtual_cameras"] == ref["virtual_cameras"]
 
 
 def _ref_text(ref: dict) -> str:
@@ -439,7 +428,7 @@ def loss_ordering(translation: Mapping[tuple[bool, bool], float]) -> str:
 
 def _loss_section(db: _Methods) -> list[str]:
     out = ["## Loss ablation", "", f"WildHOI-interaction methods at {_ref_text(db.ref)} supervision; WildHOI protocol."]
-    combos = lambda m: (db.settings[m]["lambda_prior"] > 0, db.settings[m]["lambda_contact"] > 0)  # noqa: E731
+    combos = lambda m: (uses_prior(db.settings[m]), uses_contact(db.settings[m]))  # noqa: E731
     rows = sorted(db.select(_loss_ablation), key=lambda m: (combos(m), m))
     mark = lambda on: "✓" if on else "✗"  # noqa: E731
     present = {combos(m) for m in rows}
@@ -747,20 +736,26 @@ def references_markdown(references: Sequence[dict]) -> list[str]:
     sigmas = sorted({r["perfect_density"]["sigma"] for r in refs})
 
     def share(r, split, tag):
-        land = r["insample_flow"].get("landscape", {}) if split == "in-sample" else r["landscape"][split]
+        land = r["insample_flow"].get("landscape", {}) if split == "in-sample" else r["landscape"].get(split, {})
         return land[tag]["share_min_within_10cm"] if tag in land else None  # None: no (annotated) frame
 
+    names = {
+        "train": "train, annotated layout",
+        "train_truth": "train, true layout",
+        "test": "test, annotated layout",
+        "test_truth": "test, true layout",
+        "in-sample": "in-sample flow on its own frames (true layout)",
+    }
     srows = []
-    for split in ("train", "test", "in-sample"):
+    for split, name in names.items():
         for tag in ("fixed", "optimised"):
             vals = [share(r, split, tag) for r in refs]
-            if split == "in-sample" and all(v is None for v in vals):
+            if split != "train" and split != "test" and all(v is None for v in vals):
                 continue
             have = [v for v in vals if v is not None]
             srows.append(
                 [
-                    ("in-sample flow on its own frames (the truth)" if split == "in-sample" else split)
-                    + f", cameras {tag}",
+                    f"{name}, cameras {tag}",
                     *("–" if v is None else _fmt(v) for v in vals),
                     _fmt(sum(have) / len(have)) if have else "–",
                 ]
@@ -777,10 +772,12 @@ def references_markdown(references: Sequence[dict]) -> list[str]:
         "",
         *_md_table(["rung", *cats, "mean"], rows),
         "",
-        "The default flow's landscape in its own convention (the annotated layout, the object slid along the "
-        "annotated camera's ray): share of frames whose minimum lies within 10 cm, on the flow's own train frames "
-        "(its validation videos left out) and on the test frames; and the in-sample flow's on its own frames in "
-        "its convention (the test frames' true layouts and cameras).",
+        "The default flow's landscape: share of frames whose minimum lies within 10 cm of the layout, the object "
+        "slid along the camera's ray, on the flow's own train frames (its validation videos left out) and on the "
+        "test frames. *Annotated layout*: the flow's own convention (the annotation's refit body, solved object "
+        "and assumed intrinsics; its object depth is the annotation's least reliable output, and the flow is "
+        "trained only on its 2D projections). *True layout*: the frame's true layout from its true camera (reads "
+        "the truth). Last, the in-sample flow's on its own frames (the test frames' true layouts and cameras).",
         "",
         *_md_table(["frames", *cats, "mean"], srows),
     ]
