@@ -11,6 +11,7 @@ import hoi.fit.settings
 import hoi.objects
 import hoi.seeding
 import hoi.tracking
+from hoi.flow.supervision import supervision_needs, variant_settings
 from hoi.synth.split import synthetic_videos
 from hoi.tables import Manifest, VideoEntry, read_manifest
 
@@ -303,8 +304,6 @@ def flow_inputs(wc):
 def flow_job_inputs(wc, variant=None):
     """flow_inputs with what the flow job's supervision adds or replaces (another KNN grouping, the train videos'
     truth: hoi.flow.supervision.supervision_needs)."""
-    from hoi.flow.supervision import supervision_needs, variant_settings
-
     needs = supervision_needs(variant_settings(config, wc.category, variant))
     inputs = flow_inputs(wc)
     if needs["knn"]:
@@ -386,12 +385,8 @@ def method_flow(method, category, subset=""):
 
 
 def method_flow_settings(method, category):
-    """The settings of the flow a method uses (flow.defaults, or a variant's)."""
-    variant = fit_settings(method, category)["flow"]
-    flow = stage_settings("flow", category)
-    if variant is not None:
-        flow = hoi.config.deep_merge(flow, config["flow"].get("variants", {}).get(variant, {}))
-    return flow
+    """The settings of the flow a method uses (flow.defaults, or a variant's; validated by the library)."""
+    return variant_settings(config, category, fit_settings(method, category)["flow"])
 
 
 def method_flow_supervision(method, category):

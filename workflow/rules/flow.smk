@@ -6,8 +6,6 @@
 # its supervision (hoi.flow.supervision): 2d-gt reads knn/gt/{category}.parquet, 3d the world's gt.parquet.
 import re
 
-from hoi.flow.supervision import variant_settings
-
 FLOW_VARIANTS = list(config["flow"].get("variants") or {})
 
 
