@@ -529,14 +529,14 @@ def test_true_intrinsics_keep_the_body_origins_pixel_and_scale_its_depth(anny_bo
 
 # ------------------------------------------------------------------------------------------------ settings rules
 def test_the_settings_rules_are_torch_free_and_read_records_as_settings():
-    """hoi.fit.settings imports without torch (the workflow parses it); uses_prior / uses_contact give the same answer
+    """hoi.settings.fit imports without torch (the workflow parses it); uses_prior / uses_contact give the same answer
     on a FitSettings and on a metric record's settings dict; rung_label names each change against the defaults."""
     import subprocess
     import sys
 
-    from hoi.fit.settings import FitSettings, rung_label, uses_contact, uses_prior
+    from hoi.settings.fit import FitSettings, rung_label, uses_contact, uses_prior
 
-    code = "import sys, hoi.fit.settings, hoi.fit; assert 'torch' not in sys.modules, 'torch imported'"
+    code = "import sys, hoi.settings.fit, hoi.fit; assert 'torch' not in sys.modules, 'torch imported'"
     subprocess.run([sys.executable, "-c", code], check=True)
     for interaction in ("wildhoi", "phosa", "oracle"):
         for lp, lc in ((0.0, 0.0), (0.1, 0.0), (0.0, 1.0), (0.1, 1.0)):
@@ -547,7 +547,8 @@ def test_the_settings_rules_are_torch_free_and_read_records_as_settings():
     base = {"interaction": "wildhoi", "lambda_prior": 0.1, "lambda_contact": 1.0, "flow": None}
     assert rung_label(base, base, None) == "ours (default)"
     assert rung_label(base, {**base, "interaction": "oracle"}, None) == "true 3D layout as a fixed target (upper bound)"
-    assert rung_label(base, {**base, "lambda_prior": 1.0, "lambda_contact": 0.0}, None) == "lambda_prior x10, no contact"
+    stronger = {**base, "lambda_prior": 1.0, "lambda_contact": 0.0}
+    assert rung_label(base, stronger, None) == "lambda_prior x10, no contact"
     assert rung_label(base, {**base, "lambda_prior": 0.0}, None) == "no prior"
     noisy = {**base, "flow": "noise-001"}
     assert rung_label(base, noisy, {"noise": 0.01}) == "flow noise-001 (noise 0.01)"

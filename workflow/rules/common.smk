@@ -7,7 +7,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(workflow.basedir) / "src"))  # the library, also when not pip-installed
 
 import hoi.config
-import hoi.fit.settings
+import hoi.settings.fit
 import hoi.objects
 import hoi.seeding
 import hoi.tracking
@@ -399,11 +399,11 @@ def fit_inputs(wc):
     c, subset = wc.category, wc.subset
     test = videos(c, "test")
     inputs = {**body_inputs(), "annotations": annotations_dir(c, "test"), "detections": detections_files(c, test)}
-    prior = hoi.fit.settings.uses_prior(s)
+    prior = hoi.settings.fit.uses_prior(s)
     if prior:
         inputs["flow"] = method_flow(wc.method, c, subset)
         inputs["frames"] = frames_files(c, test)
-    if hoi.fit.settings.uses_contact(s):
+    if hoi.settings.fit.uses_contact(s):
         inputs["mean"] = R(f"{subset}occlusion/{c}.mean.npz")
     # the prior diagnosis's oracles: the true layout as the target, a flow conditioned on the true archetype, a
     # flow trained on the true items (fitted with the true intrinsics)
@@ -463,7 +463,7 @@ def prior_diagnosis_flows(category):
     out = {}
     for m in FIT["ablations"].get("prior_diagnosis", []):
         s = fit_settings(m, category)
-        if hoi.fit.settings.uses_prior(s):
+        if hoi.settings.fit.uses_prior(s):
             out[s["flow"] or "default"] = method_flow(m, category)
     return out
 
@@ -513,7 +513,7 @@ def rung_label(method):
     """What a method changes against the default fit (for the prior diagnosis table)."""
     s = hoi.config.deep_merge(FIT["defaults"], FIT["methods"][method])
     variant = (config["flow"].get("variants") or {}).get(s.get("flow")) if s.get("flow") else None
-    return hoi.fit.settings.rung_label(FIT["defaults"], s, variant)
+    return hoi.settings.fit.rung_label(FIT["defaults"], s, variant)
 
 
 def record(rule_name, pattern):

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import torch
 
-from hoi.fit.settings import CONTACT_FORMS, PRIOR_REDUCTIONS
 from hoi.geometry import points_to_25d, project
+from hoi.settings.fit import CONTACT_FORMS, PRIOR_REDUCTIONS
 
 __all__ = [
     "coarse_interaction_loss",

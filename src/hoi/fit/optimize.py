@@ -41,8 +41,8 @@ import numpy as np
 import torch
 
 from hoi.fit import losses as L
-from hoi.fit.settings import FitSettings
 from hoi.geometry import matrix_to_rot6d, rot6d_to_matrix
+from hoi.settings.fit import FitSettings
 
 log = logging.getLogger(__name__)
 

@@ -38,8 +38,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from hoi.fit.settings import INTERACTIONS, uses_contact, uses_prior
 from hoi.io.atomic import atomic_path, write_bytes
+from hoi.settings.fit import INTERACTIONS, uses_contact, uses_prior
 
 from .evaluate import METRIC_KEYS
 

@@ -1,0 +1,5 @@
+"""Typed, torch-free settings of the stages and the rules derived from them (the workflow reads them while it
+parses the rules; the stages and the tables call them, so each rule is written once).
+
+- :mod:`hoi.settings.fit`: :class:`~hoi.settings.fit.FitSettings`, ``uses_prior``, ``uses_contact``, ``rung_label``.
+"""
