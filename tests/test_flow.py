@@ -657,7 +657,8 @@ def test_3d_and_2d_gt_supervision_train_from_their_sources(tmp_path):
     from hoi.flow import flow_metadata
     from hoi.flow.stage import category_flow, virtual_view_data
     from hoi.knn.augment import MIRROR, mirror_permutation
-    from hoi.knn.stage import category_knn, read_knn
+    from hoi.knn.stage import category_knn
+    from hoi.tables.knn import read_knn
 
     paths, truth = _tiny_world(tmp_path)
     train = paths[:4]  # the rest are the test videos, which the flow never reads
@@ -729,7 +730,8 @@ def test_3d_and_2d_gt_supervision_train_from_their_sources(tmp_path):
 def test_the_flow_validates_on_held_out_train_videos_and_never_reads_a_test_video(tmp_path):
     from hoi.flow import flow_metadata
     from hoi.flow.stage import category_flow, subset_knn, validation_videos
-    from hoi.knn.stage import category_knn, read_knn
+    from hoi.knn.stage import category_knn
+    from hoi.tables.knn import read_knn
 
     paths, _ = _tiny_world(tmp_path)
     train, test = paths[:4], paths[4:]
@@ -941,7 +943,7 @@ def test_kill_9_of_a_flow_job_midway_resumes_to_the_same_weights_bit_for_bit(tmp
 # ------------------------------------------------------------------------------------------------ the oracles
 def test_archetype_labels_and_encoder():
     from hoi.flow.encoders import ArchetypeEncoder
-    from hoi.flow.supervision import archetype_labels
+    from hoi.tables.truth import archetype_labels
 
     names = ["spin", "dribble", "shot"]
     got = archetype_labels(names, [names[0], names[1], names[0]], [False, True, True])
@@ -967,11 +969,12 @@ def test_true_items_and_the_oracle_grouping_and_flow(tmp_path):
     """``true_items`` are the truth's 2.5D items (closed form here: the tiny world's annotations are exact); the
     ``oracle`` KNN grouping groups them instead of noisy annotated ones; a flow with both oracles trains."""
     from hoi.flow.stage import category_flow
-    from hoi.flow.supervision import true_items
     from hoi.io import read_table, write_table
-    from hoi.knn.stage import category_knn, read_knn
+    from hoi.knn.stage import category_knn
     from hoi.synth import load_archetypes
     from hoi.tables.annotations import SCHEMA as ANN
+    from hoi.tables.knn import read_knn
+    from hoi.tables.truth import true_items
 
     paths, truth = _tiny_world(tmp_path)
     rows = [read_table(p, ANN)[0] for p in paths]

@@ -7,8 +7,9 @@ import torch
 
 from hoi.geometry import points_to_25d
 from hoi.io import write_table
-from hoi.knn.stage import category_knn, read_knn
+from hoi.knn.stage import category_knn
 from hoi.tables.annotations import SCHEMA, VERSION
+from hoi.tables.knn import read_knn
 
 KNN = {
     "k": 4,

@@ -122,7 +122,8 @@ def test_correspondence_codec_round_trip_and_bad_bytes():
 
 
 def test_imports_point_one_way():
-    """No stage imports a producer (hoi.synth, hoi.data); the contracts (hoi.tables) import only hoi.io."""
+    """No stage imports a producer (hoi.synth, hoi.data); the contracts (hoi.tables) import only hoi.io, except
+    :func:`hoi.tables.truth.true_items`, which imports hoi.geometry (torch) inside the function."""
     import ast
     from pathlib import Path
 
@@ -143,4 +144,7 @@ def test_imports_point_one_way():
             bad = {m for m in imports(f) if m.startswith(("hoi.synth", "hoi.data"))}
             assert not bad, (f, bad)
     for f in (src / "tables").rglob("*.py"):
-        assert {m for m in imports(f) if not m.startswith(("hoi.tables", "hoi.io"))} == set(), f
+        allowed = ("hoi.tables", "hoi.io", "hoi.geometry") if f.name == "truth.py" else ("hoi.tables", "hoi.io")
+        assert {m for m in imports(f) if not m.startswith(allowed)} == set(), f
+    top = {n.module for n in ast.parse((src / "tables/truth.py").read_text()).body if isinstance(n, ast.ImportFrom)}
+    assert "hoi.geometry" not in top  # only inside true_items: importing hoi.tables stays torch-free

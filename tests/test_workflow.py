@@ -490,10 +490,10 @@ def test_a_frame_that_cannot_be_fitted_is_skipped_with_its_reason(tiny_run, tmp_
     with every frame unusable the job fails, naming the reason."""
 
     from hoi.fit import category_fit
-    from hoi.fit.stage import read_fit_table
     from hoi.io import read_table, write_table
     from hoi.metrics.stage import category_metrics, init_metrics
     from hoi.tables import decode_correspondence, encode_correspondence
+    from hoi.tables.fits import read_fit_table
 
     res = tiny_run[0] / "results"
     world = res / "world/skateboard"

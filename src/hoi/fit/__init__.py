@@ -19,7 +19,6 @@ _NAMES = {
     "category_fit": "hoi.fit.stage",
     "fit_frames": "hoi.fit.optimize",
     "load_fit_inputs": "hoi.fit.stage",
-    "read_fit_table": "hoi.fit.stage",
     "relative_object_pose": "hoi.fit.optimize",
 }
 __all__ = sorted(_NAMES)

@@ -177,8 +177,8 @@ def category_prior_diagnosis(
 
     from hoi.fit.stage import add_truth, load_fit_inputs
     from hoi.flow.model import load_flow
-    from hoi.flow.supervision import true_layouts
     from hoi.io import atomic_path
+    from hoi.tables.truth import true_layouts
 
     lo, hi, step = offsets_cm
     offsets = np.arange(lo, hi + step / 2, step) / 100.0

@@ -180,11 +180,11 @@ def category_reference_rungs(
     """
     from hoi.fit.stage import load_fit_inputs
     from hoi.flow.model import flow_metadata, load_flow
-    from hoi.flow.supervision import true_items, true_layouts
     from hoi.io import atomic_path
     from hoi.occlusion.mean import load_mean_occlusion
     from hoi.tables import gather_rows
     from hoi.tables import truth as truth_table
+    from hoi.tables.truth import true_items, true_layouts
 
     flow = _frozen(load_flow(flow_path))
     meta = flow_metadata(flow_path)

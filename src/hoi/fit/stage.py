@@ -1,4 +1,4 @@
-"""The fit stage of the DAG: ``fit/{method}/{category}.parquet`` (schema ``fit``, version 1).
+"""The fit stage of the DAG: ``fit/{method}/{category}.parquet`` (schema ``fit``, version 1, :mod:`hoi.tables.fits`).
 
 The test frames are the test videos' frames where both the person and the object were detected (the
 interaction filter, which selects training frames, is not applied: test frames include non-contact
@@ -6,10 +6,7 @@ interactions). Everything a frame is fitted from comes from the detector outputs
 body and object estimates and the object's correspondence map) and the frame image (the flow's condition): the
 annotator's clicks, which fixed the test videos' annotated object poses, are not used.
 
-Columns: ``video, frame_id``; fitted ``betas (nb,), body_pose (21, 3), cam_R (3, 3), cam_T (3,), K (4,),
-obj_R (3, 3), obj_t (3,), obj_scale, obj_articulation (A,)`` (body frame, docs/conventions.md; articulations stay at 0);
-the same with the prefix ``init_`` for the initial estimate; ``loss_<term>`` the final weighted losses;
-``contact_body, contact_object`` the numbers of contact candidates.
+The table's columns are documented with its schema, :mod:`hoi.tables.fits`.
 """
 
 from __future__ import annotations
@@ -27,10 +24,10 @@ from hoi.fit.optimize import FitInputs, FitResult, FitSettings, fit_frames
 from hoi.io import read_table, write_table
 from hoi.tables import select_rows
 from hoi.tables.annotations import SCHEMA as ANNOTATION_SCHEMA
+from hoi.tables.fits import SCHEMA, VERSION
 
 log = logging.getLogger(__name__)
 
-SCHEMA, VERSION = "fit", 1
 PHOSA_PARTS = Path(__file__).with_name("phosa_parts.yaml")
 
 
@@ -349,8 +346,7 @@ def skipped_counts(skipped: Sequence[dict]) -> dict[str, int]:
 def add_truth(inp: FitInputs, truth: Mapping, layout: bool = False, archetype: bool = False) -> FitInputs:
     """The prior diagnosis's oracles: set ``inp.target_layout`` (the true layout) and / or ``inp.archetype`` (the
     true archetype labels) of the frames from the truth tables ``{video: path}``."""
-    from hoi.flow.supervision import archetype_labels, true_layouts, truth_archetypes
-    from hoi.knn.stage import truth_labels
+    from hoi.tables.truth import archetype_labels, true_layouts, truth_archetypes, truth_labels
 
     if layout:
         inp.target_layout, _ = true_layouts(truth, inp.video, inp.frame_id)
@@ -380,7 +376,7 @@ def use_true_intrinsics(inp: FitInputs, K) -> FitInputs:
 
 
 def write_fit_table(path, inp: FitInputs, res: FitResult, n_articulation: int, metadata: dict) -> None:
-    """Write a :class:`FitResult` as the ``fit`` table (see the module docstring)."""
+    """Write a :class:`FitResult` as the ``fit`` table (:mod:`hoi.tables.fits`)."""
     B = len(inp)
     art = np.zeros((B, max(1, n_articulation)))
     cols = {
@@ -404,11 +400,6 @@ def write_fit_table(path, inp: FitInputs, res: FitResult, n_articulation: int, m
     if res.virtual_cameras is not None:
         cols["virtual_cameras"] = res.virtual_cameras
     write_table(path, cols, SCHEMA, VERSION, metadata=metadata)
-
-
-def read_fit_table(path) -> tuple[dict, dict]:
-    """Read a ``fit`` table: ``(columns, metadata)``."""
-    return read_table(path, SCHEMA, VERSION)
 
 
 def category_fit(

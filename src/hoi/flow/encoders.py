@@ -112,7 +112,7 @@ class KeypointEncoder(nn.Module):
 
 class ArchetypeEncoder(nn.Module):
     """A learned embedding of a class label: ``2 a + mirrored`` for archetype ``a`` of the category's archetype
-    list (:func:`hoi.flow.supervision.archetype_labels`); an oracle condition of the synthetic world.
+    list (:func:`hoi.tables.truth.archetype_labels`); an oracle condition of the synthetic world.
 
     Shapes: ``(B,)`` int64 labels in ``[0, n_classes)`` -> ``(B, cond_dim)``.
     """

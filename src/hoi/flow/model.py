@@ -131,7 +131,7 @@ class HOIFlow(nn.Module):
 
     - ``image``: crops ``(B, S, S, 3)`` uint8, or ``(B, 3, S, S)`` float in ``[0, 1]``;
     - ``keypoints``: 2.5D items ``(B, n + 1, 3)`` or ``(B, D)``;
-    - ``archetype``: ``(B,)`` int64 labels ``2 a + mirrored`` (:func:`hoi.flow.supervision.archetype_labels`);
+    - ``archetype``: ``(B,)`` int64 labels ``2 a + mirrored`` (:func:`hoi.tables.truth.archetype_labels`);
     - ``none``: ``None`` (then ``x`` may have any batch shape).
 
     Precomputed ``features (B, cond_dim)`` (from :meth:`encode`) may replace ``cond``, e.g. to reuse one image

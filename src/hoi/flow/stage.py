@@ -146,9 +146,10 @@ def virtual_view_data(
     ``(pool (N * V, n + 1, 3), neighbours (N, V), summary)``; the row ``i``'s views are
     ``pool[i * V:(i + 1) * V]``.
     """
-    from hoi.flow.supervision import anchor_layouts, true_layouts, virtual_views
+    from hoi.flow.supervision import anchor_layouts, virtual_views
     from hoi.knn.augment import item_keypoint_names, item_permutations
     from hoi.seeding import rng as make_rng
+    from hoi.tables.truth import true_layouts
 
     if not truth:
         raise FileNotFoundError(f"{category}: supervision '3d' needs the train videos' truth tables, got none")
@@ -182,10 +183,9 @@ def virtual_view_data(
 
 
 def _archetype_labels(truth: Mapping, video, frame_id, kind) -> np.ndarray:
-    """The ``archetype`` condition of items (:func:`hoi.flow.supervision.archetype_labels`): the true archetype of
+    """The ``archetype`` condition of items (:func:`hoi.tables.truth.archetype_labels`): the true archetype of
     each item's frame, mirrored for the ``flip`` rows."""
-    from hoi.flow.supervision import archetype_labels, truth_archetypes
-    from hoi.knn.stage import truth_labels
+    from hoi.tables.truth import archetype_labels, truth_archetypes, truth_labels
 
     arch, _ = truth_labels(truth, np.asarray(video).astype(str), np.asarray(frame_id, dtype=np.int64))
     return archetype_labels(truth_archetypes(truth), arch, ["flip" in str(k) for k in kind])
@@ -266,7 +266,7 @@ def category_flow(
     ResNet state dict, the pretrained start of a ResNet image encoder (``settings["encoder"]``).
     """
     from hoi.flow.supervision import SUPERVISIONS, check_supervision
-    from hoi.knn.stage import read_knn
+    from hoi.tables.knn import read_knn
 
     supervision = settings.get("supervision", "2d-knn")
     if supervision not in SUPERVISIONS:
@@ -290,7 +290,7 @@ def category_flow(
             f"(knn/oracle/{category}.parquet), got {knn_path}"
         )
     if condition == "archetype":
-        from hoi.flow.supervision import truth_archetypes
+        from hoi.tables.truth import truth_archetypes
 
         model_kw = {**model_kw, "n_archetypes": len(truth_archetypes(truth))}
     images = _FrameImages(frames)
@@ -300,7 +300,7 @@ def category_flow(
         knn = subset_knn(knn, ~np.isin(np.asarray(knn["video"]).astype(str), held))
     val_boxes = {k: b for k, b in train_boxes.items() if k[0] in held}
     if oracle and val_boxes:  # the held-out items are the true items too
-        from hoi.flow.supervision import true_items
+        from hoi.tables.truth import true_items
 
         vk = sorted(val_boxes)
         true = true_items(truth, [k[0] for k in vk], [k[1] for k in vk])

@@ -15,18 +15,17 @@
 Two oracles of the synthetic world, for the prior diagnosis (they tell annotation error and recognition error from
 learning error), each a flow setting:
 
-- ``annotations: oracle`` (:func:`true_items`): the train items are the frames' true 2.5D items (the true camera
-  centre, intrinsics and body and object poses) instead of the annotated ones (the assumed 55° field of view, the
-  refitted body, the object pose from clicks); the same frames are kept, and the KNN grouping of the flow
-  (``knn/oracle/{category}.parquet``) is built on the true items too.
-- ``condition: archetype`` (:func:`archetype_labels`): the flow is conditioned on the true archetype (and whether
-  the item is mirrored) instead of the image.
+- ``annotations: oracle`` (:func:`hoi.tables.truth.true_items`): the train items are the frames' true 2.5D items
+  (the true camera centre, intrinsics and body and object poses) instead of the annotated ones (the assumed 55°
+  field of view, the refitted body, the object pose from clicks); the same frames are kept, and the KNN grouping
+  of the flow (``knn/oracle/{category}.parquet``) is built on the true items too.
+- ``condition: archetype`` (:func:`hoi.tables.truth.archetype_labels`): the flow is conditioned on the true
+  archetype (and whether the item is mirrored) instead of the image.
 """
 
 from __future__ import annotations
 
-import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -52,57 +51,6 @@ def check_supervision(supervision: str, knn_mode: str | None, where: str = "") -
             f"{where}supervision {supervision!r} needs a KNN table built in mode {need}{hint}, "
             f"got one built in mode {knn_mode!r}"
         )
-
-
-def true_layouts(
-    truth: Mapping[str, str | os.PathLike], video: Sequence[str], frame_id: Sequence[int]
-) -> tuple[np.ndarray, np.ndarray]:
-    """The true 3D keypoints ``(N, 22 + K, 3)`` (body frame: ``joints_3d`` then ``obj_kps_3d``) and the true camera
-    centres ``(N, 3)`` (``-cam_R^T cam_T``) of the given frames, from the truth tables ``{video: path}``
-    (:mod:`hoi.tables.truth`)."""
-    from hoi.tables import gather_rows
-    from hoi.tables import truth as truth_table
-
-    rows = gather_rows(truth, truth_table.SCHEMA, video, frame_id, ["joints_3d", "obj_kps_3d", "cam_R", "cam_T"])
-    L = np.concatenate([rows["joints_3d"], rows["obj_kps_3d"]], 1)
-    C = -np.einsum("nji,nj->ni", rows["cam_R"], rows["cam_T"])
-    return L, C
-
-
-def true_items(truth: Mapping[str, str | os.PathLike], video: Sequence[str], frame_id: Sequence[int]) -> np.ndarray:
-    """The true 2.5D items ``(N, 22 + K + 1, 3)`` float32 of the given frames, i.e. the items an annotation without
-    error would give: the true keypoints seen from the true camera centre (:func:`hoi.geometry.points_to_25d` of
-    :func:`true_layouts`)."""
-    import torch
-
-    from hoi.geometry import points_to_25d
-
-    L, C = true_layouts(truth, video, frame_id)
-    return points_to_25d(torch.as_tensor(L), torch.as_tensor(C)).numpy().astype(np.float32)
-
-
-def truth_archetypes(truth: Mapping[str, str | os.PathLike]) -> list[str]:
-    """The archetype vocabulary of the synthetic world's truth tables (their ``archetypes`` metadata, the world's
-    archetype list in file order); ValueError when the tables do not have one or disagree."""
-    from hoi.io import table_metadata
-
-    names = {tuple(table_metadata(p).get("archetypes") or ()) for p in dict.fromkeys(map(os.fspath, truth.values()))}
-    if len(names) != 1 or not next(iter(names)):
-        raise ValueError(
-            f"the archetype condition needs truth tables with one archetype list in their metadata, got {sorted(names)}"
-        )
-    return list(next(iter(names)))
-
-
-def archetype_labels(names: Sequence[str], archetypes: Sequence[str], mirrored: Sequence[bool]) -> np.ndarray:
-    """The ``archetype`` condition: ``2 a + mirrored`` ``(N,)`` int64, ``a`` the index of the archetype's name in
-    ``names`` (:func:`truth_archetypes`). A mirrored item shows the mirror image of its interaction, so it is its own
-    class. ValueError for a name not in ``names``."""
-    index = {n: i for i, n in enumerate(names)}
-    bad = sorted({str(a) for a in archetypes if str(a) not in index})
-    if bad:
-        raise ValueError(f"archetypes {bad} are not among the truth's {list(names)}")
-    return np.array([2 * index[str(a)] + int(bool(m)) for a, m in zip(archetypes, mirrored)], dtype=np.int64)
 
 
 def anchor_layouts(

@@ -80,7 +80,7 @@ class FlowData:
     Attributes:
         x: ``(N, n + 1, 3)`` (or flat ``(N, D)``) float32 2.5D items, one per anchor frame.
         crops: ``(N, S, S, 3)`` uint8 crops (:func:`hoi.flow.crop.square_crop`); required for ``condition="image"``.
-        labels: ``(N,)`` int64 archetype labels (:func:`hoi.flow.supervision.archetype_labels`); required for
+        labels: ``(N,)`` int64 archetype labels (:func:`hoi.tables.truth.archetype_labels`); required for
             ``condition="archetype"`` (a synthetic-world oracle).
         neighbours: ``(N, k)`` int64 row indices into ``pool`` (default: into ``x``), ``-1`` = no neighbour (e.g.
             dropped beyond the distance threshold). ``(N, 0)``: train on the anchors alone. Required for training.

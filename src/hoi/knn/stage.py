@@ -14,9 +14,10 @@ from hoi.knn.augment import augment, item_keypoint_names, item_permutations
 from hoi.knn.descent import nn_descent
 from hoi.knn.gt import grouping_stats, gt_neighbours
 from hoi.tables.annotations import SCHEMA as ANNOTATION_SCHEMA
+from hoi.tables.knn import SCHEMA, VERSION
+from hoi.tables.truth import true_items, truth_labels
 
 log = logging.getLogger(__name__)
-SCHEMA, VERSION = "knn", 1
 
 
 def load_train_items(annotation_paths: Sequence[str | os.PathLike]) -> dict:
@@ -33,16 +34,6 @@ def load_train_items(annotation_paths: Sequence[str | os.PathLike]) -> dict:
     return {"x25d": np.concatenate(xs), "video": np.array(vids), "frame_id": np.concatenate(fids)}
 
 
-def truth_labels(truth: Mapping, video: np.ndarray, frame_id: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Archetype ``(N,)`` and true 3D layout ``(N, n, 3)`` of the given frames, from the truth tables
-    ``{video: path}`` (:mod:`hoi.tables.truth`)."""
-    from hoi.tables import gather_rows
-    from hoi.tables import truth as truth_table
-
-    rows = gather_rows(truth, truth_table.SCHEMA, video, frame_id, ["archetype", "joints_3d", "obj_kps_3d"])
-    return np.asarray(rows["archetype"]).astype(str), np.concatenate([rows["joints_3d"], rows["obj_kps_3d"]], 1)
-
-
 def category_knn(
     category: str,
     annotation_paths: Sequence,
@@ -55,7 +46,7 @@ def category_knn(
     """Group a category's train items (with flips and symmetric relabellings) and write the KNN table.
 
     ``settings["annotations"] == "oracle"`` (synthetic world, the prior diagnosis) groups the frames' true 2.5D items
-    (:func:`hoi.flow.supervision.true_items`) instead of the annotated ones.
+    (:func:`hoi.tables.truth.true_items`) instead of the annotated ones.
 
     Returns ``(summary, table columns)``; the summary has the search statistics and, with ``truth``
     (``{video: truth table}``), purity (neighbours of the same archetype) and the share of neighbours from another
@@ -63,8 +54,6 @@ def category_knn(
     """
     items = load_train_items(annotation_paths)
     if settings.get("annotations", "annotated") == "oracle":  # the prior diagnosis: the true items of the same frames
-        from hoi.flow.supervision import true_items
-
         if not truth:
             raise ValueError(f"{category}: knn annotations 'oracle' need the train videos' truth tables")
         items["x25d"] = true_items(truth, items["video"], items["frame_id"])
@@ -139,11 +128,6 @@ def category_knn(
     )
     log.info("%s: %s", category, stats)
     return {**stats, "update_rate": rates}, cols
-
-
-def read_knn(path) -> tuple[dict, dict]:
-    """The KNN table's columns and metadata."""
-    return read_table(path, SCHEMA, VERSION)
 
 
 def gallery(

@@ -97,10 +97,11 @@ def category_metrics(
     Returns:
         the record (also written to ``out_json``).
     """
-    from hoi.fit.stage import read_fit_table, skipped_counts
+    from hoi.fit.stage import skipped_counts
     from hoi.metrics.evaluate import TRUTH_COLUMNS, evaluate_fit
     from hoi.metrics.summary import SETTING_KEYS
     from hoi.objects import load_template
+    from hoi.tables.fits import read_fit_table
 
     fit, meta = read_fit_table(fit_path)
     truth = read_concat(truth, truth_table.SCHEMA, truth_table.VERSION, columns=list(TRUTH_COLUMNS))

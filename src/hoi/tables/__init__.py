@@ -1,9 +1,10 @@
-"""The tables and codecs every stage reads or writes: the input contract (manifest, detections, truth), the
-annotation table, and the mask and correspondence-map codecs. At the bottom of the library: it imports only
-:mod:`hoi.io`; the producers (:mod:`hoi.synth`, :mod:`hoi.data`, :mod:`hoi.data.coco`) and the stages stand
-above it. The documentation of every table, with a worked example, is ``docs/data.md``."""
+"""The tables and codecs every stage reads or writes: the input contract (manifest, detections, truth, with the
+truth's readers), the annotation, KNN and fit tables, and the mask and correspondence-map codecs. At the bottom of
+the library: it imports only :mod:`hoi.io` (and, inside :func:`hoi.tables.truth.true_items` only, :mod:`hoi.geometry`,
+so that importing it stays torch-free); the producers (:mod:`hoi.synth`, :mod:`hoi.data`, :mod:`hoi.data.coco`) and
+the stages stand above it. The documentation of every table, with a worked example, is ``docs/data.md``."""
 
-from hoi.tables import annotations, detections, truth
+from hoi.tables import annotations, detections, fits, knn, truth
 from hoi.tables.correspondence import decode_correspondence, encode_correspondence
 from hoi.tables.manifest import Manifest, VideoEntry, read_manifest, write_manifest
 from hoi.tables.masks import pack_mask, unpack_mask
@@ -27,7 +28,9 @@ __all__ = [
     "decode_correspondence",
     "detections",
     "encode_correspondence",
+    "fits",
     "gather_rows",
+    "knn",
     "pack_mask",
     "read_concat",
     "read_manifest",

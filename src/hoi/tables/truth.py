@@ -26,8 +26,76 @@ kps_2d                 (22 + K, 2)         their projections, pixels
 width, height          int                 image size
 visible_object_px      int                 the object's visible pixels
 =====================  ==================  =====================================================================
+
+The readers of the oracles take the truth tables as ``{video: path}``: :func:`true_layouts`, :func:`true_items` and
+:func:`truth_labels` give the given frames' true layouts, items and archetypes (in the frames' order),
+:func:`truth_archetypes` the archetype vocabulary; :func:`archetype_labels` maps archetype names to the labels of
+the true-archetype condition.
 """
 
 from __future__ import annotations
 
+import os
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from hoi.io import table_metadata
+from hoi.tables.select import gather_rows
+
 SCHEMA, VERSION = "truth", 1
+
+
+def true_layouts(
+    truth: Mapping[str, str | os.PathLike], video: Sequence[str], frame_id: Sequence[int]
+) -> tuple[np.ndarray, np.ndarray]:
+    """The true 3D keypoints ``(N, 22 + K, 3)`` (body frame: ``joints_3d`` then ``obj_kps_3d``) and the true camera
+    centres ``(N, 3)`` (``-cam_R^T cam_T``) of the given frames, from the truth tables ``{video: path}``."""
+    rows = gather_rows(truth, SCHEMA, video, frame_id, ["joints_3d", "obj_kps_3d", "cam_R", "cam_T"])
+    L = np.concatenate([rows["joints_3d"], rows["obj_kps_3d"]], 1)
+    C = -np.einsum("nji,nj->ni", rows["cam_R"], rows["cam_T"])
+    return L, C
+
+
+def true_items(truth: Mapping[str, str | os.PathLike], video: Sequence[str], frame_id: Sequence[int]) -> np.ndarray:
+    """The true 2.5D items ``(N, 22 + K + 1, 3)`` float32 of the given frames, i.e. the items an annotation without
+    error would give: the true keypoints seen from the true camera centre (:func:`hoi.geometry.points_to_25d` of
+    :func:`true_layouts`).
+
+    The only function of :mod:`hoi.tables` that needs torch: it imports torch and :mod:`hoi.geometry` (which
+    imports torch at module level) when called, so that importing :mod:`hoi.tables` stays torch-free."""
+    import torch
+
+    from hoi.geometry import points_to_25d
+
+    L, C = true_layouts(truth, video, frame_id)
+    return points_to_25d(torch.as_tensor(L), torch.as_tensor(C)).numpy().astype(np.float32)
+
+
+def truth_labels(truth: Mapping, video: np.ndarray, frame_id: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Archetype ``(N,)`` and true 3D layout ``(N, n, 3)`` of the given frames, from the truth tables
+    ``{video: path}``."""
+    rows = gather_rows(truth, SCHEMA, video, frame_id, ["archetype", "joints_3d", "obj_kps_3d"])
+    return np.asarray(rows["archetype"]).astype(str), np.concatenate([rows["joints_3d"], rows["obj_kps_3d"]], 1)
+
+
+def truth_archetypes(truth: Mapping[str, str | os.PathLike]) -> list[str]:
+    """The archetype vocabulary of the synthetic world's truth tables (their ``archetypes`` metadata, the world's
+    archetype list in file order); ValueError when the tables do not have one or disagree."""
+    names = {tuple(table_metadata(p).get("archetypes") or ()) for p in dict.fromkeys(map(os.fspath, truth.values()))}
+    if len(names) != 1 or not next(iter(names)):
+        raise ValueError(
+            f"the archetype condition needs truth tables with one archetype list in their metadata, got {sorted(names)}"
+        )
+    return list(next(iter(names)))
+
+
+def archetype_labels(names: Sequence[str], archetypes: Sequence[str], mirrored: Sequence[bool]) -> np.ndarray:
+    """The ``archetype`` condition: ``2 a + mirrored`` ``(N,)`` int64, ``a`` the index of the archetype's name in
+    ``names`` (:func:`truth_archetypes`). A mirrored item shows the mirror image of its interaction, so it is its own
+    class. ValueError for a name not in ``names``."""
+    index = {n: i for i, n in enumerate(names)}
+    bad = sorted({str(a) for a in archetypes if str(a) not in index})
+    if bad:
+        raise ValueError(f"archetypes {bad} are not among the truth's {list(names)}")
+    return np.array([2 * index[str(a)] + int(bool(m)) for a, m in zip(archetypes, mirrored)], dtype=np.int64)
