@@ -149,8 +149,8 @@ def test_prior_loss_equals_naive_negative_log_prob_in_both_reductions():
             rays = [(X[b, i] - c) / (X[b, i] - c).norm() for i in range(n_kp)]
             item = torch.cat(rays + [c]).reshape(1, -1)
             nll.append(-float(flow.log_prob(item)[0].detach()))
-        assert math.isclose(float(full[b]), sum(nll) / 3, rel_tol=1e-9)  # -log p averaged over the m views
-        assert math.isclose(float(per_dim[b]), sum(nll) / 3 / D, rel_tol=1e-9)  # the authors' code: / D
+        assert math.isclose(float(full[b].detach()), sum(nll) / 3, rel_tol=1e-9)  # -log p averaged over the m views
+        assert math.isclose(float(per_dim[b].detach()), sum(nll) / 3 / D, rel_tol=1e-9)  # the authors' code: / D
     Xg, cg = X.clone().requires_grad_(True), cams.clone().requires_grad_(True)
     L.prior_loss(flow, None, Xg, cg).sum().backward()
     assert torch.isfinite(Xg.grad).all() and torch.isfinite(cg.grad).all() and Xg.grad.abs().sum() > 0

@@ -65,7 +65,7 @@ def phosa_part_pairs(category: str, body, template) -> list:
                 f"{PHOSA_PARTS}: {category} has no contact region {obj_part!r} "
                 f"(regions: {sorted(template.contact_regions)})"
             )
-        pairs.append((body.part_vertices(body_part), torch.as_tensor(np.asarray(template.contact_regions[obj_part]))))
+        pairs.append((body.part_vertices(body_part), torch.as_tensor(np.array(template.contact_regions[obj_part]))))
     return pairs
 
 
