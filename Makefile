@@ -7,7 +7,7 @@ CORES  ?= 2
 CONFIG ?= config/config.yaml
 GPU    ?= 0
 
-.PHONY: all venv demo test test-fast test-slurm bench lint lock clean-venv report report-check ui-check bench-stages
+.PHONY: all venv demo test test-fast test-slurm bench lint lock clean-venv report report-check ui-check bench-stages bench-slurm
 
 all: demo
 
@@ -78,6 +78,10 @@ bench: $(STAMP)
 ## (interpreter, imports, body build, work) and each stage's first job profiled (benchmarks/bench_stages.py).
 bench-stages: $(STAMP)
 	$(BIN)/python benchmarks/bench_stages.py
+
+## bench-slurm: the tiny DAG on tests/slurm's single-node SLURM cluster with --jobs 1 and --jobs 2 (as root, ~10 min)
+bench-slurm: $(STAMP)
+	$(BIN)/python benchmarks/bench_slurm_jobs.py
 
 ## lint: the workflow (snakemake --lint, snakefmt) and the Python (ruff check, ruff format), all must be clean.
 lint: $(STAMP)
