@@ -703,3 +703,28 @@ def test_data_scale_dag_learns_from_nested_train_subsets_and_never_a_test_video(
         assert used[(c, 64)] == {v for v, s in splits[c].items() if s == "train"}
     counts = {r: sum(j[0] == r for j in jobs) for r in ("flow", "mean_occlusion", "metrics")}
     assert counts == {"flow": 12, "mean_occlusion": 12, "metrics": 24}
+
+
+def test_prior_references_rule_writes_every_rung_and_both_landscape_references(tiny_run, tmp_path):
+    """The prior diagnosis's reference rungs on the tiny world (rule ``prior_references``, a copy of the tiny run):
+    the perfect density and the in-sample flow fitted with prior only and with contact, and the default flow's
+    landscape at the annotated and at the true layouts, on train and test frames, each share a fraction of the
+    frames it counts (the train frames' truth is read: the synthetic world has it)."""
+    import json
+
+    ref, _ = tiny_run
+    tmp = tmp_path / "checkout"
+    shutil.copytree(ref, tmp, symlinks=True)
+    target = "results/metrics/prior_diagnosis/skateboard.references.json"
+    snakemake("--keep-going", target, config_file=tmp / "config.yaml", cwd=tmp)  # an option ends --configfile
+    rec = json.loads((tmp / target).read_text())
+    for rung in ("perfect_density", "insample_flow"):
+        assert set(rec[rung]) >= {"prior", "ours"} and all(rec[rung][m] > 0 for m in ("prior", "ours"))
+    assert set(rec["landscape"]) == {"train", "test", "train_truth", "test_truth"}
+    for split in ("train", "train_truth", "test_truth"):
+        for tag in ("fixed", "optimised"):
+            got = rec["landscape"][split][tag]
+            assert got["frames"] > 0 and 0.0 <= got["share_min_within_10cm"] <= 1.0, (split, tag, got)
+    # the true-layout landscape counts the test frames the fit does, the train one the annotation's kept frames
+    assert rec["landscape"]["test_truth"]["fixed"]["frames"] == rec["frames"]
+    assert rec["landscape"]["train_truth"]["fixed"]["frames"] == rec["landscape"]["train"]["fixed"]["frames"]

@@ -36,7 +36,10 @@ from hoi.fit.diagnosis import prior_landscape
 from hoi.fit.optimize import FitSettings, condition_features, fit_frames
 from hoi.fit.reference_density import TrueLayoutDensity
 from hoi.io import read_table
+from hoi.tables import gather_rows
+from hoi.tables import truth as truth_table
 from hoi.tables.annotations import SCHEMA as ANNOTATION_SCHEMA
+from hoi.tables.truth import true_items, true_layouts
 
 log = logging.getLogger(__name__)
 
@@ -182,9 +185,6 @@ def category_reference_rungs(
     from hoi.flow.model import flow_metadata, load_flow
     from hoi.io import atomic_path
     from hoi.occlusion.mean import load_mean_occlusion
-    from hoi.tables import gather_rows
-    from hoi.tables import truth as truth_table
-    from hoi.tables.truth import true_items, true_layouts
 
     flow = _frozen(load_flow(flow_path))
     meta = flow_metadata(flow_path)
@@ -225,25 +225,14 @@ def category_reference_rungs(
     lo, hi, step = offsets_cm
     offsets = np.arange(lo, hi + step / 2, step) / 100.0
     held = set(meta.get("validation_videos") or [])
-    own = [p for p in train["annotations"] if _video_of(p) not in held]
+    own = {**train, "annotations": [p for p in train["annotations"] if _video_of(p) not in held]}
     landscape = lambda fl, fi, lay: split_landscape(  # noqa: E731
         fl, fi, *lay, offsets, fit_settings, seed, camera_steps, camera_lr
     )
-    train_inp = load_fit_inputs(category, own, train["detections"], train["frames"], crop, 4, seed)
-    annotated = lambda fi, paths: annotated_layouts(paths, fi.video, fi.frame_id, body, template)  # noqa: E731
-    train_layouts = annotated(train_inp, own)
-    record["landscape"] = {
-        "train": landscape(flow, train_inp, train_layouts),
-        "test": landscape(flow, inp, annotated(inp, test["annotations"])),
-    }
-    # the same frames at their true layouts from their true cameras: where the object is, not where the annotation
-    # put it (the flow never sees the annotated depth, only its 2D projections; on the train frames kept above)
     truth = (L, items[:, -1], np.ones(len(L), bool))
-    record["landscape"]["test_truth"] = landscape(flow, inp, truth)
-    kept = train_layouts[2]
-    if train.get("truth") and kept.any():
-        Lt, Ct = true_layouts(train["truth"], np.asarray(train_inp.video)[kept], np.asarray(train_inp.frame_id)[kept])
-        record["landscape"]["train_truth"] = landscape(flow, train_inp, (Lt, Ct, kept))
+    record["landscape"] = _default_flow_landscapes(
+        category, flow, landscape, inp, test["annotations"], truth, own, crop, body, template, seed
+    )
     # the in-sample flow's own frames and convention are the test frames' truth: how well this flow design fits
     # the depth of the frames it was trained on, when its views carry that depth
     record["insample_flow"]["landscape"] = landscape(ins, inp, truth)
@@ -252,6 +241,36 @@ def category_reference_rungs(
         with open(tmp, "w") as f:
             json.dump(record, f, indent=1)
     return record
+
+
+def _default_flow_landscapes(
+    category, flow, landscape, inp, test_annotations, truth, train, crop, body, template, seed
+) -> dict:
+    """The default flow's landscapes: ``{"train", "test"}`` at the annotated layouts (the flow's convention) and
+    ``{"train_truth", "test_truth"}`` at the true layouts from the true cameras (where the object is, not where the
+    annotation put it: the flow never sees the annotated depth, only its 2D projections), on the annotation's kept
+    train frames; ``train_truth`` only where ``train`` has truth tables.
+
+    Args:
+        landscape: ``(flow, inputs, (layouts, centres, kept)) -> split_landscape record``; inp: the test frames'
+            fit inputs; truth: their ``(layouts, centres, kept)``; train: the flow's own train videos'
+            ``{"annotations", "detections", "frames", "truth"}``.
+    """
+    from hoi.fit.stage import load_fit_inputs
+
+    train_inp = load_fit_inputs(category, train["annotations"], train["detections"], train["frames"], crop, 4, seed)
+    annotated = lambda fi, paths: annotated_layouts(paths, fi.video, fi.frame_id, body, template)  # noqa: E731
+    train_layouts = annotated(train_inp, train["annotations"])
+    out = {
+        "train": landscape(flow, train_inp, train_layouts),
+        "test": landscape(flow, inp, annotated(inp, test_annotations)),
+        "test_truth": landscape(flow, inp, truth),
+    }
+    kept = train_layouts[2]
+    if train.get("truth") and kept.any():
+        Lt, Ct = true_layouts(train["truth"], np.asarray(train_inp.video)[kept], np.asarray(train_inp.frame_id)[kept])
+        out["train_truth"] = landscape(flow, train_inp, (Lt, Ct, kept))
+    return out
 
 
 def split_landscape(
