@@ -24,32 +24,15 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
-from dag import SNAKEMAKE, copy_checkout, write_config  # noqa: E402
+from dag import SNAKEMAKE, copy_checkout, slurm_args, write_config  # noqa: E402
 
 CLUSTER = ROOT / "tests" / "slurm" / "cluster.sh"
-ACCOUNT = "hoi-test"
 
 
 def run_on_slurm(checkout: Path, jobs: int) -> float:
     """Wall seconds of the tiny DAG, from nothing, through the SLURM profile with ``--jobs jobs``."""
-    cmd = [
-        *SNAKEMAKE,
-        "--snakefile",
-        str(checkout / "Snakefile"),
-        "--configfile",
-        str(checkout / "config.yaml"),
-        "--workflow-profile",
-        str(checkout / "workflow/profiles/slurm"),
-        "--jobs",
-        str(jobs),
-        "--default-resources",
-        f"slurm_account={ACCOUNT}",
-        "slurm_partition=cpu",
-        "mem_mb=1500",
-        "runtime=30",
-        "--slurm-init-seconds-before-status-checks",
-        "5",
-    ]
+    snakefile, config = str(checkout / "Snakefile"), str(checkout / "config.yaml")
+    cmd = [*SNAKEMAKE, "--snakefile", snakefile, "--configfile", config, "--jobs", str(jobs), *slurm_args(checkout)]
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, cwd=checkout, capture_output=True, text=True, timeout=3600)
     if proc.returncode != 0:

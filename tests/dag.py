@@ -9,6 +9,23 @@ import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 SNAKEMAKE = [str(Path(sys.executable).with_name("snakemake"))]
+#: the account tests/slurm/cluster.sh creates
+SLURM_ACCOUNT = "hoi-test"
+
+
+def slurm_args(checkout: Path) -> list[str]:
+    """The options that run a checkout's DAG through its SLURM profile on the test cluster (tests/slurm)."""
+    return [
+        "--workflow-profile",
+        str(checkout / "workflow/profiles/slurm"),
+        "--default-resources",
+        f"slurm_account={SLURM_ACCOUNT}",
+        "slurm_partition=cpu",
+        "mem_mb=1500",
+        "runtime=30",
+        "--slurm-init-seconds-before-status-checks",
+        "5",
+    ]
 
 
 def snakemake(*args, config_file=None, results=None, check=True, cwd=ROOT, env=None):

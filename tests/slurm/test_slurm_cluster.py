@@ -12,10 +12,9 @@ import time
 from pathlib import Path
 
 import pytest
-from dag import SNAKEMAKE, copy_checkout, write_config
+from dag import SLURM_ACCOUNT, SNAKEMAKE, copy_checkout, slurm_args, write_config
 
 HERE = Path(__file__).resolve().parent
-ACCOUNT = "hoi-test"
 
 pytestmark = pytest.mark.skipif(
     os.environ.get("HOI_TEST_SLURM") != "1", reason="a real SLURM cluster test: make test-slurm (HOI_TEST_SLURM=1)"
@@ -56,23 +55,12 @@ def test_the_tiny_dag_on_slurm_equals_a_local_run(cluster, tmp_path):
     remote = copy_checkout(tmp_path / "slurm")
     write_config(remote / "config.yaml", "results")
     start = time.strftime("%Y-%m-%dT%H:%M:%S", time.localtime(time.time() - 5))
-    log, remote_s = _run(
-        remote,
-        "--workflow-profile",
-        str(remote / "workflow/profiles/slurm"),
-        "--default-resources",
-        f"slurm_account={ACCOUNT}",
-        "slurm_partition=cpu",
-        "mem_mb=1500",
-        "runtime=30",
-        "--slurm-init-seconds-before-status-checks",
-        "5",
-    )
+    log, remote_s = _run(remote, *slurm_args(remote))
     submitted = set(re.findall(r"has been submitted with SLURM jobid (\d+)", log))
     remote_rules = len(re.findall(r"^rule \w+:", log, flags=re.M))  # non-local jobs (local ones print "localrule")
     assert remote_rules > 20 and len(submitted) == remote_rules, (len(submitted), remote_rules)
     sacct = subprocess.run(
-        ["sacct", "-X", "-n", "-P", "-a", "-A", ACCOUNT, "-S", start, "-o", "JobID,State"],
+        ["sacct", "-X", "-n", "-P", "-a", "-A", SLURM_ACCOUNT, "-S", start, "-o", "JobID,State"],
         capture_output=True,
         text=True,
         check=True,

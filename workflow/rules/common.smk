@@ -483,6 +483,7 @@ def prior_diagnosis_inputs(wc):
 def prior_references_inputs(wc):
     c = wc.category
     test, train = videos(c, "test"), train_videos(c)
+    train_truth = [e.truth for e in _entries(c, train)]
     return {
         **body_inputs(),
         "flow": R(f"flow/{c}.pt"),
@@ -495,7 +496,7 @@ def prior_references_inputs(wc):
         "train_frames": frames_files(c, train),
         "train_detections": detections_files(c, train),
         # the train frames' true-layout landscape, where the dataset has their truth (the synthetic world)
-        **({"train_truth": [e.truth for e in _entries(c, train)]} if all(e.truth for e in _entries(c, train)) else {}),
+        **({"train_truth": train_truth} if all(train_truth) else {}),
     }
 
 

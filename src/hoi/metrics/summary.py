@@ -750,7 +750,7 @@ def references_markdown(references: Sequence[dict]) -> list[str]:
     for split, name in names.items():
         for tag in ("fixed", "optimised"):
             vals = [share(r, split, tag) for r in refs]
-            if split != "train" and split != "test" and all(v is None for v in vals):
+            if split not in ("train", "test") and all(v is None for v in vals):
                 continue
             have = [v for v in vals if v is not None]
             srows.append(
