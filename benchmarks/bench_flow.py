@@ -137,7 +137,7 @@ def main():
         from pathlib import Path
 
         from hoi.config import load_config_file
-        from hoi.flow.stage import split_settings
+        from hoi.settings.flow import split_settings
 
         root = Path(__file__).resolve().parents[1]
         cfg = load_config_file(root / "config/config.yaml", root / "workflow/schemas/config.schema.yaml")

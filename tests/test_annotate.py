@@ -4,9 +4,11 @@ import torch
 from scipy.spatial.transform import Rotation
 
 from hoi.annotate.body_fit import refit_body
-from hoi.annotate.interaction import box_iou, interaction_filter
-from hoi.annotate.pipeline import annotation_intrinsics, check_detections, rescale_camera
+from hoi.annotate.interaction import interaction_filter
+from hoi.annotate.pipeline import annotation_intrinsics, check_detections
 from hoi.geometry import look_at
+from hoi.tables.annotations import box_iou
+from hoi.tables.detections import rescale_camera
 
 
 def test_box_iou_hand_computed_and_filter_reasons():
@@ -123,7 +125,7 @@ def test_body_refit_lowers_2d_and_3d_joint_error(anny_body):
 def test_default_body_estimate_faces_the_camera_and_fills_the_box():
     """Without an HMR estimate: the pelvis projects to the box centre, a 1.7 m person spans the box's height, the
     body's up is the image's up and its front faces the camera; frames without a box get the image centre."""
-    from hoi.annotate.pipeline import default_body_estimate
+    from hoi.tables.detections import default_body_estimate
 
     K = np.array([500.0, 500.0, 320.0, 240.0])
     est = default_body_estimate(np.array([[100.0, 50, 200, 390], [np.nan] * 4]), K, 10)
@@ -144,7 +146,7 @@ def test_default_body_estimate_faces_the_camera_and_fills_the_box():
 def test_default_body_estimate_turns_its_back_when_the_shoulders_say_so():
     """Left shoulder (SMPL 16) left of the right one (17) in the image: the person shows its back; the hips (1, 2)
     decide where the shoulders are not seen; the body keeps standing upright either way."""
-    from hoi.annotate.pipeline import default_body_estimate
+    from hoi.tables.detections import default_body_estimate
 
     K = np.array([500.0, 500.0, 320.0, 240.0])
     kp, conf = np.zeros((3, 22, 2)), np.zeros((3, 22))

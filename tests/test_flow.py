@@ -551,8 +551,8 @@ def test_weight_decay_uses_adamw_and_noise_settings(tmp_path):
 
 # ------------------------------------------------------------------------------------------------ supervision modes
 def test_3d_virtual_views_pass_through_the_true_points_and_follow_relabellings():
-    from hoi.flow.supervision import anchor_layouts, virtual_views
-    from hoi.knn.augment import MIRROR, augment
+    from hoi.items.augment import MIRROR, anchor_layouts, augment
+    from hoi.items.views import virtual_views
 
     rng = np.random.default_rng(0)
     names = ["l_hip", "r_hip", "head", "end_left", "end_right"]
@@ -655,9 +655,9 @@ TINY_FLOW = {
 @pytest.mark.slow
 def test_3d_and_2d_gt_supervision_train_from_their_sources(tmp_path):
     from hoi.flow import flow_metadata
-    from hoi.flow.stage import category_flow, virtual_view_data
-    from hoi.knn.augment import MIRROR, mirror_permutation
+    from hoi.items.augment import MIRROR, mirror_permutation
     from hoi.knn.stage import category_knn
+    from hoi.prior.stage import category_flow, virtual_view_data
     from hoi.tables.knn import read_knn
 
     paths, truth = _tiny_world(tmp_path)
@@ -729,8 +729,8 @@ def test_3d_and_2d_gt_supervision_train_from_their_sources(tmp_path):
 @pytest.mark.slow
 def test_the_flow_validates_on_held_out_train_videos_and_never_reads_a_test_video(tmp_path):
     from hoi.flow import flow_metadata
-    from hoi.flow.stage import category_flow, subset_knn, validation_videos
     from hoi.knn.stage import category_knn
+    from hoi.prior.stage import category_flow, subset_knn, validation_videos
     from hoi.tables.knn import read_knn
 
     paths, _ = _tiny_world(tmp_path)
@@ -788,8 +788,8 @@ def test_bad_supervision_and_variant_names_fail_clearly(tmp_path):
     import yaml
 
     from hoi.config import ConfigError, load_config_file, validate_config
-    from hoi.flow.stage import category_flow
-    from hoi.flow.supervision import check_supervision, supervision_needs, variant_settings
+    from hoi.prior.stage import category_flow
+    from hoi.settings.flow import check_supervision, supervision_needs, variant_settings
 
     root = Path(__file__).resolve().parents[1]
     schema = root / "workflow/schemas/config.schema.yaml"
@@ -968,9 +968,9 @@ def test_archetype_labels_and_encoder():
 def test_true_items_and_the_oracle_grouping_and_flow(tmp_path):
     """``true_items`` are the truth's 2.5D items (closed form here: the tiny world's annotations are exact); the
     ``oracle`` KNN grouping groups them instead of noisy annotated ones; a flow with both oracles trains."""
-    from hoi.flow.stage import category_flow
     from hoi.io import read_table, write_table
     from hoi.knn.stage import category_knn
+    from hoi.prior.stage import category_flow
     from hoi.synth import load_archetypes
     from hoi.tables.annotations import SCHEMA as ANN
     from hoi.tables.knn import read_knn

@@ -1,4 +1,5 @@
-"""Tests of hoi.knn: the ray-distance kernel, exact and NN-descent top-k, the paper rules, augmentations, gt mode."""
+"""Tests of hoi.knn: the ray-distance kernel, exact and NN-descent top-k, the paper rules, gt mode; and of the 2.5D
+items' augmentations (hoi.items) the grouping runs on."""
 
 import math
 import warnings
@@ -8,23 +9,25 @@ import pytest
 import torch
 
 from hoi.geometry import pairwise_ray_distance, points_to_25d, ray_distance
-from hoi.knn import (
+from hoi.items import (
     MIRROR,
     augment,
+    flip_items,
+    item_keypoint_names,
+    item_permutations,
+    mirror_permutation,
+    permute_items,
+)
+from hoi.knn import (
     brute_force_knn,
     cross_distances,
     exact_knn,
-    flip_items,
     grouping_stats,
     gt_neighbours,
-    item_keypoint_names,
-    item_permutations,
     layout_distance,
-    mirror_permutation,
     nn_descent,
     pair_distances,
     paper_offer,
-    permute_items,
     synthetic_items,
     view_differences,
 )

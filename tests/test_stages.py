@@ -86,7 +86,7 @@ def test_knn_stage_errors_are_clear(tmp_path):
 
 
 def test_flow_stage_fails_clearly_without_knn_or_with_too_few_items(tmp_path):
-    from hoi.flow.stage import category_flow
+    from hoi.prior.stage import category_flow
 
     settings = {
         "supervision": "2d-knn",
@@ -124,7 +124,7 @@ def test_flow_stage_fails_clearly_without_knn_or_with_too_few_items(tmp_path):
 @pytest.mark.slow
 def test_flow_stage_trains_and_validation_nll_falls(tmp_path):
     from hoi.flow import load_flow
-    from hoi.flow.stage import category_flow
+    from hoi.prior.stage import category_flow
 
     settings = {
         "supervision": "2d-knn",

@@ -1,5 +1,7 @@
 """The input contract (hoi.tables): the manifest, reading per-video tables, the correspondence codec."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -121,30 +123,87 @@ def test_correspondence_codec_round_trip_and_bad_bytes():
         encode_correspondence(mask, coords[:, :, :2])
 
 
-def test_imports_point_one_way():
-    """No stage imports a producer (hoi.synth, hoi.data); the contracts (hoi.tables) import only hoi.io, except
-    :func:`hoi.tables.truth.true_items`, which imports hoi.geometry (torch) inside the function."""
+#: the layers of docs/architecture.md, top to bottom; every package and module of hoi is in one
+LAYERS = {
+    "stages": {"frames", "annotate", "knn", "prior", "fit", "metrics"},
+    "producers": {"synth", "data"},
+    "libraries": {"body", "objects", "render", "geometry", "items", "flow", "occlusion", "viz"},
+    "contracts": {"tables", "io", "config", "seeding", "tracking", "joblog", "settings"},
+}
+
+
+def _hoi_imports(path: Path, source: str | None = None) -> list[tuple[int, str]]:
+    """``(line, module)`` of every import of a hoi module in a file, at the top or inside a function, relative
+    imports resolved against the file's package."""
     import ast
-    from pathlib import Path
 
-    src = Path(__file__).resolve().parents[1] / "src/hoi"
+    package = list(path.relative_to(SRC.parent).parts[:-1])  # ["hoi", <package>, ...]
+    out = []
+    for node in ast.walk(ast.parse(source if source is not None else path.read_text())):
+        if isinstance(node, ast.Import):
+            out += [(node.lineno, a.name) for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package[: len(package) - node.level + 1]
+                out.append((node.lineno, ".".join(base + ([node.module] if node.module else []))))
+            elif node.module:
+                out.append((node.lineno, node.module))
+    return [(line, m) for line, m in out if m == "hoi" or m.startswith("hoi.")]
 
-    def imports(path):
-        out = set()
-        for node in ast.walk(ast.parse(path.read_text())):
-            if isinstance(node, ast.ImportFrom) and node.module:
-                out.add(node.module)
-            elif isinstance(node, ast.Import):
-                out.update(a.name for a in node.names)
-        return {m for m in out if m.startswith("hoi")}
 
-    stages = ("frames", "annotate", "occlusion", "knn", "flow", "fit", "metrics", "viz")
-    for stage in stages:
-        for f in (src / stage).rglob("*.py"):
-            bad = {m for m in imports(f) if m.startswith(("hoi.synth", "hoi.data"))}
-            assert not bad, (f, bad)
-    for f in (src / "tables").rglob("*.py"):
-        allowed = ("hoi.tables", "hoi.io", "hoi.geometry") if f.name == "truth.py" else ("hoi.tables", "hoi.io")
-        assert {m for m in imports(f) if not m.startswith(allowed)} == set(), f
-    top = {n.module for n in ast.parse((src / "tables/truth.py").read_text()).body if isinstance(n, ast.ImportFrom)}
-    assert "hoi.geometry" not in top  # only inside true_items: importing hoi.tables stays torch-free
+def _layer_violations(path: Path, source: str | None = None) -> list[str]:
+    """What a file of hoi imports against the layering: a stage, producer or library importing a stage (other
+    than its own package), anything but a producer importing a producer, a contract importing above the contracts."""
+    own = path.relative_to(SRC).parts[0].removesuffix(".py")
+    layer = {p: name for name, ps in LAYERS.items() for p in ps}
+    bad = []
+    for line, m in _hoi_imports(path, source):
+        target = m.split(".")[1] if "." in m else None
+        if target is None or target == own:
+            continue
+        where = f"{path.relative_to(SRC)}:{line} imports {m}"
+        if layer[target] == "stages":
+            bad.append(f"{where} (a stage; stages stand side by side and only the workflow calls them)")
+        elif layer[target] == "producers" and layer[own] != "producers":
+            bad.append(f"{where} (a producer; nothing reads a producer but through the tables)")
+        elif layer[own] == "contracts" and layer[target] != "contracts":
+            if not (path.name == "truth.py" and m == "hoi.geometry"):  # true_items' one exception (docs)
+                bad.append(f"{where} (the contracts import only the contracts)")
+    return bad
+
+
+SRC = Path(__file__).resolve().parents[1] / "src/hoi"
+
+
+def test_every_package_has_a_layer_and_the_imports_point_one_way():
+    """Parse every import of the library (top-level and inside functions): no stage imports another stage, no
+    library or producer imports a stage, no stage or library imports a producer, and the contracts import only the
+    contracts (``hoi.tables.truth.true_items`` imports hoi.geometry inside the function, the documented exception;
+    importing hoi.tables stays torch-free)."""
+    import ast
+
+    placed = set().union(*LAYERS.values())
+    packages = {p.name.removesuffix(".py") for p in SRC.iterdir() if p.name != "__init__.py" and p.name != "py.typed"}
+    packages -= {"__pycache__"}
+    assert packages == placed, f"unplaced: {sorted(packages - placed)}, gone: {sorted(placed - packages)}"
+    bad = [
+        v for f in sorted(SRC.rglob("*.py")) if f.name != "__init__.py" or f.parent != SRC for v in _layer_violations(f)
+    ]
+    assert bad == [], "\n".join(bad)
+    top = {n.module for n in ast.parse((SRC / "tables/truth.py").read_text()).body if isinstance(n, ast.ImportFrom)}
+    assert "hoi.geometry" not in top  # only inside true_items
+
+
+def test_the_layering_check_finds_what_it_forbids():
+    """The checker itself, on sources written for it: a stage importing a stage (also relative and inside a
+    function), a library importing a producer, a contract importing a library; its own package is allowed."""
+    fit = SRC / "fit/example.py"
+    assert _layer_violations(fit, "def f():\n    from hoi.metrics.stage import category_metrics\n") == [
+        "fit/example.py:2 imports hoi.metrics.stage (a stage; stages stand side by side and only the workflow "
+        "calls them)"
+    ]
+    assert len(_layer_violations(SRC / "knn/example.py", "from ..prior import stage\n")) == 1
+    assert _layer_violations(fit, "from .optimize import fit_frames\nfrom hoi.flow import load_flow\n") == []
+    assert "a producer" in _layer_violations(SRC / "flow/example.py", "import hoi.synth.world\n")[0]
+    assert "only the contracts" in _layer_violations(SRC / "tables/example.py", "from hoi.body import x\n")[0]
+    assert _layer_violations(SRC / "tables/truth.py", "from hoi.geometry import points_to_25d\n") == []

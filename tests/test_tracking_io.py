@@ -192,7 +192,8 @@ def test_the_ui_link_opens_the_runs_view_and_the_check_names_what_is_missing(tmp
     """The printed link asks for MLflow 3's model-training view of the experiment (its runs); the UI check fails,
     naming the store, on an unknown experiment and on an experiment without runs (before serving anything). The
     full check (server, browser, screenshot) is `make ui-check`."""
-    from hoi.viz.mlflow_ui_check import check_mlflow_ui, experiment_url
+    from hoi.tracking import experiment_url
+    from hoi.viz.mlflow_ui_check import check_mlflow_ui
     from hoi.viz.report_check import ReportError
 
     assert experiment_url("http://127.0.0.1:5000/", "7") == (

@@ -13,7 +13,6 @@ import numpy as np
 import pytest
 import torch
 
-from hoi.annotate.interaction import box_iou
 from hoi.data.wildhoi import (
     WildHOILayout,
     convert_wildhoi,
@@ -26,7 +25,7 @@ from hoi.io import read_table
 from hoi.io.safe_pickle import UnsafePickleError
 from hoi.objects import load_template
 from hoi.tables import unpack_mask
-from hoi.tables.annotations import REQUIRED_COLUMNS, SCHEMA, VERSION
+from hoi.tables.annotations import REQUIRED_COLUMNS, SCHEMA, VERSION, box_iou
 
 CAT, OBJ = "tennis_racket", "tennis"  # release name differs from ours
 EXTRA_OBJ_KPS = 2  # the release stores more object keypoints than the template's K; the first K are used

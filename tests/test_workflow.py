@@ -29,7 +29,7 @@ def test_default_dag_lists_every_stage():
     assert jobs["extract_frames"] == 8 * 10
     assert jobs["annotate"] == 8  # one job per category
     assert jobs["fit"] == 8 * 3 and jobs["metrics"] == 8 * 3 and jobs["summary"] == 1  # isolation, phosa, ours
-    assert jobs["init_metrics"] == 8  # the shared initial estimate, scored once per category
+    assert jobs["initial_estimate"] == 8 and jobs["init_metrics"] == 8  # the shared initial estimate, scored once
 
 
 def test_heavy_rules_declare_resources_a_profile_can_raise():
@@ -327,7 +327,7 @@ def test_category_annotate_job_matches_annotating_each_video_alone(tiny_run, tmp
 
     from hoi.annotate.pipeline import annotate_video_files
     from hoi.annotate.stage import VideoFiles, annotate_category_files
-    from hoi.occlusion.stage import video_occlusion
+    from hoi.occlusion.jobs import video_occlusion
 
     res = tiny_run[0] / "results"
     settings = yaml.safe_load((ROOT / "config/config.yaml").read_text())["annotate"]["defaults"]
@@ -448,8 +448,9 @@ def test_test_frames_the_interaction_filter_rejects_are_counted_apart(tiny_run, 
     """The paper fits and scores interaction images: a test frame the annotation's interaction filter rejected is
     left out of the fit's inputs and listed as skipped with the filter's reason and the file; with
     ``interaction_only=False`` it is fitted."""
-    from hoi.fit.stage import ALL_DETECTED, INTERACTION_REJECTED, load_fit_inputs, skipped_counts
+    from hoi.fit.stage import ALL_DETECTED, INTERACTION_REJECTED, load_fit_inputs
     from hoi.io import read_table, write_table
+    from hoi.tables.fits import skipped_counts
 
     res = tiny_run[0] / "results"
     world = res / "world/skateboard"
@@ -490,6 +491,7 @@ def test_a_frame_that_cannot_be_fitted_is_skipped_with_its_reason(tiny_run, tmp_
     with every frame unusable the job fails, naming the reason."""
 
     from hoi.fit import category_fit
+    from hoi.fit.stage import write_initial_estimate
     from hoi.io import read_table, write_table
     from hoi.metrics.stage import category_metrics, init_metrics
     from hoi.tables import decode_correspondence, encode_correspondence
@@ -532,10 +534,10 @@ def test_a_frame_that_cannot_be_fitted_is_skipped_with_its_reason(tiny_run, tmp_
         (*bad_key, "correspondence map too small")
     ]
     assert "covers 1 pixels" in fmeta["skipped"][0]["detail"] and "det.parquet" in fmeta["skipped"][0]["detail"]
+    write_initial_estimate("skateboard", test, on(tmp_path / "det.parquet"), tmp_path / "initial.parquet")
     init = init_metrics(
         "skateboard",
-        test,
-        on(tmp_path / "det.parquet"),
+        tmp_path / "initial.parquet",
         on(world / "test.truth.parquet"),
         tmp_path / "init.json",
         anny_body,

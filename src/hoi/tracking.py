@@ -144,12 +144,15 @@ def _init_tracking(uri: str, experiment: str, artifact_root: str | os.PathLike) 
     return exp.experiment_id
 
 
+def experiment_url(base: str, experiment_id: str) -> str:
+    """The experiment's page in the model-training view (its runs), under the UI at ``base``."""
+    return f"{base.rstrip('/')}/#/experiments/{experiment_id}?workflowType=machine_learning"
+
+
 def browse_hint(uri: str, experiment: str, artifact_root: str | os.PathLike) -> str:
     """How to look at the runs: the ``mlflow ui`` command for the store and the experiment's page in the
-    model-training view (:func:`hoi.viz.mlflow_ui_check.experiment_url`; MLflow 3 opens on its GenAI view
+    model-training view (:func:`experiment_url`; MLflow 3 opens on its GenAI view
     otherwise)."""
-    from hoi.viz.mlflow_ui_check import experiment_url
-
     exp_id = init_tracking(uri, experiment, artifact_root)
     page = experiment_url("http://127.0.0.1:5000", exp_id)
     return f"browse runs with: mlflow ui --backend-store-uri {uri} and open {page}"

@@ -11,7 +11,7 @@ import hoi.settings.fit
 import hoi.objects
 import hoi.seeding
 import hoi.tracking
-from hoi.flow.supervision import supervision_needs, variant_settings
+from hoi.settings.flow import supervision_needs, variant_settings
 from hoi.synth.split import synthetic_videos
 from hoi.tables import Manifest, VideoEntry, read_manifest
 
@@ -303,7 +303,7 @@ def flow_inputs(wc):
 
 def flow_job_inputs(wc, variant=None):
     """flow_inputs with what the flow job's supervision adds or replaces (another KNN grouping, the train videos'
-    truth: hoi.flow.supervision.supervision_needs)."""
+    truth: hoi.settings.flow.supervision_needs)."""
     needs = supervision_needs(variant_settings(config, wc.category, variant))
     inputs = flow_inputs(wc)
     if needs["knn"]:

@@ -6,6 +6,25 @@ wildcard_constraints:
     method="|".join(FIT["methods"]),
 
 
+# The initial estimate every method starts from (the detectors' body and object estimates of the test frames), as a
+# fit table of init_ columns: the metrics score it once (rule init_metrics).
+rule initial_estimate:
+    input:
+        annotations=lambda wc: annotations_dir(wc.category, "test"),
+        detections=lambda wc: detections_files(wc.category, videos(wc.category, "test")),
+    output:
+        R("fit/{category}.initial.parquet"),
+    log:
+        R("logs/fit/initial/{category}.log"),
+    conda:
+        "../envs/hoi.yaml"
+    params:
+        videos=lambda wc: videos(wc.category, "test"),
+        seed=config["seed"],
+    script:
+        "../scripts/initial_estimate.py"
+
+
 rule fit:
     input:
         unpack(fit_inputs),

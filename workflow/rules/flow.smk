@@ -3,7 +3,7 @@
 # inputs: validation (early stopping, the kept weights) uses whole train videos held out (flow.validation_videos).
 # flow/{category}.pt uses flow.defaults (+ per_category); flow/{variant}/{category}.pt the same with the overrides
 # of flow.variants.<variant> on top (the ablations: coupling, supervision 2d-gt / 3d, ...). The job's inputs follow
-# its supervision (hoi.flow.supervision): 2d-gt reads knn/gt/{category}.parquet, 3d the world's gt.parquet.
+# its supervision (hoi.settings.flow): 2d-gt reads knn/gt/{category}.parquet, 3d the world's gt.parquet.
 import re
 
 FLOW_VARIANTS = list(config["flow"].get("variants") or {})

@@ -5,8 +5,7 @@
 rule init_metrics:
     input:
         unpack(body_inputs),
-        annotations=lambda wc: annotations_dir(wc.category, "test"),
-        detections=lambda wc: detections_files(wc.category, videos(wc.category, "test")),
+        initial=R("fit/{category}.initial.parquet"),
         truth=lambda wc: truth_files(wc.category, videos(wc.category, "test"), "the metrics"),
     output:
         R("metrics/init/{category}.json"),

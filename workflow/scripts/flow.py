@@ -1,7 +1,7 @@
 """Train one category's conditional flow (default settings or a variant); log the curves to MLflow."""
 
-from hoi.flow.stage import category_flow, checkpoint_path
 from hoi.joblog import job_logging
+from hoi.prior.stage import category_flow, checkpoint_path
 from hoi.tables import by_video, video_tables
 from hoi.tracking import recorded_run
 

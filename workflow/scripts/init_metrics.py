@@ -3,7 +3,7 @@
 from hoi.body import job_body_model
 from hoi.joblog import job_logging
 from hoi.metrics.stage import init_metrics
-from hoi.tables import by_video, video_tables
+from hoi.tables import by_video
 
 snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
 p, wc, i = snakemake.params, snakemake.wildcards, snakemake.input
@@ -11,8 +11,7 @@ with job_logging(snakemake.log[0]):
     body = job_body_model(snakemake)
     init_metrics(
         wc.category,
-        list(video_tables(i.annotations, p.videos).values()),
-        by_video(p.videos, i.detections),
+        i.initial,
         by_video(p.videos, i.truth),
         snakemake.output[0],
         body,

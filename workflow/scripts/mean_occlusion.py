@@ -2,7 +2,7 @@
 
 from hoi.body import job_body_model
 from hoi.joblog import job_logging
-from hoi.occlusion.stage import category_mean_occlusion
+from hoi.occlusion.jobs import category_mean_occlusion
 from hoi.tables import video_tables
 from hoi.tracking import recorded_run
 

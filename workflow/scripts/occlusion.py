@@ -4,7 +4,7 @@ import os
 
 from hoi.body import job_body_model
 from hoi.joblog import job_logging
-from hoi.occlusion.stage import video_occlusion
+from hoi.occlusion.jobs import video_occlusion
 from hoi.tables import video_tables
 
 snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake

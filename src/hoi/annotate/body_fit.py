@@ -16,6 +16,7 @@ import torch
 
 from hoi.body import BodyModel
 from hoi.geometry import matrix_to_rot6d, project, rot6d_to_matrix
+from hoi.tables.joints import NUM_BODY_POSE, NUM_JOINTS
 
 
 @dataclass
@@ -72,9 +73,9 @@ def refit_body(
     """
     T = keypoints.shape[0]
     for name, arr, shape in (
-        ("keypoints", keypoints, (T, 22, 2)),
-        ("keypoint_conf", conf, (T, 22)),
-        ("init_pose", init_pose, (T, 21, 3)),
+        ("keypoints", keypoints, (T, NUM_JOINTS, 2)),
+        ("keypoint_conf", conf, (T, NUM_JOINTS)),
+        ("init_pose", init_pose, (T, NUM_BODY_POSE, 3)),
         ("init_cam_R", init_cam_R, (T, 3, 3)),
         ("init_cam_T", init_cam_T, (T, 3)),
     ):

@@ -18,6 +18,8 @@ from hoi.geometry import pixels_to_25d
 from hoi.objects import ObjectTemplate
 from hoi.tables import select_rows
 from hoi.tables.annotations import REQUIRED_COLUMNS
+from hoi.tables.detections import default_body_estimate, rescale_camera
+from hoi.tables.joints import NUM_BODY_POSE, NUM_JOINTS
 
 log = logging.getLogger(__name__)
 
@@ -26,60 +28,6 @@ def annotation_intrinsics(width: int, height: int, fov_deg: float) -> np.ndarray
     """``(4,)`` the annotation camera: square pixels, horizontal field of view ``fov_deg``, centred."""
     f = 0.5 * width / math.tan(math.radians(fov_deg) / 2)
     return np.array([f, f, width / 2, height / 2])
-
-
-def rescale_camera(cam_T: np.ndarray, focal_from: np.ndarray, princpt: np.ndarray, K_to: np.ndarray) -> np.ndarray:
-    """Move ``(T, 3)`` camera translations from an estimator's focal length to ``K_to`` keeping where the body
-    origin projects (the estimator's depth is in units of its assumed focal length)."""
-    f0 = focal_from[:, :1]
-    z = cam_T[:, 2:] * K_to[0] / f0
-    uv = cam_T[:, :2] / cam_T[:, 2:] * f0 + princpt
-    return np.concatenate([(uv - K_to[2:]) / K_to[:2] * z, z], 1)
-
-
-def default_body_estimate(
-    person_box: np.ndarray,
-    K: np.ndarray,
-    num_betas: int,
-    keypoints: np.ndarray | None = None,
-    keypoint_conf: np.ndarray | None = None,
-) -> dict:
-    """The body estimate of frames without one (a detections table without an HMR tool's output): the mean shape
-    in the rest pose, upright, its pelvis at the person box's centre at the depth where a 1.7 m person fills the
-    box's height; ``K``'s focal length and principal point. It faces the camera (``cam_R = diag(1, -1, -1)``:
-    body up is image up, the body's front towards the camera) unless the 2D keypoints say it turns its back: the
-    person's left shoulder (else hip) left of its right one in the image gives ``cam_R = diag(-1, -1, 1)``.
-    Frames without a finite box get the image centre at 3 m (the interaction filter drops them).
-
-    Args:
-        person_box: ``(T, 4)``; K: ``(4,)``; keypoints, keypoint_conf: ``(T, 22, 2)``, ``(T, 22)`` or None.
-    Returns:
-        the ``est_*`` fields, each with a leading ``T``.
-    """
-    box = np.asarray(person_box, dtype=np.float64).reshape(-1, 4)
-    T = len(box)
-    fx, fy, cx, cy = (float(k) for k in K)
-    ok = np.isfinite(box).all(1) & (box[:, 3] - box[:, 1] > 1)
-    u = np.where(ok, 0.5 * (box[:, 0] + box[:, 2]), cx)
-    v = np.where(ok, 0.5 * (box[:, 1] + box[:, 3]), cy)
-    z = np.where(ok, fy * 1.7 / np.where(ok, box[:, 3] - box[:, 1], 1.0), 3.0)
-    facing = np.tile(np.diag([1.0, -1.0, -1.0]), (T, 1, 1))
-    if keypoints is not None and keypoint_conf is not None:
-        kp, conf = np.asarray(keypoints, np.float64), np.asarray(keypoint_conf, np.float64)
-        settled = np.zeros(T, bool)
-        for left, right in ((16, 17), (1, 2)):  # shoulders, then hips (SMPL order)
-            seen = ~settled & (conf[:, left] > 0) & (conf[:, right] > 0)
-            seen &= np.isfinite(kp[:, [left, right]]).all((1, 2))
-            facing[seen & (kp[:, left, 0] < kp[:, right, 0])] = np.diag([-1.0, -1.0, 1.0])
-            settled |= seen
-    return {
-        "est_betas": np.zeros((T, num_betas)),
-        "est_body_pose": np.zeros((T, 21, 3)),
-        "est_cam_R": facing,
-        "est_cam_T": np.stack([(u - cx) / fx * z, (v - cy) / fy * z, z], 1),
-        "est_focal": np.tile([fx, fy], (T, 1)),
-        "est_princpt": np.tile([cx, cy], (T, 1)),
-    }
 
 
 def check_detections(det: dict, video: str) -> list[str | None]:
@@ -177,7 +125,7 @@ def annotate_video(
         if kept[i] and n_clicks[i] < settings["object"]["min_clicks"]:
             kept[i], reasons[i] = False, f"{n_clicks[i]} object clicks < {settings['object']['min_clicks']}"
     nb = np.asarray(det["est_betas"]).shape[1]
-    nk = 22 + template.num_keypoints
+    nk = NUM_JOINTS + template.num_keypoints
     cols = {
         "video": [video] * n,
         "frame_id": np.asarray(frames["frame_id"], np.int64),
@@ -193,7 +141,7 @@ def annotate_video(
         "keypoints": np.asarray(det["keypoints"], np.float64),
         "keypoint_conf": np.asarray(det["keypoint_conf"], np.float64),
         "betas": np.full((n, nb), np.nan),
-        "body_pose": np.full((n, 21, 3), np.nan),
+        "body_pose": np.full((n, NUM_BODY_POSE, 3), np.nan),
         "cam_R": np.full((n, 3, 3), np.nan),
         "cam_T": np.full((n, 3), np.nan),
         "K": np.tile(K, (n, 1)),
@@ -335,10 +283,10 @@ def annotate_video_files(
     ``detections`` / ``truth``: the video's rows of its detections and truth tables (:mod:`hoi.tables`), any
     frame order; ``where`` names the detections file in errors.
     """
-    from hoi.frames import read_frames
     from hoi.io import write_table
     from hoi.objects import load_template
     from hoi.tables.annotations import SCHEMA, VERSION
+    from hoi.tables.frames import read_frames
 
     fr = read_frames(frames_path)
     frames = {"frame_id": fr.frame_id, "timestamp": fr.timestamp, "width": fr.width, "height": fr.height}

@@ -53,7 +53,7 @@ def annotate_category_files(
         RuntimeError: naming the category, the video and its frames table, from the first video that fails.
     """
     from hoi.annotate.pipeline import TRUTH_COLUMNS, annotate_video_files
-    from hoi.occlusion.stage import video_occlusion
+    from hoi.occlusion.jobs import video_occlusion
     from hoi.tables import detections as det_table
     from hoi.tables import read_videos
     from hoi.tables import truth as truth_table

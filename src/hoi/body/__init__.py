@@ -10,16 +10,8 @@ from __future__ import annotations
 import functools
 import os
 
-from hoi.body.base import (
-    NUM_BODY_POSE,
-    NUM_JOINTS,
-    PART_RULES,
-    SMPL_JOINT_NAMES,
-    SMPL_PARENTS,
-    BodyModel,
-    BodyOutput,
-    vertex_normals,
-)
+from hoi.body.base import PART_RULES, BodyModel, BodyOutput, vertex_normals
+from hoi.tables.joints import NUM_BODY_POSE, NUM_JOINTS, SMPL_JOINT_NAMES, SMPL_PARENTS
 
 KINDS = ("anny", "smpl", "smplh", "smplx")
 

@@ -26,8 +26,9 @@ from pathlib import Path
 
 import torch
 
-from hoi.body.base import NUM_JOINTS, BodyModel, parts_from_weights
+from hoi.body.base import BodyModel, parts_from_weights
 from hoi.geometry import axis_angle_to_matrix
+from hoi.tables.joints import NUM_BODY_POSE, NUM_JOINTS
 
 #: Mixamo bone for each SMPL joint, in SMPL order.
 MIXAMO_BONES: tuple[str, ...] = (
@@ -205,7 +206,7 @@ class AnnyBody(BodyModel):
         # Corrected rest (T-pose) vertices and joints.
         self.register_buffer("v_template_rest", torch.zeros_like(rest_v), persistent=False)
         with torch.no_grad():
-            v, j = self._forward_local(torch.zeros(1, 6), torch.zeros(1, 21, 3))
+            v, j = self._forward_local(torch.zeros(1, 6), torch.zeros(1, NUM_BODY_POSE, 3))
         self.v_template_rest.copy_(v[0])
         self.register_buffer("j_template_rest", j[0].clone(), persistent=False)
 

@@ -15,36 +15,7 @@ from dataclasses import dataclass
 import torch
 
 from hoi.geometry import axis_angle_to_matrix
-
-#: The 22 SMPL body joints, in SMPL order.
-SMPL_JOINT_NAMES: tuple[str, ...] = (
-    "pelvis",
-    "l_hip",
-    "r_hip",
-    "spine1",
-    "l_knee",
-    "r_knee",
-    "spine2",
-    "l_ankle",
-    "r_ankle",
-    "spine3",
-    "l_foot",
-    "r_foot",
-    "neck",
-    "l_collar",
-    "r_collar",
-    "head",
-    "l_shoulder",
-    "r_shoulder",
-    "l_elbow",
-    "r_elbow",
-    "l_wrist",
-    "r_wrist",
-)
-#: Parent of each joint in the SMPL kinematic tree (-1 for the pelvis).
-SMPL_PARENTS: tuple[int, ...] = (-1, 0, 0, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 9, 9, 12, 13, 14, 16, 17, 18, 19)
-NUM_JOINTS = 22
-NUM_BODY_POSE = 21
+from hoi.tables.joints import NUM_BODY_POSE, SMPL_JOINT_NAMES
 
 #: Contact/annotation regions as sets of joints whose skinning weight dominates a vertex, with an optional
 #: condition on the rest-pose normal (dot with a direction in the SMPL axes) and height relative to the pelvis.

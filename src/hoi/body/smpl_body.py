@@ -19,8 +19,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from hoi.body.base import NUM_BODY_POSE, NUM_JOINTS, BodyModel, parts_from_weights
+from hoi.body.base import BodyModel, parts_from_weights
 from hoi.io.safe_pickle import safe_load_pickle
+from hoi.tables.joints import NUM_BODY_POSE, NUM_JOINTS
 
 REQUIRED_KEYS = ("v_template", "shapedirs", "posedirs", "J_regressor", "kintree_table", "weights", "f")
 #: what SMPL+H adds (the hand PCA, unused with flat hands but read by ``smplx``)

@@ -86,6 +86,7 @@ from pathlib import Path
 import numpy as np
 
 from hoi.io.safe_pickle import safe_load_pickle
+from hoi.tables.joints import NUM_BODY_POSE, NUM_JOINTS
 
 log = logging.getLogger(__name__)
 
@@ -270,7 +271,7 @@ def _box(mask: np.ndarray | None) -> np.ndarray:
 
 
 def _openpose(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    kp, conf = np.zeros((22, 2)), np.zeros(22)
+    kp, conf = np.zeros((NUM_JOINTS, 2)), np.zeros(NUM_JOINTS)
     if not path.is_file():
         return kp, conf
     doc = _json(path, "the OpenPose detections")
@@ -379,7 +380,7 @@ def read_behave_video(root: str | os.PathLike, category: str, video: str, split:
     obj_R = np.swapaxes(R_go, 1, 2) @ R_o
     obj_t = np.einsum("nji,nj->ni", R_go, t_o - trans)
     betas = np.stack([r[2]["betas"] for r in rows])[:, : body.num_betas]
-    body_pose = pose[:, 3:66].reshape(n, 21, 3)
+    body_pose = pose[:, 3:66].reshape(n, NUM_BODY_POSE, 3)
     with torch.no_grad():
         out = body(torch.as_tensor(betas, dtype=torch.float32), torch.as_tensor(body_pose, dtype=torch.float32))
     verts, joints = out.vertices.double().numpy(), out.joints.double().numpy()

@@ -62,6 +62,7 @@ from pycocotools import mask as mask_utils
 
 from hoi.tables import detections as det_table
 from hoi.tables import pack_mask
+from hoi.tables.joints import NUM_JOINTS
 
 #: SMPL joint index -> COCO-17 keypoint index (the table in the module docstring)
 COCO17_TO_SMPL22 = {1: 11, 2: 12, 4: 13, 5: 14, 7: 15, 8: 16, 16: 5, 17: 6, 18: 7, 19: 8, 20: 9, 21: 10}
@@ -199,7 +200,7 @@ def map_keypoints(values: Sequence[float], where: str) -> tuple[np.ndarray, np.n
     v = a[:, 2]
     flags = np.isin(v, (0, 1, 2)).all()
     conf17 = np.select([v == 0, v == 1], [0.0, 0.5], 1.0) if flags else np.clip(v, 0, 1)
-    kp, conf = np.zeros((22, 2)), np.zeros(22)
+    kp, conf = np.zeros((NUM_JOINTS, 2)), np.zeros(NUM_JOINTS)
     for smpl, coco in COCO17_TO_SMPL22.items():
         kp[smpl], conf[smpl] = a[coco, :2], conf17[coco]
     return kp, conf
@@ -264,7 +265,7 @@ def coco_detections(path: str | os.PathLike, video: str, category: str) -> dict:
         anns = by_image.get(image_id, [])
         person = _best([a for a in anns if a["category_id"] in person_ids])
         obj = _best([a for a in anns if a["category_id"] in object_ids])
-        kp, conf = np.zeros((22, 2)), np.zeros(22)
+        kp, conf = np.zeros((NUM_JOINTS, 2)), np.zeros(NUM_JOINTS)
         clicks = np.full((MAX_CLICKS, 3), np.nan)
         clicks[:, 2] = -1
         row = {"person_box": np.full(4, np.nan), "object_box": np.full(4, np.nan)}

@@ -112,11 +112,10 @@ from typing import Any
 import numpy as np
 
 from hoi.io.safe_pickle import safe_load_pickle
+from hoi.tables.joints import NUM_BODY_POSE, NUM_JOINTS, SMPL_JOINT_NAMES
 
 #: Our category name -> the release's directory / split-key name (others are the same).
 RELEASE_NAMES: dict[str, str] = {"baseball_bat": "baseball", "tennis_racket": "tennis"}
-
-NUM_JOINTS = 22
 
 
 @dataclass(frozen=True)
@@ -161,7 +160,7 @@ HOI_KPS_FIELDS: tuple[Field, ...] = (
 #: keypoint file's camera is the one its 2D keypoints were projected with).
 SMPLX_FIELDS: tuple[Field, ...] = (
     Field("betas", ("betas", "smplx_betas", "shape"), (None,)),
-    Field("body_pose", ("body_pose", "smplx_body_pose"), (21, 3)),
+    Field("body_pose", ("body_pose", "smplx_body_pose"), (NUM_BODY_POSE, 3)),
 )
 
 #: ``{obj}/object_pose/{video}/{hoi}_obj_RT.pkl``: per-frame records, camera frame.
@@ -175,7 +174,7 @@ OBJECT_POSE_FIELDS: tuple[Field, ...] = (
 #: Test annotation of one frame (body frame; ``focal``/``princpt`` must agree with the keypoint file).
 TEST_FIELDS: tuple[Field, ...] = (
     Field("betas", ("smplx_betas", "betas"), (None,)),
-    Field("body_pose", ("smplx_body_pose", "body_pose"), (21, 3)),
+    Field("body_pose", ("smplx_body_pose", "body_pose"), (NUM_BODY_POSE, 3)),
     Field("obj_R", ("obj_rel_rotmat", "object_rel_rotmat"), (3, 3)),
     Field("obj_t", ("obj_rel_trans", "object_rel_trans"), (3,)),
     Field("obj_scale", ("object_scale", "obj_scale"), ()),
@@ -1055,8 +1054,7 @@ def _track_columns(
         kept: ``(T,)`` bool; reasons: ``T`` strings.
         hoi_kps_2d: ``(T, 22 + K_o, 2)``; x25d: ``(T, 22 + K_o + 1, 3)``.
     """
-    from hoi.annotate.interaction import box_iou
-    from hoi.tables.annotations import REQUIRED_COLUMNS
+    from hoi.tables.annotations import REQUIRED_COLUMNS, box_iou
 
     n = len(kp.frame_ids)
     cols = {
@@ -1109,7 +1107,6 @@ def _track_metadata(
     align,
 ) -> dict[str, Any]:
     """The table metadata of one track (``annotated``: ``(T,)`` bool, the test-annotated frames)."""
-    from hoi.body.base import SMPL_JOINT_NAMES
 
     return {
         "category": category,

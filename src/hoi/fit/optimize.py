@@ -43,6 +43,7 @@ import torch
 from hoi.fit import losses as L
 from hoi.geometry import matrix_to_rot6d, rot6d_to_matrix
 from hoi.settings.fit import FitSettings
+from hoi.tables.joints import NUM_BODY_POSE, NUM_JOINTS
 
 log = logging.getLogger(__name__)
 
@@ -103,9 +104,9 @@ class FitInputs:
         B = len(self.frame_id)
         shapes = {
             "K": (B, 4),
-            "keypoints": (B, 22, 2),
-            "keypoint_conf": (B, 22),
-            "init_body_pose": (B, 21, 3),
+            "keypoints": (B, NUM_JOINTS, 2),
+            "keypoint_conf": (B, NUM_JOINTS),
+            "init_body_pose": (B, NUM_BODY_POSE, 3),
             "init_cam_R": (B, 3, 3),
             "init_cam_T": (B, 3),
             "init_obj_R": (B, 3, 3),

@@ -111,8 +111,8 @@ def insample_flow(
         ``{"steps", "seconds", "train_nll_last"}``.
     """
     from hoi.flow import FlowConfig, FlowData, TrainConfig, item_dim, train_flow
-    from hoi.flow.stage import split_settings
-    from hoi.flow.supervision import virtual_views
+    from hoi.items.views import virtual_views
+    from hoi.settings.flow import split_settings
 
     model_kw, train_kw = split_settings(flow_settings)
     condition = model_kw.get("condition", "image")

@@ -19,12 +19,12 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from hoi.annotate.pipeline import rescale_camera
-from hoi.fit.optimize import FitInputs, FitResult, FitSettings, fit_frames
+from hoi.fit.optimize import FitInputs, FitResult, FitSettings, fit_frames, initial_estimate
 from hoi.io import read_table, write_table
 from hoi.tables import select_rows
 from hoi.tables.annotations import SCHEMA as ANNOTATION_SCHEMA
-from hoi.tables.fits import SCHEMA, VERSION
+from hoi.tables.detections import default_body_estimate, rescale_camera
+from hoi.tables.fits import SCHEMA, VERSION, skipped_counts
 
 log = logging.getLogger(__name__)
 
@@ -105,10 +105,9 @@ def _correspondences(data: bytes, n_max: int, rng: np.random.Generator, where: s
 
 def with_estimates(d: dict, ann: dict, rows: np.ndarray) -> dict:
     """The test frames' detections with the estimates a detections table may lack: without a body estimate the
-    annotation's (:func:`hoi.annotate.pipeline.default_body_estimate`, the start of its refit), without an object
+    annotation's (:func:`hoi.tables.detections.default_body_estimate`, the start of its refit), without an object
     estimate the annotated object pose (from the clicks) in the camera frame, ``R_c = cam_R obj_R``,
     ``t_c = cam_R obj_t + cam_T`` (the annotation's body camera)."""
-    from hoi.annotate.pipeline import default_body_estimate
     from hoi.tables import detections as det_table
 
     out = dict(d)
@@ -170,11 +169,11 @@ def load_fit_inputs(
         crop_size: the flow's crop size.
     """
     from hoi.flow.crop import square_crop
-    from hoi.frames import decode_jpeg, read_frames
     from hoi.objects import load_template
     from hoi.seeding import rng as make_rng
     from hoi.tables import detections as det_table
     from hoi.tables import read_videos, unpack_mask
+    from hoi.tables.frames import decode_jpeg, read_frames
 
     det_by_video = read_videos(detections, det_table.SCHEMA, det_table.VERSION)
     template = load_template(category)
@@ -335,14 +334,6 @@ def load_fit_inputs(
     )
 
 
-def skipped_counts(skipped: Sequence[dict]) -> dict[str, int]:
-    """``{reason: frames}`` of a list of skipped frames (``FitInputs.skipped``)."""
-    out: dict[str, int] = {}
-    for s in skipped:
-        out[s["reason"]] = out.get(s["reason"], 0) + 1
-    return dict(sorted(out.items()))
-
-
 def add_truth(inp: FitInputs, truth: Mapping, layout: bool = False, archetype: bool = False) -> FitInputs:
     """The prior diagnosis's oracles: set ``inp.target_layout`` (the true layout) and / or ``inp.archetype`` (the
     true archetype labels) of the frames from the truth tables ``{video: path}``."""
@@ -359,9 +350,8 @@ def add_truth(inp: FitInputs, truth: Mapping, layout: bool = False, archetype: b
 def use_true_intrinsics(inp: FitInputs, K) -> FitInputs:
     """Fit with the frames' true intrinsics ``K (B, 4)`` (the oracle-annotations flow's convention): ``inp.K``
     becomes ``K``, and the body's starting translation is moved to it as an estimator's is (its origin keeps its
-    pixel, its depth scales with the focal length, :func:`hoi.annotate.pipeline.rescale_camera`). The object's
+    pixel, its depth scales with the focal length, :func:`hoi.tables.detections.rescale_camera`). The object's
     start, a metric pose in the camera frame, is kept. Returns ``inp``, changed in place."""
-    from hoi.annotate.pipeline import rescale_camera
 
     K = np.asarray(K, np.float64)
     if K.shape != (len(inp), 4) or not np.isfinite(K).all() or (K[:, :2] <= 0).any():
@@ -400,6 +390,36 @@ def write_fit_table(path, inp: FitInputs, res: FitResult, n_articulation: int, m
     if res.virtual_cameras is not None:
         cols["virtual_cameras"] = res.virtual_cameras
     write_table(path, cols, SCHEMA, VERSION, metadata=metadata)
+
+
+def write_initial_estimate(
+    category: str, annotation_paths: Sequence, detections: Mapping[str, str | os.PathLike], out_path, seed: int = 0
+) -> dict:
+    """The initial estimate of a category's test frames (the detectors' body and object estimates in the body frame,
+    what every method starts from: :func:`hoi.fit.optimize.initial_estimate`) as a ``fit`` table of ``init_``
+    columns only, ``fit/{category}.initial.parquet``: the metrics score it once for every method. The frames are
+    those every method fits (:func:`load_fit_inputs`); its metadata lists the skipped ones."""
+    from hoi.objects import load_template
+
+    inp = load_fit_inputs(category, annotation_paths, detections, max_correspondences=4, seed=seed)
+    init = initial_estimate(inp)
+    cols = {
+        "video": list(inp.video),
+        "frame_id": inp.frame_id,
+        "K": inp.K,
+        **{f"init_{k}": v for k, v in init.items()},
+        "init_obj_articulation": np.zeros((len(inp), max(1, len(load_template(category).articulation)))),
+    }
+    meta = {
+        "category": category,
+        "method": "initial",
+        "skipped": list(inp.skipped),
+        "frame_selection": inp.frame_selection,
+    }
+    write_table(out_path, cols, SCHEMA, VERSION, metadata=meta)
+    summary = {"frames": len(inp), "frames_skipped": len(inp.skipped)}
+    log.info("%s/initial: %s", category, summary)
+    return summary
 
 
 def category_fit(

@@ -9,6 +9,7 @@ import torch
 
 from hoi.fit.optimize import FitInputs
 from hoi.geometry import axis_angle_to_matrix, project
+from hoi.tables.joints import NUM_BODY_POSE, NUM_JOINTS
 
 
 def exact_observations(body, template, B: int = 2, seed: int = 0) -> tuple[FitInputs, dict]:
@@ -20,7 +21,7 @@ def exact_observations(body, template, B: int = 2, seed: int = 0) -> tuple[FitIn
     W = H = 160
     K = np.tile([200.0, 200.0, 80.0, 80.0], (B, 1))
     betas = rng.normal(0, 0.3, (B, body.num_betas))
-    pose = rng.normal(0, 0.1, (B, 21, 3))
+    pose = rng.normal(0, 0.1, (B, NUM_BODY_POSE, 3))
     cam_R = axis_angle_to_matrix(torch.as_tensor(rng.normal(0, 0.2, (B, 3)) + [0, math.pi, 0])).numpy()
     cam_T = np.array([[0.05, 0.1, 4.0], [-0.1, 0.0, 4.5]])[np.arange(B) % 2]
     R_rel = axis_angle_to_matrix(torch.as_tensor(rng.normal(0, 0.5, (B, 3)))).numpy()
@@ -48,7 +49,7 @@ def exact_observations(body, template, B: int = 2, seed: int = 0) -> tuple[FitIn
         width=W,
         height=H,
         keypoints=kp,
-        keypoint_conf=np.ones((B, 22)),
+        keypoint_conf=np.ones((B, NUM_JOINTS)),
         person_mask=np.stack(pm),
         object_mask=np.stack(om),
         corr_pixels=px,

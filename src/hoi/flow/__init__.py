@@ -7,9 +7,10 @@
 - :func:`square_crop`, :func:`augment_crops` — the image condition's input.
 - :class:`FlowData`, :class:`TrainConfig`, :func:`train_flow`, :func:`neighbour_weight` — KNN-weighted training,
   AdamW, best-validation selection and early stopping.
-- :mod:`hoi.flow.supervision` — where the neighbours come from: ``2d-knn`` (the KNN table), ``2d-gt`` (the KNN
-  table built in ``gt`` mode), ``3d`` (virtual views of the true 3D keypoints, synthetic world only).
-- :mod:`hoi.flow.stage` — the DAG's flow job (:func:`hoi.flow.stage.category_flow`).
+
+A model library, as :mod:`hoi.body` is: the prior stage (:mod:`hoi.prior`, the DAG's flow job) trains it, the fit
+evaluates it. Where the training neighbours come from (``2d-knn``, ``2d-gt``, ``3d``) and which settings go to the
+model and which to the training are :mod:`hoi.settings.flow`'s.
 
 Choices where the paper is silent (or differs from the authors' code):
 
@@ -39,25 +40,17 @@ Choices where the paper is silent (or differs from the authors' code):
   When a category's test videos have no kept frame, the flow job validates on a held-out train video instead.
 """
 
-import importlib
-
-#: the public names and their modules, imported on first use (PEP 562): the workflow's rule files import
-#: :mod:`hoi.flow.supervision` when they parse, which must not pay for torch
-_EXPORTS = {
-    **dict.fromkeys(("AugmentConfig", "augment_crops", "crops_to_tensor", "square_box", "square_crop"), "crop"),
-    **dict.fromkeys(("FlowConfig", "HOIFlow", "flow_metadata", "item_dim", "load_flow", "save_flow"), "model"),
-    **dict.fromkeys(
-        ("NEIGHBOUR_LAMBDA", "FlowData", "TrainConfig", "TrainResult", "neighbour_weight", "plot_curve", "train_flow"),
-        "train",
-    ),
-}
-
-
-def __getattr__(name: str):
-    if name in _EXPORTS:
-        return getattr(importlib.import_module(f"hoi.flow.{_EXPORTS[name]}"), name)
-    raise AttributeError(f"module 'hoi.flow' has no attribute {name!r}")
-
+from hoi.flow.crop import AugmentConfig, augment_crops, crops_to_tensor, square_box, square_crop
+from hoi.flow.model import FlowConfig, HOIFlow, flow_metadata, item_dim, load_flow, save_flow
+from hoi.flow.train import (
+    NEIGHBOUR_LAMBDA,
+    FlowData,
+    TrainConfig,
+    TrainResult,
+    neighbour_weight,
+    plot_curve,
+    train_flow,
+)
 
 __all__ = [
     "NEIGHBOUR_LAMBDA",

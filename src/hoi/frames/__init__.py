@@ -8,8 +8,8 @@ raise :class:`VideoError` naming the file; nothing is written then.
 """
 
 from hoi.frames.sampling import sample_frame_ids
-from hoi.frames.table import COLUMNS, SCHEMA, VERSION, FramesTable, decode_jpeg, encode_jpeg, read_frames
 from hoi.frames.video import MIN_DECODED_FRACTION, FramesSummary, VideoError, extract_frames
+from hoi.tables.frames import COLUMNS, SCHEMA, VERSION, FramesTable, decode_jpeg, encode_jpeg, read_frames
 
 __all__ = [
     "COLUMNS",

@@ -1,4 +1,4 @@
-"""Decode a video with OpenCV and write its sampled frames as a frames table (see :mod:`hoi.frames.table`).
+"""Decode a video with OpenCV and write its sampled frames as a frames table (see :mod:`hoi.tables.frames`).
 
 Decoding is sequential: ``grab()`` every source frame, ``retrieve()`` (colour conversion) only the kept ones, so
 skipped frames cost a decode but no conversion or JPEG encode. The kept frames follow the rule in
@@ -21,8 +21,8 @@ import cv2
 import numpy as np
 
 from hoi.frames.sampling import check_rates, keeps_every_frame, target_frame
-from hoi.frames.table import SCHEMA, VERSION, encode_jpeg
 from hoi.io import write_table
+from hoi.tables.frames import SCHEMA, VERSION, encode_jpeg
 
 log = logging.getLogger(__name__)
 
@@ -219,7 +219,7 @@ def extract_frames(
 def _write_frames(
     out_path, frame_ids, widths, heights, jpegs, summary: FramesSummary, source, claimed, sample_fps, quality
 ):
-    """The frames table (:mod:`hoi.frames.table`) of the kept frames, with the source's figures as metadata."""
+    """The frames table (:mod:`hoi.tables.frames`) of the kept frames, with the source's figures as metadata."""
     ids = np.asarray(frame_ids, dtype=np.int64)
     write_table(
         out_path,

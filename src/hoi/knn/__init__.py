@@ -75,7 +75,7 @@ Degenerate metric
 -----------------
 Two items whose cameras are at the same point of the body frame have distance 0 whatever they
 show (all their rays meet at the camera centre). Near-identical frames of one video, and an item
-and its permuted copy (:func:`augment`), are therefore each other's nearest neighbours. Pass
+and its permuted copy (:func:`hoi.items.augment`), are therefore each other's nearest neighbours. Pass
 ``groups`` (e.g. ``source_index``, or video ids to force other-video neighbours) to exclude them.
 
 Other rules
@@ -105,26 +105,12 @@ API
         -> (admitted, members_after (k,), member_scores (k,), score_q)
     KnnResult: neighbours (N, k) int64, distances (N, k) float64, key (N, k), stats dict
     grouping_stats(neighbours (N, k), archetype (N,), video (N,)) -> dict
-    augment(items, keypoint_names (n,), permutations=None, flip=True)
-        -> items_aug (N', n+1, 3), source_index (N',), kind (N',)
-    flip_items, permute_items, mirror_permutation, mirror_name,
-    item_keypoint_names(category), item_permutations(category)
     pair_distances(items, i (M,), j (M,)) -> (M,); cross_distances(A, B) -> (NA, NB)
     view_differences(items, i (M,), j (M,)) -> (M,)  (the diversity rule's measure)
     brute_force_knn(items, k, queries=None, groups=None) -> ids (Q, k), dist (Q, k)
     pack(items, dtype) -> Packed; synthetic_items(N, ...) -> SyntheticItems
 """
 
-from hoi.knn.augment import (
-    MIRROR,
-    augment,
-    flip_items,
-    item_keypoint_names,
-    item_permutations,
-    mirror_name,
-    mirror_permutation,
-    permute_items,
-)
 from hoi.knn.descent import (
     DEFAULT_K,
     DEFAULT_K_BEHAVE,
@@ -142,29 +128,21 @@ from hoi.knn.synthetic import SyntheticItems, synthetic_items
 __all__ = [
     "DEFAULT_K",
     "DEFAULT_K_BEHAVE",
-    "MIRROR",
     "MODES",
     "KnnResult",
     "Packed",
     "SyntheticItems",
-    "augment",
     "brute_force_knn",
     "check_k",
     "cross_distances",
     "exact_knn",
-    "flip_items",
     "grouping_stats",
     "gt_neighbours",
-    "item_keypoint_names",
-    "item_permutations",
     "layout_distance",
-    "mirror_name",
-    "mirror_permutation",
     "nn_descent",
     "paper_offer",
     "pack",
     "pair_distances",
-    "permute_items",
     "synthetic_items",
     "view_differences",
 ]

@@ -12,8 +12,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from hoi.items.checks import as_items
 from hoi.knn import _kernels as K
-from hoi.knn.distance import Packed, _as_items, _check_groups, brute_force_knn, pack
+from hoi.knn.distance import Packed, _check_groups, brute_force_knn, pack
 
 __all__ = [
     "KnnResult",
@@ -164,7 +165,7 @@ def nn_descent(
         diversity_self: paper mode: also reject candidates whose viewpoint difference to ``p`` is ``< s``.
         max_distance: drop neighbours with ray distance above this at the end (-1 / inf).
         groups: ``(N,)`` optional labels; items with equal labels are never neighbours (e.g. the
-            ``source_index`` of :func:`hoi.knn.augment`, or video ids).
+            ``source_index`` of :func:`hoi.items.augment`, or video ids).
         shrink_k: with too few items use ``k = N - 1`` (warning) instead of raising ``ValueError``.
         seed: all random choices (shuffle, initial sets, sampling, exploration) derive from it;
             results are bit-identical for any ``n_threads``.
@@ -187,7 +188,7 @@ def nn_descent(
     if similarity_threshold < 0:
         raise ValueError(f"similarity_threshold must be >= 0, got {similarity_threshold}")
     t0 = time.perf_counter()
-    X = _as_items(items)
+    X = as_items(items)
     N = X.shape[0]
     g_all, use_g = _check_groups(groups, N)
     k = check_k(N, k, shrink_k, int(N - np.bincount(g_all).max()) if use_g else None)
@@ -385,7 +386,7 @@ def paper_offer(
         candidate's ``alpha d(p, q) + (1 - alpha) (1/k) sum_{i in N_p} d(q, i)`` (nan if ``q`` is
         ``p`` or a member). If admitted, ``q`` took the slot of the worst-scored member.
     """
-    X = _as_items(items)
+    X = as_items(items)
     mem = np.asarray(members, dtype=np.int64).ravel()
     k = mem.size
     # item p first, so it is row 0 of a one-cluster problem; other ids shift by one

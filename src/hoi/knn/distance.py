@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hoi.geometry.rays import PARALLEL_EPS
+from hoi.items.checks import as_items
 from hoi.knn import _kernels as K
 
 __all__ = ["Packed", "pack", "pair_distances", "cross_distances", "brute_force_knn", "view_differences"]
@@ -56,22 +57,9 @@ class Packed:
         return DT, np.ascontiguousarray(self.T.T)
 
 
-def _as_items(items) -> np.ndarray:
-    """``items`` (numpy, torch or nested lists) -> float64 numpy ``(N, n + 1, 3)`` with checks."""
-    if hasattr(items, "detach"):
-        items = items.detach().cpu().numpy()
-    X = np.asarray(items, dtype=np.float64)
-    if X.ndim != 3 or X.shape[-1] != 3 or X.shape[-2] < 2:
-        raise ValueError(f"2.5D items must be (N, n + 1, 3) with n >= 1, got shape {X.shape}")
-    if not np.all(np.isfinite(X)):
-        bad = np.flatnonzero(~np.isfinite(X).all(axis=(1, 2)))
-        raise ValueError(f"2.5D items contain non-finite values (items {bad[:10].tolist()}...)")
-    return X
-
-
 def pack(items, dtype=np.float64, eps: float = PARALLEL_EPS) -> Packed:
     """Pack ``(N, n + 1, 3)`` 2.5D items (numpy or torch) for the kernels, in ``dtype`` (float32/float64)."""
-    X = _as_items(items)
+    X = as_items(items)
     dtype = np.dtype(dtype)
     if dtype not in (np.float32, np.float64):
         raise ValueError(f"dtype must be float32 or float64, got {dtype}")

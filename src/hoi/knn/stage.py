@@ -10,7 +10,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from hoi.io import read_table, write_table
-from hoi.knn.augment import augment, item_keypoint_names, item_permutations
+from hoi.items.augment import anchor_layouts, augment, item_keypoint_names, item_permutations
 from hoi.knn.descent import nn_descent
 from hoi.knn.gt import grouping_stats, gt_neighbours
 from hoi.tables.annotations import SCHEMA as ANNOTATION_SCHEMA
@@ -64,8 +64,6 @@ def category_knn(
     video = items["video"][source]
     frame_id = items["frame_id"][source]
     if mode == "gt":
-        from hoi.flow.supervision import anchor_layouts
-
         if not truth:
             raise ValueError(f"{category}: knn mode 'gt' needs the train videos' truth tables")
         arch, layouts = truth_labels(truth, items["video"], items["frame_id"])
@@ -136,7 +134,7 @@ def gallery(
     """``(H, W, 3)`` RGB: rows of an item's frame and its nearest neighbours' frames (flipped items shown
     mirrored), labelled with video/frame and distance, so a person can check they show the same interaction.
     ``frames``: ``{video: frames table}``; a video without one is drawn as a blank tile."""
-    from hoi.frames import decode_jpeg, read_frames
+    from hoi.tables.frames import decode_jpeg, read_frames
     from hoi.viz.contact_sheet import contact_sheet
 
     cache: dict[str, object] = {}

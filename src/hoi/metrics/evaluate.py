@@ -28,6 +28,7 @@ import pandas as pd
 
 from hoi.objects.symmetry import Symmetry, rotation_error_deg
 from hoi.seeding import rng as make_rng
+from hoi.tables.joints import NUM_BODY_POSE
 
 from . import _checks
 from .procrustes import apply_similarity, similarity_procrustes
@@ -295,7 +296,7 @@ def _column(df: pd.DataFrame, column: str, shape: tuple[int, ...], name: str) ->
 def _params(df: pd.DataFrame, prefix: str, name: str) -> Mapping[str, np.ndarray]:
     return {
         "betas": _column(df, prefix + "betas", (-1,), name),
-        "body_pose": _column(df, prefix + "body_pose", (21, 3), name),
+        "body_pose": _column(df, prefix + "body_pose", (NUM_BODY_POSE, 3), name),
         "obj_R": _column(df, prefix + "obj_R", (3, 3), name),
         "obj_t": _column(df, prefix + "obj_t", (3,), name),
         "obj_scale": _column(df, prefix + "obj_scale", (), name),

@@ -29,8 +29,8 @@ def _qualitative(path, fit: dict, truth: dict, rows: pd.DataFrame, body, templat
     """The paper's qualitative figure for a few test frames (spread over the fitted frames)."""
     import torch
 
-    from hoi.frames import decode_jpeg, read_frames
     from hoi.metrics.evaluate import object_vertices
+    from hoi.tables.frames import decode_jpeg, read_frames
     from hoi.viz.qualitative import write_qualitative_figure
 
     pick = np.unique(np.linspace(0, len(fit["video"]) - 1, min(N_QUALITATIVE, len(fit["video"]))).round().astype(int))
@@ -97,11 +97,10 @@ def category_metrics(
     Returns:
         the record (also written to ``out_json``).
     """
-    from hoi.fit.stage import skipped_counts
     from hoi.metrics.evaluate import TRUTH_COLUMNS, evaluate_fit
     from hoi.metrics.summary import SETTING_KEYS
     from hoi.objects import load_template
-    from hoi.tables.fits import read_fit_table
+    from hoi.tables.fits import read_fit_table, skipped_counts
 
     fit, meta = read_fit_table(fit_path)
     truth = read_concat(truth, truth_table.SCHEMA, truth_table.VERSION, columns=list(TRUTH_COLUMNS))
@@ -157,33 +156,22 @@ def category_metrics(
 
 def init_metrics(
     category: str,
-    annotation_paths,
-    detections: Mapping,
+    initial_path,
     truth: Mapping,
     out_json,
     body,
     seed: int = 0,
     n_samples: int = 10000,
 ) -> dict:
-    """Score the initial estimate (the detectors' body and object estimates, :func:`hoi.fit.optimize.initial_estimate`)
-    of a category's test frames once, from the fit's own inputs (no fit is read): ``metrics/init/{category}.json``
-    with ``category, frames, init_metrics``."""
-    from hoi.fit.optimize import initial_estimate
-    from hoi.fit.stage import load_fit_inputs, skipped_counts
+    """Score the initial estimate of a category's test frames once (the detectors' body and object estimates, the
+    fit stage's ``fit/{category}.initial.parquet``, :func:`hoi.fit.stage.write_initial_estimate`):
+    ``metrics/init/{category}.json`` with ``category, frames, init_metrics, frames_skipped``."""
     from hoi.metrics.evaluate import TRUTH_COLUMNS, evaluate_fit
     from hoi.objects import load_template
+    from hoi.tables.fits import read_fit_table, skipped_counts
 
     template = load_template(category)
-    inp = load_fit_inputs(category, annotation_paths, detections, max_correspondences=4, seed=seed)
-    init = initial_estimate(inp)
-    n_art = max(1, len(template.articulation))
-    fit = {
-        "video": list(inp.video),
-        "frame_id": inp.frame_id,
-        "K": inp.K,
-        **{f"init_{k}": v for k, v in init.items()},
-        "init_obj_articulation": np.zeros((len(inp), n_art)),
-    }
+    fit, meta = read_fit_table(initial_path)
     truth = read_concat(truth, truth_table.SCHEMA, truth_table.VERSION, columns=list(TRUTH_COLUMNS))
     _, summary = evaluate_fit(
         table_frame(fit), table_frame(truth), body, template, seed=seed, n_samples=n_samples, estimates=("init",)
@@ -192,7 +180,7 @@ def init_metrics(
         "category": category,
         "frames": summary["frames"],
         "init_metrics": summary["init_metrics"],
-        "frames_skipped": skipped_counts(inp.skipped),
+        "frames_skipped": skipped_counts(meta.get("skipped", [])),
     }
     write_json(out_json, record)
     log.info("%s/init: %s", category, {k: round(v, 2) for k, v in record["init_metrics"].items()})

@@ -43,6 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .surface import sample_surface
 from .symmetry import Symmetry, axis_angle_matrix
 from .template import ObjectTemplate
 
@@ -86,18 +87,6 @@ def read_mesh(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
     return V, F
 
 
-def _samples(V: np.ndarray, F: np.ndarray, n: int, seed: int = 0) -> np.ndarray:
-    """``(n, 3)`` area-uniform surface samples (deterministic)."""
-    rng = np.random.default_rng(seed)
-    tri = V[F]
-    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
-    f = rng.choice(len(F), size=n, p=area / area.sum())
-    r1, r2 = rng.random(n), rng.random(n)
-    s = np.sqrt(r1)
-    w = np.stack([1 - s, s * (1 - r2), s * r2], 1)
-    return np.einsum("nk,nkd->nd", w, tri[f])
-
-
 def _mean_nn(a: np.ndarray, b: np.ndarray) -> float:
     from scipy.spatial import cKDTree
 
@@ -117,7 +106,7 @@ def detect_symmetry(
     """
     V = np.asarray(V, dtype=np.float64)
     c = V.mean(0)
-    P = _samples(V - c, np.asarray(F), n_samples)
+    P = sample_surface(V - c, np.asarray(F), n_samples, np.random.default_rng(0))
     r = np.linalg.norm(P, axis=1)
     if r.std() < sphere_tol * r.mean():
         return Symmetry.ball()

@@ -29,6 +29,7 @@ from scipy.spatial.transform import Rotation
 
 from hoi.body import SMPL_JOINT_NAMES
 from hoi.synth.ik import LIMBS, solve_limbs
+from hoi.tables.joints import NUM_BODY_POSE
 
 MOTION_SHAPES = ("sin", "abs_sin", "none")
 
@@ -148,7 +149,7 @@ BASE_STANCE = {"l_shoulder": (0.0, 0.0, -1.25), "r_shoulder": (0.0, 0.0, 1.25)}
 
 
 def _joint_table(d: dict | None, where: str, base: dict | None = None) -> np.ndarray:
-    out = np.zeros((21, 3))
+    out = np.zeros((NUM_BODY_POSE, 3))
     for name, v in (base or {}).items():
         out[SMPL_JOINT_NAMES.index(name) - 1] = v
     for name, v in (d or {}).items():

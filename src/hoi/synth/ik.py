@@ -10,6 +10,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from hoi.body import SMPL_JOINT_NAMES, SMPL_PARENTS
+from hoi.tables.joints import NUM_JOINTS
 
 #: limb end -> (root, middle, rest bend direction of the middle joint, hand/foot extension in metres)
 LIMBS = {
@@ -23,8 +24,8 @@ IDX = {n: i for i, n in enumerate(SMPL_JOINT_NAMES)}
 
 def forward_kinematics(rest_joints: np.ndarray, local_R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``(22, 3)`` rest joints, ``(22, 3, 3)`` local rotations (index 0 = global) -> ``(G (22, 3, 3), P (22, 3))``."""
-    G, P = np.empty((22, 3, 3)), np.empty((22, 3))
-    for j in range(22):
+    G, P = np.empty((NUM_JOINTS, 3, 3)), np.empty((NUM_JOINTS, 3))
+    for j in range(NUM_JOINTS):
         p = SMPL_PARENTS[j]
         if p < 0:
             G[j], P[j] = local_R[j], rest_joints[j]

@@ -35,6 +35,7 @@ from hoi.synth.split import synthetic_videos
 from hoi.tables import VideoEntry, concat_columns, encode_correspondence, pack_mask, take_rows, write_manifest
 from hoi.tables import detections as det_table
 from hoi.tables import truth as truth_table
+from hoi.tables.joints import NUM_BODY_POSE, NUM_JOINTS
 
 log = logging.getLogger(__name__)
 
@@ -87,7 +88,7 @@ class CameraPath:
 def _standing_pose() -> np.ndarray:
     from hoi.body import SMPL_JOINT_NAMES
 
-    pose = np.zeros((21, 3))
+    pose = np.zeros((NUM_BODY_POSE, 3))
     for name, v in STANDING_POSE.items():
         pose[SMPL_JOINT_NAMES.index(name) - 1] = v
     return pose
@@ -118,7 +119,7 @@ def plan_video(
         split=split,
         archetype=arch,
         betas=body.sample_betas(r, 1, settings["actor"]["beta_std"])[0],
-        pose_jitter=r.normal(0, jit["pose_rad"], (21, 3)),
+        pose_jitter=r.normal(0, jit["pose_rad"], (NUM_BODY_POSE, 3)),
         rot_jitter=r.normal(0, jit["object_rot_rad"], 3),
         transl_jitter=r.normal(0, jit["object_transl_m"], 3),
         scale=float(r.uniform(1 - jit["scale"], 1 + jit["scale"])),
@@ -286,7 +287,7 @@ def simulate_video(
     art = dict(arch.articulation)
     obj_v_rest = template.vertices_at(**art)
     obj_kp_rest = template.keypoints_at(**art)
-    R_rel, t_rel, poses = np.empty((T, 3, 3)), np.empty((T, 3)), np.empty((T, 21, 3))
+    R_rel, t_rel, poses = np.empty((T, 3, 3)), np.empty((T, 3)), np.empty((T, NUM_BODY_POSE, 3))
     standing = _standing_pose()
     # the action's time of each frame: continuous, or a random phase per frame (frames seconds apart in a video)
     action_t = times if plan.frame_phases is None else plan.frame_phases * arch.motion.period_s
@@ -368,7 +369,7 @@ def simulate_video(
 
         pm = detectors.noisy_mask(person, r, det_s["mask_boundary_px"])
         om = detectors.noisy_mask(obj, r, det_s["mask_boundary_px"])
-        kp, conf = detectors.simulate_keypoints(uv[:22], kp_cam[:22, 2], frag.depth, r, det_s)
+        kp, conf = detectors.simulate_keypoints(uv[:NUM_JOINTS], kp_cam[:NUM_JOINTS, 2], frag.depth, r, det_s)
         kp, conf = detectors.invert_keypoints(kp, conf, r, det_s.get("keypoint_inversion", 0.0))
         est = detectors.simulate_body_estimate(plan.betas, poses[i], cam_R, cam_T, uv[0], K, r, det_s)
         oR, ot = detectors.simulate_object_estimate(cam_R @ R_rel[i], cam_R @ t_rel[i] + cam_T, K, r, det_s)

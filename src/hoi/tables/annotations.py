@@ -35,6 +35,8 @@ object_residual_px     float               mean click reprojection error after t
 
 from __future__ import annotations
 
+import numpy as np
+
 SCHEMA, VERSION = "annotations", 1
 
 REQUIRED_COLUMNS = (
@@ -68,3 +70,16 @@ REQUIRED_COLUMNS = (
     "body_residual_px_init",
     "object_residual_px",
 )
+
+
+def box_iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """IoU of paired boxes ``(N, 4), (N, 4) -> (N,)`` (``x0, y0, x1, y1``); NaN boxes give 0."""
+    a, b = np.asarray(a, np.float64), np.asarray(b, np.float64)
+    ix = np.clip(np.minimum(a[:, 2], b[:, 2]) - np.maximum(a[:, 0], b[:, 0]), 0, None)
+    iy = np.clip(np.minimum(a[:, 3], b[:, 3]) - np.maximum(a[:, 1], b[:, 1]), 0, None)
+    inter = ix * iy
+    area = lambda x: np.clip(x[:, 2] - x[:, 0], 0, None) * np.clip(x[:, 3] - x[:, 1], 0, None)  # noqa: E731
+    union = area(a) + area(b) - inter
+    with np.errstate(invalid="ignore", divide="ignore"):
+        iou = np.where(union > 0, inter / union, 0.0)
+    return np.nan_to_num(iou, nan=0.0)

@@ -8,7 +8,7 @@ name                   shape / type        meaning
 item                   int                 the row's index
 video, frame_id        str, int            the source frame
 kind                   str                 ``orig``, ``perm{g}``, ``flip`` or ``flip+perm{g}``
-                                           (:func:`hoi.knn.augment.augment`)
+                                           (:func:`hoi.items.augment.augment`)
 source_item            int                 the index of the source frame among the train items
 x25d                   (n + 1, 3) float32  the (relabelled / mirrored) 2.5D item
 neighbours             (k,) int            the rows of the item's neighbours, nearest first (-1: none)

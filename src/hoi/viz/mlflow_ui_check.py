@@ -5,7 +5,8 @@ rendered by headless Chromium, with a screenshot.
 fails unless the page shows the experiment's runs (some of their names) and not MLflow 3's GenAI page ("Send your
 first trace"). MLflow 3 opens an experiment in its GenAI view unless its workflow type is "model training": the
 stage runs tag the experiment ``mlflow.experimentKind = custom_model_development``, and the link the workflow
-prints (:func:`experiment_url`) asks for the model-training view, which MLflow 3.18 takes from the URL alone.
+prints (:func:`hoi.tracking.experiment_url`) asks for the model-training view, which MLflow 3.18 takes from the URL
+alone.
 """
 
 from __future__ import annotations
@@ -19,14 +20,10 @@ import urllib.request
 from collections.abc import Sequence
 from pathlib import Path
 
+from hoi.tracking import experiment_url
 from hoi.viz.report_check import ReportError, render_dom, visible_text
 
 GENAI_PAGE = "Send your first trace"
-
-
-def experiment_url(base: str, experiment_id: str) -> str:
-    """The experiment's page in the model-training view (its runs), under the UI at ``base``."""
-    return f"{base.rstrip('/')}/#/experiments/{experiment_id}?workflowType=machine_learning"
 
 
 def _free_port() -> int:

@@ -1,4 +1,7 @@
-"""Where the training neighbours of the flow come from: the paper's supervision ablation (BEHAVE table).
+"""A flow job's settings, torch-free (the workflow parses them): where its training neighbours come from, what it
+reads, and which settings go to the model and which to the training.
+
+Supervision, the paper's ablation (BEHAVE table):
 
 - ``2d-knn`` (the paper's method): each train item's neighbours are its KNN neighbours by ray distance, from the
   KNN table built in the ``paper`` (or ``plain``) mode; weight ``w(d)`` of the ray distance.
@@ -8,8 +11,8 @@
   ``2d-knn`` table's (flips and relabellings included), so the three supervisions train on the same anchors.
 - ``3d``: the anchors of the ``2d-knn`` table, each with ``n_views`` virtual views of its *true* 3D keypoints
   (the world's ``joints_3d`` and ``obj_kps_3d`` in the body frame, relabelled and mirrored like the anchor row:
-  :func:`anchor_layouts`), seen from the annotated camera centres of random train items (the camera distribution
-  of the train annotations, :func:`hoi.flow.stage.virtual_view_data`) and turned into 2.5D items by
+  :func:`hoi.items.augment.anchor_layouts`), seen from the annotated camera centres of random train items (the
+  camera distribution of the train annotations, :func:`hoi.prior.stage.virtual_view_data`) and turned into 2.5D items by
   :func:`hoi.geometry.points_to_25d`; weight 1 (distance 0).
 
 Two oracles of the synthetic world, for the prior diagnosis (they tell annotation error and recognition error from
@@ -24,10 +27,6 @@ learning error), each a flow setting:
 """
 
 from __future__ import annotations
-
-from collections.abc import Sequence
-
-import numpy as np
 
 SUPERVISIONS = ("2d-knn", "2d-gt", "3d")
 #: where the train items come from: the annotation stage (the paper) or the world's truth (an oracle).
@@ -53,62 +52,6 @@ def check_supervision(supervision: str, knn_mode: str | None, where: str = "") -
         )
 
 
-def anchor_layouts(
-    layouts: np.ndarray, kind: Sequence[str], keypoint_names: Sequence[str], permutations=None
-) -> np.ndarray:
-    """The true 3D keypoints of KNN-table rows, relabelled / mirrored as the row's ``kind`` says.
-
-    A row of kind ``perm{g}`` is the frame relabelled by permutation ``g``, ``flip`` its mirror image (see
-    :mod:`hoi.knn.augment`): the same transforms apply to 3D points (``X'_k = M X_sigma(k)``), so the virtual views
-    of the transformed layout are the transformed virtual views.
-
-    Args:
-        layouts: ``(N, n, 3)`` the true keypoints of each row's source frame.
-        kind: ``(N,)`` the rows' kinds (``orig``, ``perm{g}``, ``flip``, ``flip+perm{g}``).
-        keypoint_names: ``(n,)`` names; permutations: as given to :func:`hoi.knn.augment.augment` for the table.
-    """
-    from hoi.knn.augment import augment
-
-    L = np.asarray(layouts, dtype=np.float64)
-    kind = np.asarray(kind).astype(str)
-    if L.ndim != 3 or L.shape[0] != len(kind):
-        raise ValueError(f"layouts must be (N={len(kind)}, n, 3), got {L.shape}")
-    # points as pseudo-items: a zero camera row, which permutations keep and the mirror leaves at zero
-    pseudo = np.concatenate([L, np.zeros((len(L), 1, 3))], 1)
-    aug, src, kinds = augment(pseudo, keypoint_names, permutations, flip=bool(np.char.startswith(kind, "flip").any()))
-    lookup = {(str(k), int(s)): i for i, (k, s) in enumerate(zip(kinds, src))}
-    missing = sorted({k for k in kind if (k, 0) not in lookup})
-    if missing:
-        raise ValueError(
-            f"KNN rows of kinds {missing} cannot be rebuilt from the permutations given "
-            f"(known kinds: {sorted(set(kinds.tolist()))})"
-        )
-    rows = np.array([lookup[(k, i)] for i, k in enumerate(kind)])
-    return aug[rows, :-1]
-
-
-def virtual_views(layouts: np.ndarray, centres: np.ndarray) -> np.ndarray:
-    """2.5D items of each layout seen from each of its camera centres.
-
-    Args:
-        layouts: ``(N, n, 3)`` 3D keypoints (body frame); centres: ``(N, V, 3)`` camera centres.
-    Returns:
-        ``(N, V, n + 1, 3)`` float32 (:func:`hoi.geometry.points_to_25d`: unit rays towards the points, then the
-        centre).
-    """
-    import torch
-
-    from hoi.geometry import points_to_25d
-
-    L = torch.as_tensor(np.asarray(layouts, dtype=np.float64))
-    C = torch.as_tensor(np.asarray(centres, dtype=np.float64))
-    if L.ndim != 3 or C.ndim != 3 or C.shape[0] != L.shape[0] or C.shape[-1] != 3:
-        raise ValueError(f"layouts (N, n, 3) and centres (N, V, 3) expected, got {tuple(L.shape)}, {tuple(C.shape)}")
-    items = points_to_25d(L[:, None].expand(-1, C.shape[1], -1, -1), C)
-    return items.numpy().astype(np.float32)
-
-
-# ---------------------------------------------------------------------------- the DAG's view (no Snakemake import)
 def variant_settings(config: dict, category: str, variant: str | None = None) -> dict:
     """A flow job's settings: ``flow.defaults``, the category's ``per_category`` entry, then (for
     ``flow/{variant}/{category}.pt``) the overrides of ``flow.variants.<variant>``. ValueError for an unknown
@@ -155,3 +98,54 @@ def supervision_needs(settings: dict) -> dict:
         if on
     ]
     return {"knn": "gt" if supervision == "2d-gt" else ("oracle" if oracle else None), "truth": truth}
+
+
+#: flow settings (config ``flow.defaults``) that go to :class:`FlowConfig` / :class:`TrainConfig` when present.
+MODEL_KEYS = (
+    "condition",
+    "coupling",
+    "depth",
+    "width",
+    "hidden_layers",
+    "cond_dim",
+    "cnn_width",
+    "cnn_norm",
+    "cond_dropout",
+    "image_size",
+    "keypoint_width",
+    "conditional_actnorm",
+    "encoder",
+)
+TRAIN_KEYS = (
+    "batch_size",
+    "epochs",
+    "max_steps",
+    "lr",
+    "weight_decay",
+    "grad_clip",
+    "noise",
+    "camera_noise",
+    "val_noise",
+    "neighbours_per_anchor",
+    "anchor_weight",
+    "augment",
+    "log_every",
+    "checkpoint_every",
+    "select_best",
+    "patience",
+    "min_improvement",
+)
+#: settings that choose the data rather than the model or the training.
+DATA_KEYS = ("supervision", "virtual_views", "validation_videos", "annotations")
+
+
+def split_settings(settings: dict) -> tuple[dict, dict]:
+    """A flow settings dict -> (:class:`hoi.flow.FlowConfig` kwargs without ``dim``, :class:`hoi.flow.TrainConfig`
+    kwargs without ``seed``); unknown keys raise ValueError."""
+    extra = set(settings) - set(MODEL_KEYS) - set(TRAIN_KEYS) - set(DATA_KEYS)
+    if extra:
+        raise ValueError(f"unknown flow settings: {sorted(extra)}")
+    return (
+        {k: settings[k] for k in MODEL_KEYS if k in settings},
+        {k: settings[k] for k in TRAIN_KEYS if k in settings},
+    )

@@ -27,9 +27,12 @@ neighbours. Archetype labels of flipped items are mirrored layouts; label them a
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
-from hoi.knn.distance import _as_items
+from hoi.items.checks import as_items
+from hoi.tables.joints import NUM_JOINTS, SMPL_JOINT_NAMES
 
 __all__ = [
     "MIRROR",
@@ -40,6 +43,7 @@ __all__ = [
     "item_keypoint_names",
     "item_permutations",
     "augment",
+    "anchor_layouts",
 ]
 
 #: The sagittal mirror in the body frame.
@@ -82,7 +86,7 @@ def mirror_permutation(keypoint_names) -> np.ndarray:
 
 def flip_items(items, keypoint_names) -> np.ndarray:
     """Horizontal flip of 2.5D items: ``(N, n + 1, 3) -> (N, n + 1, 3)``, ``d'_k = M d_sigma(k)``, ``t' = M t``."""
-    X = _as_items(items)
+    X = as_items(items)
     sigma = mirror_permutation(keypoint_names)
     n = X.shape[1] - 1
     if sigma.shape[0] != n:
@@ -112,7 +116,7 @@ def _full_permutations(permutations, n: int) -> np.ndarray:
 
 def permute_items(items, perm) -> np.ndarray:
     """Relabelled copy ``X[:, perm]`` of ``(N, n + 1, 3)`` items (``perm (n,)``; the camera row is kept)."""
-    X = _as_items(items)
+    X = as_items(items)
     n = X.shape[1] - 1
     perm = np.asarray(perm, dtype=np.int64)
     return np.concatenate([X[:, perm], X[:, n:]], axis=1)
@@ -121,10 +125,9 @@ def permute_items(items, perm) -> np.ndarray:
 def item_keypoint_names(category: str) -> tuple[str, ...]:
     """Names of the ``n = 22 + K`` rays of an item of ``category``: the SMPL body joints, then the object's
     keypoints."""
-    from hoi.body import SMPL_JOINT_NAMES
     from hoi.objects import load_template
 
-    return tuple(SMPL_JOINT_NAMES[:22]) + tuple(load_template(category).keypoint_names)
+    return tuple(SMPL_JOINT_NAMES[:NUM_JOINTS]) + tuple(load_template(category).keypoint_names)
 
 
 def item_permutations(category: str) -> np.ndarray:
@@ -132,7 +135,7 @@ def item_permutations(category: str) -> np.ndarray:
     from hoi.objects import load_template
 
     P = np.asarray(load_template(category).keypoint_permutations, dtype=np.int64)
-    return np.concatenate([np.broadcast_to(np.arange(22), (P.shape[0], 22)), 22 + P], axis=1)
+    return np.concatenate([np.broadcast_to(np.arange(NUM_JOINTS), (P.shape[0], NUM_JOINTS)), NUM_JOINTS + P], axis=1)
 
 
 def augment(items, keypoint_names, permutations=None, flip: bool = True):
@@ -150,7 +153,7 @@ def augment(items, keypoint_names, permutations=None, flip: bool = True):
         original item of each; ``kind (N_aug,)`` str: ``"orig"``, ``"perm{g}"``, ``"flip"``,
         ``"flip+perm{g}"`` (``g`` = row of ``permutations``, counted from 1 without the identity).
     """
-    X = _as_items(items)
+    X = as_items(items)
     N, n1, _ = X.shape
     n = n1 - 1
     names = list(keypoint_names)
@@ -169,3 +172,35 @@ def augment(items, keypoint_names, permutations=None, flip: bool = True):
     source = np.tile(np.arange(N, dtype=np.int64), len(blocks))
     kind = np.repeat(np.array(kinds), N)
     return out, source, kind
+
+
+def anchor_layouts(
+    layouts: np.ndarray, kind: Sequence[str], keypoint_names: Sequence[str], permutations=None
+) -> np.ndarray:
+    """The true 3D keypoints of KNN-table rows, relabelled / mirrored as the row's ``kind`` says.
+
+    A row of kind ``perm{g}`` is the frame relabelled by permutation ``g``, ``flip`` its mirror image (see
+    above): the same transforms apply to 3D points (``X'_k = M X_sigma(k)``), so the virtual views
+    of the transformed layout are the transformed virtual views.
+
+    Args:
+        layouts: ``(N, n, 3)`` the true keypoints of each row's source frame.
+        kind: ``(N,)`` the rows' kinds (``orig``, ``perm{g}``, ``flip``, ``flip+perm{g}``).
+        keypoint_names: ``(n,)`` names; permutations: as given to :func:`augment` for the table.
+    """
+    L = np.asarray(layouts, dtype=np.float64)
+    kind = np.asarray(kind).astype(str)
+    if L.ndim != 3 or L.shape[0] != len(kind):
+        raise ValueError(f"layouts must be (N={len(kind)}, n, 3), got {L.shape}")
+    # points as pseudo-items: a zero camera row, which permutations keep and the mirror leaves at zero
+    pseudo = np.concatenate([L, np.zeros((len(L), 1, 3))], 1)
+    aug, src, kinds = augment(pseudo, keypoint_names, permutations, flip=bool(np.char.startswith(kind, "flip").any()))
+    lookup = {(str(k), int(s)): i for i, (k, s) in enumerate(zip(kinds, src))}
+    missing = sorted({k for k in kind if (k, 0) not in lookup})
+    if missing:
+        raise ValueError(
+            f"KNN rows of kinds {missing} cannot be rebuilt from the permutations given "
+            f"(known kinds: {sorted(set(kinds.tolist()))})"
+        )
+    rows = np.array([lookup[(k, i)] for i, k in enumerate(kind)])
+    return aug[rows, :-1]

@@ -1,10 +1,11 @@
-"""The flow stage of the DAG: train a category's conditional flow on its KNN clusters, ``flow/{category}.pt``,
-with a training-curve PNG and a PNG of virtual cameras sampled for a held-out frame.
+"""The prior stage of the DAG (the paper's "Prior Learning with Normalizing Flow"): train a category's conditional
+flow on its KNN clusters, ``flow/{category}.pt``, with a training-curve PNG and a PNG of virtual cameras sampled
+for a held-out frame.
 
 Only train videos are read: a seeded choice of whole train videos (``validation_videos``) is held out, with every
 copy of their items, and early stopping and the best-validation weights are chosen on them.
 
-Supervision (:mod:`hoi.flow.supervision`): ``2d-knn`` (the paper's method) takes neighbours from the KNN table;
+Supervision (:mod:`hoi.settings.flow`): ``2d-knn`` (the paper's method) takes neighbours from the KNN table;
 the ``2d-gt`` ablation from the KNN table built in ``gt`` mode; ``3d`` from virtual views of the true 3D layouts of
 the synthetic world. The saved weights are those of the best validation NLL (:class:`hoi.flow.TrainConfig`).
 """
@@ -22,7 +23,11 @@ from hoi.flow.crop import square_crop
 from hoi.flow.model import FlowConfig, item_dim, save_flow
 from hoi.flow.train import FlowData, TrainConfig, train_flow
 from hoi.io import read_table
+from hoi.items.augment import anchor_layouts, item_keypoint_names, item_permutations
+from hoi.items.views import virtual_views
+from hoi.settings.flow import split_settings
 from hoi.tables.annotations import SCHEMA as ANNOTATION_SCHEMA
+from hoi.tables.joints import NUM_JOINTS
 
 log = logging.getLogger(__name__)
 
@@ -34,7 +39,7 @@ class _FrameImages:
         self.frames, self.cache = dict(frames or {}), {}
 
     def __call__(self, video: str, frame_id: int) -> np.ndarray:
-        from hoi.frames import decode_jpeg, read_frames
+        from hoi.tables.frames import decode_jpeg, read_frames
 
         if video not in self.frames:
             raise ValueError(f"no frames table for video {video!r}")
@@ -70,45 +75,6 @@ def _crop(images, boxes, video, frame_id, flip: bool, size: int) -> np.ndarray:
     return square_crop(np.ascontiguousarray(img), pb, ob if np.isfinite(ob).all() else None, size=size)
 
 
-#: flow settings (config ``flow.defaults``) that go to :class:`FlowConfig` / :class:`TrainConfig` when present.
-MODEL_KEYS = (
-    "condition",
-    "coupling",
-    "depth",
-    "width",
-    "hidden_layers",
-    "cond_dim",
-    "cnn_width",
-    "cnn_norm",
-    "cond_dropout",
-    "image_size",
-    "keypoint_width",
-    "conditional_actnorm",
-    "encoder",
-)
-TRAIN_KEYS = (
-    "batch_size",
-    "epochs",
-    "max_steps",
-    "lr",
-    "weight_decay",
-    "grad_clip",
-    "noise",
-    "camera_noise",
-    "val_noise",
-    "neighbours_per_anchor",
-    "anchor_weight",
-    "augment",
-    "log_every",
-    "checkpoint_every",
-    "select_best",
-    "patience",
-    "min_improvement",
-)
-#: settings that choose the data rather than the model or the training.
-DATA_KEYS = ("supervision", "virtual_views", "validation_videos", "annotations")
-
-
 #: where flow jobs keep their resume checkpoints: outside the results tree (not a declared output, which Snakemake
 #: would delete before a rerun), under the working directory.
 CHECKPOINT_DIR = Path(".hoi") / "checkpoints"
@@ -123,18 +89,6 @@ def checkpoint_path(model_path) -> Path:
     return CHECKPOINT_DIR / rel.with_name(rel.stem + ".checkpoint.pt")
 
 
-def split_settings(settings: dict) -> tuple[dict, dict]:
-    """A flow settings dict -> (:class:`FlowConfig` kwargs without ``dim``, :class:`TrainConfig` kwargs without
-    ``seed``); unknown keys raise ValueError."""
-    extra = set(settings) - set(MODEL_KEYS) - set(TRAIN_KEYS) - set(DATA_KEYS)
-    if extra:
-        raise ValueError(f"unknown flow settings: {sorted(extra)}")
-    return (
-        {k: settings[k] for k in MODEL_KEYS if k in settings},
-        {k: settings[k] for k in TRAIN_KEYS if k in settings},
-    )
-
-
 def virtual_view_data(
     category: str, knn: dict, meta: dict, truth: Mapping | None, n_views: int, seed: int
 ) -> tuple[np.ndarray, np.ndarray, dict]:
@@ -146,8 +100,6 @@ def virtual_view_data(
     ``(pool (N * V, n + 1, 3), neighbours (N, V), summary)``; the row ``i``'s views are
     ``pool[i * V:(i + 1) * V]``.
     """
-    from hoi.flow.supervision import anchor_layouts, virtual_views
-    from hoi.knn.augment import item_keypoint_names, item_permutations
     from hoi.seeding import rng as make_rng
     from hoi.tables.truth import true_layouts
 
@@ -258,14 +210,14 @@ def category_flow(
 
     ``settings["validation_videos"]`` whole train videos (:func:`validation_videos`) are the validation set: early
     stopping and the best-validation weights are chosen on them, never on the test videos, which this function
-    does not read. ``settings["supervision"]`` picks the neighbours (:mod:`hoi.flow.supervision`): ``2d-knn`` and
+    does not read. ``settings["supervision"]`` picks the neighbours (:mod:`hoi.settings.flow`): ``2d-knn`` and
     ``2d-gt`` from the KNN table at ``knn_path`` (built in the matching mode), ``3d`` virtual views of the true 3D
     keypoints of the table's rows (needs ``truth``, the train videos' truth tables), seen from the train
     annotations' cameras. ``frames``: ``{video: frames table}`` of the train videos (for the image crops), and
     ``truth`` ``{video: truth table}`` (read only by ``3d`` and the oracles). ``encoder_weights``: a torchvision
     ResNet state dict, the pretrained start of a ResNet image encoder (``settings["encoder"]``).
     """
-    from hoi.flow.supervision import SUPERVISIONS, check_supervision
+    from hoi.settings.flow import SUPERVISIONS, check_supervision
     from hoi.tables.knn import read_knn
 
     supervision = settings.get("supervision", "2d-knn")
@@ -365,7 +317,7 @@ def category_flow(
         )
     if val is None:  # no validation: no early stopping, the last weights
         train_kw = {**train_kw, "patience": None}
-    n_obj = X.shape[1] - 1 - 22
+    n_obj = X.shape[1] - 1 - NUM_JOINTS
     model_cfg = FlowConfig(dim=item_dim(n_obj), **model_kw)
     train_cfg = TrainConfig(seed=seed, **train_kw)
     res = train_flow(

@@ -1,4 +1,5 @@
-"""The occlusion stage of the DAG: per-video occlusion maps of the fitted annotations, and per-category means."""
+"""The two jobs the workflow runs on this library: the occlusion maps of a video's annotated meshes (the annotate job,
+and rule occlusion for imported annotations) and a category's mean maps over its train videos (rule mean_occlusion)."""
 
 from __future__ import annotations
 
