@@ -760,7 +760,12 @@ def test_behave_table_weights_frames_and_quotes_the_paper():
     from hoi.metrics.summary import PAPER_BEHAVE
 
     records = [r for r in _records() if r["method"] in ("isolation", "phosa", "ours", "ours_3d")]
+    for r in records:
+        if r["method"] == "phosa":  # the fit table's reason, which the metrics record carries
+            r["phosa_fine_skipped"] = f"no PHOSA part pairs for {r['category']}"
     md = behave_markdown(records, notes=["a note"])
+    for c in sorted({r["category"] for r in records}):
+        assert md.count(f"PHOSA (adapted): no PHOSA part pairs for {c}; its coarse and depth terms remain.") == 1
     rows = {ln.split("|")[2].strip(): ln for ln in md.splitlines() if ln.startswith("| ") and "`" in ln}
     for m, label, sup in (
         ("isolation", "isolation (no prior)", "-"),

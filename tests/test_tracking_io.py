@@ -208,3 +208,47 @@ def test_the_ui_link_opens_the_runs_view_and_the_check_names_what_is_missing(tmp
         check_mlflow_ui(uri, "nope")
     with pytest.raises(ReportError, match="has no runs"):
         check_mlflow_ui(uri, "hoi")
+
+
+def test_pipeline_job_opens_the_log_and_the_record_and_keeps_a_failure(tmp_path):
+    """The scripts' opening (hoi.joblog.pipeline_job) against the two things it replaces, written out here: the log
+    gets the job's lines and a failure's traceback; the record is the one recorded_run writes for the same rule,
+    params, category and method, FINISHED, or FAILED in ``<record>.failed.json`` when the block raises."""
+    import json
+    from types import SimpleNamespace
+
+    from hoi.joblog import pipeline_job
+
+    def job(name):
+        return SimpleNamespace(
+            log=[str(tmp_path / f"{name}.log")],
+            output=SimpleNamespace(tracking=str(tmp_path / f"{name}.json")),
+            config={"tracking": {"experiment": "hoi"}},
+            wildcards=SimpleNamespace(category="cello"),
+            params=SimpleNamespace(seed=3),
+            input=SimpleNamespace(),
+            threads=2,
+        )
+
+    with pipeline_job(job("a"), "fit", {"fit": {"lr": 0.5}}, method="ours") as j:
+        assert j.threads == 2 and j.params.seed == 3 and j.wildcards.category == "cello"
+        j.log.info("hello from the job")
+        j.run.log_metrics({"loss": 1.5})
+    rec = json.loads((tmp_path / "a.json").read_text())
+    with tracking.recorded_run(tmp_path / "ref.json", "hoi", "fit", {"fit": {"lr": 0.5}}, "cello", "ours") as run:
+        run.log_metrics({"loss": 1.5})
+    ref = json.loads((tmp_path / "ref.json").read_text())
+    same = ("experiment", "name", "tags", "params", "status")
+    assert {k: rec[k] for k in same} == {k: ref[k] for k in same} and rec["status"] == "FINISHED"
+    assert [m[:2] for m in rec["metrics"]] == [["loss", 1.5]]
+    assert "hello from the job" in (tmp_path / "a.log").read_text()
+    with pytest.raises(RuntimeError, match="broken input"):
+        with pipeline_job(job("b"), "fit", {"fit": {"lr": 0.5}}, method="ours"):
+            raise RuntimeError("broken input")
+    assert not (tmp_path / "b.json").exists()
+    assert json.loads((tmp_path / "b.failed.json").read_text())["status"] == "FAILED"
+    log = (tmp_path / "b.log").read_text()
+    assert "job failed: RuntimeError: broken input" in log and "Traceback" in log
+    with pipeline_job(job("c")) as j:  # no rule: the log only
+        assert j.run is None
+    assert not (tmp_path / "c.json").exists()

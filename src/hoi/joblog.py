@@ -1,11 +1,16 @@
-"""Logging for pipeline jobs: everything, including the error that stops a job, goes to the rule's ``log:``."""
+"""Logging for pipeline jobs: everything, including the error that stops a job, goes to the rule's ``log:``; and
+:func:`pipeline_job`, the log and MLflow record every workflow script opens."""
 
 from __future__ import annotations
 
 import contextlib
 import logging
 import os
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from hoi.tracking import recorded_run
 
 FORMAT = "%(asctime)s %(levelname)s %(name)s: %(message)s"
 
@@ -21,3 +26,54 @@ def job_logging(path: str | os.PathLike) -> Iterator[logging.Logger]:
     except BaseException as e:
         log.error("job failed: %s: %s", type(e).__name__, e, exc_info=True)
         raise
+
+
+@dataclass(frozen=True)
+class Job:
+    """A running workflow job: Snakemake's ``params``, ``wildcards``, ``input``, ``output`` and ``threads``, its
+    logger and its MLflow record (None for a job without one)."""
+
+    params: Any
+    wildcards: Any
+    input: Any
+    output: Any
+    threads: int
+    log: logging.Logger
+    run: Any
+
+
+@contextlib.contextmanager
+def pipeline_job(
+    snakemake,
+    rule: str | None = None,
+    record: Mapping[str, Any] | None = None,
+    method: str | None = None,
+    extra_tags: Mapping[str, str] | None = None,
+) -> Iterator[Job]:
+    """The opening every workflow script shares: the job's log (the rule's ``log:``, :func:`job_logging`) and,
+    with ``rule``, its MLflow record (:func:`hoi.tracking.recorded_run` to ``output.tracking``, with ``record``
+    as its params, the category from ``wildcards.category``, ``method`` and ``extra_tags``); the record's
+    experiment comes from the config (where records are imported, never a param). An exception leaving the block
+    is logged with its traceback, marks the record FAILED and propagates. Torch-free: a job that needs the body
+    model builds it inside the block (:func:`hoi.body.job_body_model`), so an error there is logged too.
+
+    Args:
+        snakemake: the script's ``snakemake`` object.
+    """
+    with contextlib.ExitStack() as stack:
+        log = stack.enter_context(job_logging(snakemake.log[0]))
+        run = None
+        if rule is not None:
+            run = stack.enter_context(
+                recorded_run(
+                    snakemake.output.tracking,
+                    snakemake.config["tracking"]["experiment"],
+                    rule,
+                    dict(record or {}),
+                    category=getattr(snakemake.wildcards, "category", None),
+                    method=method,
+                    extra_tags=extra_tags,
+                )
+            )
+        threads = int(getattr(snakemake, "threads", 1) or 1)
+        yield Job(snakemake.params, snakemake.wildcards, snakemake.input, snakemake.output, threads, log, run)

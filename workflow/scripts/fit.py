@@ -1,37 +1,26 @@
 """Fit one category's test frames with one method (body, object pose and scale; prior, contact or PHOSA)."""
 
+import torch
+
 from hoi.body import job_body_model
 from hoi.fit import category_fit
-from hoi.joblog import job_logging
+from hoi.joblog import pipeline_job
 from hoi.tables import by_video, video_tables
-from hoi.tracking import recorded_run
 
 snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
-EXPERIMENT = snakemake.config["tracking"]["experiment"]  # where the record is imported: not a param (no reruns)
-p, wc, i, o = snakemake.params, snakemake.wildcards, snakemake.input, snakemake.output
-with (
-    job_logging(snakemake.log[0]) as log,
-    recorded_run(
-        snakemake.output.tracking,
-        EXPERIMENT,
-        "fit",
-        {"fit": p.settings, "body": p.body, "seed": p.seed},
-        category=wc.category,
-        method=wc.method,
-    ) as run,
-):
-    import torch
-
-    torch.set_num_threads(snakemake.threads)
-    body = job_body_model(snakemake)
+p, wc = snakemake.params, snakemake.wildcards
+record = {"fit": p.settings, "body": p.body, "seed": p.seed}
+with pipeline_job(snakemake, "fit", record, method=wc.method) as job:
+    i, run = job.input, job.run
+    torch.set_num_threads(job.threads)
     summary = category_fit(
         wc.category,
         wc.method,
         p.settings,
         list(video_tables(i.annotations, p.videos).values()),
         by_video(p.videos, i.detections),
-        o.table,
-        body,
+        job.output.table,
+        job_body_model(snakemake),
         frames=by_video(p.videos, getattr(i, "frames", [])),
         flow_path=getattr(i, "flow", None),
         mean_path=getattr(i, "mean", None),

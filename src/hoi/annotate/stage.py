@@ -12,10 +12,11 @@ from __future__ import annotations
 
 import logging
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 from hoi.body import BodyModel
+from hoi.tables import video_tables
 
 log = logging.getLogger(__name__)
 
@@ -79,3 +80,45 @@ def annotate_category_files(
         if progress is not None:
             progress(v.video, summaries[v.video])
     return summaries
+
+
+def annotate_category(
+    category: str,
+    videos: Sequence[str],
+    splits: Sequence[str],
+    frames: Sequence,
+    detections: Sequence,
+    truth: Sequence | None,
+    annotation_dirs: Mapping[str, str | os.PathLike],
+    occlusion_dirs: Mapping[str, str | os.PathLike],
+    settings: dict,
+    body: BodyModel,
+    progress: Callable[[str, dict], None] | None = None,
+) -> dict[str, float]:
+    """The annotate job of a category: every video annotated into ``annotation_dirs[split]/{video}.parquet`` and its
+    occlusion maps into ``occlusion_dirs[split]/{video}.parquet`` (:func:`annotate_category_files`); a split without
+    videos is an empty folder.
+
+    Args:
+        videos, splits, frames, detections: per video, in order (shared tables repeat); truth: the same, or None
+            where the dataset has no truth.
+    Returns:
+        the mean over the videos of each figure every video's summary has.
+    """
+    for folder in (*annotation_dirs.values(), *occlusion_dirs.values()):
+        os.makedirs(folder, exist_ok=True)
+    files = [
+        VideoFiles(
+            v,
+            split,
+            fr,
+            det,
+            video_tables(annotation_dirs[split], [v])[v],
+            video_tables(occlusion_dirs[split], [v])[v],
+            t,
+        )
+        for v, split, fr, det, t in zip(videos, splits, frames, detections, truth or [None] * len(videos), strict=True)
+    ]
+    summaries = annotate_category_files(category, files, settings, body, progress)
+    shared = set.intersection(*(set(s) for s in summaries.values())) if summaries else set()
+    return {k: sum(s[k] for s in summaries.values()) / len(summaries) for k in shared}

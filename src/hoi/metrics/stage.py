@@ -135,6 +135,8 @@ def category_metrics(
         "fit_seconds_per_frame": meta.get("seconds_per_frame"),
         "frames_skipped": skipped_counts(meta.get("skipped", [])),  # {reason: frames}, not fitted nor scored
         "frame_selection": meta.get("frame_selection", "interaction frames"),
+        # PHOSA without its fine term for this object (a scanned template without part pairs), for the tables' notes
+        **({"phosa_fine_skipped": meta["phosa_fine_skipped"]} if meta.get("phosa_fine_skipped") else {}),
     }
     write_json(out_json, record)
     with atomic_path(out_csv) as tmp:

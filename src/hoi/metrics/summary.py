@@ -880,10 +880,14 @@ def behave_markdown(records: Sequence[dict], notes: Sequence[str] = ()) -> str:
     with the initial estimate first and the paper's published numbers below, labelled as quoted.
 
     Args:
-        records: metric records of the BEHAVE run (validated here).
-        notes: lines added under the table (e.g. why PHOSA's fine term is skipped for an object).
+        records: metric records of the BEHAVE run (validated here). A PHOSA record whose fit skipped the fine
+            interaction term (``phosa_fine_skipped``, from the fit table) adds a note under the table saying why.
+        notes: further lines under the table.
     """
     records = _checked(records)
+    skipped = {r["category"]: r["phosa_fine_skipped"] for r in records if r.get("phosa_fine_skipped")}
+    phosa = [f"PHOSA (adapted): {why}; its coarse and depth terms remain." for _, why in sorted(skipped.items())]
+    notes = [*dict.fromkeys(phosa), *notes]
     if not records:
         return "# BEHAVE\n\nNo metric records.\n"
     methods = list(dict.fromkeys(r["method"] for r in records))

@@ -6,7 +6,7 @@ the stages stand above it. The documentation of every table, with a worked examp
 
 from hoi.tables import annotations, detections, fits, knn, truth
 from hoi.tables.correspondence import decode_correspondence, encode_correspondence
-from hoi.tables.manifest import Manifest, VideoEntry, read_manifest, write_manifest
+from hoi.tables.manifest import Manifest, VideoEntry, merge_manifests, read_manifest, write_manifest
 from hoi.tables.masks import pack_mask, unpack_mask
 from hoi.tables.select import (
     by_video,
@@ -40,5 +40,6 @@ __all__ = [
     "truth",
     "unpack_mask",
     "video_tables",
+    "merge_manifests",
     "write_manifest",
 ]

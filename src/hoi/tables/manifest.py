@@ -124,3 +124,12 @@ def write_manifest(path: str | os.PathLike, entries: Iterable[VideoEntry | Mappi
         for e in entries:
             e = e if isinstance(e, VideoEntry) else VideoEntry(**e)
             w.writerow([e.category, e.video, rel(e.path), e.split, rel(e.detections), rel(e.truth)])
+
+
+def merge_manifests(paths: Iterable[str | os.PathLike], categories: Iterable[str], out: str | os.PathLike) -> int:
+    """One manifest of the videos of several (each category's), written to ``out`` with paths relative to it;
+    returns the number of videos."""
+    categories = list(categories)
+    entries = [e for path in paths for c in read_manifest(path, categories).entries.values() for e in c.values()]
+    write_manifest(out, entries)
+    return len(entries)

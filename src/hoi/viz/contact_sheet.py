@@ -9,7 +9,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from hoi.io import atomic_path
+from hoi.io import atomic_path, read_table
+from hoi.tables import take_rows, truth
 
 
 def read_video_frame(path: str | os.PathLike, index: int) -> np.ndarray:
@@ -65,3 +66,19 @@ def world_contact_sheet(videos_dir: str | os.PathLike, gt: dict, category: str, 
         tiles.append(read_video_frame(Path(videos_dir) / f"{v}.mp4", int(gt["frame_id"][i])))
         labels.append(f"{v} {gt['split'][i]} {gt['archetype'][i]}")
     return contact_sheet(tiles, labels, columns, title=f"{category}: {len(videos)} videos (one frame each)")
+
+
+#: the truth columns a world contact sheet reads
+WORLD_SHEET_COLUMNS = ("video", "frame_id", "split", "archetype", "interacting")
+
+
+def write_world_contact_sheet(
+    videos_dir: str | os.PathLike, truth_paths: Sequence, category: str, columns: int, rows: int, out_png
+) -> int:
+    """The synthetic world's contact sheet of a category (:func:`world_contact_sheet`) from its truth tables (train
+    and test), in video order as the videos were rendered, written to ``out_png``; returns the number of videos."""
+    parts = [read_table(p, truth.SCHEMA, truth.VERSION, columns=list(WORLD_SHEET_COLUMNS))[0] for p in truth_paths]
+    gt = {k: np.concatenate([np.asarray(t[k]) for t in parts]) for k in WORLD_SHEET_COLUMNS}
+    gt = take_rows(gt, np.lexsort((gt["frame_id"], gt["video"])))
+    write_png(out_png, world_contact_sheet(videos_dir, gt, category, columns, rows))
+    return min(len(set(gt["video"].tolist())), columns * rows)
