@@ -2,6 +2,7 @@
 a fit started at the truth stays there; settings and input errors."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -552,3 +553,30 @@ def test_the_settings_rules_are_torch_free_and_read_records_as_settings():
     assert rung_label(base, {**base, "lambda_prior": 0.0}, None) == "no prior"
     noisy = {**base, "flow": "noise-001"}
     assert rung_label(base, noisy, {"noise": 0.01}) == "flow noise-001 (noise 0.01)"
+
+
+def test_fit_needs_and_table_settings_of_every_configured_method():
+    """What each configured method's fit job reads (hoi.settings.fit.fit_needs), against the rules written out here
+    from the paper's terms: the prior reads a flow and the crops, the contact term the mean occlusion maps, and only
+    the oracles read the test truth; table_settings keeps exactly the record's selector keys."""
+    from hoi.config import deep_merge, load_config_file
+    from hoi.settings.fit import SETTING_KEYS, fit_needs, table_settings
+    from hoi.settings.flow import variant_settings
+
+    root = Path(__file__).resolve().parents[1]
+    config = load_config_file(root / "config/config.yaml", root / "workflow/schemas/config.schema.yaml")
+    seen = set()
+    for method, entry in config["fit"]["methods"].items():
+        s = deep_merge(config["fit"]["defaults"], entry)
+        flow = variant_settings(config, "cello", s.get("flow"))
+        needs = fit_needs(s, flow)
+        paper = s["interaction"] == "wildhoi"
+        prior, contact = paper and s["lambda_prior"] > 0, paper and s["lambda_contact"] > 0
+        oracle_flow = flow["condition"] == "archetype" or flow.get("annotations") == "oracle"
+        want_truth = s["interaction"] == "oracle" or (prior and oracle_flow)
+        assert needs == {"flow": prior, "frames": prior, "mean": contact, "truth": want_truth}, method
+        seen.add((prior, contact, want_truth))
+        rec = table_settings(s, flow["supervision"])
+        assert list(rec) == list(SETTING_KEYS) and rec["flow_supervision"] == flow["supervision"]
+        assert table_settings(s, flow["supervision"], 8) == {**rec, "train_videos": 8}
+    assert {(False, False, False), (True, True, False), (True, True, True), (False, False, True)} <= seen

@@ -7,12 +7,13 @@ from pathlib import Path
 sys.path.insert(0, str(Path(workflow.basedir) / "src"))  # the library, also when not pip-installed
 
 import hoi.config
+import hoi.data.sources
 import hoi.settings.fit
 import hoi.objects
 import hoi.seeding
 import hoi.tracking
 from hoi.settings.flow import supervision_needs, variant_settings
-from hoi.synth.split import synthetic_videos
+from hoi.data.wildhoi import wildhoi_frames_folder
 from hoi.tables import Manifest, VideoEntry, read_manifest
 
 # Validate before any job runs: a bad config fails here with the schema's message.
@@ -68,109 +69,59 @@ def stage_settings(stage, category):
     return hoi.config.stage_settings(config, stage, category)
 
 
-# ---- the dataset: common.smk chooses its producer once, here; every other rule and helper is source-blind.
-# A dataset is a manifest (hoi.tables.manifest): per video its category, split, video file, detections table and,
-# optionally, truth table. The synthetic world's manifest points into world/ (the world jobs write those files; a
-# category's videos are rendered by one job, so its frames jobs read the world's video folder); a user's manifest
-# is read as given; the WildHOI release's converter (import_wildhoi) writes annotations, detections and truth,
-# and its tracks' frames are folders of frame images.
-SOURCE = config["data"]["source"]
-if SOURCE != "behave" and (_unknown := [c for c in CATEGORIES if c not in hoi.objects.CATEGORIES]):
-    raise ValueError(
-        f"config: categories {_unknown} have no packaged template (hoi.objects: {list(hoi.objects.CATEGORIES)}); "
-        "BEHAVE's objects need data.source: behave"
+# ---- the dataset: its producer, chosen once here by data.source (hoi.data.sources checks it and says which videos
+# each category has and how they split); every other rule and helper is source-blind. A dataset is a manifest
+# (hoi.tables.manifest): per video its category, split, video file, detections table and, optionally, truth table.
+# A user's manifest is read as given; the other producers write theirs under the results root, here: the video
+# file, the detections and truth tables ({s}: per split; without it, the test videos' only) and the folder a frames
+# job reads (the producer writes a category's videos in one job; None: the video's own file or folder).
+SOURCE = hoi.data.sources.check_source(config)
+PRODUCED = {
+    "synthetic": ("world/{c}/videos/{v}.mp4", "world/{c}/{s}.detections.parquet", "world/{c}/{s}.truth.parquet"),
+    "behave": ("behave/{c}/frames/{v}.frames.csv", "behave/{c}/{s}.detections.parquet", "behave/{c}/{s}.truth.parquet"),
+    "wildhoi": (None, "wildhoi/{c}/{s}.detections.parquet", "wildhoi/{c}/test.truth.parquet"),  # frames: the release's
+}
+VIDEO_FOLDER = {"synthetic": "world/{c}/videos", "behave": "behave/{c}/frames"}.get(SOURCE)
+WORLD, IMPORTED_ANNOTATIONS = SOURCE == "synthetic", SOURCE == "wildhoi"
+
+
+def _produced_entry(category, video, split):
+    video_file, detections, truth = PRODUCED[SOURCE]
+    if video_file is None:  # a WildHOI track's folder of frame images, where the release has them
+        images = wildhoi_frames_folder(config["data"]["wildhoi_root"], category, video)
+        path = images if Path(images).is_dir() else ""
+    else:
+        path = R(video_file.format(c=category, v=video))
+    own_truth = "{s}" in truth or split == "test"
+    return VideoEntry(
+        category,
+        video,
+        path,
+        split,
+        R(detections.format(c=category, s=split)),
+        R(truth.format(c=category, s=split)) if own_truth else None,
     )
-if SOURCE == "synthetic":
-    DATASET = Manifest()
-    for _c in CATEGORIES:
-        DATASET.entries[_c] = {
-            v: VideoEntry(
-                _c,
-                v,
-                R(f"world/{_c}/videos/{v}.mp4"),
-                s,
-                R(f"world/{_c}/{s}.detections.parquet"),
-                R(f"world/{_c}/{s}.truth.parquet"),
-            )
-            for v, s in synthetic_videos(world_settings(_c)["videos"], config["seed"], _c).items()
-        }
 
-    def video_input(wildcards):
-        """The frames job's input: the world job's video folder (it renders the category in one job)."""
-        return {"videos": R(f"world/{wildcards.category}/videos")}
 
-    WORLD, IMPORTED_ANNOTATIONS = True, False
-
-elif SOURCE == "manifest":
-    if not config["data"]["manifest"]:
-        raise ValueError("config: data.source is 'manifest' but data.manifest is not set")
+if SOURCE == "manifest":
     DATASET = read_manifest(config["data"]["manifest"], CATEGORIES)
-
-    def video_input(wildcards):
-        """The frames job's input: the video file."""
-        return {"video": DATASET.path(wildcards.category, wildcards.video)}
-
-    WORLD, IMPORTED_ANNOTATIONS = False, False
-
-elif SOURCE == "behave":
-    from hoi.data.behave import BEHAVE_OBJECTS, behave_videos
-    from hoi.objects import TEMPLATES_ENV
-
-    if not config["data"]["behave_root"]:
-        raise ValueError("config: data.source is 'behave' but data.behave_root is not set")
-    if _other := [c for c in CATEGORIES if c not in BEHAVE_OBJECTS]:
-        raise ValueError(f"config: data.source 'behave' has no object {_other}; its objects: {list(BEHAVE_OBJECTS)}")
-    # import_behave writes, per category, each Kinect view's frame list, the detections and truth per split and the
-    # object's template file (behave/objects/{category}.npz), which every job's hoi.objects.load_template finds
-    # through $HOI_OBJECT_TEMPLATES (jobs inherit the environment; every job that reads a template also reads a
-    # table import_behave wrote, so a new template reruns them)
-    os.environ[TEMPLATES_ENV] = str(Path(R("behave/objects")).resolve())
+else:
     DATASET = Manifest()
     for _c in CATEGORIES:
-        DATASET.entries[_c] = {
-            v: VideoEntry(
-                _c,
-                v,
-                R(f"behave/{_c}/frames/{v}.frames.csv"),
-                s,
-                R(f"behave/{_c}/{s}.detections.parquet"),
-                R(f"behave/{_c}/{s}.truth.parquet"),
-            )
-            for v, s in behave_videos(config["data"]["behave_root"], _c).items()
-        }
+        _videos = hoi.data.sources.source_videos(config, _c).items()
+        DATASET.entries[_c] = {v: _produced_entry(_c, v, s) for v, s in _videos}
+if SOURCE == "behave":
+    # import_behave writes each object's template file (behave/objects/{category}.npz), which every job's
+    # hoi.objects.load_template finds through $HOI_OBJECT_TEMPLATES (jobs inherit the environment; every job that
+    # reads a template also reads a table import_behave wrote, so a new template reruns them)
+    os.environ[hoi.objects.TEMPLATES_ENV] = str(Path(R("behave/objects")).resolve())
 
-    def video_input(wildcards):
-        """The frames job's input: import_behave's folder of the category's frame lists (one job writes them all,
-        so the folder is its output; the frames job reads {video}.frames.csv in it)."""
-        return {"videos": R(f"behave/{wildcards.category}/frames")}
 
-    WORLD, IMPORTED_ANNOTATIONS = False, False
-
-else:  # wildhoi
-    from hoi.data.wildhoi import wildhoi_frames_folder, wildhoi_videos
-
-    if not config["data"]["wildhoi_root"]:
-        raise ValueError("config: data.source is 'wildhoi' but data.wildhoi_root is not set")
-    DATASET = Manifest()
-    for _c in CATEGORIES:
-        _root = config["data"]["wildhoi_root"]
-        DATASET.entries[_c] = {
-            v: VideoEntry(
-                _c,
-                v,
-                _images if Path(_images := wildhoi_frames_folder(_root, _c, v)).is_dir() else "",  # frame images
-                s,
-                R(f"wildhoi/{_c}/{s}.detections.parquet"),  # written by import_wildhoi with the annotations
-                R(f"wildhoi/{_c}/test.truth.parquet") if s == "test" else None,
-            )
-            for v, s in wildhoi_videos(_root, _c).items()
-        }
-
-    def video_input(wildcards):
-        """The frames job's input: the folder of the track's frame images."""
-        return {"video": DATASET.path(wildcards.category, wildcards.video)}
-
-    WORLD, IMPORTED_ANNOTATIONS = False, True
+def video_input(wildcards):
+    """The frames job's input: the producer's folder of the category's videos, or the video's own file."""
+    if VIDEO_FOLDER:
+        return {"videos": R(VIDEO_FOLDER.format(c=wildcards.category))}
+    return {"video": DATASET.path(wildcards.category, wildcards.video)}
 
 
 def videos(category, split=None):
@@ -395,23 +346,18 @@ def method_flow_supervision(method, category):
 
 
 def fit_inputs(wc):
-    s = fit_settings(wc.method, wc.category)
-    c, subset = wc.category, wc.subset
-    test = videos(c, "test")
+    """A fit job's inputs: the test videos' annotations and detections, and what its settings need
+    (hoi.settings.fit.fit_needs) as paths."""
+    c, test = wc.category, videos(wc.category, "test")
+    needs = hoi.settings.fit.fit_needs(fit_settings(wc.method, c), method_flow_settings(wc.method, c))
     inputs = {**body_inputs(), "annotations": annotations_dir(c, "test"), "detections": detections_files(c, test)}
-    prior = hoi.settings.fit.uses_prior(s)
-    if prior:
-        inputs["flow"] = method_flow(wc.method, c, subset)
-        inputs["frames"] = frames_files(c, test)
-    if hoi.settings.fit.uses_contact(s):
-        inputs["mean"] = R(f"{subset}occlusion/{c}.mean.npz")
-    # the prior diagnosis's oracles: the true layout as the target, a flow conditioned on the true archetype, a
-    # flow trained on the true items (fitted with the true intrinsics)
-    flow_s = method_flow_settings(wc.method, c)
-    oracle_flow = flow_s["condition"] == "archetype" or flow_s.get("annotations") == "oracle"
-    if s["interaction"] == "oracle" or (prior and oracle_flow):
-        inputs["truth"] = truth_files(c, test, f"fit method {wc.method!r} (an oracle)")
-    return inputs
+    paths = {
+        "flow": lambda: method_flow(wc.method, c, wc.subset),
+        "frames": lambda: frames_files(c, test),
+        "mean": lambda: R(f"{wc.subset}occlusion/{c}.mean.npz"),
+        "truth": lambda: truth_files(c, test, f"fit method {wc.method!r} (an oracle)"),
+    }
+    return inputs | {k: path() for k, path in paths.items() if needs[k]}
 
 
 def fits(methods):
@@ -419,19 +365,10 @@ def fits(methods):
 
 
 def metric_settings(wc):
-    """The settings the tables select rows by (see hoi.metrics.summary); with a data-scale subset, also the number
-    of train videos the prior and the mean occlusion map were learned from."""
+    """The settings the tables select a record's rows by (hoi.settings.fit.table_settings)."""
+    train = len(train_videos(wc.category, wc.subset)) if wc.subset else None
     s = fit_settings(wc.method, wc.category)
-    out = {
-        "lambda_prior": s["lambda_prior"],
-        "lambda_contact": s["lambda_contact"],
-        "interaction": s["interaction"],
-        "virtual_cameras": s["virtual_cameras"],
-        "flow_supervision": method_flow_supervision(wc.method, wc.category),
-    }
-    if wc.subset:
-        out["train_videos"] = len(train_videos(wc.category, wc.subset))
-    return out
+    return hoi.settings.fit.table_settings(s, method_flow_supervision(wc.method, wc.category), train)
 
 
 DATA_SCALE = config["data_scale"]

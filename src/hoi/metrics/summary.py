@@ -39,7 +39,8 @@ from pathlib import Path
 import pandas as pd
 
 from hoi.io.atomic import atomic_path, write_bytes
-from hoi.settings.fit import INTERACTIONS, uses_contact, uses_prior
+from hoi.settings.fit import INTERACTIONS, SETTING_KEYS, uses_contact, uses_prior
+from hoi.settings.flow import SUPERVISIONS
 
 from .evaluate import METRIC_KEYS
 
@@ -59,9 +60,7 @@ __all__ = [
     "write_summary",
 ]
 
-#: The settings every record carries (the table selectors).
-SETTING_KEYS: tuple[str, ...] = ("lambda_prior", "lambda_contact", "interaction", "virtual_cameras", "flow_supervision")
-SUPERVISIONS = ("3d", "2d-gt", "2d-knn")
+#: each flow supervision's label, in the order of the paper's supervision table
 SUPERVISION_LABELS = {"3d": "3D", "2d-gt": "2D (GT grouping)", "2d-knn": "2D (KNN)"}
 #: The virtual-camera counts of the paper's ablation.
 PAPER_VIRTUAL_CAMERAS = (1, 4, 8, 16, 32)
@@ -113,7 +112,7 @@ def validate_record(record, source: str | os.PathLike | None = None) -> dict:
         raise ValueError(
             f"{where}settings.virtual_cameras must be a positive integer, got {settings['virtual_cameras']!r}"
         )
-    if settings["flow_supervision"] not in SUPERVISIONS:
+    if settings["flow_supervision"] not in SUPERVISIONS:  # hoi.settings.flow's
         raise ValueError(
             f"{where}settings.flow_supervision must be one of {SUPERVISIONS}, got {settings['flow_supervision']!r}"
         )
@@ -496,10 +495,10 @@ def _supervision_section(db: _Methods) -> list[str]:
         "training supervision; "
         "WildHOI protocol.",
     ]
-    order = {s: i for i, s in enumerate(SUPERVISIONS)}
+    order = {s: i for i, s in enumerate(SUPERVISION_LABELS)}
     rows = sorted(db.select(_supervision_ablation), key=lambda m: (order[db.settings[m]["flow_supervision"]], m))
     present = {db.settings[m]["flow_supervision"] for m in rows}
-    missing = [SUPERVISION_LABELS[s] for s in SUPERVISIONS if s not in present]
+    missing = [label for s, label in SUPERVISION_LABELS.items() if s not in present]
     if rows:
         lead = lambda m: (
             ["init", "–"]

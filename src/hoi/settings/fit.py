@@ -1,7 +1,8 @@
 """A fitting method's settings and the rules derived from them, torch-free (the workflow parses them).
 
 :class:`FitSettings` is the ``fit`` config section merged with one method's entry; :func:`uses_prior`,
-:func:`uses_contact` and :func:`rung_label` are the rules the DAG, the fit and the tables share, written once here
+:func:`uses_contact`, :func:`fit_needs` (what a fit job reads), :func:`table_settings` (what the tables select its
+record by) and :func:`rung_label` are the rules the DAG, the fit and the tables share, written once here
 (they also read a metric record's ``settings``, which carry the keys they need).
 """
 
@@ -110,6 +111,40 @@ def uses_prior(settings: Mapping[str, Any]) -> bool:
 def uses_contact(settings: Mapping[str, Any]) -> bool:
     """Whether a method fits with the contact term (the paper's interaction terms with ``lambda_contact > 0``)."""
     return settings["interaction"] == "wildhoi" and settings["lambda_contact"] > 0
+
+
+#: the settings the tables select a metric record's rows by (a record's ``settings``; :func:`table_settings`)
+SETTING_KEYS: tuple[str, ...] = ("lambda_prior", "lambda_contact", "interaction", "virtual_cameras", "flow_supervision")
+
+
+def fit_needs(settings: Mapping[str, Any], flow_settings: Mapping[str, Any]) -> dict[str, bool]:
+    """What a fit job reads besides its test videos' annotations and detections, the workflow turns it into paths:
+    ``flow`` (the flow its prior uses) and ``frames`` (the image crops of its condition) for a method with the
+    prior, ``mean`` (the mean occlusion maps) for one with the contact term, ``truth`` (the test videos' truth) for
+    the prior diagnosis's oracles: the true layout as the target, or a prior from a flow conditioned on the true
+    archetype or trained on the true items (fitted with the true intrinsics).
+
+    Args:
+        settings: the method's merged settings; flow_settings: those of the flow it uses (:mod:`hoi.settings.flow`).
+    """
+    prior = uses_prior(settings)
+    oracle_flow = flow_settings["condition"] == "archetype" or flow_settings.get("annotations") == "oracle"
+    return {
+        "flow": prior,
+        "frames": prior,
+        "mean": uses_contact(settings),
+        "truth": settings["interaction"] == "oracle" or (prior and oracle_flow),
+    }
+
+
+def table_settings(
+    settings: Mapping[str, Any], flow_supervision: str, train_videos: int | None = None
+) -> dict[str, Any]:
+    """A metric record's ``settings``, what the tables select its rows by (:data:`SETTING_KEYS`): the method's
+    weights, interaction and virtual cameras, the supervision of its flow and, in the data-scale ablation, the
+    number of train videos its prior and mean occlusion maps were learned from."""
+    out = {k: settings[k] for k in SETTING_KEYS if k != "flow_supervision"} | {"flow_supervision": flow_supervision}
+    return out | ({"train_videos": int(train_videos)} if train_videos is not None else {})
 
 
 def rung_label(defaults: Mapping[str, Any], settings: Mapping[str, Any], variant: Mapping[str, Any] | None) -> str:
