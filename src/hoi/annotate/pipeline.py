@@ -13,12 +13,16 @@ import torch
 
 from hoi.annotate.body_fit import refit_body
 from hoi.annotate.interaction import interaction_filter
+from hoi.annotate.object_pose import solve_object_poses
 from hoi.body import SMPL_JOINT_NAMES, BodyModel
 from hoi.geometry import pixels_to_25d
-from hoi.objects import ObjectTemplate
+from hoi.io import write_table
+from hoi.objects import ObjectTemplate, load_template
+from hoi.tables import detections as det_table
 from hoi.tables import select_rows
-from hoi.tables.annotations import REQUIRED_COLUMNS
+from hoi.tables.annotations import REQUIRED_COLUMNS, SCHEMA, VERSION
 from hoi.tables.detections import default_body_estimate, rescale_camera
+from hoi.tables.frames import read_frames
 from hoi.tables.joints import NUM_BODY_POSE, NUM_JOINTS
 
 log = logging.getLogger(__name__)
@@ -38,7 +42,6 @@ def check_detections(det: dict, video: str) -> list[str | None]:
     A frame with non-finite detections is dropped from the annotation with that reason (one bad frame does not
     sink its video); a missing field is a broken table and fails the video.
     """
-    from hoi.tables import detections as det_table
 
     for f in det_table.REQUIRED:
         if f not in det:
@@ -98,8 +101,6 @@ def annotate_video(
     Returns:
         ``(columns, summary)``: the annotation table columns (one row per frame) and figures for the log.
     """
-    from hoi.annotate.object_pose import solve_object_poses
-    from hoi.tables import detections as det_table
 
     t0 = time.perf_counter()
     bad = check_detections(det, video)
@@ -283,10 +284,6 @@ def annotate_video_files(
     ``detections`` / ``truth``: the video's rows of its detections and truth tables (:mod:`hoi.tables`), any
     frame order; ``where`` names the detections file in errors.
     """
-    from hoi.io import write_table
-    from hoi.objects import load_template
-    from hoi.tables.annotations import SCHEMA, VERSION
-    from hoi.tables.frames import read_frames
 
     fr = read_frames(frames_path)
     frames = {"frame_id": fr.frame_id, "timestamp": fr.timestamp, "width": fr.width, "height": fr.height}

@@ -15,8 +15,12 @@ import os
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
+from hoi.annotate.pipeline import TRUTH_COLUMNS, annotate_video_files
 from hoi.body import BodyModel
-from hoi.tables import video_tables
+from hoi.occlusion.jobs import video_occlusion
+from hoi.tables import detections as det_table
+from hoi.tables import read_videos, video_tables
+from hoi.tables import truth as truth_table
 
 log = logging.getLogger(__name__)
 
@@ -53,11 +57,6 @@ def annotate_category_files(
     Raises:
         RuntimeError: naming the category, the video and its frames table, from the first video that fails.
     """
-    from hoi.annotate.pipeline import TRUTH_COLUMNS, annotate_video_files
-    from hoi.occlusion.jobs import video_occlusion
-    from hoi.tables import detections as det_table
-    from hoi.tables import read_videos
-    from hoi.tables import truth as truth_table
 
     summaries: dict[str, dict] = {}
     cache: dict = {}

@@ -21,7 +21,11 @@ import torch
 from hoi.body import NUM_JOINTS
 from hoi.fit import losses as L
 from hoi.fit.optimize import condition_features, draw_virtual_cameras
+from hoi.fit.stage import add_truth, load_fit_inputs
+from hoi.flow.model import load_flow
 from hoi.geometry import points_to_25d
+from hoi.io import atomic_path
+from hoi.tables.truth import true_layouts
 
 __all__ = ["along_ray", "category_prior_diagnosis", "landscape_figure", "prior_landscape", "true_item_nll"]
 
@@ -118,8 +122,6 @@ def landscape_figure(offsets, curves: dict, path, title: str = "") -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from hoi.io import atomic_path
-
     x = 100 * np.asarray(offsets, dtype=np.float64)
     i0 = int(np.argmin(np.abs(x)))
     panels = list(dict.fromkeys(k[0] for k in curves))
@@ -174,11 +176,6 @@ def category_prior_diagnosis(
     within 10 cm of the truth, and the median rise of the landscape at +-50 cm over its value at the truth.
     """
     import json
-
-    from hoi.fit.stage import add_truth, load_fit_inputs
-    from hoi.flow.model import load_flow
-    from hoi.io import atomic_path
-    from hoi.tables.truth import true_layouts
 
     lo, hi, step = offsets_cm
     offsets = np.arange(lo, hi + step / 2, step) / 100.0

@@ -42,7 +42,10 @@ import torch
 
 from hoi.fit import losses as L
 from hoi.geometry import matrix_to_rot6d, rot6d_to_matrix
+from hoi.occlusion.contact import contact_candidates
+from hoi.occlusion.video import occlusion_for_frames
 from hoi.settings.fit import FitSettings
+from hoi.tables import pack_mask
 from hoi.tables.joints import NUM_BODY_POSE, NUM_JOINTS
 
 log = logging.getLogger(__name__)
@@ -395,9 +398,6 @@ def contact_candidates_for(
         body indices, body weights, object indices, object weights (lists of per-frame arrays) and ``(B, 2)``
         candidate counts.
     """
-    from hoi.occlusion.contact import contact_candidates
-    from hoi.occlusion.video import occlusion_for_frames
-    from hoi.tables import pack_mask
 
     occ = occlusion_for_frames(
         body_vertices,

@@ -35,7 +35,13 @@ from hoi.body import NUM_JOINTS
 from hoi.fit.diagnosis import prior_landscape
 from hoi.fit.optimize import FitSettings, condition_features, fit_frames
 from hoi.fit.reference_density import TrueLayoutDensity
-from hoi.io import read_table
+from hoi.fit.stage import load_fit_inputs
+from hoi.flow import FlowConfig, FlowData, TrainConfig, item_dim, train_flow
+from hoi.flow.model import flow_metadata, load_flow
+from hoi.io import atomic_path, read_table
+from hoi.items.views import virtual_views
+from hoi.occlusion.mean import load_mean_occlusion
+from hoi.settings.flow import split_settings
 from hoi.tables import gather_rows
 from hoi.tables import truth as truth_table
 from hoi.tables.annotations import SCHEMA as ANNOTATION_SCHEMA
@@ -110,9 +116,6 @@ def insample_flow(
         ``(flow, summary)``: the trained :class:`hoi.flow.HOIFlow` (last weights: there is no validation) and
         ``{"steps", "seconds", "train_nll_last"}``.
     """
-    from hoi.flow import FlowConfig, FlowData, TrainConfig, item_dim, train_flow
-    from hoi.items.views import virtual_views
-    from hoi.settings.flow import split_settings
 
     model_kw, train_kw = split_settings(flow_settings)
     condition = model_kw.get("condition", "image")
@@ -181,10 +184,6 @@ def category_reference_rungs(
         "landscape": {"train", "test", "train_truth", "test_truth"}, "frames"}``; fits are mean object
         translation errors (cm).
     """
-    from hoi.fit.stage import load_fit_inputs
-    from hoi.flow.model import flow_metadata, load_flow
-    from hoi.io import atomic_path
-    from hoi.occlusion.mean import load_mean_occlusion
 
     flow = _frozen(load_flow(flow_path))
     meta = flow_metadata(flow_path)
@@ -256,7 +255,6 @@ def _default_flow_landscapes(
             fit inputs; truth: their ``(layouts, centres, kept)``; train: the flow's own train videos'
             ``{"annotations", "detections", "frames", "truth"}``.
     """
-    from hoi.fit.stage import load_fit_inputs
 
     train_inp = load_fit_inputs(category, train["annotations"], train["detections"], train["frames"], crop, 4, seed)
     annotated = lambda fi, paths: annotated_layouts(paths, fi.video, fi.frame_id, body, template)  # noqa: E731

@@ -20,11 +20,21 @@ import numpy as np
 import yaml
 
 from hoi.fit.optimize import FitInputs, FitResult, FitSettings, fit_frames, initial_estimate
+from hoi.flow.crop import square_crop
+from hoi.flow.model import flow_metadata, load_flow
 from hoi.io import read_table, write_table
-from hoi.tables import select_rows
+from hoi.objects import load_template, template_file
+from hoi.occlusion.mean import load_mean_occlusion
+from hoi.render import interpolate, rasterize
+from hoi.seeding import rng as make_rng
+from hoi.tables import decode_correspondence, encode_correspondence, gather_rows, read_videos, select_rows, unpack_mask
+from hoi.tables import detections as det_table
+from hoi.tables import truth as truth_table
 from hoi.tables.annotations import SCHEMA as ANNOTATION_SCHEMA
 from hoi.tables.detections import default_body_estimate, rescale_camera
 from hoi.tables.fits import SCHEMA, VERSION, skipped_counts
+from hoi.tables.frames import decode_jpeg, read_frames
+from hoi.tables.truth import archetype_labels, true_layouts, truth_archetypes, truth_labels
 
 log = logging.getLogger(__name__)
 
@@ -35,7 +45,6 @@ def phosa_fine_skipped(category: str) -> str | None:
     """Why PHOSA's fine interaction term is skipped for ``category``, or None when it has part pairs: a template
     from a dataset's scan (:mod:`hoi.objects.mesh_template`, BEHAVE's objects) has no authored parts to pair, and
     PHOSA itself runs without the fine term for objects it has no part pairs for."""
-    from hoi.objects import template_file
 
     with open(PHOSA_PARTS) as f:
         table = yaml.safe_load(f)
@@ -48,8 +57,6 @@ def phosa_part_pairs(category: str, body, template) -> list:
     """PHOSA's hand-made (body part, object part) interaction pairs of a category, as vertex index tensors; empty
     for a scanned template (:func:`phosa_fine_skipped`)."""
     import torch
-
-    from hoi.objects import template_file
 
     with open(PHOSA_PARTS) as f:
         table = yaml.safe_load(f)
@@ -84,7 +91,6 @@ MIN_CORRESPONDENCES = 4
 
 
 def _correspondences(data: bytes, n_max: int, rng: np.random.Generator, where: str):
-    from hoi.tables import decode_correspondence
 
     if not data:
         raise FrameSkipped("no correspondence map", f"{where}: no object correspondence map (test frames need one)")
@@ -108,7 +114,6 @@ def with_estimates(d: dict, ann: dict, rows: np.ndarray) -> dict:
     annotation's (:func:`hoi.tables.detections.default_body_estimate`, the start of its refit), without an object
     estimate the annotated object pose (from the clicks) in the camera frame, ``R_c = cam_R obj_R``,
     ``t_c = cam_R obj_t + cam_T`` (the annotation's body camera)."""
-    from hoi.tables import detections as det_table
 
     out = dict(d)
     if det_table.BODY_ESTIMATE[0] not in d:
@@ -125,8 +130,6 @@ def with_estimates(d: dict, ann: dict, rows: np.ndarray) -> dict:
 def _rendered_correspondence(template, ann: dict, i: int, W: int, H: int, where: str) -> bytes:
     """A test frame without a correspondence map: the template rendered at its annotated pose (as the paper does for
     WildHOI-test), encoded as :mod:`hoi.tables.correspondence`. FrameSkipped when the frame has no annotated pose."""
-    from hoi.render import interpolate, rasterize
-    from hoi.tables import encode_correspondence
 
     R, t, s = ann["obj_R"][i], ann["obj_t"][i], float(ann["obj_scale"][i])
     cam_R, cam_T = ann["cam_R"][i], ann["cam_T"][i]
@@ -168,12 +171,6 @@ def load_fit_inputs(
         frames: ``{video: frames table}`` (for the image crops; None when the flow is not image-conditioned).
         crop_size: the flow's crop size.
     """
-    from hoi.flow.crop import square_crop
-    from hoi.objects import load_template
-    from hoi.seeding import rng as make_rng
-    from hoi.tables import detections as det_table
-    from hoi.tables import read_videos, unpack_mask
-    from hoi.tables.frames import decode_jpeg, read_frames
 
     det_by_video = read_videos(detections, det_table.SCHEMA, det_table.VERSION)
     template = load_template(category)
@@ -337,7 +334,6 @@ def load_fit_inputs(
 def add_truth(inp: FitInputs, truth: Mapping, layout: bool = False, archetype: bool = False) -> FitInputs:
     """The prior diagnosis's oracles: set ``inp.target_layout`` (the true layout) and / or ``inp.archetype`` (the
     true archetype labels) of the frames from the truth tables ``{video: path}``."""
-    from hoi.tables.truth import archetype_labels, true_layouts, truth_archetypes, truth_labels
 
     if layout:
         inp.target_layout, _ = true_layouts(truth, inp.video, inp.frame_id)
@@ -399,7 +395,6 @@ def write_initial_estimate(
     what every method starts from: :func:`hoi.fit.optimize.initial_estimate`) as a ``fit`` table of ``init_``
     columns only, ``fit/{category}.initial.parquet``: the metrics score it once for every method. The frames are
     those every method fits (:func:`load_fit_inputs`); its metadata lists the skipped ones."""
-    from hoi.objects import load_template
 
     inp = load_fit_inputs(category, annotation_paths, detections, max_correspondences=4, seed=seed)
     init = initial_estimate(inp)
@@ -448,7 +443,6 @@ def category_fit(
     Returns:
         figures for the log and MLflow.
     """
-    from hoi.objects import load_template
 
     settings = dict(settings)
     n_corr = int(settings.pop("max_correspondences", 300))
@@ -456,14 +450,10 @@ def category_fit(
     template = load_template(category)
     flow = mean = None
     if cfg.uses_prior:
-        from hoi.flow.model import flow_metadata, load_flow
-
         if flow_path is None or not os.path.exists(flow_path):
             raise FileNotFoundError(f"{category}/{method}: the flow {flow_path} is missing; run the flow stage first")
         flow = load_flow(flow_path)
     if cfg.uses_contact:
-        from hoi.occlusion.mean import load_mean_occlusion
-
         mean = load_mean_occlusion(mean_path, category)
     crop = flow.config.image_size if (flow is not None and flow.config.condition == "image") else None
     inp = load_fit_inputs(category, annotation_paths, detections, frames, crop, n_corr, seed)
@@ -479,9 +469,6 @@ def category_fit(
             )
         add_truth(inp, truth, layout=cfg.interaction == "oracle", archetype=oracle_flow)
         if true_k:
-            from hoi.tables import gather_rows
-            from hoi.tables import truth as truth_table
-
             use_true_intrinsics(inp, gather_rows(truth, truth_table.SCHEMA, inp.video, inp.frame_id, ["K"])["K"])
     pairs = phosa_part_pairs(category, body, template) if cfg.interaction == "phosa" else None
     log.info(

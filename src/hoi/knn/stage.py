@@ -14,8 +14,11 @@ from hoi.items.augment import anchor_layouts, augment, item_keypoint_names, item
 from hoi.knn.descent import nn_descent
 from hoi.knn.gt import grouping_stats, gt_neighbours
 from hoi.tables.annotations import SCHEMA as ANNOTATION_SCHEMA
+from hoi.tables.frames import decode_jpeg, read_frames
 from hoi.tables.knn import SCHEMA, VERSION
 from hoi.tables.truth import true_items, truth_labels
+from hoi.viz import write_png
+from hoi.viz.contact_sheet import contact_sheet
 
 log = logging.getLogger(__name__)
 
@@ -134,8 +137,6 @@ def gallery(
     """``(H, W, 3)`` RGB: rows of an item's frame and its nearest neighbours' frames (flipped items shown
     mirrored), labelled with video/frame and distance, so a person can check they show the same interaction.
     ``frames``: ``{video: frames table}``; a video without one is drawn as a blank tile."""
-    from hoi.tables.frames import decode_jpeg, read_frames
-    from hoi.viz.contact_sheet import contact_sheet
 
     cache: dict[str, object] = {}
 
@@ -180,6 +181,5 @@ def gallery(
 
 
 def write_gallery(path, cols: dict, frames: Mapping, **kw) -> None:
-    from hoi.viz import write_png
 
     write_png(path, gallery(cols, frames, **kw))

@@ -12,8 +12,14 @@ import pandas as pd
 
 from hoi.io import write_json
 from hoi.io.atomic import atomic_path
+from hoi.metrics.evaluate import TRUTH_COLUMNS, evaluate_fit, object_vertices
+from hoi.metrics.summary import SETTING_KEYS
+from hoi.objects import load_template
 from hoi.tables import read_concat
 from hoi.tables import truth as truth_table
+from hoi.tables.fits import read_fit_table, skipped_counts
+from hoi.tables.frames import decode_jpeg, read_frames
+from hoi.viz.qualitative import write_qualitative_figure
 
 log = logging.getLogger(__name__)
 
@@ -28,10 +34,6 @@ def table_frame(columns: dict) -> pd.DataFrame:
 def _qualitative(path, fit: dict, truth: dict, rows: pd.DataFrame, body, template, frames: Mapping, title: str) -> None:
     """The paper's qualitative figure for a few test frames (spread over the fitted frames)."""
     import torch
-
-    from hoi.metrics.evaluate import object_vertices
-    from hoi.tables.frames import decode_jpeg, read_frames
-    from hoi.viz.qualitative import write_qualitative_figure
 
     pick = np.unique(np.linspace(0, len(fit["video"]) - 1, min(N_QUALITATIVE, len(fit["video"]))).round().astype(int))
     pos = {(v, int(f)): i for i, (v, f) in enumerate(zip(truth["video"], truth["frame_id"]))}
@@ -97,10 +99,6 @@ def category_metrics(
     Returns:
         the record (also written to ``out_json``).
     """
-    from hoi.metrics.evaluate import TRUTH_COLUMNS, evaluate_fit
-    from hoi.metrics.summary import SETTING_KEYS
-    from hoi.objects import load_template
-    from hoi.tables.fits import read_fit_table, skipped_counts
 
     fit, meta = read_fit_table(fit_path)
     truth = read_concat(truth, truth_table.SCHEMA, truth_table.VERSION, columns=list(TRUTH_COLUMNS))
@@ -168,9 +166,6 @@ def init_metrics(
     """Score the initial estimate of a category's test frames once (the detectors' body and object estimates, the
     fit stage's ``fit/{category}.initial.parquet``, :func:`hoi.fit.stage.write_initial_estimate`):
     ``metrics/init/{category}.json`` with ``category, frames, init_metrics, frames_skipped``."""
-    from hoi.metrics.evaluate import TRUTH_COLUMNS, evaluate_fit
-    from hoi.objects import load_template
-    from hoi.tables.fits import read_fit_table, skipped_counts
 
     template = load_template(category)
     fit, meta = read_fit_table(initial_path)

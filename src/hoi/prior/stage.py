@@ -22,12 +22,16 @@ import numpy as np
 from hoi.flow.crop import square_crop
 from hoi.flow.model import FlowConfig, item_dim, save_flow
 from hoi.flow.train import FlowData, TrainConfig, train_flow
-from hoi.io import read_table
+from hoi.io import atomic_path, read_table
 from hoi.items.augment import anchor_layouts, item_keypoint_names, item_permutations
 from hoi.items.views import virtual_views
-from hoi.settings.flow import split_settings
+from hoi.seeding import rng as make_rng
+from hoi.settings.flow import SUPERVISIONS, check_supervision, split_settings
 from hoi.tables.annotations import SCHEMA as ANNOTATION_SCHEMA
+from hoi.tables.frames import decode_jpeg, read_frames
 from hoi.tables.joints import NUM_JOINTS
+from hoi.tables.knn import read_knn
+from hoi.tables.truth import archetype_labels, true_items, true_layouts, truth_archetypes, truth_labels
 
 log = logging.getLogger(__name__)
 
@@ -39,7 +43,6 @@ class _FrameImages:
         self.frames, self.cache = dict(frames or {}), {}
 
     def __call__(self, video: str, frame_id: int) -> np.ndarray:
-        from hoi.tables.frames import decode_jpeg, read_frames
 
         if video not in self.frames:
             raise ValueError(f"no frames table for video {video!r}")
@@ -100,8 +103,6 @@ def virtual_view_data(
     ``(pool (N * V, n + 1, 3), neighbours (N, V), summary)``; the row ``i``'s views are
     ``pool[i * V:(i + 1) * V]``.
     """
-    from hoi.seeding import rng as make_rng
-    from hoi.tables.truth import true_layouts
 
     if not truth:
         raise FileNotFoundError(f"{category}: supervision '3d' needs the train videos' truth tables, got none")
@@ -137,7 +138,6 @@ def virtual_view_data(
 def _archetype_labels(truth: Mapping, video, frame_id, kind) -> np.ndarray:
     """The ``archetype`` condition of items (:func:`hoi.tables.truth.archetype_labels`): the true archetype of
     each item's frame, mirrored for the ``flip`` rows."""
-    from hoi.tables.truth import archetype_labels, truth_archetypes, truth_labels
 
     arch, _ = truth_labels(truth, np.asarray(video).astype(str), np.asarray(frame_id, dtype=np.int64))
     return archetype_labels(truth_archetypes(truth), arch, ["flip" in str(k) for k in kind])
@@ -166,7 +166,6 @@ def validation_videos(knn: dict, n: int, seed: int, category: str, min_train: in
     With fewer than ``n + min_train`` videos, as many are held out as leave ``min_train`` to train on (none for
     ``min_train`` videos or fewer: the flow then keeps its last weights), with a warning.
     """
-    from hoi.seeding import rng as make_rng
 
     if n <= 0:
         return []
@@ -217,8 +216,6 @@ def category_flow(
     ``truth`` ``{video: truth table}`` (read only by ``3d`` and the oracles). ``encoder_weights``: a torchvision
     ResNet state dict, the pretrained start of a ResNet image encoder (``settings["encoder"]``).
     """
-    from hoi.settings.flow import SUPERVISIONS, check_supervision
-    from hoi.tables.knn import read_knn
 
     supervision = settings.get("supervision", "2d-knn")
     if supervision not in SUPERVISIONS:
@@ -242,8 +239,6 @@ def category_flow(
             f"(knn/oracle/{category}.parquet), got {knn_path}"
         )
     if condition == "archetype":
-        from hoi.tables.truth import truth_archetypes
-
         model_kw = {**model_kw, "n_archetypes": len(truth_archetypes(truth))}
     images = _FrameImages(frames)
     train_boxes = _boxes(train_annotations)
@@ -252,8 +247,6 @@ def category_flow(
         knn = subset_knn(knn, ~np.isin(np.asarray(knn["video"]).astype(str), held))
     val_boxes = {k: b for k, b in train_boxes.items() if k[0] in held}
     if oracle and val_boxes:  # the held-out items are the true items too
-        from hoi.tables.truth import true_items
-
         vk = sorted(val_boxes)
         true = true_items(truth, [k[0] for k in vk], [k[1] for k in vk])
         val_boxes = {k: (*val_boxes[k][:2], x) for k, x in zip(vk, true)}
@@ -406,8 +399,6 @@ def camera_figure(
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     import torch
-
-    from hoi.io import atomic_path
 
     with torch.no_grad():
         s = model.sample(n_samples, cond, generator=torch.Generator().manual_seed(0))
