@@ -147,6 +147,154 @@ INTERACTION_REJECTED = "not an interaction frame"
 ALL_DETECTED = "every detected frame (none passed the interaction filter)"
 
 
+#: the columns of :class:`FitInputs` that :class:`_TestFrames` collects frame by frame
+_FRAME_COLUMNS = (
+    *("video", "frame_id", "K", "keypoints", "keypoint_conf", "person_mask", "object_mask", "px", "xyz"),
+    *("init_betas", "init_body_pose", "init_cam_R", "init_cam_T", "init_obj_R", "init_obj_t", "crops"),
+)
+#: what the fit reads of a test video's annotation table
+_ANNOTATION_COLUMNS = (
+    *("video", "frame_id", "kept", "drop_reason", "K", "width", "height", "person_box", "object_box"),
+    *("betas", "cam_R", "cam_T", "obj_R", "obj_t", "obj_scale"),
+)
+
+
+class _TestFrames:
+    """The test frames of a category, collected video by video (:meth:`add_video`) into the columns of
+    :class:`FitInputs` (:meth:`fit_inputs`), with the frames left out and why (``skipped``)."""
+
+    def __init__(self, category, detections, frames, crop_size, max_correspondences, seed, interaction_only):
+        self.category, self.detections, self.frames = category, detections, frames
+        self.crop_size, self.max_correspondences, self.seed = crop_size, max_correspondences, seed
+        self.interaction_only = interaction_only
+        self.det_by_video = read_videos(detections, det_table.SCHEMA, det_table.VERSION)
+        self.template = load_template(category)
+        self.cols: dict[str, list] = {k: [] for k in _FRAME_COLUMNS}
+        self.size: tuple[int, int] | None = None
+        self.skipped: list[dict] = []
+
+    def _skip(self, video, frame_id: int, reason: str, detail: str) -> None:
+        self.skipped.append({"video": str(video), "frame_id": int(frame_id), "reason": reason, "detail": detail})
+
+    def _candidates(self, path, ann: dict) -> tuple[str | None, np.ndarray]:
+        """The test frames of a video's detections table (a release's benchmark frames) with a detected person and
+        object. The paper fits and scores interaction images: with ``interaction_only`` a frame that the
+        annotation's interaction filter rejected is left out, and listed as skipped with the filter's reason
+        (counted apart in the metrics). Returns the video and the kept rows of ``ann``."""
+        video = ann["video"][0] if len(ann["video"]) else None
+        if video is not None and video not in self.det_by_video:
+            raise ValueError(f"{path}: no detections table for its video {video!r}")
+        detected = set() if video is None else set(np.asarray(self.det_by_video[video]["frame_id"]).tolist())
+        candidate = (
+            np.isfinite(ann["person_box"]).all(1)
+            & np.isfinite(ann["object_box"]).all(1)
+            & np.isin(ann["frame_id"], list(detected))
+        )
+        if self.interaction_only:
+            rejected = candidate & ~np.asarray(ann["kept"], bool)
+            for i in np.flatnonzero(rejected):
+                fid = int(ann["frame_id"][i])
+                self._skip(video, fid, INTERACTION_REJECTED, f"{path}: frame {fid}: {ann['drop_reason'][i]}")
+            candidate &= ~rejected
+        return video, np.flatnonzero(candidate)
+
+    def add_video(self, path) -> None:
+        """Add the fittable test frames of one video's annotation table."""
+        ann, _ = read_table(path, ANNOTATION_SCHEMA, columns=list(_ANNOTATION_COLUMNS))
+        video, kept = self._candidates(path, ann)
+        if not len(kept):
+            return
+        if self.size is None:
+            self.size = (int(ann["width"][0]), int(ann["height"][0]))
+        elif self.size != (int(ann["width"][0]), int(ann["height"][0])):
+            raise ValueError(
+                f"{path}: image size {ann['width'][0]}x{ann['height'][0]} differs from the other test "
+                f"videos' {self.size[0]}x{self.size[1]}"
+            )
+        fids = ann["frame_id"][kept]
+        d = with_estimates(select_rows(self.det_by_video[video], video, fids, str(self.detections[video])), ann, kept)
+        K = ann["K"][kept]
+        fr = images = None
+        if self.crop_size is not None:
+            if not self.frames or video not in self.frames:
+                raise ValueError(f"{path}: no frames table for its video {video!r} (the image crops need one)")
+            fr = read_frames(self.frames[video])
+            images = {int(f): j for j, f in enumerate(fr.frame_id)}
+        cam_T0 = rescale_camera(
+            np.asarray(d["est_cam_T"]), np.asarray(d["est_focal"]), np.asarray(d["est_princpt"]), K[0]
+        )
+        for j, i in enumerate(kept):
+            self._add_frame(video, ann, int(i), d, j, K[j], cam_T0[j], fr, images)
+
+    def _add_frame(self, video, ann: dict, i: int, d: dict, j: int, K, cam_T0, fr, images) -> None:
+        """One frame: annotation row ``i``, detections row ``j``; skipped (with its reason) when it cannot be fitted."""
+        fid = int(ann["frame_id"][i])
+        W, H = self.size
+        where = f"{self.detections[video]} ({video} frame {fid})"
+        r = make_rng(self.seed, "fit", self.category, video, fid)
+        try:
+            if not (np.isfinite(d["est_obj_R"][j]).all() and np.isfinite(d["est_obj_t"][j]).all()):
+                raise FrameSkipped("no object estimate", f"{where}: no object estimate and no annotated pose")
+            data = d["correspondence"][j] or _rendered_correspondence(self.template, ann, i, W, H, where)
+            px, xyz = _correspondences(data, self.max_correspondences, r, where)
+            if images is not None and fid not in images:
+                raise FrameSkipped("no frame image", f"{self.frames[video]}: no frame {fid}")
+        except FrameSkipped as e:
+            self._skip(video, fid, e.reason, str(e))
+            log.warning("skipping a test frame: %s", e)
+            return
+        cols = self.cols
+        cols["video"].append(video)
+        cols["frame_id"].append(fid)
+        cols["K"].append(K)
+        cols["keypoints"].append(d["keypoints"][j])
+        cols["keypoint_conf"].append(d["keypoint_conf"][j])
+        cols["person_mask"].append(unpack_mask(d["person_mask"][j], H, W))
+        cols["object_mask"].append(unpack_mask(d["object_mask"][j], H, W))
+        cols["px"].append(px)
+        cols["xyz"].append(xyz)
+        for k in ("betas", "body_pose", "cam_R", "obj_R", "obj_t"):
+            cols[f"init_{k}"].append(d[f"est_{k}"][j])
+        cols["init_cam_T"].append(cam_T0)
+        if images is not None:
+            img = decode_jpeg(fr.jpeg[images[fid]])
+            ob = ann["object_box"][i]
+            pb = ann["person_box"][i]
+            cols["crops"].append(square_crop(img, pb, ob if np.isfinite(ob).all() else None, size=self.crop_size))
+
+    def fit_inputs(self) -> FitInputs:
+        """The collected frames as :class:`FitInputs` (correspondences padded to the most of any frame)."""
+        cols = self.cols
+        M = max(len(p) for p in cols["px"])
+        B = len(cols["video"])
+        px, xyz, w = np.zeros((B, M, 2)), np.zeros((B, M, 3)), np.zeros((B, M))
+        for b, (p, x) in enumerate(zip(cols["px"], cols["xyz"])):
+            px[b, : len(p)], xyz[b, : len(p)], w[b, : len(p)] = p, x, 1.0
+        st = lambda k: np.stack(cols[k]).astype(np.float64)  # noqa: E731
+        return FitInputs(
+            video=cols["video"],
+            frame_id=np.asarray(cols["frame_id"], np.int64),
+            K=st("K"),
+            width=self.size[0],
+            height=self.size[1],
+            keypoints=st("keypoints"),
+            keypoint_conf=st("keypoint_conf"),
+            person_mask=np.stack(cols["person_mask"]),
+            object_mask=np.stack(cols["object_mask"]),
+            corr_pixels=px,
+            corr_coords=xyz,
+            corr_weights=w,
+            init_betas=st("init_betas"),
+            init_body_pose=st("init_body_pose"),
+            init_cam_R=st("init_cam_R"),
+            init_cam_T=st("init_cam_T"),
+            init_obj_R=st("init_obj_R"),
+            init_obj_t=st("init_obj_t"),
+            crops=np.stack(cols["crops"]) if cols["crops"] else None,
+            skipped=self.skipped,
+        )
+
+
 def load_fit_inputs(
     category: str,
     annotation_paths: Sequence,
@@ -171,122 +319,10 @@ def load_fit_inputs(
         frames: ``{video: frames table}`` (for the image crops; None when the flow is not image-conditioned).
         crop_size: the flow's crop size.
     """
-
-    det_by_video = read_videos(detections, det_table.SCHEMA, det_table.VERSION)
-    template = load_template(category)
-    cols: dict[str, list] = {
-        k: []
-        for k in (
-            "video",
-            "frame_id",
-            "K",
-            "keypoints",
-            "keypoint_conf",
-            "person_mask",
-            "object_mask",
-            "px",
-            "xyz",
-            "init_betas",
-            "init_body_pose",
-            "init_cam_R",
-            "init_cam_T",
-            "init_obj_R",
-            "init_obj_t",
-            "crops",
-        )
-    }
-    size = None
-    skipped: list[dict] = []
+    test = _TestFrames(category, detections, frames, crop_size, max_correspondences, seed, interaction_only)
     for path in annotation_paths:
-        ann, _ = read_table(
-            path,
-            ANNOTATION_SCHEMA,
-            columns=[
-                *("video", "frame_id", "kept", "drop_reason", "K", "width", "height", "person_box", "object_box"),
-                *("betas", "cam_R", "cam_T", "obj_R", "obj_t", "obj_scale"),
-            ],
-        )
-        # The test frames are the frames of the video's detections table (a release's benchmark frames) with a
-        # detected person and object. The paper fits and scores interaction images: with ``interaction_only`` a
-        # frame that the annotation's interaction filter rejected is left out, and listed as skipped with the
-        # filter's reason (counted apart in the metrics).
-        video = ann["video"][0] if len(ann["video"]) else None
-        if video is not None and video not in det_by_video:
-            raise ValueError(f"{path}: no detections table for its video {video!r}")
-        detected = set() if video is None else set(np.asarray(det_by_video[video]["frame_id"]).tolist())
-        candidate = (
-            np.isfinite(ann["person_box"]).all(1)
-            & np.isfinite(ann["object_box"]).all(1)
-            & np.isin(ann["frame_id"], list(detected))
-        )
-        if interaction_only:
-            rejected = candidate & ~np.asarray(ann["kept"], bool)
-            for i in np.flatnonzero(rejected):
-                skipped.append(
-                    {
-                        "video": str(video),
-                        "frame_id": int(ann["frame_id"][i]),
-                        "reason": INTERACTION_REJECTED,
-                        "detail": f"{path}: frame {int(ann['frame_id'][i])}: {ann['drop_reason'][i]}",
-                    }
-                )
-            candidate &= ~rejected
-        kept = np.flatnonzero(candidate)
-        if not len(kept):
-            continue
-        if size is None:
-            size = (int(ann["width"][0]), int(ann["height"][0]))
-        elif size != (int(ann["width"][0]), int(ann["height"][0])):
-            raise ValueError(
-                f"{path}: image size {ann['width'][0]}x{ann['height'][0]} differs from the other test "
-                f"videos' {size[0]}x{size[1]}"
-            )
-        fids = ann["frame_id"][kept]
-        d = with_estimates(select_rows(det_by_video[video], video, fids, str(detections[video])), ann, kept)
-        K = ann["K"][kept]
-        W, H = size
-        images = None
-        if crop_size is not None:
-            if not frames or video not in frames:
-                raise ValueError(f"{path}: no frames table for its video {video!r} (the image crops need one)")
-            fr = read_frames(frames[video])
-            images = {int(f): j for j, f in enumerate(fr.frame_id)}
-        cam_T0 = rescale_camera(
-            np.asarray(d["est_cam_T"]), np.asarray(d["est_focal"]), np.asarray(d["est_princpt"]), K[0]
-        )
-        for j, i in enumerate(kept):
-            where = f"{detections[video]} ({video} frame {int(fids[j])})"
-            r = make_rng(seed, "fit", category, video, int(fids[j]))
-            try:
-                if not (np.isfinite(d["est_obj_R"][j]).all() and np.isfinite(d["est_obj_t"][j]).all()):
-                    raise FrameSkipped("no object estimate", f"{where}: no object estimate and no annotated pose")
-                data = d["correspondence"][j] or _rendered_correspondence(template, ann, i, W, H, where)
-                px, xyz = _correspondences(data, max_correspondences, r, where)
-                if images is not None and int(fids[j]) not in images:
-                    raise FrameSkipped("no frame image", f"{frames[video]}: no frame {int(fids[j])}")
-            except FrameSkipped as e:
-                skipped.append({"video": str(video), "frame_id": int(fids[j]), "reason": e.reason, "detail": str(e)})
-                log.warning("skipping a test frame: %s", e)
-                continue
-            cols["video"].append(video)
-            cols["frame_id"].append(int(fids[j]))
-            cols["K"].append(K[j])
-            cols["keypoints"].append(d["keypoints"][j])
-            cols["keypoint_conf"].append(d["keypoint_conf"][j])
-            cols["person_mask"].append(unpack_mask(d["person_mask"][j], H, W))
-            cols["object_mask"].append(unpack_mask(d["object_mask"][j], H, W))
-            cols["px"].append(px)
-            cols["xyz"].append(xyz)
-            for k in ("betas", "body_pose", "cam_R", "obj_R", "obj_t"):
-                cols[f"init_{k}"].append(d[f"est_{k}"][j])
-            cols["init_cam_T"].append(cam_T0[j])
-            if images is not None:
-                img = decode_jpeg(fr.jpeg[images[int(fids[j])]])
-                ob = ann["object_box"][i]
-                cols["crops"].append(
-                    square_crop(img, ann["person_box"][i], ob if np.isfinite(ob).all() else None, size=crop_size)
-                )
-    if not cols["video"] and interaction_only and any(x["reason"] == INTERACTION_REJECTED for x in skipped):
+        test.add_video(path)
+    if not test.cols["video"] and interaction_only and any(x["reason"] == INTERACTION_REJECTED for x in test.skipped):
         # No frame of the category passed the interaction filter: fit every detected frame rather than none, and
         # say so (FitInputs.frame_selection travels to the fit table and the metrics record).
         log.warning("%s: no test frame passed the interaction filter; fitting every detected test frame", category)
@@ -295,40 +331,13 @@ def load_fit_inputs(
         )
         inp.frame_selection = ALL_DETECTED
         return inp
-    if not cols["video"]:
-        why = f"; skipped: {skipped_counts(skipped)} (first: {skipped[0]['detail']})" if skipped else ""
+    if not test.cols["video"]:
+        why = f"; skipped: {skipped_counts(test.skipped)} (first: {test.skipped[0]['detail']})" if test.skipped else ""
         raise ValueError(
             f"{category}: no test frames with a detected person and object to fit "
             f"(annotations: {list(map(str, annotation_paths))}){why}"
         )
-    M = max(len(p) for p in cols["px"])
-    B = len(cols["video"])
-    px, xyz, w = np.zeros((B, M, 2)), np.zeros((B, M, 3)), np.zeros((B, M))
-    for b, (p, x) in enumerate(zip(cols["px"], cols["xyz"])):
-        px[b, : len(p)], xyz[b, : len(p)], w[b, : len(p)] = p, x, 1.0
-    st = lambda k: np.stack(cols[k]).astype(np.float64)  # noqa: E731
-    return FitInputs(
-        video=cols["video"],
-        frame_id=np.asarray(cols["frame_id"], np.int64),
-        K=st("K"),
-        width=size[0],
-        height=size[1],
-        keypoints=st("keypoints"),
-        keypoint_conf=st("keypoint_conf"),
-        person_mask=np.stack(cols["person_mask"]),
-        object_mask=np.stack(cols["object_mask"]),
-        corr_pixels=px,
-        corr_coords=xyz,
-        corr_weights=w,
-        init_betas=st("init_betas"),
-        init_body_pose=st("init_body_pose"),
-        init_cam_R=st("init_cam_R"),
-        init_cam_T=st("init_cam_T"),
-        init_obj_R=st("init_obj_R"),
-        init_obj_t=st("init_obj_t"),
-        crops=np.stack(cols["crops"]) if cols["crops"] else None,
-        skipped=skipped,
-    )
+    return test.fit_inputs()
 
 
 def add_truth(inp: FitInputs, truth: Mapping, layout: bool = False, archetype: bool = False) -> FitInputs:

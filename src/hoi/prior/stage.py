@@ -218,26 +218,11 @@ def category_flow(
     """
 
     supervision = settings.get("supervision", "2d-knn")
-    if supervision not in SUPERVISIONS:
-        raise ValueError(f"{category}: unknown flow supervision {supervision!r}; choose one of {list(SUPERVISIONS)}")
     model_kw, train_kw = split_settings(settings)
-    if not os.path.exists(knn_path):
-        raise FileNotFoundError(f"{category}: KNN table {knn_path} is missing; run the knn stage first")
-    knn, meta = read_knn(knn_path)
-    check_supervision(supervision, meta.get("mode"), f"{category}: ")
+    knn, meta = _checked_knn(category, knn_path, settings, supervision, truth)
     S = model_kw.get("image_size", FlowConfig.image_size)
     condition = model_kw.get("condition", FlowConfig.condition)
     oracle = settings.get("annotations", "annotated") == "oracle"
-    if (oracle or condition == "archetype") and not truth:
-        raise FileNotFoundError(
-            f"{category}: the flow's oracle settings (annotations {settings.get('annotations')!r},"
-            f" condition {condition!r}) need the train videos' truth tables, got none"
-        )
-    if oracle and meta.get("settings", {}).get("annotations", "annotated") != "oracle":
-        raise ValueError(
-            f"{category}: annotations 'oracle' needs the KNN table built on the true items "
-            f"(knn/oracle/{category}.parquet), got {knn_path}"
-        )
     if condition == "archetype":
         model_kw = {**model_kw, "n_archetypes": len(truth_archetypes(truth))}
     images = _FrameImages(frames)
@@ -270,44 +255,10 @@ def category_flow(
         else None
     )
     labels = _archetype_labels(truth, knn["video"], knn["frame_id"], knn["kind"]) if condition == "archetype" else None
-    extra = {}
-    if supervision == "3d":
-        pool, nb, extra = virtual_view_data(category, knn, meta, truth, int(settings.get("virtual_views", 16)), seed)
-        train = FlowData(
-            x=X, crops=crops, neighbours=nb, distances=np.zeros(nb.shape, np.float32), pool=pool, labels=labels
-        )
-    else:
-        nb = np.asarray(knn["neighbours"], dtype=np.int64)
-        dist = np.nan_to_num(np.asarray(knn["distances"], dtype=np.float32), nan=np.inf)
-        extra = {"neighbours_valid_fraction": float((nb >= 0).mean()) if nb.size else 0.0}
-        if nb.size and not (nb >= 0).any():
-            # e.g. the gt grouping of a tiny world where no archetype is seen in two train videos
-            log.warning(
-                "%s: the KNN table (%s mode) has no neighbour at all; training on the anchors alone",
-                category,
-                meta.get("mode"),
-            )
-            nb, dist = nb[:, :0], dist[:, :0]
-        train = FlowData(
-            x=X, crops=crops, neighbours=nb, distances=np.where(nb >= 0, dist, np.inf).astype(np.float32), labels=labels
-        )
+    n_views = int(settings.get("virtual_views", 16))
+    train, extra = _train_data(category, knn, meta, X, crops, labels, supervision, truth, n_views, seed)
     keys = sorted(val_boxes)
-    val = None
-    if keys:
-        vx = np.stack([val_boxes[k][2] for k in keys]).astype(np.float32)
-        vcrops = np.stack([_crop(images, val_boxes, v, f, False, S) for v, f in keys]) if need_crops else None
-        vlabels = (
-            _archetype_labels(truth, [k[0] for k in keys], [k[1] for k in keys], ["orig"] * len(keys))
-            if condition == "archetype"
-            else None
-        )
-        val = FlowData(
-            x=vx,
-            crops=vcrops,
-            neighbours=np.zeros((len(vx), 0), np.int64),
-            distances=np.zeros((len(vx), 0), np.float32),
-            labels=vlabels,
-        )
+    val = _validation_data(keys, val_boxes, images, S, condition, truth) if keys else None
     if val is None:  # no validation: no early stopping, the last weights
         train_kw = {**train_kw, "patience": None}
     n_obj = X.shape[1] - 1 - NUM_JOINTS
@@ -326,17 +277,7 @@ def category_flow(
     )
     summary_cams = {}
     if cameras_path is not None:
-        # one validation frame (or, without validation, the first train anchor): never a test frame
-        d = val if val is not None else train
-        cond = {"image": d.crops, "keypoints": d.x, "archetype": d.labels}.get(condition)
-        cond = None if cond is None else cond[:1]
-        if val is not None:
-            t_cam, name = val.x[0].reshape(-1, 3)[-1], f"held-out frame {keys[0][0]}:{keys[0][1]}"
-        else:
-            t_cam, name = X[0, -1], f"train frame {knn['video'][0]}:{knn['frame_id'][0]}"
-        summary_cams = camera_figure(
-            res.model, cond, X[:, -1], cameras_path, title=f"{category}: cameras sampled for {name}", frame_t_cam=t_cam
-        )
+        summary_cams = _frame_cameras(category, res.model, condition, X, train, val, keys, knn, cameras_path)
     save_flow(
         res.model,
         out_path,
@@ -352,15 +293,102 @@ def category_flow(
             "keypoint_names": meta.get("keypoint_names"),
         },
     )
+    summary = {**_training_summary(res, n_items, len(keys), held), **extra, **summary_cams}
+    log.info("%s: %s", category, summary)
+    return summary
+
+
+def _checked_knn(category: str, knn_path, settings: dict, supervision: str, truth) -> tuple[dict, dict]:
+    """The KNN table a flow job trains on, ``(columns, metadata)``, after checking that it exists, that its mode
+    fits the supervision, and that the oracle settings have what they need (the truth, the true items' table)."""
+    if supervision not in SUPERVISIONS:
+        raise ValueError(f"{category}: unknown flow supervision {supervision!r}; choose one of {list(SUPERVISIONS)}")
+    if not os.path.exists(knn_path):
+        raise FileNotFoundError(f"{category}: KNN table {knn_path} is missing; run the knn stage first")
+    knn, meta = read_knn(knn_path)
+    check_supervision(supervision, meta.get("mode"), f"{category}: ")
+    condition = settings.get("condition", FlowConfig.condition)
+    oracle = settings.get("annotations", "annotated") == "oracle"
+    if (oracle or condition == "archetype") and not truth:
+        raise FileNotFoundError(
+            f"{category}: the flow's oracle settings (annotations {settings.get('annotations')!r},"
+            f" condition {condition!r}) need the train videos' truth tables, got none"
+        )
+    if oracle and meta.get("settings", {}).get("annotations", "annotated") != "oracle":
+        raise ValueError(
+            f"{category}: annotations 'oracle' needs the KNN table built on the true items "
+            f"(knn/oracle/{category}.parquet), got {knn_path}"
+        )
+    return knn, meta
+
+
+def _frame_cameras(category: str, model, condition: str, X: np.ndarray, train, val, keys, knn: dict, path) -> dict:
+    """The figure of virtual cameras sampled for one validation frame (or, without validation, the first train
+    anchor): never a test frame (:func:`camera_figure`). ``X``: ``(N, n + 1, 3)`` the train anchors."""
+    d = val if val is not None else train
+    cond = {"image": d.crops, "keypoints": d.x, "archetype": d.labels}.get(condition)
+    cond = None if cond is None else cond[:1]
+    if val is not None:
+        t_cam, name = val.x[0].reshape(-1, 3)[-1], f"held-out frame {keys[0][0]}:{keys[0][1]}"
+    else:
+        t_cam, name = X[0, -1], f"train frame {knn['video'][0]}:{knn['frame_id'][0]}"
+    title = f"{category}: cameras sampled for {name}"
+    return camera_figure(model, cond, X[:, -1], path, title=title, frame_t_cam=t_cam)
+
+
+def _train_data(
+    category: str, knn: dict, meta: dict, X, crops, labels, supervision: str, truth, n_views: int, seed: int
+) -> tuple[FlowData, dict]:
+    """The training data of the flow: the KNN table's anchors ``X`` with their neighbours (``2d-knn``, ``2d-gt``)
+    or with ``n_views`` virtual views of their true layouts (``3d``), and a summary of the neighbourhoods."""
+    if supervision == "3d":
+        pool, nb, extra = virtual_view_data(category, knn, meta, truth, n_views, seed)
+        zero = np.zeros(nb.shape, np.float32)
+        return FlowData(x=X, crops=crops, neighbours=nb, distances=zero, pool=pool, labels=labels), extra
+    nb = np.asarray(knn["neighbours"], dtype=np.int64)
+    dist = np.nan_to_num(np.asarray(knn["distances"], dtype=np.float32), nan=np.inf)
+    extra = {"neighbours_valid_fraction": float((nb >= 0).mean()) if nb.size else 0.0}
+    if nb.size and not (nb >= 0).any():
+        # e.g. the gt grouping of a tiny world where no archetype is seen in two train videos
+        log.warning(
+            "%s: the KNN table (%s mode) has no neighbour at all; training on the anchors alone",
+            category,
+            meta.get("mode"),
+        )
+        nb, dist = nb[:, :0], dist[:, :0]
+    dist = np.where(nb >= 0, dist, np.inf).astype(np.float32)
+    return FlowData(x=X, crops=crops, neighbours=nb, distances=dist, labels=labels), extra
+
+
+def _validation_data(keys: Sequence, val_boxes: dict, images, S: int, condition: str, truth) -> FlowData:
+    """The held-out train videos' frames ``keys`` (``(video, frame_id)``), each its own item without neighbours."""
+    vx = np.stack([val_boxes[k][2] for k in keys]).astype(np.float32)
+    vcrops = np.stack([_crop(images, val_boxes, v, f, False, S) for v, f in keys]) if condition == "image" else None
+    vlabels = (
+        _archetype_labels(truth, [k[0] for k in keys], [k[1] for k in keys], ["orig"] * len(keys))
+        if condition == "archetype"
+        else None
+    )
+    return FlowData(
+        x=vx,
+        crops=vcrops,
+        neighbours=np.zeros((len(vx), 0), np.int64),
+        distances=np.zeros((len(vx), 0), np.float32),
+        labels=vlabels,
+    )
+
+
+def _training_summary(res, n_items: int, val_frames: int, held: Sequence[str]) -> dict:
+    """The figures of a training run for the log and MLflow."""
     h = res.history
     first = next((r for r in h if r.get("val_nll") is not None), {})
     last = next((r for r in reversed(h) if r.get("val_nll") is not None), {})
-    summary = {
+    return {
         "steps": res.steps,
         "seconds": res.seconds,
         "steps_per_s": res.steps_per_s,
         "items": n_items,
-        "val_frames": len(keys),
+        "val_frames": val_frames,
         "validation": ",".join(held),
         "val_nll_first": first.get("val_nll"),
         "val_nll_last": last.get("val_nll"),
@@ -369,11 +397,7 @@ def category_flow(
         "stopped_early": res.stopped_early,
         "train_nll_last": h[-1].get("train_nll") if h else None,
         "resumed_from": res.resumed_from or 0,
-        **extra,
-        **summary_cams,
     }
-    log.info("%s: %s", category, summary)
-    return summary
 
 
 def camera_figure(
