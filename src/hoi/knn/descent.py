@@ -197,134 +197,27 @@ def nn_descent(
         raise ValueError(f"max_candidates must be >= 1, got {m}")
     # Work on a seeded shuffle: exploration blocks are then random sets whatever the input order.
     perm = np.random.default_rng(np.random.SeedSequence([int(seed) & 0xFFFFFFFF, 0x6B6E6E])).permutation(N)
-    g = np.ascontiguousarray(g_all[perm])
-    P = pack(X[perm], dtype)
     prev = K.set_threads(n_threads)
     try:
-        nthreads = K.nb.get_num_threads()
-        seed_u = int(seed) & 0xFFFFFFFFFFFFFFFF
-        sthr = float(similarity_threshold)
-        maxp = m * (m - 1) // 2 + m * m
-        B = int(max(1, min(block_size, N, _MAX_BUFFER // maxp)))
-        buf_a = np.empty(B * maxp, dtype=np.int32)
-        buf_b = np.empty(B * maxp, dtype=np.int32)
-        buf_d = np.empty(B * maxp, dtype=np.float64)
-        counts = np.zeros(B, dtype=np.int64)
-        # exploration tiles
-        S = int(max(1, min(_EXPLORE_BLOCK, N, explore)))
-        nblocks = -(-N // S)
-        R = 0 if explore <= 0 or nblocks < 2 else min(nblocks - 1, -(-int(explore) // S))
-        if R:
-            DT, TT = P.transposed(_EXPLORE_RAYS)
-            eslot = S * _EXPLORE_SLOT
-            echunk = max(1, min(nblocks, (B * maxp) // eslot))
-            ecounts = np.zeros(echunk, dtype=np.int64)
-        counters = {"evals": 0, "explored": 0}
-
-        def iterate(phase, ids, dist, flags, n_it, it0):
-            """Run up to ``n_it`` iterations with the ``phase`` rules, updating ids/dist/flags in place; returns the
-            update rates."""
-            if phase == "paper":
-                csum, smax, imax, thr = K.paper_init(P.D, P.T, ids, dist, P.params, float(alpha))
-                memo = np.full((N, _PAPER_MEMO), -1, dtype=np.int32)
-                mpos = np.zeros(N, dtype=np.int64)
-                counters["evals"] += N * k * (k - 1)
-                a_eff = float(alpha)
-            else:
-                thr = dist[:, 0].copy()
-                a_eff = 1.0
-
-            def apply(cnt, ba, bb, bd):
-                if phase == "plain":
-                    return int(K.apply_plain(cnt, ba, bb, bd, ids, dist, flags, thr, nthreads))
-                u, ne = K.apply_paper(
-                    cnt,
-                    ba,
-                    bb,
-                    bd,
-                    P.D,
-                    P.T,
-                    g,
-                    use_g,
-                    ids,
-                    dist,
-                    flags,
-                    csum,
-                    smax,
-                    imax,
-                    thr,
-                    a_eff,
-                    sthr,
-                    bool(diversity_self),
-                    P.params,
-                    nthreads,
-                    memo,
-                    mpos,
-                )
-                counters["evals"] += int(ne)
-                return int(u)
-
-            rates: list[float] = []
-            for it in range(it0 + 1, it0 + int(n_it) + 1):
-                new_c, old_c = K.build_candidates(ids, flags, m, seed_u, it, nthreads)
-                upd = 0
-                for v0 in range(0, N, B):
-                    v1 = min(N, v0 + B)
-                    cnt = counts[: v1 - v0]
-                    K.local_join(
-                        P.D, P.T, v0, v1, new_c, old_c, thr, a_eff, g, use_g, P.params, buf_a, buf_b, buf_d, cnt
-                    )
-                    counters["evals"] += int(K.join_pair_count(new_c, old_c, v0, v1))
-                    upd += apply(cnt, buf_a, buf_b, buf_d)
-                if R and it >= 2:
-                    r = np.random.default_rng(np.random.SeedSequence([seed_u & 0xFFFFFFFF, 0x6578, it]))
-                    offsets = (r.choice(nblocks - 1, size=R, replace=False) + 1).astype(np.int64)
-                    for b0 in range(0, nblocks, echunk):
-                        b1 = min(nblocks, b0 + echunk)
-                        ec = ecounts[: b1 - b0]
-                        n_b = (b1 - b0) * eslot
-                        nf = K.explore_tiles(
-                            DT,
-                            TT,
-                            P.D,
-                            P.T,
-                            P.params,
-                            thr,
-                            a_eff,
-                            g,
-                            use_g,
-                            S,
-                            offsets,
-                            b0,
-                            b1,
-                            buf_a[:n_b],
-                            buf_b[:n_b],
-                            buf_d[:n_b],
-                            ec,
-                        )
-                        counters["evals"] += int(nf)
-                        counters["explored"] += (b1 - b0) * S * S * R
-                        upd += apply(ec, buf_a[:n_b], buf_b[:n_b], buf_d[:n_b])
-                rates.append(upd / float(N * k))
-                if rates[-1] < delta:
-                    break
-            return rates
-
-        ids, dist, flags = K.random_init(P.D, P.T, g, use_g, k, P.params, seed_u)
-        counters["evals"] += N * k
+        search = _Search(
+            pack(X[perm], dtype), np.ascontiguousarray(g_all[perm]), use_g, k, m, explore, block_size, seed
+        )
+        search.rules(alpha, similarity_threshold, diversity_self)
+        ids, dist, flags = K.random_init(search.P.D, search.P.T, search.g, use_g, k, search.P.params, search.seed)
+        search.evals += N * k
         rates_plain: list[float] = []
         if mode == "plain" or init == "plain":
-            rates_plain = iterate("plain", ids, dist, flags, n_iters, 0)
+            rates_plain = search.iterate("plain", ids, dist, flags, n_iters, 0, delta)
         rates = rates_plain
         n_dedup = 0
         if mode == "paper":
             flags[:] = 1  # every member is new to the paper phase
-            if sthr > 0:  # the diversity rule holds for the starting clusters too
-                n_dedup = int(K.paper_dedup(P.D, P.T, ids, dist, sthr, bool(diversity_self), P.params[1]))
-            rates = iterate("paper", ids, dist, flags, n_iters, len(rates_plain))
+            if search.sthr > 0:  # the diversity rule holds for the starting clusters too
+                P = search.P
+                n_dedup = int(K.paper_dedup(P.D, P.T, ids, dist, search.sthr, search.diversity_self, P.params[1]))
+            rates = search.iterate("paper", ids, dist, flags, n_iters, len(rates_plain), delta)
         it = len(rates_plain) + (len(rates) if mode == "paper" else 0)
-        evals, explored = counters["evals"], counters["explored"]
-        P = None  # free the working-precision copy (the closures above are done with it)
+        search.P = None  # free the working-precision copy
         P64 = pack(X[perm], np.float64)
         key = K.cluster_scores(P64.D, P64.T, ids, P64.params, float(alpha)) if mode == "paper" else None
     finally:
@@ -343,12 +236,12 @@ def nn_descent(
         "n_items": N,
         "iterations": it,
         "update_rate": rates,
-        "distance_evals": int(evals),
-        "explored_pairs": int(explored),
+        "distance_evals": int(search.evals),
+        "explored_pairs": int(search.explored),
         "time_s": time.perf_counter() - t0,
         "dropped": dropped,
         "max_candidates": m,
-        "explore": int(R * S if R else 0),
+        "explore": int(search.R * search.S if search.R else 0),
         "seed": int(seed),
     }
     if mode == "paper":
@@ -362,6 +255,102 @@ def nn_descent(
         )
     stats.update(_summary(nb_dist))
     return KnnResult(nb_ids, nb_dist, key_s, stats)
+
+
+class _Search:
+    """The state of one NN-descent search (:func:`nn_descent`): the packed items ``P`` in the search's shuffled
+    order, their groups, the join and exploration buffers, the paper rules' settings and the counters of distance
+    evaluations and explored pairs. :meth:`iterate` runs the iterations of one phase on ``ids, dist, flags``."""
+
+    def __init__(self, P, g, use_g: bool, k: int, m: int, explore: int, block_size: int, seed: int):
+        N = len(g)
+        self.P, self.g, self.use_g, self.k, self.m, self.N = P, g, use_g, k, m, N
+        self.nthreads = K.nb.get_num_threads()
+        self.seed = int(seed) & 0xFFFFFFFFFFFFFFFF
+        maxp = m * (m - 1) // 2 + m * m
+        self.B = int(max(1, min(block_size, N, _MAX_BUFFER // maxp)))
+        self.buf_a = np.empty(self.B * maxp, dtype=np.int32)
+        self.buf_b = np.empty(self.B * maxp, dtype=np.int32)
+        self.buf_d = np.empty(self.B * maxp, dtype=np.float64)
+        self.counts = np.zeros(self.B, dtype=np.int64)
+        # exploration tiles
+        self.S = int(max(1, min(_EXPLORE_BLOCK, N, explore)))
+        self.nblocks = -(-N // self.S)
+        self.R = 0 if explore <= 0 or self.nblocks < 2 else min(self.nblocks - 1, -(-int(explore) // self.S))
+        if self.R:
+            self.DT, self.TT = P.transposed(_EXPLORE_RAYS)
+            self.eslot = self.S * _EXPLORE_SLOT
+            self.echunk = max(1, min(self.nblocks, (self.B * maxp) // self.eslot))
+            self.ecounts = np.zeros(self.echunk, dtype=np.int64)
+        self.evals = self.explored = 0
+        self.rules(0.5, 0.0, False)
+
+    def rules(self, alpha: float, similarity_threshold: float, diversity_self: bool) -> None:
+        """The paper mode's score weight and viewpoint-diversity rule."""
+        self.alpha, self.sthr, self.diversity_self = float(alpha), float(similarity_threshold), bool(diversity_self)
+
+    def iterate(self, phase: str, ids, dist, flags, n_it: int, it0: int, delta: float) -> list[float]:
+        """Run up to ``n_it`` iterations with the ``phase`` rules (``plain`` or ``paper``), updating
+        ``ids, dist, flags`` in place, until the update rate falls below ``delta``; returns the update rates."""
+        P, N, k = self.P, self.N, self.k
+        if phase == "paper":
+            csum, smax, imax, thr = K.paper_init(P.D, P.T, ids, dist, P.params, self.alpha)
+            paper = (csum, smax, imax, np.full((N, _PAPER_MEMO), -1, dtype=np.int32), np.zeros(N, dtype=np.int64))
+            self.evals += N * k * (k - 1)
+            a_eff = self.alpha
+        else:
+            thr, paper, a_eff = dist[:, 0].copy(), None, 1.0
+        rates: list[float] = []
+        for it in range(it0 + 1, it0 + int(n_it) + 1):
+            new_c, old_c = K.build_candidates(ids, flags, self.m, self.seed, it, self.nthreads)
+            upd = 0
+            for v0 in range(0, N, self.B):
+                v1 = min(N, v0 + self.B)
+                cnt = self.counts[: v1 - v0]
+                K.local_join(
+                    P.D, P.T, v0, v1, new_c, old_c, thr, a_eff, self.g, self.use_g, P.params,
+                    self.buf_a, self.buf_b, self.buf_d, cnt,
+                )  # fmt: skip
+                self.evals += int(K.join_pair_count(new_c, old_c, v0, v1))
+                upd += self._apply(paper, cnt, self.buf_a, self.buf_b, self.buf_d, ids, dist, flags, thr, a_eff)
+            if self.R and it >= 2:
+                upd += self._explore(it, paper, ids, dist, flags, thr, a_eff)
+            rates.append(upd / float(N * k))
+            if rates[-1] < delta:
+                break
+        return rates
+
+    def _apply(self, paper, cnt, ba, bb, bd, ids, dist, flags, thr, a_eff) -> int:
+        """Offer a join's or an exploration's candidate pairs to the sets (the plain or the paper rules)."""
+        if paper is None:
+            return int(K.apply_plain(cnt, ba, bb, bd, ids, dist, flags, thr, self.nthreads))
+        csum, smax, imax, memo, mpos = paper
+        P = self.P
+        u, ne = K.apply_paper(
+            cnt, ba, bb, bd, P.D, P.T, self.g, self.use_g, ids, dist, flags, csum, smax, imax, thr, a_eff,
+            self.sthr, self.diversity_self, P.params, self.nthreads, memo, mpos,
+        )  # fmt: skip
+        self.evals += int(ne)
+        return int(u)
+
+    def _explore(self, it: int, paper, ids, dist, flags, thr, a_eff) -> int:
+        """Random exploration: all pairs between random blocks of items, with exact lower-bound pruning."""
+        P, S, nblocks = self.P, self.S, self.nblocks
+        r = np.random.default_rng(np.random.SeedSequence([self.seed & 0xFFFFFFFF, 0x6578, it]))
+        offsets = (r.choice(nblocks - 1, size=self.R, replace=False) + 1).astype(np.int64)
+        upd = 0
+        for b0 in range(0, nblocks, self.echunk):
+            b1 = min(nblocks, b0 + self.echunk)
+            ec = self.ecounts[: b1 - b0]
+            n_b = (b1 - b0) * self.eslot
+            ba, bb, bd = self.buf_a[:n_b], self.buf_b[:n_b], self.buf_d[:n_b]
+            nf = K.explore_tiles(
+                self.DT, self.TT, P.D, P.T, P.params, thr, a_eff, self.g, self.use_g, S, offsets, b0, b1, ba, bb, bd, ec
+            )
+            self.evals += int(nf)
+            self.explored += (b1 - b0) * S * S * self.R
+            upd += self._apply(paper, ec, ba, bb, bd, ids, dist, flags, thr, a_eff)
+        return upd
 
 
 def paper_offer(
