@@ -512,43 +512,17 @@ def train_flow(
         torch.set_num_threads(int(num_threads))
     try:
         dev = torch.device(device if device is not None else ("cuda" if torch.cuda.is_available() else "cpu"))
-        model = HOIFlow(model_config, seed=_seed_int(config.seed, "flow", "init") % (2**31))
-        if encoder_weights is not None:  # the pretrained start of a ResNet encoder (a resumed run loads its own)
-            if not hasattr(model.encoder, "load_backbone"):
-                raise ValueError(
-                    f"encoder weights {encoder_weights} given, but the flow's encoder is {model_config.encoder!r}"
-                    f" (condition {model_config.condition!r}): pretrained weights need a ResNet image encoder"
-                )
-            model.encoder.load_backbone(encoder_weights)
-        model = model.to(dev)
+        model = _new_model(model_config, config, encoder_weights).to(dev)
         model.train()
         opt = torch.optim.AdamW(model.parameters(), lr=config.lr, weight_decay=config.weight_decay)
         fingerprint = _fingerprint(model_config, config, train, val)
-        step, history, window, resumed_from = 0, [], [0.0, 0], None
-        best: dict | None = None  # {"step", "val_nll", "state"} of the lowest validation NLL so far
-        stopped = False
         ckpt = Path(checkpoint_path) if checkpoint_path is not None else None
-        if ckpt is not None and ckpt.exists():
-            try:
-                payload = torch.load(ckpt, map_location=dev, weights_only=True)
-            except (RuntimeError, EOFError, OSError, pickle.UnpicklingError) as e:
-                log.warning("cannot read the checkpoint %s (%s); starting over", ckpt, e)
-                payload = {}
-            if not payload:
-                pass
-            elif payload.get("format") != CHECKPOINT_FORMAT or payload.get("version") != CHECKPOINT_VERSION:
-                log.warning("%s is not a flow checkpoint of this version; starting over", ckpt)
-            elif payload.get("fingerprint") != fingerprint:
-                log.warning("%s was written for other settings or data; starting over", ckpt)
-            else:
-                model.load_state_dict(payload["model"])
-                opt.load_state_dict(payload["optimizer"])
-                step = resumed_from = int(payload["step"])
-                history = list(payload["history"])
-                window = [float(payload["window"][0]), int(payload["window"][1])]
-                best = payload.get("best")
-                stopped = bool(payload.get("stopped", False))
-                log.info("resuming flow training from %s at step %d", ckpt, step)
+        step, history, window, best, stopped = 0, [], [0.0, 0], None, False
+        # best: {"step", "val_nll", "state"} of the lowest validation NLL so far
+        resumed = _resume(ckpt, dev, model, opt, fingerprint) if ckpt is not None and ckpt.exists() else None
+        if resumed is not None:
+            step, history, window, best, stopped = resumed
+        resumed_from = step if resumed is not None else None
         tr = _Tensors(train, dev)
         va = None if val is None else _Tensors(val, dev)
         spe = len(train) // config.batch_size
@@ -565,20 +539,7 @@ def train_flow(
                 perm_epoch = epoch
             j = step % spe
             idx = perm[j * config.batch_size : (j + 1) * config.batch_size]
-            gen = _generator(config.seed, "flow", "step", step)
-            # dropout draws from torch's global generators: seed them per step too (and leave the caller's alone)
-            with torch.random.fork_rng(devices=[dev] if dev.type == "cuda" else []):
-                torch.manual_seed(_seed_int(config.seed, "flow", "dropout", step))
-                nll, w, _ = _batch_nll(model, tr, idx, gen, config, train=True)
-                loss = _weighted(nll, w)
-            if not torch.isfinite(loss):
-                raise FloatingPointError(f"non-finite training loss at step {step}")
-            opt.zero_grad(set_to_none=True)
-            loss.backward()
-            if config.grad_clip > 0:
-                torch.nn.utils.clip_grad_norm_(model.parameters(), config.grad_clip)
-            opt.step()
-            window[0] += float(loss.detach())
+            window[0] += _train_step(model, opt, tr, idx, step, config, dev)
             window[1] += 1
             step += 1
             if step % config.log_every == 0 or step == total:
@@ -624,6 +585,64 @@ def train_flow(
         )
     finally:
         torch.set_num_threads(old_threads)
+
+
+def _new_model(model_config: FlowConfig, config: TrainConfig, encoder_weights) -> HOIFlow:
+    """The flow at its seeded initialisation, with a ResNet encoder's pretrained start where given (a resumed run
+    loads its own weights over it)."""
+    model = HOIFlow(model_config, seed=_seed_int(config.seed, "flow", "init") % (2**31))
+    if encoder_weights is not None:
+        if not hasattr(model.encoder, "load_backbone"):
+            raise ValueError(
+                f"encoder weights {encoder_weights} given, but the flow's encoder is {model_config.encoder!r}"
+                f" (condition {model_config.condition!r}): pretrained weights need a ResNet image encoder"
+            )
+        model.encoder.load_backbone(encoder_weights)
+    return model
+
+
+def _resume(ckpt: Path, dev, model, opt, fingerprint: str) -> tuple | None:
+    """Load a checkpoint into ``model`` and ``opt``: ``(step, history, window, best, stopped)``, or None (starting
+    over, with a warning) when it cannot be read, is of another format or version, or was written for other
+    settings or data."""
+    try:
+        payload = torch.load(ckpt, map_location=dev, weights_only=True)
+    except (RuntimeError, EOFError, OSError, pickle.UnpicklingError) as e:
+        log.warning("cannot read the checkpoint %s (%s); starting over", ckpt, e)
+        return None
+    if not payload:
+        return None
+    if payload.get("format") != CHECKPOINT_FORMAT or payload.get("version") != CHECKPOINT_VERSION:
+        log.warning("%s is not a flow checkpoint of this version; starting over", ckpt)
+        return None
+    if payload.get("fingerprint") != fingerprint:
+        log.warning("%s was written for other settings or data; starting over", ckpt)
+        return None
+    model.load_state_dict(payload["model"])
+    opt.load_state_dict(payload["optimizer"])
+    step = int(payload["step"])
+    log.info("resuming flow training from %s at step %d", ckpt, step)
+    window = [float(payload["window"][0]), int(payload["window"][1])]
+    return step, list(payload["history"]), window, payload.get("best"), bool(payload.get("stopped", False))
+
+
+def _train_step(model, opt, tr, idx, step: int, config: TrainConfig, dev) -> float:
+    """One optimiser step on the anchors ``idx``; returns the batch's weighted NLL. Its draws (the input noise, the
+    neighbours, dropout) are seeded by the step, so a resumed run repeats them."""
+    gen = _generator(config.seed, "flow", "step", step)
+    # dropout draws from torch's global generators: seed them per step too (and leave the caller's alone)
+    with torch.random.fork_rng(devices=[dev] if dev.type == "cuda" else []):
+        torch.manual_seed(_seed_int(config.seed, "flow", "dropout", step))
+        nll, w, _ = _batch_nll(model, tr, idx, gen, config, train=True)
+        loss = _weighted(nll, w)
+    if not torch.isfinite(loss):
+        raise FloatingPointError(f"non-finite training loss at step {step}")
+    opt.zero_grad(set_to_none=True)
+    loss.backward()
+    if config.grad_clip > 0:
+        torch.nn.utils.clip_grad_norm_(model.parameters(), config.grad_clip)
+    opt.step()
+    return float(loss.detach())
 
 
 def plot_curve(
