@@ -356,44 +356,12 @@ def _check_symmetry(sym: Symmetry, perms: np.ndarray, kp: np.ndarray, tol: float
 
 
 # ----------------------------------------------------------------------------- build
-def build_template(spec: str | Path | dict, source: str | None = None) -> ObjectTemplate:
-    """Build an :class:`~hoi.objects.template.ObjectTemplate` from a spec.
-
-    Args:
-        spec: path of a YAML spec file, or an already-parsed spec mapping.
-        source: name used in error messages for a mapping (default ``"<dict>"``).
-
-    Raises:
-        SpecError (``ValueError``): malformed spec (message names the file and field),
-            an empty selector, keypoints inconsistent with the declared symmetry, ...
-    """
+def _rigid_body_meshes(insts, part_names: list[str], art_names: list[str], src: str):
+    """Each rigid body's primitives united into one mesh (body 0 static, then one per articulation), its faces
+    labelled with their primitive's part (or a part region's): ``(V, F, face_part, vertex_body)``."""
     import manifold3d as m3
 
-    if isinstance(spec, dict):
-        src = source or "<dict>"
-        spec = validate_spec(spec, src)
-    else:
-        src = str(spec)
-        spec = load_spec(spec)
-
-    arts = spec.get("articulation", {}) or {}
-    art_names = list(arts)
-    body_of_part: dict[str, int] = {}
-    for bi, an in enumerate(art_names, start=1):
-        for pn in arts[an]["parts"]:
-            body_of_part[pn] = bi
-    for pn in _collect_parts(spec["primitives"]):
-        body_of_part.setdefault(pn, 0)
-
-    insts = _instances(spec, src, body_of_part)
-    # part order: order of first appearance (primitive order, then regions)
-    part_names: list[str] = []
-    for ins in insts:
-        for pn in [ins.part] + [r[0] for r in ins.regions]:
-            if pn not in part_names:
-                part_names.append(pn)
     by_id = {int(ins.solid.original_id()): ins for ins in insts}
-
     Vs, Fs, FPs, Bs = [], [], [], []
     nv = 0
     for b in range(len(art_names) + 1):
@@ -430,13 +398,12 @@ def build_template(spec: str | Path | dict, source: str | None = None) -> Object
         FPs.append(fpart)
         Bs.append(np.full(len(V), b, dtype=np.int64))
         nv += len(V)
-    V = np.concatenate(Vs)
-    F = np.concatenate(Fs)
-    fpart = np.concatenate(FPs)
-    vbody = np.concatenate(Bs)
+    return np.concatenate(Vs), np.concatenate(Fs), np.concatenate(FPs), np.concatenate(Bs)
 
-    # canonical ordering: vertices by (body, x, y, z); faces rotated to start at their
-    # smallest index, then sorted.
+
+def _canonical_order(V, F, fpart, vbody):
+    """The canonical ordering: vertices by (body, x, y, z); faces rotated to start at their smallest index, then
+    sorted."""
     order = np.lexsort((V[:, 2], V[:, 1], V[:, 0], vbody))
     inv = np.empty_like(order)
     inv[order] = np.arange(len(order))
@@ -445,18 +412,24 @@ def build_template(spec: str | Path | dict, source: str | None = None) -> Object
     roll = np.argmin(F, axis=1)
     F = np.stack([F[np.arange(len(F)), (roll + k) % 3] for k in range(3)], axis=1)
     forder = np.lexsort((F[:, 2], F[:, 1], F[:, 0]))
-    F, fpart = F[forder], fpart[forder]
+    return V, F[forder], fpart[forder], vbody
 
-    # vertex part: the part with the largest incident face area
+
+def _vertex_parts(V, F, fpart, n_parts: int, src: str) -> np.ndarray:
+    """Each vertex's part: the part with the largest incident face area."""
     area = 0.5 * np.linalg.norm(np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]), axis=1)
-    votes = np.zeros((len(V), len(part_names)))
+    votes = np.zeros((len(V), n_parts))
     for k in range(3):
         np.add.at(votes, (F[:, k], fpart), area + 1e-30)
     vpart = np.argmax(votes, axis=1).astype(np.int64)
     if np.any(votes.sum(axis=1) == 0):
         raise SpecError(f"{src}: internal error: unreferenced vertices")
+    return vpart
 
-    normals = _vertex_normals(V, F)
+
+def _keypoint_sets(spec: dict, V, normals, vpart, part_names: list[str], src: str):
+    """The keypoints' vertex sets, names and parts (the spec's ``part``, its selector's first part, or the part of
+    most of its vertices)."""
     kp_sets, kp_names, kp_parts = [], [], []
     for i, k in enumerate(spec["keypoints"]):
         idx = _select(k["select"], V, normals, vpart, part_names, f"keypoints[{i}] ({k['name']}).select", src)
@@ -470,6 +443,69 @@ def build_template(spec: str | Path | dict, source: str | None = None) -> Object
                 kp_parts.append(first["parts"][0])
             else:
                 kp_parts.append(part_names[int(np.bincount(vpart[idx]).argmax())])
+    return kp_sets, kp_names, kp_parts
+
+
+def _articulations(arts: dict, vbody, offset) -> dict:
+    """The spec's articulations (rigid body ``i`` is the ``i``-th), their axes in the template's frame."""
+    out = {}
+    for bi, an in enumerate(arts, start=1):
+        a = arts[an]
+        d = np.asarray(a["axis_direction"], float)
+        lim = a.get("limits", [-np.pi, np.pi])
+        out[an] = Articulation(
+            name=an,
+            parts=tuple(a["parts"]),
+            vertex_indices=np.flatnonzero(vbody == bi).astype(np.int64),
+            axis_point=np.asarray(a["axis_point"], float) - offset,
+            axis_direction=d / np.linalg.norm(d),
+            limits=(float(lim[0]), float(lim[1])),
+        )
+        out[an].vertex_indices.setflags(write=False)
+        out[an].axis_point.setflags(write=False)
+        out[an].axis_direction.setflags(write=False)
+    return out
+
+
+def build_template(spec: str | Path | dict, source: str | None = None) -> ObjectTemplate:
+    """Build an :class:`~hoi.objects.template.ObjectTemplate` from a spec.
+
+    Args:
+        spec: path of a YAML spec file, or an already-parsed spec mapping.
+        source: name used in error messages for a mapping (default ``"<dict>"``).
+
+    Raises:
+        SpecError (``ValueError``): malformed spec (message names the file and field),
+            an empty selector, keypoints inconsistent with the declared symmetry, ...
+    """
+
+    if isinstance(spec, dict):
+        src = source or "<dict>"
+        spec = validate_spec(spec, src)
+    else:
+        src = str(spec)
+        spec = load_spec(spec)
+
+    arts = spec.get("articulation", {}) or {}
+    art_names = list(arts)
+    body_of_part: dict[str, int] = {}
+    for bi, an in enumerate(art_names, start=1):
+        for pn in arts[an]["parts"]:
+            body_of_part[pn] = bi
+    for pn in _collect_parts(spec["primitives"]):
+        body_of_part.setdefault(pn, 0)
+
+    insts = _instances(spec, src, body_of_part)
+    # part order: order of first appearance (primitive order, then regions)
+    part_names: list[str] = []
+    for ins in insts:
+        for pn in [ins.part] + [r[0] for r in ins.regions]:
+            if pn not in part_names:
+                part_names.append(pn)
+    V, F, fpart, vbody = _canonical_order(*_rigid_body_meshes(insts, part_names, art_names, src))
+    vpart = _vertex_parts(V, F, fpart, len(part_names), src)
+    normals = _vertex_normals(V, F)
+    kp_sets, kp_names, kp_parts = _keypoint_sets(spec, V, normals, vpart, part_names, src)
     contacts = {
         name: _select(s, V, normals, vpart, part_names, f"contact_regions.{name}", src)
         for name, s in spec["contact_regions"].items()
@@ -483,23 +519,7 @@ def build_template(spec: str | Path | dict, source: str | None = None) -> Object
     else:
         offset = np.asarray(origin, dtype=np.float64)
     V = V - offset
-
-    articulations = {}
-    for bi, an in enumerate(art_names, start=1):
-        a = arts[an]
-        d = np.asarray(a["axis_direction"], float)
-        lim = a.get("limits", [-np.pi, np.pi])
-        articulations[an] = Articulation(
-            name=an,
-            parts=tuple(a["parts"]),
-            vertex_indices=np.flatnonzero(vbody == bi).astype(np.int64),
-            axis_point=np.asarray(a["axis_point"], float) - offset,
-            axis_direction=d / np.linalg.norm(d),
-            limits=(float(lim[0]), float(lim[1])),
-        )
-        articulations[an].vertex_indices.setflags(write=False)
-        articulations[an].axis_point.setflags(write=False)
-        articulations[an].axis_direction.setflags(write=False)
+    articulations = _articulations(arts, vbody, offset)
 
     kp = np.stack([V[idx].mean(axis=0) for idx in kp_sets])
     sym, perms = _symmetry(spec, src)
