@@ -125,9 +125,31 @@ def annotate_video(
     for i in range(n):
         if kept[i] and n_clicks[i] < settings["object"]["min_clicks"]:
             kept[i], reasons[i] = False, f"{n_clicks[i]} object clicks < {settings['object']['min_clicks']}"
+    cols = _unannotated_columns(video, split, frames, det, iou, K, template)
+    idx = np.flatnonzero(kept)
+    summary = {"frames": n, "kept": int(len(idx))}
+    if len(idx):
+        behind, fitted = _annotate_frames(idx, cols, det, clicks, K, (W, H), template, body, settings, object_init)
+        for j in idx[behind]:
+            kept[j], reasons[j] = False, "a keypoint is behind the camera after the fit"
+        summary.update(fitted)
+    cols["kept"] = kept
+    cols["drop_reason"] = reasons
+    missing = set(REQUIRED_COLUMNS) - set(cols)
+    assert not missing, missing
+    summary["seconds"] = time.perf_counter() - t0
+    summary["kept"] = int(kept.sum())
+    return cols, summary
+
+
+def _unannotated_columns(video, split, frames: dict, det: dict, iou, K, template: ObjectTemplate) -> dict:
+    """A video's annotation table before any frame is annotated: the detections' columns, and NaN where the body
+    refit, the object pose and the 2D / 2.5D keypoints go."""
+    n = len(frames["frame_id"])
+    W, H = int(frames["width"][0]), int(frames["height"][0])
     nb = np.asarray(det["est_betas"]).shape[1]
     nk = NUM_JOINTS + template.num_keypoints
-    cols = {
+    return {
         "video": [video] * n,
         "frame_id": np.asarray(frames["frame_id"], np.int64),
         "timestamp": np.asarray(frames["timestamp"], np.float64),
@@ -156,82 +178,76 @@ def annotate_video(
         "body_residual_px_init": np.full(n, np.nan),
         "object_residual_px": np.full(n, np.nan),
     }
-    idx = np.flatnonzero(kept)
-    summary = {"frames": n, "kept": int(len(idx))}
-    if len(idx):
-        cam_T0 = rescale_camera(
-            np.asarray(det["est_cam_T"])[idx], np.asarray(det["est_focal"])[idx], np.asarray(det["est_princpt"])[idx], K
-        )
-        b = settings["body"]
-        fit = refit_body(
-            body,
-            cols["keypoints"][idx],
-            cols["keypoint_conf"][idx],
-            K,
-            np.asarray(det["est_betas"])[idx],
-            np.asarray(det["est_body_pose"])[idx],
-            np.asarray(det["est_cam_R"])[idx],
-            cam_T0,
-            steps=b["steps"],
-            lr=b["lr"],
-            sigma_px=b["sigma_px"],
-            pose_prior=b["pose_prior"],
-            shape_prior=b["shape_prior"],
-            smooth=b["smooth"],
-        )
-        o = settings["object"]
-        obj = solve_object_poses(
-            clicks[idx],
-            template,
-            np.tile(K, (len(idx), 1)),
-            np.asarray(det["est_obj_R"])[idx] if object_init else None,
-            np.asarray(det["est_obj_t"])[idx] if object_init else None,
-            np.ones(len(idx)),
-            smooth_weight=o["smooth_weight"],
-            iters=o["iters"],
-            n_restarts=o["n_restarts"],
-            min_clicks=o["min_clicks"],
-            image_size=(W, H),
-        )
-        R_cam, t_cam = np.asarray(obj.R), np.asarray(obj.t)
-        R_rel = fit.cam_R.transpose(0, 2, 1) @ R_cam
-        t_rel = np.einsum("tji,tj->ti", fit.cam_R, t_cam - fit.cam_T)
-        obj_kps = template.keypoints[None] @ R_rel.transpose(0, 2, 1) + t_rel[:, None]
-        pts = np.concatenate([fit.joints, obj_kps], 1)  # (T, nk, 3) body frame
-        cam_pts = pts @ fit.cam_R.transpose(0, 2, 1) + fit.cam_T[:, None]
-        uv = cam_pts[..., :2] / cam_pts[..., 2:] * K[:2] + K[2:]
-        x25d = pixels_to_25d(
-            torch.as_tensor(uv), torch.as_tensor(K), torch.as_tensor(fit.cam_R), torch.as_tensor(fit.cam_T)
-        ).numpy()
-        cols["betas"][:] = fit.betas
-        for k, v in (
-            ("body_pose", fit.body_pose),
-            ("cam_R", fit.cam_R),
-            ("cam_T", fit.cam_T),
-            ("obj_R", R_rel),
-            ("obj_t", t_rel),
-            ("hoi_kps_2d", uv),
-            ("x25d", x25d),
-            ("body_residual_px", fit.residual_px),
-            ("body_residual_px_init", fit.residual_px_init),
-            ("object_residual_px", np.asarray(obj.residual_px)),
-        ):
-            cols[k][idx] = v
-        behind = cam_pts[..., 2].min(1) <= 0
-        for j in idx[behind]:
-            kept[j], reasons[j] = False, "a keypoint is behind the camera after the fit"
-        summary.update(
-            body_residual_px=float(np.mean(fit.residual_px)),
-            body_residual_px_init=float(np.mean(fit.residual_px_init)),
-            object_residual_px=float(np.nanmean(np.asarray(obj.residual_px))),
-        )
-    cols["kept"] = kept
-    cols["drop_reason"] = reasons
-    missing = set(REQUIRED_COLUMNS) - set(cols)
-    assert not missing, missing
-    summary["seconds"] = time.perf_counter() - t0
-    summary["kept"] = int(kept.sum())
-    return cols, summary
+
+
+def _annotate_frames(idx, cols: dict, det: dict, clicks, K, image_size, template, body, settings, object_init):
+    """Annotate the kept rows ``idx`` in place in ``cols``: the body refit, the object pose from the clicks, the 2D
+    human-object keypoints and their 2.5D items. Returns which of them have a keypoint behind the camera after the
+    fit, and the residual figures for the summary."""
+    cam_T0 = rescale_camera(
+        np.asarray(det["est_cam_T"])[idx], np.asarray(det["est_focal"])[idx], np.asarray(det["est_princpt"])[idx], K
+    )
+    b = settings["body"]
+    fit = refit_body(
+        body,
+        cols["keypoints"][idx],
+        cols["keypoint_conf"][idx],
+        K,
+        np.asarray(det["est_betas"])[idx],
+        np.asarray(det["est_body_pose"])[idx],
+        np.asarray(det["est_cam_R"])[idx],
+        cam_T0,
+        steps=b["steps"],
+        lr=b["lr"],
+        sigma_px=b["sigma_px"],
+        pose_prior=b["pose_prior"],
+        shape_prior=b["shape_prior"],
+        smooth=b["smooth"],
+    )
+    o = settings["object"]
+    obj = solve_object_poses(
+        clicks[idx],
+        template,
+        np.tile(K, (len(idx), 1)),
+        np.asarray(det["est_obj_R"])[idx] if object_init else None,
+        np.asarray(det["est_obj_t"])[idx] if object_init else None,
+        np.ones(len(idx)),
+        smooth_weight=o["smooth_weight"],
+        iters=o["iters"],
+        n_restarts=o["n_restarts"],
+        min_clicks=o["min_clicks"],
+        image_size=image_size,
+    )
+    R_cam, t_cam = np.asarray(obj.R), np.asarray(obj.t)
+    R_rel = fit.cam_R.transpose(0, 2, 1) @ R_cam
+    t_rel = np.einsum("tji,tj->ti", fit.cam_R, t_cam - fit.cam_T)
+    obj_kps = template.keypoints[None] @ R_rel.transpose(0, 2, 1) + t_rel[:, None]
+    pts = np.concatenate([fit.joints, obj_kps], 1)  # (T, nk, 3) body frame
+    cam_pts = pts @ fit.cam_R.transpose(0, 2, 1) + fit.cam_T[:, None]
+    uv = cam_pts[..., :2] / cam_pts[..., 2:] * K[:2] + K[2:]
+    x25d = pixels_to_25d(
+        torch.as_tensor(uv), torch.as_tensor(K), torch.as_tensor(fit.cam_R), torch.as_tensor(fit.cam_T)
+    ).numpy()
+    cols["betas"][:] = fit.betas
+    for k, v in (
+        ("body_pose", fit.body_pose),
+        ("cam_R", fit.cam_R),
+        ("cam_T", fit.cam_T),
+        ("obj_R", R_rel),
+        ("obj_t", t_rel),
+        ("hoi_kps_2d", uv),
+        ("x25d", x25d),
+        ("body_residual_px", fit.residual_px),
+        ("body_residual_px_init", fit.residual_px_init),
+        ("object_residual_px", np.asarray(obj.residual_px)),
+    ):
+        cols[k][idx] = v
+    residuals = {
+        "body_residual_px": float(np.mean(fit.residual_px)),
+        "body_residual_px_init": float(np.mean(fit.residual_px_init)),
+        "object_residual_px": float(np.nanmean(np.asarray(obj.residual_px))),
+    }
+    return cam_pts[..., 2].min(1) <= 0, residuals
 
 
 #: Ground-truth columns the annotation's synthetic-world check reads (:func:`truth_errors`).
