@@ -106,24 +106,7 @@ def extract_frames(
         return extract_image_folder(video_path, out_path, jpeg_quality)
     if video_path.name.endswith(FRAME_LIST_SUFFIX):
         return extract_image_list(video_path, out_path, jpeg_quality)
-    check_rates(1.0, sample_fps)
-    if (
-        isinstance(jpeg_quality, bool)
-        or not isinstance(jpeg_quality, (int, np.integer))
-        or not 0 <= jpeg_quality <= 100
-    ):
-        raise ValueError(f"jpeg_quality must be an integer in 0..100, got {jpeg_quality!r}")
-    if not video_path.exists():
-        raise VideoError(f"{video_path}: no such file")
-    if not video_path.is_file():
-        raise VideoError(f"{video_path}: not a regular file")
-    size = video_path.stat().st_size
-    if size == 0:
-        raise VideoError(f"{video_path}: empty file (0 bytes)")
-
-    if _looks_like_text(video_path):
-        raise VideoError(f"{video_path}: not a video: it is a text file")
-
+    size = _checked_video_file(video_path, sample_fps, jpeg_quality)
     cap = _open_capture(video_path)
     try:
         if not cap.isOpened():
@@ -147,41 +130,12 @@ def extract_frames(
             sample_fps,
         )
 
-        every = keeps_every_frame(fps, sample_fps)
-        frame_ids: list[int] = []
-        widths: list[int] = []
-        heights: list[int] = []
-        jpegs: list[bytes] = []
-        k, next_id = 0, 0
-        i = 0
-        while cap.grab():
-            if i == next_id:
-                ok, frame = cap.retrieve()
-                if not ok or frame is None:
-                    break  # treated like the end of the stream; the count check below catches truncation
-                if frame.ndim == 2:
-                    frame = cv2.cvtColor(frame, cv2.COLOR_GRAY2BGR)
-                elif frame.shape[2] == 4:
-                    frame = cv2.cvtColor(frame, cv2.COLOR_BGRA2BGR)
-                frame_ids.append(i)
-                heights.append(int(frame.shape[0]))
-                widths.append(int(frame.shape[1]))
-                jpegs.append(encode_jpeg(frame, jpeg_quality))
-                k += 1
-                next_id = i + 1 if every else target_frame(k, fps, sample_fps)
-            i += 1
-            if log_every and i % log_every == 0:
-                log.info(
-                    "%s: decoded %d/%s frames, kept %d",
-                    video_path,
-                    i,
-                    claimed if claimed is not None else "?",
-                    len(frame_ids),
-                )
+        frame_ids, widths, heights, jpegs, n_decoded = _decode_sampled(
+            cap, video_path, fps, claimed, sample_fps, jpeg_quality, log_every
+        )
     finally:
         cap.release()
 
-    n_decoded = i
     if n_decoded == 0 or not frame_ids:
         if claimed is None:
             raise VideoError(f"{video_path}: zero frames (the video contains no decodable frame)")
@@ -214,6 +168,65 @@ def extract_frames(
         out_path,
     )
     return summary
+
+
+def _checked_video_file(video_path: Path, sample_fps: float, jpeg_quality) -> int:
+    """The checks before decoding (the rates, the JPEG quality, a non-empty regular file that is not text); returns
+    the file's size in bytes."""
+    check_rates(1.0, sample_fps)
+    if (
+        isinstance(jpeg_quality, bool)
+        or not isinstance(jpeg_quality, (int, np.integer))
+        or not 0 <= jpeg_quality <= 100
+    ):
+        raise ValueError(f"jpeg_quality must be an integer in 0..100, got {jpeg_quality!r}")
+    if not video_path.exists():
+        raise VideoError(f"{video_path}: no such file")
+    if not video_path.is_file():
+        raise VideoError(f"{video_path}: not a regular file")
+    size = video_path.stat().st_size
+    if size == 0:
+        raise VideoError(f"{video_path}: empty file (0 bytes)")
+    if _looks_like_text(video_path):
+        raise VideoError(f"{video_path}: not a video: it is a text file")
+    return size
+
+
+def _decode_sampled(cap, video_path: Path, fps: float, claimed, sample_fps: float, jpeg_quality: int, log_every: int):
+    """Decode every frame of an open capture, keeping (as JPEG) those the sampling rule picks:
+    ``(frame_ids, widths, heights, jpegs, frames decoded)``."""
+    every = keeps_every_frame(fps, sample_fps)
+    frame_ids: list[int] = []
+    widths: list[int] = []
+    heights: list[int] = []
+    jpegs: list[bytes] = []
+    k, next_id = 0, 0
+    i = 0
+    while cap.grab():
+        if i == next_id:
+            ok, frame = cap.retrieve()
+            if not ok or frame is None:
+                break  # treated like the end of the stream; the caller's count check catches truncation
+            if frame.ndim == 2:
+                frame = cv2.cvtColor(frame, cv2.COLOR_GRAY2BGR)
+            elif frame.shape[2] == 4:
+                frame = cv2.cvtColor(frame, cv2.COLOR_BGRA2BGR)
+            frame_ids.append(i)
+            heights.append(int(frame.shape[0]))
+            widths.append(int(frame.shape[1]))
+            jpegs.append(encode_jpeg(frame, jpeg_quality))
+            k += 1
+            next_id = i + 1 if every else target_frame(k, fps, sample_fps)
+        i += 1
+        if log_every and i % log_every == 0:
+            log.info(
+                "%s: decoded %d/%s frames, kept %d",
+                video_path,
+                i,
+                claimed if claimed is not None else "?",
+                len(frame_ids),
+            )
+    return frame_ids, widths, heights, jpegs, i
 
 
 def _write_frames(
