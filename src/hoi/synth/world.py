@@ -287,29 +287,7 @@ def simulate_video(
     art = dict(arch.articulation)
     obj_v_rest = template.vertices_at(**art)
     obj_kp_rest = template.keypoints_at(**art)
-    R_rel, t_rel, poses = np.empty((T, 3, 3)), np.empty((T, 3)), np.empty((T, NUM_BODY_POSE, 3))
-    standing = _standing_pose()
-    # the action's time of each frame: continuous, or a random phase per frame (frames seconds apart in a video)
-    action_t = times if plan.frame_phases is None else plan.frame_phases * arch.motion.period_s
-    for i, t in enumerate(action_t):
-        if i < plan.n_away:
-            R_rel[i], t_rel[i] = _object_away_pose(obj_v_rest * plan.scale, arch.rotation, plan.away_side, rest_floor)
-            poses[i] = standing + plan.pose_jitter
-        else:
-            R_rel[i], t_rel[i] = arch.object_pose_at(
-                t, plan.phase, template, plan.scale, plan.rot_jitter, plan.transl_jitter
-            )
-            poses[i] = arch.body_pose_at(
-                t,
-                plan.phase,
-                rest_joints,
-                R_rel[i],
-                t_rel[i],
-                plan.scale,
-                template,
-                plan.pose_jitter,
-                plan.grip_offsets,
-            )
+    R_rel, t_rel, poses = _video_motion(plan, times, template, rest_joints, rest_floor, obj_v_rest)
     with torch.no_grad():
         out = body(
             torch.as_tensor(np.repeat(plan.betas[None], T, 0), dtype=body.dtype),
@@ -340,60 +318,107 @@ def simulate_video(
         kp_cam = to_cam(kp3)
         uv = kp_cam[:, :2] / kp_cam[:, 2:] * K[:2] + K[2:]
         person, obj = frag.mask(0), frag.mask(1)
-        interacting = i >= plan.n_away
-        gt["video"].append(plan.video)
-        gt["frame_id"].append(i)
-        gt["timestamp"].append(float(times[i]))
-        gt["split"].append(plan.split)
-        gt["archetype"].append(arch.name)
-        gt["contact"].append(bool(arch.contact and interacting))
-        gt["interacting"].append(bool(interacting))
-        for k, v in (
-            ("betas", plan.betas),
-            ("body_pose", poses[i]),
-            ("cam_R", cam_R),
-            ("cam_T", cam_T),
-            ("K", K),
-            ("obj_R", R_rel[i]),
-            ("obj_t", t_rel[i]),
-            ("joints_3d", joints[i]),
-            ("obj_kps_3d", obj_kp[i]),
-            ("kps_2d", uv),
-        ):
-            gt[k].append(np.asarray(v, dtype=np.float64))
-        gt["obj_scale"].append(plan.scale)
-        gt["obj_articulation"].append(np.array([art.get(a, 0.0) for a in sorted(template.articulation)] or [0.0]))
-        gt["width"].append(W)
-        gt["height"].append(H)
-        gt["visible_object_px"].append(int(obj.sum()))
-
-        pm = detectors.noisy_mask(person, r, det_s["mask_boundary_px"])
-        om = detectors.noisy_mask(obj, r, det_s["mask_boundary_px"])
-        kp, conf = detectors.simulate_keypoints(uv[:NUM_JOINTS], kp_cam[:NUM_JOINTS, 2], frag.depth, r, det_s)
-        kp, conf = detectors.invert_keypoints(kp, conf, r, det_s.get("keypoint_inversion", 0.0))
-        est = detectors.simulate_body_estimate(plan.betas, poses[i], cam_R, cam_T, uv[0], K, r, det_s)
-        oR, ot = detectors.simulate_object_estimate(cam_R @ R_rel[i], cam_R @ t_rel[i] + cam_T, K, r, det_s)
-        det["video"].append(plan.video)
-        det["frame_id"].append(i)
-        det["person_box"].append(detectors.box_from_mask(pm, r, det_s["box_jitter"]))
-        det["object_box"].append(detectors.box_from_mask(om, r, det_s["box_jitter"]))
-        det["person_mask"].append(pack_mask(pm))
-        det["object_mask"].append(pack_mask(om))
-        det["keypoints"].append(kp)
-        det["keypoint_conf"].append(conf)
-        for k in ("betas", "body_pose", "cam_R", "cam_T", "focal", "princpt"):
-            det[f"est_{k}"].append(est[k])
-        det["est_obj_R"].append(oR)
-        det["est_obj_t"].append(ot)
-        det["object_clicks"].append(
-            simulate_part_clicks(frag, 1, template.face_part, len(template.part_names), r, noise_px=det_s["click_px"])
-        )
-        if plan.split == "test":
-            coords = interpolate(frag, 1, obj_v_rest)
-            det["correspondence"].append(encode_correspondence(obj, coords))
-        else:
-            det["correspondence"].append(b"")
+        frame = {"i": i, "time": float(times[i]), "cam": cams[i], "size": (W, H)}
+        frame.update(pose=poses[i], R_rel=R_rel[i], t_rel=t_rel[i])
+        _append_truth(gt, plan, template, art, frame, joints[i], obj_kp[i], uv, obj)
+        _append_detections(det, plan, template, frame, frag, person, obj, uv, kp_cam, obj_v_rest, r, det_s)
     return frames, _stack(gt), _stack(det)
+
+
+def _video_motion(plan: VideoPlan, times, template, rest_joints, rest_floor: float, obj_v_rest):
+    """The object's pose relative to the body and the body pose of each frame: ``(R_rel (T, 3, 3), t_rel (T, 3),
+    body_pose (T, 21, 3))`` (the object put aside for the first ``plan.n_away`` frames)."""
+    arch, T = plan.archetype, plan.n_frames
+    R_rel, t_rel, poses = np.empty((T, 3, 3)), np.empty((T, 3)), np.empty((T, NUM_BODY_POSE, 3))
+    standing = _standing_pose()
+    # the action's time of each frame: continuous, or a random phase per frame (frames seconds apart in a video)
+    action_t = times if plan.frame_phases is None else plan.frame_phases * arch.motion.period_s
+    for i, t in enumerate(action_t):
+        if i < plan.n_away:
+            R_rel[i], t_rel[i] = _object_away_pose(obj_v_rest * plan.scale, arch.rotation, plan.away_side, rest_floor)
+            poses[i] = standing + plan.pose_jitter
+        else:
+            R_rel[i], t_rel[i] = arch.object_pose_at(
+                t, plan.phase, template, plan.scale, plan.rot_jitter, plan.transl_jitter
+            )
+            poses[i] = arch.body_pose_at(
+                t,
+                plan.phase,
+                rest_joints,
+                R_rel[i],
+                t_rel[i],
+                plan.scale,
+                template,
+                plan.pose_jitter,
+                plan.grip_offsets,
+            )
+    return R_rel, t_rel, poses
+
+
+def _append_truth(gt: dict, plan: VideoPlan, template, art: dict, frame: dict, joints, obj_kp, uv, obj_mask) -> None:
+    """One frame's row of the truth table (``frame``: its index ``i``, ``time``, camera ``cam = (R, T, K)``, image
+    ``size = (W, H)``, body ``pose`` and object ``R_rel, t_rel``)."""
+    i, (cam_R, cam_T, K), (W, H) = frame["i"], frame["cam"], frame["size"]
+    arch, interacting = plan.archetype, frame["i"] >= plan.n_away
+    gt["video"].append(plan.video)
+    gt["frame_id"].append(i)
+    gt["timestamp"].append(frame["time"])
+    gt["split"].append(plan.split)
+    gt["archetype"].append(arch.name)
+    gt["contact"].append(bool(arch.contact and interacting))
+    gt["interacting"].append(bool(interacting))
+    for k, v in (
+        ("betas", plan.betas),
+        ("body_pose", frame["pose"]),
+        ("cam_R", cam_R),
+        ("cam_T", cam_T),
+        ("K", K),
+        ("obj_R", frame["R_rel"]),
+        ("obj_t", frame["t_rel"]),
+        ("joints_3d", joints),
+        ("obj_kps_3d", obj_kp),
+        ("kps_2d", uv),
+    ):
+        gt[k].append(np.asarray(v, dtype=np.float64))
+    gt["obj_scale"].append(plan.scale)
+    gt["obj_articulation"].append(np.array([art.get(a, 0.0) for a in sorted(template.articulation)] or [0.0]))
+    gt["width"].append(W)
+    gt["height"].append(H)
+    gt["visible_object_px"].append(int(obj_mask.sum()))
+
+
+def _append_detections(
+    det: dict, plan: VideoPlan, template, frame: dict, frag, person, obj, uv, kp_cam, obj_v_rest, r, det_s: dict
+) -> None:
+    """One frame's row of the detections table: the simulated detectors' masks, boxes, keypoints, body and object
+    estimates and part clicks (drawn from ``r`` in this order), and on test frames the correspondence map."""
+    i, (cam_R, cam_T, K) = frame["i"], frame["cam"]
+    pm = detectors.noisy_mask(person, r, det_s["mask_boundary_px"])
+    om = detectors.noisy_mask(obj, r, det_s["mask_boundary_px"])
+    kp, conf = detectors.simulate_keypoints(uv[:NUM_JOINTS], kp_cam[:NUM_JOINTS, 2], frag.depth, r, det_s)
+    kp, conf = detectors.invert_keypoints(kp, conf, r, det_s.get("keypoint_inversion", 0.0))
+    est = detectors.simulate_body_estimate(plan.betas, frame["pose"], cam_R, cam_T, uv[0], K, r, det_s)
+    oR, ot = detectors.simulate_object_estimate(cam_R @ frame["R_rel"], cam_R @ frame["t_rel"] + cam_T, K, r, det_s)
+    det["video"].append(plan.video)
+    det["frame_id"].append(i)
+    det["person_box"].append(detectors.box_from_mask(pm, r, det_s["box_jitter"]))
+    det["object_box"].append(detectors.box_from_mask(om, r, det_s["box_jitter"]))
+    det["person_mask"].append(pack_mask(pm))
+    det["object_mask"].append(pack_mask(om))
+    det["keypoints"].append(kp)
+    det["keypoint_conf"].append(conf)
+    for k in ("betas", "body_pose", "cam_R", "cam_T", "focal", "princpt"):
+        det[f"est_{k}"].append(est[k])
+    det["est_obj_R"].append(oR)
+    det["est_obj_t"].append(ot)
+    det["object_clicks"].append(
+        simulate_part_clicks(frag, 1, template.face_part, len(template.part_names), r, noise_px=det_s["click_px"])
+    )
+    if plan.split == "test":
+        coords = interpolate(frag, 1, obj_v_rest)
+        det["correspondence"].append(encode_correspondence(obj, coords))
+    else:
+        det["correspondence"].append(b"")
 
 
 def _columns():
