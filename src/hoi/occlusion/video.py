@@ -163,17 +163,7 @@ def occlusion_for_frames(
     Ks = _per_frame_K(K, n)
     pms = _per_frame_masks(person_masks, n, "person_masks")
     oms = _per_frame_masks(object_masks, n, "object_masks")
-    if (cam_R is None) != (cam_T is None):
-        raise ValueError("give both cam_R and cam_T, or neither")
-    if cam_R is not None:
-        R = np.asarray(cam_R.detach().cpu().numpy() if hasattr(cam_R, "detach") else cam_R, dtype=np.float64)
-        T = np.asarray(cam_T.detach().cpu().numpy() if hasattr(cam_T, "detach") else cam_T, dtype=np.float64)
-        if R.shape != (n, 3, 3):
-            raise ValueError(f"cam_R must have shape ({n}, 3, 3), got {R.shape}")
-        if T.shape != (n, 3):
-            raise ValueError(f"cam_T must have shape ({n}, 3), got {T.shape}")
-        if not (np.isfinite(R).all() and np.isfinite(T).all()):
-            raise ValueError("cam_R / cam_T contain NaN or infinite values")
+    R, T = _per_frame_cameras(cam_R, cam_T, n)
     bf = np.asarray(body_faces.detach().cpu().numpy() if hasattr(body_faces, "detach") else body_faces)
     of = np.asarray(obj_faces.detach().cpu().numpy() if hasattr(obj_faces, "detach") else obj_faces)
     nb = no = None
@@ -190,7 +180,7 @@ def occlusion_for_frames(
                 raise ValueError(
                     f"vertex count changed: body {len(b)} (first frame {nb}), object {len(o)} (first frame {no})"
                 )
-            if cam_R is not None:
+            if R is not None:
                 b = b @ R[t].T + T[t]
                 o = o @ R[t].T + T[t]
             bb, obits = occlusion_bits(
@@ -226,6 +216,24 @@ def occlusion_for_frames(
         no,
         {"depth_tol": float(depth_tol), "visibility": visibility, "near": float(near)},
     )
+
+
+def _per_frame_cameras(cam_R, cam_T, n: int) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """``(cam_R (n, 3, 3), cam_T (n, 3))`` float64 (numpy or torch in), or ``(None, None)`` when neither is given;
+    ValueError for one without the other, a wrong shape or a non-finite value."""
+    if (cam_R is None) != (cam_T is None):
+        raise ValueError("give both cam_R and cam_T, or neither")
+    if cam_R is None:
+        return None, None
+    R = np.asarray(cam_R.detach().cpu().numpy() if hasattr(cam_R, "detach") else cam_R, dtype=np.float64)
+    T = np.asarray(cam_T.detach().cpu().numpy() if hasattr(cam_T, "detach") else cam_T, dtype=np.float64)
+    if R.shape != (n, 3, 3):
+        raise ValueError(f"cam_R must have shape ({n}, 3, 3), got {R.shape}")
+    if T.shape != (n, 3):
+        raise ValueError(f"cam_T must have shape ({n}, 3), got {T.shape}")
+    if not (np.isfinite(R).all() and np.isfinite(T).all()):
+        raise ValueError("cam_R / cam_T contain NaN or infinite values")
+    return R, T
 
 
 def _count_hint(verts, faces) -> int:
