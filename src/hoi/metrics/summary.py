@@ -624,98 +624,103 @@ def prior_diagnosis_markdown(
         "(WildHOI protocol). Rows follow `fit.ablations.prior_diagnosis`.",
     ]
     if db is not None:
-        cats = db.categories
-        rows = [
-            [
-                "init",
-                "initial estimate",
-                *(_fmt(db.init[c]["translation_cm"]) for c in cats),
-                _fmt(db.init_mean("translation_cm", cats)),
-                _fmt(db.init_mean("wildhoi_object_cm", cats)),
-            ]
-        ]
-        missing = []
-        for m in ladder:
-            if m not in db.names:
-                missing.append(m)
-                continue
-            rows.append(
-                [
-                    m,
-                    labels.get(m, ""),
-                    *(
-                        _fmt(db.by_cat[(m, c)]["metrics"]["translation_cm"]) if (m, c) in db.by_cat else "–"
-                        for c in cats
-                    ),
-                    _fmt(db.mean(m, "translation_cm")),
-                    _fmt(db.mean(m, "wildhoi_object_cm")),
-                ]
-            )
-        out += ["", *_md_table(["Method", "rung", *cats, "transl. mean", "obj. chamfer mean"], rows)]
-        if missing:
-            out += ["", "No records for: " + ", ".join(missing) + "."]
+        out += ["", *_ladder_section(db, ladder, labels)]
     if diagnoses:
-        flows = list(dict.fromkeys(f for d in diagnoses for f in d["flows"]))
-        out += [
-            "",
-            "## The flows on the test frames' truth",
-            "",
-            "NLL: -log p (nats, whole item) of each test frame's true 2.5D item (true 3D keypoints from the true "
-            "camera), median over frames. Landscape: L_prior at the true layout with the object moved along the "
-            "test camera's ray (image unchanged), virtual cameras drawn from the flow as the fit draws them "
-            "(fixed) or then optimised at each offset (optimised); |argmin|: median distance (cm) of the "
-            "minimum from the truth; <=10 cm: share of frames whose minimum is within 10 cm; rise: median "
-            "L_prior(-50 cm) - L_prior(0) / L_prior(+50 cm) - L_prior(0), per dimension (0 = flat).",
-        ]
-        header = [
-            "category",
-            "flow",
-            "NLL (true item)",
-            "|argmin| fixed",
-            "<=10 cm fixed",
-            "|argmin| optimised",
-            "<=10 cm optimised",
-            "rise -50 / +50 (optimised)",
-        ]
-        rows = []
-        for d in sorted(diagnoses, key=lambda d: d["category"]):
-            for f in flows:
-                r = d["flows"].get(f)
-                if r is None:
-                    continue
-                lf, lo = r["landscape_fixed"], r["landscape_optimised"]
-                rows.append(
-                    [
-                        d["category"],
-                        f,
-                        _fmt(r["true_item_nll_median"]),
-                        _fmt(lf["median_abs_min_offset_cm"]),
-                        _fmt(lf["share_min_within_10cm"]),
-                        _fmt(lo["median_abs_min_offset_cm"]),
-                        _fmt(lo["share_min_within_10cm"]),
-                        f"{lo['median_rise_at_-50cm']:.3f} / {lo['median_rise_at_+50cm']:.3f}",
-                    ]
-                )
-        for f in flows:
-            rs = [d["flows"][f] for d in diagnoses if f in d["flows"]]
-            mean = lambda g: sum(g(r) for r in rs) / len(rs)  # noqa: E731
-            rows.append(
-                [
-                    "mean",
-                    f,
-                    _fmt(mean(lambda r: r["true_item_nll_median"])),
-                    _fmt(mean(lambda r: r["landscape_fixed"]["median_abs_min_offset_cm"])),
-                    _fmt(mean(lambda r: r["landscape_fixed"]["share_min_within_10cm"])),
-                    _fmt(mean(lambda r: r["landscape_optimised"]["median_abs_min_offset_cm"])),
-                    _fmt(mean(lambda r: r["landscape_optimised"]["share_min_within_10cm"])),
-                    f"{mean(lambda r: r['landscape_optimised']['median_rise_at_-50cm']):.3f} / "
-                    f"{mean(lambda r: r['landscape_optimised']['median_rise_at_+50cm']):.3f}",
-                ]
-            )
-        out += ["", *_md_table(header, rows), "", "Landscapes: `metrics/prior_diagnosis/<category>.png`."]
+        out += ["", *_flow_measures_section(diagnoses)]
     if references:
         out += ["", *references_markdown(references)]
     return "\n".join(out) + "\n"
+
+
+def _ladder_section(db, ladder: Sequence[str], labels: dict) -> list[str]:
+    """The oracle ladder's table: translation per category and the means, the initial estimate first."""
+    cats = db.categories
+    rows = [
+        [
+            "init",
+            "initial estimate",
+            *(_fmt(db.init[c]["translation_cm"]) for c in cats),
+            _fmt(db.init_mean("translation_cm", cats)),
+            _fmt(db.init_mean("wildhoi_object_cm", cats)),
+        ]
+    ]
+    missing = []
+    for m in ladder:
+        if m not in db.names:
+            missing.append(m)
+            continue
+        rows.append(
+            [
+                m,
+                labels.get(m, ""),
+                *(_fmt(db.by_cat[(m, c)]["metrics"]["translation_cm"]) if (m, c) in db.by_cat else "–" for c in cats),
+                _fmt(db.mean(m, "translation_cm")),
+                _fmt(db.mean(m, "wildhoi_object_cm")),
+            ]
+        )
+    out = _md_table(["Method", "rung", *cats, "transl. mean", "obj. chamfer mean"], rows)
+    return out + (["", "No records for: " + ", ".join(missing) + "."] if missing else [])
+
+
+def _flow_measures_section(diagnoses: Sequence[dict]) -> list[str]:
+    """The flows' direct measures on the test frames' truth: the true items' NLL and the landscape figures."""
+    flows = list(dict.fromkeys(f for d in diagnoses for f in d["flows"]))
+    out = [
+        "## The flows on the test frames' truth",
+        "",
+        "NLL: -log p (nats, whole item) of each test frame's true 2.5D item (true 3D keypoints from the true "
+        "camera), median over frames. Landscape: L_prior at the true layout with the object moved along the "
+        "test camera's ray (image unchanged), virtual cameras drawn from the flow as the fit draws them "
+        "(fixed) or then optimised at each offset (optimised); |argmin|: median distance (cm) of the "
+        "minimum from the truth; <=10 cm: share of frames whose minimum is within 10 cm; rise: median "
+        "L_prior(-50 cm) - L_prior(0) / L_prior(+50 cm) - L_prior(0), per dimension (0 = flat).",
+    ]
+    header = [
+        "category",
+        "flow",
+        "NLL (true item)",
+        "|argmin| fixed",
+        "<=10 cm fixed",
+        "|argmin| optimised",
+        "<=10 cm optimised",
+        "rise -50 / +50 (optimised)",
+    ]
+    rows = []
+    for d in sorted(diagnoses, key=lambda d: d["category"]):
+        for f in flows:
+            r = d["flows"].get(f)
+            if r is None:
+                continue
+            lf, lo = r["landscape_fixed"], r["landscape_optimised"]
+            rows.append(
+                [
+                    d["category"],
+                    f,
+                    _fmt(r["true_item_nll_median"]),
+                    _fmt(lf["median_abs_min_offset_cm"]),
+                    _fmt(lf["share_min_within_10cm"]),
+                    _fmt(lo["median_abs_min_offset_cm"]),
+                    _fmt(lo["share_min_within_10cm"]),
+                    f"{lo['median_rise_at_-50cm']:.3f} / {lo['median_rise_at_+50cm']:.3f}",
+                ]
+            )
+    for f in flows:
+        rs = [d["flows"][f] for d in diagnoses if f in d["flows"]]
+        mean = lambda g: sum(g(r) for r in rs) / len(rs)  # noqa: E731
+        rows.append(
+            [
+                "mean",
+                f,
+                _fmt(mean(lambda r: r["true_item_nll_median"])),
+                _fmt(mean(lambda r: r["landscape_fixed"]["median_abs_min_offset_cm"])),
+                _fmt(mean(lambda r: r["landscape_fixed"]["share_min_within_10cm"])),
+                _fmt(mean(lambda r: r["landscape_optimised"]["median_abs_min_offset_cm"])),
+                _fmt(mean(lambda r: r["landscape_optimised"]["share_min_within_10cm"])),
+                f"{mean(lambda r: r['landscape_optimised']['median_rise_at_-50cm']):.3f} / "
+                f"{mean(lambda r: r['landscape_optimised']['median_rise_at_+50cm']):.3f}",
+            ]
+        )
+    return out + ["", *_md_table(header, rows), "", "Landscapes: `metrics/prior_diagnosis/<category>.png`."]
 
 
 def references_markdown(references: Sequence[dict]) -> list[str]:
