@@ -187,7 +187,13 @@ def _validate_primitive(v: _V, p, path: str, need_part: bool):
     v.keys(p, path, req, opt | _PLACEMENT)
     if "part" in p:
         v.string(p["part"], f"{path}.part")
-    # placement
+    _validate_placement(v, p, path, t)
+    _validate_sizes(v, p, path, t)
+    _validate_shape(v, p, path, t)
+
+
+def _validate_placement(v: _V, p, path: str, t: str) -> None:
+    """Where a primitive sits: centre, axis or start / end, rotation, scale, mirror, repeats, refinement, regions."""
     for k in ("center", "axis", "rotate", "scale", "start", "end"):
         if k in p:
             v.vector(p[k], f"{path}.{k}")
@@ -230,7 +236,10 @@ def _validate_primitive(v: _V, p, path: str, need_part: bool):
             v.keys(r, rp, {"part", "box"}, set())
             v.string(r["part"], f"{rp}.part")
             _validate_box(v, r["box"], f"{rp}.box")
-    # type-specific
+
+
+def _validate_sizes(v: _V, p, path: str, t: str) -> None:
+    """A primitive's sizes and resolutions."""
     for k in (
         "radius",
         "radius_top",
@@ -258,6 +267,10 @@ def _validate_primitive(v: _V, p, path: str, need_part: bool):
         v.number(p["phase_deg"], f"{path}.phase_deg")
     if t in ("cylinder", "capsule") and "start" not in p and "height" not in p:
         v.fail(f"{path}.height", "missing required field (or give start/end)")
+
+
+def _validate_shape(v: _V, p, path: str, t: str) -> None:
+    """The fields of one primitive type (box, annulus, torus, lathe, extrusion, sweep, the boolean nodes)."""
     if t == "box":
         n = 2 if "start" in p else 3
         v.vector(p["size"], f"{path}.size", n)
@@ -411,7 +424,15 @@ def validate_spec(data: Any, source: str = "<spec>") -> dict:
         v.string(name, "contact_regions")
         _validate_selector(v, s, f"contact_regions.{name}", parts)
 
-    sym = v.mapping(d["symmetry"], "symmetry")
+    _validate_symmetry(v, d["symmetry"], len(kps))
+    if "articulation" in d:
+        _validate_articulation(v, d["articulation"], parts)
+    return d
+
+
+def _validate_symmetry(v: _V, symmetry, n_keypoints: int) -> None:
+    """The ``symmetry`` section: its type, axis and elements (each with a permutation of the keypoints)."""
+    sym = v.mapping(symmetry, "symmetry")
     v.keys(sym, "symmetry", {"type"}, {"axis", "elements", "tolerance"})
     st = sym["type"]
     if st not in ("none", "spherical", "rotational"):
@@ -437,39 +458,42 @@ def validate_spec(data: Any, source: str = "<spec>") -> dict:
                 v.nonzero(v.vector(e["axis"], f"{ep}.axis"), f"{ep}.axis")
                 v.number(e["angle_deg"], f"{ep}.angle_deg")
                 perm = e["keypoint_permutation"]
-                if not isinstance(perm, list) or sorted(perm) != list(range(len(kps))):
-                    v.fail(f"{ep}.keypoint_permutation", f"expected a permutation of 0..{len(kps) - 1}, got {perm!r}")
+                if not isinstance(perm, list) or sorted(perm) != list(range(n_keypoints)):
+                    v.fail(
+                        f"{ep}.keypoint_permutation", f"expected a permutation of 0..{n_keypoints - 1}, got {perm!r}"
+                    )
     if "tolerance" in sym:
         v.number(sym["tolerance"], "symmetry.tolerance", positive=True)
 
-    if "articulation" in d:
-        arts = v.mapping(d["articulation"], "articulation")
-        used: set[str] = set()
-        for name, a in arts.items():
-            ap = f"articulation.{name}"
-            v.string(name, "articulation")
-            v.mapping(a, ap)
-            v.keys(a, ap, {"parts", "axis_point", "axis_direction"}, {"type", "limits"})
-            if a.get("type", "revolute") != "revolute":
-                v.fail(f"{ap}.type", f"only 'revolute' is supported, got {a['type']!r}")
-            ps = a["parts"]
-            if not isinstance(ps, list) or not ps:
-                v.fail(f"{ap}.parts", "expected a non-empty list of part names")
-            for j, n in enumerate(ps):
-                if n not in parts:
-                    v.fail(f"{ap}.parts[{j}]", f"unknown part {n!r} (parts: {sorted(parts)})")
-                if n in used:
-                    v.fail(f"{ap}.parts[{j}]", f"part {n!r} is already in another articulation")
-                used.add(n)
-            v.vector(a["axis_point"], f"{ap}.axis_point")
-            v.nonzero(v.vector(a["axis_direction"], f"{ap}.axis_direction"), f"{ap}.axis_direction")
-            if "limits" in a:
-                lo, hi = v.vector(a["limits"], f"{ap}.limits", 2)
-                if not lo <= 0.0 <= hi:
-                    v.fail(f"{ap}.limits", "limits must bracket 0 (the rest pose)")
-        if used >= parts:
-            v.fail("articulation", "at least one part must stay static")
-    return d
+
+def _validate_articulation(v: _V, articulation, parts: set) -> None:
+    """The ``articulation`` section: revolute joints of named parts, each part in one, one part left static."""
+    arts = v.mapping(articulation, "articulation")
+    used: set[str] = set()
+    for name, a in arts.items():
+        ap = f"articulation.{name}"
+        v.string(name, "articulation")
+        v.mapping(a, ap)
+        v.keys(a, ap, {"parts", "axis_point", "axis_direction"}, {"type", "limits"})
+        if a.get("type", "revolute") != "revolute":
+            v.fail(f"{ap}.type", f"only 'revolute' is supported, got {a['type']!r}")
+        ps = a["parts"]
+        if not isinstance(ps, list) or not ps:
+            v.fail(f"{ap}.parts", "expected a non-empty list of part names")
+        for j, n in enumerate(ps):
+            if n not in parts:
+                v.fail(f"{ap}.parts[{j}]", f"unknown part {n!r} (parts: {sorted(parts)})")
+            if n in used:
+                v.fail(f"{ap}.parts[{j}]", f"part {n!r} is already in another articulation")
+            used.add(n)
+        v.vector(a["axis_point"], f"{ap}.axis_point")
+        v.nonzero(v.vector(a["axis_direction"], f"{ap}.axis_direction"), f"{ap}.axis_direction")
+        if "limits" in a:
+            lo, hi = v.vector(a["limits"], f"{ap}.limits", 2)
+            if not lo <= 0.0 <= hi:
+                v.fail(f"{ap}.limits", "limits must bracket 0 (the rest pose)")
+    if used >= parts:
+        v.fail("articulation", "at least one part must stay static")
 
 
 def load_spec(path: str | Path) -> dict:
