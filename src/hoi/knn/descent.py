@@ -178,6 +178,9 @@ def nn_descent(
             ``stats["iterations"]`` counts both phases, ``stats["update_rate"]`` is the paper phase's.
     Returns:
         :class:`KnnResult`, rows sorted by distance.
+
+    (Over 100 lines with this documentation of its parameters; the code, under 100, is the checks, the two phases
+    of :class:`_Search` and the result in the caller's order.)
     """
     if mode not in ("plain", "paper"):
         raise ValueError(f"nn_descent mode must be 'plain' or 'paper' (use gt_neighbours for 'gt'), got {mode!r}")

@@ -215,6 +215,9 @@ def category_flow(
     annotations' cameras. ``frames``: ``{video: frames table}`` of the train videos (for the image crops), and
     ``truth`` ``{video: truth table}`` (read only by ``3d`` and the oracles). ``encoder_weights``: a torchvision
     ResNet state dict, the pretrained start of a ResNet image encoder (``settings["encoder"]``).
+
+    (Over 100 lines with this documentation; the code, under 100, assembles the train and validation data, trains,
+    draws the camera figure and saves: each a call of its own.)
     """
 
     supervision = settings.get("supervision", "2d-knn")
