@@ -10,7 +10,6 @@ import hoi.config
 import hoi.data.sources
 import hoi.settings.fit
 import hoi.objects
-import hoi.seeding
 import hoi.tracking
 from hoi.settings.flow import supervision_needs, variant_settings
 from hoi.data.wildhoi import wildhoi_frames_folder
@@ -215,19 +214,13 @@ def all_occlusion():
 
 
 def train_videos(category, subset=""):
-    """The train videos a model-building job reads: all of them, or for ``subset = scale/n<N>/`` the first ``N`` of
-    a seeded order (nested: a larger subset holds every smaller one)."""
+    """The train videos a model-building job reads: all of them, or for ``subset = scale/n<N>/`` the data-scale
+    ablation's N (hoi.data.sources.train_subset)."""
     train = videos(category, "train")
     if not subset:
         return train
     n = int(re.fullmatch(r"scale.n(\d+).", subset).group(1))
-    if n > len(train):
-        raise ValueError(
-            f"data scale: {category} has {len(train)} train videos, fewer than the {n} asked for "
-            "(render more: world.per_category.<category>.videos.train, as config/data_scale.yaml does)"
-        )
-    order = hoi.seeding.rng(config["seed"], "data-scale", category).permutation(len(train))
-    return sorted(train[int(i)] for i in order[:n])
+    return hoi.data.sources.train_subset(train, n, config["seed"], category)
 
 
 def knn_inputs(wc):
