@@ -394,3 +394,23 @@ def test_reproducible_from_seed():
     p2 = nn_descent(S.items[:800], 8, mode="paper", similarity_threshold=0.2, seed=3, n_threads=1)
     np.testing.assert_array_equal(p1.neighbours, p2.neighbours)
     np.testing.assert_array_equal(p1.key, p2.key)
+
+
+def test_knn_variants_and_needs():
+    """hoi.settings.knn: a variant's overrides on top of the section (and an unknown one named), and which
+    groupings must read the train videos' truth, against the modes' definitions: gt groups by the true archetype
+    and layout, the oracle grouping runs on the true items; the paper's and the plain grouping read none."""
+    from pathlib import Path
+
+    from hoi.config import load_config_file
+    from hoi.settings.knn import VARIANTS, knn_needs, knn_settings
+
+    root = Path(__file__).resolve().parents[1]
+    config = load_config_file(root / "config/config.yaml", root / "workflow/schemas/config.schema.yaml")
+    base = knn_settings(config, "cello")
+    assert base["mode"] == config["knn"]["defaults"]["mode"] and knn_needs(base) == {"truth": False}
+    assert knn_settings(config, "cello", "gt") == {**base, "mode": "gt"} and knn_needs({**base, "mode": "gt"})["truth"]
+    assert knn_needs(knn_settings(config, "cello", "oracle")) == {"truth": True}
+    assert knn_needs({**base, "mode": "plain"}) == {"truth": False} and set(VARIANTS) == {"gt", "oracle"}
+    with pytest.raises(ValueError, match="unknown knn variant 'sofa'"):
+        knn_settings(config, "cello", "sofa")

@@ -9,6 +9,7 @@ sys.path.insert(0, str(Path(workflow.basedir) / "src"))  # the library, also whe
 import hoi.config
 import hoi.data.sources
 import hoi.settings.fit
+import hoi.settings.knn
 import hoi.objects
 import hoi.tracking
 from hoi.settings.flow import supervision_needs, variant_settings
@@ -224,12 +225,15 @@ def train_videos(category, subset=""):
 
 
 def knn_inputs(wc):
-    """Inputs of a KNN job: the train videos' annotations and frames (the gallery), and their truth where the
-    dataset has it (purity figures; the gt and oracle groupings)."""
+    """Inputs of a KNN job: the train videos' annotations and frames (the gallery), and their truth where its
+    settings need it (hoi.settings.knn.knn_needs: the gt and oracle groupings) or the dataset has it (purity)."""
     train = train_videos(wc.category, getattr(wc, "subset", ""))
     inputs = {"annotations": annotations_dir(wc.category, "train"), "frames": frames_files(wc.category, train)}
-    if has_truth(wc.category, train):
-        inputs["truth"] = truth_files(wc.category, train, "knn")
+    needs = hoi.settings.knn.knn_needs(
+        hoi.settings.knn.knn_settings(config, wc.category, getattr(wc, "knn_variant", None))
+    )
+    if needs["truth"] or has_truth(wc.category, train):
+        inputs["truth"] = truth_files(wc.category, train, f"the knn grouping {getattr(wc, 'knn_variant', '')}".strip())
     return inputs
 
 

@@ -24,7 +24,7 @@ rule knn:
         mem_mb=2000,
         runtime=15,
     params:
-        settings=lambda wc: stage_settings("knn", wc.category),
+        settings=lambda wc: hoi.settings.knn.knn_settings(config, wc.category),
         seed=config["seed"],
         videos=lambda wc: train_videos(wc.category, wc.subset),
     script:
@@ -36,11 +36,9 @@ rule knns:
         [R(f"knn/{c}.parquet") for c in CATEGORIES],
 
 
-# Groupings of the oracles (where the dataset has the train videos' truth: the synthetic world), knn/{knn_variant}/{category}.parquet: the knn settings with
-# KNN_VARIANTS' overrides. gt (the 2d-gt flow supervision): each frame's neighbours are the frames of the same
-# archetype in other videos, nearest by true 3D layout. oracle (the prior diagnosis): the paper's grouping of the
-# frames' true 2.5D items instead of the annotated ones.
-KNN_VARIANTS = {"gt": {"mode": "gt"}, "oracle": {"annotations": "oracle"}}
+# Groupings of the oracles (where the dataset has the train videos' truth: the synthetic world),
+# knn/{knn_variant}/{category}.parquet: the knn settings with a variant's overrides (hoi.settings.knn.VARIANTS:
+# gt for the 2d-gt flow supervision, oracle for the prior diagnosis).
 
 
 rule knn_variant:
@@ -53,7 +51,7 @@ rule knn_variant:
     log:
         R("logs/knn/{knn_variant}/{category}.log"),
     wildcard_constraints:
-        knn_variant="|".join(KNN_VARIANTS),
+        knn_variant="|".join(hoi.settings.knn.VARIANTS),
     conda:
         "../envs/hoi.yaml"
     threads: 1
@@ -61,7 +59,7 @@ rule knn_variant:
         mem_mb=2000,
         runtime=15,
     params:
-        settings=lambda wc: {**stage_settings("knn", wc.category), **KNN_VARIANTS[wc.knn_variant]},
+        settings=lambda wc: hoi.settings.knn.knn_settings(config, wc.category, wc.knn_variant),
         method=lambda wc: wc.knn_variant,
         seed=config["seed"],
         videos=lambda wc: train_videos(wc.category),

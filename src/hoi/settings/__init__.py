@@ -1,5 +1,8 @@
 """Typed, torch-free settings of the stages and the rules derived from them (the workflow reads them while it
 parses the rules; the stages and the tables call them, so each rule is written once).
 
-- :mod:`hoi.settings.fit`: :class:`~hoi.settings.fit.FitSettings`, ``uses_prior``, ``uses_contact``, ``rung_label``.
+- :mod:`hoi.settings.fit`: :class:`~hoi.settings.fit.FitSettings`, ``uses_prior``, ``uses_contact``, ``fit_needs``,
+  ``table_settings``, ``rung_label``.
+- :mod:`hoi.settings.flow`: supervisions, variants, ``supervision_needs``, ``split_settings``.
+- :mod:`hoi.settings.knn`: the oracle groupings' variants, ``knn_settings``, ``knn_needs``.
 """
