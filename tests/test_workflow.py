@@ -427,7 +427,8 @@ def test_annotation_passes_every_configured_setting_to_the_solvers(tiny_run, ann
         return call
 
     monkeypatch.setattr(pipeline, "refit_body", spy("body", pipeline.refit_body))
-    monkeypatch.setattr(object_pose, "solve_object_poses", spy("object", object_pose.solve_object_poses))
+    # the pipeline's own name for the solver (imported at the top of hoi.annotate.pipeline)
+    monkeypatch.setattr(pipeline, "solve_object_poses", spy("object", object_pose.solve_object_poses))
     world = res / "world/skateboard"
     with pytest.raises(Stop):
         pipeline.annotate_video_files(
