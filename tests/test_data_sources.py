@@ -45,6 +45,7 @@ def test_train_subsets_are_nested_seeded_and_bounded():
         assert set(subsets[small]) < set(subsets[big])  # nested: a larger subset holds every smaller one
     assert subsets[32] == train and all(s == sorted(s) for s in subsets.values())
     assert train_subset(train, 8, 0, "cello") == subsets[8]  # seeded
-    assert train_subset(train, 8, 0, "violin") != subsets[8] or train_subset(train, 8, 1, "cello") != subsets[8]
+    assert train_subset(train, 8, 0, "violin") != subsets[8]  # per category (C(32, 8) subsets: never by chance)
+    assert train_subset(train, 8, 1, "cello") != subsets[8]  # and per seed
     with pytest.raises(ValueError, match="fewer than the 33 asked for"):
         train_subset(train, 33, 0, "cello")

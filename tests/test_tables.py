@@ -144,10 +144,13 @@ def _hoi_imports(path: Path, source: str | None = None) -> list[tuple[int, str]]
             out += [(node.lineno, a.name) for a in node.names]
         elif isinstance(node, ast.ImportFrom):
             if node.level:
-                base = package[: len(package) - node.level + 1]
-                out.append((node.lineno, ".".join(base + ([node.module] if node.module else []))))
-            elif node.module:
-                out.append((node.lineno, node.module))
+                module = ".".join(package[: len(package) - node.level + 1] + ([node.module] if node.module else []))
+            else:
+                module = node.module or ""
+            if module == "hoi":  # ``from hoi import fit`` / ``from .. import fit``: the names are the modules
+                out += [(node.lineno, f"hoi.{a.name}") for a in node.names]
+            else:
+                out.append((node.lineno, module))
     return [(line, m) for line, m in out if m == "hoi" or m.startswith("hoi.")]
 
 
@@ -159,7 +162,7 @@ def _layer_violations(path: Path, source: str | None = None) -> list[str]:
     bad = []
     for line, m in _hoi_imports(path, source):
         target = m.split(".")[1] if "." in m else None
-        if target is None or target == own:
+        if target is None or target == own or target not in layer:  # not a package: hoi.__version__
             continue
         where = f"{path.relative_to(SRC)}:{line} imports {m}"
         if layer[target] == "stages":
@@ -167,7 +170,7 @@ def _layer_violations(path: Path, source: str | None = None) -> list[str]:
         elif layer[target] == "producers" and layer[own] != "producers":
             bad.append(f"{where} (a producer; nothing reads a producer but through the tables)")
         elif layer[own] == "contracts" and layer[target] != "contracts":
-            if not (path.name == "truth.py" and m == "hoi.geometry"):  # true_items' one exception (docs)
+            if not (path == SRC / "tables/truth.py" and m == "hoi.geometry"):  # true_items' exception (docs)
                 bad.append(f"{where} (the contracts import only the contracts)")
     return bad
 
@@ -190,8 +193,10 @@ def test_every_package_has_a_layer_and_the_imports_point_one_way():
         v for f in sorted(SRC.rglob("*.py")) if f.name != "__init__.py" or f.parent != SRC for v in _layer_violations(f)
     ]
     assert bad == [], "\n".join(bad)
-    top = {n.module for n in ast.parse((SRC / "tables/truth.py").read_text()).body if isinstance(n, ast.ImportFrom)}
-    assert "hoi.geometry" not in top  # only inside true_items
+    body = ast.parse((SRC / "tables/truth.py").read_text()).body
+    top = {n.module for n in body if isinstance(n, ast.ImportFrom)}
+    top |= {a.name for n in body if isinstance(n, ast.Import) for a in n.names}
+    assert not any(m and m.startswith("hoi.geometry") for m in top)  # only inside true_items
 
 
 def test_the_layering_check_finds_what_it_forbids():
@@ -203,6 +208,9 @@ def test_the_layering_check_finds_what_it_forbids():
         "calls them)"
     ]
     assert len(_layer_violations(SRC / "knn/example.py", "from ..prior import stage\n")) == 1
+    assert len(_layer_violations(SRC / "knn/example.py", "from .. import prior\n")) == 1
+    assert len(_layer_violations(SRC / "metrics/example.py", "from hoi import fit, io\n")) == 1  # io is allowed
+    assert len(_layer_violations(SRC / "tables/knn.py", "import hoi.geometry\n")) == 1  # truth.py's exception only
     assert _layer_violations(fit, "from .optimize import fit_frames\nfrom hoi.flow import load_flow\n") == []
     assert "a producer" in _layer_violations(SRC / "flow/example.py", "import hoi.synth.world\n")[0]
     assert "only the contracts" in _layer_violations(SRC / "tables/example.py", "from hoi.body import x\n")[0]

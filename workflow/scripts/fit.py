@@ -1,7 +1,5 @@
 """Fit one category's test frames with one method (body, object pose and scale; prior, contact or PHOSA)."""
 
-import torch
-
 from hoi.body import job_body_model
 from hoi.fit import category_fit
 from hoi.joblog import pipeline_job
@@ -11,6 +9,8 @@ snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
 p, wc = snakemake.params, snakemake.wildcards
 record = {"fit": p.settings, "body": p.body, "seed": p.seed}
 with pipeline_job(snakemake, "fit", record, method=wc.method) as job:
+    import torch  # inside the job's log: an import error is logged
+
     i, run = job.input, job.run
     torch.set_num_threads(job.threads)
     summary = category_fit(

@@ -6,7 +6,7 @@ body joints only. BEHAVE's fits carry hand poses; the truth meshes of :mod:`hoi.
 difference at the fingers.
 
 Model files are read without running arbitrary pickle code: ``.pkl`` files go through
-:func:`hoi.data.safe_load_pickle` (numpy, scipy sparse and chumpy arrays only), ``.npz`` files through
+:func:`hoi.io.safe_pickle.safe_load_pickle` (numpy, scipy sparse and chumpy arrays only), ``.npz`` files through
 ``numpy.load(allow_pickle=False)``.
 """
 

@@ -221,6 +221,8 @@ def category_flow(
     """
 
     supervision = settings.get("supervision", "2d-knn")
+    if supervision not in SUPERVISIONS:  # before the other settings are looked at
+        raise ValueError(f"{category}: unknown flow supervision {supervision!r}; choose one of {list(SUPERVISIONS)}")
     model_kw, train_kw = split_settings(settings)
     knn, meta = _checked_knn(category, knn_path, settings, supervision, truth)
     S = model_kw.get("image_size", FlowConfig.image_size)
@@ -304,8 +306,6 @@ def category_flow(
 def _checked_knn(category: str, knn_path, settings: dict, supervision: str, truth) -> tuple[dict, dict]:
     """The KNN table a flow job trains on, ``(columns, metadata)``, after checking that it exists, that its mode
     fits the supervision, and that the oracle settings have what they need (the truth, the true items' table)."""
-    if supervision not in SUPERVISIONS:
-        raise ValueError(f"{category}: unknown flow supervision {supervision!r}; choose one of {list(SUPERVISIONS)}")
     if not os.path.exists(knn_path):
         raise FileNotFoundError(f"{category}: KNN table {knn_path} is missing; run the knn stage first")
     knn, meta = read_knn(knn_path)

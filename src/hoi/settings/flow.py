@@ -100,7 +100,8 @@ def supervision_needs(settings: dict) -> dict:
     return {"knn": "gt" if supervision == "2d-gt" else ("oracle" if oracle else None), "truth": truth}
 
 
-#: flow settings (config ``flow.defaults``) that go to :class:`FlowConfig` / :class:`TrainConfig` when present.
+#: flow settings (config ``flow.defaults``) that go to :class:`hoi.flow.FlowConfig` / :class:`hoi.flow.TrainConfig`
+#: when present.
 MODEL_KEYS = (
     "condition",
     "coupling",

@@ -9,7 +9,7 @@ cameras (methods with the prior only).
 
 ``fit/{category}.initial.parquet`` (:func:`hoi.fit.stage.write_initial_estimate`) is the same table with the ``video,
 frame_id, K`` and ``init_`` columns only: the initial estimate every method starts from, scored once by the metrics.
-Metadata: ``category, method, settings, skipped`` (a list of ``{video, frame_id, reason, detail}``),
+Its metadata: ``category``, ``method`` (``initial``), ``skipped`` (a list of ``{video, frame_id, reason, detail}``),
 ``frame_selection``.
 """
 
