@@ -403,7 +403,9 @@ def write_initial_estimate(
     """The initial estimate of a category's test frames (the detectors' body and object estimates in the body frame,
     what every method starts from: :func:`hoi.fit.optimize.initial_estimate`) as a ``fit`` table of ``init_``
     columns only, ``fit/{category}.initial.parquet``: the metrics score it once for every method. The frames are
-    those every method fits (:func:`load_fit_inputs`); its metadata lists the skipped ones."""
+    those :func:`load_fit_inputs` takes without image crops (a method whose prior needs crops also skips a frame
+    without its image; the metrics check that a fit has this table's frame count); its metadata lists the skipped
+    ones."""
 
     inp = load_fit_inputs(category, annotation_paths, detections, max_correspondences=4, seed=seed)
     init = initial_estimate(inp)
