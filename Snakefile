@@ -12,6 +12,7 @@ report: "workflow/report/workflow.rst"
 
 
 include: "workflow/rules/common.smk"
+include: "workflow/rules/targets.smk"
 include: "workflow/rules/world.smk"
 include: "workflow/rules/behave.smk"
 include: "workflow/rules/frames.smk"

@@ -5,7 +5,7 @@ from pathlib import Path
 import pytest
 
 from hoi.config import load_config_file
-from hoi.data.sources import check_source, source_videos, train_subset
+from hoi.data.sources import check_source, run_dataset, source_videos, train_subset
 from hoi.synth.split import synthetic_videos
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -49,3 +49,41 @@ def test_train_subsets_are_nested_seeded_and_bounded():
     assert train_subset(train, 8, 1, "cello") != subsets[8]  # and per seed
     with pytest.raises(ValueError, match="fewer than the 33 asked for"):
         train_subset(train, 33, 0, "cello")
+
+
+def test_the_runs_dataset_of_the_synthetic_world_points_at_the_producers_outputs(tmp_path):
+    """run_dataset: every video of source_videos, at the paths PRODUCED names (written out again here); train
+    videos have their split's truth table on the synthetic world; the manifest's queries follow the entries."""
+    config = _config()
+    ds = run_dataset(config, tmp_path)
+    for c in config["categories"]:
+        split = source_videos(config, c)
+        assert ds[c] == split and ds.videos(c) == list(split) and ds.splits(c) == list(split.values())
+        for v, s in split.items():
+            e = ds.entry(c, v)
+            assert e.path == str(tmp_path / "world" / c / "videos" / f"{v}.mp4")
+            assert e.detections == str(tmp_path / "world" / c / f"{s}.detections.parquet")
+            assert e.truth == str(tmp_path / "world" / c / f"{s}.truth.parquet")
+    test = ds.videos("cello", "test")
+    assert test and all(split == "test" for v, split in ds["cello"].items() if v in test)
+    assert ds.has_videos("cello") and ds.has_detections("cello") and ds.has_truth("cello")
+    assert ds.truth("cello", test, "x") == [ds.entry("cello", v).truth for v in test]
+    assert ds.detections("cello", test[:1]) == [ds.entry("cello", test[0]).detections]
+    assert not ds.has_truth("sofa") and ds.videos("sofa") == [] and not ds.has_detections("sofa")
+
+
+def test_the_manifests_queries_name_the_videos_without_truth(tmp_path):
+    """A user's manifest: its queries say which videos lack truth or detections; truth() names why it was asked."""
+    (tmp_path / "a.mp4").write_bytes(b"")
+    (tmp_path / "b.mp4").write_bytes(b"")
+    (tmp_path / "m.csv").write_text(
+        "category,video,path,split,detections,truth\n"
+        "cello,a,a.mp4,train,d.parquet,\n"
+        "cello,b,b.mp4,test,d.parquet,t.parquet\n"
+    )
+    ds = run_dataset(_config(source="manifest", manifest=str(tmp_path / "m.csv")), tmp_path / "results")
+    assert ds.videos("cello") == ["a", "b"] and ds.splits("cello") == ["train", "test"]
+    assert ds.has_truth("cello") and not ds.has_truth("cello", ["a", "b"]) and ds.has_detections("cello")
+    assert ds.truth("cello", ["b"], "the metrics") == [str(tmp_path / "t.parquet")]
+    with pytest.raises(ValueError, match=r"the metrics needs truth tables, and cello videos \['a'\] have none"):
+        ds.truth("cello", ["a", "b"], "the metrics")

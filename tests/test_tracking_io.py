@@ -122,6 +122,28 @@ def test_recorded_runs_are_imported_once(tmp_path, monkeypatch):
     assert sorted(r.data.metrics.get("n_frames", 0) for r in runs) == [0, 9.0, 10.0]
 
 
+def test_the_workflows_tracking_lies_under_the_results_root_and_imports_what_jobs_recorded(
+    tmp_path, monkeypatch, capsys
+):
+    """WorkflowTracking: the store, artifacts and records under the results root (unless configured); finish()
+    imports each job's record once and, after a successful run, says where the results are."""
+    monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
+    wt = tracking.WorkflowTracking.of_run(tmp_path, {"uri": None, "experiment": "hoi"})
+    assert wt.uri == f"sqlite:///{tmp_path.resolve() / 'mlflow.db'}" and wt.artifacts == str(tmp_path / "mlartifacts")
+    assert wt.record("fit", "ours/cello") == str(tmp_path / "tracking/records/fit/ours/cello.json")
+    assert (
+        tracking.WorkflowTracking.of_run(tmp_path, {"uri": "sqlite:///x.db", "experiment": "e"}).uri == "sqlite:///x.db"
+    )
+    wt.start()
+    with tracking.recorded_run(wt.record("frames", "cello/v000"), "hoi", "frames", {"fps": 3}, category="cello") as run:
+        run.log_metrics({"n_frames": 9})
+    wt.finish()
+    assert "imported 1 job runs" in capsys.readouterr().out
+    wt.finish(tmp_path)
+    out = capsys.readouterr().out
+    assert "imported" not in out and f"Results under {tmp_path.resolve()}" in out and "mlflow ui" in out
+
+
 _WRITE_OR_IMPORT = """
 import sys, time
 from pathlib import Path

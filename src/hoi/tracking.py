@@ -19,6 +19,7 @@ import os
 import subprocess
 import time
 from collections.abc import Iterator, Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -156,6 +157,42 @@ def browse_hint(uri: str, experiment: str, artifact_root: str | os.PathLike) -> 
     exp_id = init_tracking(uri, experiment, artifact_root)
     page = experiment_url("http://127.0.0.1:5000", exp_id)
     return f"browse runs with: mlflow ui --backend-store-uri {uri} and open {page}"
+
+
+@dataclass(frozen=True)
+class WorkflowTracking:
+    """Where a workflow imports its jobs' MLflow records: the store (:func:`resolve_tracking_uri`), the experiment,
+    the artifact root and the records' folder, all under the results root unless configured. Never a job's param:
+    changing the store or moving the checkout reruns nothing."""
+
+    uri: str
+    experiment: str
+    artifacts: str
+    records: str
+
+    @classmethod
+    def of_run(cls, results_root: str | os.PathLike, tracking: Mapping[str, Any]) -> WorkflowTracking:
+        """From the results root and the config's ``tracking`` section (``uri``, ``experiment``)."""
+        root = Path(results_root)
+        uri = resolve_tracking_uri(root, tracking.get("uri"))
+        return cls(uri, tracking["experiment"], str((root / "mlartifacts").resolve()), str(root / "tracking/records"))
+
+    def record(self, rule: str, pattern: str) -> str:
+        """The JSON file a job records its run to (a declared output): ``<records>/<rule>/<pattern>.json``."""
+        return str(Path(self.records) / rule / f"{pattern}.json")
+
+    def start(self) -> None:
+        """Create the store and the experiment (the workflow's onstart)."""
+        init_tracking(self.uri, self.experiment, self.artifacts)
+
+    def finish(self, results_root: str | os.PathLike | None = None) -> None:
+        """Import the records written so far, and print how many; with ``results_root`` (a run that succeeded) also
+        where the results are and how to browse the runs."""
+        if n := import_records(self.uri, self.artifacts, self.records):
+            print(f"MLflow: imported {n} job runs into {self.uri}")
+        if results_root is not None:
+            hint = browse_hint(self.uri, self.experiment, self.artifacts)
+            print(f"Results under {Path(results_root).resolve()}; {hint}")
 
 
 class JobRun:

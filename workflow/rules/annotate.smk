@@ -22,7 +22,7 @@ if IMPORTED_ANNOTATIONS:
         params:
             root=config["data"]["wildhoi_root"],
             videos=lambda wc: videos(wc.category),
-            splits=lambda wc: [video_split(wc.category, v) for v in videos(wc.category)],
+            splits=lambda wc: DATASET.splits(wc.category),
         script:
             "../scripts/import_wildhoi.py"
 
@@ -46,8 +46,8 @@ else:
             runtime=60,
         params:
             videos=lambda wc: videos(wc.category),
-            splits=lambda wc: [video_split(wc.category, v) for v in videos(wc.category)],
-            settings=lambda wc: stage_settings("annotate", wc.category),
+            splits=lambda wc: DATASET.splits(wc.category),
+            settings=lambda wc: SETTINGS.stage("annotate", wc.category),
             body=BODY,
         script:
             "../scripts/annotate.py"

@@ -25,7 +25,7 @@ if SOURCE == "behave":
             runtime=60,
         params:
             videos=lambda wc: videos(wc.category),
-            splits=lambda wc: [video_split(wc.category, v) for v in videos(wc.category)],
+            splits=lambda wc: DATASET.splits(wc.category),
             body=BODY,
         script:
             "../scripts/import_behave.py"

@@ -41,7 +41,7 @@ rule fit:
         runtime=30,
         gpu=0,  # a profile may request one (set-resources: fit: gpu: 1); the fit itself runs on the CPU today
     params:
-        settings=_fit_settings_without_flow,
+        settings=lambda wc: SETTINGS.fit(wc.method, wc.category).params,
         videos=lambda wc: videos(wc.category, "test"),
         body=BODY,
         seed=config["seed"],

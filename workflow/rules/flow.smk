@@ -11,7 +11,7 @@ FLOW_VARIANTS = list(config["flow"].get("variants") or {})
 
 rule flow:
     input:
-        unpack(lambda wc: flow_job_inputs(wc)),
+        unpack(flow_inputs),
     output:
         model=R("{subset}flow/{category}.pt"),
         curve=report(
@@ -38,7 +38,7 @@ rule flow:
         runtime=30,
         gpu=0,  # a GPU profile sets flow: gpu: 1 (set-resources); training uses a visible CUDA device
     params:
-        settings=lambda wc: variant_settings(config, wc.category),
+        settings=lambda wc: SETTINGS.flow(wc.category).settings,
         variant="default",
         seed=config["seed"],
         videos=lambda wc: train_videos(wc.category, getattr(wc, "subset", "")),
@@ -48,7 +48,7 @@ rule flow:
 
 rule flow_variant:
     input:
-        unpack(lambda wc: flow_job_inputs(wc, wc.variant)),
+        unpack(lambda wc: flow_inputs(wc, wc.variant)),
     output:
         model=R("flow/{variant}/{category}.pt"),
         curve=R("flow/{variant}/{category}.curve.png"),
@@ -67,7 +67,7 @@ rule flow_variant:
         runtime=30,
         gpu=0,
     params:
-        settings=lambda wc: variant_settings(config, wc.category, wc.variant),
+        settings=lambda wc: SETTINGS.flow(wc.category, wc.variant).settings,
         variant=lambda wc: wc.variant,
         seed=config["seed"],
         videos=lambda wc: train_videos(wc.category, getattr(wc, "subset", "")),

@@ -24,7 +24,7 @@ rule knn:
         mem_mb=2000,
         runtime=15,
     params:
-        settings=lambda wc: hoi.settings.knn.knn_settings(config, wc.category),
+        settings=lambda wc: SETTINGS.knn(wc.category).settings,
         seed=config["seed"],
         videos=lambda wc: train_videos(wc.category, wc.subset),
     script:
@@ -59,7 +59,7 @@ rule knn_variant:
         mem_mb=2000,
         runtime=15,
     params:
-        settings=lambda wc: hoi.settings.knn.knn_settings(config, wc.category, wc.knn_variant),
+        settings=lambda wc: SETTINGS.knn(wc.category, wc.knn_variant).settings,
         method=lambda wc: wc.knn_variant,
         seed=config["seed"],
         videos=lambda wc: train_videos(wc.category),

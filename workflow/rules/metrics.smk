@@ -84,7 +84,7 @@ rule summary:
 
 rule ablation_summary:
     input:
-        lambda wc: metric_records(list(dict.fromkeys(FIT["run"] + FIT["ablations"][wc.ablation]))),
+        lambda wc: metric_records(SETTINGS.methods(wc.ablation)),
     output:
         csv=report(
             R("metrics/ablation_{ablation}.csv"),
@@ -149,8 +149,8 @@ rule prior_diagnosis:
         mem_mb=3000,
         runtime=30,
     params:
-        flows=lambda wc: list(prior_diagnosis_flows(wc.category)),
-        settings=lambda wc: prior_diagnosis_settings(wc.category),
+        flows=lambda wc: list(SETTINGS.diagnosis_flows(wc.category)),
+        settings=lambda wc: SETTINGS.diagnosis_landscape(wc.category),
         videos=lambda wc: videos(wc.category, "test"),
         seed=config["seed"],
     script:
@@ -174,8 +174,8 @@ rule prior_references:
         mem_mb=3000,
         runtime=60,
     params:
-        flow_settings=lambda wc: variant_settings(config, wc.category),
-        fit_settings=lambda wc: fit_settings("ours", wc.category),
+        flow_settings=lambda wc: SETTINGS.flow(wc.category).settings,
+        fit_settings=lambda wc: SETTINGS.fit("ours", wc.category).settings,
         landscape=config["metrics"]["prior_diagnosis"],
         test_videos=lambda wc: videos(wc.category, "test"),
         train_videos=lambda wc: train_videos(wc.category),
@@ -198,7 +198,7 @@ rule prior_diagnosis_summary:
         "../envs/hoi.yaml"
     params:
         ladder=FIT["ablations"].get("prior_diagnosis", []),
-        labels={m: rung_label(m) for m in FIT["ablations"].get("prior_diagnosis", [])},
+        labels={m: SETTINGS.rung_label(m) for m in FIT["ablations"].get("prior_diagnosis", [])},
     script:
         "../scripts/prior_diagnosis_summary.py"
 

@@ -19,7 +19,7 @@ if IMPORTED_ANNOTATIONS:
             "../envs/hoi.yaml"
         params:
             videos=lambda wc: videos(wc.category),
-            splits=lambda wc: [video_split(wc.category, v) for v in videos(wc.category)],
+            splits=lambda wc: DATASET.splits(wc.category),
             body=BODY,
         script:
             "../scripts/occlusion.py"

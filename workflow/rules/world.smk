@@ -21,7 +21,7 @@ rule world:
         mem_mb=3000,
         runtime=20,
     params:
-        settings=lambda wc: world_settings(wc.category),
+        settings=lambda wc: hoi.config.world_settings(config, wc.category),
         body=BODY,
         seed=config["seed"],
     script:

@@ -1,6 +1,6 @@
 """The dataset of a run, chosen once by ``config.data.source`` (the workflow's one choice of producer): its checks
-and the videos each category has, with their splits. Where a producer's files lie under the results root is the
-workflow's (``workflow/rules/common.smk``); which videos exist and how they split is decided here.
+and the videos each category has, with their splits (:func:`run_dataset`: the run's manifest). A producer's
+files lie under the results root as :data:`PRODUCED` says; the producer's rule declares the same paths as outputs.
 
 - ``synthetic``: the world the pipeline renders (:func:`hoi.synth.split.synthetic_videos`).
 - ``manifest``: your videos, listed in a manifest (:func:`hoi.tables.read_manifest`).
@@ -10,16 +10,28 @@ workflow's (``workflow/rules/common.smk``); which videos exist and how they spli
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from hoi.config import world_settings
 from hoi.data.behave import BEHAVE_OBJECTS, behave_videos
-from hoi.data.wildhoi import wildhoi_videos
+from hoi.data.wildhoi import wildhoi_frames_folder, wildhoi_videos
 from hoi.objects import CATEGORIES as TEMPLATE_CATEGORIES
 from hoi.seeding import rng
 from hoi.synth.split import synthetic_videos
+from hoi.tables.manifest import Manifest, VideoEntry, read_manifest
 
 SOURCES = ("synthetic", "manifest", "behave", "wildhoi")
 #: the config key each source reads its data from (None: nothing outside the run)
 ROOT_KEYS = {"synthetic": None, "manifest": "manifest", "behave": "behave_root", "wildhoi": "wildhoi_root"}
+#: where a producer writes under the results root ({c} category, {v} video, {s} split): the video file (None: the
+#: release's own frame folders), the detections table and the truth table (without {s}: the test videos' only)
+PRODUCED = {
+    "synthetic": ("world/{c}/videos/{v}.mp4", "world/{c}/{s}.detections.parquet", "world/{c}/{s}.truth.parquet"),
+    "behave": ("behave/{c}/frames/{v}.frames.csv", "behave/{c}/{s}.detections.parquet", "behave/{c}/{s}.truth.parquet"),
+    "wildhoi": (None, "wildhoi/{c}/{s}.detections.parquet", "wildhoi/{c}/test.truth.parquet"),
+}
+#: the folder a producer writes a category's videos to in one job (a frames job's input); absent: the video's file
+VIDEO_FOLDERS = {"synthetic": "world/{c}/videos", "behave": "behave/{c}/frames"}
 
 
 def check_source(config: dict) -> str:
@@ -64,3 +76,31 @@ def train_subset(train: list[str], n: int, seed: int, category: str) -> list[str
         )
     order = rng(seed, "data-scale", category).permutation(len(train))
     return sorted(train[int(i)] for i in order[:n])
+
+
+def run_dataset(config: dict, results: str | Path) -> Manifest:
+    """The run's dataset as a manifest: a user's manifest as given, else one entry per video of each category
+    (:func:`source_videos`) at the paths :data:`PRODUCED` gives under ``results``. Call :func:`check_source` first."""
+    source, categories = config["data"]["source"], list(config["categories"])
+    if source == "manifest":
+        return read_manifest(config["data"]["manifest"], categories)
+    video_file, detections, truth = PRODUCED[source]
+    root = Path(results)
+
+    def entry(category: str, video: str, split: str) -> VideoEntry:
+        if video_file is None:  # a WildHOI track's folder of frame images, where the release has them
+            images = wildhoi_frames_folder(config["data"]["wildhoi_root"], category, video)
+            path = images if Path(images).is_dir() else ""
+        else:
+            path = str(root / video_file.format(c=category, v=video))
+        own_truth = "{s}" in truth or split == "test"
+        return VideoEntry(
+            category,
+            video,
+            path,
+            split,
+            str(root / detections.format(c=category, s=split)),
+            str(root / truth.format(c=category, s=split)) if own_truth else None,
+        )
+
+    return Manifest({c: {v: entry(c, v, s) for v, s in source_videos(config, c).items()} for c in categories})

@@ -60,6 +60,41 @@ class Manifest:
     def path(self, category: str, video: str) -> str:
         return self.entries[category][video].path
 
+    def videos(self, category: str, split: str | None = None) -> list[str]:
+        """Video ids of a category (optionally of one split), in manifest order."""
+        return [v for v, e in self.entries.get(category, {}).items() if split is None or e.split == split]
+
+    def splits(self, category: str) -> list[str]:
+        """The split of each of the category's videos, in the order of :meth:`videos`."""
+        return [e.split for e in self.entries.get(category, {}).values()]
+
+    def has_videos(self, category: str) -> bool:
+        """Whether every video of the category has a video file or folder (frames, crops and figures can be
+        made; the WildHOI release without its frame images has none)."""
+        return all(e.path for e in self.entries.get(category, {}).values())
+
+    def has_detections(self, category: str, videos: Iterable[str] | None = None) -> bool:
+        """Whether the category has videos (all of them, or ``videos``) and each has a detections table."""
+        vids = self.videos(category) if videos is None else list(videos)
+        return bool(vids) and all(self.entry(category, v).detections for v in vids)
+
+    def has_truth(self, category: str, videos: Iterable[str] | None = None) -> bool:
+        """Whether the videos (default: the test videos) exist and each has a truth table."""
+        vids = self.videos(category, "test") if videos is None else list(videos)
+        return bool(vids) and all(self.entry(category, v).truth for v in vids)
+
+    def detections(self, category: str, videos: Iterable[str]) -> list[str]:
+        """The detections tables of the videos, one per video (repeated where videos share a file)."""
+        return [self.entry(category, v).detections for v in videos]
+
+    def truth(self, category: str, videos: Iterable[str], why: str) -> list[str]:
+        """The truth tables of the videos, one per video; ValueError naming ``why`` (what needs them) and the
+        first videos without one."""
+        entries = [self.entry(category, v) for v in videos]
+        if missing := [e.video for e in entries if not e.truth]:
+            raise ValueError(f"config: {why} needs truth tables, and {category} videos {missing[:5]} have none")
+        return [e.truth for e in entries]
+
 
 def read_manifest(path: str | os.PathLike, categories: Iterable[str]) -> Manifest:
     """Read a manifest CSV (module docstring), keeping the rows of ``categories``.
