@@ -23,6 +23,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from hoi import __version__
+from hoi.io import atomic_path, write_json
+
 log = logging.getLogger(__name__)
 
 
@@ -42,8 +45,6 @@ def config_hash(obj: Any) -> str:
 
 def code_version() -> str:
     """``hoi`` version plus the git commit of the checkout (``+dirty`` with local changes), when available."""
-    from hoi import __version__
-
     root = Path(__file__).resolve().parents[2]
     try:
         sha = subprocess.run(
@@ -275,8 +276,6 @@ def recorded_run(
     runs go (``MLFLOW_TRACKING_URI``, ``tracking.uri``) is the importer's business, so changing it reruns nothing.
     The record ends FINISHED; if the job raises, the exception propagates and the record, marked FAILED, goes to
     ``<record>.failed.json`` instead (Snakemake deletes a failed job's outputs; that file is not one of them)."""
-    from hoi.io import write_json
-
     tags = _tags(rule, params, category, method, extra_tags)
     record = {
         "experiment": experiment,
@@ -397,8 +396,6 @@ def _import_paths(uri, artifact_root, paths, mlflow, Metric, Param) -> int:
                 _retry(lambda: client.log_artifact(run.info.run_id, art, sub), "log artifact")
         status = rec["status"] if rec["status"] in ("FINISHED", "FAILED") else "KILLED"
         _retry(lambda: client.set_terminated(run.info.run_id, status, end_time=rec.get("end")), "end run")
-        from hoi.io import atomic_path
-
         with atomic_path(marker) as tmp:
             Path(tmp).write_text(digest + "\n")
         n += 1

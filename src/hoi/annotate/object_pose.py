@@ -114,6 +114,7 @@ import numpy as np
 import torch
 
 from hoi.geometry.rotations import axis_angle_to_matrix
+from hoi.render import rasterize
 
 __all__ = [
     "ObjectPoseFit",
@@ -366,8 +367,6 @@ def _match_contour(prob: _Problem, R, t, D: _Data, X_fallback, image_size, point
     ``X_fallback``. Returns ``X_obj (N, M, 3)``, ``hit (N, M)`` bool and the residual metric
     ``(N, M, 2, 2)``: ``n n^T`` for the outline normal ``n`` at the matched pixel (point-to-line;
     the click may slide along the outline), the identity for point-to-point clicks."""
-    from hoi.render import rasterize
-
     Rn, tn, sn, Kn = R.numpy(), t.numpy(), D.s.numpy(), D.K.numpy()
     uvn, labn, valn = D.uv.numpy(), D.lab.numpy(), D.valid.numpy()
     X_obj = X_fallback.clone().numpy()

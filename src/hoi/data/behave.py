@@ -85,7 +85,14 @@ from pathlib import Path
 
 import numpy as np
 
+from hoi.io import write_table
+from hoi.io.atomic import write_bytes
 from hoi.io.safe_pickle import safe_load_pickle
+from hoi.objects import save_template, template_from_mesh
+from hoi.objects.mesh_template import read_mesh
+from hoi.tables import concat_columns, pack_mask
+from hoi.tables import detections as det_table
+from hoi.tables import truth as truth_table
 from hoi.tables.joints import NUM_BODY_POSE, NUM_JOINTS
 
 log = logging.getLogger(__name__)
@@ -301,9 +308,6 @@ def _object_fit(frame: Path, category: str) -> dict | None:
 
 def behave_template(root: str | os.PathLike, category: str):
     """The category's template from its simplified mesh, centred at the vertex mean (as the object fits are)."""
-    from hoi.objects import template_from_mesh
-    from hoi.objects.mesh_template import read_mesh
-
     if category not in TEMPLATE_MESHES:
         raise ValueError(f"unknown BEHAVE object {category!r}; BEHAVE's objects: {', '.join(BEHAVE_OBJECTS)}")
     path = Path(root) / "objects" / TEMPLATE_MESHES[category]
@@ -338,8 +342,6 @@ def read_behave_video(root: str | os.PathLike, category: str, video: str, split:
     import torch
     from scipy.spatial import cKDTree
     from scipy.spatial.transform import Rotation
-
-    from hoi.tables import pack_mask
 
     seq, k = _video_parts(video)
     info = sequence_info(root, seq)
@@ -436,8 +438,6 @@ def read_behave_video(root: str | os.PathLike, category: str, video: str, split:
 def write_frame_list(path: str | os.PathLike, frames: Mapping[int, Path]) -> None:
     """A video as a list of frame images: CSV ``frame_id,path`` (absolute paths; the name must end in
     ``.frames.csv``), read by the frames stage (:func:`hoi.frames.video.extract_image_list`)."""
-    from hoi.io.atomic import write_bytes
-
     lines = ["frame_id,path"] + [f"{fid},{Path(p).resolve()}" for fid, p in sorted(frames.items())]
     write_bytes(path, ("\n".join(lines) + "\n").encode())
 
@@ -455,12 +455,6 @@ def write_behave_contract(
     """Convert a category's videos ``{video: split}``: its template file, each video's frame list
     (``frame_lists[video]``), and per split one detections and one truth table. Every video is read before
     anything is written. Returns the frames written per table."""
-    from hoi.io import write_table
-    from hoi.objects import save_template
-    from hoi.tables import concat_columns
-    from hoi.tables import detections as det_table
-    from hoi.tables import truth as truth_table
-
     template = behave_template(root, category)
     read = {v: read_behave_video(root, category, v, s, template, body) for v, s in videos.items()}
     counts = {}

@@ -60,6 +60,8 @@ from pathlib import Path
 import numpy as np
 from pycocotools import mask as mask_utils
 
+from hoi.io import write_table
+from hoi.objects import load_template
 from hoi.tables import detections as det_table
 from hoi.tables import pack_mask
 from hoi.tables.joints import NUM_JOINTS
@@ -221,8 +223,6 @@ def _box(ann: dict, where: str) -> np.ndarray:
 
 def coco_detections(path: str | os.PathLike, video: str, category: str) -> dict:
     """Read a COCO-style export of one video (module docstring) -> detections table columns, by frame."""
-    from hoi.objects import load_template
-
     path = Path(path)
     try:
         doc = json.loads(path.read_text())
@@ -309,8 +309,6 @@ def coco_detections(path: str | os.PathLike, video: str, category: str) -> dict:
 
 def convert_coco(path, out_path, video: str, category: str) -> int:
     """Write the detections table of one video from its COCO-style export; returns the number of frames."""
-    from hoi.io import write_table
-
     cols = coco_detections(path, video, category)
     write_table(
         out_path,

@@ -111,7 +111,13 @@ from typing import Any
 
 import numpy as np
 
+from hoi.io import write_table
 from hoi.io.safe_pickle import safe_load_pickle
+from hoi.objects import load_template
+from hoi.tables import detections as det_table
+from hoi.tables import pack_mask, video_tables
+from hoi.tables import truth as truth_table
+from hoi.tables.annotations import REQUIRED_COLUMNS, SCHEMA, VERSION, box_iou
 from hoi.tables.joints import NUM_BODY_POSE, NUM_JOINTS, SMPL_JOINT_NAMES
 
 #: Our category name -> the release's directory / split-key name (others are the same).
@@ -597,7 +603,6 @@ def _entry_box(e) -> np.ndarray:
 
 
 def _paste(e, H: int, W: int) -> bytes:
-    from hoi.tables import pack_mask
 
     if e is None:
         return b""
@@ -663,8 +668,6 @@ def _read_track(
         FileNotFoundError: a required file is missing (keypoints, body fit, object pose, split).
         UnsafePickleError: a pickle references a disallowed global.
     """
-    from hoi.objects import load_template
-
     root = Path(root)
     obj = release_name(category)
     template = load_template(category)
@@ -1054,8 +1057,6 @@ def _track_columns(
         kept: ``(T,)`` bool; reasons: ``T`` strings.
         hoi_kps_2d: ``(T, 22 + K_o, 2)``; x25d: ``(T, 22 + K_o + 1, 3)``.
     """
-    from hoi.tables.annotations import REQUIRED_COLUMNS, box_iou
-
     n = len(kp.frame_ids)
     cols = {
         "video": [video_id] * n,
@@ -1107,7 +1108,6 @@ def _track_metadata(
     align,
 ) -> dict[str, Any]:
     """The table metadata of one track (``annotated``: ``(T,)`` bool, the test-annotated frames)."""
-
     return {
         "category": category,
         "video": video_id,
@@ -1147,9 +1147,6 @@ def write_wildhoi_video(
     split: str | None = None,
 ) -> Path:
     """Convert one track and write its annotation table (atomically) to ``out_path``."""
-    from hoi.io import write_table
-    from hoi.tables.annotations import SCHEMA, VERSION
-
     cols, meta = read_wildhoi_video(root, category, video_id, layout, split=split)
     out_path = Path(out_path)
     out_path.parent.mkdir(parents=True, exist_ok=True)
@@ -1162,10 +1159,6 @@ def convert_wildhoi(
 ) -> list[Path]:
     """Write ``{out_dir}/{video_id}.parquet`` (a folder of annotation tables) for every listed track; returns the
     paths. Nothing is written when any track fails validation (all are read first)."""
-    from hoi.io import write_table
-    from hoi.tables import video_tables
-    from hoi.tables.annotations import SCHEMA, VERSION
-
     videos = wildhoi_videos(root, category, layout)
     tables = {vid: read_wildhoi_video(root, category, vid, layout, split=s) for vid, s in videos.items()}
     paths = video_tables(out_dir, list(tables))
@@ -1244,11 +1237,6 @@ def write_wildhoi_contract(
     [video_id]``), and the contract's tables: one detections table per split (``detections[split]``) and the
     truth table of the test tracks' annotated frames (``truth``). Every track is read before anything is written.
     Returns the frames written per table."""
-    from hoi.io import write_table
-    from hoi.tables import detections as det_table
-    from hoi.tables import truth as truth_table
-    from hoi.tables.annotations import SCHEMA, VERSION
-
     tracks = {v: _read_track(root, category, v, layout, split=s) for v, s in videos.items()}
     dets: dict[str, list] = {"train": [], "test": []}
     truths = []

@@ -9,14 +9,13 @@ import torch
 
 from hoi.fit.optimize import FitInputs
 from hoi.geometry import axis_angle_to_matrix, project
+from hoi.render import rasterize
 from hoi.tables.joints import NUM_BODY_POSE, NUM_JOINTS
 
 
 def exact_observations(body, template, B: int = 2, seed: int = 0) -> tuple[FitInputs, dict]:
     """:class:`FitInputs` of ``B`` known scenes observed exactly (keypoints, correspondences and masks of the
     truth, estimates equal to the truth), and the true parameters (body frame): for tests and benchmarks."""
-    from hoi.render import rasterize
-
     rng = np.random.default_rng(seed)
     W = H = 160
     K = np.tile([200.0, 200.0, 80.0, 80.0], (B, 1))

@@ -32,6 +32,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from hoi.items.checks import as_items
+from hoi.objects import load_template
 from hoi.tables.joints import NUM_JOINTS, SMPL_JOINT_NAMES
 
 __all__ = [
@@ -125,15 +126,11 @@ def permute_items(items, perm) -> np.ndarray:
 def item_keypoint_names(category: str) -> tuple[str, ...]:
     """Names of the ``n = 22 + K`` rays of an item of ``category``: the SMPL body joints, then the object's
     keypoints."""
-    from hoi.objects import load_template
-
     return tuple(SMPL_JOINT_NAMES[:NUM_JOINTS]) + tuple(load_template(category).keypoint_names)
 
 
 def item_permutations(category: str) -> np.ndarray:
     """``(G, 22 + K)`` keypoint permutations of an item of ``category`` (identity first), from the template."""
-    from hoi.objects import load_template
-
     P = np.asarray(load_template(category).keypoint_permutations, dtype=np.int64)
     return np.concatenate([np.broadcast_to(np.arange(NUM_JOINTS), (P.shape[0], NUM_JOINTS)), NUM_JOINTS + P], axis=1)
 

@@ -43,6 +43,8 @@ from pathlib import Path
 
 import numpy as np
 
+from hoi.io import atomic_path
+
 from .surface import sample_surface
 from .symmetry import Symmetry, axis_angle_matrix
 from .template import ObjectTemplate
@@ -201,8 +203,6 @@ def template_from_mesh(
 
 def save_template(template: ObjectTemplate, path: str | os.PathLike) -> Path:
     """Write a template without articulation to a pickle-free ``.npz`` (atomically); returns the path."""
-    from hoi.io import atomic_path
-
     if template.articulation:
         raise ValueError(f"{template.name}: articulated templates are authored as specs, not template files")
     sym = template.symmetry

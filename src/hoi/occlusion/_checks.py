@@ -6,6 +6,8 @@ import numbers
 
 import numpy as np
 
+from hoi.tables import unpack_mask
+
 
 def vertices(v, name: str) -> np.ndarray:
     """``(V, 3)`` finite float64 array (torch tensors are accepted and detached)."""
@@ -80,8 +82,6 @@ def intrinsics(K) -> tuple[float, float, float, float]:
 def mask(m, width: int, height: int, name: str) -> np.ndarray:
     """``(H, W)`` bool from a bool array, a 0/1 numeric array, or packed bytes (:func:`hoi.tables.pack_mask`)."""
     if isinstance(m, (bytes, bytearray, memoryview)):
-        from hoi.tables import unpack_mask
-
         try:
             return unpack_mask(bytes(m), height, width)
         except ValueError as e:

@@ -9,6 +9,7 @@ import cv2
 import numpy as np
 
 from hoi.render import rasterize, shade
+from hoi.viz import write_png
 
 from . import _checks
 from .mean import MeanOcclusion
@@ -126,8 +127,6 @@ def write_mean_occlusion_figure(
     size: int = 320,
 ) -> None:
     """:func:`mean_occlusion_figure` written as a PNG, atomically."""
-    from hoi.viz import write_png
-
     write_png(
         path,
         mean_occlusion_figure(mean, body_vertices, body_faces, obj_vertices, obj_faces, category=category, size=size),

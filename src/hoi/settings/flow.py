@@ -28,6 +28,8 @@ learning error), each a flow setting:
 
 from __future__ import annotations
 
+from hoi.config import deep_merge, stage_settings
+
 SUPERVISIONS = ("2d-knn", "2d-gt", "3d")
 #: where the train items come from: the annotation stage (the paper) or the world's truth (an oracle).
 ANNOTATIONS = ("annotated", "oracle")
@@ -56,8 +58,6 @@ def variant_settings(config: dict, category: str, variant: str | None = None) ->
     """A flow job's settings: ``flow.defaults``, the category's ``per_category`` entry, then (for
     ``flow/{variant}/{category}.pt``) the overrides of ``flow.variants.<variant>``. ValueError for an unknown
     variant or supervision."""
-    from hoi.config import deep_merge, stage_settings
-
     settings = stage_settings(config, "flow", category)
     if variant is not None:
         variants = config["flow"].get("variants") or {}

@@ -28,6 +28,7 @@ import yaml
 from scipy.spatial.transform import Rotation
 
 from hoi.body import SMPL_JOINT_NAMES
+from hoi.objects import CATEGORIES
 from hoi.synth.ik import LIMBS, solve_limbs
 from hoi.tables.joints import NUM_BODY_POSE
 
@@ -248,8 +249,6 @@ def load_archetype_file(path: str | Path) -> tuple[Archetype, ...]:
 @cache
 def load_archetypes(category: str) -> tuple[Archetype, ...]:
     """The packaged archetypes of ``category``."""
-    from hoi.objects import CATEGORIES
-
     if category not in CATEGORIES:
         raise ValueError(f"unknown object category {category!r}; valid categories: {list(CATEGORIES)}")
     res = resources.files(__package__).joinpath("archetypes", f"{category}.yaml")

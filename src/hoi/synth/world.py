@@ -25,7 +25,7 @@ from scipy.spatial.transform import Rotation
 from hoi.body import BodyModel
 from hoi.geometry import look_at
 from hoi.io import atomic_path, write_table
-from hoi.objects import ObjectTemplate
+from hoi.objects import ObjectTemplate, load_template
 from hoi.render import interpolate, rasterize, shade
 from hoi.seeding import rng as make_rng
 from hoi.synth import detectors
@@ -35,7 +35,7 @@ from hoi.synth.split import synthetic_videos
 from hoi.tables import VideoEntry, concat_columns, encode_correspondence, pack_mask, take_rows, write_manifest
 from hoi.tables import detections as det_table
 from hoi.tables import truth as truth_table
-from hoi.tables.joints import NUM_BODY_POSE, NUM_JOINTS
+from hoi.tables.joints import NUM_BODY_POSE, NUM_JOINTS, SMPL_JOINT_NAMES
 
 log = logging.getLogger(__name__)
 
@@ -86,8 +86,6 @@ class CameraPath:
 
 
 def _standing_pose() -> np.ndarray:
-    from hoi.body import SMPL_JOINT_NAMES
-
     pose = np.zeros((NUM_BODY_POSE, 3))
     for name, v in STANDING_POSE.items():
         pose[SMPL_JOINT_NAMES.index(name) - 1] = v
@@ -457,8 +455,6 @@ def render_category(
     the videos, per split one detections table and one truth table of the split's videos (``out_truth``,
     ``out_detections``: ``{"train": path, "test": path}``, so that no file of a test video feeds a job that
     learns), and the category's manifest pointing at them. Returns summary figures."""
-    from hoi.objects import load_template
-
     t0 = time.perf_counter()
     template = load_template(category)
     archetypes = load_archetypes(category)

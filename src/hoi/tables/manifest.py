@@ -26,6 +26,8 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from hoi.io import atomic_path
+
 SPLITS = ("train", "test")
 COLUMNS = ("category", "video", "path", "split", "detections", "truth")
 REQUIRED = COLUMNS[:4]
@@ -142,8 +144,6 @@ def read_manifest(path: str | os.PathLike, categories: Iterable[str]) -> Manifes
 
 def write_manifest(path: str | os.PathLike, entries: Iterable[VideoEntry | Mapping]) -> None:
     """Write a manifest CSV atomically, paths relative to its folder where they lie under it."""
-    from hoi.io import atomic_path
-
     path = Path(path)
     base = path.parent.resolve()
 
