@@ -20,10 +20,15 @@ world:                      # the synthetic world; per_category entries override
   # "estimate" where no measurement is known to us (then the reason). config/world_static.yaml keeps the previous
   # world (one static camera per video, continuous 4-s clips, exact grips, sizes 1 +- 15%) for comparison.
   defaults:
-    videos: {train: 8, test: 2}    # the paper's 4:1 split by video; 8 + 2 (not WildHOI's 84-372 + 22-84) keeps the DAG in minutes
-    # A video's 12 frames are samples of one minute of it. Source: WildHOI's train videos hold 112-499 frames each at
-    # the authors' 3 fps, i.e. 37-166 s (the paper's dataset-scale table: e.g. barbell 37,869 frames / 204 videos).
-    fps: 0.2
+    # Many videos, few frames each. Source: WildHOI has 84-372 train and 22-84 test videos per category (the paper's
+    # dataset table), against a handful of interaction types: each pose is seen by other people, sizes and grips.
+    # 32 + 8 (the paper's 4:1 split by video) keeps the DAG in minutes; config/world_few_videos.yaml is the previous
+    # world of 8 + 2 videos of 12 frames each (the same number of frames).
+    videos: {train: 32, test: 8}
+    # A video's 3 frames are samples of one minute of it, 20 s apart. Source: WildHOI's train videos hold 112-499
+    # frames each at the authors' 3 fps, i.e. 37-166 s (e.g. barbell 37,869 frames / 204 videos); how many of a
+    # video's frames a run uses is its budget, not a property of the video.
+    fps: 0.05
     duration_s: 60.0
     # Frames 5 s apart show unrelated phases of a 2-3 s swing, dribble or bow stroke (the archetypes' periods).
     action_phase: sampled
@@ -138,7 +143,7 @@ flow:                       # the conditional normalizing flow per category (pap
     weight_decay: 0.01      # AdamW
     noise: 0.04             # input noise on the 2.5D items (rays ~2 deg): the main regulariser on this small data
     val_noise: 0.001        # validation items' noise, fixed so runs with other training noise compare
-    validation_videos: 1    # whole train videos held out (seeded): early stopping and the kept weights use them, never a test video
+    validation_videos: 4    # whole train videos held out (seeded): early stopping and the kept weights use them, never a test video (an eighth of the 32: 12 frames)
     patience: 12            # stop after 12 logs without a better validation NLL; the best-validation weights are kept
     log_every: 25
     checkpoint_every: 100

@@ -6,8 +6,10 @@ categories: [bicycle, cello, skateboard]
 world:
   defaults:
     videos: {train: 64, test: 2}
+    fps: 0.2          # 12 frames per video, as when the ablation was measured
 flow:
   defaults:
+    validation_videos: 1
     max_steps: 4000   # every subset may train to its held-out NLL's early stop (900 cut the larger sets short)
 data_scale:
   categories: [bicycle, cello, skateboard]

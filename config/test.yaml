@@ -16,6 +16,6 @@ frames: {sample_fps: 2, jpeg_quality: 85}
 tracking: {uri: null, experiment: hoi-test}
 knn: {defaults: {k: 4, similarity_threshold: 0.05}, per_category: {}}
 flow: {defaults: {depth: 2, width: 32, image_size: 32, batch_size: 4, neighbours_per_anchor: 2, max_steps: 10,
-                  log_every: 5, checkpoint_every: 5}, per_category: {}}
+                  log_every: 5, checkpoint_every: 5, validation_videos: 1}, per_category: {}}
 fit: {defaults: {steps_object: 20, steps_relative: 15, steps_all: 5, max_correspondences: 60, virtual_cameras: 2}, per_category: {}}
 metrics: {n_samples: 2000}
