@@ -26,7 +26,7 @@ def test_bad_config_fails_before_any_job_with_the_schema_message(tmp_path):
 def test_default_dag_lists_every_stage():
     jobs = planned_jobs(snakemake("-n", results="/tmp/hoi-never-written"))
     assert jobs["world"] == 8 and jobs["contact_sheet"] == 8
-    assert jobs["extract_frames"] == 8 * 10
+    assert jobs["extract_frames"] == 8 * 40  # 32 train and 8 test videos per category
     assert jobs["annotate"] == 8  # one job per category
     assert jobs["fit"] == 8 * 3 and jobs["metrics"] == 8 * 3 and jobs["summary"] == 1  # isolation, phosa, ours
     assert jobs["initial_estimate"] == 8 and jobs["init_metrics"] == 8  # the shared initial estimate, scored once

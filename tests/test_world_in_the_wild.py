@@ -159,7 +159,12 @@ def test_the_default_world_is_the_wild_one_and_world_static_the_previous():
         assert len(sz["relative"]) == len(sz["weights"])
         # the most common product is the template's size (the typical size the fit's scale starts from)
         assert abs(sz["relative"][int(np.argmax(sz["weights"]))] - 1.0) <= 0.02
+    # many videos of few frames; the few-videos world spreads the same number of frames over a quarter of the videos
+    few = _config("config/world_few_videos.yaml")["world"]["defaults"]
+    assert d["videos"] == {"train": 32, "test": 8} and few["videos"] == {"train": 8, "test": 2}
+    assert all((w["videos"]["train"] + w["videos"]["test"]) * w["fps"] * w["duration_s"] == 120 for w in (d, few))
     static = _config("config/world_static.yaml")
+    assert static["world"]["defaults"]["videos"] == {"train": 8, "test": 2}
     for c in static["categories"]:
         s = world_settings(static, c)
         assert s["object_size"] is None and s["grip_offset_m"] == 0 and s["action_phase"] == "continuous"

@@ -872,7 +872,7 @@ def _behave_label(s: dict) -> tuple[str, str]:
     """(method, supervision) of a record's settings, as the paper's BEHAVE table names them."""
     if s["interaction"] == "phosa":
         return "PHOSA (adapted)", "-"
-    if s["lambda_prior"] > 0:
+    if uses_prior(s):
         return "Ours", SUPERVISION_LABELS[s["flow_supervision"]]
     return "isolation (no prior)", "-"
 
