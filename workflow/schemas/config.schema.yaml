@@ -23,10 +23,10 @@ $defs:
         type: object
         additionalProperties: false
         properties:
-          train: {type: integer, minimum: 1, default: 8}
-          test: {type: integer, minimum: 1, default: 2}
+          train: {type: integer, minimum: 1, default: 32}
+          test: {type: integer, minimum: 1, default: 8}
         default: {}
-      fps: {type: number, exclusiveMinimum: 0, maximum: 60, default: 0.2}
+      fps: {type: number, exclusiveMinimum: 0, maximum: 60, default: 0.05}
       duration_s: {type: number, exclusiveMinimum: 0, maximum: 3600, default: 60.0}
       width: {type: integer, minimum: 32, maximum: 2048, default: 256}
       height: {type: integer, minimum: 32, maximum: 2048, default: 256}
@@ -168,7 +168,7 @@ $defs:
       select_best: {type: boolean, default: true}
       patience: {type: ["integer", "null"], minimum: 1, default: 12}
       virtual_views: {type: integer, minimum: 1, default: 16}
-      validation_videos: {type: integer, minimum: 0, default: 1, description: "whole train videos held out to validate on (early stopping, kept weights); never a test video"}
+      validation_videos: {type: integer, minimum: 0, default: 4, description: "whole train videos held out to validate on (early stopping, kept weights); never a test video"}
       augment:
         type: object
         additionalProperties: false
