@@ -969,12 +969,12 @@ def test_true_items_and_the_oracle_grouping_and_flow(tmp_path):
     """``true_items`` are the truth's 2.5D items (closed form here: the tiny world's annotations are exact); the
     ``oracle`` KNN grouping groups them instead of noisy annotated ones; a flow with both oracles trains."""
     from hoi.io import read_table, write_table
+    from hoi.items.views import true_items
     from hoi.knn.stage import category_knn
     from hoi.prior.stage import category_flow
     from hoi.synth import load_archetypes
     from hoi.tables.annotations import SCHEMA as ANN
     from hoi.tables.knn import read_knn
-    from hoi.tables.truth import true_items
 
     paths, truth = _tiny_world(tmp_path)
     rows = [read_table(p, ANN)[0] for p in paths]

@@ -170,8 +170,7 @@ def _layer_violations(path: Path, source: str | None = None) -> list[str]:
         elif layer[target] == "producers" and layer[own] != "producers":
             bad.append(f"{where} (a producer; nothing reads a producer but through the tables)")
         elif layer[own] == "contracts" and layer[target] != "contracts":
-            if not (path == SRC / "tables/truth.py" and m == "hoi.geometry"):  # true_items' exception (docs)
-                bad.append(f"{where} (the contracts import only the contracts)")
+            bad.append(f"{where} (the contracts import only the contracts)")
     return bad
 
 
@@ -181,9 +180,7 @@ SRC = Path(__file__).resolve().parents[1] / "src/hoi"
 def test_every_package_has_a_layer_and_the_imports_point_one_way():
     """Parse every import of the library (top-level and inside functions): no stage imports another stage, no
     library or producer imports a stage, no stage or library imports a producer, and the contracts import only the
-    contracts (``hoi.tables.truth.true_items`` imports hoi.geometry inside the function, the documented exception;
-    importing hoi.tables stays torch-free)."""
-    import ast
+    contracts."""
 
     placed = set().union(*LAYERS.values())
     packages = {p.name.removesuffix(".py") for p in SRC.iterdir() if p.name != "__init__.py" and p.name != "py.typed"}
@@ -193,10 +190,6 @@ def test_every_package_has_a_layer_and_the_imports_point_one_way():
         v for f in sorted(SRC.rglob("*.py")) if f.name != "__init__.py" or f.parent != SRC for v in _layer_violations(f)
     ]
     assert bad == [], "\n".join(bad)
-    body = ast.parse((SRC / "tables/truth.py").read_text()).body
-    top = {n.module for n in body if isinstance(n, ast.ImportFrom)}
-    top |= {a.name for n in body if isinstance(n, ast.Import) for a in n.names}
-    assert not any(m and m.startswith("hoi.geometry") for m in top)  # only inside true_items
 
 
 def test_the_layering_check_finds_what_it_forbids():
@@ -210,8 +203,9 @@ def test_the_layering_check_finds_what_it_forbids():
     assert len(_layer_violations(SRC / "knn/example.py", "from ..prior import stage\n")) == 1
     assert len(_layer_violations(SRC / "knn/example.py", "from .. import prior\n")) == 1
     assert len(_layer_violations(SRC / "metrics/example.py", "from hoi import fit, io\n")) == 1  # io is allowed
-    assert len(_layer_violations(SRC / "tables/knn.py", "import hoi.geometry\n")) == 1  # truth.py's exception only
+    assert len(_layer_violations(SRC / "tables/knn.py", "import hoi.geometry\n")) == 1
     assert _layer_violations(fit, "from .optimize import fit_frames\nfrom hoi.flow import load_flow\n") == []
     assert "a producer" in _layer_violations(SRC / "flow/example.py", "import hoi.synth.world\n")[0]
     assert "only the contracts" in _layer_violations(SRC / "tables/example.py", "from hoi.body import x\n")[0]
-    assert _layer_violations(SRC / "tables/truth.py", "from hoi.geometry import points_to_25d\n") == []
+    inside = "def f():\n    from hoi.geometry import points_to_25d\n"
+    assert len(_layer_violations(SRC / "tables/truth.py", inside)) == 1  # no exception left

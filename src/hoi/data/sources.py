@@ -5,7 +5,7 @@ files lie under the results root as :data:`PRODUCED` says; the producer's rule d
 - ``synthetic``: the world the pipeline renders (:func:`hoi.synth.split.synthetic_videos`).
 - ``manifest``: your videos, listed in a manifest (:func:`hoi.tables.read_manifest`).
 - ``behave``: the BEHAVE release, one video per Kinect view of a sequence (:func:`hoi.data.behave.behave_videos`).
-- ``wildhoi``: the WildHOI release, one video per track (:func:`hoi.data.wildhoi.wildhoi_videos`).
+- ``wildhoi``: the WildHOI release, one video per track (:func:`hoi.data.wildhoi_layout.wildhoi_videos`).
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from pathlib import Path
 
 from hoi.config import world_settings
 from hoi.data.behave import BEHAVE_OBJECTS, behave_videos
-from hoi.data.wildhoi import wildhoi_frames_folder, wildhoi_videos
+from hoi.data.wildhoi_layout import wildhoi_frames_folder, wildhoi_videos
 from hoi.objects import CATEGORIES as TEMPLATE_CATEGORIES
 from hoi.seeding import rng
 from hoi.synth.split import synthetic_videos

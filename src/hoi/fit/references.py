@@ -39,13 +39,13 @@ from hoi.fit.stage import load_fit_inputs
 from hoi.flow import FlowConfig, FlowData, TrainConfig, item_dim, train_flow
 from hoi.flow.model import flow_metadata, load_flow
 from hoi.io import atomic_path, read_table
-from hoi.items.views import virtual_views
+from hoi.items.views import true_items, virtual_views
 from hoi.occlusion.mean import load_mean_occlusion
 from hoi.settings.flow import split_settings
 from hoi.tables import gather_rows
 from hoi.tables import truth as truth_table
 from hoi.tables.annotations import SCHEMA as ANNOTATION_SCHEMA
-from hoi.tables.truth import true_items, true_layouts
+from hoi.tables.truth import true_layouts
 
 log = logging.getLogger(__name__)
 

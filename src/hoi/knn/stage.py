@@ -11,12 +11,13 @@ import numpy as np
 
 from hoi.io import read_table, write_table
 from hoi.items.augment import anchor_layouts, augment, item_keypoint_names, item_permutations
+from hoi.items.views import true_items
 from hoi.knn.descent import nn_descent
 from hoi.knn.gt import grouping_stats, gt_neighbours
 from hoi.tables.annotations import SCHEMA as ANNOTATION_SCHEMA
 from hoi.tables.frames import decode_jpeg, read_frames
 from hoi.tables.knn import SCHEMA, VERSION
-from hoi.tables.truth import true_items, truth_labels
+from hoi.tables.truth import truth_labels
 from hoi.viz import write_png
 from hoi.viz.contact_sheet import contact_sheet
 
@@ -49,7 +50,7 @@ def category_knn(
     """Group a category's train items (with flips and symmetric relabellings) and write the KNN table.
 
     ``settings["annotations"] == "oracle"`` (synthetic world, the prior diagnosis) groups the frames' true 2.5D items
-    (:func:`hoi.tables.truth.true_items`) instead of the annotated ones.
+    (:func:`hoi.items.views.true_items`) instead of the annotated ones.
 
     Returns ``(summary, table columns)``; the summary has the search statistics and, with ``truth``
     (``{video: truth table}``), purity (neighbours of the same archetype) and the share of neighbours from another

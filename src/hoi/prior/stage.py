@@ -24,14 +24,14 @@ from hoi.flow.model import FlowConfig, item_dim, save_flow
 from hoi.flow.train import FlowData, TrainConfig, train_flow
 from hoi.io import atomic_path, read_table
 from hoi.items.augment import anchor_layouts, item_keypoint_names, item_permutations
-from hoi.items.views import virtual_views
+from hoi.items.views import true_items, virtual_views
 from hoi.seeding import rng as make_rng
 from hoi.settings.flow import SUPERVISIONS, check_supervision, split_settings
 from hoi.tables.annotations import SCHEMA as ANNOTATION_SCHEMA
 from hoi.tables.frames import decode_jpeg, read_frames
 from hoi.tables.joints import NUM_JOINTS
 from hoi.tables.knn import read_knn
-from hoi.tables.truth import archetype_labels, true_items, true_layouts, truth_archetypes, truth_labels
+from hoi.tables.truth import archetype_labels, true_layouts, truth_archetypes, truth_labels
 
 log = logging.getLogger(__name__)
 

@@ -18,7 +18,7 @@ Supervision, the paper's ablation (BEHAVE table):
 Two oracles of the synthetic world, for the prior diagnosis (they tell annotation error and recognition error from
 learning error), each a flow setting:
 
-- ``annotations: oracle`` (:func:`hoi.tables.truth.true_items`): the train items are the frames' true 2.5D items
+- ``annotations: oracle`` (:func:`hoi.items.views.true_items`): the train items are the frames' true 2.5D items
   (the true camera centre, intrinsics and body and object poses) instead of the annotated ones (the assumed 55°
   field of view, the refitted body, the object pose from clicks); the same frames are kept, and the KNN grouping
   of the flow (``knn/oracle/{category}.parquet``) is built on the true items too.

@@ -1,8 +1,8 @@
 """The tables and codecs every stage reads or writes: the input contract (manifest, detections, truth, with the
 truth's readers), the annotation, KNN and fit tables, and the mask and correspondence-map codecs. At the bottom of
-the library: it imports only :mod:`hoi.io` (and, inside :func:`hoi.tables.truth.true_items` only, :mod:`hoi.geometry`,
-so that importing it stays torch-free); the producers (:mod:`hoi.synth`, :mod:`hoi.data`, :mod:`hoi.data.coco`) and
-the stages stand above it. The documentation of every table, with a worked example, is ``docs/data.md``."""
+the library: it imports only :mod:`hoi.io` and is torch-free; the producers (:mod:`hoi.synth`, :mod:`hoi.data`,
+:mod:`hoi.data.coco`) and the stages stand above it. The documentation of every table, with a worked example, is
+``docs/data.md``."""
 
 from hoi.tables import annotations, detections, fits, knn, truth
 from hoi.tables.correspondence import decode_correspondence, encode_correspondence

@@ -27,8 +27,9 @@ width, height          int                 image size
 visible_object_px      int                 the object's visible pixels
 =====================  ==================  =====================================================================
 
-The readers of the oracles take the truth tables as ``{video: path}``: :func:`true_layouts`, :func:`true_items` and
-:func:`truth_labels` give the given frames' true layouts, items and archetypes (in the frames' order),
+The readers of the oracles take the truth tables as ``{video: path}``: :func:`true_layouts` and :func:`truth_labels`
+give the given frames' true layouts and archetypes (in the frames' order; their true 2.5D items are
+:func:`hoi.items.views.true_items`, which needs torch),
 :func:`truth_archetypes` the archetype vocabulary; :func:`archetype_labels` maps archetype names to the labels of
 the true-archetype condition.
 """
@@ -55,21 +56,6 @@ def true_layouts(
     L = np.concatenate([rows["joints_3d"], rows["obj_kps_3d"]], 1)
     C = -np.einsum("nji,nj->ni", rows["cam_R"], rows["cam_T"])
     return L, C
-
-
-def true_items(truth: Mapping[str, str | os.PathLike], video: Sequence[str], frame_id: Sequence[int]) -> np.ndarray:
-    """The true 2.5D items ``(N, 22 + K + 1, 3)`` float32 of the given frames, i.e. the items an annotation without
-    error would give: the true keypoints seen from the true camera centre (:func:`hoi.geometry.points_to_25d` of
-    :func:`true_layouts`).
-
-    The only function of :mod:`hoi.tables` that needs torch: it imports torch and :mod:`hoi.geometry` (which
-    imports torch at module level) when called, so that importing :mod:`hoi.tables` stays torch-free."""
-    import torch
-
-    from hoi.geometry import points_to_25d
-
-    L, C = true_layouts(truth, video, frame_id)
-    return points_to_25d(torch.as_tensor(L), torch.as_tensor(C)).numpy().astype(np.float32)
 
 
 def truth_labels(truth: Mapping, video: np.ndarray, frame_id: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
