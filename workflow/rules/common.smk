@@ -149,7 +149,8 @@ def fit_inputs(wc):
         "mean": lambda: R(f"{wc.subset}occlusion/{c}.mean.npz"),
         "truth": lambda: truth_files(c, test, f"fit method {wc.method!r} (an oracle)"),
     }
-    return inputs | {k: path() for k, path in paths.items() if job.needs()[k]}
+    needs = job.needs()
+    return inputs | {k: path() for k, path in paths.items() if needs[k]}
 
 
 def metric_settings(wc):
