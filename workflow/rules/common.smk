@@ -12,6 +12,7 @@ import hoi.data.sources
 import hoi.objects
 import hoi.settings.knn
 import hoi.tracking
+import hoi.warmstart
 from hoi.settings.run import RunSettings
 
 # Validate before any job runs: a bad config fails here with the schema's message.
@@ -24,6 +25,10 @@ CATEGORIES = list(config["categories"])
 SETTINGS = RunSettings(config)  # every job's settings and needs (checks the methods' names)
 FIT = config["fit"]
 TRACKING = hoi.tracking.WorkflowTracking.of_run(RESULTS, config["tracking"])  # where the jobs' records go
+# the jobs' warm interpreter (local execution): torch, Anny and hoi imported, the body built, once per run
+WARM = hoi.warmstart.WarmStart.of_workflow(
+    Path(workflow.basedir) / "workflow/scripts", config["body"], RESULTS / "logs/warm_start.log"
+)
 
 
 wildcard_constraints:
@@ -198,12 +203,15 @@ record = TRACKING.record
 
 
 onstart:
+    WARM.start(workflow.local_exec, wait_s=30)  # jobs start once it is ready (a few seconds), or cold
     TRACKING.start()
 
 
 onsuccess:
+    WARM.stop()
     TRACKING.finish(RESULTS)
 
 
 onerror:
+    WARM.stop()
     TRACKING.finish()

@@ -1,6 +1,10 @@
 """Annotate every video of one category (filter, body refit, object pose from clicks, 2D HOI keypoints, 2.5D) and
 compute each video's occlusion maps from the fitted meshes, into one folder per split."""
 
+from hoi.warmstart import hand_over
+
+hand_over(globals())  # runs this job in the run's warm interpreter, if one serves (hoi.warmstart)
+
 from hoi.annotate.stage import annotate_category
 from hoi.body import job_body_model
 from hoi.joblog import pipeline_job

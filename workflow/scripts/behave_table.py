@@ -1,6 +1,10 @@
 """The paper's BEHAVE table (SMPL and object chamfer after Procrustes) over this run's metric records, with the
 paper's published numbers beside them, quoted."""
 
+from hoi.warmstart import hand_over
+
+hand_over(globals())  # runs this job in the run's warm interpreter, if one serves (hoi.warmstart)
+
 from hoi.io.atomic import write_bytes
 from hoi.joblog import pipeline_job
 from hoi.metrics import behave_markdown, read_metric_records

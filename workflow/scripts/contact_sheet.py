@@ -1,5 +1,9 @@
 """A contact sheet PNG of a category's synthetic videos (one interacting frame per video)."""
 
+from hoi.warmstart import hand_over
+
+hand_over(globals())  # runs this job in the run's warm interpreter, if one serves (hoi.warmstart)
+
 from hoi.joblog import pipeline_job
 from hoi.viz.contact_sheet import write_world_contact_sheet
 

@@ -1,5 +1,9 @@
 """The data-scale table and plot: object translation against the number of train videos."""
 
+from hoi.warmstart import hand_over
+
+hand_over(globals())  # runs this job in the run's warm interpreter, if one serves (hoi.warmstart)
+
 from hoi.io.atomic import write_bytes
 from hoi.joblog import job_logging
 from hoi.metrics import read_metric_records

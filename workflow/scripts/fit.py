@@ -1,5 +1,9 @@
 """Fit one category's test frames with one method (body, object pose and scale; prior, contact or PHOSA)."""
 
+from hoi.warmstart import hand_over
+
+hand_over(globals())  # runs this job in the run's warm interpreter, if one serves (hoi.warmstart)
+
 from hoi.body import job_body_model
 from hoi.fit import category_fit
 from hoi.joblog import pipeline_job

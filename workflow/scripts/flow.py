@@ -1,5 +1,9 @@
 """Train one category's conditional flow (default settings or a variant); log the curves to MLflow."""
 
+from hoi.warmstart import hand_over
+
+hand_over(globals())  # runs this job in the run's warm interpreter, if one serves (hoi.warmstart)
+
 from hoi.joblog import pipeline_job
 from hoi.prior.stage import category_flow, checkpoint_path
 from hoi.tables import by_video, video_tables

@@ -1,5 +1,9 @@
 """Decode one video at the configured sampling rate into frames/{category}/{video}.parquet."""
 
+from hoi.warmstart import hand_over
+
+hand_over(globals())  # runs this job in the run's warm interpreter, if one serves (hoi.warmstart)
+
 from hoi.frames import extract_frames
 from hoi.frames.video import video_in_folder
 from hoi.joblog import pipeline_job

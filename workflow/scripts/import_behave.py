@@ -1,6 +1,10 @@
 """Convert one BEHAVE object's sequences: each Kinect view's frame list, the detections and truth tables per split,
 and the object's template file from the dataset's mesh."""
 
+from hoi.warmstart import hand_over
+
+hand_over(globals())  # runs this job in the run's warm interpreter, if one serves (hoi.warmstart)
+
 import os
 
 from hoi.body import job_body_model

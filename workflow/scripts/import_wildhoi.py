@@ -1,6 +1,10 @@
 """Convert one category's WildHOI release tracks: the annotation tables (one folder per split), and the input
 contract's detections (per split) and truth (the test annotations)."""
 
+from hoi.warmstart import hand_over
+
+hand_over(globals())  # runs this job in the run's warm interpreter, if one serves (hoi.warmstart)
+
 import os
 
 from hoi.data.wildhoi import write_wildhoi_contract

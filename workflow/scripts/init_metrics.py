@@ -1,5 +1,9 @@
 """Score a category's initial estimate (the detectors' body and object estimates) once for every method."""
 
+from hoi.warmstart import hand_over
+
+hand_over(globals())  # runs this job in the run's warm interpreter, if one serves (hoi.warmstart)
+
 from hoi.body import job_body_model
 from hoi.joblog import job_logging
 from hoi.metrics.stage import init_metrics

@@ -1,5 +1,9 @@
 """Group one category's train frames (KNN over 2.5D items) and draw the gallery."""
 
+from hoi.warmstart import hand_over
+
+hand_over(globals())  # runs this job in the run's warm interpreter, if one serves (hoi.warmstart)
+
 from hoi.joblog import pipeline_job
 from hoi.knn.stage import category_knn, write_gallery
 from hoi.tables import by_video, video_tables

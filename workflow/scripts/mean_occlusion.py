@@ -1,5 +1,9 @@
 """Mean occlusion maps of a category (train videos) and their heat-map figure."""
 
+from hoi.warmstart import hand_over
+
+hand_over(globals())  # runs this job in the run's warm interpreter, if one serves (hoi.warmstart)
+
 from hoi.body import job_body_model
 from hoi.joblog import pipeline_job
 from hoi.occlusion.jobs import category_mean_occlusion

@@ -1,5 +1,9 @@
 """Evaluate one (method, category) fit against the truth: the metrics record, per-frame errors, a figure."""
 
+from hoi.warmstart import hand_over
+
+hand_over(globals())  # runs this job in the run's warm interpreter, if one serves (hoi.warmstart)
+
 from hoi.body import job_body_model
 from hoi.joblog import pipeline_job
 from hoi.metrics.stage import category_metrics

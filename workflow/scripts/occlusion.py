@@ -1,5 +1,9 @@
 """Occlusion maps of a category's imported annotations (the annotate job computes those of annotated videos)."""
 
+from hoi.warmstart import hand_over
+
+hand_over(globals())  # runs this job in the run's warm interpreter, if one serves (hoi.warmstart)
+
 import os
 
 from hoi.body import job_body_model

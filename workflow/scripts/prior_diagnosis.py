@@ -1,5 +1,9 @@
 """The direct measures of a category's flows on its test frames' truth (NLL of the true items, landscape)."""
 
+from hoi.warmstart import hand_over
+
+hand_over(globals())  # runs this job in the run's warm interpreter, if one serves (hoi.warmstart)
+
 from hoi.fit.diagnosis import category_prior_diagnosis
 from hoi.joblog import job_logging
 from hoi.tables import by_video, video_tables

@@ -1,5 +1,9 @@
 """The prior diagnosis table: the oracle ladder's metrics and the flows' direct measures."""
 
+from hoi.warmstart import hand_over
+
+hand_over(globals())  # runs this job in the run's warm interpreter, if one serves (hoi.warmstart)
+
 import json
 
 from hoi.io.atomic import write_bytes

@@ -1,5 +1,9 @@
 """The prior diagnosis's reference rungs of one category (diagnostics that read the test frames' truth)."""
 
+from hoi.warmstart import hand_over
+
+hand_over(globals())  # runs this job in the run's warm interpreter, if one serves (hoi.warmstart)
+
 from hoi.body import job_body_model
 from hoi.fit.references import category_reference_rungs
 from hoi.joblog import job_logging

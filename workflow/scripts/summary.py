@@ -1,5 +1,9 @@
 """The paper's tables (main comparison and ablations) over the metric records, as CSV and Markdown."""
 
+from hoi.warmstart import hand_over
+
+hand_over(globals())  # runs this job in the run's warm interpreter, if one serves (hoi.warmstart)
+
 from hoi.joblog import job_logging
 from hoi.metrics import read_metric_records, write_summary
 

@@ -1,5 +1,9 @@
 """Render one category of the synthetic world: its videos, detections, truth and manifest (the input contract)."""
 
+from hoi.warmstart import hand_over
+
+hand_over(globals())  # runs this job in the run's warm interpreter, if one serves (hoi.warmstart)
+
 from hoi.body import job_body_model
 from hoi.joblog import pipeline_job
 from hoi.synth.world import render_category

@@ -1,5 +1,9 @@
 """The world's manifest of every category, one file (hoi.tables.manifest): the input of data.source: manifest."""
 
+from hoi.warmstart import hand_over
+
+hand_over(globals())  # runs this job in the run's warm interpreter, if one serves (hoi.warmstart)
+
 from hoi.joblog import pipeline_job
 from hoi.tables import merge_manifests
 

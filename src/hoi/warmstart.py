@@ -1,0 +1,442 @@
+"""Warm start: the workflow's Python jobs run in processes forked from one that has already imported what they
+import (torch, Anny, hoi's stages) and built the body model, instead of each paying for a fresh interpreter.
+
+On this 2-core machine a cold job spends 3-5 s before its first line of work: torch's import (1.1 s), Anny's
+(1.0 s, most of it ``roma`` importing ``torch._dynamo``), hoi's and the data libraries' (0.5 s) and the body
+model's build from its cache (1.7 s). The default DAG has about 115 such jobs and 320 frames jobs. A warm job
+pays for a bare interpreter, Snakemake's unpickling of the job and a fork.
+
+How it works (local execution only; a cluster job, a dry run or ``HOI_WARM_START=0`` runs every job cold):
+
+- The workflow's ``onstart`` calls :meth:`WarmStart.start`: a **server** (``python -m hoi.warmstart``, its own
+  session, so a terminal's Ctrl-C reaches Snakemake and not it) imports every module the workflow scripts import
+  (read from the scripts with :mod:`ast`), builds the body model when the config's body is Anny and its asset
+  cache is filled, and then listens on a Unix socket. The socket's path is exported as ``HOI_WARM_SOCKET``, which
+  the job processes inherit. ``onsuccess`` and ``onerror`` stop it; it also exits when the Snakemake process that
+  started it is gone.
+- Every workflow script begins with :func:`hand_over`. Where a server answers, the script's process (the
+  **client**) passes its standard streams (the file descriptors, over the socket), working directory, environment
+  and arguments to it; the server forks a **child**, which takes them over and runs the same script file from its
+  top, Snakemake's preamble included, where :func:`hand_over` now returns at once. The client waits, forwards
+  SIGTERM and SIGINT to the child, and exits with the child's status (``128 + n`` for a child killed by signal
+  ``n``). Where no server answers (none started, not ready yet, gone), :func:`hand_over` returns and the job runs
+  cold in its own process: nothing is lost but time.
+- The child sets torch's thread count from ``OMP_NUM_THREADS`` as a fresh interpreter does (Snakemake sets it to
+  the job's threads), so a job computes what it computes cold: the tiny DAG's ``summary.csv`` is byte for byte the
+  same warm and cold (``tests/test_warmstart.py``).
+
+The server never runs a torch operation on more than one thread and never initialises CUDA: forking a process with
+an OpenMP pool or a CUDA context breaks the child. On a machine where CUDA is available the server exits without
+serving (a GPU job's work outweighs its start-up). A code change during a run reaches only jobs started after the
+next ``onstart``: the server imported the code when it started.
+
+Stdlib only at import: the workflow imports this module when it parses the rules, and the client runs before the
+job's own imports.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import atexit
+import contextlib
+import importlib
+import json
+import logging
+import os
+import runpy
+import shutil
+import signal
+import socket
+import struct
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+import traceback
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+#: the server's socket path, in the environment of the workflow's jobs
+ENV_SOCKET = "HOI_WARM_SOCKET"
+#: ``0`` turns warm start off (every job then starts its own interpreter)
+ENV_SWITCH = "HOI_WARM_START"
+#: set in a child's environment: its script, and any Python it starts, runs where it is
+ENV_CHILD = "HOI_WARM_CHILD"
+#: what Snakemake's script preamble imports to unpickle the job, and torch (the largest import of all)
+BASE_MODULES = ("snakemake.iocontainers", "snakemake.logging", "torch")
+
+log = logging.getLogger(__name__)
+
+_in_child = False  # set in a forked child: its script's hand_over() returns at once
+
+
+# ----------------------------------------------------------------------------- wire format
+def _send_message(sock: socket.socket, message: Mapping[str, Any], fds: Iterable[int] = ()) -> None:
+    """One length-prefixed JSON message; ``fds`` travel with its first bytes (SCM_RIGHTS)."""
+    payload = json.dumps(dict(message)).encode()
+    data = struct.pack("!I", len(payload)) + payload
+    fds = list(fds)
+    if fds:
+        socket.send_fds(sock, [data], fds)
+    else:
+        sock.sendall(data)
+
+
+def _recv_exact(sock: socket.socket, n: int) -> bytes:
+    buf = b""
+    while len(buf) < n:
+        chunk = sock.recv(n - len(buf))
+        if not chunk:
+            raise ConnectionError("the peer closed the connection")
+        buf += chunk
+    return buf
+
+
+def _recv_message(sock: socket.socket, max_fds: int = 0) -> tuple[dict, list[int]]:
+    """The next message of :func:`_send_message` and the file descriptors that came with it."""
+    if max_fds:
+        head, fds, _, _ = socket.recv_fds(sock, 4, max_fds)
+        if not head:
+            raise ConnectionError("the peer closed the connection")
+        head += _recv_exact(sock, 4 - len(head))
+    else:
+        head, fds = _recv_exact(sock, 4), []
+    (n,) = struct.unpack("!I", head)
+    return json.loads(_recv_exact(sock, n)), list(fds)
+
+
+# ----------------------------------------------------------------------------- the client: a job's script
+def hand_over(script_globals: Mapping[str, Any]) -> None:
+    """Run this job in the warm server, if one serves, and exit with its status; else return (the job runs here).
+
+    Call it first in a workflow script, with ``globals()``: Snakemake's preamble has set ``__real_file__`` (the
+    script file it wrote for the job) there.
+
+    Raises:
+        SystemExit: with the child's exit status, when the job ran warm.
+    """
+    path = os.environ.get(ENV_SOCKET)
+    script = script_globals.get("__real_file__")
+    if _in_child or not path or not script or os.environ.get(ENV_SWITCH) == "0" or os.environ.get(ENV_CHILD):
+        return
+    try:
+        fds = [fd for fd in (0, 1, 2) if _is_open(fd)]
+        if len(fds) != 3:
+            return
+        sock = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+        sock.connect(path)
+    except OSError:
+        return  # no server (not started, not ready, gone): run cold
+    with sock:
+        request = {"script": str(script), "cwd": os.getcwd(), "env": dict(os.environ), "argv": sys.argv}
+        try:
+            _send_message(sock, request, fds)
+            started, _ = _recv_message(sock)
+        except (OSError, ConnectionError, ValueError):
+            return  # the server failed before it forked: nothing ran, run cold
+        if "pid" not in started:
+            return
+        child = int(started["pid"])
+
+        def forward(signum, _frame):
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(child, signum)
+
+        for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP):
+            signal.signal(sig, forward)
+        try:
+            ended, _ = _recv_message(sock)
+            code = int(ended["exit"])
+        except (OSError, ConnectionError, ValueError, KeyError):
+            code = 1
+            sys.stderr.write("hoi.warmstart: lost the warm server while the job ran\n")
+    sys.stdout.flush()
+    raise SystemExit(code if code >= 0 else 128 - code)
+
+
+def _is_open(fd: int) -> bool:
+    try:
+        os.fstat(fd)
+        return True
+    except OSError:
+        return False
+
+
+# ----------------------------------------------------------------------------- the server
+def script_imports(scripts: Iterable[str | os.PathLike]) -> list[str]:
+    """The modules the given Python scripts import, at their top or inside a block, in first-seen order."""
+    seen: dict[str, None] = {}
+    for path in scripts:
+        tree = ast.parse(Path(path).read_text(), filename=str(path))
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Import):
+                seen.update((a.name, None) for a in node.names)
+            elif isinstance(node, ast.ImportFrom) and node.module and not node.level:
+                seen[node.module] = None
+    return list(seen)
+
+
+def preload(modules: Iterable[str]) -> dict[str, str]:
+    """Import ``modules``; returns ``{module: error}`` for those that fail (a child then imports them itself)."""
+    failed = {}
+    for name in modules:
+        try:
+            importlib.import_module(name)
+        except Exception as e:  # noqa: BLE001 - a module a job may never need must not stop the server
+            failed[name] = f"{type(e).__name__}: {e}"
+    return failed
+
+
+_open_connections: set[socket.socket] = set()  # the server's connections to clients whose jobs run
+
+
+def _child(conn: socket.socket, listener: socket.socket, request: dict, fds: list[int]) -> None:
+    """In the forked child: take over the client's streams, directory and environment, run the script, exit."""
+    global _in_child
+    _in_child = True
+    code = 1
+    try:
+        listener.close()
+        for other in _open_connections - {conn}:  # other jobs' connections are theirs
+            other.close()
+        for sig in (signal.SIGTERM, signal.SIGHUP):
+            signal.signal(sig, signal.SIG_DFL)
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+        for target, fd in zip((0, 1, 2), fds):
+            os.dup2(fd, target)
+            os.close(fd)
+        os.chdir(request["cwd"])
+        os.environ.clear()
+        os.environ.update(request["env"])
+        os.environ[ENV_CHILD] = "1"
+        sys.argv = list(request["argv"])
+        torch = sys.modules.get("torch")
+        if torch is not None and os.environ.get("OMP_NUM_THREADS", "").isdigit():
+            torch.set_num_threads(max(1, int(os.environ["OMP_NUM_THREADS"])))
+        # the client gone (killed): the job must not outlive it
+        threading.Thread(target=_die_with, args=(conn,), daemon=True).start()
+        try:
+            runpy.run_path(request["script"], run_name="__main__")
+            code = 0
+        except SystemExit as e:
+            if e.code is None or isinstance(e.code, int):
+                code = e.code or 0
+            else:
+                sys.stderr.write(f"{e.code}\n")
+                code = 1
+        except BaseException:  # noqa: BLE001 - reported as a cold interpreter reports it
+            traceback.print_exc()
+            code = 1
+        atexit._run_exitfuncs()
+        logging.shutdown()
+    finally:
+        with contextlib.suppress(Exception):
+            sys.stdout.flush()
+            sys.stderr.flush()
+        os._exit(code)
+
+
+def _die_with(conn: socket.socket) -> None:
+    with contextlib.suppress(OSError):
+        while conn.recv(1):
+            pass
+    os.kill(os.getpid(), signal.SIGKILL)
+
+
+def _reap(pid: int, conn: socket.socket) -> None:
+    """In the server: wait for a child and send the client its exit status."""
+    _, status = os.waitpid(pid, 0)
+    with conn, contextlib.suppress(OSError):
+        _send_message(conn, {"exit": os.waitstatus_to_exitcode(status)})
+    _open_connections.discard(conn)
+
+
+def _serve_one(conn: socket.socket, listener: socket.socket) -> None:
+    try:
+        request, fds = _recv_message(conn, max_fds=3)
+        if len(fds) != 3 or not {"script", "cwd", "env", "argv"} <= request.keys():
+            raise ValueError(f"a malformed request ({len(fds)} descriptors, keys {sorted(request)})")
+    except (OSError, ConnectionError, ValueError) as e:
+        log.warning("refused a request: %s", e)
+        conn.close()
+        return
+    sys.stdout.flush()
+    sys.stderr.flush()
+    _open_connections.add(conn)
+    pid = os.fork()
+    if pid == 0:
+        _child(conn, listener, request, fds)
+    for fd in fds:
+        os.close(fd)
+    try:
+        _send_message(conn, {"pid": pid})
+    except OSError:
+        os.kill(pid, signal.SIGKILL)
+    log.info("job %d: %s", pid, request["script"])
+    threading.Thread(target=_reap, args=(pid, conn), daemon=True).start()
+
+
+def serve(socket_path: str, scripts: Iterable[str], anny_cache: str | None, parent: int) -> int:
+    """The server's main loop (``python -m hoi.warmstart``): preload, then fork a child per request.
+
+    Args:
+        socket_path: where to listen; created when the server is ready, removed when it exits.
+        scripts: the workflow scripts whose imports to preload.
+        anny_cache: build the Anny body with this asset cache (``""``: the default) when the cache is filled;
+            ``None``: no body model (the config's is not Anny).
+        parent: the Snakemake process; the server exits when it is gone.
+    Returns:
+        The exit status (0; 3 where it refused to serve).
+    """
+    t0 = time.perf_counter()
+    modules = list(BASE_MODULES) + [m for m in script_imports(scripts) if m not in BASE_MODULES]
+    import torch  # noqa: PLC0415 - the server's own work; the module stays stdlib-only for the client
+
+    if torch.cuda.is_available():
+        log.info("CUDA is available: not serving (a forked child cannot use a CUDA context)")
+        return 3
+    torch.set_num_threads(1)  # no OpenMP pool before a fork
+    failed = preload(modules)
+    for name, err in failed.items():
+        log.warning("not preloaded: %s (%s)", name, err)
+    if anny_cache is not None:
+        from hoi.body import build_body_model
+        from hoi.body.anny_body import default_cache_dir
+
+        cache = Path(anny_cache) if anny_cache else default_cache_dir()
+        if cache.is_dir() and any(cache.iterdir()):
+            build_body_model("anny", None, anny_cache or None)
+        else:
+            log.info("Anny's cache %s is empty: the first job builds it", cache)
+    listener = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+    listener.bind(socket_path)
+    listener.listen(64)
+
+    def stop(*_):
+        with contextlib.suppress(OSError):
+            os.unlink(socket_path)
+        os._exit(0)
+
+    signal.signal(signal.SIGTERM, stop)
+    threading.Thread(target=_watch_parent, args=(parent, stop), daemon=True).start()
+    log.info("serving on %s after %.1f s (%d modules)", socket_path, time.perf_counter() - t0, len(modules))
+    while True:
+        conn, _ = listener.accept()
+        _serve_one(conn, listener)
+
+
+def _watch_parent(parent: int, stop) -> None:
+    while True:
+        time.sleep(1.0)
+        try:
+            os.kill(parent, 0)
+        except ProcessLookupError:
+            stop()
+
+
+# ----------------------------------------------------------------------------- the workflow's handle
+@dataclass
+class WarmStart:
+    """The workflow's handle on its warm server (:func:`serve`): started by ``onstart``, stopped when it ends.
+
+    Attributes:
+        scripts: the workflow scripts (their imports are preloaded).
+        anny_cache: the body model to build (see :func:`serve`).
+        log_path: the server's log.
+    """
+
+    scripts: list[str]
+    anny_cache: str | None
+    log_path: str
+    _process: subprocess.Popen | None = field(default=None, repr=False)
+    _dir: str | None = field(default=None, repr=False)
+
+    @classmethod
+    def of_workflow(
+        cls, scripts_dir: str | os.PathLike, body: Mapping[str, Any], log_path: str | os.PathLike
+    ) -> WarmStart:
+        """From the workflow's scripts folder, the config's ``body`` section and where the server logs."""
+        anny = (body.get("cache_dir") or "") if body.get("kind") == "anny" else None
+        return cls(sorted(str(p) for p in Path(scripts_dir).glob("*.py")), anny, str(log_path))
+
+    @property
+    def socket_path(self) -> str | None:
+        return None if self._dir is None else os.path.join(self._dir, "socket")
+
+    def start(self, local_exec: bool = True, wait_s: float = 0.0) -> None:
+        """Start the server and export its socket to the jobs, where the jobs run on this machine (Snakemake's
+        ``workflow.local_exec``) and ``HOI_WARM_START`` is not ``0``; with ``wait_s``, wait up to that long for it
+        to be ready (jobs started before then run cold)."""
+        if not local_exec or os.environ.get(ENV_SWITCH, "1") == "0" or self._process is not None:
+            return
+        self._dir = tempfile.mkdtemp(prefix="hoi-warm-")
+        Path(self.log_path).parent.mkdir(parents=True, exist_ok=True)
+        env = {**os.environ, **{v: "1" for v in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")}}
+        env.pop(ENV_SOCKET, None)
+        package_root = str(Path(__file__).resolve().parents[1])  # this hoi, also where it is not pip-installed
+        env["PYTHONPATH"] = os.pathsep.join([package_root] + [p for p in [env.get("PYTHONPATH")] if p])
+        cmd = [sys.executable, "-m", "hoi.warmstart", "--socket", self.socket_path, "--parent", str(os.getpid())]
+        if self.anny_cache is not None:
+            cmd += ["--anny-cache", self.anny_cache]
+        cmd += self.scripts
+        with open(self.log_path, "ab") as out:
+            self._process = subprocess.Popen(
+                cmd, stdin=subprocess.DEVNULL, stdout=out, stderr=subprocess.STDOUT, env=env, start_new_session=True
+            )
+        os.environ[ENV_SOCKET] = self.socket_path
+        deadline = time.monotonic() + wait_s
+        while time.monotonic() < deadline and not self.ready():
+            if self._process.poll() is not None:
+                break
+            time.sleep(0.1)
+
+    def ready(self) -> bool:
+        """Whether the server accepts jobs now."""
+        path = self.socket_path
+        if path is None or not os.path.exists(path):
+            return False
+        with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as s:
+            try:
+                s.connect(path)
+            except OSError:
+                return False
+        return True
+
+    def stop(self) -> None:
+        """Stop the server (the jobs have ended) and stop exporting its socket."""
+        if os.environ.get(ENV_SOCKET) == self.socket_path:
+            os.environ.pop(ENV_SOCKET, None)
+        if self._process is not None:
+            if self._process.poll() is None:
+                self._process.terminate()
+                try:
+                    self._process.wait(5)
+                except subprocess.TimeoutExpired:
+                    self._process.kill()
+                    self._process.wait()
+            self._process = None
+        if self._dir is not None:
+            shutil.rmtree(self._dir, ignore_errors=True)
+            self._dir = None
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m hoi.warmstart", description="The workflow's warm job server.")
+    ap.add_argument("--socket", required=True)
+    ap.add_argument("--parent", type=int, required=True, help="exit when this process is gone")
+    ap.add_argument("--anny-cache", default=None, help="build the Anny body with this cache ('': the default)")
+    ap.add_argument("scripts", nargs="*", help="workflow scripts whose imports to preload")
+    a = ap.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s hoi.warmstart: %(message)s")
+    return serve(a.socket, a.scripts, a.anny_cache, a.parent)
+
+
+if __name__ == "__main__":
+    # run as hoi.warmstart, not __main__: a child's script imports hoi.warmstart and must find itself a child
+    from hoi.warmstart import main as _main
+
+    sys.exit(_main())
