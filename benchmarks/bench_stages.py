@@ -10,10 +10,13 @@ Run: ``python benchmarks/bench_stages.py [--workdir DIR] [--config config/test.y
    wherever it happens) and the body model's build (``build_body_model``, less its imports), and **work**, the
    rest. Each stage's first job runs under cProfile as well: its three functions of hoi's own with the most own
    time are the stage's hottest (the split comes from the timers, not the profiler).
-3. Per stage (rule) it prints: jobs, start-up and work seconds per job, the work per unit (per video, frame or
-   train item, counted in the job's outputs), the share of start-up in the stage's time, and the hottest
-   functions. The peer, measured in the same run: a bare ``python -c pass`` and ``python -c "import torch"``;
-   the ratio column is a job's start-up against the latter.
+3. Each job's script runs once more as the workflow runs it by default, handed over to a warm server
+   (:mod:`hoi.warmstart`, started by the benchmark as the workflow's ``onstart`` starts it): its **warm start-up**
+   is that process's wall time less the job's work measured in step 2.
+4. Per stage (rule) it prints: jobs, cold and warm start-up and work seconds per job, the work per unit (per video,
+   frame or train item, counted in the job's outputs), the share of start-up in the stage's time (cold and warm),
+   and the hottest functions. The peer, measured in the same run: a bare ``python -c pass`` and
+   ``python -c "import torch"``; the ratio column is a job's cold start-up against the latter.
 """
 
 from __future__ import annotations
@@ -206,16 +209,35 @@ def main() -> int:
         out = first_output(script, results)
         rec = profile_job(script, work, env, hot=rule not in per_rule)  # the profiler on each rule's first job
         rec["units"] = count_units(rule, out, results) if out is not None else 1
+        rec["script"] = str(script)
         per_rule[rule].append(rec)
         print(f"  [{n}/{len(scripts)}] {rule}: {rec['total']:.1f} s", flush=True)
+    from hoi.warmstart import ENV_SOCKET, WarmStart
+
+    warm = WarmStart.of_workflow(work / "workflow" / "scripts", {"kind": "anny"}, tmp / "warm_start.log")
+    warm.start(wait_s=120)
+    if not warm.ready():
+        print(f"the warm server did not start: {(tmp / 'warm_start.log').read_text()[-2000:]}", file=sys.stderr)
+        return 1
+    warm_env = {**env, ENV_SOCKET: warm.socket_path}
+    print("each job again, handed over to a warm server ...", flush=True)
+    try:
+        for recs in per_rule.values():
+            for rec in recs:
+                t0 = time.perf_counter()
+                subprocess.run([sys.executable, rec["script"]], cwd=work, env=warm_env, check=True, capture_output=True)
+                rec["warm_process"] = time.perf_counter() - t0
+    finally:
+        warm.stop()
     py = bare_startup(env, "pass")
     torch_s = bare_startup(env, "import torch")
     print(f"\npeer: python -c pass {py:.2f} s, python -c 'import torch' {torch_s:.2f} s (best of 3)\n")
     print(
-        "| stage | jobs | start-up s/job (interpreter start and exit + imports + body) | x import torch "
-        "| work s/job | work per unit | start-up share | hottest of hoi's functions (own time, first job) |"
+        "| stage | jobs | cold start-up s/job (interpreter start and exit + imports + body) | x import torch "
+        "| warm start-up s/job | work s/job | work per unit | start-up share cold / warm "
+        "| hottest of hoi's functions (own time, first job) |"
     )
-    print("|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|")
     for rule, recs in sorted(per_rule.items(), key=lambda kv: -sum(r["total"] for r in kv[1])):
         k = len(recs)
         # start-up: the interpreter's start and exit (the process less the script's own time), the imports, the body
@@ -228,10 +250,13 @@ def main() -> int:
         unit = UNITS.get(rule, "job")
         per_unit = work_all / max(sum(r["units"] for r in recs), 1)
         share = start / max(start + work_s, 1e-9)
+        warm_s = max(0.0, sum(r["warm_process"] for r in recs) / k - work_s)
+        warm_share = warm_s / max(warm_s + work_s, 1e-9)
         top = ", ".join(f"{name} {tt:.1f} s" for tt, name in recs[0]["hot"])
         print(
             f"| {rule} | {k} | {start:.1f} ({interp:.1f} + {imp:.1f} + {bod:.1f}) | {start / torch_s:.1f} | "
-            f"{work_s:.1f} | {per_unit:.2f} s per {unit} | {100 * share:.0f}% | {top} |"
+            f"{warm_s:.2f} | {work_s:.1f} | {per_unit:.2f} s per {unit} | {100 * share:.0f}% / {100 * warm_share:.0f}% "
+            f"| {top} |"
         )
     if not args.workdir:
         shutil.rmtree(tmp, ignore_errors=True)

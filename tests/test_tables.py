@@ -127,8 +127,8 @@ def test_correspondence_codec_round_trip_and_bad_bytes():
 LAYERS = {
     "stages": {"frames", "annotate", "knn", "prior", "fit", "metrics"},
     "producers": {"synth", "data"},
-    "libraries": {"body", "objects", "render", "geometry", "items", "flow", "occlusion", "viz"},
-    "contracts": {"tables", "io", "config", "seeding", "tracking", "joblog", "settings"},
+    "libraries": {"body", "objects", "render", "geometry", "items", "flow", "occlusion", "viz", "warmstart"},
+    "contracts": {"tables", "io", "config", "seeding", "tracking", "joblog", "settings", "scheduling"},
 }
 
 

@@ -368,6 +368,7 @@ def import_records(uri: str, artifact_root: str | os.PathLike, records_dir: str 
 def _import_paths(uri, artifact_root, paths, mlflow, Metric, Param) -> int:
     client = mlflow.MlflowClient(uri)
     n = 0
+    experiments: dict[str, str] = {}  # name -> id: created (if missing) once per import
     for path in paths:
         marker = path.with_suffix(".imported")
         try:
@@ -379,7 +380,9 @@ def _import_paths(uri, artifact_root, paths, mlflow, Metric, Param) -> int:
         except (OSError, ValueError) as e:
             log.warning("skipping unreadable tracking record %s: %s", path, e)
             continue
-        exp_id = _init_tracking(uri, rec["experiment"], artifact_root)  # the caller holds the store's lock
+        if rec["experiment"] not in experiments:  # the caller holds the store's lock
+            experiments[rec["experiment"]] = _init_tracking(uri, rec["experiment"], artifact_root)
+        exp_id = experiments[rec["experiment"]]
         run = _retry(
             lambda: client.create_run(exp_id, run_name=rec["name"], tags=rec["tags"], start_time=rec["start"]),
             "create run",

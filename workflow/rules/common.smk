@@ -10,10 +10,13 @@ sys.path.insert(0, str(Path(workflow.basedir) / "src"))  # the library, also whe
 import hoi.config
 import hoi.data.sources
 import hoi.objects
+import hoi.scheduling
 import hoi.settings.knn
 import hoi.tracking
 import hoi.warmstart
 from hoi.settings.run import RunSettings
+
+hoi.scheduling.one_pending_wakeup()  # Snakemake's rate limiter otherwise wakes its loop once per finished job per s
 
 # Validate before any job runs: a bad config fails here with the schema's message.
 _validated = hoi.config.validate_config(config, Path(workflow.basedir) / "workflow/schemas/config.schema.yaml")
