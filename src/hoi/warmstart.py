@@ -260,7 +260,10 @@ def _serve_one(conn: socket.socket, listener: socket.socket) -> None:
         request, fds = _recv_message(conn, max_fds=3)
         if len(fds) != 3 or not {"script", "cwd", "env", "argv"} <= request.keys():
             raise ValueError(f"a malformed request ({len(fds)} descriptors, keys {sorted(request)})")
-    except (OSError, ConnectionError, ValueError) as e:
+    except ConnectionError:  # closed without a request: WarmStart.ready()'s probe
+        conn.close()
+        return
+    except (OSError, ValueError) as e:
         log.warning("refused a request: %s", e)
         conn.close()
         return
