@@ -208,3 +208,13 @@ def test_a_world_job_writes_the_same_tables_warm_and_cold(tmp_path):
     assert "world.py" in (tmp_path / "warm/logs/warm_start.log").read_text()  # the job ran warm
     for t, table in out["warm"].items():
         pd.testing.assert_frame_equal(table, out["cold"][t], check_exact=True)
+
+
+def test_a_job_outlives_a_server_killed_while_it_runs_and_reports_its_status(server, tmp_path):
+    warm, script = server
+    started = tmp_path / "started"
+    env = {**os.environ, warmstart.ENV_SOCKET: warm.socket_path, "SLEEP": "2", "STARTED": str(started), "CODE": "5"}
+    client = subprocess.Popen([sys.executable, str(script)], env=env, stdout=subprocess.DEVNULL)
+    _wait_for(started)
+    warm._process.kill()
+    assert client.wait(30) == 5  # the child's own status message

@@ -71,6 +71,7 @@ BASE_MODULES = ("snakemake.iocontainers", "snakemake.logging", "torch")
 
 log = logging.getLogger(__name__)
 
+_DIR_PREFIX = "hoi-warm-"  # the folder of a server's socket (WarmStart.start)
 _in_child = False  # set in a forked child: its script's hand_over() returns at once
 
 
@@ -237,6 +238,8 @@ def _child(conn: socket.socket, listener: socket.socket, request: dict, fds: lis
         with contextlib.suppress(Exception):
             sys.stdout.flush()
             sys.stderr.flush()
+        with contextlib.suppress(Exception):  # the status from the child itself: it arrives even without the server
+            _send_message(conn, {"exit": code})
         os._exit(code)
 
 
@@ -248,7 +251,8 @@ def _die_with(conn: socket.socket) -> None:
 
 
 def _reap(pid: int, conn: socket.socket) -> None:
-    """In the server: wait for a child and send the client its exit status."""
+    """In the server: wait for a child and send the client its exit status (which counts where the child could not
+    send its own: killed by a signal)."""
     _, status = os.waitpid(pid, 0)
     with conn, contextlib.suppress(OSError):
         _send_message(conn, {"exit": os.waitstatus_to_exitcode(status)})
@@ -322,6 +326,8 @@ def serve(socket_path: str, scripts: Iterable[str], anny_cache: str | None, pare
     def stop(*_):
         with contextlib.suppress(OSError):
             os.unlink(socket_path)
+            if os.path.basename(os.path.dirname(socket_path)).startswith(_DIR_PREFIX):
+                os.rmdir(os.path.dirname(socket_path))  # WarmStart's own folder
         os._exit(0)
 
     signal.signal(signal.SIGTERM, stop)
@@ -376,7 +382,7 @@ class WarmStart:
         to be ready (jobs started before then run cold)."""
         if not local_exec or os.environ.get(ENV_SWITCH, "1") == "0" or self._process is not None:
             return
-        self._dir = tempfile.mkdtemp(prefix="hoi-warm-")
+        self._dir = tempfile.mkdtemp(prefix=_DIR_PREFIX)
         Path(self.log_path).parent.mkdir(parents=True, exist_ok=True)
         env = {**os.environ, **{v: "1" for v in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")}}
         env.pop(ENV_SOCKET, None)
