@@ -218,3 +218,25 @@ def test_a_job_outlives_a_server_killed_while_it_runs_and_reports_its_status(ser
     _wait_for(started)
     warm._process.kill()
     assert client.wait(30) == 5  # the child's own status message
+
+
+def test_a_child_takes_the_thread_counts_of_a_cold_job_and_more_threads_rebuild_the_body(monkeypatch):
+    import torch
+
+    import hoi.body
+
+    import threadpoolctl
+
+    cleared, blas = [], []
+    monkeypatch.setattr(hoi.body._build, "cache_clear", lambda: cleared.append(True))
+    monkeypatch.setattr(threadpoolctl, "threadpool_limits", lambda n, user_api: blas.append((n, user_api)))
+    before = torch.get_num_threads()
+    try:
+        warmstart._threads_as_cold("1")
+        assert torch.get_num_threads() == 1 and cleared == []  # the server's own count: its body is the job's
+        warmstart._threads_as_cold("2")
+        assert torch.get_num_threads() == 2 and cleared == [True] and blas == [(2, "blas")]
+        warmstart._threads_as_cold("")  # not set: nothing changes
+        assert torch.get_num_threads() == 2
+    finally:
+        torch.set_num_threads(before)

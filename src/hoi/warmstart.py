@@ -21,9 +21,10 @@ How it works (local execution only; a cluster job, a dry run or ``HOI_WARM_START
   SIGTERM and SIGINT to the child, and exits with the child's status (``128 + n`` for a child killed by signal
   ``n``). Where no server answers (none started, not ready yet, gone), :func:`hand_over` returns and the job runs
   cold in its own process: nothing is lost but time.
-- The child sets torch's thread count from ``OMP_NUM_THREADS`` as a fresh interpreter does (Snakemake sets it to
-  the job's threads), so a job computes what it computes cold: the tiny DAG's ``summary.csv`` is byte for byte the
-  same warm and cold (``tests/test_warmstart.py``).
+- The child sets torch's and BLAS's thread counts from ``OMP_NUM_THREADS`` as a fresh interpreter does (Snakemake
+  sets it to the job's threads; a job of more than one thread rebuilds the body model too), so a job computes what
+  it computes cold: the tiny DAG's ``summary.csv`` is byte for byte the same warm and cold, and a world job's tables
+  are (``tests/test_warmstart.py``).
 
 The server never runs a torch operation on more than one thread and never initialises CUDA: forking a process with
 an OpenMP pool or a CUDA context breaks the child. On a machine where CUDA is available the server exits without
@@ -215,9 +216,7 @@ def _child(conn: socket.socket, listener: socket.socket, request: dict, fds: lis
         os.environ.update(request["env"])
         os.environ[ENV_CHILD] = "1"
         sys.argv = list(request["argv"])
-        torch = sys.modules.get("torch")
-        if torch is not None and os.environ.get("OMP_NUM_THREADS", "").isdigit():
-            torch.set_num_threads(max(1, int(os.environ["OMP_NUM_THREADS"])))
+        _threads_as_cold(os.environ.get("OMP_NUM_THREADS", ""))
         # the client gone (killed): the job must not outlive it
         threading.Thread(target=_die_with, args=(conn,), daemon=True).start()
         try:
@@ -241,6 +240,27 @@ def _child(conn: socket.socket, listener: socket.socket, request: dict, fds: lis
         with contextlib.suppress(Exception):  # the status from the child itself: it arrives even without the server
             _send_message(conn, {"exit": code})
         os._exit(code)
+
+
+def _threads_as_cold(omp_num_threads: str) -> None:
+    """In a child: the thread counts a fresh interpreter would take from ``OMP_NUM_THREADS`` (Snakemake sets it to
+    the job's threads). The server ran on one thread; a job of more threads also rebuilds the body model, as the
+    body's rest pose would be computed on that many threads cold."""
+    if not omp_num_threads.isdigit():
+        return
+    n = max(1, int(omp_num_threads))
+    torch = sys.modules.get("torch")
+    if torch is not None:
+        torch.set_num_threads(n)
+    if n == 1:
+        return
+    with contextlib.suppress(ImportError):
+        import threadpoolctl  # present with scikit-learn; without it BLAS keeps one thread
+
+        threadpoolctl.threadpool_limits(n, user_api="blas")
+    body = sys.modules.get("hoi.body")
+    if body is not None:
+        body._build.cache_clear()
 
 
 def _die_with(conn: socket.socket) -> None:
@@ -301,7 +321,7 @@ def serve(socket_path: str, scripts: Iterable[str], anny_cache: str | None, pare
     """
     t0 = time.perf_counter()
     modules = list(BASE_MODULES) + [m for m in script_imports(scripts) if m not in BASE_MODULES]
-    import torch  # noqa: PLC0415 - the server's own work; the module stays stdlib-only for the client
+    import torch  # the server's own work: the module stays stdlib-only for the client
 
     if torch.cuda.is_available():
         log.info("CUDA is available: not serving (a forked child cannot use a CUDA context)")
