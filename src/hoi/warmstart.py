@@ -1,12 +1,13 @@
 """Warm start: the workflow's Python jobs run in processes forked from one that has already imported what they
 import (torch, Anny, hoi's stages) and built the body model, instead of each paying for a fresh interpreter.
 
-On this 2-core machine a cold job spends 3-5 s before its first line of work: torch's import (1.1 s), Anny's
-(1.0 s, most of it ``roma`` importing ``torch._dynamo``), hoi's and the data libraries' (0.5 s) and the body
-model's build from its cache (1.7 s). The default DAG has about 115 such jobs and 320 frames jobs. A warm job
-pays for a bare interpreter, Snakemake's unpickling of the job and a fork.
+On this 2-core machine a cold job spends 3-8 s before its first line of work (``make bench-stages``): torch's
+import (1.1-2.5 s), Anny's (about 1 s, most of it ``roma`` importing ``torch._dynamo``), hoi's and the data
+libraries' (0.5 s) and the body model's build from its cache (1.7 s). The default DAG has about 115 such jobs and
+320 frames jobs. A warm job pays 0.1-0.4 s: a bare interpreter, Snakemake's unpickling of the job and a fork.
 
-How it works (local execution only; a cluster job, a dry run or ``HOI_WARM_START=0`` runs every job cold):
+How it works (local execution on Linux only; a cluster job, a dry run, another OS or ``HOI_WARM_START=0`` runs
+every job cold):
 
 - The workflow's ``onstart`` calls :meth:`WarmStart.start`: a **server** (``python -m hoi.warmstart``, its own
   session, so a terminal's Ctrl-C reaches Snakemake and not it) imports every module the workflow scripts import
@@ -23,8 +24,8 @@ How it works (local execution only; a cluster job, a dry run or ``HOI_WARM_START
   cold in its own process: nothing is lost but time.
 - The child sets torch's and BLAS's thread counts from ``OMP_NUM_THREADS`` as a fresh interpreter does (Snakemake
   sets it to the job's threads; a job of more than one thread rebuilds the body model too), so a job computes what
-  it computes cold: the tiny DAG's ``summary.csv`` is byte for byte the same warm and cold, and a world job's tables
-  are (``tests/test_warmstart.py``).
+  it computes cold: the tiny DAG's ``summary.csv`` is byte for byte the same warm and cold (measured), and so are
+  a world job's tables (``tests/test_warmstart.py``).
 
 The server never runs a torch operation on more than one thread and never initialises CUDA: forking a process with
 an OpenMP pool or a CUDA context breaks the child. On a machine where CUDA is available the server exits without
@@ -401,6 +402,8 @@ class WarmStart:
         ``workflow.local_exec``) and ``HOI_WARM_START`` is not ``0``; with ``wait_s``, wait up to that long for it
         to be ready (jobs started before then run cold)."""
         if not local_exec or os.environ.get(ENV_SWITCH, "1") == "0" or self._process is not None:
+            return
+        if not sys.platform.startswith("linux"):  # fork after importing torch is Linux's; elsewhere jobs run cold
             return
         self._dir = tempfile.mkdtemp(prefix=_DIR_PREFIX)
         Path(self.log_path).parent.mkdir(parents=True, exist_ok=True)
