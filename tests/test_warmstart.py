@@ -221,11 +221,10 @@ def test_a_job_outlives_a_server_killed_while_it_runs_and_reports_its_status(ser
 
 
 def test_a_child_takes_the_thread_counts_of_a_cold_job_and_more_threads_rebuild_the_body(monkeypatch):
+    import threadpoolctl
     import torch
 
     import hoi.body
-
-    import threadpoolctl
 
     cleared, blas = [], []
     monkeypatch.setattr(hoi.body._build, "cache_clear", lambda: cleared.append(True))
