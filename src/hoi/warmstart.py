@@ -282,7 +282,9 @@ def _reap(pid: int, conn: socket.socket) -> None:
 
 def _serve_one(conn: socket.socket, listener: socket.socket) -> None:
     try:
+        conn.settimeout(10.0)  # a client that stalls mid-request must not hold up the others' jobs
         request, fds = _recv_message(conn, max_fds=3)
+        conn.settimeout(None)
         if len(fds) != 3 or not {"script", "cwd", "env", "argv"} <= request.keys():
             raise ValueError(f"a malformed request ({len(fds)} descriptors, keys {sorted(request)})")
     except ConnectionError:  # closed without a request: WarmStart.ready()'s probe
