@@ -146,14 +146,15 @@ def test_a_signal_to_the_client_ends_the_child(server, tmp_path, sig):
 
 
 def test_the_server_ends_when_its_parent_is_gone(tmp_path):
-    parent = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(3)"])
+    parent = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(120)"])
     sock = tmp_path / "s"
     server = subprocess.Popen(
         [sys.executable, "-m", "hoi.warmstart", "--socket", str(sock), "--parent", str(parent.pid)],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
     )
-    _wait_for(sock)
+    _wait_for(sock)  # serving
+    parent.kill()
     parent.wait()
     assert server.wait(30) == 0 and not sock.exists()
 
