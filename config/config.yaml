@@ -220,6 +220,9 @@ fit:                        # post-optimisation of the test frames (paper: "Huma
     phosa_global_fixed: {interaction: phosa, lambda_prior: 0.0, lambda_contact: 0.0, lambda_coarse: 1.0, lambda_fine: 1.0,
                          lambda_depth: 0.01, body_global: fixed}
   run: [isolation, phosa, ours]   # what the default target fits and evaluates (the main table)
+  # snakemake --cores 2 validation_fits: these methods on the train videos the default flow held out
+  # (metrics/validation_fits.md), where settings are chosen; no test video is read
+  validation: [isolation, contact, prior, ours, phosa]
   ablations:                # extra targets: snakemake --cores 2 ablation_<name> (adds these methods' fits)
     losses: [isolation, contact, prior, ours]
     virtual_cameras: [ours_m1, ours_m4, ours_m8, ours, ours_m32]

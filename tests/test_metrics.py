@@ -707,6 +707,8 @@ def test_prior_diagnosis_table_rows_and_measures():
                 "median_rise_at_-50cm": 0.25 * i,
                 "median_rise_at_+50cm": 0.5,
             }
+        r["train_landscape_fixed"] = {"share_min_within_10cm": 0.2 * i}
+        r["train_landscape_optimised"] = {"share_min_within_10cm": 0.1 + 0.2 * i}
         diag.append({"category": c, "flows": {"default": r}})
     md = prior_diagnosis_markdown(records, ladder, diag, {"ours": "the default"})
     lines = md.splitlines()
@@ -725,6 +727,9 @@ def test_prior_diagnosis_table_rows_and_measures():
     n = len(CATS)
     assert mean_row[2] == f"{sum(10.0 + i for i in range(n)) / n:.2f}"
     assert mean_row[5] == f"{sum(5.0 * (i + 1) + 1 for i in range(n)) / n:.2f}"
+    # the flows' own train frames: the mean of each category's share, cameras fixed / optimised
+    fixed, opt = sum(0.2 * i for i in range(n)) / n, sum(0.1 + 0.2 * i for i in range(n)) / n
+    assert mean_row[8].rstrip(" |") == f"{fixed:.2f} / {opt:.2f}"
 
 
 def test_data_scale_table_and_figure(tmp_path):

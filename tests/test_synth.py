@@ -154,14 +154,15 @@ def test_detections_are_noisy_versions_of_the_truth(tiny_world):
     # the body estimate's depth is off (assumed focal length) but its rotation is close
     depth_ratio = det["est_cam_T"][:, 2] / gt["cam_T"][:, 2]
     assert np.median(depth_ratio) > 5
-    test_rows = [i for i, s in enumerate(gt["split"]) if s == "test"]
-    assert all(len(det["correspondence"][i]) > 0 for i in test_rows)
-    assert all(len(det["correspondence"][i]) == 0 for i in range(len(gt["split"])) if gt["split"][i] == "train")
-    i = max(test_rows, key=lambda i: gt["visible_object_px"][i])
-    assert gt["visible_object_px"][i] > 10
-    mask, coords = decode_correspondence(det["correspondence"][i])
-    r = np.linalg.norm(coords[mask], axis=1)  # basketball: template coordinates lie on the 12 cm sphere
-    assert mask.sum() == gt["visible_object_px"][i] and np.allclose(r, 0.12, atol=0.01)
+    # every frame has its correspondence map (test frames for the fits, train frames for the validation fits)
+    for split in ("test", "train"):
+        rows = [i for i, s in enumerate(gt["split"]) if s == split]
+        assert rows and all(len(det["correspondence"][i]) > 0 for i in rows)
+        i = max(rows, key=lambda i: gt["visible_object_px"][i])
+        assert gt["visible_object_px"][i] > 10
+        mask, coords = decode_correspondence(det["correspondence"][i])
+        r = np.linalg.norm(coords[mask], axis=1)  # basketball: template coordinates lie on the 12 cm sphere
+        assert mask.sum() == gt["visible_object_px"][i] and np.allclose(r, 0.12, atol=0.01)
 
 
 def test_limb_ik_reaches_targets(anny_body):

@@ -583,8 +583,9 @@ def test_a_frame_that_cannot_be_fitted_is_skipped_with_its_reason(tiny_run, tmp_
 
 
 # ---- no test data chooses a model: the dry-run DAG of every source
-#: the jobs that learn or select something from data (the KNN grouping, the flows, the mean occlusion maps)
-MODEL_RULES = ("knn", "knn_variant", "flow", "flow_variant", "mean_occlusion")
+#: the jobs that learn or select something from data (the KNN grouping, the flows, the mean occlusion maps, the fits
+#: of held-out train videos that settings are chosen on)
+MODEL_RULES = ("knn", "knn_variant", "flow", "flow_variant", "mean_occlusion", "validation_fit")
 
 
 def planned_inputs(proc) -> list[tuple[str, list[str]]]:
@@ -731,3 +732,25 @@ def test_prior_references_rule_writes_every_rung_and_both_landscape_references(t
     # the true-layout landscape counts the test frames the fit does, the train one the annotation's kept frames
     assert rec["landscape"]["test_truth"]["fixed"]["frames"] == rec["frames"]
     assert rec["landscape"]["train_truth"]["fixed"]["frames"] == rec["landscape"]["train"]["fixed"]["frames"]
+
+
+def test_prior_diagnosis_measures_each_flow_on_its_own_train_frames(tiny_run, tmp_path):
+    """Rule ``prior_diagnosis`` on (a copy of) the tiny run: every ladder flow has its landscape on its own train
+    frames (its held-out videos left out) besides the test frames'; the default flow's counts the same train frames
+    as the reference rungs' train-frame landscape, which selects them independently (by annotation table)."""
+    import json
+
+    ref, _ = tiny_run
+    tmp = tmp_path / "checkout"
+    shutil.copytree(ref, tmp, symlinks=True)
+    diag = "results/metrics/prior_diagnosis/skateboard.json"
+    refs = "results/metrics/prior_diagnosis/skateboard.references.json"
+    snakemake("--keep-going", diag, refs, config_file=tmp / "config.yaml", cwd=tmp)  # an option ends --configfile
+    rec, rr = json.loads((tmp / diag).read_text()), json.loads((tmp / refs).read_text())
+    assert len(rec["flows"]) >= 5
+    for label, r in rec["flows"].items():
+        for tag in ("fixed", "optimised"):
+            got = r[f"train_landscape_{tag}"]
+            assert got["frames"] > 0 and 0.0 <= got["share_min_within_10cm"] <= 1.0, (label, tag, got)
+    default = rec["flows"]["default"]["train_landscape_fixed"]["frames"]
+    assert default == rr["landscape"]["train_truth"]["fixed"]["frames"]

@@ -167,15 +167,44 @@ def metric_settings(wc):
     return SETTINGS.fit(wc.method, wc.category).table_settings(train)
 
 
+def validation_fit_inputs(wc):
+    """A method's fit of the default flow's held-out train videos: the train split's tables (the job reads the
+    held-out videos' only), the default flow (its metadata names them), and the method's flow, frames and mean
+    maps. No test video."""
+    c, train, job = wc.category, train_videos(wc.category), SETTINGS.fit(wc.method, wc.category)
+    needs = job.needs()
+    inputs = {
+        **body_inputs(),
+        "annotations": annotations_dir(c, "train"),
+        "detections": detections_files(c, train),
+        "truth": truth_files(c, train, "the validation fits (the held-out train videos' scores)"),
+        "reference_flow": flow_path(None, c),
+    }
+    paths = {
+        "flow": lambda: flow_path(job.flow.variant, c),
+        "frames": lambda: frames_files(c, train),
+        "mean": lambda: R(f"occlusion/{c}.mean.npz"),
+    }
+    return inputs | {k: path() for k, path in paths.items() if needs[k]}
+
+
 def prior_diagnosis_inputs(wc):
-    c, test = wc.category, videos(wc.category, "test")
-    return {
+    c, test, train = wc.category, videos(wc.category, "test"), train_videos(wc.category)
+    inputs = {
         "flows": [flow_path(v, c) for v in SETTINGS.diagnosis_flows(c).values()],
         "annotations": annotations_dir(c, "test"),
         "frames": frames_files(c, test),
         "detections": detections_files(c, test),
         "truth": truth_files(c, test, "the prior diagnosis"),
     }
+    if DATASET.has_truth(c, train):  # each flow's landscape on its own train frames (the synthetic world)
+        inputs |= {
+            "train_annotations": annotations_dir(c, "train"),
+            "train_frames": frames_files(c, train),
+            "train_detections": detections_files(c, train),
+            "train_truth": truth_files(c, train, ""),
+        }
+    return inputs
 
 
 def prior_references_inputs(wc):

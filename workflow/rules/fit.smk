@@ -52,3 +52,46 @@ rule fit:
 rule fits:
     input:
         fits(FIT["run"]),
+
+
+# Fits of the train videos the default flow held out (hoi.fit.validation): where fit and flow settings are chosen,
+# never on a test video. One job per (method, category) of fit.validation; the table metrics/validation_fits.md.
+rule validation_fit:
+    input:
+        unpack(validation_fit_inputs),
+    output:
+        table=R("validation/fit/{method}/{category}.parquet"),
+        json=R("validation/fit/{method}/{category}.json"),
+    log:
+        R("logs/validation/fit/{method}/{category}.log"),
+    conda:
+        "../envs/hoi.yaml"
+    threads: 1
+    resources:
+        mem_mb=3000,
+        runtime=30,
+    params:
+        settings=lambda wc: SETTINGS.fit(wc.method, wc.category).params,
+        videos=lambda wc: train_videos(wc.category),
+        body=BODY,
+        seed=config["seed"],
+    script:
+        "../scripts/validation_fit.py"
+
+
+rule validation_fits_summary:
+    input:
+        [R(f"validation/fit/{m}/{c}.json") for m in FIT["validation"] for c in CATEGORIES],
+    output:
+        R("metrics/validation_fits.md"),
+    log:
+        R("logs/summary/validation_fits.log"),
+    conda:
+        "../envs/hoi.yaml"
+    script:
+        "../scripts/validation_summary.py"
+
+
+rule validation_fits:
+    input:
+        R("metrics/validation_fits.md"),

@@ -129,7 +129,8 @@ rule ablation_prior_diagnosis:
 
 
 # The prior diagnosis (synthetic world): the flows the ladder's methods use, measured on the test frames' truth
-# (the true item's NLL, the prior's landscape along the test camera's ray), and the ladder's table.
+# (the true item's NLL, the prior's landscape along the test camera's ray) and on their own train frames' truth
+# (the landscape), and the ladder's table.
 rule prior_diagnosis:
     input:
         unpack(prior_diagnosis_inputs),
@@ -152,6 +153,7 @@ rule prior_diagnosis:
         flows=lambda wc: list(SETTINGS.diagnosis_flows(wc.category)),
         settings=lambda wc: SETTINGS.diagnosis_landscape(wc.category),
         videos=lambda wc: videos(wc.category, "test"),
+        train_videos=lambda wc: train_videos(wc.category),
         seed=config["seed"],
     script:
         "../scripts/prior_diagnosis.py"

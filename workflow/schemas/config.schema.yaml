@@ -155,6 +155,7 @@ $defs:
       max_steps: {type: ["integer", "null"], minimum: 1, default: 1500}
       lr: {type: number, exclusiveMinimum: 0, default: 0.0005}
       neighbours_per_anchor: {type: ["integer", "null"], minimum: 0, default: 8}
+      anchor_weight: {type: number, minimum: 0, description: "weight of the anchor's own item in the flow's loss (1 when unset); 0 trains on the neighbours only, for condition: keypoints, whose condition is the anchor item"}
       log_every: {type: integer, minimum: 1, default: 25}
       checkpoint_every: {type: integer, minimum: 1, default: 100}
       cnn_width: {type: integer, minimum: 1, default: 8}
@@ -317,6 +318,12 @@ properties:
         items: {type: string}
         uniqueItems: true
         default: [isolation, phosa, ours]
+      validation:
+        description: "the methods the validation_fits target fits on the default flow's held-out train videos"
+        type: array
+        items: {type: string}
+        uniqueItems: true
+        default: [isolation, contact, prior, ours, phosa]
       ablations:
         type: object
         additionalProperties: {type: array, items: {type: string}, uniqueItems: true}

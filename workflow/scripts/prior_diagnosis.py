@@ -1,4 +1,5 @@
-"""The direct measures of a category's flows on its test frames' truth (NLL of the true items, landscape)."""
+"""The direct measures of a category's flows on its test frames' truth (NLL of the true items, landscape) and on
+their own train frames' truth (landscape)."""
 
 from hoi.warmstart import hand_over
 
@@ -30,5 +31,13 @@ with job_logging(snakemake.log[0]) as log:
         camera_steps=s["camera_steps"],
         lr=s["lr"],
         seed=p.seed,
+        train={
+            "annotations": list(video_tables(i.train_annotations, p.train_videos).values()),
+            "detections": by_video(p.train_videos, i.train_detections),
+            "frames": by_video(p.train_videos, i.train_frames),
+            "truth": by_video(p.train_videos, i.train_truth),
+        }
+        if hasattr(i, "train_truth")
+        else None,
     )
     log.info("%s: %s", wc.category, out["flows"])

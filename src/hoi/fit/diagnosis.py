@@ -10,10 +10,16 @@ Two measures per frame (the ``ablation_prior_diagnosis`` target):
   (the scale-depth valley that the image terms leave open, :mod:`hoi.fit.optimize`). A prior that is flat along
   that valley cannot fix the object's depth; one whose minimum sits at ``delta = 0`` can.
 
+Where the train videos' truth is given, each flow's landscape is also measured on its *own train frames* (the
+videos it held out left out) at their true layouts: whether that rung's flow learned where the object is on the
+frames it was trained on, which tells a generalisation loss (test frames) from a learning one (train frames).
+
 Frames follow docs/conventions.md: points in the body frame, camera centre ``C = -cam_R^T cam_T``.
 """
 
 from __future__ import annotations
+
+import os
 
 import numpy as np
 import torch
@@ -22,12 +28,19 @@ from hoi.body import NUM_JOINTS
 from hoi.fit import losses as L
 from hoi.fit.optimize import condition_features, draw_virtual_cameras
 from hoi.fit.stage import add_truth, load_fit_inputs
-from hoi.flow.model import load_flow
+from hoi.flow.model import flow_metadata, load_flow
 from hoi.geometry import points_to_25d
 from hoi.io import atomic_path
 from hoi.tables.truth import true_layouts
 
-__all__ = ["along_ray", "category_prior_diagnosis", "landscape_figure", "prior_landscape", "true_item_nll"]
+__all__ = [
+    "along_ray",
+    "category_prior_diagnosis",
+    "landscape_figure",
+    "landscape_share",
+    "prior_landscape",
+    "true_item_nll",
+]
 
 
 def along_ray(layouts: torch.Tensor, n_body: int, centres: torch.Tensor, offsets: torch.Tensor) -> torch.Tensor:
@@ -110,6 +123,34 @@ def prior_landscape(
     return out.reshape(B, O).double().numpy()
 
 
+def landscape_share(curves: np.ndarray, offsets: np.ndarray, within_m: float = 0.10) -> dict:
+    """``{"share_min_within_10cm", "median_abs_min_offset_cm", "frames"}`` of ``(B, O)`` landscapes over
+    ``offsets (O,)`` metres."""
+    argmin = np.asarray(offsets)[np.argmin(np.asarray(curves), 1)]
+    return {
+        "share_min_within_10cm": float(np.mean(np.abs(argmin) <= within_m + 1e-9)),
+        "median_abs_min_offset_cm": float(100 * np.median(np.abs(argmin))),
+        "frames": int(len(argmin)),
+    }
+
+
+def _video_of(path) -> str:
+    return os.path.basename(str(path)).split(".")[0]
+
+
+def _own_train_frames(category, flow_path, train, crop, seed, cache: dict):
+    """The fit inputs and true layouts ``(inp, layouts, centres)`` of a flow's own train frames: the interaction
+    frames of the train videos in ``train["annotations"]`` that the flow did not hold out (its metadata's
+    ``validation_videos``); read once per (crop size, held-out set)."""
+    held = tuple(sorted(flow_metadata(flow_path).get("validation_videos") or []))
+    if (crop, held) not in cache:
+        own = [p for p in train["annotations"] if _video_of(p) not in held]
+        inp = load_fit_inputs(category, own, train["detections"], train["frames"], crop, 4, seed)
+        X, C = true_layouts(train["truth"], inp.video, inp.frame_id)
+        cache[(crop, held)] = (inp, torch.as_tensor(X), torch.as_tensor(C))
+    return cache[(crop, held)]
+
+
 def landscape_figure(offsets, curves: dict, path, title: str = "") -> None:
     """One panel per flow: median (line) and quartiles (band) over frames of each ``(B, O)`` curve, each shifted to
     its value at offset 0.
@@ -163,6 +204,7 @@ def category_prior_diagnosis(
     camera_steps: int = 30,
     lr: float = 0.02,
     seed: int = 0,
+    train: dict | None = None,
 ) -> dict:
     """The two direct measures of each flow on a category's test frames (synthetic world: needs the truth).
 
@@ -171,9 +213,12 @@ def category_prior_diagnosis(
         annotation_paths, detections, frames: the test frames as the fit reads them (``{video: table}`` maps).
         truth: ``{video: truth table}`` of the test videos.
         offsets_cm: ``(low, high, step)`` of the landscape, centimetres.
+        train: the train videos' ``{"annotations": [paths], "detections", "frames", "truth": {video: path}}``
+            (a diagnostic that reads the train truth): each flow's landscape on its own train frames too.
     Returns (and writes to ``out_json``): per flow, the mean and median NLL of the true items (nats), the median
     landscape minimum's offset (cm) with and without optimised cameras, the share of frames whose minimum lies
-    within 10 cm of the truth, and the median rise of the landscape at +-50 cm over its value at the truth.
+    within 10 cm of the truth, and the median rise of the landscape at +-50 cm over its value at the truth; with
+    ``train``, ``train_landscape_{fixed, optimised}`` (:func:`landscape_share`) on the flow's own train frames.
     """
     import json
 
@@ -182,6 +227,7 @@ def category_prior_diagnosis(
     i0 = int(np.argmin(np.abs(offsets)))
     out, curves = {"category": category, "offsets_cm": (100 * offsets).round(6).tolist(), "flows": {}}, {}
     inputs = {}  # the test frames (and the truth) by crop size: read once for flows that share it
+    train_inputs: dict = {}  # the flows' own train frames, by crop size and held-out videos
     for label, path in flows.items():
         flow = load_flow(path).double().eval()
         for p in flow.parameters():
@@ -212,6 +258,16 @@ def category_prior_diagnosis(
                 "median_rise_at_-50cm": float(np.median(c[:, 0] - c[:, i0])),
                 "median_rise_at_+50cm": float(np.median(c[:, -1] - c[:, i0])),
             }
+        if train is not None and train.get("truth"):
+            tinp, tX, tC = _own_train_frames(category, path, train, crop, seed, train_inputs)
+            if flow.config.condition == "archetype":
+                add_truth(tinp, train["truth"], archetype=True)
+            tfeats = condition_features(flow, tinp)
+            for steps, tag in ((0, "fixed"), (camera_steps, "optimised")):
+                c = prior_landscape(
+                    flow, tfeats, tX, NUM_JOINTS, tC, offsets, virtual_cameras, seed, reduction, steps, lr
+                )
+                rec[f"train_landscape_{tag}"] = landscape_share(c, offsets)
         out["flows"][label] = rec
     landscape_figure(offsets, curves, out_png, title=f"{category}: L_prior ({reduction}) along the test camera's ray")
     with atomic_path(out_json) as tmp:

@@ -32,7 +32,7 @@ import numpy as np
 import torch
 
 from hoi.body import NUM_JOINTS
-from hoi.fit.diagnosis import prior_landscape
+from hoi.fit.diagnosis import landscape_share, prior_landscape
 from hoi.fit.optimize import FitSettings, condition_features, fit_frames
 from hoi.fit.reference_density import TrueLayoutDensity
 from hoi.fit.stage import load_fit_inputs
@@ -81,16 +81,6 @@ def annotated_layouts(
     obj = st("obj_scale")[:, None, None] * kp[None] @ np.swapaxes(st("obj_R"), 1, 2) + st("obj_t")[:, None]
     centres = -np.einsum("nji,nj->ni", st("cam_R"), st("cam_T"))
     return np.concatenate([joints, obj], 1), centres, kept
-
-
-def landscape_share(curves: np.ndarray, offsets: np.ndarray, within_m: float = 0.10) -> dict:
-    """``{"share_min_within_10cm", "median_abs_min_offset_cm"}`` of ``(B, O)`` landscapes over ``offsets (O,)``."""
-    argmin = np.asarray(offsets)[np.argmin(np.asarray(curves), 1)]
-    return {
-        "share_min_within_10cm": float(np.mean(np.abs(argmin) <= within_m + 1e-9)),
-        "median_abs_min_offset_cm": float(100 * np.median(np.abs(argmin))),
-        "frames": int(len(argmin)),
-    }
 
 
 def insample_flow(

@@ -673,7 +673,9 @@ def _flow_measures_section(diagnoses: Sequence[dict]) -> list[str]:
         "test camera's ray (image unchanged), virtual cameras drawn from the flow as the fit draws them "
         "(fixed) or then optimised at each offset (optimised); |argmin|: median distance (cm) of the "
         "minimum from the truth; <=10 cm: share of frames whose minimum is within 10 cm; rise: median "
-        "L_prior(-50 cm) - L_prior(0) / L_prior(+50 cm) - L_prior(0), per dimension (0 = flat).",
+        "L_prior(-50 cm) - L_prior(0) / L_prior(+50 cm) - L_prior(0), per dimension (0 = flat). Train "
+        "<=10 cm: the same share on the flow's own train frames (its held-out videos left out) at their true "
+        "layouts, cameras fixed / optimised (reads the train truth; where the dataset has it).",
     ]
     header = [
         "category",
@@ -684,7 +686,16 @@ def _flow_measures_section(diagnoses: Sequence[dict]) -> list[str]:
         "|argmin| optimised",
         "<=10 cm optimised",
         "rise -50 / +50 (optimised)",
+        "train <=10 cm fixed / optimised",
     ]
+
+    def train_share(r) -> str:
+        if "train_landscape_fixed" not in r:
+            return "–"
+        return f"{_fmt(r['train_landscape_fixed']['share_min_within_10cm'])} / " + _fmt(
+            r["train_landscape_optimised"]["share_min_within_10cm"]
+        )
+
     rows = []
     for d in sorted(diagnoses, key=lambda d: d["category"]):
         for f in flows:
@@ -702,6 +713,7 @@ def _flow_measures_section(diagnoses: Sequence[dict]) -> list[str]:
                     _fmt(lo["median_abs_min_offset_cm"]),
                     _fmt(lo["share_min_within_10cm"]),
                     f"{lo['median_rise_at_-50cm']:.3f} / {lo['median_rise_at_+50cm']:.3f}",
+                    train_share(r),
                 ]
             )
     for f in flows:
@@ -718,6 +730,10 @@ def _flow_measures_section(diagnoses: Sequence[dict]) -> list[str]:
                 _fmt(mean(lambda r: r["landscape_optimised"]["share_min_within_10cm"])),
                 f"{mean(lambda r: r['landscape_optimised']['median_rise_at_-50cm']):.3f} / "
                 f"{mean(lambda r: r['landscape_optimised']['median_rise_at_+50cm']):.3f}",
+                f"{_fmt(mean(lambda r: r['train_landscape_fixed']['share_min_within_10cm']))} / "
+                + _fmt(mean(lambda r: r["train_landscape_optimised"]["share_min_within_10cm"]))
+                if all("train_landscape_fixed" in r for r in rs)
+                else "–",
             ]
         )
     return out + ["", *_md_table(header, rows), "", "Landscapes: `metrics/prior_diagnosis/<category>.png`."]

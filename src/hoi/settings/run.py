@@ -96,9 +96,11 @@ class RunSettings:
             raise ValueError(
                 "config: fit.methods may not name a method 'init' (metrics/init/ holds the initial estimate)"
             )
-        named = fit["run"] + [m for ms in fit["ablations"].values() for m in ms]
+        named = fit["run"] + fit.get("validation", []) + [m for ms in fit["ablations"].values() for m in ms]
         if unknown := sorted({m for m in named if m not in fit["methods"]}):
-            raise ValueError(f"config: fit.run / fit.ablations name methods not in fit.methods: {unknown}")
+            raise ValueError(
+                f"config: fit.run / fit.validation / fit.ablations name methods not in fit.methods: {unknown}"
+            )
 
     def _cached(self, key: tuple, build):
         if key not in self._cache:

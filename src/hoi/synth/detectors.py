@@ -2,7 +2,7 @@
 
 bigdetection (boxes), SAM (masks), ViTPose (2D keypoints), SMPLer-X (body estimate with the wrong-focal-length
 camera that makes human depth unreliable), CDPN (object pose with a large depth error) and the object
-correspondence maps of test frames. Every noise level is a setting (``world.*.detector``).
+correspondence maps of the frames a fit reads. Every noise level is a setting (``world.*.detector``).
 """
 
 from __future__ import annotations

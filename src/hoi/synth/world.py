@@ -389,7 +389,7 @@ def _append_detections(
     det: dict, plan: VideoPlan, template, frame: dict, frag, person, obj, uv, kp_cam, obj_v_rest, r, det_s: dict
 ) -> None:
     """One frame's row of the detections table: the simulated detectors' masks, boxes, keypoints, body and object
-    estimates and part clicks (drawn from ``r`` in this order), and on test frames the correspondence map."""
+    estimates and part clicks (drawn from ``r`` in this order), and the object's correspondence map."""
     i, (cam_R, cam_T, K) = frame["i"], frame["cam"]
     pm = detectors.noisy_mask(person, r, det_s["mask_boundary_px"])
     om = detectors.noisy_mask(obj, r, det_s["mask_boundary_px"])
@@ -412,11 +412,10 @@ def _append_detections(
     det["object_clicks"].append(
         simulate_part_clicks(frag, 1, template.face_part, len(template.part_names), r, noise_px=det_s["click_px"])
     )
-    if plan.split == "test":
-        coords = interpolate(frag, 1, obj_v_rest)
-        det["correspondence"].append(encode_correspondence(obj, coords))
-    else:
-        det["correspondence"].append(b"")
+    # every frame's: the fit reads the test frames' and, for the validation fits (hoi.fit.validation), the held-out
+    # train videos'; drawn from no stream, so the other columns do not depend on it
+    coords = interpolate(frag, 1, obj_v_rest)
+    det["correspondence"].append(encode_correspondence(obj, coords))
 
 
 def _columns():

@@ -22,7 +22,7 @@ est_body_pose          (21, 3) float       ... SMPL-order axis-angle body pose .
 est_cam_R, est_cam_T   (3, 3), (3,)        ... body-to-camera extrinsics at the estimator's focal length ...
 est_focal, est_princpt (2,), (2,)          ... and that focal length and principal point (pixels)
 est_obj_R, est_obj_t   (3, 3), (3,)        object pose estimate in the camera frame (template to camera)
-correspondence         bytes               test frames: :mod:`hoi.tables.correspondence` map; empty otherwise
+correspondence         bytes               the object's :mod:`hoi.tables.correspondence` map; may be empty
 =====================  ==================  =====================================================================
 
 The body estimate is optional as a whole (:data:`BODY_ESTIMATE`): a table without it starts the body refit from

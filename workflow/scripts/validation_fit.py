@@ -1,0 +1,41 @@
+"""Fit one category's held-out train videos (those its default flow held out) with one method, and score them."""
+
+from hoi.warmstart import hand_over
+
+hand_over(globals())  # runs this job in the run's warm interpreter, if one serves (hoi.warmstart)
+
+from hoi.body import job_body_model
+from hoi.fit.validation import validation_fit
+from hoi.joblog import job_logging
+from hoi.tables import by_video
+
+snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
+p, wc, i, o = snakemake.params, snakemake.wildcards, snakemake.input, snakemake.output
+with job_logging(snakemake.log[0]) as log:
+    import torch
+
+    torch.set_num_threads(snakemake.threads)
+    out = validation_fit(
+        wc.category,
+        wc.method,
+        p.settings,
+        i.annotations,
+        by_video(p.videos, i.detections),
+        by_video(p.videos, i.truth),
+        i.reference_flow,
+        o.table,
+        o.json,
+        job_body_model(snakemake),
+        frames=by_video(p.videos, getattr(i, "frames", [])),
+        flow_path=getattr(i, "flow", None),
+        mean_path=getattr(i, "mean", None),
+        seed=p.seed,
+    )
+    log.info(
+        "%s/%s: %d frames of %s, %.2f cm",
+        wc.category,
+        wc.method,
+        out["frames"],
+        out["videos"],
+        out["translation_cm_mean"],
+    )
