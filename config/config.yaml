@@ -137,14 +137,19 @@ flow:                       # the conditional normalizing flow per category (pap
     cond_dropout: 0.3
     batch_size: 16          # anchors per step, each with up to neighbours_per_anchor neighbours
     neighbours_per_anchor: 8
-    epochs: 150
-    max_steps: 1500         # a cap: early stopping on the held-out train videos ends the flows at 500-900 steps
+    epochs: 150             # trained to the end, as the authors (a fixed 30 epochs): 750-1500 steps here
+    max_steps: 1500         # a cap on the steps, whichever comes first
     lr: 0.0005              # the authors' 1e-4 needs 3x the steps for the same held-out NLL
     weight_decay: 0.01      # AdamW
     noise: 0.04             # input noise on the 2.5D items (rays ~2 deg): the main regulariser on this small data
     val_noise: 0.001        # validation items' noise, fixed so runs with other training noise compare
-    validation_videos: 4    # whole train videos held out (seeded): early stopping and the kept weights use them, never a test video (an eighth of the 32: 12 frames)
-    patience: 12            # stop after 12 logs without a better validation NLL; the best-validation weights are kept
+    validation_videos: 4    # whole train videos held out (seeded): the validation curve and the validation fits use them, never a test video (an eighth of the 32: 12 frames)
+    # No early stopping and the last weights, as the authors: on the held-out train videos' fits the flows trained
+    # to the end beat those stopped at their best validation NLL (patience 12, best weights kept) in 7 of 8
+    # categories for both prior only and ours (README, "The flow as a density"). patience: N and select_best: true
+    # bring the NLL-based selection back.
+    patience: null
+    select_best: false
     log_every: 25
     checkpoint_every: 100
     virtual_views: 16       # 3d supervision: virtual views per anchor

@@ -166,8 +166,8 @@ $defs:
       noise: {type: number, minimum: 0, default: 0.04}
       camera_noise: {type: ["number", "null"], minimum: 0, default: null}
       val_noise: {type: ["number", "null"], minimum: 0, default: 0.001}
-      select_best: {type: boolean, default: true}
-      patience: {type: ["integer", "null"], minimum: 1, default: 12}
+      select_best: {type: boolean, default: false}
+      patience: {type: ["integer", "null"], minimum: 1, default: null}
       virtual_views: {type: integer, minimum: 1, default: 16}
       validation_videos: {type: integer, minimum: 0, default: 4, description: "whole train videos held out to validate on (early stopping, kept weights); never a test video"}
       augment:

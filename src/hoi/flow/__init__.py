@@ -6,7 +6,7 @@
 - :mod:`hoi.flow.encoders` — ``image`` (small CNN from scratch), ``keypoints`` (MLP), ``none``.
 - :func:`square_crop`, :func:`augment_crops` — the image condition's input.
 - :class:`FlowData`, :class:`TrainConfig`, :func:`train_flow`, :func:`neighbour_weight` — KNN-weighted training,
-  AdamW, best-validation selection and early stopping.
+  AdamW, optional best-validation selection and early stopping.
 
 A model library, as :mod:`hoi.body` is: the prior stage (:mod:`hoi.prior`, the DAG's flow job) trains it, the fit
 evaluates it. Where the training neighbours come from (``2d-knn``, ``2d-gt``, ``3d``) and which settings go to the
@@ -37,6 +37,8 @@ Choices where the paper is silent (or differs from the authors' code):
   unconditional). The defaults counter it with input noise 0.04 on the items (validation at a fixed 1e-3), a small
   flow (depth 4, width 64) and CNN (32 px crops, 8 channels, 32 features, dropout 0.3), AdamW, and returning the
   best-validation weights; with them the validation NLL falls to about -1.4 nats/dim and tracks the training NLL.
+  (The defaults have since changed: width 256, and the last weights after 150 epochs or 1500 steps, which fit the
+  held-out train videos better than the best-validation ones; README, "The flow as a density".)
   When a category's test videos have no kept frame, the flow job validates on a held-out train video instead.
 """
 

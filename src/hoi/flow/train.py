@@ -22,10 +22,11 @@ every ``checkpoint_every`` steps and at the end; a checkpoint whose fingerprint 
 settings that change the trajectory, the data) does not match is ignored with a warning and training starts over.
 Raising ``epochs`` / ``max_steps`` and rerunning continues a finished run (unless it stopped early).
 
-Model selection. With validation data and ``select_best`` (default) the returned model is the state with the lowest
-validation NLL (``val_nll``, the held-out anchors' own items) among the logged steps, not the last one: with a few
-hundred training frames per category an image-conditioned flow overfits. ``patience`` stops training after that
-many logs without a new best. The best state travels in the checkpoints, so a resumed run selects the same weights.
+Model selection. By default the returned model is the last state, trained for ``epochs`` / ``max_steps`` as the
+authors train theirs (a fixed 30 epochs): on held-out train videos' fits (``hoi.fit.validation``) those flows beat
+the ones selected by validation NLL. With validation data and ``select_best`` the returned model is the state with
+the lowest validation NLL (``val_nll``, the held-out anchors' own items) among the logged steps; ``patience`` stops
+training after that many logs without a new best. The best state travels in the checkpoints, so a resumed run selects the same weights.
 Optimiser: AdamW (decoupled weight decay ``weight_decay``; with 0 it is Adam).
 """
 
@@ -212,8 +213,8 @@ class TrainConfig:
     checkpoint_every: int = 100
     val_batch_size: int = 256
     seed: int = 0
-    select_best: bool = True
-    patience: int | None = 12
+    select_best: bool = False
+    patience: int | None = None
     min_improvement: float = 0.0
 
     #: settings that change neither the steps nor the selected weights (left out of the checkpoint fingerprint).

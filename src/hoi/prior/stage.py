@@ -3,11 +3,12 @@ flow on its KNN clusters, ``flow/{category}.pt``, with a training-curve PNG and 
 for a held-out frame.
 
 Only train videos are read: a seeded choice of whole train videos (``validation_videos``) is held out, with every
-copy of their items, and early stopping and the best-validation weights are chosen on them.
+copy of their items: the validation curve is measured on them (and, with ``patience`` / ``select_best``, early
+stopping and the kept weights), and the validation fits (:mod:`hoi.fit.validation`) fit them.
 
 Supervision (:mod:`hoi.settings.flow`): ``2d-knn`` (the paper's method) takes neighbours from the KNN table;
 the ``2d-gt`` ablation from the KNN table built in ``gt`` mode; ``3d`` from virtual views of the true 3D layouts of
-the synthetic world. The saved weights are those of the best validation NLL (:class:`hoi.flow.TrainConfig`).
+the synthetic world. The saved weights are the last ones by default (:class:`hoi.flow.TrainConfig`).
 """
 
 from __future__ import annotations
@@ -208,8 +209,8 @@ def category_flow(
     """Train the category's flow on its train videos, validate on held-out train videos, save the weights.
 
     ``settings["validation_videos"]`` whole train videos (:func:`validation_videos`) are the validation set: early
-    stopping and the best-validation weights are chosen on them, never on the test videos, which this function
-    does not read. ``settings["supervision"]`` picks the neighbours (:mod:`hoi.settings.flow`): ``2d-knn`` and
+    stopping and the best-validation weights, where set, are chosen on them, never on the test videos, which this
+    function does not read. ``settings["supervision"]`` picks the neighbours (:mod:`hoi.settings.flow`): ``2d-knn`` and
     ``2d-gt`` from the KNN table at ``knn_path`` (built in the matching mode), ``3d`` virtual views of the true 3D
     keypoints of the table's rows (needs ``truth``, the train videos' truth tables), seen from the train
     annotations' cameras. ``frames``: ``{video: frames table}`` of the train videos (for the image crops), and
