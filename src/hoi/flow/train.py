@@ -26,7 +26,8 @@ Model selection. By default the returned model is the last state, trained for ``
 authors train theirs (a fixed 30 epochs): on held-out train videos' fits (``hoi.fit.validation``) those flows beat
 the ones selected by validation NLL. With validation data and ``select_best`` the returned model is the state with
 the lowest validation NLL (``val_nll``, the held-out anchors' own items) among the logged steps; ``patience`` stops
-training after that many logs without a new best. The best state travels in the checkpoints, so a resumed run selects the same weights.
+training after that many logs without a new best. The best state travels in the checkpoints, so a resumed run
+selects the same weights.
 Optimiser: AdamW (decoupled weight decay ``weight_decay``; with 0 it is Adam).
 """
 
