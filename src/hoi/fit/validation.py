@@ -3,8 +3,9 @@
 The default flow holds whole train videos out (``flow.validation_videos``, drawn by seed): it never trains on them,
 and its validation curve (and, where set, its early stopping) reads only their NLL. :func:`validation_fit` fits
 those videos' interaction frames with a method, exactly as the test frames are fitted
-(:func:`hoi.fit.stage.category_fit`), and scores the object's translation against their truth (``|t_pred - t_true|``, cm, the main table's measure). Every flow a method uses
-must have held out the same videos (a variant trained on them would be scored on its own training data).
+(:func:`hoi.fit.stage.category_fit`), and scores the object's translation against their truth
+(``|t_pred - t_true|``, cm, the main table's measure). Every flow a method uses must have held out the same videos
+(a variant trained on them would be scored on its own training data).
 
 What the held-out videos still share with training: the KNN grouping and the mean occlusion maps are built from
 all train videos, these included (the flows drop the held-out rows and their neighbours). A fit of them is
