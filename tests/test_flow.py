@@ -477,7 +477,7 @@ def test_best_validation_weights_are_returned_and_resume_keeps_them(tmp_path):
 
     train, val = diverging_data()
     mc = small_config(condition="none", width=32)
-    tc = TC(batch_size=8, epochs=60, lr=1e-2, log_every=4, checkpoint_every=8)
+    tc = TC(batch_size=8, epochs=60, lr=1e-2, log_every=4, checkpoint_every=8, select_best=True)
     res = train_flow(train, val, mc, tc, num_threads=1)
     vals = [h["val_nll"] for h in res.history]
     i = int(np.argmin(vals))
