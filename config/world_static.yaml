@@ -24,3 +24,8 @@ world:
 flow:
   defaults:
     validation_videos: 1
+    # Early stopping on the validation NLL and the best weights, as before: on this world's held-out train videos
+    # (validation_fits, one video per category) the flows trained to the end (the default world's choice) fit worse:
+    # ours 18.27 cm against 18.04, prior only 20.05 against 17.77, better in only 3 and 4 of 8 categories (README).
+    patience: 12
+    select_best: true
