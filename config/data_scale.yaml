@@ -11,6 +11,10 @@ flow:
   defaults:
     validation_videos: 1
     max_steps: 4000   # every subset may train to its held-out NLL's early stop (900 cut the larger sets short)
+    # this ablation's flows stop on their held-out NLL (the previous default), so that each subset trains as long as
+    # its data supports; the README's data-scale table was measured so
+    patience: 12
+    select_best: true
 data_scale:
   categories: [bicycle, cello, skateboard]
   train_videos: [8, 16, 32, 64]
