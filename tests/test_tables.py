@@ -209,3 +209,10 @@ def test_the_layering_check_finds_what_it_forbids():
     assert "only the contracts" in _layer_violations(SRC / "tables/example.py", "from hoi.body import x\n")[0]
     inside = "def f():\n    from hoi.geometry import points_to_25d\n"
     assert len(_layer_violations(SRC / "tables/truth.py", inside)) == 1  # no exception left
+
+
+def test_video_of_table_inverts_video_tables(tmp_path):
+    from hoi.tables import video_of_table, video_tables
+
+    paths = video_tables(tmp_path / "annotations" / "cello" / "train", ["v000", "v031", "0004_000"])
+    assert {v: video_of_table(p) for v, p in paths.items()} == {v: v for v in paths}

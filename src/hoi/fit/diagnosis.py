@@ -19,8 +19,6 @@ Frames follow docs/conventions.md: points in the body frame, camera centre ``C =
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
 import torch
 
@@ -31,6 +29,7 @@ from hoi.fit.stage import add_truth, load_fit_inputs
 from hoi.flow.model import flow_metadata, load_flow
 from hoi.geometry import points_to_25d
 from hoi.io import atomic_path
+from hoi.tables import video_of_table
 from hoi.tables.truth import true_layouts
 
 __all__ = [
@@ -134,17 +133,13 @@ def landscape_share(curves: np.ndarray, offsets: np.ndarray, within_m: float = 0
     }
 
 
-def _video_of(path) -> str:
-    return os.path.basename(str(path)).split(".")[0]
-
-
 def _own_train_frames(category, flow_path, train, crop, seed, cache: dict):
     """The fit inputs and true layouts ``(inp, layouts, centres)`` of a flow's own train frames: the interaction
     frames of the train videos in ``train["annotations"]`` that the flow did not hold out (its metadata's
     ``validation_videos``); read once per (crop size, held-out set)."""
     held = tuple(sorted(flow_metadata(flow_path).get("validation_videos") or []))
     if (crop, held) not in cache:
-        own = [p for p in train["annotations"] if _video_of(p) not in held]
+        own = [p for p in train["annotations"] if video_of_table(p) not in held]
         inp = load_fit_inputs(category, own, train["detections"], train["frames"], crop, 4, seed)
         X, C = true_layouts(train["truth"], inp.video, inp.frame_id)
         cache[(crop, held)] = (inp, torch.as_tensor(X), torch.as_tensor(C))

@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import json
 import logging
-import os
 from collections.abc import Mapping, Sequence
 
 import numpy as np
@@ -42,7 +41,7 @@ from hoi.io import atomic_path, read_table
 from hoi.items.views import true_items, virtual_views
 from hoi.occlusion.mean import load_mean_occlusion
 from hoi.settings.flow import split_settings
-from hoi.tables import gather_rows
+from hoi.tables import gather_rows, video_of_table
 from hoi.tables import truth as truth_table
 from hoi.tables.annotations import SCHEMA as ANNOTATION_SCHEMA
 from hoi.tables.truth import true_layouts
@@ -214,7 +213,7 @@ def category_reference_rungs(
     lo, hi, step = offsets_cm
     offsets = np.arange(lo, hi + step / 2, step) / 100.0
     held = set(meta.get("validation_videos") or [])
-    own = {**train, "annotations": [p for p in train["annotations"] if _video_of(p) not in held]}
+    own = {**train, "annotations": [p for p in train["annotations"] if video_of_table(p) not in held]}
     landscape = lambda fl, fi, lay: split_landscape(  # noqa: E731
         fl, fi, *lay, offsets, fit_settings, seed, camera_steps, camera_lr
     )
@@ -315,10 +314,6 @@ def _frozen(flow):
     for p in flow.parameters():
         p.requires_grad_(False)
     return flow
-
-
-def _video_of(path) -> str:
-    return os.path.basename(str(path)).split(".")[0]
 
 
 def _annotated_cameras(annotation_paths: Sequence) -> np.ndarray:

@@ -20,10 +20,12 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from hoi.fit.stage import category_fit
 from hoi.flow.model import flow_metadata
 from hoi.io import atomic_path, read_table
 from hoi.tables import gather_rows
 from hoi.tables import truth as truth_table
+from hoi.tables.fits import SCHEMA as FIT_SCHEMA
 
 __all__ = ["held_out_videos", "translation_errors_cm", "validation_fit", "validation_markdown"]
 
@@ -50,8 +52,6 @@ def held_out_videos(reference_flow, other_flows: Sequence = ()) -> list[str]:
 def translation_errors_cm(fit_path, truth: Mapping[str, str | os.PathLike]) -> tuple[list, np.ndarray]:
     """The frames ``[(video, frame_id)]`` of a fit table and their object translation errors ``(B,)`` in cm,
     ``100 |t_pred - t_true|`` (body frame), against the truth tables ``{video: path}``."""
-    from hoi.tables.fits import SCHEMA as FIT_SCHEMA
-
     fit, _ = read_table(fit_path, FIT_SCHEMA, columns=["video", "frame_id", "obj_t"])
     video = [str(v) for v in fit["video"]]
     frame_id = [int(f) for f in fit["frame_id"]]
@@ -87,8 +87,6 @@ def validation_fit(
     Returns (and writes): ``{"category", "method", "videos", "frames", "translation_cm_mean",
     "translation_cm": [per frame], "keys": [[video, frame_id]], "settings"}``.
     """
-    from hoi.fit.stage import category_fit
-
     held = held_out_videos(reference_flow, [flow_path] if flow_path is not None else [])
     missing = [v for v in held if v not in detections or v not in truth]
     if missing:

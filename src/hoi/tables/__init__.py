@@ -16,6 +16,7 @@ from hoi.tables.select import (
     read_videos,
     select_rows,
     take_rows,
+    video_of_table,
     video_tables,
 )
 
@@ -39,6 +40,7 @@ __all__ = [
     "take_rows",
     "truth",
     "unpack_mask",
+    "video_of_table",
     "video_tables",
     "merge_manifests",
     "write_manifest",

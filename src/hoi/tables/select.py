@@ -135,6 +135,11 @@ def by_video(videos: Sequence[str], files: Sequence) -> dict:
     return {str(v): f for v, f in zip(videos, files)}
 
 
+def video_of_table(path: str | os.PathLike) -> str:
+    """The video of a per-video table ``.../{video}.parquet`` (the inverse of :func:`video_tables`)."""
+    return os.path.basename(os.fspath(path)).split(".")[0]
+
+
 def video_tables(folder: str | os.PathLike, videos: Sequence[str]) -> dict[str, str]:
     """``{video: folder/{video}.parquet}``: the per-video tables a stage keeps in one folder per split (the
     annotations, the occlusion maps), for the videos a job reads."""
