@@ -171,7 +171,7 @@ flow:                       # the conditional normalizing flow per category (pap
     sup-3d-noise-001: {supervision: 3d, noise: 0.01}
 
 fit:                        # post-optimisation of the test frames (paper: "Human-Object Reconstruction with 2D Prior")
-  defaults:                 # the paper's WildHOI weights (lambda_J 0.01, lambda_prior 0.1, lambda_coor 0.1, lambda_contact 1, m = 8)
+  defaults:                 # the paper's WildHOI weights (lambda_J 0.01, lambda_coor 0.1, lambda_contact 1), but lambda_prior and m
     steps_object: 100       # phase 1: object pose and scale against its correspondence map
     steps_relative: 160     # phase 2: object and virtual cameras with the prior / contact, body fixed (authors' phase 0)
     steps_all: 40           # phase 3: everything (authors' phase 1; their 4000 + 1000 steps, scaled to a CPU budget)
@@ -180,7 +180,10 @@ fit:                        # post-optimisation of the test frames (paper: "Huma
     lambda_coor: 0.1        # px^2, correspondence map, worst 2% trimmed, min over symmetric twins
     lambda_norm: 1.0        # pose/shape towards the estimate (pose_weight, shape_weight)
     lambda_scale: 0.1       # (s - 1)^2 on the object's relative scale (the authors' obj_scale weight)
-    lambda_prior: 0.1       # nats per dimension, mean over the virtual cameras (the paper's value; see README)
+    # nats per dimension, mean over the virtual cameras. The paper's WildHOI value is 0.1 (its BEHAVE value 1). Chosen
+    # per method on held-out train videos (validation_fits, README "The flow as a density"): 1.0 for ours (19.01 cm
+    # against 20.65 at 0.1, better in 7 of 8 categories); prior only keeps 0.1 (no other value won 6 of 8).
+    lambda_prior: 1.0
     prior_reduction: per_dim   # per_dim: -log p / D as the authors' code | full: -log p as the paper's equation
     lambda_contact: 1.0     # metres: (1/|C_h|) sum_i min_j a_i b_j d_ij + the same from the object (paper, authors' code)
     contact_form: paper     # paper | normalised (weights outside the min, weight-normalised)
@@ -196,7 +199,7 @@ fit:                        # post-optimisation of the test frames (paper: "Huma
   methods:                  # one code path; each method overrides the defaults (flow: a flow variant's name)
     isolation: {lambda_prior: 0.0, lambda_contact: 0.0}
     contact: {lambda_prior: 0.0}
-    prior: {lambda_contact: 0.0}
+    prior: {lambda_contact: 0.0, lambda_prior: 0.1}
     ours: {}
     # PHOSA's coarse / fine interaction and ordinal depth terms at the weights of the authors' PHOSA baseline
     # (optimize_with_phosa.py: inter 1, inter_part 1, depth 0.01); part pairs: src/hoi/fit/phosa_parts.yaml
@@ -214,13 +217,13 @@ fit:                        # post-optimisation of the test frames (paper: "Huma
     ours_sup_3d_archetype: {flow: sup-3d-archetype}
     ours_noise_001: {flow: noise-001}
     ours_sup_3d_noise_001: {flow: sup-3d-noise-001}
-    ours_prior_div10: {lambda_prior: 0.01}
-    ours_prior_x10: {lambda_prior: 1.0}
+    ours_prior_div10: {lambda_prior: 0.1}
+    ours_prior_x10: {lambda_prior: 10.0}
     oracle_layout: {interaction: oracle, lambda_prior: 0.0, lambda_contact: 0.0, lambda_layout: 100.0}
     # the body's global pose kept at the estimate in phase 3 (body_global: fixed), as the authors' code does
     isolation_global_fixed: {lambda_prior: 0.0, lambda_contact: 0.0, body_global: fixed}
     contact_global_fixed: {lambda_prior: 0.0, body_global: fixed}
-    prior_global_fixed: {lambda_contact: 0.0, body_global: fixed}
+    prior_global_fixed: {lambda_contact: 0.0, lambda_prior: 0.1, body_global: fixed}
     ours_global_fixed: {body_global: fixed}
     phosa_global_fixed: {interaction: phosa, lambda_prior: 0.0, lambda_contact: 0.0, lambda_coarse: 1.0, lambda_fine: 1.0,
                          lambda_depth: 0.01, body_global: fixed}

@@ -20,4 +20,6 @@ data_scale:
   train_videos: [8, 16, 32, 64]
   methods: [ours, prior]
 fit:
+  defaults:
+    lambda_prior: 0.1   # the README's data-scale table was measured at the paper's WildHOI weight
   run: [isolation]

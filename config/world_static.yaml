@@ -29,3 +29,8 @@ flow:
     # ours 18.27 cm against 18.04, prior only 20.05 against 17.77, better in only 3 and 4 of 8 categories (README).
     patience: 12
     select_best: true
+fit:
+  defaults:
+    # The paper's WildHOI weight. On this world's held-out train videos (validation_fits) no other value won at
+    # least 6 of 8 categories for ours: 0.3 17.81 cm (5 of 8), 1.0 18.69 (5), 3.0 20.09 (4), against 18.04 (README).
+    lambda_prior: 0.1

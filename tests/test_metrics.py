@@ -434,11 +434,11 @@ METHODS = {  # name -> (lambda_prior, lambda_contact, interaction, m, supervisio
     "isolation": (0.0, 0.0, "wildhoi", 8, "2d-knn"),
     "contact": (0.0, 1.0, "wildhoi", 8, "2d-knn"),
     "prior": (0.1, 0.0, "wildhoi", 8, "2d-knn"),
-    "ours": (0.1, 1.0, "wildhoi", 8, "2d-knn"),
+    "ours": (1.0, 1.0, "wildhoi", 8, "2d-knn"),
     "phosa": (0.1, 1.0, "phosa", 8, "2d-knn"),
-    "ours_m1": (0.1, 1.0, "wildhoi", 1, "2d-knn"),
-    "ours_m4": (0.1, 1.0, "wildhoi", 4, "2d-knn"),
-    "ours_3d": (0.1, 1.0, "wildhoi", 8, "3d"),
+    "ours_m1": (1.0, 1.0, "wildhoi", 1, "2d-knn"),
+    "ours_m4": (1.0, 1.0, "wildhoi", 4, "2d-knn"),
+    "ours_3d": (1.0, 1.0, "wildhoi", 8, "3d"),
 }
 
 
@@ -548,13 +548,14 @@ def test_summary_markdown_sections_select_rows_by_settings():
     tr = {m: _mean(recs, m, "translation_cm") for m in ("isolation", "contact", "prior", "ours")}
     as_paper = tr["ours"] < tr["prior"] < tr["contact"] < tr["isolation"]
     assert ("(as the paper's" if as_paper else "(not as the paper's") in loss_text
-    assert [loss[m][:2] for m in ("isolation", "contact", "prior", "ours")] == [
-        ["✗", "✗"],
-        ["✗", "✓"],
-        ["✓", "✗"],
-        ["✓", "✓"],
+    # L_prior, L_contact and the method's own prior weight (a dash without the prior)
+    assert [loss[m][:3] for m in ("isolation", "contact", "prior", "ours")] == [
+        ["✗", "✗", "–"],
+        ["✗", "✓", "–"],
+        ["✓", "✗", f"{METHODS['prior'][0]:g}"],
+        ["✓", "✓", f"{METHODS['ours'][0]:g}"],
     ]
-    assert loss["prior"][2:] == [
+    assert loss["prior"][3:] == [
         f(_mean(recs, "prior", k)) for k in ("wildhoi_smpl_cm", "wildhoi_object_cm", "rotation_deg", "translation_cm")
     ]
 

@@ -724,6 +724,13 @@ def test_prior_references_rule_writes_every_rung_and_both_landscape_references(t
     rec = json.loads((tmp / target).read_text())
     for rung in ("perfect_density", "insample_flow"):
         assert set(rec[rung]) >= {"prior", "ours"} and all(rec[rung][m] > 0 for m in ("prior", "ours"))
+    # each reference fit runs at its own method's weights (fit.defaults merged with fit.methods)
+    fit = yaml.safe_load((tmp / "config/config.yaml").read_text())["fit"]
+    run = yaml.safe_load((tmp / "config.yaml").read_text())["fit"]
+    for m in ("prior", "ours"):
+        merged = {**fit["defaults"], **run["defaults"], **fit["methods"][m], **run.get("methods", {}).get(m, {})}
+        assert rec["weights"][m] == {k: merged[k] for k in ("lambda_prior", "lambda_contact")}, m
+    assert rec["weights"]["prior"]["lambda_contact"] == 0.0 < rec["weights"]["ours"]["lambda_contact"]
     assert set(rec["landscape"]) == {"train", "test", "train_truth", "test_truth"}
     for split in ("train", "train_truth", "test_truth"):
         for tag in ("fixed", "optimised"):

@@ -177,7 +177,9 @@ rule prior_references:
         runtime=60,
     params:
         flow_settings=lambda wc: SETTINGS.flow(wc.category).settings,
-        fit_settings=lambda wc: SETTINGS.fit("ours", wc.category).settings,
+        fit_settings=lambda wc: {
+            m: SETTINGS.fit(m, wc.category).settings for m in config["metrics"]["prior_diagnosis"]["fits"]
+        },
         landscape=config["metrics"]["prior_diagnosis"],
         test_videos=lambda wc: videos(wc.category, "test"),
         train_videos=lambda wc: train_videos(wc.category),

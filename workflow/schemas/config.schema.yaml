@@ -192,7 +192,7 @@ $defs:
       lambda_coor: {type: number, minimum: 0, default: 0.1}
       lambda_norm: {type: number, minimum: 0, default: 1.0}
       lambda_scale: {type: number, minimum: 0, default: 0.1, description: "(s - 1)^2 on the object's relative scale (the authors' obj_scale weight)"}
-      lambda_prior: {type: number, minimum: 0, default: 0.1}
+      lambda_prior: {type: number, minimum: 0, default: 1.0}
       lambda_contact: {type: number, minimum: 0, default: 1.0}
       pose_weight: {type: number, minimum: 0, default: 0.05}
       shape_weight: {type: number, minimum: 0, default: 0.05}
@@ -355,7 +355,7 @@ properties:
           offsets_cm: {type: array, items: {type: number}, minItems: 3, maxItems: 3, default: [-50, 50, 10], description: "low, high, step along the test camera's ray"}
           camera_steps: {type: integer, minimum: 0, default: 30, description: "Adam steps on the virtual cameras at each offset (the optimised landscape)"}
           lr: {type: number, exclusiveMinimum: 0, default: 0.02}
-          fits: {type: array, minItems: 1, uniqueItems: true, items: {enum: [prior, ours]}, default: [prior, ours], description: "the methods the reference rungs fit with each reference density (prior: no contact)"}
+          fits: {type: array, minItems: 1, uniqueItems: true, items: {enum: [prior, ours]}, default: [prior, ours], description: "the methods the reference rungs fit with each reference density, each at its own fit.methods settings (prior: no contact)"}
         default: {}
     default: {}
   frames:

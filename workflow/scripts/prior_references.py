@@ -39,6 +39,5 @@ with job_logging(snakemake.log[0]) as log:
         camera_lr=p.landscape["lr"],
         seed=p.seed,
         num_threads=snakemake.threads,
-        fits_of=tuple(p.landscape["fits"]),
     )
     log.info("%s: %s", wc.category, {k: out[k] for k in ("perfect_density", "insample_flow", "landscape")})

@@ -143,7 +143,7 @@ def category_reference_rungs(
     category: str,
     flow_path,
     flow_settings: dict,
-    fit_settings: dict,
+    fit_settings: Mapping[str, dict],
     test: Mapping[str, object],
     train: Mapping[str, object],
     body,
@@ -155,36 +155,39 @@ def category_reference_rungs(
     camera_lr: float = 0.02,
     seed: int = 0,
     num_threads: int | None = None,
-    fits_of: Sequence[str] = ("prior",),
 ) -> dict:
     """The reference rungs of one category (see the module docstring); written to ``out_json`` and returned.
 
     Args:
-        flow_path: the default flow; flow_settings: its settings; fit_settings: ``ours``' fit settings.
+        flow_path: the default flow; flow_settings: its settings.
+        fit_settings: ``{method: its merged fit settings}`` of the methods fitted with each reference density,
+            e.g. ``prior`` (no contact: the density alone) and ``ours`` (prior and contact), each with its own
+            weights; the landscape takes ``virtual_cameras`` and ``prior_reduction`` from ``ours`` (else the first).
         test: ``{"annotations": [paths], "detections", "frames", "truth": {video: path}}`` of the test videos.
         train: ``{"annotations": [paths], "detections", "frames", "truth": {video: path}}`` of the train videos
             (the flow's own: its validation videos, read from its metadata, are left out of the train-frame
             landscape; without ``truth`` the train frames' true-layout landscape is left out).
         mean_path: the category's mean occlusion maps (the contact term of ``ours``).
-        fits_of: the methods fitted with each reference density: ``prior`` (no contact: the density alone, the
-            default) and ``ours`` (prior and contact).
     Returns:
         ``{"category", "perfect_density": {"sigma", "prior", "ours"}, "insample_flow": {"prior", "ours", ...},
-        "landscape": {"train", "test", "train_truth", "test_truth"}, "frames"}``; fits are mean object
+        "landscape": {"train", "test", "train_truth", "test_truth"}, "frames", "weights": {method: {"lambda_prior",
+        "lambda_contact"}}}``; fits are mean object
         translation errors (cm).
     """
 
     flow = _frozen(load_flow(flow_path))
     meta = flow_metadata(flow_path)
     crop = flow.config.image_size if flow.config.condition == "image" else None
-    base = {k: v for k, v in fit_settings.items() if k not in ("flow", "max_correspondences")}
-    n_corr = int(fit_settings.get("max_correspondences", 300))
+    if not fit_settings:
+        raise ValueError(f"{category}: the reference rungs need at least one method to fit")
+    drop = ("flow", "max_correspondences")
+    methods = {name: {k: v for k, v in s.items() if k not in drop} for name, s in fit_settings.items()}
+    lead = fit_settings.get("ours") or next(iter(fit_settings.values()))
+    n_corr = int(lead.get("max_correspondences", 300))
     inp = load_fit_inputs(category, test["annotations"], test["detections"], test["frames"], crop, n_corr, seed)
     L, _ = true_layouts(test["truth"], inp.video, inp.frame_id)
     t_true = np.asarray(gather_rows(test["truth"], truth_table.SCHEMA, inp.video, inp.frame_id, ["obj_t"])["obj_t"])
     mean = load_mean_occlusion(mean_path, category)
-    methods = {"prior": {**base, "lambda_contact": 0.0}, "ours": base}
-    methods = {k: v for k, v in methods.items() if k in fits_of}
 
     def fits(density) -> dict:
         out = {}
@@ -199,7 +202,12 @@ def category_reference_rungs(
     # the train annotations' cameras (the virtual views' and the perfect density's distances)
     train_cams = _annotated_cameras(train["annotations"])
     sigma = float(flow_settings.get("noise", 0.04))
-    record: dict = {"category": category, "frames": len(inp), "frames_skipped": len(inp.skipped)}
+    record: dict = {
+        "category": category,
+        "frames": len(inp),
+        "frames_skipped": len(inp.skipped),
+        "weights": {name: {k: s[k] for k in ("lambda_prior", "lambda_contact")} for name, s in methods.items()},
+    }
     dens = TrueLayoutDensity(L, sigma, float(np.median(np.linalg.norm(train_cams, axis=-1))))
     record["perfect_density"] = {"sigma": sigma, **fits(dens)}
     log.info("%s: perfect density %s", category, record["perfect_density"])
@@ -215,7 +223,7 @@ def category_reference_rungs(
     held = set(meta.get("validation_videos") or [])
     own = {**train, "annotations": [p for p in train["annotations"] if video_of_table(p) not in held]}
     landscape = lambda fl, fi, lay: split_landscape(  # noqa: E731
-        fl, fi, *lay, offsets, fit_settings, seed, camera_steps, camera_lr
+        fl, fi, *lay, offsets, lead, seed, camera_steps, camera_lr
     )
     truth = (L, items[:, -1], np.ones(len(L), bool))
     record["landscape"] = _default_flow_landscapes(

@@ -426,7 +426,12 @@ def loss_ordering(translation: Mapping[tuple[bool, bool], float]) -> str:
 
 
 def _loss_section(db: _Methods) -> list[str]:
-    out = ["## Loss ablation", "", f"WildHOI-interaction methods at {_ref_text(db.ref)} supervision; WildHOI protocol."]
+    out = [
+        "## Loss ablation",
+        "",
+        f"WildHOI-interaction methods at {_ref_text(db.ref)} supervision; WildHOI protocol. λ_prior: the prior's weight"
+        " of each method (each chosen for its method on held-out train videos, `fit.methods`).",
+    ]
     combos = lambda m: (uses_prior(db.settings[m]), uses_contact(db.settings[m]))  # noqa: E731
     rows = sorted(db.select(_loss_ablation), key=lambda m: (combos(m), m))
     mark = lambda on: "✓" if on else "✗"  # noqa: E731
@@ -435,11 +440,12 @@ def _loss_section(db: _Methods) -> list[str]:
         f"prior {mark(p)} contact {mark(c)}" for p in (False, True) for c in (False, True) if (p, c) not in present
     ]
     if rows:
-        lead = lambda m: ["init", "–", "–"] if m is None else [m, *map(mark, combos(m))]  # noqa: E731
+        weight = lambda m: f"{db.settings[m]['lambda_prior']:g}" if combos(m)[0] else "–"  # noqa: E731
+        lead = lambda m: ["init", "–", "–", "–"] if m is None else [m, *map(mark, combos(m)), weight(m)]  # noqa: E731
         out += [
             "",
             *_md_table(
-                ["Method", "L_prior", "L_contact", *(h for _, h in _MAIN_COLS)],
+                ["Method", "L_prior", "L_contact", "λ_prior", *(h for _, h in _MAIN_COLS)],
                 _metric_rows(db, rows, _MAIN_COLS, lead),
             ),
         ]
