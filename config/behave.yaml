@@ -43,7 +43,9 @@ fit:
     lambda_contact: 0.0     # paper: "We didn't use the contact loss L_contact ... on the BEHAVE dataset"
     virtual_cameras: 8      # paper: "The number of the virtual camera m is set to 8 by default"
   methods:
-    prior: {lambda_prior: 1.0}   # the paper's one BEHAVE weight for every rung (the default world sets prior only apart)
+    # the paper's one BEHAVE weight for every rung (the default world sets prior only apart)
+    prior: {lambda_prior: 1.0}
+    prior_global_fixed: {lambda_prior: 1.0}
   run: [isolation, phosa, ours]
   ablations:
     # the rows of metrics/behave.md: no prior, PHOSA's interaction terms, ours with 2D KNN supervision, ours with 3D

@@ -22,4 +22,8 @@ data_scale:
 fit:
   defaults:
     lambda_prior: 0.1   # the README's data-scale table was measured at the paper's WildHOI weight
+  methods:
+    # the prior-weight rungs of the diagnosis stay x0.1 and x10 of this world's weight
+    ours_prior_div10: {lambda_prior: 0.01}
+    ours_prior_x10: {lambda_prior: 1.0}
   run: [isolation]

@@ -34,3 +34,7 @@ fit:
     # The paper's WildHOI weight. On this world's held-out train videos (validation_fits) no other value won at
     # least 6 of 8 categories for ours: 0.3 17.81 cm (5 of 8), 1.0 18.69 (5), 3.0 20.09 (4), against 18.04 (README).
     lambda_prior: 0.1
+  methods:
+    # the prior-weight rungs of the diagnosis stay x0.1 and x10 of this world's weight
+    ours_prior_div10: {lambda_prior: 0.01}
+    ours_prior_x10: {lambda_prior: 1.0}

@@ -17,8 +17,8 @@ Three measures per category (rule ``prior_references``, ``metrics/prior_diagnosi
   share is the one that says whether the flow learned where the object is. Reading the train frames' truth
   makes that row a diagnostic too.
 
-Each fit is the method's fit (``prior``: no contact, by default the only one; ``ours``: prior and contact) with only
-the density changed.
+Each fit is the method's own fit (``prior``: no contact; ``ours``: prior and contact; each at its own weights, as
+``fit.methods`` merges them) with only the density changed.
 """
 
 from __future__ import annotations

@@ -429,8 +429,8 @@ def _loss_section(db: _Methods) -> list[str]:
     out = [
         "## Loss ablation",
         "",
-        f"WildHOI-interaction methods at {_ref_text(db.ref)} supervision; WildHOI protocol. λ_prior: the prior's weight"
-        " of each method (each chosen for its method on held-out train videos, `fit.methods`).",
+        f"WildHOI-interaction methods at {_ref_text(db.ref)} supervision; WildHOI protocol. λ_prior: each method's"
+        " prior weight (`fit.defaults` merged with the method's entry in `fit.methods`).",
     ]
     combos = lambda m: (uses_prior(db.settings[m]), uses_contact(db.settings[m]))  # noqa: E731
     rows = sorted(db.select(_loss_ablation), key=lambda m: (combos(m), m))
@@ -760,6 +760,14 @@ def references_markdown(references: Sequence[dict]) -> list[str]:
     ]
     rows = [[name, *(_fmt(g(r)) for r in refs), _fmt(mean(g))] for name, g in rungs]
     sigmas = sorted({r["perfect_density"]["sigma"] for r in refs})
+    weights = {json.dumps(r["weights"], sort_keys=True) for r in refs if "weights" in r}
+    weight_text = (
+        " Each method at its own weights: "
+        + ", ".join(f"{m} λ_prior {w['lambda_prior']:g}" for m, w in json.loads(next(iter(weights))).items())
+        + "."
+        if len(weights) == 1
+        else ""
+    )
 
     def share(r, split, tag):
         land = r["insample_flow"].get("landscape", {}) if split == "in-sample" else r["landscape"].get(split, {})
@@ -794,7 +802,7 @@ def references_markdown(references: Sequence[dict]) -> list[str]:
         + ", ".join(f"{x:g}" for x in sigmas)
         + "), the best any density at that noise could do. *In-sample flow*: the default flow's architecture and "
         "training settings, trained on the test frames' own true layouts (no generalisation gap). Prior: no "
-        "contact term; ours: prior and contact.",
+        "contact term; ours: prior and contact." + weight_text,
         "",
         *_md_table(["rung", *cats, "mean"], rows),
         "",
