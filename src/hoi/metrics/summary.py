@@ -760,12 +760,12 @@ def references_markdown(references: Sequence[dict]) -> list[str]:
     ]
     rows = [[name, *(_fmt(g(r)) for r in refs), _fmt(mean(g))] for name, g in rungs]
     sigmas = sorted({r["perfect_density"]["sigma"] for r in refs})
-    weights = {json.dumps(r["weights"], sort_keys=True) for r in refs if "weights" in r}
+    weights = [r["weights"] for r in refs if "weights" in r]  # older records lack them
     weight_text = (
         " Each method at its own weights: "
-        + ", ".join(f"{m} λ_prior {w['lambda_prior']:g}" for m, w in json.loads(next(iter(weights))).items())
+        + ", ".join(f"{m} λ_prior {w['lambda_prior']:g}" for m, w in weights[0].items())
         + "."
-        if len(weights) == 1
+        if weights and all(w == weights[0] for w in weights)
         else ""
     )
 
