@@ -3,7 +3,7 @@ import pytest
 import torch
 from scipy.spatial.transform import Rotation
 
-from hoi.annotate.body_fit import refit_body
+from hoi.annotate.body_fit import RefitProblem, refit_bodies, refit_body
 from hoi.annotate.interaction import interaction_filter
 from hoi.annotate.pipeline import annotation_intrinsics, check_detections
 from hoi.geometry import look_at
@@ -70,10 +70,9 @@ def test_detection_checks_name_the_video_and_field():
         check_detections(det, "v007")
 
 
-def test_body_refit_lowers_2d_and_3d_joint_error(anny_body):
-    rng = np.random.default_rng(0)
-    T = 4
-    K = annotation_intrinsics(256, 256, 55)
+def _synthetic_video(anny_body, rng, T: int, K: np.ndarray) -> tuple[dict, np.ndarray, np.ndarray]:
+    """A video of ``T`` frames of one body seen by a camera 4.8 m away: the refit's inputs (2D keypoints with 1 px
+    of noise, a perturbed estimate of shape, pose and camera), the true joints ``(T, 22, 3)`` and shape ``(6,)``."""
     betas = rng.normal(0, 0.7, 6)
     pose = np.zeros((T, 21, 3)) + rng.normal(0, 0.25, (1, 21, 3)) + np.linspace(0, 0.1, T)[:, None, None]
     eye = np.array([1.5, 0.4, 4.5])
@@ -90,27 +89,32 @@ def test_body_refit_lowers_2d_and_3d_joint_error(anny_body):
         )
     jc = j @ R.transpose(0, 2, 1) + cam_T[:, None]
     kp = jc[..., :2] / jc[..., 2:] * K[:2] + K[2:] + rng.normal(0, 1.0, (T, 22, 2))
-    conf = np.full((T, 22), 0.9)
     noise_R = np.stack([Rotation.from_rotvec(rng.normal(0, 0.05, 3)).as_matrix() for _ in range(T)])
-    init_pose = pose + rng.normal(0, 0.12, pose.shape)
-    fit = refit_body(
-        anny_body,
-        kp,
-        conf,
-        K,
-        betas + rng.normal(0, 0.3, (T, 6)),
-        init_pose,
-        noise_R @ R,
-        cam_T * np.array([1.0, 1.0, 1.15]),
-        steps=80,
-    )
+    inputs = {
+        "keypoints": kp,
+        "conf": np.full((T, 22), 0.9),
+        "K": K,
+        "init_betas": betas + rng.normal(0, 0.3, (T, 6)),
+        "init_pose": pose + rng.normal(0, 0.12, pose.shape),
+        "init_cam_R": noise_R @ R,
+        "init_cam_T": cam_T * np.array([1.0, 1.0, 1.15]),
+    }
+    return inputs, j, betas
+
+
+def test_body_refit_lowers_2d_and_3d_joint_error(anny_body):
+    rng = np.random.default_rng(0)
+    T = 4
+    K = annotation_intrinsics(256, 256, 55)
+    inputs, j, betas = _synthetic_video(anny_body, rng, T, K)
+    fit = refit_body(anny_body, **inputs, steps=80)
     assert fit.residual_px.mean() < 0.5 * fit.residual_px_init.mean()
     assert fit.residual_px.mean() < 6.0
     with torch.no_grad():
         j_init = (
             anny_body(
                 torch.as_tensor(np.repeat(betas[None], T, 0), dtype=torch.float32),
-                torch.as_tensor(init_pose, dtype=torch.float32),
+                torch.as_tensor(inputs["init_pose"], dtype=torch.float32),
             )
             .joints.double()
             .numpy()
@@ -119,7 +123,34 @@ def test_body_refit_lowers_2d_and_3d_joint_error(anny_body):
     err_fit = np.linalg.norm(fit.joints - j, axis=-1).mean()
     assert err_fit < err_init
     with pytest.raises(ValueError, match="keypoints holds NaN"):
-        refit_body(anny_body, np.full((T, 22, 2), np.nan), conf, K, betas, pose, R, cam_T)
+        refit_body(anny_body, **{**inputs, "keypoints": np.full((T, 22, 2), np.nan)})
+
+
+def test_batched_refit_follows_each_video_alone(anny_body):
+    """refit_bodies (several videos, one padded batch) against refit_body per video: the same objective and Adam
+    steps, so the same fits to float32 rounding, whatever the other videos of the batch and their lengths
+    (1 frame: no smoothness term; the padding of the shorter videos weighs nothing)."""
+    rng = np.random.default_rng(1)
+    K = annotation_intrinsics(256, 256, 55)
+    videos = [_synthetic_video(anny_body, rng, T, K)[0] for T in (3, 1, 4)]
+    videos[1]["K"] = annotation_intrinsics(320, 240, 60)  # each video its own camera
+    weights = {"steps": 40, "lr": 0.03, "smooth": 5.0}
+    alone = [refit_body(anny_body, **v, **weights) for v in videos]
+    together = refit_bodies(anny_body, [RefitProblem(**v) for v in videos], **weights)
+    reordered = refit_bodies(anny_body, [RefitProblem(**videos[i]) for i in (2, 0)], **weights)
+    assert len(together) == 3 and refit_bodies(anny_body, []) == []
+    for a, b, c in zip(alone, together, [reordered[1], None, reordered[0]]):
+        assert a.body_pose.shape == b.body_pose.shape and a.residual_px.shape == b.residual_px.shape
+        for f in ("betas", "body_pose", "cam_R", "cam_T", "joints"):
+            np.testing.assert_allclose(getattr(b, f), getattr(a, f), atol=2e-5, err_msg=f)
+            if c is not None:
+                np.testing.assert_allclose(getattr(c, f), getattr(a, f), atol=2e-5, err_msg=f)
+        np.testing.assert_allclose(b.residual_px, a.residual_px, atol=1e-3)
+        np.testing.assert_allclose(b.residual_px_init, a.residual_px_init, atol=1e-3)
+        assert b.residual_px.mean() < 0.5 * b.residual_px_init.mean()  # the batch did fit
+    broken = RefitProblem(**{**videos[2], "init_pose": videos[2]["init_pose"] * np.nan})
+    with pytest.raises(ValueError, match="init_pose holds NaN"):
+        refit_bodies(anny_body, [RefitProblem(**videos[0]), broken])
 
 
 def test_default_body_estimate_faces_the_camera_and_fills_the_box():

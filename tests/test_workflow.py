@@ -366,6 +366,38 @@ def test_category_annotate_job_matches_annotating_each_video_alone(tiny_run, tmp
     assert not (tmp_path / "a1.parquet").exists()
 
 
+def test_batched_body_refit_annotates_a_category_as_one_video_at_a_time_does(tiny_run, tmp_path, anny_body):
+    """annotate.refit_batch_frames > 0 (the videos' body refits in batches): the category's annotation and occlusion
+    tables are the DAG's (one video at a time) to float32 rounding, the kept frames and their reasons the same."""
+    from hoi.annotate.stage import VideoFiles, annotate_category_files
+
+    res = tiny_run[0] / "results"
+    world = res / "world/skateboard"
+    split = read_manifest(world / "manifest.csv", ["skateboard"])["skateboard"]
+    settings = yaml.safe_load((ROOT / "config/config.yaml").read_text())["annotate"]["defaults"]
+    assert settings["refit_batch_frames"] == 0  # the default: one video at a time (the DAG's tables)
+    videos = [
+        VideoFiles(
+            v,
+            sp,
+            res / f"frames/skateboard/{v}.parquet",
+            _entry(world, v).detections,
+            tmp_path / f"{v}.ann.parquet",
+            tmp_path / f"{v}.occ.parquet",
+            _entry(world, v).truth,
+        )
+        for v, sp in sorted(split.items())
+    ]
+    seen = []
+    summaries = annotate_category_files(
+        "skateboard", videos, {**settings, "refit_batch_frames": 8}, anny_body, lambda v, s: seen.append(v)
+    )
+    assert seen == [v.video for v in videos] and set(summaries) == set(seen)  # every video, in order
+    for v in videos:
+        _assert_same_tables(v.annotations, res / f"annotations/skateboard/{v.split}/{v.video}.parquet", "annotations")
+        _assert_same_tables(v.occlusion, res / f"occlusion/skateboard/{v.split}/{v.video}.parquet", "occlusion")
+
+
 def test_a_frame_with_nan_detections_is_dropped_from_its_video_with_the_reason(tiny_run, tmp_path, anny_body):
     from hoi.annotate.pipeline import annotate_video_files
     from hoi.io import read_table, write_table

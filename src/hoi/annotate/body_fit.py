@@ -5,6 +5,12 @@ Per video, batched over its frames: one shape shared by the video, per-frame pos
 is the body's global pose, docs/conventions.md: ``X_cam = cam_R @ X + cam_T``). The loss is the confidence-weighted
 Geman-McClure reprojection error of the 22 joints, a pose prior pulling towards the estimate, a shape prior,
 and temporal smoothness of pose and camera between consecutive frames.
+
+:func:`refit_body` fits one video; :func:`refit_bodies` fits several in one batch (``annotate.refit_batch_frames``):
+the loss is the sum of the videos' own losses and Adam's update is elementwise, so each video follows the same
+optimisation as alone, but one body forward and backward per step serves all of them (a video of a few frames
+is overhead-bound: about 5x fewer seconds per video on this CPU). The two agree to float32 rounding, not bit for
+bit (the batched kernels round differently), so the default stays one video at a time.
 """
 
 from __future__ import annotations
@@ -45,6 +51,21 @@ def weighted_joint_error(
     return (conf * err).sum(-1) / conf.sum(-1).clamp_min(1e-6)
 
 
+def _check_inputs(keypoints, conf, init_pose, init_cam_R, init_cam_T) -> None:
+    T = np.shape(keypoints)[0]
+    for name, arr, shape in (
+        ("keypoints", keypoints, (T, NUM_JOINTS, 2)),
+        ("keypoint_conf", conf, (T, NUM_JOINTS)),
+        ("init_pose", init_pose, (T, NUM_BODY_POSE, 3)),
+        ("init_cam_R", init_cam_R, (T, 3, 3)),
+        ("init_cam_T", init_cam_T, (T, 3)),
+    ):
+        if np.shape(arr) != shape:
+            raise ValueError(f"{name} must have shape {shape}, got {np.shape(arr)}")
+        if not np.isfinite(arr).all():
+            raise ValueError(f"{name} holds NaN or infinite values")
+
+
 def refit_body(
     body: BodyModel,
     keypoints: np.ndarray,
@@ -72,17 +93,7 @@ def refit_body(
         :class:`BodyFit`.
     """
     T = keypoints.shape[0]
-    for name, arr, shape in (
-        ("keypoints", keypoints, (T, NUM_JOINTS, 2)),
-        ("keypoint_conf", conf, (T, NUM_JOINTS)),
-        ("init_pose", init_pose, (T, NUM_BODY_POSE, 3)),
-        ("init_cam_R", init_cam_R, (T, 3, 3)),
-        ("init_cam_T", init_cam_T, (T, 3)),
-    ):
-        if np.shape(arr) != shape:
-            raise ValueError(f"{name} must have shape {shape}, got {np.shape(arr)}")
-        if not np.isfinite(arr).all():
-            raise ValueError(f"{name} holds NaN or infinite values")
+    _check_inputs(keypoints, conf, init_pose, init_cam_R, init_cam_T)
     dt = body.dtype
     kp = torch.as_tensor(np.asarray(keypoints), dtype=dt)
     w = torch.as_tensor(np.asarray(conf), dtype=dt)
@@ -137,3 +148,124 @@ def refit_body(
         residual_px=err.double().numpy(),
         residual_px_init=init_err.double().numpy(),
     )
+
+
+@dataclass(frozen=True)
+class RefitProblem:
+    """One video's inputs to :func:`refit_bodies`, as :func:`refit_body` takes them (``T`` frames)."""
+
+    keypoints: np.ndarray  # (T, 22, 2) pixels
+    conf: np.ndarray  # (T, 22)
+    K: np.ndarray  # (4,)
+    init_betas: np.ndarray  # (T, nb) or (nb,)
+    init_pose: np.ndarray  # (T, 21, 3)
+    init_cam_R: np.ndarray  # (T, 3, 3)
+    init_cam_T: np.ndarray  # (T, 3)
+
+
+def refit_bodies(
+    body: BodyModel,
+    problems: list[RefitProblem],
+    steps: int = 80,
+    lr: float = 0.03,
+    sigma_px: float = 30.0,
+    pose_prior: float = 2.0,
+    shape_prior: float = 0.5,
+    smooth: float = 5.0,
+) -> list[BodyFit]:
+    """Refit several videos' bodies in one batch: :func:`refit_body`'s objective and optimiser for each video,
+    to float32 rounding (see the module docstring).
+
+    The videos are padded to the longest one's ``Tmax`` frames (a padded frame repeats the video's first one and
+    weighs nothing, so its parameters get no gradient and Adam leaves them unchanged); every reduction of
+    :func:`refit_body` (the data term's confidence normalisation, the priors' and the smoothness terms' means) is
+    taken per video over its own frames, and the loss is their sum.
+
+    Args:
+        problems: the videos, ``V`` of them (:class:`RefitProblem`); the other arguments as :func:`refit_body`'s.
+    Returns:
+        one :class:`BodyFit` per problem, in order.
+    """
+    if not problems:
+        return []
+    for p in problems:
+        _check_inputs(p.keypoints, p.conf, p.init_pose, p.init_cam_R, p.init_cam_T)
+    dt = body.dtype
+    n = [int(np.shape(p.keypoints)[0]) for p in problems]
+    V, Tm = len(problems), max(n)
+    rows = [np.concatenate([np.arange(t), np.zeros(Tm - t, np.int64)]) for t in n]  # padding repeats frame 0
+
+    def stack(field):
+        """``(V, Tm, ...)``: a per-frame field of every video, padded."""
+        return torch.as_tensor(np.stack([np.asarray(getattr(p, field))[r] for p, r in zip(problems, rows)]), dtype=dt)
+
+    frame = torch.as_tensor(np.stack([np.arange(Tm) < t for t in n]), dtype=dt)  # (V, Tm) real frames
+    kp = stack("keypoints")  # (V, Tm, 22, 2)
+    w = stack("conf") * frame[..., None]  # (V, Tm, 22)
+    Kt = torch.as_tensor(np.stack([np.asarray(p.K) for p in problems]), dtype=dt)[:, None]  # (V, 1, 4)
+    b0 = torch.as_tensor(np.stack([np.atleast_2d(p.init_betas).mean(0) for p in problems]), dtype=dt)  # (V, nb)
+    p0 = stack("init_pose")  # (V, Tm, 21, 3)
+    T0 = stack("init_cam_T")  # (V, Tm, 3)
+    betas = b0.clone().requires_grad_(True)
+    pose = p0.clone().requires_grad_(True)
+    r6 = matrix_to_rot6d(stack("init_cam_R")).clone().requires_grad_(True)
+    xy = (T0[..., :2] / T0[..., 2:]).clone().requires_grad_(True)
+    logz = torch.log(T0[..., 2]).clone().requires_grad_(True)
+    opt = torch.optim.Adam([betas, pose, r6, xy, logz], lr=lr)
+    count = torch.as_tensor(n, dtype=dt)  # (V,) frames per video
+    pairs = frame[:, 1:]  # (V, Tm - 1) consecutive pairs of real frames (the padding is at the end)
+    has_pairs = count > 1
+
+    def camera():
+        z = torch.exp(logz)[..., None]
+        return rot6d_to_matrix(r6), torch.cat([xy * z, z], -1)
+
+    def joints_cam():
+        out = body(
+            betas[:, None].expand(V, Tm, -1).reshape(V * Tm, -1),
+            pose.reshape(V * Tm, NUM_BODY_POSE, 3),
+            with_vertices=False,
+        )
+        j = out.joints.reshape(V, Tm, NUM_JOINTS, 3)
+        R, t = camera()
+        return j, j @ R.transpose(-1, -2) + t[..., None, :]
+
+    def per_frame_error(jc):
+        err = torch.linalg.norm(project(jc, Kt) - kp, dim=-1)  # (V, Tm, 22)
+        return (w * err).sum(-1) / w.sum(-1).clamp_min(1e-6)
+
+    with torch.no_grad():
+        init_err = per_frame_error(joints_cam()[1])
+    for _ in range(steps):
+        opt.zero_grad()
+        _, jc = joints_cam()
+        r2 = ((project(jc, Kt) - kp) ** 2).sum(-1)
+        data = (w * gmof(r2, sigma_px)).sum((1, 2)) / w.sum((1, 2)).clamp_min(1e-6) / sigma_px**2
+        pose_term = (((pose - p0) ** 2).sum((2, 3)) * frame).sum(1) / (count * pose[0, 0].numel())
+        loss_v = data + pose_prior * pose_term + shape_prior * ((betas - b0) ** 2).mean(1)
+        R, t = camera()
+        npairs = (count - 1).clamp_min(1)
+        smooth_v = (
+            (((pose[:, 1:] - pose[:, :-1]) ** 2).sum((2, 3)) * pairs).sum(1) / (npairs * pose[0, 0].numel())
+            + (((R[:, 1:] - R[:, :-1]) ** 2).sum((2, 3)) * pairs).sum(1) / (npairs * 9)
+            + (((torch.log(t[:, 1:, 2]) - torch.log(t[:, :-1, 2])) ** 2) * pairs).sum(1) / npairs
+        )
+        loss = (loss_v + smooth * torch.where(has_pairs, smooth_v, torch.zeros_like(smooth_v))).sum()
+        loss.backward()
+        opt.step()
+    with torch.no_grad():
+        j, jc = joints_cam()
+        R, t = camera()
+        err = per_frame_error(jc)
+    return [
+        BodyFit(
+            betas=betas[v].detach().double().numpy(),
+            body_pose=pose[v, : n[v]].detach().double().numpy(),
+            cam_R=R[v, : n[v]].double().numpy(),
+            cam_T=t[v, : n[v]].double().numpy(),
+            joints=j[v, : n[v]].double().numpy(),
+            residual_px=err[v, : n[v]].double().numpy(),
+            residual_px_init=init_err[v, : n[v]].double().numpy(),
+        )
+        for v in range(V)
+    ]

@@ -7,11 +7,12 @@ from __future__ import annotations
 import logging
 import math
 import time
+from dataclasses import astuple, dataclass
 
 import numpy as np
 import torch
 
-from hoi.annotate.body_fit import refit_body
+from hoi.annotate.body_fit import BodyFit, RefitProblem, refit_bodies, refit_body
 from hoi.annotate.interaction import interaction_filter
 from hoi.annotate.object_pose import solve_object_poses
 from hoi.body import SMPL_JOINT_NAMES, BodyModel
@@ -89,19 +90,63 @@ def _finite_rows(values, bad) -> np.ndarray:
     return a
 
 
-def annotate_video(
+@dataclass
+class PreparedVideo:
+    """A video ready for its body refit: the checked detections, the filter's verdict per frame, the table's
+    columns before annotation and the annotation camera (:func:`prepare_video`); :func:`finish_video` completes it."""
+
+    video: str
+    split: str
+    det: dict
+    template: ObjectTemplate
+    settings: dict
+    K: np.ndarray  # (4,) annotation intrinsics
+    image_size: tuple[int, int]
+    object_init: bool
+    kept: np.ndarray  # (n,) bool
+    reasons: list
+    clicks: np.ndarray  # (n, M, 3)
+    cols: dict
+    seconds: float  # spent so far
+
+    @property
+    def idx(self) -> np.ndarray:
+        """The frames the filter kept (the rows the refit and the object pose fit)."""
+        return np.flatnonzero(self.kept)
+
+    def refit_problem(self) -> RefitProblem | None:
+        """The body refit's inputs on the kept frames (None where no frame is kept)."""
+        idx, det = self.idx, self.det
+        if not len(idx):
+            return None
+        cam_T0 = rescale_camera(
+            np.asarray(det["est_cam_T"])[idx],
+            np.asarray(det["est_focal"])[idx],
+            np.asarray(det["est_princpt"])[idx],
+            self.K,
+        )
+        return RefitProblem(
+            self.cols["keypoints"][idx],
+            self.cols["keypoint_conf"][idx],
+            self.K,
+            np.asarray(det["est_betas"])[idx],
+            np.asarray(det["est_body_pose"])[idx],
+            np.asarray(det["est_cam_R"])[idx],
+            cam_T0,
+        )
+
+
+def refit_weights(settings: dict) -> dict:
+    """The body refit's keyword arguments from a video's annotate settings (``settings["body"]``)."""
+    b = settings["body"]
+    return {k: b[k] for k in ("steps", "lr", "sigma_px", "pose_prior", "shape_prior", "smooth")}
+
+
+def prepare_video(
     video: str, split: str, frames: dict, det: dict, template: ObjectTemplate, body: BodyModel, settings: dict
-) -> tuple[dict, dict]:
-    """Annotate the sampled frames of one video.
-
-    Args:
-        frames: the frames table columns (``frame_id``, ``timestamp``, ``width``, ``height``).
-        det: detection columns for the same frames, in the same order (:mod:`hoi.tables.detections`).
-        settings: ``iou_threshold``, ``fov_deg``, ``body`` (refit options), ``object`` (solver options).
-    Returns:
-        ``(columns, summary)``: the annotation table columns (one row per frame) and figures for the log.
-    """
-
+) -> PreparedVideo:
+    """Everything before a video's body refit: the detections checked, the interaction filter and the click count
+    applied, the table's columns laid out (:func:`annotate_video`'s arguments)."""
     t0 = time.perf_counter()
     bad = check_detections(det, video)
     if any(bad):
@@ -126,10 +171,43 @@ def annotate_video(
         if kept[i] and n_clicks[i] < settings["object"]["min_clicks"]:
             kept[i], reasons[i] = False, f"{n_clicks[i]} object clicks < {settings['object']['min_clicks']}"
     cols = _unannotated_columns(video, split, frames, det, iou, K, template)
-    idx = np.flatnonzero(kept)
-    summary = {"frames": n, "kept": int(len(idx))}
+    return PreparedVideo(
+        video,
+        split,
+        det,
+        template,
+        settings,
+        K,
+        (W, H),
+        object_init,
+        kept,
+        reasons,
+        clicks,
+        cols,
+        time.perf_counter() - t0,
+    )
+
+
+def finish_video(prep: PreparedVideo, fit: BodyFit | None) -> tuple[dict, dict]:
+    """A prepared video annotated with its body refit (``fit``, on its kept frames; None where none is kept):
+    the object pose from the clicks, the 2D human-object keypoints and their 2.5D items. Returns
+    :func:`annotate_video`'s ``(columns, summary)``."""
+    t0 = time.perf_counter()
+    kept, reasons, cols, idx = prep.kept, prep.reasons, prep.cols, prep.idx
+    summary = {"frames": len(kept), "kept": int(len(idx))}
     if len(idx):
-        behind, fitted = _annotate_frames(idx, cols, det, clicks, K, (W, H), template, body, settings, object_init)
+        behind, fitted = _annotate_frames(
+            idx,
+            cols,
+            prep.det,
+            prep.clicks,
+            prep.K,
+            prep.image_size,
+            prep.template,
+            prep.settings,
+            prep.object_init,
+            fit,
+        )
         for j in idx[behind]:
             kept[j], reasons[j] = False, "a keypoint is behind the camera after the fit"
         summary.update(fitted)
@@ -137,9 +215,49 @@ def annotate_video(
     cols["drop_reason"] = reasons
     missing = set(REQUIRED_COLUMNS) - set(cols)
     assert not missing, missing
-    summary["seconds"] = time.perf_counter() - t0
+    summary["seconds"] = prep.seconds + time.perf_counter() - t0
     summary["kept"] = int(kept.sum())
     return cols, summary
+
+
+def annotate_video(
+    video: str, split: str, frames: dict, det: dict, template: ObjectTemplate, body: BodyModel, settings: dict
+) -> tuple[dict, dict]:
+    """Annotate the sampled frames of one video.
+
+    Args:
+        frames: the frames table columns (``frame_id``, ``timestamp``, ``width``, ``height``).
+        det: detection columns for the same frames, in the same order (:mod:`hoi.tables.detections`).
+        settings: ``iou_threshold``, ``fov_deg``, ``body`` (refit options), ``object`` (solver options).
+    Returns:
+        ``(columns, summary)``: the annotation table columns (one row per frame) and figures for the log.
+    """
+    prep = prepare_video(video, split, frames, det, template, body, settings)
+    return finish_video(prep, refit_prepared(body, [prep])[0])
+
+
+def refit_prepared(body: BodyModel, preps: list[PreparedVideo], batched: bool = False) -> list[BodyFit | None]:
+    """The body refit of each prepared video's kept frames (None where none is kept): one :func:`refit_body` per
+    video, or with ``batched`` one :func:`refit_bodies` for all of them (the same settings' weights; equal to
+    float32 rounding, see :mod:`hoi.annotate.body_fit`). Each video's share of the time is added to its
+    ``seconds``."""
+    t0 = time.perf_counter()
+    problems = [p.refit_problem() for p in preps]
+    todo = [i for i, q in enumerate(problems) if q is not None]
+    fits: list[BodyFit | None] = [None] * len(preps)
+    if batched and todo:
+        weights = refit_weights(preps[todo[0]].settings)
+        if any(refit_weights(preps[i].settings) != weights for i in todo):
+            raise ValueError("videos refit in one batch must share the body refit settings")
+        for i, fit in zip(todo, refit_bodies(body, [problems[i] for i in todo], **weights)):
+            fits[i] = fit
+    else:
+        for i in todo:
+            fits[i] = refit_body(body, *astuple(problems[i]), **refit_weights(preps[i].settings))
+    share = (time.perf_counter() - t0) / max(1, sum(len(p.idx) for p in preps))
+    for p in preps:
+        p.seconds += share * len(p.idx)
+    return fits
 
 
 def _unannotated_columns(video, split, frames: dict, det: dict, iou, K, template: ObjectTemplate) -> dict:
@@ -180,30 +298,10 @@ def _unannotated_columns(video, split, frames: dict, det: dict, iou, K, template
     }
 
 
-def _annotate_frames(idx, cols: dict, det: dict, clicks, K, image_size, template, body, settings, object_init):
-    """Annotate the kept rows ``idx`` in place in ``cols``: the body refit, the object pose from the clicks, the 2D
-    human-object keypoints and their 2.5D items. Returns which of them have a keypoint behind the camera after the
-    fit, and the residual figures for the summary."""
-    cam_T0 = rescale_camera(
-        np.asarray(det["est_cam_T"])[idx], np.asarray(det["est_focal"])[idx], np.asarray(det["est_princpt"])[idx], K
-    )
-    b = settings["body"]
-    fit = refit_body(
-        body,
-        cols["keypoints"][idx],
-        cols["keypoint_conf"][idx],
-        K,
-        np.asarray(det["est_betas"])[idx],
-        np.asarray(det["est_body_pose"])[idx],
-        np.asarray(det["est_cam_R"])[idx],
-        cam_T0,
-        steps=b["steps"],
-        lr=b["lr"],
-        sigma_px=b["sigma_px"],
-        pose_prior=b["pose_prior"],
-        shape_prior=b["shape_prior"],
-        smooth=b["smooth"],
-    )
+def _annotate_frames(idx, cols: dict, det: dict, clicks, K, image_size, template, settings, object_init, fit: BodyFit):
+    """Annotate the kept rows ``idx`` in place in ``cols`` with their body refit ``fit``: the object pose from the
+    clicks, the 2D human-object keypoints and their 2.5D items. Returns which of them have a keypoint behind the
+    camera after the fit, and the residual figures for the summary."""
     o = settings["object"]
     obj = solve_object_poses(
         clicks[idx],
@@ -283,6 +381,53 @@ def truth_errors(body: BodyModel, cols: dict, det: dict, truth: dict) -> dict:
     return out
 
 
+def prepare_video_files(
+    category: str,
+    video: str,
+    frames_path,
+    split: str,
+    settings: dict,
+    body: BodyModel,
+    detections: dict,
+    where: str = "detections",
+) -> tuple[PreparedVideo, dict]:
+    """Read a video's frames table and select its detections' rows, then :func:`prepare_video`. Returns the prepared
+    video and its detections' rows (``detections``: the video's rows of its detections table, any frame order;
+    ``where`` names the detections file in errors)."""
+    fr = read_frames(frames_path)
+    frames = {"frame_id": fr.frame_id, "timestamp": fr.timestamp, "width": fr.width, "height": fr.height}
+    det = select_rows(detections, video, fr.frame_id, where)
+    return prepare_video(video, split, frames, det, load_template(category), body, settings), det
+
+
+def finish_video_files(
+    category: str,
+    prep: PreparedVideo,
+    det: dict,
+    fit: BodyFit | None,
+    out_path,
+    body: BodyModel,
+    truth: dict | None = None,
+) -> dict:
+    """:func:`finish_video`, the truth's errors where there is truth (``truth``: the video's rows of its truth
+    table), and the annotation table written to ``out_path``; returns the summary."""
+    cols, summary = finish_video(prep, fit)
+    if truth is not None:
+        rows = select_rows(truth, prep.video, np.asarray(cols["frame_id"]), f"truth of {prep.video}")
+        summary.update(truth_errors(body, cols, det, rows))
+    meta = {
+        "category": category,
+        "video": prep.video,
+        "split": prep.split,
+        "body": body.kind,
+        "keypoint_names": [f"joint:{j}" for j in SMPL_JOINT_NAMES] + list(prep.template.keypoint_names),
+        "settings": prep.settings,
+    }
+    write_table(out_path, cols, SCHEMA, VERSION, meta)
+    log.info("%s/%s: %s", category, prep.video, summary)
+    return summary
+
+
 def annotate_video_files(
     category: str,
     video: str,
@@ -300,22 +445,5 @@ def annotate_video_files(
     ``detections`` / ``truth``: the video's rows of its detections and truth tables (:mod:`hoi.tables`), any
     frame order; ``where`` names the detections file in errors.
     """
-
-    fr = read_frames(frames_path)
-    frames = {"frame_id": fr.frame_id, "timestamp": fr.timestamp, "width": fr.width, "height": fr.height}
-    det = select_rows(detections, video, fr.frame_id, where)
-    template = load_template(category)
-    cols, summary = annotate_video(video, split, frames, det, template, body, settings)
-    if truth is not None:
-        summary.update(truth_errors(body, cols, det, select_rows(truth, video, fr.frame_id, f"truth of {video}")))
-    meta = {
-        "category": category,
-        "video": video,
-        "split": split,
-        "body": body.kind,
-        "keypoint_names": [f"joint:{j}" for j in SMPL_JOINT_NAMES] + list(template.keypoint_names),
-        "settings": settings,
-    }
-    write_table(out_path, cols, SCHEMA, VERSION, meta)
-    log.info("%s/%s: %s", category, video, summary)
-    return summary
+    prep, det = prepare_video_files(category, video, frames_path, split, settings, body, detections, where)
+    return finish_video_files(category, prep, det, refit_prepared(body, [prep])[0], out_path, body, truth)

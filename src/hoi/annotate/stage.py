@@ -15,7 +15,7 @@ import os
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
-from hoi.annotate.pipeline import TRUTH_COLUMNS, annotate_video_files
+from hoi.annotate.pipeline import TRUTH_COLUMNS, PreparedVideo, finish_video_files, prepare_video_files, refit_prepared
 from hoi.body import BodyModel
 from hoi.occlusion.jobs import video_occlusion
 from hoi.tables import detections as det_table
@@ -60,7 +60,34 @@ def annotate_category_files(
 
     summaries: dict[str, dict] = {}
     cache: dict = {}
-    for i, v in enumerate(videos):
+    batch = int(settings["refit_batch_frames"])
+    pending: list[tuple[VideoFiles, PreparedVideo, dict, dict | None]] = []
+
+    def failed(v: VideoFiles, e: Exception) -> RuntimeError:
+        return RuntimeError(f"{category}/{v.video} ({v.frames}): annotation failed: {e}")
+
+    def flush() -> None:
+        """Refit the pending videos' bodies (one batch, or one by one), then finish and write each."""
+        try:
+            fits = refit_prepared(body, [prep for _, prep, _, _ in pending], batched=batch > 0)
+        except Exception as e:
+            if len(pending) == 1:
+                raise failed(pending[0][0], e) from e
+            names = ", ".join(v.video for v, _, _, _ in pending)
+            raise RuntimeError(f"{category}: the body refit of the batch of videos {names} failed: {e}") from e
+        for (v, prep, det, truth), fit in zip(pending, fits):
+            try:
+                summary = finish_video_files(category, prep, det, fit, v.annotations, body, truth)
+                occ = video_occlusion(category, v.annotations, v.occlusion, body)
+            except Exception as e:
+                raise failed(v, e) from e
+            summaries[v.video] = {**summary, **{f"occlusion_{k}": val for k, val in occ.items()}}
+            log.info("%s: annotated %d of %d videos", category, len(summaries), len(videos))
+            if progress is not None:
+                progress(v.video, summaries[v.video])
+        pending.clear()
+
+    for v in videos:
         try:
             det = read_videos({v.video: v.detections}, det_table.SCHEMA, det_table.VERSION, _cache=cache)[v.video]
             truth = (
@@ -68,16 +95,16 @@ def annotate_category_files(
                 if v.truth is not None
                 else None
             )
-            summary = annotate_video_files(
-                category, v.video, v.frames, v.split, v.annotations, settings, body, det, truth, where=str(v.detections)
+            prep, det_rows = prepare_video_files(
+                category, v.video, v.frames, v.split, settings, body, det, where=str(v.detections)
             )
-            occ = video_occlusion(category, v.annotations, v.occlusion, body)
         except Exception as e:
-            raise RuntimeError(f"{category}/{v.video} ({v.frames}): annotation failed: {e}") from e
-        summaries[v.video] = {**summary, **{f"occlusion_{k}": val for k, val in occ.items()}}
-        log.info("%s: annotated %d of %d videos", category, i + 1, len(videos))
-        if progress is not None:
-            progress(v.video, summaries[v.video])
+            raise failed(v, e) from e
+        pending.append((v, prep, det_rows, truth))
+        if sum(len(p.idx) for _, p, _, _ in pending) >= batch:  # refit_batch_frames 0: each video alone
+            flush()
+    if pending:
+        flush()
     return summaries
 
 
