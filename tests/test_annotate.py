@@ -134,11 +134,11 @@ def test_batched_refit_follows_each_video_alone(anny_body):
     K = annotation_intrinsics(256, 256, 55)
     videos = [_synthetic_video(anny_body, rng, T, K)[0] for T in (3, 1, 4)]
     videos[1]["K"] = annotation_intrinsics(320, 240, 60)  # each video its own camera
-    weights = {"steps": 40, "lr": 0.03, "smooth": 5.0}
+    weights = {"steps": 40, "lr": 0.03, "sigma_px": 30.0, "pose_prior": 2.0, "shape_prior": 0.5, "smooth": 5.0}
     alone = [refit_body(anny_body, **v, **weights) for v in videos]
     together = refit_bodies(anny_body, [RefitProblem(**v) for v in videos], **weights)
     reordered = refit_bodies(anny_body, [RefitProblem(**videos[i]) for i in (2, 0)], **weights)
-    assert len(together) == 3 and refit_bodies(anny_body, []) == []
+    assert len(together) == 3 and refit_bodies(anny_body, [], **weights) == []
     for a, b, c in zip(alone, together, [reordered[1], None, reordered[0]]):
         assert a.body_pose.shape == b.body_pose.shape and a.residual_px.shape == b.residual_px.shape
         for f in ("betas", "body_pose", "cam_R", "cam_T", "joints"):
@@ -150,7 +150,7 @@ def test_batched_refit_follows_each_video_alone(anny_body):
         assert b.residual_px.mean() < 0.5 * b.residual_px_init.mean()  # the batch did fit
     broken = RefitProblem(**{**videos[2], "init_pose": videos[2]["init_pose"] * np.nan})
     with pytest.raises(ValueError, match="init_pose holds NaN"):
-        refit_bodies(anny_body, [RefitProblem(**videos[0]), broken])
+        refit_bodies(anny_body, [RefitProblem(**videos[0]), broken], **weights)
 
 
 def test_default_body_estimate_faces_the_camera_and_fills_the_box():

@@ -166,12 +166,13 @@ class RefitProblem:
 def refit_bodies(
     body: BodyModel,
     problems: list[RefitProblem],
-    steps: int = 80,
-    lr: float = 0.03,
-    sigma_px: float = 30.0,
-    pose_prior: float = 2.0,
-    shape_prior: float = 0.5,
-    smooth: float = 5.0,
+    *,
+    steps: int,
+    lr: float,
+    sigma_px: float,
+    pose_prior: float,
+    shape_prior: float,
+    smooth: float,
 ) -> list[BodyFit]:
     """Refit several videos' bodies in one batch: :func:`refit_body`'s objective and optimiser for each video,
     to float32 rounding (see the module docstring).
@@ -182,7 +183,8 @@ def refit_bodies(
     taken per video over its own frames, and the loss is their sum.
 
     Args:
-        problems: the videos, ``V`` of them (:class:`RefitProblem`); the other arguments as :func:`refit_body`'s.
+        problems: the videos, ``V`` of them (:class:`RefitProblem`); the weights as :func:`refit_body`'s (given
+            every one: the annotate settings' ``body``, no second home for their defaults).
     Returns:
         one :class:`BodyFit` per problem, in order.
     """
