@@ -242,8 +242,13 @@ def _planned_rule_wildcards(proc) -> list[tuple[str, str]]:
 
 def test_deleting_one_video_reruns_that_job_only(tiny_run):
     tmp, cfg = tiny_run
-    (tmp / "results/frames/skateboard/v002.parquet").unlink()
-    proc = snakemake("-n", config_file=cfg, cwd=tmp)
+    frames = tmp / "results/frames/skateboard/v002.parquet"
+    kept = frames.with_name("v002.parquet.kept")
+    frames.rename(kept)  # the shared run is restored after: other tests read its frames
+    try:
+        proc = snakemake("-n", config_file=cfg, cwd=tmp)
+    finally:
+        kept.rename(frames)
     jobs = planned_jobs(proc)
     assert jobs["extract_frames"] == 1 and jobs["annotate"] == 1  # that video's frames, its category's annotation
     assert "world" not in jobs
@@ -370,17 +375,22 @@ def test_batched_body_refit_annotates_a_category_as_one_video_at_a_time_does(tin
     """annotate.refit_batch_frames > 0 (the videos' body refits in batches): the category's annotation and occlusion
     tables are the DAG's (one video at a time) to float32 rounding, the kept frames and their reasons the same."""
     from hoi.annotate.stage import VideoFiles, annotate_category_files
+    from hoi.frames import extract_frames
 
-    res = tiny_run[0] / "results"
+    tmp, cfg = tiny_run
+    res = tmp / "results"
     world = res / "world/skateboard"
     split = read_manifest(world / "manifest.csv", ["skateboard"])["skateboard"]
     settings = yaml.safe_load((ROOT / "config/config.yaml").read_text())["annotate"]["defaults"]
     assert settings["refit_batch_frames"] == 0  # the default: one video at a time (the DAG's tables)
+    fr = yaml.safe_load(cfg.read_text())["frames"]
+    for v in split:  # decoded again here, as the DAG did: the shared run's frames are not read while others rerun them
+        extract_frames(_entry(world, v).path, tmp_path / f"{v}.frames.parquet", fr["sample_fps"], fr["jpeg_quality"])
     videos = [
         VideoFiles(
             v,
             sp,
-            res / f"frames/skateboard/{v}.parquet",
+            tmp_path / f"{v}.frames.parquet",
             _entry(world, v).detections,
             tmp_path / f"{v}.ann.parquet",
             tmp_path / f"{v}.occ.parquet",
