@@ -1,5 +1,6 @@
 """The DAG as a user drives it: dry runs, a tiny full run, reruns, targeted invalidation, bad configs and videos."""
 
+import dataclasses
 import shutil
 import subprocess
 from pathlib import Path
@@ -326,6 +327,19 @@ def _video_rows(path, video, schema):
     return read_videos({video: path}, schema)[video]
 
 
+def _decoded_frames(tiny_run, folder, videos) -> dict:
+    """The tiny run's skateboard videos decoded again into ``folder``, as its frames jobs did (a test that reads the
+    shared run's frames could meet one that another test has moved aside for a moment)."""
+    from hoi.frames import extract_frames
+
+    tmp, cfg = tiny_run
+    world, fr = tmp / "results/world/skateboard", yaml.safe_load(cfg.read_text())["frames"]
+    out = {v: folder / f"{v}.frames.parquet" for v in videos}
+    for v, path in out.items():
+        extract_frames(_entry(world, v).path, path, fr["sample_fps"], fr["jpeg_quality"])
+    return out
+
+
 def test_category_annotate_job_matches_annotating_each_video_alone(tiny_run, tmp_path, anny_body):
     """The per-category job (detections read once, videos in a loop) writes what the per-video functions write."""
     import torch
@@ -375,22 +389,18 @@ def test_batched_body_refit_annotates_a_category_as_one_video_at_a_time_does(tin
     """annotate.refit_batch_frames > 0 (the videos' body refits in batches): the category's annotation and occlusion
     tables are the DAG's (one video at a time) to float32 rounding, the kept frames and their reasons the same."""
     from hoi.annotate.stage import VideoFiles, annotate_category_files
-    from hoi.frames import extract_frames
 
-    tmp, cfg = tiny_run
-    res = tmp / "results"
+    res = tiny_run[0] / "results"
     world = res / "world/skateboard"
     split = read_manifest(world / "manifest.csv", ["skateboard"])["skateboard"]
     settings = yaml.safe_load((ROOT / "config/config.yaml").read_text())["annotate"]["defaults"]
     assert settings["refit_batch_frames"] == 0  # the default: one video at a time (the DAG's tables)
-    fr = yaml.safe_load(cfg.read_text())["frames"]
-    for v in split:  # decoded again here, as the DAG did: the shared run's frames are not read while others rerun them
-        extract_frames(_entry(world, v).path, tmp_path / f"{v}.frames.parquet", fr["sample_fps"], fr["jpeg_quality"])
+    frames = _decoded_frames(tiny_run, tmp_path, list(split))
     videos = [
         VideoFiles(
             v,
             sp,
-            tmp_path / f"{v}.frames.parquet",
+            frames[v],
             _entry(world, v).detections,
             tmp_path / f"{v}.ann.parquet",
             tmp_path / f"{v}.occ.parquet",
@@ -406,6 +416,63 @@ def test_batched_body_refit_annotates_a_category_as_one_video_at_a_time_does(tin
     for v in videos:
         _assert_same_tables(v.annotations, res / f"annotations/skateboard/{v.split}/{v.video}.parquet", "annotations")
         _assert_same_tables(v.occlusion, res / f"occlusion/skateboard/{v.split}/{v.video}.parquet", "occlusion")
+
+    # a video that cannot be read is named, and the videos prepared before it, still waiting for their batch, are
+    # annotated and written all the same
+    broken = tmp_path / "broken.parquet"
+    broken.write_bytes(b"not a parquet file")
+    out = tmp_path / "again"
+    out.mkdir()
+    again = [
+        dataclasses.replace(v, annotations=out / f"{v.video}.ann.parquet", occlusion=out / f"{v.video}.occ.parquet")
+        for v in videos
+    ]
+    again[2] = dataclasses.replace(again[2], frames=broken)
+    with pytest.raises(RuntimeError, match=rf"skateboard/{again[2].video} \(.*broken\.parquet\): annotation failed"):
+        annotate_category_files("skateboard", again, {**settings, "refit_batch_frames": 1000}, anny_body)
+    assert [v.annotations.exists() for v in again] == [True, True] + [False] * (len(again) - 2)
+
+
+def test_a_failed_batch_of_body_refits_names_its_video(tiny_run, tmp_path, anny_body, monkeypatch):
+    """With refit_batch_frames > 0, a batch whose refit fails is refit one video at a time to name the culprit."""
+    from hoi.annotate import pipeline
+    from hoi.annotate.stage import VideoFiles, annotate_category_files
+
+    res = tiny_run[0] / "results"
+    world = res / "world/skateboard"
+    split = sorted(read_manifest(world / "manifest.csv", ["skateboard"])["skateboard"].items())[:3]
+    settings = yaml.safe_load((ROOT / "config/config.yaml").read_text())["annotate"]["defaults"]
+    frames = _decoded_frames(tiny_run, tmp_path, [v for v, _ in split])
+    videos = [
+        VideoFiles(
+            v,
+            sp,
+            frames[v],
+            _entry(world, v).detections,
+            tmp_path / f"{v}.a",
+            tmp_path / f"{v}.o",
+        )
+        for v, sp in split
+    ]
+    calls = []
+
+    def batch_fails(*args, **kwargs):
+        raise FloatingPointError("the batch diverged")
+
+    def second_fails(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 2:
+            raise FloatingPointError("this video diverges")
+        return refit_body(*args, **kwargs)
+
+    refit_body = pipeline.refit_body
+    monkeypatch.setattr(pipeline, "refit_bodies", batch_fails)
+    monkeypatch.setattr(pipeline, "refit_body", second_fails)
+    with pytest.raises(
+        RuntimeError, match=rf"skateboard/{videos[1].video} \(.*\): annotation failed: this video diverges"
+    ):
+        annotate_category_files("skateboard", videos, {**settings, "refit_batch_frames": 1000}, anny_body)
+    assert len(calls) == 2 and not any(v.annotations.exists() for v in videos)
 
 
 def test_a_frame_with_nan_detections_is_dropped_from_its_video_with_the_reason(tiny_run, tmp_path, anny_body):

@@ -109,8 +109,8 @@ $defs:
         default: 0
         description: >-
           0: each video's body refit alone (the default). N > 0: a category's videos refit together in batches of
-          at least N kept frames, about 5x faster on a CPU and equal to float32 rounding, not bit for bit
-          (hoi.annotate.body_fit.refit_bodies).
+          at least N kept frames: the refit about 5x faster on a CPU, the annotate job about 1.5x; equal to
+          float32 rounding, not bit for bit (hoi.annotate.body_fit.refit_bodies).
       body:
         type: object
         additionalProperties: false

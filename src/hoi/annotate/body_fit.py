@@ -15,7 +15,7 @@ bit (the batched kernels round differently), so the default stays one video at a
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 import torch
@@ -162,6 +162,10 @@ class RefitProblem:
     init_cam_R: np.ndarray  # (T, 3, 3)
     init_cam_T: np.ndarray  # (T, 3)
 
+    def arguments(self) -> dict:
+        """:func:`refit_body`'s keyword arguments (the arrays themselves, not copies)."""
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
 
 def refit_bodies(
     body: BodyModel,
@@ -215,8 +219,7 @@ def refit_bodies(
     logz = torch.log(T0[..., 2]).clone().requires_grad_(True)
     opt = torch.optim.Adam([betas, pose, r6, xy, logz], lr=lr)
     count = torch.as_tensor(n, dtype=dt)  # (V,) frames per video
-    pairs = frame[:, 1:]  # (V, Tm - 1) consecutive pairs of real frames (the padding is at the end)
-    has_pairs = count > 1
+    pairs = frame[:, 1:]  # (V, Tm - 1) consecutive pairs of real frames (the padding is at the end; none for T = 1)
 
     def camera():
         z = torch.exp(logz)[..., None]
@@ -252,7 +255,7 @@ def refit_bodies(
             + (((R[:, 1:] - R[:, :-1]) ** 2).sum((2, 3)) * pairs).sum(1) / (npairs * 9)
             + (((torch.log(t[:, 1:, 2]) - torch.log(t[:, :-1, 2])) ** 2) * pairs).sum(1) / npairs
         )
-        loss = (loss_v + smooth * torch.where(has_pairs, smooth_v, torch.zeros_like(smooth_v))).sum()
+        loss = (loss_v + smooth * smooth_v).sum()
         loss.backward()
         opt.step()
     with torch.no_grad():

@@ -7,7 +7,7 @@ from __future__ import annotations
 import logging
 import math
 import time
-from dataclasses import astuple, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 import torch
@@ -253,7 +253,7 @@ def refit_prepared(body: BodyModel, preps: list[PreparedVideo], batched: bool = 
             fits[i] = fit
     else:
         for i in todo:
-            fits[i] = refit_body(body, *astuple(problems[i]), **refit_weights(preps[i].settings))
+            fits[i] = refit_body(body, **problems[i].arguments(), **refit_weights(preps[i].settings))
     share = (time.perf_counter() - t0) / max(1, sum(len(p.idx) for p in preps))
     for p in preps:
         p.seconds += share * len(p.idx)
@@ -410,7 +410,9 @@ def finish_video_files(
     truth: dict | None = None,
 ) -> dict:
     """:func:`finish_video`, the truth's errors where there is truth (``truth``: the video's rows of its truth
-    table), and the annotation table written to ``out_path``; returns the summary."""
+    table), and the annotation table written to ``out_path``; returns the summary. ``det`` is the video's rows of
+    its detections as read (:func:`prepare_video_files` returns them), for the truth's errors of the detector's
+    estimate; ``prep.det`` holds them checked, with dropped frames' rows filled."""
     cols, summary = finish_video(prep, fit)
     if truth is not None:
         rows = select_rows(truth, prep.video, np.asarray(cols["frame_id"]), f"truth of {prep.video}")

@@ -55,7 +55,8 @@ def annotate_category_files(
     Returns:
         ``{video: summary}``, the annotation figures and ``occlusion_*`` figures of each video.
     Raises:
-        RuntimeError: naming the category, the video and its frames table, from the first video that fails.
+        RuntimeError: naming the category, the video and its frames table, from the first video that fails (with
+            ``refit_batch_frames`` > 0, the videos of a failed batch are refit one by one to find it).
     """
 
     summaries: dict[str, dict] = {}
@@ -73,6 +74,11 @@ def annotate_category_files(
         except Exception as e:
             if len(pending) == 1:
                 raise failed(pending[0][0], e) from e
+            for v, prep, _, _ in pending:  # which video: each refit alone names it
+                try:
+                    refit_prepared(body, [prep])
+                except Exception as alone:
+                    raise failed(v, alone) from alone
             names = ", ".join(v.video for v, _, _, _ in pending)
             raise RuntimeError(f"{category}: the body refit of the batch of videos {names} failed: {e}") from e
         for (v, prep, det, truth), fit in zip(pending, fits):
@@ -99,6 +105,8 @@ def annotate_category_files(
                 category, v.video, v.frames, v.split, settings, body, det, where=str(v.detections)
             )
         except Exception as e:
+            if pending:  # the videos prepared before it are still annotated and written
+                flush()
             raise failed(v, e) from e
         pending.append((v, prep, det_rows, truth))
         if sum(len(p.idx) for _, p, _, _ in pending) >= batch:  # refit_batch_frames 0: each video alone
