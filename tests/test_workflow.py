@@ -327,17 +327,23 @@ def _video_rows(path, video, schema):
     return read_videos({video: path}, schema)[video]
 
 
-def _decoded_frames(tiny_run, folder, videos) -> dict:
-    """The tiny run's skateboard videos decoded again into ``folder``, as its frames jobs did (a test that reads the
-    shared run's frames could meet one that another test has moved aside for a moment)."""
+def _decoded_videos(tiny_run, folder, count=None) -> list:
+    """The tiny run's first ``count`` (all) skateboard videos as an annotate job's :class:`VideoFiles`, their outputs
+    in ``folder`` and their frames decoded again there, as the frames jobs did (a test that read the shared run's
+    frames could meet one that another test has moved aside for a moment)."""
+    from hoi.annotate.stage import VideoFiles
     from hoi.frames import extract_frames
 
     tmp, cfg = tiny_run
     world, fr = tmp / "results/world/skateboard", yaml.safe_load(cfg.read_text())["frames"]
-    out = {v: folder / f"{v}.frames.parquet" for v in videos}
-    for v, path in out.items():
-        extract_frames(_entry(world, v).path, path, fr["sample_fps"], fr["jpeg_quality"])
-    return out
+    split = sorted(read_manifest(world / "manifest.csv", ["skateboard"])["skateboard"].items())[:count]
+    videos = []
+    for v, sp in split:
+        e = _entry(world, v)
+        extract_frames(e.path, folder / f"{v}.frames.parquet", fr["sample_fps"], fr["jpeg_quality"])
+        ann, occ = folder / f"{v}.ann.parquet", folder / f"{v}.occ.parquet"
+        videos.append(VideoFiles(v, sp, folder / f"{v}.frames.parquet", e.detections, ann, occ, e.truth))
+    return videos
 
 
 def test_category_annotate_job_matches_annotating_each_video_alone(tiny_run, tmp_path, anny_body):
@@ -388,26 +394,12 @@ def test_category_annotate_job_matches_annotating_each_video_alone(tiny_run, tmp
 def test_batched_body_refit_annotates_a_category_as_one_video_at_a_time_does(tiny_run, tmp_path, anny_body):
     """annotate.refit_batch_frames > 0 (the videos' body refits in batches): the category's annotation and occlusion
     tables are the DAG's (one video at a time) to float32 rounding, the kept frames and their reasons the same."""
-    from hoi.annotate.stage import VideoFiles, annotate_category_files
+    from hoi.annotate.stage import annotate_category_files
 
     res = tiny_run[0] / "results"
-    world = res / "world/skateboard"
-    split = read_manifest(world / "manifest.csv", ["skateboard"])["skateboard"]
     settings = yaml.safe_load((ROOT / "config/config.yaml").read_text())["annotate"]["defaults"]
     assert settings["refit_batch_frames"] == 0  # the default: one video at a time (the DAG's tables)
-    frames = _decoded_frames(tiny_run, tmp_path, list(split))
-    videos = [
-        VideoFiles(
-            v,
-            sp,
-            frames[v],
-            _entry(world, v).detections,
-            tmp_path / f"{v}.ann.parquet",
-            tmp_path / f"{v}.occ.parquet",
-            _entry(world, v).truth,
-        )
-        for v, sp in sorted(split.items())
-    ]
+    videos = _decoded_videos(tiny_run, tmp_path)
     seen = []
     summaries = annotate_category_files(
         "skateboard", videos, {**settings, "refit_batch_frames": 8}, anny_body, lambda v, s: seen.append(v)
@@ -436,24 +428,10 @@ def test_batched_body_refit_annotates_a_category_as_one_video_at_a_time_does(tin
 def test_a_failed_batch_of_body_refits_names_its_video(tiny_run, tmp_path, anny_body, monkeypatch):
     """With refit_batch_frames > 0, a batch whose refit fails is refit one video at a time to name the culprit."""
     from hoi.annotate import pipeline
-    from hoi.annotate.stage import VideoFiles, annotate_category_files
+    from hoi.annotate.stage import annotate_category_files
 
-    res = tiny_run[0] / "results"
-    world = res / "world/skateboard"
-    split = sorted(read_manifest(world / "manifest.csv", ["skateboard"])["skateboard"].items())[:3]
     settings = yaml.safe_load((ROOT / "config/config.yaml").read_text())["annotate"]["defaults"]
-    frames = _decoded_frames(tiny_run, tmp_path, [v for v, _ in split])
-    videos = [
-        VideoFiles(
-            v,
-            sp,
-            frames[v],
-            _entry(world, v).detections,
-            tmp_path / f"{v}.a",
-            tmp_path / f"{v}.o",
-        )
-        for v, sp in split
-    ]
+    videos = _decoded_videos(tiny_run, tmp_path, 3)
     calls = []
 
     def batch_fails(*args, **kwargs):
