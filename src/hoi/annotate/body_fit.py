@@ -220,6 +220,7 @@ def refit_bodies(
     opt = torch.optim.Adam([betas, pose, r6, xy, logz], lr=lr)
     count = torch.as_tensor(n, dtype=dt)  # (V,) frames per video
     pairs = frame[:, 1:]  # (V, Tm - 1) consecutive pairs of real frames (the padding is at the end; none for T = 1)
+    npairs = (count - 1).clamp_min(1)  # (V,) the smoothness means' denominators
 
     def camera():
         z = torch.exp(logz)[..., None]
@@ -249,7 +250,6 @@ def refit_bodies(
         pose_term = (((pose - p0) ** 2).sum((2, 3)) * frame).sum(1) / (count * pose[0, 0].numel())
         loss_v = data + pose_prior * pose_term + shape_prior * ((betas - b0) ** 2).mean(1)
         R, t = camera()
-        npairs = (count - 1).clamp_min(1)
         smooth_v = (
             (((pose[:, 1:] - pose[:, :-1]) ** 2).sum((2, 3)) * pairs).sum(1) / (npairs * pose[0, 0].numel())
             + (((R[:, 1:] - R[:, :-1]) ** 2).sum((2, 3)) * pairs).sum(1) / (npairs * 9)
