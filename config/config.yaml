@@ -104,7 +104,6 @@ annotate:                   # per-video annotation (paper: "Dataset"); per_categ
   defaults:
     iou_threshold: 0.0      # keep frames whose person and object boxes overlap (IoU > threshold)
     fov_deg: 55.0           # the annotation camera's assumed horizontal field of view
-    refit_batch_frames: 0   # 0: each video's body refit alone; N: videos refit together, N kept frames a batch (the refit ~5x faster, the job ~1.5x; equal to float32 rounding only)
     body: {steps: 80, lr: 0.03, sigma_px: 30.0, pose_prior: 2.0, shape_prior: 0.5, smooth: 5.0}
     object: {iters: 100, smooth_weight: 1.0, min_clicks: 4, n_restarts: 3}   # n_restarts: rotations tried around the init
   per_category: {}

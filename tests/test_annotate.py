@@ -126,27 +126,25 @@ def test_body_refit_lowers_2d_and_3d_joint_error(anny_body):
         refit_body(anny_body, **{**inputs, "keypoints": np.full((T, 22, 2), np.nan)})
 
 
-def test_batched_refit_follows_each_video_alone(anny_body):
-    """refit_bodies (several videos, one padded batch) against refit_body per video: the same objective and Adam
-    steps, so the same fits to float32 rounding, whatever the other videos of the batch and their lengths
-    (1 frame: no smoothness term; the padding of the shorter videos weighs nothing)."""
+def test_batched_refit_is_bit_for_bit_each_video_alone(anny_body):
+    """refit_bodies (several videos in one batch) against refit_body per video: the same fits, bit for bit,
+    whatever the other videos of the batch, their order and their lengths (1 frame: no smoothness term) and
+    each video's own intrinsics; the batch did fit."""
     rng = np.random.default_rng(1)
     K = annotation_intrinsics(256, 256, 55)
-    videos = [_synthetic_video(anny_body, rng, T, K)[0] for T in (3, 1, 4)]
+    videos = [_synthetic_video(anny_body, rng, T, K)[0] for T in (3, 1, 4, 3, 2)]
     videos[1]["K"] = annotation_intrinsics(320, 240, 60)  # each video its own camera
     weights = {"steps": 40, "lr": 0.03, "sigma_px": 30.0, "pose_prior": 2.0, "shape_prior": 0.5, "smooth": 5.0}
     alone = [refit_body(anny_body, **v, **weights) for v in videos]
     together = refit_bodies(anny_body, [RefitProblem(**v) for v in videos], **weights)
-    reordered = refit_bodies(anny_body, [RefitProblem(**videos[i]) for i in (2, 0)], **weights)
-    assert len(together) == 3 and refit_bodies(anny_body, [], **weights) == []
-    for a, b, c in zip(alone, together, [reordered[1], None, reordered[0]]):
-        assert a.body_pose.shape == b.body_pose.shape and a.residual_px.shape == b.residual_px.shape
-        for f in ("betas", "body_pose", "cam_R", "cam_T", "joints"):
-            np.testing.assert_allclose(getattr(b, f), getattr(a, f), atol=2e-5, err_msg=f)
-            if c is not None:
-                np.testing.assert_allclose(getattr(c, f), getattr(a, f), atol=2e-5, err_msg=f)
-        np.testing.assert_allclose(b.residual_px, a.residual_px, atol=1e-3)
-        np.testing.assert_allclose(b.residual_px_init, a.residual_px_init, atol=1e-3)
+    order = (4, 2, 0)
+    reordered = dict(zip(order, refit_bodies(anny_body, [RefitProblem(**videos[i]) for i in order], **weights)))
+    assert len(together) == len(videos) and refit_bodies(anny_body, [], **weights) == []
+    for i, (a, b) in enumerate(zip(alone, together)):
+        for f in ("betas", "body_pose", "cam_R", "cam_T", "joints", "residual_px", "residual_px_init"):
+            assert np.array_equal(getattr(b, f), getattr(a, f)), (i, f, np.abs(getattr(b, f) - getattr(a, f)).max())
+            if i in reordered:
+                assert np.array_equal(getattr(reordered[i], f), getattr(a, f)), (i, f)
         assert b.residual_px.mean() < 0.5 * b.residual_px_init.mean()  # the batch did fit
     broken = RefitProblem(**{**videos[2], "init_pose": videos[2]["init_pose"] * np.nan})
     with pytest.raises(ValueError, match="init_pose holds NaN"):

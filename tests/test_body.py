@@ -316,3 +316,43 @@ def test_job_body_model_takes_the_kind_the_model_file_and_the_cache_from_the_job
     assert hoi.body.job_body_model(job(SimpleNamespace(body_model="/m/SMPL_NEUTRAL.pkl"))) == "body"
     hoi.body.job_body_model(job(SimpleNamespace()))
     assert calls == [("smpl", "/m/SMPL_NEUTRAL.pkl", "/c"), ("smpl", None, "/c")]
+
+
+def test_anny_joints_of_videos_in_one_batch_are_bit_for_bit_one_video_at_a_time(anny_body, tmp_path):
+    """joints_of_videos batches the videos' forward kinematics: the joints and their gradients (shape and pose)
+    equal, bit for bit, the forward of each video alone, whatever the videos' lengths; the SMPL path (no exact
+    batch) computes each video alone. Bad inputs are named."""
+    gen = torch.Generator().manual_seed(7)
+    for frames in ([1], [3, 1, 4, 2, 3], [3] * 20 + [5, 1, 12]):
+        V, N = len(frames), sum(frames)
+        betas = (torch.randn(V, 6, generator=gen) * 0.8).requires_grad_()
+        pose = (torch.randn(N, 21, 3, generator=gen) * 0.4).requires_grad_()
+        w = torch.randn(N, 22, 3, generator=gen)
+        batched = anny_body.joints_of_videos(betas, pose, frames)
+        g_batched = torch.autograd.grad((batched * w).sum(), (betas, pose))
+        rows = torch.split(torch.arange(N), frames)
+        alone = torch.cat(
+            [
+                anny_body(betas[v][None].expand(len(r), -1), pose[r], with_vertices=False).joints
+                for v, r in enumerate(rows)
+            ]
+        )
+        g_alone = torch.autograd.grad((alone * w).sum(), (betas, pose))
+        assert anny_body.batches_videos_exactly
+        assert torch.equal(batched, alone), (batched - alone).abs().max()
+        for a, b in zip(g_batched, g_alone):
+            assert torch.equal(a, b), (a - b).abs().max()
+    with pytest.raises(ValueError, match="frame counts"):
+        anny_body.joints_of_videos(betas, pose, [])
+    with pytest.raises(ValueError, match="body_pose must have shape"):
+        anny_body.joints_of_videos(betas, pose, [1] * V)
+    with pytest.raises(ValueError, match="betas holds NaN"):
+        anny_body.joints_of_videos(betas.detach() * np.nan, pose, frames)
+
+    _write_tiny_smpl(tmp_path / "SMPL_NEUTRAL.pkl")
+    smpl = build_body_model("smpl", model_path=tmp_path / "SMPL_NEUTRAL.pkl")
+    b, p = torch.randn(2, smpl.num_betas, generator=gen), torch.randn(5, 21, 3, generator=gen) * 0.3
+    assert not smpl.batches_videos_exactly
+    expect = torch.cat([smpl(b[0][None].expand(2, -1), p[:2]).joints, smpl(b[1][None].expand(3, -1), p[2:]).joints])
+    expect = expect.to(smpl.dtype)
+    assert torch.equal(smpl.joints_of_videos(b, p, [2, 3]), expect)

@@ -301,7 +301,9 @@ def test_manifest_mode_keeps_going_past_a_broken_video(tmp_path):
     shutil.rmtree(res)
 
 
-def _assert_same_tables(a_path, b_path, schema):
+def _assert_same_tables(a_path, b_path, schema, exact=False):
+    """Two tables' data column for column: bit for bit (NaN where NaN) with ``exact``, else to float32 rounding (a
+    DAG job runs torch on its one thread, the test process on more, and matrix products round by thread count)."""
     from hoi.io import read_table
 
     a, meta_a = read_table(a_path, schema)
@@ -309,7 +311,9 @@ def _assert_same_tables(a_path, b_path, schema):
     assert set(a) == set(b) and meta_a.get("video") == meta_b.get("video")
     for k in a:
         x, y = np.asarray(a[k]), np.asarray(b[k])
-        if x.dtype.kind == "f":
+        if x.dtype.kind == "f" and exact:
+            assert np.array_equal(x, y, equal_nan=True), (k, np.nanmax(np.abs(x - y)))
+        elif x.dtype.kind == "f":
             np.testing.assert_allclose(x, y, rtol=1e-4, atol=1e-5, err_msg=k)
         else:
             assert x.tolist() == y.tolist(), k
@@ -392,22 +396,30 @@ def test_category_annotate_job_matches_annotating_each_video_alone(tiny_run, tmp
 
 
 def test_batched_body_refit_annotates_a_category_as_one_video_at_a_time_does(tiny_run, tmp_path, anny_body):
-    """annotate.refit_batch_frames > 0 (the videos' body refits in batches): the category's annotation and occlusion
-    tables are the DAG's (one video at a time) to float32 rounding, the kept frames and their reasons the same."""
-    from hoi.annotate.stage import annotate_category_files
+    """The annotate job refits its videos' bodies in batches (REFIT_BATCH_FRAMES kept frames in the DAG): in
+    batches of about 8 frames the category's annotation and occlusion tables are, bit for bit, those of each video
+    refit alone, and both are the DAG's; every video is reported, in order."""
+    from hoi.annotate.stage import REFIT_BATCH_FRAMES, annotate_category_files
 
     res = tiny_run[0] / "results"
     settings = yaml.safe_load((ROOT / "config/config.yaml").read_text())["annotate"]["defaults"]
-    assert settings["refit_batch_frames"] == 0  # the default: one video at a time (the DAG's tables)
-    videos = _decoded_videos(tiny_run, tmp_path)
-    seen = []
-    summaries = annotate_category_files(
-        "skateboard", videos, {**settings, "refit_batch_frames": 8}, anny_body, lambda v, s: seen.append(v)
-    )
-    assert seen == [v.video for v in videos] and set(summaries) == set(seen)  # every video, in order
-    for v in videos:
-        _assert_same_tables(v.annotations, res / f"annotations/skateboard/{v.split}/{v.video}.parquet", "annotations")
-        _assert_same_tables(v.occlusion, res / f"occlusion/skateboard/{v.split}/{v.video}.parquet", "occlusion")
+    assert REFIT_BATCH_FRAMES > 8  # the DAG's batches are larger than this test's
+    runs = {}
+    for batch in (8, 0):
+        (tmp_path / str(batch)).mkdir()
+        videos = runs[batch] = _decoded_videos(tiny_run, tmp_path / str(batch))
+        seen = []
+        summaries = annotate_category_files(
+            "skateboard", videos, settings, anny_body, lambda v, s: seen.append(v), batch
+        )
+        assert seen == [v.video for v in videos] and set(summaries) == set(seen)  # every video, in order
+    for batched, alone in zip(runs[8], runs[0]):
+        for kind, table in (("annotations", "annotations"), ("occlusion", "occlusion")):
+            _assert_same_tables(getattr(batched, kind), getattr(alone, kind), table, exact=True)
+            _assert_same_tables(
+                getattr(batched, kind), res / f"{kind}/skateboard/{batched.split}/{batched.video}.parquet", table
+            )
+    videos = runs[8]
 
     # a video that cannot be read is named, and the videos prepared before it, still waiting for their batch, are
     # annotated and written all the same
@@ -421,12 +433,12 @@ def test_batched_body_refit_annotates_a_category_as_one_video_at_a_time_does(tin
     ]
     again[2] = dataclasses.replace(again[2], frames=broken)
     with pytest.raises(RuntimeError, match=rf"skateboard/{again[2].video} \(.*broken\.parquet\): annotation failed"):
-        annotate_category_files("skateboard", again, {**settings, "refit_batch_frames": 1000}, anny_body)
+        annotate_category_files("skateboard", again, settings, anny_body, refit_batch_frames=1000)
     assert [v.annotations.exists() for v in again] == [True, True] + [False] * (len(again) - 2)
 
 
 def test_a_failed_batch_of_body_refits_names_its_video(tiny_run, tmp_path, anny_body, monkeypatch):
-    """With refit_batch_frames > 0, a batch whose refit fails is refit one video at a time to name the culprit."""
+    """A batch whose refit fails is refit one video at a time to name the culprit."""
     from hoi.annotate import pipeline
     from hoi.annotate.stage import annotate_category_files
 
@@ -449,7 +461,7 @@ def test_a_failed_batch_of_body_refits_names_its_video(tiny_run, tmp_path, anny_
     with pytest.raises(
         RuntimeError, match=rf"skateboard/{videos[1].video} \(.*\): annotation failed: this video diverges"
     ):
-        annotate_category_files("skateboard", videos, {**settings, "refit_batch_frames": 1000}, anny_body)
+        annotate_category_files("skateboard", videos, settings, anny_body, refit_batch_frames=1000)
     assert len(calls) == 2 and not any(v.annotations.exists() for v in videos)
 
 

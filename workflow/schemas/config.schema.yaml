@@ -103,14 +103,6 @@ $defs:
     properties:
       iou_threshold: {type: number, minimum: 0, maximum: 1, default: 0.0}
       fov_deg: {type: number, exclusiveMinimum: 5, exclusiveMaximum: 170, default: 55.0}
-      refit_batch_frames:
-        type: integer
-        minimum: 0
-        default: 0
-        description: >-
-          0: each video's body refit alone (the default). N > 0: a category's videos refit together in batches of
-          at least N kept frames: the refit about 5x faster on a CPU, the annotate job about 1.5x; equal to
-          float32 rounding, not bit for bit (hoi.annotate.body_fit.refit_bodies).
       body:
         type: object
         additionalProperties: false

@@ -6,11 +6,11 @@ is the body's global pose, docs/conventions.md: ``X_cam = cam_R @ X + cam_T``). 
 Geman-McClure reprojection error of the 22 joints, a pose prior pulling towards the estimate, a shape prior,
 and temporal smoothness of pose and camera between consecutive frames.
 
-:func:`refit_body` fits one video; :func:`refit_bodies` fits several in one batch (``annotate.refit_batch_frames``):
-the loss is the sum of the videos' own losses and Adam's update is elementwise, so each video follows the same
-optimisation as alone, but one body forward and backward per step serves all of them (a video of a few frames
-is overhead-bound: about 5x fewer seconds per video on this CPU). The two agree to float32 rounding, not bit for
-bit (the batched kernels round differently), so the default stays one video at a time.
+:func:`refit_body` fits one video; :func:`refit_bodies` fits several in one batch, bit for bit what each gives
+alone: every video keeps its own objective, parameters and Adam state, computed with the same operations on
+tensors of the same shapes, and what is shared is the body's forward and backward
+(:meth:`hoi.body.BodyModel.joints_of_videos`), most of a step's operations. A video of a few frames is
+overhead-bound, so the batch makes the refit of a category's 40 videos of 3 frames about 3x faster here.
 """
 
 from __future__ import annotations
@@ -92,26 +92,19 @@ def refit_body(
     Returns:
         :class:`BodyFit`.
     """
-    T = keypoints.shape[0]
     _check_inputs(keypoints, conf, init_pose, init_cam_R, init_cam_T)
     dt = body.dtype
-    kp = torch.as_tensor(np.asarray(keypoints), dtype=dt)
-    w = torch.as_tensor(np.asarray(conf), dtype=dt)
-    Kt = torch.as_tensor(np.asarray(K), dtype=dt)
-    b0 = torch.as_tensor(np.atleast_2d(init_betas).mean(0), dtype=dt)
-    p0 = torch.as_tensor(np.asarray(init_pose), dtype=dt)
-    betas = b0.clone().requires_grad_(True)
-    pose = p0.clone().requires_grad_(True)
-    r6 = matrix_to_rot6d(torch.as_tensor(np.asarray(init_cam_R), dtype=dt)).clone().requires_grad_(True)
-    T0 = torch.as_tensor(np.asarray(init_cam_T), dtype=dt)
-    # Depth is poorly conditioned: optimise log-depth and the image-plane offset separately.
-    xy = (T0[:, :2] / T0[:, 2:]).clone().requires_grad_(True)
-    logz = torch.log(T0[:, 2]).clone().requires_grad_(True)
+    v = _VideoTargets.of(RefitProblem(keypoints, conf, K, init_betas, init_pose, init_cam_R, init_cam_T), dt)
+    T = v.kp.shape[0]
+    betas = v.b0.clone().requires_grad_(True)
+    pose = v.p0.clone().requires_grad_(True)
+    r6 = v.r6.clone().requires_grad_(True)
+    xy = v.xy.clone().requires_grad_(True)
+    logz = v.logz.clone().requires_grad_(True)
     opt = torch.optim.Adam([betas, pose, r6, xy, logz], lr=lr)
 
     def camera():
-        z = torch.exp(logz)[:, None]
-        return rot6d_to_matrix(r6), torch.cat([xy * z, z], 1)
+        return _camera(r6, xy, logz)
 
     def joints_cam():
         out = body(betas[None].expand(T, -1), pose, with_vertices=False)
@@ -119,26 +112,17 @@ def refit_body(
         return out.joints, out.joints @ R.transpose(1, 2) + t[:, None]
 
     with torch.no_grad():
-        init_err = weighted_joint_error(joints_cam()[1], Kt, kp, w)
+        init_err = weighted_joint_error(joints_cam()[1], v.Kt, v.kp, v.w)
     for _ in range(steps):
         opt.zero_grad()
         _, jc = joints_cam()
-        r2 = ((project(jc, Kt) - kp) ** 2).sum(-1)
-        data = (w * gmof(r2, sigma_px)).sum() / w.sum().clamp_min(1e-6) / sigma_px**2
-        loss = data + pose_prior * ((pose - p0) ** 2).mean() + shape_prior * ((betas - b0) ** 2).mean()
-        if T > 1:
-            R, t = camera()
-            loss = loss + smooth * (
-                ((pose[1:] - pose[:-1]) ** 2).mean()
-                + ((R[1:] - R[:-1]) ** 2).mean()
-                + ((torch.log(t[1:, 2]) - torch.log(t[:-1, 2])) ** 2).mean()
-            )
+        loss = _video_loss(jc, v, pose, betas, camera, sigma_px, pose_prior, shape_prior, smooth)
         loss.backward()
         opt.step()
     with torch.no_grad():
         j, jc = joints_cam()
         R, t = camera()
-        err = weighted_joint_error(jc, Kt, kp, w)
+        err = weighted_joint_error(jc, v.Kt, v.kp, v.w)
     return BodyFit(
         betas=betas.detach().double().numpy(),
         body_pose=pose.detach().double().numpy(),
@@ -148,6 +132,57 @@ def refit_body(
         residual_px=err.double().numpy(),
         residual_px_init=init_err.double().numpy(),
     )
+
+
+@dataclass(frozen=True)
+class _VideoTargets:
+    """One video's fixed tensors and starting parameters (``T`` frames), as :func:`refit_body` builds them."""
+
+    kp: torch.Tensor  # (T, 22, 2)
+    w: torch.Tensor  # (T, 22)
+    Kt: torch.Tensor  # (4,)
+    b0: torch.Tensor  # (nb,)
+    p0: torch.Tensor  # (T, 21, 3)
+    r6: torch.Tensor  # (T, 6)
+    xy: torch.Tensor  # (T, 2)
+    logz: torch.Tensor  # (T,)
+
+    @classmethod
+    def of(cls, p: RefitProblem, dt: torch.dtype) -> _VideoTargets:
+        T0 = torch.as_tensor(np.asarray(p.init_cam_T), dtype=dt)
+        return cls(
+            kp=torch.as_tensor(np.asarray(p.keypoints), dtype=dt),
+            w=torch.as_tensor(np.asarray(p.conf), dtype=dt),
+            Kt=torch.as_tensor(np.asarray(p.K), dtype=dt),
+            b0=torch.as_tensor(np.atleast_2d(p.init_betas).mean(0), dtype=dt),
+            p0=torch.as_tensor(np.asarray(p.init_pose), dtype=dt),
+            r6=matrix_to_rot6d(torch.as_tensor(np.asarray(p.init_cam_R), dtype=dt)),
+            # Depth is poorly conditioned: optimise log-depth and the image-plane offset separately.
+            xy=T0[:, :2] / T0[:, 2:],
+            logz=torch.log(T0[:, 2]),
+        )
+
+
+def _camera(r6: torch.Tensor, xy: torch.Tensor, logz: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """``(T, 3, 3)`` rotations and ``(T, 3)`` translations of the camera parameters."""
+    z = torch.exp(logz)[:, None]
+    return rot6d_to_matrix(r6), torch.cat([xy * z, z], 1)
+
+
+def _video_loss(jc, v: _VideoTargets, pose, betas, camera, sigma_px, pose_prior, shape_prior, smooth) -> torch.Tensor:
+    """One video's refit objective: ``jc (T, 22, 3)`` its joints in the camera frame, ``pose (T, 21, 3)`` and
+    ``betas (nb,)`` its parameters, ``camera()`` its ``(R, t)`` (computed again for the smoothness term)."""
+    r2 = ((project(jc, v.Kt) - v.kp) ** 2).sum(-1)
+    data = (v.w * gmof(r2, sigma_px)).sum() / v.w.sum().clamp_min(1e-6) / sigma_px**2
+    loss = data + pose_prior * ((pose - v.p0) ** 2).mean() + shape_prior * ((betas - v.b0) ** 2).mean()
+    if pose.shape[0] > 1:
+        R, t = camera()
+        loss = loss + smooth * (
+            ((pose[1:] - pose[:-1]) ** 2).mean()
+            + ((R[1:] - R[:-1]) ** 2).mean()
+            + ((torch.log(t[1:, 2]) - torch.log(t[:-1, 2])) ** 2).mean()
+        )
+    return loss
 
 
 @dataclass(frozen=True)
@@ -178,13 +213,15 @@ def refit_bodies(
     shape_prior: float,
     smooth: float,
 ) -> list[BodyFit]:
-    """Refit several videos' bodies in one batch: :func:`refit_body`'s objective and optimiser for each video,
-    to float32 rounding (see the module docstring).
+    """Refit several videos' bodies in one batch, bit for bit what :func:`refit_body` gives each video alone.
 
-    The videos are padded to the longest one's ``Tmax`` frames (a padded frame repeats the video's first one and
-    weighs nothing, so its parameters get no gradient and Adam leaves them unchanged); every reduction of
-    :func:`refit_body` (the data term's confidence normalisation, the priors' and the smoothness terms' means) is
-    taken per video over its own frames, and the loss is their sum.
+    Each video keeps its own objective, parameters and Adam state, computed with the same operations on
+    tensors of the same shapes as alone; what is shared is the body's forward and backward
+    (:meth:`hoi.body.BodyModel.joints_of_videos`, exact in a batch for Anny), most of a step's operations. The
+    parameters of all videos are stacked, frame after frame, in one tensor per kind, which Adam updates
+    elementwise: the same arithmetic on each element as for one video's tensors. A body that cannot batch its
+    videos exactly (``batches_videos_exactly`` False: SMPL through ``smplx``) refits them one at a time.
+    ``tests/test_annotate.py`` checks the equality, bit for bit.
 
     Args:
         problems: the videos, ``V`` of them (:class:`RefitProblem`); the weights as :func:`refit_body`'s (given
@@ -192,85 +229,54 @@ def refit_bodies(
     Returns:
         one :class:`BodyFit` per problem, in order.
     """
-    if not problems:
-        return []
+    weights = dict(steps=steps, lr=lr, sigma_px=sigma_px, pose_prior=pose_prior, shape_prior=shape_prior, smooth=smooth)
+    if len(problems) < 2 or not body.batches_videos_exactly:
+        return [refit_body(body, **p.arguments(), **weights) for p in problems]
     for p in problems:
         _check_inputs(p.keypoints, p.conf, p.init_pose, p.init_cam_R, p.init_cam_T)
     dt = body.dtype
-    n = [int(np.shape(p.keypoints)[0]) for p in problems]
-    V, Tm = len(problems), max(n)
-    rows = [np.concatenate([np.arange(t), np.zeros(Tm - t, np.int64)]) for t in n]  # padding repeats frame 0
-
-    def stack(field):
-        """``(V, Tm, ...)``: a per-frame field of every video, padded."""
-        return torch.as_tensor(np.stack([np.asarray(getattr(p, field))[r] for p, r in zip(problems, rows)]), dtype=dt)
-
-    frame = torch.as_tensor(np.stack([np.arange(Tm) < t for t in n]), dtype=dt)  # (V, Tm) real frames
-    kp = stack("keypoints")  # (V, Tm, 22, 2)
-    w = stack("conf") * frame[..., None]  # (V, Tm, 22)
-    Kt = torch.as_tensor(np.stack([np.asarray(p.K) for p in problems]), dtype=dt)[:, None]  # (V, 1, 4)
-    b0 = torch.as_tensor(np.stack([np.atleast_2d(p.init_betas).mean(0) for p in problems]), dtype=dt)  # (V, nb)
-    p0 = stack("init_pose")  # (V, Tm, 21, 3)
-    T0 = stack("init_cam_T")  # (V, Tm, 3)
-    betas = b0.clone().requires_grad_(True)
-    pose = p0.clone().requires_grad_(True)
-    r6 = matrix_to_rot6d(stack("init_cam_R")).clone().requires_grad_(True)
-    xy = (T0[..., :2] / T0[..., 2:]).clone().requires_grad_(True)
-    logz = torch.log(T0[..., 2]).clone().requires_grad_(True)
+    videos = [_VideoTargets.of(p, dt) for p in problems]
+    n = [v.kp.shape[0] for v in videos]
+    rows = [slice(a, a + t) for a, t in zip(np.cumsum([0] + n[:-1]).tolist(), n)]
+    betas = torch.stack([v.b0 for v in videos]).clone().requires_grad_(True)  # (V, nb)
+    pose = torch.cat([v.p0 for v in videos]).clone().requires_grad_(True)  # (N, 21, 3), the videos' frames in turn
+    r6 = torch.cat([v.r6 for v in videos]).clone().requires_grad_(True)
+    xy = torch.cat([v.xy for v in videos]).clone().requires_grad_(True)
+    logz = torch.cat([v.logz for v in videos]).clone().requires_grad_(True)
     opt = torch.optim.Adam([betas, pose, r6, xy, logz], lr=lr)
-    count = torch.as_tensor(n, dtype=dt)  # (V,) frames per video
-    pairs = frame[:, 1:]  # (V, Tm - 1) consecutive pairs of real frames (the padding is at the end; none for T = 1)
-    npairs = (count - 1).clamp_min(1)  # (V,) the smoothness means' denominators
 
-    def camera():
-        z = torch.exp(logz)[..., None]
-        return rot6d_to_matrix(r6), torch.cat([xy * z, z], -1)
+    def camera(r):
+        return _camera(r6[r], xy[r], logz[r])
 
     def joints_cam():
-        out = body(
-            betas[:, None].expand(V, Tm, -1).reshape(V * Tm, -1),
-            pose.reshape(V * Tm, NUM_BODY_POSE, 3),
-            with_vertices=False,
-        )
-        j = out.joints.reshape(V, Tm, NUM_JOINTS, 3)
-        R, t = camera()
-        return j, j @ R.transpose(-1, -2) + t[..., None, :]
-
-    def per_frame_error(jc):
-        err = torch.linalg.norm(project(jc, Kt) - kp, dim=-1)  # (V, Tm, 22)
-        return (w * err).sum(-1) / w.sum(-1).clamp_min(1e-6)
+        j = body.joints_of_videos(betas, pose, n)
+        for r in rows:
+            R, t = camera(r)
+            yield j[r], j[r] @ R.transpose(1, 2) + t[:, None]
 
     with torch.no_grad():
-        init_err = per_frame_error(joints_cam()[1])
+        init_err = [weighted_joint_error(jc, v.Kt, v.kp, v.w) for (_, jc), v in zip(joints_cam(), videos)]
     for _ in range(steps):
         opt.zero_grad()
-        _, jc = joints_cam()
-        r2 = ((project(jc, Kt) - kp) ** 2).sum(-1)
-        data = (w * gmof(r2, sigma_px)).sum((1, 2)) / w.sum((1, 2)).clamp_min(1e-6) / sigma_px**2
-        pose_term = (((pose - p0) ** 2).sum((2, 3)) * frame).sum(1) / (count * pose[0, 0].numel())
-        loss_v = data + pose_prior * pose_term + shape_prior * ((betas - b0) ** 2).mean(1)
-        R, t = camera()
-        smooth_v = (
-            (((pose[:, 1:] - pose[:, :-1]) ** 2).sum((2, 3)) * pairs).sum(1) / (npairs * pose[0, 0].numel())
-            + (((R[:, 1:] - R[:, :-1]) ** 2).sum((2, 3)) * pairs).sum(1) / (npairs * 9)
-            + (((torch.log(t[:, 1:, 2]) - torch.log(t[:, :-1, 2])) ** 2) * pairs).sum(1) / npairs
+        loss = sum(
+            _video_loss(jc, v, pose[r], betas[i], lambda r=r: camera(r), sigma_px, pose_prior, shape_prior, smooth)
+            for i, ((_, jc), v, r) in enumerate(zip(joints_cam(), videos, rows))
         )
-        loss = (loss_v + smooth * smooth_v).sum()
         loss.backward()
         opt.step()
+    fits = []
     with torch.no_grad():
-        j, jc = joints_cam()
-        R, t = camera()
-        err = per_frame_error(jc)
-    return [
-        BodyFit(
-            betas=betas[v].detach().double().numpy(),
-            body_pose=pose[v, : n[v]].detach().double().numpy(),
-            cam_R=R[v, : n[v]].double().numpy(),
-            cam_T=t[v, : n[v]].double().numpy(),
-            joints=j[v, : n[v]].double().numpy(),
-            residual_px=err[v, : n[v]].double().numpy(),
-            residual_px_init=init_err[v, : n[v]].double().numpy(),
-        )
-        for v in range(V)
-    ]
+        for i, ((j, jc), v, r) in enumerate(zip(joints_cam(), videos, rows)):
+            R, t = camera(r)
+            fits.append(
+                BodyFit(
+                    betas=betas[i].detach().double().numpy(),
+                    body_pose=pose[r].detach().double().numpy(),
+                    cam_R=R.double().numpy(),
+                    cam_T=t.double().numpy(),
+                    joints=j.double().numpy(),
+                    residual_px=weighted_joint_error(jc, v.Kt, v.kp, v.w).double().numpy(),
+                    residual_px_init=init_err[i].double().numpy(),
+                )
+            )
+    return fits

@@ -238,9 +238,8 @@ def annotate_video(
 
 def refit_prepared(body: BodyModel, preps: list[PreparedVideo], batched: bool = False) -> list[BodyFit | None]:
     """The body refit of each prepared video's kept frames (None where none is kept): one :func:`refit_body` per
-    video, or with ``batched`` one :func:`refit_bodies` for all of them (the same settings' weights; equal to
-    float32 rounding, see :mod:`hoi.annotate.body_fit`). Each video's share of the time is added to its
-    ``seconds``."""
+    video, or with ``batched`` one :func:`refit_bodies` for all of them (the same settings' weights; the same fits,
+    bit for bit, see :mod:`hoi.annotate.body_fit`). Each video's share of the time is added to its ``seconds``."""
     t0 = time.perf_counter()
     problems = [p.refit_problem() for p in preps]
     todo = [i for i, q in enumerate(problems) if q is not None]

@@ -39,12 +39,18 @@ class VideoFiles:
     truth: str | os.PathLike | None = None
 
 
+#: kept frames whose body refits run as one batch (:func:`hoi.annotate.body_fit.refit_bodies`, bit for bit one
+#: video at a time): a category of the default world (40 videos of 3 frames) is one batch
+REFIT_BATCH_FRAMES = 256
+
+
 def annotate_category_files(
     category: str,
     videos: Sequence[VideoFiles],
     settings: dict,
     body: BodyModel,
     progress: Callable[[str, dict], None] | None = None,
+    refit_batch_frames: int = REFIT_BATCH_FRAMES,
 ) -> dict[str, dict]:
     """Annotate every video of a category and compute its occlusion maps (each shared table read once).
 
@@ -52,16 +58,18 @@ def annotate_category_files(
         videos: the category's videos, in order (a video with ``truth`` adds 3D joint errors to its summary).
         settings: the category's annotate settings.
         progress: called as ``progress(video, summary)`` after each video.
+        refit_batch_frames: the body refits of the pending videos run as one batch once they have this many kept
+            frames (0: each video alone); the results are the same, bit for bit, only the time changes.
     Returns:
         ``{video: summary}``, the annotation figures and ``occlusion_*`` figures of each video.
     Raises:
         RuntimeError: naming the category, the video and its frames table, from the first video that fails (with
-            ``refit_batch_frames`` > 0, the videos of a failed batch are refit one by one to find it).
+            the videos of a failed batch are refit one by one to find it).
     """
 
     summaries: dict[str, dict] = {}
     cache: dict = {}
-    batch = int(settings["refit_batch_frames"])
+    batch = int(refit_batch_frames)
     pending: list[tuple[VideoFiles, PreparedVideo, dict, dict | None]] = []
 
     def failed(v: VideoFiles, e: Exception) -> RuntimeError:

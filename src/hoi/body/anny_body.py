@@ -26,7 +26,7 @@ from pathlib import Path
 
 import torch
 
-from hoi.body.base import BodyModel, parts_from_weights
+from hoi.body.base import BodyModel, _placed, parts_from_weights
 from hoi.geometry import axis_angle_to_matrix
 from hoi.tables.joints import NUM_BODY_POSE, NUM_JOINTS
 
@@ -147,6 +147,45 @@ def _rest_bone_poses(core: torch.nn.Module, coeffs: torch.Tensor) -> torch.Tenso
     return poses
 
 
+def _rest_skeleton_of_videos(core: torch.nn.Module, phen: list[torch.Tensor]) -> torch.Tensor:
+    """The rest bone poses of several videos, ``(sum T_v, bones, 4, 4)`` for phenotypes ``phen``: ``V`` float32
+    tensors ``(T_v, 6)``; each video's rows bit for bit those of its own call of ``AnnyBody._rest_skeleton``.
+
+    The phenotype weights are computed row by row, on all rows at once; the two matrix products with the blend
+    shapes, whose rounding follows the number of rows, and the bone poses (their ``atan2``) video by video."""
+    from anny.models.phenotype import phenotype_blendshape_weights
+    from anny.skinning.skinning import apply_linear_blendshape
+    from anny.utils.kinematics import get_bone_poses
+
+    if core.bone_orientation != "blender" or core.local_change_labels or core.facial_action_labels:
+        raise NotImplementedError("a batched rest skeleton needs Anny's blender bones, no local changes or faces")
+    n = [int(p.shape[0]) for p in phen]
+    weights = phenotype_blendshape_weights(
+        torch.cat(phen),
+        core.phenotype_labels,
+        core.anchors,
+        core.stacked_phenotype_blend_shapes_mask,
+        extrapolate=core.extrapolate_phenotypes,
+    )
+    proj = core.phenotype_blendshape_projection
+    poses = []
+    for w in torch.split(weights, n):
+        coeffs = torch.cat([w if proj is None else w @ proj], dim=1)
+        poses.append(
+            get_bone_poses(
+                apply_linear_blendshape(core.template_bone_heads, core.bone_heads_blendshapes, coeffs),
+                apply_linear_blendshape(core.template_bone_tails, core.bone_tails_blendshapes, coeffs),
+                core.bone_rolls_rotmat,
+                y_axis=core.y_axis,
+                degenerate_rotation=core.degenerate_rotation,
+            )
+        )
+    poses = torch.cat(poses)
+    if core.root_identity_orientation:
+        poses[:, 0, :3, :3] = torch.eye(3, dtype=poses.dtype, device=poses.device)
+    return poses
+
+
 def _rotation_between(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     """Smallest rotation taking unit vector ``a (3,)`` to unit vector ``b (3,)``: ``(3, 3)``."""
     a, b = torch.nn.functional.normalize(a, dim=0), torch.nn.functional.normalize(b, dim=0)
@@ -235,8 +274,26 @@ class AnnyBody(BodyModel):
         body_pose: torch.Tensor,
         with_vertices: bool = True,
     ) -> tuple[torch.Tensor | None, torch.Tensor]:
+        pose = self._bone_rotations(body_pose)
+        phen = torch.sigmoid(betas).to(torch.float32)
+        if with_vertices:
+            out = self._core(pose_parameters=pose, phenotype_kwargs=phen)
+            bone_poses = out["bone_poses"]
+            verts = out["vertices"] @ self.axes.to(body_pose.dtype).T  # rows: x_smpl^T = x_anny^T C^T
+        else:  # forward kinematics only: the rest skeleton from the blend shapes, no skinning
+            bone_poses = self._posed_bones(pose, self._rest_skeleton(phen))
+            verts = None
+        return verts, self._joints_of_bones(bone_poses, body_pose.dtype)
+
+    def _rest_skeleton(self, phen: torch.Tensor) -> torch.Tensor:
+        """The rest bone poses ``(B, bones, 4, 4)`` of Anny phenotypes ``phen (B, 6)`` (float32)."""
+        none = phen.new_zeros(phen.shape[0], 0)
+        return _rest_bone_poses(self._core, self._core._get_phenotype_blendshape_coefficients(phen, none, none))
+
+    def _bone_rotations(self, body_pose: torch.Tensor) -> torch.Tensor:
+        """Anny's pose parameters ``(B, bones, 4, 4)`` of SMPL axis-angle ``body_pose (B, 21, 3)``."""
         core = self._core
-        B = betas.shape[0]
+        B = body_pose.shape[0]
         C = self.axes.to(body_pose.dtype)
         R = axis_angle_to_matrix(body_pose)  # (B, 21, 3, 3), SMPL axes
         R = C.T @ R @ C  # Anny axes
@@ -258,13 +315,30 @@ class AnnyBody(BodyModel):
         pose = torch.zeros(B, nb, 4, 4, dtype=R.dtype, device=R.device)
         pose[:, :, :3, :3] = D
         pose[:, :, 3, 3] = 1.0
-        phen = torch.sigmoid(betas).to(torch.float32)
-        if with_vertices:
-            out = core(pose_parameters=pose, phenotype_kwargs=phen)
-            bone_poses, verts = out["bone_poses"], out["vertices"] @ C.T  # rows: x_smpl^T = x_anny^T C^T
-        else:  # forward kinematics only: the rest skeleton from the blend shapes, no skinning
-            none = phen.new_zeros(phen.shape[0], 0)
-            coeffs = core._get_phenotype_blendshape_coefficients(phen, none, none)
-            _, bone_poses = core.get_bone_transforms(pose, _rest_bone_poses(core, coeffs))
-            verts = None
-        return verts, bone_poses[:, self.bone_of_joint, :3, 3] @ C.T
+        return pose
+
+    def _posed_bones(self, pose: torch.Tensor, rest_bone_poses: torch.Tensor) -> torch.Tensor:
+        """Forward kinematics: the posed bones ``(B, bones, 4, 4)`` of ``pose`` on the rest skeleton."""
+        return self._core.get_bone_transforms(pose, rest_bone_poses)[1]
+
+    def _joints_of_bones(self, bone_poses: torch.Tensor, dtype: torch.dtype) -> torch.Tensor:
+        """The 22 joints ``(B, 22, 3)`` in SMPL axes: the heads of their bones."""
+        return bone_poses[:, self.bone_of_joint, :3, 3] @ self.axes.to(dtype).T
+
+    batches_videos_exactly = True
+
+    def joints_of_videos(self, betas: torch.Tensor, body_pose: torch.Tensor, frames: list[int]) -> torch.Tensor:
+        """:meth:`BodyModel.joints_of_videos` in one batch, bit for bit one video at a time.
+
+        What rounds differently in a batch of another size is the rest skeleton (its matrix products with the
+        blend shapes, its sigmoid and ``atan2``, whose SIMD kernels round by an element's position): it is
+        computed video by video, each at its own ``T_v`` rows, as one video's forward computes it. The pose's
+        rotations and the forward kinematics round the same in any batch (elementwise products and sums, ``sin``
+        and ``cos``), so they run once on all ``N`` frames; that is most of a forward's operations."""
+        self._check_videos(betas, body_pose, frames)
+        dtype = self.dtype
+        phen = [torch.sigmoid(betas[v].to(dtype)[None].expand(t, -1)).to(torch.float32) for v, t in enumerate(frames)]
+        rest = _rest_skeleton_of_videos(self._core, phen)
+        joints = self._joints_of_bones(self._posed_bones(self._bone_rotations(body_pose.to(dtype)), rest), dtype)
+        zero = torch.zeros(joints.shape[0], 3, dtype=dtype, device=joints.device)
+        return _placed(joints, axis_angle_to_matrix(zero), zero)

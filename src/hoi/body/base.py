@@ -147,11 +147,39 @@ class BodyModel(torch.nn.Module):
         transl = self._checked(transl, (batch, 3), "transl")
         verts, joints = self._forward_local(betas.to(dtype), body_pose.to(dtype), with_vertices)
         R = axis_angle_to_matrix(global_orient.to(dtype))
-        shift = transl.to(dtype)[:, None, :]
         return BodyOutput(
-            vertices=None if verts is None else verts @ R.transpose(1, 2) + shift,
-            joints=joints @ R.transpose(1, 2) + shift,
+            vertices=None if verts is None else _placed(verts, R, transl.to(dtype)),
+            joints=_placed(joints, R, transl.to(dtype)),
         )
+
+    def joints_of_videos(self, betas: torch.Tensor, body_pose: torch.Tensor, frames: list[int]) -> torch.Tensor:
+        """The joints of several videos, each with one shape for all its frames and no global pose.
+
+        Args:
+            betas: ``(V, num_betas)``, one shape per video.
+            body_pose: ``(N, 21, 3)``, the videos' frames one video after another (``N = sum(frames)``).
+            frames: ``V`` frame counts.
+        Returns:
+            ``(N, 22, 3)``: video ``v``'s rows are ``self(betas[v][None].expand(T_v, -1), body_pose[rows of v],
+            with_vertices=False).joints``. Here they are computed one video at a time; a body whose
+            :attr:`batches_videos_exactly` is True computes them in one batch, bit for bit the same, gradients
+            included (``tests/test_body.py``).
+        """
+        self._check_videos(betas, body_pose, frames)
+        rows = torch.split(body_pose, list(frames))
+        return torch.cat(
+            [self(betas[v][None].expand(len(p), -1), p, with_vertices=False).joints for v, p in enumerate(rows)]
+        )
+
+    def _check_videos(self, betas: torch.Tensor, body_pose: torch.Tensor, frames: list[int]) -> None:
+        V = len(frames)
+        if V == 0 or min(frames) < 1:
+            raise ValueError(f"joints_of_videos: every video needs a frame, got frame counts {list(frames)}")
+        self._checked(betas, (V, self.num_betas), "betas")
+        self._checked(body_pose, (sum(frames), NUM_BODY_POSE, 3), "body_pose")
+
+    #: whether :meth:`joints_of_videos` batches the videos (bit for bit what one video at a time computes)
+    batches_videos_exactly: bool = False
 
     def _checked(self, x, shape: tuple[int, ...], name: str) -> torch.Tensor:
         if x is None:
@@ -179,6 +207,11 @@ class BodyModel(torch.nn.Module):
         with_vertices: bool = True,
     ) -> tuple[torch.Tensor | None, torch.Tensor]:
         raise NotImplementedError
+
+
+def _placed(points: torch.Tensor, R: torch.Tensor, transl: torch.Tensor) -> torch.Tensor:
+    """``points (B, P, 3)`` rotated by ``R (B, 3, 3)`` about the pelvis and shifted by ``transl (B, 3)``."""
+    return points @ R.transpose(1, 2) + transl[:, None, :]
 
 
 def _batch_size(*xs) -> int:
