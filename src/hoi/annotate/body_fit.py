@@ -215,13 +215,15 @@ def refit_bodies(
 ) -> list[BodyFit]:
     """Refit several videos' bodies in one batch, bit for bit what :func:`refit_body` gives each video alone.
 
-    Each video keeps its own objective, parameters and Adam state, computed with the same operations on
-    tensors of the same shapes as alone; what is shared is the body's forward and backward
-    (:meth:`hoi.body.BodyModel.joints_of_videos`, exact in a batch for Anny), most of a step's operations. The
-    parameters of all videos are stacked, frame after frame, in one tensor per kind, which Adam updates
-    elementwise: the same arithmetic on each element as for one video's tensors. A body that cannot batch its
-    videos exactly (``batches_videos_exactly`` False: SMPL through ``smplx``) refits them one at a time.
-    ``tests/test_annotate.py`` checks the equality, bit for bit.
+    The parameters of all videos are stacked, frame after frame, in one tensor per kind, which Adam updates
+    elementwise. Every operation that rounds the same in any batch (elementwise arithmetic, ``exp``, ``log``,
+    the small per-frame matrix products) runs once on all frames; what rounds by the batch's size runs on each
+    video's own rows, as alone: the body's rest skeleton (:meth:`hoi.body.BodyModel.joints_of_videos`, exact in a
+    batch for Anny) and every sum and mean of the objective, taken per video over a row of a group of videos of
+    equal length (a contiguous row reduces in the order a video's own tensor does). The terms are built in
+    :func:`refit_body`'s order, so that each parameter's gradient sums its contributions in the same order. A body
+    that cannot batch its videos exactly (``batches_videos_exactly`` False: SMPL through ``smplx``) refits them
+    one at a time. ``tests/test_annotate.py`` checks the equality, bit for bit.
 
     Args:
         problems: the videos, ``V`` of them (:class:`RefitProblem`); the weights as :func:`refit_body`'s (given
@@ -256,12 +258,29 @@ def refit_bodies(
 
     with torch.no_grad():
         init_err = [weighted_joint_error(jc, v.Kt, v.kp, v.w) for (_, jc), v in zip(joints_cam(), videos)]
+    kp, w = torch.cat([v.kp for v in videos]), torch.cat([v.w for v in videos])  # (N, 22, 2), (N, 22)
+    Kr = torch.cat([v.Kt.expand(t, 4) for v, t in zip(videos, n)])  # (N, 4): each frame its video's intrinsics
+    p0, b0 = torch.cat([v.p0 for v in videos]), torch.stack([v.b0 for v in videos])
+    groups = _LengthGroups(n, rows, [v.w.sum().clamp_min(1e-6) for v in videos])
     for _ in range(steps):
         opt.zero_grad()
-        loss = sum(
-            _video_loss(jc, v, pose[r], betas[i], lambda r=r: camera(r), sigma_px, pose_prior, shape_prior, smooth)
-            for i, ((_, jc), v, r) in enumerate(zip(joints_cam(), videos, rows))
-        )
+        # refit_body's terms, every elementwise operation on all frames at once (they round the same in any batch)
+        # and every mean over a video's own frames (a row of a group of equal-length videos, as alone)
+        R, t = _camera(r6, xy, logz)
+        jc = body.joints_of_videos(betas, pose, n) @ R.transpose(1, 2) + t[:, None]
+        g = w * gmof(((project(jc, Kr) - kp) ** 2).sum(-1), sigma_px)
+        prior = (pose - p0) ** 2
+        shape = ((betas - b0) ** 2).mean(1)  # (V,)
+        R2, t2 = _camera(r6, xy, logz)  # refit_body's smoothness term computes the camera again
+        dp, dR = (pose[1:] - pose[:-1]) ** 2, (R2[1:] - R2[:-1]) ** 2
+        dz = (torch.log(t2[1:, 2]) - torch.log(t2[:-1, 2])) ** 2
+        loss = 0.0
+        for grp in groups:
+            data = grp.sums(g) / grp.w_sum / sigma_px**2
+            loss_g = data + pose_prior * grp.means(prior) + shape_prior * shape[grp.videos]
+            if grp.T > 1:
+                loss_g = loss_g + smooth * (grp.pair_means(dp) + grp.pair_means(dR) + grp.pair_means(dz))
+            loss = loss + loss_g.sum()
         loss.backward()
         opt.step()
     fits = []
@@ -280,3 +299,43 @@ def refit_bodies(
                 )
             )
     return fits
+
+
+class _LengthGroups:
+    """The videos of a batch grouped by their number of frames ``T`` (:func:`refit_bodies`): per group, the rows of
+    its videos' frames (and of their consecutive pairs) in the stacked tensors, so that a mean over each video's
+    frames is one row of a ``(G, T * ...)`` view, reduced as one video's tensor is alone."""
+
+    def __init__(self, n: list[int], rows: list[slice], w_sum: list[torch.Tensor]):
+        self._groups = []
+        for T in sorted(set(n)):
+            vids = [i for i, t in enumerate(n) if t == T]
+            frames = torch.cat([torch.arange(rows[i].start, rows[i].stop) for i in vids])
+            pairs = torch.cat([torch.arange(rows[i].start, rows[i].stop - 1) for i in vids])
+            self._groups.append(
+                _LengthGroup(T, torch.tensor(vids), frames, pairs, torch.stack([w_sum[i] for i in vids]))
+            )
+
+    def __iter__(self):
+        return iter(self._groups)
+
+
+@dataclass(frozen=True)
+class _LengthGroup:
+    T: int
+    videos: torch.Tensor  # (G,) video indices
+    frames: torch.Tensor  # (G * T,) their frames' rows
+    pairs: torch.Tensor  # (G * (T - 1),) their consecutive pairs' rows (a pair's first frame)
+    w_sum: torch.Tensor  # (G,) the confidence normalisation of refit_body's data term
+
+    def sums(self, x: torch.Tensor) -> torch.Tensor:
+        """``(G,)``: each video's sum of ``x (N, ...)`` over its frames."""
+        return x.index_select(0, self.frames).reshape(len(self.videos), -1).sum(1)
+
+    def means(self, x: torch.Tensor) -> torch.Tensor:
+        """``(G,)``: each video's mean of ``x (N, ...)`` over its frames."""
+        return x.index_select(0, self.frames).reshape(len(self.videos), -1).mean(1)
+
+    def pair_means(self, x: torch.Tensor) -> torch.Tensor:
+        """``(G,)``: each video's mean of ``x (N - 1, ...)`` over its consecutive pairs (``T > 1``)."""
+        return x.index_select(0, self.pairs).reshape(len(self.videos), -1).mean(1)

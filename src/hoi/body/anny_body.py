@@ -151,11 +151,11 @@ def _rest_skeleton_of_videos(core: torch.nn.Module, phen: list[torch.Tensor]) ->
     """The rest bone poses of several videos, ``(sum T_v, bones, 4, 4)`` for phenotypes ``phen``: ``V`` float32
     tensors ``(T_v, 6)``; each video's rows bit for bit those of its own call of ``AnnyBody._rest_skeleton``.
 
-    The phenotype weights are computed row by row, on all rows at once; the two matrix products with the blend
-    shapes, whose rounding follows the number of rows, and the bone poses (their ``atan2``) video by video."""
+    The phenotype weights are computed on all rows at once (row by row); the two matrix products with the blend
+    shapes, whose rounding follows the number of rows, video by video; the bone poses on all rows, their ``atan2``
+    video by video (:func:`_bone_poses_of_videos`)."""
     from anny.models.phenotype import phenotype_blendshape_weights
     from anny.skinning.skinning import apply_linear_blendshape
-    from anny.utils.kinematics import get_bone_poses
 
     if core.bone_orientation != "blender" or core.local_change_labels or core.facial_action_labels:
         raise NotImplementedError("a batched rest skeleton needs Anny's blender bones, no local changes or faces")
@@ -168,22 +168,50 @@ def _rest_skeleton_of_videos(core: torch.nn.Module, phen: list[torch.Tensor]) ->
         extrapolate=core.extrapolate_phenotypes,
     )
     proj = core.phenotype_blendshape_projection
-    poses = []
-    for w in torch.split(weights, n):
-        coeffs = torch.cat([w if proj is None else w @ proj], dim=1)
-        poses.append(
-            get_bone_poses(
-                apply_linear_blendshape(core.template_bone_heads, core.bone_heads_blendshapes, coeffs),
-                apply_linear_blendshape(core.template_bone_tails, core.bone_tails_blendshapes, coeffs),
-                core.bone_rolls_rotmat,
-                y_axis=core.y_axis,
-                degenerate_rotation=core.degenerate_rotation,
-            )
-        )
-    poses = torch.cat(poses)
+    coeffs = [torch.cat([w if proj is None else w @ proj], dim=1) for w in torch.split(weights, n)]
+    heads = torch.cat(
+        [apply_linear_blendshape(core.template_bone_heads, core.bone_heads_blendshapes, c) for c in coeffs]
+    )
+    tails = torch.cat(
+        [apply_linear_blendshape(core.template_bone_tails, core.bone_tails_blendshapes, c) for c in coeffs]
+    )
+    poses = _bone_poses_of_videos(core, heads, tails, n)
     if core.root_identity_orientation:
         poses[:, 0, :3, :3] = torch.eye(3, dtype=poses.dtype, device=poses.device)
     return poses
+
+
+def _bone_poses_of_videos(
+    core: torch.nn.Module, heads: torch.Tensor, tails: torch.Tensor, n: list[int]
+) -> torch.Tensor:
+    """Anny's blender-oriented rest bone poses ``(N, bones, 4, 4)`` of bone ends ``heads``, ``tails (N, bones, 3)``,
+    the rows of ``len(n)`` videos in turn: the operations of ``anny.utils.kinematics.get_bone_poses`` in its
+    order, so that each video's rows are bit for bit its own call's, but for the bone angle's ``atan2`` (whose SIMD
+    kernel rounds by an element's position), which is taken video by video. Each bone's rotation is the smallest
+    one taking the rest y axis to the head-to-tail direction (a 180-degree turn where the two are opposite), then
+    the bone's roll."""
+    import roma
+
+    y_axis, eps = core.y_axis, 0.1
+    d = tails - heads
+    y = d / torch.linalg.norm(d, dim=-1, keepdim=True)
+    cross = torch.linalg.cross(y, y_axis[None, None, :])
+    dot = torch.sum(y * y_axis, dim=-1)
+    sin_angle = torch.linalg.norm(cross, dim=-1)
+    angle = torch.cat([torch.atan2(a, b) for a, b in zip(torch.split(sin_angle, n), torch.split(dot, n))])
+    with torch.no_grad():
+        has_axis = sin_angle > 0
+    axis = (cross / torch.where(has_axis, sin_angle, torch.ones_like(sin_angle)).unsqueeze(-1)).clone()
+    R = roma.rotvec_to_rotmat(-angle.unsqueeze(-1) * axis)
+    with torch.no_grad():
+        unit = (torch.abs(torch.sum(torch.square(axis), dim=-1) - 1) < eps)[..., None, None].expand_as(R)
+    R = torch.where(unit, R, core.degenerate_rotation[None, None, :, :].expand_as(R)) @ core.bone_rolls_rotmat
+    H = torch.empty(R.shape[:-2] + (4, 4), device=R.device, dtype=R.dtype)
+    H[..., :3, :3] = R
+    H[..., :3, 3] = heads
+    H[..., 3, :3] = 0.0
+    H[..., 3, 3] = 1.0
+    return H
 
 
 def _rotation_between(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
