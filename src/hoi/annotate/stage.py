@@ -136,6 +136,7 @@ def annotate_category(
     settings: dict,
     body: BodyModel,
     progress: Callable[[str, dict], None] | None = None,
+    refit_batch_frames: int = REFIT_BATCH_FRAMES,
 ) -> dict[str, float]:
     """The annotate job of a category: every video annotated into ``annotation_dirs[split]/{video}.parquet`` and its
     occlusion maps into ``occlusion_dirs[split]/{video}.parquet`` (:func:`annotate_category_files`); a split without
@@ -144,6 +145,7 @@ def annotate_category(
     Args:
         videos, splits, frames, detections: per video, in order (shared tables repeat); truth: the same, or None
             where the dataset has no truth.
+        refit_batch_frames: as :func:`annotate_category_files`'s (the same tables, only the time changes).
     Returns:
         the mean over the videos of each figure every video's summary has.
     """
@@ -161,6 +163,6 @@ def annotate_category(
         )
         for v, split, fr, det, t in zip(videos, splits, frames, detections, truth or [None] * len(videos), strict=True)
     ]
-    summaries = annotate_category_files(category, files, settings, body, progress)
+    summaries = annotate_category_files(category, files, settings, body, progress, refit_batch_frames)
     shared = set.intersection(*(set(s) for s in summaries.values())) if summaries else set()
     return {k: sum(s[k] for s in summaries.values()) / len(summaries) for k in shared}
