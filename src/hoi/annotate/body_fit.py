@@ -7,10 +7,10 @@ Geman-McClure reprojection error of the 22 joints, a pose prior pulling towards 
 and temporal smoothness of pose and camera between consecutive frames.
 
 :func:`refit_body` fits one video; :func:`refit_bodies` fits several in one batch, bit for bit what each gives
-alone: every video keeps its own objective, parameters and Adam state, computed with the same operations on
-tensors of the same shapes, and what is shared is the body's forward and backward
-(:meth:`hoi.body.BodyModel.joints_of_videos`), most of a step's operations. A video of a few frames is
-overhead-bound, so the batch makes the refit of a category's 40 videos of 3 frames about 3x faster here.
+alone: every video keeps its own objective, parameters and Adam state; an operation that rounds the same in any
+batch runs once on all frames, one that does not (a matrix product, a sum, Anny's ``atan2``) on each video's own
+rows. A video of a few frames is overhead-bound, so the batch makes the refit of 40 videos of 3 frames about
+4.5x faster here.
 """
 
 from __future__ import annotations
