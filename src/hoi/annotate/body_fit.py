@@ -240,8 +240,9 @@ def refit_bodies(
     videos = [_VideoTargets.of(p, dt) for p in problems]
     n = [v.kp.shape[0] for v in videos]
     rows = [slice(a, a + t) for a, t in zip(np.cumsum([0] + n[:-1]).tolist(), n)]
-    betas = torch.stack([v.b0 for v in videos]).clone().requires_grad_(True)  # (V, nb)
-    pose = torch.cat([v.p0 for v in videos]).clone().requires_grad_(True)  # (N, 21, 3), the videos' frames in turn
+    p0, b0 = torch.cat([v.p0 for v in videos]), torch.stack([v.b0 for v in videos])
+    betas = b0.clone().requires_grad_(True)  # (V, nb)
+    pose = p0.clone().requires_grad_(True)  # (N, 21, 3), the videos' frames in turn
     r6 = torch.cat([v.r6 for v in videos]).clone().requires_grad_(True)
     xy = torch.cat([v.xy for v in videos]).clone().requires_grad_(True)
     logz = torch.cat([v.logz for v in videos]).clone().requires_grad_(True)
@@ -260,8 +261,7 @@ def refit_bodies(
         init_err = [weighted_joint_error(jc, v.Kt, v.kp, v.w) for (_, jc), v in zip(joints_cam(), videos)]
     kp, w = torch.cat([v.kp for v in videos]), torch.cat([v.w for v in videos])  # (N, 22, 2), (N, 22)
     Kr = torch.cat([v.Kt.expand(t, 4) for v, t in zip(videos, n)])  # (N, 4): each frame its video's intrinsics
-    p0, b0 = torch.cat([v.p0 for v in videos]), torch.stack([v.b0 for v in videos])
-    groups = _LengthGroups(n, rows, [v.w.sum().clamp_min(1e-6) for v in videos])
+    groups = _length_groups(n, rows, [v.w.sum().clamp_min(1e-6) for v in videos])
     for _ in range(steps):
         opt.zero_grad()
         # refit_body's terms, every elementwise operation on all frames at once (they round the same in any batch)
@@ -301,23 +301,17 @@ def refit_bodies(
     return fits
 
 
-class _LengthGroups:
+def _length_groups(n: list[int], rows: list[slice], w_sum: list[torch.Tensor]) -> list[_LengthGroup]:
     """The videos of a batch grouped by their number of frames ``T`` (:func:`refit_bodies`): per group, the rows of
     its videos' frames (and of their consecutive pairs) in the stacked tensors, so that a mean over each video's
     frames is one row of a ``(G, T * ...)`` view, reduced as one video's tensor is alone."""
-
-    def __init__(self, n: list[int], rows: list[slice], w_sum: list[torch.Tensor]):
-        self._groups = []
-        for T in sorted(set(n)):
-            vids = [i for i, t in enumerate(n) if t == T]
-            frames = torch.cat([torch.arange(rows[i].start, rows[i].stop) for i in vids])
-            pairs = torch.cat([torch.arange(rows[i].start, rows[i].stop - 1) for i in vids])
-            self._groups.append(
-                _LengthGroup(T, torch.tensor(vids), frames, pairs, torch.stack([w_sum[i] for i in vids]))
-            )
-
-    def __iter__(self):
-        return iter(self._groups)
+    groups = []
+    for T in sorted(set(n)):
+        vids = [i for i, t in enumerate(n) if t == T]
+        frames = torch.cat([torch.arange(rows[i].start, rows[i].stop) for i in vids])
+        pairs = torch.cat([torch.arange(rows[i].start, rows[i].stop - 1) for i in vids])
+        groups.append(_LengthGroup(T, torch.tensor(vids), frames, pairs, torch.stack([w_sum[i] for i in vids])))
+    return groups
 
 
 @dataclass(frozen=True)

@@ -358,11 +358,11 @@ class AnnyBody(BodyModel):
     def joints_of_videos(self, betas: torch.Tensor, body_pose: torch.Tensor, frames: list[int]) -> torch.Tensor:
         """:meth:`BodyModel.joints_of_videos` in one batch, bit for bit one video at a time.
 
-        What rounds differently in a batch of another size is the rest skeleton (its matrix products with the
-        blend shapes, its sigmoid and ``atan2``, whose SIMD kernels round by an element's position): it is
-        computed video by video, each at its own ``T_v`` rows, as one video's forward computes it. The pose's
-        rotations and the forward kinematics round the same in any batch (elementwise products and sums, ``sin``
-        and ``cos``), so they run once on all ``N`` frames; that is most of a forward's operations."""
+        What rounds differently in a batch of another size is in the rest skeleton: its matrix products with the
+        blend shapes, its ``sigmoid`` and ``atan2`` (whose SIMD kernels round by an element's position). Those run
+        on each video's own ``T_v`` rows, as one video's forward runs them (:func:`_rest_skeleton_of_videos`). The
+        rest of the skeleton, the pose's rotations and the forward kinematics round the same in any batch
+        (elementwise products and sums, ``sin`` and ``cos``), so they run once on all ``N`` frames."""
         self._check_videos(betas, body_pose, frames)
         dtype = self.dtype
         phen = [torch.sigmoid(betas[v].to(dtype)[None].expand(t, -1)).to(torch.float32) for v, t in enumerate(frames)]
