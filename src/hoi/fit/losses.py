@@ -148,9 +148,9 @@ def contact_loss(
     valid = bv[:, :, None] & ov[:, None, :]
     if form == "paper":
         d = d * (body_weights[:, :, None] * obj_weights[:, None, :])
-    inf = torch.full_like(d, float("inf"))
-    d_bo = torch.nan_to_num(torch.where(valid, d, inf).min(2).values, posinf=0.0)  # (B, N)
-    d_ob = torch.nan_to_num(torch.where(valid, d, inf).min(1).values, posinf=0.0)  # (B, M)
+    masked = torch.where(valid, d, float("inf"))  # one (B, N, M) tensor for both minima
+    d_bo = torch.nan_to_num(masked.min(2).values, posinf=0.0)  # (B, N)
+    d_ob = torch.nan_to_num(masked.min(1).values, posinf=0.0)  # (B, M)
     if form == "paper":
         wb, wo = bv.to(d.dtype), ov.to(d.dtype)
     else:
