@@ -419,3 +419,152 @@ def test_bad_inputs_raise():
         solve_object_pose(clicks, tpl, K, R, t, scale=0.0)
     with pytest.raises(ValueError):
         solve_object_pose(clicks, tpl, [300.0, 300.0, 160.0], R, t)
+
+
+# ----------------------------------------------------------------------------- search kernels
+def _torch_nearest(P32, part_slices, R, t, s, Kr, uv, lab, valid, step):
+    """Reference for the float32 nearest-point search of ``_match_points``: the plain torch expressions (per
+    block of rows and per part, the row's clicks of that part padded to the largest count, ``du * du + dv * dv``
+    over ``(n, kmax, part points)``, ``argmin``). Returns ``idx (N, M)`` int64."""
+    import torch
+
+    N, M = lab.shape
+    idx = torch.zeros(N, M, dtype=torch.long)
+    R32, t32, s32, K32, uv32 = (x.to(torch.float32) for x in (R, t, s, Kr, uv))
+    for a in range(0, N, step):
+        b = min(N, a + step)
+        X = s32[a:b, None, None] * torch.einsum("pj,nij->npi", P32, R32[a:b]) + t32[a:b, None, :]
+        z = X[..., 2].clamp_min(1e-6)
+        pu = K32[a:b, None, 0] * X[..., 0] / z + K32[a:b, None, 2]
+        pv = K32[a:b, None, 1] * X[..., 1] / z + K32[a:b, None, 3]
+        la, val, cu, cv = lab[a:b], valid[a:b], uv32[a:b, :, 0], uv32[a:b, :, 1]
+        for p, sl in enumerate(part_slices):
+            sel = val & (la == p)
+            kmax = int(sel.sum(1).max())
+            if kmax == 0:
+                continue
+            slots = torch.argsort((~sel).to(torch.int8), dim=1, stable=True)[:, :kmax]
+            used = torch.gather(sel, 1, slots)
+            du = torch.gather(cu, 1, slots)[:, :, None] - pu[:, None, sl]
+            dv = torch.gather(cv, 1, slots)[:, :, None] - pv[:, None, sl]
+            j = (du * du + dv * dv).argmin(-1) + sl.start
+            rows = torch.arange(a, b)[:, None].expand_as(slots)
+            idx[rows[used], slots[used]] = j[used]
+    return idx.numpy()
+
+
+def _search_problem(rng, sizes, nan_point=False):
+    """Random part point sets (``sizes`` points per part, some duplicated so that distances tie) as the
+    ``_Problem`` fields the search reads."""
+    from types import SimpleNamespace
+
+    import torch
+
+    pts = []
+    for n in sizes:
+        p = rng.normal(size=(n, 3)) * 0.3
+        if n >= 4:
+            p[n // 2 :: 3] = p[0]  # exact duplicates: ties of the distance, the first must win
+        pts.append(p)
+    P = np.concatenate(pts)
+    if nan_point:
+        P[sizes[0] // 2] = np.nan
+    bounds = np.r_[0, np.cumsum(sizes)].astype(np.int64)
+    points = torch.as_tensor(P, dtype=torch.float64)
+    prob = SimpleNamespace(points=points, points32=points.to(torch.float32), bounds=bounds, n_parts=len(sizes))
+    return prob, [slice(int(bounds[p]), int(bounds[p + 1])) for p in range(len(sizes))]
+
+
+def _search_rows(rng, N, M, clicked_parts):
+    """``N`` random rows of ``M`` clicks on the parts ``clicked_parts``: poses, scales, intrinsics, clicks."""
+    import torch
+
+    R = torch.as_tensor(Rotation.random(N, random_state=rng.integers(1 << 31)).as_matrix())
+    t = torch.as_tensor(np.c_[rng.normal(size=(N, 2)) * 0.2, rng.uniform(1.5, 3.0, N)])
+    s = torch.as_tensor(rng.uniform(0.8, 1.2, N))
+    Kr = torch.as_tensor(np.tile([300.0, 310.0, 160.0, 120.0], (N, 1)))
+    uv = torch.as_tensor(np.round(rng.uniform(60, 260, size=(N, M, 2))))  # integer pixels: more ties
+    lab = torch.as_tensor(rng.choice(clicked_parts, size=(N, M)))
+    valid = torch.as_tensor(rng.random((N, M)) < 0.7)
+    valid[0] = False  # a row without valid clicks
+    t[1, 2] = -0.5  # a row behind the camera: every z clamped, projections equal within parts (ties)
+    return R, t, s, Kr, uv, lab, valid
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_nearest_part_points_kernel_matches_torch(seed):
+    """``_nearest_part_points`` = the plain torch search, bit for bit: ties (duplicate points, clamped depths),
+    parts with no clicks and with no points, a row with no valid clicks, several row blocks, NaN points."""
+    import torch
+
+    from hoi.annotate import object_pose as op
+
+    rng = np.random.default_rng(seed)
+    sizes = [700, 1, 0, 45, 300, 2]  # part 2 has no points (and no clicks)
+    prob, slices = _search_problem(rng, sizes, nan_point=seed == 2)
+    N, M = 40, 11
+    R, t, s, Kr, uv, lab, valid = _search_rows(rng, N, M, [0, 1, 3, 4])  # part 5: no clicks
+    step = 7  # several blocks of rows
+    ref = _torch_nearest(prob.points32, slices, R, t, s, Kr, uv, lab, valid, step)
+    got = np.zeros((N, M), dtype=np.int64)
+    f32 = [np.ascontiguousarray(x.to(torch.float32).numpy()) for x in (s, t, Kr)]
+    uv32 = uv.to(torch.float32).numpy()
+    for a in range(0, N, step):
+        E = torch.einsum("pj,nij->npi", prob.points32, R[a : a + step].to(torch.float32))
+        op._nearest_part_points(
+            np.ascontiguousarray(E.permute(1, 0, 2).numpy()),
+            *f32,
+            np.ascontiguousarray(uv32[..., 0]),
+            np.ascontiguousarray(uv32[..., 1]),
+            lab.numpy(),
+            valid.numpy(),
+            prob.bounds,
+            a,
+            got,
+        )
+    np.testing.assert_array_equal(got, ref)
+    assert not got[0].any()  # invalid clicks keep index 0
+    if seed < 2:  # end to end (no NaN points): the matched points and their float64 distances
+        D = op._Data(s, Kr, uv, lab, valid)
+        op_step = op._MATCH_BLOCK // (4 * prob.points32.shape[0])
+        d2, X_obj = op._match_points(prob, R, t, D)
+        ref_all = _torch_nearest(prob.points32, slices, R, t, s, Kr, uv, lab, valid, op_step)
+        X_ref = prob.points[torch.as_tensor(ref_all)]
+        assert torch.equal(X_obj, X_ref)
+        assert torch.equal(d2, op._fixed_d2(X_ref, R, t, D))
+
+
+def test_nearest_part_points_kernel_part_without_points():
+    """A valid click whose part has no points is left alone (index 0)."""
+    import torch
+
+    from hoi.annotate import object_pose as op
+
+    rng = np.random.default_rng(7)
+    prob, _ = _search_problem(rng, [30, 0, 20])
+    N, M = 3, 4
+    R, t, s, Kr, uv, lab, valid = _search_rows(rng, N, M, [0, 1, 2])
+    lab[2] = torch.tensor([1, 1, 2, 0])
+    valid[2] = True
+    D = op._Data(s, Kr, uv, lab, valid)
+    _, X_obj = op._match_points(prob, R, t, D)
+    assert torch.equal(X_obj[2, :2], prob.points[[0, 0]])
+    assert (X_obj[2, 2] == prob.points[30:]).all(-1).any()  # the other parts are matched as usual
+    assert (X_obj[2, 3] == prob.points[:30]).all(-1).any()
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_nearest_pixels_kernel_matches_numpy(seed):
+    """``_nearest_pixels`` = ``((c[:, None] - pix[None]) ** 2).sum(-1).argmin(1)``, bit for bit: pixel
+    centres and clicks on a half-pixel grid (many exact ties), one pixel, NaN clicks."""
+    from hoi.annotate import object_pose as op
+
+    rng = np.random.default_rng(seed)
+    pix = np.stack([rng.integers(0, 40, 300) + 0.5, rng.integers(0, 30, 300) + 0.5], 1)
+    c = rng.integers(0, 80, size=(25, 2)) * 0.5
+    c[3] = np.nan
+    c[4, 1] = np.nan
+    for p in (pix, pix[:1], np.ascontiguousarray(pix[::-1])):
+        ref = ((c[:, None, :] - p[None]) ** 2).sum(-1).argmin(1)
+        np.testing.assert_array_equal(op._nearest_pixels(c, p), ref)
+    assert op._nearest_pixels(c[:0], pix).shape == (0,)

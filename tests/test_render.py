@@ -331,15 +331,79 @@ def test_interpolate_correspondence_map():
     np.testing.assert_allclose(one[m, 0], 1.0, atol=1e-6)
 
 
-def test_chunked_path_matches_single_chunk(monkeypatch):
-    rng = np.random.default_rng(5)
-    meshes = [random_mesh(rng, 80, size=(0.5, 2.0)), random_mesh(rng, 30)]
-    ref = rasterize(meshes, *CAM)
-    monkeypatch.setattr(_zbuffer, "_CHUNK", 97)
-    got = rasterize(meshes, *CAM)
-    np.testing.assert_array_equal(got.face_id, ref.face_id)
-    np.testing.assert_array_equal(got.instance_id, ref.instance_id)
-    np.testing.assert_array_equal(got.depth, ref.depth)
+def _numpy_scan(tab, ny, width, buf):
+    """Reference for :func:`hoi.render._zbuffer._scan`: steps 2 and 3 as the plain vectorised numpy
+    expressions (the former ``_rows`` / ``_samples``, every row and sample in one go, ``np.minimum.at``)."""
+    Z = _zbuffer
+    t = np.repeat(np.arange(tab.shape[1]), ny)
+
+    def col(c):
+        return tab[c].take(t)
+
+    first = (np.cumsum(ny) - ny).astype(np.float64)
+    dy = np.arange(len(t), dtype=np.float64) - first.take(t)
+    vc = col(Z._I0) + dy + 0.5
+    va, ua, vb = col(Z._VA), col(Z._UA), col(Z._VB)
+    dva = vc - va
+    xl = ua + dva * col(Z._SAC)
+    xs = np.where(vc < vb, ua + dva * col(Z._SAB), col(Z._UB) + (vc - vb) * col(Z._SBC))
+    with np.errstate(invalid="ignore"):
+        jl = np.maximum(np.ceil(np.minimum(xl, xs) - 0.5), 0.0)
+        jr = np.minimum(np.floor(np.maximum(xl, xs) - 0.5), width - 1.0)
+        cnt = np.nan_to_num(np.clip(jr - jl + 1.0, 0.0, float(width)), nan=0.0).astype(np.int64)
+        jl = np.minimum(jl, width - 1.0)
+        dqu = col(Z._DQU)
+        q0 = col(Z._QA) + dqu * (jl + 0.5 - ua) + col(Z._DQV) * dva
+        base = ((vc - 0.5) * width + jl).astype(np.int64)
+    tri = col(Z._TRI).astype(np.int64)
+    r = np.repeat(np.arange(len(cnt)), cnt)
+    k = np.arange(len(r)) - (np.cumsum(cnt) - cnt).take(r)
+    q = np.maximum((q0.take(r) + dqu.take(r) * k).astype(np.float32), np.float32(1e-30))
+    key = ((Z._INF_BITS - q.view(np.int32).astype(np.int64)) << 32) | tri.take(r)
+    np.minimum.at(buf, base.take(r) + k, key)
+
+
+def _scan_inputs(meshes, width, height):
+    """The per-triangle table of a scene (camera ``CAM`` intrinsics, no near clipping needed)."""
+    fx, fy, cx, cy = CAM[:4]
+    tri = np.concatenate([v[f] for v, f in meshes]).transpose(1, 2, 0)  # (3 vertices, 3 coords, T)
+    u = fx * tri[:, 0] / tri[:, 2] + cx
+    v = fy * tri[:, 1] / tri[:, 2] + cy
+    return _zbuffer._triangle_table(u, v, tri[:, 2], width, height)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_scan_kernel_matches_numpy_reference(seed):
+    """The numba rows/samples kernel gives the same key buffer, bit for bit, as the numpy expressions: random
+    soups with huge, tiny, off-screen and edge-on triangles, and with shared edges (ties of depth)."""
+    rng = np.random.default_rng(seed)
+    w, h = CAM[4], CAM[5]
+    meshes = [
+        random_mesh(rng, 120, size=(0.05, 3.0), spread=2.0),
+        random_mesh(rng, 40, depth=(0.6, 1.0), size=(0.5, 5.0)),
+        quad(-0.5, 0.5, -0.5, 0.5, 3.0),
+        quad(-0.5, 0.5, -0.5, 0.5, 3.0),  # the same depth: ties go to the lower triangle
+        (np.array([[0.0, -1.0, 2.0], [0.0, 1.0, 2.0], [0.0, 0.0, 4.0]]), np.array([[0, 1, 2]])),  # edge-on
+    ]
+    tab, nrows, ny = _scan_inputs(meshes, w, h)
+    assert nrows > 0
+    ref = np.full(w * h, _zbuffer._EMPTY, dtype=np.int64)
+    got = ref.copy()
+    _numpy_scan(tab, ny, w, ref)
+    _zbuffer._scan(tab, ny, w, got)
+    np.testing.assert_array_equal(got, ref)
+    assert (ref != _zbuffer._EMPTY).any()
+    # NaN / infinite spans are empty in both; an empty table leaves the buffer alone
+    bad = tab.copy()
+    bad[_zbuffer._SAC, ::3] = np.nan
+    bad[_zbuffer._UB, 1::3] = np.inf
+    ref2, got2 = np.full_like(ref, _zbuffer._EMPTY), np.full_like(got, _zbuffer._EMPTY)
+    _numpy_scan(bad, ny, w, ref2)
+    _zbuffer._scan(bad, ny, w, got2)
+    np.testing.assert_array_equal(got2, ref2)
+    empty = np.full_like(ref, _zbuffer._EMPTY)
+    _zbuffer._scan(tab[:, :0], ny[:0], w, empty)
+    assert (empty == _zbuffer._EMPTY).all()
 
 
 def test_deterministic_and_empty_inputs():

@@ -112,6 +112,7 @@ from functools import lru_cache
 
 import numpy as np
 import torch
+from numba import njit
 
 from hoi.geometry.rotations import axis_angle_to_matrix
 from hoi.render import rasterize
@@ -205,11 +206,11 @@ class _Problem:
     def __init__(self, template, point_spacing):
         pts, lab = part_point_sets(template, point_spacing)
         self.n_parts = len(template.part_names)
-        order = np.argsort(lab, kind="stable")  # points grouped by part: part p is a slice
+        order = np.argsort(lab, kind="stable")  # points grouped by part
         self.points = torch.as_tensor(np.array(pts[order]), dtype=_DT)
         self.points32 = self.points.to(torch.float32)
         bounds = np.searchsorted(lab[order], np.arange(self.n_parts + 1))
-        self.part_slice = [slice(int(bounds[p]), int(bounds[p + 1])) for p in range(self.n_parts)]
+        self.bounds = np.ascontiguousarray(bounds, dtype=np.int64)  # (n_parts + 1,): part p is bounds[p]..bounds[p+1]
         lo, hi = template.vertices.min(0), template.vertices.max(0)
         corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
         self.corners = torch.as_tensor(corners, dtype=_DT)
@@ -312,39 +313,120 @@ def _weight(d2, sigma2):
 
 
 # ----------------------------------------------------------------------------- matching
+@njit(cache=True, error_model="numpy")
+def _nearest_part_points(E, s, t, K, cu, cv, lab, valid, bounds, row0, idx):
+    """Objective (*)'s search in float32: project the points of each part a row's valid clicks use and take
+    each click's nearest.
+
+    ``E (P, n, 3)`` float32 rotated template points ``R x`` of rows ``row0 .. row0 + n`` (grouped by part:
+    part ``p`` is ``bounds[p] .. bounds[p + 1]``, ``bounds (n_parts + 1,)`` int64); ``s (N,)``, ``t (N, 3)``,
+    ``K (N, 4)`` float32 scales, translations, intrinsics; ``cu, cv (N, M)`` float32 clicks, ``lab (N, M)``
+    int64 parts, ``valid (N, M)`` bool. Writes the point index into ``idx (N, M)`` int64 for the valid clicks
+    of rows ``row0 .. row0 + n`` whose part has points (others are left alone).
+
+    Every value is rounded after each operation as in the elementwise float32 torch expressions
+    ``X = s R x + t``, ``z = max(X_z, 1e-6)`` (NaN kept), ``pu = fx X_x / z + cx`` (``pv`` alike),
+    ``du * du + dv * dv`` (``du = click - point``), and the first minimum wins (a NaN counts as the
+    minimum), as ``torch.argmin``.
+    """
+    n, M = E.shape[1], cu.shape[1]
+    n_parts = bounds.shape[0] - 1
+    width = 0
+    for p in range(n_parts):
+        width = max(width, bounds[p + 1] - bounds[p])
+    pu = np.empty(width, dtype=np.float32)
+    pv = np.empty(width, dtype=np.float32)
+    z_min = np.float32(1e-6)
+    for r in range(n):
+        g = row0 + r
+        sg, tx, ty, tz = s[g], t[g, 0], t[g, 1], t[g, 2]
+        fx, fy, cx, cy = K[g, 0], K[g, 1], K[g, 2], K[g, 3]
+        for p in range(n_parts):
+            a, b = bounds[p], bounds[p + 1]
+            if b <= a:
+                continue
+            projected = False
+            for m in range(M):
+                if not valid[g, m] or lab[g, m] != p:
+                    continue
+                if not projected:
+                    for j in range(a, b):
+                        x = sg * E[j, r, 0] + tx
+                        y = sg * E[j, r, 1] + ty
+                        z = sg * E[j, r, 2] + tz
+                        if z < z_min:
+                            z = z_min
+                        pu[j - a] = fx * x / z + cx
+                        pv[j - a] = fy * y / z + cy
+                    projected = True
+                u, v = cu[g, m], cv[g, m]
+                best = 0
+                du = u - pu[0]
+                dv = v - pv[0]
+                dmin = du * du + dv * dv
+                if dmin == dmin:  # not NaN
+                    for j in range(1, b - a):
+                        du = u - pu[j]
+                        dv = v - pv[j]
+                        d = du * du + dv * dv
+                        if d < dmin:
+                            dmin, best = d, j
+                        elif d != d:
+                            best = j
+                            break
+                idx[g, m] = a + best
+
+
+@njit(cache=True, error_model="numpy")
+def _nearest_pixels(c, pix):
+    """``(k,)`` int64: for each click ``c (k, 2)`` the index of its nearest pixel centre ``pix (E, 2)``
+    (float64, ``E >= 1``): ``du * du + dv * dv`` rounded after each operation as numpy's
+    ``((c[:, None] - pix[None]) ** 2).sum(-1)``, the first minimum winning (a NaN counts as the
+    minimum), as ``np.argmin``."""
+    k, E = c.shape[0], pix.shape[0]
+    out = np.zeros(k, dtype=np.int64)
+    for i in range(k):
+        u, v = c[i, 0], c[i, 1]
+        best = 0
+        du = u - pix[0, 0]
+        dv = v - pix[0, 1]
+        dmin = du * du + dv * dv
+        if dmin == dmin:
+            for j in range(1, E):
+                du = u - pix[j, 0]
+                dv = v - pix[j, 1]
+                d = du * du + dv * dv
+                if d < dmin:
+                    dmin, best = d, j
+                elif d != d:
+                    best = j
+                    break
+        out[i] = best
+    return out
+
+
 def _match_points(prob: _Problem, R, t, D: _Data):
     """Objective (*): the nearest point of each click's part. Returns ``d2 (N, M)``, ``X_obj (N, M, 3)``.
 
-    The search runs in float32 (all points projected once per row; per part, the row's clicks of
-    that part padded to the largest count against the part's points); the returned distances are
-    recomputed in float64 at the matched points."""
+    The search runs in float32 (:func:`_nearest_part_points`, on the rotated points of one GEMM per
+    block of rows); the returned distances are recomputed in float64 at the matched points."""
     N, M = D.lab.shape
-    idx = torch.zeros(N, M, dtype=torch.long)
+    idx = np.zeros((N, M), dtype=np.int64)
     P = prob.points32
-    R32, t32, s32, K32 = R.to(torch.float32), t.to(torch.float32), D.s.to(torch.float32), D.K.to(torch.float32)
-    uv32 = D.uv.to(torch.float32)
+    R32 = R.to(torch.float32)
+    s32, t32, K32 = (np.ascontiguousarray(x.to(torch.float32).numpy()) for x in (D.s, t, D.K))
+    uv32 = D.uv.to(torch.float32).numpy()
+    cu, cv = np.ascontiguousarray(uv32[..., 0]), np.ascontiguousarray(uv32[..., 1])
+    lab = np.ascontiguousarray(D.lab.numpy())
+    val = np.ascontiguousarray(D.valid.numpy())
     step = max(1, _MATCH_BLOCK // max(1, 4 * P.shape[0]))
     for a in range(0, N, step):
         b = min(N, a + step)
-        X = s32[a:b, None, None] * torch.einsum("pj,nij->npi", P, R32[a:b]) + t32[a:b, None, :]
-        z = X[..., 2].clamp_min(1e-6)
-        pu = K32[a:b, None, 0] * X[..., 0] / z + K32[a:b, None, 2]
-        pv = K32[a:b, None, 1] * X[..., 1] / z + K32[a:b, None, 3]
-        lab, val, cu, cv = D.lab[a:b], D.valid[a:b], uv32[a:b, :, 0], uv32[a:b, :, 1]
-        for p in range(prob.n_parts):
-            sel = val & (lab == p)
-            kmax = int(sel.sum(1).max()) if sel.numel() else 0
-            if kmax == 0:
-                continue
-            sl = prob.part_slice[p]
-            slots = torch.argsort((~sel).to(torch.int8), dim=1, stable=True)[:, :kmax]  # (n, kmax) click ids
-            used = torch.gather(sel, 1, slots)
-            du = torch.gather(cu, 1, slots)[:, :, None] - pu[:, None, sl]
-            dv = torch.gather(cv, 1, slots)[:, :, None] - pv[:, None, sl]
-            j = (du * du + dv * dv).argmin(-1) + sl.start  # (n, kmax)
-            rows = torch.arange(a, b)[:, None].expand_as(slots)
-            idx[rows[used], slots[used]] = j[used]
-    X_obj = prob.points[idx]
+        E = torch.einsum("pj,nij->npi", P, R32[a:b])  # (n, P, 3), a view of one (P, 3 n) GEMM
+        _nearest_part_points(
+            np.ascontiguousarray(E.permute(1, 0, 2).numpy()), s32, t32, K32, cu, cv, lab, val, prob.bounds, a, idx
+        )
+    X_obj = prob.points[torch.from_numpy(idx)]
     return _fixed_d2(X_obj, R, t, D), X_obj
 
 
@@ -404,8 +486,7 @@ def _match_contour(prob: _Problem, R, t, D: _Data, X_fallback, image_size, point
                 continue
             pix = np.stack([cols + 0.5 + x0, rows + 0.5 + y0], 1)
             ms = np.flatnonzero(valn[n] & (labn[n] == p))
-            d2 = ((uvn[n][ms, None, :] - pix[None]) ** 2).sum(-1)
-            j = d2.argmin(1)
+            j = _nearest_pixels(np.ascontiguousarray(uvn[n][ms]), pix)
             fid = fr.face_id[rows[j], cols[j]]
             bary = fr.bary[rows[j], cols[j]].astype(np.float64)
             X_obj[n, ms] = np.einsum("kc,kcd->kd", bary, prob.V[prob.F[fid]])

@@ -1,10 +1,12 @@
-"""Vectorised scanline z-buffer in numpy (the default backend).
+"""Scanline z-buffer: the per-triangle setup vectorised in numpy, the rows and samples in a numba kernel
+(the default backend).
 
 Input: triangles already clipped against the near plane, as screen coordinates
 and camera-frame depths. Output: for every pixel the index of the nearest
 triangle covering its centre. There is no Python loop over pixels or triangles;
-the only loops are over blocks of ``_TRI_BLOCK`` triangles and chunks of at most
-``_CHUNK`` rows / samples, which keep the temporaries small and cache-resident.
+the only loop is over blocks of ``_TRI_BLOCK`` triangles (step 1, which keeps the
+temporaries small and cache-resident); steps 2 and 3 run in :func:`_scan`, which
+makes no temporaries.
 
 1. Per triangle (float64): sort the vertices by ``(v, u)`` into A, B, C (top to
    bottom), keep the rows ``i`` whose centre line ``v = i + 0.5`` lies in
@@ -18,15 +20,15 @@ the only loops are over blocks of ``_TRI_BLOCK`` triangles and chunks of at most
    on a shared edge is covered by both (the depth test decides).
 3. Per sample (pixel of a span): pack ``(depth rank, triangle index)`` into one
    int64 key, the rank being derived from the float32 bits of ``q`` (larger
-   ``q`` = nearer = smaller key), and keep the minimum per pixel with
-   ``np.minimum.at``. Exact ties go to the lower triangle index, so the result
-   is deterministic.
+   ``q`` = nearer = smaller key), and keep the minimum per pixel. Exact ties go
+   to the lower triangle index, so the result is deterministic (and independent
+   of the order of the samples).
 
 The cost is proportional to the number of triangles, rows and covered samples,
 not to bounding-box areas, so long thin triangles (CAD meshes, capsules) and
 huge ones (close-ups) cost no more than their rows and pixels.
 
-numpy rather than torch: numpy runs single-threaded, and torch's intra-op thread
+numpy and numba rather than torch: they run single-threaded, and torch's intra-op thread
 pool was measured to slow down by up to 10x when the cores are shared (parallel
 Snakemake jobs), for no gain at these array sizes.
 """
@@ -34,8 +36,8 @@ Snakemake jobs), for no gain at these array sizes.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
-_CHUNK = 1 << 18  # rows / samples per chunk (bounds the temporaries)
 _TRI_BLOCK = 4096  # triangles per block
 _EMPTY = np.iinfo(np.int64).max
 _INF_BITS = 0x7F800000  # float32 +inf bit pattern
@@ -116,64 +118,53 @@ def _triangle_table(u: np.ndarray, v: np.ndarray, z: np.ndarray, width: int, hei
     return tab, int(ny.sum()), ny
 
 
-def _rows(tab: np.ndarray, ny: np.ndarray, width: int):
-    """Per (triangle, row): span start pixel and count, inverse depth there and
-    its step per pixel, and the triangle index."""
-    n = tab.shape[1]
-    t = np.repeat(np.arange(n), ny)
+@njit(cache=True, error_model="numpy")
+def _scan(tab, ny, width, buf):
+    """Steps 2 and 3 for the triangles of ``tab (_NCOL, n)`` (``ny (n,)`` rows each): per (triangle, row) the
+    covered span, then per sample its key, kept if below ``buf (H * W,)`` int64 at the pixel (in place).
 
-    def col(c):
-        return tab[c].take(t)
-
-    first = (np.cumsum(ny) - ny).astype(np.float64)
-    dy = np.arange(len(t), dtype=np.float64) - first.take(t)
-    vc = col(_I0) + dy + 0.5
-    va = col(_VA)
-    ua = col(_UA)
-    dva = vc - va
-    xl = ua + dva * col(_SAC)
-    vb = col(_VB)
-    xs = np.where(vc < vb, ua + dva * col(_SAB), col(_UB) + (vc - vb) * col(_SBC))
-    xmin = np.minimum(xl, xs)
-    xmax = np.maximum(xl, xs)
-    jl = np.maximum(np.ceil(xmin - 0.5), 0.0)
-    jr = np.minimum(np.floor(xmax - 0.5), width - 1.0)
-    cnt = np.clip(jr - jl + 1.0, 0.0, float(width))
-    cnt = np.nan_to_num(cnt, nan=0.0, copy=False).astype(np.int64)
-    jl = np.minimum(jl, width - 1.0)
-    dqu = col(_DQU)
-    q0 = col(_QA) + dqu * (jl + 0.5 - ua) + col(_DQV) * dva
-    base = ((vc - 0.5) * width + jl).astype(np.int64)
-    return cnt, q0, dqu, base, col(_TRI).astype(np.int64)
-
-
-def _keys(q: np.ndarray, tri: np.ndarray) -> np.ndarray:
-    """int64 key ordered by depth (ascending), then triangle index."""
-    q = np.maximum(q.astype(np.float32), np.float32(1e-30))
-    qbits = q.view(np.int32).astype(np.int64)  # monotone in q for q > 0
-    return ((_INF_BITS - qbits) << 32) | tri
-
-
-def _samples(buf, cnt, q0, dq, base, tri):
-    """Scatter the samples of a set of rows into the key buffer, in chunks."""
-    csum = np.cumsum(cnt)
-    total = int(csum[-1]) if len(csum) else 0
-    if total == 0:
-        return
-    if total <= _CHUNK:
-        bounds = [0, len(cnt)]
-    else:  # chunks of whole rows (a row has at most `width` samples)
-        cuts = np.searchsorted(csum, np.arange(_CHUNK, total, _CHUNK)).tolist()
-        bounds = sorted(set([0] + [c for c in cuts if 0 < c < len(cnt)] + [len(cnt)]))
-    for a, b in zip(bounds[:-1], bounds[1:]):
-        cc = cnt[a:b]
-        r = np.repeat(np.arange(b - a), cc)
-        start = np.cumsum(cc) - cc
-        k = np.arange(len(r)) - start.take(r)
-        q = q0[a:b].take(r) + dq[a:b].take(r) * k
-        key = _keys(q, tri[a:b].take(r))
-        pix = base[a:b].take(r) + k
-        np.minimum.at(buf, pix, key)
+    Every value is rounded after each operation as in the elementwise numpy expressions it replaces (the
+    span ends ``xl = u_A + (v - v_A) s_AC`` and the A-B / B-C crossing, ``j_l = max(ceil(min(xl, xs) - 0.5),
+    0)``, ``j_r = min(floor(max(xl, xs) - 0.5), W - 1)``, ``q_0 = q_A + dq_u (j_l + 0.5 - u_A) + dq_v (v - v_A)``,
+    ``q = q_0 + dq_u k``; NaNs propagate through min / max and a NaN span is empty), and the per-pixel minimum
+    key does not depend on the order of the samples.
+    """
+    wf = np.float64(width)
+    bits = np.empty(1, dtype=np.float32)
+    ibits = bits.view(np.int32)
+    q_floor = np.float32(1e-30)
+    for ti in range(tab.shape[1]):
+        va, ua, sac = tab[_VA, ti], tab[_UA, ti], tab[_SAC, ti]
+        vb, ub, sab, sbc = tab[_VB, ti], tab[_UB, ti], tab[_SAB, ti], tab[_SBC, ti]
+        qa, dqu, dqv, i0 = tab[_QA, ti], tab[_DQU, ti], tab[_DQV, ti], tab[_I0, ti]
+        tri = np.int64(tab[_TRI, ti])
+        for dy in range(ny[ti]):
+            vc = i0 + np.float64(dy) + 0.5
+            dva = vc - va
+            xl = ua + dva * sac
+            xs = ua + dva * sab if vc < vb else ub + (vc - vb) * sbc
+            if xl != xl or xs != xs:
+                continue  # NaN crossing: no samples
+            xmin = min(xl, xs)
+            xmax = max(xl, xs)
+            jl = max(np.ceil(xmin - 0.5), 0.0)
+            jr = min(np.floor(xmax - 0.5), wf - 1.0)
+            c = min(max(jr - jl + 1.0, 0.0), wf)
+            cnt = np.int64(c)
+            if cnt == 0:
+                continue
+            jl = min(jl, wf - 1.0)
+            q0 = qa + dqu * (jl + 0.5 - ua) + dqv * dva
+            base = np.int64((vc - 0.5) * wf + jl)
+            for k in range(cnt):
+                q = np.float32(q0 + dqu * np.float64(k))
+                if q < q_floor:
+                    q = q_floor
+                bits[0] = q
+                key = ((_INF_BITS - np.int64(ibits[0])) << 32) | tri
+                pix = base + k
+                if key < buf[pix]:
+                    buf[pix] = key
 
 
 def zbuffer(u: np.ndarray, v: np.ndarray, z: np.ndarray, width: int, height: int):
@@ -193,14 +184,6 @@ def zbuffer(u: np.ndarray, v: np.ndarray, z: np.ndarray, width: int, height: int
         if nrows == 0:
             continue
         tab[_TRI] += a0
-        # groups of whole triangles with at most ~_CHUNK rows (a triangle has
-        # at most `height` rows); one group in the common case
-        if nrows <= _CHUNK:
-            bounds = [0, len(ny)]
-        else:
-            cuts = np.searchsorted(np.cumsum(ny), np.arange(_CHUNK, nrows, _CHUNK)).tolist()
-            bounds = sorted(set([0] + [c for c in cuts if 0 < c < len(ny)] + [len(ny)]))
-        for b0, b1 in zip(bounds[:-1], bounds[1:]):
-            _samples(buf, *_rows(tab[:, b0:b1], ny[b0:b1], width))
+        _scan(tab, ny, width, buf)
     pix = np.flatnonzero(buf != _EMPTY)
     return pix, buf[pix] & 0xFFFFFFFF
