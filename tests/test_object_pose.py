@@ -566,5 +566,5 @@ def test_nearest_pixels_kernel_matches_numpy(seed):
     c[4, 1] = np.nan
     for p in (pix, pix[:1], np.ascontiguousarray(pix[::-1])):
         ref = ((c[:, None, :] - p[None]) ** 2).sum(-1).argmin(1)
-        np.testing.assert_array_equal(op._nearest_pixels(c, p), ref)
-    assert op._nearest_pixels(c[:0], pix).shape == (0,)
+        np.testing.assert_array_equal(op._nearest_pixels(c, p[:, 0].copy(), p[:, 1].copy()), ref)
+    assert op._nearest_pixels(c[:0], pix[:, 0].copy(), pix[:, 1].copy()).shape == (0,)

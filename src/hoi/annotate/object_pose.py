@@ -89,9 +89,10 @@ part's own outline, the robust loss limits them); mislabelled clicks beyond what
 absorbs; the point stage's objective (*) is itself fooled by gross outliers on thin objects (a
 violin with 3 of 24 clicks 40 px off prefers a 35-degree-off pose, measured).
 
-Cost: ~0.2-0.35 s of one CPU core per frame with an init (36 starts for a 2-fold symmetric
-object), ~1-2 s without one (96 global starts); the torch work runs on one thread
-(``num_threads``).
+Cost: about 0.28 s of one CPU core per frame with an init (36 starts for a 2-fold symmetric
+object; the default world's cello, 120 frames, measured: 0.43 s before the nearest-point and
+edge-pixel searches and the z-buffer scan became numba kernels with the same roundings), ~1-2 s
+without one (96 global starts; not re-measured); the torch work runs on one thread (``num_threads``).
 
 Public API::
 
@@ -359,49 +360,38 @@ def _nearest_part_points(E, s, t, K, cu, cv, lab, valid, bounds, row0, idx):
                         pu[j - a] = fx * x / z + cx
                         pv[j - a] = fy * y / z + cy
                     projected = True
-                u, v = cu[g, m], cv[g, m]
-                best = 0
-                du = u - pu[0]
-                dv = v - pv[0]
-                dmin = du * du + dv * dv
-                if dmin == dmin:  # not NaN
-                    for j in range(1, b - a):
-                        du = u - pu[j]
-                        dv = v - pv[j]
-                        d = du * du + dv * dv
-                        if d < dmin:
-                            dmin, best = d, j
-                        elif d != d:
-                            best = j
-                            break
-                idx[g, m] = a + best
+                idx[g, m] = a + _first_nearest(cu[g, m], cv[g, m], pu, pv, b - a)
 
 
 @njit(cache=True, error_model="numpy")
-def _nearest_pixels(c, pix):
-    """``(k,)`` int64: for each click ``c (k, 2)`` the index of its nearest pixel centre ``pix (E, 2)``
-    (float64, ``E >= 1``): ``du * du + dv * dv`` rounded after each operation as numpy's
-    ``((c[:, None] - pix[None]) ** 2).sum(-1)``, the first minimum winning (a NaN counts as the
-    minimum), as ``np.argmin``."""
-    k, E = c.shape[0], pix.shape[0]
-    out = np.zeros(k, dtype=np.int64)
-    for i in range(k):
-        u, v = c[i, 0], c[i, 1]
-        best = 0
-        du = u - pix[0, 0]
-        dv = v - pix[0, 1]
-        dmin = du * du + dv * dv
-        if dmin == dmin:
-            for j in range(1, E):
-                du = u - pix[j, 0]
-                dv = v - pix[j, 1]
-                d = du * du + dv * dv
-                if d < dmin:
-                    dmin, best = d, j
-                elif d != d:
-                    best = j
-                    break
-        out[i] = best
+def _first_nearest(u, v, pu, pv, n):
+    """Index in ``0 .. n - 1`` (``n >= 1``) of the point ``(pu[j], pv[j])`` nearest to ``(u, v)`` by
+    ``du * du + dv * dv`` (``du = u - pu[j]``), each operation rounded in the inputs' dtype, the first
+    minimum winning and a NaN counting as the minimum, as ``torch.argmin`` and ``np.argmin``."""
+    best = 0
+    du = u - pu[0]
+    dv = v - pv[0]
+    dmin = du * du + dv * dv
+    if dmin == dmin:  # not NaN
+        for j in range(1, n):
+            du = u - pu[j]
+            dv = v - pv[j]
+            d = du * du + dv * dv
+            if d < dmin:
+                dmin, best = d, j
+            elif d != d:
+                return j
+    return best
+
+
+@njit(cache=True, error_model="numpy")
+def _nearest_pixels(c, pu, pv):
+    """``(k,)`` int64: for each click ``c (k, 2)`` the index of its nearest pixel centre ``(pu, pv)``
+    (``(E,)`` each, float64, ``E >= 1``): :func:`_first_nearest`, which rounds as numpy's
+    ``((c[:, None] - pix[None]) ** 2).sum(-1)`` and picks as its ``argmin(1)``."""
+    out = np.zeros(c.shape[0], dtype=np.int64)
+    for i in range(c.shape[0]):
+        out[i] = _first_nearest(c[i, 0], c[i, 1], pu, pv, pu.shape[0])
     return out
 
 
@@ -484,9 +474,8 @@ def _match_contour(prob: _Problem, R, t, D: _Data, X_fallback, image_size, point
             rows, cols = np.nonzero(_edge_pixels(region))
             if len(rows) == 0:
                 continue
-            pix = np.stack([cols + 0.5 + x0, rows + 0.5 + y0], 1)
             ms = np.flatnonzero(valn[n] & (labn[n] == p))
-            j = _nearest_pixels(np.ascontiguousarray(uvn[n][ms]), pix)
+            j = _nearest_pixels(np.ascontiguousarray(uvn[n][ms]), cols + 0.5 + x0, rows + 0.5 + y0)
             fid = fr.face_id[rows[j], cols[j]]
             bary = fr.bary[rows[j], cols[j]].astype(np.float64)
             X_obj[n, ms] = np.einsum("kc,kcd->kd", bary, prob.V[prob.F[fid]])
