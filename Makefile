@@ -7,7 +7,7 @@ CORES  ?= 2
 CONFIG ?= config/config.yaml
 GPU    ?= 0
 
-.PHONY: all venv demo test test-fast test-slurm bench lint lock clean-venv report report-check ui-check bench-stages bench-slurm
+.PHONY: all venv demo test test-fast test-slurm bench lint lock clean-venv report report-check ui-check bench-stages bench-slurm bench-side-by-side
 
 all: demo
 
@@ -78,6 +78,14 @@ bench: $(STAMP)
 ## (interpreter, imports, body build, work) and each stage's first job profiled (benchmarks/bench_stages.py).
 bench-stages: $(STAMP)
 	$(BIN)/python benchmarks/bench_stages.py
+
+## bench-side-by-side: the demo's DAG of BASE (default 2d780ba) and HEAD at once, one core each, from fresh
+## checkouts; prints wall, CPU, job walls and MLflow durations per rule and their ratios (35-50 min on the default
+## world; WORLD=config/world_static.yaml for 2d780ba's own world) (benchmarks/side_by_side.py).
+BASE  ?= 2d780ba
+WORLD ?=
+bench-side-by-side: $(STAMP)
+	$(BIN)/python benchmarks/side_by_side.py --base $(BASE) $(if $(WORLD),--configfile $(WORLD))
 
 ## bench-slurm: the tiny DAG on tests/slurm's single-node SLURM cluster with --jobs 1 and --jobs 2 (as root, ~10 min)
 bench-slurm: $(STAMP)
