@@ -81,11 +81,14 @@ bench-stages: $(STAMP)
 
 ## bench-side-by-side: the demo's DAG of BASE (default 2d780ba) and HEAD at once, one core each, from fresh
 ## checkouts; prints wall, CPU, job walls and MLflow durations per rule and their ratios (35-50 min on the default
-## world; WORLD=config/world_static.yaml for 2d780ba's own world) (benchmarks/side_by_side.py).
+## world; WORLD=config/world_static.yaml BASE_WORLD= for 2d780ba's own world: its default, which that file restates)
+## (benchmarks/side_by_side.py).
 BASE  ?= 2d780ba
 WORLD ?=
+BASE_WORLD ?= $(WORLD)
 bench-side-by-side: $(STAMP)
-	$(BIN)/python benchmarks/side_by_side.py --base $(BASE) $(if $(WORLD),--configfile $(WORLD))
+	$(BIN)/python benchmarks/side_by_side.py --base $(BASE) $(if $(WORLD),--configfile $(WORLD)) \
+	    --base-configfile $(BASE_WORLD)
 
 ## bench-slurm: the tiny DAG on tests/slurm's single-node SLURM cluster with --jobs 1 and --jobs 2 (as root, ~10 min)
 bench-slurm: $(STAMP)

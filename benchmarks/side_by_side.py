@@ -134,6 +134,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--base", default="2d780ba", help="the peer commit (default: 2d780ba)")
     ap.add_argument("--head", default="HEAD", help="the commit measured (default: HEAD; commit first)")
     ap.add_argument("--configfile", nargs="*", default=[], help="config files after config/config.yaml (e.g. a world)")
+    ap.add_argument(
+        "--base-configfile",
+        nargs="*",
+        default=None,
+        help="the base's config files, where they differ (default: --configfile's; none given: its own defaults, "
+        "e.g. 2d780ba's default world, which config/world_static.yaml restates)",
+    )
     ap.add_argument("--workdir", type=Path, default=None, help="where the checkouts go (default: a temporary folder)")
     args = ap.parse_args(argv)
     work = args.workdir or Path(tempfile.mkdtemp(prefix="hoi-side-by-side-"))
@@ -147,8 +154,10 @@ def main(argv: list[str] | None = None) -> int:
         checkout = _checkout(sha, work / role)
         runs[role] = {"commit": sha, "checkout": checkout}
         print(f"{role}: {sha} in {checkout}", flush=True)
+    base_configs = args.configfile if args.base_configfile is None else args.base_configfile
+    configs = {"head": args.configfile, "base": base_configs}
     for role, run in runs.items():
-        procs[role] = _start(run["checkout"], args.configfile)
+        procs[role] = _start(run["checkout"], configs[role])
     print(f"both started {dt.datetime.now():%H:%M:%S}; logs: {work}/*/side_by_side.log", flush=True)
     pending = {p.pid: role for role, (p, _) in procs.items()}
     while pending:
@@ -165,11 +174,13 @@ def main(argv: list[str] | None = None) -> int:
     if failed:
         print(f"failed: {failed}; see their side_by_side.log", file=sys.stderr)
         return 1
-    for run in runs.values():
-        run["results"] = results = _results_root(run["checkout"], args.configfile)
+    for role, run in runs.items():
+        run["results"] = results = _results_root(run["checkout"], configs[role])
         run["walls"] = job_walls((run["checkout"] / "side_by_side.log").read_text())
         run["mlflow"] = mlflow_durations(results / "mlflow.db")
     world = " + ".join(["config/config.yaml", *args.configfile])
+    if configs["base"] != configs["head"]:
+        world += " (base: " + " + ".join(["config/config.yaml", *configs["base"]]) + ")"
     print(report(world, runs))
     a, b = (runs[r]["results"] / "metrics" / "summary.csv" for r in ("head", "base"))
     same = a.is_file() and b.is_file() and a.read_bytes() == b.read_bytes()
