@@ -175,9 +175,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"failed: {failed}; see their side_by_side.log", file=sys.stderr)
         return 1
     for role, run in runs.items():
-        run["results"] = results = _results_root(run["checkout"], configs[role])
+        run["results"] = _results_root(run["checkout"], configs[role])
         run["walls"] = job_walls((run["checkout"] / "side_by_side.log").read_text())
-        run["mlflow"] = mlflow_durations(results / "mlflow.db")
+        run["mlflow"] = mlflow_durations(run["results"] / "mlflow.db")
     world = " + ".join(["config/config.yaml", *args.configfile])
     if configs["base"] != configs["head"]:
         world += " (base: " + " + ".join(["config/config.yaml", *configs["base"]]) + ")"
