@@ -240,3 +240,138 @@ def test_a_child_takes_the_thread_counts_of_a_cold_job_and_more_threads_rebuild_
         assert torch.get_num_threads() == 2
     finally:
         torch.set_num_threads(before)
+
+
+# ----------------------------------------------------------------------------- the start-up hook
+HOOKED = textwrap.dedent(
+    """
+    import atexit, json, os, sys
+    atexit.register(lambda: print("the job's own exit handler", flush=True))
+    print(json.dumps({"ppid": os.getppid(), "child": os.environ.get("HOI_WARM_CHILD"), "argv": sys.argv[1:],
+                      "snakemake_imported": "snakemake" in sys.modules}), flush=True)
+    sys.exit(int(os.environ.get("CODE", "0")))
+    """
+)
+
+
+def _job_script(tmp_path, name="tmpa1b2c3d4.job.py"):
+    """A script where Snakemake writes its job scripts, with no hand_over() of its own."""
+    path = tmp_path / ".snakemake" / "scripts" / name
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(HOOKED)
+    return path
+
+
+def _hooked(script, tmp_path, socket_path, pythonpath, **env):
+    full = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": pythonpath, **env}
+    full[warmstart.ENV_SOCKET] = socket_path
+    return subprocess.run(
+        [sys.executable, str(script), "x"], cwd=tmp_path, env=full, capture_output=True, text=True, timeout=120
+    )
+
+
+def test_the_hook_hands_a_job_script_over_before_its_first_line(server, tmp_path):
+    """With the hook on PYTHONPATH (as WarmStart.start exports it), a job script that never calls hand_over() runs
+    in a child of the server; its status, output, arguments and its own exit handlers come through. Without the
+    hook, or for a script that is not a Snakemake job script, it runs in its own interpreter."""
+    import json
+
+    warm, _ = server
+    assert os.environ["PYTHONPATH"].split(os.pathsep)[0] == warmstart.STARTUP_HOOK
+    script = _job_script(tmp_path)
+    hot = _hooked(script, tmp_path, warm.socket_path, os.environ["PYTHONPATH"], CODE="7")
+    assert hot.returncode == 7, hot.stderr
+    lines = hot.stdout.splitlines()
+    report = json.loads(lines[0])
+    assert report["ppid"] == warm._process.pid and report["child"] == "1" and report["argv"] == ["x"]
+    assert report["snakemake_imported"]  # the server's preload, never the client's
+    assert lines[1:] == ["the job's own exit handler"] and hot.stderr == ""
+    without = _hooked(script, tmp_path, warm.socket_path, str(ROOT / "src"))
+    elsewhere = tmp_path / "job.hooked.py"
+    elsewhere.write_text(HOOKED)
+    other = _hooked(elsewhere, tmp_path, warm.socket_path, os.environ["PYTHONPATH"])
+    for cold in (without, other):
+        assert cold.returncode == 0, cold.stderr
+        r = json.loads(cold.stdout.splitlines()[0])
+        assert r["child"] is None and r["ppid"] != warm._process.pid and not r["snakemake_imported"]
+
+
+def test_the_hook_without_a_server_lets_the_interpreter_start_and_runs_the_next_sitecustomize(tmp_path):
+    other = tmp_path / "theirs"
+    other.mkdir()
+    (other / "sitecustomize.py").write_text("MARK = 'their sitecustomize ran'\n")
+    script = _job_script(tmp_path)
+    path = os.pathsep.join([warmstart.STARTUP_HOOK, str(other)])
+    proc = _hooked(script, tmp_path, str(tmp_path / "no-such-socket"), path, CODE="3")
+    assert proc.returncode == 3 and proc.stderr == "" and '"child": null' in proc.stdout
+    check = subprocess.run(
+        [sys.executable, "-c", "import sitecustomize; print(sitecustomize.MARK)"],
+        env={**os.environ, "PYTHONPATH": path},
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert check.stdout.strip() == "their sitecustomize ran", check.stderr
+
+
+def test_is_job_script_matches_only_snakemakes_job_scripts(tmp_path):
+    from hoi.warm_client import is_job_script
+
+    assert is_job_script(str(tmp_path / ".snakemake/scripts/tmpq8r2s_x1.fit.py"))
+    assert is_job_script(".snakemake/scripts/tmpabc.frames.py")
+    for path in (
+        "job.py",
+        ".snakemake/scripts/fit.py",
+        ".snakemake/other/tmpabc.py",
+        "scripts/tmpabc.py",
+        ".snakemake/scripts/tmpabc.R",
+        "",
+    ):
+        assert not is_job_script(path), path
+
+
+def test_start_exports_the_hook_and_stop_restores_pythonpath(tmp_path, monkeypatch):
+    monkeypatch.setenv("PYTHONPATH", "/some/where")
+    monkeypatch.delenv(warmstart.ENV_SOCKET, raising=False)
+    warm = warmstart.WarmStart([], None, str(tmp_path / "log"))
+    warm.start(local_exec=True)
+    try:
+        assert os.environ["PYTHONPATH"] == os.pathsep.join([warmstart.STARTUP_HOOK, "/some/where"])
+        assert os.listdir(warmstart.STARTUP_HOOK) in (["sitecustomize.py"], ["sitecustomize.py", "__pycache__"])
+    finally:
+        warm.stop()
+    assert os.environ["PYTHONPATH"] == "/some/where" and warmstart.ENV_SOCKET not in os.environ
+
+
+def test_the_server_skips_only_torchs_exit_tidying():
+    """In a fresh interpreter with torch's dynamo and library loaded: after the skip, the compile-time summary no
+    longer runs at exit (its logger, turned up to INFO here, prints nothing on torch's stderr handler) and the
+    library finalizers are off;
+    the job's own finalizer and exit handler still run. Without the skip, the summary runs."""
+    code = textwrap.dedent(
+        """
+        import atexit, logging, sys, weakref
+        import torch._dynamo, torch.library
+        from hoi import warmstart
+
+        logging.getLogger("torch._dynamo.utils").setLevel(logging.INFO)
+        class Box: pass
+        box = Box()
+        mine = weakref.finalize(box, print, "a finalizer of the job's")
+        undo = torch.library._del_library
+        libs = [f for f in weakref.finalize._registry if f.peek() and f.peek()[1] is undo]
+        if sys.argv[1] == "skip":
+            warmstart._skip_exit_tidying()
+        atexit.register(print, "an exit handler of the job's")
+        assert libs and all(f.atexit == (sys.argv[1] != "skip") for f in libs), len(libs)
+        assert mine.atexit
+        """
+    )
+    out = {}
+    for mode in ("skip", "keep"):
+        proc = subprocess.run([sys.executable, "-c", code, mode], capture_output=True, text=True, timeout=120)
+        assert proc.returncode == 0, proc.stderr
+        out[mode] = proc
+    assert out["skip"].stdout.splitlines() == ["an exit handler of the job's", "a finalizer of the job's"]
+    assert out["skip"].stderr == ""
+    assert "TorchDynamo compilation metrics" in out["keep"].stderr  # logged at exit where it was not skipped

@@ -4,7 +4,9 @@ import (torch, Anny, hoi's stages) and built the body model, instead of each pay
 On this 2-core machine a cold job spends 3-8 s before its first line of work (``make bench-stages``): torch's
 import (1.1-2.5 s), Anny's (about 1 s, most of it ``roma`` importing ``torch._dynamo``), hoi's and the data
 libraries' (0.5 s) and the body model's build from its cache (1.7 s). The default DAG has about 115 such jobs and
-320 frames jobs. A warm job pays 0.1-0.4 s: a bare interpreter, Snakemake's unpickling of the job and a fork.
+320 frames jobs. A warm job pays about 0.1 s: a bare interpreter, the hook, a fork, and Snakemake's unpickling of
+the job in the child (measured on a frames job: 0.30 s where the client imported Snakemake first and the child ran
+torch's exit tidying, see :func:`_skip_exit_tidying`).
 
 How it works (local execution on Linux only; a cluster job, a dry run, another OS or ``HOI_WARM_START=0`` runs
 every job cold):
@@ -15,13 +17,16 @@ every job cold):
   cache is filled, and then listens on a Unix socket. The socket's path is exported as ``HOI_WARM_SOCKET``, which
   the job processes inherit. ``onsuccess`` and ``onerror`` stop it; it also exits when the Snakemake process that
   started it is gone.
-- Every workflow script begins with :func:`hand_over`. Where a server answers, the script's process (the
-  **client**) passes its standard streams (the file descriptors, over the socket), working directory, environment
-  and arguments to it; the server forks a **child**, which takes them over and runs the same script file from its
-  top, Snakemake's preamble included, where :func:`hand_over` now returns at once. The client waits, forwards
-  SIGTERM and SIGINT to the child, and exits with the child's status (``128 + n`` for a child killed by signal
-  ``n``). Where no server answers (none started, not ready yet, gone), :func:`hand_over` returns and the job runs
-  cold in its own process: nothing is lost but time.
+- Every job's interpreter hands over while it starts: :meth:`WarmStart.start` also puts a start-up hook first on
+  the jobs' ``PYTHONPATH`` (``hoi/warm_startup/sitecustomize.py``, which loads only :mod:`hoi.warm_client`), so a
+  Snakemake job script is handed over before Snakemake's preamble imports Snakemake to unpickle the job. Every
+  workflow script also begins with :func:`hand_over`, which does the same where the hook did not (a Python without
+  it on its path). Where a server answers, the script's process (the **client**) passes its standard streams (the
+  file descriptors, over the socket), working directory, environment and arguments to it; the server forks a
+  **child**, which takes them over and runs the same script file from its top, Snakemake's preamble included,
+  where :func:`hand_over` now returns at once. The client waits, forwards SIGTERM and SIGINT to the child, and
+  exits with the child's status (``128 + n`` for a child killed by signal ``n``). Where no server answers (none
+  started, not ready yet, gone), the job runs cold in its own process: nothing is lost but time.
 - The child sets torch's and BLAS's thread counts from ``OMP_NUM_THREADS`` as a fresh interpreter does (Snakemake
   sets it to the job's threads; a job of more than one thread rebuilds the body model too), so a job computes what
   it computes cold: the tiny DAG's ``summary.csv`` is byte for byte the same warm and cold (measured), and so are
@@ -32,8 +37,8 @@ an OpenMP pool or a CUDA context breaks the child. On a machine where CUDA is av
 serving (a GPU job's work outweighs its start-up). A code change during a run reaches only jobs started after the
 next ``onstart``: the server imported the code when it started.
 
-Stdlib only at import: the workflow imports this module when it parses the rules, and the client runs before the
-job's own imports.
+Stdlib only at import: the workflow imports this module when it parses the rules; the client's side is
+:mod:`hoi.warm_client`.
 """
 
 from __future__ import annotations
@@ -43,130 +48,37 @@ import ast
 import atexit
 import contextlib
 import importlib
-import json
 import logging
 import os
 import runpy
 import shutil
 import signal
 import socket
-import struct
 import subprocess
 import sys
 import tempfile
 import threading
 import time
 import traceback
+import weakref
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-#: the server's socket path, in the environment of the workflow's jobs
-ENV_SOCKET = "HOI_WARM_SOCKET"
-#: ``0`` turns warm start off (every job then starts its own interpreter)
-ENV_SWITCH = "HOI_WARM_START"
-#: set in a child's environment: its script, and any Python it starts, runs where it is
-ENV_CHILD = "HOI_WARM_CHILD"
+from hoi import warm_client
+from hoi.warm_client import ENV_CHILD, ENV_SOCKET, ENV_SWITCH, hand_over, recv_message, send_message
+
+__all__ = ["ENV_CHILD", "ENV_SOCKET", "ENV_SWITCH", "STARTUP_HOOK", "WarmStart", "hand_over", "serve"]
+
 #: what Snakemake's script preamble imports to unpickle the job, and torch (the largest import of all)
 BASE_MODULES = ("snakemake.iocontainers", "snakemake.logging", "torch")
 
 log = logging.getLogger(__name__)
 
 _DIR_PREFIX = "hoi-warm-"  # the folder of a server's socket (WarmStart.start)
-_in_child = False  # set in a forked child: its script's hand_over() returns at once
-
-
-# ----------------------------------------------------------------------------- wire format
-def _send_message(sock: socket.socket, message: Mapping[str, Any], fds: Iterable[int] = ()) -> None:
-    """One length-prefixed JSON message; ``fds`` travel with its first bytes (SCM_RIGHTS)."""
-    payload = json.dumps(dict(message)).encode()
-    data = struct.pack("!I", len(payload)) + payload
-    fds = list(fds)
-    if fds:
-        socket.send_fds(sock, [data], fds)
-    else:
-        sock.sendall(data)
-
-
-def _recv_exact(sock: socket.socket, n: int) -> bytes:
-    buf = b""
-    while len(buf) < n:
-        chunk = sock.recv(n - len(buf))
-        if not chunk:
-            raise ConnectionError("the peer closed the connection")
-        buf += chunk
-    return buf
-
-
-def _recv_message(sock: socket.socket, max_fds: int = 0) -> tuple[dict, list[int]]:
-    """The next message of :func:`_send_message` and the file descriptors that came with it."""
-    if max_fds:
-        head, fds, _, _ = socket.recv_fds(sock, 4, max_fds)
-        if not head:
-            raise ConnectionError("the peer closed the connection")
-        head += _recv_exact(sock, 4 - len(head))
-    else:
-        head, fds = _recv_exact(sock, 4), []
-    (n,) = struct.unpack("!I", head)
-    return json.loads(_recv_exact(sock, n)), list(fds)
-
-
-# ----------------------------------------------------------------------------- the client: a job's script
-def hand_over(script_globals: Mapping[str, Any]) -> None:
-    """Run this job in the warm server, if one serves, and exit with its status; else return (the job runs here).
-
-    Call it first in a workflow script, with ``globals()``: Snakemake's preamble has set ``__real_file__`` (the
-    script file it wrote for the job) there.
-
-    Raises:
-        SystemExit: with the child's exit status, when the job ran warm.
-    """
-    path = os.environ.get(ENV_SOCKET)
-    script = script_globals.get("__real_file__")
-    if _in_child or not path or not script or os.environ.get(ENV_SWITCH) == "0" or os.environ.get(ENV_CHILD):
-        return
-    try:
-        fds = [fd for fd in (0, 1, 2) if _is_open(fd)]
-        if len(fds) != 3:
-            return
-        sock = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
-        sock.connect(path)
-    except OSError:
-        return  # no server (not started, not ready, gone): run cold
-    with sock:
-        request = {"script": str(script), "cwd": os.getcwd(), "env": dict(os.environ), "argv": sys.argv}
-        try:
-            _send_message(sock, request, fds)
-            started, _ = _recv_message(sock)
-        except (OSError, ConnectionError, ValueError):
-            return  # the server failed before it forked: nothing ran, run cold
-        if "pid" not in started:
-            return
-        child = int(started["pid"])
-
-        def forward(signum, _frame):
-            with contextlib.suppress(ProcessLookupError):
-                os.kill(child, signum)
-
-        for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP):
-            signal.signal(sig, forward)
-        try:
-            ended, _ = _recv_message(sock)
-            code = int(ended["exit"])
-        except (OSError, ConnectionError, ValueError, KeyError):
-            code = 1
-            sys.stderr.write("hoi.warmstart: lost the warm server while the job ran\n")
-    sys.stdout.flush()
-    raise SystemExit(code if code >= 0 else 128 - code)
-
-
-def _is_open(fd: int) -> bool:
-    try:
-        os.fstat(fd)
-        return True
-    except OSError:
-        return False
+#: the start-up hook's folder (its only file is ``sitecustomize.py``), first on the jobs' ``PYTHONPATH``
+STARTUP_HOOK = str(Path(__file__).resolve().parent / "warm_startup")
 
 
 # ----------------------------------------------------------------------------- the server
@@ -199,8 +111,7 @@ _open_connections: set[socket.socket] = set()  # the server's connections to cli
 
 def _child(conn: socket.socket, listener: socket.socket, request: dict, fds: list[int]) -> None:
     """In the forked child: take over the client's streams, directory and environment, run the script, exit."""
-    global _in_child
-    _in_child = True
+    warm_client._in_child = True
     code = 1
     try:
         listener.close()
@@ -239,7 +150,7 @@ def _child(conn: socket.socket, listener: socket.socket, request: dict, fds: lis
             sys.stdout.flush()
             sys.stderr.flush()
         with contextlib.suppress(Exception):  # the status from the child itself: it arrives even without the server
-            _send_message(conn, {"exit": code})
+            send_message(conn, {"exit": code})
         os._exit(code)
 
 
@@ -264,6 +175,22 @@ def _threads_as_cold(omp_num_threads: str) -> None:
         body._build.cache_clear()
 
 
+def _skip_exit_tidying() -> None:
+    """Drop, for every child, two exit handlers of the preloaded torch that only tidy a process about to end and
+    cost a job about 90 ms at its exit (cold as well): torch._dynamo's compile-time summary, which imports
+    ``tabulate`` to format a table that it logs at INFO (torch logs WARNING and up: nothing is printed), and the
+    finalizers that undo each ``torch.library.Library``'s registrations. What a job registers itself still runs."""
+    dynamo = sys.modules.get("torch._dynamo.utils")
+    if dynamo is not None and hasattr(dynamo, "dump_compile_times"):
+        atexit.unregister(dynamo.dump_compile_times)
+    library = sys.modules.get("torch.library")
+    undo = getattr(library, "_del_library", None)
+    for final in list(getattr(weakref.finalize, "_registry", {})):  # the live finalizers (weakref's own table)
+        entry = final.peek()
+        if undo is not None and entry is not None and entry[1] is undo:
+            final.atexit = False
+
+
 def _die_with(conn: socket.socket) -> None:
     with contextlib.suppress(OSError):
         while conn.recv(1):
@@ -276,14 +203,14 @@ def _reap(pid: int, conn: socket.socket) -> None:
     send its own: killed by a signal)."""
     _, status = os.waitpid(pid, 0)
     with conn, contextlib.suppress(OSError):
-        _send_message(conn, {"exit": os.waitstatus_to_exitcode(status)})
+        send_message(conn, {"exit": os.waitstatus_to_exitcode(status)})
     _open_connections.discard(conn)
 
 
 def _serve_one(conn: socket.socket, listener: socket.socket) -> None:
     try:
         conn.settimeout(10.0)  # a client that stalls mid-request must not hold up the others' jobs
-        request, fds = _recv_message(conn, max_fds=3)
+        request, fds = recv_message(conn, max_fds=3)
         conn.settimeout(None)
         if len(fds) != 3 or not {"script", "cwd", "env", "argv"} <= request.keys():
             raise ValueError(f"a malformed request ({len(fds)} descriptors, keys {sorted(request)})")
@@ -303,7 +230,7 @@ def _serve_one(conn: socket.socket, listener: socket.socket) -> None:
     for fd in fds:
         os.close(fd)
     try:
-        _send_message(conn, {"pid": pid})
+        send_message(conn, {"pid": pid})
     except OSError:
         os.kill(pid, signal.SIGKILL)
     log.info("job %d: %s", pid, request["script"])
@@ -342,6 +269,7 @@ def serve(socket_path: str, scripts: Iterable[str], anny_cache: str | None, pare
             build_body_model("anny", None, anny_cache or None)
         else:
             log.info("Anny's cache %s is empty: the first job builds it", cache)
+    _skip_exit_tidying()
     listener = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
     listener.bind(socket_path)
     listener.listen(64)
@@ -386,6 +314,7 @@ class WarmStart:
     log_path: str
     _process: subprocess.Popen | None = field(default=None, repr=False)
     _dir: str | None = field(default=None, repr=False)
+    _pythonpath: str | None = field(default=None, repr=False)  # the jobs' PYTHONPATH before the hook's folder
 
     @classmethod
     def of_workflow(
@@ -422,6 +351,9 @@ class WarmStart:
                 cmd, stdin=subprocess.DEVNULL, stdout=out, stderr=subprocess.STDOUT, env=env, start_new_session=True
             )
         os.environ[ENV_SOCKET] = self.socket_path
+        # the start-up hook: a job's interpreter hands over before Snakemake's preamble imports Snakemake
+        self._pythonpath = os.environ.get("PYTHONPATH")
+        os.environ["PYTHONPATH"] = os.pathsep.join([STARTUP_HOOK] + [p for p in [self._pythonpath] if p])
         deadline = time.monotonic() + wait_s
         while time.monotonic() < deadline and not self.ready():
             if self._process.poll() is not None:
@@ -444,6 +376,10 @@ class WarmStart:
         """Stop the server (the jobs have ended) and stop exporting its socket."""
         if os.environ.get(ENV_SOCKET) == self.socket_path:
             os.environ.pop(ENV_SOCKET, None)
+            if self._pythonpath is None:
+                os.environ.pop("PYTHONPATH", None)
+            else:
+                os.environ["PYTHONPATH"] = self._pythonpath
         if self._process is not None:
             if self._process.poll() is None:
                 self._process.terminate()

@@ -1,0 +1,168 @@
+"""The client side of :mod:`hoi.warmstart`: a job's process hands its job to the run's warm server and exits with
+the status of the child that ran it.
+
+Two ways in, one protocol:
+
+- :func:`hand_over`, the first call of every workflow script (after Snakemake's preamble, which imports Snakemake
+  to unpickle the job: about 0.15 s of a bare interpreter's 0.17).
+- :func:`hand_over_at_startup`, run by the start-up hook (``hoi/warm_startup/sitecustomize.py``) that
+  :meth:`hoi.warmstart.WarmStart.start` puts first on the jobs' ``PYTHONPATH``: it hands a Snakemake job script over
+  while the interpreter starts, before the preamble runs, so the client imports nothing but this module. Where it
+  does not hand over (no server, not ready, not a job script), the interpreter goes on and the script's own
+  :func:`hand_over` tries again.
+
+Stdlib only, and only the light part of it (about 10 ms to import): every job's client imports it.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import signal
+import socket
+import struct
+import sys
+from collections.abc import Iterable, Mapping
+from typing import Any
+
+#: the server's socket path, in the environment of the workflow's jobs
+ENV_SOCKET = "HOI_WARM_SOCKET"
+#: ``0`` turns warm start off (every job then starts its own interpreter)
+ENV_SWITCH = "HOI_WARM_START"
+#: set in a child's environment: its script, and any Python it starts, runs where it is
+ENV_CHILD = "HOI_WARM_CHILD"
+
+_in_child = False  # set in a forked child (hoi.warmstart._child): its script's hand_over() returns at once
+
+
+# ----------------------------------------------------------------------------- wire format
+def send_message(sock: socket.socket, message: Mapping[str, Any], fds: Iterable[int] = ()) -> None:
+    """One length-prefixed JSON message; ``fds`` travel with its first bytes (SCM_RIGHTS)."""
+    payload = json.dumps(dict(message)).encode()
+    data = struct.pack("!I", len(payload)) + payload
+    fds = list(fds)
+    if fds:
+        socket.send_fds(sock, [data], fds)
+    else:
+        sock.sendall(data)
+
+
+def _recv_exact(sock: socket.socket, n: int) -> bytes:
+    buf = b""
+    while len(buf) < n:
+        chunk = sock.recv(n - len(buf))
+        if not chunk:
+            raise ConnectionError("the peer closed the connection")
+        buf += chunk
+    return buf
+
+
+def recv_message(sock: socket.socket, max_fds: int = 0) -> tuple[dict, list[int]]:
+    """The next message of :func:`send_message` and the file descriptors that came with it."""
+    if max_fds:
+        head, fds, _, _ = socket.recv_fds(sock, 4, max_fds)
+        if not head:
+            raise ConnectionError("the peer closed the connection")
+        head += _recv_exact(sock, 4 - len(head))
+    else:
+        head, fds = _recv_exact(sock, 4), []
+    (n,) = struct.unpack("!I", head)
+    return json.loads(_recv_exact(sock, n)), list(fds)
+
+
+# ----------------------------------------------------------------------------- the client
+def run_in_server(script: str) -> int | None:
+    """Run the job script ``script`` in the warm server, if one serves; ``None`` where it did not start there.
+
+    Returns:
+        The child's exit status (``128 + n`` for a child killed by signal ``n``), or ``None``: no server answers
+        (none exported, not ready, gone), warm start is off, this process is a warm child, or a standard stream
+        is closed. Nothing of the job ran then, and it may run here.
+    """
+    path = os.environ.get(ENV_SOCKET)
+    if _in_child or not path or not script or os.environ.get(ENV_SWITCH) == "0" or os.environ.get(ENV_CHILD):
+        return None
+    try:
+        fds = [fd for fd in (0, 1, 2) if _is_open(fd)]
+        if len(fds) != 3:
+            return None
+        sock = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+        sock.connect(path)
+    except OSError:
+        return None  # no server (not started, not ready, gone): run cold
+    with sock:
+        request = {"script": str(script), "cwd": os.getcwd(), "env": dict(os.environ), "argv": sys.argv}
+        try:
+            send_message(sock, request, fds)
+            started, _ = recv_message(sock)
+        except (OSError, ConnectionError, ValueError):
+            return None  # the server failed before it forked: nothing ran, run cold
+        if "pid" not in started:
+            return None
+        child = int(started["pid"])
+
+        def forward(signum, _frame):
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(child, signum)
+
+        for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP):
+            signal.signal(sig, forward)
+        try:
+            ended, _ = recv_message(sock)
+            code = int(ended["exit"])
+        except (OSError, ConnectionError, ValueError, KeyError):
+            code = 1
+            sys.stderr.write("hoi.warmstart: lost the warm server while the job ran\n")
+    return code if code >= 0 else 128 - code
+
+
+def hand_over(script_globals: Mapping[str, Any]) -> None:
+    """Run this job in the warm server, if one serves, and exit with its status; else return (the job runs here).
+
+    Call it first in a workflow script, with ``globals()``: Snakemake's preamble has set ``__real_file__`` (the
+    script file it wrote for the job) there.
+
+    Raises:
+        SystemExit: with the child's exit status, when the job ran warm.
+    """
+    code = run_in_server(script_globals.get("__real_file__"))
+    if code is None:
+        return
+    sys.stdout.flush()
+    raise SystemExit(code)
+
+
+def is_job_script(path: str) -> bool:
+    """Whether ``path`` is a job script Snakemake wrote (``.snakemake/scripts/tmpXXXXXXXX.NAME.py``)."""
+    folder, name = os.path.split(os.path.abspath(path))
+    return (
+        name.startswith("tmp")
+        and name.endswith(".py")
+        and os.path.basename(folder) == "scripts"
+        and os.path.basename(os.path.dirname(folder)) == ".snakemake"
+    )
+
+
+def hand_over_at_startup() -> None:
+    """The start-up hook's call: where this interpreter was started to run a Snakemake job script and the server
+    runs it, exit with its status at once (``os._exit``: the interpreter has not finished starting); else return.
+    """
+    script = sys.argv[0] if sys.argv and sys.argv[0] else ""
+    if not os.environ.get(ENV_SOCKET) or not is_job_script(script):
+        return
+    code = run_in_server(script)
+    if code is None:
+        return
+    with contextlib.suppress(Exception):
+        sys.stdout.flush()
+        sys.stderr.flush()
+    os._exit(code)
+
+
+def _is_open(fd: int) -> bool:
+    try:
+        os.fstat(fd)
+        return True
+    except OSError:
+        return False
