@@ -315,7 +315,7 @@ def test_the_hook_without_a_server_lets_the_interpreter_start_and_runs_the_next_
 
 
 def test_is_job_script_matches_only_snakemakes_job_scripts(tmp_path):
-    from hoi.warm_client import is_job_script
+    from hoi.warmstart.client import is_job_script
 
     assert is_job_script(str(tmp_path / ".snakemake/scripts/tmpq8r2s_x1.fit.py"))
     assert is_job_script(".snakemake/scripts/tmpabc.frames.py")
@@ -337,7 +337,7 @@ def test_start_exports_the_hook_and_stop_restores_pythonpath(tmp_path, monkeypat
     warm.start(local_exec=True)
     try:
         assert os.environ["PYTHONPATH"] == os.pathsep.join([warmstart.STARTUP_HOOK, "/some/where"])
-        assert os.listdir(warmstart.STARTUP_HOOK) in (["sitecustomize.py"], ["sitecustomize.py", "__pycache__"])
+        assert set(os.listdir(warmstart.STARTUP_HOOK)) - {"__pycache__"} == {"sitecustomize.py"}
     finally:
         warm.stop()
     assert os.environ["PYTHONPATH"] == "/some/where" and warmstart.ENV_SOCKET not in os.environ

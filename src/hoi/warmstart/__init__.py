@@ -18,15 +18,16 @@ every job cold):
   the job processes inherit. ``onsuccess`` and ``onerror`` stop it; it also exits when the Snakemake process that
   started it is gone.
 - Every job's interpreter hands over while it starts: :meth:`WarmStart.start` also puts a start-up hook first on
-  the jobs' ``PYTHONPATH`` (``hoi/warm_startup/sitecustomize.py``, which loads only :mod:`hoi.warm_client`), so a
-  Snakemake job script is handed over before Snakemake's preamble imports Snakemake to unpickle the job. Every
-  workflow script also begins with :func:`hand_over`, which does the same where the hook did not (a Python without
-  it on its path). Where a server answers, the script's process (the **client**) passes its standard streams (the
-  file descriptors, over the socket), working directory, environment and arguments to it; the server forks a
-  **child**, which takes them over and runs the same script file from its top, Snakemake's preamble included,
-  where :func:`hand_over` now returns at once. The client waits, forwards SIGTERM and SIGINT to the child, and
-  exits with the child's status (``128 + n`` for a child killed by signal ``n``). Where no server answers (none
-  started, not ready yet, gone), the job runs cold in its own process: nothing is lost but time.
+  the jobs' ``PYTHONPATH`` (``hoi/warmstart/startup/sitecustomize.py``, which loads only
+  :mod:`hoi.warmstart.client`), so a Snakemake job script is handed over before Snakemake's preamble imports
+  Snakemake to unpickle the job. Every workflow script also begins with :func:`hand_over`, which does the same
+  where the hook did not (a Python without it on its path). Where a server answers, the script's process (the
+  **client**) passes its standard streams (the file descriptors, over the socket), working directory, environment
+  and arguments to it; the server forks a **child**, which takes them over and runs the same script file from its
+  top, Snakemake's preamble included, where :func:`hand_over` now returns at once. The client waits, forwards
+  SIGTERM and SIGINT to the child, and exits with the child's status (``128 + n`` for a child killed by signal
+  ``n``). Where no server answers (none started, not ready yet, gone), the job runs cold in its own process:
+  nothing is lost but time.
 - The child sets torch's and BLAS's thread counts from ``OMP_NUM_THREADS`` as a fresh interpreter does (Snakemake
   sets it to the job's threads; a job of more than one thread rebuilds the body model too), so a job computes what
   it computes cold: the tiny DAG's ``summary.csv`` is byte for byte the same warm and cold (measured), and so are
@@ -38,7 +39,7 @@ serving (a GPU job's work outweighs its start-up). A code change during a run re
 next ``onstart``: the server imported the code when it started.
 
 Stdlib only at import: the workflow imports this module when it parses the rules; the client's side is
-:mod:`hoi.warm_client`.
+:mod:`hoi.warmstart.client`.
 """
 
 from __future__ import annotations
@@ -66,8 +67,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from hoi import warm_client
-from hoi.warm_client import ENV_CHILD, ENV_SOCKET, ENV_SWITCH, hand_over, recv_message, send_message
+from hoi.warmstart import client as warm_client
+from hoi.warmstart.client import ENV_CHILD, ENV_SOCKET, ENV_SWITCH, hand_over, recv_message, send_message
 
 __all__ = ["ENV_CHILD", "ENV_SOCKET", "ENV_SWITCH", "STARTUP_HOOK", "WarmStart", "hand_over", "serve"]
 
@@ -78,7 +79,7 @@ log = logging.getLogger(__name__)
 
 _DIR_PREFIX = "hoi-warm-"  # the folder of a server's socket (WarmStart.start)
 #: the start-up hook's folder (its only file is ``sitecustomize.py``), first on the jobs' ``PYTHONPATH``
-STARTUP_HOOK = str(Path(__file__).resolve().parent / "warm_startup")
+STARTUP_HOOK = str(Path(__file__).resolve().parent / "startup")
 
 
 # ----------------------------------------------------------------------------- the server
@@ -340,7 +341,7 @@ class WarmStart:
         Path(self.log_path).parent.mkdir(parents=True, exist_ok=True)
         env = {**os.environ, **{v: "1" for v in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")}}
         env.pop(ENV_SOCKET, None)
-        package_root = str(Path(__file__).resolve().parents[1])  # this hoi, also where it is not pip-installed
+        package_root = str(Path(__file__).resolve().parents[2])  # this hoi, also where it is not pip-installed
         env["PYTHONPATH"] = os.pathsep.join([package_root] + [p for p in [env.get("PYTHONPATH")] if p])
         cmd = [sys.executable, "-m", "hoi.warmstart", "--socket", self.socket_path, "--parent", str(os.getpid())]
         if self.anny_cache is not None:
@@ -403,10 +404,3 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s hoi.warmstart: %(message)s")
     return serve(a.socket, a.scripts, a.anny_cache, a.parent)
-
-
-if __name__ == "__main__":
-    # run as hoi.warmstart, not __main__: a child's script imports hoi.warmstart and must find itself a child
-    from hoi.warmstart import main as _main
-
-    sys.exit(_main())

@@ -5,13 +5,14 @@ Two ways in, one protocol:
 
 - :func:`hand_over`, the first call of every workflow script (after Snakemake's preamble, which imports Snakemake
   to unpickle the job: about 0.15 s of a bare interpreter's 0.17).
-- :func:`hand_over_at_startup`, run by the start-up hook (``hoi/warm_startup/sitecustomize.py``) that
+- :func:`hand_over_at_startup`, run by the start-up hook (``hoi/warmstart/startup/sitecustomize.py``) that
   :meth:`hoi.warmstart.WarmStart.start` puts first on the jobs' ``PYTHONPATH``: it hands a Snakemake job script over
   while the interpreter starts, before the preamble runs, so the client imports nothing but this module. Where it
   does not hand over (no server, not ready, not a job script), the interpreter goes on and the script's own
   :func:`hand_over` tries again.
 
-Stdlib only, and only the light part of it (about 10 ms to import): every job's client imports it.
+Stdlib only, and only the light part of it (about 10 ms to import): every job's client loads it (the hook by its
+path, without importing the ``hoi.warmstart`` package, which is the server's).
 """
 
 from __future__ import annotations

@@ -1,10 +1,10 @@
 """hoi's start-up hook for the jobs of a warm run: ``hoi.warmstart.WarmStart.start`` puts this folder first on the
 jobs' ``PYTHONPATH``, so every Python they start runs this while it starts. In a Snakemake job script's interpreter
-it hands the job to the warm server before Snakemake's preamble (``hoi.warm_client.hand_over_at_startup``); in
+it hands the job to the warm server before Snakemake's preamble (``hoi.warmstart.client.hand_over_at_startup``); in
 any other, and where no server answers, it returns and the interpreter goes on, with the next ``sitecustomize`` on
 the path (a Python's own, if it has one) run as it would have been.
 
-It loads ``hoi/warm_client.py`` from beside this folder by its path: the client must not import the ``hoi``
+It loads ``hoi/warmstart/client.py`` from beside this folder by its path: the client must not import the ``hoi``
 package of some other installation, nor anything but the standard library.
 """
 
@@ -17,7 +17,7 @@ def _start() -> None:
 
     here = os.path.dirname(os.path.abspath(__file__))
     try:
-        spec = importlib.util.spec_from_file_location("_hoi_warm_client", os.path.join(here, "..", "warm_client.py"))
+        spec = importlib.util.spec_from_file_location("_hoi_warm_client", os.path.join(here, "..", "client.py"))
         client = importlib.util.module_from_spec(spec)
         spec.loader.exec_module(client)
         client.hand_over_at_startup()  # returns only where the job did not run warm
