@@ -37,6 +37,9 @@ SCRIPT = textwrap.dedent(
         open(os.environ["STARTED"], "w").close()
         import time
         time.sleep(float(os.environ["SLEEP"]))
+    if os.environ.get("NUMBA"):  # a kernel compiled and run in a child, after the server started numba
+        import numba
+        print(numba.njit(lambda x: 2 * x)(21), flush=True)
     if os.environ.get("RAISE"):
         raise RuntimeError("the job failed")
     sys.exit(int(os.environ.get("CODE", "0")))
@@ -81,6 +84,16 @@ def test_a_job_handed_over_runs_in_a_child_of_the_server_as_it_would_cold(server
     assert h["cwd"] == c["cwd"] == str(tmp_path) and h["mark"] == c["mark"] == "m" and h["argv"] == ["a", "b"]
     assert h["torch_threads"] == 2  # as a fresh interpreter with OMP_NUM_THREADS=2; the server's is 1
     assert hot.stderr == cold.stderr == "to stderr\n"  # the job's stderr is the client's, nothing else printed
+
+
+def test_a_child_compiles_and_runs_numba_kernels_after_the_server_started_numba(server, tmp_path):
+    import json
+
+    warm, script = server
+    hot = _run(script, tmp_path, warm.socket_path, NUMBA="1")
+    assert hot.returncode == 0, hot.stderr
+    report, answer = hot.stdout.splitlines()
+    assert json.loads(report)["ppid"] == warm._process.pid and answer == "42"  # the server preloaded numba
 
 
 def test_exit_statuses_and_errors_reach_the_client(server, tmp_path):

@@ -6,7 +6,8 @@ import (1.1-2.5 s), Anny's (about 1 s, most of it ``roma`` importing ``torch._dy
 libraries' (0.5 s) and the body model's build from its cache (1.7 s). The default DAG has about 115 such jobs and
 320 frames jobs. A warm job pays about 0.1 s: a bare interpreter, the hook, a fork, and Snakemake's unpickling of
 the job in the child (measured on a frames job: 0.30 s where the client imported Snakemake first and the child ran
-torch's exit tidying, see :func:`_skip_exit_tidying`).
+torch's exit tidying, see :func:`_skip_exit_tidying`); a job that runs a numba kernel no longer pays numba's own
+start (about 1 s, :func:`_start_numba`).
 
 How it works (local execution on Linux only; a cluster job, a dry run, another OS or ``HOI_WARM_START=0`` runs
 every job cold):
@@ -192,6 +193,21 @@ def _skip_exit_tidying() -> None:
             final.atexit = False
 
 
+def _one_more(x):
+    return x + 1
+
+
+def _start_numba() -> None:
+    """Compile one trivial function with numba, where the preload imported it: numba's first compilation or cache
+    load in a process sets up its typing and code generation (about 1 s on this machine), which every child that
+    runs a kernel (the renderer's z-buffer, the object pose's searches, the KNN's) then inherits; a child's first
+    call of a cached kernel costs 10-25 ms instead (measured on forked children). It starts no threads: only a
+    ``parallel=True`` kernel starts numba's thread pool, in the child that calls it."""
+    numba = sys.modules.get("numba")
+    if numba is not None:
+        numba.njit(_one_more)(1)
+
+
 def _die_with(conn: socket.socket) -> None:
     with contextlib.suppress(OSError):
         while conn.recv(1):
@@ -271,6 +287,7 @@ def serve(socket_path: str, scripts: Iterable[str], anny_cache: str | None, pare
         else:
             log.info("Anny's cache %s is empty: the first job builds it", cache)
     _skip_exit_tidying()
+    _start_numba()
     listener = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
     listener.bind(socket_path)
     listener.listen(64)
