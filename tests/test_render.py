@@ -363,6 +363,84 @@ def _numpy_scan(tab, ny, width, buf):
     np.minimum.at(buf, base.take(r) + k, key)
 
 
+def _numpy_triangle_table(u, v, z, width, height):
+    """Reference for :func:`hoi.render._zbuffer._triangle_rows`: step 1 as the vectorised numpy expressions (the
+    former ``_triangle_table``): a sorting network of ``np.where``, slopes through ``np.where``."""
+    with np.errstate(all="ignore"):  # the NaN, infinite and zero-depth vertices of the test
+        return _numpy_triangle_table_of(u, v, 1.0 / z, width, height)
+
+
+def _numpy_triangle_table_of(u, v, q, width, height):
+    Z = _zbuffer
+    e1u, e1v, e1q = u[1] - u[0], v[1] - v[0], q[1] - q[0]
+    e2u, e2v, e2q = u[2] - u[0], v[2] - v[0], q[2] - q[0]
+    area2 = e1u * e2v - e1v * e2u
+    umin, umax = np.minimum(np.minimum(u[0], u[1]), u[2]), np.maximum(np.maximum(u[0], u[1]), u[2])
+    vmin, vmax = np.minimum(np.minimum(v[0], v[1]), v[2]), np.maximum(np.maximum(v[0], v[1]), v[2])
+    i0 = np.maximum(np.ceil(vmin - 0.5), 0.0)
+    i1 = np.minimum(np.floor(vmax - 0.5), height - 1.0)
+    scale = np.abs(e1u) + np.abs(e1v) + np.abs(e2u) + np.abs(e2v)
+    keep = (i1 >= i0) & (umax >= 0.5) & (umin <= width - 0.5) & (np.abs(area2) > 1e-12 * scale * scale)
+    idx = np.flatnonzero(keep)
+    u, v, q = u[:, idx], v[:, idx], q[:, idx]
+    e1u, e1v, e1q, e2u, e2v, e2q, area2, i0, i1 = (a[idx] for a in (e1u, e1v, e1q, e2u, e2v, e2q, area2, i0, i1))
+    cols = [(u[0], v[0]), (u[1], v[1]), (u[2], v[2])]
+    for i, j in ((0, 1), (1, 2), (0, 1)):
+        (ui, vi), (uj, vj) = cols[i], cols[j]
+        s = (vi > vj) | ((vi == vj) & (ui > uj))
+        cols[i], cols[j] = (np.where(s, uj, ui), np.where(s, vj, vi)), (np.where(s, ui, uj), np.where(s, vi, vj))
+    (ua, va), (ub, vb), (uc, vc) = cols
+
+    def slope(u0, v0, u1, v1):
+        ok = (v1 - v0) > 0
+        return np.where(ok, (u1 - u0) / np.where(ok, v1 - v0, 1.0), 0.0)
+
+    tab = np.empty((Z._NCOL, len(idx)))
+    inv = 1.0 / area2
+    dqu, dqv = (e1q * e2v - e1v * e2q) * inv, (e1u * e2q - e1q * e2u) * inv
+    tab[Z._VA], tab[Z._UA], tab[Z._SAC] = va, ua, slope(ua, va, uc, vc)
+    tab[Z._VB], tab[Z._UB], tab[Z._SAB], tab[Z._SBC] = vb, ub, slope(ua, va, ub, vb), slope(ub, vb, uc, vc)
+    tab[Z._QA] = q[0] + dqu * (ua - u[0]) + dqv * (va - v[0])
+    tab[Z._DQU], tab[Z._DQV], tab[Z._I0], tab[Z._TRI] = dqu, dqv, i0, idx
+    return tab, (i1 - i0 + 1.0).astype(np.int64)
+
+
+def _screen(meshes):
+    fx, fy, cx, cy = CAM[:4]
+    tri = np.concatenate([v[f] for v, f in meshes]).transpose(1, 2, 0)  # (3 vertices, 3 coords, T)
+    return fx * tri[:, 0] / tri[:, 2] + cx, fy * tri[:, 1] / tri[:, 2] + cy, tri[:, 2]
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_triangle_table_kernel_matches_numpy_reference(seed):
+    """The numba per-triangle setup gives the numpy expressions' table and rows bit for bit (signs of zero
+    included): random soups with huge, tiny, off-screen, edge-on and degenerate triangles, shared vertices (ties
+    of the sort), and NaN / infinite / zero-depth vertices."""
+    rng = np.random.default_rng(seed)
+    w, h = CAM[4], CAM[5]
+    meshes = [
+        random_mesh(rng, 150, size=(0.05, 3.0), spread=2.0),
+        random_mesh(rng, 40, depth=(0.6, 1.0), size=(0.5, 5.0)),
+        quad(-0.5, 0.5, -0.5, 0.5, 3.0),
+        (np.array([[0.0, -1.0, 2.0], [0.0, 1.0, 2.0], [0.0, 0.0, 4.0]]), np.array([[0, 1, 2]])),  # edge-on
+        (np.array([[0.1, 0.1, 2.0], [0.1, 0.1, 2.0], [0.3, 0.2, 2.0]]), np.array([[0, 1, 2]])),  # degenerate
+    ]
+    u, v, z = _screen(meshes)
+    u[:, ::7] = np.round(u[:, ::7])  # vertices on equal rows and columns: the sort's ties
+    v[1, ::7] = v[0, ::7]
+    u[0, 3::41], v[2, 5::43], z[1, 7::47] = np.nan, np.inf, 0.0
+    v[0, 9::53] = -np.inf
+    for args in ((u, v, z), (u[:, :0], v[:, :0], z[:, :0])):
+        ref_tab, ref_ny = _numpy_triangle_table(*args, w, h)
+        tab, nrows, ny = _zbuffer._triangle_table(*args, w, h)
+        assert tab.shape == ref_tab.shape and nrows == int(ref_ny.sum())
+        np.testing.assert_array_equal(tab.view(np.int64), ref_tab.view(np.int64))
+        np.testing.assert_array_equal(ny, ref_ny)
+    assert ref_tab.shape[1] == 0 and tab.shape[1] == 0
+    full, _, _ = _zbuffer._triangle_table(u, v, z, w, h)
+    assert 0 < full.shape[1] < u.shape[1]  # some kept, some dropped
+
+
 def _scan_inputs(meshes, width, height):
     """The per-triangle table of a scene (camera ``CAM`` intrinsics, no near clipping needed)."""
     fx, fy, cx, cy = CAM[:4]
