@@ -989,7 +989,10 @@ def solve_object_poses(
     if num_threads is not None:
         torch.set_num_threads(int(num_threads))
     try:
-        return _solve(clicks, template, K, init_R, init_t, scale, settings)
+        # no autograd anywhere in the solver (its Jacobians are written out): inference mode skips torch's
+        # autograd dispatch on each of its many small operations (about 10% of its CPU, the same values)
+        with torch.inference_mode():
+            return _solve(clicks, template, K, init_R, init_t, scale, settings)
     finally:
         torch.set_num_threads(prev_threads)
 
