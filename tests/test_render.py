@@ -405,6 +405,16 @@ def _numpy_triangle_table_of(u, v, q, width, height):
     return tab, (i1 - i0 + 1.0).astype(np.int64)
 
 
+def _soup(rng, n):
+    """A random scene: ``n`` triangles of many sizes and depths, 40 huge ones close up, a quad and an edge-on one."""
+    return [
+        random_mesh(rng, n, size=(0.05, 3.0), spread=2.0),
+        random_mesh(rng, 40, depth=(0.6, 1.0), size=(0.5, 5.0)),
+        quad(-0.5, 0.5, -0.5, 0.5, 3.0),
+        (np.array([[0.0, -1.0, 2.0], [0.0, 1.0, 2.0], [0.0, 0.0, 4.0]]), np.array([[0, 1, 2]])),  # edge-on
+    ]
+
+
 def _screen(meshes):
     fx, fy, cx, cy = CAM[:4]
     tri = np.concatenate([v[f] for v, f in meshes]).transpose(1, 2, 0)  # (3 vertices, 3 coords, T)
@@ -416,15 +426,9 @@ def test_triangle_table_kernel_matches_numpy_reference(seed):
     """The numba per-triangle setup gives the numpy expressions' table and rows bit for bit (signs of zero
     included): random soups with huge, tiny, off-screen, edge-on and degenerate triangles, shared vertices (ties
     of the sort), and NaN / infinite / zero-depth vertices."""
-    rng = np.random.default_rng(seed)
     w, h = CAM[4], CAM[5]
-    meshes = [
-        random_mesh(rng, 150, size=(0.05, 3.0), spread=2.0),
-        random_mesh(rng, 40, depth=(0.6, 1.0), size=(0.5, 5.0)),
-        quad(-0.5, 0.5, -0.5, 0.5, 3.0),
-        (np.array([[0.0, -1.0, 2.0], [0.0, 1.0, 2.0], [0.0, 0.0, 4.0]]), np.array([[0, 1, 2]])),  # edge-on
-        (np.array([[0.1, 0.1, 2.0], [0.1, 0.1, 2.0], [0.3, 0.2, 2.0]]), np.array([[0, 1, 2]])),  # degenerate
-    ]
+    degenerate = (np.array([[0.1, 0.1, 2.0], [0.1, 0.1, 2.0], [0.3, 0.2, 2.0]]), np.array([[0, 1, 2]]))
+    meshes = _soup(np.random.default_rng(seed), 150) + [degenerate]
     u, v, z = _screen(meshes)
     u[:, ::7] = np.round(u[:, ::7])  # vertices on equal rows and columns: the sort's ties
     v[1, ::7] = v[0, ::7]
@@ -443,26 +447,15 @@ def test_triangle_table_kernel_matches_numpy_reference(seed):
 
 def _scan_inputs(meshes, width, height):
     """The per-triangle table of a scene (camera ``CAM`` intrinsics, no near clipping needed)."""
-    fx, fy, cx, cy = CAM[:4]
-    tri = np.concatenate([v[f] for v, f in meshes]).transpose(1, 2, 0)  # (3 vertices, 3 coords, T)
-    u = fx * tri[:, 0] / tri[:, 2] + cx
-    v = fy * tri[:, 1] / tri[:, 2] + cy
-    return _zbuffer._triangle_table(u, v, tri[:, 2], width, height)
+    return _zbuffer._triangle_table(*_screen(meshes), width, height)
 
 
 @pytest.mark.parametrize("seed", range(4))
 def test_scan_kernel_matches_numpy_reference(seed):
     """The numba rows/samples kernel gives the same key buffer, bit for bit, as the numpy expressions: random
     soups with huge, tiny, off-screen and edge-on triangles, and with shared edges (ties of depth)."""
-    rng = np.random.default_rng(seed)
     w, h = CAM[4], CAM[5]
-    meshes = [
-        random_mesh(rng, 120, size=(0.05, 3.0), spread=2.0),
-        random_mesh(rng, 40, depth=(0.6, 1.0), size=(0.5, 5.0)),
-        quad(-0.5, 0.5, -0.5, 0.5, 3.0),
-        quad(-0.5, 0.5, -0.5, 0.5, 3.0),  # the same depth: ties go to the lower triangle
-        (np.array([[0.0, -1.0, 2.0], [0.0, 1.0, 2.0], [0.0, 0.0, 4.0]]), np.array([[0, 1, 2]])),  # edge-on
-    ]
+    meshes = _soup(np.random.default_rng(seed), 120) + [quad(-0.5, 0.5, -0.5, 0.5, 3.0)]  # ties of depth
     tab, nrows, ny = _scan_inputs(meshes, w, h)
     assert nrows > 0
     ref = np.full(w * h, _zbuffer._EMPTY, dtype=np.int64)
