@@ -91,8 +91,10 @@ violin with 3 of 24 clicks 40 px off prefers a 35-degree-off pose, measured).
 
 Cost: about 0.28 s of one CPU core per frame with an init (36 starts for a 2-fold symmetric
 object; the default world's cello, 120 frames, measured: 0.43 s before the nearest-point and
-edge-pixel searches and the z-buffer scan became numba kernels with the same roundings), ~1-2 s
-without one (96 global starts; not re-measured); the torch work runs on one thread (``num_threads``).
+edge-pixel searches and the z-buffer scan became numba kernels with the same roundings; about 10%
+less again since the solver runs in ``torch.inference_mode``, measured on 10 of the captured calls
+alternated), ~1-2 s without one (96 global starts; not re-measured); the torch work runs on one
+thread (``num_threads``).
 
 Public API::
 
