@@ -4,10 +4,10 @@ import (torch, Anny, hoi's stages) and built the body model, instead of each pay
 On this 2-core machine a cold job spends 3-8 s before its first line of work (``make bench-stages``): torch's
 import (1.1-2.5 s), Anny's (about 1 s, most of it ``roma`` importing ``torch._dynamo``), hoi's and the data
 libraries' (0.5 s) and the body model's build from its cache (1.7 s). The default DAG has about 115 such jobs and
-320 frames jobs. A warm job pays about 0.1 s: a bare interpreter, the hook, a fork, and Snakemake's unpickling of
-the job in the child (measured on a frames job: 0.30 s where the client imported Snakemake first and the child ran
-torch's exit tidying, see :func:`_skip_exit_tidying`); a job that runs a numba kernel no longer pays numba's own
-start (about 1 s, :func:`_start_numba`).
+320 frames jobs. A warm job pays 0.1-0.25 s: a bare interpreter, the hook, a fork, and Snakemake's unpickling
+of the job in the child (measured on a frames job, its work included: 0.30 s where the client imported Snakemake
+first and the child ran torch's exit tidying, see :func:`_skip_exit_tidying`); a job that runs a numba kernel no
+longer pays numba's own start (about 1 s, :func:`_start_numba`).
 
 How it works (local execution on Linux only; a cluster job, a dry run, another OS or ``HOI_WARM_START=0`` runs
 every job cold):
@@ -179,17 +179,18 @@ def _threads_as_cold(omp_num_threads: str) -> None:
 
 def _skip_exit_tidying() -> None:
     """Drop, for every child, two exit handlers of the preloaded torch that only tidy a process about to end and
-    cost a job about 90 ms at its exit (cold as well): torch._dynamo's compile-time summary, which imports
+    cost a job 60-90 ms at its exit (cold as well): torch._dynamo's compile-time summary, which imports
     ``tabulate`` to format a table that it logs at INFO (torch logs WARNING and up: nothing is printed), and the
     finalizers that undo each ``torch.library.Library``'s registrations. What a job registers itself still runs."""
     dynamo = sys.modules.get("torch._dynamo.utils")
     if dynamo is not None and hasattr(dynamo, "dump_compile_times"):
         atexit.unregister(dynamo.dump_compile_times)
-    library = sys.modules.get("torch.library")
-    undo = getattr(library, "_del_library", None)
+    undo = getattr(sys.modules.get("torch.library"), "_del_library", None)
+    if undo is None:
+        return
     for final in list(getattr(weakref.finalize, "_registry", {})):  # the live finalizers (weakref's own table)
         entry = final.peek()
-        if undo is not None and entry is not None and entry[1] is undo:
+        if entry is not None and entry[1] is undo:
             final.atexit = False
 
 
