@@ -12,12 +12,17 @@ import pytest
 import torch
 from filelock import FileLock
 
+from hoi.warmstart.client import keep_freed_memory
+
 # Every Snakemake start imports the installed SLURM executor plugin, which asks `scontrol show config` for the
 # cluster's MinJobAge; where SLURM is installed but no controller runs (this machine between make test-slurm runs)
 # that costs about 9 s of connection retries per start. The local DAG tests are not about SLURM: point scontrol
 # at an empty configuration, which it refuses at once. make test-slurm (HOI_TEST_SLURM=1) keeps the real one.
 if not os.environ.get("HOI_TEST_SLURM"):
     os.environ.setdefault("SLURM_CONF", os.devnull)
+
+# The tests' own process keeps the memory it frees, as every job's does (hoi.warmstart.client.keep_freed_memory)
+keep_freed_memory()
 
 #: one thread per worker when the workers share the cores
 WORKERS = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))

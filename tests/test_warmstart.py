@@ -17,7 +17,28 @@ from dag import ROOT, snakemake, write_config
 
 from hoi import warmstart
 
-SCRIPT = textwrap.dedent(
+#: the page faults of 10 forward and backward passes of the fit's contact term at its default size, (22, 256, 256)
+#: float64 distances: about a dozen 11.5 MB tensors a pass (one process's minor faults, after two passes)
+HEAP_FAULTS = textwrap.dedent(
+    """
+    def heap_faults():
+        import resource
+        import torch
+        from hoi.fit.losses import contact_loss
+
+        g = torch.Generator().manual_seed(0)
+        points = [torch.randn(22, 256, 3, generator=g, dtype=torch.float64, requires_grad=True) for _ in "bo"]
+        weights = [torch.rand(22, 256, generator=g, dtype=torch.float64) for _ in "bo"]
+        for _ in range(2):
+            contact_loss(points[0], weights[0], points[1], weights[1]).sum().backward()
+        before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+        for _ in range(10):
+            contact_loss(points[0], weights[0], points[1], weights[1]).sum().backward()
+        return resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before
+    """
+)
+
+SCRIPT = HEAP_FAULTS + textwrap.dedent(
     '''
     """A stand-in for a Snakemake job script: the preamble sets __real_file__, then the job hands over."""
     __real_file__ = __file__
@@ -40,6 +61,8 @@ SCRIPT = textwrap.dedent(
     if os.environ.get("NUMBA"):  # a kernel compiled and run in a child, after the server started numba
         import numba
         print(numba.njit(lambda x: 2 * x)(21), flush=True)
+    if os.environ.get("HEAP"):  # the page faults of blocks freed and allocated again (keep_freed_memory)
+        print(heap_faults(), flush=True)
     if os.environ.get("RAISE"):
         raise RuntimeError("the job failed")
     sys.exit(int(os.environ.get("CODE", "0")))
@@ -94,6 +117,22 @@ def test_a_child_compiles_and_runs_numba_kernels_after_the_server_started_numba(
     assert hot.returncode == 0, hot.stderr
     report, answer = hot.stdout.splitlines()
     assert json.loads(report)["ppid"] == warm._process.pid and answer == "42"  # the server preloaded numba
+
+
+def test_a_job_keeps_the_memory_it_frees_warm_and_cold(server, tmp_path):
+    """keep_freed_memory, set by the server before it forks and by hand_over where a job runs cold: freed blocks are
+    reused without faulting their pages in again. The reference: the same blocks in a bare interpreter."""
+    warm, script = server
+    bare = subprocess.run(
+        [sys.executable, "-c", HEAP_FAULTS + "print(heap_faults())"], capture_output=True, text=True, timeout=120
+    )
+    pages = 10 * 11_534_336 // 4096  # one (22, 256, 256) float64 tensor's pages, once a pass
+    assert int(bare.stdout) > pages  # glibc maps and unmaps them: the test can fail
+    for socket_path in (warm.socket_path, None):
+        proc = _run(script, tmp_path, socket_path, HEAP="1")
+        assert proc.returncode == 0, proc.stderr
+        report, faults = proc.stdout.splitlines()
+        assert int(faults) < pages // 2, (socket_path, faults)  # measured: 0-6,000; bare: 55,000-65,000
 
 
 def test_exit_statuses_and_errors_reach_the_client(server, tmp_path):

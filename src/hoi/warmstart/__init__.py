@@ -289,6 +289,7 @@ def serve(socket_path: str, scripts: Iterable[str], anny_cache: str | None, pare
             log.info("Anny's cache %s is empty: the first job builds it", cache)
     _skip_exit_tidying()
     _start_numba()
+    warm_client.keep_freed_memory()  # the children inherit the allocator's thresholds
     listener = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
     listener.bind(socket_path)
     listener.listen(64)

@@ -11,6 +11,9 @@ Two ways in, one protocol:
   does not hand over (no server, not ready, not a job script), the interpreter goes on and the script's own
   :func:`hand_over` tries again.
 
+Both ways also set the job's process up as the server sets up the processes it forks: :func:`keep_freed_memory`
+(the server calls it before it forks; :func:`hand_over` calls it where the job runs cold).
+
 Stdlib only, and only the light part of it (about 10 ms to import): every job's client loads it (the hook by its
 path, without importing the ``hoi.warmstart`` package, which is the server's).
 """
@@ -33,6 +36,11 @@ ENV_SOCKET = "HOI_WARM_SOCKET"
 ENV_SWITCH = "HOI_WARM_START"
 #: set in a child's environment: its script, and any Python it starts, runs where it is
 ENV_CHILD = "HOI_WARM_CHILD"
+
+#: glibc's ``mallopt`` parameters (``malloc.h``) and the values :func:`keep_freed_memory` sets
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
+HEAP_MMAP_THRESHOLD = 256 << 20  # bytes: blocks up to this size come from the heap, not a fresh mapping
+HEAP_TRIM_THRESHOLD = 1 << 30  # bytes: the free memory at the heap's top that is kept before some is returned
 
 _in_child = False  # set in a forked child (hoi.warmstart._child): its script's hand_over() returns at once
 
@@ -118,8 +126,35 @@ def run_in_server(script: str) -> int | None:
     return code if code >= 0 else 128 - code
 
 
+def keep_freed_memory() -> bool:
+    """Let this process's allocator keep the memory the job frees, for its next blocks, instead of returning it.
+
+    glibc's ``malloc`` serves a block of 128 kB or more (up to 32 MB, as its threshold adapts) from a fresh
+    mapping and unmaps it when freed; the next block of that size then faults every page in again, and the kernel
+    zeroes each one. The fit's contact term allocates about a dozen ``(22, 256, 256)`` float64 tensors (11.5 MB)
+    a step, forward and backward: about 6,000-8,000 page faults a call on this machine, and 35-40% of its CPU
+    (66 ms against 38-45 ms a forward and backward, measured alternately with the thresholds set by
+    ``GLIBC_TUNABLES``; 400 faults then). Raising the mapping threshold (:data:`HEAP_MMAP_THRESHOLD`) and the trim
+    threshold (:data:`HEAP_TRIM_THRESHOLD`) keeps freed blocks in the heap for reuse. The arithmetic is the
+    same: only where the memory comes from changes. The cost: a job's resident memory stays at its peak until it
+    exits (the annotation job's peak 0.86 GB became 0.91 GB; the fit's did not change).
+
+    Returns:
+        Whether both thresholds were set (False where the C library has no glibc ``mallopt``: nothing changes).
+    """
+    import ctypes  # here, not at the top: a warm job's client never needs it
+
+    try:
+        mallopt = ctypes.CDLL(None).mallopt
+    except (AttributeError, OSError):
+        return False
+    mallopt.argtypes, mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int
+    return bool(mallopt(_M_MMAP_THRESHOLD, HEAP_MMAP_THRESHOLD) and mallopt(_M_TRIM_THRESHOLD, HEAP_TRIM_THRESHOLD))
+
+
 def hand_over(script_globals: Mapping[str, Any]) -> None:
-    """Run this job in the warm server, if one serves, and exit with its status; else return (the job runs here).
+    """Run this job in the warm server, if one serves, and exit with its status; else return (the job runs here,
+    with :func:`keep_freed_memory`, as in a server's child).
 
     Call it first in a workflow script, with ``globals()``: Snakemake's preamble has set ``__real_file__`` (the
     script file it wrote for the job) there.
@@ -129,6 +164,8 @@ def hand_over(script_globals: Mapping[str, Any]) -> None:
     """
     code = run_in_server(script_globals.get("__real_file__"))
     if code is None:
+        if not _in_child:  # a server's child has it from the server
+            keep_freed_memory()
         return
     sys.stdout.flush()
     raise SystemExit(code)
