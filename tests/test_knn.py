@@ -1,9 +1,11 @@
 """Tests of hoi.knn: the ray-distance kernel, exact and NN-descent top-k, the paper rules, gt mode; and of the 2.5D
 items' augmentations (hoi.items) the grouping runs on."""
 
+import functools
 import math
 import warnings
 
+import numba
 import numpy as np
 import pytest
 import torch
@@ -394,6 +396,33 @@ def test_reproducible_from_seed():
     p2 = nn_descent(S.items[:800], 8, mode="paper", similarity_threshold=0.2, seed=3, n_threads=1)
     np.testing.assert_array_equal(p1.neighbours, p2.neighbours)
     np.testing.assert_array_equal(p1.key, p2.key)
+
+
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="numba runs one thread here")
+def test_one_thread_runs_the_serial_kernels_and_they_agree_with_the_parallel_ones(monkeypatch):
+    """hoi.knn._kernels compiles each prange kernel twice: a search on one thread calls the serial ones, on two the
+    parallel ones, and both give the same neighbours, distances, keys and update rates, bit for bit."""
+    from hoi.knn import _kernels as K
+
+    calls = []
+    for name in ("random_init", "cluster_scores"):
+        for variant in ("serial", "parallel"):
+            kernel = getattr(getattr(K, name), variant)
+            spy = functools.partial(lambda kernel, tag, *a: calls.append(tag) or kernel(*a), kernel, (name, variant))
+            monkeypatch.setattr(getattr(K, name), variant, spy)
+    S = synthetic_items(600, per_archetype=20, seed=5)
+    for kw in ({"mode": "plain"}, {"mode": "paper", "similarity_threshold": 0.2}):
+        runs = {}
+        for n in (1, 2):
+            calls.clear()
+            runs[n] = nn_descent(S.items, 8, seed=3, n_threads=n, **kw)
+            variant = "serial" if n == 1 else "parallel"
+            assert ("random_init", variant) in calls and {v for _, v in calls} == {variant}, calls
+        np.testing.assert_array_equal(runs[1].neighbours, runs[2].neighbours)
+        np.testing.assert_array_equal(runs[1].distances, runs[2].distances)
+        np.testing.assert_array_equal(runs[1].key, runs[2].key)
+        assert runs[1].stats["update_rate"] == runs[2].stats["update_rate"]
+    assert numba.get_num_threads() == numba.config.NUMBA_NUM_THREADS  # the search restored the thread count
 
 
 def test_knn_variants_and_needs():

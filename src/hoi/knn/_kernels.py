@@ -13,9 +13,17 @@ Parallel sections either write disjoint rows (``prange`` over items) or partitio
 updates by ``target % n_threads`` (each thread scans all updates and applies only its own), and the
 updates of one target are applied in a fixed order: the outcome is bit-identical for any
 thread count.
+
+Every kernel with a ``prange`` is compiled twice (:func:`_threaded`): parallel, and serial (``prange`` as
+``range``), and a call takes the serial one where numba runs one thread (a job of ``threads: 1``, the default). Its
+first compile, on a fresh checkout, takes half the time: the KNN job of the default world's cello spent 42 s
+(37 s of it compiling) parallel and 23 s serial, with the same neighbours byte for byte.
 """
 
 from __future__ import annotations
+
+import functools
+import types
 
 import numba as nb
 import numpy as np
@@ -27,6 +35,33 @@ _FM = {"reassoc", "contract", "nsz"}
 
 _U64 = np.uint64
 _GOLD = np.uint64(0x9E3779B97F4A7C15)
+
+
+def _threaded(**options):
+    """``njit(parallel=True, **options)`` for a kernel with a ``prange``, and the same kernel serial.
+
+    The serial one is compiled from a copy of the function under the name ``<name>_serial``, so the two have their
+    own cache files (numba's cache index tells a function's compilations apart by signature, not by options).
+    Calls run the parallel one where numba runs more than one thread (:func:`set_threads`), else the serial one:
+    the same arithmetic (the module's kernels are bit-identical for any thread count), without the parallel
+    compile, which takes twice as long, or the threading layer's start. ``.parallel`` and ``.serial`` are the two
+    dispatchers.
+    """
+
+    def wrap(f):
+        parallel = njit(parallel=True, **options)(f)
+        copy = types.FunctionType(f.__code__, f.__globals__, f.__name__, f.__defaults__, f.__closure__)
+        copy.__qualname__ = f"{f.__qualname__}_serial"
+        serial = njit(**options)(copy)
+
+        @functools.wraps(f)
+        def call(*args):
+            return (call.parallel if nb.get_num_threads() > 1 else call.serial)(*args)
+
+        call.parallel, call.serial = parallel, serial
+        return call
+
+    return wrap
 
 
 # --------------------------------------------------------------------------- randomness
@@ -117,7 +152,7 @@ def _exact_sum(DA, TA, a, DB, TB, b, n, eps):
 # ``P = (pad, n, eps2, eps)`` (see hoi.knn.distance.pack) is unpacked once per kernel, outside loops.
 
 
-@njit(parallel=True, cache=True, error_model="numpy")
+@_threaded(cache=True, error_model="numpy")
 def pair_dist(D, T, ia, ib, P):
     """``(M,)`` float64 distances of the pairs ``(ia[m], ib[m])``."""
     pad, n, eps2, eps = P
@@ -130,7 +165,7 @@ def pair_dist(D, T, ia, ib, P):
     return out
 
 
-@njit(parallel=True, cache=True, error_model="numpy")
+@_threaded(cache=True, error_model="numpy")
 def cross_dist(DA, TA, DB, TB, P):
     """``(NA, NB)`` float64 distance matrix (rows parallel)."""
     pad, n, eps2, eps = P
@@ -172,7 +207,7 @@ def _view_diff(D, T, a, b, n):
     return s / (3.0 * (n + 1))
 
 
-@njit(parallel=True, cache=True, error_model="numpy")
+@_threaded(cache=True, error_model="numpy")
 def pair_view_diff(D, T, ia, ib, n):
     """``(M,)`` float64 viewpoint differences (:func:`_view_diff`) of the pairs ``(ia[m], ib[m])``."""
     out = np.empty(ia.shape[0], dtype=np.float64)
@@ -248,7 +283,7 @@ def _prio_push(prio, ids, r, p, j):
 
 
 # --------------------------------------------------------------------------- brute force
-@njit(parallel=True, cache=True, error_model="numpy")
+@_threaded(cache=True, error_model="numpy")
 def brute_topk(DQ, TQ, qself, gq, D, T, g, use_group, k, P, qblock, dblock):
     """Exact top-``k`` of every query among all database items, tiled for cache reuse.
 
@@ -286,7 +321,7 @@ def brute_topk(DQ, TQ, qself, gq, D, T, g, use_group, k, P, qblock, dblock):
 
 
 # --------------------------------------------------------------------------- NN-descent
-@njit(parallel=True, cache=True, error_model="numpy")
+@_threaded(cache=True, error_model="numpy")
 def random_init(D, T, g, use_group, k, P, seed):
     """Random initial neighbour sets: ``k`` distinct items ``!= i`` (and of another group).
 
@@ -324,7 +359,7 @@ def random_init(D, T, g, use_group, k, P, seed):
     return ids, dist, flags
 
 
-@njit(parallel=True, cache=True, error_model="numpy")
+@_threaded(cache=True, error_model="numpy")
 def build_candidates(ids, flags, m, seed, it, nthreads):
     """Sampled new/old candidate lists over neighbours and reverse neighbours (Dong et al. 2011).
 
@@ -370,7 +405,7 @@ def build_candidates(ids, flags, m, seed, it, nthreads):
     return new_c, old_c
 
 
-@njit(parallel=True, cache=True, error_model="numpy")
+@_threaded(cache=True, error_model="numpy")
 def local_join(D, T, v0, v1, new_c, old_c, thr, alpha, g, use_group, P, buf_a, buf_b, buf_d, counts):
     """Local join of items ``v0 .. v1``: all new-new and new-old candidate pairs of each item.
 
@@ -423,7 +458,7 @@ def join_pair_count(new_c, old_c, v0, v1):
     return tot
 
 
-@njit(parallel=True, cache=True, error_model="numpy")
+@_threaded(cache=True, error_model="numpy")
 def apply_plain(counts, buf_a, buf_b, buf_d, ids, dist, flags, thr, nthreads):
     """Push buffered pairs into both items' heaps (targets partitioned by thread). Returns #updates."""
     nb_ = counts.shape[0]
@@ -497,7 +532,7 @@ def _partial_sums(DT, TT, a, b0, nbb, part, eps2, thr, scale):
         part[j] = scale * part[j] - max(ta, tb[j])
 
 
-@njit(parallel=True, cache=True, error_model="numpy")
+@_threaded(cache=True, error_model="numpy")
 def explore_tiles(DT, TT, D, T, P, thr, alpha, g, use_group, S, offsets, blk0, blk1, buf_a, buf_b, buf_d, counts):
     """Random exploration: every item of block ``bi`` against every item of blocks ``bi + offsets[r]``.
 
@@ -588,7 +623,7 @@ def _paper_refresh(p, dist, csum, ids, smax, imax, thr, alpha, k):
     thr[p] = best if alpha > 0 else np.inf
 
 
-@njit(parallel=True, cache=True, error_model="numpy")
+@_threaded(cache=True, error_model="numpy")
 def paper_dedup(D, T, ids, dist, sthr, div_self, n):
     """Enforce the diversity rule on starting clusters: scanning members by increasing distance, drop
     (id -1, dist inf) every member with viewpoint difference (:func:`_view_diff`) ``< sthr`` to a kept one
@@ -620,7 +655,7 @@ def paper_dedup(D, T, ids, dist, sthr, div_self, n):
     return dropped.sum()
 
 
-@njit(parallel=True, cache=True, error_model="numpy")
+@_threaded(cache=True, error_model="numpy")
 def paper_init(D, T, ids, dist, P, alpha):
     """Cluster sums ``csum[p, j] = sum_{i in N_p} d(X_{ids[p, j]}, X_i)``, worst member and bound of each cluster."""
     pad, n, eps2, eps = P
@@ -707,7 +742,7 @@ def _paper_try(p, q, dpq, D, T, ids, dist, flags, csum, smax, imax, thr, alpha, 
     return 1, ne
 
 
-@njit(parallel=True, cache=True, error_model="numpy")
+@_threaded(cache=True, error_model="numpy")
 def apply_paper(
     counts,
     buf_a,
@@ -805,7 +840,7 @@ def apply_paper(
     return upd.sum(), nev.sum()
 
 
-@njit(parallel=True, cache=True, error_model="numpy")
+@_threaded(cache=True, error_model="numpy")
 def neighbour_dist(D, T, ids, P):
     """``(N, k)`` float64 ``d(X_p, X_ids[p, j])`` (inf where ``ids < 0``)."""
     pad, n, eps2, eps = P
@@ -820,7 +855,7 @@ def neighbour_dist(D, T, ids, P):
     return out
 
 
-@njit(parallel=True, cache=True, error_model="numpy")
+@_threaded(cache=True, error_model="numpy")
 def cluster_scores(D, T, ids, P, alpha):
     """``(N, k)`` paper scores ``alpha d(p, x) + (1 - alpha)/k sum_{i in N_p} d(x, i)`` of each member ``x`` (inf if
     none)."""
