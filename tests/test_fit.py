@@ -131,6 +131,25 @@ def test_contact_loss_matches_the_papers_formula_and_the_normalised_form():
         L.contact_loss(a, wa, b, wb, form="chamfer")
 
 
+def test_contact_weights_computed_once_give_every_call_the_same_values_and_gradients():
+    """The fit derives the candidates' weights once (L.ContactWeights) for all its steps: each call with them gives
+    bit for bit the loss and the gradients of a call that derives them itself, in both forms, with padding."""
+    g = torch.Generator().manual_seed(1)
+    wa, wb = torch.rand(3, 40, generator=g, dtype=DT), torch.rand(3, 30, generator=g, dtype=DT)
+    wa[0, 25:], wb[1, 10:], wb[2] = 0, 0, 0  # padding, and a frame without object candidates
+    for form in ("paper", "normalised"):
+        once = L.ContactWeights.of(wa, wb, form)
+        for _ in range(3):  # new points every step, as the fit's
+            a = torch.randn(3, 40, 3, generator=g, dtype=DT, requires_grad=True)
+            b = torch.randn(3, 30, 3, generator=g, dtype=DT, requires_grad=True)
+            fresh = L.contact_loss(a, wa, b, wb, form)
+            fresh_grads = torch.autograd.grad(fresh.sum(), (a, b))
+            reused = L.contact_loss(a, None, b, None, weights=once)
+            assert torch.equal(fresh, reused) and float(reused[2]) == 0.0
+            for x, y in zip(fresh_grads, torch.autograd.grad(reused.sum(), (a, b))):
+                assert torch.equal(x, y)
+
+
 # ------------------------------------------------------------------------------------------------ L_prior
 def test_prior_loss_equals_naive_negative_log_prob_in_both_reductions():
     from hoi.flow import FlowConfig, HOIFlow
@@ -287,6 +306,40 @@ def test_phosa_fit_keeps_the_image_fit(anny_body):
     assert {"coarse", "fine", "depth"} <= set(res.losses)
     assert all(np.isfinite(v).all() for v in res.losses.values())
     assert res.losses["coor"].max() < 0.1 * 5.0 and res.losses["J"].max() < 0.01 * 5.0
+
+
+def test_the_fixed_bodys_depth_is_splatted_once_in_phase_two_with_the_same_fit(anny_body, monkeypatch):
+    """In phase 2 the body and its camera are not optimised: the body's splatted depth (PHOSA's ordinal term) is
+    computed once and reused. The reference: the same fit splatting it from the graph at every step, as before;
+    every result, history included, is bit for bit the same, and phase 2 splatted the body once."""
+    from hoi.fit import optimize
+    from hoi.fit.stage import phosa_part_pairs
+    from hoi.objects import load_template
+
+    template = load_template("barbell")
+    inp, _ = truth_scene(anny_body, template)
+    inp.init_obj_t = inp.init_obj_t * 1.1
+    s = FitSettings(
+        steps_object=2, steps_relative=6, steps_all=3, lr=0.01, interaction="phosa", lambda_prior=0.0,
+        lambda_contact=0.0, lambda_coarse=0.1, lambda_fine=1.0, lambda_depth=0.5,
+    )  # fmt: skip
+    pairs = phosa_part_pairs("barbell", anny_body, template)
+    splats = []
+    real_splat = L.splat_depth
+    monkeypatch.setattr(L, "splat_depth", lambda *a, **k: splats.append(1) or real_splat(*a, **k))
+    cached = fit_frames(inp, anny_body, template, s, phosa_pairs=pairs)
+    # phase 2: the body once, the object each step; phase 3 and the final losses: both each time
+    assert len(splats) == (1 + 6) + 2 * 3 + 2
+
+    def every_step(self, vertices, st, phase):
+        cam = vertices @ st["cam_R"].transpose(1, 2) + st["cam_T"][:, None]
+        return L.splat_depth(cam, self.K, self.inp.width, self.inp.height, self.cfg.depth_stride)
+
+    monkeypatch.setattr(optimize.Objective, "_body_depth", every_step)
+    reference = fit_frames(inp, anny_body, template, s, phosa_pairs=pairs)
+    for name in ("obj_R", "obj_t", "obj_scale", "betas", "body_pose", "cam_R", "cam_T"):
+        np.testing.assert_array_equal(getattr(cached, name), getattr(reference, name), err_msg=name)
+    assert cached.history == reference.history and len(splats) == 15 + 2 * 6 + 2 * 3 + 2
 
 
 def test_fit_recovers_scale_depth_and_contact_candidates(anny_body):

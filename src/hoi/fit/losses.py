@@ -7,6 +7,8 @@ frame, ``X_cam = cam_R @ X + cam_T``, pixels ``u = fx X / Z + cx``.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import torch
 
 from hoi.geometry import points_to_25d, project
@@ -14,6 +16,7 @@ from hoi.settings.fit import CONTACT_FORMS, PRIOR_REDUCTIONS
 
 __all__ = [
     "coarse_interaction_loss",
+    "ContactWeights",
     "contact_loss",
     "correspondence_loss",
     "fine_interaction_loss",
@@ -119,12 +122,47 @@ def prior_loss(
     return nll / x.shape[-1] if reduction == "per_dim" else nll
 
 
+@dataclass(frozen=True)
+class ContactWeights:
+    """What :func:`contact_loss` derives from the candidates' weights alone, once for every step that reuses them.
+
+    Attributes:
+        valid: ``(B, N, M)`` bool, both candidates real; pair: ``(B, N, M)`` ``a_i b_j`` (``paper``) or None.
+        body, obj: ``(B, N)``, ``(B, M)`` the weights of the two means (0 in a frame without candidates on a side).
+        body_total, obj_total: ``(B,)`` their sums, at least 1e-9.
+    """
+
+    valid: torch.Tensor
+    pair: torch.Tensor | None
+    body: torch.Tensor
+    obj: torch.Tensor
+    body_total: torch.Tensor
+    obj_total: torch.Tensor
+
+    @classmethod
+    def of(cls, body_weights: torch.Tensor, obj_weights: torch.Tensor, form: str = "paper") -> ContactWeights:
+        """The derived weights of ``body_weights (B, N)`` and ``obj_weights (B, M)`` for ``form``."""
+        if form not in CONTACT_FORMS:
+            raise ValueError(f"contact_loss: form must be one of {CONTACT_FORMS}, got {form!r}")
+        bv, ov = body_weights > 0, obj_weights > 0
+        has = bv.any(-1) & ov.any(-1)
+        valid = bv[:, :, None] & ov[:, None, :]
+        pair = body_weights[:, :, None] * obj_weights[:, None, :] if form == "paper" else None
+        if form == "paper":
+            wb, wo = bv.to(body_weights.dtype), ov.to(obj_weights.dtype)
+        else:
+            wb, wo = body_weights, obj_weights
+        wb, wo = wb * has[:, None], wo * has[:, None]
+        return cls(valid, pair, wb, wo, wb.sum(-1).clamp_min(1e-9), wo.sum(-1).clamp_min(1e-9))
+
+
 def contact_loss(
     body_points: torch.Tensor,
-    body_weights: torch.Tensor,
+    body_weights: torch.Tensor | None,
     obj_points: torch.Tensor,
-    obj_weights: torch.Tensor,
+    obj_weights: torch.Tensor | None,
     form: str = "paper",
+    weights: ContactWeights | None = None,
 ) -> torch.Tensor:
     """L_contact between the body's and the object's contact candidates (metres).
 
@@ -137,26 +175,19 @@ def contact_loss(
     Args:
         body_points: ``(B, N, 3)``; body_weights: ``(B, N)`` the candidates' weights ``a_i`` (0 = padding).
         obj_points: ``(B, M, 3)``; obj_weights: ``(B, M)`` the weights ``b_j``.
+        weights: ``ContactWeights.of(body_weights, obj_weights, form)``, computed once where the fit's steps reuse
+            the same candidates (the weights and ``form`` are then not read); the same values as without.
     Returns:
         ``(B,)``; 0 for a frame without candidates on either side.
     """
-    if form not in CONTACT_FORMS:
-        raise ValueError(f"contact_loss: form must be one of {CONTACT_FORMS}, got {form!r}")
-    bv, ov = body_weights > 0, obj_weights > 0
-    has = bv.any(-1) & ov.any(-1)
+    w = weights if weights is not None else ContactWeights.of(body_weights, obj_weights, form)
     d = torch.cdist(body_points, obj_points)  # (B, N, M)
-    valid = bv[:, :, None] & ov[:, None, :]
-    if form == "paper":
-        d = d * (body_weights[:, :, None] * obj_weights[:, None, :])
-    masked = torch.where(valid, d, float("inf"))  # one (B, N, M) tensor for both minima
+    if w.pair is not None:
+        d = d * w.pair
+    masked = torch.where(w.valid, d, float("inf"))  # one (B, N, M) tensor for both minima
     d_bo = torch.nan_to_num(masked.min(2).values, posinf=0.0)  # (B, N)
     d_ob = torch.nan_to_num(masked.min(1).values, posinf=0.0)  # (B, M)
-    if form == "paper":
-        wb, wo = bv.to(d.dtype), ov.to(d.dtype)
-    else:
-        wb, wo = body_weights, obj_weights
-    wb, wo = wb * has[:, None], wo * has[:, None]
-    return ((wb * d_bo).sum(-1) / wb.sum(-1).clamp_min(1e-9)) + ((wo * d_ob).sum(-1) / wo.sum(-1).clamp_min(1e-9))
+    return ((w.body * d_bo).sum(-1) / w.body_total) + ((w.obj * d_ob).sum(-1) / w.obj_total)
 
 
 def coarse_interaction_loss(body_vertices: torch.Tensor, obj_vertices: torch.Tensor) -> torch.Tensor:

@@ -243,7 +243,9 @@ class Objective:
             self.pm = _pool_mask(inp.person_mask, settings.depth_stride)
             self.om = _pool_mask(inp.object_mask, settings.depth_stride)
         self.contact = None  # (body idx, body w, object idx, object w) once set
+        self._contact_weights = None  # what the loss derives from the weights (L.ContactWeights), once set
         self._fixed_body = None
+        self._fixed_body_depth = None
         if settings.interaction == "oracle" and settings.lambda_layout > 0:
             if inp.target_layout is None:
                 raise ValueError("fit: the oracle interaction needs the true layouts (FitInputs.target_layout)")
@@ -251,6 +253,7 @@ class Objective:
 
     def set_contact(self, body_idx, body_w, obj_idx, obj_w):
         self.contact = (body_idx, body_w, obj_idx, obj_w)
+        self._contact_weights = L.ContactWeights.of(body_w, obj_w, self.cfg.contact_form)
 
     def object_terms(self, st) -> dict[str, torch.Tensor]:
         c = self.cfg
@@ -267,8 +270,20 @@ class Objective:
                 with torch.no_grad():
                     self._fixed_body = self.body(params.betas, params.body_pose, with_vertices=self.cfg.needs_vertices)
             return self._fixed_body
-        self._fixed_body = None
+        self._fixed_body = self._fixed_body_depth = None
         return self.body(params.betas, params.body_pose, with_vertices=self.cfg.needs_vertices)
+
+    def _body_depth(self, vertices: torch.Tensor, st: dict, phase: int) -> torch.Tensor:
+        """The body's splatted depth (PHOSA's ordinal depth term). In phase 2 the body and its camera are fixed (not
+        optimised), so it is computed once and reused without a graph: the same values, and the same gradients of
+        the parameters that phase optimises (none reaches the body's)."""
+        if phase == 2 and self._fixed_body_depth is not None:
+            return self._fixed_body_depth
+        cam = vertices @ st["cam_R"].transpose(1, 2) + st["cam_T"][:, None]
+        depth = L.splat_depth(cam, self.K, self.inp.width, self.inp.height, self.cfg.depth_stride)
+        if phase == 2:
+            self._fixed_body_depth = depth = depth.detach()
+        return depth
 
     def __call__(self, params: _Params, phase: int) -> dict[str, torch.Tensor]:
         c = self.cfg
@@ -300,16 +315,16 @@ class Objective:
                 bi, bw, oi, ow = self.contact
                 pb = torch.gather(vb, 1, bi[..., None].expand(-1, -1, 3))
                 po = torch.gather(vo, 1, oi[..., None].expand(-1, -1, 3))
-                terms["contact"] = c.lambda_contact * L.contact_loss(pb, bw, po, ow, c.contact_form)
+                terms["contact"] = c.lambda_contact * L.contact_loss(pb, bw, po, ow, weights=self._contact_weights)
             if c.interaction == "phosa":
                 if c.lambda_coarse > 0:
                     terms["coarse"] = c.lambda_coarse * L.coarse_interaction_loss(vb, vo)
                 if c.lambda_fine > 0 and self.phosa_pairs:
                     terms["fine"] = c.lambda_fine * L.fine_interaction_loss(vb, vo, self.phosa_pairs, c.fine_threshold)
                 if c.lambda_depth > 0:
-                    cam = lambda v: v @ st["cam_R"].transpose(1, 2) + st["cam_T"][:, None]  # noqa: E731
-                    db = L.splat_depth(cam(vb), self.K, self.inp.width, self.inp.height, c.depth_stride)
-                    do = L.splat_depth(cam(vo), self.K, self.inp.width, self.inp.height, c.depth_stride)
+                    db = self._body_depth(vb, st, phase)
+                    cam = vo @ st["cam_R"].transpose(1, 2) + st["cam_T"][:, None]
+                    do = L.splat_depth(cam, self.K, self.inp.width, self.inp.height, c.depth_stride)
                     terms["depth"] = c.lambda_depth * L.ordinal_depth_loss(db, do, self.pm, self.om)
         return terms
 
