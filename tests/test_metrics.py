@@ -55,6 +55,20 @@ def test_chamfer_matches_brute_force(n, m):
     assert chamfer_distance(b, b[rng.permutation(m)]) == 0.0
 
 
+def test_chamfer_of_surface_samples_equals_the_median_split_trees_bit_for_bit():
+    """The chamfer's trees split at sliding midpoints (faster on surface samples); the nearest distances, and so the
+    chamfer, are those of scipy's default median-split tree, bit for bit, on a template's samples and a moved copy."""
+    from scipy.spatial import cKDTree
+
+    template = load_template("bicycle")
+    rng = np.random.default_rng(3)
+    a = sample_surface(template.vertices, template.faces, 3000, rng)
+    for shift in (0.0, 0.01, 0.3):
+        b = sample_surface(template.vertices + shift, template.faces, 2000, rng)
+        median = float(cKDTree(b).query(a, k=1)[0].mean() + cKDTree(a).query(b, k=1)[0].mean())
+        assert chamfer_distance(a, b) == median
+
+
 def test_chamfer_is_not_squared_and_sums_both_directions():
     a = np.zeros((1, 3))
     b = np.array([[0.0, 0.0, 3.0], [0.0, 0.0, 5.0]])
