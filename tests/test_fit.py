@@ -145,7 +145,7 @@ def test_contact_weights_computed_once_give_every_call_the_same_values_and_gradi
             fresh = L.contact_loss(a, wa, b, wb, form)
             fresh_grads = torch.autograd.grad(fresh.sum(), (a, b))
             reused = L.contact_loss(a, None, b, None, weights=once)
-            assert torch.equal(fresh, reused) and float(reused[2]) == 0.0
+            assert torch.equal(fresh, reused) and float(reused[2].detach()) == 0.0
             for x, y in zip(fresh_grads, torch.autograd.grad(reused.sum(), (a, b))):
                 assert torch.equal(x, y)
 
