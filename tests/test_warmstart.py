@@ -132,7 +132,7 @@ def test_a_job_keeps_the_memory_it_frees_warm_and_cold(server, tmp_path):
         proc = _run(script, tmp_path, socket_path, HEAP="1")
         assert proc.returncode == 0, proc.stderr
         report, faults = proc.stdout.splitlines()
-        assert int(faults) < pages // 2, (socket_path, faults)  # measured: 0-6,000; bare: 55,000-65,000
+        assert int(faults) < pages // 2, (socket_path, faults)  # measured: 2,800-8,500; bare: 80,000-130,000
 
 
 def test_exit_statuses_and_errors_reach_the_client(server, tmp_path):

@@ -11,8 +11,8 @@ Two ways in, one protocol:
   does not hand over (no server, not ready, not a job script), the interpreter goes on and the script's own
   :func:`hand_over` tries again.
 
-Both ways also set the job's process up as the server sets up the processes it forks: :func:`keep_freed_memory`
-(the server calls it before it forks; :func:`hand_over` calls it where the job runs cold).
+A job's process gets :func:`keep_freed_memory` either way: from the server, which calls it before it forks, or
+from :func:`hand_over` where the job runs cold.
 
 Stdlib only, and only the light part of it (about 10 ms to import): every job's client loads it (the hook by its
 path, without importing the ``hoi.warmstart`` package, which is the server's).
@@ -132,12 +132,12 @@ def keep_freed_memory() -> bool:
     glibc's ``malloc`` serves a block of 128 kB or more (up to 32 MB, as its threshold adapts) from a fresh
     mapping and unmaps it when freed; the next block of that size then faults every page in again, and the kernel
     zeroes each one. The fit's contact term allocates about a dozen ``(22, 256, 256)`` float64 tensors (11.5 MB)
-    a step, forward and backward: about 6,000-8,000 page faults a call on this machine, and 35-40% of its CPU
-    (66 ms against 38-45 ms a forward and backward, measured alternately with the thresholds set by
-    ``GLIBC_TUNABLES``; 400 faults then). Raising the mapping threshold (:data:`HEAP_MMAP_THRESHOLD`) and the trim
-    threshold (:data:`HEAP_TRIM_THRESHOLD`) keeps freed blocks in the heap for reuse. The arithmetic is the
-    same: only where the memory comes from changes. The cost: a job's resident memory stays at its peak until it
-    exits (the annotation job's peak 0.86 GB became 0.91 GB; the fit's did not change).
+    a step, forward and backward: 4,000-13,000 page faults a pass on this machine, about 400 with the thresholds
+    raised, and 56-66 ms of CPU a pass against 41-56 ms (alternated runs). Raising the mapping threshold
+    (:data:`HEAP_MMAP_THRESHOLD`) and the trim threshold (:data:`HEAP_TRIM_THRESHOLD`) keeps freed blocks in the
+    heap for reuse. The arithmetic is the same: only where the memory comes from changes. The cost: a job's
+    resident memory stays at its peak until it exits (the annotation job's peak 0.86 GB became 0.91 GB; the fit's
+    did not change).
 
     Returns:
         Whether both thresholds were set (False where the C library has no glibc ``mallopt``: nothing changes).
