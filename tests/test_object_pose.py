@@ -1,5 +1,5 @@
 """Tests of the part-labelled click simulator (hoi.synth.clicks) and the object 6D pose solver
-(hoi.annotate.object_pose): render an object at a random pose, click its part outlines, solve
+(hoi.objpose.clicks): render an object at a random pose, click its part outlines, solve
 from a perturbed detector-like init, compare with the truth (symmetry-aware)."""
 
 from __future__ import annotations
@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from hoi.annotate.object_pose import (
+from hoi.objects import load_template, rotation_error_deg
+from hoi.objpose.clicks import (
     ObjectPoseFit,
     click_objective,
     click_residuals,
@@ -16,7 +17,6 @@ from hoi.annotate.object_pose import (
     solve_object_pose,
     solve_object_poses,
 )
-from hoi.objects import load_template, rotation_error_deg
 from hoi.render import rasterize
 from hoi.synth.clicks import edge_pixels, part_label_map, simulate_part_clicks
 
@@ -497,7 +497,7 @@ def test_nearest_part_points_kernel_matches_torch(seed):
     parts with no clicks and with no points, a row with no valid clicks, several row blocks, NaN points."""
     import torch
 
-    from hoi.annotate import object_pose as op
+    from hoi.objpose import clicks as op
 
     rng = np.random.default_rng(seed)
     sizes = [700, 1, 0, 45, 300, 2]  # part 2 has no points (and no clicks)
@@ -538,7 +538,7 @@ def test_nearest_part_points_kernel_part_without_points():
     """A valid click whose part has no points is left alone (index 0)."""
     import torch
 
-    from hoi.annotate import object_pose as op
+    from hoi.objpose import clicks as op
 
     rng = np.random.default_rng(7)
     prob, _ = _search_problem(rng, [30, 0, 20])
@@ -557,7 +557,7 @@ def test_nearest_part_points_kernel_part_without_points():
 def test_nearest_pixels_kernel_matches_numpy(seed):
     """``_nearest_pixels`` = ``((c[:, None] - pix[None]) ** 2).sum(-1).argmin(1)``, bit for bit: pixel
     centres and clicks on a half-pixel grid (many exact ties), one pixel, NaN clicks."""
-    from hoi.annotate import object_pose as op
+    from hoi.objpose import clicks as op
 
     rng = np.random.default_rng(seed)
     pix = np.stack([rng.integers(0, 40, 300) + 0.5, rng.integers(0, 30, 300) + 0.5], 1)

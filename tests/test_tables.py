@@ -125,9 +125,12 @@ def test_correspondence_codec_round_trip_and_bad_bytes():
 
 #: the layers of docs/architecture.md, top to bottom; every package and module of hoi is in one
 LAYERS = {
-    "stages": {"frames", "annotate", "knn", "prior", "fit", "metrics"},
+    "stages": {"frames", "annotate", "knn", "prior", "fit", "metrics", "loop"},
     "producers": {"synth", "data"},
-    "libraries": {"body", "objects", "render", "geometry", "items", "flow", "occlusion", "viz", "warmstart"},
+    "libraries": {
+        *("body", "objects", "render", "geometry", "items", "flow", "occlusion", "viz", "warmstart"),
+        *("objpose", "review"),
+    },
     "contracts": {"tables", "io", "config", "seeding", "tracking", "joblog", "settings", "scheduling"},
 }
 

@@ -502,7 +502,8 @@ def test_a_frame_with_nan_detections_is_dropped_from_its_video_with_the_reason(t
 def test_annotation_passes_every_configured_setting_to_the_solvers(tiny_run, anny_body, monkeypatch):
     """The body refit and the object pose solver get every annotate setting from the config, none from their own
     keyword defaults."""
-    from hoi.annotate import object_pose, pipeline
+    from hoi.annotate import pipeline
+    from hoi.objpose import clicks as object_pose
 
     res = tiny_run[0] / "results"
     settings = yaml.safe_load((ROOT / "config/config.yaml").read_text())["annotate"]["defaults"]

@@ -14,11 +14,11 @@ import torch
 
 from hoi.annotate.body_fit import BodyFit, RefitProblem, refit_bodies, refit_body
 from hoi.annotate.interaction import interaction_filter
-from hoi.annotate.object_pose import solve_object_poses
 from hoi.body import SMPL_JOINT_NAMES, BodyModel
 from hoi.geometry import pixels_to_25d
 from hoi.io import write_table
 from hoi.objects import ObjectTemplate, load_template
+from hoi.objpose.clicks import solve_object_poses
 from hoi.tables import detections as det_table
 from hoi.tables import select_rows
 from hoi.tables.annotations import REQUIRED_COLUMNS, SCHEMA, VERSION

@@ -1,0 +1,189 @@
+"""Training the object pose model on annotated frames (the paper's step "train a 6D pose model on them").
+
+A training frame is what a user's frame has (image, boxes, masks, keypoints) with a **labelled pose**: one solved
+from a person's clicks (:mod:`hoi.objpose.clicks`), never a true pose. Its target is the template rendered at that
+pose (:func:`hoi.objpose.targets.render_coordinates`) where the detected object mask sees it, in each symmetric
+twin's coordinates (:func:`hoi.objpose.targets.twin_targets`).
+
+Each step draws ``batch`` frames (with replacement, from the run's seed) and a jittered crop window of each, as the
+authors do (shift ``N(0, shift)`` of the side, scale ``1 + N(0, scale)``, RGB gain ``U[1 - colour, 1 + colour]``);
+they also rotate the crop (``N(0, 10 deg)`` half the time) and add 30% tiny negative crops, which are left out here
+(the box always holds the object, and a rotation would need the window's affine to rotate as well).
+
+**Loss** (per frame, then the batch mean): the coordinate L1 of the better twin, ``min_g mean_{p in M} |x_p -
+y^g_p|_1 / 3`` over the target's pixels ``M``, plus ``mask_weight`` times the binary cross-entropy of the mask
+logit against ``M`` (the authors use an L1 on the raw mask output; a logit with cross-entropy gives the confidence
+:mod:`hoi.objpose.predict` thresholds at 0.5). AdamW, a fixed number of steps (the authors run until stopped, and
+their loader also draws test frames, which this never sees).
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from hoi.objects import ObjectTemplate
+from hoi.objpose.crop import NUM_CHANNELS, object_window
+from hoi.objpose.crop import frame_channels as crop_channels
+from hoi.objpose.model import ObjectPoseNet
+from hoi.objpose.targets import CoordinateFrame, render_coordinates, twin_rotations, twin_targets
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class TrainSettings:
+    """The pose model's training settings (every one changes results)."""
+
+    crop_size: int = 64
+    crop_scale: float = 1.5
+    width: int = 32
+    steps: int = 1200
+    batch: int = 16
+    lr: float = 1e-3
+    weight_decay: float = 1e-4
+    mask_weight: float = 1.0
+    shift: float = 0.033
+    scale: float = 0.1
+    colour: float = 0.2
+    seed: int = 0
+
+    def __post_init__(self):
+        if self.crop_size % 8 or self.crop_size < 8:
+            raise ValueError(f"crop_size must be a positive multiple of 8, got {self.crop_size}")
+        if self.steps < 0 or self.batch < 1:
+            raise ValueError(f"steps must be >= 0 and batch >= 1, got {self.steps}, {self.batch}")
+
+
+@dataclass(frozen=True)
+class TrainingFrame:
+    """One annotated frame: its inputs at full resolution and its twins' targets.
+
+    Attributes:
+        image: ``(H, W, 3)`` uint8; object_mask, person_mask: ``(H, W)`` bool; keypoints ``(J, 2)``,
+        keypoint_conf ``(J,)``; box: ``(4,)`` object box; target_mask: ``(H, W)`` bool, the pixels where the
+        labelled pose's render and the detected object mask agree; twins: ``(G, H, W, 3)`` float32 normalised
+        coordinates of each twin (0 off the target).
+    """
+
+    image: np.ndarray
+    object_mask: np.ndarray
+    person_mask: np.ndarray
+    keypoints: np.ndarray
+    keypoint_conf: np.ndarray
+    box: np.ndarray
+    target_mask: np.ndarray
+    twins: np.ndarray
+
+
+def training_frame(
+    template: ObjectTemplate,
+    image: np.ndarray,
+    object_mask: np.ndarray,
+    person_mask: np.ndarray,
+    keypoints: np.ndarray,
+    keypoint_conf: np.ndarray,
+    box: np.ndarray,
+    R: np.ndarray,
+    t: np.ndarray,
+    K: np.ndarray,
+    frame: CoordinateFrame,
+    max_twins: int,
+) -> TrainingFrame:
+    """A :class:`TrainingFrame` for the labelled camera-frame pose ``X = V R^T + t`` (``R (3, 3)``, ``t (3,)``)
+    seen with ``K (4,)``. ``max_twins`` pads the twin stack (by repeating twins) so a category's frames batch."""
+    H, W = image.shape[:2]
+    seen, coords = render_coordinates(template, R, t, K, W, H)
+    target = seen & np.asarray(object_mask, bool)
+    twins_R = twin_rotations(R, t, template.symmetry)
+    y = twin_targets(coords, R, twins_R, frame).astype(np.float32)
+    y[:, ~target] = 0.0
+    reps = -(-max_twins // len(y))
+    y = np.concatenate([y] * reps)[:max_twins]
+    return TrainingFrame(
+        np.asarray(image),
+        np.asarray(object_mask, bool),
+        np.asarray(person_mask, bool),
+        np.asarray(keypoints, np.float64),
+        np.asarray(keypoint_conf, np.float64),
+        np.asarray(box, np.float64),
+        target,
+        y,
+    )
+
+
+def max_twins(template: ObjectTemplate) -> int:
+    """The number of twin targets of a category's frames (:func:`hoi.objpose.targets.twin_rotations`)."""
+    return 1 if template.symmetry.spherical else len(template.symmetry.rotations)
+
+
+def sample_batch(
+    frames: list[TrainingFrame], settings: TrainSettings, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One training batch: inputs ``(B, NUM_CHANNELS, S, S)``, twin targets ``(B, G, 3, S, S)`` and target masks
+    ``(B, S, S)``, float32, from jittered crop windows (module docstring)."""
+    S, B = settings.crop_size, settings.batch
+    G = frames[0].twins.shape[0]
+    x = np.zeros((B, NUM_CHANNELS, S, S), np.float32)
+    y = np.zeros((B, G, 3, S, S), np.float32)
+    m = np.zeros((B, S, S), np.float32)
+    for b, i in enumerate(rng.integers(len(frames), size=B)):
+        f = frames[i]
+        shift = rng.normal(0.0, settings.shift, 2)
+        scale = 1.0 + float(rng.normal(0.0, settings.scale))
+        win = object_window(f.box, S, settings.crop_scale).jittered((shift[0], shift[1]), max(scale, 0.5))
+        x[b] = crop_channels(win, f.image, f.object_mask, f.person_mask, f.keypoints, f.keypoint_conf)
+        x[b, :3] = np.clip(x[b, :3] * rng.uniform(1 - settings.colour, 1 + settings.colour, (3, 1, 1)), 0, 1)
+        m[b] = win.warp(f.target_mask.astype(np.uint8), nearest=True)
+        for g in range(G):
+            y[b, g] = win.warp(f.twins[g], nearest=True).transpose(2, 0, 1)
+    return x, y, m
+
+
+def pose_loss(
+    out: torch.Tensor, twins: torch.Tensor, mask: torch.Tensor, mask_weight: float
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """The training loss (module docstring): ``out (B, 4, S, S)``, ``twins (B, G, 3, S, S)``, ``mask (B, S, S)``.
+    Returns ``(loss, coordinate L1 of the better twin per frame (B,))``."""
+    coords = out[:, None, :3]  # (B, 1, 3, S, S)
+    n = mask.sum((1, 2)).clamp(min=1.0)  # (B,)
+    l1 = ((coords - twins).abs().mean(2) * mask[:, None]).sum((2, 3)) / n[:, None]  # (B, G)
+    best = l1.min(1).values
+    has = (mask.sum((1, 2)) > 0).float()
+    coord = (best * has).sum() / has.sum().clamp(min=1.0)
+    bce = torch.nn.functional.binary_cross_entropy_with_logits(out[:, 3], mask)
+    return coord + mask_weight * bce, best
+
+
+def train_pose_model(
+    frames: list[TrainingFrame], settings: TrainSettings, progress=None, encoder_weights=None
+) -> tuple[ObjectPoseNet, dict]:
+    """Train a fresh :class:`ObjectPoseNet` on ``frames`` (at least one). ``progress(step, steps, loss)`` is
+    called every 50 steps. Returns the model (eval mode) and figures (final loss, seconds, frames)."""
+    if not frames:
+        raise ValueError("the pose model needs at least one annotated frame to train on")
+    torch.manual_seed(settings.seed)
+    rng = np.random.default_rng(settings.seed)
+    model = ObjectPoseNet(settings.width)
+    if encoder_weights:
+        model.load_encoder(encoder_weights)
+    opt = torch.optim.AdamW(model.parameters(), lr=settings.lr, weight_decay=settings.weight_decay)
+    t0 = time.perf_counter()
+    losses = []
+    model.train()
+    for step in range(settings.steps):
+        x, y, m = (torch.from_numpy(a) for a in sample_batch(frames, settings, rng))
+        loss, _ = pose_loss(model(x), y, m, settings.mask_weight)
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+        losses.append(float(loss))
+        if progress is not None and ((step + 1) % 50 == 0 or step + 1 == settings.steps):
+            progress(step + 1, settings.steps, float(np.mean(losses[-50:])))
+    model.eval()
+    tail = losses[-50:] if losses else [float("nan")]
+    return model, {"frames": len(frames), "final_loss": float(np.mean(tail)), "seconds": time.perf_counter() - t0}
