@@ -7,7 +7,7 @@ CORES  ?= 2
 CONFIG ?= config/config.yaml
 GPU    ?= 0
 
-.PHONY: all venv demo test test-fast test-slurm bench lint lock clean-venv report report-check ui-check bench-stages bench-slurm bench-side-by-side
+.PHONY: all venv demo test test-fast test-slurm test-labelstudio bench lint lock clean-venv report report-check ui-check bench-stages bench-slurm bench-side-by-side
 
 all: demo
 
@@ -26,6 +26,16 @@ endif
 	touch $(STAMP)
 
 venv: $(STAMP)
+
+# Label Studio's own environment (its pins clash with environment.lock); labelstudio.lock is pip-compile's
+# --generate-hashes lock of requirements-labelstudio.in, made as make lock makes environment.lock.
+LS_VENV  = .venv-ls
+LS_STAMP = $(LS_VENV)/.installed
+
+$(LS_STAMP): labelstudio.lock
+	test -x $(LS_VENV)/bin/python || $(PYTHON) -m venv $(LS_VENV)
+	$(LS_VENV)/bin/python -m pip install --quiet --no-input --require-hashes --no-deps -r labelstudio.lock
+	touch $(LS_STAMP)
 
 ## demo: run the whole DAG on the embedded synthetic world and print the metrics.
 demo: $(STAMP)
@@ -69,6 +79,12 @@ ui-check: $(STAMP)
 ## slurm-wlm, slurmdbd, munge, mariadb-server; as root), starts and stops; compared with a local run.
 test-slurm: $(STAMP)
 	HOI_TEST_SLURM=1 $(BIN)/python -m pytest -q -s tests/slurm
+
+## test-labelstudio: a review round against a real Label Studio server (label-studio from .venv-ls, built from
+## labelstudio.lock if missing; offline, on 127.0.0.1) through hoi.review's REST client (~1 GB; 2.5 min from
+## scratch, 1 min after).
+test-labelstudio: $(STAMP) $(LS_STAMP)
+	HOI_LABEL_STUDIO=$(abspath $(LS_VENV))/bin/label-studio $(BIN)/python -m pytest -q -s tests/labelstudio
 
 ## bench: print timings against peers measured in the same run.
 bench: $(STAMP)

@@ -35,6 +35,10 @@ world:                      # the synthetic world; per_category entries override
     # Every test archetype has train videos. Source: WildHOI has 84-372 train videos per category (the paper's
     # table) against a handful of interaction types each; with 8 train videos, drawn archetypes leave some out.
     archetypes: balanced
+    # Each video's object has its own part colours (one skateboard's deck is red, another's black; cellos run
+    # from blond to dark brown). Source: any shop's catalogue of a category; a palette fixed per category would
+    # let a pose model find the parts by colour. per_category keeps the earlier world's palette.
+    object_colours: per_video
     away_fraction: 0.25     # share of videos whose first frames show the object put aside (estimate: the paper discards such frames by box IoU but does not give their rate)
     actor: {beta_std: 0.8}
     # scale is unused when object_size is set (per_category below)

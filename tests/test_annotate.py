@@ -5,8 +5,9 @@ from scipy.spatial.transform import Rotation
 
 from hoi.annotate.body_fit import RefitProblem, refit_bodies, refit_body
 from hoi.annotate.interaction import interaction_filter
-from hoi.annotate.pipeline import annotation_intrinsics, check_detections
+from hoi.annotate.pipeline import check_detections
 from hoi.geometry import look_at
+from hoi.geometry.camera import annotation_intrinsics
 from hoi.tables.annotations import box_iou
 from hoi.tables.detections import rescale_camera
 

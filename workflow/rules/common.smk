@@ -37,6 +37,9 @@ WARM = hoi.warmstart.WarmStart.of_workflow(
 wildcard_constraints:
     category="|".join(CATEGORIES),
     video=r"[A-Za-z0-9_\-\.]+",
+    split="train|test",
+    round=r"[0-9]+",
+    stage=r"r[0-9]+|test",
     # the train subset of the data-scale ablation: "" (all train videos) or scale/n<N>/ (the first N of a seeded
     # order of the train videos); it prefixes the paths of the stages that learn from train videos and of the fits
     subset=r"(|scale/n[0-9]+/)",
@@ -72,7 +75,101 @@ if SOURCE == "behave":
     # $HOI_OBJECT_TEMPLATES (jobs inherit the environment; a job that reads a template also reads a table
     # import_behave wrote, so a new template reruns it)
     os.environ[hoi.objects.TEMPLATES_ENV] = str(Path(R("behave/objects")).resolve())
-videos, truth_files, detections_files = DATASET.videos, DATASET.truth, DATASET.detections
+videos, truth_files, producer_detections = DATASET.videos, DATASET.truth, DATASET.detections
+
+
+# ---- the object annotation the stages read (data.object_annotation): the producer's clicks, or the loop's tables
+class LoopPlan:
+    """The loop's rounds and settings (hoi.settings.run.RunSettings.loop; rules in workflow/rules/loop.smk)."""
+
+    rounds = int(config["loop"]["max_rounds"])
+
+    @staticmethod
+    def settings(category):
+        return SETTINGS.loop(category)
+
+
+LOOP = LoopPlan()
+
+
+def detections_files(category, vids):
+    """The detections tables the stages read for ``vids``: the producer's, or with data.object_annotation: loop the
+    loop's annotations of each video's split (loop/{category}/{split}.detections.parquet)."""
+    if SETTINGS.object_annotation != "loop":
+        return producer_detections(category, vids)
+    split = dict(zip(videos(category), DATASET.splits(category)))
+    return [R(f"loop/{category}/{split[v]}.detections.parquet") for v in vids]
+
+
+def loop_tasks_path(category, stage):
+    """The tasks the annotator answers at ``stage`` (r<N> or test): round 0's random clicks, a round's review of the
+    one before's predictions, the test frames' clicks (test_maps: labelled)."""
+    if stage == "test":
+        return R(f"loop/{category}/test.tasks.parquet")
+    r = int(stage[1:])
+    return R(f"loop/{category}/start.tasks.parquet") if r == 0 else R(f"loop/{category}/r{r - 1}/review.tasks.parquet")
+
+
+def loop_answer_inputs(wc):
+    """The annotator's inputs: the tasks, and the simulated person's world tables, or the Label Studio export."""
+    inputs = {"tasks": loop_tasks_path(wc.category, wc.stage)}
+    if config["loop"]["annotator"] == "simulated":
+        vids = videos(wc.category)
+        inputs |= {"detections": producer_detections(wc.category, vids), "truth": truth_files(wc.category, vids, "the simulated reviewer")}
+    else:
+        if not config["loop"]["exports"]:
+            raise ValueError("config: loop.annotator labelstudio needs loop.exports, the folder of each round's export")
+        inputs["export"] = str(Path(config["loop"]["exports"]) / wc.category / f"{wc.stage}.json")
+    return inputs
+
+
+def loop_round_paths(category, r):
+    return {k: R(f"loop/{category}/r{r}/{f}") for k, f in (("labels", "labels.parquet"), ("predictions", "predictions.parquet"), ("model", "model.pt"), ("state", "state.json"), ("tasks", "review.tasks.parquet"))}
+
+
+def loop_round_inputs(wc):
+    """A round's inputs: the loop's input tables, the frames, its answers and the round before's tables."""
+    c, r = wc.category, int(wc.round)
+    inputs = {
+        "train": R(f"loop/{c}/inputs/train.parquet"),
+        "test": R(f"loop/{c}/inputs/test.parquet"),
+        "frames": frames_files(c, videos(c)),
+        "answers": R(f"loop/{c}/r{r}/answers.parquet"),
+    }
+    if r > 0:
+        inputs |= {f"previous_{k}": v for k, v in loop_round_paths(c, r - 1).items()}
+    return inputs
+
+
+def loop_annotation_inputs(wc):
+    """The merge's inputs: the producer's detections of the split, the last round's labels and predictions, and
+    with test_maps: labelled the test frames' clicks."""
+    c, last = wc.category, LOOP.rounds - 1
+    vids = videos(c, wc.split)
+    inputs = {
+        "detections": producer_detections(c, vids),
+        "labels": R(f"loop/{c}/r{last}/labels.parquet"),
+        "predictions": R(f"loop/{c}/r{last}/predictions.parquet"),
+        "inputs": R(f"loop/{c}/inputs/{wc.split}.parquet"),
+        "frames": frames_files(c, vids),
+    }
+    if config["loop"]["test_maps"] == "labelled" and wc.split == "test":
+        inputs["test_answers"] = R(f"loop/{c}/test/answers.parquet")
+    return inputs
+
+
+def loop_metric_inputs(wc):
+    """The loop's scoring (synthetic world): every round's tables, the merged detections and the truth."""
+    c = wc.category
+    rounds = range(LOOP.rounds)
+    return {
+        "states": [R(f"loop/{c}/r{r}/state.json") for r in rounds],
+        "tasks": [loop_tasks_path(c, f"r{r}") for r in rounds],
+        "answers": [R(f"loop/{c}/r{r}/answers.parquet") for r in rounds],
+        "train": R(f"loop/{c}/train.detections.parquet"),
+        "test": R(f"loop/{c}/test.detections.parquet"),
+        "truth": truth_files(c, videos(c), "the loop's metrics"),
+    }
 
 
 def video_input(wildcards):

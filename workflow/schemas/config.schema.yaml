@@ -32,6 +32,7 @@ $defs:
       height: {type: integer, minimum: 32, maximum: 2048, default: 256}
       away_fraction: {type: number, minimum: 0, maximum: 1, default: 0.25}
       archetypes: {enum: [drawn, balanced], default: balanced, description: "drawn: each video draws its archetype by weight; balanced: the train videos cycle through them and the test videos draw among those"}
+      object_colours: {enum: [per_video, per_category], default: per_video, description: "per_video: each video draws its own part colours (products differ); per_category: one palette per category, tinted per video"}
       action_phase: {enum: [continuous, sampled], default: sampled, description: "sampled: each frame shows a random phase of the action (frames seconds apart in a long video)"}
       object_size:
         description: "the object's size among the category's products, relative to its template (the typical size the fit starts from); null: 1 +- archetype_jitter.scale"
@@ -239,6 +240,9 @@ properties:
       wildhoi_root: {type: ["string", "null"], default: null}
       behave_root: {type: ["string", "null"], default: null, description: "the BEHAVE dataset folder (split.json,
         sequences/, calibs/, objects/) when source = behave"}
+      object_annotation: {enum: [clicks, loop], default: clicks, description: "clicks: the producer's object clicks on
+        every frame (and its object estimate and maps); loop: the human-in-the-loop annotation's poses and maps
+        (loop/{category}/{split}.detections.parquet)"}
     default: {}
   world:
     type: object
@@ -341,6 +345,54 @@ properties:
         default: [bicycle, cello, skateboard]
       train_videos: {type: array, items: {type: integer, minimum: 3}, uniqueItems: true, minItems: 1, default: [8, 16, 32, 64]}
       methods: {type: array, items: {type: string}, uniqueItems: true, minItems: 1, default: [ours, prior]}
+    default: {}
+  loop:
+    type: object
+    additionalProperties: false
+    description: "the human-in-the-loop object annotation (target loop): a few frames clicked, a pose model, review"
+    properties:
+      annotator: {enum: [simulated, labelstudio], default: simulated, description: "who answers a round: the
+        simulated person of the synthetic world, or a person in Label Studio (the DAG stops at each round's tasks)"}
+      seed_fraction: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.05, description: "round 0 clicks this share of the train frames, drawn at random"}
+      review_share: {type: number, minimum: 0, maximum: 1, default: 0.1, description: "each round reviews up to this share of the train frames, least confident first"}
+      max_rounds: {type: integer, minimum: 1, maximum: 20, default: 4}
+      stop_flagged_share: {type: number, minimum: 0, maximum: 1, default: 0.1, description: "stop after a round whose reviewed frames were flagged wrong less often"}
+      test_maps: {enum: [model, labelled], default: model, description: "model: the test frames' maps are the model's; labelled: rendered from each test frame's pose solved from clicks on it (the paper's protocol, a reference rung)"}
+      exports: {type: ["string", "null"], default: null, description: "with annotator labelstudio: the folder holding each round's JSON export, {category}/r{round}.json"}
+      reviewer:
+        type: object
+        additionalProperties: false
+        description: "the simulated reviewer (synthetic world): what a person sees in the overlay"
+        properties:
+          rotation_deg: {type: number, exclusiveMinimum: 0, default: 15.0}
+          outline_px: {type: number, exclusiveMinimum: 0, default: 8.0}
+          lapse_rate: {type: number, minimum: 0, maximum: 1, default: 0.1, description: "share of wrong frames the reviewer passes as correct"}
+        default: {}
+      solver:
+        type: object
+        additionalProperties: false
+        properties:
+          iters: {type: integer, minimum: 1, default: 100}
+          n_restarts: {type: integer, minimum: 0, default: 3}
+          min_clicks: {type: integer, minimum: 3, default: 4}
+        default: {}
+      train:
+        type: object
+        additionalProperties: false
+        properties:
+          crop_size: {type: integer, minimum: 16, default: 64}
+          width: {type: integer, minimum: 4, default: 16}
+          steps: {type: integer, minimum: 0, default: 1500}
+          batch: {type: integer, minimum: 1, default: 16}
+          lr: {type: number, exclusiveMinimum: 0, default: 0.001}
+        default: {}
+      predict:
+        type: object
+        additionalProperties: false
+        properties:
+          ransac_px: {type: number, exclusiveMinimum: 0, default: 3.0}
+          min_points: {type: integer, minimum: 6, default: 12}
+        default: {}
     default: {}
   metrics:
     type: object

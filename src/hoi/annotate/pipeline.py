@@ -5,7 +5,6 @@ part-labelled clicks, then the 2D human-object keypoints and their 2.5D items (`
 from __future__ import annotations
 
 import logging
-import math
 import time
 from dataclasses import dataclass
 
@@ -16,6 +15,7 @@ from hoi.annotate.body_fit import BodyFit, RefitProblem, refit_bodies, refit_bod
 from hoi.annotate.interaction import interaction_filter
 from hoi.body import SMPL_JOINT_NAMES, BodyModel
 from hoi.geometry import pixels_to_25d
+from hoi.geometry.camera import annotation_intrinsics
 from hoi.io import write_table
 from hoi.objects import ObjectTemplate, load_template
 from hoi.objpose.clicks import solve_object_poses
@@ -27,12 +27,6 @@ from hoi.tables.frames import read_frames
 from hoi.tables.joints import NUM_BODY_POSE, NUM_JOINTS
 
 log = logging.getLogger(__name__)
-
-
-def annotation_intrinsics(width: int, height: int, fov_deg: float) -> np.ndarray:
-    """``(4,)`` the annotation camera: square pixels, horizontal field of view ``fov_deg``, centred."""
-    f = 0.5 * width / math.tan(math.radians(fov_deg) / 2)
-    return np.array([f, f, width / 2, height / 2])
 
 
 def check_detections(det: dict, video: str) -> list[str | None]:
@@ -161,6 +155,9 @@ def prepare_video(
             **default_body_estimate(det["person_box"], K, body.num_betas, det["keypoints"], det["keypoint_conf"]),
         }
     object_init = det_table.OBJECT_ESTIMATE[0] in det  # else the solver starts from the clicks alone
+    given = settings.get("object_pose", "clicks") == "given"
+    if given and not object_init:
+        raise ValueError(f"{video}: object_pose 'given' needs the detections' est_obj_R / est_obj_t (the loop's poses)")
     kept, reasons, iou = interaction_filter(det["person_box"], det["object_box"], settings["iou_threshold"])
     for i, why in enumerate(bad):
         if why is not None:
@@ -168,7 +165,7 @@ def prepare_video(
     clicks = np.asarray(det["object_clicks"], dtype=np.float64)
     n_clicks = np.isfinite(clicks[:, :, 0]).sum(1)
     for i in range(n):
-        if kept[i] and n_clicks[i] < settings["object"]["min_clicks"]:
+        if kept[i] and not given and n_clicks[i] < settings["object"]["min_clicks"]:
             kept[i], reasons[i] = False, f"{n_clicks[i]} object clicks < {settings['object']['min_clicks']}"
     cols = _unannotated_columns(video, split, frames, det, iou, K, template)
     return PreparedVideo(
@@ -302,20 +299,11 @@ def _annotate_frames(idx, cols: dict, det: dict, clicks, K, image_size, template
     clicks, the 2D human-object keypoints and their 2.5D items. Returns which of them have a keypoint behind the
     camera after the fit, and the residual figures for the summary."""
     o = settings["object"]
-    obj = solve_object_poses(
-        clicks[idx],
-        template,
-        np.tile(K, (len(idx), 1)),
-        np.asarray(det["est_obj_R"])[idx] if object_init else None,
-        np.asarray(det["est_obj_t"])[idx] if object_init else None,
-        np.ones(len(idx)),
-        smooth_weight=o["smooth_weight"],
-        iters=o["iters"],
-        n_restarts=o["n_restarts"],
-        min_clicks=o["min_clicks"],
-        image_size=image_size,
-    )
-    R_cam, t_cam = np.asarray(obj.R), np.asarray(obj.t)
+    if settings.get("object_pose", "clicks") == "given":  # the poses are the loop's (hoi.loop): taken as they are
+        R_cam, t_cam = np.asarray(det["est_obj_R"])[idx], np.asarray(det["est_obj_t"])[idx]
+        obj_residual = np.full(len(idx), np.nan)
+    else:
+        R_cam, t_cam, obj_residual = _solved_object_poses(idx, det, clicks, K, image_size, template, o, object_init)
     R_rel = fit.cam_R.transpose(0, 2, 1) @ R_cam
     t_rel = np.einsum("tji,tj->ti", fit.cam_R, t_cam - fit.cam_T)
     obj_kps = template.keypoints[None] @ R_rel.transpose(0, 2, 1) + t_rel[:, None]
@@ -336,15 +324,34 @@ def _annotate_frames(idx, cols: dict, det: dict, clicks, K, image_size, template
         ("x25d", x25d),
         ("body_residual_px", fit.residual_px),
         ("body_residual_px_init", fit.residual_px_init),
-        ("object_residual_px", np.asarray(obj.residual_px)),
+        ("object_residual_px", obj_residual),
     ):
         cols[k][idx] = v
     residuals = {
         "body_residual_px": float(np.mean(fit.residual_px)),
         "body_residual_px_init": float(np.mean(fit.residual_px_init)),
-        "object_residual_px": float(np.nanmean(np.asarray(obj.residual_px))),
+        "object_residual_px": float(np.nanmean(obj_residual)) if np.isfinite(obj_residual).any() else float("nan"),
     }
     return cam_pts[..., 2].min(1) <= 0, residuals
+
+
+def _solved_object_poses(idx, det, clicks, K, image_size, template, o: dict, object_init: bool):
+    """The kept rows' camera-frame object poses from their clicks (:func:`hoi.objpose.clicks.solve_object_poses`,
+    from the detections' object estimate where there is one): ``(R (n, 3, 3), t (n, 3), residual_px (n,))``."""
+    obj = solve_object_poses(
+        clicks[idx],
+        template,
+        np.tile(K, (len(idx), 1)),
+        np.asarray(det["est_obj_R"])[idx] if object_init else None,
+        np.asarray(det["est_obj_t"])[idx] if object_init else None,
+        np.ones(len(idx)),
+        smooth_weight=o["smooth_weight"],
+        iters=o["iters"],
+        n_restarts=o["n_restarts"],
+        min_clicks=o["min_clicks"],
+        image_size=image_size,
+    )
+    return np.asarray(obj.R), np.asarray(obj.t), np.asarray(obj.residual_px)
 
 
 #: Ground-truth columns the annotation's synthetic-world check reads (:func:`truth_errors`).

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
+import numpy as np
 import torch
 
 from hoi.geometry._checks import as_tensor, check_finite, check_last_dims
@@ -44,6 +46,13 @@ class Intrinsics:
     def as_tensor(self, dtype=torch.float32) -> torch.Tensor:
         """``(4,)`` tensor ``(fx, fy, cx, cy)``."""
         return torch.tensor([self.fx, self.fy, self.cx, self.cy], dtype=dtype)
+
+
+def annotation_intrinsics(width: int, height: int, fov_deg: float) -> np.ndarray:
+    """``(4,)`` the annotation camera of a ``width x height`` frame: square pixels, horizontal field of view
+    ``fov_deg``, centred (the camera the object poses are solved in where a video gives none)."""
+    f = 0.5 * width / math.tan(math.radians(fov_deg) / 2)
+    return np.array([f, f, width / 2, height / 2])
 
 
 def _intrinsics_tensor(K, like: torch.Tensor) -> torch.Tensor:

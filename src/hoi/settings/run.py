@@ -108,8 +108,32 @@ class RunSettings:
         return self._cache[key]
 
     def stage(self, stage: str, category: str) -> dict[str, Any]:
-        """A stage's section for one category: its defaults with the category's overrides (a job's params)."""
-        return stage_settings(self.config, stage, category)
+        """A stage's section for one category: its defaults with the category's overrides (a job's params). With
+        ``data.object_annotation: loop`` the annotation takes the loop's object poses as given
+        (``object_pose: given``) instead of solving the producer's clicks."""
+        settings = stage_settings(self.config, stage, category)
+        if stage == "annotate":
+            settings = {**settings, "object_pose": "given" if self.object_annotation == "loop" else "clicks"}
+        return settings
+
+    @property
+    def object_annotation(self) -> str:
+        """``clicks`` (the producer's) or ``loop`` (the human-in-the-loop annotation's)."""
+        return self.config.get("data", {}).get("object_annotation", "clicks")
+
+    def loop(self, category: str) -> dict[str, Any]:
+        """The loop stage's settings (:class:`hoi.loop.stage.LoopSettings` fields): ``config["loop"]`` without
+        who answers (the annotator's), with the annotation camera's field of view, and the model's crop size for
+        both its training and its prediction."""
+        c = self.config["loop"]
+        keys = ("seed_fraction", "review_share", "max_rounds", "stop_flagged_share", "test_maps", "solver")
+        crop = c["train"]["crop_size"]
+        return {
+            **{k: c[k] for k in keys},
+            "fov_deg": self.stage("annotate", category)["fov_deg"],
+            "train": dict(c["train"]),
+            "predict": {**c["predict"], "crop_size": crop},
+        }
 
     def knn(self, category: str, variant: str | None = None) -> KnnJob:
         return self._cached(

@@ -211,11 +211,12 @@ def body_vertex_colors(body: BodyModel, plan: VideoPlan) -> np.ndarray:
     return c
 
 
-def object_vertex_colors(template: ObjectTemplate, plan: VideoPlan, seed: int) -> np.ndarray:
-    """``(V, 3)`` one colour per part (stable per category and part name), tinted per video."""
-    palette = np.array(
-        [make_rng(seed, "part-colour", template.name, p).uniform(0.1, 0.9, 3) for p in template.part_names]
-    )
+def object_vertex_colors(template: ObjectTemplate, plan: VideoPlan, seed: int, per_video: bool = True) -> np.ndarray:
+    """``(V, 3)`` one colour per part, tinted per video. With ``per_video`` each video draws its own part colours
+    (products differ: one skateboard's deck is red, another's black), so a model cannot find a part by its colour;
+    otherwise a part's colour is stable per category and part name (the world before per-video colours)."""
+    key = (template.name, plan.video) if per_video else (template.name,)
+    palette = np.array([make_rng(seed, "part-colour", *key, p).uniform(0.1, 0.9, 3) for p in template.part_names])
     return np.clip(palette[template.vertex_part] * plan.colors["object_tint"], 0, 1)
 
 
@@ -300,7 +301,7 @@ def simulate_video(
     cams = video_cameras(plan, pts, W, H, make_rng(seed, "world-camera", category, plan.video))
 
     body_colors = body_vertex_colors(body, plan)
-    obj_colors = object_vertex_colors(template, plan, seed)
+    obj_colors = object_vertex_colors(template, plan, seed, settings["object_colours"] == "per_video")
     bg = background(plan, H, W)
     faces_b, faces_o = body.faces.numpy(), template.faces
     r = make_rng(seed, "detect", category, plan.video)

@@ -1,0 +1,164 @@
+# The human-in-the-loop object annotation (target loop; hoi.loop): round 0 clicks a few train frames, each round
+# trains the pose model and predicts every frame, people review the least confident train frames and click the
+# wrong ones, until few are flagged. Paths: loop/{category}/inputs/{split}.parquet (what a detector gives),
+# loop/{category}/r{round}/ (tasks, answers, labels, model, predictions, state), and the loop's annotations as
+# detections tables, loop/{category}/{split}.detections.parquet, which the rest of the DAG reads with
+# data.object_annotation: loop. Who answers is the annotator interface: the simulated person of the synthetic world
+# (hoi.synth.annotator, the only rule of the loop that reads truth), or a person in Label Studio.
+
+
+rule loop_inputs:
+    input:
+        detections=lambda wc: producer_detections(wc.category, videos(wc.category, wc.split)),
+        frames=lambda wc: frames_files(wc.category, videos(wc.category, wc.split)),
+    output:
+        R("loop/{category}/inputs/{split}.parquet"),
+    log:
+        R("logs/loop_inputs/{category}/{split}.log"),
+    conda:
+        "../envs/hoi.yaml"
+    params:
+        videos=lambda wc: videos(wc.category, wc.split),
+    script:
+        "../scripts/loop_inputs.py"
+
+
+rule loop_start:
+    input:
+        R("loop/{category}/inputs/train.parquet"),
+    output:
+        R("loop/{category}/start.tasks.parquet"),
+    log:
+        R("logs/loop_start/{category}.log"),
+    conda:
+        "../envs/hoi.yaml"
+    params:
+        settings=lambda wc: LOOP.settings(wc.category),
+    script:
+        "../scripts/loop_start.py"
+
+
+rule loop_test_tasks:
+    input:
+        R("loop/{category}/inputs/test.parquet"),
+    output:
+        R("loop/{category}/test.tasks.parquet"),
+    log:
+        R("logs/loop_test_tasks/{category}.log"),
+    conda:
+        "../envs/hoi.yaml"
+    params:
+        settings=lambda wc: LOOP.settings(wc.category),
+    script:
+        "../scripts/loop_test_tasks.py"
+
+
+if config["loop"]["annotator"] == "simulated":
+
+    rule loop_answers:
+        input:
+            unpack(loop_answer_inputs),
+        output:
+            R("loop/{category}/{stage}/answers.parquet"),
+        log:
+            R("logs/loop_answers/{category}/{stage}.log"),
+        conda:
+            "../envs/hoi.yaml"
+        params:
+            videos=lambda wc: videos(wc.category),
+            reviewer=config["loop"]["reviewer"],
+            seed=config["seed"],
+        script:
+            "../scripts/loop_answers_simulated.py"
+
+else:
+
+    rule loop_answers:
+        input:
+            unpack(loop_answer_inputs),
+        output:
+            R("loop/{category}/{stage}/answers.parquet"),
+        log:
+            R("logs/loop_answers/{category}/{stage}.log"),
+        conda:
+            "../envs/hoi.yaml"
+        params:
+            part_names=lambda wc: list(hoi.objects.load_template(wc.category).part_names),
+        script:
+            "../scripts/loop_answers_labelstudio.py"
+
+
+rule loop_round:
+    input:
+        unpack(loop_round_inputs),
+    output:
+        labels=R("loop/{category}/r{round}/labels.parquet"),
+        model=R("loop/{category}/r{round}/model.pt"),
+        predictions=R("loop/{category}/r{round}/predictions.parquet"),
+        tasks=R("loop/{category}/r{round}/review.tasks.parquet"),
+        state=R("loop/{category}/r{round}/state.json"),
+        tracking=record("loop_round", "{category}/r{round}"),
+    log:
+        R("logs/loop_round/{category}/r{round}.log"),
+    conda:
+        "../envs/hoi.yaml"
+    resources:
+        mem_mb=4000,
+        runtime=60,
+    params:
+        settings=lambda wc: LOOP.settings(wc.category),
+        videos=lambda wc: videos(wc.category),
+    script:
+        "../scripts/loop_round.py"
+
+
+rule loop_annotations:
+    input:
+        unpack(loop_annotation_inputs),
+    output:
+        R("loop/{category}/{split}.detections.parquet"),
+    log:
+        R("logs/loop_annotations/{category}/{split}.log"),
+    conda:
+        "../envs/hoi.yaml"
+    params:
+        videos=lambda wc: videos(wc.category, wc.split),
+        settings=lambda wc: LOOP.settings(wc.category),
+    script:
+        "../scripts/loop_annotations.py"
+
+
+rule loop_metrics:
+    input:
+        unpack(loop_metric_inputs),
+    output:
+        R("loop/{category}/metrics.json"),
+        tracking=record("loop_metrics", "{category}"),
+    log:
+        R("logs/loop_metrics/{category}.log"),
+    conda:
+        "../envs/hoi.yaml"
+    params:
+        reviewer=config["loop"]["reviewer"],
+        videos=lambda wc: videos(wc.category),
+        fov_deg=lambda wc: SETTINGS.stage("annotate", wc.category)["fov_deg"],
+    script:
+        "../scripts/loop_metrics.py"
+
+
+rule loop_summary:
+    input:
+        [R(f"loop/{c}/metrics.json") for c in CATEGORIES],
+    output:
+        R("loop/summary.md"),
+    log:
+        R("logs/loop_summary.log"),
+    conda:
+        "../envs/hoi.yaml"
+    script:
+        "../scripts/loop_summary.py"
+
+
+rule loop:
+    input:
+        R("loop/summary.md") if WORLD else [R(f"loop/{c}/{s}.detections.parquet") for c in CATEGORIES for s in ("train", "test")],
