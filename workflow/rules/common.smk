@@ -124,20 +124,49 @@ def loop_answer_inputs(wc):
 
 
 def loop_round_paths(category, r):
-    return {k: R(f"loop/{category}/r{r}/{f}") for k, f in (("labels", "labels.parquet"), ("predictions", "predictions.parquet"), ("model", "model.pt"), ("state", "state.json"), ("tasks", "review.tasks.parquet"))}
+    """A round's tables: the training job's labels and model, the prediction job's predictions, state and tasks."""
+    files = {
+        "labels": "labels.parquet",
+        "model": "model.pt",
+        "predictions": "predictions.train.parquet",
+        "predictions_test": "predictions.test.parquet",
+        "state": "state.json",
+        "tasks": "review.tasks.parquet",
+    }
+    return {k: R(f"loop/{category}/r{r}/{f}") for k, f in files.items()}
 
 
-def loop_round_inputs(wc):
-    """A round's inputs: the loop's input tables, the frames, its answers and the round before's tables."""
+def loop_train_inputs(wc):
+    """A round's training job: the train split's loop inputs and frames, the round's answers and the round before's
+    labels, train predictions and state. Nothing of a test video."""
     c, r = wc.category, int(wc.round)
     inputs = {
+        "train": R(f"loop/{c}/inputs/train.parquet"),
+        "frames": frames_files(c, videos(c, "train")),
+        "answers": R(f"loop/{c}/r{r}/answers.parquet"),
+    }
+    if r > 0:
+        before = loop_round_paths(c, r - 1)
+        inputs |= {f"previous_{k}": before[k] for k in ("labels", "model", "predictions", "state")}
+    return inputs
+
+
+def loop_predict_inputs(wc):
+    """A round's prediction job: its model and labels, both splits' loop inputs and frames, its answers and the round
+    before's train predictions, test predictions, review tasks and state."""
+    c, r = wc.category, int(wc.round)
+    here = loop_round_paths(c, r)
+    inputs = {
+        "model": here["model"],
+        "labels": here["labels"],
         "train": R(f"loop/{c}/inputs/train.parquet"),
         "test": R(f"loop/{c}/inputs/test.parquet"),
         "frames": frames_files(c, videos(c)),
         "answers": R(f"loop/{c}/r{r}/answers.parquet"),
     }
     if r > 0:
-        inputs |= {f"previous_{k}": v for k, v in loop_round_paths(c, r - 1).items()}
+        before = loop_round_paths(c, r - 1)
+        inputs |= {f"previous_{k}": before[k] for k in ("predictions", "predictions_test", "tasks", "state")}
     return inputs
 
 
@@ -149,7 +178,7 @@ def loop_annotation_inputs(wc):
     inputs = {
         "detections": producer_detections(c, vids),
         "labels": R(f"loop/{c}/r{last}/labels.parquet"),
-        "predictions": R(f"loop/{c}/r{last}/predictions.parquet"),
+        "predictions": R(f"loop/{c}/r{last}/predictions.{wc.split}.parquet"),
         "inputs": R(f"loop/{c}/inputs/{wc.split}.parquet"),
         "frames": frames_files(c, vids),
     }

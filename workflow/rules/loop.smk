@@ -88,18 +88,15 @@ else:
             "../scripts/loop_answers_labelstudio.py"
 
 
-rule loop_round:
+rule loop_train:
     input:
-        unpack(loop_round_inputs),
+        unpack(loop_train_inputs),
     output:
         labels=R("loop/{category}/r{round}/labels.parquet"),
         model=R("loop/{category}/r{round}/model.pt"),
-        predictions=R("loop/{category}/r{round}/predictions.parquet"),
-        tasks=R("loop/{category}/r{round}/review.tasks.parquet"),
-        state=R("loop/{category}/r{round}/state.json"),
-        tracking=record("loop_round", "{category}/r{round}"),
+        tracking=record("loop_train", "{category}/r{round}"),
     log:
-        R("logs/loop_round/{category}/r{round}.log"),
+        R("logs/loop_train/{category}/r{round}.log"),
     conda:
         "../envs/hoi.yaml"
     resources:
@@ -107,9 +104,32 @@ rule loop_round:
         runtime=60,
     params:
         settings=lambda wc: LOOP.settings(wc.category),
+        videos=lambda wc: videos(wc.category, "train"),
+    script:
+        "../scripts/loop_train.py"
+
+
+rule loop_predict:
+    input:
+        unpack(loop_predict_inputs),
+    output:
+        train=R("loop/{category}/r{round}/predictions.train.parquet"),
+        test=R("loop/{category}/r{round}/predictions.test.parquet"),
+        tasks=R("loop/{category}/r{round}/review.tasks.parquet"),
+        state=R("loop/{category}/r{round}/state.json"),
+        tracking=record("loop_predict", "{category}/r{round}"),
+    log:
+        R("logs/loop_predict/{category}/r{round}.log"),
+    conda:
+        "../envs/hoi.yaml"
+    resources:
+        mem_mb=4000,
+        runtime=30,
+    params:
+        settings=lambda wc: LOOP.settings(wc.category),
         videos=lambda wc: videos(wc.category),
     script:
-        "../scripts/loop_round.py"
+        "../scripts/loop_predict.py"
 
 
 rule loop_annotations:

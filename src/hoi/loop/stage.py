@@ -30,13 +30,12 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
-import torch
 
 from hoi.geometry.camera import annotation_intrinsics
 from hoi.io import atomic_path, write_table
 from hoi.objects import load_template
 from hoi.objpose.clicks import solve_object_poses
-from hoi.objpose.model import save_model
+from hoi.objpose.model import load_model, save_model
 from hoi.objpose.predict import PredictSettings, predict_frames
 from hoi.objpose.targets import CoordinateFrame, render_coordinates
 from hoi.objpose.train import TrainSettings, max_twins, train_pose_model, training_frame
@@ -290,10 +289,34 @@ def _training_frames(template, frame, split: SplitFrames, labels: dict) -> list:
     return out
 
 
-def run_round(
+def _keyed(table: dict) -> dict[tuple[str, int], int]:
+    return {(str(v), int(f)): i for i, (v, f) in enumerate(zip(table["video"], table["frame_id"]))}
+
+
+def _no_labels(m: int) -> dict:
+    return {
+        "video": [],
+        "frame_id": np.zeros(0, np.int64),
+        "R": np.zeros((0, 3, 3)),
+        "t": np.zeros((0, 3)),
+        "residual_px": np.zeros(0),
+        "round": np.zeros(0, np.int64),
+        "clicks": np.zeros((0, m, 3)),
+    }
+
+
+def _stopped(previous: dict | None) -> dict | None:
+    """The round before's state where the loop had stopped by then (this round passes its tables through)."""
+    if not previous:
+        return None
+    state = json.loads(Path(previous["state"]).read_text())
+    return state if state["stopped"] else None
+
+
+def train_round(
     category: str,
     round_: int,
-    inputs: dict[str, str],
+    train_inputs: str,
     frames: dict[str, str],
     answers: str,
     previous: dict | None,
@@ -301,148 +324,171 @@ def run_round(
     outputs: dict[str, str],
     progress=None,
 ) -> dict:
-    """One round of the loop (module docstring, step 4).
+    """A round's training job (module docstring, step 4): this round's clicks solved to poses (from the round
+    before's prediction where the frame had one), added to the earlier labels, and the pose model trained on them.
+    Reads train frames only.
 
     Args:
-        inputs: ``{"train": path, "test": path}`` loop input tables; frames: ``{video: frames table}``.
-        answers: this round's answers table; previous: the round before's ``labels``, ``predictions``, ``model``,
-            ``state`` and ``tasks`` paths (None in round 0).
-        outputs: paths for ``labels``, ``model``, ``predictions``, ``tasks`` (the next round's) and ``state``.
+        train_inputs: the train split's loop input table; frames: ``{video: frames table}`` of the train videos;
+        answers: this round's answers; previous: the round before's ``labels``, ``predictions`` (train) and
+            ``state`` (None in round 0); outputs: paths for ``labels`` and ``model``.
     Returns:
-        The round's state (also written as JSON): clicks and verdicts so far, flagged share, stopped.
+        Figures for the log: clicks solved, labelled frames, the training's.
     """
     template = load_template(category)
     meta = {"category": category, "round": round_}
-    prev_state = json.loads(Path(previous["state"]).read_text()) if previous else None
     ans, _ = lt.read(answers, lt.ANSWERS)
-    if prev_state and prev_state["stopped"]:
+    if stopped := _stopped(previous):
         if len(ans["video"]):
-            raise ValueError(f"{answers}: answers after the loop stopped in round {prev_state['stopped_round']}")
-        for k in ("labels", "predictions", "model"):
-            shutil.copyfile(previous[k], outputs[k])
-        m = settings.predict.max_clicks
-        lt.write(outputs["tasks"], _tasks([], "review", np.zeros((0, 4)), m), lt.TASKS, {**meta, "round": round_ + 1})
-        state = {**prev_state, "round": round_, "passed_through": True}
-        Path(outputs["state"]).write_text(json.dumps(state, indent=1))
-        return state
-
-    train = load_split(inputs["train"], frames, settings.fov_deg)
-    test = load_split(inputs["test"], frames, settings.fov_deg)
+            raise ValueError(f"{answers}: answers after the loop stopped in round {stopped['stopped_round']}")
+        shutil.copyfile(previous["labels"], outputs["labels"])
+        shutil.copyfile(previous["model"], outputs["model"])
+        return {"passed_through": True}
+    train = load_split(train_inputs, frames, settings.fov_deg)
     pos = train.index()
     answered = _latest_answers(ans)
     for key in answered:
         if key not in pos:
             raise ValueError(f"{answers}: an answer for {key}, which is not a train frame of {category}")
-
-    # the poses people's clicks give: the earlier rounds' labels, and this round's new clicks
-    if previous:
-        labels, _ = lt.read(previous["labels"], lt.LABELS)
-        prev_pred, _ = lt.read(previous["predictions"], lt.PREDICTIONS)
-    else:
-        m = settings.predict.max_clicks
-        labels = {
-            "video": [],
-            "frame_id": np.zeros(0, np.int64),
-            "R": np.zeros((0, 3, 3)),
-            "t": np.zeros((0, 3)),
-            "residual_px": np.zeros(0),
-            "round": np.zeros(0, np.int64),
-            "clicks": np.zeros((0, m, 3)),
-        }
-        prev_pred = None
-    clicked_keys = [k for k, a in answered.items() if np.isfinite(np.asarray(a["clicks"])[:, 0]).any()]
-    verdicts = [a["verdict"] for a in answered.values() if a["kind"] == "review"]
-    if clicked_keys:
-        idx = np.asarray([pos[k] for k in clicked_keys])
-        clicks = np.stack([np.asarray(answered[k]["clicks"], float) for k in clicked_keys])
+    m = settings.predict.max_clicks
+    labels = lt.read(previous["labels"], lt.LABELS)[0] if previous else _no_labels(m)
+    clicked = [k for k, a in answered.items() if np.isfinite(np.asarray(a["clicks"])[:, 0]).any()]
+    if clicked:
+        idx = np.asarray([pos[k] for k in clicked])
+        clicks = np.stack([np.asarray(answered[k]["clicks"], float) for k in clicked])
         init_R, init_t = np.full((len(idx), 3, 3), np.nan), np.full((len(idx), 3), np.nan)
-        if prev_pred is not None:
-            ppos = {(str(v), int(f)): i for i, (v, f) in enumerate(zip(prev_pred["video"], prev_pred["frame_id"]))}
-            for j, k in enumerate(clicked_keys):
+        if previous:
+            pred, _ = lt.read(previous["predictions"], lt.PREDICTIONS)
+            ppos = _keyed(pred)
+            for j, k in enumerate(clicked):
                 if k in ppos:
-                    init_R[j], init_t[j] = prev_pred["R"][ppos[k]], prev_pred["t"][ppos[k]]
+                    init_R[j], init_t[j] = pred["R"][ppos[k]], pred["t"][ppos[k]]
         H, W = train.images[idx[0]].shape[:2]
         R, t, res = solve_clicks(template, clicks, train.K[idx], init_R, init_t, settings.solver, (W, H))
         new = {
-            "video": [k[0] for k in clicked_keys],
-            "frame_id": np.asarray([k[1] for k in clicked_keys], np.int64),
+            "video": [k[0] for k in clicked],
+            "frame_id": np.asarray([k[1] for k in clicked], np.int64),
             "R": R,
             "t": t,
             "residual_px": res,
             "round": np.full(len(idx), round_, np.int64),
             "clicks": clicks,
         }
-        keep = [
-            i for i, k in enumerate(zip(labels["video"], labels["frame_id"])) if (str(k[0]), int(k[1])) not in answered
-        ]
-        labels = concat_columns([take_rows(labels, keep), new]) if len(labels["video"]) else new
+        keep = [i for k, i in _keyed(labels).items() if k not in answered]
+        labels = concat_columns([take_rows(labels, keep), new]) if keep else new
     lt.write(outputs["labels"], labels, lt.LABELS, meta)
 
-    # the model: trained on every labelled frame, never on a test frame
     frame = CoordinateFrame.of(template)
-    tr = _training_frames(template, frame, train, labels)
     seed = int(make_rng(settings.seed, "loop-train", category, round_).integers(2**31))
-    ts = TrainSettings(**{**asdict(settings.train), "seed": seed})
-    torch.manual_seed(ts.seed)
-    model, info = train_pose_model(tr, ts, progress=progress)
+    model, info = train_pose_model(
+        _training_frames(template, frame, train, labels),
+        TrainSettings(**{**asdict(settings.train), "seed": seed}),
+        progress=progress,
+    )
     save_model(model, outputs["model"], {"category": category, "round": round_, **info})
+    return {"clicks_solved": len(clicked), "labelled": len(labels["video"]), **info}
 
-    # every frame predicted; a reviewer's accepted poses kept
-    pred_train = _predictions_table(model, template, frame, train, "train", settings)
-    if prev_pred is not None:
-        ppos = {(str(v), int(f)): i for i, (v, f) in enumerate(zip(prev_pred["video"], prev_pred["frame_id"]))}
-        for i, k in enumerate(train.keys()):
+
+def predict_round(
+    category: str,
+    round_: int,
+    inputs: dict[str, str],
+    frames: dict[str, str],
+    model_path: str,
+    labels: str,
+    answers: str,
+    previous: dict | None,
+    settings: LoopSettings,
+    outputs: dict[str, str],
+) -> dict:
+    """A round's prediction job (module docstring, step 4): the round's model on every frame of both splits, the
+    poses a reviewer accepted in this round or before kept, and the next round's review tasks: the least confident
+    train frames nobody has clicked or reviewed, up to ``review_share`` of the train frames, none once the loop
+    stops.
+
+    Args:
+        inputs: ``{"train": path, "test": path}`` loop input tables; frames: ``{video: frames table}``;
+        model_path, labels: this round's (:func:`train_round`); answers: this round's; previous: the round before's
+            ``predictions`` (train), ``tasks`` (this round's review, what the answers judged) and ``state``.
+        outputs: paths for ``train`` and ``test`` predictions, ``tasks`` (the next round's) and ``state``.
+    Returns:
+        The round's state (also written as JSON): clicks and verdicts so far, the flagged share, stopped.
+    """
+    meta = {"category": category, "round": round_}
+    m = settings.predict.max_clicks
+    empty = _tasks([], "review", np.zeros((0, 4)), m)
+    if stopped := _stopped(previous):
+        shutil.copyfile(previous["predictions"], outputs["train"])
+        shutil.copyfile(previous["predictions_test"], outputs["test"])
+        lt.write(outputs["tasks"], empty, lt.TASKS, {**meta, "round": round_ + 1})
+        state = {**stopped, "round": round_, "passed_through": True}
+        with atomic_path(outputs["state"]) as tmp:
+            Path(tmp).write_text(json.dumps(state, indent=1))
+        return state
+    template = load_template(category)
+    frame = CoordinateFrame.of(template)
+    model, _ = load_model(model_path)
+    train = load_split(inputs["train"], frames, settings.fov_deg)
+    test = load_split(inputs["test"], frames, settings.fov_deg)
+    pos = train.index()
+    answered = _latest_answers(lt.read(answers, lt.ANSWERS)[0])
+    prev_state = json.loads(Path(previous["state"]).read_text()) if previous else None
+
+    pred = _predictions_table(model, template, frame, train, "train", settings)
+    if previous:
+        prev, _ = lt.read(previous["predictions"], lt.PREDICTIONS)
+        ppos = _keyed(prev)
+        accepted_now = {k for k, a in answered.items() if a["kind"] == "review" and a["verdict"] == "correct"}
+        for k, i in pos.items():
             j = ppos.get(k)
-            if j is not None and prev_pred["accepted"][j] >= 0:  # accepted in an earlier round: kept
-                for c in ("R", "t", "score", "iou", "inlier_share", "clicks", "correspondence", "accepted"):
-                    pred_train[c][i] = prev_pred[c][j]
-        for k, a in answered.items():
-            if a["kind"] == "review" and a["verdict"] == "correct" and k in ppos:
-                i, j = pos[k], ppos[k]
-                for c in ("R", "t", "score", "iou", "inlier_share", "clicks", "correspondence"):
-                    pred_train[c][i] = prev_pred[c][j]
-                pred_train["accepted"][i] = round_
-    pred_test = _predictions_table(model, template, frame, test, "test", settings)
-    lt.write(outputs["predictions"], concat_columns([pred_train, pred_test]), lt.PREDICTIONS, meta)
+            if j is None or not (prev["accepted"][j] >= 0 or k in accepted_now):
+                continue
+            for c in ("R", "t", "score", "iou", "inlier_share", "clicks", "correspondence", "accepted"):
+                pred[c][i] = prev[c][j]
+            if k in accepted_now:  # a reviewer accepted the pose it was shown: the round before's prediction
+                pred["accepted"][i] = round_
+    lt.write(outputs["train"], pred, lt.PREDICTIONS, meta)
+    lt.write(outputs["test"], _predictions_table(model, template, frame, test, "test", settings), lt.PREDICTIONS, meta)
 
-    # the next round: the least confident frames nobody has clicked or reviewed
+    verdicts = [a["verdict"] for a in answered.values() if a["kind"] == "review"]
     flagged = sum(v == "wrong" for v in verdicts)
     share = flagged / len(verdicts) if verdicts else float("nan")
-    stopped = (
-        bool(round_ >= 1 and verdicts and share < settings.stop_flagged_share) or round_ + 1 >= settings.max_rounds
-    )
+    met = bool(round_ >= 1 and verdicts and share < settings.stop_flagged_share)
+    stopped = met or round_ + 1 >= settings.max_rounds
+    lab, _ = lt.read(labels, lt.LABELS)
     reviewed = {(str(v), int(f)) for v, f in (prev_state["reviewed"] if prev_state else [])}
     reviewed |= {k for k, a in answered.items() if a["kind"] == "review"}
-    seen = reviewed | {(str(v), int(f)) for v, f in zip(labels["video"], labels["frame_id"])}
+    seen = reviewed | set(_keyed(lab))
     ok = train.eligible()
-    cand = [i for i, k in enumerate(train.keys()) if ok[i] and k not in seen]
+    keys = train.keys()
+    cand = [i for i, k in enumerate(keys) if ok[i] and k not in seen]
     budget = 0 if stopped else min(len(cand), math.ceil(settings.review_share * int(ok.sum())))
-    order = sorted(cand, key=lambda i: (pred_train["score"][i], i))[:budget]
-    keys = [train.keys()[i] for i in order]
+    order = np.asarray(sorted(cand, key=lambda i: (pred["score"][i], i))[:budget], np.int64)
     tasks = _tasks(
-        keys,
+        [keys[i] for i in order],
         "review",
-        train.K[order] if order else np.zeros((0, 4)),
-        settings.predict.max_clicks,
-        pred_train["score"][order],
-        pred_train["R"][order],
-        pred_train["t"][order],
-        pred_train["clicks"][order],
+        train.K[order],
+        m,
+        pred["score"][order],
+        pred["R"][order],
+        pred["t"][order],
+        pred["clicks"][order],
     )
     lt.write(outputs["tasks"], tasks, lt.TASKS, {**meta, "round": round_ + 1})
     state = {
         "category": category,
         "round": round_,
         "train_frames": int(ok.sum()),
-        "clicked": len(labels["video"]),
-        "clicked_this_round": len(clicked_keys),
+        "clicked": len(lab["video"]),
+        "clicked_this_round": int(sum(np.isfinite(np.asarray(a["clicks"])[:, 0]).any() for a in answered.values())),
         "verdicts": (prev_state["verdicts"] if prev_state else 0) + len(verdicts),
         "flagged_this_round": int(flagged),
         "flagged_share": share,
+        "target_met": met,
         "stopped": stopped,
         "stopped_round": round_ if stopped else None,
+        "review_tasks": len(order),
         "reviewed": [list(k) for k in sorted(reviewed)],
-        "training": info,
     }
     with atomic_path(outputs["state"]) as tmp:
         Path(tmp).write_text(json.dumps(state, indent=1))

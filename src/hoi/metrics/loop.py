@@ -6,7 +6,8 @@ Per category:
 - **human actions**: frames clicked (round 0's and the corrections, counted apart from the test frames' clicks of
   ``test_maps: labelled``) and verdicts given; the click share of the train frames;
 - **pose error of each group of train frames** (:mod:`hoi.objpose.errors`; the translation is the camera-frame
-  distance in cm): ``clicked`` (poses solved from clicks), ``reviewed`` (reviewed and accepted), ``unreviewed``
+  distance in cm to the true translation as the annotation camera sees the same image, its depth scaled by the
+  ratio of the annotation camera's focal length to the world camera's, which a video does not give): ``clicked`` (poses solved from clicks), ``reviewed`` (reviewed and accepted), ``unreviewed``
   (the model's, accepted without review), ``wrongly accepted`` (reviewed and accepted, but over the reviewer's
   rotation or outline bound), and the test frames' model poses;
 - **the reviewer's flag recall**: of the reviewed frames over the bounds, the share flagged wrong.
@@ -57,7 +58,9 @@ class _Truth:
         row = {k: tab[k][j] for k in ("cam_R", "cam_T", "obj_R", "obj_t", "obj_scale", "K", "width", "height")}
         rot, px = pose_errors(self.template, R, t, K, row, int(row["width"]), int(row["height"]))
         _, tt = true_camera_poses({k: np.asarray(row[k])[None] for k in ("cam_R", "cam_T", "obj_R", "obj_t")})
-        trans = float(np.linalg.norm(np.asarray(t) - tt[0]) * 100) if np.isfinite(t).all() else float("inf")
+        # the true translation as the annotation camera sees the same image: depth scaled by the focal lengths' ratio
+        t_seen = tt[0] * np.array([1.0, 1.0, float(np.asarray(K)[0]) / float(np.asarray(row["K"])[0])])
+        trans = float(np.linalg.norm(np.asarray(t) - t_seen) * 100) if np.isfinite(t).all() else float("inf")
         return np.array([rot, trans, px])
 
 

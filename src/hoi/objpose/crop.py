@@ -28,12 +28,15 @@ NUM_CHANNELS = 6
 
 @dataclass(frozen=True)
 class CropWindow:
-    """A square window of the image: centre ``(cx, cy)`` and ``side`` in image pixels, ``size`` crop pixels."""
+    """A square window of the image: centre ``(cx, cy)`` and ``side`` in image pixels, ``size`` crop pixels, its
+    grid turned by ``angle`` radians about the centre (0 but for training's rotation jitter: a crop axis
+    ``(cos a, sin a)`` in the image)."""
 
     cx: float
     cy: float
     side: float
     size: int
+    angle: float = 0.0
 
     @property
     def step(self) -> float:
@@ -44,11 +47,10 @@ class CropWindow:
         """``(2, 3)`` the map from crop pixel coordinates to image coordinates (``cv2.warpAffine`` with
         ``WARP_INVERSE_MAP`` samples the image through it; both in OpenCV's index coordinates, pixel centres at
         integers)."""
-        s = self.step
-        # index coords: crop j (centre j) -> image u - 0.5 = cx + (j + 0.5 - size/2) s - 0.5
-        return np.array(
-            [[s, 0.0, self.cx + (0.5 - self.size / 2) * s - 0.5], [0.0, s, self.cy + (0.5 - self.size / 2) * s - 0.5]]
-        )
+        s, h = self.step, 0.5 - self.size / 2
+        c, n = s * np.cos(self.angle), s * np.sin(self.angle)
+        # index coords: crop (j, i) -> image (u, v) - 0.5 = (cx, cy) + s Rot(angle) (j + 0.5 - size/2, i + ...) - 0.5
+        return np.array([[c, -n, self.cx + (c - n) * h - 0.5], [n, c, self.cy + (n + c) * h - 0.5]])
 
     def warp(self, image: np.ndarray, nearest: bool = False) -> np.ndarray:
         """``image`` (``(H, W)`` or ``(H, W, C)``) sampled on the window's grid: ``(size, size[, C])``, zero outside
@@ -61,32 +63,43 @@ class CropWindow:
     def to_image(self, uv: np.ndarray) -> np.ndarray:
         """``(..., 2)`` crop pixel coordinates (continuous, top-left corner at 0) to image coordinates."""
         uv = np.asarray(uv, dtype=np.float64)
-        return np.stack(
-            [self.cx + (uv[..., 0] - self.size / 2) * self.step, self.cy + (uv[..., 1] - self.size / 2) * self.step],
-            -1,
-        )
+        c, n = self.step * np.cos(self.angle), self.step * np.sin(self.angle)
+        du, dv = uv[..., 0] - self.size / 2, uv[..., 1] - self.size / 2
+        return np.stack([self.cx + c * du - n * dv, self.cy + n * du + c * dv], -1)
 
     def to_crop(self, uv: np.ndarray) -> np.ndarray:
         """The inverse of :meth:`to_image`."""
         uv = np.asarray(uv, dtype=np.float64)
-        return np.stack(
-            [(uv[..., 0] - self.cx) / self.step + self.size / 2, (uv[..., 1] - self.cy) / self.step + self.size / 2],
-            -1,
-        )
+        c, n = np.cos(self.angle) / self.step, np.sin(self.angle) / self.step
+        du, dv = uv[..., 0] - self.cx, uv[..., 1] - self.cy
+        return np.stack([c * du + n * dv + self.size / 2, -n * du + c * dv + self.size / 2], -1)
 
     def intrinsics(self, K) -> np.ndarray:
-        """``(4,)`` the camera whose ``size x size`` image is this window of an image taken with ``K (4,)``."""
+        """``(4,)`` the camera whose ``size x size`` image is this window of an image taken with ``K (4,)``.
+
+        Raises:
+            ValueError: a turned window (no pinhole ``(4,)`` camera sees it).
+        """
+        if self.angle:
+            raise ValueError("a turned crop window has no (4,) intrinsics")
         fx, fy, cx, cy = np.asarray(K, dtype=np.float64)
         s = self.step
         return np.array([fx / s, fy / s, (cx - self.cx) / s + self.size / 2, (cy - self.cy) / s + self.size / 2])
 
     def resized(self, size: int) -> CropWindow:
         """The same square on another grid (the model's output resolution)."""
-        return CropWindow(self.cx, self.cy, self.side, int(size))
+        return CropWindow(self.cx, self.cy, self.side, int(size), self.angle)
 
-    def jittered(self, shift: tuple[float, float], scale: float) -> CropWindow:
-        """The window moved by ``shift`` (fractions of its side) and scaled by ``scale``."""
-        return CropWindow(self.cx + shift[0] * self.side, self.cy + shift[1] * self.side, self.side * scale, self.size)
+    def jittered(self, shift: tuple[float, float], scale: float, angle: float = 0.0) -> CropWindow:
+        """The window moved by ``shift`` (fractions of its side), scaled by ``scale`` and turned by ``angle``
+        radians more."""
+        return CropWindow(
+            self.cx + shift[0] * self.side,
+            self.cy + shift[1] * self.side,
+            self.side * scale,
+            self.size,
+            self.angle + float(angle),
+        )
 
 
 def object_window(object_box, size: int, scale: float = 1.5) -> CropWindow:

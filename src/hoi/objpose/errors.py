@@ -27,8 +27,8 @@ def outline_distance_px(a: np.ndarray, b: np.ndarray) -> float:
     ea, eb = edge_pixels(a), edge_pixels(b)
     if not ea.any() or not eb.any():
         return float("inf")
-    da = cv2.distanceTransform((~eb).astype(np.uint8), cv2.DIST_L2, 5)  # distance to b's outline
-    db = cv2.distanceTransform((~ea).astype(np.uint8), cv2.DIST_L2, 5)
+    da = cv2.distanceTransform((~eb).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)  # distance to b's outline
+    db = cv2.distanceTransform((~ea).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
     return float(0.5 * (da[ea].mean() + db[eb].mean()))
 
 

@@ -14,6 +14,7 @@ input resolution. Where a user has weights for it, :meth:`ObjectPoseNet.load_enc
 
 from __future__ import annotations
 
+import pickle
 from pathlib import Path
 
 import torch
@@ -25,37 +26,54 @@ from hoi.objpose.crop import NUM_CHANNELS
 NUM_OUTPUTS = 4
 
 
-def _block(c_in: int, c_out: int) -> nn.Sequential:
-    groups = 8 if c_out % 8 == 0 else 1
+NORMS = ("group", "batch")
+
+
+def _norm(kind: str, c: int) -> nn.Module:
+    if kind == "batch":
+        return nn.BatchNorm2d(c)
+    return nn.GroupNorm(8 if c % 8 == 0 else 1, c)
+
+
+def _block(c_in: int, c_out: int, norm: str = "group") -> nn.Sequential:
     return nn.Sequential(
         nn.Conv2d(c_in, c_out, 3, padding=1),
-        nn.GroupNorm(groups, c_out),
+        _norm(norm, c_out),
         nn.SiLU(),
         nn.Conv2d(c_out, c_out, 3, padding=1),
-        nn.GroupNorm(groups, c_out),
+        _norm(norm, c_out),
         nn.SiLU(),
     )
 
 
 class ObjectPoseNet(nn.Module):
-    """U-Net: ``(B, NUM_CHANNELS, S, S) -> (B, NUM_OUTPUTS, S, S)``, ``S`` a multiple of 8.
+    """U-Net: ``(B, NUM_CHANNELS, S, S) -> (B, NUM_OUTPUTS, S / out_stride, S / out_stride)``, ``S`` a multiple of 8.
 
     Args:
         width: channels at full resolution (then ``2w, 4w, 4w`` at 1/2, 1/4, 1/8).
+        out_stride: 1 (output at the input's resolution) or 2 (the decoder stops at 1/2, as CDPN's 64 x 64 out of
+            a larger input: the full-resolution decoder level, the costliest, is left out).
+        norm: ``"group"`` (GroupNorm, 8 groups) or ``"batch"`` (BatchNorm).
     """
 
-    def __init__(self, width: int = 32, in_channels: int = NUM_CHANNELS):
+    def __init__(self, width: int = 32, in_channels: int = NUM_CHANNELS, out_stride: int = 1, norm: str = "group"):
         super().__init__()
         if width < 1:
             raise ValueError(f"width must be >= 1, got {width}")
+        if out_stride not in (1, 2):
+            raise ValueError(f"out_stride must be 1 or 2, got {out_stride}")
+        if norm not in NORMS:
+            raise ValueError(f"norm must be one of {NORMS}, got {norm!r}")
         w = int(width)
-        self.width, self.in_channels = w, int(in_channels)
-        self.encoder = nn.ModuleList([_block(in_channels, w), _block(w, 2 * w), _block(2 * w, 4 * w)])
-        self.bottleneck = _block(4 * w, 4 * w)
+        self.width, self.in_channels, self.out_stride, self.norm = w, int(in_channels), int(out_stride), norm
+        self.encoder = nn.ModuleList([_block(in_channels, w, norm), _block(w, 2 * w, norm), _block(2 * w, 4 * w, norm)])
+        self.bottleneck = _block(4 * w, 4 * w, norm)
         self.up = nn.ModuleList([nn.ConvTranspose2d(4 * w, 4 * w, 2, 2), nn.ConvTranspose2d(4 * w, 2 * w, 2, 2)])
-        self.up.append(nn.ConvTranspose2d(2 * w, w, 2, 2))
-        self.decoder = nn.ModuleList([_block(8 * w, 4 * w), _block(4 * w, 2 * w), _block(2 * w, w)])
-        self.head = nn.Conv2d(w, NUM_OUTPUTS, 1)
+        self.decoder = nn.ModuleList([_block(8 * w, 4 * w, norm), _block(4 * w, 2 * w, norm)])
+        if out_stride == 1:
+            self.up.append(nn.ConvTranspose2d(2 * w, w, 2, 2))
+            self.decoder.append(_block(2 * w, w, norm))
+        self.head = nn.Conv2d(w if out_stride == 1 else 2 * w, NUM_OUTPUTS, 1)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         if x.ndim != 4 or x.shape[1] != self.in_channels or x.shape[2] % 8 or x.shape[3] % 8:
@@ -66,7 +84,7 @@ class ObjectPoseNet(nn.Module):
             skips.append(x)
             x = nn.functional.max_pool2d(x, 2)
         x = self.bottleneck(x)
-        for up, dec, skip in zip(self.up, self.decoder, reversed(skips)):
+        for up, dec, skip in zip(self.up, self.decoder, skips[::-1]):
             x = dec(torch.cat([up(x), skip], 1))
         return self.head(x)
 
@@ -93,7 +111,16 @@ class ObjectPoseNet(nn.Module):
 def save_model(model: ObjectPoseNet, path: str | Path, meta: dict) -> None:
     """``torch.save`` of the weights, the architecture and ``meta`` (plain values: the category, the coordinate
     frame, the training figures) in one file that :func:`load_model` reads with ``weights_only=True``."""
-    torch.save({"model": model.state_dict(), "width": model.width, "meta": meta}, path)
+    torch.save(
+        {
+            "model": model.state_dict(),
+            "width": model.width,
+            "out_stride": model.out_stride,
+            "norm": model.norm,
+            "meta": meta,
+        },
+        path,
+    )
 
 
 def load_model(path: str | Path) -> tuple[ObjectPoseNet, dict]:
@@ -104,9 +131,11 @@ def load_model(path: str | Path) -> tuple[ObjectPoseNet, dict]:
     """
     try:
         blob = torch.load(path, map_location="cpu", weights_only=True)
-        model = ObjectPoseNet(int(blob["width"]))
+        model = ObjectPoseNet(
+            int(blob["width"]), out_stride=int(blob.get("out_stride", 1)), norm=str(blob.get("norm", "group"))
+        )
         model.load_state_dict(blob["model"])
-    except (KeyError, TypeError, RuntimeError, EOFError, OSError) as e:
+    except (KeyError, TypeError, RuntimeError, EOFError, OSError, pickle.UnpicklingError) as e:
         raise ValueError(f"{path}: not an object pose model ({type(e).__name__}: {e})") from None
     model.eval()
     return model, dict(blob.get("meta", {}))

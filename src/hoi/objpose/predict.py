@@ -53,6 +53,10 @@ class PredictSettings:
     max_clicks: int = 24
     min_part_px: int = 12
     seed: int = 0
+    #: keep only the crop pixels whose predicted mask probability is over 0.5 (False: every detected-mask pixel)
+    use_mask_logit: bool = True
+    #: RANSAC-EPnP before the LM refinement (False: EPnP on every point, then LM)
+    ransac: bool = True
 
 
 @dataclass
@@ -102,6 +106,18 @@ def pose_from_correspondences(
     img = np.ascontiguousarray(px - 0.5, dtype=np.float64)
     obj = np.ascontiguousarray(xyz, dtype=np.float64)
     cv2.setRNGSeed(int(settings.seed))
+    if not settings.ransac:
+        ok, rvec, tvec = cv2.solvePnP(obj, img, Kmat, None, flags=cv2.SOLVEPNP_EPNP)
+        if not ok:
+            return None
+        rvec, tvec = cv2.solvePnPRefineLM(obj, img, Kmat, None, rvec, tvec)
+        proj = cv2.projectPoints(obj, rvec, tvec, Kmat, None)[0][:, 0]
+        share = float(np.mean(np.linalg.norm(proj - img, axis=1) < settings.ransac_px))
+        R, _ = cv2.Rodrigues(rvec)
+        t = tvec[:, 0]
+        if not (np.isfinite(R).all() and np.isfinite(t).all()) or t[2] <= 0:
+            return None
+        return R, t, share
     ok, rvec, tvec, inl = cv2.solvePnPRansac(
         obj,
         img,
@@ -160,9 +176,10 @@ def predict_frames(
 
 def _one_frame(template, frame, win, y, image, object_mask, person_mask, K, settings) -> FramePrediction:
     H, W = image.shape[:2]
+    win = win.resized(y.shape[-1])  # the model's output grid (crop_size / out_stride)
     obj_mask = np.asarray(object_mask, bool)
     det = win.warp(obj_mask.astype(np.uint8), nearest=True) > 0
-    keep = (y[3] > 0) & det  # sigmoid > 0.5
+    keep = ((y[3] > 0) & det) if settings.use_mask_logit else det  # sigmoid > 0.5
     rows, cols = np.nonzero(keep)
     px = win.to_image(np.stack([cols + 0.5, rows + 0.5], 1))
     xyz = frame.denormalise(y[:3, rows, cols].T)
@@ -182,7 +199,7 @@ def _one_frame(template, frame, win, y, image, object_mask, person_mask, K, sett
         seen, len(template.part_names), settings.per_part, settings.max_clicks, settings.min_part_px
     )
     # the map at image resolution: each image pixel of the detected mask takes its nearest crop pixel's prediction
-    back = np.linalg.inv(np.vstack([win.affine(), [0, 0, 1]]))[:2]
+    back = win.affine()  # crop index -> image index: warpAffine maps it forward (no WARP_INVERSE_MAP)
     coords = cv2.warpAffine(
         np.ascontiguousarray(frame.denormalise(y[:3].transpose(1, 2, 0)).astype(np.float32)),
         back,

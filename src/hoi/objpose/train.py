@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import torch
+from torch.nn import functional as nn_f
 
 from hoi.objects import ObjectTemplate
 from hoi.objpose.crop import NUM_CHANNELS, object_window
@@ -51,12 +52,27 @@ class TrainSettings:
     scale: float = 0.1
     colour: float = 0.2
     seed: int = 0
+    #: the learning rate over the run: "constant", "cosine" (to 0 after ``warmup`` linear steps) or "onecycle"
+    lr_schedule: str = "constant"
+    warmup: int = 0
+    #: crop rotation jitter: ``N(0, rotate_deg)`` degrees with probability ``rotate_prob``
+    rotate_deg: float = 0.0
+    rotate_prob: float = 0.5
+    #: the model's output grid: ``crop_size / out_stride`` (:class:`hoi.objpose.model.ObjectPoseNet`)
+    out_stride: int = 1
+    norm: str = "group"
+    #: coarser scales of the coordinate L1 (the masked means over 2x2, 4x4, ... blocks), each weighted ``1``
+    loss_scales: int = 0
 
     def __post_init__(self):
         if self.crop_size % 8 or self.crop_size < 8:
             raise ValueError(f"crop_size must be a positive multiple of 8, got {self.crop_size}")
         if self.steps < 0 or self.batch < 1:
             raise ValueError(f"steps must be >= 0 and batch >= 1, got {self.steps}, {self.batch}")
+        if self.lr_schedule not in ("constant", "cosine", "onecycle"):
+            raise ValueError(f"lr_schedule must be constant, cosine or onecycle, got {self.lr_schedule!r}")
+        if self.out_stride not in (1, 2) or (self.crop_size // self.out_stride) % 8:
+            raise ValueError(f"out_stride must be 1 or 2, crop_size / out_stride a multiple of 8: {self.out_stride}")
 
 
 @dataclass(frozen=True)
@@ -127,36 +143,75 @@ def sample_batch(
     """One training batch: inputs ``(B, NUM_CHANNELS, S, S)``, twin targets ``(B, G, 3, S, S)`` and target masks
     ``(B, S, S)``, float32, from jittered crop windows (module docstring)."""
     S, B = settings.crop_size, settings.batch
+    So = S // settings.out_stride
     G = frames[0].twins.shape[0]
     x = np.zeros((B, NUM_CHANNELS, S, S), np.float32)
-    y = np.zeros((B, G, 3, S, S), np.float32)
-    m = np.zeros((B, S, S), np.float32)
+    y = np.zeros((B, G, 3, So, So), np.float32)
+    m = np.zeros((B, So, So), np.float32)
     for b, i in enumerate(rng.integers(len(frames), size=B)):
         f = frames[i]
         shift = rng.normal(0.0, settings.shift, 2)
         scale = 1.0 + float(rng.normal(0.0, settings.scale))
-        win = object_window(f.box, S, settings.crop_scale).jittered((shift[0], shift[1]), max(scale, 0.5))
+        angle = 0.0
+        if settings.rotate_deg > 0 and rng.random() < settings.rotate_prob:
+            angle = np.radians(float(rng.normal(0.0, settings.rotate_deg)))
+        win = object_window(f.box, S, settings.crop_scale).jittered((shift[0], shift[1]), max(scale, 0.5), angle)
         x[b] = crop_channels(win, f.image, f.object_mask, f.person_mask, f.keypoints, f.keypoint_conf)
         x[b, :3] = np.clip(x[b, :3] * rng.uniform(1 - settings.colour, 1 + settings.colour, (3, 1, 1)), 0, 1)
-        m[b] = win.warp(f.target_mask.astype(np.uint8), nearest=True)
+        out = win.resized(So)
+        m[b] = out.warp(f.target_mask.astype(np.uint8), nearest=True)
         for g in range(G):
-            y[b, g] = win.warp(f.twins[g], nearest=True).transpose(2, 0, 1)
+            y[b, g] = out.warp(f.twins[g], nearest=True).transpose(2, 0, 1)
     return x, y, m
 
 
+def _masked_l1(coords: torch.Tensor, twins: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """``(B, G)`` the mean over the mask of ``|coords - twin|_1 / 3``."""
+    n = mask.sum((1, 2)).clamp(min=1.0)  # (B,)
+    return ((coords - twins).abs().mean(2) * mask[:, None]).sum((2, 3)) / n[:, None]
+
+
 def pose_loss(
-    out: torch.Tensor, twins: torch.Tensor, mask: torch.Tensor, mask_weight: float
+    out: torch.Tensor, twins: torch.Tensor, mask: torch.Tensor, mask_weight: float, scales: int = 0
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """The training loss (module docstring): ``out (B, 4, S, S)``, ``twins (B, G, 3, S, S)``, ``mask (B, S, S)``.
-    Returns ``(loss, coordinate L1 of the better twin per frame (B,))``."""
+    ``scales`` adds the L1 of the masked block means over ``2^k x 2^k`` blocks, ``k = 1..scales``, to each twin's
+    term. Returns ``(loss, coordinate L1 of the better twin per frame (B,))``."""
     coords = out[:, None, :3]  # (B, 1, 3, S, S)
-    n = mask.sum((1, 2)).clamp(min=1.0)  # (B,)
-    l1 = ((coords - twins).abs().mean(2) * mask[:, None]).sum((2, 3)) / n[:, None]  # (B, G)
+    l1 = _masked_l1(coords, twins, mask)  # (B, G)
+    if scales:
+        B, G, _, S, _ = twins.shape
+        c, y, m = coords[:, 0] * mask[:, None], (twins * mask[:, None, None]).flatten(1, 2), mask[:, None]
+        for k in range(1, int(scales) + 1):
+            p = 2**k
+            if S % p:
+                break
+            mp = nn_f.avg_pool2d(m, p)  # (B, 1, s, s)
+            den = mp.clamp(min=1e-6)
+            cp = nn_f.avg_pool2d(c, p) / den
+            yp = (nn_f.avg_pool2d(y, p) / den).unflatten(1, (G, 3))
+            l1 = l1 + _masked_l1(cp[:, None], yp, (mp[:, 0] > 0).float())
     best = l1.min(1).values
     has = (mask.sum((1, 2)) > 0).float()
     coord = (best * has).sum() / has.sum().clamp(min=1.0)
     bce = torch.nn.functional.binary_cross_entropy_with_logits(out[:, 3], mask)
     return coord + mask_weight * bce, best
+
+
+def _schedule(opt: torch.optim.Optimizer, settings: TrainSettings):
+    """The learning-rate scheduler of ``settings.lr_schedule`` (None: constant), stepped once per step."""
+    n, warm = max(settings.steps, 1), min(max(settings.warmup, 0), max(settings.steps - 1, 0))
+    if settings.lr_schedule == "constant":
+        return None
+    if settings.lr_schedule == "onecycle":
+        return torch.optim.lr_scheduler.OneCycleLR(opt, settings.lr, total_steps=n + 1, pct_start=0.3)
+
+    def factor(step: int) -> float:
+        if step < warm:
+            return (step + 1) / warm
+        return 0.5 * (1.0 + np.cos(np.pi * min(step - warm, n - warm) / max(n - warm, 1)))
+
+    return torch.optim.lr_scheduler.LambdaLR(opt, factor)
 
 
 def train_pose_model(
@@ -168,20 +223,23 @@ def train_pose_model(
         raise ValueError("the pose model needs at least one annotated frame to train on")
     torch.manual_seed(settings.seed)
     rng = np.random.default_rng(settings.seed)
-    model = ObjectPoseNet(settings.width)
+    model = ObjectPoseNet(settings.width, out_stride=settings.out_stride, norm=settings.norm)
     if encoder_weights:
         model.load_encoder(encoder_weights)
     opt = torch.optim.AdamW(model.parameters(), lr=settings.lr, weight_decay=settings.weight_decay)
+    sched = _schedule(opt, settings)
     t0 = time.perf_counter()
     losses = []
     model.train()
     for step in range(settings.steps):
         x, y, m = (torch.from_numpy(a) for a in sample_batch(frames, settings, rng))
-        loss, _ = pose_loss(model(x), y, m, settings.mask_weight)
+        loss, _ = pose_loss(model(x), y, m, settings.mask_weight, settings.loss_scales)
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
-        losses.append(float(loss))
+        if sched is not None:
+            sched.step()
+        losses.append(loss.item())
         if progress is not None and ((step + 1) % 50 == 0 or step + 1 == settings.steps):
             progress(step + 1, settings.steps, float(np.mean(losses[-50:])))
     model.eval()
