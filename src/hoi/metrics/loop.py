@@ -7,9 +7,10 @@ Per category:
   ``test_maps: labelled``) and verdicts given; the click share of the train frames;
 - **pose error of each group of train frames** (:mod:`hoi.objpose.errors`; the translation is the camera-frame
   distance in cm to the true translation as the annotation camera sees the same image, its depth scaled by the
-  ratio of the annotation camera's focal length to the world camera's, which a video does not give): ``clicked`` (poses solved from clicks), ``reviewed`` (reviewed and accepted), ``unreviewed``
-  (the model's, accepted without review), ``wrongly accepted`` (reviewed and accepted, but over the reviewer's
-  rotation or outline bound), and the test frames' model poses;
+  ratio of the annotation camera's focal length to the world camera's, which a video does not give):
+  ``clicked`` (poses solved from clicks), ``reviewed`` (reviewed and accepted), ``unreviewed`` (the model's,
+  accepted without review), ``wrongly accepted`` (reviewed and accepted, but over the reviewer's rotation or
+  outline bound), and the test frames' model poses;
 - **the reviewer's flag recall**: of the reviewed frames over the bounds, the share flagged wrong.
 """
 
