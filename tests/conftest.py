@@ -71,9 +71,24 @@ def tiny_run(tmp_path_factory):
     return tmp, cfg
 
 
+@pytest.fixture(scope="session")
+def tiny_loop(tmp_path_factory):
+    """The tiny world's human-in-the-loop annotation (target ``loop``) run to the end in a checkout of its own."""
+    from dag import copy_checkout, snakemake, write_config
+
+    with _once(tmp_path_factory, "tiny_loop") as (folder, done):
+        tmp = folder / "checkout"
+        cfg = tmp / "config.yaml"
+        if not done:
+            copy_checkout(tmp)
+            write_config(cfg, "results")
+            snakemake("loop", config_file=cfg, cwd=tmp)
+    return tmp, cfg
+
+
 #: what makes a test slow: the Anny body model (its first build takes ~45 s and writes ~0.8 GB), a Snakemake
 #: run of the tiny DAG, a flow trained to convergence
-SLOW_FIXTURES = {"anny_body", "tiny_run"}
+SLOW_FIXTURES = {"anny_body", "tiny_run", "tiny_loop"}
 SLOW_MODULES = {"test_workflow", "test_bad_inputs", "test_sources", "test_slurm_cluster", "test_body", "test_synth"}
 
 

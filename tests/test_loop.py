@@ -1,0 +1,290 @@
+"""The human-in-the-loop object annotation as a user runs it (target ``loop``, then ``data.object_annotation:
+loop``): what its stages may read (no object estimate, no map, clicks only where asked, no test video in a
+training job), the simulated person's rules, identical reruns, and the loop's annotations feeding the DAG."""
+
+from __future__ import annotations
+
+import shutil
+
+import numpy as np
+import pytest
+from dag import ROOT, snakemake, write_config
+from scipy.spatial.transform import Rotation
+from test_workflow import planned_inputs
+
+from hoi.io import read_table, write_table
+from hoi.loop.stage import LoopSettings, loop_inputs
+from hoi.objpose.errors import true_camera_poses
+from hoi.synth.annotator import answer_tasks
+from hoi.tables import detections as det_table
+from hoi.tables import loop as lt
+
+CATEGORIES = ("basketball", "skateboard")
+
+
+def _keys(t) -> list[tuple[str, int]]:
+    return [(str(v), int(f)) for v, f in zip(t["video"], t["frame_id"])]
+
+
+def _rounds(res, c):
+    return sorted(int(p.name[1:]) for p in (res / "loop" / c).glob("r[0-9]*"))
+
+
+def test_loop_runs_and_its_inputs_hold_no_object_estimate_map_or_clicks(tiny_loop):
+    tmp, _ = tiny_loop
+    res = tmp / "results"
+    summary = (res / "loop/summary.md").read_text()
+    assert all(f"| {c} |" in summary for c in CATEGORIES) and "not people" in summary
+    for c in CATEGORIES:
+        for split in ("train", "test"):
+            cols, _ = read_table(res / f"loop/{c}/inputs/{split}.parquet", lt.INPUTS)
+            assert set(cols) == set(lt.INPUT_COLUMNS)
+        producer, _ = read_table(res / f"world/{c}/train.detections.parquet", det_table.SCHEMA)
+        assert {"est_obj_R", "correspondence", "object_clicks"} <= set(producer)  # what the inputs left out
+
+
+def test_people_click_only_the_frames_the_loop_asked_for(tiny_loop):
+    tmp, _ = tiny_loop
+    res = tmp / "results"
+    for c in CATEGORIES:
+        producer, _ = read_table(res / f"world/{c}/train.detections.parquet", det_table.SCHEMA)
+        ppos = {k: i for i, k in enumerate(_keys(producer))}
+        for r in _rounds(res, c):
+            tasks_path = (
+                res / f"loop/{c}/start.tasks.parquet" if r == 0 else res / f"loop/{c}/r{r - 1}/review.tasks.parquet"
+            )
+            tasks, _ = lt.read(tasks_path, lt.TASKS)
+            ans, _ = lt.read(res / f"loop/{c}/r{r}/answers.parquet", lt.ANSWERS)
+            assert _keys(ans) == _keys(tasks)
+            for i, k in enumerate(_keys(ans)):
+                asked = ans["kind"][i] == "click" or ans["verdict"][i] == "wrong"
+                if asked:  # the world's own click model: the producer's clicks of that frame
+                    np.testing.assert_array_equal(ans["clicks"][i], producer["object_clicks"][ppos[k]])
+                else:
+                    assert not np.isfinite(ans["clicks"][i][:, 0]).any()
+        # the labelled frames are exactly the clicked ones
+        last = _rounds(res, c)[-1]
+        labels, _ = lt.read(res / f"loop/{c}/r{last}/labels.parquet", lt.LABELS)
+        clicked = set()
+        for r in _rounds(res, c):
+            a, _ = lt.read(res / f"loop/{c}/r{r}/answers.parquet", lt.ANSWERS)
+            clicked |= {k for i, k in enumerate(_keys(a)) if np.isfinite(a["clicks"][i][:, 0]).any()}
+        assert set(_keys(labels)) == clicked
+
+
+def test_review_serves_the_least_confident_frames_nobody_has_seen(tiny_loop):
+    tmp, _ = tiny_loop
+    res = tmp / "results"
+    for c in CATEGORIES:
+        pred, _ = lt.read(res / f"loop/{c}/r0/predictions.train.parquet", lt.PREDICTIONS)
+        tasks, _ = lt.read(res / f"loop/{c}/r0/review.tasks.parquet", lt.TASKS)
+        labels, _ = lt.read(res / f"loop/{c}/r0/labels.parquet", lt.LABELS)
+        inputs, _ = lt.read(res / f"loop/{c}/inputs/train.parquet", lt.INPUTS)
+        assert _keys(inputs) == _keys(pred)
+        ok = np.isfinite(inputs["object_box"]).all(1) & np.isfinite(inputs["person_box"]).all(1)
+        cand = [(pred["score"][i], i) for i, k in enumerate(_keys(pred)) if k not in set(_keys(labels)) and ok[i]]
+        want = [_keys(pred)[i] for _, i in sorted(cand)[: len(tasks["video"])]]
+        assert _keys(tasks) == want and len(want) > 0
+        np.testing.assert_array_equal(np.diff(tasks["score"]) >= 0, True)
+
+
+def test_the_loop_never_overwrites_the_producer_and_merges_its_own_poses(tiny_loop):
+    tmp, _ = tiny_loop
+    res = tmp / "results"
+    for c in CATEGORIES:
+        last = _rounds(res, c)[-1]
+        labels, _ = lt.read(res / f"loop/{c}/r{last}/labels.parquet", lt.LABELS)
+        test_pred, _ = lt.read(res / f"loop/{c}/r{last}/predictions.test.parquet", lt.PREDICTIONS)
+        for split in ("train", "test"):
+            merged, _ = read_table(res / f"loop/{c}/{split}.detections.parquet", det_table.SCHEMA)
+            producer, _ = read_table(res / f"world/{c}/{split}.detections.parquet", det_table.SCHEMA)
+            mpos = {k: i for i, k in enumerate(_keys(merged))}
+            assert set(mpos) == set(_keys(producer))
+            np.testing.assert_array_equal(merged["est_betas"], producer["est_betas"])  # the body estimate kept
+            if split == "train":
+                for j, k in enumerate(_keys(labels)):
+                    assert merged["loop_source"][mpos[k]] == "clicked"
+                    np.testing.assert_array_equal(merged["est_obj_R"][mpos[k]], labels["R"][j])
+            else:
+                assert not np.isfinite(merged["object_clicks"][:, :, 0]).any()  # no test frame was clicked
+                for j, k in enumerate(_keys(test_pred)):
+                    np.testing.assert_array_equal(merged["est_obj_R"][mpos[k]], test_pred["R"][j])
+                    assert merged["correspondence"][mpos[k]] == test_pred["correspondence"][j]
+
+
+def test_rerunning_a_round_gives_identical_tables(tiny_loop, tmp_path):
+    tmp, cfg = tiny_loop
+    copy = tmp_path / "checkout"
+    shutil.copytree(tmp, copy, symlinks=True)
+    cfg2 = write_config(copy / "config.yaml", "results")
+    target = "results/loop/skateboard/r0/predictions.train.parquet"
+    before = {
+        f: read_table(copy / f"results/loop/skateboard/r0/{f}", s)[0]
+        for f, s in (
+            ("labels.parquet", lt.LABELS),
+            ("predictions.train.parquet", lt.PREDICTIONS),
+            ("predictions.test.parquet", lt.PREDICTIONS),
+        )
+    }
+    model = copy / "results/loop/skateboard/r0/model.pt"
+    trained = model.stat().st_mtime_ns
+    rules = ("loop_train", "loop_predict")
+    snakemake(target, "-R", *rules, "--allowed-rules", *rules, config_file=cfg2, cwd=copy)
+    assert model.stat().st_mtime_ns > trained  # trained again
+    for f, s in (
+        ("labels.parquet", lt.LABELS),
+        ("predictions.train.parquet", lt.PREDICTIONS),
+        ("predictions.test.parquet", lt.PREDICTIONS),
+    ):
+        after, _ = read_table(copy / f"results/loop/skateboard/r0/{f}", s)
+        for k, v in before[f].items():
+            if isinstance(v, np.ndarray):
+                np.testing.assert_array_equal(after[k], v, err_msg=f"{f}: {k}")
+            else:
+                assert list(after[k]) == list(v), f"{f}: {k}"
+
+
+def test_no_loop_training_job_lists_a_test_video(tmp_path):
+    from hoi.config import load_config_file, world_settings
+    from hoi.synth.split import synthetic_videos
+
+    cfg = load_config_file(ROOT / "config/config.yaml", ROOT / "workflow/schemas/config.schema.yaml")
+    test_videos = {
+        c: {v for v, s in synthetic_videos(world_settings(cfg, c)["videos"], cfg["seed"], c).items() if s == "test"}
+        for c in cfg["categories"]
+    }
+
+    def test_files(inputs):
+        bad = []
+        for p in inputs:
+            parts = p.split("/")
+            c = next((x for x in parts if x in test_videos), None)
+            if c and (parts[-1].split(".")[0] in test_videos[c] or "test" in parts[-1].split(".")):
+                bad.append(p)
+        return bad
+
+    jobs = planned_inputs(snakemake("-n", "loop", results=str(tmp_path / "r")))
+    train_jobs = [i for r, i in jobs if r == "loop_train"]
+    assert len(train_jobs) == 8 * cfg["loop"]["max_rounds"]
+    assert all(test_files(i) == [] for i in train_jobs)
+    predict_jobs = [i for r, i in jobs if r == "loop_predict"]  # the check sees them where they are listed
+    assert all(test_files(i) for i in predict_jobs)
+
+
+def test_loop_mode_dag_reads_the_loops_tables(tmp_path):
+    cfg = write_config(tmp_path / "c.yaml", tmp_path / "r", **{"data.object_annotation": "loop"})
+    jobs = planned_inputs(snakemake("-n", config_file=cfg))
+    annotate = [i for r, i in jobs if r == "annotate"]
+    fits = [i for r, i in jobs if r == "fit"]
+    assert annotate and fits
+    for i in annotate:
+        assert any(p.endswith("train.detections.parquet") and "/loop/" in p for p in i)
+        assert not any("/world/" in p and "detections" in p for p in i)
+    for i in fits:
+        assert any(p.endswith("test.detections.parquet") and "/loop/" in p for p in i)
+
+
+# ---- the simulated person, and what reaches the loop
+
+
+def _videos(res, c):
+    cols, _ = read_table(res / f"world/{c}/train.detections.parquet", det_table.SCHEMA)
+    return sorted(set(cols["video"]))
+
+
+def test_corrupting_the_truth_elsewhere_changes_no_decision(tiny_loop, tmp_path):
+    """The loop's inputs are the same whatever the producer's object estimate, maps and clicks say, and the
+    simulated annotator's answers are the same whatever the truth and clicks of frames nobody asked for say."""
+    tmp, _ = tiny_loop
+    res = tmp / "results"
+    c = "skateboard"
+    vids = _videos(res, c)
+    det, meta = read_table(res / f"world/{c}/train.detections.parquet", det_table.SCHEMA)
+    tru, tmeta = read_table(res / f"world/{c}/train.truth.parquet", "truth")
+    frames = {v: str(res / f"frames/{c}/{v}.parquet") for v in vids}
+    tasks, _ = lt.read(res / f"loop/{c}/r0/review.tasks.parquet", lt.TASKS)
+    asked = set(_keys(tasks))
+    rng = np.random.default_rng(0)
+    bad_det = dict(det)
+    for k in ("est_obj_R", "est_obj_t"):
+        bad_det[k] = rng.normal(size=det[k].shape)
+    bad_det["correspondence"] = [b""] * len(det["video"])
+    other = np.asarray([k not in asked for k in _keys(det)])
+    bad_det["object_clicks"] = np.where(
+        other[:, None, None], rng.normal(size=det["object_clicks"].shape), det["object_clicks"]
+    )
+    bad_tru = dict(tru)
+    for k in ("obj_R", "obj_t", "cam_R", "cam_T"):
+        bad_tru[k] = np.where(other.reshape(-1, *[1] * (tru[k].ndim - 1)), rng.normal(size=tru[k].shape), tru[k])
+    write_table(tmp_path / "det.parquet", bad_det, det_table.SCHEMA, det_table.VERSION, meta)
+    write_table(tmp_path / "truth.parquet", bad_tru, "truth", 1, tmeta)
+    ok = {v: str(res / f"world/{c}/train.detections.parquet") for v in vids}
+    bad = {v: str(tmp_path / "det.parquet") for v in vids}
+    for d, name in ((ok, "a"), (bad, "b")):
+        loop_inputs(d, frames, vids, tmp_path / f"inputs_{name}.parquet", c)
+    a, _ = lt.read(tmp_path / "inputs_a.parquet", lt.INPUTS)
+    b, _ = lt.read(tmp_path / "inputs_b.parquet", lt.INPUTS)
+    for k in a:
+        same = np.array_equal(a[k], b[k], equal_nan=True) if isinstance(a[k], np.ndarray) else list(a[k]) == list(b[k])
+        assert same, k
+    rev = {"rotation_deg": 15.0, "outline_px": 8.0, "lapse_rate": 0.1}
+    truth_ok = {v: str(res / f"world/{c}/train.truth.parquet") for v in vids}
+    truth_bad = {v: str(tmp_path / "truth.parquet") for v in vids}
+    path = str(res / f"loop/{c}/r0/review.tasks.parquet")
+    answer_tasks(c, path, ok, truth_ok, rev, 0, str(tmp_path / "ans_a.parquet"))
+    answer_tasks(c, path, bad, truth_bad, rev, 0, str(tmp_path / "ans_b.parquet"))
+    x, _ = lt.read(tmp_path / "ans_a.parquet", lt.ANSWERS)
+    y, _ = lt.read(tmp_path / "ans_b.parquet", lt.ANSWERS)
+    assert list(x["verdict"]) == list(y["verdict"])
+    np.testing.assert_array_equal(x["clicks"], y["clicks"])
+
+
+def test_simulated_reviewer_judges_what_an_overlay_shows_and_lapses_at_its_rate(tiny_loop, tmp_path):
+    tmp, _ = tiny_loop
+    res = tmp / "results"
+    c = "skateboard"
+    vids = _videos(res, c)
+    tru, _ = read_table(res / f"world/{c}/train.truth.parquet", "truth")
+    keep = np.flatnonzero(np.asarray(tru["visible_object_px"]) > 150)[:6]
+    R, t = true_camera_poses({k: tru[k][keep] for k in ("cam_R", "cam_T", "obj_R", "obj_t")})
+    # the true pose drawn with the true camera and size: right; turned by 40 deg about the object's centre: wrong
+    K = tru["K"][keep]
+    scale = tru["obj_scale"][keep]
+    turn = Rotation.from_rotvec([0, np.radians(40), 0]).as_matrix()
+
+    def tasks(Rs):
+        n = len(keep)
+        return {
+            "video": [str(v) for v in np.asarray(tru["video"])[keep]],
+            "frame_id": np.asarray(tru["frame_id"])[keep],
+            "kind": ["review"] * n,
+            "score": np.zeros(n),
+            "R": Rs,
+            "t": t,
+            "K": K,
+            "clicks": np.full((n, 24, 3), np.nan),
+        }
+
+    det = {v: str(res / f"world/{c}/train.detections.parquet") for v in vids}
+    truth = {v: str(res / f"world/{c}/train.truth.parquet") for v in vids}
+    if not np.allclose(scale, 1.0):
+        pytest.skip("the tiny world's objects are not at their template size")
+    out = {}
+    for name, Rs, lapse in (("right", R, 0.0), ("turned", turn @ R, 0.0), ("lapsing", turn @ R, 1.0)):
+        lt.write(tmp_path / f"{name}.tasks.parquet", tasks(Rs), lt.TASKS, {"category": c, "round": 1})
+        rev = {"rotation_deg": 15.0, "outline_px": 8.0, "lapse_rate": lapse}
+        answer_tasks(
+            c, str(tmp_path / f"{name}.tasks.parquet"), det, truth, rev, 0, str(tmp_path / f"{name}.a.parquet")
+        )
+        out[name], _ = lt.read(tmp_path / f"{name}.a.parquet", lt.ANSWERS)
+    assert set(out["right"]["verdict"]) == {"correct"}
+    assert set(out["turned"]["verdict"]) == {"wrong"}
+    assert np.isfinite(out["turned"]["clicks"][:, :, 0]).any(1).all()  # a wrong frame is clicked
+    assert set(out["lapsing"]["verdict"]) == {"correct"}
+
+
+def test_loop_settings_refuse_what_they_do_not_know():
+    with pytest.raises(ValueError, match="unknown keys"):
+        LoopSettings.from_dict({"sead_fraction": 0.1}, 0)
+    with pytest.raises(ValueError, match="test_maps"):
+        LoopSettings.from_dict({"test_maps": "truth"}, 0)
