@@ -11,7 +11,7 @@ import pytest
 import requests
 
 from hoi.review.labelstudio import LabelStudioClient, LabelStudioError
-from hoi.review.tasks import ReviewItem, choice_item, keypoint_item, label_config, read_export
+from hoi.review.tasks import VERDICT, ReviewItem, choice_item, keypoint_item, label_config, read_export
 
 pytestmark = [
     pytest.mark.skipif(
@@ -118,3 +118,84 @@ def test_a_review_round_on_a_real_server(label_studio):
     with pytest.raises(LabelStudioError) as e:
         LabelStudioClient(server.url, "wrong-" + server.token).project(pid)
     assert e.value.status == 401 and "wrong-" not in str(e.value)
+
+
+def _frames_table(path, images):
+    from hoi.io import write_table
+    from hoi.tables.frames import encode_jpeg
+
+    cols = {
+        "frame_id": np.arange(len(images), dtype=np.int64),
+        "timestamp": np.arange(len(images), dtype=np.float64),
+        "width": np.full(len(images), images[0].shape[1], np.int32),
+        "height": np.full(len(images), images[0].shape[0], np.int32),
+        "jpeg": [encode_jpeg(im[..., ::-1].copy()) for im in images],
+    }
+    meta = {"source": "test", "source_fps": 1.0, "source_frame_count": len(images), "sample_fps": 1.0}
+    write_table(path, cols, "frames", 1, meta)
+
+
+def test_a_loop_round_through_label_studio(label_studio, tmp_path):
+    """A loop round as the workflow writes it (hoi.review.rounds), pushed to the server, reviewed as a person would
+    (one frame accepted, one corrected, one skipped), pulled and read back as the round's answers."""
+    from hoi.geometry.camera import annotation_intrinsics
+    from hoi.objects import load_template
+    from hoi.objpose.outline import outline_clicks
+    from hoi.objpose.predict import render_labels
+    from hoi.review.__main__ import pull_export, push_round
+    from hoi.review.rounds import answers_from_export, write_labelstudio_round
+    from hoi.tables import loop as lt
+
+    server = label_studio
+    tpl = load_template("skateboard")
+    W = H = 96
+    K = annotation_intrinsics(W, H, 55.0)
+    rng = np.random.default_rng(0)
+    R = np.stack([np.linalg.qr(rng.normal(size=(3, 3)))[0] for _ in range(3)])
+    R *= np.sign(np.linalg.det(R))[:, None, None]
+    t = np.array([[0.0, 0.0, 2.5], [0.1, 0.0, 2.8], [-0.1, 0.05, 3.0]])
+    labels = [render_labels(tpl, R[i], t[i], K, W, H) for i in range(3)]
+    clicks = np.stack([outline_clicks(lb, len(tpl.part_names), max_clicks=12, min_part_px=4) for lb in labels])
+    images = [np.full((H, W, 3), 90 + 40 * i, np.uint8) for i in range(3)]
+    frames = tmp_path / "frames.parquet"
+    _frames_table(frames, images)
+    tasks = {
+        "video": ["v000"] * 3,
+        "frame_id": np.arange(3, dtype=np.int64),
+        "kind": ["review"] * 3,
+        "score": np.array([0.8, 0.2, 0.5]),
+        "R": R,
+        "t": t,
+        "K": np.tile(K, (3, 1)),
+        "clicks": clicks,
+    }
+    tasks_path = tmp_path / "r1.tasks.parquet"
+    lt.write(tasks_path, tasks, lt.TASKS, {"category": "skateboard", "round": 1})
+    round_dir = server.files_root / "loop" / "r1"
+    write_labelstudio_round("skateboard", tasks_path, {"v000": str(frames)}, round_dir, server.files_root)
+    client = LabelStudioClient(server.url, server.token)
+    project, ids = push_round(client, round_dir, "skateboard r1")
+    assert len(ids) == 3
+    assert client.next_task(project)["data"]["key"] == "v000/1"  # the least confident frame first
+    by_key = {t_["data"]["key"]: t_ for t_ in client.tasks(project)}
+    moved = clicks[2].copy()
+    moved[0, :2] += [3.25, -2.5]
+    for key, verdict, c in (("v000/0", "correct", clicks[0]), ("v000/2", "wrong", moved)):
+        result = [
+            keypoint_item(u, v, tpl.part_names[int(p)], W, H, id=f"k{j}") for j, (u, v, p) in enumerate(c) if p >= 0
+        ]
+        client.annotate(by_key[key]["id"], [*result, choice_item(verdict, VERDICT)])
+    out = tmp_path / "export.json"
+    pull_export(client, project, out)
+    with pytest.raises(ValueError, match="1 of the round's 3 tasks are not annotated yet"):
+        answers_from_export("skateboard", str(out), tasks_path, tmp_path / "early.parquet")
+    client.annotate(by_key["v000/1"]["id"], [], was_cancelled=True)
+    pull_export(client, project, out)
+    answers_path = tmp_path / "answers.parquet"
+    answers_from_export("skateboard", str(out), tasks_path, answers_path)
+    ans, _ = lt.read(answers_path, lt.ANSWERS)
+    assert list(ans["verdict"]) == ["correct", "wrong", "wrong"]  # a skipped review counts as wrong
+    assert not np.isfinite(ans["clicks"][0][:, 0]).any() and not np.isfinite(ans["clicks"][1][:, 0]).any()
+    got = ans["clicks"][2]
+    valid = moved[:, 2] >= 0
+    np.testing.assert_allclose(got[: valid.sum()], moved[valid], atol=0.01)  # the correction, to 0.01 px

@@ -116,11 +116,16 @@ def loop_answer_inputs(wc):
     if config["loop"]["annotator"] == "simulated":
         vids = videos(wc.category)
         inputs |= {"detections": producer_detections(wc.category, vids), "truth": truth_files(wc.category, vids, "the simulated reviewer")}
-    else:
-        if not config["loop"]["exports"]:
-            raise ValueError("config: loop.annotator labelstudio needs loop.exports, the folder of each round's export")
-        inputs["export"] = str(Path(config["loop"]["exports"]) / wc.category / f"{wc.stage}.json")
+    elif os.path.exists(loop_export_path(wc.category, wc.stage)):  # a person's answers: the round's export
+        inputs["export"] = loop_export_path(wc.category, wc.stage)
     return inputs
+
+
+def loop_export_path(category, stage):
+    """Where a person puts a round's Label Studio export: loop.exports/{category}/{stage}.json."""
+    if not config["loop"]["exports"]:
+        raise ValueError("config: loop.annotator labelstudio needs loop.exports, the folder of each round's export")
+    return str(Path(config["loop"]["exports"]) / category / f"{stage}.json")
 
 
 def loop_round_paths(category, r):

@@ -73,9 +73,25 @@ if config["loop"]["annotator"] == "simulated":
 
 else:
 
+    rule loop_labelstudio_round:
+        input:
+            tasks=lambda wc: loop_tasks_path(wc.category, wc.stage),
+            frames=lambda wc: frames_files(wc.category, videos(wc.category)),
+        output:
+            directory(R("loop/{category}/{stage}/labelstudio")),
+        log:
+            R("logs/loop_labelstudio_round/{category}/{stage}.log"),
+        conda:
+            "../envs/hoi.yaml"
+        params:
+            videos=lambda wc: videos(wc.category),
+        script:
+            "../scripts/loop_labelstudio_round.py"
+
     rule loop_answers:
         input:
             unpack(loop_answer_inputs),
+            round=R("loop/{category}/{stage}/labelstudio"),
         output:
             R("loop/{category}/{stage}/answers.parquet"),
         log:
@@ -83,7 +99,7 @@ else:
         conda:
             "../envs/hoi.yaml"
         params:
-            part_names=lambda wc: list(hoi.objects.load_template(wc.category).part_names),
+            export=lambda wc: loop_export_path(wc.category, wc.stage),
         script:
             "../scripts/loop_answers_labelstudio.py"
 

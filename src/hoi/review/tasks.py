@@ -211,7 +211,7 @@ def check_part_names(part_names: Sequence[str]) -> list[str]:
     return names
 
 
-def label_config(part_names: Sequence[str], overlay: bool = True) -> str:
+def label_config(part_names: Sequence[str], overlay: bool = True, verdict: bool = True) -> str:
     """The Label Studio labelling config (XML) of the object-pose review.
 
     The frame (``$image``, zoomable) takes the keypoints: a ``KeyPointLabels`` named ``clicks`` with one ``Label``
@@ -223,6 +223,7 @@ def label_config(part_names: Sequence[str], overlay: bool = True) -> str:
     Args:
         part_names: the object's part names (``template.part_names``); non-empty, unique.
         overlay: show the ``$overlay`` image.
+        verdict: ask for the verdict (False: a round of frames to click, with no pose to judge).
 
     Returns:
         The XML text; attribute values are escaped.
@@ -243,15 +244,19 @@ def label_config(part_names: Sequence[str], overlay: bool = True) -> str:
     else:
         images = f"  {frame}"
     choices = "".join(f"<Choice value={quoteattr(v)}/>" for v in VERDICTS)
-    return (
-        "<View>\n"
-        '  <Header value="Click the visible outline of each part; judge the predicted pose (right)"/>\n'
-        f"{images}\n"
-        f'  <KeyPointLabels name="{CLICKS}" toName="{IMAGE}" strokeWidth="2">\n{labels}\n  </KeyPointLabels>\n'
+    judge = (
         f'  <Choices name="{VERDICT}" toName="{IMAGE}" choice="single" required="true" showInline="true"\n'
         '           requiredMessage="Choose whether the predicted pose is correct or wrong">'
         f"{choices}</Choices>\n"
-        "</View>\n"
+    )
+    header = "judge the predicted pose (right); where it is wrong, correct the clicks" if verdict else "no pose yet"
+    return (
+        "<View>\n"
+        f'  <Header value="Click the visible outline of each part; {header}"/>\n'
+        f"{images}\n"
+        f'  <KeyPointLabels name="{CLICKS}" toName="{IMAGE}" strokeWidth="2">\n{labels}\n  </KeyPointLabels>\n'
+        + (judge if verdict else "")
+        + "</View>\n"
     )
 
 
@@ -417,7 +422,9 @@ def round_tasks(items: Iterable[ReviewItem], part_names: Sequence[str]) -> list[
     return tasks
 
 
-def write_round(path: str | os.PathLike, items: Iterable[ReviewItem], part_names: Sequence[str]) -> Path:
+def write_round(
+    path: str | os.PathLike, items: Iterable[ReviewItem], part_names: Sequence[str], verdict: bool = True
+) -> Path:
     """Write a round's import JSON (:func:`round_tasks`) to ``path`` and its label config
     (:func:`label_config`, with the overlay) to ``path.with_suffix(".xml")``, each atomically, so a person can
     create the project and import the tasks by hand (Label Studio: Create project, Labeling setup -> Code,
@@ -428,7 +435,7 @@ def write_round(path: str | os.PathLike, items: Iterable[ReviewItem], part_names
     if xml_path == path:
         raise ValueError(f"{path}: the tasks file must not end in .xml (its label config goes there)")
     with atomic_path(xml_path) as tmp:
-        tmp.write_text(label_config(part_names, overlay=True), encoding="utf-8")
+        tmp.write_text(label_config(part_names, overlay=True, verdict=verdict), encoding="utf-8")
     with atomic_path(path) as tmp:
         tmp.write_text(json.dumps(tasks, indent=1, allow_nan=False) + "\n", encoding="utf-8")
     return xml_path

@@ -1,0 +1,171 @@
+"""The loop's rounds in Label Studio: a round's tasks (:data:`hoi.tables.loop.TASKS`) written as a Label Studio
+import (the frames, the model's pose drawn over each, its clicks as predictions, its score for "Uncertainty
+sampling"), and a Label Studio export read back as the round's answers (:data:`hoi.tables.loop.ANSWERS`).
+
+Images are written next to the tasks, under ``images/``, and named in the tasks as Label Studio's local-files
+URLs, ``/data/local-files/?d=<path under the document root>``: start Label Studio with
+``LABEL_STUDIO_LOCAL_FILES_SERVING_ENABLED=true`` and ``LABEL_STUDIO_LOCAL_FILES_DOCUMENT_ROOT`` at the run's
+results folder, and add a local-files storage of a folder above the round's (docs/loop.md).
+
+An answer per task (:func:`answers_from_export`):
+
+- a **click** task (round 0, the test frames): the annotation's clicks; skipped (cancelled): no clicks, the frame
+  stays unlabelled;
+- a **review** task: the verdict; with ``wrong`` the annotation's clicks are the correction (the clicks the person
+  left after moving, deleting and adding the model's); with ``correct`` none (the model's pose is accepted); a
+  skipped review counts as ``wrong`` with no correction (a person could not confirm the pose).
+
+A task with no annotation is an error that names the export and the frames still to do: the round is not
+finished.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from hoi.objects import load_template
+from hoi.objpose.outline import edge_pixels
+from hoi.objpose.predict import render_labels
+from hoi.review.tasks import ReviewItem, read_export, write_round
+from hoi.tables import loop as lt
+from hoi.tables.frames import read_frames
+
+#: a part's colour in the overlay (RGB), by part index
+PART_COLOURS = np.array(
+    [[230, 25, 75], [60, 180, 75], [255, 225, 25], [0, 130, 200], [245, 130, 48], [145, 30, 180], [70, 240, 240]],
+    np.float64,
+)
+
+
+def draw_pose(image: np.ndarray, labels: np.ndarray, alpha: float = 0.45) -> np.ndarray:
+    """The frame ``(H, W, 3)`` uint8 with a pose's part label map ``(H, W)`` (``-1`` off the object) drawn over it:
+    each part tinted in its colour, its outline in full colour."""
+    out = np.asarray(image, np.float64).copy()
+    for p in np.unique(labels[labels >= 0]):
+        region = labels == p
+        colour = PART_COLOURS[int(p) % len(PART_COLOURS)]
+        out[region] = (1 - alpha) * out[region] + alpha * colour
+        out[edge_pixels(region)] = colour
+    return np.clip(out, 0, 255).astype(np.uint8)
+
+
+def _save_jpeg(path: Path, rgb: np.ndarray) -> None:
+    if not cv2.imwrite(str(path), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, 92]):
+        raise OSError(f"{path}: could not write the image")
+
+
+def write_labelstudio_round(
+    category: str,
+    tasks_path: str | os.PathLike,
+    frames: dict[str, str],
+    out_dir: str | os.PathLike,
+    document_root: str | os.PathLike,
+) -> Path:
+    """Write a round's tasks as a Label Studio import under ``out_dir``: ``tasks.json`` (one task per frame, key
+    ``"video/frame_id"``), its label config ``tasks.xml`` and the images. ``frames``: ``{video: frames table}``;
+    ``document_root``: the folder Label Studio serves local files from (the images' URLs are relative to it).
+    Returns the tasks file."""
+    tasks, meta = lt.read(tasks_path, lt.TASKS)
+    template = load_template(category)
+    out = Path(out_dir)
+    (out / "images").mkdir(parents=True, exist_ok=True)
+    root = Path(document_root).resolve()
+    review = any(k == "review" for k in tasks["kind"])
+    items, tables = [], {}
+    for i, (v, f, kind) in enumerate(zip(tasks["video"], tasks["frame_id"], tasks["kind"])):
+        if v not in tables:
+            ft = read_frames(frames[v])
+            tables[v] = (ft, {int(x): j for j, x in enumerate(ft.frame_id)})
+        ft, pos = tables[v]
+        if int(f) not in pos:
+            raise ValueError(f"{tasks_path}: frame {int(f)} of video {v!r} is not in {frames[v]}")
+        img = ft.image(pos[int(f)])
+        H, W = img.shape[:2]
+        image = out / "images" / f"{v}_{int(f):06d}.jpg"
+        _save_jpeg(image, img)
+        overlay = ""
+        if kind == "review":
+            R, t, K = tasks["R"][i], tasks["t"][i], tasks["K"][i]
+            drawn = draw_pose(img, render_labels(template, R, t, K, W, H)) if np.isfinite(R).all() else img
+            path = out / "images" / f"{v}_{int(f):06d}.pose.jpg"
+            _save_jpeg(path, drawn)
+            overlay = _url(path, root)
+        score = float(tasks["score"][i]) if np.isfinite(tasks["score"][i]) else 0.0
+        items.append(
+            ReviewItem(
+                key=f"{v}/{int(f)}",
+                image=_url(image, root),
+                overlay=overlay,
+                width=W,
+                height=H,
+                clicks=np.asarray(tasks["clicks"][i]),
+                score=min(max(score, 0.0), 1.0),
+                model_version=f"{category}-r{int(meta.get('round', 0))}",
+            )
+        )
+    write_round(out / "tasks.json", items, template.part_names, verdict=review)
+    return out / "tasks.json"
+
+
+def _url(path: Path, root: Path) -> str:
+    try:
+        rel = path.resolve().relative_to(root)
+    except ValueError:
+        raise ValueError(f"{path} is not under Label Studio's document root {root}") from None
+    return f"/data/local-files/?d={rel.as_posix()}"
+
+
+def answers_from_export(
+    category: str, export: str | os.PathLike | list, tasks_path: str | os.PathLike, out: str | os.PathLike
+) -> dict:
+    """A round's answers table (:data:`hoi.tables.loop.ANSWERS`) from a Label Studio JSON export of its tasks
+    (module docstring). Returns counts for the log.
+
+    Raises:
+        ValueError, naming the export: a task of the round that no one has annotated, or an answer for a frame
+        that is not a task of the round.
+    """
+    template = load_template(category)
+    tasks, meta = lt.read(tasks_path, lt.TASKS)
+    keys = [f"{v}/{int(f)}" for v, f in zip(tasks["video"], tasks["frame_id"])]
+    answers = {a.key: a for a in read_export(export, template.part_names)}
+    where = export if isinstance(export, (str, os.PathLike)) else "the export"
+    extra = sorted(set(answers) - set(keys))
+    if extra:
+        raise ValueError(f"{where}: answers for frames that are not tasks of this round: {extra[:5]}")
+    missing = [k for k in keys if k not in answers]
+    if missing:
+        raise ValueError(
+            f"{where}: {len(missing)} of the round's {len(keys)} tasks are not annotated yet: {missing[:5]}"
+        )
+    n = len(keys)
+    m = tasks["clicks"].shape[1] if n else 0
+    clicks = np.full((n, m, 3), np.nan)
+    clicks[:, :, 2] = -1
+    verdicts = [""] * n
+    for i, (k, kind) in enumerate(zip(keys, tasks["kind"])):
+        a = answers[k]
+        if kind == "review":
+            verdicts[i] = "wrong" if a.cancelled else a.verdict
+            if not verdicts[i]:
+                raise ValueError(f"{where}: frame {k}: a review without a verdict")
+        take = (kind == "click" or verdicts[i] == "wrong") and not a.cancelled
+        if take and len(a.clicks):
+            c = np.asarray(a.clicks, float)[:m]
+            clicks[i, : len(c)] = c
+    cols = {
+        "video": list(tasks["video"]),
+        "frame_id": np.asarray(tasks["frame_id"], np.int64),
+        "kind": list(tasks["kind"]),
+        "verdict": verdicts,
+        "clicks": clicks,
+        "annotator": [str(answers[k].annotator) for k in keys],
+    }
+    lt.write(
+        out, cols, lt.ANSWERS, {"category": category, "round": int(meta.get("round", 0)), "annotator": "labelstudio"}
+    )
+    return {"tasks": n, "wrong": verdicts.count("wrong"), "correct": verdicts.count("correct")}
