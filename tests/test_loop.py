@@ -4,6 +4,7 @@ training job), the simulated person's rules, identical reruns, and the loop's an
 
 from __future__ import annotations
 
+import json
 import shutil
 
 import numpy as np
@@ -288,3 +289,42 @@ def test_loop_settings_refuse_what_they_do_not_know():
         LoopSettings.from_dict({"sead_fraction": 0.1}, 0)
     with pytest.raises(ValueError, match="test_maps"):
         LoopSettings.from_dict({"test_maps": "truth"}, 0)
+
+
+def test_with_a_person_the_dag_stops_at_each_round_and_takes_the_export(tiny_loop, tmp_path):
+    """annotator labelstudio: the first run writes round 0 as a Label Studio import and stops with what to do; a
+    JSON export placed at loop.exports/{category}/r0.json (here written by the test in Label Studio's format, a
+    stand-in for a person's: it clicks the outline the world rendered) is the next run's input."""
+    from hoi.review.tasks import keypoint_item
+
+    tmp, _ = tiny_loop
+    copy = tmp_path / "checkout"
+    shutil.copytree(tmp, copy, symlinks=True)
+    exports = tmp_path / "exports"
+    cfg = write_config(
+        copy / "config.yaml", "results", **{"loop.annotator": "labelstudio", "loop.exports": str(exports)}
+    )
+    target = "results/loop/basketball/r0/answers.parquet"
+    shutil.rmtree(copy / "results/loop/basketball/r0")
+    proc = snakemake(target, config_file=cfg, cwd=copy, check=False)
+    assert proc.returncode != 0
+    log = (copy / "results/logs/loop_answers/basketball/r0.log").read_text()
+    assert "the loop waits for a person" in log and str(exports / "basketball/r0.json") in log
+    round_dir = copy / "results/loop/basketball/r0/labelstudio"
+    tasks = json.loads((round_dir / "tasks.json").read_text())
+    assert tasks and (round_dir / "tasks.xml").read_text().count("<Label ") == 1  # the ball's one part
+    assert all((copy / "results" / t["data"]["image"].split("?d=")[1]).is_file() for t in tasks)
+    producer, _ = read_table(copy / "results/world/basketball/train.detections.parquet", det_table.SCHEMA)
+    ppos = {f"{v}/{int(f)}": i for i, (v, f) in enumerate(zip(producer["video"], producer["frame_id"]))}
+    names = ("ball",)
+    export = []
+    for i, t in enumerate(tasks):
+        c = producer["object_clicks"][ppos[t["data"]["key"]]]
+        result = [keypoint_item(u, v, names[int(p)], 192, 192, id=f"k{j}") for j, (u, v, p) in enumerate(c) if p >= 0]
+        export.append({"id": i + 1, "data": t["data"], "annotations": [{"id": i + 1, "result": result}]})
+    (exports / "basketball").mkdir(parents=True)
+    (exports / "basketball/r0.json").write_text(json.dumps(export))
+    snakemake(target, config_file=cfg, cwd=copy)
+    ans, _ = lt.read(copy / target, lt.ANSWERS)
+    for i, k in enumerate(_keys(ans)):
+        np.testing.assert_allclose(ans["clicks"][i], producer["object_clicks"][ppos[f"{k[0]}/{k[1]}"]], atol=0.01)
