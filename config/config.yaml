@@ -14,6 +14,7 @@ data:
   source: synthetic         # synthetic (render the world) | manifest (your own videos) | wildhoi (the release)
   manifest: null            # CSV with columns category,video,path,split when source = manifest
   wildhoi_root: null        # the WildHOI release directory when source = wildhoi
+  object_annotation: clicks # clicks (the producer's clicks on every frame) | loop (the human-in-the-loop annotation, target loop; docs/loop.md)
 
 world:                      # the synthetic world; per_category entries override these defaults
   # A world with the properties of videos in the wild. Each value says where it comes from: a published figure, or
@@ -111,6 +112,16 @@ annotate:                   # per-video annotation (paper: "Dataset"); per_categ
     body: {steps: 80, lr: 0.03, sigma_px: 30.0, pose_prior: 2.0, shape_prior: 0.5, smooth: 5.0}
     object: {iters: 100, smooth_weight: 1.0, min_clicks: 4, n_restarts: 3}   # n_restarts: rotations tried around the init
   per_category: {}
+
+loop:                       # the human-in-the-loop object annotation (target loop; docs/loop.md)
+  annotator: simulated      # simulated (the synthetic world's simulated person) | labelstudio (a person; set exports)
+  exports: null             # with labelstudio: the folder of each round's JSON export, {category}/r{N}.json
+  seed_fraction: 0.05       # round 0 clicks this share of the train frames, at random ("a few random frames", the paper)
+  review_share: 0.1         # each round reviews up to this share of the train frames, least confident first
+  max_rounds: 4
+  stop_flagged_share: 0.1   # stop after a round whose reviewed frames were flagged less often
+  test_maps: model          # model (the test frames' maps are the model's) | labelled (rendered from clicked poses: the paper's test protocol, a reference rung)
+  reviewer: {rotation_deg: 15.0, outline_px: 8.0, lapse_rate: 0.1}   # the simulated reviewer (estimate: what a person sees in an overlay; no published rate)
 
 knn:                        # top-k grouping of train frames by ray distance (paper supplementary, Algorithm 1)
   defaults:

@@ -98,8 +98,6 @@ else:
             R("logs/loop_answers/{category}/{stage}.log"),
         conda:
             "../envs/hoi.yaml"
-        params:
-            export=lambda wc: loop_export_path(wc.category, wc.stage),
         script:
             "../scripts/loop_answers_labelstudio.py"
 
