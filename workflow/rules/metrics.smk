@@ -66,7 +66,8 @@ SUMMARY_REFERENCE = {
 
 rule summary:
     input:
-        metric_records(FIT["run"]),
+        records=metric_records(FIT["run"]),
+        loop=[R("loop/summary.md")] if SETTINGS.object_annotation == "loop" and WORLD else [],
     output:
         csv=report(
             R("metrics/summary.csv"), caption="../report/summary.rst", category="Tables", labels={"table": "main"}

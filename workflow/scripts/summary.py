@@ -4,11 +4,14 @@ from hoi.warmstart import hand_over
 
 hand_over(globals())  # runs this job in the run's warm interpreter, if one serves (hoi.warmstart)
 
+from pathlib import Path
+
 from hoi.joblog import job_logging
 from hoi.metrics import read_metric_records, write_summary
 
 snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
 with job_logging(snakemake.log[0]) as log:
-    records = read_metric_records(list(snakemake.input))
-    write_summary(records, snakemake.output.csv, snakemake.output.md, snakemake.params.reference)
+    records = read_metric_records(list(snakemake.input.records))
+    sections = [Path(p).read_text() for p in snakemake.input.loop]  # with data.object_annotation: loop
+    write_summary(records, snakemake.output.csv, snakemake.output.md, snakemake.params.reference, sections)
     log.info("tables of %d records written to %s", len(records), snakemake.output.md)

@@ -593,11 +593,16 @@ def test_frames_note(records: Sequence[dict]) -> list[str]:
 
 
 def write_summary(
-    records: Sequence[dict], csv_path: str | os.PathLike, md_path: str | os.PathLike, reference: dict | None = None
+    records: Sequence[dict],
+    csv_path: str | os.PathLike,
+    md_path: str | os.PathLike,
+    reference: dict | None = None,
+    sections: Sequence[str] = (),
 ) -> None:
-    """Write :func:`summary_table` as CSV and :func:`summary_markdown` as Markdown, each atomically."""
+    """Write :func:`summary_table` as CSV and :func:`summary_markdown` as Markdown, each atomically; ``sections``:
+    more Markdown tables appended to it (the human-in-the-loop annotation's, where the run used it)."""
     table = summary_table(records)
-    text = summary_markdown(records, reference)
+    text = summary_markdown(records, reference) + "".join("\n" + s.rstrip() + "\n" for s in sections)
     with atomic_path(csv_path) as tmp:
         table.to_csv(tmp, index=False)
     write_bytes(md_path, text.encode("utf-8"))
