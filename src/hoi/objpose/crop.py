@@ -5,10 +5,12 @@ A :class:`CropWindow` is the square of side ``side`` pixels centred at ``(cx, cy
 
     u = cx + (j + 0.5 - size / 2) * side / size,      v = cy + (i + 0.5 - size / 2) * side / size
 
-(docs/conventions.md: the centre of the top-left pixel is ``(0.5, 0.5)``). The window is the object box's larger
-side times ``scale`` (1.5, as the authors' CDPN crops, huochf/WildHOI ``dataset_pipeline/08``), so the object and
-some of the hands holding it are in view. The same window renders the training targets (:meth:`intrinsics`: the
-camera whose image is the crop) and maps the model's pixels back to the image (:meth:`to_image`).
+(docs/conventions.md: the centre of the top-left pixel is ``(0.5, 0.5)``), the offsets turned by the window's
+``angle`` where it has one (training's rotation jitter, as the authors rotate their crops). The window is the object
+box's larger side times ``scale`` (1.5, as the authors' CDPN crops, huochf/WildHOI ``dataset_pipeline/08``), so the
+object and some of the hands holding it are in view. The same window renders the training targets
+(:meth:`intrinsics`: the camera whose image is the crop, for an unturned window) and maps the model's pixels back to
+the image (:meth:`to_image`).
 
 The model's input channels (:func:`frame_channels`), all ``(C, size, size)`` float32 in ``[0, 1]``: the RGB frame,
 the detected object mask, the detected person mask, and the body keypoints drawn as Gaussian blobs (``sigma``
