@@ -170,3 +170,27 @@ def test_the_default_world_is_the_wild_one_and_world_static_the_previous():
         assert s["object_size"] is None and s["grip_offset_m"] == 0 and s["action_phase"] == "continuous"
         assert s["archetypes"] == "drawn" and s["detector"]["keypoint_inversion"] == 0
         assert not any(s["camera"]["path"].values()) and (s["fps"], s["duration_s"]) == (6, 4.0)
+        assert s["object_colours"] == "per_category"
+    assert all(world_settings(wild, c)["object_colours"] == "per_video" for c in wild["categories"])
+
+
+def test_each_video_draws_its_own_object_colours_and_per_category_keeps_one_palette():
+    """per_video: two videos of a category differ in every part's colour; per_category: a part's colour is the
+    category's palette (``rng(seed, "part-colour", category, part)``, written out) times the video's tint."""
+    from types import SimpleNamespace
+
+    from hoi.objects import load_template
+    from hoi.seeding import rng
+    from hoi.synth.world import object_vertex_colors
+
+    tpl = load_template("skateboard")
+    a = SimpleNamespace(video="v000", colors={"object_tint": np.ones(3)})
+    b = SimpleNamespace(video="v001", colors={"object_tint": np.ones(3)})
+    ca, cb = (object_vertex_colors(tpl, p, 0, per_video=True) for p in (a, b))
+    for part in range(len(tpl.part_names)):
+        on = tpl.vertex_part == part
+        assert not np.allclose(ca[on][0], cb[on][0])
+    tint = np.array([0.9, 1.1, 1.0])
+    old = object_vertex_colors(tpl, SimpleNamespace(video="v007", colors={"object_tint": tint}), 0, per_video=False)
+    palette = np.array([rng(0, "part-colour", "skateboard", p).uniform(0.1, 0.9, 3) for p in tpl.part_names])
+    np.testing.assert_allclose(old, np.clip(palette[tpl.vertex_part] * tint, 0, 1))
