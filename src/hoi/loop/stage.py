@@ -43,7 +43,7 @@ from hoi.seeding import rng as make_rng
 from hoi.tables import detections as det_table
 from hoi.tables import loop as lt
 from hoi.tables.correspondence import encode_correspondence
-from hoi.tables.frames import read_frames
+from hoi.tables.frames import FrameImages, read_frames
 from hoi.tables.masks import unpack_mask
 from hoi.tables.select import concat_columns, read_videos, take_rows
 
@@ -131,17 +131,9 @@ def load_split(inputs: str | Path, frames: dict[str, str], fov_deg: float) -> Sp
     """The loop's input table ``inputs`` with each frame's image from its video's frames table."""
     cols, _ = lt.read(inputs, lt.INPUTS)
     images, om, pm, K = [], [], [], []
-    tables = {}
+    reader = FrameImages(frames)
     for v, fid in zip(cols["video"], cols["frame_id"]):
-        if v not in tables:
-            if v not in frames:
-                raise ValueError(f"{inputs}: no frames table for video {v!r}")
-            ft = read_frames(frames[v])
-            tables[v] = (ft, {int(f): i for i, f in enumerate(ft.frame_id)})
-        ft, pos = tables[v]
-        if int(fid) not in pos:
-            raise ValueError(f"{frames[v]}: no frame {int(fid)} of video {v!r} (listed in {inputs})")
-        img = ft.image(pos[int(fid)])
+        img = reader.image(str(v), int(fid), str(inputs))
         H, W = img.shape[:2]
         images.append(img)
         om.append(unpack_mask(cols["object_mask"][len(images) - 1], H, W))

@@ -32,7 +32,7 @@ from hoi.objpose.outline import edge_pixels
 from hoi.objpose.predict import render_labels
 from hoi.review.tasks import ReviewItem, read_export, write_round
 from hoi.tables import loop as lt
-from hoi.tables.frames import read_frames
+from hoi.tables.frames import FrameImages
 
 #: a part's colour in the overlay (RGB), by part index
 PART_COLOURS = np.array(
@@ -75,15 +75,9 @@ def write_labelstudio_round(
     (out / "images").mkdir(parents=True, exist_ok=True)
     root = Path(document_root).resolve()
     review = any(k == "review" for k in tasks["kind"])
-    items, tables = [], {}
+    items, reader = [], FrameImages(frames)
     for i, (v, f, kind) in enumerate(zip(tasks["video"], tasks["frame_id"], tasks["kind"])):
-        if v not in tables:
-            ft = read_frames(frames[v])
-            tables[v] = (ft, {int(x): j for j, x in enumerate(ft.frame_id)})
-        ft, pos = tables[v]
-        if int(f) not in pos:
-            raise ValueError(f"{tasks_path}: frame {int(f)} of video {v!r} is not in {frames[v]}")
-        img = ft.image(pos[int(f)])
+        img = reader.image(str(v), int(f), str(tasks_path))
         H, W = img.shape[:2]
         image = out / "images" / f"{v}_{int(f):06d}.jpg"
         _save_jpeg(image, img)

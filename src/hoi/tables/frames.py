@@ -96,3 +96,29 @@ def decode_jpeg(data: bytes) -> np.ndarray:
     if bgr is None:
         raise ValueError(f"not a decodable JPEG ({len(data)} bytes)")
     return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
+
+
+class FrameImages:
+    """The images of frames by video and frame id, from ``{video: frames table path}``: each table is read once,
+    when one of its frames is first asked for."""
+
+    def __init__(self, frames: dict[str, str | os.PathLike]):
+        self.frames = frames
+        self._tables: dict[str, tuple[FramesTable, dict[int, int]]] = {}
+
+    def image(self, video: str, frame_id: int, where: str = "") -> np.ndarray:
+        """The ``(H, W, 3)`` uint8 RGB image of ``video``'s frame ``frame_id``.
+
+        Raises:
+            ValueError: no frames table for the video, or none of its rows is the frame (naming ``where``, the
+                table that listed it, and the frames table).
+        """
+        if video not in self._tables:
+            if video not in self.frames:
+                raise ValueError(f"{where}: no frames table for video {video!r}")
+            ft = read_frames(self.frames[video])
+            self._tables[video] = (ft, {int(f): i for i, f in enumerate(ft.frame_id)})
+        ft, pos = self._tables[video]
+        if int(frame_id) not in pos:
+            raise ValueError(f"{self.frames[video]}: no frame {int(frame_id)} of video {video!r} (listed in {where})")
+        return ft.image(pos[int(frame_id)])
