@@ -328,3 +328,24 @@ def test_with_a_person_the_dag_stops_at_each_round_and_takes_the_export(tiny_loo
     ans, _ = lt.read(copy / target, lt.ANSWERS)
     for i, k in enumerate(_keys(ans)):
         np.testing.assert_allclose(ans["clicks"][i], producer["object_clicks"][ppos[f"{k[0]}/{k[1]}"]], atol=0.01)
+
+
+def test_loop_metrics_count_what_the_tables_hold(tiny_loop):
+    tmp, _ = tiny_loop
+    res = tmp / "results"
+    for c in CATEGORIES:
+        m = json.loads((res / f"loop/{c}/metrics.json").read_text())
+        last = _rounds(res, c)[-1]
+        labels, _ = lt.read(res / f"loop/{c}/r{last}/labels.parquet", lt.LABELS)
+        merged, _ = read_table(res / f"loop/{c}/train.detections.parquet", det_table.SCHEMA)
+        reviews = sum(
+            list(lt.read(res / f"loop/{c}/r{r}/answers.parquet", lt.ANSWERS)[0]["kind"]).count("review")
+            for r in _rounds(res, c)
+        )
+        assert m["frames_clicked"] == len(labels["video"]) == m["groups"]["clicked"]["frames"]
+        assert m["verdicts"] == reviews
+        src = list(merged["loop_source"])
+        assert m["groups"]["reviewed"]["frames"] == src.count("reviewed")
+        assert m["groups"]["unreviewed"]["frames"] == src.count("model")
+        assert m["click_share"] == pytest.approx(len(labels["video"]) / m["train_frames"])
+        assert 0 <= m["flag_recall"] <= 1 or m["reviewed_wrong"] == 0
