@@ -181,6 +181,24 @@ def loop_summary(paths: list[str], out: str | Path) -> str:
             + f" | {g(r, 'accepted', 'over_20deg_or_10px')} | {g(r, 'test_model', 'rotation_deg_median')} / "
             f"{g(r, 'test_model', 'translation_cm_median')} ({test.get('frames', 0)}) |"
         )
+    lines += [
+        "",
+        "Targets (set for a world of 64 train videos x 12 frames, config/loop.yaml): at most 15% of the train frames "
+        "clicked; accepted frames' median rotation error at most 1.5x the clicked frames'; at most 3% of accepted "
+        "frames over 20 deg or 10 px.",
+        "",
+    ]
+    for r in recs:
+        acc, clk = r["groups"].get("accepted", {}), r["groups"].get("clicked", {})
+        checks = [
+            ("click share <= 15%", r["click_share"] <= 0.15),
+            (
+                "accepted median <= 1.5x clicked",
+                bool(acc.get("frames")) and acc["rotation_deg_median"] <= 1.5 * clk.get("rotation_deg_median", 0.0),
+            ),
+            ("accepted > 20 deg / 10 px <= 3%", bool(acc.get("frames")) and acc["over_20deg_or_10px"] <= 0.03),
+        ]
+        lines.append(f"- {r['category']}: " + "; ".join(f"{n}: {'met' if ok else 'not met'}" for n, ok in checks))
     text = "\n".join(lines) + "\n"
     with atomic_path(out) as tmp:
         Path(tmp).write_text(text)
