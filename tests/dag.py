@@ -29,13 +29,13 @@ def slurm_args(checkout: Path) -> list[str]:
 
 
 def snakemake(*args, config_file=None, results=None, check=True, cwd=ROOT, env=None):
-    # targets and options first: --configfile and --config take every word after them up to the next option
-    cmd = SNAKEMAKE + ["--cores", "2", "--nolock", "--snakefile", str(Path(cwd) / "Snakefile"), *args]
+    # --opt=value: one value each, so that targets after them are not taken as more config files or values
+    cmd = SNAKEMAKE + ["--cores", "2", "--nolock", "--snakefile", str(Path(cwd) / "Snakefile")]
     if config_file:
-        cmd += ["--configfile", str(config_file)]
+        cmd += [f"--configfile={config_file}"]
     if results:
-        cmd += ["--config", f"results={results}"]
-    proc = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=600, env=env)
+        cmd += [f"--config=results={results}"]
+    proc = subprocess.run(cmd + list(args), cwd=cwd, capture_output=True, text=True, timeout=600, env=env)
     if check and proc.returncode != 0:
         raise AssertionError(f"snakemake {' '.join(args)} failed:\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}")
     return proc
