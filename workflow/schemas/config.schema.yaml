@@ -382,7 +382,7 @@ properties:
         properties:
           crop_size: {type: integer, minimum: 16, default: 64}
           width: {type: integer, minimum: 4, default: 16}
-          steps: {type: integer, minimum: 0, default: 1500}
+          steps: {type: integer, minimum: 0, default: 1200}
           batch: {type: integer, minimum: 1, default: 16}
           lr: {type: number, exclusiveMinimum: 0, default: 0.001}
         default: {}

@@ -1,15 +1,18 @@
 """The object pose model's network: a small U-Net in CDPN's role (dense 2D-3D correspondences, then PnP).
 
 Input ``(B, NUM_CHANNELS, S, S)``: the frame's channels in the object's crop window (:mod:`hoi.objpose.crop`).
-Output ``(B, 4, S, S)``: per crop pixel the normalised template coordinates the object shows there (channels 0-2,
-:class:`hoi.objpose.targets.CoordinateFrame`, no activation, as the authors' head) and the logit of "the object is
-seen here" (channel 3).
+Output ``(B, 4, S / out_stride, S / out_stride)``: per output pixel the normalised template coordinates the object
+shows there (channels 0-2, :class:`hoi.objpose.targets.CoordinateFrame`, no activation, as the authors' head) and
+the logit of "the object is seen here" (channel 3).
 
 Where it departs from the authors' (huochf/WildHOI ``dataset_pipeline/08``): they put a CDPN head on a DINOv2
 ViT-L backbone (224 px in, 64 x 64 out) pretrained on LVD-142M. No pretrained weights are reachable on a fresh
 machine, and the model must train on a CPU from a few hundred frames, so here it is a four-level U-Net
-(GroupNorm, SiLU; ``width`` channels at full resolution, about 1 M parameters at the default 32) that outputs at the
-input resolution. Where a user has weights for it, :meth:`ObjectPoseNet.load_encoder` loads the encoder's.
+(GroupNorm or BatchNorm, SiLU; ``width`` channels at full resolution, about 0.3 M parameters at width 16) whose
+output is at the input resolution (``out_stride`` 1) or, as the authors' head, coarser than the input (``out_stride``
+2: the full-resolution decoder level, the costliest, left out; what :mod:`hoi.objpose.train` uses by default, as it
+trained better in the same CPU time). Where a user has weights for it, :meth:`ObjectPoseNet.load_encoder` loads the
+encoder's.
 """
 
 from __future__ import annotations

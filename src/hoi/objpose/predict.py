@@ -4,12 +4,14 @@ part-outline clicks it proposes for review (the paper's step "let the model anno
 For each frame (``K`` the annotation camera, scale 1 as everywhere in ``hoi``):
 
 1. the model sees the object's crop window (:func:`hoi.objpose.crop.object_window`) and predicts normalised
-   template coordinates and a mask logit per crop pixel;
-2. the **correspondences** are the crop pixels whose mask probability is over 0.5 and that the detected object
-   mask covers, at their image positions, with their coordinates in metres;
+   template coordinates and a mask logit per output pixel (its grid: the window at the output's resolution);
+2. the **correspondences** are the output pixels that the detected object mask covers, at their image positions,
+   with their coordinates in metres (with ``use_mask_logit``, only those whose mask probability is also over 0.5:
+   off by default, as the threshold left too few points on small objects: 25-45% of skateboard frames failed);
 3. the **pose** is ``cv2.solvePnPRansac`` (EPnP minimal sets, ``ransac_px`` reprojection threshold, as the
    authors' defaults but for the threshold, which is in this image's pixels) refined by Levenberg-Marquardt on the
-   inliers;
+   inliers (``ransac`` off: EPnP on every point, then LM on every point, the inlier share counted at
+   ``ransac_px``);
 4. the **score** in ``[0, 1]``: the IoU of the object rendered at that pose, less the pixels the detected person
    covers, with the detected object mask, times the inlier share. It is what a reviewer sees (does the drawn
    outline fit the object?) and what "Uncertainty sampling" sorts by; the authors have no score (their reviewers
@@ -54,7 +56,7 @@ class PredictSettings:
     min_part_px: int = 12
     seed: int = 0
     #: keep only the crop pixels whose predicted mask probability is over 0.5 (False: every detected-mask pixel)
-    use_mask_logit: bool = True
+    use_mask_logit: bool = False
     #: RANSAC-EPnP before the LM refinement (False: EPnP on every point, then LM)
     ransac: bool = True
 

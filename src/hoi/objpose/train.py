@@ -7,14 +7,21 @@ twin's coordinates (:func:`hoi.objpose.targets.twin_targets`).
 
 Each step draws ``batch`` frames (with replacement, from the run's seed) and a jittered crop window of each, as the
 authors do (shift ``N(0, shift)`` of the side, scale ``1 + N(0, scale)``, RGB gain ``U[1 - colour, 1 + colour]``);
-they also rotate the crop (``N(0, 10 deg)`` half the time) and add 30% tiny negative crops, which are left out here
-(the box always holds the object, and a rotation would need the window's affine to rotate as well).
+they also rotate the crop (``N(0, 10 deg)`` half the time), here ``rotate_deg`` with probability ``rotate_prob``
+(off by default: not measured yet), and add 30% tiny negative crops, which are left out here (the box always holds
+the object). The targets are sampled on the model's output grid (``crop_size / out_stride``; 32 x 32 out of a 64 x 64
+crop by default, where the authors put 64 x 64 out of 224 px in).
 
 **Loss** (per frame, then the batch mean): the coordinate L1 of the better twin, ``min_g mean_{p in M} |x_p -
-y^g_p|_1 / 3`` over the target's pixels ``M``, plus ``mask_weight`` times the binary cross-entropy of the mask
-logit against ``M`` (the authors use an L1 on the raw mask output; a logit with cross-entropy gives the confidence
-:mod:`hoi.objpose.predict` thresholds at 0.5). AdamW, a fixed number of steps (the authors run until stopped, and
-their loader also draws test frames, which this never sees).
+y^g_p|_1 / 3`` over the target's pixels ``M`` (with ``loss_scales`` k, plus the same L1 of the masked means over
+``2^j x 2^j`` blocks, ``j = 1..k``; 0 by default), plus ``mask_weight`` times the binary cross-entropy of the mask
+logit against ``M`` (the authors use an L1 on the raw mask output; a logit with cross-entropy gives a confidence
+:mod:`hoi.objpose.predict` can threshold). AdamW, a fixed number of steps at a constant learning rate by default
+(``lr_schedule`` "cosine" or "onecycle" otherwise; a cosine decay measured no better in the same steps) where the
+authors run until stopped, and their loader also draws test frames, which this never sees.
+
+The defaults (width 16, output stride 2, 1600 steps of 16 crops) are sized to a few minutes of one CPU thread on
+~40-150 frames; the authors' backbone would not train there.
 """
 
 from __future__ import annotations
@@ -42,8 +49,8 @@ class TrainSettings:
 
     crop_size: int = 64
     crop_scale: float = 1.5
-    width: int = 32
-    steps: int = 1200
+    width: int = 16
+    steps: int = 1600
     batch: int = 16
     lr: float = 1e-3
     weight_decay: float = 1e-4
@@ -59,7 +66,7 @@ class TrainSettings:
     rotate_deg: float = 0.0
     rotate_prob: float = 0.5
     #: the model's output grid: ``crop_size / out_stride`` (:class:`hoi.objpose.model.ObjectPoseNet`)
-    out_stride: int = 1
+    out_stride: int = 2
     norm: str = "group"
     #: coarser scales of the coordinate L1 (the masked means over 2x2, 4x4, ... blocks), each weighted ``1``
     loss_scales: int = 0
