@@ -188,14 +188,18 @@ def _latest_answers(answers: dict) -> dict[tuple[str, int], dict]:
 
 
 def solve_clicks(template, clicks: np.ndarray, K: np.ndarray, init_R, init_t, solver: dict, image_size):
-    """Poses of ``B`` frames from their clicks ``(B, M, 3)`` with ``K (B, 4)``; ``init_R (B, 3, 3)`` and
-    ``init_t (B, 3)`` where finite are the starts (the model's poses), else the solver's coarse start. Returns
-    ``(R (B, 3, 3), t (B, 3), residual_px (B,))``."""
+    """Poses of ``B`` frames from their clicks ``(B, M, 3)`` with ``K (B, 4)``. Every frame is solved from the
+    solver's own coarse global start; where ``init_R (B, 3, 3)`` and ``init_t (B, 3)`` are finite (the model's
+    pose under correction) also from them, and the solution with the lower click residual is kept. (From the
+    model's pose alone, a correction fell into the wrong pose that the clicks also fit, to under a pixel: on the
+    larger world's cello the corrected frames' median rotation error was 37-82 deg against 10.6 deg for round 0's
+    frames solved from the coarse start.) Returns ``(R (B, 3, 3), t (B, 3), residual_px (B,))``."""
     B = len(clicks)
-    R, t, res = np.full((B, 3, 3), np.nan), np.full((B, 3), np.nan), np.full(B, np.nan)
-    has = np.isfinite(init_R).all((1, 2)) & np.isfinite(init_t).all(1) if B else np.zeros(0, bool)
-    for sel, use in ((has, True), (~has, False)):
-        idx = np.flatnonzero(sel)
+    R, t, res = np.full((B, 3, 3), np.nan), np.full((B, 3), np.nan), np.full(B, np.inf)
+    if not B:
+        return R, t, np.zeros(0)
+    has = np.isfinite(init_R).all((1, 2)) & np.isfinite(init_t).all(1)
+    for idx, use in ((np.arange(B), False), (np.flatnonzero(has), True)):
         if not len(idx):
             continue
         fit = solve_object_poses(
@@ -210,7 +214,11 @@ def solve_clicks(template, clicks: np.ndarray, K: np.ndarray, init_R, init_t, so
             min_clicks=solver["min_clicks"],
             image_size=image_size,
         )
-        R[idx], t[idx], res[idx] = np.asarray(fit.R), np.asarray(fit.t), np.asarray(fit.residual_px)
+        r = np.asarray(fit.residual_px, float)
+        better = np.where(np.isfinite(r), r, np.inf) < res[idx]
+        j = idx[better]
+        R[j], t[j], res[j] = np.asarray(fit.R)[better], np.asarray(fit.t)[better], r[better]
+    res[~np.isfinite(res)] = np.nan
     return R, t, res
 
 
