@@ -115,7 +115,10 @@ def loop_answer_inputs(wc):
     inputs = {"tasks": loop_tasks_path(wc.category, wc.stage)}
     if config["loop"]["annotator"] == "simulated":
         vids = videos(wc.category)
-        inputs |= {"detections": producer_detections(wc.category, vids), "truth": truth_files(wc.category, vids, "the simulated reviewer")}
+        inputs |= {
+            "detections": producer_detections(wc.category, vids),
+            "truth": truth_files(wc.category, vids, "the simulated reviewer"),
+        }
     elif os.path.exists(loop_export_path(wc.category, wc.stage)):  # a person's answers: the round's export
         inputs["export"] = loop_export_path(wc.category, wc.stage)
     return inputs

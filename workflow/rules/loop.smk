@@ -195,4 +195,6 @@ rule loop_summary:
 
 rule loop:
     input:
-        R("loop/summary.md") if WORLD else [R(f"loop/{c}/{s}.detections.parquet") for c in CATEGORIES for s in ("train", "test")],
+        R("loop/summary.md")
+        if WORLD
+        else [R(f"loop/{c}/{s}.detections.parquet") for c in CATEGORIES for s in ("train", "test")],
