@@ -349,3 +349,33 @@ def test_loop_metrics_count_what_the_tables_hold(tiny_loop):
         assert m["groups"]["unreviewed"]["frames"] == src.count("model")
         assert m["click_share"] == pytest.approx(len(labels["video"]) / m["train_frames"])
         assert 0 <= m["flag_recall"] <= 1 or m["reviewed_wrong"] == 0
+
+
+def test_labelled_test_maps_come_from_clicks_on_the_test_frames(tiny_loop, tmp_path):
+    """loop.test_maps: labelled (the paper's protocol, a reference rung): every sampled test frame is clicked with
+    the world's clicks and its map is the template rendered at the pose solved from them; the start pose stays the
+    model's."""
+    from hoi.tables.correspondence import decode_correspondence
+
+    tmp, _ = tiny_loop
+    copy = tmp_path / "checkout"
+    shutil.copytree(tmp, copy, symlinks=True)
+    cfg = write_config(copy / "config.yaml", "results", **{"loop.test_maps": "labelled"})
+    target = "results/loop/skateboard/test.detections.parquet"
+    snakemake(target, config_file=cfg, cwd=copy)
+    merged, meta = read_table(copy / target, det_table.SCHEMA)
+    producer, _ = read_table(copy / "results/world/skateboard/test.detections.parquet", det_table.SCHEMA)
+    inputs, _ = lt.read(copy / "results/loop/skateboard/inputs/test.parquet", lt.INPUTS)
+    pred, _ = lt.read(copy / "results/loop/skateboard/r1/predictions.test.parquet", lt.PREDICTIONS)
+    assert meta["loop"]["test_maps"] == "labelled"
+    mpos = {k: i for i, k in enumerate(_keys(merged))}
+    ppos = {k: i for i, k in enumerate(_keys(pred))}
+    for k in _keys(inputs):
+        i = mpos[k]
+        np.testing.assert_array_equal(merged["object_clicks"][i], producer["object_clicks"][i])
+        np.testing.assert_array_equal(merged["est_obj_R"][i], pred["R"][ppos[k]])
+        if merged["correspondence"][i]:
+            mask, _ = decode_correspondence(merged["correspondence"][i])
+            assert mask.sum() >= 4
+            assert merged["correspondence"][i] != pred["correspondence"][ppos[k]]
+    assert sum(bool(merged["correspondence"][mpos[k]]) for k in _keys(inputs)) >= len(_keys(inputs)) // 2

@@ -4,13 +4,14 @@ annotation pipeline), one Snakemake job per step:
 1. :func:`loop_inputs`: a split's detections as a user's detector gives them (:data:`hoi.tables.loop.INPUTS`);
 2. :func:`start_tasks`: round 0 asks for clicks on a random ``seed_fraction`` of the train frames;
 3. (the annotator interface answers a round's tasks: a person in Label Studio, or the simulated one);
-4. :func:`run_round`: the new clicks solved to poses (:mod:`hoi.objpose.clicks`, from the model's pose where the
-   frame had one, else from the solver's own coarse start), the pose model trained on every labelled frame
-   (:mod:`hoi.objpose.train`; train frames only, labels from clicks only), every frame of both splits predicted
-   (:mod:`hoi.objpose.predict`), and the next round's tasks: the least confident train frames not yet clicked or
-   reviewed, up to ``review_share`` of the train frames. The loop stops after a round whose reviewed frames were
-   flagged wrong less often than ``stop_flagged_share``, or at ``max_rounds``; the rounds after a stop pass their
-   tables through;
+4. :func:`train_round` (a job that reads train frames only): the round's new clicks solved to poses
+   (:mod:`hoi.objpose.clicks`, from the solver's own coarse start and, for a correction, from the model's pose too,
+   the lower click residual winning), and the pose model trained on every labelled frame (:mod:`hoi.objpose.train`;
+   labels from clicks only); then :func:`predict_round`: every frame of both splits predicted
+   (:mod:`hoi.objpose.predict`), the poses reviewers accepted kept, and the next round's tasks: the least confident
+   train frames not yet clicked or reviewed, up to ``review_share`` of the train frames. The loop stops after a
+   round whose reviewed frames were flagged wrong less often than ``stop_flagged_share``, or at ``max_rounds``;
+   the rounds after a stop pass their tables through;
 5. :func:`merge_detections`: the loop's poses into a copy of the producer's detections tables (never overwritten):
    ``est_obj_R/t`` (train: a clicked frame's solved pose, an accepted frame's reviewed pose, else the model's;
    test: the model's), ``object_clicks`` (the people's, where they clicked) and ``correspondence`` (the model's
