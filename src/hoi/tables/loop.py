@@ -17,6 +17,7 @@ kind                   str                 ``click`` (click the object's part ou
                                            model's pose right? correct it where not)
 score                  float               the model's confidence (NaN for ``click``)
 R, t                   (3, 3), (3,)        the model's camera-frame pose under review (NaN for ``click``)
+K                      (4,)                the annotation camera the pose is drawn with (NaN for ``click``)
 clicks                 (C, 3) float        the model's proposed clicks ``[u, v, part]`` (padded ``nan, nan, -1``)
 =====================  ==================  =====================================================================
 
@@ -27,7 +28,7 @@ frame's correction; padding elsewhere) and ``annotator`` (str).
 **Labels** (schema ``loop_labels``): the train frames with a pose solved from people's clicks: ``video``,
 ``frame_id``, ``R``, ``t`` (camera frame), ``residual_px``, ``round`` (when clicked), ``clicks``.
 
-**Predictions** (schema ``loop_predictions``): the model's output on every frame of both splits: ``video``,
+**Predictions** (schema ``loop_pred``, one table per split): the model's output on every frame: ``video``,
 ``frame_id``, ``split``, ``R``, ``t``, ``score``, ``iou``, ``inlier_share``, ``clicks``, ``correspondence``
 (:mod:`hoi.tables.correspondence` bytes, ``b""`` where none), and ``accepted`` (the round at which a reviewer
 accepted the frame's pose, which the predictions then keep; ``-1`` where none).
