@@ -24,7 +24,6 @@ Nothing here reads truth: the loop's decisions come from its inputs and the answ
 from __future__ import annotations
 
 import json
-import logging
 import math
 import shutil
 from dataclasses import asdict, dataclass, field
@@ -47,8 +46,6 @@ from hoi.tables.correspondence import encode_correspondence
 from hoi.tables.frames import FrameImages, read_frames
 from hoi.tables.masks import unpack_mask
 from hoi.tables.select import concat_columns, read_videos, take_rows
-
-log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -104,6 +101,12 @@ def loop_inputs(
     return len(cols["video"])
 
 
+def eligible_frames(cols: dict) -> np.ndarray:
+    """``(N,)`` bool: the rows of a loop input table with a detected person and object, the frames the loop
+    clicks, predicts and reviews."""
+    return np.isfinite(cols["object_box"]).all(1) & np.isfinite(cols["person_box"]).all(1)
+
+
 @dataclass
 class SplitFrames:
     """A split's frames in memory: the loop's inputs, their images and the annotation camera ``K (N, 4)``."""
@@ -124,8 +127,8 @@ class SplitFrames:
         return {k: i for i, k in enumerate(self.keys())}
 
     def eligible(self) -> np.ndarray:
-        """Frames with a detected person and object (the loop's frames)."""
-        return np.isfinite(self.cols["object_box"]).all(1) & np.isfinite(self.cols["person_box"]).all(1)
+        """Frames with a detected person and object (the loop's frames, :func:`eligible_frames`)."""
+        return eligible_frames(self.cols)
 
 
 def load_split(inputs: str | Path, frames: dict[str, str], fov_deg: float) -> SplitFrames:
@@ -169,7 +172,7 @@ def _tasks(keys, kind, K, m, score=None, R=None, t=None, clicks=None) -> dict:
 def start_tasks(inputs: str | Path, category: str, settings: LoopSettings, out: str | Path, width_height=None) -> int:
     """Round 0's tasks: clicks on ``ceil(seed_fraction * N)`` random eligible train frames (at least 2)."""
     cols, _ = lt.read(inputs, lt.INPUTS)
-    ok = np.flatnonzero(np.isfinite(cols["object_box"]).all(1) & np.isfinite(cols["person_box"]).all(1))
+    ok = np.flatnonzero(eligible_frames(cols))
     n = min(len(ok), max(2, math.ceil(settings.seed_fraction * len(ok))))
     pick = np.sort(make_rng(settings.seed, "loop-start", category).choice(ok, size=n, replace=False))
     keys = [(str(cols["video"][i]), int(cols["frame_id"][i])) for i in pick]
@@ -502,7 +505,7 @@ def predict_round(
 def test_tasks(inputs: str | Path, category: str, settings: LoopSettings, out: str | Path) -> int:
     """With ``test_maps: labelled``, every eligible test frame's click task (the paper's test annotation)."""
     cols, _ = lt.read(inputs, lt.INPUTS)
-    ok = np.isfinite(cols["object_box"]).all(1) & np.isfinite(cols["person_box"]).all(1)
+    ok = eligible_frames(cols)
     keys = [(str(v), int(f)) for v, f, o in zip(cols["video"], cols["frame_id"], ok) if o]
     if settings.test_maps != "labelled":
         keys = []
