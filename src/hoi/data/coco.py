@@ -11,11 +11,13 @@ Input (one file per video)
     ``annotations``: ``{"image_id", "category_id", "bbox": [x, y, w, h]}`` and, optionally, ``score``,
     ``segmentation`` (polygons ``[[x1, y1, x2, y2, ...], ...]``, or RLE ``{"size": [h, w], "counts": ...}``
     with ``counts`` a list of run lengths or COCO's compressed string; the masks are pycocotools', as
-    ``COCO.annToMask`` makes them: :func:`segmentation_mask`), ``keypoints`` (the person's 17 COCO
-    keypoints as ``[x, y, v] * 17``) and ``object_points`` (the object's ``[[u, v, "part name"], ...]`` clicks,
-    part names of the category's template).
+    ``COCO.annToMask`` makes them: :func:`segmentation_mask`), ``keypoints`` (the person's keypoints as
+    ``[x, y, v] * n``: COCO's 17, or COCO-WholeBody's 133, told apart by their count; the WholeBody release's own
+    layout, 17 ``keypoints`` plus ``foot_kpts`` (6), ``face_kpts`` (68), ``lefthand_kpts`` (21) and
+    ``righthand_kpts`` (21), is put together in that order into the 133) and ``object_points`` (the object's
+    ``[[u, v, "part name"], ...]`` clicks, part names of the category's template).
 
-Mapping (:data:`COCO17_TO_SMPL22`)
+Mapping, COCO-17 (:data:`COCO17_TO_SMPL22`)
     ============  ==========================  ====================================================
     SMPL joint    COCO-17 keypoint            note
     ============  ==========================  ====================================================
@@ -34,14 +36,47 @@ Mapping (:data:`COCO17_TO_SMPL22`)
     the other 10  (none)                      pelvis, spines, feet, neck, collars, head: confidence 0
     ============  ==========================  ====================================================
 
-    COCO's face keypoints (nose, eyes, ears) have no SMPL joint and are dropped. The third value of each keypoint
-    is a visibility flag in ground-truth exports (all of them 0, 1 or 2: confidence 0, 0.5, 1) or a detector's
-    score (anything else: clipped to [0, 1]); an unlabelled keypoint (0) is at zero confidence.
-    A frame with several people or objects keeps the one with the highest ``score`` (else the largest box). A frame
-    without a person or an object gets NaN boxes and empty masks (the annotation drops it, with its reason).
-    There is no body or object estimate and no correspondence map: the annotation starts the body from the mean
-    shape facing the camera and the object from its clicks, and a test frame's correspondence map is rendered from
-    its annotated object pose (:mod:`hoi.tables.detections`).
+    COCO's face keypoints (nose, eyes, ears) have no SMPL joint and are dropped.
+
+COCO-WholeBody (:data:`WHOLEBODY_DERIVED`): all 22 joints
+    The 12 joints above come from the same 17 body keypoints; the wrists fall back on the hands' root keypoints
+    (91 left, 112 right) where the body's wrist is unlabelled. The other 10 are derived from the keypoints around
+    them, with ``H`` the mid-hips (11, 12), ``S`` the mid-shoulders (5, 6), ``E`` the mid-ears (3, 4), and per side
+    the heel and ``T`` the mid-toes (big and small toe: 17, 18 left; 20, 21 right; heels 19, 22):
+
+    ============  ======================================  ==============================================
+    SMPL joint    derived as                              from the WholeBody keypoints
+    ============  ======================================  ==============================================
+    pelvis        ``H + 0.08 (S - H)``                    hips 11, 12; shoulders 5, 6
+    spine1        ``H + 0.30 (S - H)``                    hips, shoulders
+    spine2        ``H + 0.55 (S - H)``                    hips, shoulders
+    spine3        ``H + 0.83 (S - H)``                    hips, shoulders
+    neck          ``N = H + 1.21 (S - H)``                hips, shoulders
+    l_collar      ``N + 0.36 (l_shoulder - N)``           hips, shoulders
+    r_collar      ``N + 0.36 (r_shoulder - N)``           hips, shoulders
+    head          ``N + 0.38 (E - N)``                    hips, shoulders, ears 3, 4
+    l_foot        ``l_heel + 0.81 (T_left - l_heel)``     17, 18, 19
+    r_foot        ``r_heel + 0.81 (T_right - r_heel)``    20, 21, 22
+    ============  ======================================  ==============================================
+
+    The fractions place each joint where the default body (Anny, :mod:`hoi.body.anny_body`) has it in its rest
+    pose: each joint projected on its line (mid-hips to mid-shoulders, neck to shoulder, neck to mid-ears, heel
+    to mid-toes), the lines' ends taken from the rest skeleton's joints and, for the ears, heels and toe tips,
+    from the rest mesh's extreme vertices; rounded to 0.01. (The pelvis sits above the hip joints, the neck
+    above the shoulders: 0.08 and 1.21.) They are 2D approximations of 3D joints, best for a torso and feet seen
+    from the front, the back or the side; SMPL's skeleton puts some of these joints a few centimetres elsewhere.
+    A derived joint's confidence is the lowest of its source keypoints' (an unlabelled source: confidence 0 and
+    the joint left at ``(0, 0)``, as a missing one). The face and finger keypoints are otherwise dropped.
+
+Keypoints, frames, estimates
+    The third value of each keypoint is a visibility flag in ground-truth exports (all of them 0, 1 or 2:
+    confidence 0, 0.5, 1) or a detector's score (anything else: clipped to [0, 1]); an unlabelled keypoint (0) is
+    at zero confidence. A frame with several people or objects keeps the one with the highest ``score`` (else
+    the largest box). A frame without a person or an object gets NaN boxes and empty masks (the annotation drops
+    it, with its reason). The export carries no body or object estimate and no correspondence map: the annotation
+    starts the body from the mean shape facing the camera (unless an HMR tool's estimate is added to the table
+    with :mod:`hoi.data.hmr`) and the object from its clicks, and a test frame's correspondence map is rendered
+    from its annotated object pose (:mod:`hoi.tables.detections`).
 
 Errors are ValueError naming the file, the frame (image id) and the field.
 
@@ -64,10 +99,83 @@ from hoi.io import write_table
 from hoi.objects import load_template
 from hoi.tables import detections as det_table
 from hoi.tables import pack_mask
-from hoi.tables.joints import NUM_JOINTS
+from hoi.tables.joints import NUM_JOINTS, SMPL_JOINT_NAMES
 
 #: SMPL joint index -> COCO-17 keypoint index (the table in the module docstring)
 COCO17_TO_SMPL22 = {1: 11, 2: 12, 4: 13, 5: 14, 7: 15, 8: 16, 16: 5, 17: 6, 18: 7, 19: 8, 20: 9, 21: 10}
+#: keypoints of the two formats (told apart by their count)
+NUM_COCO, NUM_WHOLEBODY = 17, 133
+#: the COCO-WholeBody release's keypoint lists, in the order they make its 133 keypoints
+WHOLEBODY_PARTS = (
+    ("keypoints", 17),
+    ("foot_kpts", 6),
+    ("face_kpts", 68),
+    ("lefthand_kpts", 21),
+    ("righthand_kpts", 21),
+)
+#: COCO-WholeBody keypoints the derivations use (0-16 are COCO-17's; 23-90 the face; 91-132 the hands)
+WB = {
+    "l_ear": 3,
+    "r_ear": 4,
+    "l_shoulder": 5,
+    "r_shoulder": 6,
+    "l_hip": 11,
+    "r_hip": 12,
+    "l_big_toe": 17,
+    "l_small_toe": 18,
+    "l_heel": 19,
+    "r_big_toe": 20,
+    "r_small_toe": 21,
+    "r_heel": 22,
+    "l_hand_root": 91,
+    "r_hand_root": 112,
+}
+#: SMPL joint -> the fraction of its line in the module docstring's WholeBody table
+WHOLEBODY_FRACTIONS = {
+    "pelvis": 0.08,
+    "spine1": 0.30,
+    "spine2": 0.55,
+    "spine3": 0.83,
+    "neck": 1.21,
+    "collar": 0.36,
+    "head": 0.38,
+    "foot": 0.81,
+}
+
+
+def _wholebody_weights() -> np.ndarray:
+    """``(22, 133)``: each SMPL joint as a weighted sum of WholeBody keypoints (the module docstring's table; the
+    wrists' fallback on the hands is applied in :func:`map_keypoints`). A joint's sources are its row's nonzero
+    weights."""
+    f = WHOLEBODY_FRACTIONS
+    w = np.zeros((NUM_JOINTS, NUM_WHOLEBODY))
+
+    def point(*pairs) -> np.ndarray:
+        row = np.zeros(NUM_WHOLEBODY)
+        for weight, src in pairs:
+            row = row + weight * (src if isinstance(src, np.ndarray) else np.eye(NUM_WHOLEBODY)[WB[src]])
+        return row
+
+    H = point((0.5, "l_hip"), (0.5, "r_hip"))
+    S = point((0.5, "l_shoulder"), (0.5, "r_shoulder"))
+    E = point((0.5, "l_ear"), (0.5, "r_ear"))
+    along = lambda a, b, t: (1 - t) * a + t * b  # noqa: E731 - a + t (b - a)
+    neck = along(H, S, f["neck"])
+    for smpl, coco in COCO17_TO_SMPL22.items():
+        w[smpl, coco] = 1.0
+    for name in ("pelvis", "spine1", "spine2", "spine3"):
+        w[SMPL_JOINT_NAMES.index(name)] = along(H, S, f[name])
+    w[SMPL_JOINT_NAMES.index("neck")] = neck
+    w[SMPL_JOINT_NAMES.index("head")] = along(neck, E, f["head"])
+    for side in "lr":
+        w[SMPL_JOINT_NAMES.index(f"{side}_collar")] = along(neck, point((1.0, f"{side}_shoulder")), f["collar"])
+        toes = point((0.5, f"{side}_big_toe"), (0.5, f"{side}_small_toe"))
+        w[SMPL_JOINT_NAMES.index(f"{side}_foot")] = along(point((1.0, f"{side}_heel")), toes, f["foot"])
+    return w
+
+
+#: ``(22, 133)`` SMPL joints from COCO-WholeBody keypoints (:func:`_wholebody_weights`, the module docstring)
+WHOLEBODY_DERIVED = _wholebody_weights()
 #: COCO category names of the hoi categories (besides the hoi name itself)
 ALIASES = {
     "baseball_bat": ("baseball bat",),
@@ -192,20 +300,55 @@ def _rle_string_counts(s: str | bytes, where: str) -> list[int]:
 
 
 def map_keypoints(values: Sequence[float], where: str) -> tuple[np.ndarray, np.ndarray]:
-    """``[x, y, v] * 17`` -> ``(22, 2)`` SMPL-order keypoints and ``(22,)`` confidences (:data:`COCO17_TO_SMPL22`)."""
-    a = np.asarray(values, dtype=np.float64)
-    if a.shape != (51,):
-        raise ValueError(f"{where}: 'keypoints' must be 17 [x, y, v] triples (51 numbers), got {a.size}")
-    a = a.reshape(17, 3)
+    """``[x, y, v] * 17`` (COCO) or ``* 133`` (COCO-WholeBody) -> ``(22, 2)`` SMPL-order keypoints and ``(22,)``
+    confidences (:data:`COCO17_TO_SMPL22`; :data:`WHOLEBODY_DERIVED`). ValueError naming ``where`` for another
+    count or non-finite values."""
+    a = np.array(values, dtype=np.float64)  # a copy: the wrists' fallback writes to it
+    if a.ndim == 2 and a.shape[1] == 3:  # [[x, y, v], ...]
+        a = a.reshape(-1)
+    if a.ndim != 1 or a.size not in (3 * NUM_COCO, 3 * NUM_WHOLEBODY):
+        raise ValueError(
+            f"{where}: 'keypoints' must be 17 [x, y, v] triples (COCO, 51 numbers) or 133 (COCO-WholeBody, "
+            f"399 numbers), got {a.size} numbers"
+        )
+    a = a.reshape(-1, 3)
     if not np.isfinite(a).all():
         raise ValueError(f"{where}: 'keypoints' hold non-finite values")
     v = a[:, 2]
     flags = np.isin(v, (0, 1, 2)).all()
-    conf17 = np.select([v == 0, v == 1], [0.0, 0.5], 1.0) if flags else np.clip(v, 0, 1)
+    conf_in = np.select([v == 0, v == 1], [0.0, 0.5], 1.0) if flags else np.clip(v, 0, 1)
     kp, conf = np.zeros((NUM_JOINTS, 2)), np.zeros(NUM_JOINTS)
-    for smpl, coco in COCO17_TO_SMPL22.items():
-        kp[smpl], conf[smpl] = a[coco, :2], conf17[coco]
+    if len(a) == NUM_COCO:
+        for smpl, coco in COCO17_TO_SMPL22.items():
+            kp[smpl], conf[smpl] = a[coco, :2], conf_in[coco]
+        return kp, conf
+    for wrist, root in ((20, WB["l_hand_root"]), (21, WB["r_hand_root"])):
+        body = COCO17_TO_SMPL22[wrist]
+        if conf_in[body] == 0 and conf_in[root] > 0:  # the body's wrist unlabelled: the hand's root
+            a[body], conf_in[body] = a[root], conf_in[root]
+    for j, row in enumerate(WHOLEBODY_DERIVED):
+        sources = np.flatnonzero(row)
+        conf[j] = conf_in[sources].min()
+        if conf[j] > 0:
+            kp[j] = row[sources] @ a[sources, :2]
     return kp, conf
+
+
+def _keypoint_values(ann: Mapping, where: str) -> list | None:
+    """An annotation's keypoints as one list: ``keypoints`` as given, or the WholeBody release's five lists
+    (:data:`WHOLEBODY_PARTS`) put together; None where it has none."""
+    parts = [k for k, _ in WHOLEBODY_PARTS[1:] if ann.get(k) is not None]
+    if not parts:
+        return ann.get("keypoints")
+    if missing := [k for k, _ in WHOLEBODY_PARTS if ann.get(k) is None]:
+        raise ValueError(f"{where}: COCO-WholeBody keypoints ({parts}) without {missing}")
+    out = []
+    for k, n in WHOLEBODY_PARTS:
+        vals = np.asarray(ann[k], dtype=np.float64).reshape(-1)
+        if vals.size != 3 * n:
+            raise ValueError(f"{where}: {k!r} must be {n} [x, y, v] triples ({3 * n} numbers), got {vals.size}")
+        out.extend(vals.tolist())
+    return out
 
 
 def _best(anns: list[dict]) -> dict | None:
@@ -276,8 +419,8 @@ def coco_detections(path: str | os.PathLike, video: str, category: str) -> dict:
             row[f"{which}_box"] = _box(ann, f"{where} {which}")
             if ann.get("segmentation") is not None:
                 masks[f"{which}_mask"] = pack_mask(segmentation_mask(ann["segmentation"], H, W, f"{where} {which}"))
-        if person is not None and person.get("keypoints") is not None:
-            kp, conf = map_keypoints(person["keypoints"], f"{where} person")
+        if person is not None and (values := _keypoint_values(person, f"{where} person")) is not None:
+            kp, conf = map_keypoints(values, f"{where} person")
         if obj is not None and obj.get("object_points"):
             pts = obj["object_points"]
             if len(pts) > MAX_CLICKS:
