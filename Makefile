@@ -7,7 +7,7 @@ CORES  ?= 2
 CONFIG ?= config/config.yaml
 GPU    ?= 0
 
-.PHONY: all venv demo test test-fast test-slurm test-labelstudio bench lint lock clean-venv report report-check ui-check bench-stages bench-slurm bench-side-by-side
+.PHONY: all venv demo test test-fast test-slurm test-labelstudio bench lint lock clean-venv report report-check results-doc ui-check bench-stages bench-slurm bench-side-by-side
 
 all: demo
 
@@ -60,6 +60,12 @@ RESULTS_ROOT = $$($(BIN)/python -c "import yaml,sys; c={}; [c.update(yaml.safe_l
 report: $(STAMP)
 	$(BIN)/snakemake --cores 1 --configfile $(CONFIG) --report $(RESULTS_ROOT)/report.html
 	@echo "Open $(RESULTS_ROOT)/report.html in a browser (e.g. chromium $(RESULTS_ROOT)/report.html)"
+
+## results-doc: docs/results.md from a finished run's tables (<results>/metrics/summary.md, and the loop's), with
+## the commit, the date (UTC) and the machine (hoi.viz.results_doc); generated: do not edit it by hand.
+results-doc: $(STAMP)
+	$(BIN)/python -m hoi.viz.results_doc --results $(RESULTS_ROOT) --out docs/results.md \
+	    --config config/config.yaml $(if $(filter-out config/config.yaml,$(CONFIG)),--config $(CONFIG))
 
 ## report-check: render the report in headless Chromium (installed with apt-get if missing) and check what it shows.
 report-check: report

@@ -1,5 +1,5 @@
 """The tiny DAG on a real single-node SLURM cluster with ``--jobs 1`` and ``--jobs 2``: the speed-up from a second
-concurrent job, the figure the README's scale table multiplies by.
+concurrent job, the figure the scale table of docs/measurements.md multiplies by.
 
 Run (as root, like ``make test-slurm``; about 10 min): ``make bench-slurm`` or
 ``python benchmarks/bench_slurm_jobs.py``. It starts the cluster of ``tests/slurm/cluster.sh`` (Debian's

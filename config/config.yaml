@@ -144,7 +144,7 @@ flow:                       # the conditional normalizing flow per category (pap
     annotations: annotated  # annotated (the annotation stage) | oracle (the frames' true 2.5D items; synthetic only)
     coupling: affine        # affine (the paper) | additive (the authors' code)
     depth: 4                # the authors' code: 4 steps (the paper says 8)
-    width: 256              # the authors: 512 x 256; on held-out train videos 256 x 128 at lr 5e-4 did as well at a third of the cost (README)
+    width: 256              # the authors: 512 x 256; on held-out train videos 256 x 128 at lr 5e-4 did as well at a third of the cost (docs/measurements.md)
     image_size: 32          # crop side; a small CNN (cnn_width, cond_dim) with feature dropout: the crops are few
     encoder: cnn            # cnn (the small CNN) | resnet18 | resnet34 | resnet50 (torchvision's layout; the authors: ResNet-50 at 256 px, a GPU budget)
     cnn_width: 8
@@ -161,7 +161,7 @@ flow:                       # the conditional normalizing flow per category (pap
     validation_videos: 4    # whole train videos held out (seeded): the validation curve and the validation fits use them, never a test video (an eighth of the 32: 12 frames)
     # No early stopping and the last weights, as the authors: on the held-out train videos' fits the flows trained
     # to the end beat those stopped at their best validation NLL (patience 12, best weights kept) in 7 of 8
-    # categories for both prior only and ours (README, "The flow as a density"). patience: N and select_best: true
+    # categories for both prior only and ours (docs/measurements.md, "The flow as a density"). patience: N and select_best: true
     # bring the NLL-based selection back.
     patience: null
     select_best: false
@@ -196,7 +196,7 @@ fit:                        # post-optimisation of the test frames (paper: "Huma
     lambda_norm: 1.0        # pose/shape towards the estimate (pose_weight, shape_weight)
     lambda_scale: 0.1       # (s - 1)^2 on the object's relative scale (the authors' obj_scale weight)
     # nats per dimension, mean over the virtual cameras. The paper's WildHOI value is 0.1 (its BEHAVE value 1). Chosen
-    # per method on held-out train videos (validation_fits, README "The flow as a density"): 1.0 for ours (19.01 cm
+    # per method on held-out train videos (validation_fits, docs/measurements.md "The flow as a density"): 1.0 for ours (19.01 cm
     # against 20.65 at 0.1, better in 7 of 8 categories); prior only keeps 0.1 (no other value won 6 of 8).
     lambda_prior: 1.0
     prior_reduction: per_dim   # per_dim: -log p / D as the authors' code | full: -log p as the paper's equation
@@ -204,9 +204,9 @@ fit:                        # post-optimisation of the test frames (paper: "Huma
     contact_form: paper     # paper | normalised (weights outside the min, weight-normalised)
     pose_weight: 0.05
     shape_weight: 0.05
-    virtual_cameras: 16     # m: the authors' code (the paper says 8); measured on held-out train videos (README)
+    virtual_cameras: 16     # m: the authors' code (the paper says 8); measured on held-out train videos (docs/measurements.md)
     camera_lr_scale: 1.0    # the virtual cameras' lr relative to lr: they may travel as far in our 200 steps as the authors' do in 5000 at 1e-3
-    body_global: free       # phase 3 optimises the body's global pose too; the authors keep it fixed (fixed), worse on held-out train videos (README)
+    body_global: free       # phase 3 optimises the body's global pose too; the authors keep it fixed (fixed), worse on held-out train videos (docs/measurements.md)
     eta: 0.05               # contact threshold on c_i * mean_i (the authors' code)
     max_contact_candidates: 256   # per side and frame, the largest weights (CPU budget; the authors use all)
     max_correspondences: 300   # correspondence pixels used per frame

@@ -12,7 +12,7 @@ flow:
     validation_videos: 1
     max_steps: 4000   # every subset may train to its held-out NLL's early stop (900 cut the larger sets short)
     # this ablation's flows stop on their held-out NLL (the previous default), so that each subset trains as long as
-    # its data supports; the README's data-scale table was measured so
+    # its data supports; the data-scale table of docs/measurements.md was measured so
     patience: 12
     select_best: true
 data_scale:
@@ -21,7 +21,7 @@ data_scale:
   methods: [ours, prior]
 fit:
   defaults:
-    lambda_prior: 0.1   # the README's data-scale table was measured at the paper's WildHOI weight
+    lambda_prior: 0.1   # the data-scale table of docs/measurements.md was measured at the paper's WildHOI weight
   methods:
     # the prior-weight rungs of the diagnosis stay x0.1 and x10 of this world's weight
     ours_prior_div10: {lambda_prior: 0.01}

@@ -27,13 +27,13 @@ flow:
     validation_videos: 1
     # Early stopping on the validation NLL and the best weights, as before: on this world's held-out train videos
     # (validation_fits, one video per category) the flows trained to the end (the default world's choice) fit worse:
-    # ours 18.27 cm against 18.04, prior only 20.05 against 17.77, better in only 3 and 4 of 8 categories (README).
+    # ours 18.27 cm against 18.04, prior only 20.05 against 17.77, better in only 3 and 4 of 8 categories (docs/measurements.md).
     patience: 12
     select_best: true
 fit:
   defaults:
     # The paper's WildHOI weight. On this world's held-out train videos (validation_fits) no other value won at
-    # least 6 of 8 categories for ours: 0.3 17.81 cm (5 of 8), 1.0 18.69 (5), 3.0 20.09 (4), against 18.04 (README).
+    # least 6 of 8 categories for ours: 0.3 17.81 cm (5 of 8), 1.0 18.69 (5), 3.0 20.09 (4), against 18.04 (docs/measurements.md).
     lambda_prior: 0.1
   methods:
     # the prior-weight rungs of the diagnosis stay x0.1 and x10 of this world's weight

@@ -23,7 +23,7 @@ Phases (the authors' schedule, ``optimize_with_kps_flow_contact_imagewise.py``, 
    L_prior, L_contact or PHOSA's), the body fixed: the authors' first phase, which tunes the relative pose.
 3. ``steps_all``: everything, the body's shape, pose and global pose (its camera rotation and translation)
    included: the authors' second phase, except that they keep the global pose at the estimate (``body_global:
-   fixed``); on held-out train videos the free global pose gave better fits for every method (README).
+   fixed``); on held-out train videos the free global pose gave better fits for every method (docs/measurements.md).
 
 The authors run 4000 + 1000 steps at lr 0.05 on a GPU; the defaults here are far fewer (a CPU budget). Their weights
 are divided by 11 in the second phase, a uniform scale that Adam's steps are blind to, so it is not copied.

@@ -38,7 +38,7 @@ Choices where the paper is silent (or differs from the authors' code):
   flow (depth 4, width 64) and CNN (32 px crops, 8 channels, 32 features, dropout 0.3), AdamW, and returning the
   best-validation weights; with them the validation NLL falls to about -1.4 nats/dim and tracks the training NLL.
   (The defaults have since changed: width 256, and the last weights after 150 epochs or 1500 steps, which fit the
-  held-out train videos better than the best-validation ones; README, "The flow as a density".)
+  held-out train videos better than the best-validation ones; docs/measurements.md, "The flow as a density".)
   When a category's test videos have no kept frame, the flow job validates on a held-out train video instead.
 """
 

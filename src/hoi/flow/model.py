@@ -44,7 +44,7 @@ def item_dim(n_object_keypoints: int) -> int:
 class FlowConfig:
     """Architecture of a :class:`HOIFlow`. The defaults are the config schema's (``flow.defaults``): the authors'
     depth 4, half their width (256 against 512) and condition (128 against 256), chosen on held-out train videos
-    (README, "The flow as a density"); the authors' encoder is a fine-tuned ResNet-50 on 256 px crops
+    (docs/measurements.md, "The flow as a density"); the authors' encoder is a fine-tuned ResNet-50 on 256 px crops
     (``encoder="resnet50"``, a GPU budget), ours by default a small CNN on 32 px crops.
 
     Attributes:

@@ -44,7 +44,7 @@ class FitSettings:
     lambda_norm: float = 1.0
     lambda_scale: float = 0.1
     #: 10 x the paper's WildHOI value (0.1), chosen for ours on held-out train videos (``validation_fits``); the
-    #: config's prior-only method keeps 0.1, its own choice there (README, "The flow as a density")
+    #: config's prior-only method keeps 0.1, its own choice there (docs/measurements.md, "The flow as a density")
     lambda_prior: float = 1.0
     lambda_contact: float = 1.0
     pose_weight: float = 0.05
