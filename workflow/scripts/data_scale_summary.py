@@ -7,7 +7,7 @@ hand_over(globals())  # runs this job in the run's warm interpreter, if one serv
 from hoi.io.atomic import write_bytes
 from hoi.joblog import job_logging
 from hoi.metrics import read_metric_records
-from hoi.metrics.summary import data_scale_figure, data_scale_markdown
+from hoi.metrics.summary.data_scale import data_scale_figure, data_scale_markdown
 
 snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
 with job_logging(snakemake.log[0]) as log:

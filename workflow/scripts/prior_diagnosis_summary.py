@@ -9,7 +9,7 @@ import json
 from hoi.io.atomic import write_bytes
 from hoi.joblog import job_logging
 from hoi.metrics import read_metric_records
-from hoi.metrics.summary import prior_diagnosis_markdown
+from hoi.metrics.summary.prior_diagnosis import prior_diagnosis_markdown
 
 snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
 with job_logging(snakemake.log[0]) as log:

@@ -13,8 +13,8 @@ import pandas as pd
 from hoi.io import write_json
 from hoi.io.atomic import atomic_path
 from hoi.metrics.evaluate import TRUTH_COLUMNS, evaluate_fit, object_vertices
-from hoi.metrics.summary import SETTING_KEYS
 from hoi.objects import load_template
+from hoi.settings.fit import SETTING_KEYS
 from hoi.tables import read_concat
 from hoi.tables import truth as truth_table
 from hoi.tables.fits import read_fit_table, skipped_counts
