@@ -47,7 +47,7 @@ else:
         params:
             videos=lambda wc: videos(wc.category),
             splits=lambda wc: DATASET.splits(wc.category),
-            settings=lambda wc: SETTINGS.stage("annotate", wc.category),
+            settings=lambda wc: SETTINGS.stage("annotate", wc.category) | DATASET.cameras(wc.category),
             body=BODY,
         script:
             "../scripts/annotate.py"

@@ -86,7 +86,7 @@ class LoopPlan:
 
     @staticmethod
     def settings(category):
-        return SETTINGS.loop(category)
+        return SETTINGS.loop(category) | DATASET.cameras(category)  # with the manifest's per-video cameras
 
 
 LOOP = LoopPlan()

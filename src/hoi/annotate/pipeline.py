@@ -148,7 +148,7 @@ def prepare_video(
         det = {k: _finite_rows(v, bad) if k in _FINITE_FIELDS else v for k, v in det.items()}
     n = len(frames["frame_id"])
     W, H = int(frames["width"][0]), int(frames["height"][0])
-    K = annotation_intrinsics(W, H, settings["fov_deg"])
+    K = annotation_intrinsics(W, H, settings["fov_deg"], settings.get("cameras", {}).get(video))  # manifest's, or fov
     if det_table.BODY_ESTIMATE[0] not in det:  # no HMR output: start from the mean shape facing the camera
         det = {
             **det,
@@ -225,7 +225,8 @@ def annotate_video(
     Args:
         frames: the frames table columns (``frame_id``, ``timestamp``, ``width``, ``height``).
         det: detection columns for the same frames, in the same order (:mod:`hoi.tables.detections`).
-        settings: ``iou_threshold``, ``fov_deg``, ``body`` (refit options), ``object`` (solver options).
+        settings: ``iou_threshold``, ``fov_deg``, ``body`` (refit options), ``object`` (solver options) and,
+            optionally, ``cameras`` (``{video: camera}``, the manifest's own: :meth:`hoi.tables.Manifest.cameras`).
     Returns:
         ``(columns, summary)``: the annotation table columns (one row per frame) and figures for the log.
     """

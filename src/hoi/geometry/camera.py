@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -48,10 +49,30 @@ class Intrinsics:
         return torch.tensor([self.fx, self.fy, self.cx, self.cy], dtype=dtype)
 
 
-def annotation_intrinsics(width: int, height: int, fov_deg: float) -> np.ndarray:
-    """``(4,)`` the annotation camera of a ``width x height`` frame: square pixels, horizontal field of view
-    ``fov_deg``, centred (the camera the object poses are solved in where a video gives none)."""
-    f = 0.5 * width / math.tan(math.radians(fov_deg) / 2)
+def annotation_intrinsics(width: int, height: int, fov_deg: float, camera: Mapping | None = None) -> np.ndarray:
+    """``(4,)`` ``(fx, fy, cx, cy)``, the annotation camera of a ``width x height`` frame (the camera the body and
+    the object poses are solved in): the video's own ``camera`` where its manifest gives one
+    (:attr:`hoi.tables.manifest.VideoEntry.camera`: ``{"fx", "fy", "cx", "cy"}`` pixels as they are, or
+    ``{"fov_deg"}``), else square pixels with the horizontal field of view ``fov_deg`` (the config's), centred.
+
+    Raises:
+        ValueError: a ``camera`` with other keys, or values that are not finite and positive (a field of view
+            outside (0, 180) degrees).
+    """
+    if camera is not None:
+        keys = set(camera)
+        if keys == {"fx", "fy", "cx", "cy"}:
+            K = np.array([float(camera[k]) for k in ("fx", "fy", "cx", "cy")])
+            if not (np.isfinite(K).all() and (K > 0).all()):
+                raise ValueError(f"annotation camera: fx, fy, cx, cy must be finite and positive, got {K.tolist()}")
+            return K
+        if keys != {"fov_deg"}:
+            raise ValueError(f"annotation camera: expected fx, fy, cx, cy or fov_deg, got {sorted(keys)}")
+        fov_deg = camera["fov_deg"]
+    fov = float(fov_deg)
+    if not 0 < fov < 180:
+        raise ValueError(f"annotation camera: the field of view must be between 0 and 180 degrees, got {fov_deg}")
+    f = 0.5 * width / math.tan(math.radians(fov) / 2)
     return np.array([f, f, width / 2, height / 2])
 
 

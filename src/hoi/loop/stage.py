@@ -58,6 +58,7 @@ class LoopSettings:
     stop_flagged_share: float = 0.1
     test_maps: str = "model"
     fov_deg: float = 55.0
+    cameras: dict = field(default_factory=dict)  # {video: camera}: the manifest's own (annotation_intrinsics)
     solver: dict = field(default_factory=lambda: {"iters": 100, "n_restarts": 3, "min_clicks": 4})
     train: TrainSettings = TrainSettings()
     predict: PredictSettings = PredictSettings()
@@ -131,8 +132,9 @@ class SplitFrames:
         return eligible_frames(self.cols)
 
 
-def load_split(inputs: str | Path, frames: dict[str, str], fov_deg: float) -> SplitFrames:
-    """The loop's input table ``inputs`` with each frame's image from its video's frames table."""
+def load_split(inputs: str | Path, frames: dict[str, str], fov_deg: float, cameras: dict | None = None) -> SplitFrames:
+    """The loop's input table ``inputs`` with each frame's image from its video's frames table, and the annotation
+    camera: the video's own in ``cameras`` (``{video: camera}``, the manifest's), else the field of view ``fov_deg``."""
     cols, _ = lt.read(inputs, lt.INPUTS)
     images, om, pm, K = [], [], [], []
     reader = FrameImages(frames)
@@ -142,7 +144,7 @@ def load_split(inputs: str | Path, frames: dict[str, str], fov_deg: float) -> Sp
         images.append(img)
         om.append(unpack_mask(cols["object_mask"][len(images) - 1], H, W))
         pm.append(unpack_mask(cols["person_mask"][len(images) - 1], H, W))
-        K.append(annotation_intrinsics(W, H, fov_deg))
+        K.append(annotation_intrinsics(W, H, fov_deg, (cameras or {}).get(str(v))))
     return SplitFrames(cols, images, om, pm, np.asarray(K).reshape(-1, 4))
 
 
@@ -348,7 +350,7 @@ def train_round(
         shutil.copyfile(previous["labels"], outputs["labels"])
         shutil.copyfile(previous["model"], outputs["model"])
         return {"passed_through": True}
-    train = load_split(train_inputs, frames, settings.fov_deg)
+    train = load_split(train_inputs, frames, settings.fov_deg, settings.cameras)
     pos = train.index()
     answered = _latest_answers(ans)
     for key in answered:
@@ -432,8 +434,8 @@ def predict_round(
     template = load_template(category)
     frame = CoordinateFrame.of(template)
     model, _ = load_model(model_path)
-    train = load_split(inputs["train"], frames, settings.fov_deg)
-    test = load_split(inputs["test"], frames, settings.fov_deg)
+    train = load_split(inputs["train"], frames, settings.fov_deg, settings.cameras)
+    test = load_split(inputs["test"], frames, settings.fov_deg, settings.cameras)
     pos = train.index()
     answered = _latest_answers(lt.read(answers, lt.ANSWERS)[0])
     prev_state = json.loads(Path(previous["state"]).read_text()) if previous else None
@@ -564,7 +566,7 @@ def merge_detections(
             source[i] = "model" if pred["accepted"][j] < 0 else "reviewed"
     maps = [pred["correspondence"][ppos[k]] if k in ppos else b"" for k in keys]
     if settings.test_maps == "labelled":
-        split_frames = load_split(inputs, frames, settings.fov_deg)
+        split_frames = load_split(inputs, frames, settings.fov_deg, settings.cameras)
         fpos = split_frames.index()
         H, W = split_frames.images[0].shape[:2]
         lR, lt_ = R.copy(), t.copy()  # split train: the labels; test: solved from the test clicks below

@@ -11,15 +11,23 @@ path        yes       the video file (anything OpenCV decodes)
 split       yes       ``train`` or ``test`` (split by video: a video's frames are all train or all test)
 detections  no        its detections table (:mod:`hoi.tables.detections`); several videos may share one file
 truth       no        its truth table (:mod:`hoi.tables.truth`), for the metrics; may be shared likewise
+fx, fy,     no        the video's intrinsics in pixels (all four; ``cx, cy`` with the top-left pixel's centre
+cx, cy                at ``(0.5, 0.5)``, docs/conventions.md), for the annotation camera
+fov_deg     no        or its horizontal field of view in degrees (square pixels, the principal point at the
+                      image centre)
 ==========  ========  =======================================================================================
 
-Relative paths are relative to the manifest's folder. The synthetic world writes one (``world/manifest.csv``); a
+A video without intrinsics or a field of view (the columns absent, or its cells empty) gets the annotation camera
+of the config (``annotate.defaults.fov_deg``), as before; :meth:`Manifest.cameras` gives the videos' own, which
+the annotation and the loop use (:func:`hoi.geometry.camera.annotation_intrinsics`). Relative paths are relative
+to the manifest's folder. The synthetic world writes one (``world/manifest.csv``); a
 user writes one for their own videos; the WildHOI converter writes one for the release.
 """
 
 from __future__ import annotations
 
 import csv
+import math
 import os
 import re
 from collections.abc import Iterable, Mapping
@@ -31,6 +39,9 @@ from hoi.io import atomic_path
 SPLITS = ("train", "test")
 COLUMNS = ("category", "video", "path", "split", "detections", "truth")
 REQUIRED = COLUMNS[:4]
+#: the optional camera columns: the intrinsics (all four) or a horizontal field of view
+INTRINSICS, FOV = ("fx", "fy", "cx", "cy"), "fov_deg"
+CAMERA_COLUMNS = (*INTRINSICS, FOV)
 _VIDEO_ID = re.compile(r"[A-Za-z0-9_\-\.]+")
 
 
@@ -44,6 +55,16 @@ class VideoEntry:
     split: str
     detections: str | None = None
     truth: str | None = None
+    intrinsics: tuple[float, float, float, float] | None = None  # (fx, fy, cx, cy) pixels
+    fov_deg: float | None = None  # horizontal field of view (where no intrinsics are given)
+
+    @property
+    def camera(self) -> dict[str, float] | None:
+        """The video's own annotation camera, ``{"fx", "fy", "cx", "cy"}`` or ``{"fov_deg"}``, or None (the
+        config's field of view): what :func:`hoi.geometry.camera.annotation_intrinsics` takes."""
+        if self.intrinsics is not None:
+            return dict(zip(INTRINSICS, (float(x) for x in self.intrinsics)))
+        return None if self.fov_deg is None else {FOV: float(self.fov_deg)}
 
 
 @dataclass
@@ -89,6 +110,13 @@ class Manifest:
         """The detections tables of the videos, one per video (repeated where videos share a file)."""
         return [self.entry(category, v).detections for v in videos]
 
+    def cameras(self, category: str) -> dict[str, dict]:
+        """The stages' settings of the category's per-video cameras: ``{"cameras": {video: camera}}`` for the videos
+        with intrinsics or a field of view in the manifest (:attr:`VideoEntry.camera`), ``{}`` where none has one
+        (the settings, and so the jobs' parameters, stay as they were)."""
+        own = {v: e.camera for v, e in self.entries.get(category, {}).items() if e.camera is not None}
+        return {"cameras": own} if own else {}
+
     def truth(self, category: str, videos: Iterable[str], why: str) -> list[str]:
         """The truth tables of the videos, one per video; ValueError naming ``why`` (what needs them) and the
         first videos without one."""
@@ -103,8 +131,10 @@ def read_manifest(path: str | os.PathLike, categories: Iterable[str]) -> Manifes
 
     Raises:
         FileNotFoundError: no such file.
-        ValueError: a missing column, a bad split or video id, a duplicate video, or an empty path; the message
-            names the file and the line.
+        ValueError: a missing column, a bad split or video id, a duplicate video, an empty path, or a bad camera
+            (some of ``fx, fy, cx, cy`` without the others, both intrinsics and a field of view, a value that is
+            not a finite positive number, a field of view outside (0, 180) degrees); the message names the file
+            and the line.
     """
     path = Path(path)
     if not path.is_file():
@@ -136,10 +166,43 @@ def read_manifest(path: str | os.PathLike, categories: Iterable[str]) -> Manifes
                 p = Path(value)
                 return str(p if p.is_absolute() else (path.parent / p))
 
+            intrinsics, fov = _camera(row, f"{path}:{line}: {cat}/{vid}")
             m.entries.setdefault(cat, {})[vid] = VideoEntry(
-                cat, vid, resolve("path", True), split, resolve("detections", False), resolve("truth", False)
+                cat,
+                vid,
+                resolve("path", True),
+                split,
+                resolve("detections", False),
+                resolve("truth", False),
+                intrinsics,
+                fov,
             )
     return m
+
+
+def _camera(row: Mapping, where: str) -> tuple[tuple[float, float, float, float] | None, float | None]:
+    """A manifest row's camera cells -> ``(intrinsics or None, fov_deg or None)``, checked (:func:`read_manifest`)."""
+    cells = {k: str(row.get(k) or "").strip() for k in CAMERA_COLUMNS}
+    values = {}
+    for k, text in cells.items():
+        if not text:
+            continue
+        try:
+            values[k] = float(text)
+        except ValueError:
+            raise ValueError(f"{where}: {k} must be a number, got {text!r}") from None
+        if not math.isfinite(values[k]) or values[k] <= 0:
+            raise ValueError(f"{where}: {k} must be a finite positive number, got {text!r}")
+    given = [k for k in INTRINSICS if k in values]
+    if given and len(given) != len(INTRINSICS):
+        missing = [k for k in INTRINSICS if k not in values]
+        raise ValueError(f"{where}: intrinsics need all of fx, fy, cx, cy (pixels); {given} without {missing}")
+    if given and FOV in values:
+        raise ValueError(f"{where}: give intrinsics (fx, fy, cx, cy) or fov_deg, not both")
+    if FOV in values and not values[FOV] < 180:
+        raise ValueError(f"{where}: fov_deg must be between 0 and 180 degrees, got {cells[FOV]!r}")
+    intrinsics = tuple(values[k] for k in INTRINSICS) if given else None
+    return intrinsics, values.get(FOV)
 
 
 def write_manifest(path: str | os.PathLike, entries: Iterable[VideoEntry | Mapping]) -> None:
@@ -153,12 +216,20 @@ def write_manifest(path: str | os.PathLike, entries: Iterable[VideoEntry | Mappi
         p = Path(p).resolve()
         return str(p.relative_to(base)) if p.is_relative_to(base) else str(p)
 
+    entries = [e if isinstance(e, VideoEntry) else VideoEntry(**e) for e in entries]
+    cameras = any(e.camera is not None for e in entries)  # the camera columns only where a video has one
+
+    def camera(e: VideoEntry) -> list[str]:
+        if not cameras:
+            return []
+        fov = "" if e.fov_deg is None else repr(float(e.fov_deg))
+        return [repr(float(x)) for x in e.intrinsics] + [""] if e.intrinsics is not None else ["", "", "", "", fov]
+
     with atomic_path(path) as tmp, open(tmp, "w", newline="") as f:
         w = csv.writer(f, lineterminator="\n")
-        w.writerow(COLUMNS)
+        w.writerow(COLUMNS + (CAMERA_COLUMNS if cameras else ()))
         for e in entries:
-            e = e if isinstance(e, VideoEntry) else VideoEntry(**e)
-            w.writerow([e.category, e.video, rel(e.path), e.split, rel(e.detections), rel(e.truth)])
+            w.writerow([e.category, e.video, rel(e.path), e.split, rel(e.detections), rel(e.truth), *camera(e)])
 
 
 def merge_manifests(paths: Iterable[str | os.PathLike], categories: Iterable[str], out: str | os.PathLike) -> int:
