@@ -131,7 +131,7 @@ LAYERS = {
         *("body", "objects", "render", "geometry", "items", "flow", "occlusion", "viz", "warmstart"),
         *("objpose", "review"),
     },
-    "contracts": {"tables", "io", "config", "seeding", "tracking", "joblog", "settings", "scheduling"},
+    "contracts": {"tables", "io", "config", "seeding", "tracking", "joblog", "settings", "scheduling", "progress"},
 }
 
 

@@ -21,7 +21,6 @@ with pipeline_job(snakemake, "loop_train", {"loop": snakemake.params.settings}) 
         previous,
         LoopSettings.from_dict(job.params.settings, snakemake.config["seed"]),
         {"labels": o.labels, "model": o.model},
-        progress=lambda step, steps, loss: job.log.info("training %d/%d: loss %.4f", step, steps, loss),
     )
     job.run.log_metrics({k: v for k, v in info.items() if isinstance(v, (int, float)) and not isinstance(v, bool)})
     job.log.info("round %d: %s", r, info)

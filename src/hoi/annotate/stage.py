@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from hoi.annotate.pipeline import TRUTH_COLUMNS, PreparedVideo, finish_video_files, prepare_video_files, refit_prepared
 from hoi.body import BodyModel
 from hoi.occlusion.jobs import video_occlusion
+from hoi.progress import Progress
 from hoi.tables import detections as det_table
 from hoi.tables import read_videos, video_tables
 from hoi.tables import truth as truth_table
@@ -71,6 +72,7 @@ def annotate_category_files(
     cache: dict = {}
     batch = int(refit_batch_frames)
     pending: list[tuple[VideoFiles, PreparedVideo, dict, dict | None]] = []
+    bar = Progress(len(videos), f"annotate {category}", unit="video")
 
     def failed(v: VideoFiles, e: Exception) -> RuntimeError:
         return RuntimeError(f"{category}/{v.video} ({v.frames}): annotation failed: {e}")
@@ -96,7 +98,7 @@ def annotate_category_files(
             except Exception as e:
                 raise failed(v, e) from e
             summaries[v.video] = {**summary, **{f"occlusion_{k}": val for k, val in occ.items()}}
-            log.info("%s: annotated %d of %d videos", category, len(summaries), len(videos))
+            bar.update(1)
             if progress is not None:
                 progress(v.video, summaries[v.video])
         pending.clear()
@@ -121,6 +123,7 @@ def annotate_category_files(
             flush()
     if pending:
         flush()
+    bar.close()
     return summaries
 
 

@@ -44,6 +44,7 @@ from hoi.fit import losses as L
 from hoi.geometry import matrix_to_rot6d, rot6d_to_matrix
 from hoi.occlusion.contact import contact_candidates
 from hoi.occlusion.video import occlusion_for_frames
+from hoi.progress import Progress
 from hoi.settings.fit import FitSettings
 from hoi.tables import pack_mask
 from hoi.tables.joints import NUM_BODY_POSE, NUM_JOINTS
@@ -338,6 +339,7 @@ def _run(
     history: list,
     progress: Callable | None,
     step0: int,
+    bar: Progress | None = None,
 ) -> None:
     if steps == 0:
         return
@@ -379,6 +381,10 @@ def _run(
             history.append(rec)
             if progress is not None:
                 progress(rec)
+            if bar is not None:
+                bar.postfix.update(phase=phase, loss=rec["loss"])
+        if bar is not None:
+            bar.update(1)
 
 
 def top_candidates(idx: np.ndarray, w: np.ndarray, n_max: int) -> tuple[np.ndarray, np.ndarray]:
@@ -505,6 +511,7 @@ def fit_frames(
     phosa_pairs=None,
     seed: int = 0,
     progress: Callable | None = None,
+    desc: str = "fit",
 ) -> FitResult:
     """Fit ``B`` test frames with one method (see the module docstring for the parameters and phases).
 
@@ -514,6 +521,7 @@ def fit_frames(
         mean_map: the category's :class:`hoi.occlusion.MeanOcclusion` (needed for the contact loss).
         phosa_pairs: ``[(body part indices, object region indices)]`` for PHOSA's fine interaction loss.
         progress: called with a dict of losses every ``settings.log_every`` steps.
+        desc: what the progress bar or log lines (:mod:`hoi.progress`) call this fit.
     Returns:
         :class:`FitResult`.
     """
@@ -534,7 +542,8 @@ def fit_frames(
     objective = Objective(inp, body, template, c, flow=flow, features=features, phosa_pairs=phosa_pairs)
     history: list = []
     init = initial_estimate(inp, body.dtype)
-    _run(params, objective, 1, c.steps_object, c.lr, history, progress, 0)
+    bar = Progress(c.steps_object + c.steps_relative + c.steps_all, f"{desc} ({len(inp)} frames)", unit="step")
+    _run(params, objective, 1, c.steps_object, c.lr, history, progress, 0, bar)
 
     counts = np.zeros((len(inp), 2), np.int64)
     with torch.no_grad():
@@ -559,8 +568,9 @@ def fit_frames(
             params.cameras = torch.nn.Parameter(
                 draw_virtual_cameras(flow, features, len(inp), c.virtual_cameras, seed).to(body.dtype)
             )
-    _run(params, objective, 2, c.steps_relative, c.lr, history, progress, c.steps_object)
-    _run(params, objective, 3, c.steps_all, c.lr, history, progress, c.steps_object + c.steps_relative)
+    _run(params, objective, 2, c.steps_relative, c.lr, history, progress, c.steps_object, bar)
+    _run(params, objective, 3, c.steps_all, c.lr, history, progress, c.steps_object + c.steps_relative, bar)
+    bar.close()
 
     with torch.no_grad():
         final = {k: v.detach().double().numpy() for k, v in objective(params, 3).items()}

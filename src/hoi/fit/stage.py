@@ -492,7 +492,16 @@ def category_fit(
         cfg.steps_all,
     )
     res = fit_frames(
-        inp, body, template, cfg, flow=flow, mean_map=mean, phosa_pairs=pairs, seed=seed, progress=progress
+        inp,
+        body,
+        template,
+        cfg,
+        flow=flow,
+        mean_map=mean,
+        phosa_pairs=pairs,
+        seed=seed,
+        progress=progress,
+        desc=f"fit {method}/{category}",
     )
     write_fit_table(
         out_path,

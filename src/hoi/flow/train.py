@@ -52,6 +52,7 @@ from hoi.config import dataclass_from_dict
 from hoi.flow.crop import AugmentConfig, augment_crops, crops_to_tensor
 from hoi.flow.model import FlowConfig, HOIFlow
 from hoi.io import atomic_path
+from hoi.progress import Progress
 from hoi.seeding import stable_key
 
 log = logging.getLogger(__name__)
@@ -484,6 +485,7 @@ def train_flow(
     device: str | torch.device | None = None,
     num_threads: int | None = None,
     encoder_weights: str | os.PathLike | None = None,
+    progress_desc: str = "flow",
 ) -> TrainResult:
     """Train one category's flow (see the module docstring for the loss and the resumption rules).
 
@@ -499,6 +501,7 @@ def train_flow(
         num_threads: torch CPU threads for this call (restored afterwards).
         encoder_weights: a torchvision ResNet state dict file, the pretrained start of a ResNet image encoder
             (:meth:`hoi.flow.encoders.ResNetEncoder.load_backbone`); None: random initialisation.
+        progress_desc: what the progress bar or log lines (:mod:`hoi.progress`) call this training.
     Returns:
         :class:`TrainResult`; save the model with :func:`hoi.flow.save_flow`.
     Raises:
@@ -537,6 +540,8 @@ def train_flow(
         first = step
         perm_epoch, perm = -1, None
         track = va is not None and (config.select_best or config.patience is not None)
+        bar = Progress(total, progress_desc, unit="step")
+        bar.update(step)  # a resumed run starts where it stopped
         while step < total and not stopped:
             epoch = step // spe
             if epoch != perm_epoch:
@@ -547,11 +552,13 @@ def train_flow(
             window[0] += _train_step(model, opt, tr, idx, step, config, dev)
             window[1] += 1
             step += 1
+            bar.update(1)
             if step % config.log_every == 0 or step == total:
                 metrics = {"train_nll": window[0] / max(window[1], 1), "epoch": step / spe}
                 if va is not None:
                     metrics.update(_validate(model, va, config))
                 history.append({"step": step, **metrics})
+                bar.postfix.update({k: metrics[k] for k in ("train_nll", "val_nll") if k in metrics})
                 window = [0.0, 0]
                 if track:
                     v = float(metrics["val_nll"])
@@ -570,6 +577,7 @@ def train_flow(
                     callback(step, dict(metrics))
             if ckpt is not None and (step % config.checkpoint_every == 0 or step == total or stopped):
                 _save_checkpoint(ckpt, model, opt, step, history, window, fingerprint, best, stopped)
+        bar.close()
         if curve_path is not None:
             plot_curve(history, curve_path, best_step=None if best is None else int(best["step"]))
         seconds = time.perf_counter() - t0

@@ -328,7 +328,6 @@ def train_round(
     previous: dict | None,
     settings: LoopSettings,
     outputs: dict[str, str],
-    progress=None,
 ) -> dict:
     """A round's training job (module docstring, step 4): this round's clicks solved to poses (from the round
     before's prediction where the frame had one), added to the earlier labels, and the pose model trained on them.
@@ -389,7 +388,7 @@ def train_round(
     model, info = train_pose_model(
         _training_frames(template, frame, train, labels),
         TrainSettings(**{**asdict(settings.train), "seed": seed}),
-        progress=progress,
+        desc=f"pose model {category} r{round_}",
     )
     save_model(model, outputs["model"], {"category": category, "round": round_, **info})
     return {"clicks_solved": len(clicked), "labelled": len(labels["video"]), **info}

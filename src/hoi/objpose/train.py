@@ -39,6 +39,7 @@ from hoi.objpose.crop import NUM_CHANNELS, object_window
 from hoi.objpose.crop import frame_channels as crop_channels
 from hoi.objpose.model import ObjectPoseNet
 from hoi.objpose.targets import CoordinateFrame, render_coordinates, twin_rotations, twin_targets
+from hoi.progress import Progress
 
 log = logging.getLogger(__name__)
 
@@ -222,10 +223,11 @@ def _schedule(opt: torch.optim.Optimizer, settings: TrainSettings):
 
 
 def train_pose_model(
-    frames: list[TrainingFrame], settings: TrainSettings, progress=None, encoder_weights=None
+    frames: list[TrainingFrame], settings: TrainSettings, encoder_weights=None, desc: str = "pose model"
 ) -> tuple[ObjectPoseNet, dict]:
-    """Train a fresh :class:`ObjectPoseNet` on ``frames`` (at least one). ``progress(step, steps, loss)`` is
-    called every 50 steps. Returns the model (eval mode) and figures (final loss, seconds, frames)."""
+    """Train a fresh :class:`ObjectPoseNet` on ``frames`` (at least one), reporting its steps and the loss of the
+    last 50 as ``desc`` (:mod:`hoi.progress`). Returns the model (eval mode) and figures (final loss, seconds,
+    frames)."""
     if not frames:
         raise ValueError("the pose model needs at least one annotated frame to train on")
     torch.manual_seed(settings.seed)
@@ -238,6 +240,7 @@ def train_pose_model(
     t0 = time.perf_counter()
     losses = []
     model.train()
+    bar = Progress(settings.steps, f"{desc} ({len(frames)} frames)", unit="step")
     for step in range(settings.steps):
         x, y, m = (torch.from_numpy(a) for a in sample_batch(frames, settings, rng))
         loss, _ = pose_loss(model(x), y, m, settings.mask_weight, settings.loss_scales)
@@ -247,8 +250,10 @@ def train_pose_model(
         if sched is not None:
             sched.step()
         losses.append(loss.item())
-        if progress is not None and ((step + 1) % 50 == 0 or step + 1 == settings.steps):
-            progress(step + 1, settings.steps, float(np.mean(losses[-50:])))
+        if (step + 1) % 50 == 0 or step + 1 == settings.steps:
+            bar.postfix["loss"] = float(np.mean(losses[-50:]))
+        bar.update(1)
+    bar.close()
     model.eval()
     tail = losses[-50:] if losses else [float("nan")]
     return model, {"frames": len(frames), "final_loss": float(np.mean(tail)), "seconds": time.perf_counter() - t0}

@@ -280,6 +280,7 @@ def category_flow(
         callback=callback,
         num_threads=num_threads,
         encoder_weights=encoder_weights,
+        progress_desc=f"flow {category}",
     )
     summary_cams = {}
     if cameras_path is not None:

@@ -26,6 +26,7 @@ from hoi.body import BodyModel
 from hoi.geometry import look_at
 from hoi.io import atomic_path, write_table
 from hoi.objects import ObjectTemplate, load_template
+from hoi.progress import Progress
 from hoi.render import interpolate, rasterize, shade
 from hoi.seeding import rng as make_rng
 from hoi.synth import detectors
@@ -462,23 +463,18 @@ def render_category(
     Path(out_videos).mkdir(parents=True, exist_ok=True)
     gts, dets = [], []
     assigned = assign_archetypes(split, archetypes, seed, category) if settings.get("archetypes") == "balanced" else {}
-    for n, (video, sp) in enumerate(split.items(), start=1):
+    bar = Progress(len(split), f"world {category}", unit="video")
+    for video, sp in split.items():
         plan = plan_video(category, video, sp, settings, seed, body, archetypes, assigned.get(video))
         frames, gt, det = simulate_video(plan, settings, body, template, seed, category)
         write_video(Path(out_videos) / f"{video}.mp4", frames, settings["fps"])
         gts.append(gt)
         dets.append(det)
-        log.info(
-            "%s: video %d/%d (%s, %s, %s, %d frames, %d away)",
-            category,
-            n,
-            len(split),
-            video,
-            sp,
-            plan.archetype.name,
-            plan.n_frames,
-            plan.n_away,
+        log.debug(
+            "%s: %s (%s, %s, %d frames, %d away)", category, video, sp, plan.archetype.name, plan.n_frames, plan.n_away
         )
+        bar.update(1)
+    bar.close()
     gt_all, det_all = concat_columns(gts), concat_columns(dets)
     meta = {
         "category": category,
