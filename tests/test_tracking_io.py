@@ -118,8 +118,74 @@ def test_recorded_runs_are_imported_once(tmp_path, monkeypatch):
     (rec.parent / ".v002.json.abc.tmp.json").write_text("{")
     assert tracking.import_records(uri, tmp_path / "art", tmp_path / "records") == 1
     assert tracking.import_records(uri, tmp_path / "art", tmp_path / "records") == 0
+    exp = client.get_experiment_by_name("hoi").experiment_id
+    runs = client.search_runs([exp])  # the current runs: one per job, the rerun's replaces the first
+    assert sorted(r.data.metrics.get("n_frames", 0) for r in runs) == [0, 10.0]
+    assert sorted(r.data.tags["job"] for r in runs) == ["frames/v000", "frames/v001"]
+    from mlflow.entities import ViewType
+
+    (old,) = client.search_runs([exp], run_view_type=ViewType.DELETED_ONLY)  # kept, marked and out of the way
+    assert old.data.metrics == {"n_frames": 9.0}
+    assert old.data.tags["superseded_by"] == by_job(runs)["frames/v000"].info.run_id
+
+
+def by_job(runs):
+    return {r.data.tags["job"]: r for r in runs}
+
+
+def test_job_keys_join_a_jobs_failed_and_finished_records(tmp_path):
+    assert tracking.job_key(tmp_path, tmp_path / "fit/ours/cello.json") == "fit/ours/cello"
+    assert tracking.job_key(tmp_path, tmp_path / "fit/ours/cello.failed.json") == "fit/ours/cello"
+    assert tracking.scalar_metrics({"a": 1, "b": {"c": 2.5, "d": "x", "e": float("nan"), "f": True}}) == {
+        "a": 1.0,
+        "b.c": 2.5,
+    }
+
+
+def test_a_rerun_that_succeeds_after_a_failure_replaces_the_failed_run_and_two_roots_stay_apart(tmp_path, monkeypatch):
+    """The failed record and the rerun's stay on disk side by side: imported in time order, the later one is the
+    job's current run; another results root's run of the same job, in the same store, is left alone."""
+    import mlflow
+
+    monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
+    uri = f"sqlite:///{tmp_path / 'shared.db'}"
+    roots = [tmp_path / "a", tmp_path / "b"]
+    for root in roots:
+        rec = root / "tracking/records/fit/ours/cello.json"
+        with pytest.raises(RuntimeError):
+            with tracking.recorded_run(rec, "hoi", "fit", {"x": 1}, category="cello", method="ours"):
+                raise RuntimeError("diverged")
+        with tracking.recorded_run(rec, "hoi", "fit", {"x": 1}, category="cello", method="ours") as run:
+            run.log_metrics({"cm": 14.0})
+        assert tracking.import_records(uri, tmp_path / "art", root / "tracking/records") == 2
+    client = mlflow.MlflowClient(uri)
     runs = client.search_runs([client.get_experiment_by_name("hoi").experiment_id])
-    assert sorted(r.data.metrics.get("n_frames", 0) for r in runs) == [0, 9.0, 10.0]
+    assert len(runs) == 2 and all(r.info.status == "FINISHED" for r in runs)
+    assert sorted(r.data.tags["results"] for r in runs) == sorted(str(r.resolve()) for r in roots)
+
+
+def test_the_watcher_imports_a_record_while_the_workflow_runs(tmp_path, monkeypatch):
+    """A job's run is in MLflow shortly after the job writes its record, before the workflow's end."""
+    import time
+
+    import mlflow
+
+    monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
+    wt = tracking.WorkflowTracking.of_run(tmp_path, {"uri": None, "experiment": "hoi"})
+    wt.start(watch_s=0.2)
+    try:
+        with tracking.recorded_run(wt.record("knn", "cello"), "hoi", "knn", {"knn": {"k": 16}}, category="cello"):
+            pass
+        client = mlflow.MlflowClient(wt.uri)
+        exp = client.get_experiment_by_name("hoi").experiment_id
+        deadline = time.monotonic() + 60
+        while not client.search_runs([exp]) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        (run,) = client.search_runs([exp])
+        assert run.data.tags["job"] == "knn/cello" and run.data.params == {"knn.k": "16"}
+    finally:
+        wt.finish()
+    assert len(client.search_runs([exp])) == 1  # the end imports nothing twice
 
 
 def test_the_workflows_tracking_lies_under_the_results_root_and_imports_what_jobs_recorded(
@@ -245,8 +311,8 @@ def test_pipeline_job_opens_the_log_and_the_record_and_keeps_a_failure(tmp_path)
         return SimpleNamespace(
             log=[str(tmp_path / f"{name}.log")],
             output=SimpleNamespace(tracking=str(tmp_path / f"{name}.json")),
-            config={"tracking": {"experiment": "hoi"}},
-            wildcards=SimpleNamespace(category="cello"),
+            config={"tracking": {"experiment": "hoi"}, "data": {"source": "synthetic"}, "seed": 7},
+            wildcards=SimpleNamespace(category="cello", subset="scale/n8/"),
             params=SimpleNamespace(seed=3),
             input=SimpleNamespace(),
             threads=2,
@@ -257,7 +323,11 @@ def test_pipeline_job_opens_the_log_and_the_record_and_keeps_a_failure(tmp_path)
         j.log.info("hello from the job")
         j.run.log_metrics({"loss": 1.5})
     rec = json.loads((tmp_path / "a.json").read_text())
-    with tracking.recorded_run(tmp_path / "ref.json", "hoi", "fit", {"fit": {"lr": 0.5}}, "cello", "ours") as run:
+    # the workflow's tags: the data source, the world seed and the data-scale subset
+    workflow_tags = {"data_source": "synthetic", "world_seed": "7", "data_subset": "scale/n8"}
+    with tracking.recorded_run(
+        tmp_path / "ref.json", "hoi", "fit", {"fit": {"lr": 0.5}}, "cello", "ours", extra_tags=workflow_tags
+    ) as run:
         run.log_metrics({"loss": 1.5})
     ref = json.loads((tmp_path / "ref.json").read_text())
     same = ("experiment", "name", "tags", "params", "status")
@@ -274,3 +344,20 @@ def test_pipeline_job_opens_the_log_and_the_record_and_keeps_a_failure(tmp_path)
     with pipeline_job(job("c")) as j:  # no rule: the log only
         assert j.run is None
     assert not (tmp_path / "c.json").exists()
+
+
+def test_run_tags_name_the_source_the_world_seed_and_the_subset():
+    from types import SimpleNamespace
+
+    from hoi.joblog import run_tags
+
+    assert run_tags({"data": {"source": "synthetic"}, "seed": 2}, SimpleNamespace(subset="")) == {
+        "data_source": "synthetic",
+        "world_seed": "2",
+        "data_subset": "all",
+    }
+    # real data has no world: no world seed
+    assert run_tags({"data": {"source": "wildhoi"}, "seed": 2}, SimpleNamespace()) == {
+        "data_source": "wildhoi",
+        "data_subset": "all",
+    }

@@ -3,10 +3,16 @@
 The tracking URI is ``$MLFLOW_TRACKING_URI`` if set, else the config's ``tracking.uri``, else
 ``sqlite:///<results>/mlflow.db``; artifacts go to ``<results>/mlartifacts`` (set explicitly: MLflow 3 refuses the
 old file store). :func:`init_tracking` creates the database and experiment once, before jobs start; each job
-then opens :func:`recorded_run`, tagged with rule, category, method, config hash and code version, with the config
-slice it used as params, which writes the run to a JSON record (a declared output of the job); the workflow
-imports the records when it ends (:func:`import_records`). No job reads the tracking URI, so where the runs go never
-reruns a job.
+then opens :func:`recorded_run`, tagged with rule, category, method, config hash and code version (and, from the
+workflow, the data source, the world seed and the data-scale subset), with the config slice it used as params named
+by its dotted config path (``fit.lambda_prior``, ``seed``; the job's inputs by their plain name: ``video``), which
+writes the run to a JSON record (a declared output of the job). The workflow imports each record as soon as the job
+has written it (:class:`RecordWatcher`, every few seconds) and once more when it ends (:func:`import_records`). No
+job reads the tracking URI, so where the runs go never reruns a job.
+
+One job, one current run: a run is tagged with its job (``job``: the record's path under the records folder, e.g.
+``fit/ours/cello``) and its results root (``results``); importing a rerun job's record deletes the job's earlier
+runs (MLflow's soft delete: the UI's "Deleted" filter still shows them, tagged ``superseded_by`` the new run).
 """
 
 from __future__ import annotations
@@ -17,6 +23,7 @@ import json
 import logging
 import os
 import subprocess
+import threading
 import time
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
@@ -74,6 +81,21 @@ def flatten(d: Mapping[str, Any], prefix: str = "") -> dict[str, str]:
             out.update(flatten(v, key + "."))
         else:
             out[key] = json.dumps(v, default=str) if not isinstance(v, str) else v
+    return out
+
+
+def scalar_metrics(d: Mapping[str, Any], prefix: str = "") -> dict[str, float]:
+    """The finite numbers of a nested mapping as MLflow metrics ``{"a.b": 1.0}`` (booleans, strings, lists and
+    non-finite values left out)."""
+    import math
+
+    out: dict[str, float] = {}
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, Mapping):
+            out.update(scalar_metrics(v, key + "."))
+        elif isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(float(v)):
+            out[key] = float(v)
     return out
 
 
@@ -182,18 +204,57 @@ class WorkflowTracking:
         """The JSON file a job records its run to (a declared output): ``<records>/<rule>/<pattern>.json``."""
         return str(Path(self.records) / rule / f"{pattern}.json")
 
-    def start(self) -> None:
-        """Create the store and the experiment (the workflow's onstart)."""
+    def start(self, watch_s: float | None = 5.0) -> None:
+        """Create the store and the experiment (the workflow's onstart), and with ``watch_s`` import each job's record
+        within that many seconds of the job writing it (:class:`RecordWatcher`), while the workflow runs."""
         init_tracking(self.uri, self.experiment, self.artifacts)
+        if watch_s is not None:
+            _stop_watcher(self.records)
+            _WATCHERS[self.records] = RecordWatcher(self.uri, self.artifacts, self.records, watch_s)
 
     def finish(self, results_root: str | os.PathLike | None = None) -> None:
-        """Import the records written so far, and print how many; with ``results_root`` (a run that succeeded) also
-        where the results are and how to browse the runs."""
-        if n := import_records(self.uri, self.artifacts, self.records):
+        """Stop the watcher, import the records written since, and print how many were imported in all; with
+        ``results_root`` (a run that succeeded) also where the results are and how to browse the runs."""
+        n = _stop_watcher(self.records) + import_records(self.uri, self.artifacts, self.records)
+        if n:
             print(f"MLflow: imported {n} job runs into {self.uri}")
         if results_root is not None:
             hint = browse_hint(self.uri, self.experiment, self.artifacts)
             print(f"Results under {Path(results_root).resolve()}; {hint}")
+
+
+class RecordWatcher:
+    """A daemon thread of the workflow's process that imports the jobs' records (:func:`import_records`) every
+    ``every_s`` seconds, so that a job's run is in MLflow shortly after the job ends, not only when the workflow
+    does. An import that fails (a store that is briefly unreachable) is logged and tried again next time.
+    ``stop()`` ends it and returns how many runs it imported."""
+
+    def __init__(self, uri: str, artifact_root: str | os.PathLike, records_dir: str | os.PathLike, every_s: float):
+        self.uri, self.artifacts, self.records, self.every_s = uri, artifact_root, records_dir, float(every_s)
+        self.imported = 0
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._loop, name="hoi-mlflow-import", daemon=True)
+        self._thread.start()
+
+    def _loop(self) -> None:
+        while not self._stop.wait(self.every_s):
+            try:
+                self.imported += import_records(self.uri, self.artifacts, self.records)
+            except Exception as e:  # never stop the workflow for its tracking
+                log.warning("MLflow import of %s failed (retried later): %s", self.records, e)
+
+    def stop(self) -> int:
+        self._stop.set()
+        self._thread.join()
+        return self.imported
+
+
+_WATCHERS: dict[str, RecordWatcher] = {}
+
+
+def _stop_watcher(records: str) -> int:
+    watcher = _WATCHERS.pop(records, None)
+    return watcher.stop() if watcher is not None else 0
 
 
 class JobRun:
@@ -351,40 +412,111 @@ def import_records(uri: str, artifact_root: str | os.PathLike, records_dir: str 
     The records are the jobs' outputs and stay; an imported record gets a marker ``*.imported`` beside it that holds
     the record's SHA-256, so a record that a rerun job rewrote is imported again. Returns how many were imported.
     """
-    import mlflow
-    from mlflow.entities import Metric, Param
-
     paths = (
         sorted(p for p in Path(records_dir).rglob("*.json") if not p.name.startswith("."))
         if Path(records_dir).exists()
         else []
     )  # (a name starting with "." is a record being written)
-    if not paths:
-        return 0
-    with store_lock(uri):  # one importer at a time per store: no "database is locked", no migration race
-        return _import_paths(uri, artifact_root, paths, mlflow, Metric, Param)
-
-
-def _import_paths(uri, artifact_root, paths, mlflow, Metric, Param) -> int:
-    client = mlflow.MlflowClient(uri)
-    n = 0
-    experiments: dict[str, str] = {}  # name -> id: created (if missing) once per import
+    pending = []
     for path in paths:
         marker = path.with_suffix(".imported")
         try:
             text = path.read_bytes()
             digest = hashlib.sha256(text).hexdigest()
-            if marker.exists() and marker.read_text().strip() == digest:
+            if _imported(marker, digest):
                 continue
             rec = json.loads(text)
         except (OSError, ValueError) as e:
             log.warning("skipping unreadable tracking record %s: %s", path, e)
             continue
-        if rec["experiment"] not in experiments:  # the caller holds the store's lock
+        pending.append((int(rec.get("start", 0)), str(path), path, marker, digest, rec))
+    if not pending:
+        return 0
+    with store_lock(uri):  # one importer at a time per store: no "database is locked", no migration race
+        return _import_pending(uri, artifact_root, Path(records_dir), sorted(pending, key=lambda p: p[:2]))
+
+
+def _results_root(records_dir: Path) -> str:
+    """The results root a records folder belongs to (``<results>/tracking/records``), or the folder itself when it
+    lies elsewhere."""
+    path = Path(records_dir).resolve()
+    return str(path.parent.parent if path.parts[-2:] == ("tracking", "records") else path)
+
+
+def _imported(marker: Path, digest: str) -> bool:
+    try:
+        return marker.read_text().strip() == digest
+    except FileNotFoundError:
+        return False
+
+
+def job_key(records_dir: str | os.PathLike, path: str | os.PathLike) -> str:
+    """The job a record belongs to: its path under the records folder without ``.json`` or ``.failed.json``
+    (``fit/ours/cello``), the same for a job's failed and finished records."""
+    rel = Path(path).relative_to(records_dir).as_posix()
+    for suffix in (".failed.json", ".json"):
+        if rel.endswith(suffix):
+            return rel[: -len(suffix)]
+    return rel
+
+
+def _quoted(value: str) -> str:
+    """A value in an MLflow filter string."""
+    if "'" not in value:
+        return f"'{value}'"
+    if '"' in value:
+        raise ValueError(f"cannot quote {value!r} in an MLflow filter")
+    return f'"{value}"'
+
+
+def _current_runs(client, exp_id: str, results: str) -> dict[str, list[str]]:
+    """``{job: [run ids]}`` of the active runs of one results root in an experiment."""
+    from mlflow.entities import ViewType
+
+    out: dict[str, list[str]] = {}
+    token = None
+    while True:
+        page = _retry(
+            lambda: client.search_runs(
+                [exp_id],
+                filter_string=f"tags.results = {_quoted(results)}",
+                run_view_type=ViewType.ACTIVE_ONLY,
+                max_results=5000,
+                page_token=token,
+            ),
+            "search runs",
+        )
+        for r in page:
+            if "job" in r.data.tags:
+                out.setdefault(r.data.tags["job"], []).append(r.info.run_id)
+        token = page.token
+        if not token:
+            return out
+
+
+def _import_pending(uri, artifact_root, records_dir: Path, pending: list) -> int:
+    """Import ``pending`` records (in time order: a job's failed run before its rerun's), superseding each job's
+    earlier runs; the caller holds the store's lock."""
+    import mlflow
+    from mlflow.entities import Metric, Param
+
+    client = mlflow.MlflowClient(uri)
+    n = 0
+    experiments: dict[str, str] = {}  # name -> id: created (if missing) once per import
+    current: dict[str, dict[str, list[str]]] = {}  # experiment id -> the results root's current runs by job
+    results = _results_root(records_dir)
+    for _, _, path, marker, digest, rec in pending:
+        if _imported(marker, digest):  # by another importer of these records since the scan (it held the lock)
+            continue
+        if rec["experiment"] not in experiments:
             experiments[rec["experiment"]] = _init_tracking(uri, rec["experiment"], artifact_root)
         exp_id = experiments[rec["experiment"]]
+        if exp_id not in current:
+            current[exp_id] = _current_runs(client, exp_id, results)
+        job = job_key(records_dir, path)
+        tags = {**rec["tags"], "job": job, "results": results}
         run = _retry(
-            lambda: client.create_run(exp_id, run_name=rec["name"], tags=rec["tags"], start_time=rec["start"]),
+            lambda: client.create_run(exp_id, run_name=rec["name"], tags=tags, start_time=rec["start"]),
             "create run",
         )
         params = [Param(k, v[:6000]) for k, v in rec["params"].items()]
@@ -399,6 +531,10 @@ def _import_paths(uri, artifact_root, paths, mlflow, Metric, Param) -> int:
                 _retry(lambda: client.log_artifact(run.info.run_id, art, sub), "log artifact")
         status = rec["status"] if rec["status"] in ("FINISHED", "FAILED") else "KILLED"
         _retry(lambda: client.set_terminated(run.info.run_id, status, end_time=rec.get("end")), "end run")
+        for old in current[exp_id].get(job, []):  # the job's earlier runs: superseded by this one
+            _retry(lambda old=old: client.set_tag(old, "superseded_by", run.info.run_id), "tag superseded run")
+            _retry(lambda old=old: client.delete_run(old), "delete superseded run")
+        current[exp_id][job] = [run.info.run_id]
         with atomic_path(marker) as tmp:
             Path(tmp).write_text(digest + "\n")
         n += 1

@@ -13,7 +13,8 @@ rule initial_estimate:
         annotations=lambda wc: annotations_dir(wc.category, "test"),
         detections=lambda wc: detections_files(wc.category, videos(wc.category, "test")),
     output:
-        R("fit/{category}.initial.parquet"),
+        table=R("fit/{category}.initial.parquet"),
+        tracking=record("initial_estimate", "{category}"),
     log:
         R("logs/fit/initial/{category}.log"),
     conda:
@@ -62,6 +63,7 @@ rule validation_fit:
     output:
         table=R("validation/fit/{method}/{category}.parquet"),
         json=R("validation/fit/{method}/{category}.json"),
+        tracking=record("validation_fit", "{method}/{category}"),
     log:
         R("logs/validation/fit/{method}/{category}.log"),
     conda:

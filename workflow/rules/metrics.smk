@@ -8,7 +8,8 @@ rule init_metrics:
         initial=R("fit/{category}.initial.parquet"),
         truth=lambda wc: truth_files(wc.category, videos(wc.category, "test"), "the metrics"),
     output:
-        R("metrics/init/{category}.json"),
+        record=R("metrics/init/{category}.json"),
+        tracking=record("init_metrics", "{category}"),
     log:
         R("logs/metrics/init/{category}.log"),
     conda:
@@ -85,7 +86,7 @@ rule summary:
 
 rule ablation_summary:
     input:
-        lambda wc: metric_records(SETTINGS.methods(wc.ablation)),
+        records=lambda wc: metric_records(SETTINGS.methods(wc.ablation)),
     output:
         csv=report(
             R("metrics/ablation_{ablation}.csv"),
@@ -143,6 +144,7 @@ rule prior_diagnosis:
             category="Prior diagnosis",
             labels={"category": "{category}"},
         ),
+        tracking=record("prior_diagnosis", "{category}"),
     log:
         R("logs/metrics/prior_diagnosis/{category}.log"),
     conda:
@@ -168,6 +170,7 @@ rule prior_references:
         unpack(prior_references_inputs),
     output:
         json=R("metrics/prior_diagnosis/{category}.references.json"),
+        tracking=record("prior_references", "{category}"),
     log:
         R("logs/metrics/prior_diagnosis/{category}.references.log"),
     conda:

@@ -11,7 +11,7 @@ from hoi.tables import by_video
 
 snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
 p, wc = snakemake.params, snakemake.wildcards
-record = {"method_settings": p.settings, "seed": p.seed}
+record = {"fit": p.settings, "seed": p.seed}
 with pipeline_job(snakemake, "metrics", record, method=wc.method) as job:
     i, o = job.input, job.output
     result = category_metrics(

@@ -6,12 +6,14 @@ from hoi.warmstart import hand_over
 hand_over(globals())  # runs this job in the run's warm interpreter, if one serves (hoi.warmstart)
 
 from hoi.fit.diagnosis import category_prior_diagnosis
-from hoi.joblog import job_logging
+from hoi.joblog import pipeline_job
 from hoi.tables import by_video, video_tables
+from hoi.tracking import scalar_metrics
 
 snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
 p, wc, i, o = snakemake.params, snakemake.wildcards, snakemake.input, snakemake.output
-with job_logging(snakemake.log[0]) as log:
+record = {"metrics": {"prior_diagnosis": p.settings}, "inputs": {"flows": p.flows}, "seed": p.seed}
+with pipeline_job(snakemake, "prior_diagnosis", record, extra_tags={"diagnostic": "reads test truth"}) as job:
     import torch
 
     torch.set_num_threads(snakemake.threads)
@@ -40,4 +42,5 @@ with job_logging(snakemake.log[0]) as log:
         if hasattr(i, "train_truth")
         else None,
     )
-    log.info("%s: %s", wc.category, out["flows"])
+    job.run.log_metrics(scalar_metrics({"flows": out["flows"]}))
+    job.log.info("%s: %s", wc.category, out["flows"])

@@ -6,13 +6,21 @@ hand_over(globals())  # runs this job in the run's warm interpreter, if one serv
 
 from hoi.body import job_body_model
 from hoi.fit.references import category_reference_rungs
-from hoi.joblog import job_logging
+from hoi.joblog import pipeline_job
 from hoi.objects import load_template
 from hoi.tables import by_video, video_tables
+from hoi.tracking import scalar_metrics
 
 snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
 p, wc, i, o = snakemake.params, snakemake.wildcards, snakemake.input, snakemake.output
-with job_logging(snakemake.log[0]) as log:
+record = {
+    "flow": p.flow_settings,
+    "fit": {"methods": p.fit_settings},
+    "metrics": {"prior_diagnosis": p.landscape},
+    "body": p.body,
+    "seed": p.seed,
+}
+with pipeline_job(snakemake, "prior_references", record, extra_tags={"diagnostic": "reads test truth"}) as job:
     import torch
 
     torch.set_num_threads(snakemake.threads)
@@ -40,4 +48,6 @@ with job_logging(snakemake.log[0]) as log:
         seed=p.seed,
         num_threads=snakemake.threads,
     )
-    log.info("%s: %s", wc.category, {k: out[k] for k in ("perfect_density", "insample_flow", "landscape")})
+    rungs = {k: out[k] for k in ("perfect_density", "insample_flow", "landscape")}
+    job.run.log_metrics(scalar_metrics(rungs))
+    job.log.info("%s: %s", wc.category, rungs)

@@ -6,12 +6,14 @@ hand_over(globals())  # runs this job in the run's warm interpreter, if one serv
 
 from hoi.body import job_body_model
 from hoi.fit.validation import validation_fit
-from hoi.joblog import job_logging
+from hoi.joblog import pipeline_job
 from hoi.tables import by_video
+from hoi.tracking import scalar_metrics
 
 snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
 p, wc, i, o = snakemake.params, snakemake.wildcards, snakemake.input, snakemake.output
-with job_logging(snakemake.log[0]) as log:
+record = {"fit": p.settings, "body": p.body, "seed": p.seed}
+with pipeline_job(snakemake, "validation_fit", record, method=wc.method, extra_tags={"split": "validation"}) as job:
     import torch
 
     torch.set_num_threads(snakemake.threads)
@@ -31,7 +33,8 @@ with job_logging(snakemake.log[0]) as log:
         mean_path=getattr(i, "mean", None),
         seed=p.seed,
     )
-    log.info(
+    job.run.log_metrics(scalar_metrics(out))
+    job.log.info(
         "%s/%s: %d frames of %s, %.2f cm",
         wc.category,
         wc.method,
