@@ -161,7 +161,8 @@ def test_a_rerun_that_succeeds_after_a_failure_replaces_the_failed_run_and_two_r
     client = mlflow.MlflowClient(uri)
     runs = client.search_runs([client.get_experiment_by_name("hoi").experiment_id])
     assert len(runs) == 2 and all(r.info.status == "FINISHED" for r in runs)
-    assert sorted(r.data.tags["results"] for r in runs) == sorted(str(r.resolve()) for r in roots)
+    ids = [tracking.results_id(root / "tracking/records") for root in roots]
+    assert ids[0] != ids[1] and sorted(r.data.tags["results"] for r in runs) == sorted(ids)
 
 
 def test_the_watcher_imports_a_record_while_the_workflow_runs(tmp_path, monkeypatch):

@@ -71,6 +71,53 @@ def test_tiny_run_outputs_tracking_and_nothing_to_redo(tiny_run):
     assert all("translation_cm" in r.data.metrics for r in runs if r.data.tags["rule"] == "metrics")
 
 
+def _current_and_superseded_runs(res: Path):
+    """The store's active runs by job, and its deleted (superseded) runs."""
+    import mlflow
+    from mlflow.entities import ViewType
+
+    client = mlflow.MlflowClient(f"sqlite:///{res / 'mlflow.db'}")
+    exp = client.get_experiment_by_name("hoi-test").experiment_id
+    active = client.search_runs([exp], run_view_type=ViewType.ACTIVE_ONLY, max_results=10000)
+    deleted = client.search_runs([exp], run_view_type=ViewType.DELETED_ONLY, max_results=10000)
+    return [r.data.tags["job"] for r in active], deleted
+
+
+def _jobs_with_records(res: Path) -> list[str]:
+    from hoi.tracking import job_key
+
+    records = res / "tracking/records"
+    return sorted(job_key(records, p) for p in records.rglob("*.json") if not p.name.endswith(".failed.json"))
+
+
+def test_mlflow_holds_one_current_run_per_job_after_a_run_and_after_a_rerun(tiny_run, tmp_path):
+    """Counted against the jobs that record a run (their records, declared outputs): one current run each; a
+    forced rerun of one fit (and so of its metrics and tables) replaces the two jobs' runs, whose old runs are
+    kept deleted and marked superseded, in a moved copy of the checkout too."""
+    tmp, _ = tiny_run
+    res = tmp / "results"
+    jobs = _jobs_with_records(res)
+    rules = {j.split("/")[0] for j in jobs}
+    assert {"world", "frames", "annotate", "knn", "flow", "fit", "metrics", "initial_estimate", "init_metrics"} <= rules
+    current, deleted = _current_and_superseded_runs(res)
+    assert sorted(current) == jobs and not deleted
+    moved = tmp_path / "moved"
+    shutil.copytree(tmp, moved, symlinks=True)
+    snakemake("--forcerun=results/fit/ours/skateboard.parquet", config_file=moved / "config.yaml", cwd=moved)
+    current, deleted = _current_and_superseded_runs(moved / "results")
+    assert sorted(current) == _jobs_with_records(moved / "results") == jobs
+    assert sorted(r.data.tags["job"] for r in deleted) == ["fit/ours/skateboard", "metrics/ours/skateboard"]
+    new = {r.data.tags["job"]: r.info.run_id for r in _active(moved / "results")}
+    assert all(r.data.tags["superseded_by"] == new[r.data.tags["job"]] for r in deleted)
+
+
+def _active(res: Path):
+    import mlflow
+
+    client = mlflow.MlflowClient(f"sqlite:///{res / 'mlflow.db'}")
+    return client.search_runs([client.get_experiment_by_name("hoi-test").experiment_id], max_results=10000)
+
+
 def test_tracking_store_and_checkout_moves_rerun_nothing(tiny_run, tmp_path):
     """Where the jobs' runs are tracked and where the checkout lives never rerun a job."""
     import os

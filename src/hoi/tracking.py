@@ -11,8 +11,9 @@ has written it (:class:`RecordWatcher`, every few seconds) and once more when it
 job reads the tracking URI, so where the runs go never reruns a job.
 
 One job, one current run: a run is tagged with its job (``job``: the record's path under the records folder, e.g.
-``fit/ours/cello``) and its results root (``results``); importing a rerun job's record deletes the job's earlier
-runs (MLflow's soft delete: the UI's "Deleted" filter still shows them, tagged ``superseded_by`` the new run).
+``fit/ours/cello``) and its results root (``results``: :func:`results_id`); importing a rerun job's record deletes
+the job's earlier runs (MLflow's soft delete: the UI's "Deleted" filter still shows them, tagged ``superseded_by``
+the new run).
 """
 
 from __future__ import annotations
@@ -436,11 +437,20 @@ def import_records(uri: str, artifact_root: str | os.PathLike, records_dir: str 
         return _import_pending(uri, artifact_root, Path(records_dir), sorted(pending, key=lambda p: p[:2]))
 
 
-def _results_root(records_dir: Path) -> str:
-    """The results root a records folder belongs to (``<results>/tracking/records``), or the folder itself when it
-    lies elsewhere."""
-    path = Path(records_dir).resolve()
-    return str(path.parent.parent if path.parts[-2:] == ("tracking", "records") else path)
+def results_id(records_dir: str | os.PathLike) -> str:
+    """The identity of the results root a records folder belongs to: a random id kept beside the records
+    (``<records>/.results_id``, written once), so that the root's runs stay one job's runs when the root or its
+    checkout moves, and two roots importing into one store never supersede each other's runs."""
+    import uuid
+
+    path = Path(records_dir) / ".results_id"
+    try:
+        return path.read_text().strip()
+    except FileNotFoundError:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with atomic_path(path) as tmp:  # importers hold the store's lock: one writes it
+            Path(tmp).write_text(uuid.uuid4().hex + "\n")
+        return path.read_text().strip()
 
 
 def _imported(marker: Path, digest: str) -> bool:
@@ -504,7 +514,7 @@ def _import_pending(uri, artifact_root, records_dir: Path, pending: list) -> int
     n = 0
     experiments: dict[str, str] = {}  # name -> id: created (if missing) once per import
     current: dict[str, dict[str, list[str]]] = {}  # experiment id -> the results root's current runs by job
-    results = _results_root(records_dir)
+    results = results_id(records_dir)
     for _, _, path, marker, digest, rec in pending:
         if _imported(marker, digest):  # by another importer of these records since the scan (it held the lock)
             continue
