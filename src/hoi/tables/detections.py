@@ -1,6 +1,7 @@
 """The detections table (schema ``detections``, version 1): what a detector and an annotator give for each source
 frame of a video. The synthetic world simulates it; the COCO importer (:mod:`hoi.data.coco`) converts a user's
-export to it; the annotation and fit stages read it and nothing else of the producer.
+export to it and :mod:`hoi.data.hmr` adds an HMR tool's body estimate; the annotation and fit stages read it and
+nothing else of the producer.
 
 One row per source frame (``frame_id`` indexes the decoded video, 0-based). A file may hold one video or several
 (rows are selected by ``video``). Pixels are image pixels of the decoded frame (``u`` right, ``v`` down, the
