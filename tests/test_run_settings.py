@@ -113,3 +113,74 @@ def test_bad_method_names_fail_when_the_settings_are_built(config):
         RunSettings(bad)
     with pytest.raises(ValueError, match="no fit method 'nosuch'"):
         RunSettings(config).fit("nosuch", "cello")
+
+
+# ---- hoi.settings.inputs: each job's input paths
+
+
+def _inputs(config, **data):
+    from types import SimpleNamespace
+
+    from hoi.settings.inputs import JobInputs
+    from hoi.tables.manifest import Manifest, VideoEntry
+
+    config = copy.deepcopy(config)
+    config["data"].update(data)
+    vids = {f"v{i:03d}": ("train" if i < 6 else "test") for i in range(8)}
+    entries = {
+        c: {
+            v: VideoEntry(c, v, f"/videos/{c}/{v}.mp4", s, f"/det/{c}/{v}.parquet", f"/gt/{c}/{v}.parquet")
+            for v, s in vids.items()
+        }
+        for c in ("cello", "skateboard")
+    }
+    return JobInputs(Path("res"), config, RunSettings(config), Manifest(entries)), SimpleNamespace, vids
+
+
+def _files(inputs) -> list[str]:
+    out = []
+    for v in inputs.values():
+        out += [v] if isinstance(v, str) else list(v)
+    return out
+
+
+def test_no_learning_job_lists_a_test_videos_file_and_the_fits_read_only_test_videos(config):
+    paths, wc, vids = _inputs(config)
+    test = [v for v, s in vids.items() if s == "test"]
+    learning = [
+        paths.knn(wc(category="cello")),
+        paths.flow(wc(category="cello")),
+        paths.validation_fit(wc(category="cello", method="ours")),
+        paths.loop_train(wc(category="cello", round="2")),
+    ]
+    for inputs in learning:
+        assert not [f for f in _files(inputs) if any(f"/{v}." in f for v in test)], inputs
+    fit = paths.fit(wc(category="cello", method="ours", subset=""))
+    assert sorted(fit["detections"]) == [f"/det/cello/{v}.parquet" for v in test]
+    assert fit["flow"] == "res/flow/cello.pt" and fit["mean"] == "res/occlusion/cello.mean.npz"
+    # a data-scale subset's fit reads the subset's flow and maps
+    scaled = paths.fit(wc(category="cello", method="ours", subset="scale/n4/"))
+    assert scaled["flow"] == "res/scale/n4/flow/cello.pt" and len(paths.train_videos("cello", "scale/n4/")) == 4
+
+
+def test_the_stages_read_the_loops_tables_with_object_annotation_loop(config):
+    clicks, wc, vids = _inputs(config)
+    loop, _, _ = _inputs(config, object_annotation="loop")
+    assert clicks.detections("cello", ["v000", "v007"]) == ["/det/cello/v000.parquet", "/det/cello/v007.parquet"]
+    assert loop.detections("cello", ["v000", "v007"]) == [
+        "res/loop/cello/train.detections.parquet",
+        "res/loop/cello/test.detections.parquet",
+    ]
+    # the loop's own merge reads the producer's tables, never its own output
+    merge = loop.loop_annotations(wc(category="cello", split="test"))
+    assert merge["detections"] == ["/det/cello/v006.parquet", "/det/cello/v007.parquet"]
+    assert loop.loop_tasks("cello", "r0").endswith("start.tasks.parquet")
+    assert loop.loop_tasks("cello", "r2") == "res/loop/cello/r1/review.tasks.parquet"
+
+
+def test_the_summary_reference_is_the_configured_full_method(config):
+    ref = RunSettings(config).summary_reference()
+    assert ref == {
+        "virtual_cameras": config["fit"]["defaults"]["virtual_cameras"],
+        "flow_supervision": config["flow"]["defaults"]["supervision"],
+    }

@@ -30,7 +30,7 @@ else:
 
     rule annotate:
         input:
-            unpack(annotate_inputs),
+            unpack(INPUTS.annotate),
         output:
             train=directory(R("annotations/{category}/train")),
             test=directory(R("annotations/{category}/test")),

@@ -28,7 +28,7 @@ rule initial_estimate:
 
 rule fit:
     input:
-        unpack(fit_inputs),
+        unpack(INPUTS.fit),
     output:
         table=R("{subset}fit/{method}/{category}.parquet"),
         tracking=record("fit", "{subset}{method}/{category}"),
@@ -59,7 +59,7 @@ rule fits:
 # never on a test video. One job per (method, category) of fit.validation; the table metrics/validation_fits.md.
 rule validation_fit:
     input:
-        unpack(validation_fit_inputs),
+        unpack(INPUTS.validation_fit),
     output:
         table=R("validation/fit/{method}/{category}.parquet"),
         json=R("validation/fit/{method}/{category}.json"),

@@ -11,7 +11,7 @@ FLOW_VARIANTS = list(config["flow"].get("variants") or {})
 
 rule flow:
     input:
-        unpack(flow_inputs),
+        unpack(INPUTS.flow),
     output:
         model=R("{subset}flow/{category}.pt"),
         curve=report(
@@ -48,7 +48,7 @@ rule flow:
 
 rule flow_variant:
     input:
-        unpack(lambda wc: flow_inputs(wc, wc.variant)),
+        unpack(INPUTS.flow_variant),
     output:
         model=R("flow/{variant}/{category}.pt"),
         curve=R("flow/{variant}/{category}.curve.png"),

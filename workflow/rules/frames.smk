@@ -3,7 +3,7 @@
 
 rule extract_frames:
     input:
-        unpack(video_input),
+        unpack(INPUTS.video),
     output:
         R("frames/{category}/{video}.parquet"),
         tracking=record("frames", "{category}/{video}"),

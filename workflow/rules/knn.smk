@@ -4,7 +4,7 @@
 
 rule knn:
     input:
-        unpack(knn_inputs),
+        unpack(INPUTS.knn),
     output:
         table=R("{subset}knn/{category}.parquet"),
         gallery=report(
@@ -43,7 +43,7 @@ rule knns:
 
 rule knn_variant:
     input:
-        unpack(knn_inputs),
+        unpack(INPUTS.knn),
     output:
         table=R("knn/{knn_variant}/{category}.parquet"),
         gallery=R("knn/{knn_variant}/{category}.gallery.png"),

@@ -33,7 +33,7 @@ rule loop_start:
     conda:
         "../envs/hoi.yaml"
     params:
-        settings=lambda wc: LOOP.settings(wc.category),
+        settings=lambda wc: INPUTS.loop_settings(wc.category),
     script:
         "../scripts/loop_start.py"
 
@@ -48,7 +48,7 @@ rule loop_test_tasks:
     conda:
         "../envs/hoi.yaml"
     params:
-        settings=lambda wc: LOOP.settings(wc.category),
+        settings=lambda wc: INPUTS.loop_settings(wc.category),
     script:
         "../scripts/loop_test_tasks.py"
 
@@ -57,7 +57,7 @@ if config["loop"]["annotator"] == "simulated":
 
     rule loop_answers:
         input:
-            unpack(loop_answer_inputs),
+            unpack(INPUTS.loop_answers),
         output:
             R("loop/{category}/{stage}/answers.parquet"),
         log:
@@ -75,7 +75,7 @@ else:
 
     rule loop_labelstudio_round:
         input:
-            tasks=lambda wc: loop_tasks_path(wc.category, wc.stage),
+            tasks=lambda wc: INPUTS.loop_tasks(wc.category, wc.stage),
             frames=lambda wc: frames_files(wc.category, videos(wc.category)),
         output:
             directory(R("loop/{category}/{stage}/labelstudio")),
@@ -90,7 +90,7 @@ else:
 
     rule loop_answers:
         input:
-            unpack(loop_answer_inputs),
+            unpack(INPUTS.loop_answers),
             round=R("loop/{category}/{stage}/labelstudio"),
         output:
             R("loop/{category}/{stage}/answers.parquet"),
@@ -104,7 +104,7 @@ else:
 
 rule loop_train:
     input:
-        unpack(loop_train_inputs),
+        unpack(INPUTS.loop_train),
     output:
         labels=R("loop/{category}/r{round}/labels.parquet"),
         model=R("loop/{category}/r{round}/model.pt"),
@@ -117,7 +117,7 @@ rule loop_train:
         mem_mb=4000,
         runtime=60,
     params:
-        settings=lambda wc: LOOP.settings(wc.category),
+        settings=lambda wc: INPUTS.loop_settings(wc.category),
         videos=lambda wc: videos(wc.category, "train"),
     script:
         "../scripts/loop_train.py"
@@ -125,7 +125,7 @@ rule loop_train:
 
 rule loop_predict:
     input:
-        unpack(loop_predict_inputs),
+        unpack(INPUTS.loop_predict),
     output:
         train=R("loop/{category}/r{round}/predictions.train.parquet"),
         test=R("loop/{category}/r{round}/predictions.test.parquet"),
@@ -140,7 +140,7 @@ rule loop_predict:
         mem_mb=4000,
         runtime=30,
     params:
-        settings=lambda wc: LOOP.settings(wc.category),
+        settings=lambda wc: INPUTS.loop_settings(wc.category),
         videos=lambda wc: videos(wc.category),
     script:
         "../scripts/loop_predict.py"
@@ -148,7 +148,7 @@ rule loop_predict:
 
 rule loop_annotations:
     input:
-        unpack(loop_annotation_inputs),
+        unpack(INPUTS.loop_annotations),
     output:
         R("loop/{category}/{split}.detections.parquet"),
     log:
@@ -157,14 +157,14 @@ rule loop_annotations:
         "../envs/hoi.yaml"
     params:
         videos=lambda wc: videos(wc.category, wc.split),
-        settings=lambda wc: LOOP.settings(wc.category),
+        settings=lambda wc: INPUTS.loop_settings(wc.category),
     script:
         "../scripts/loop_annotations.py"
 
 
 rule loop_metrics:
     input:
-        unpack(loop_metric_inputs),
+        unpack(INPUTS.loop_metrics),
     output:
         R("loop/{category}/metrics.json"),
         tracking=record("loop_metrics", "{category}"),

@@ -49,20 +49,13 @@ rule metrics:
         mem_mb=3000,
         runtime=20,
     params:
-        settings=metric_settings,
+        settings=INPUTS.metric_settings,
         videos=lambda wc: videos(wc.category, "test"),
         body=BODY,
         seed=config["seed"],
         n_samples=config["metrics"]["n_samples"],
     script:
         "../scripts/metrics.py"
-
-
-# the full method of the tables: the configured m and flow supervision (the tiny test config has its own)
-SUMMARY_REFERENCE = {
-    "virtual_cameras": FIT["defaults"]["virtual_cameras"],
-    "flow_supervision": config["flow"]["defaults"]["supervision"],
-}
 
 
 rule summary:
@@ -79,7 +72,7 @@ rule summary:
     conda:
         "../envs/hoi.yaml"
     params:
-        reference=SUMMARY_REFERENCE,
+        reference=SETTINGS.summary_reference(),
     script:
         "../scripts/summary.py"
 
@@ -103,7 +96,7 @@ rule ablation_summary:
     conda:
         "../envs/hoi.yaml"
     params:
-        reference=SUMMARY_REFERENCE,
+        reference=SETTINGS.summary_reference(),
     script:
         "../scripts/summary.py"
 
@@ -135,7 +128,7 @@ rule ablation_prior_diagnosis:
 # (the landscape), and the ladder's table.
 rule prior_diagnosis:
     input:
-        unpack(prior_diagnosis_inputs),
+        unpack(INPUTS.prior_diagnosis),
     output:
         json=R("metrics/prior_diagnosis/{category}.json"),
         png=report(
@@ -167,7 +160,7 @@ rule prior_diagnosis:
 # settings, trained on the test frames), and the default flow's landscape on its train frames and the test frames.
 rule prior_references:
     input:
-        unpack(prior_references_inputs),
+        unpack(INPUTS.prior_references),
     output:
         json=R("metrics/prior_diagnosis/{category}.references.json"),
         tracking=record("prior_references", "{category}"),

@@ -16,9 +16,9 @@ from hoi.config import world_settings
 from hoi.data.behave import BEHAVE_OBJECTS, behave_videos
 from hoi.data.wildhoi_layout import wildhoi_frames_folder, wildhoi_videos
 from hoi.objects import CATEGORIES as TEMPLATE_CATEGORIES
-from hoi.seeding import rng
 from hoi.synth.split import synthetic_videos
 from hoi.tables.manifest import Manifest, VideoEntry, read_manifest
+from hoi.tables.manifest import train_subset as train_subset  # the sources' API too
 
 SOURCES = ("synthetic", "manifest", "behave", "wildhoi")
 #: the config key each source reads its data from (None: nothing outside the run)
@@ -64,18 +64,6 @@ def source_videos(config: dict, category: str) -> dict[str, str]:
     if source == "wildhoi":
         return wildhoi_videos(config["data"]["wildhoi_root"], category)
     raise ValueError(f"source_videos: a {source!r} dataset lists its videos itself (hoi.tables.read_manifest)")
-
-
-def train_subset(train: list[str], n: int, seed: int, category: str) -> list[str]:
-    """The data-scale ablation's ``n`` train videos of a category: the first ``n`` of a seeded order of ``train``
-    (nested: a larger subset holds every smaller one), sorted. ValueError when the category has fewer."""
-    if n > len(train):
-        raise ValueError(
-            f"data scale: {category} has {len(train)} train videos, fewer than the {n} asked for "
-            "(render more: world.per_category.<category>.videos.train, as config/data_scale.yaml does)"
-        )
-    order = rng(seed, "data-scale", category).permutation(len(train))
-    return sorted(train[int(i)] for i in order[:n])
 
 
 def run_dataset(config: dict, results: str | Path) -> Manifest:

@@ -162,6 +162,14 @@ class RunSettings:
         fit = self.config["fit"]
         return list(dict.fromkeys(fit["run"] + (fit["ablations"].get(ablation, []) if ablation else [])))
 
+    def summary_reference(self) -> dict[str, Any]:
+        """The full method the tables compare against: the configured m (``fit.defaults.virtual_cameras``) and the
+        default flow's supervision (``flow.defaults.supervision``); the tiny test config has its own."""
+        return {
+            "virtual_cameras": self.config["fit"]["defaults"]["virtual_cameras"],
+            "flow_supervision": self.config["flow"]["defaults"]["supervision"],
+        }
+
     def diagnosis_flows(self, category: str) -> dict[str, str | None]:
         """``{label: flow variant or None}`` of the flows the prior-diagnosis ladder's methods use with the prior
         (``default``: the default flow)."""

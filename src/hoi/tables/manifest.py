@@ -35,6 +35,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from hoi.io import atomic_path
+from hoi.seeding import rng
 
 SPLITS = ("train", "test")
 COLUMNS = ("category", "video", "path", "split", "detections", "truth")
@@ -124,6 +125,18 @@ class Manifest:
         if missing := [e.video for e in entries if not e.truth]:
             raise ValueError(f"config: {why} needs truth tables, and {category} videos {missing[:5]} have none")
         return [e.truth for e in entries]
+
+
+def train_subset(train: list[str], n: int, seed: int, category: str) -> list[str]:
+    """The data-scale ablation's ``n`` train videos of a category: the first ``n`` of a seeded order of ``train``
+    (nested: a larger subset holds every smaller one), sorted. ValueError when the category has fewer."""
+    if n > len(train):
+        raise ValueError(
+            f"data scale: {category} has {len(train)} train videos, fewer than the {n} asked for "
+            "(render more: world.per_category.<category>.videos.train, as config/data_scale.yaml does)"
+        )
+    order = rng(seed, "data-scale", category).permutation(len(train))
+    return sorted(train[int(i)] for i in order[:n])
 
 
 def read_manifest(path: str | os.PathLike, categories: Iterable[str]) -> Manifest:
