@@ -523,10 +523,12 @@ def test_a_frame_with_nan_detections_is_dropped_from_its_video_with_the_reason(t
     ann, _ = read_table(res / f"annotations/skateboard/{_entry(world, 'v004').split}/v004.parquet", "annotations")
     kept_before = [int(f) for f, k in zip(ann["frame_id"], ann["kept"]) if k]
     assert len(kept_before) >= 2
-    bad_frame = kept_before[0]
+    bad_frame, maskless = kept_before[:2]
     bad_row = next(i for i in rows if int(det["frame_id"][i]) == bad_frame)
     det["est_cam_T"] = np.array(det["est_cam_T"], dtype=np.float64)
     det["est_cam_T"][bad_row, 0] = np.nan
+    det["object_mask"] = list(det["object_mask"])  # an export without the object's segmentation in one frame
+    det["object_mask"][next(i for i in rows if int(det["frame_id"][i]) == maskless)] = b""
     write_table(tmp_path / "det.parquet", det, "detections", 1, meta)
     settings = yaml.safe_load((ROOT / "config/config.yaml").read_text())["annotate"]["defaults"]
     split = read_manifest(world / "manifest.csv", ["skateboard"])["skateboard"]["v004"]
@@ -543,7 +545,8 @@ def test_a_frame_with_nan_detections_is_dropped_from_its_video_with_the_reason(t
     out, _ = read_table(tmp_path / "ann.parquet", "annotations")
     by_frame = {int(f): (bool(k), r) for f, k, r in zip(out["frame_id"], out["kept"], out["drop_reason"])}
     assert by_frame[bad_frame] == (False, "detection field 'est_cam_T' not finite")
-    assert [f for f, (k, _) in by_frame.items() if k] == kept_before[1:]  # every other frame still annotated
+    assert by_frame[maskless] == (False, "no object mask")
+    assert [f for f, (k, _) in by_frame.items() if k] == kept_before[2:]  # every other frame still annotated
 
 
 def test_annotation_passes_every_configured_setting_to_the_solvers(tiny_run, anny_body, monkeypatch):

@@ -167,6 +167,9 @@ def prepare_video(
     for i in range(n):
         if kept[i] and not given and n_clicks[i] < settings["object"]["min_clicks"]:
             kept[i], reasons[i] = False, f"{n_clicks[i]} object clicks < {settings['object']['min_clicks']}"
+        for which in ("person", "object"):  # an export without segmentations: the occlusion maps need both masks
+            if kept[i] and not len(det[f"{which}_mask"][i]):
+                kept[i], reasons[i] = False, f"no {which} mask"
     cols = _unannotated_columns(video, split, frames, det, iou, K, template)
     return PreparedVideo(
         video,
