@@ -23,6 +23,7 @@ include: "workflow/rules/knn.smk"
 include: "workflow/rules/flow.smk"
 include: "workflow/rules/fit.smk"
 include: "workflow/rules/metrics.smk"
+include: "workflow/rules/human_eval.smk"
 
 
 rule all:

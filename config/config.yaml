@@ -123,6 +123,19 @@ loop:                       # the human-in-the-loop object annotation (target lo
   test_maps: model          # model (the test frames' maps are the model's) | labelled (rendered from clicked poses: the paper's test protocol, a reference rung)
   reviewer: {rotation_deg: 15.0, outline_px: 8.0, lapse_rate: 0.1}   # the simulated reviewer (estimate: what a person sees in an overlay; no published rate)
 
+human_eval:                 # the paper's human evaluation (target human_eval; docs/human_eval.md): blind pairwise votes on the test frames
+  enabled: false            # true: metrics/summary.md (and so the default target) includes the tally
+  methods: [ours, phosa]    # method A and method B (fit.methods names)
+  categories: []            # [] = every category of the run
+  seed: null                # the left/right order, the images' names, max_frames and the bootstrap; null = the run's seed
+  max_frames: null          # per category: null = every frame both methods fitted, N = N of them drawn at random
+  overlap: 3                # voters per task (one Label Studio user each); estimate: the paper does not say how many
+  views: [right, top]       # viewpoints beside the frame overlay: right, left, back (turns about the fitted bodies' up axis from the image camera), top
+  size: 256                 # px of each view; the overlay is as wide as the views together
+  voter: simulated          # simulated (the synthetic world's simulated voter, not people) | labelstudio (people; set exports)
+  draw_margin_cm: 5.0       # the simulated voter's draw: translation errors within this (estimate: a shift a person hardly sees in a 256-px view of a 2-m scene, ~6 px)
+  exports: null             # with labelstudio: the folder of each category's JSON export, {category}.json
+
 knn:                        # top-k grouping of train frames by ray distance (paper supplementary, Algorithm 1)
   defaults:
     k: 16                   # the paper's k on in-the-wild data (8 on BEHAVE)

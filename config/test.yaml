@@ -20,3 +20,4 @@ flow: {defaults: {depth: 2, width: 32, image_size: 32, batch_size: 4, neighbours
 fit: {defaults: {steps_object: 20, steps_relative: 15, steps_all: 5, max_correspondences: 60, virtual_cameras: 2}, per_category: {}}
 metrics: {n_samples: 2000}
 loop: {seed_fraction: 0.25, review_share: 0.25, max_rounds: 2, train: {steps: 30, batch: 4, width: 8, crop_size: 32}}
+human_eval: {overlap: 2, size: 96}

@@ -62,6 +62,7 @@ rule summary:
     input:
         records=metric_records(FIT["run"]),
         loop=[R("loop/summary.md")] if SETTINGS.object_annotation == "loop" and WORLD else [],
+        human_eval=[R("metrics/human_eval.md")] if config["human_eval"]["enabled"] else [],
     output:
         csv=report(
             R("metrics/summary.csv"), caption="../report/summary.rst", category="Tables", labels={"table": "main"}

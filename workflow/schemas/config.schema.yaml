@@ -394,6 +394,24 @@ properties:
           min_points: {type: integer, minimum: 6, default: 12}
         default: {}
     default: {}
+  human_eval:
+    type: object
+    additionalProperties: false
+    description: "the paper's human evaluation (target human_eval, docs/human_eval.md): blind pairwise votes between two
+      methods' reconstructions of the test frames, as Label Studio tasks, and their tally"
+    properties:
+      enabled: {type: boolean, default: false, description: "metrics/summary.md includes the tally (metrics/human_eval.md)"}
+      methods: {type: array, items: {type: string}, minItems: 2, maxItems: 2, uniqueItems: true, default: [ours, phosa], description: "method A and method B, names of fit.methods"}
+      categories: {type: array, items: {$ref: "#/$defs/category"}, uniqueItems: true, default: [], description: "the categories evaluated; [] = every category of the run"}
+      seed: {type: ["integer", "null"], minimum: 0, default: null, description: "draws each frame's left/right order, the images' and tasks' names, max_frames and the bootstrap; null = the run's seed"}
+      max_frames: {type: ["integer", "null"], minimum: 1, default: null, description: "per category: null = every test frame both methods fitted; N = N of them, drawn at random"}
+      overlap: {type: integer, minimum: 1, maximum: 50, default: 3, description: "voters per task, one Label Studio user each"}
+      views: {type: array, items: {enum: [right, left, back, top]}, minItems: 2, uniqueItems: true, default: [right, top], description: "the viewpoints beside the frame overlay (hoi.viz.views)"}
+      size: {type: integer, minimum: 64, maximum: 1024, default: 256, description: "px of each view"}
+      voter: {enum: [simulated, labelstudio], default: simulated, description: "who votes: the synthetic world's simulated voter (not people), or people in Label Studio (the tally waits for each category's export)"}
+      draw_margin_cm: {type: number, minimum: 0, default: 5.0, description: "the simulated voter calls a draw when the two object translation errors are within this"}
+      exports: {type: ["string", "null"], default: null, description: "with voter labelstudio: the folder of each category's JSON export, {category}.json"}
+    default: {}
   metrics:
     type: object
     additionalProperties: false

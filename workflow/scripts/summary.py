@@ -12,7 +12,9 @@ from hoi.metrics import read_metric_records, write_summary
 snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
 with job_logging(snakemake.log[0]) as log:
     records = read_metric_records(list(snakemake.input.records))
-    # the summary's loop table, with data.object_annotation: loop (the ablation tables have none)
-    sections = [Path(p).read_text() for p in getattr(snakemake.input, "loop", [])]
+    # the summary's loop table, with data.object_annotation: loop, and the human evaluation's, with
+    # human_eval.enabled (the ablation tables have none)
+    extra = [*getattr(snakemake.input, "loop", []), *getattr(snakemake.input, "human_eval", [])]
+    sections = [Path(p).read_text() for p in extra]
     write_summary(records, snakemake.output.csv, snakemake.output.md, snakemake.params.reference, sections)
     log.info("tables of %d records written to %s", len(records), snakemake.output.md)
