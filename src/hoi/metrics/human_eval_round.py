@@ -102,7 +102,7 @@ def write_eval_round(
         counts for the log: frames, and frames with method A on the left.
     """
     from hoi.objects import load_template
-    from hoi.review.rounds import _save_jpeg, _url
+    from hoi.review.rounds import save_jpeg, served_url
     from hoi.tables.fits import read_fit_table
     from hoi.tables.frames import FrameImages
     from hoi.viz.views import reconstruction_image, shared_cameras
@@ -142,10 +142,10 @@ def write_eval_round(
             K = tables[m]["K"][i[m]]
             drawn = reconstruction_image(image, body_cam, body_faces, obj_cam, template.faces, K, cameras, size)
             path = out / "images" / f"{names[2 * n + (0 if side == LEFT else 1)]}.jpg"
-            _save_jpeg(path, drawn)
+            save_jpeg(path, drawn)
             files[side] = path
         key = f"t{keys[n]}"
-        tasks.append({"data": {"key": key, LEFT: _url(files[LEFT], root), RIGHT: _url(files[RIGHT], root)}})
+        tasks.append({"data": {"key": key, LEFT: served_url(files[LEFT], root), RIGHT: served_url(files[RIGHT], root)}})
         key_tasks.append(
             {
                 "key": key,

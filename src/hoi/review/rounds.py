@@ -53,7 +53,8 @@ def draw_pose(image: np.ndarray, labels: np.ndarray, alpha: float = 0.45) -> np.
     return np.clip(out, 0, 255).astype(np.uint8)
 
 
-def _save_jpeg(path: Path, rgb: np.ndarray) -> None:
+def save_jpeg(path: Path, rgb: np.ndarray) -> None:
+    """Write an ``(H, W, 3)`` RGB image as a JPEG with no metadata (what a voter or reviewer is shown)."""
     if not cv2.imwrite(str(path), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, 92]):
         raise OSError(f"{path}: could not write the image")
 
@@ -80,19 +81,19 @@ def write_labelstudio_round(
         img = reader.image(str(v), int(f), str(tasks_path))
         H, W = img.shape[:2]
         image = out / "images" / f"{v}_{int(f):06d}.jpg"
-        _save_jpeg(image, img)
+        save_jpeg(image, img)
         overlay = ""
         if kind == "review":
             R, t, K = tasks["R"][i], tasks["t"][i], tasks["K"][i]
             drawn = draw_pose(img, render_labels(template, R, t, K, W, H)) if np.isfinite(R).all() else img
             path = out / "images" / f"{v}_{int(f):06d}.pose.jpg"
-            _save_jpeg(path, drawn)
-            overlay = _url(path, root)
+            save_jpeg(path, drawn)
+            overlay = served_url(path, root)
         score = float(tasks["score"][i]) if np.isfinite(tasks["score"][i]) else 0.0
         items.append(
             ReviewItem(
                 key=f"{v}/{int(f)}",
-                image=_url(image, root),
+                image=served_url(image, root),
                 overlay=overlay,
                 width=W,
                 height=H,
@@ -105,7 +106,8 @@ def write_labelstudio_round(
     return out / "tasks.json"
 
 
-def _url(path: Path, root: Path) -> str:
+def served_url(path: Path, root: Path) -> str:
+    """The URL Label Studio serves a file under its document root ``root`` at (local-files storage)."""
     try:
         rel = path.resolve().relative_to(root)
     except ValueError:

@@ -23,7 +23,7 @@ _VIEWS = {
 }
 
 
-def _view_camera(
+def view_camera(
     direction: np.ndarray, up: np.ndarray, centre: np.ndarray, radius: float, size: int, fov_deg: float = 40.0
 ):
     """Body-frame -> camera ``(R (3, 3), T (3,))`` and focal of a camera on ``direction`` framing a sphere."""
@@ -83,7 +83,7 @@ def frame_tiles(
     centre = 0.5 * (pts.min(0) + pts.max(0))
     radius = float(np.linalg.norm(np.concatenate([pts, fit["body"], fit["object"]]) - centre, axis=1).max())
     for view, (direction, up) in _VIEWS.items():
-        R, T, f = _view_camera(direction, up, centre, radius, size)
+        R, T, f = view_camera(direction, up, centre, radius, size)
         for name, scene in (("fit", fit), ("truth", truth)):
             tiles.append(
                 render_scene(

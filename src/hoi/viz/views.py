@@ -28,7 +28,7 @@ import cv2
 import numpy as np
 
 from hoi.render import rasterize, shade
-from hoi.viz.qualitative import BODY_COLOUR, OBJECT_COLOUR, _view_camera, overlay, render_scene
+from hoi.viz.qualitative import BODY_COLOUR, OBJECT_COLOUR, overlay, render_scene, view_camera
 
 __all__ = ["FOV_DEG", "VIEWS", "ViewCamera", "reconstruction_image", "shared_cameras", "to_camera"]
 
@@ -89,7 +89,7 @@ def shared_cameras(
         turn, above = VIEWS[name]
         a = np.radians(turn)
         direction, view_up = (up, -bearing) if above else (np.cos(a) * bearing + np.sin(a) * side, up)
-        R, T, f = _view_camera(direction, view_up, centre, radius, size, FOV_DEG)
+        R, T, f = view_camera(direction, view_up, centre, radius, size, FOV_DEG)
         cameras.append((R, T, (f, f, size / 2, size / 2)))
     return cameras
 
