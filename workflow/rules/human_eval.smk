@@ -68,6 +68,7 @@ rule human_eval_tally:
             labels={"table": "human evaluation"},
         ),
         votes=R("metrics/human_eval.votes.csv"),
+        tracking=record("human_eval_tally", "tally"),
     log:
         R("logs/human_eval/tally.log"),
     conda:
