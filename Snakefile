@@ -22,6 +22,7 @@ include: "workflow/rules/occlusion.smk"
 include: "workflow/rules/knn.smk"
 include: "workflow/rules/flow.smk"
 include: "workflow/rules/fit.smk"
+include: "workflow/rules/tuning.smk"
 include: "workflow/rules/metrics.smk"
 include: "workflow/rules/human_eval.smk"
 

@@ -259,6 +259,36 @@ fit:                        # post-optimisation of the test frames (paper: "Huma
   # snakemake --cores 2 validation_fits: these methods on the train videos the default flow held out
   # (metrics/validation_fits.md), where settings are chosen; no test video is read
   validation: [isolation, contact, prior, ours, phosa]
+  # One tuning budget per method (snakemake --cores 2 tuning; docs/evidence.md): with enabled, each method below is
+  # fitted on the held-out train videos once per setting (9 each), the lowest mean over categories is chosen
+  # (ties: the lower index) and the method's test fits use it (tuning/<method>.json; the Tuning section of the
+  # summary). Only the method's own interaction weights vary; the regularisation weights stay shared; isolation has
+  # no weight of its own. Grids around the values above: ours 3 x 3 about its (1, 1) (lambda_prior 0.3-3 bracketed
+  # its best on held-out videos, docs/measurements.md); prior only about its 0.1 (0.3 scored lower there); contact
+  # only's lambda_contact, never searched, x0.1 to x10 of the paper's 1; PHOSA each of the authors' weights (coarse 1,
+  # fine 1, depth 0.01) x0.3 and x3 alone, and all three together.
+  tuning:
+    enabled: false            # false: the configured weights (the default DAG); make seeds turns it on
+    grids:
+      ours: [{lambda_prior: 0.3, lambda_contact: 0.3}, {lambda_prior: 0.3, lambda_contact: 1.0},
+             {lambda_prior: 0.3, lambda_contact: 3.0}, {lambda_prior: 1.0, lambda_contact: 0.3},
+             {lambda_prior: 1.0, lambda_contact: 1.0}, {lambda_prior: 1.0, lambda_contact: 3.0},
+             {lambda_prior: 3.0, lambda_contact: 0.3}, {lambda_prior: 3.0, lambda_contact: 1.0},
+             {lambda_prior: 3.0, lambda_contact: 3.0}]
+      prior: [{lambda_prior: 0.03}, {lambda_prior: 0.05}, {lambda_prior: 0.1}, {lambda_prior: 0.2}, {lambda_prior: 0.3},
+              {lambda_prior: 0.5}, {lambda_prior: 1.0}, {lambda_prior: 2.0}, {lambda_prior: 3.0}]
+      contact: [{lambda_contact: 0.1}, {lambda_contact: 0.2}, {lambda_contact: 0.3}, {lambda_contact: 0.5},
+                {lambda_contact: 1.0}, {lambda_contact: 2.0}, {lambda_contact: 3.0}, {lambda_contact: 5.0},
+                {lambda_contact: 10.0}]
+      phosa: [{lambda_coarse: 1.0, lambda_fine: 1.0, lambda_depth: 0.01},     # the authors'
+              {lambda_coarse: 0.3, lambda_fine: 1.0, lambda_depth: 0.01},
+              {lambda_coarse: 3.0, lambda_fine: 1.0, lambda_depth: 0.01},
+              {lambda_coarse: 1.0, lambda_fine: 0.3, lambda_depth: 0.01},
+              {lambda_coarse: 1.0, lambda_fine: 3.0, lambda_depth: 0.01},
+              {lambda_coarse: 1.0, lambda_fine: 1.0, lambda_depth: 0.003},
+              {lambda_coarse: 1.0, lambda_fine: 1.0, lambda_depth: 0.03},
+              {lambda_coarse: 0.3, lambda_fine: 0.3, lambda_depth: 0.003},
+              {lambda_coarse: 3.0, lambda_fine: 3.0, lambda_depth: 0.03}]
   ablations:                # extra targets: snakemake --cores 2 ablation_<name> (adds these methods' fits)
     losses: [isolation, contact, prior, ours]
     virtual_cameras: [ours_m1, ours_m4, ours_m8, ours, ours_m32]

@@ -26,6 +26,7 @@ rule init_metrics:
 rule metrics:
     input:
         unpack(body_inputs),
+        unpack(INPUTS.tuning_choice),
         fit=R("{subset}fit/{method}/{category}.parquet"),
         init=R("metrics/init/{category}.json"),
         truth=lambda wc: truth_files(wc.category, videos(wc.category, "test"), "the metrics"),
@@ -63,6 +64,7 @@ rule summary:
         records=metric_records(FIT["run"]),
         loop=[R("loop/summary.md")] if SETTINGS.object_annotation == "loop" and WORLD else [],
         human_eval=[R("metrics/human_eval.md")] if config["human_eval"]["enabled"] else [],
+        tuning=[R("metrics/tuning.md")] if SETTINGS.tuned_methods(FIT["run"]) else [],
     output:
         csv=report(
             R("metrics/summary.csv"), caption="../report/summary.rst", category="Tables", labels={"table": "main"}

@@ -215,6 +215,18 @@ $defs:
       max_correspondences: {type: integer, minimum: 4, default: 300}
       log_every: {type: integer, minimum: 1, default: 20}
       flow: {type: ["string", "null"], default: null, description: "a flow variant name (flow/{variant}/{category}.pt); null = flow/{category}.pt"}
+  tuning_setting:
+    description: "one setting of a method's tuning grid: some of its own interaction weights, each > 0 (the
+      regularisation weights stay shared)"
+    type: object
+    additionalProperties: false
+    minProperties: 1
+    properties:
+      lambda_prior: {type: number, exclusiveMinimum: 0}
+      lambda_contact: {type: number, exclusiveMinimum: 0}
+      lambda_coarse: {type: number, exclusiveMinimum: 0}
+      lambda_fine: {type: number, exclusiveMinimum: 0}
+      lambda_depth: {type: number, exclusiveMinimum: 0}
 properties:
   results: {type: string, description: "results root"}
   seed: {type: integer, minimum: 0}
@@ -328,6 +340,20 @@ properties:
         items: {type: string}
         uniqueItems: true
         default: [isolation, contact, prior, ours, phosa]
+      tuning:
+        description: "one tuning budget per method (target tuning, docs/evidence.md): each grid's settings fitted on
+          the held-out train videos, the lowest mean over categories chosen for the method's test fits"
+        type: object
+        additionalProperties: false
+        properties:
+          enabled: {type: boolean, default: false, description: "tuned methods fit the test frames with their choice (tuning/{method}.json)"}
+          grids:
+            description: "per method of fit.methods, its settings in order (every method the same number: one budget)"
+            type: object
+            propertyNames: {pattern: "^[A-Za-z0-9_\\-]+$"}
+            additionalProperties: {type: array, minItems: 1, items: {$ref: "#/$defs/tuning_setting"}}
+            default: {}
+        default: {}
       ablations:
         type: object
         additionalProperties: {type: array, items: {type: string}, uniqueItems: true}

@@ -7,12 +7,15 @@ hand_over(globals())  # runs this job in the run's warm interpreter, if one serv
 from hoi.body import job_body_model
 from hoi.fit import category_fit
 from hoi.joblog import pipeline_job
+from hoi.settings.tuning import tuned_settings
 from hoi.tables import by_video, video_tables
 
 snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
 p, wc = snakemake.params, snakemake.wildcards
-record = {"fit": p.settings, "body": p.body, "seed": p.seed}
-with pipeline_job(snakemake, "fit", record, method=wc.method) as job:
+# with fit.tuning on, a tuned method fits with the weights its choice file (an input) names
+settings, tags = tuned_settings(p.settings, getattr(snakemake.input, "tuning", None), wc.method)
+record = {"fit": settings, "body": p.body, "seed": p.seed}
+with pipeline_job(snakemake, "fit", record, method=wc.method, extra_tags=tags) as job:
     import torch  # inside the job's log: an import error is logged
 
     i, run = job.input, job.run
@@ -20,7 +23,7 @@ with pipeline_job(snakemake, "fit", record, method=wc.method) as job:
     summary = category_fit(
         wc.category,
         wc.method,
-        p.settings,
+        settings,
         list(video_tables(i.annotations, p.videos).values()),
         by_video(p.videos, i.detections),
         job.output.table,

@@ -7,12 +7,15 @@ hand_over(globals())  # runs this job in the run's warm interpreter, if one serv
 from hoi.body import job_body_model
 from hoi.joblog import pipeline_job
 from hoi.metrics.stage import category_metrics
+from hoi.settings.tuning import tuned_settings
 from hoi.tables import by_video
 
 snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
 p, wc = snakemake.params, snakemake.wildcards
-record = {"fit": p.settings, "seed": p.seed}
-with pipeline_job(snakemake, "metrics", record, method=wc.method) as job:
+# a tuned method's record carries the weights its fit used (its choice file, an input with fit.tuning on)
+settings, tags = tuned_settings(p.settings, getattr(snakemake.input, "tuning", None), wc.method)
+record = {"fit": settings, "seed": p.seed}
+with pipeline_job(snakemake, "metrics", record, method=wc.method, extra_tags=tags) as job:
     i, o = job.input, job.output
     result = category_metrics(
         wc.category,
@@ -23,7 +26,7 @@ with pipeline_job(snakemake, "metrics", record, method=wc.method) as job:
         o.frames,
         o.figure,
         job_body_model(snakemake),
-        p.settings,
+        settings,
         frames=by_video(p.videos, i.frames),
         seed=p.seed,
         n_samples=p.n_samples,

@@ -15,6 +15,7 @@ with job_logging(snakemake.log[0]) as log:
     # the summary's loop table, with data.object_annotation: loop, and the human evaluation's, with
     # human_eval.enabled (the ablation tables have none)
     extra = [*getattr(snakemake.input, "loop", []), *getattr(snakemake.input, "human_eval", [])]
+    extra += getattr(snakemake.input, "tuning", [])  # the Tuning section, with fit.tuning.enabled
     sections = [Path(p).read_text() for p in extra]
     write_summary(records, snakemake.output.csv, snakemake.output.md, snakemake.params.reference, sections)
     log.info("tables of %d records written to %s", len(records), snakemake.output.md)

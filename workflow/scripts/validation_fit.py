@@ -1,4 +1,5 @@
-"""Fit one category's held-out train videos (those its default flow held out) with one method, and score them."""
+"""Fit one category's held-out train videos (those its default flow held out) with one method, and score them (rule
+validation_fit, and rule tuning_fit with a setting of the method's grid merged into its settings)."""
 
 from hoi.warmstart import hand_over
 
@@ -13,7 +14,8 @@ from hoi.tracking import scalar_metrics
 snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
 p, wc, i, o = snakemake.params, snakemake.wildcards, snakemake.input, snakemake.output
 record = {"fit": p.settings, "body": p.body, "seed": p.seed}
-with pipeline_job(snakemake, "validation_fit", record, method=wc.method, extra_tags={"split": "validation"}) as job:
+tags = {"split": "validation", **({"tuning_setting": wc.setting} if hasattr(wc, "setting") else {})}
+with pipeline_job(snakemake, snakemake.rule, record, method=wc.method, extra_tags=tags) as job:
     import torch
 
     torch.set_num_threads(snakemake.threads)

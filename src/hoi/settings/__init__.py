@@ -8,4 +8,6 @@ parses the rules; the stages and the tables call them, so each rule is written o
   ``table_settings``, ``rung_label``.
 - :mod:`hoi.settings.flow`: supervisions, variants, ``supervision_needs``, ``split_settings``.
 - :mod:`hoi.settings.knn`: the oracle groupings' variants, ``knn_settings``, ``knn_needs``.
+- :mod:`hoi.settings.tuning`: one tuning budget per method (``fit.tuning``): the weights a grid may set, the grids'
+  checks, a method's choice merged into a job's settings (``tuned_settings``).
 """

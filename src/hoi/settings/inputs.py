@@ -137,9 +137,10 @@ class JobInputs:
         """A flow variant's inputs (:meth:`flow` with ``wc.variant``)."""
         return self.flow(wc, wc.variant)
 
-    def _method_files(self, wc, split: str, vids, subset: str, why: str) -> dict[str, Any]:
-        """The flow, frames, mean occlusion maps and truth a method's fit of ``vids`` needs."""
-        c, job = wc.category, self.settings.fit(wc.method, wc.category)
+    def _method_files(self, wc, split: str, vids, subset: str, why: str, job=None) -> dict[str, Any]:
+        """The flow, frames, mean occlusion maps and truth a method's fit of ``vids`` needs (``job``: the fit's
+        :class:`~hoi.settings.run.FitJob`, the method's own by default)."""
+        c, job = wc.category, job or self.settings.fit(wc.method, wc.category)
         paths = {
             "flow": lambda: self.flow_path(job.flow.variant, c, subset),
             "frames": lambda: self.frames(c, vids),
@@ -154,12 +155,32 @@ class JobInputs:
         c, test = wc.category, self.dataset.videos(wc.category, "test")
         inputs = {**self.body(), "annotations": self.annotations(c, "test"), "detections": self.detections(c, test)}
         why = f"fit method {wc.method!r} (an oracle)"
-        return inputs | self._method_files(wc, "test", test, wc.subset, why)
+        return inputs | self._method_files(wc, "test", test, wc.subset, why) | self.tuning_choice(wc)
+
+    def tuning_choice(self, wc) -> dict[str, str]:
+        """With ``fit.tuning.enabled``, a tuned method's choice ``tuning/{method}.json``, which its fits and their
+        metrics read (:func:`hoi.settings.tuning.tuned_settings`); nothing for a method without a grid."""
+        return {"tuning": self.R(f"tuning/{wc.method}.json")} if wc.method in self.settings.tuned_methods() else {}
+
+    def tuning_fit(self, wc) -> dict[str, Any]:
+        """A tuning fit's inputs: :meth:`validation_fit`'s, with the needs of the method's settings under setting
+        ``wc.setting`` of its grid. No test video."""
+        return self._held_out_fit(wc, self.settings.tuning_fit(wc.method, int(wc.setting), wc.category))
+
+    def tuning_records(self, wc) -> list[str]:
+        """A method's choice reads every tuning fit's record: each setting of its grid on each category."""
+        n = len(self.settings.tuning_grid(wc.method))
+        cats = self.config["categories"]
+        return [self.R(f"tuning/fit/{wc.method}/s{i}/{c}.json") for i in range(n) for c in cats]
 
     def validation_fit(self, wc) -> dict[str, Any]:
         """A method's fit of the default flow's held-out train videos: the train split's tables (the job reads the
         held-out videos' only), the default flow (its metadata names them), and the method's flow, frames and mean
         maps. No test video."""
+        return self._held_out_fit(wc, self.settings.fit(wc.method, wc.category))
+
+    def _held_out_fit(self, wc, job) -> dict[str, Any]:
+        """:meth:`validation_fit`'s inputs, with the flow, frames and mean maps that ``job``'s settings need."""
         c, train = wc.category, self.train_videos(wc.category)
         inputs = {
             **self.body(),
@@ -168,7 +189,7 @@ class JobInputs:
             "truth": self._truth(c, train, "the validation fits (the held-out train videos' scores)"),
             "reference_flow": self.flow_path(None, c),
         }
-        files = self._method_files(wc, "train", train, "", "")
+        files = self._method_files(wc, "train", train, "", "", job)
         files.pop("truth", None)  # the held-out videos' truth is already an input
         return inputs | files
 

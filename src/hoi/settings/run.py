@@ -16,6 +16,7 @@ from hoi.config import deep_merge, stage_settings
 from hoi.settings.fit import fit_needs, rung_label, table_settings, uses_prior
 from hoi.settings.flow import supervision_needs, variant_settings
 from hoi.settings.knn import knn_needs, knn_settings
+from hoi.settings.tuning import check_budget, check_grid
 
 
 @dataclass(frozen=True)
@@ -101,6 +102,14 @@ class RunSettings:
             raise ValueError(
                 f"config: fit.run / fit.validation / fit.ablations name methods not in fit.methods: {unknown}"
             )
+        if self.tuning_enabled:
+            grids = fit["tuning"]["grids"]
+            if unknown := sorted(m for m in grids if m not in fit["methods"]):
+                raise ValueError(f"config: fit.tuning.grids name methods not in fit.methods: {unknown}")
+            check_budget(grids)
+            for m, grid in grids.items():
+                for c in self.config["categories"]:
+                    check_grid(m, self.fit(m, c).settings, grid)
 
     def _cached(self, key: tuple, build):
         if key not in self._cache:
@@ -156,6 +165,38 @@ class RunSettings:
                 f"config: no fit method {method!r} in fit.methods: {sorted(self.config['fit']['methods'])}"
             )
         return self._cached(("fit", method, category), build)
+
+    @property
+    def tuning_enabled(self) -> bool:
+        """Whether the tuned methods fit with their choice on held-out train videos (``fit.tuning.enabled``)."""
+        return bool(self.config["fit"].get("tuning", {}).get("enabled", False))
+
+    def tuned_methods(self, methods: list[str] | None = None) -> list[str]:
+        """The methods with a grid (``fit.tuning.grids``; of ``methods`` only, in their order, where given), with
+        tuning on; none with it off."""
+        if not self.tuning_enabled:
+            return []
+        grids = self.config["fit"]["tuning"]["grids"]
+        return [m for m in (grids if methods is None else methods) if m in grids]
+
+    def tuning_grid(self, method: str) -> list[dict[str, float]]:
+        """A tuned method's settings to try, in order (a setting's index is its place here)."""
+        if method not in self.tuned_methods():
+            raise ValueError(f"config: method {method!r} has no grid in fit.tuning.grids (or tuning is off)")
+        return [dict(s) for s in self.config["fit"]["tuning"]["grids"][method]]
+
+    def tuning_fit(self, method: str, index: int, category: str) -> FitJob:
+        """A tuning fit's job: the method's fit of the category with setting ``index`` of its grid merged over the
+        method's settings (the same flow: a setting changes weights only)."""
+        grid = self.tuning_grid(method)
+        if not 0 <= index < len(grid):
+            raise ValueError(f"config: fit.tuning.grids.{method} has {len(grid)} settings, no setting {index}")
+
+        def build() -> FitJob:
+            job = self.fit(method, category)
+            return FitJob(method, category, deep_merge(job.settings, grid[index]), job.flow)
+
+        return self._cached(("tuning_fit", method, index, category), build)
 
     def methods(self, ablation: str | None = None) -> list[str]:
         """The methods of ``fit.run`` (``ablation`` None), or of ``fit.run`` and one ablation, in order, once each."""

@@ -1,0 +1,23 @@
+"""The Tuning section of metrics/summary.md: each tuned method's choice and the grid it came from."""
+
+from hoi.warmstart import hand_over
+
+hand_over(globals())  # runs this job in the run's warm interpreter, if one serves (hoi.warmstart)
+
+import json
+
+from hoi.fit.tuning import tuning_section
+from hoi.io import atomic_path
+from hoi.joblog import job_logging
+
+snakemake = globals()["snakemake"]  # noqa: F821 - injected by Snakemake
+with job_logging(snakemake.log[0]) as log:
+    choices = []
+    for path in snakemake.input:
+        with open(path) as f:
+            choices.append(json.load(f))
+    md = tuning_section(choices, snakemake.params.methods)
+    with atomic_path(snakemake.output[0]) as tmp:
+        with open(tmp, "w") as f:
+            f.write(md)
+    log.info("\n%s", md)
