@@ -7,7 +7,7 @@ CORES  ?= 2
 CONFIG ?= config/config.yaml
 GPU    ?= 0
 
-.PHONY: all venv demo test test-fast test-slurm test-labelstudio bench lint lock clean-venv report report-check results-doc ui-check bench-stages bench-slurm bench-side-by-side
+.PHONY: all venv demo test test-fast test-slurm test-labelstudio bench lint lock clean-venv report report-check results-doc ui-check bench-stages bench-slurm bench-side-by-side seeds seeds-evidence
 
 all: demo
 
@@ -44,6 +44,31 @@ demo: $(STAMP)
 	awk '/^## Main comparison/{p=1} /^## Loss ablation|^## Virtual cameras|^## Supervision/{p=0} p' $$RES/metrics/summary.md; \
 	echo; echo "All tables: $$RES/metrics/summary.md; figures: $$RES/metrics/<method>/<category>.png"; \
 	echo "MLflow: $(BIN)/mlflow ui --backend-store-uri sqlite:///$$(cd $$RES && pwd)/mlflow.db"
+
+## seeds: the five-method comparison (targets all and ablation_losses with config/seeds.yaml: isolation, contact,
+## prior, ours, phosa; one tuning budget of 9 settings per tuned method on each seed's own held-out train videos)
+## on each world seed of SEEDS, each in its own results root $(SEEDS_ROOT)/seed<S> (its own world, KNN, flows,
+## tuning and fits), every run in one MLflow store ($(SEEDS_ROOT)/mlflow.db, tagged world_seed), then
+## seeds-evidence. SEEDS=1 reruns one seed only (what is missing or out of date); one category of one seed:
+## docs/evidence.md. Cost, an ESTIMATE from the default run's job times (not measured end to end): ~762 jobs a
+## seed, about 50-55 min on 2 cores (the demo's 20-25 min, ~4 min for the loss ablation's two more methods,
+## ~26 min for the 288 tuning fits), so 2.5-3 h for seeds 0, 1, 2. Not part of .ci/run.
+SEEDS      ?= 0 1 2
+SEEDS_ROOT ?= results-seeds
+seeds: $(STAMP)
+	@st=0; for s in $(SEEDS); do \
+	  echo "== world seed $$s: $(SEEDS_ROOT)/seed$$s"; \
+	  $(BIN)/snakemake --cores $(CORES) --workflow-profile workflow/profiles/default \
+	    --configfile $(CONFIG) config/seeds.yaml \
+	    --config seed=$$s results=$(SEEDS_ROOT)/seed$$s "tracking={uri: 'sqlite:///$(abspath $(SEEDS_ROOT))/mlflow.db'}" \
+	    -- all ablation_losses || st=1; \
+	done; test $$st = 0
+	$(MAKE) --no-print-directory seeds-evidence
+
+## seeds-evidence: the evidence table over every seed<S> under $(SEEDS_ROOT) (seeds 0, 1 and 2 must be there):
+## $(SEEDS_ROOT)/evidence.md and .csv (python -m hoi.metrics.evidence; a few seconds).
+seeds-evidence: $(STAMP)
+	$(BIN)/python -m hoi.metrics.evidence --root $(SEEDS_ROOT)
 
 ## test: run the test suite, on two pytest-xdist workers (the DAG tests are chains of single-core jobs: two of
 ## them at a time keep both cores busy); the expensive session fixtures are built once (tests/conftest.py).
