@@ -1,6 +1,7 @@
 """The warm job server (hoi.warmstart): a job handed over runs as it would cold, in a child of the server; where
-no server answers it runs cold; signals and the client's death reach the child; the server ends with its parent;
-every workflow script hands over first; and a stage's outputs are the same warm and cold."""
+no server answers, or it imported another hoi, it runs cold; signals and the client's death reach the child; the
+server ends with its parent; an edit of hoi's source runs the next job cold and restarts the server, whose jobs
+then see the edit; every workflow script hands over first; and a stage's outputs are the same warm and cold."""
 
 import ast
 import os
@@ -40,8 +41,7 @@ HEAP_FAULTS = textwrap.dedent(
 
 SCRIPT = HEAP_FAULTS + textwrap.dedent(
     '''
-    """A stand-in for a Snakemake job script: the preamble sets __real_file__, then the job hands over."""
-    __real_file__ = __file__
+    """A stand-in for a Snakemake job script: the job hands over first."""
     import os, sys
     from hoi.warmstart import hand_over
 
@@ -71,8 +71,12 @@ SCRIPT = HEAP_FAULTS + textwrap.dedent(
 
 
 @pytest.fixture
-def server(tmp_path):
-    """A warm server for the stand-in script (no body model), stopped after the test."""
+def server(tmp_path, monkeypatch):
+    """A warm server for the stand-in script (no body model), stopped after the test. It serves a snapshot of hoi,
+    on the jobs' PYTHONPATH as well: an edit of src/hoi while the test runs would restart it."""
+    snapshot = _hoi_copy(tmp_path / "snapshot", keep_bytecode=True)
+    monkeypatch.setattr(warmstart, "PACKAGE", str(snapshot / "hoi"))  # the folder WarmStart.start gives the server
+    monkeypatch.setenv("PYTHONPATH", str(snapshot))
     script = tmp_path / "job.py"
     script.write_text(SCRIPT)
     warm = warmstart.WarmStart([str(script)], None, str(tmp_path / "server.log"))
@@ -294,136 +298,138 @@ def test_a_child_takes_the_thread_counts_of_a_cold_job_and_more_threads_rebuild_
         torch.set_num_threads(before)
 
 
-# ----------------------------------------------------------------------------- the start-up hook
-HOOKED = textwrap.dedent(
-    """
-    import atexit, json, os, sys
-    atexit.register(lambda: print("the job's own exit handler", flush=True))
-    print(json.dumps({"ppid": os.getppid(), "child": os.environ.get("HOI_WARM_CHILD"), "argv": sys.argv[1:],
-                      "snakemake_imported": "snakemake" in sys.modules}), flush=True)
-    sys.exit(int(os.environ.get("CODE", "0")))
-    """
-)
-
-
-def _job_script(tmp_path, name="tmpa1b2c3d4.job.py"):
-    """A script where Snakemake writes its job scripts, with no hand_over() of its own."""
-    path = tmp_path / ".snakemake" / "scripts" / name
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(HOOKED)
-    return path
-
-
-def _hooked(script, tmp_path, socket_path, pythonpath, **env):
-    full = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": pythonpath, **env}
-    full[warmstart.ENV_SOCKET] = socket_path
-    return subprocess.run(
-        [sys.executable, str(script), "x"], cwd=tmp_path, env=full, capture_output=True, text=True, timeout=120
-    )
-
-
-def test_the_hook_hands_a_job_script_over_before_its_first_line(server, tmp_path):
-    """With the hook on PYTHONPATH (as WarmStart.start exports it), a job script that never calls hand_over() runs
-    in a child of the server; its status, output, arguments and its own exit handlers come through. Without the
-    hook, or for a script that is not a Snakemake job script, it runs in its own interpreter."""
-    import json
-
-    warm, _ = server
-    assert os.environ["PYTHONPATH"].split(os.pathsep)[0] == warmstart.STARTUP_HOOK
-    script = _job_script(tmp_path)
-    hot = _hooked(script, tmp_path, warm.socket_path, os.environ["PYTHONPATH"], CODE="7")
-    assert hot.returncode == 7, hot.stderr
-    lines = hot.stdout.splitlines()
-    report = json.loads(lines[0])
-    assert report["ppid"] == warm._process.pid and report["child"] == "1" and report["argv"] == ["x"]
-    assert report["snakemake_imported"]  # the server's preload, never the client's
-    assert lines[1:] == ["the job's own exit handler"] and hot.stderr == ""
-    without = _hooked(script, tmp_path, warm.socket_path, str(ROOT / "src"))
-    elsewhere = tmp_path / "job.hooked.py"
-    elsewhere.write_text(HOOKED)
-    other = _hooked(elsewhere, tmp_path, warm.socket_path, os.environ["PYTHONPATH"])
-    for cold in (without, other):
-        assert cold.returncode == 0, cold.stderr
-        r = json.loads(cold.stdout.splitlines()[0])
-        assert r["child"] is None and r["ppid"] != warm._process.pid and not r["snakemake_imported"]
-
-
-def test_the_hook_without_a_server_lets_the_interpreter_start_and_runs_the_next_sitecustomize(tmp_path):
-    other = tmp_path / "theirs"
-    other.mkdir()
-    (other / "sitecustomize.py").write_text("MARK = 'their sitecustomize ran'\n")
-    script = _job_script(tmp_path)
-    path = os.pathsep.join([warmstart.STARTUP_HOOK, str(other)])
-    proc = _hooked(script, tmp_path, str(tmp_path / "no-such-socket"), path, CODE="3")
-    assert proc.returncode == 3 and proc.stderr == "" and '"child": null' in proc.stdout
-    check = subprocess.run(
-        [sys.executable, "-c", "import sitecustomize; print(sitecustomize.MARK)"],
-        env={**os.environ, "PYTHONPATH": path},
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
-    assert check.stdout.strip() == "their sitecustomize ran", check.stderr
-
-
-def test_is_job_script_matches_only_snakemakes_job_scripts(tmp_path):
-    from hoi.warmstart.client import is_job_script
-
-    assert is_job_script(str(tmp_path / ".snakemake/scripts/tmpq8r2s_x1.fit.py"))
-    assert is_job_script(".snakemake/scripts/tmpabc.frames.py")
-    for path in (
-        "job.py",
-        ".snakemake/scripts/fit.py",
-        ".snakemake/other/tmpabc.py",
-        "scripts/tmpabc.py",
-        ".snakemake/scripts/tmpabc.R",
-        "",
-    ):
-        assert not is_job_script(path), path
-
-
-def test_start_exports_the_hook_and_stop_restores_pythonpath(tmp_path, monkeypatch):
+def test_start_exports_the_socket_and_stop_withdraws_it(tmp_path, monkeypatch):
     monkeypatch.setenv("PYTHONPATH", "/some/where")
     monkeypatch.delenv(warmstart.ENV_SOCKET, raising=False)
     warm = warmstart.WarmStart([], None, str(tmp_path / "log"))
     warm.start(local_exec=True)
     try:
-        assert os.environ["PYTHONPATH"] == os.pathsep.join([warmstart.STARTUP_HOOK, "/some/where"])
-        assert set(os.listdir(warmstart.STARTUP_HOOK)) - {"__pycache__"} == {"sitecustomize.py"}
+        assert os.environ[warmstart.ENV_SOCKET] == warm.socket_path
+        assert os.environ["PYTHONPATH"] == "/some/where"  # the jobs' path is theirs
     finally:
         warm.stop()
-    assert os.environ["PYTHONPATH"] == "/some/where" and warmstart.ENV_SOCKET not in os.environ
+    assert warmstart.ENV_SOCKET not in os.environ and warm.socket_path is None
 
 
-def test_the_server_skips_only_torchs_exit_tidying():
-    """In a fresh interpreter with torch's dynamo and library loaded: after the skip, the compile-time summary no
-    longer runs at exit (its logger, turned up to INFO here, prints nothing on torch's stderr handler) and the
-    library finalizers are off;
-    the job's own finalizer and exit handler still run. Without the skip, the summary runs."""
-    code = textwrap.dedent(
-        """
-        import atexit, logging, sys, weakref
-        import torch._dynamo, torch.library
-        from hoi import warmstart
+def test_only_the_interpreters_main_script_is_handed_over(server, tmp_path, monkeypatch):
+    """hand_over() where it is not the main script (a module that calls it, imported) returns: nothing runs in
+    the server."""
+    warm, _ = server
+    monkeypatch.setenv(warmstart.ENV_SOCKET, warm.socket_path)
+    assert warmstart.hand_over({"__name__": "some_module"}) is None
+    assert " job " not in Path(warm.log_path).read_text()
 
-        logging.getLogger("torch._dynamo.utils").setLevel(logging.INFO)
-        class Box: pass
-        box = Box()
-        mine = weakref.finalize(box, print, "a finalizer of the job's")
-        undo = torch.library._del_library
-        libs = [f for f in weakref.finalize._registry if f.peek() and f.peek()[1] is undo]
-        if sys.argv[1] == "skip":
-            warmstart._skip_exit_tidying()
-        atexit.register(print, "an exit handler of the job's")
-        assert libs and all(f.atexit == (sys.argv[1] != "skip") for f in libs), len(libs)
-        assert mine.atexit
-        """
-    )
-    out = {}
-    for mode in ("skip", "keep"):
-        proc = subprocess.run([sys.executable, "-c", code, mode], capture_output=True, text=True, timeout=120)
-        assert proc.returncode == 0, proc.stderr
-        out[mode] = proc
-    assert out["skip"].stdout.splitlines() == ["an exit handler of the job's", "a finalizer of the job's"]
-    assert out["skip"].stderr == ""
-    assert "TorchDynamo compilation metrics" in out["keep"].stderr  # logged at exit where it was not skipped
+
+def test_source_digests_see_every_added_edited_or_removed_file(tmp_path):
+    pkg = tmp_path / "pkg"
+    (pkg / "sub" / "__pycache__").mkdir(parents=True)
+    (pkg / "a.py").write_text("A = 1\n")
+    (pkg / "sub" / "b.py").write_text("B = 1\n")
+    (pkg / "sub" / "__pycache__" / "b.cpython-311.py").write_text("ignored")
+    (pkg / "data.yaml").write_text("not source")
+    before = warmstart.source_digests(pkg)
+    assert sorted(before) == ["a.py", os.path.join("sub", "b.py")]
+    os.utime(pkg / "a.py")  # touched, not changed
+    (pkg / "data.yaml").write_text("still not source")
+    assert warmstart.changed_files(before, warmstart.source_digests(pkg)) == []
+    (pkg / "a.py").write_text("A = 2\n")
+    (pkg / "sub" / "b.py").unlink()
+    (pkg / "c.py").write_text("")
+    assert warmstart.changed_files(before, warmstart.source_digests(pkg)) == ["a.py", "c.py", "sub/b.py"]
+
+
+def _hoi_copy(dest: Path, keep_bytecode: bool = False) -> Path:
+    """A copy of the hoi package under ``dest`` (the folder to put on PYTHONPATH), with a module to edit; with
+    ``keep_bytecode``, its compiled modules too (their sources' times are kept: still valid)."""
+    import shutil
+
+    ignore = None if keep_bytecode else shutil.ignore_patterns("__pycache__")
+    shutil.copytree(Path(warmstart.client.PACKAGE), dest / "hoi", ignore=ignore)
+    (dest / "hoi" / "probe_for_tests.py").write_text("VALUE = 1\n")
+    return Path(os.path.realpath(dest))
+
+
+PROBE = textwrap.dedent(
+    '''
+    """A job that prints the value of a module of hoi's (the copy's, on PYTHONPATH)."""
+    import os, sys
+    from hoi.warmstart import hand_over
+
+    hand_over(globals())
+    import json
+    import hoi.probe_for_tests
+
+    if os.environ.get("SLEEP"):
+        open(os.environ["STARTED"], "w").close()
+        import time
+        time.sleep(float(os.environ["SLEEP"]))
+    print(json.dumps({"ppid": os.getppid(), "value": hoi.probe_for_tests.VALUE, "hoi": hoi.__file__}), flush=True)
+    sys.exit(int(os.environ.get("CODE", "0")))
+    '''
+)
+
+
+def test_a_client_that_imports_another_hoi_runs_cold(server, tmp_path):
+    import json
+
+    warm, _ = server
+    copy = _hoi_copy(tmp_path / "copy")
+    script = tmp_path / "probe.py"
+    script.write_text(PROBE)
+    proc = _run(script, tmp_path, warm.socket_path, PYTHONPATH=str(copy))
+    assert proc.returncode == 0, proc.stderr
+    report = json.loads(proc.stdout)
+    assert report["ppid"] != warm._process.pid and report["hoi"].startswith(str(copy))
+    assert f"jobs that import hoi from {copy / 'hoi'} run cold" in Path(warm.log_path).read_text()
+
+
+def test_an_edit_of_hois_source_runs_the_next_job_cold_and_restarts_the_server(tmp_path):
+    """A server of a copy of hoi: a job sees the module's value warm; the module edited, the next job runs cold
+    with the new value and the server re-executes itself (same process), logging the file; the job after it runs
+    warm with the new value. A job that was running in the server before the restart finishes there, and its
+    status reaches its client (the new server reaps it)."""
+    import json
+
+    copy = _hoi_copy(tmp_path / "copy")
+    script = tmp_path / "probe.py"
+    script.write_text(PROBE)
+    log_path, sock = tmp_path / "server.log", tmp_path / "socket"
+    env = {**os.environ, "PYTHONPATH": str(copy), "OMP_NUM_THREADS": "1"}
+    cmd = [sys.executable, "-m", "hoi.warmstart", "--socket", str(sock), "--parent", str(os.getpid()), str(script)]
+    with open(log_path, "wb") as out:
+        server = subprocess.Popen(cmd, cwd=tmp_path, env=env, stdout=out, stderr=subprocess.STDOUT)
+    try:
+        _wait_for(sock)
+
+        def job(**extra):
+            proc = _run(script, tmp_path, str(sock), PYTHONPATH=str(copy), **extra)
+            assert proc.returncode == 0, proc.stderr + log_path.read_text()
+            return json.loads(proc.stdout)
+
+        first = job()
+        assert first == {"ppid": server.pid, "value": 1, "hoi": str(copy / "hoi" / "__init__.py")}
+        started = tmp_path / "started"
+        running_env = {**env, warmstart.ENV_SOCKET: str(sock), "SLEEP": "4", "STARTED": str(started), "CODE": "5"}
+        running = subprocess.Popen([sys.executable, str(script)], cwd=tmp_path, env=running_env, stdout=subprocess.PIPE)
+        _wait_for(started)
+        child = int(log_path.read_text().split(" job ")[-1].split(":")[0])  # the second job's, still running
+
+        (copy / "hoi" / "probe_for_tests.py").write_text("VALUE = 2\n")
+        second = job()
+        assert second["value"] == 2 and second["ppid"] != server.pid  # cold, with the code on disk
+        t0 = time.time()
+        while "serving on" not in log_path.read_text().split("restarting")[-1]:
+            assert time.time() - t0 < 120 and server.poll() is None, log_path.read_text()
+            time.sleep(0.1)
+        third = job()
+        assert third["ppid"] == server.pid and third["value"] == 2  # warm again, the same process, the new code
+        text = log_path.read_text()
+        assert "hoi's source changed since the server started (probe_for_tests.py)" in text
+        assert text.count("serving on") == 2 and f"job {child}: still running" in text
+
+        assert running.wait(30) == 5  # started before the restart: its status still reaches its client
+        assert json.loads(running.stdout.read())["value"] == 1
+        assert _gone(child), "the restarted server did not reap the child of the one before it"
+    finally:
+        server.terminate()
+        server.wait(10)

@@ -2,42 +2,47 @@
 import (torch, Anny, hoi's stages) and built the body model, instead of each paying for a fresh interpreter.
 
 On this 2-core machine a cold job spends 3-8 s before its first line of work (``make bench-stages``): torch's
-import (1.1-2.5 s), Anny's (about 1 s, most of it ``roma`` importing ``torch._dynamo``), hoi's and the data
-libraries' (0.5 s) and the body model's build from its cache (1.7 s). The default DAG has about 115 such jobs and
-320 frames jobs. A warm job pays 0.1-0.25 s: a bare interpreter, the hook, a fork, and Snakemake's unpickling
-of the job in the child (measured on a frames job, its work included: 0.30 s where the client imported Snakemake
-first and the child ran torch's exit tidying, see :func:`_skip_exit_tidying`); a job that runs a numba kernel no
-longer pays numba's own start (about 1 s, :func:`_start_numba`).
+import (1.1-2.5 s), Anny's (about 1 s), hoi's and the data libraries' (0.5 s) and the body model's build from its
+cache (1.7 s). A frames job (which imports no torch cold) takes 0.27 s warm, its work included, against 0.66 s
+cold, and 0.49 s against 1.02 s with the machine loaded (interleaved runs of one job's script); a job that runs a
+numba kernel no longer pays numba's own start (about 1 s, :func:`_start_numba`).
 
 How it works (local execution on Linux only; a cluster job, a dry run, another OS or ``HOI_WARM_START=0`` runs
 every job cold):
 
 - The workflow's ``onstart`` calls :meth:`WarmStart.start`: a **server** (``python -m hoi.warmstart``, its own
-  session, so a terminal's Ctrl-C reaches Snakemake and not it) imports every module the workflow scripts import
-  (read from the scripts with :mod:`ast`), builds the body model when the config's body is Anny and its asset
-  cache is filled, and then listens on a Unix socket. The socket's path is exported as ``HOI_WARM_SOCKET``, which
-  the job processes inherit. ``onsuccess`` and ``onerror`` stop it; it also exits when the Snakemake process that
-  started it is gone.
-- Every job's interpreter hands over while it starts: :meth:`WarmStart.start` also puts a start-up hook first on
-  the jobs' ``PYTHONPATH`` (``hoi/warmstart/startup/sitecustomize.py``, which loads only
-  :mod:`hoi.warmstart.client`), so a Snakemake job script is handed over before Snakemake's preamble imports
-  Snakemake to unpickle the job. Every workflow script also begins with :func:`hand_over`, which does the same
-  where the hook did not (a Python without it on its path). Where a server answers, the script's process (the
-  **client**) passes its standard streams (the file descriptors, over the socket), working directory, environment
-  and arguments to it; the server forks a **child**, which takes them over and runs the same script file from its
-  top, Snakemake's preamble included, where :func:`hand_over` now returns at once. The client waits, forwards
-  SIGTERM and SIGINT to the child, and exits with the child's status (``128 + n`` for a child killed by signal
-  ``n``). Where no server answers (none started, not ready yet, gone), the job runs cold in its own process:
-  nothing is lost but time.
+  session, so a terminal's Ctrl-C reaches Snakemake and not it) records a digest of hoi's source
+  (:func:`source_digests`), imports every module the workflow scripts import (read from the scripts with
+  :mod:`ast`), builds the body model when the config's body is Anny and its asset cache is filled, and listens on
+  a Unix socket, exported as ``HOI_WARM_SOCKET`` to the jobs. ``onsuccess`` and ``onerror`` stop it; it also
+  exits when the Snakemake process that started it is gone.
+- Every workflow script begins with :func:`hand_over` (after Snakemake's preamble, which unpickles the job). Where
+  a server answers, the script's process (the **client**) passes its standard streams (the file descriptors, over
+  the socket), working directory, environment and arguments to it; the server forks a **child**, which takes them
+  over and runs the same script file from its top, where :func:`hand_over` now returns at once. The client waits,
+  forwards SIGTERM, SIGINT and SIGHUP to the child, and exits with the child's status (``128 + n`` for a child
+  killed by signal ``n``). Where no server answers (none started, not ready yet, restarting, gone) or it declines,
+  the job runs cold in its own process: nothing is lost but time.
+- **A code change restarts the server.** On each request it hashes hoi's source again (every ``*.py`` under the
+  ``hoi`` package it imported, by content: 5 ms). Where that differs from the digest it recorded when it started,
+  it declines the job, which runs cold with the code on disk, logs the files that changed and re-executes itself
+  (:func:`_restart`: the same process id and socket path; jobs still running in its children finish and are
+  reaped by the new server), which imports the new code: jobs are warm again once it listens (as long after as
+  its first start took).
+  It also declines a client that imports ``hoi`` from another folder than it did. Only hoi's own source is
+  watched: a package installed during a run reaches warm jobs at the next ``onstart``.
 - The child sets torch's and BLAS's thread counts from ``OMP_NUM_THREADS`` as a fresh interpreter does (Snakemake
   sets it to the job's threads; a job of more than one thread rebuilds the body model too), so a job computes what
-  it computes cold: the tiny DAG's ``summary.csv`` is byte for byte the same warm and cold (measured), and so are
-  a world job's tables (``tests/test_warmstart.py``).
+  it computes cold: a world job's tables are byte for byte the same warm and cold (``tests/test_warmstart.py``).
+- The child ends as an interpreter does, with its exit handlers (``atexit``'s and the live ``weakref``
+  finalizers, the preloaded modules' included: torch's undo its operator registrations, 60-130 ms, as in a cold
+  job that imports torch), then leaves with ``os._exit``. It runs the handlers with ``atexit._run_exitfuncs``,
+  CPython's own, the only private function this module uses: the public way out, the interpreter's full
+  teardown, costs a forked child 1.2-2 s (it touches every page it shares with the server).
 
 The server never runs a torch operation on more than one thread and never initialises CUDA: forking a process with
 an OpenMP pool or a CUDA context breaks the child. On a machine where CUDA is available the server exits without
-serving (a GPU job's work outweighs its start-up). A code change during a run reaches only jobs started after the
-next ``onstart``: the server imported the code when it started.
+serving (a GPU job's work outweighs its start-up).
 
 Stdlib only at import: the workflow imports this module when it parses the rules; the client's side is
 :mod:`hoi.warmstart.client`.
@@ -49,6 +54,7 @@ import argparse
 import ast
 import atexit
 import contextlib
+import hashlib
 import importlib
 import logging
 import os
@@ -62,16 +68,15 @@ import tempfile
 import threading
 import time
 import traceback
-import weakref
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from hoi.warmstart import client as warm_client
-from hoi.warmstart.client import ENV_CHILD, ENV_SOCKET, ENV_SWITCH, hand_over, recv_message, send_message
+from hoi.warmstart.client import ENV_CHILD, ENV_SOCKET, ENV_SWITCH, PACKAGE, hand_over, recv_message, send_message
 
-__all__ = ["ENV_CHILD", "ENV_SOCKET", "ENV_SWITCH", "STARTUP_HOOK", "WarmStart", "hand_over", "serve"]
+__all__ = ["ENV_CHILD", "ENV_SOCKET", "ENV_SWITCH", "PACKAGE", "WarmStart", "hand_over", "serve", "source_digests"]
 
 #: what Snakemake's script preamble imports to unpickle the job, and torch (the largest import of all)
 BASE_MODULES = ("snakemake.iocontainers", "snakemake.logging", "torch")
@@ -79,8 +84,6 @@ BASE_MODULES = ("snakemake.iocontainers", "snakemake.logging", "torch")
 log = logging.getLogger(__name__)
 
 _DIR_PREFIX = "hoi-warm-"  # the folder of a server's socket (WarmStart.start)
-#: the start-up hook's folder (its only file is ``sitecustomize.py``), first on the jobs' ``PYTHONPATH``
-STARTUP_HOOK = str(Path(__file__).resolve().parent / "startup")
 
 
 # ----------------------------------------------------------------------------- the server
@@ -108,7 +111,28 @@ def preload(modules: Iterable[str]) -> dict[str, str]:
     return failed
 
 
-_open_connections: set[socket.socket] = set()  # the server's connections to clients whose jobs run
+def source_digests(package: str | os.PathLike = PACKAGE) -> dict[str, str]:
+    """``{path relative to package: sha256 of its bytes}`` for every ``*.py`` under ``package`` (hoi's folder).
+
+    About 5 ms for hoi's 150 files (1.3 MB) on this machine; the server calls it on every request."""
+    digests = {}
+    for folder, dirs, files in os.walk(package):
+        dirs[:] = [d for d in dirs if d != "__pycache__"]
+        for name in files:
+            if name.endswith(".py"):
+                path = os.path.join(folder, name)
+                with contextlib.suppress(OSError), open(path, "rb") as f:  # one being replaced: gone, or new
+                    digests[os.path.relpath(path, package)] = hashlib.sha256(f.read()).hexdigest()
+    return digests
+
+
+def changed_files(before: Mapping[str, str], now: Mapping[str, str]) -> list[str]:
+    """The files added, removed or edited between two :func:`source_digests`."""
+    return sorted(p for p in before.keys() | now.keys() if before.get(p) != now.get(p))
+
+
+_lock = threading.Lock()  # guards _running
+_running: dict[int, socket.socket] = {}  # the server's children (pid) and their clients' connections
 
 
 def _child(conn: socket.socket, listener: socket.socket, request: dict, fds: list[int]) -> None:
@@ -117,8 +141,9 @@ def _child(conn: socket.socket, listener: socket.socket, request: dict, fds: lis
     code = 1
     try:
         listener.close()
-        for other in _open_connections - {conn}:  # other jobs' connections are theirs
-            other.close()
+        for other in list(_running.values()):  # other jobs' connections are theirs
+            if other is not conn:
+                other.close()
         for sig in (signal.SIGTERM, signal.SIGHUP):
             signal.signal(sig, signal.SIG_DFL)
         signal.signal(signal.SIGINT, signal.default_int_handler)
@@ -145,7 +170,7 @@ def _child(conn: socket.socket, listener: socket.socket, request: dict, fds: lis
         except BaseException:  # noqa: BLE001 - reported as a cold interpreter reports it
             traceback.print_exc()
             code = 1
-        atexit._run_exitfuncs()
+        atexit._run_exitfuncs()  # CPython's: the exit handlers, as the interpreter runs them (module docstring)
         logging.shutdown()
     finally:
         with contextlib.suppress(Exception):
@@ -177,23 +202,6 @@ def _threads_as_cold(omp_num_threads: str) -> None:
         body._build.cache_clear()
 
 
-def _skip_exit_tidying() -> None:
-    """Drop, for every child, two exit handlers of the preloaded torch that only tidy a process about to end and
-    cost a job 60-90 ms at its exit (cold as well): torch._dynamo's compile-time summary, which imports
-    ``tabulate`` to format a table that it logs at INFO (torch logs WARNING and up: nothing is printed), and the
-    finalizers that undo each ``torch.library.Library``'s registrations. What a job registers itself still runs."""
-    dynamo = sys.modules.get("torch._dynamo.utils")
-    if dynamo is not None and hasattr(dynamo, "dump_compile_times"):
-        atexit.unregister(dynamo.dump_compile_times)
-    undo = getattr(sys.modules.get("torch.library"), "_del_library", None)
-    if undo is None:
-        return
-    for final in list(getattr(weakref.finalize, "_registry", {})):  # the live finalizers (weakref's own table)
-        entry = final.peek()
-        if entry is not None and entry[1] is undo:
-            final.atexit = False
-
-
 def _one_more(x):
     return x + 1
 
@@ -219,43 +227,123 @@ def _die_with(conn: socket.socket) -> None:
 def _reap(pid: int, conn: socket.socket) -> None:
     """In the server: wait for a child and send the client its exit status (which counts where the child could not
     send its own: killed by a signal)."""
-    _, status = os.waitpid(pid, 0)
+    try:
+        _, status = os.waitpid(pid, 0)
+        code = os.waitstatus_to_exitcode(status)
+    except ChildProcessError:  # reaped by the server before it restarted: the child sent its own status
+        code = None
+    with _lock:
+        _running.pop(pid, None)
     with conn, contextlib.suppress(OSError):
-        send_message(conn, {"exit": os.waitstatus_to_exitcode(status)})
-    _open_connections.discard(conn)
+        if code is not None:
+            send_message(conn, {"exit": code})
 
 
-def _serve_one(conn: socket.socket, listener: socket.socket) -> None:
-    try:
-        conn.settimeout(10.0)  # a client that stalls mid-request must not hold up the others' jobs
-        request, fds = recv_message(conn, max_fds=3)
-        conn.settimeout(None)
-        if len(fds) != 3 or not {"script", "cwd", "env", "argv"} <= request.keys():
-            raise ValueError(f"a malformed request ({len(fds)} descriptors, keys {sorted(request)})")
-    except ConnectionError:  # closed without a request: WarmStart.ready()'s probe
-        conn.close()
-        return
-    except (OSError, ValueError) as e:
-        log.warning("refused a request: %s", e)
-        conn.close()
-        return
-    sys.stdout.flush()
-    sys.stderr.flush()
-    _open_connections.add(conn)
-    pid = os.fork()
-    if pid == 0:
-        _child(conn, listener, request, fds)
-    for fd in fds:
-        os.close(fd)
-    try:
-        send_message(conn, {"pid": pid})
-    except OSError:
-        os.kill(pid, signal.SIGKILL)
-    log.info("job %d: %s", pid, request["script"])
-    threading.Thread(target=_reap, args=(pid, conn), daemon=True).start()
+def _decline(conn: socket.socket, reason: str) -> None:
+    with conn, contextlib.suppress(OSError):
+        send_message(conn, {"cold": reason})
 
 
-def serve(socket_path: str, scripts: Iterable[str], anny_cache: str | None, parent: int) -> int:
+class _Server:
+    """The state of a serving server: its socket, the source digest it started with, and how to start it again."""
+
+    def __init__(self, listener: socket.socket, digests: dict[str, str], argv: list[str], env: dict[str, str]):
+        self.listener, self.digests, self.argv, self.env = listener, digests, argv, env
+        self.other_packages: set[str] = set()
+
+    def serve_one(self, conn: socket.socket) -> bool:
+        """Answer one connection; False where hoi's source changed (the server must restart)."""
+        try:
+            conn.settimeout(10.0)  # a client that stalls mid-request must not hold up the others' jobs
+            request, fds = recv_message(conn, max_fds=3)
+            conn.settimeout(None)
+            if len(fds) != 3 or not {"script", "cwd", "env", "argv"} <= request.keys():
+                for fd in fds:
+                    os.close(fd)
+                raise ValueError(f"a malformed request ({len(fds)} descriptors, keys {sorted(request)})")
+        except ConnectionError:  # closed without a request: WarmStart.ready()'s probe
+            conn.close()
+            return True
+        except (OSError, ValueError) as e:
+            log.warning("refused a request: %s", e)
+            conn.close()
+            return True
+        declined = self.check(request.get("package"))
+        if declined is not None:
+            for fd in fds:
+                os.close(fd)
+            _decline(conn, declined)
+            return declined != "changed"
+        sys.stdout.flush()
+        sys.stderr.flush()
+        pid = os.fork()
+        if pid == 0:
+            _child(conn, self.listener, request, fds)
+        with _lock:
+            _running[pid] = conn
+        for fd in fds:
+            os.close(fd)
+        try:
+            send_message(conn, {"pid": pid})
+        except OSError:
+            os.kill(pid, signal.SIGKILL)
+        log.info("job %d: %s", pid, request["script"])
+        threading.Thread(target=_reap, args=(pid, conn), daemon=True).start()
+        return True
+
+    def check(self, package: str | None) -> str | None:
+        """Why a client's job must run cold (``"changed"``: hoi's source changed), or None: it may run here."""
+        if package != PACKAGE:
+            if package not in self.other_packages:
+                self.other_packages.add(package)
+                log.warning("jobs that import hoi from %s run cold: this server imported %s", package, PACKAGE)
+            return "another hoi"
+        changed = changed_files(self.digests, source_digests())
+        if changed:
+            shown = ", ".join(changed[:5]) + (f" and {len(changed) - 5} more" if len(changed) > 5 else "")
+            log.info("hoi's source changed since the server started (%s): the job runs cold; restarting", shown)
+            return "changed"
+        return None
+
+
+def _restart(server: _Server) -> None:
+    """Re-execute the server (same process, same arguments and environment as it started with) to import hoi's
+    new source. The socket goes first (jobs run cold until the new server listens); the running children's
+    connections pass to the new server (``--adopt PID:FD``), which reaps them and sends their clients' statuses."""
+    server.listener.close()
+    with contextlib.suppress(OSError):
+        os.unlink(server.argv[server.argv.index("--socket") + 1])
+    with _lock:  # no reaper changes _running from here on: the process is replaced below
+        adopt = []
+        for pid, conn in _running.items():
+            os.set_inheritable(conn.fileno(), True)
+            adopt += ["--adopt", f"{pid}:{conn.fileno()}"]
+        logging.shutdown()
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os.execve(sys.executable, [sys.executable, *server.argv, *adopt], server.env)
+
+
+def _adopt(children: Iterable[str]) -> None:
+    """In a restarted server: reap the children of the server before it (``PID:FD``, see :func:`_restart`)."""
+    for item in children:
+        pid, fd = (int(x) for x in item.split(":"))
+        conn = socket.socket(fileno=fd)
+        os.set_inheritable(fd, False)
+        with _lock:
+            _running[pid] = conn
+        threading.Thread(target=_reap, args=(pid, conn), daemon=True).start()
+        log.info("job %d: still running, started by the server before its restart", pid)
+
+
+def serve(
+    socket_path: str,
+    scripts: Iterable[str],
+    anny_cache: str | None,
+    parent: int,
+    argv: list[str] | None = None,
+    adopt: Iterable[str] = (),
+) -> int:
     """The server's main loop (``python -m hoi.warmstart``): preload, then fork a child per request.
 
     Args:
@@ -264,10 +352,19 @@ def serve(socket_path: str, scripts: Iterable[str], anny_cache: str | None, pare
         anny_cache: build the Anny body with this asset cache (``""``: the default) when the cache is filled;
             ``None``: no body model (the config's is not Anny).
         parent: the Snakemake process; the server exits when it is gone.
+        argv: the arguments after the interpreter's that start this server again (:func:`server_command`); by
+            default from the others.
+        adopt: a restarted server's children from before (:func:`_restart`).
     Returns:
         The exit status (0; 3 where it refused to serve).
     """
     t0 = time.perf_counter()
+    scripts = list(scripts)
+    if argv is None:
+        argv = server_command(socket_path, parent, anny_cache, scripts)[1:]
+    env = dict(os.environ)  # before the preload: what a restart starts with
+    _adopt(adopt)
+    digests = source_digests()  # before the imports: a file edited while they run counts as changed
     modules = list(BASE_MODULES) + [m for m in script_imports(scripts) if m not in BASE_MODULES]
     import torch  # the server's own work: the module stays stdlib-only for the client
 
@@ -287,7 +384,6 @@ def serve(socket_path: str, scripts: Iterable[str], anny_cache: str | None, pare
             build_body_model("anny", None, anny_cache or None)
         else:
             log.info("Anny's cache %s is empty: the first job builds it", cache)
-    _skip_exit_tidying()
     _start_numba()
     warm_client.keep_freed_memory()  # the children inherit the allocator's thresholds
     listener = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
@@ -303,10 +399,19 @@ def serve(socket_path: str, scripts: Iterable[str], anny_cache: str | None, pare
 
     signal.signal(signal.SIGTERM, stop)
     threading.Thread(target=_watch_parent, args=(parent, stop), daemon=True).start()
-    log.info("serving on %s after %.1f s (%d modules)", socket_path, time.perf_counter() - t0, len(modules))
+    server = _Server(listener, digests, argv, env)
+    log.info(
+        "serving on %s after %.1f s (%d modules, hoi from %s, %d source files)",
+        socket_path,
+        time.perf_counter() - t0,
+        len(modules),
+        PACKAGE,
+        len(digests),
+    )
     while True:
         conn, _ = listener.accept()
-        _serve_one(conn, listener)
+        if not server.serve_one(conn):
+            _restart(server)
 
 
 def _watch_parent(parent: int, stop) -> None:
@@ -316,6 +421,14 @@ def _watch_parent(parent: int, stop) -> None:
             os.kill(parent, 0)
         except ProcessLookupError:
             stop()
+
+
+def server_command(socket_path: str, parent: int, anny_cache: str | None, scripts: Iterable[str]) -> list[str]:
+    """The command that starts a server (:func:`serve`)."""
+    cmd = [sys.executable, "-m", "hoi.warmstart", "--socket", socket_path, "--parent", str(parent)]
+    if anny_cache is not None:
+        cmd += ["--anny-cache", anny_cache]
+    return cmd + [str(s) for s in scripts]
 
 
 # ----------------------------------------------------------------------------- the workflow's handle
@@ -334,7 +447,6 @@ class WarmStart:
     log_path: str
     _process: subprocess.Popen | None = field(default=None, repr=False)
     _dir: str | None = field(default=None, repr=False)
-    _pythonpath: str | None = field(default=None, repr=False)  # the jobs' PYTHONPATH before the hook's folder
 
     @classmethod
     def of_workflow(
@@ -360,20 +472,14 @@ class WarmStart:
         Path(self.log_path).parent.mkdir(parents=True, exist_ok=True)
         env = {**os.environ, **{v: "1" for v in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")}}
         env.pop(ENV_SOCKET, None)
-        package_root = str(Path(__file__).resolve().parents[2])  # this hoi, also where it is not pip-installed
+        package_root = os.path.dirname(PACKAGE)  # this hoi, also where it is not pip-installed
         env["PYTHONPATH"] = os.pathsep.join([package_root] + [p for p in [env.get("PYTHONPATH")] if p])
-        cmd = [sys.executable, "-m", "hoi.warmstart", "--socket", self.socket_path, "--parent", str(os.getpid())]
-        if self.anny_cache is not None:
-            cmd += ["--anny-cache", self.anny_cache]
-        cmd += self.scripts
+        cmd = server_command(self.socket_path, os.getpid(), self.anny_cache, self.scripts)
         with open(self.log_path, "ab") as out:
             self._process = subprocess.Popen(
                 cmd, stdin=subprocess.DEVNULL, stdout=out, stderr=subprocess.STDOUT, env=env, start_new_session=True
             )
         os.environ[ENV_SOCKET] = self.socket_path
-        # the start-up hook: a job's interpreter hands over before Snakemake's preamble imports Snakemake
-        self._pythonpath = os.environ.get("PYTHONPATH")
-        os.environ["PYTHONPATH"] = os.pathsep.join([STARTUP_HOOK] + [p for p in [self._pythonpath] if p])
         deadline = time.monotonic() + wait_s
         while time.monotonic() < deadline and not self.ready():
             if self._process.poll() is not None:
@@ -396,10 +502,6 @@ class WarmStart:
         """Stop the server (the jobs have ended) and stop exporting its socket."""
         if os.environ.get(ENV_SOCKET) == self.socket_path:
             os.environ.pop(ENV_SOCKET, None)
-            if self._pythonpath is None:
-                os.environ.pop("PYTHONPATH", None)
-            else:
-                os.environ["PYTHONPATH"] = self._pythonpath
         if self._process is not None:
             if self._process.poll() is None:
                 self._process.terminate()
@@ -419,7 +521,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--socket", required=True)
     ap.add_argument("--parent", type=int, required=True, help="exit when this process is gone")
     ap.add_argument("--anny-cache", default=None, help="build the Anny body with this cache ('': the default)")
+    ap.add_argument("--adopt", action="append", default=[], help="PID:FD, a child of the server before a restart")
     ap.add_argument("scripts", nargs="*", help="workflow scripts whose imports to preload")
     a = ap.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s hoi.warmstart: %(message)s")
-    return serve(a.socket, a.scripts, a.anny_cache, a.parent)
+    return serve(a.socket, a.scripts, a.anny_cache, a.parent, adopt=a.adopt)

@@ -1,21 +1,10 @@
-"""The client side of :mod:`hoi.warmstart`: a job's process hands its job to the run's warm server and exits with
-the status of the child that ran it.
-
-Two ways in, one protocol:
-
-- :func:`hand_over`, the first call of every workflow script (after Snakemake's preamble, which imports Snakemake
-  to unpickle the job: about 0.15 s of a bare interpreter's 0.17).
-- :func:`hand_over_at_startup`, run by the start-up hook (``hoi/warmstart/startup/sitecustomize.py``) that
-  :meth:`hoi.warmstart.WarmStart.start` puts first on the jobs' ``PYTHONPATH``: it hands a Snakemake job script over
-  while the interpreter starts, before the preamble runs, so the client imports nothing but this module. Where it
-  does not hand over (no server, not ready, not a job script), the interpreter goes on and the script's own
-  :func:`hand_over` tries again.
+"""The client side of :mod:`hoi.warmstart`: a job's process hands its job to the run's warm server
+(:func:`hand_over`, the first call of every workflow script) and exits with the status of the child that ran it.
 
 A job's process gets :func:`keep_freed_memory` either way: from the server, which calls it before it forks, or
 from :func:`hand_over` where the job runs cold.
 
-Stdlib only, and only the light part of it (about 10 ms to import): every job's client loads it (the hook by its
-path, without importing the ``hoi.warmstart`` package, which is the server's).
+Stdlib only, and only the light part of it (about 10 ms to import): every job's process loads it.
 """
 
 from __future__ import annotations
@@ -41,6 +30,9 @@ ENV_CHILD = "HOI_WARM_CHILD"
 _M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
 HEAP_MMAP_THRESHOLD = 256 << 20  # bytes: blocks up to this size come from the heap, not a fresh mapping
 HEAP_TRIM_THRESHOLD = 1 << 30  # bytes: the free memory at the heap's top that is kept before some is returned
+
+#: the folder of the ``hoi`` package this process imports: the server serves only where it imported the same one
+PACKAGE = os.path.dirname(os.path.dirname(os.path.realpath(__file__)))
 
 _in_child = False  # set in a forked child (hoi.warmstart._child): its script's hand_over() returns at once
 
@@ -86,8 +78,9 @@ def run_in_server(script: str) -> int | None:
 
     Returns:
         The child's exit status (``128 + n`` for a child killed by signal ``n``), or ``None``: no server answers
-        (none exported, not ready, gone), warm start is off, this process is a warm child, or a standard stream
-        is closed. Nothing of the job ran then, and it may run here.
+        (none exported, not ready, gone, restarting), the server declined (hoi's source changed since it imported
+        it, or it imported ``hoi`` from another folder than this process), warm start is off, this process is a
+        warm child, or a standard stream is closed. Nothing of the job ran then, and it may run here.
     """
     path = os.environ.get(ENV_SOCKET)
     if _in_child or not path or not script or os.environ.get(ENV_SWITCH) == "0" or os.environ.get(ENV_CHILD):
@@ -101,7 +94,13 @@ def run_in_server(script: str) -> int | None:
     except OSError:
         return None  # no server (not started, not ready, gone): run cold
     with sock:
-        request = {"script": str(script), "cwd": os.getcwd(), "env": dict(os.environ), "argv": sys.argv}
+        request = {
+            "script": str(script),
+            "cwd": os.getcwd(),
+            "env": dict(os.environ),
+            "argv": sys.argv,
+            "package": PACKAGE,
+        }
         try:
             send_message(sock, request, fds)
             started, _ = recv_message(sock)
@@ -156,46 +155,22 @@ def hand_over(script_globals: Mapping[str, Any]) -> None:
     """Run this job in the warm server, if one serves, and exit with its status; else return (the job runs here,
     with :func:`keep_freed_memory`, as in a server's child).
 
-    Call it first in a workflow script, with ``globals()``: Snakemake's preamble has set ``__real_file__`` (the
-    script file it wrote for the job) there.
+    Call it first in a workflow script, with ``globals()``. It hands over only the interpreter's main script
+    (``__name__`` is ``"__main__"``), the file ``sys.argv[0]`` names: the job script Snakemake wrote, which the
+    server's child then runs from its top (Snakemake's preamble, that unpickles the job, included).
 
     Raises:
         SystemExit: with the child's exit status, when the job ran warm.
     """
-    code = run_in_server(script_globals.get("__real_file__"))
+    script = sys.argv[0] if sys.argv else ""
+    main = script_globals.get("__name__") == "__main__" and script and os.path.isfile(script)
+    code = run_in_server(os.path.abspath(script)) if main else None
     if code is None:
         if not _in_child:  # a server's child has it from the server
             keep_freed_memory()
         return
     sys.stdout.flush()
     raise SystemExit(code)
-
-
-def is_job_script(path: str) -> bool:
-    """Whether ``path`` is a job script Snakemake wrote (``.snakemake/scripts/tmpXXXXXXXX.NAME.py``)."""
-    folder, name = os.path.split(os.path.abspath(path))
-    return (
-        name.startswith("tmp")
-        and name.endswith(".py")
-        and os.path.basename(folder) == "scripts"
-        and os.path.basename(os.path.dirname(folder)) == ".snakemake"
-    )
-
-
-def hand_over_at_startup() -> None:
-    """The start-up hook's call: where this interpreter was started to run a Snakemake job script and the server
-    runs it, exit with its status at once (``os._exit``: the interpreter has not finished starting); else return.
-    """
-    script = sys.argv[0] if sys.argv and sys.argv[0] else ""
-    if not os.environ.get(ENV_SOCKET) or not is_job_script(script):
-        return
-    code = run_in_server(script)
-    if code is None:
-        return
-    with contextlib.suppress(Exception):
-        sys.stdout.flush()
-        sys.stderr.flush()
-    os._exit(code)
 
 
 def _is_open(fd: int) -> bool:
