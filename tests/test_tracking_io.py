@@ -362,3 +362,28 @@ def test_run_tags_name_the_source_the_world_seed_and_the_subset():
         "data_source": "wildhoi",
         "data_subset": "all",
     }
+
+
+def test_metric_names_mlflow_refuses_are_renamed_and_a_bad_record_keeps_no_other_out(tmp_path, monkeypatch, caplog):
+    import json
+
+    import mlflow
+
+    monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
+    assert tracking.metric_name("landscape.median_rise_at_+50cm") == "landscape.median_rise_at_plus50cm"
+    assert tracking.metric_name("ours better %") == "ours better pct" and tracking.metric_name("a/b:c d-e_f") == (
+        "a/b:c d-e_f"
+    )
+    records = tmp_path / "records"
+    with tracking.recorded_run(records / "prior_diagnosis/cello.json", "hoi", "prior_diagnosis", {}) as run:
+        run.log_metrics({"rise_at_+50cm": 1.5})
+    bad = records / "fit/ours/cello.json"
+    bad.parent.mkdir(parents=True)
+    good = json.loads((records / "prior_diagnosis/cello.json").read_text())
+    bad.write_text(json.dumps({**good, "name": "fit/ours/cello", "metrics": [["loss", "not a number", 0, 0]]}))
+    uri = f"sqlite:///{tmp_path / 'mlflow.db'}"
+    assert tracking.import_records(uri, tmp_path / "art", records) == 1
+    assert "fit/ours/cello.json not imported" in caplog.text and not bad.with_suffix(".imported").exists()
+    client = mlflow.MlflowClient(uri)
+    (run,) = client.search_runs([client.get_experiment_by_name("hoi").experiment_id])  # the bad one left no run
+    assert run.data.metrics == {"rise_at_plus50cm": 1.5}

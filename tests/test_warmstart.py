@@ -131,12 +131,14 @@ def test_a_job_keeps_the_memory_it_frees_warm_and_cold(server, tmp_path):
         [sys.executable, "-c", HEAP_FAULTS + "print(heap_faults())"], capture_output=True, text=True, timeout=120
     )
     pages = 10 * 11_534_336 // 4096  # one (22, 256, 256) float64 tensor's pages, once a pass
-    assert int(bare.stdout) > pages  # glibc maps and unmaps them: the test can fail
+    # glibc maps and unmaps them: the test can fail (bare measured 80,000-130,000 on a quiet machine, 25,900 under
+    # a load of 3 on 2 cores, where the kernel backs the mappings with fewer faults)
+    assert int(bare.stdout) > pages // 2
     for socket_path in (warm.socket_path, None):
         proc = _run(script, tmp_path, socket_path, HEAP="1")
         assert proc.returncode == 0, proc.stderr
         report, faults = proc.stdout.splitlines()
-        assert int(faults) < pages // 2, (socket_path, faults)  # measured: 2,800-8,500; bare: 80,000-130,000
+        assert int(faults) < int(bare.stdout) // 3, (socket_path, faults, bare.stdout)  # measured: 2,800-8,500
 
 
 def test_exit_statuses_and_errors_reach_the_client(server, tmp_path):

@@ -301,13 +301,22 @@ class RecordedRun:
         self.record["artifacts"].append([str(Path(path).resolve()), artifact_path])
 
 
+def metric_name(name: str) -> str:
+    """``name`` as MLflow accepts a metric's name (alphanumerics, ``_ - . : /`` and spaces): ``+`` becomes ``plus``,
+    ``%`` ``pct``, anything else not allowed ``_`` (``median_rise_at_+50cm`` -> ``median_rise_at_plus50cm``)."""
+    import re
+
+    return re.sub(r"[^\w\-. :/]", "_", str(name).replace("+", "plus").replace("%", "pct"))
+
+
 def _finite(metrics: Mapping[str, float]) -> dict[str, float]:
+    """The finite numbers of ``metrics``, by :func:`metric_name`."""
     import math
 
     out = {}
     for k, v in metrics.items():
         if v is not None and not isinstance(v, (str, bytes)) and math.isfinite(float(v)):
-            out[k] = float(v)
+            out[metric_name(k)] = float(v)
     return out
 
 
@@ -508,7 +517,6 @@ def _import_pending(uri, artifact_root, records_dir: Path, pending: list) -> int
     """Import ``pending`` records (in time order: a job's failed run before its rerun's), superseding each job's
     earlier runs; the caller holds the store's lock."""
     import mlflow
-    from mlflow.entities import Metric, Param
 
     client = mlflow.MlflowClient(uri)
     n = 0
@@ -524,13 +532,31 @@ def _import_pending(uri, artifact_root, records_dir: Path, pending: list) -> int
         if exp_id not in current:
             current[exp_id] = _current_runs(client, exp_id, results)
         job = job_key(records_dir, path)
-        tags = {**rec["tags"], "job": job, "results": results}
-        run = _retry(
-            lambda: client.create_run(exp_id, run_name=rec["name"], tags=tags, start_time=rec["start"]),
-            "create run",
-        )
+        try:
+            run_id = _import_record(client, exp_id, rec, {**rec["tags"], "job": job, "results": results})
+        except Exception as e:  # one bad record must not keep the others out: it stays, unmarked, for a later try
+            log.warning("tracking record %s not imported: %s", path, e)
+            continue
+        for old in current[exp_id].get(job, []):  # the job's earlier runs: superseded by this one
+            _retry(lambda old=old: client.set_tag(old, "superseded_by", run_id), "tag superseded run")
+            _retry(lambda old=old: client.delete_run(old), "delete superseded run")
+        current[exp_id][job] = [run_id]
+        with atomic_path(marker) as tmp:
+            Path(tmp).write_text(digest + "\n")
+        n += 1
+    return n
+
+
+def _import_record(client, exp_id: str, rec: dict, tags: dict) -> str:
+    """One record as an MLflow run (deleted again if its import fails half-way); returns the run's id."""
+    from mlflow.entities import Metric, Param
+
+    run = _retry(
+        lambda: client.create_run(exp_id, run_name=rec["name"], tags=tags, start_time=rec["start"]), "create run"
+    )
+    try:
         params = [Param(k, v[:6000]) for k, v in rec["params"].items()]
-        metrics = [Metric(k, v, ts, step) for k, v, ts, step in rec["metrics"]]
+        metrics = [Metric(metric_name(k), v, ts, step) for k, v, ts, step in rec["metrics"]]
         for i in range(0, max(len(params), len(metrics)), 90):
             _retry(
                 lambda: client.log_batch(run.info.run_id, metrics=metrics[i : i + 90], params=params[i : i + 90]),
@@ -541,11 +567,7 @@ def _import_pending(uri, artifact_root, records_dir: Path, pending: list) -> int
                 _retry(lambda: client.log_artifact(run.info.run_id, art, sub), "log artifact")
         status = rec["status"] if rec["status"] in ("FINISHED", "FAILED") else "KILLED"
         _retry(lambda: client.set_terminated(run.info.run_id, status, end_time=rec.get("end")), "end run")
-        for old in current[exp_id].get(job, []):  # the job's earlier runs: superseded by this one
-            _retry(lambda old=old: client.set_tag(old, "superseded_by", run.info.run_id), "tag superseded run")
-            _retry(lambda old=old: client.delete_run(old), "delete superseded run")
-        current[exp_id][job] = [run.info.run_id]
-        with atomic_path(marker) as tmp:
-            Path(tmp).write_text(digest + "\n")
-        n += 1
-    return n
+    except Exception:
+        client.delete_run(run.info.run_id)
+        raise
+    return run.info.run_id
