@@ -379,3 +379,50 @@ def test_labelled_test_maps_come_from_clicks_on_the_test_frames(tiny_loop, tmp_p
             assert mask.sum() >= 4
             assert merged["correspondence"][i] != pred["correspondence"][ppos[k]]
     assert sum(bool(merged["correspondence"][mpos[k]]) for k in _keys(inputs)) >= len(_keys(inputs)) // 2
+
+
+def test_the_summary_judges_each_target_and_leaves_out_what_does_not_apply(tmp_path):
+    """The targets' lines, against the targets written out: clicked share <= 15%; accepted median rotation <= 1.5x
+    the clicked frames'; <= 3% of accepted frames over 20 deg or 10 px. With every frame clicked (no accepted
+    frame) the accepted frames' targets are not judged."""
+    import json
+
+    from hoi.metrics.loop import loop_summary
+
+    def group(frames, rot, over):
+        return {
+            "frames": frames,
+            "rotation_deg_median": rot,
+            "translation_cm_median": 1.0,
+            "outline_px_median": 1.0,
+            "over_20deg_or_10px": over,
+        }
+
+    def record(category, share, groups):
+        return {
+            "category": category,
+            "rounds_run": 2,
+            "train_frames": 100,
+            "frames_clicked": int(100 * share),
+            "verdicts": 10,
+            "click_share": share,
+            "flag_recall": 0.9,
+            "groups": groups,
+        }
+
+    recs = [
+        record("cello", 0.12, {"clicked": group(12, 10.0, 0.0), "accepted": group(88, 14.0, 0.02)}),
+        record("skateboard", 0.30, {"clicked": group(30, 10.0, 0.0), "accepted": group(70, 16.0, 0.5)}),
+        record("violin", 1.0, {"clicked": group(100, 10.0, 0.0)}),
+    ]
+    paths = []
+    for r in recs:
+        paths.append(tmp_path / f"{r['category']}.json")
+        paths[-1].write_text(json.dumps(r))
+    text = loop_summary([str(p) for p in paths], tmp_path / "summary.md")
+    lines = {line.split(":")[0][2:]: line for line in text.splitlines() if line.startswith("- ")}
+    assert lines["cello"].count(": met") == 3
+    assert "click share <= 15%: not met" in lines["skateboard"]
+    assert "accepted median <= 1.5x clicked: not met" in lines["skateboard"]  # 16 > 1.5 x 10
+    assert "accepted > 20 deg / 10 px <= 3%: not met" in lines["skateboard"]
+    assert lines["violin"].endswith("click share <= 15%: not met; no accepted frame")

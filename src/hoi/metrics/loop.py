@@ -190,15 +190,19 @@ def loop_summary(paths: list[str], out: str | Path) -> str:
     ]
     for r in recs:
         acc, clk = r["groups"].get("accepted", {}), r["groups"].get("clicked", {})
-        checks = [
-            ("click share <= 15%", r["click_share"] <= 0.15),
-            (
-                "accepted median <= 1.5x clicked",
-                bool(acc.get("frames")) and acc["rotation_deg_median"] <= 1.5 * clk.get("rotation_deg_median", 0.0),
-            ),
-            ("accepted > 20 deg / 10 px <= 3%", bool(acc.get("frames")) and acc["over_20deg_or_10px"] <= 0.03),
-        ]
-        lines.append(f"- {r['category']}: " + "; ".join(f"{n}: {'met' if ok else 'not met'}" for n, ok in checks))
+        checks = [("click share <= 15%", r["click_share"] <= 0.15)]
+        if acc.get("frames"):
+            checks += [
+                (
+                    "accepted median <= 1.5x clicked",
+                    acc["rotation_deg_median"] <= 1.5 * clk.get("rotation_deg_median", 0.0),
+                ),
+                ("accepted > 20 deg / 10 px <= 3%", acc["over_20deg_or_10px"] <= 0.03),
+            ]
+        verdicts = [f"{n}: {'met' if ok else 'not met'}" for n, ok in checks]
+        if not acc.get("frames"):  # every frame clicked: the accepted frames' targets do not apply
+            verdicts.append("no accepted frame")
+        lines.append(f"- {r['category']}: " + "; ".join(verdicts))
     text = "\n".join(lines) + "\n"
     with atomic_path(out) as tmp:
         Path(tmp).write_text(text)
