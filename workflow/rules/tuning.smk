@@ -37,6 +37,7 @@ rule tuning_choice:
     output:
         json=R("tuning/{method}.json"),
         md=R("tuning/{method}.md"),
+        tracking=record("tuning_choice", "{method}"),
     log:
         R("logs/tuning/{method}.log"),
     conda:

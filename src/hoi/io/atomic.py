@@ -44,6 +44,14 @@ def write_json(path: str | os.PathLike, obj: Any) -> None:
     write_bytes(path, (text + "\n").encode())
 
 
+def read_json(path: str | os.PathLike) -> Any:
+    """A JSON file's content; ValueError naming the file when it is not JSON."""
+    try:
+        return json.loads(Path(path).read_text())
+    except ValueError as e:
+        raise ValueError(f"{path}: not a JSON file: {e}") from None
+
+
 def _json_default(o):
     import numpy as np
 
