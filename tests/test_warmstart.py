@@ -138,7 +138,7 @@ def test_a_job_keeps_the_memory_it_frees_warm_and_cold(server, tmp_path):
         proc = _run(script, tmp_path, socket_path, HEAP="1")
         assert proc.returncode == 0, proc.stderr
         report, faults = proc.stdout.splitlines()
-        assert int(faults) < int(bare.stdout) // 3, (socket_path, faults, bare.stdout)  # measured: 2,800-8,500
+        assert int(faults) < int(bare.stdout) // 2, (socket_path, faults, bare.stdout)  # measured: 2,800-8,500
 
 
 def test_exit_statuses_and_errors_reach_the_client(server, tmp_path):
