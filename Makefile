@@ -7,7 +7,7 @@ CORES  ?= 2
 CONFIG ?= config/config.yaml
 GPU    ?= 0
 
-.PHONY: all venv demo test test-fast test-slurm test-labelstudio bench lint lock clean-venv report report-check results-doc ui-check bench-stages bench-slurm bench-side-by-side seeds seeds-evidence
+.PHONY: all venv demo test test-fast test-slurm test-labelstudio bench lint lock clean-venv report report-check results-doc ui-check bench-stages bench-slurm bench-side-by-side seeds seeds-evidence probe
 
 all: demo
 
@@ -69,6 +69,21 @@ seeds: $(STAMP)
 ## $(SEEDS_ROOT)/evidence.md and .csv (python -m hoi.metrics.evidence; a few seconds).
 seeds-evidence: $(STAMP)
 	$(BIN)/python -m hoi.metrics.evidence --root $(SEEDS_ROOT)
+
+## probe: the unseen-interaction probe (target all with config/probe_unseen.yaml, in $(PROBE_ROOT); docs/evidence.md,
+## "Unseen interactions"): in barbell, baseball_bat, basketball, bicycle, skateboard and tennis_racket one archetype
+## is held out of every train video and 16 extra test videos show it (24 for tennis_racket), scored apart; contact
+## only, prior only and ours, each tuned on its own held-out train videos; prints the summary's probe table (ours -
+## contact only on those frames, target <= +2 cm). Cost, an ESTIMATE from the default run's job times (not run end
+## to end): 597 jobs, ~85 CPU-minutes, about 45-55 min on 2 cores (162 tuning fits ~31, the 18 test fits of ~3x the
+## default's test frames ~22, their metrics ~10, six flows ~12, the annotation of 56-64 videos a category ~8).
+## Not part of .ci/run.
+PROBE_ROOT ?= results-probe
+probe: $(STAMP)
+	$(BIN)/snakemake --cores $(CORES) --workflow-profile workflow/profiles/default \
+	  --configfile $(CONFIG) config/probe_unseen.yaml --config results=$(PROBE_ROOT) -- all
+	@awk '/^## Unseen interactions/{p=1; print; next} p && /^## /{p=0} p' $(PROBE_ROOT)/metrics/summary.md
+	@echo "All tables: $(PROBE_ROOT)/metrics/summary.md"
 
 ## test: run the test suite, on two pytest-xdist workers (the DAG tests are chains of single-core jobs: two of
 ## them at a time keep both cores busy); the expensive session fixtures are built once (tests/conftest.py).

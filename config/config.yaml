@@ -36,6 +36,12 @@ world:                      # the synthetic world; per_category entries override
     # Every test archetype has train videos. Source: WildHOI has 84-372 train videos per category (the paper's
     # table) against a handful of interaction types each; with 8 train videos, drawn archetypes leave some out.
     archetypes: balanced
+    # The unseen-interaction probe (make probe, config/probe_unseen.yaml; docs/evidence.md): videos N > 0 holds one
+    # archetype of each category that has at least 3 (drawn per category from its own seeded stream) out of every
+    # train video, and adds N test videos that all show it, ids after the ordinary ones (the ordinary split is
+    # unchanged). Their frames are scored apart from the headline (metrics' unseen_interaction). Source: test
+    # videos in the wild include interactions no train video shows. 0: off, the world as without it.
+    unseen_archetype: {videos: 0}
     # Each video's object has its own part colours (one skateboard's deck is red, another's black; cellos run
     # from blond to dark brown). Source: any shop's catalogue of a category; a palette fixed per category would
     # let a pose model find the parts by colour. per_category keeps the earlier world's palette.

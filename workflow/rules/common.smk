@@ -12,6 +12,7 @@ import hoi.objects
 import hoi.scheduling
 import hoi.settings.inputs
 import hoi.settings.knn
+import hoi.synth.split
 import hoi.tracking
 import hoi.warmstart
 from hoi.settings.run import RunSettings
@@ -71,6 +72,11 @@ if SOURCE == "behave":
     # import_behave wrote, so a new template reruns it)
     os.environ[hoi.objects.TEMPLATES_ENV] = str(Path(R("behave/objects")).resolve())
 videos, truth_files, producer_detections = DATASET.videos, DATASET.truth, DATASET.detections
+# the unseen-interaction probe's test videos of each category (world.unseen_archetype; none off the world): scored
+# apart from the headline (hoi.metrics.stage), so the headline's own readers leave them out
+PROBE_VIDEOS = {
+    c: hoi.synth.split.probe_videos(hoi.config.world_settings(config, c), c) if WORLD else [] for c in CATEGORIES
+}
 
 
 # ---- each job's inputs as paths (hoi.settings.inputs: what its settings need, what the dataset holds)

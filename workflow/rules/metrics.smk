@@ -65,6 +65,8 @@ rule summary:
         loop=[R("loop/summary.md")] if SETTINGS.object_annotation == "loop" and WORLD else [],
         human_eval=[R("metrics/human_eval.md")] if config["human_eval"]["enabled"] else [],
         tuning=[R("metrics/tuning.md")] if SETTINGS.tuned_methods(FIT["run"]) else [],
+        # the unseen-interaction probe's table (world.unseen_archetype): the per-frame errors of its categories
+        unseen_frames=[R(f"metrics/{m}/{c}.frames.csv") for m in FIT["run"] for c in CATEGORIES if PROBE_VIDEOS[c]],
     output:
         csv=report(
             R("metrics/summary.csv"), caption="../report/summary.rst", category="Tables", labels={"table": "main"}

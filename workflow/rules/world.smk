@@ -1,4 +1,5 @@
 # The synthetic WildHOI-like world (the embedded default): videos, ground truth, simulated detectors, split.
+import hoi.synth.split
 
 
 rule world:
@@ -21,7 +22,11 @@ rule world:
         mem_mb=3000,
         runtime=20,
     params:
-        settings=lambda wc: hoi.config.world_settings(config, wc.category),
+        # without world.unseen_archetype where it changes nothing of the category (a world rendered before the
+        # setting existed is not rendered again)
+        settings=lambda wc: hoi.synth.split.world_job_settings(
+            hoi.config.world_settings(config, wc.category), wc.category
+        ),
         body=BODY,
         seed=config["seed"],
     script:

@@ -33,6 +33,13 @@ $defs:
       away_fraction: {type: number, minimum: 0, maximum: 1, default: 0.25}
       archetypes: {enum: [drawn, balanced], default: balanced, description: "drawn: each video draws its archetype by weight; balanced: the train videos cycle through them and the test videos draw among those"}
       object_colours: {enum: [per_video, per_category], default: per_video, description: "per_video: each video draws its own part colours (products differ); per_category: one palette per category, tinted per video"}
+      unseen_archetype:
+        description: "the unseen-interaction probe (docs/evidence.md): with videos N > 0, each category of at least 3 archetypes holds one (seeded) out of every train video and gets N more test videos showing it, scored apart from the headline; 0: off"
+        type: object
+        additionalProperties: false
+        properties:
+          videos: {type: integer, minimum: 0, default: 0}
+        default: {}
       action_phase: {enum: [continuous, sampled], default: sampled, description: "sampled: each frame shows a random phase of the action (frames seconds apart in a long video)"}
       object_size:
         description: "the object's size among the category's products, relative to its template (the typical size the fit starts from); null: 1 +- archetype_jitter.scale"

@@ -33,4 +33,11 @@ with pipeline_job(snakemake, "metrics", record, method=wc.method, extra_tags=tag
         init_path=getattr(i, "init", None),
     )
     job.run.log_metrics({**result["metrics"], **{f"init_{k}": v for k, v in result["init_metrics"].items()}})
+    if result.get("frames_unseen"):  # the unseen-interaction probe's frames, apart from the headline's
+        job.run.log_metrics(
+            {
+                "frames_unseen": result["frames_unseen"],
+                **{f"unseen_{k}": v for k, v in result["unseen_metrics"].items()},
+            }
+        )
     job.run.log_artifact(o.figure)

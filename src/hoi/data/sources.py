@@ -2,7 +2,8 @@
 and the videos each category has, with their splits (:func:`run_dataset`: the run's manifest). A producer's
 files lie under the results root as :data:`PRODUCED` says; the producer's rule declares the same paths as outputs.
 
-- ``synthetic``: the world the pipeline renders (:func:`hoi.synth.split.synthetic_videos`).
+- ``synthetic``: the world the pipeline renders (:func:`hoi.synth.split.world_videos`: the ordinary split and the
+  unseen-interaction probe's test videos, if any).
 - ``manifest``: your videos, listed in a manifest (:func:`hoi.tables.read_manifest`).
 - ``behave``: the BEHAVE release, one video per Kinect view of a sequence (:func:`hoi.data.behave.behave_videos`).
 - ``wildhoi``: the WildHOI release, one video per track (:func:`hoi.data.wildhoi_layout.wildhoi_videos`).
@@ -16,7 +17,7 @@ from hoi.config import world_settings
 from hoi.data.behave import BEHAVE_OBJECTS, behave_videos
 from hoi.data.wildhoi_layout import wildhoi_frames_folder, wildhoi_videos
 from hoi.objects import CATEGORIES as TEMPLATE_CATEGORIES
-from hoi.synth.split import synthetic_videos
+from hoi.synth.split import world_videos
 from hoi.tables.manifest import Manifest, VideoEntry, read_manifest
 from hoi.tables.manifest import train_subset as train_subset  # the sources' API too
 
@@ -58,7 +59,7 @@ def source_videos(config: dict, category: str) -> dict[str, str]:
     """``{video: split}`` of a category for the synthetic world and the two releases (a manifest lists its own)."""
     source = config["data"]["source"]
     if source == "synthetic":
-        return synthetic_videos(world_settings(config, category)["videos"], config["seed"], category)
+        return world_videos(world_settings(config, category), config["seed"], category)
     if source == "behave":
         return behave_videos(config["data"]["behave_root"], category)
     if source == "wildhoi":

@@ -3,7 +3,8 @@ on each seed, with paired intervals, as one table.
 
 Each seed is a results root ``<root>/seed<S>`` of its own (its world, KNN, flows, tuning and fits); this module
 reads every seed's per-frame errors, ``metrics/<method>/<category>.frames.csv`` (``video, frame_id,
-translation_cm``, :mod:`hoi.metrics.stage`), and writes ``<root>/evidence.md`` and ``.csv``:
+translation_cm``, :mod:`hoi.metrics.stage`; the ordinary test frames only, not the unseen-interaction probe's), and
+writes ``<root>/evidence.md`` and ``.csv``:
 
 - per method: the mean over seeds and each seed's value; a seed's value is the mean over categories of each
   category's mean over its test frames (the summary's convention);
@@ -32,6 +33,7 @@ import pandas as pd
 
 from hoi.io.atomic import atomic_path
 
+from .per_frame import read_per_frame
 from .summary.markdown import _md_table
 
 __all__ = [
@@ -63,8 +65,10 @@ _KEYS = ["seed", "category", "video", "frame_id"]
 
 def read_frames(root, seeds: Sequence[int], methods: Sequence[str], categories: Sequence[str] | None = None):
     """Every seed's per-frame object translation errors: a DataFrame ``seed, method, category, video, frame_id,
-    translation_cm``. ``categories`` None: every category any seed has a table of; each (seed, method, category)
-    must have its table (FileNotFoundError naming the missing ones)."""
+    translation_cm``, of the ordinary test frames (a frame flagged ``unseen_interaction``, the unseen-interaction
+    probe's, is left out: :func:`hoi.metrics.per_frame.read_per_frame`). ``categories`` None: every category any
+    seed has a table of; each (seed, method, category) must have its table (FileNotFoundError naming the missing
+    ones)."""
     root = Path(root)
     if categories is None:
         found = {
@@ -83,11 +87,15 @@ def read_frames(root, seeds: Sequence[int], methods: Sequence[str], categories: 
         )
     parts = []
     for (s, m, c), p in paths.items():
-        t = pd.read_csv(p, usecols=["video", "frame_id", "translation_cm"], dtype={"video": str})
+        t = read_per_frame(p)  # the headline's frames: the unseen-interaction probe's are left out
         if t.empty:
-            raise ValueError(f"{p}: no frames")
+            raise ValueError(f"{p}: no frames" + (" but the unseen-interaction probe's" if _any_row(p) else ""))
         parts.append(t.assign(seed=s, method=m, category=c))
     return pd.concat(parts, ignore_index=True)[["seed", "method", "category", "video", "frame_id", "translation_cm"]]
+
+
+def _any_row(path) -> bool:
+    return not read_per_frame(path, keep="all").empty
 
 
 def seed_values(frames: pd.DataFrame) -> pd.DataFrame:

@@ -96,7 +96,8 @@ def write_eval_round(
         frames: ``{video: frames table}`` of the test videos.
         body: the run's body model (:func:`hoi.body.build_body_model`).
         document_root: the folder Label Studio serves local files from; the images' URLs are relative to it.
-        settings: :attr:`hoi.review.pairwise.EvalPlan.settings`.
+        settings: :attr:`hoi.review.pairwise.EvalPlan.settings`, and optionally ``exclude_videos``: videos whose
+            frames the round leaves out (the unseen-interaction probe's, scored apart from every headline).
 
     Returns:
         counts for the log: frames, and frames with method A on the left.
@@ -113,6 +114,12 @@ def write_eval_round(
     seed, views, size = int(settings["seed"]), list(settings["views"]), int(settings["size"])
     tables = {m: read_fit_table(p)[0] for m, p in fits.items()}
     frame_keys = _common_frames(tables, fits)
+    if excluded := set(map(str, settings.get("exclude_videos") or ())):
+        frame_keys = [k for k in frame_keys if k[0] not in excluded]
+        if not frame_keys:
+            raise ValueError(
+                f"{category}: every frame both methods fitted is of a video left out ({sorted(excluded)[:3]})"
+            )
     if settings.get("max_frames") and len(frame_keys) > int(settings["max_frames"]):
         pick = make_rng(seed, "human_eval", category, "frames").choice(
             len(frame_keys), int(settings["max_frames"]), False

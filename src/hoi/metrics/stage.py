@@ -1,6 +1,12 @@
 """The metrics stage of the DAG: ``metrics/{method}/{category}.json`` (the record the summary tables read), the
 per-frame errors ``metrics/{method}/{category}.frames.csv``, the qualitative figure ``.png``, and the initial
-estimate's errors ``metrics/init/{category}.json`` (shared by every method, scored once)."""
+estimate's errors ``metrics/init/{category}.json`` (shared by every method, scored once).
+
+Each frame is flagged ``unseen_interaction`` (a column of the frames.csv) where its true archetype is one no train
+video shows (the unseen-interaction probe's frames, :func:`hoi.tables.truth.unseen_interaction`). The records'
+headline means (``metrics``, ``init_metrics``) and ``frames`` are over the other frames only; where any frame is
+unseen the record adds ``frames_unseen`` and the means over those frames (``unseen_metrics``,
+``unseen_init_metrics``). Without unseen frames the records are as before the probe existed."""
 
 from __future__ import annotations
 
@@ -12,18 +18,40 @@ import pandas as pd
 
 from hoi.io import write_json
 from hoi.io.atomic import atomic_path
-from hoi.metrics.evaluate import TRUTH_COLUMNS, evaluate_fit, object_vertices
+from hoi.metrics.evaluate import METRIC_KEYS, TRUTH_COLUMNS, evaluate_fit, object_vertices
+from hoi.metrics.per_frame import UNSEEN
 from hoi.objects import load_template
 from hoi.settings.fit import SETTING_KEYS
 from hoi.tables import read_concat
 from hoi.tables import truth as truth_table
 from hoi.tables.fits import read_fit_table, skipped_counts
 from hoi.tables.frames import decode_jpeg, read_frames
+from hoi.tables.truth import unseen_archetypes, unseen_interaction
 from hoi.viz.qualitative import write_qualitative_figure
 
 log = logging.getLogger(__name__)
 
 N_QUALITATIVE = 3
+
+
+def flag_unseen(rows: pd.DataFrame, truth: Mapping) -> pd.DataFrame:
+    """``rows`` (per-frame errors with ``video, frame_id``) with the :data:`UNSEEN` column from the truth tables
+    ``{video: path}``."""
+    return rows.assign(**{UNSEEN: unseen_interaction(truth, rows["video"].astype(str), rows["frame_id"])})
+
+
+def split_means(rows: pd.DataFrame, prefix: str = "") -> tuple[dict, dict | None]:
+    """The per-frame errors' means ``{key: mean}`` (the :data:`METRIC_KEYS`, columns ``prefix + key``) over the
+    seen frames and over the unseen ones (None where no frame is unseen); ValueError when every frame is unseen
+    (the headline would have no frame)."""
+    unseen = rows[UNSEEN].to_numpy(bool) if UNSEEN in rows else np.zeros(len(rows), bool)
+    if unseen.all():
+        raise ValueError(
+            f"all {len(rows)} scored frames show an unseen interaction: no ordinary test frame for the headline "
+            "(the interaction filter kept none of the ordinary test videos' frames; give the world more test videos)"
+        )
+    means = lambda sel: {k: float(rows.loc[sel, prefix + k].mean()) for k in METRIC_KEYS}  # noqa: E731
+    return means(~unseen), (means(unseen) if unseen.any() else None)
 
 
 def table_frame(columns: dict) -> pd.DataFrame:
@@ -101,17 +129,19 @@ def category_metrics(
     """
 
     fit, meta = read_fit_table(fit_path)
+    truth_paths = truth
     truth = read_concat(truth, truth_table.SCHEMA, truth_table.VERSION, columns=list(TRUTH_COLUMNS))
     template = load_template(category)
     init = None
     if init_path is not None:
         init = read_json_record(init_path, ("category", "frames", "init_metrics"))
-        if init["category"] != category or init["frames"] != len(fit["video"]):
+        n_init = init["frames"] + init.get("frames_unseen", 0)
+        if init["category"] != category or n_init != len(fit["video"]):
             raise ValueError(
-                f"{init_path}: scores {init['frames']} {init['category']} frames, but {fit_path} "
+                f"{init_path}: scores {n_init} {init['category']} frames, but {fit_path} "
                 f"holds {len(fit['video'])} {category} frames (rerun the init metrics)"
             )
-    rows, summary = evaluate_fit(
+    rows, _ = evaluate_fit(
         table_frame(fit),
         table_frame(truth),
         body,
@@ -120,16 +150,34 @@ def category_metrics(
         n_samples=n_samples,
         estimates=("final",) if init is not None else ("final", "init"),
     )
+    rows = flag_unseen(rows, truth_paths)
+    seen_means, unseen_means = split_means(rows)
+    n_unseen = int(rows[UNSEEN].sum())
+    if init is not None:
+        init_means, unseen_init = init["init_metrics"], init.get("unseen_init_metrics")
+    else:
+        init_means, unseen_init = split_means(rows, "init_")
     record = {
         "method": method,
         "category": category,
-        "frames": summary["frames"],
+        "frames": len(rows) - n_unseen,
         "settings": {
             **{k: settings[k] for k in SETTING_KEYS},
             **({"train_videos": settings["train_videos"]} if "train_videos" in settings else {}),
         },
-        "metrics": summary["metrics"],
-        "init_metrics": init["init_metrics"] if init is not None else summary["init_metrics"],
+        "metrics": seen_means,
+        "init_metrics": init_means,
+        # the unseen-interaction probe's frames, apart from the headline (only where there are some)
+        **(
+            {
+                "frames_unseen": n_unseen,
+                "unseen_archetypes": unseen_archetypes(truth_paths),
+                "unseen_metrics": unseen_means,
+                "unseen_init_metrics": unseen_init,
+            }
+            if n_unseen
+            else {}
+        ),
         "fit_seconds_per_frame": meta.get("seconds_per_frame"),
         "frames_skipped": skipped_counts(meta.get("skipped", [])),  # {reason: frames}, not fitted nor scored
         "frame_selection": meta.get("frame_selection", "interaction frames"),
@@ -151,6 +199,14 @@ def category_metrics(
             f"{category} / {method}: input, fit overlaid, side and top views (fit vs truth)",
         )
     log.info("%s/%s: %s", category, method, {k: round(v, 2) for k, v in record["metrics"].items()})
+    if n_unseen:
+        log.info(
+            "%s/%s, %d unseen-interaction frames: %s",
+            category,
+            method,
+            n_unseen,
+            {k: round(v, 2) for k, v in record["unseen_metrics"].items()},
+        )
     return record
 
 
@@ -169,15 +225,20 @@ def init_metrics(
 
     template = load_template(category)
     fit, meta = read_fit_table(initial_path)
+    truth_paths = truth
     truth = read_concat(truth, truth_table.SCHEMA, truth_table.VERSION, columns=list(TRUTH_COLUMNS))
-    _, summary = evaluate_fit(
+    rows, _ = evaluate_fit(
         table_frame(fit), table_frame(truth), body, template, seed=seed, n_samples=n_samples, estimates=("init",)
     )
+    rows = flag_unseen(rows, truth_paths)
+    seen_means, unseen_means = split_means(rows, "init_")
+    n_unseen = int(rows[UNSEEN].sum())
     record = {
         "category": category,
-        "frames": summary["frames"],
-        "init_metrics": summary["init_metrics"],
+        "frames": len(rows) - n_unseen,
+        "init_metrics": seen_means,
         "frames_skipped": skipped_counts(meta.get("skipped", [])),
+        **({"frames_unseen": n_unseen, "unseen_init_metrics": unseen_means} if n_unseen else {}),
     }
     write_json(out_json, record)
     log.info("%s/init: %s", category, {k: round(v, 2) for k, v in record["init_metrics"].items()})

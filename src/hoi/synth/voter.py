@@ -41,6 +41,8 @@ def vote(left_cm: float, right_cm: float, margin_cm: float) -> str:
 
 
 def _errors(path: str | os.PathLike) -> dict[tuple[str, int], float]:
+    # every frame of the table, an unseen-interaction probe frame's too: the voter answers the tasks the round has,
+    # and the round leaves the probe's videos out (hoi.metrics.human_eval_round, exclude_videos)
     try:
         table = pd.read_csv(path, dtype={"video": str})
     except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError) as e:

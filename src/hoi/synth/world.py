@@ -4,7 +4,8 @@ video filmed from another viewpoint (the paper's "Internet as a multi-view captu
 :func:`render_category` writes, for one category: ``videos/{video}.mp4`` (MPEG-4), ``{split}.truth.parquet``
 (ground truth per source frame), ``{split}.detections.parquet`` (simulated detector outputs per source frame) and
 ``manifest.csv`` (the videos, their split and these tables): exactly the input contract of :mod:`hoi.tables`, one
-producer beside the dataset readers.
+producer beside the dataset readers. With ``world.unseen_archetype`` (the unseen-interaction probe), one archetype
+of a category is held out of every train video and shown by extra test videos (:func:`assign_archetypes`).
 Everything is drawn from ``rng(seed, "world", category, video)``, so a category is reproducible from one seed.
 """
 
@@ -13,7 +14,7 @@ from __future__ import annotations
 import logging
 import math
 import time
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -32,7 +33,7 @@ from hoi.seeding import rng as make_rng
 from hoi.synth import detectors
 from hoi.synth.archetypes import Archetype, load_archetypes
 from hoi.synth.clicks import simulate_part_clicks
-from hoi.synth.split import synthetic_videos
+from hoi.synth.split import probe_videos, unseen_count, world_videos
 from hoi.tables import VideoEntry, concat_columns, encode_correspondence, pack_mask, take_rows, write_manifest
 from hoi.tables import detections as det_table
 from hoi.tables import truth as truth_table
@@ -176,27 +177,72 @@ def _plan_in_the_wild(plan: VideoPlan, settings: dict, r: np.random.Generator) -
         plan.frame_phases = r.uniform(0, 1, plan.n_frames)  # fraction of the action's period: set per frame
 
 
+def unseen_archetype(
+    archetypes: tuple[Archetype, ...], settings: Mapping, seed: int, category: str
+) -> Archetype | None:
+    """The archetype the unseen-interaction probe holds out of every train video of ``category``
+    (``world.unseen_archetype``; docs/evidence.md), drawn uniformly from a stream of its own, ``rng(seed,
+    "unseen_archetype", category)``; None without the probe (off, or fewer than
+    :data:`~hoi.synth.split.UNSEEN_MIN_ARCHETYPES` archetypes)."""
+    if not unseen_count(settings, category):
+        return None
+    return archetypes[int(make_rng(seed, "unseen_archetype", category).integers(len(archetypes)))]
+
+
 def assign_archetypes(
-    split: Mapping[str, str], archetypes: tuple[Archetype, ...], seed: int, category: str
+    split: Mapping[str, str],
+    archetypes: tuple[Archetype, ...],
+    seed: int,
+    category: str,
+    held_out: Archetype | None = None,
+    probe: Collection[str] = (),
 ) -> dict[str, Archetype]:
     """Balanced archetypes (``world.archetypes: balanced``): the train videos cycle through the category's
     archetypes in a seeded order, so each has ``floor(n_train / A)`` train videos or more; each test video draws
     its archetype by weight among those. Every test archetype is then present in training.
+
+    With the unseen-interaction probe, ``held_out`` is left out of the cycle (and so of every ordinary test video's
+    draw) and every video of ``probe`` (test videos of ``split``) takes it. Without (None, no probe videos) the
+    assignment is the one before the probe existed.
 
     Returns:
         ``{video: archetype}`` for every video of ``split`` (``{video: "train" | "test"}``).
     """
     r = make_rng(seed, "archetypes", category)
     train = [v for v, sp in split.items() if sp == "train"]
-    order = r.permutation(len(archetypes))
-    out = {v: archetypes[int(order[i % len(order)])] for i, v in enumerate(train)}
+    keep = [held_out is None or a.name != held_out.name for a in archetypes]
+    order = [int(i) for i in r.permutation(len(archetypes)) if keep[int(i)]]
+    out = {v: archetypes[order[i % len(order)]] for i, v in enumerate(train)}
     seen = sorted({a.name for a in out.values()})
     pool = [a for a in archetypes if a.name in seen]
     w = np.array([a.weight for a in pool])
+    probe = set(probe)
     for v, sp in split.items():
-        if sp == "test":
+        if sp == "test" and v not in probe:
             out[v] = pool[int(r.choice(len(pool), p=w / w.sum()))]
+    if probe:
+        if held_out is None:
+            raise ValueError(f"{category}: probe videos {sorted(probe)[:3]} but no held-out archetype")
+        out.update({v: held_out for v in probe})
     return out
+
+
+def video_archetypes(
+    split: Mapping[str, str], archetypes: tuple[Archetype, ...], settings: Mapping, seed: int, category: str
+) -> tuple[tuple[Archetype, ...], dict[str, Archetype]]:
+    """What :func:`plan_video` draws each video's archetype from and the archetypes assigned up front, for the
+    world's videos ``split`` (:func:`~hoi.synth.split.world_videos`): ``(drawn_from, {video: archetype})``.
+
+    ``world.archetypes: balanced`` assigns every video (:func:`assign_archetypes`); ``drawn`` assigns none, each
+    video draws by weight. With the unseen-interaction probe the held-out archetype (:func:`unseen_archetype`) is
+    left out of ``drawn_from`` and assigned to every probe video; without it ``drawn_from`` is ``archetypes``.
+    """
+    probe, held = probe_videos(settings, category), unseen_archetype(archetypes, settings, seed, category)
+    if settings.get("archetypes") == "balanced":
+        assigned = assign_archetypes(split, archetypes, seed, category, held, probe)
+    else:  # drawn: the ordinary videos draw among the others, the probe's take the held-out one
+        assigned = {v: held for v in probe}
+    return tuple(a for a in archetypes if held is None or a.name != held.name), assigned
 
 
 def body_vertex_colors(body: BodyModel, plan: VideoPlan) -> np.ndarray:
@@ -459,13 +505,23 @@ def render_category(
     t0 = time.perf_counter()
     template = load_template(category)
     archetypes = load_archetypes(category)
-    split = synthetic_videos(settings["videos"], seed, category)
+    split = world_videos(settings, seed, category)  # the ordinary videos, then the probe's (world.unseen_archetype)
+    probe, held = probe_videos(settings, category), unseen_archetype(archetypes, settings, seed, category)
+    if held is not None:
+        log.info(
+            "%s: archetype %r held out of every train video; %d probe test videos (%s..%s) show it",
+            category,
+            held.name,
+            len(probe),
+            probe[0],
+            probe[-1],
+        )
     Path(out_videos).mkdir(parents=True, exist_ok=True)
     gts, dets = [], []
-    assigned = assign_archetypes(split, archetypes, seed, category) if settings.get("archetypes") == "balanced" else {}
+    drawn_from, assigned = video_archetypes(split, archetypes, settings, seed, category)
     bar = Progress(len(split), f"world {category}", unit="video")
     for video, sp in split.items():
-        plan = plan_video(category, video, sp, settings, seed, body, archetypes, assigned.get(video))
+        plan = plan_video(category, video, sp, settings, seed, body, drawn_from, assigned.get(video))
         frames, gt, det = simulate_video(plan, settings, body, template, seed, category)
         write_video(Path(out_videos) / f"{video}.mp4", frames, settings["fps"])
         gts.append(gt)
@@ -484,10 +540,16 @@ def render_category(
         "body": body.kind,
     }
     archetype_names = {"archetypes": [a.name for a in archetypes]}  # the archetype condition's vocabulary
+    # the test truth names the archetype no train video shows: the metrics flag its frames unseen_interaction
+    unseen = {"train": {}, "test": {"unseen_archetypes": [held.name] if held is not None else []}}
     for sp in ("train", "test"):
         rows = np.flatnonzero(np.asarray(gt_all["split"]) == sp)
         write_table(
-            out_truth[sp], take_rows(gt_all, rows), truth_table.SCHEMA, truth_table.VERSION, {**meta, **archetype_names}
+            out_truth[sp],
+            take_rows(gt_all, rows),
+            truth_table.SCHEMA,
+            truth_table.VERSION,
+            {**meta, **archetype_names, **unseen[sp]},
         )
         write_table(out_detections[sp], take_rows(det_all, rows), det_table.SCHEMA, det_table.VERSION, meta)
     write_manifest(
@@ -504,6 +566,7 @@ def render_category(
         "seconds": time.perf_counter() - t0,
         "interacting_fraction": float(np.mean(gt_all["interacting"])),
         "test_videos": sum(s == "test" for s in split.values()),
+        **({"probe_videos": len(probe)} if probe else {}),  # of the test videos; the held-out archetype: the log
     }
     summary["frames_per_second"] = n_frames / summary["seconds"]
     return summary

@@ -32,6 +32,10 @@ give the given frames' true layouts and archetypes (in the frames' order; their 
 :func:`hoi.items.views.true_items`, which needs torch),
 :func:`truth_archetypes` the archetype vocabulary; :func:`archetype_labels` maps archetype names to the labels of
 the true-archetype condition.
+
+The synthetic world's test table names, in its metadata, the archetypes no train video shows (``unseen_archetypes``,
+the unseen-interaction probe's; empty or absent otherwise, :func:`unseen_archetypes`): :func:`unseen_interaction`
+flags their frames.
 """
 
 from __future__ import annotations
@@ -85,3 +89,26 @@ def archetype_labels(names: Sequence[str], archetypes: Sequence[str], mirrored: 
     if bad:
         raise ValueError(f"archetypes {bad} are not among the truth's {list(names)}")
     return np.array([2 * index[str(a)] + int(bool(m)) for a, m in zip(archetypes, mirrored)], dtype=np.int64)
+
+
+def unseen_archetypes(truth: Mapping[str, str | os.PathLike]) -> list[str]:
+    """The archetypes no train video shows, as the truth tables ``{video: path}`` name them in their
+    ``unseen_archetypes`` metadata (the unseen-interaction probe's held-out archetypes), sorted; empty without."""
+    names: set[str] = set()
+    for p in dict.fromkeys(map(os.fspath, truth.values())):
+        names |= {str(a) for a in table_metadata(p).get("unseen_archetypes") or ()}
+    return sorted(names)
+
+
+def unseen_interaction(
+    truth: Mapping[str, str | os.PathLike], video: Sequence[str], frame_id: Sequence[int]
+) -> np.ndarray:
+    """``(N,)`` bool: whether each given frame shows an archetype that no train video shows (its ``archetype`` is
+    in its truth table's ``unseen_archetypes`` metadata: the unseen-interaction probe's frames). A table without
+    that metadata (written before the probe existed, or real data, whose archetype is "") flags nothing."""
+    unseen = {p: set(unseen_archetypes({"": p})) for p in dict.fromkeys(map(os.fspath, truth.values()))}
+    if not any(unseen.values()) or not len(video):
+        return np.zeros(len(video), dtype=bool)
+    archetype = np.asarray(gather_rows(truth, SCHEMA, video, frame_id, ["archetype"])["archetype"]).astype(str)
+    held = [unseen[os.fspath(truth[str(v)])] for v in video]
+    return np.array([a != "" and a in h for a, h in zip(archetype, held)], dtype=bool)

@@ -7,11 +7,15 @@
 - :mod:`~hoi.metrics.summary.prior_diagnosis`: the prior diagnosis: oracle ladder, flow measures, reference rungs;
 - :mod:`~hoi.metrics.summary.data_scale`: the data-scale table and figure;
 - :mod:`~hoi.metrics.summary.behave`: the BEHAVE table;
+- :mod:`~hoi.metrics.summary.unseen`: the unseen-interaction probe's table (from the per-frame errors; imported
+  where it is used, as it builds on :mod:`hoi.metrics.evidence`);
 - :mod:`~hoi.metrics.summary.methods` and :mod:`~hoi.metrics.summary.markdown`: what those share (the per-method
   view of the records and the row selection; Markdown tables and number formats).
 
-Method means are unweighted means over the categories the method has records for (the paper's per-category
-tables average categories the same way). Tables select rows by *settings*, never by method name:
+Every table reads the records' headline means, over the ordinary test frames (a record's ``unseen_metrics``, the
+unseen-interaction probe's frames, are in the probe's table only). Method means are unweighted means over the
+categories the method has records for (the paper's per-category tables average categories the same way). Tables
+select rows by *settings*, never by method name:
 
 - main comparison: every ``interaction == "phosa"`` method and every *full* method (``interaction ==
   "wildhoi"``, ``lambda_prior > 0``, ``lambda_contact > 0`` and the reference ``virtual_cameras`` and

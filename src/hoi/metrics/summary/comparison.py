@@ -170,6 +170,8 @@ def test_frames_note(records: Sequence[dict]) -> list[str]:
         r = first[c]
         skipped = r.get("frames_skipped") or {}
         extra = "; ".join(f"{n} {why}" for why, n in sorted(skipped.items()))
+        if r.get("frames_unseen"):  # the unseen-interaction probe's frames, in none of these tables
+            extra = "; ".join(filter(None, [extra, f"{r['frames_unseen']} unseen-interaction frames scored apart"]))
         parts.append(f"{c} {r['frames']}" + (f" ({extra})" if extra else ""))
         if r.get("frame_selection", "interaction frames") != "interaction frames":
             fallback.append(c)
