@@ -111,6 +111,16 @@ tracking:
   uri: null                 # null = $MLFLOW_TRACKING_URI or sqlite:///<results>/mlflow.db
   experiment: hoi
 
+# What the object annotator clicks, read by whoever clicks (a person in Label Studio, the world's simulated annotator,
+# the loop's pose model proposing clicks) and by the click solver (hoi.objpose.protocol; docs/loop.md).
+clicks:
+  # keypoints: the paper's protocol (supplementary "Object Keypoint Set"): each visible one of a few predefined
+  # keypoints of each part, at its image position, labelled with its part only. outline: points anywhere on each
+  # visible part's outline (what hoi clicked before: on the larger loop world it left round 0's clicked poses a
+  # median 59.8 deg off on skateboard, against 8.9 deg with keypoints; docs/measurements.md).
+  protocol: keypoints
+  per_part: 6               # keypoints a part (the paper picks them by hand and does not publish them; hoi takes the part's extremes)
+
 annotate:                   # per-video annotation (paper: "Dataset"); per_category entries override
   defaults:
     iou_threshold: 0.0      # keep frames whose person and object boxes overlap (IoU > threshold)

@@ -63,14 +63,19 @@ def test_people_click_only_the_frames_the_loop_asked_for(tiny_loop):
                     np.testing.assert_array_equal(ans["clicks"][i], producer["object_clicks"][ppos[k]])
                 else:
                     assert not np.isfinite(ans["clicks"][i][:, 0]).any()
-        # the labelled frames are exactly the clicked ones
+        # the labelled frames are exactly the clicked ones with enough clicks to solve (the solver's min_clicks: a
+        # person may see fewer of an object's keypoints)
         last = _rounds(res, c)[-1]
         labels, _ = lt.read(res / f"loop/{c}/r{last}/labels.parquet", lt.LABELS)
-        clicked = set()
+        latest = {}
         for r in _rounds(res, c):
             a, _ = lt.read(res / f"loop/{c}/r{r}/answers.parquet", lt.ANSWERS)
-            clicked |= {k for i, k in enumerate(_keys(a)) if np.isfinite(a["clicks"][i][:, 0]).any()}
-        assert set(_keys(labels)) == clicked
+            for i, k in enumerate(_keys(a)):
+                n = int(np.isfinite(a["clicks"][i][:, 0]).sum())
+                if n:
+                    latest[k] = n
+        min_clicks = LoopSettings().solver["min_clicks"]
+        assert set(_keys(labels)) == {k for k, n in latest.items() if n >= min_clicks}
 
 
 def test_review_serves_the_least_confident_frames_nobody_has_seen(tiny_loop):

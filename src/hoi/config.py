@@ -86,8 +86,13 @@ def stage_settings(config: Mapping[str, Any], stage: str, category: str) -> dict
 
 
 def world_settings(config: Mapping[str, Any], category: str) -> dict:
-    """The synthetic-world settings of one category (see :func:`stage_settings`)."""
-    return stage_settings(config, "world", category)
+    """The synthetic-world settings of one category (see :func:`stage_settings`), with the click protocol its
+    simulated annotator follows (``config["clicks"]``, :mod:`hoi.objpose.protocol`; absent from a config that has
+    no ``clicks`` block: the outline protocol)."""
+    settings = stage_settings(config, "world", category)
+    if "clicks" in config:
+        settings = {**settings, "clicks": dict(config["clicks"])}
+    return settings
 
 
 def load_config_file(

@@ -275,6 +275,14 @@ properties:
         additionalProperties: {$ref: "#/$defs/world_settings"}
         default: {}
     default: {}
+  clicks:
+    type: object
+    description: "what the object annotator clicks (hoi.objpose.protocol): read by the world's simulated annotator, the loop's proposals and the click solver"
+    additionalProperties: false
+    default: {}
+    properties:
+      protocol: {enum: [keypoints, outline], default: keypoints, description: "keypoints: the paper's predefined keypoints of each part, where visible, labelled by part; outline: points on each visible part's outline"}
+      per_part: {type: integer, minimum: 1, default: 6, description: "keypoints a part (keypoints) or clicks a visible part (outline)"}
   annotate:
     type: object
     additionalProperties: false

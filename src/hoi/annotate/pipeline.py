@@ -19,6 +19,7 @@ from hoi.geometry.camera import annotation_intrinsics
 from hoi.io import write_table
 from hoi.objects import ObjectTemplate, load_template
 from hoi.objpose.clicks import solve_object_poses
+from hoi.objpose.protocol import ClickProtocol
 from hoi.tables import detections as det_table
 from hoi.tables import select_rows
 from hoi.tables.annotations import REQUIRED_COLUMNS, SCHEMA, VERSION
@@ -307,7 +308,10 @@ def _annotate_frames(idx, cols: dict, det: dict, clicks, K, image_size, template
         R_cam, t_cam = np.asarray(det["est_obj_R"])[idx], np.asarray(det["est_obj_t"])[idx]
         obj_residual = np.full(len(idx), np.nan)
     else:
-        R_cam, t_cam, obj_residual = _solved_object_poses(idx, det, clicks, K, image_size, template, o, object_init)
+        protocol = ClickProtocol.from_settings(settings.get("clicks"))
+        R_cam, t_cam, obj_residual = _solved_object_poses(
+            idx, det, clicks, K, image_size, template, o, object_init, protocol
+        )
     R_rel = fit.cam_R.transpose(0, 2, 1) @ R_cam
     t_rel = np.einsum("tji,tj->ti", fit.cam_R, t_cam - fit.cam_T)
     obj_kps = template.keypoints[None] @ R_rel.transpose(0, 2, 1) + t_rel[:, None]
@@ -339,9 +343,10 @@ def _annotate_frames(idx, cols: dict, det: dict, clicks, K, image_size, template
     return cam_pts[..., 2].min(1) <= 0, residuals
 
 
-def _solved_object_poses(idx, det, clicks, K, image_size, template, o: dict, object_init: bool):
+def _solved_object_poses(idx, det, clicks, K, image_size, template, o: dict, object_init: bool, protocol=None):
     """The kept rows' camera-frame object poses from their clicks (:func:`hoi.objpose.clicks.solve_object_poses`,
-    from the detections' object estimate where there is one): ``(R (n, 3, 3), t (n, 3), residual_px (n,))``."""
+    from the detections' object estimate where there is one; ``protocol``: what the clicks are,
+    :class:`hoi.objpose.protocol.ClickProtocol`): ``(R (n, 3, 3), t (n, 3), residual_px (n,))``."""
     obj = solve_object_poses(
         clicks[idx],
         template,
@@ -354,6 +359,7 @@ def _solved_object_poses(idx, det, clicks, K, image_size, template, o: dict, obj
         n_restarts=o["n_restarts"],
         min_clicks=o["min_clicks"],
         image_size=image_size,
+        protocol=protocol,
     )
     return np.asarray(obj.R), np.asarray(obj.t), np.asarray(obj.residual_px)
 

@@ -37,6 +37,7 @@ from hoi.objects import load_template
 from hoi.objpose.clicks import solve_object_poses
 from hoi.objpose.model import load_model, save_model
 from hoi.objpose.predict import PredictSettings, predict_frames
+from hoi.objpose.protocol import ClickProtocol
 from hoi.objpose.targets import CoordinateFrame, render_coordinates
 from hoi.objpose.train import TrainSettings, max_twins, train_pose_model, training_frame
 from hoi.seeding import rng as make_rng
@@ -60,9 +61,16 @@ class LoopSettings:
     fov_deg: float = 55.0
     cameras: dict = field(default_factory=dict)  # {video: camera}: the manifest's own (annotation_intrinsics)
     solver: dict = field(default_factory=lambda: {"iters": 100, "n_restarts": 3, "min_clicks": 4})
+    #: the config's ``clicks`` block (:class:`hoi.objpose.protocol.ClickProtocol`); None: outline clicks
+    clicks: dict | None = None
     train: TrainSettings = TrainSettings()
     predict: PredictSettings = PredictSettings()
     seed: int = 0
+
+    @property
+    def protocol(self) -> ClickProtocol:
+        """What the clicks are: the solver's point sets and the form of the model's proposals."""
+        return ClickProtocol.from_settings(self.clicks)
 
     @classmethod
     def from_dict(cls, d: dict, seed: int) -> LoopSettings:
@@ -76,6 +84,10 @@ class LoopSettings:
         s = cls(**d, train=train, predict=predict, seed=int(seed))
         if not 0 < s.seed_fraction <= 1 or not 0 <= s.review_share <= 1 or s.max_rounds < 1:
             raise ValueError(f"loop settings out of range: {s}")
+        if s.protocol.max_clicks != s.predict.max_clicks:
+            raise ValueError(
+                f"clicks.max_clicks {s.protocol.max_clicks} != loop.predict.max_clicks {s.predict.max_clicks}"
+            )
         if s.test_maps not in ("model", "labelled"):
             raise ValueError(f"loop.test_maps must be model or labelled, got {s.test_maps!r}")
         return s
@@ -193,7 +205,7 @@ def _latest_answers(answers: dict) -> dict[tuple[str, int], dict]:
     return out
 
 
-def solve_clicks(template, clicks: np.ndarray, K: np.ndarray, init_R, init_t, solver: dict, image_size):
+def solve_clicks(template, clicks: np.ndarray, K: np.ndarray, init_R, init_t, solver: dict, image_size, protocol=None):
     """Poses of ``B`` frames from their clicks ``(B, M, 3)`` with ``K (B, 4)``. Every frame is solved from the
     solver's own coarse global start; where ``init_R (B, 3, 3)`` and ``init_t (B, 3)`` are finite (the model's
     pose under correction) also from them, and the solution with the lower click residual is kept. (From the
@@ -205,7 +217,9 @@ def solve_clicks(template, clicks: np.ndarray, K: np.ndarray, init_R, init_t, so
     if not B:
         return R, t, np.zeros(0)
     has = np.isfinite(init_R).all((1, 2)) & np.isfinite(init_t).all(1)
-    for idx, use in ((np.arange(B), False), (np.flatnonzero(has), True)):
+    # a frame with too few clicks to solve (a person saw fewer than min_clicks keypoints) keeps no pose from them
+    enough = np.isfinite(np.asarray(clicks, float)[:, :, 0]).sum(1) >= solver["min_clicks"]
+    for idx, use in ((np.flatnonzero(enough), False), (np.flatnonzero(has & enough), True)):
         if not len(idx):
             continue
         fit = solve_object_poses(
@@ -219,6 +233,7 @@ def solve_clicks(template, clicks: np.ndarray, K: np.ndarray, init_R, init_t, so
             n_restarts=solver["n_restarts"],
             min_clicks=solver["min_clicks"],
             image_size=image_size,
+            protocol=protocol,
         )
         r = np.asarray(fit.residual_px, float)
         better = np.where(np.isfinite(r), r, np.inf) < res[idx]
@@ -245,6 +260,7 @@ def _predictions_table(model, template, frame, split: SplitFrames, name: str, se
         c["object_box"][ok],
         split.K[ok],
         settings.predict,
+        protocol=settings.protocol,
     )
     n, m = len(split), settings.predict.max_clicks
     out = {
@@ -369,7 +385,9 @@ def train_round(
                 if k in ppos:
                     init_R[j], init_t[j] = pred["R"][ppos[k]], pred["t"][ppos[k]]
         H, W = train.images[idx[0]].shape[:2]
-        R, t, res = solve_clicks(template, clicks, train.K[idx], init_R, init_t, settings.solver, (W, H))
+        R, t, res = solve_clicks(
+            template, clicks, train.K[idx], init_R, init_t, settings.solver, (W, H), settings.protocol
+        )
         new = {
             "video": [k[0] for k in clicked],
             "frame_id": np.asarray([k[1] for k in clicked], np.int64),
@@ -379,6 +397,8 @@ def train_round(
             "round": np.full(len(idx), round_, np.int64),
             "clicks": clicks,
         }
+        solved = np.flatnonzero(np.isfinite(R).all((1, 2)))  # too few clicks to solve: no label from them
+        new = take_rows(new, solved)
         keep = [i for k, i in _keyed(labels).items() if k not in answered]
         labels = concat_columns([take_rows(labels, keep), new]) if keep else new
     lt.write(outputs["labels"], labels, lt.LABELS, meta)
@@ -581,6 +601,7 @@ def merge_detections(
                 t[[keys.index(k) for k in akeys]],
                 settings.solver,
                 (W, H),
+                settings.protocol,
             )
             lR, lt_ = np.full_like(R, np.nan), np.full_like(t, np.nan)
             for a, k in enumerate(akeys):

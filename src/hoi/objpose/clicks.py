@@ -118,6 +118,7 @@ import torch
 from numba import njit
 
 from hoi.geometry.rotations import axis_angle_to_matrix
+from hoi.objpose.protocol import ClickProtocol, annotation_keypoints
 from hoi.render import rasterize
 
 __all__ = [
@@ -206,8 +207,11 @@ def part_point_sets(template, point_spacing: float | None = None) -> tuple[np.nd
 class _Problem:
     """The template's point sets (grouped by part), mesh and symmetry as tensors."""
 
-    def __init__(self, template, point_spacing):
-        pts, lab = part_point_sets(template, point_spacing)
+    def __init__(self, template, point_spacing, protocol: ClickProtocol | None = None):
+        if protocol is not None and protocol.kind == "keypoints":
+            pts, lab = annotation_keypoints(template, protocol.per_part)  # the paper's P_l: the part's keypoints
+        else:
+            pts, lab = part_point_sets(template, point_spacing)
         self.n_parts = len(template.part_names)
         order = np.argsort(lab, kind="stable")  # points grouped by part
         self.points = torch.as_tensor(np.array(pts[order]), dtype=_DT)
@@ -757,8 +761,8 @@ def _contour_refine(prob, R, t, D: _Data, frame_ok, sigma2, c2, rounds, iters, t
 
 
 # ----------------------------------------------------------------------------- public
-def _as_rows(clicks, template, K, R, t, scale, point_spacing):
-    prob = _Problem(template, point_spacing)
+def _as_rows(clicks, template, K, R, t, scale, point_spacing, protocol=None):
+    prob = _Problem(template, point_spacing, None if protocol is None else protocol.for_template(template))
     clicks = np.asarray(clicks, dtype=np.float64)
     lead, M = clicks.shape[:-2], clicks.shape[-2]
     n = int(np.prod(lead)) if lead else 1
@@ -772,13 +776,16 @@ def _as_rows(clicks, template, K, R, t, scale, point_spacing):
     return prob, _Data(st, Kt, uv, lab, valid), Rt, tt, lead, M
 
 
-def click_residuals(clicks, template, K, R, t, scale=1.0, point_spacing: float | None = None) -> np.ndarray:
+def click_residuals(
+    clicks, template, K, R, t, scale=1.0, point_spacing: float | None = None, protocol: ClickProtocol | None = None
+) -> np.ndarray:
     """Per-click distance of the paper's objective (*), ``min_{x in P_l} ||Pi(s R x + t) - x_2D||``, px.
 
     ``clicks (..., M, 3)``; ``K (4,)`` or ``(..., 4)``; ``R (..., 3, 3)``; ``t (..., 3)``; ``scale``
-    scalar or ``(...)``. Returns ``(..., M)`` float64, NaN on padding rows.
+    scalar or ``(...)``; ``protocol``: which ``P_l`` (:func:`solve_object_poses`). Returns ``(..., M)``
+    float64, NaN on padding rows.
     """
-    prob, D, R, t, lead, M = _as_rows(clicks, template, K, R, t, scale, point_spacing)
+    prob, D, R, t, lead, M = _as_rows(clicks, template, K, R, t, scale, point_spacing, protocol)
     d2, _ = _match_points(prob, R, t, D)
     return torch.where(D.valid, d2.sqrt(), torch.full_like(d2, float("nan"))).numpy().reshape(lead + (M,))
 
@@ -793,9 +800,10 @@ def click_objective(
     robust: bool = False,
     sigma_px: float = 8.0,
     point_spacing: float | None = None,
+    protocol: ClickProtocol | None = None,
 ):
     """The objective (*): sum over valid clicks of ``d^2`` (``robust``: Geman-McClure ``rho(d^2)``)."""
-    d2 = np.nan_to_num(click_residuals(clicks, template, K, R, t, scale, point_spacing), nan=0.0) ** 2
+    d2 = np.nan_to_num(click_residuals(clicks, template, K, R, t, scale, point_spacing, protocol), nan=0.0) ** 2
     if robust:
         s2 = float(sigma_px) ** 2
         d2 = s2 * d2 / (s2 + d2)
@@ -892,6 +900,7 @@ class PoseSolveSettings:
     n_global: int = 96
     min_clicks: int = 3
     point_spacing: float | None = None
+    protocol: ClickProtocol | None = None
 
     @property
     def sigma2(self) -> float:
@@ -924,6 +933,7 @@ def solve_object_poses(
     n_global: int = 96,
     min_clicks: int = 3,
     point_spacing: float | None = None,
+    protocol: ClickProtocol | None = None,
     num_threads: int | None = 1,
 ) -> ObjectPoseFit:
     """Object poses of ``B`` frames from part-labelled clicks (see the module docstring).
@@ -954,6 +964,9 @@ def solve_object_poses(
         n_global: rotations tried for frames with no usable init.
         min_clicks: frames with fewer valid clicks are left at the init (``converged=False``).
         point_spacing: see :func:`part_point_sets`.
+        protocol: what the clicks are (:class:`hoi.objpose.protocol.ClickProtocol`): with ``keypoints`` (the
+            paper's protocol) ``P_l`` is the part's annotation keypoints and there is no contour stage (``refine``
+            is ignored); None or ``outline``: points on the parts' outlines, ``P_l`` from :func:`part_point_sets`.
         num_threads: torch intra-op threads during the solve (restored afterwards). The solve is
             many small tensor ops, for which one thread is fastest (measured: a nearest-point
             search 3.8 ms on 1 thread vs 57 ms on 2 threads of a busy 2-core machine); None
@@ -968,11 +981,13 @@ def solve_object_poses(
     """
     if refine not in ("contour", "none"):
         raise ValueError(f"refine must be 'contour' or 'none', got {refine!r}")
+    if protocol is not None:
+        protocol = protocol.for_template(template)
     settings = PoseSolveSettings(
         smooth_weight=smooth_weight,
         robust=robust,
         sigma_px=sigma_px,
-        refine=refine,
+        refine=protocol.refine if protocol is not None else refine,
         image_size=image_size,
         iters=iters,
         contour_iters=contour_iters,
@@ -986,6 +1001,7 @@ def solve_object_poses(
         n_global=n_global,
         min_clicks=min_clicks,
         point_spacing=point_spacing,
+        protocol=protocol,
     )
     prev_threads = torch.get_num_threads()
     if num_threads is not None:
@@ -1002,7 +1018,7 @@ def solve_object_poses(
 def _solve(clicks, template, K, init_R, init_t, scale, cfg: PoseSolveSettings) -> ObjectPoseFit:
     """:func:`solve_object_poses` with its options in ``cfg`` (the torch threads already set)."""
     # 1. the problem, the clicks and the inits of the B frames
-    prob = _Problem(template, cfg.point_spacing)
+    prob = _Problem(template, cfg.point_spacing, cfg.protocol)
     fr = _prepare_frames(prob, clicks, K, init_R, init_t, scale, cfg.min_clicks)
     # 2. start candidates of the frames with enough clicks
     cand_frame, cand_R, cand_t = _start_candidates(prob, fr, cfg)

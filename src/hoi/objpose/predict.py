@@ -16,8 +16,11 @@ For each frame (``K`` the annotation camera, scale 1 as everywhere in ``hoi``):
    covers, with the detected object mask, times the inlier share. It is what a reviewer sees (does the drawn
    outline fit the object?) and what "Uncertainty sampling" sorts by; the authors have no score (their reviewers
    look at every frame);
-5. the **clicks**: :func:`hoi.objpose.outline.outline_clicks` of the part label map of that render where the
-   detected object mask sees it (the proposal a reviewer accepts or corrects, in the annotator's form);
+5. the **clicks**, the proposal a reviewer accepts or corrects, in the annotator's form (the click protocol,
+   :mod:`hoi.objpose.protocol`): with ``keypoints`` (the paper's) the protocol's keypoints that the render at that
+   pose shows inside the detected object mask, at their projections; with ``outline`` (or no protocol)
+   :func:`hoi.objpose.outline.outline_clicks` of the part label map of that render where the detected object mask
+   sees it;
 6. the **correspondence map** at image resolution (:mod:`hoi.tables.correspondence`): the predicted coordinates
    of step 2, each image pixel taking its nearest crop pixel's.
 
@@ -37,6 +40,7 @@ from hoi.objects import ObjectTemplate
 from hoi.objpose.crop import frame_channels, object_window
 from hoi.objpose.model import ObjectPoseNet
 from hoi.objpose.outline import outline_clicks, part_label_map
+from hoi.objpose.protocol import ClickProtocol, pose_keypoint_clicks
 from hoi.objpose.targets import CoordinateFrame
 from hoi.render import rasterize
 from hoi.tables.correspondence import encode_correspondence
@@ -155,9 +159,11 @@ def predict_frames(
     K: np.ndarray,
     settings: PredictSettings,
     batch: int = 32,
+    protocol: ClickProtocol | None = None,
 ) -> list[FramePrediction]:
     """The model's :class:`FramePrediction` for each of ``N`` frames: ``images`` ``(H, W, 3)`` uint8, masks
-    ``(H, W)`` bool, ``keypoints (N, J, 2)``, ``keypoint_conf (N, J)``, ``boxes (N, 4)``, ``K (N, 4)``."""
+    ``(H, W)`` bool, ``keypoints (N, J, 2)``, ``keypoint_conf (N, J)``, ``boxes (N, 4)``, ``K (N, 4)``;
+    ``protocol``: the form of the proposed clicks (None: outline clicks of ``settings``)."""
     S = settings.crop_size
     out: list[FramePrediction] = []
     model.eval()
@@ -172,11 +178,15 @@ def predict_frames(
         )
         y = model(torch.from_numpy(x)).numpy()
         for w, i, yi in zip(wins, idx, y):
-            out.append(_one_frame(template, frame, w, yi, images[i], object_masks[i], person_masks[i], K[i], settings))
+            out.append(
+                _one_frame(
+                    template, frame, w, yi, images[i], object_masks[i], person_masks[i], K[i], settings, protocol
+                )
+            )
     return out
 
 
-def _one_frame(template, frame, win, y, image, object_mask, person_mask, K, settings) -> FramePrediction:
+def _one_frame(template, frame, win, y, image, object_mask, person_mask, K, settings, protocol=None):
     H, W = image.shape[:2]
     win = win.resized(y.shape[-1])  # the model's output grid (crop_size / out_stride)
     obj_mask = np.asarray(object_mask, bool)
@@ -191,15 +201,27 @@ def _one_frame(template, frame, win, y, image, object_mask, person_mask, K, sett
     if pose is None:
         return _failed(settings.max_clicks, len(px))
     R, t, share = pose
-    labels = render_labels(template, R, t, K, W, H)
+    V = np.asarray(template.vertices, dtype=np.float64)
+    frag = rasterize([(V @ np.asarray(R).T + np.asarray(t), template.faces)], *np.asarray(K, float), W, H)
+    labels = part_label_map(frag, 0, template.face_part)
     person = np.asarray(person_mask, bool) if np.asarray(person_mask).size else np.zeros((H, W), bool)
     drawn = (labels >= 0) & ~person
     union = (drawn | obj_mask).sum()
     iou = float((drawn & obj_mask).sum() / union) if union else 0.0
-    seen = np.where(obj_mask, labels, -1)
-    clicks = outline_clicks(
-        seen, len(template.part_names), settings.per_part, settings.max_clicks, settings.min_part_px
-    )
+    if protocol is not None:
+        protocol = protocol.for_template(template)
+    if protocol is not None and protocol.kind == "keypoints":
+        if protocol.max_clicks != settings.max_clicks:
+            raise ValueError(
+                f"click protocol max_clicks {protocol.max_clicks} != predict max_clicks {settings.max_clicks}"
+            )
+        # the keypoints the drawn pose shows where the detected object mask sees the object (not the person)
+        clicks = pose_keypoint_clicks(template, R, t, 1.0, K, np.where(obj_mask, frag.depth, -np.inf), protocol)
+    else:
+        seen = np.where(obj_mask, labels, -1)
+        clicks = outline_clicks(
+            seen, len(template.part_names), settings.per_part, settings.max_clicks, settings.min_part_px
+        )
     # the map at image resolution: each image pixel of the detected mask takes its nearest crop pixel's prediction
     back = win.affine()  # crop index -> image index: warpAffine maps it forward (no WARP_INVERSE_MAP)
     coords = cv2.warpAffine(

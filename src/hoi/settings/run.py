@@ -123,6 +123,8 @@ class RunSettings:
         settings = stage_settings(self.config, stage, category)
         if stage == "annotate":
             settings = {**settings, "object_pose": "given" if self.object_annotation == "loop" else "clicks"}
+            if settings["object_pose"] == "clicks":  # what the clicks are (hoi.objpose.protocol)
+                settings["clicks"] = dict(self.config["clicks"])
         return settings
 
     @property
@@ -140,6 +142,7 @@ class RunSettings:
         return {
             **{k: c[k] for k in keys},
             "fov_deg": self.stage("annotate", category)["fov_deg"],
+            "clicks": dict(self.config["clicks"]),
             "train": dict(c["train"]),
             "predict": {**c["predict"], "crop_size": crop},
         }

@@ -3,9 +3,10 @@ annotator and reviewer. **A simulation, not a person**: it is one of the two pla
 loop's stages reach it only through its answers table, :data:`hoi.tables.loop.ANSWERS`), and it sees the truth
 only where a person would see it.
 
-- **The annotator** clicks a requested frame with the world's own click model: the part-outline clicks the world
-  drew for that frame (:func:`hoi.synth.clicks.simulate_part_clicks`, noise and all), which are the producer's
-  ``object_clicks``. Frames nobody asked for are never read.
+- **The annotator** clicks a requested frame with the world's own click model: the clicks the world drew for that
+  frame in the config's click protocol (:func:`hoi.synth.clicks.simulate_clicks`: by default the paper's visible
+  part keypoints, noise and all, none where the person covers them), which are the producer's ``object_clicks``.
+  Frames nobody asked for are never read.
 - **The reviewer** looks at the model's pose drawn over the frame and says "wrong" when a person would see it is
   wrong: the symmetry-aware rotation error over ``rotation_deg`` (15), or the drawn outline more than
   ``outline_px`` (8) off the object's true outline (the mean distance between the two outlines' pixels, both

@@ -1,6 +1,12 @@
 """Simulated annotator clicks for the part-labelled object 6D pose annotation (paper, supp.
-"Object Keypoint Set"): the annotator clicks points on the visible outline of each object part
-and labels every click with its part.
+"Object Keypoint Set"), in either click protocol (:mod:`hoi.objpose.protocol`): :func:`simulate_clicks`.
+
+With ``keypoints`` (the paper's, the default) the annotator clicks each visible predefined keypoint of each
+part at its projection, plus pixel noise, and labels it with its part; visibility is read from the frame's
+render, so the person hides what it covers (:func:`hoi.objpose.protocol.keypoint_clicks`).
+
+With ``outline`` the annotator clicks points on the visible outline of each object part and labels every click
+with its part:
 
 :func:`simulate_part_clicks` reads a render (:class:`hoi.render.Fragments`), finds the visible
 pixel set of every part of one mesh (``face_part[face_id]`` where ``instance_id == obj_index``),
@@ -20,8 +26,55 @@ from __future__ import annotations
 import numpy as np
 
 from hoi.objpose.outline import edge_pixels, outline_clicks, part_label_map
+from hoi.objpose.protocol import ClickProtocol, annotation_keypoint_vertices, keypoint_clicks
 
-__all__ = ["edge_pixels", "part_label_map", "simulate_part_clicks"]
+__all__ = ["edge_pixels", "part_label_map", "simulate_clicks", "simulate_part_clicks"]
+
+
+def simulate_clicks(
+    protocol: ClickProtocol,
+    fragments,
+    obj_index: int,
+    template,
+    object_vertices_cam,
+    scale: float,
+    K,
+    rng: np.random.Generator,
+    noise_px: float = 1.5,
+) -> np.ndarray:
+    """The simulated annotator's clicks on one frame, in ``protocol``: ``(protocol.max_clicks, 3)`` rows
+    ``[u, v, part]`` padded with ``[nan, nan, -1]``.
+
+    Args:
+        protocol: what the annotator is asked to click.
+        fragments: :class:`hoi.render.Fragments` of the frame's render (person and object).
+        obj_index: the object's mesh in that render.
+        template: the category's :class:`~hoi.objects.ObjectTemplate`.
+        object_vertices_cam: ``(V, 3)`` the object's vertices in the camera frame as rendered (articulated and
+            scaled), in the template's vertex order (``keypoints``: the keypoints are vertices of it).
+        scale: the object's relative scale (the visibility tolerance is a fraction of its size).
+        K: ``(4,)`` the render's ``(fx, fy, cx, cy)``.
+        rng: the clicks' noise (and, with ``outline``, where each part's clicks start).
+        noise_px: std of the isotropic Gaussian click noise, pixels.
+    """
+    protocol = protocol.for_template(template)
+    if protocol.kind == "outline":
+        return simulate_part_clicks(
+            fragments,
+            obj_index,
+            template.face_part,
+            len(template.part_names),
+            rng,
+            per_part=protocol.per_part,
+            max_clicks=protocol.max_clicks,
+            noise_px=noise_px,
+        )
+    if noise_px < 0:
+        raise ValueError(f"noise_px must be >= 0, got {noise_px}")
+    index, part = annotation_keypoint_vertices(template, protocol.per_part)
+    tol = protocol.visibility_tol * float(template.typical_size) * float(scale)
+    pts = np.asarray(object_vertices_cam, dtype=np.float64)[index]
+    return keypoint_clicks(pts, part, K, fragments.depth, tol, protocol.max_clicks, rng, noise_px)
 
 
 def simulate_part_clicks(

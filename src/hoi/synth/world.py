@@ -27,12 +27,13 @@ from hoi.body import BodyModel
 from hoi.geometry import look_at
 from hoi.io import atomic_path, write_table
 from hoi.objects import ObjectTemplate, load_template
+from hoi.objpose.protocol import ClickProtocol
 from hoi.progress import Progress
 from hoi.render import interpolate, rasterize, shade
 from hoi.seeding import rng as make_rng
 from hoi.synth import detectors
 from hoi.synth.archetypes import Archetype, load_archetypes
-from hoi.synth.clicks import simulate_part_clicks
+from hoi.synth.clicks import simulate_clicks
 from hoi.synth.split import probe_videos, unseen_count, world_videos
 from hoi.tables import VideoEntry, concat_columns, encode_correspondence, pack_mask, take_rows, write_manifest
 from hoi.tables import detections as det_table
@@ -353,6 +354,7 @@ def simulate_video(
     faces_b, faces_o = body.faces.numpy(), template.faces
     r = make_rng(seed, "detect", category, plan.video)
     det_s = settings["detector"]
+    protocol = ClickProtocol.from_settings(settings.get("clicks"))  # what the simulated annotator clicks
     frames, gt, det = [], _columns(), _columns()
     for i in range(T):
         cam_R, cam_T, K = cams[i]
@@ -367,7 +369,7 @@ def simulate_video(
         frame = {"i": i, "time": float(times[i]), "cam": cams[i], "size": (W, H)}
         frame.update(pose=poses[i], R_rel=R_rel[i], t_rel=t_rel[i])
         _append_truth(gt, plan, template, art, frame, joints[i], obj_kp[i], uv, obj)
-        _append_detections(det, plan, template, frame, frag, person, obj, uv, kp_cam, obj_v_rest, r, det_s)
+        _append_detections(det, plan, template, frame, frag, person, obj, uv, kp_cam, obj_v_rest, r, det_s, protocol)
     return frames, _stack(gt), _stack(det)
 
 
@@ -434,7 +436,19 @@ def _append_truth(gt: dict, plan: VideoPlan, template, art: dict, frame: dict, j
 
 
 def _append_detections(
-    det: dict, plan: VideoPlan, template, frame: dict, frag, person, obj, uv, kp_cam, obj_v_rest, r, det_s: dict
+    det: dict,
+    plan: VideoPlan,
+    template,
+    frame: dict,
+    frag,
+    person,
+    obj,
+    uv,
+    kp_cam,
+    obj_v_rest,
+    r,
+    det_s: dict,
+    protocol: ClickProtocol,
 ) -> None:
     """One frame's row of the detections table: the simulated detectors' masks, boxes, keypoints, body and object
     estimates and part clicks (drawn from ``r`` in this order), and the object's correspondence map."""
@@ -457,8 +471,9 @@ def _append_detections(
         det[f"est_{k}"].append(est[k])
     det["est_obj_R"].append(oR)
     det["est_obj_t"].append(ot)
+    obj_v_cam = plan.scale * obj_v_rest @ (cam_R @ frame["R_rel"]).T + (cam_R @ frame["t_rel"] + cam_T)
     det["object_clicks"].append(
-        simulate_part_clicks(frag, 1, template.face_part, len(template.part_names), r, noise_px=det_s["click_px"])
+        simulate_clicks(protocol, frag, 1, template, obj_v_cam, plan.scale, K, r, noise_px=det_s["click_px"])
     )
     # every frame's: the fit reads the test frames' and, for the validation fits (hoi.fit.validation), the held-out
     # train videos'; drawn from no stream, so the other columns do not depend on it
