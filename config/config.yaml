@@ -136,6 +136,7 @@ loop:                       # the human-in-the-loop object annotation (target lo
   review_share: 0.1         # each round reviews up to this share of the train frames, least confident first
   max_rounds: 4
   stop_flagged_share: 0.1   # stop after a round whose reviewed frames were flagged less often
+  train_on_accepted: true   # each round's model also trains on the poses reviewers accepted (the paper retrains on every verified annotation)
   test_maps: model          # model (the test frames' maps are the model's) | labelled (rendered from clicked poses: the paper's test protocol, a reference rung)
   reviewer: {rotation_deg: 15.0, outline_px: 8.0, lapse_rate: 0.1}   # the simulated reviewer (estimate: what a person sees in an overlay; no published rate)
 

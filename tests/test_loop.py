@@ -431,3 +431,36 @@ def test_the_summary_judges_each_target_and_leaves_out_what_does_not_apply(tmp_p
     assert "accepted median <= 1.5x clicked: not met" in lines["skateboard"]  # 16 > 1.5 x 10
     assert "accepted > 20 deg / 10 px <= 3%: not met" in lines["skateboard"]
     assert lines["violin"].endswith("click share <= 15%: not met; no accepted frame")
+
+
+def test_accepted_poses_train_the_next_model_unless_clicked_since(monkeypatch):
+    from hoi.loop import stage
+
+    eye = np.eye(3)
+    pred = {
+        "video": ["v0", "v0", "v1", "v1", "v2"],
+        "frame_id": np.array([0, 1, 0, 1, 0]),
+        "R": np.stack([eye, 2 * eye, 3 * eye, np.full((3, 3), np.nan), 5 * eye]),
+        "t": np.arange(15, dtype=float).reshape(5, 3),
+        "accepted": np.array([1, -1, -1, 2, 0]),
+    }
+    monkeypatch.setattr(stage.lt, "read", lambda path, schema: (pred, {}))
+    answered = {
+        ("v0", 1): {"kind": "review", "verdict": "correct", "clicks": None},  # accepted now
+        ("v1", 0): {"kind": "review", "verdict": "wrong", "clicks": None},  # flagged: not a label
+        ("v1", 1): {"kind": "review", "verdict": "correct", "clicks": None},  # accepted, but no pose
+    }
+    labels = {"video": ["v2"], "frame_id": np.array([0])}  # clicked since it was accepted
+    got = stage._accepted_poses({"predictions": "p"}, answered, labels)
+    # naive: every accepted (earlier or now) frame with a finite pose that nobody clicked
+    want = [
+        i
+        for i in range(5)
+        if (pred["accepted"][i] >= 0 or (pred["video"][i], pred["frame_id"][i]) == ("v0", 1))
+        and np.isfinite(pred["R"][i]).all()
+        and (pred["video"][i], pred["frame_id"][i]) != ("v2", 0)
+    ]
+    assert got["video"] == [pred["video"][i] for i in want] == ["v0", "v0"]
+    np.testing.assert_array_equal(got["R"], pred["R"][want])
+    np.testing.assert_array_equal(got["t"], pred["t"][want])
+    assert stage._accepted_poses(None, answered, labels) is None

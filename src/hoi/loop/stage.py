@@ -63,6 +63,8 @@ class LoopSettings:
     solver: dict = field(default_factory=lambda: {"iters": 100, "n_restarts": 3, "min_clicks": 4})
     #: the config's ``clicks`` block (:class:`hoi.objpose.protocol.ClickProtocol`); None: outline clicks
     clicks: dict | None = None
+    #: train each round's model on the accepted poses too, not only on the clicked ones (the paper's loop)
+    train_on_accepted: bool = False
     train: TrainSettings = TrainSettings()
     predict: PredictSettings = PredictSettings()
     seed: int = 0
@@ -283,7 +285,9 @@ def _predictions_table(model, template, frame, split: SplitFrames, name: str, se
     return out
 
 
-def _training_frames(template, frame, split: SplitFrames, labels: dict) -> list:
+def _training_frames(template, frame, split: SplitFrames, labels: dict | None) -> list:
+    if labels is None:
+        return []
     pos = split.index()
     G = max_twins(template)
     out = []
@@ -402,16 +406,35 @@ def train_round(
         keep = [i for k, i in _keyed(labels).items() if k not in answered]
         labels = concat_columns([take_rows(labels, keep), new]) if keep else new
     lt.write(outputs["labels"], labels, lt.LABELS, meta)
+    accepted = _accepted_poses(previous, answered, labels) if settings.train_on_accepted else None
 
     frame = CoordinateFrame.of(template)
     seed = int(make_rng(settings.seed, "loop-train", category, round_).integers(2**31))
     model, info = train_pose_model(
-        _training_frames(template, frame, train, labels),
+        _training_frames(template, frame, train, labels) + _training_frames(template, frame, train, accepted),
         TrainSettings(**{**asdict(settings.train), "seed": seed}),
         desc=f"pose model {category} r{round_}",
     )
     save_model(model, outputs["model"], {"category": category, "round": round_, **info})
-    return {"clicks_solved": len(clicked), "labelled": len(labels["video"]), **info}
+    n_acc = 0 if accepted is None else len(accepted["video"])
+    return {"clicks_solved": len(clicked), "labelled": len(labels["video"]), "accepted_trained": n_acc, **info}
+
+
+def _accepted_poses(previous: dict | None, answered: dict, labels: dict) -> dict | None:
+    """The poses people accepted and nobody has clicked since, as training labels (the paper retrains on every
+    verified annotation): frames a reviewer accepted in an earlier round, and those accepted in this round's
+    answers, each at the pose the reviewer was shown (the round before's prediction). None in round 0."""
+    if not previous:
+        return None
+    pred, _ = lt.read(previous["predictions"], lt.PREDICTIONS)
+    now = {k for k, a in answered.items() if a["kind"] == "review" and a["verdict"] == "correct"}
+    have = set(_keyed(labels))
+    rows = [
+        i
+        for i, k in enumerate(zip(map(str, pred["video"]), map(int, pred["frame_id"])))
+        if (pred["accepted"][i] >= 0 or k in now) and k not in have and np.isfinite(pred["R"][i]).all()
+    ]
+    return {"video": [pred["video"][i] for i in rows], **{c: np.asarray(pred[c])[rows] for c in ("frame_id", "R", "t")}}
 
 
 def predict_round(

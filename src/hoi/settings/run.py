@@ -137,7 +137,15 @@ class RunSettings:
         who answers (the annotator's), with the annotation camera's field of view, and the model's crop size for
         both its training and its prediction."""
         c = self.config["loop"]
-        keys = ("seed_fraction", "review_share", "max_rounds", "stop_flagged_share", "test_maps", "solver")
+        keys = (
+            "seed_fraction",
+            "review_share",
+            "max_rounds",
+            "stop_flagged_share",
+            "test_maps",
+            "solver",
+            "train_on_accepted",
+        )
         crop = c["train"]["crop_size"]
         return {
             **{k: c[k] for k in keys},
