@@ -168,3 +168,20 @@ def test_the_keypoint_sheet_shows_each_parts_colour(tmp_path):
     img = cv2.imread(str(out))
     assert img.shape == (360, 1080, 3)
     assert (img < 250).any(axis=2).mean() > 0.02  # something is drawn on the white sheet
+
+
+def test_the_loop_leaves_a_frame_with_too_few_clicks_unsolved():
+    from hoi.loop.stage import solve_clicks
+
+    tpl = load_template("cello")
+    proto = ClickProtocol("keypoints", 6)
+    R, t = _pose(tpl, 21)
+    full = pose_keypoint_clicks(tpl, R, t, 1.0, K, _depth(tpl, R, t).depth, proto)
+    few = full.copy()
+    few[3:] = [np.nan, np.nan, -1.0]  # a person saw 3 keypoints: fewer than min_clicks
+    clicks = np.stack([full, few])
+    nan_R, nan_t = np.full((2, 3, 3), np.nan), np.full((2, 3), np.nan)
+    solver = {"iters": 100, "n_restarts": 3, "min_clicks": 4}
+    got_R, got_t, res = solve_clicks(tpl, clicks, np.tile(K, (2, 1)), nan_R, nan_t, solver, (W, H), proto)
+    assert rotation_error_deg(got_R[0], R, tpl.symmetry) < 2.0 and np.isfinite(res[0])
+    assert np.isnan(got_R[1]).all() and np.isnan(got_t[1]).all() and np.isnan(res[1])
