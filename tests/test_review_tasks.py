@@ -207,6 +207,119 @@ def test_the_label_config_is_xml_with_one_label_per_part():
         assert [c.get("value") for c in verdict.iter("Choice")] == ["correct", "wrong"]
 
 
+def test_the_label_config_shows_the_keypoint_sheet_only_with_a_reference():
+    for reference in (False, True):
+        for verdict in (True, False):
+            root = ET.fromstring(label_config(PARTS, verdict=verdict, reference=reference))
+            images = {e.get("name"): e.get("value") for e in root.iter("Image")}
+            assert ("reference" in images) == reference
+            if reference:
+                assert images["reference"] == "$reference"
+            (kp,) = root.iter("KeyPointLabels")
+            assert kp.get("toName") == "image"  # the clicks go on the frame, never on the sheet
+            assert not [e for e in root.iter() if e.get("toName") == "reference"]  # the sheet is read-only
+            header = root.find("Header").get("value")
+            assert ("keypoint of the sheet" in header) == reference and ("outline" in header) != reference
+            assert ("judge the predicted pose" in header) == verdict
+
+
+def test_a_round_with_a_reference_names_it_in_every_task(tmp_path):
+    sheet = "/data/local-files/?d=cello/r0/labelstudio/images/keypoints.png"
+    tasks = round_tasks(_items(), PARTS, reference=sheet)
+    assert [t["data"]["reference"] for t in tasks] == [sheet] * len(_items())
+    assert all("reference" not in t["data"] for t in round_tasks(_items(), PARTS))
+    xml = write_round(tmp_path / "r.json", _items(), PARTS, reference=sheet)
+    assert {e.get("name") for e in ET.fromstring(xml.read_text()).iter("Image")} == {"image", "overlay", "reference"}
+    assert all(t["data"]["reference"] == sheet for t in json.loads((tmp_path / "r.json").read_text()))
+    with pytest.raises(ValueError, match="reference must be"):
+        round_tasks(_items(), PARTS, reference=None)
+
+
+def _loop_round(tmp_path, category, n=2, size=48):
+    """A round-0 click-task table of ``n`` frames of video ``v000`` and its frames table (plain grey frames)."""
+    from hoi.io import write_table
+    from hoi.tables import loop as lt
+    from hoi.tables.frames import encode_jpeg
+
+    images = [np.full((size, size, 3), 80 + 40 * i, np.uint8) for i in range(n)]
+    frames = tmp_path / "v000.frames.parquet"
+    cols = {
+        "frame_id": np.arange(n, dtype=np.int64),
+        "timestamp": np.arange(n, dtype=np.float64),
+        "width": np.full(n, size, np.int32),
+        "height": np.full(n, size, np.int32),
+        "jpeg": [encode_jpeg(im) for im in images],
+    }
+    write_table(
+        frames, cols, "frames", 1, {"source": "test", "source_fps": 1.0, "source_frame_count": n, "sample_fps": 1.0}
+    )
+    clicks = np.full((n, 4, 3), np.nan)
+    clicks[:, :, 2] = -1
+    tasks = {
+        "video": ["v000"] * n,
+        "frame_id": np.arange(n, dtype=np.int64),
+        "kind": ["click"] * n,
+        "score": np.zeros(n),
+        "R": np.full((n, 3, 3), np.nan),
+        "t": np.full((n, 3), np.nan),
+        "K": np.tile([50.0, 50.0, size / 2, size / 2], (n, 1)),
+        "clicks": clicks,
+    }
+    path = tmp_path / "r0.tasks.parquet"
+    lt.write(path, tasks, lt.TASKS, {"category": category, "round": 0})
+    return path, {"v000": str(frames)}
+
+
+@pytest.mark.parametrize(
+    "category, protocol, sheet",
+    [
+        ("skateboard", {"protocol": "keypoints", "per_part": 6}, True),
+        ("cello", {"protocol": "keypoints", "per_part": 3}, True),
+        ("skateboard", {"protocol": "outline", "per_part": 4}, False),
+        ("skateboard", None, False),  # no protocol: the outline, as rounds were written before
+        ("basketball", {"protocol": "keypoints", "per_part": 6}, False),  # a ball is clicked on its outline
+    ],
+)
+def test_a_keypoints_round_shows_the_keypoint_sheet_beside_every_frame(tmp_path, category, protocol, sheet):
+    import cv2
+
+    from hoi.objects import load_template
+    from hoi.objpose.protocol import ClickProtocol, keypoint_sheet
+    from hoi.review.rounds import write_labelstudio_round
+
+    tasks_path, frames = _loop_round(tmp_path, category)
+    root = tmp_path / "results"
+    out = root / "loop" / category / "r0" / "labelstudio"
+    click_protocol = None if protocol is None else ClickProtocol.from_settings(protocol)
+    path = write_labelstudio_round(category, tasks_path, frames, out, root, click_protocol)
+    tasks = json.loads(path.read_text())
+    xml = ET.fromstring((out / "tasks.xml").read_text())
+    names = {e.get("name") for e in xml.iter("Image")}
+    header = xml.find("Header").get("value")
+    png = out / "images" / "keypoints.png"
+    assert len(tasks) == 2
+    if sheet:
+        assert "reference" in names and "keypoint of the sheet" in header
+        url = "/data/local-files/?d=" + png.relative_to(root).as_posix()
+        assert [t["data"]["reference"] for t in tasks] == [url, url]
+        img = cv2.imread(str(png))
+        expected = keypoint_sheet(load_template(category), protocol["per_part"])
+        assert img is not None and img.shape == expected.shape == (360, 1080, 3)
+        np.testing.assert_array_equal(img[..., ::-1], expected)  # a PNG: the sheet exactly
+    else:
+        assert "reference" not in names and "outline" in header
+        assert all("reference" not in t["data"] for t in tasks) and not png.exists()
+    assert all((root / t["data"]["image"].split("?d=")[1]).is_file() for t in tasks)
+
+
+def test_write_labelstudio_round_needs_a_click_protocol(tmp_path):
+    from hoi.review.rounds import write_labelstudio_round
+
+    tasks_path, frames = _loop_round(tmp_path, "cello", n=1)
+    with pytest.raises(TypeError, match="ClickProtocol"):
+        write_labelstudio_round("cello", tasks_path, frames, tmp_path / "out", tmp_path, {"protocol": "keypoints"})
+
+
 @pytest.mark.parametrize(
     "names, match",
     [

@@ -2,9 +2,12 @@
 annotator would run it: a project with the review config and Uncertainty sampling, a round of frames with the
 model's clicks as predictions of different confidences, the frames served least confident first, some accepted
 (the prediction's clicks, verdict correct) and some corrected (clicks moved, deleted, added; verdict wrong), the
-JSON export read back to pixels and part labels. Skipped unless ``HOI_LABEL_STUDIO`` names the executable."""
+JSON export read back to pixels and part labels; a loop round as the workflow writes it, in the outline and in the
+keypoints click protocol (the keypoint sheet shown on every task). Skipped unless ``HOI_LABEL_STUDIO`` names the
+executable."""
 
 import os
+import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest
@@ -137,11 +140,13 @@ def _frames_table(path, images):
 
 def test_a_loop_round_through_label_studio(label_studio, tmp_path):
     """A loop round as the workflow writes it (hoi.review.rounds), pushed to the server, reviewed as a person would
-    (one frame accepted, one corrected, one skipped), pulled and read back as the round's answers."""
+    (one frame accepted, one corrected, one skipped), pulled and read back as the round's answers; the same round
+    written with the keypoints click protocol is imported with the keypoint sheet in every task, served."""
     from hoi.geometry.camera import annotation_intrinsics
     from hoi.objects import load_template
     from hoi.objpose.outline import outline_clicks
     from hoi.objpose.predict import render_labels
+    from hoi.objpose.protocol import ClickProtocol
     from hoi.review.__main__ import pull_export, push_round
     from hoi.review.rounds import answers_from_export, write_labelstudio_round
     from hoi.tables import loop as lt
@@ -176,6 +181,7 @@ def test_a_loop_round_through_label_studio(label_studio, tmp_path):
     client = LabelStudioClient(server.url, server.token)
     project, ids = push_round(client, round_dir, "skateboard r1")
     assert len(ids) == 3
+    assert all("reference" not in t_["data"] for t_ in client.tasks(project))  # outline: no keypoint sheet
     assert client.next_task(project)["data"]["key"] == "v000/1"  # the least confident frame first
     by_key = {t_["data"]["key"]: t_ for t_ in client.tasks(project)}
     moved = clicks[2].copy()
@@ -199,3 +205,19 @@ def test_a_loop_round_through_label_studio(label_studio, tmp_path):
     got = ans["clicks"][2]
     valid = moved[:, 2] >= 0
     np.testing.assert_allclose(got[: valid.sum()], moved[valid], atol=0.01)  # the correction, to 0.01 px
+
+    # the keypoints protocol: the server takes the config with the sheet (a read-only Image) and every task names it
+    kp_dir = server.files_root / "loop" / "r1-keypoints"
+    protocol = ClickProtocol.from_settings({"protocol": "keypoints", "per_part": 6})
+    write_labelstudio_round("skateboard", tasks_path, {"v000": str(frames)}, kp_dir, server.files_root, protocol)
+    sheet = kp_dir / "images" / "keypoints.png"
+    url = f"/data/local-files/?d={sheet.relative_to(server.files_root).as_posix()}"
+    kp_project, kp_ids = push_round(client, kp_dir, "skateboard r1 keypoints")
+    assert len(kp_ids) == 3
+    config = ET.fromstring(client.project(kp_project)["label_config"])
+    assert {e.get("name"): e.get("value") for e in config.iter("Image")}["reference"] == "$reference"
+    kp_tasks = client.tasks(kp_project)
+    assert sorted(t_["data"]["key"] for t_ in kp_tasks) == ["v000/0", "v000/1", "v000/2"]
+    assert [t_["data"]["reference"] for t_ in kp_tasks] == [url] * 3
+    r = requests.get(server.url + url, headers={"Authorization": f"Token {server.token}"}, timeout=30)
+    assert r.status_code == 200 and r.content == sheet.read_bytes()  # the sheet is served to the person

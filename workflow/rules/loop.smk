@@ -85,6 +85,7 @@ else:
             "../envs/hoi.yaml"
         params:
             videos=lambda wc: videos(wc.category),
+            clicks=lambda wc: INPUTS.loop_settings(wc.category)["clicks"],
         script:
             "../scripts/loop_labelstudio_round.py"
 

@@ -7,6 +7,13 @@ URLs, ``/data/local-files/?d=<path under the document root>``: start Label Studi
 ``LABEL_STUDIO_LOCAL_FILES_SERVING_ENABLED=true`` and ``LABEL_STUDIO_LOCAL_FILES_DOCUMENT_ROOT`` at the run's
 results folder, and add a local-files storage of a folder above the round's (docs/loop.md).
 
+What a person is asked to click follows the run's click protocol (:mod:`hoi.objpose.protocol`, config ``clicks``):
+with ``keypoints``, every task shows the category's keypoint sheet (:func:`hoi.objpose.protocol.keypoint_sheet`,
+written once a round as ``images/keypoints.png``) below the frame, and the header asks for each visible keypoint
+of it, labelled with its part; with ``outline`` (and for a ball in either protocol,
+:meth:`~hoi.objpose.protocol.ClickProtocol.for_template`), no sheet, and the header asks for points on each
+visible part's outline.
+
 An answer per task (:func:`answers_from_export`):
 
 - a **click** task (round 0, the test frames): the annotation's clicks; skipped (cancelled): no clicks, the frame
@@ -30,6 +37,7 @@ import numpy as np
 from hoi.objects import load_template
 from hoi.objpose.outline import edge_pixels
 from hoi.objpose.predict import render_labels
+from hoi.objpose.protocol import ClickProtocol, keypoint_sheet
 from hoi.review.tasks import ReviewItem, read_export, write_round
 from hoi.tables import loop as lt
 from hoi.tables.frames import FrameImages
@@ -39,6 +47,8 @@ PART_COLOURS = np.array(
     [[230, 25, 75], [60, 180, 75], [255, 225, 25], [0, 130, 200], [245, 130, 48], [145, 30, 180], [70, 240, 240]],
     np.float64,
 )
+#: the round's keypoint sheet, under its ``images/`` (a frame's image is ``{video}_{frame:06d}.jpg``)
+KEYPOINT_SHEET = "keypoints.png"
 
 
 def draw_pose(image: np.ndarray, labels: np.ndarray, alpha: float = 0.45) -> np.ndarray:
@@ -59,22 +69,41 @@ def save_jpeg(path: Path, rgb: np.ndarray) -> None:
         raise OSError(f"{path}: could not write the image")
 
 
+def save_png(path: Path, rgb: np.ndarray) -> None:
+    """Write an ``(H, W, 3)`` RGB image as a PNG (a drawing: its thin lines and text stay sharp)."""
+    if not cv2.imwrite(str(path), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)):
+        raise OSError(f"{path}: could not write the image")
+
+
 def write_labelstudio_round(
     category: str,
     tasks_path: str | os.PathLike,
     frames: dict[str, str],
     out_dir: str | os.PathLike,
     document_root: str | os.PathLike,
+    protocol: ClickProtocol | None = None,
 ) -> Path:
     """Write a round's tasks as a Label Studio import under ``out_dir``: ``tasks.json`` (one task per frame, key
     ``"video/frame_id"``), its label config ``tasks.xml`` and the images. ``frames``: ``{video: frames table}``;
-    ``document_root``: the folder Label Studio serves local files from (the images' URLs are relative to it).
-    Returns the tasks file."""
+    ``document_root``: the folder Label Studio serves local files from (the images' URLs are relative to it);
+    ``protocol``: what the person clicks (the config's ``clicks``, :meth:`ClickProtocol.from_settings`; None: the
+    outline protocol, what rounds asked for before). With the ``keypoints`` protocol (after
+    :meth:`ClickProtocol.for_template`: a ball is clicked on its outline), the category's keypoint sheet
+    ``(360, 1080, 3)`` is written to ``images/keypoints.png`` and every task's ``data.reference`` names it
+    (module docstring). Returns the tasks file."""
+    if protocol is not None and not isinstance(protocol, ClickProtocol):
+        raise TypeError(f"protocol must be a ClickProtocol or None, got {type(protocol).__name__}")
     tasks, meta = lt.read(tasks_path, lt.TASKS)
     template = load_template(category)
+    protocol = (protocol or ClickProtocol.from_settings(None)).for_template(template)
     out = Path(out_dir)
     (out / "images").mkdir(parents=True, exist_ok=True)
     root = Path(document_root).resolve()
+    reference = ""
+    if protocol.kind == "keypoints":
+        sheet = out / "images" / KEYPOINT_SHEET
+        save_png(sheet, keypoint_sheet(template, protocol.per_part))
+        reference = served_url(sheet, root)
     review = any(k == "review" for k in tasks["kind"])
     items, reader = [], FrameImages(frames)
     for i, (v, f, kind) in enumerate(zip(tasks["video"], tasks["frame_id"], tasks["kind"])):
@@ -102,7 +131,7 @@ def write_labelstudio_round(
                 model_version=f"{category}-r{int(meta.get('round', 0))}",
             )
         )
-    write_round(out / "tasks.json", items, template.part_names, verdict=review)
+    write_round(out / "tasks.json", items, template.part_names, verdict=review, reference=reference)
     return out / "tasks.json"
 
 

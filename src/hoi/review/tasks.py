@@ -9,7 +9,8 @@ Label Studio: accepts the proposed clicks (verdict ``correct``) or moves, delete
   clicks as a *prediction* (a pre-annotation the annotator edits), the model confidence as the prediction's
   ``score`` (with "Uncertainty sampling" the server hands out the least confident frames first);
 - :func:`label_config`: the labelling interface (the frame, the predicted pose drawn over it, one keypoint label
-  per object part, the verdict);
+  per object part, the verdict; with the ``keypoints`` click protocol, the object's keypoint sheet, the same image
+  on every task of a round);
 - :func:`read_export`: Label Studio's JSON export back to :class:`ReviewAnswer` (clicks in pixels, part indices,
   verdict).
 
@@ -49,6 +50,7 @@ __all__ = [
     "CLICKS",
     "IMAGE",
     "OVERLAY",
+    "REFERENCE",
     "VERDICT",
     "VERDICTS",
     "ReviewAnswer",
@@ -69,6 +71,7 @@ __all__ = [
 #: the names of the labelling config's tags (``from_name``/``to_name`` of the results) and the task data fields
 IMAGE = "image"
 OVERLAY = "overlay"
+REFERENCE = "reference"
 CLICKS = "clicks"
 VERDICT = "verdict"
 #: the verdict's choices
@@ -211,19 +214,23 @@ def check_part_names(part_names: Sequence[str]) -> list[str]:
     return names
 
 
-def label_config(part_names: Sequence[str], overlay: bool = True, verdict: bool = True) -> str:
+def label_config(part_names: Sequence[str], overlay: bool = True, verdict: bool = True, reference: bool = False) -> str:
     """The Label Studio labelling config (XML) of the object-pose review.
 
     The frame (``$image``, zoomable) takes the keypoints: a ``KeyPointLabels`` named ``clicks`` with one ``Label``
     per part, in the order of ``part_names`` (a click's part index is its label's position). A ``Choices`` named
     ``verdict`` (``correct`` / ``wrong``, single choice, required: the annotation cannot be submitted without
     one) judges the predicted pose. With ``overlay``, the frame with the predicted pose drawn over it
-    (``$overlay``) is shown beside it.
+    (``$overlay``) is shown beside it. The header says what to click: with ``reference``, the keypoints of the
+    object's keypoint sheet (``$reference``, :func:`hoi.objpose.protocol.keypoint_sheet`, shown read-only below
+    the frame and its part labels: no control points at it), labelled with their part (the ``keypoints`` click
+    protocol); without, points on each visible part's outline (the ``outline`` protocol).
 
     Args:
         part_names: the object's part names (``template.part_names``); non-empty, unique.
         overlay: show the ``$overlay`` image.
         verdict: ask for the verdict (False: a round of frames to click, with no pose to judge).
+        reference: show the ``$reference`` image, the keypoint sheet (every task's data must then name one).
 
     Returns:
         The XML text; attribute values are escaped.
@@ -249,12 +256,25 @@ def label_config(part_names: Sequence[str], overlay: bool = True, verdict: bool 
         '           requiredMessage="Choose whether the predicted pose is correct or wrong">'
         f"{choices}</Choices>\n"
     )
+    what = (
+        "Click each keypoint of the sheet below that the frame shows, labelled with its part"
+        if reference
+        else "Click points on the visible outline of each part, labelled with its part"
+    )
     header = "judge the predicted pose (right); where it is wrong, correct the clicks" if verdict else "no pose yet"
+    sheet = (
+        "  <Header value=\"The keypoints: each part's in the colour of its name (views from the front, the side and"
+        ' above; filled where that view shows them)" size="6"/>\n'
+        f'  <Image name="{REFERENCE}" value="${REFERENCE}"/>\n'
+        if reference
+        else ""
+    )
     return (
         "<View>\n"
-        f'  <Header value="Click the visible outline of each part; {header}"/>\n'
+        f"  <Header value={quoteattr(f'{what}; {header}')}/>\n"
         f"{images}\n"
         f'  <KeyPointLabels name="{CLICKS}" toName="{IMAGE}" strokeWidth="2">\n{labels}\n  </KeyPointLabels>\n'
+        + sheet
         + (judge if verdict else "")
         + "</View>\n"
     )
@@ -365,16 +385,19 @@ def keypoints_of(result: Sequence[Mapping], from_name: str, part_names: Sequence
 # A round of tasks
 
 
-def round_tasks(items: Iterable[ReviewItem], part_names: Sequence[str]) -> list[dict]:
+def round_tasks(items: Iterable[ReviewItem], part_names: Sequence[str], reference: str = "") -> list[dict]:
     """The Label Studio import JSON of one review round: one task per item with its prediction.
 
-    Each task is ``{"data": {"image", "overlay", "key"}, "predictions": [{"model_version", "score", "result"}]}``;
-    the result has one ``keypointlabels`` item per click (:func:`keypoint_item`: ``x = 100 * u / width``,
-    ``y = 100 * v / height``, labelled ``part_names[part]``), padding rows (``part == -1``) left out.
+    Each task is ``{"data": {"image", "overlay", "reference", "key"}, "predictions": [{"model_version", "score",
+    "result"}]}`` (``overlay`` where the item has one, ``reference`` where the round has one); the result has one
+    ``keypointlabels`` item per click (:func:`keypoint_item`: ``x = 100 * u / width``, ``y = 100 * v / height``,
+    labelled ``part_names[part]``), padding rows (``part == -1``) left out.
 
     Args:
         items: the frames to review (keys unique).
         part_names: the part names of the label config (:func:`label_config`).
+        reference: URL or path of the round's keypoint sheet, the same on every task (``""``: none, the
+            ``outline`` protocol); a label config with ``reference=True`` needs it.
 
     Returns:
         The list of task dicts (JSON-serialisable), in the order of ``items``.
@@ -385,6 +408,8 @@ def round_tasks(items: Iterable[ReviewItem], part_names: Sequence[str]) -> list[
         click outside the image ``[0, width] x [0, height]``.
     """
     names = check_part_names(part_names)
+    if not isinstance(reference, str):
+        raise ValueError(f"reference must be a URL or path string ('' for none), got {reference!r}")
     tasks: list[dict] = []
     seen: set[str] = set()
     for item in items:
@@ -417,25 +442,33 @@ def round_tasks(items: Iterable[ReviewItem], part_names: Sequence[str]) -> list[
         data = {IMAGE: item.image, "key": key}
         if item.overlay:
             data[OVERLAY] = item.overlay
+        if reference:
+            data[REFERENCE] = reference
         prediction = {"model_version": str(item.model_version), "score": score, "result": result}
         tasks.append({"data": data, "predictions": [prediction]})
     return tasks
 
 
 def write_round(
-    path: str | os.PathLike, items: Iterable[ReviewItem], part_names: Sequence[str], verdict: bool = True
+    path: str | os.PathLike,
+    items: Iterable[ReviewItem],
+    part_names: Sequence[str],
+    verdict: bool = True,
+    reference: str = "",
 ) -> Path:
     """Write a round's import JSON (:func:`round_tasks`) to ``path`` and its label config
-    (:func:`label_config`, with the overlay) to ``path.with_suffix(".xml")``, each atomically, so a person can
-    create the project and import the tasks by hand (Label Studio: Create project, Labeling setup -> Code,
-    Import). Returns the path of the XML."""
+    (:func:`label_config`, with the overlay, and with the keypoint sheet ``reference`` where there is one) to
+    ``path.with_suffix(".xml")``, each atomically, so a person can create the project and import the tasks by hand
+    (Label Studio: Create project, Labeling setup -> Code, Import). Returns the path of the XML."""
     path = Path(path)
-    tasks = round_tasks(items, part_names)
+    tasks = round_tasks(items, part_names, reference)
     xml_path = path.with_suffix(".xml")
     if xml_path == path:
         raise ValueError(f"{path}: the tasks file must not end in .xml (its label config goes there)")
     with atomic_path(xml_path) as tmp:
-        tmp.write_text(label_config(part_names, overlay=True, verdict=verdict), encoding="utf-8")
+        tmp.write_text(
+            label_config(part_names, overlay=True, verdict=verdict, reference=bool(reference)), encoding="utf-8"
+        )
     with atomic_path(path) as tmp:
         tmp.write_text(json.dumps(tasks, indent=1, allow_nan=False) + "\n", encoding="utf-8")
     return xml_path
