@@ -185,3 +185,19 @@ def test_the_loop_leaves_a_frame_with_too_few_clicks_unsolved():
     got_R, got_t, res = solve_clicks(tpl, clicks, np.tile(K, (2, 1)), nan_R, nan_t, solver, (W, H), proto)
     assert rotation_error_deg(got_R[0], R, tpl.symmetry) < 2.0 and np.isfinite(res[0])
     assert np.isnan(got_R[1]).all() and np.isnan(got_t[1]).all() and np.isnan(res[1])
+
+
+def test_the_sheet_draws_each_part_in_its_label_studio_colour():
+    from hoi.objpose.protocol import PART_COLOURS, keypoint_sheet
+    from hoi.review.tasks import label_config
+
+    tpl = load_template("skateboard")
+    xml = label_config(tpl.part_names)
+    sheet = keypoint_sheet(tpl, 6)
+    for p, name in enumerate(tpl.part_names):
+        colour = PART_COLOURS[p % len(PART_COLOURS)]
+        assert f'value="{name}" background="{colour}"' in xml
+        rgb = np.array([int(colour[i : i + 2], 16) for i in (1, 3, 5)])
+        assert (np.abs(sheet.astype(int) - rgb).max(axis=2) == 0).any(), (
+            name
+        )  # the part's dots and name are drawn in it

@@ -36,7 +36,12 @@ from functools import lru_cache
 
 import numpy as np
 
+#: one colour per part, cycled: the keypoint sheet's and the Label Studio part labels' (hoi.review.tasks), so a
+#: person matches a label to its keypoints by colour
+PART_COLOURS = ("#e6194b", "#3cb44b", "#4363d8", "#f58231", "#911eb4", "#42d4f4", "#f032e6", "#bfef45", "#9a6324")
+
 __all__ = [
+    "PART_COLOURS",
     "PROTOCOLS",
     "ClickProtocol",
     "annotation_keypoint_vertices",
@@ -214,9 +219,8 @@ def keypoint_sheet(template, per_part: int = 6, size: int = 360) -> np.ndarray:
     radius = float(np.linalg.norm(V.max(0) - V.min(0))) / 2 + 1e-9
     pts, parts = annotation_keypoints(template, per_part)
     n = len(template.part_names)
-    hues = (np.arange(n) * 180 // max(n, 1)).astype(np.uint8)
-    hsv = np.stack([hues, np.full(n, 200, np.uint8), np.full(n, 230, np.uint8)], 1)[None]
-    colours = cv2.cvtColor(hsv, cv2.COLOR_HSV2RGB)[0]
+    colours = np.array([[int(h[i : i + 2], 16) for i in (1, 3, 5)] for h in PART_COLOURS], dtype=np.uint8)
+    colours = colours[np.arange(n) % len(colours)]
     f = size * 1.2
     K = np.array([f, f, size / 2, size / 2])
     panels = []

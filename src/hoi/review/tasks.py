@@ -45,6 +45,7 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 
 from hoi.io.atomic import atomic_path
+from hoi.objpose.protocol import PART_COLOURS
 
 __all__ = [
     "CLICKS",
@@ -78,8 +79,8 @@ VERDICT = "verdict"
 VERDICTS = ("correct", "wrong")
 #: the drawn size of a proposed keypoint, Label Studio's ``value.width`` (percent of the image width)
 POINT_SIZE = 0.8
-#: one colour per part label, cycled
-_COLOURS = ("#e6194b", "#3cb44b", "#4363d8", "#f58231", "#911eb4", "#42d4f4", "#f032e6", "#bfef45", "#9a6324")
+#: one colour per part label, cycled: the keypoint sheet's (hoi.objpose.protocol.keypoint_sheet)
+_COLOURS = PART_COLOURS
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
