@@ -136,7 +136,10 @@ loop:                       # the human-in-the-loop object annotation (target lo
   review_share: 0.1         # each round reviews up to this share of the train frames, least confident first
   max_rounds: 4
   stop_flagged_share: 0.1   # stop after a round whose reviewed frames were flagged less often
-  train_on_accepted: true   # each round's model also trains on the poses reviewers accepted (the paper retrains on every verified annotation)
+  # true: each round's model also trains on the poses reviewers accepted (the paper retrains on every verified
+  # annotation). Measured worse on the larger loop world (accepted frames over 20 deg / 10 px: skateboard 40 -> 43%,
+  # cello 27 -> 41%; docs/measurements.md): an accepted pose is up to the reviewer's 15 deg off, and lapses pass worse.
+  train_on_accepted: false
   test_maps: model          # model (the test frames' maps are the model's) | labelled (rendered from clicked poses: the paper's test protocol, a reference rung)
   reviewer: {rotation_deg: 15.0, outline_px: 8.0, lapse_rate: 0.1}   # the simulated reviewer (estimate: what a person sees in an overlay; no published rate)
 

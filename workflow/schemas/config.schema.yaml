@@ -398,7 +398,7 @@ properties:
       review_share: {type: number, minimum: 0, maximum: 1, default: 0.1, description: "each round reviews up to this share of the train frames, least confident first"}
       max_rounds: {type: integer, minimum: 1, maximum: 20, default: 4}
       stop_flagged_share: {type: number, minimum: 0, maximum: 1, default: 0.1, description: "stop after a round whose reviewed frames were flagged wrong less often"}
-      train_on_accepted: {type: boolean, default: true, description: "train each round's pose model on the poses reviewers accepted too, not only on the clicked frames (the paper retrains on every verified annotation)"}
+      train_on_accepted: {type: boolean, default: false, description: "train each round's pose model on the poses reviewers accepted too, not only on the clicked frames (the paper retrains on every verified annotation)"}
       test_maps: {enum: [model, labelled], default: model, description: "model: the test frames' maps are the model's; labelled: rendered from each test frame's pose solved from clicks on it (the paper's protocol, a reference rung)"}
       exports: {type: ["string", "null"], default: null, description: "with annotator labelstudio: the folder holding each round's JSON export, {category}/r{round}.json"}
       reviewer:
