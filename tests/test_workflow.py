@@ -371,6 +371,16 @@ def _entry(world, video):
     return read_manifest(world / "manifest.csv", ["skateboard"]).entry("skateboard", video)
 
 
+def _annotate_settings(category: str) -> dict:
+    """The annotate job's settings of the default config, as the DAG's params build them (the click protocol
+    included)."""
+    from hoi.config import load_config_file
+    from hoi.settings.run import RunSettings
+
+    cfg = load_config_file(ROOT / "config/config.yaml", ROOT / "workflow/schemas/config.schema.yaml")
+    return RunSettings(cfg).stage("annotate", category)
+
+
 def _video_rows(path, video, schema):
     """One video's rows of a per-frame table that holds several videos."""
     from hoi.tables import read_videos
@@ -406,7 +416,7 @@ def test_category_annotate_job_matches_annotating_each_video_alone(tiny_run, tmp
     from hoi.occlusion.jobs import video_occlusion
 
     res = tiny_run[0] / "results"
-    settings = yaml.safe_load((ROOT / "config/config.yaml").read_text())["annotate"]["defaults"]
+    settings = _annotate_settings("skateboard")
     world = res / "world/skateboard"
     split = read_manifest(world / "manifest.csv", ["skateboard"])["skateboard"]
     threads = torch.get_num_threads()
@@ -449,7 +459,7 @@ def test_batched_body_refit_annotates_a_category_as_one_video_at_a_time_does(tin
     from hoi.annotate.stage import REFIT_BATCH_FRAMES, annotate_category_files
 
     res = tiny_run[0] / "results"
-    settings = yaml.safe_load((ROOT / "config/config.yaml").read_text())["annotate"]["defaults"]
+    settings = _annotate_settings("skateboard")
     assert REFIT_BATCH_FRAMES > 8  # the DAG's batches are larger than this test's
     runs = {}
     for batch in (8, 0):
@@ -489,7 +499,7 @@ def test_a_failed_batch_of_body_refits_names_its_video(tiny_run, tmp_path, anny_
     from hoi.annotate import pipeline
     from hoi.annotate.stage import annotate_category_files
 
-    settings = yaml.safe_load((ROOT / "config/config.yaml").read_text())["annotate"]["defaults"]
+    settings = _annotate_settings("skateboard")
     videos = _decoded_videos(tiny_run, tmp_path, 3)
     calls = []
 
@@ -530,7 +540,7 @@ def test_a_frame_with_nan_detections_is_dropped_from_its_video_with_the_reason(t
     det["object_mask"] = list(det["object_mask"])  # an export without the object's segmentation in one frame
     det["object_mask"][next(i for i in rows if int(det["frame_id"][i]) == maskless)] = b""
     write_table(tmp_path / "det.parquet", det, "detections", 1, meta)
-    settings = yaml.safe_load((ROOT / "config/config.yaml").read_text())["annotate"]["defaults"]
+    settings = _annotate_settings("skateboard")
     split = read_manifest(world / "manifest.csv", ["skateboard"])["skateboard"]["v004"]
     annotate_video_files(
         "skateboard",
@@ -556,7 +566,7 @@ def test_annotation_passes_every_configured_setting_to_the_solvers(tiny_run, ann
     from hoi.objpose import clicks as object_pose
 
     res = tiny_run[0] / "results"
-    settings = yaml.safe_load((ROOT / "config/config.yaml").read_text())["annotate"]["defaults"]
+    settings = _annotate_settings("skateboard")
     settings = {
         **settings,
         "body": {k: v * 2 for k, v in settings["body"].items()},  # none of them a default
