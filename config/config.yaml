@@ -116,8 +116,8 @@ tracking:
 clicks:
   # keypoints: the paper's protocol (supplementary "Object Keypoint Set"): each visible one of a few predefined
   # keypoints of each part, at its image position, labelled with its part only. outline: points anywhere on each
-  # visible part's outline (what hoi clicked before: on the larger loop world it left round 0's clicked poses a
-  # median 59.8 deg off on skateboard, against 8.9 deg with keypoints; docs/measurements.md).
+  # visible part's outline (what hoi clicked before: on the larger loop world, solved from no start, it left the
+  # poses a median 35.3 deg off on skateboard, against 8.3 deg with keypoints; docs/measurements.md).
   protocol: keypoints
   per_part: 6               # keypoints a part (the paper picks them by hand and does not publish them; hoi takes the part's extremes)
 

@@ -13,11 +13,12 @@ Two protocols (config ``clicks.protocol``):
   centroid (:func:`annotation_keypoints`): the part's extremes (ends, corners, rims) first, which is where a
   person would put them. A person annotating real frames is shown the same points (docs/loop.md).
 - ``outline``: points anywhere on the visible outline of each part (:mod:`hoi.objpose.outline`). A click then
-  matches no fixed 3D point, so the solver needs its contour stage; measured on the larger loop world
-  (``config/loop.yaml``, round 0's 38 skateboard and 26 cello frames, solved from no start): 4 outline clicks a
-  part left the median rotation error at 59.8 deg on skateboard and 10.6 deg on cello, 76% and 38% of frames over
-  20 deg, though the poses fit the clicks to 0.5 px; the same frames clicked with the paper's protocol (6
-  keypoints a part): 8.9 and 4.3 deg, 3% and 0% over 20 deg (docs/measurements.md). Kept as the comparison.
+  matches no fixed 3D point, so the solver needs its contour stage. Measured on the larger loop world
+  (``config/loop.yaml``; ``benchmarks/diagnose_click_protocol.py``: the world's own clicks of 60 random train frames,
+  solved from no start): 4 outline clicks a part left the median rotation error at 35.3 deg on skateboard and
+  15.6 deg on cello, 73% and 42% of frames over 20 deg, though the poses fit their clicks to 0.4-0.8 px; clicked
+  in the paper's protocol (6 keypoints a part): 8.3 and 5.7 deg, 20% and 2% over 20 deg (docs/measurements.md).
+  Kept as the comparison.
 
 A spherical object (the basketball) is clicked on its outline in either protocol (:meth:`ClickProtocol.for_template`):
 no point of a ball tells one view from another, and a hemisphere shows too few of a few predefined points.
@@ -27,6 +28,9 @@ A keypoint is **visible** when the surface the image shows at its pixel is not i
 where the render holds the person; a keypoint outside the image is not clicked. Clicks are at most ``max_clicks``,
 taken round-robin over the parts in each part's keypoint order (the most spread-out first), parts with more
 visible keypoints first: ``(max_clicks, 3)`` rows ``[u, v, part]`` sorted by part, padded with ``[nan, nan, -1]``.
+
+What a person is shown (:func:`keypoint_sheet`, each Label Studio round's reference image, in the part labels'
+colours :data:`PART_COLOURS`): ``python -m hoi.objpose.protocol --category cello --out cello.keypoints.png``.
 """
 
 from __future__ import annotations
@@ -47,6 +51,7 @@ __all__ = [
     "annotation_keypoint_vertices",
     "annotation_keypoints",
     "keypoint_clicks",
+    "keypoint_sheet",
     "pose_keypoint_clicks",
     "visible_keypoints",
 ]
