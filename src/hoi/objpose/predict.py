@@ -92,11 +92,15 @@ def _failed(max_clicks: int, points: int = 0) -> FramePrediction:
     return FramePrediction(np.full((3, 3), np.nan), np.full(3, np.nan), 0.0, 0.0, 0.0, points, clicks, b"")
 
 
+def render_object(template: ObjectTemplate, R: np.ndarray, t: np.ndarray, K, width: int, height: int):
+    """The object alone rendered at camera-frame pose ``(R, t)`` with ``K (4,)``: :class:`hoi.render.Fragments`."""
+    V = np.asarray(template.vertices, dtype=np.float64)
+    return rasterize([(V @ np.asarray(R).T + np.asarray(t), template.faces)], *np.asarray(K, float), width, height)
+
+
 def render_labels(template: ObjectTemplate, R: np.ndarray, t: np.ndarray, K, width: int, height: int) -> np.ndarray:
     """``(H, W)`` the part index the object shows at each pixel at camera-frame pose ``(R, t)``, ``-1`` elsewhere."""
-    V = np.asarray(template.vertices, dtype=np.float64)
-    frag = rasterize([(V @ np.asarray(R).T + np.asarray(t), template.faces)], *np.asarray(K, float), width, height)
-    return part_label_map(frag, 0, template.face_part)
+    return part_label_map(render_object(template, R, t, K, width, height), 0, template.face_part)
 
 
 def pose_from_correspondences(
@@ -201,8 +205,7 @@ def _one_frame(template, frame, win, y, image, object_mask, person_mask, K, sett
     if pose is None:
         return _failed(settings.max_clicks, len(px))
     R, t, share = pose
-    V = np.asarray(template.vertices, dtype=np.float64)
-    frag = rasterize([(V @ np.asarray(R).T + np.asarray(t), template.faces)], *np.asarray(K, float), W, H)
+    frag = render_object(template, R, t, K, W, H)
     labels = part_label_map(frag, 0, template.face_part)
     person = np.asarray(person_mask, bool) if np.asarray(person_mask).size else np.zeros((H, W), bool)
     drawn = (labels >= 0) & ~person
