@@ -102,10 +102,14 @@ report: $(STAMP)
 	@echo "Open $(RESULTS_ROOT)/report.html in a browser (e.g. chromium $(RESULTS_ROOT)/report.html)"
 
 ## results-doc: docs/results.md from a finished run's tables (<results>/metrics/summary.md, and the loop's), with
-## the commit, the date (UTC) and the machine (hoi.viz.results_doc); generated: do not edit it by hand.
+## the commit, the date (UTC) and the machine (hoi.viz.results_doc); generated: do not edit it by hand. Where
+## $(SEEDS_ROOT)/evidence.md exists (make seeds) it is the page's headline, and $(PROBE_ROOT)'s probe table
+## (make probe) follows it; e.g. make results-doc RESULTS_ROOT=results-seeds/seed0 CONFIG=config/seeds.yaml.
 results-doc: $(STAMP)
 	$(BIN)/python -m hoi.viz.results_doc --results $(RESULTS_ROOT) --out docs/results.md \
-	    --config config/config.yaml $(if $(filter-out config/config.yaml,$(CONFIG)),--config $(CONFIG))
+	    --config config/config.yaml $(if $(filter-out config/config.yaml,$(CONFIG)),--config $(CONFIG)) \
+	    $(if $(wildcard $(SEEDS_ROOT)/evidence.md),--evidence $(SEEDS_ROOT)/evidence.md) \
+	    $(if $(wildcard $(PROBE_ROOT)/metrics/summary.md),--probe $(PROBE_ROOT))
 
 ## report-check: render the report in headless Chromium (installed with apt-get if missing) and check what it shows.
 report-check: report

@@ -1,6 +1,7 @@
 """hoi.metrics.evidence: the seeds' table. The paired difference and its bootstrap against naive loops written out
 again here, the tie wording on constructed cases, the ablation-order check, and the CLI on tables in a seeds root."""
 
+import json
 import math
 
 import numpy as np
@@ -16,6 +17,7 @@ from hoi.metrics.evidence import (
     paired_differences,
     paired_mean,
     read_frames,
+    read_tuning,
     verdict,
     write_evidence,
 )
@@ -209,3 +211,36 @@ def test_the_cli_reads_each_seeds_frames_tables_and_writes_the_table(tmp_path, c
         write_evidence(tmp_path, n_resamples=2000)
     with pytest.raises(ValueError, match=r"seeds \[2\] are missing"):
         write_evidence(tmp_path, seeds=[0, 1, 3], n_resamples=2000)
+
+
+def _write_choice(root, seed, method, grid, index):
+    path = root / f"seed{seed}/tuning/{method}.json"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    chosen = {"index": index, "overrides": grid[index], "weights": grid[index], "mean_cm": 10.0 + index}
+    path.write_text(json.dumps({"method": method, "grid": grid, "scores": [], "chosen": chosen}))
+
+
+def test_each_seeds_tuning_choice_is_tabled_with_its_grid_and_a_choice_on_the_grids_edge_is_marked(tmp_path):
+    grid = [{"lambda_prior": p, "lambda_contact": c} for p in (0.3, 1.0, 3.0) for c in (0.3, 1.0, 3.0)]
+    _write_choice(tmp_path, 0, "ours", grid, 4)  # (1, 1): the grid's middle
+    _write_choice(tmp_path, 1, "ours", grid, 5)  # (1, 3): lambda_contact at the grid's top
+    _write_choice(tmp_path, 0, "prior", [{"lambda_prior": v} for v in (0.1, 0.3, 1.0)], 0)
+    tuning = read_tuning(tmp_path, [0, 1], ["contact", "prior", "ours"])
+    assert sorted(tuning) == ["ours", "prior"] and sorted(tuning["ours"]) == [0, 1] and list(tuning["prior"]) == [0]
+    assert tuning["ours"][1]["chosen"]["weights"] == {"lambda_prior": 1.0, "lambda_contact": 3.0}
+
+    rng = np.random.default_rng(2)
+    ev = evidence(_random_world(rng, seeds=(0, 1)), n_resamples=2000)
+    md = evidence_markdown(ev, tuning)
+    rows = {line.split(" | ")[0].strip("| "): line for line in md.splitlines() if line.startswith("| ")}
+    ours = rows["ours"].split(" | ")
+    assert ours[1] == "9 settings: lambda_prior 0.3/1/3; lambda_contact 0.3/1/3"
+    assert ours[2] == "lambda_prior 1, lambda_contact 1"  # the middle: no edge
+    assert ours[3].rstrip(" |") == "lambda_prior 1, lambda_contact 3 (edge: lambda_contact)"
+    prior = rows["prior"].split(" | ")
+    assert prior[2] == "lambda_prior 0.1 (edge: lambda_prior)" and prior[3].rstrip(" |") == "–"
+    assert "## Tuning on each seed" not in evidence_markdown(ev)
+
+    (tmp_path / "seed1/tuning/ours.json").write_text('{"grid": []}')
+    with pytest.raises(ValueError, match=r"seed1/tuning/ours.json: not a tuning record"):
+        read_tuning(tmp_path, [0, 1], ["ours"])

@@ -108,3 +108,64 @@ def test_missing_summary_names_the_file(tmp_path, capsys):
     assert not (tmp_path / "results.md").exists()
     assert main(["--results", str(root), "--out", str(tmp_path / "results.md")]) == 2
     assert "empty/metrics/summary.md: no such file" in capsys.readouterr().err
+
+
+EVIDENCE = """# Evidence over world seeds 0, 1, 2
+
+## ours against each other method
+
+| other | other − ours (cm) | verdict |
+|---|---|---|
+| contact | +8.13 | ours better |
+"""
+
+PROBE_SUMMARY = """# Results
+
+## Main comparison
+
+| Method | Transl. (cm) |
+|---|---|
+| ours | 14.00 |
+
+## Unseen interactions (probe)
+
+| category | ours | contact |
+|---|---|---|
+| barbell | 20.00 / 15.00 | 21.00 / 22.00 |
+
+## Tuning
+
+| method | chosen |
+|---|---|
+"""
+
+
+def test_the_evidence_over_seeds_is_the_headline_and_the_probes_section_follows(tmp_path, capsys):
+    root = _results(tmp_path, loop=LOOP)
+    ev = tmp_path / "results-seeds" / "evidence.md"
+    ev.parent.mkdir()
+    ev.write_text(EVIDENCE)
+    probe = tmp_path / "results-probe"
+    (probe / "metrics").mkdir(parents=True)
+    (probe / "metrics" / "summary.md").write_text(PROBE_SUMMARY)
+    text = results_document(root, machine=MACHINE, now=NOW, evidence=ev, probe=probe)
+    headings = [line for line in text.splitlines() if line.startswith("#")]
+    assert headings == [  # the evidence first, its title one level down; the probe; then the run's own tables
+        "## Evidence over world seeds 0, 1, 2",
+        "### ours against each other method",
+        "## Unseen interactions (probe)",
+        f"# One run's tables: `{root}`",
+        "## Results",
+        "### Main comparison",
+        "### Human-in-the-loop object annotation (simulated annotator and reviewer: not people)",
+    ]
+    assert "| contact | +8.13 | ours better |" in text and "| barbell | 20.00 / 15.00 | 21.00 / 22.00 |" in text
+    assert "14.00" not in text  # the probe run's other tables are not the headline's: only its probe section
+    assert f"`{ev}` (written " in text and f"`{probe / 'metrics' / 'summary.md'}` (written " in text
+
+    (probe / "metrics" / "summary.md").write_text(SUMMARY)
+    with pytest.raises(FileNotFoundError, match=r"results-probe/metrics/summary\.md: no '## Unseen interactions'"):
+        results_document(root, machine=MACHINE, now=NOW, probe=probe)
+    out = tmp_path / "page.md"
+    assert main(["--results", str(root), "--out", str(out), "--evidence", str(tmp_path / "none.md")]) == 2
+    assert "none.md: no such file; run make seeds" in capsys.readouterr().err and not out.exists()

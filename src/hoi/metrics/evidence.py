@@ -14,7 +14,9 @@ writes ``<root>/evidence.md`` and ``.csv``:
   methods' means over seeds); its 95% interval from a bootstrap over test videos within seeds (each seed's videos
   of a category resampled with replacement, a video's frames kept together, as they are not independent;
   :func:`bootstrap_means`); how many seeds ours wins (its seed value lower);
-- the paper's ablation order (ours < prior only < contact only < isolation) on each seed's means.
+- the paper's ablation order (ours < prior only < contact only < isolation) on each seed's means;
+- each tuned method's chosen weights on each seed (``<root>/seed<S>/tuning/<method>.json``, :mod:`hoi.fit.tuning`),
+  with the grid they came from, a choice on the grid's edge marked (the best may lie beyond it).
 
 Where a pair's interval contains zero, the table and the text call the pair a tie, whatever the means say.
 
@@ -24,6 +26,7 @@ Where a pair's interval contains zero, the table and the text call the pair a ti
 from __future__ import annotations
 
 import argparse
+import json
 import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -47,7 +50,9 @@ __all__ = [
     "paired_differences",
     "paired_mean",
     "read_frames",
+    "read_tuning",
     "seed_values",
+    "tuning_markdown",
     "verdict",
     "write_evidence",
 ]
@@ -96,6 +101,78 @@ def read_frames(root, seeds: Sequence[int], methods: Sequence[str], categories: 
 
 def _any_row(path) -> bool:
     return not read_per_frame(path, keep="all").empty
+
+
+def read_tuning(root, seeds: Sequence[int], methods: Sequence[str]) -> dict:
+    """Each seed's tuning choices: ``{method: {seed: choice}}`` from ``<root>/seed<S>/tuning/<method>.json``
+    (:func:`hoi.fit.tuning.choose_setting`'s record: ``grid``, ``chosen: {index, weights, mean_cm}``), for the methods
+    some seed tuned; a method tuned on some seeds and not others has only those. ValueError naming the file where
+    one is not such a record."""
+    out: dict = {}
+    for m in methods:
+        for s in seeds:
+            p = Path(root) / f"seed{s}/tuning/{m}.json"
+            if not p.is_file():
+                continue
+            try:
+                rec = json.loads(p.read_text())
+                chosen, grid = rec["chosen"], rec["grid"]
+                chosen = {
+                    "index": int(chosen["index"]),
+                    "weights": dict(chosen["weights"]),
+                    "mean_cm": float(chosen["mean_cm"]),
+                }
+            except (json.JSONDecodeError, KeyError, TypeError, ValueError) as e:
+                raise ValueError(f"{p}: not a tuning record (grid, chosen: index, weights, mean_cm): {e}") from e
+            out.setdefault(m, {})[s] = {"grid": [dict(g) for g in grid], "chosen": chosen}
+    return out
+
+
+def _on_edge(grid: Sequence[Mapping[str, float]], weights: Mapping[str, float]) -> list[str]:
+    """The weights of ``weights`` that sit at the smallest or largest value ``grid`` gives them (of weights the
+    grid varies)."""
+    edge = []
+    for k, v in weights.items():
+        values = sorted({float(g[k]) for g in grid if k in g})
+        if len(values) > 1 and float(v) in (values[0], values[-1]):
+            edge.append(k)
+    return edge
+
+
+def tuning_markdown(tuning: Mapping, seeds: Sequence[int]) -> list[str]:
+    """The evidence's tuning section: per tuned method its grid (each weight's values) and each seed's choice, a
+    choice on the grid's edge marked; ``[]`` when no method was tuned."""
+    if not tuning:
+        return []
+    rows = []
+    for m, by_seed in tuning.items():
+        grids = {json.dumps(c["grid"], sort_keys=True) for c in by_seed.values()}
+        grid = next(iter(by_seed.values()))["grid"]
+        keys = list(dict.fromkeys(k for g in grid for k in g))
+        span = "; ".join(
+            f"{k} " + "/".join(f"{v:g}" for v in sorted({float(g[k]) for g in grid if k in g})) for k in keys
+        )
+        span = f"{len(grid)} settings: {span}" + ("" if len(grids) == 1 else " (the seeds' grids differ)")
+        cells = []
+        for s in seeds:
+            c = by_seed.get(s)
+            if c is None:
+                cells.append("–")
+                continue
+            w = ", ".join(f"{k} {v:g}" for k, v in c["chosen"]["weights"].items())
+            edge = _on_edge(c["grid"], {k: c["chosen"]["weights"][k] for k in keys if k in c["chosen"]["weights"]})
+            cells.append(w + (" (edge: " + ", ".join(edge) + ")" if edge else ""))
+        rows.append([m, span, *cells])
+    return [
+        "## Tuning on each seed",
+        "",
+        "Each tuned method's weights as chosen on the seed's held-out train videos (no test video is read), and the "
+        "grid they came from (one budget per method). *edge*: the choice sits at the smallest or largest value the "
+        "grid gives that weight, so a better value may lie beyond the grid.",
+        "",
+        *_md_table(["method", "grid", *(f"seed {s}" for s in seeds)], rows),
+        "",
+    ]
 
 
 def seed_values(frames: pd.DataFrame) -> pd.DataFrame:
@@ -256,8 +333,9 @@ def _pair_sentence(ev: dict, p: dict) -> str:
     return f"- {head}: **{p['verdict']}** (the interval excludes zero); {won}."
 
 
-def evidence_markdown(ev: dict) -> str:
-    """``evidence.md``: the headline pairs first, then the methods' values, the ablation order and the categories."""
+def evidence_markdown(ev: dict, tuning: Mapping | None = None) -> str:
+    """``evidence.md``: the headline pairs first, then the methods' values, the ablation order, the categories and
+    (``tuning``: :func:`read_tuning`'s) each seed's tuning choices."""
     ref, seeds = ev["reference"], ev["seeds"]
     seed_list = ", ".join(map(str, seeds))
     out = [
@@ -340,7 +418,9 @@ def evidence_markdown(ev: dict) -> str:
             ],
         ),
     ]
-    return "\n".join(out) + "\n"
+    if tuning:
+        out += ["", *tuning_markdown(tuning, ev["seeds"])]
+    return "\n".join(out).rstrip("\n") + "\n"
 
 
 def evidence_table(ev: dict) -> pd.DataFrame:
@@ -420,10 +500,11 @@ def write_evidence(
     if missing := [s for s in required if s not in seeds]:
         raise ValueError(f"{root}: seeds {missing} are missing; the seeds {list(required)} are fixed in advance")
     ev = evidence(read_frames(root, seeds, methods), reference, n_resamples, bootstrap_seed)
+    ev["tuning"] = read_tuning(root, seeds, methods)
     out_md = Path(out_md or Path(root) / "evidence.md")
     out_csv = Path(out_csv or out_md.with_suffix(".csv"))
     with atomic_path(out_md) as tmp:
-        Path(tmp).write_text(evidence_markdown(ev))
+        Path(tmp).write_text(evidence_markdown(ev, ev["tuning"]))
     with atomic_path(out_csv) as tmp:
         evidence_table(ev).to_csv(tmp, index=False)
     return ev

@@ -3,11 +3,14 @@
 ``python -m hoi.viz.results_doc --results results --out docs/results.md [--config config/config.yaml ...]``
 (``make results-doc``) reads ``<results>/metrics/summary.md``, the tables the workflow's ``summary`` rule wrote,
 adds the human-in-the-loop annotation's ``<results>/loop/summary.md`` where the run has one that the summary does
-not already hold, and writes them verbatim under a header: that the page is generated (not to be edited by hand),
-the commit of the checkout (``git rev-parse --short HEAD``, ``+dirty`` with uncommitted changes to tracked files),
-the date (UTC), the machine (CPU model, cores, memory, Python and torch versions), the config files named and the
-code versions the run's jobs recorded (``<results>/tracking/records/``). The README quotes no result; it links to
-this page.
+not already hold, and writes them verbatim under a header. With ``--evidence results-seeds/evidence.md`` (``make
+seeds``' table over world seeds, :mod:`hoi.metrics.evidence`) that table comes first, as the page's headline, and
+``--probe results-probe`` adds the unseen-interaction probe's section of that run's summary (``make probe``); the
+run's own tables follow, their headings one level down. The header says that the page is generated (not to be
+edited by hand), the commit of the checkout (``git rev-parse --short HEAD``, ``+dirty`` with uncommitted changes
+to tracked files), the date (UTC), the machine (CPU model, cores, memory, Python and torch versions), the config
+files named and the code versions the run's jobs recorded (``<results>/tracking/records/``). The README quotes no
+result; it links to this page.
 """
 
 from __future__ import annotations
@@ -32,6 +35,8 @@ SUMMARY = Path("metrics/summary.md")
 LOOP_SUMMARY = Path("loop/summary.md")
 #: Other tables a results root may hold (ablation targets), listed on the page by name, not copied.
 OTHER_TABLES = ("metrics/ablation_*.md", "metrics/validation_fits.md", "metrics/behave.md")
+#: The unseen-interaction probe's section of a probe run's summary (hoi.metrics.summary.unseen), by its heading.
+PROBE_HEADING = "## Unseen interactions"
 #: How many of the jobs' recorded code versions the page names (the most frequent first).
 MAX_VERSIONS = 6
 _UTC = dt.timezone(dt.timedelta(0))  # datetime.UTC is Python 3.11's; pyproject.toml allows 3.10
@@ -137,12 +142,30 @@ def _first_line(text: str) -> str:
     return next((line.strip() for line in text.splitlines() if line.strip()), "")
 
 
+def probe_section(summary: str) -> str | None:
+    """The unseen-interaction probe's section of a run's ``summary.md`` (from its heading to the next ``## ``
+    heading), or None where the summary has none."""
+    lines = summary.splitlines()
+    start = next((i for i, line in enumerate(lines) if line.startswith(PROBE_HEADING)), None)
+    if start is None:
+        return None
+    end = next((i for i in range(start + 1, len(lines)) if lines[i].startswith("## ")), len(lines))
+    return "\n".join(lines[start:end]).rstrip() + "\n"
+
+
+def _demote(markdown: str) -> str:
+    """Headings one level down (``#`` -> ``##``), so that a document's title sits under the page's sections."""
+    return "\n".join("#" + line if line.startswith("#") else line for line in markdown.splitlines()) + "\n"
+
+
 def results_document(
     results: str | os.PathLike,
     configs: Sequence[str | os.PathLike] = (),
     repo: str | os.PathLike = ".",
     machine: Machine | None = None,
     now: dt.datetime | None = None,
+    evidence: str | os.PathLike | None = None,
+    probe: str | os.PathLike | None = None,
 ) -> str:
     """The page's Markdown for the finished run under ``results``.
 
@@ -152,9 +175,12 @@ def results_document(
         repo: the checkout whose commit the page names.
         machine: defaults to :func:`machine_info`.
         now: the page's date; defaults to the current UTC time.
+        evidence: ``make seeds``' ``evidence.md``, put first as the headline (its headings one level down).
+        probe: a probe run's results root (``make probe``): its summary's unseen-interaction section is added.
 
     Raises:
-        FileNotFoundError: ``<results>/metrics/summary.md`` is missing (the message names it and how to make it).
+        FileNotFoundError: ``<results>/metrics/summary.md`` is missing (the message names it and how to make it), or
+            ``evidence`` or ``<probe>/metrics/summary.md`` is (or the probe's summary has no probe section).
     """
     root = Path(results)
     summary_path = root / SUMMARY
@@ -164,13 +190,33 @@ def results_document(
             "results root), then make results-doc"
         )
     summary = summary_path.read_text(encoding="utf-8")
-    sections = [summary.rstrip() + "\n"]
-    sources = [f"`{summary_path}` (written {_mtime_utc(summary_path)})"]
+    sections, sources = [], []
+    if evidence is not None:
+        ev_path = Path(evidence)
+        if not ev_path.is_file():
+            raise FileNotFoundError(f"{ev_path}: no such file; run make seeds (or make seeds-evidence) first")
+        sections.append(_demote(ev_path.read_text(encoding="utf-8").rstrip()))
+        sources.append(f"`{ev_path}` (written {_mtime_utc(ev_path)})")
+    if probe is not None:
+        probe_path = Path(probe) / SUMMARY
+        if not probe_path.is_file():
+            raise FileNotFoundError(f"{probe_path}: no such file; run make probe first")
+        section = probe_section(probe_path.read_text(encoding="utf-8"))
+        if section is None:
+            raise FileNotFoundError(f"{probe_path}: no '{PROBE_HEADING}' section; is it a make probe run's summary?")
+        sections.append(f"{section.rstrip()}\n\nFrom the probe run under `{probe}`.\n")
+        sources.append(f"`{probe_path}` (written {_mtime_utc(probe_path)})")
+    nested = bool(sections)  # the run's tables sit under a heading of their own, after the evidence
+    if nested:
+        sections.append(f"# One run's tables: `{root}`\n\n" + _demote(summary.rstrip()))
+    else:
+        sections.append(summary.rstrip() + "\n")
+    sources.append(f"`{summary_path}` (written {_mtime_utc(summary_path)})")
     loop_path = root / LOOP_SUMMARY
     if loop_path.is_file():
         loop = loop_path.read_text(encoding="utf-8")
         if loop.strip() and _first_line(loop) not in summary:
-            sections.append(loop.rstrip() + "\n")
+            sections.append(_demote(loop.rstrip()) if nested else loop.rstrip() + "\n")
             sources.append(f"`{loop_path}` (written {_mtime_utc(loop_path)})")
     machine = machine or machine_info()
     now = now or dt.datetime.now(_UTC)
@@ -213,9 +259,11 @@ def write_results_doc(
     out: str | os.PathLike = "docs/results.md",
     configs: Sequence[str | os.PathLike] = (),
     repo: str | os.PathLike = ".",
+    evidence: str | os.PathLike | None = None,
+    probe: str | os.PathLike | None = None,
 ) -> Path:
     """Write :func:`results_document` to ``out`` (its folder created if missing); returns ``out``."""
-    text = results_document(results, configs, repo)
+    text = results_document(results, configs, repo, evidence=evidence, probe=probe)
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(out.name + ".tmp")
@@ -233,9 +281,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--config", action="append", default=[], help="a config file of the run (repeat for several, in order)"
     )
     ap.add_argument("--repo", default=".", help="the checkout whose commit the page names (default: .)")
+    ap.add_argument("--evidence", help="make seeds' evidence.md, put first as the page's headline")
+    ap.add_argument("--probe", help="a make probe run's results root: its unseen-interaction table is added")
     args = ap.parse_args(argv)
     try:
-        out = write_results_doc(args.results, args.out, args.config, args.repo)
+        out = write_results_doc(args.results, args.out, args.config, args.repo, args.evidence, args.probe)
     except FileNotFoundError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
