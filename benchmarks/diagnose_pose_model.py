@@ -50,6 +50,7 @@ def main() -> None:
     ap.add_argument("--eval", type=int, default=150, help="unclicked train frames to score")
     ap.add_argument("--config", nargs="+", default=["config/config.yaml", "config/loop.yaml"], help="in the repo")
     ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE")
+    ap.add_argument("--in-sample", action="store_true", help="also score the frames it trained on (diagnostic)")
     a = ap.parse_args()
     repo = Path(__file__).resolve().parents[1]
     cfg = load_config_file(
@@ -68,42 +69,69 @@ def main() -> None:
     frames = {p.split("/")[-1][:-8]: p for p in glob.glob(f"{root}/frames/{c}/*.parquet")}
     split = load_split(f"{root}/loop/{c}/inputs/train.parquet", frames, loop.fov_deg)
     labels, _ = lt.read(f"{root}/loop/{c}/r{a.round}/labels.parquet", lt.LABELS)
+    # every clicked frame of the round stays out of the held-out set, however many of them train
+    clicked = set(zip(map(str, labels["video"]), map(int, labels["frame_id"])))
     n = min(a.train, len(labels["video"]))
     labels = {k: (v[:n] if not isinstance(v, list) else v[:n]) for k, v in labels.items()}
     tpl = load_template(c)
     frame = CoordinateFrame.of(tpl)
     t0 = time.perf_counter()
     model, info = train_pose_model(_training_frames(tpl, frame, split, labels), train_s, desc=f"pose model {c}")
-    clicked = set(zip(map(str, labels["video"]), map(int, labels["frame_id"])))
     ok = [i for i in np.flatnonzero(split.eligible()) if split.keys()[i] not in clicked]
     ok = list(np.random.default_rng(0).permutation(ok)[: a.eval])
     cols = split.cols
-    preds = predict_frames(
-        model,
-        tpl,
-        frame,
-        [split.images[i] for i in ok],
-        [split.object_masks[i] for i in ok],
-        [split.person_masks[i] for i in ok],
-        cols["keypoints"][ok],
-        cols["keypoint_conf"][ok],
-        cols["object_box"][ok],
-        split.K[ok],
-        pred_s,
-        protocol=loop.protocol,
-    )
     truth = _Truth(tpl, {v: f"{root}/world/{c}/train.truth.parquet" for v in set(map(str, cols["video"]))})
-    err = np.array([truth.errors(*split.keys()[i], p.R, p.t, split.K[i]) for i, p in zip(ok, preds)])
-    rot, px = err[:, 0], err[:, 2]
     reviewer = cfg["loop"]["reviewer"]
-    passed = (rot <= reviewer["rotation_deg"]) & (px <= reviewer["outline_px"])
     changed = {k: v for k, v in asdict(train_s).items() if v != asdict(TrainSettings())[k]}
-    print(
-        f"{c} r{a.round} train {n} eval {len(ok)} {changed or 'defaults'} {a.set}: rotation median "
-        f"{np.median(rot):.1f} deg, outline median {np.median(px[np.isfinite(px)]):.1f} px, reviewer passes "
-        f"{passed.mean():.0%}, PnP failed {np.mean(~np.isfinite(rot)):.0%}, {time.perf_counter() - t0:.0f} s "
-        f"(loss {info['final_loss']:.3f})"
+    groups = [("held-out", ok)]
+    if a.in_sample:  # the model on the frames it trained on: the model without its generalisation gap
+        index = {k: i for i, k in enumerate(split.keys())}
+        groups.append(("in-sample", [index[k] for k in zip(map(str, labels["video"]), map(int, labels["frame_id"]))]))
+    for name, rows in groups:
+        preds = predict_frames(
+            model,
+            tpl,
+            frame,
+            [split.images[i] for i in rows],
+            [split.object_masks[i] for i in rows],
+            [split.person_masks[i] for i in rows],
+            cols["keypoints"][rows],
+            cols["keypoint_conf"][rows],
+            cols["object_box"][rows],
+            split.K[rows],
+            pred_s,
+            protocol=loop.protocol,
+        )
+        err = np.array([truth.errors(*split.keys()[i], p.R, p.t, split.K[i]) for i, p in zip(rows, preds)])
+        rot, px = err[:, 0], err[:, 2]
+        passed = (rot <= reviewer["rotation_deg"]) & (px <= reviewer["outline_px"])
+        print(
+            f"{c} r{a.round} train {n} {name} {len(rows)} {changed or 'defaults'} {a.set}: rotation median "
+            f"{np.median(rot):.1f} deg, outline median {np.median(px[np.isfinite(px)]):.1f} px, reviewer passes "
+            f"{passed.mean():.0%}, PnP failed {np.mean(~np.isfinite(rot)):.0%}, {time.perf_counter() - t0:.0f} s "
+            f"(loss {info['final_loss']:.3f})",
+            flush=True,
+        )
+    # the labels themselves against the truth: the floor a model trained on them is measured against
+    lab = np.array(
+        [truth.errors(str(v), int(f), R, t, split.K[index_of]) for v, f, R, t, index_of in _label_rows(labels, split)]
     )
+    print(
+        f"{c} r{a.round} the {len(lab)} labels themselves: rotation median {np.median(lab[:, 0]):.1f} deg, "
+        f"outline median {np.median(lab[:, 2]):.1f} px"
+    )
+
+
+def _label_rows(labels, split):
+    index = {k: i for i, k in enumerate(split.keys())}
+    for v, f, R, t in zip(labels["video"], labels["frame_id"], labels["R"], labels["t"]):
+        yield (
+            str(v),
+            int(f),
+            np.asarray(R, np.float64).reshape(3, 3),
+            np.asarray(t, np.float64),
+            index[(str(v), int(f))],
+        )
 
 
 if __name__ == "__main__":

@@ -367,7 +367,13 @@ def test_labelled_test_maps_come_from_clicks_on_the_test_frames(tiny_loop, tmp_p
     shutil.copytree(tmp, copy, symlinks=True)
     cfg = write_config(copy / "config.yaml", "results", **{"loop.test_maps": "labelled"})
     target = "results/loop/skateboard/test.detections.parquet"
+    rounds = sorted((copy / "results/loop/skateboard").glob("r*/*.parquet")) + sorted(
+        (copy / "results/loop/skateboard").glob("r*/model.pt")
+    )
+    before = {p: p.stat().st_mtime_ns for p in rounds}
     snakemake(target, config_file=cfg, cwd=copy)
+    # the test maps are the test frames' business: no train round (start, train, predict) runs again
+    assert rounds and {p: p.stat().st_mtime_ns for p in rounds} == before
     merged, meta = read_table(copy / target, det_table.SCHEMA)
     producer, _ = read_table(copy / "results/world/skateboard/test.detections.parquet", det_table.SCHEMA)
     inputs, _ = lt.read(copy / "results/loop/skateboard/inputs/test.parquet", lt.INPUTS)

@@ -33,7 +33,7 @@ rule loop_start:
     conda:
         "../envs/hoi.yaml"
     params:
-        settings=lambda wc: INPUTS.loop_settings(wc.category),
+        settings=lambda wc: INPUTS.loop_round_settings(wc.category),
     script:
         "../scripts/loop_start.py"
 
@@ -118,7 +118,7 @@ rule loop_train:
         mem_mb=4000,
         runtime=60,
     params:
-        settings=lambda wc: INPUTS.loop_settings(wc.category),
+        settings=lambda wc: INPUTS.loop_round_settings(wc.category),
         videos=lambda wc: videos(wc.category, "train"),
     script:
         "../scripts/loop_train.py"
@@ -141,7 +141,7 @@ rule loop_predict:
         mem_mb=4000,
         runtime=30,
     params:
-        settings=lambda wc: INPUTS.loop_settings(wc.category),
+        settings=lambda wc: INPUTS.loop_round_settings(wc.category),
         videos=lambda wc: videos(wc.category),
     script:
         "../scripts/loop_predict.py"

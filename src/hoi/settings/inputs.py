@@ -22,6 +22,8 @@ from hoi.tables.manifest import Manifest, train_subset
 
 #: a loop round's tables (docs/loop.md): the training job's labels and model, the prediction job's predictions,
 #: state and review tasks
+#: the loop's settings that only its test-frame rules read (the test tasks and the test annotations)
+TEST_ONLY_LOOP_SETTINGS = ("test_maps",)
 LOOP_ROUND_FILES = {
     "labels": "labels.parquet",
     "model": "model.pt",
@@ -243,6 +245,11 @@ class JobInputs:
     def loop_settings(self, category: str) -> dict[str, Any]:
         """The loop's settings of a category, with the manifest's per-video cameras."""
         return self.settings.loop(category) | self.dataset.cameras(category)
+
+    def loop_round_settings(self, category: str) -> dict[str, Any]:
+        """:meth:`loop_settings` less what only the test frames read (``test_maps``): the params of the train
+        rounds' rules (start, train, predict), so that switching the test maps reruns no train round."""
+        return {k: v for k, v in self.loop_settings(category).items() if k not in TEST_ONLY_LOOP_SETTINGS}
 
     def loop_round(self, category: str, r: int) -> dict[str, str]:
         """A round's tables (:data:`LOOP_ROUND_FILES`)."""
