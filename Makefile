@@ -50,9 +50,8 @@ demo: $(STAMP)
 ## on each world seed of SEEDS, each in its own results root $(SEEDS_ROOT)/seed<S> (its own world, KNN, flows,
 ## tuning and fits), every run in one MLflow store ($(SEEDS_ROOT)/mlflow.db, tagged world_seed), then
 ## seeds-evidence. SEEDS=1 reruns one seed only (what is missing or out of date); one category of one seed:
-## docs/evidence.md. Cost, an ESTIMATE from the default run's job times (not measured end to end): ~762 jobs a
-## seed, about 50-55 min on 2 cores (the demo's 20-25 min, ~4 min for the loss ablation's two more methods,
-## ~26 min for the 288 tuning fits), so 2.5-3 h for seeds 0, 1, 2. Not part of .ci/run.
+## docs/evidence.md. Cost, measured at 69d705d on 2 cores (other work beside it): 762 jobs a seed, 44-65 min,
+## so 2.5-3 h for seeds 0, 1, 2. Not part of .ci/run.
 SEEDS      ?= 0 1 2
 SEEDS_ROOT ?= results-seeds
 seeds: $(STAMP)
