@@ -128,12 +128,17 @@ def read_tuning(root, seeds: Sequence[int], methods: Sequence[str]) -> dict:
     return out
 
 
+def _grid_values(grid: Sequence[Mapping[str, float]], key: str) -> list[float]:
+    """The values ``grid``'s settings give ``key``, sorted, each once."""
+    return sorted({float(g[key]) for g in grid if key in g})
+
+
 def _on_edge(grid: Sequence[Mapping[str, float]], weights: Mapping[str, float]) -> list[str]:
     """The weights of ``weights`` that sit at the smallest or largest value ``grid`` gives them (of weights the
     grid varies)."""
     edge = []
     for k, v in weights.items():
-        values = sorted({float(g[k]) for g in grid if k in g})
+        values = _grid_values(grid, k)
         if len(values) > 1 and float(v) in (values[0], values[-1]):
             edge.append(k)
     return edge
@@ -149,9 +154,7 @@ def tuning_markdown(tuning: Mapping, seeds: Sequence[int]) -> list[str]:
         grids = {json.dumps(c["grid"], sort_keys=True) for c in by_seed.values()}
         grid = next(iter(by_seed.values()))["grid"]
         keys = list(dict.fromkeys(k for g in grid for k in g))
-        span = "; ".join(
-            f"{k} " + "/".join(f"{v:g}" for v in sorted({float(g[k]) for g in grid if k in g})) for k in keys
-        )
+        span = "; ".join(f"{k} " + "/".join(f"{v:g}" for v in _grid_values(grid, k)) for k in keys)
         span = f"{len(grid)} settings: {span}" + ("" if len(grids) == 1 else " (the seeds' grids differ)")
         cells = []
         for s in seeds:
