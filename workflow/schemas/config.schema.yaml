@@ -424,7 +424,7 @@ properties:
         properties:
           crop_size: {type: integer, minimum: 16, default: 64}
           width: {type: integer, minimum: 4, default: 16}
-          steps: {type: integer, minimum: 0, default: 1200}
+          steps: {type: integer, minimum: 0, default: 2400, description: "the pose model's training steps a round; 2400 against 1200 on the larger loop world: click share 28.9 -> 27.0% (skateboard), 25.8 -> 22.5% (cello), accepted frames over 20 deg / 10 px 40 -> 33%, 27 -> 18% (docs/measurements.md)"}
           batch: {type: integer, minimum: 1, default: 16}
           lr: {type: number, exclusiveMinimum: 0, default: 0.001}
         default: {}
