@@ -83,10 +83,11 @@ def main() -> None:
     truth = _Truth(tpl, {v: f"{root}/world/{c}/train.truth.parquet" for v in set(map(str, cols["video"]))})
     reviewer = cfg["loop"]["reviewer"]
     changed = {k: v for k, v in asdict(train_s).items() if v != asdict(TrainSettings())[k]}
+    index = split.index()
+    trained = [index[k] for k in zip(map(str, labels["video"]), map(int, labels["frame_id"]))]
     groups = [("held-out", ok)]
     if a.in_sample:  # the model on the frames it trained on: the model without its generalisation gap
-        index = {k: i for i, k in enumerate(split.keys())}
-        groups.append(("in-sample", [index[k] for k in zip(map(str, labels["video"]), map(int, labels["frame_id"]))]))
+        groups.append(("in-sample", trained))
     for name, rows in groups:
         preds = predict_frames(
             model,
@@ -114,24 +115,17 @@ def main() -> None:
         )
     # the labels themselves against the truth: the floor a model trained on them is measured against
     lab = np.array(
-        [truth.errors(str(v), int(f), R, t, split.K[index_of]) for v, f, R, t, index_of in _label_rows(labels, split)]
+        [
+            truth.errors(
+                *split.keys()[i], np.asarray(R, np.float64).reshape(3, 3), np.asarray(t, np.float64), split.K[i]
+            )
+            for i, R, t in zip(trained, labels["R"], labels["t"])
+        ]
     )
     print(
         f"{c} r{a.round} the {len(lab)} labels themselves: rotation median {np.median(lab[:, 0]):.1f} deg, "
         f"outline median {np.median(lab[:, 2]):.1f} px"
     )
-
-
-def _label_rows(labels, split):
-    index = {k: i for i, k in enumerate(split.keys())}
-    for v, f, R, t in zip(labels["video"], labels["frame_id"], labels["R"], labels["t"]):
-        yield (
-            str(v),
-            int(f),
-            np.asarray(R, np.float64).reshape(3, 3),
-            np.asarray(t, np.float64),
-            index[(str(v), int(f))],
-        )
 
 
 if __name__ == "__main__":
